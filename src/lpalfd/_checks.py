@@ -1,0 +1,103 @@
+"""Input validation shared by every public entry point.
+
+Errors are raised at the public boundary with the argument's name and what was
+wrong, so users never meet a NaN or a stack trace from deep inside numpy.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def as_float_array(
+    x: ArrayLike,
+    name: str,
+    *,
+    ndim: int | None = None,
+    n_cols: int | None = None,
+    min_rows: int = 1,
+    allow_nonfinite: bool = False,
+) -> NDArray[np.float64]:
+    """Convert ``x`` to a float64 array and validate it.
+
+    Parameters
+    ----------
+    x : array_like
+        The value to check.
+    name : str
+        The argument's name, used in error messages.
+    ndim : int, optional
+        Required number of dimensions.
+    n_cols : int, optional
+        Required size of the last axis (for 2-D arrays: number of columns).
+    min_rows : int
+        Minimum size of the first axis.
+    allow_nonfinite : bool
+        If False (default) NaN and inf raise a ``ValueError`` naming the first bad entry.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``x`` as a float64 array.
+
+    Raises
+    ------
+    ValueError
+        If ``x`` is not numeric, has the wrong shape or holds NaN/inf.
+    """
+    try:
+        arr = np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a numeric array, got {type(x).__name__}: {exc}") from None
+    if ndim is not None and arr.ndim != ndim:
+        hint = ""
+        if ndim == 2 and arr.ndim == 1:
+            hint = " (reshape a single sample with x[None, :], a single feature with x[:, None])"
+        raise ValueError(f"{name} must be {ndim}-D, got shape {arr.shape}{hint}")
+    if n_cols is not None and (arr.ndim == 0 or arr.shape[-1] != n_cols):
+        raise ValueError(f"{name} must have {n_cols} columns, got shape {arr.shape}")
+    if arr.ndim > 0 and arr.shape[0] < min_rows:
+        raise ValueError(f"{name} must have at least {min_rows} row(s), got shape {arr.shape}")
+    if not allow_nonfinite and not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        where = ", ".join(str(int(i)) for i in bad)
+        raise ValueError(
+            f"{name} contains NaN or inf (first at index [{where}]: {arr[tuple(bad)]!r})"
+        )
+    return arr
+
+
+def as_points(x: ArrayLike, name: str, dim: int = 3, *, min_rows: int = 1) -> NDArray[np.float64]:
+    """Validate an ``(N, dim)`` array of points; a single point of shape ``(dim,)`` is accepted."""
+    arr = as_float_array(x, name)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    return as_float_array(arr, name, ndim=2, n_cols=dim, min_rows=min_rows)
+
+
+def check_positive(value: Any, name: str, *, integer: bool = False, allow_zero: bool = False) -> Any:
+    """Raise ``ValueError`` unless ``value`` is a finite positive number (or int)."""
+    ok_type = isinstance(value, (int, np.integer)) if integer else isinstance(
+        value, (int, float, np.integer, np.floating)
+    )
+    if isinstance(value, bool) or not ok_type:
+        kind = "an integer" if integer else "a number"
+        raise ValueError(f"{name} must be {kind}, got {value!r}")
+    if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be {bound}, got {value!r}")
+    return value
+
+
+def check_random_state(seed: Any) -> np.random.Generator:
+    """Turn ``None``, an int or a Generator into a ``numpy.random.Generator``."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if seed is None or isinstance(seed, (int, np.integer)):
+        return np.random.default_rng(seed)
+    if isinstance(seed, np.random.RandomState):
+        return np.random.default_rng(seed.randint(0, 2**31 - 1))
+    raise ValueError(f"random_state must be None, an int or a numpy Generator, got {seed!r}")

@@ -1,0 +1,1 @@
+"""Handwriting data sets (2Dletters, LASA) and their placement in the human workspace."""

@@ -1,0 +1,1 @@
+"""Arm models, batched forward kinematics, Jacobians and inverse kinematics (step 1-3 of Fig. 4)."""
