@@ -1,0 +1,25 @@
+"""Shared fixtures: where the reference material (../shared) lives."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+SHARED = Path(os.environ.get("LPALFD_SHARED", REPO.parent / "shared"))
+
+
+@pytest.fixture(scope="session")
+def shared_dir() -> Path:
+    """The project's reference material (paper, 2Dletters, robot descriptions)."""
+    if not SHARED.is_dir():
+        pytest.skip(f"reference material not found at {SHARED} (set LPALFD_SHARED)")
+    return SHARED
+
+
+@pytest.fixture(scope="session")
+def letters_npz(shared_dir: Path) -> Path:
+    """The 2Dletters data set as plain arrays."""
+    return shared_dir / "data" / "2Dletters" / "2Dletters.npz"
