@@ -78,10 +78,14 @@ def as_points(x: ArrayLike, name: str, dim: int = 3, *, min_rows: int = 1) -> ND
     return as_float_array(arr, name, ndim=2, n_cols=dim, min_rows=min_rows)
 
 
-def check_positive(value: Any, name: str, *, integer: bool = False, allow_zero: bool = False) -> Any:
+def check_positive(
+    value: Any, name: str, *, integer: bool = False, allow_zero: bool = False
+) -> Any:
     """Raise ``ValueError`` unless ``value`` is a finite positive number (or int)."""
-    ok_type = isinstance(value, (int, np.integer)) if integer else isinstance(
-        value, (int, float, np.integer, np.floating)
+    ok_type = (
+        isinstance(value, (int, np.integer))
+        if integer
+        else isinstance(value, (int, float, np.integer, np.floating))
     )
     if isinstance(value, bool) or not ok_type:
         kind = "an integer" if integer else "a number"

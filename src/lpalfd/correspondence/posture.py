@@ -1,0 +1,205 @@
+"""Posture mapping ``f_post`` between a teacher's and a robot's joint spaces (Section 4.2).
+
+A posture mapping pairs each robot joint with a teacher joint and says how they are
+converted (order, direction of rotation, offset), so that a teacher posture can be
+turned into a *similar-looking* robot posture and back. It is an affine map in
+homogeneous joint coordinates, ``robot = M @ [teacher; 1]`` (Section 5).
+
+The two matrices printed in Section 5 are shipped. With the public PR2 and Meka
+descriptions they cannot both hold for one human model: both leave the elbow angle
+unchanged, but the PR2 elbow flexes with negative angles (limits [-2.32, 0]) and the
+Meka elbow with positive ones ([0, 2.32]) about the same upper-arm roll. Our human
+model follows the Meka's structure, so the Meka matrix is used exactly as printed and
+the PR2's default flips the elbow sign (one entry, row 4). ``variant="paper"`` gives
+the matrices exactly as printed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpalfd._checks import as_float_array
+
+_HALF_PI = np.pi / 2
+
+#: The posture mappings as printed in Section 5 (robot = M @ [human; 1]).
+PAPER_MATRICES: dict[str, NDArray[np.float64]] = {
+    "pr2": np.array(
+        [
+            [0, 1, 0, 0, 0],
+            [1, 0, 0, 0, 0],
+            [0, 0, 1, 0, _HALF_PI],
+            [0, 0, 0, 1, 0],
+            [0, 0, 0, 0, 1],
+        ],
+        dtype=float,
+    ),
+    "meka": np.array(
+        [
+            [-1, 0, 0, 0, _HALF_PI],
+            [0, -1, 0, 0, 0],
+            [0, 0, 1, 0, _HALF_PI],
+            [0, 0, 0, 1, 0],
+            [0, 0, 0, 0, 1],
+        ],
+        dtype=float,
+    ),
+}
+
+#: Defaults consistent with the shipped human model and the public robot descriptions.
+DEFAULT_MATRICES: dict[str, NDArray[np.float64]] = {
+    "pr2": PAPER_MATRICES["pr2"] * np.array([1, 1, 1, -1, 1])[:, None],
+    "meka": PAPER_MATRICES["meka"].copy(),
+}
+
+
+class PostureMapping:
+    """Affine map between joint spaces in homogeneous coordinates.
+
+    Parameters
+    ----------
+    matrix : array_like of shape (n_target + 1, n_source + 1)
+        ``target = matrix @ [source; 1]``; the last row must be ``[0, ..., 0, 1]``.
+    name : str, optional
+        A label used in messages and saved files.
+
+    Examples
+    --------
+    >>> m = PostureMapping.for_robot("meka")
+    >>> m.forward([[0.3, 0.2, -0.5, 1.2]]).round(3)
+    array([[ 1.271, -0.2  ,  1.071,  1.2  ]])
+    """
+
+    def __init__(self, matrix: ArrayLike, name: str | None = None) -> None:
+        m = as_float_array(matrix, "posture mapping matrix", ndim=2)
+        if m.shape[0] < 2 or m.shape[1] < 2:
+            raise ValueError(f"posture mapping matrix must be at least 2x2, got {m.shape}")
+        last = np.zeros(m.shape[1])
+        last[-1] = 1.0
+        if not np.allclose(m[-1], last):
+            raise ValueError(
+                "the last row of a posture mapping matrix must be [0, ..., 0, 1] "
+                f"(homogeneous coordinates), got {m[-1].tolist()}"
+            )
+        self.matrix = m
+        self.name = name
+
+    # -- construction -------------------------------------------------------------
+    @classmethod
+    def for_robot(
+        cls, robot: str, variant: Literal["default", "paper"] = "default"
+    ) -> PostureMapping:
+        """Human -> robot mapping for ``"pr2"`` or ``"meka"``.
+
+        ``variant="paper"`` returns the matrix exactly as printed in Section 5; the
+        default differs for the PR2 (elbow sign, see the module docstring).
+        """
+        key = robot.lower()
+        table = {"default": DEFAULT_MATRICES, "paper": PAPER_MATRICES}.get(variant)
+        if table is None:
+            raise ValueError(f"variant must be 'default' or 'paper', got {variant!r}")
+        if key not in table:
+            raise ValueError(f"no posture mapping for robot {robot!r}; known: {sorted(table)}")
+        return cls(table[key], name=f"human->{key}" + ("" if variant == "default" else " (paper)"))
+
+    @classmethod
+    def from_permutation(
+        cls,
+        permutation: Sequence[int],
+        signs: Sequence[float] | None = None,
+        offsets: Sequence[float] | None = None,
+        n_source: int | None = None,
+        name: str | None = None,
+    ) -> PostureMapping:
+        """``target[i] = signs[i] * source[permutation[i]] + offsets[i]``."""
+        perm = [int(p) for p in permutation]
+        n_t = len(perm)
+        n_s = n_source if n_source is not None else n_t
+        if any(p < 0 or p >= n_s for p in perm):
+            raise ValueError(f"permutation entries must be in [0, {n_s}), got {perm}")
+        sg = np.ones(n_t) if signs is None else as_float_array(signs, "signs", ndim=1)
+        off = np.zeros(n_t) if offsets is None else as_float_array(offsets, "offsets", ndim=1)
+        if sg.size != n_t or off.size != n_t:
+            raise ValueError(
+                f"signs ({sg.size}) and offsets ({off.size}) must have one entry per "
+                f"robot joint ({n_t})"
+            )
+        m = np.zeros((n_t + 1, n_s + 1))
+        m[np.arange(n_t), perm] = sg
+        m[:n_t, -1] = off
+        m[-1, -1] = 1.0
+        return cls(m, name=name)
+
+    @classmethod
+    def identity(cls, n: int) -> PostureMapping:
+        """The identity mapping on ``n`` joints."""
+        return cls(np.eye(n + 1), name="identity")
+
+    # -- properties -----------------------------------------------------------------
+    @property
+    def n_source(self) -> int:
+        """Number of teacher (source) joints."""
+        return self.matrix.shape[1] - 1
+
+    @property
+    def n_target(self) -> int:
+        """Number of robot (target) joints."""
+        return self.matrix.shape[0] - 1
+
+    # -- mapping ----------------------------------------------------------------------
+    def forward(self, q_source: ArrayLike) -> NDArray[np.float64]:
+        """Teacher postures ``(N, n_source)`` -> similar robot postures ``(N, n_target)``."""
+        q = _as_postures(q_source, "q_source", self.n_source)
+        return q @ self.matrix[:-1, :-1].T + self.matrix[:-1, -1]
+
+    def inverse(self, q_target: ArrayLike) -> NDArray[np.float64]:
+        """Robot postures -> similar teacher postures (least-squares inverse if not square)."""
+        q = _as_postures(q_target, "q_target", self.n_target)
+        a, b = self.matrix[:-1, :-1], self.matrix[:-1, -1]
+        return (q - b) @ np.linalg.pinv(a).T
+
+    def inverse_mapping(self) -> PostureMapping:
+        """The mapping in the other direction (robot -> teacher)."""
+        a, b = self.matrix[:-1, :-1], self.matrix[:-1, -1]
+        ai = np.linalg.pinv(a)
+        m = np.zeros((self.n_source + 1, self.n_target + 1))
+        m[:-1, :-1] = ai
+        m[:-1, -1] = -ai @ b
+        m[-1, -1] = 1.0
+        return PostureMapping(m, name=None if self.name is None else f"inverse({self.name})")
+
+    def compose(self, first: PostureMapping) -> PostureMapping:
+        """``self ∘ first``: e.g. ``human->meka ∘ pr2->human`` gives ``pr2->meka``."""
+        if first.n_target != self.n_source:
+            raise ValueError(
+                f"cannot compose: the first mapping gives {first.n_target} joints, "
+                f"this one expects {self.n_source}"
+            )
+        return PostureMapping(self.matrix @ first.matrix)
+
+    # -- persistence ----------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-compatible representation."""
+        return {"matrix": self.matrix.tolist(), "name": self.name}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PostureMapping:
+        """Inverse of :meth:`to_dict`."""
+        if "matrix" not in data:
+            raise ValueError("a posture mapping needs a 'matrix' entry")
+        return cls(np.asarray(data["matrix"], dtype=float), name=data.get("name"))
+
+    def __repr__(self) -> str:
+        label = f" {self.name!r}" if self.name else ""
+        return f"PostureMapping({self.n_source} -> {self.n_target} joints{label})"
+
+
+def _as_postures(q: ArrayLike, name: str, n: int) -> NDArray[np.float64]:
+    arr = as_float_array(q, name)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    return as_float_array(arr, name, ndim=2, n_cols=n)
