@@ -1,0 +1,509 @@
+"""Discrete Dynamic Movement Primitives (paper Section 4.4, Eqs. 13-17).
+
+Per dimension ``d`` (all dimensions share the phase ``x`` and the time constant ``tau``)::
+
+    tau * dz/dt = alpha_z * (beta_z * (g_d - y_d) - z_d) + f_d(x)     (13)
+    tau * dy/dt = z_d                                                   (14)
+    tau * dx/dt = -alpha_x * x                                          (15)
+
+    f_d(x) = s_d * sum_i w_id Psi_i(x) / sum_i Psi_i(x) * x             (16)
+    Psi_i(x) = exp(-h_i (x - c_i)^2)                                    (17)
+
+``s_d`` is the spatial scaling of the forcing term (Ijspeert et al. 2013): ``s_d = g_d -
+y0_d`` so that moving the goal stretches the learned shape. That scaling is singular
+when a demonstration starts and ends at (almost) the same value (a closed letter such as
+"O", or a joint that hardly moves): dividing the target forcing term by a tiny span
+amplifies noise, and any new goal then blows the shape up or mirrors it. As
+``movement_primitives`` does for all dimensions (it never scales), such *degenerate*
+dimensions are left unscaled (``s_d = 1``): a dimension is scaled only when, in every
+demonstration, ``|g - y0|`` is at least ``span_tol`` times that dimension's range of
+motion. ``scaling="none"`` switches the scaling off everywhere.
+
+The weights are learned by one **global ridge regression** (not locally weighted
+regression) over all samples of all demonstrations: neighbouring basis functions overlap,
+and a joint least-squares fit reproduces the demonstration more accurately than fitting
+each basis function on its own.
+
+The phase is integrated as a differential equation alongside the transformation system
+(as the paper asks, so that it can be modulated, e.g. for phase stopping); see the
+``phase_modulation`` argument of :meth:`DMP.rollout`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpalfd._checks import as_float_array, check_positive
+
+__all__ = ["DMP", "DMPRollout", "NotFittedError"]
+
+_FORMAT = "lpalfd.DMP"
+_FORMAT_VERSION = 1
+_SCALINGS = ("span", "none")
+
+
+class NotFittedError(ValueError, AttributeError):
+    """Raised when a DMP is used before :meth:`DMP.fit` (like scikit-learn's)."""
+
+
+@dataclass(frozen=True)
+class DMPRollout:
+    """Result of :meth:`DMP.rollout`.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        ``(T,)`` sample times, seconds, starting at 0.
+    y, yd, ydd : numpy.ndarray
+        ``(T, d)`` positions, velocities and accelerations at ``t``.
+    x : numpy.ndarray
+        ``(T,)`` phase at ``t``.
+
+    Iterating yields ``(t, y)`` so that ``t, y = dmp.rollout()`` works.
+    """
+
+    t: NDArray[np.float64]
+    y: NDArray[np.float64]
+    yd: NDArray[np.float64]
+    ydd: NDArray[np.float64]
+    x: NDArray[np.float64]
+
+    def __iter__(self) -> Iterator[NDArray[np.float64]]:
+        return iter((self.t, self.y))
+
+
+class DMP:
+    """Multi-dimensional discrete DMP with a shared phase (Eqs. 13-17).
+
+    Parameters
+    ----------
+    n_basis : int
+        Number of radial basis functions ``N`` per dimension.
+    alpha_z : float
+        Spring-damper gain ``alpha_z`` of Eq. (13).
+    beta_z : float, optional
+        Stiffness ``beta_z``; default ``alpha_z / 4`` (critically damped, the paper's
+        condition for a unique point attractor).
+    alpha_x : float
+        Decay rate of the phase, Eq. (15). The default 4.6 gives ``x(tau) = 0.01``: the
+        forcing term (proportional to ``x``) is still active near the end of the movement,
+        which a closed shape like a letter needs.
+    scaling : {"span", "none"}
+        Spatial scaling of the forcing term; see the module docstring.
+    span_tol : float
+        A dimension is scaled by ``g - y0`` only when ``|g - y0| >= span_tol *`` its range
+        of motion in every demonstration.
+    regularization : float
+        Ridge factor, relative to the mean diagonal of the normal equations.
+
+    Attributes
+    ----------
+    weights_ : numpy.ndarray
+        ``(N, d)`` weights ``w_id`` (normalised by the span in scaled dimensions).
+    start_, goal_ : numpy.ndarray
+        ``(d,)`` mean start and goal of the demonstrations (rollout defaults).
+    duration_ : float
+        Mean duration ``tau`` of the demonstrations, seconds.
+    dt_ : float
+        Sampling period of the (first) demonstration, the rollout default.
+    scaled_ : numpy.ndarray
+        ``(d,)`` bool: which dimensions scale the forcing term by ``g - y0``.
+    """
+
+    def __init__(
+        self,
+        n_basis: int = 50,
+        alpha_z: float = 25.0,
+        beta_z: float | None = None,
+        alpha_x: float = 4.6,
+        *,
+        scaling: str = "span",
+        span_tol: float = 0.05,
+        regularization: float = 1e-8,
+    ) -> None:
+        check_positive(n_basis, "n_basis", integer=True)
+        check_positive(alpha_z, "alpha_z")
+        if beta_z is None:
+            beta_z = alpha_z / 4.0
+        check_positive(beta_z, "beta_z")
+        check_positive(alpha_x, "alpha_x")
+        if scaling not in _SCALINGS:
+            raise ValueError(f"scaling must be one of {_SCALINGS}, got {scaling!r}")
+        check_positive(span_tol, "span_tol", allow_zero=True)
+        check_positive(regularization, "regularization", allow_zero=True)
+        self.n_basis = int(n_basis)
+        self.alpha_z = float(alpha_z)
+        self.beta_z = float(beta_z)
+        self.alpha_x = float(alpha_x)
+        self.scaling = scaling
+        self.span_tol = float(span_tol)
+        self.regularization = float(regularization)
+        self.centers, self.widths = self._basis(self.n_basis, self.alpha_x)
+
+    # ------------------------------------------------------------------ basis
+    @staticmethod
+    def _basis(n_basis: int, alpha_x: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Centres equally spaced in *time* (so exponentially in phase), widths from spacing."""
+        c = np.exp(-alpha_x * np.linspace(0.0, 1.0, n_basis))
+        if n_basis == 1:
+            return c, np.ones(1)
+        # h_i = 1 / (c_{i+1} - c_i)^2: a basis function falls to exp(-1) at its neighbour's
+        # centre, enough overlap for a smooth forcing term without ill-conditioning.
+        h = np.empty(n_basis)
+        h[:-1] = 1.0 / np.diff(c) ** 2
+        h[-1] = h[-2]
+        return c, h
+
+    def _features(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``(T, N)`` normalised basis activations times the phase (Eq. 16 without w)."""
+        psi = np.exp(-self.widths * (x[:, None] - self.centers) ** 2)
+        # The floor keeps the normalisation finite far outside all centres.
+        return psi / np.maximum(psi.sum(axis=1, keepdims=True), 1e-300) * x[:, None]
+
+    # -------------------------------------------------------------------- fit
+    @property
+    def is_fitted(self) -> bool:
+        """Whether :meth:`fit` (or :meth:`from_dict`) has set the weights."""
+        return hasattr(self, "weights_")
+
+    @property
+    def n_dims(self) -> int:
+        """Number of dimensions ``d`` of the fitted movement."""
+        self._check_fitted()
+        return int(self.weights_.shape[1])
+
+    def _check_fitted(self) -> None:
+        if not self.is_fitted:
+            raise NotFittedError("this DMP is not fitted yet: call fit(trajectories, dt) first")
+
+    def fit(
+        self, trajectories: ArrayLike | Sequence[ArrayLike], dt: float | Sequence[float]
+    ) -> DMP:
+        """Learn the weights from one or several demonstrations.
+
+        Parameters
+        ----------
+        trajectories : array_like or sequence of array_like
+            One ``(T, d)`` demonstration (a ``(T,)`` array is one dimension), or a list of
+            ``(T_k, d)`` demonstrations of possibly different lengths.
+        dt : float or sequence of float
+            Sampling period (seconds), common or one per demonstration.
+
+        Returns
+        -------
+        DMP
+            ``self``.
+
+        Notes
+        -----
+        Each demonstration ``k`` uses its own ``tau_k = (T_k - 1) dt_k``, start ``y0_k``
+        and goal ``g_k`` (its first and last samples) to compute its target forcing term
+        ``f = tau^2 ydd - alpha_z (beta_z (g - y) - tau yd)`` (velocities and accelerations
+        by ``np.gradient``); the targets, divided by the span ``s_k`` in scaled
+        dimensions, are stacked and one set of weights is fitted by ridge regression.
+        """
+        demos = self._as_demos(trajectories)
+        dts = self._as_dts(dt, len(demos))
+        d = demos[0].shape[1]
+
+        starts = np.array([y[0] for y in demos])
+        goals = np.array([y[-1] for y in demos])
+        spans = goals - starts
+        ranges = np.array([np.ptp(y, axis=0) for y in demos])
+        if self.scaling == "span":
+            # Scaled only where every demonstration has a clear net displacement.
+            scaled = np.all(
+                (np.abs(spans) >= self.span_tol * ranges) & (np.abs(spans) > 1e-12), axis=0
+            )
+        else:
+            scaled = np.zeros(d, dtype=bool)
+
+        feats, targets = [], []
+        for y, step, g, s in zip(demos, dts, goals, spans, strict=True):
+            tau = (len(y) - 1) * step
+            yd = np.gradient(y, step, axis=0)
+            ydd = np.gradient(yd, step, axis=0)
+            f = tau**2 * ydd - self.alpha_z * (self.beta_z * (g - y) - tau * yd)
+            f = np.where(scaled, f / np.where(scaled, s, 1.0), f)
+            x = np.exp(-self.alpha_x * np.arange(len(y)) * step / tau)
+            feats.append(self._features(x))
+            targets.append(f)
+        a = np.concatenate(feats)
+        b = np.concatenate(targets)
+
+        # Ridge via an augmented least-squares problem (better conditioned than the
+        # normal equations): [A; sqrt(lam) I] w = [b; 0].
+        gram_scale = float(np.mean(np.sum(a * a, axis=0)))
+        lam = self.regularization * max(gram_scale, 1e-300)
+        a_aug = np.vstack([a, math.sqrt(lam) * np.eye(self.n_basis)])
+        b_aug = np.vstack([b, np.zeros((self.n_basis, d))])
+        w, *_ = np.linalg.lstsq(a_aug, b_aug, rcond=None)
+
+        self.weights_ = w
+        self.scaled_ = scaled
+        self.start_ = starts.mean(axis=0)
+        self.goal_ = goals.mean(axis=0)
+        self.duration_ = float(np.mean([(len(y) - 1) * s for y, s in zip(demos, dts, strict=True)]))
+        self.dt_ = float(dts[0])
+        self.n_demos_ = len(demos)
+        return self
+
+    @staticmethod
+    def _as_demos(trajectories: ArrayLike | Sequence[ArrayLike]) -> list[NDArray[np.float64]]:
+        """Validate one ``(T, d)`` trajectory or a list of them; always return a list."""
+        # A list/tuple whose items are arrays (or nested lists) is several demonstrations;
+        # an array, or a list of numbers / of rows, is one.
+        if isinstance(trajectories, np.ndarray):
+            raw = list(trajectories) if trajectories.ndim == 3 else [trajectories]
+        elif isinstance(trajectories, list | tuple):
+            if len(trajectories) == 0:
+                raise ValueError("trajectories must hold at least one demonstration, got none")
+            first = trajectories[0]
+            several = isinstance(first, np.ndarray) or (
+                isinstance(first, list | tuple)
+                and len(first) > 0
+                and isinstance(first[0], list | tuple | np.ndarray)
+            )
+            raw = list(trajectories) if several else [trajectories]
+        else:
+            raise ValueError(
+                "trajectories must be a (T, d) array or a list of them, "
+                f"got {type(trajectories).__name__}"
+            )
+        demos = []
+        for k, y in enumerate(raw):
+            name = "trajectories" if len(raw) == 1 else f"trajectories[{k}]"
+            arr = as_float_array(y, name, min_rows=2)
+            if arr.ndim == 1:
+                arr = arr[:, None]
+            arr = as_float_array(arr, name, ndim=2, min_rows=2)
+            if arr.shape[1] == 0:
+                raise ValueError(f"{name} must have at least one dimension, got shape {arr.shape}")
+            if demos and arr.shape[1] != demos[0].shape[1]:
+                raise ValueError(
+                    f"{name} has {arr.shape[1]} dimensions but trajectories[0] has "
+                    f"{demos[0].shape[1]}: all demonstrations must have the same dimensions"
+                )
+            demos.append(arr)
+        return demos
+
+    @staticmethod
+    def _as_dts(dt: float | Sequence[float], n: int) -> list[float]:
+        if isinstance(dt, Sequence) or isinstance(dt, np.ndarray):
+            dts = list(np.asarray(dt, dtype=float).ravel())
+            if len(dts) != n:
+                raise ValueError(
+                    f"dt must be one number or {n} (one per demonstration), got {len(dts)}"
+                )
+        else:
+            dts = [dt] * n
+        for k, step in enumerate(dts):
+            check_positive(step, "dt" if n == 1 else f"dt[{k}]")
+        return [float(s) for s in dts]
+
+    # ---------------------------------------------------------------- rollout
+    def forcing(self, x: ArrayLike, start: ArrayLike | None = None, goal: ArrayLike | None = None):
+        """Forcing term ``f(x)`` (Eq. 16, including the span scaling), ``(T, d)``.
+
+        Parameters
+        ----------
+        x : array_like
+            ``(T,)`` phase values.
+        start, goal : array_like, optional
+            ``(d,)``; default the fitted mean start and goal.
+        """
+        self._check_fitted()
+        x = as_float_array(x, "x").reshape(-1)
+        y0 = (
+            self.start_
+            if start is None
+            else as_float_array(start, "start", ndim=1, n_cols=self.n_dims)
+        )
+        g = self.goal_ if goal is None else as_float_array(goal, "goal", ndim=1, n_cols=self.n_dims)
+        return self._features(x) @ self.weights_ * self._scale(y0, g)
+
+    def _scale(self, y0: NDArray[np.float64], g: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.where(self.scaled_, g - y0, 1.0)
+
+    def rollout(
+        self,
+        start: ArrayLike | None = None,
+        goal: ArrayLike | None = None,
+        duration: float | None = None,
+        dt: float | None = None,
+        *,
+        start_velocity: ArrayLike | None = None,
+        max_substep: float | None = None,
+        phase_modulation: Callable[[float, NDArray[np.float64]], float] | None = None,
+    ) -> DMPRollout:
+        """Integrate the DMP from ``start`` towards ``goal`` in ``duration`` seconds.
+
+        Parameters
+        ----------
+        start, goal : array_like, optional
+            ``(d,)`` new start and goal; default the fitted means.
+        duration : float, optional
+            New time constant ``tau`` (seconds); default the mean demonstration duration.
+        dt : float, optional
+            Output sampling period; default the demonstrations' ``dt``.
+        start_velocity : array_like, optional
+            ``(d,)`` initial velocity ``dy/dt``; default 0 (a DMP normally starts at rest;
+            pass the demonstration's first velocity to reproduce a moving start).
+        max_substep : float, optional
+            Largest internal RK4 step; default ``duration / 1000``. Output samples are
+            taken every ``dt``, the integration uses ``ceil(dt / max_substep)`` substeps.
+        phase_modulation : callable, optional
+            ``phase_modulation(t, y) -> factor >= 0`` multiplying the phase velocity
+            (Eq. 15), held constant over one output step. A factor 0 stops the phase
+            ("phase stopping", e.g. ``1 / (1 + k * |y_actual - y|^2)``).
+
+        Returns
+        -------
+        DMPRollout
+            ``t`` (T,), ``y``, ``yd``, ``ydd`` (T, d) and phase ``x`` (T,), with
+            ``T = round(duration / dt) + 1``; iterating it gives ``(t, y)``.
+        """
+        self._check_fitted()
+        d = self.n_dims
+        y0 = self.start_ if start is None else as_float_array(start, "start", ndim=1, n_cols=d)
+        g = self.goal_ if goal is None else as_float_array(goal, "goal", ndim=1, n_cols=d)
+        tau = self.duration_ if duration is None else float(check_positive(duration, "duration"))
+        step = self.dt_ if dt is None else float(check_positive(dt, "dt"))
+        h_max = (
+            tau / 1000.0
+            if max_substep is None
+            else float(check_positive(max_substep, "max_substep"))
+        )
+        n_sub = max(1, math.ceil(step / h_max - 1e-9))
+        h = step / n_sub
+        n_out = round(tau / step) + 1
+
+        scale = self._scale(y0, g)
+        w = self.weights_
+        az, bz, ax = self.alpha_z, self.beta_z, self.alpha_x
+
+        def deriv(x: float, y: NDArray, z: NDArray, rate: float) -> tuple[float, NDArray, NDArray]:
+            f = (self._features(np.array([x])) @ w)[0] * scale
+            return -ax * x * rate / tau, z / tau, (az * (bz * (g - y) - z) + f) / tau
+
+        ys = np.empty((n_out, d))
+        zs = np.empty((n_out, d))
+        xs = np.empty(n_out)
+        z0 = (
+            np.zeros(d)
+            if start_velocity is None
+            else tau * as_float_array(start_velocity, "start_velocity", ndim=1, n_cols=d)
+        )
+        x, y, z = 1.0, y0.astype(float).copy(), z0
+        rate = 1.0
+        for k in range(n_out):
+            xs[k], ys[k], zs[k] = x, y, z
+            if k == n_out - 1:
+                break
+            if phase_modulation is not None:
+                rate = float(phase_modulation(k * step, y.copy()))
+                if not np.isfinite(rate) or rate < 0:
+                    raise ValueError(
+                        f"phase_modulation must return a finite factor >= 0, got {rate}"
+                    )
+            for _ in range(n_sub):  # classic RK4 on (x, y, z)
+                k1 = deriv(x, y, z, rate)
+                k2 = deriv(x + h / 2 * k1[0], y + h / 2 * k1[1], z + h / 2 * k1[2], rate)
+                k3 = deriv(x + h / 2 * k2[0], y + h / 2 * k2[1], z + h / 2 * k2[2], rate)
+                k4 = deriv(x + h * k3[0], y + h * k3[1], z + h * k3[2], rate)
+                x = x + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+                y = y + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+                z = z + h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+
+        yd = zs / tau
+        f = self._features(xs) @ w * scale
+        ydd = (az * (bz * (g - ys) - zs) + f) / tau**2
+        return DMPRollout(t=np.arange(n_out) * step, y=ys, yd=yd, ydd=ydd, x=xs)
+
+    # ------------------------------------------------------------ persistence
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-serialisable description (parameters and, when fitted, the learned state)."""
+        out: dict[str, Any] = {
+            "format": _FORMAT,
+            "version": _FORMAT_VERSION,
+            "params": {
+                "n_basis": self.n_basis,
+                "alpha_z": self.alpha_z,
+                "beta_z": self.beta_z,
+                "alpha_x": self.alpha_x,
+                "scaling": self.scaling,
+                "span_tol": self.span_tol,
+                "regularization": self.regularization,
+            },
+        }
+        if self.is_fitted:
+            out["fitted"] = {
+                "weights": self.weights_.tolist(),
+                "scaled": [bool(v) for v in self.scaled_],
+                "start": self.start_.tolist(),
+                "goal": self.goal_.tolist(),
+                "duration": self.duration_,
+                "dt": self.dt_,
+                "n_demos": self.n_demos_,
+            }
+        return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DMP:
+        """Rebuild a DMP written by :meth:`to_dict` (exact round trip)."""
+        if not isinstance(data, dict) or data.get("format") != _FORMAT:
+            raise ValueError(f"not a serialised DMP (expected format {_FORMAT!r})")
+        if data.get("version") != _FORMAT_VERSION:
+            raise ValueError(f"unsupported DMP format version {data.get('version')!r}")
+        try:
+            dmp = cls(**data["params"])
+            fitted = data.get("fitted")
+            if fitted is not None:
+                w = as_float_array(fitted["weights"], "weights", ndim=2)
+                if w.shape[0] != dmp.n_basis:
+                    raise ValueError(
+                        f"weights have {w.shape[0]} rows, expected n_basis={dmp.n_basis}"
+                    )
+                d = w.shape[1]
+                dmp.weights_ = w
+                dmp.scaled_ = np.array(fitted["scaled"], dtype=bool).reshape(d)
+                dmp.start_ = as_float_array(fitted["start"], "start", ndim=1, n_cols=d)
+                dmp.goal_ = as_float_array(fitted["goal"], "goal", ndim=1, n_cols=d)
+                dmp.duration_ = float(check_positive(fitted["duration"], "duration"))
+                dmp.dt_ = float(check_positive(fitted["dt"], "dt"))
+                dmp.n_demos_ = int(fitted["n_demos"])
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"malformed serialised DMP: {exc!r}") from None
+        return dmp
+
+    def save(self, path: str | PathLike[str]) -> None:
+        """Write :meth:`to_dict` as JSON to ``path``."""
+        Path(path).write_text(json.dumps(self.to_dict(), indent=1), encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: str | PathLike[str]) -> DMP:
+        """Read a DMP saved by :meth:`save`."""
+        p = Path(path)
+        if not p.is_file():
+            raise FileNotFoundError(f"no DMP file at {p}")
+        try:
+            data = json.loads(p.read_text(encoding="utf-8"))
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{p} is not valid JSON: {exc}") from None
+        return cls.from_dict(data)
+
+    def __repr__(self) -> str:
+        state = f", fitted on {self.n_demos_} demo(s), d={self.n_dims}" if self.is_fitted else ""
+        return (
+            f"DMP(n_basis={self.n_basis}, alpha_z={self.alpha_z}, beta_z={self.beta_z}, "
+            f"alpha_x={self.alpha_x}, scaling={self.scaling!r}{state})"
+        )

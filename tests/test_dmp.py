@@ -1,0 +1,226 @@
+"""Tests for lpalfd.skills.dmp (paper Section 4.4, Eqs. 13-17)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lpalfd import DMP
+from lpalfd.skills.dmp import DMPRollout, NotFittedError
+
+DT = 0.01
+
+
+def smooth_demo(T: int = 200) -> np.ndarray:
+    """A 4-D curve at rest at both ends (minimum-jerk time law with bumps)."""
+    s = np.linspace(0.0, 1.0, T)
+    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+    return np.stack(
+        [
+            mj,
+            0.3 * mj + 0.5 * np.sin(np.pi * mj),
+            -2.0 * mj + 0.3 * np.sin(2 * np.pi * mj),
+            0.2 + 0.1 * np.sin(np.pi * mj) ** 2,  # starts and ends at 0.2: zero span
+        ],
+        axis=1,
+    )
+
+
+@pytest.fixture
+def demo() -> np.ndarray:
+    return smooth_demo()
+
+
+@pytest.fixture
+def fitted(demo: np.ndarray) -> DMP:
+    return DMP(n_basis=50).fit(demo, DT)
+
+
+def test_defaults_follow_paper() -> None:
+    dmp = DMP()
+    assert dmp.beta_z == pytest.approx(dmp.alpha_z / 4)
+    assert np.all(np.diff(dmp.centers) < 0)  # along the decaying phase: 1 -> x(tau)
+    assert dmp.centers[0] == 1.0
+    assert np.all(dmp.widths > 0)
+
+
+def test_reproduces_single_demo(demo: np.ndarray, fitted: DMP) -> None:
+    res = fitted.rollout()
+    assert isinstance(res, DMPRollout)
+    assert res.y.shape == demo.shape and res.t.shape == (len(demo),)
+    assert res.t[-1] == pytest.approx((len(demo) - 1) * DT)
+    rel = np.abs(res.y - demo).max(axis=0) / np.ptp(demo, axis=0)
+    assert np.all(rel < 1e-2), rel
+    # velocities come from the integrated system and match the demonstration's
+    vel = np.gradient(demo, DT, axis=0)
+    assert np.abs(res.yd - vel).max() < 0.05 * np.abs(vel).max()
+
+
+def test_tuple_unpacking(fitted: DMP) -> None:
+    t, y = fitted.rollout()
+    assert t.ndim == 1 and y.shape == (len(t), 4)
+
+
+def test_zero_span_dimension_is_not_scaled(fitted: DMP) -> None:
+    assert fitted.scaled_.tolist() == [True, True, True, False]
+    # moving that dimension's goal off the start must not blow up the shape
+    goal = fitted.goal_.copy()
+    goal[3] += 0.05
+    res = fitted.rollout(goal=goal, duration=3 * fitted.duration_)
+    assert np.all(np.isfinite(res.y))
+    assert np.abs(res.y[:, 3]).max() < 1.0
+
+
+def test_converges_to_goal(fitted: DMP) -> None:
+    res = fitted.rollout(duration=4 * fitted.duration_)
+    np.testing.assert_allclose(res.y[-1], fitted.goal_, atol=1e-3)
+    assert np.abs(res.yd[-1]).max() < 1e-2
+    assert res.x[0] == 1.0
+    assert res.x[-1] == pytest.approx(np.exp(-fitted.alpha_x), rel=1e-6)  # x(tau)
+
+
+def test_new_goal_start_and_duration(demo: np.ndarray, fitted: DMP) -> None:
+    goal = demo[-1] + np.array([0.5, -0.3, 0.4, 0.1])
+    start = demo[0] + np.array([-0.1, 0.2, 0.0, 0.0])
+    res = fitted.rollout(start=start, goal=goal, duration=2 * fitted.duration_, dt=0.02)
+    np.testing.assert_allclose(res.y[0], start)
+    np.testing.assert_allclose(res.y[-1], goal, atol=5e-3 * np.ptp(demo, axis=0).max())
+    assert len(res.t) == len(demo)  # twice as long at twice the step
+
+
+def test_span_scaling_scales_the_shape(demo: np.ndarray, fitted: DMP) -> None:
+    # doubling the span of dimension 0 doubles that dimension's trajectory
+    goal = fitted.goal_.copy()
+    goal[0] = demo[0, 0] + 2 * (demo[-1, 0] - demo[0, 0])
+    res = fitted.rollout(goal=goal)
+    ref = fitted.rollout()
+    np.testing.assert_allclose(res.y[:, 0] - demo[0, 0], 2 * (ref.y[:, 0] - demo[0, 0]), atol=1e-9)
+
+
+def test_several_demos_of_different_lengths(demo: np.ndarray) -> None:
+    rng = np.random.default_rng(0)
+    demos = [smooth_demo(T) * (1 + 0.05 * rng.standard_normal()) for T in (180, 200, 220)]
+    dmp = DMP(n_basis=40).fit(demos, DT)
+    assert dmp.n_demos_ == 3
+    assert dmp.duration_ == pytest.approx(np.mean([(len(d) - 1) * DT for d in demos]))
+    np.testing.assert_allclose(dmp.start_, np.mean([d[0] for d in demos], axis=0))
+    np.testing.assert_allclose(dmp.goal_, np.mean([d[-1] for d in demos], axis=0))
+    res = dmp.rollout(start=demos[1][0], goal=demos[1][-1], duration=(len(demos[1]) - 1) * DT)
+    rel = np.abs(res.y - demos[1]).max(axis=0) / np.ptp(demos[1], axis=0)
+    assert np.all(rel < 0.05), rel
+    # one dt per demonstration
+    DMP(10).fit(demos, [DT, DT, 2 * DT])
+
+
+def test_one_dimensional_input() -> None:
+    s = np.linspace(0, 1, 100)
+    y = 10 * s**3 - 15 * s**4 + 6 * s**5
+    res = DMP(20).fit(y, DT).rollout()
+    assert res.y.shape == (100, 1)
+    assert np.abs(res.y[:, 0] - y).max() < 1e-2
+
+
+def test_scaling_none(demo: np.ndarray) -> None:
+    dmp = DMP(50, scaling="none").fit(demo, DT)
+    assert not dmp.scaled_.any()
+    rel = np.abs(dmp.rollout().y - demo).max(axis=0) / np.ptp(demo, axis=0)
+    assert np.all(rel < 1e-2)
+
+
+def test_start_velocity(demo: np.ndarray, fitted: DMP) -> None:
+    res = fitted.rollout(start_velocity=np.ones(4))
+    np.testing.assert_allclose(res.yd[0], np.ones(4))
+
+
+def test_phase_stopping(fitted: DMP) -> None:
+    # stop the phase for the second half: the system settles where the phase stopped
+    half = fitted.duration_ / 2
+    res = fitted.rollout(phase_modulation=lambda t, y: 1.0 if t < half else 0.0)
+    free = fitted.rollout()
+    n = len(res.t) // 2
+    assert np.all(res.x[n + 2 :] == res.x[n + 2])
+    assert res.x[-1] > free.x[-1]
+
+
+def test_json_round_trip(tmp_path, fitted: DMP) -> None:
+    path = tmp_path / "dmp.json"
+    fitted.save(path)
+    json.loads(path.read_text())  # plain JSON
+    loaded = DMP.load(path)
+    np.testing.assert_array_equal(loaded.weights_, fitted.weights_)
+    np.testing.assert_array_equal(loaded.start_, fitted.start_)
+    np.testing.assert_array_equal(loaded.goal_, fitted.goal_)
+    np.testing.assert_array_equal(loaded.scaled_, fitted.scaled_)
+    assert loaded.duration_ == fitted.duration_ and loaded.dt_ == fitted.dt_
+    assert loaded.to_dict() == fitted.to_dict()
+    np.testing.assert_array_equal(loaded.rollout().y, fitted.rollout().y)
+    # an unfitted DMP round-trips too
+    assert DMP.from_dict(DMP(7).to_dict()).n_basis == 7
+
+
+def test_from_dict_rejects_garbage(tmp_path) -> None:
+    with pytest.raises(ValueError, match="not a serialised DMP"):
+        DMP.from_dict({"format": "other"})
+    bad = DMP(5).to_dict()
+    bad["version"] = 99
+    with pytest.raises(ValueError, match="version"):
+        DMP.from_dict(bad)
+    p = tmp_path / "bad.json"
+    p.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        DMP.load(p)
+    with pytest.raises(FileNotFoundError):
+        DMP.load(tmp_path / "missing.json")
+
+
+def test_rollout_before_fit() -> None:
+    with pytest.raises(NotFittedError, match="fit"):
+        DMP().rollout()
+    assert issubclass(NotFittedError, ValueError)
+
+
+@pytest.mark.parametrize(
+    ("trajs", "dt", "match"),
+    [
+        (np.zeros((0, 2)), DT, "at least 2 row"),
+        (np.zeros((1, 2)), DT, "at least 2 row"),
+        (np.array([[0.0, 1.0], [np.nan, 2.0], [1.0, 1.0]]), DT, "NaN"),
+        ([np.zeros((10, 2)), np.zeros((10, 3))], DT, "same dimensions"),
+        (np.zeros((10, 2)), 0.0, "dt"),
+        (np.zeros((10, 2)), -1.0, "dt"),
+        ([], DT, "at least one"),
+        ("abc", DT, "trajectories"),
+        ([np.zeros((10, 2))] * 2, [DT], "one per demonstration"),
+    ],
+)
+def test_bad_fit_input(trajs, dt, match) -> None:
+    with pytest.raises(ValueError, match=match):
+        DMP(5).fit(trajs, dt)
+
+
+def test_bad_parameters_and_rollout_args(fitted: DMP) -> None:
+    with pytest.raises(ValueError, match="n_basis"):
+        DMP(0)
+    with pytest.raises(ValueError, match="scaling"):
+        DMP(scaling="bogus")
+    with pytest.raises(ValueError, match="goal"):
+        fitted.rollout(goal=np.zeros(3))
+    with pytest.raises(ValueError, match="start"):
+        fitted.rollout(start=[np.nan, 0, 0, 0])
+    with pytest.raises(ValueError, match="duration"):
+        fitted.rollout(duration=0)
+    with pytest.raises(ValueError, match="dt"):
+        fitted.rollout(dt=-0.1)
+
+
+def test_letters_multi_demo(letters_npz) -> None:
+    # the paper's use: one DMP per letter from 5 demonstrations, reproduce the first
+    data = np.load(letters_npz)
+    demos = [data[f"S/{i}"] for i in range(5)]
+    dmp = DMP(50).fit(demos, DT)
+    res = dmp.rollout(start=demos[0][0], goal=demos[0][-1], duration=(len(demos[0]) - 1) * DT)
+    err = np.linalg.norm(res.y - demos[0], axis=1).mean()
+    assert err < 0.1 * np.ptp(demos[0][:, 1])
+    np.testing.assert_allclose(res.y[-1], demos[0][-1], atol=0.02)
