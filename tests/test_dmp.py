@@ -114,6 +114,18 @@ def test_several_demos_of_different_lengths(demo: np.ndarray) -> None:
     DMP(10).fit(demos, [DT, DT, 2 * DT])
 
 
+def test_forcing_matches_fit_target(demo: np.ndarray, fitted: DMP) -> None:
+    # the learned forcing term approximates the demonstration's target (Eq. 16)
+    tau = fitted.duration_
+    x = np.exp(-fitted.alpha_x * np.arange(len(demo)) * DT / tau)
+    yd = np.gradient(demo, DT, axis=0)
+    ydd = np.gradient(yd, DT, axis=0)
+    target = tau**2 * ydd - fitted.alpha_z * (fitted.beta_z * (demo[-1] - demo) - tau * yd)
+    f = fitted.forcing(x)
+    assert f.shape == demo.shape
+    assert np.abs(f - target)[5:-5].max() < 0.05 * np.abs(target).max()
+
+
 def test_one_dimensional_input() -> None:
     s = np.linspace(0, 1, 100)
     y = 10 * s**3 - 15 * s**4 + 6 * s**5

@@ -311,7 +311,9 @@ class DMP:
         return [float(s) for s in dts]
 
     # ---------------------------------------------------------------- rollout
-    def forcing(self, x: ArrayLike, start: ArrayLike | None = None, goal: ArrayLike | None = None):
+    def forcing(
+        self, x: ArrayLike, start: ArrayLike | None = None, goal: ArrayLike | None = None
+    ) -> NDArray[np.float64]:
         """Forcing term ``f(x)`` (Eq. 16, including the span scaling), ``(T, d)``.
 
         Parameters
