@@ -1,0 +1,762 @@
+"""Serial-chain arm model with batched forward kinematics, Jacobians and IK.
+
+An :class:`Arm` is a chain of 1-DoF joints. Each joint has a fixed origin transform
+(the URDF ``<origin xyz rpy>``; fixed joints are folded into the next origin) followed
+by a rotation about (revolute) or a translation along (prismatic) a unit axis. Some
+movable joints may be *held* at constants (``fixed_positions``); they are folded into
+constant transforms at construction time, so the run-time cost only depends on the
+number of *active* joints. A tool offset (in the tip link frame) gives the controlled
+point.
+
+Everything is vectorised over samples: the Python loops run over the handful of
+joints (and over IK iterations), never over samples.
+
+The inverse kinematics is a batched Levenberg-Marquardt (damped least squares) solver
+with one adaptive damping factor per target. Each target starts from its own row of
+``q0`` and is never restarted elsewhere: in the paper (Section 4.2, Fig. 8) the start
+posture is how the IK is biased toward a posture similar to the other agent's, so the
+solver must stay in the basin of that start.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpalfd._checks import as_float_array, as_points, check_positive
+
+__all__ = ["Arm", "IKResult", "JointSpec", "transform_from_xyz_rpy"]
+
+FloatArray = NDArray[np.float64]
+
+# Rows per block inside the forward pass: large enough to amortise numpy's per-call
+# overhead, small enough that the (rows, 3, k) temporaries stay in cache.
+_CHUNK = 4096
+
+# IK stall escape: joints stuck at a limit are moved this far inward (rad or m, at most
+# 5 % of the range), at most this many times per target.
+_NUDGE = 0.05
+_MAX_NUDGES = 3
+
+
+def transform_from_xyz_rpy(xyz: ArrayLike = (0.0, 0.0, 0.0), rpy: ArrayLike = (0.0, 0.0, 0.0)):
+    """Homogeneous 4x4 transform of a URDF ``<origin xyz=... rpy=...>``.
+
+    URDF uses fixed-axis roll-pitch-yaw: ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``.
+
+    Parameters
+    ----------
+    xyz : array_like, shape (3,)
+        Translation in metres.
+    rpy : array_like, shape (3,)
+        Roll, pitch, yaw in radians.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4, 4)
+    """
+    x = as_float_array(xyz, "xyz", ndim=1, n_cols=3)
+    r, p, y = as_float_array(rpy, "rpy", ndim=1, n_cols=3)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    rot = np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+    out = np.eye(4)
+    out[:3, :3] = rot
+    out[:3, 3] = x
+    return out
+
+
+def _skew(a: FloatArray) -> FloatArray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _axis_transform(axis: FloatArray, kind: str, value: float) -> FloatArray:
+    """4x4 transform of a joint's motion (rotation about / translation along ``axis``)."""
+    out = np.eye(4)
+    if kind == "prismatic":
+        out[:3, 3] = axis * value
+    else:
+        k = _skew(axis)
+        out[:3, :3] = np.eye(3) + np.sin(value) * k + (1.0 - np.cos(value)) * (k @ k)
+    return out
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One movable joint of a serial chain.
+
+    Parameters
+    ----------
+    name : str
+        Joint name (unique in the chain).
+    origin : numpy.ndarray, shape (4, 4)
+        Fixed transform from the previous movable joint's child frame (or the base
+        frame) to this joint's frame, with any fixed joints in between folded in.
+    axis : numpy.ndarray, shape (3,)
+        Motion axis in the joint frame; normalised on construction.
+    kind : {"revolute", "prismatic"}
+        Joint type (URDF ``continuous`` is a revolute joint with wide limits).
+    lower, upper : float
+        Joint limits (rad or m).
+    """
+
+    name: str
+    origin: FloatArray
+    axis: FloatArray
+    kind: str = "revolute"
+    lower: float = -np.pi
+    upper: float = np.pi
+
+    def __post_init__(self) -> None:
+        origin = as_float_array(self.origin, f"origin of joint {self.name!r}", ndim=2)
+        if origin.shape != (4, 4):
+            raise ValueError(f"origin of joint {self.name!r} must be 4x4, got {origin.shape}")
+        axis = as_float_array(self.axis, f"axis of joint {self.name!r}", ndim=1, n_cols=3)
+        norm = float(np.linalg.norm(axis))
+        if norm < 1e-12:
+            raise ValueError(f"axis of joint {self.name!r} must be non-zero, got {axis}")
+        if self.kind not in ("revolute", "prismatic"):
+            raise ValueError(
+                f"kind of joint {self.name!r} must be 'revolute' or 'prismatic', got {self.kind!r}"
+            )
+        lo, hi = float(self.lower), float(self.upper)
+        if not (np.isfinite(lo) and np.isfinite(hi)) or lo > hi:
+            raise ValueError(f"limits of joint {self.name!r} must be finite with lower <= upper")
+        object.__setattr__(self, "origin", origin)
+        object.__setattr__(self, "axis", axis / norm)
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Result of :meth:`Arm.ik` / :meth:`Arm.ik_trajectory`.
+
+    Attributes
+    ----------
+    q : numpy.ndarray, shape (M, n)
+        Joint solutions, always within the joint limits (for unconverged targets:
+        the best posture found).
+    residual : numpy.ndarray, shape (M,)
+        Final Euclidean position error of each target, metres.
+    converged : numpy.ndarray of bool, shape (M,)
+        ``residual <= tol``.
+    n_iter : int
+        Iterations run (for trajectories: the maximum over the points).
+    """
+
+    q: FloatArray
+    residual: FloatArray
+    converged: NDArray[np.bool_]
+    n_iter: int
+
+    @property
+    def success_rate(self) -> float:
+        """Fraction of converged targets."""
+        return float(np.mean(self.converged)) if self.converged.size else 1.0
+
+
+@dataclass
+class _Stage:
+    """Precomputed constants of one active joint (see :meth:`Arm._forward`)."""
+
+    prismatic: bool
+    # Columns multiplied by the previous rotation in one GEMM:
+    # [t (origin translation), R_o a (axis), rotation/tool terms ...].
+    cols: FloatArray = field(repr=False)
+    # The same, transposed, for the component-major GEMM ``cols.T @ R[a]``.
+    cols_t: FloatArray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.cols_t = np.ascontiguousarray(self.cols.T)
+
+
+class Arm:
+    """A serial arm with batched FK, Jacobian and damped-least-squares IK.
+
+    Parameters
+    ----------
+    joints : sequence of JointSpec
+        The movable joints of the chain from base to tip, in order.
+    tip_transform : array_like, shape (4, 4), optional
+        Fixed transform from the last joint's child frame to the tip link frame (the
+        folded fixed joints after the last movable joint). Identity by default.
+    active_joints : sequence of str, optional
+        Names of the joints that form the configuration ``q``, in chain order.
+        Default: all joints.
+    fixed_positions : mapping of str to float, optional
+        Constant positions of the inactive joints (default 0 for each). Must be within
+        the joint's limits.
+    tool_offset : array_like, shape (3,), optional
+        Tool point in the tip link frame (default: the tip link origin).
+    home : array_like, shape (n,), optional
+        A default home posture of the active joints (within limits).
+    name : str
+        A name for messages and the registry.
+    base_link, tip_link : str, optional
+        Names of the links the chain spans (informational).
+
+    Attributes
+    ----------
+    name : str
+    joint_names : tuple of str
+        The active joints, in order (the columns of ``q``).
+    n_joints : int
+    lower, upper : numpy.ndarray, shape (n,)
+        Limits of the active joints.
+    home : numpy.ndarray or None
+    fixed_positions : dict of str to float
+        Positions the inactive joints are held at.
+    tool_offset : numpy.ndarray, shape (3,)
+    point_names : tuple of str
+        Labels of the points returned by :meth:`link_positions`: the origin of each
+        active joint, then ``"tool"``.
+
+    Notes
+    -----
+    Inactive joints are folded into constant transforms, so :meth:`link_positions`
+    returns ``n_joints + 1`` points: each active joint's origin (expressed in the base
+    frame), then the tool point.
+    """
+
+    def __init__(
+        self,
+        joints: Sequence[JointSpec],
+        *,
+        tip_transform: ArrayLike | None = None,
+        active_joints: Sequence[str] | None = None,
+        fixed_positions: Mapping[str, float] | None = None,
+        tool_offset: ArrayLike | None = None,
+        home: ArrayLike | None = None,
+        name: str = "arm",
+        base_link: str | None = None,
+        tip_link: str | None = None,
+    ) -> None:
+        joints = list(joints)
+        if not joints or not all(isinstance(j, JointSpec) for j in joints):
+            raise ValueError("joints must be a non-empty sequence of JointSpec")
+        names = [j.name for j in joints]
+        if len(set(names)) != len(names):
+            raise ValueError(f"joint names must be unique, got {names}")
+        if active_joints is None:
+            active = list(names)
+        else:
+            if isinstance(active_joints, str):
+                raise ValueError("active_joints must be a sequence of joint names, not a string")
+            active = list(active_joints)
+            unknown = [a for a in active if a not in names]
+            if unknown:
+                raise ValueError(
+                    f"active_joints {unknown} are not movable joints of the chain; "
+                    f"movable joints: {names}"
+                )
+            if len(set(active)) != len(active):
+                raise ValueError(f"active_joints has duplicates: {active}")
+            order = [names.index(a) for a in active]
+            if order != sorted(order):
+                raise ValueError(
+                    f"active_joints must be in chain order (base to tip): {[names[i] for i in sorted(order)]}"
+                )
+        if not active:
+            raise ValueError("active_joints must name at least one joint")
+        fixed = dict(fixed_positions or {})
+        for key, value in fixed.items():
+            if key not in names:
+                raise ValueError(
+                    f"fixed_positions names {key!r}, which is not a movable joint of the chain; "
+                    f"movable joints: {names}"
+                )
+            if key in active:
+                raise ValueError(f"fixed_positions names {key!r}, which is an active joint")
+            j = joints[names.index(key)]
+            v = float(as_float_array(value, f"fixed_positions[{key!r}]", ndim=0))
+            if not j.lower - 1e-12 <= v <= j.upper + 1e-12:
+                raise ValueError(
+                    f"fixed_positions[{key!r}] = {v} is outside the joint limits "
+                    f"[{j.lower}, {j.upper}]"
+                )
+            fixed[key] = v
+        held = {n: fixed.get(n, 0.0) for n in names if n not in active}
+        for key, v in held.items():
+            j = joints[names.index(key)]
+            if not j.lower - 1e-12 <= v <= j.upper + 1e-12:
+                raise ValueError(
+                    f"inactive joint {key!r} is held at {v}, outside its limits "
+                    f"[{j.lower}, {j.upper}]; give fixed_positions[{key!r}]"
+                )
+        tool = (
+            np.zeros(3)
+            if tool_offset is None
+            else as_float_array(tool_offset, "tool_offset", ndim=1, n_cols=3)
+        )
+        tip = np.eye(4)
+        if tip_transform is not None:
+            tip = as_float_array(tip_transform, "tip_transform", ndim=2)
+            if tip.shape != (4, 4):
+                raise ValueError(f"tip_transform must be 4x4, got {tip.shape}")
+
+        self.name = str(name)
+        self.base_link = base_link
+        self.tip_link = tip_link
+        self.joint_names: tuple[str, ...] = tuple(active)
+        self.n_joints = len(active)
+        self.fixed_positions: dict[str, float] = held
+        self.tool_offset = tool
+        self.joints: tuple[JointSpec, ...] = tuple(joints)
+        act = [joints[names.index(a)] for a in active]
+        self.lower = np.array([j.lower for j in act])
+        self.upper = np.array([j.upper for j in act])
+        self.lower.setflags(write=False)
+        self.upper.setflags(write=False)
+        self.point_names: tuple[str, ...] = (*self.joint_names, "tool")
+
+        # Fold fixed structure: the constant transform before each active joint
+        # (everything since the previous active joint's motion) and after the last one.
+        origins: list[FloatArray] = []
+        acc = np.eye(4)
+        for j in joints:
+            if j.name in held:
+                acc = acc @ j.origin @ _axis_transform(j.axis, j.kind, held[j.name])
+            else:
+                origins.append(acc @ j.origin)
+                acc = np.eye(4)
+        acc = acc @ tip
+        t_tool = acc[:3, :3] @ tool + acc[:3, 3]
+        self._t_tool = t_tool
+        self._kinds = tuple(j.kind for j in act)
+        self._origins = origins
+
+        # Per stage: columns to multiply by the previous rotation R_{i-1} in one GEMM.
+        # A revolute joint i has R_i = R_{i-1} R_o (P + c (I - P) + s K) with P = a a^T,
+        # K = [a]_x, so R_i = R_{i-1} B0 + c R_{i-1} B1 + s R_{i-1} B2. The last stage
+        # only needs R_n t_tool, so it carries B0 t, B1 t, B2 t instead of full matrices.
+        stages: list[_Stage] = []
+        for i, (j, o) in enumerate(zip(act, origins, strict=True)):
+            ro, to = o[:3, :3], o[:3, 3]
+            a = j.axis
+            last = i == self.n_joints - 1
+            if j.kind == "revolute":
+                p = np.outer(a, a)
+                b0, b1, b2 = ro @ p, ro @ (np.eye(3) - p), ro @ _skew(a)
+                rot = (
+                    np.stack([b0 @ t_tool, b1 @ t_tool, b2 @ t_tool], axis=1)
+                    if last
+                    else np.concatenate([b0, b1, b2], axis=1)
+                )
+            else:
+                rot = (ro @ t_tool)[:, None] if last else ro
+            cols = np.concatenate([to[:, None], (ro @ a)[:, None], rot], axis=1)
+            stages.append(_Stage(prismatic=j.kind == "prismatic", cols=np.ascontiguousarray(cols)))
+        self._stages = stages
+
+        self.home: FloatArray | None = None
+        if home is not None:
+            h = self.check_limits(
+                as_float_array(home, "home", ndim=1, n_cols=self.n_joints), "home"
+            )
+            h = h.copy()
+            h.setflags(write=False)
+            self.home = h
+
+    # ------------------------------------------------------------------ helpers
+    def __repr__(self) -> str:
+        return (
+            f"Arm(name={self.name!r}, joint_names={self.joint_names}, "
+            f"tool_offset={self.tool_offset.tolist()})"
+        )
+
+    def _as_q(self, q: ArrayLike, name: str) -> tuple[FloatArray, bool]:
+        """Validate ``(N, n)`` or ``(n,)`` joint values; returns 2-D array + was-1-D flag."""
+        arr = as_float_array(q, name, min_rows=0)
+        single = arr.ndim == 1
+        if single:
+            arr = arr[None, :]
+        if arr.ndim != 2 or arr.shape[1] != self.n_joints:
+            raise ValueError(
+                f"{name} must have shape (N, {self.n_joints}) or ({self.n_joints},) for "
+                f"arm {self.name!r} (joints {self.joint_names}), got shape {np.shape(q)}"
+            )
+        return as_float_array(arr, name, ndim=2, n_cols=self.n_joints, min_rows=0), single
+
+    def clip(self, q: ArrayLike) -> FloatArray:
+        """Clip joint values into the joint limits.
+
+        Parameters
+        ----------
+        q : array_like, shape (N, n) or (n,)
+
+        Returns
+        -------
+        numpy.ndarray
+            Same shape as ``q``.
+        """
+        arr, single = self._as_q(q, "q")
+        out = np.clip(arr, self.lower, self.upper)
+        return out[0] if single else out
+
+    def check_limits(self, q: ArrayLike, name: str = "q", *, atol: float = 1e-9) -> FloatArray:
+        """Return ``q`` as a float array, raising ``ValueError`` if it leaves the limits.
+
+        Parameters
+        ----------
+        q : array_like, shape (N, n) or (n,)
+        name : str
+            Argument name for the error message.
+        atol : float
+            Tolerance on the limits (absorbs round-off of mapped postures).
+
+        Raises
+        ------
+        ValueError
+            Naming the first offending sample and joint.
+        """
+        arr, single = self._as_q(q, name)
+        bad = (arr < self.lower - atol) | (arr > self.upper + atol)
+        if np.any(bad):
+            r, c = np.argwhere(bad)[0]
+            where = f"[{c}]" if single else f"[{r}, {c}]"
+            raise ValueError(
+                f"{name}{where} = {arr[r, c]!r} is outside the limits of joint "
+                f"{self.joint_names[c]!r} [{self.lower[c]}, {self.upper[c]}] "
+                f"({int(bad.any(axis=1).sum())} sample(s) out of limits)"
+            )
+        return arr[0] if single else arr
+
+    # -------------------------------------------------------------- kinematics
+    def _forward(self, q: FloatArray, want_axes: bool) -> tuple[FloatArray, FloatArray | None]:
+        """Points (n+1, 3, N) and, optionally, world joint axes (n, 3, N); no validation.
+
+        Component-major ("structure of arrays") layout: every elementwise operation then
+        runs over a contiguous row of samples, which is several times faster in numpy
+        than operating on stacks of 3x3 matrices.
+        """
+        n_samples, n = q.shape
+        pts = np.empty((n + 1, 3, n_samples))
+        axes = np.empty((n, 3, n_samples)) if want_axes else None
+        qt = np.ascontiguousarray(q.T)
+        for start in range(0, n_samples, _CHUNK):
+            sl = slice(start, min(start + _CHUNK, n_samples))
+            self._forward_block(qt[:, sl], pts[:, :, sl], None if axes is None else axes[:, :, sl])
+        return pts, axes
+
+    def _forward_block(self, qt: FloatArray, pts: FloatArray, axes: FloatArray | None) -> None:
+        m = qt.shape[1]
+        rot: FloatArray | None = None  # R_{i-1} as (3, 3, m); None: identity (base frame)
+        frame = np.zeros((3, 1))  # origin of the previous child frame, (3, m)
+        n_stages = len(self._stages)
+        for i, st in enumerate(self._stages):
+            if rot is None:
+                mcols = st.cols[:, :, None]  # (3, k, 1), broadcasts over samples
+            else:
+                # out[a, k, :] = sum_j R[a, j, :] cols[j, k]: three (k, 3) @ (3, m) GEMMs.
+                mcols = np.matmul(st.cols_t, rot)
+            p = frame + mcols[:, 0]
+            z = mcols[:, 1]
+            pts[i] = p
+            if axes is not None:
+                axes[i] = z
+            qi = qt[i]
+            last = i == n_stages - 1
+            if st.prismatic:
+                frame = p + z * qi
+                if last:
+                    pts[i + 1] = frame + mcols[:, 2]
+                else:
+                    rot = np.broadcast_to(mcols[:, 2:5], (3, 3, m))
+            else:
+                c = np.cos(qi)
+                s = np.sin(qi)
+                frame = p
+                if last:
+                    pts[i + 1] = p + mcols[:, 2] + c * mcols[:, 3] + s * mcols[:, 4]
+                else:
+                    rot = mcols[:, 2:5] + c * mcols[:, 5:8] + s * mcols[:, 8:11]
+
+    def _fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tool points (N, 3) and Jacobians (N, 3, n); no validation."""
+        pts, axes = self._forward(q, True)
+        assert axes is not None
+        tool = pts[-1]
+        jac = np.empty((3, self.n_joints, q.shape[0]))
+        for i, kind in enumerate(self._kinds):
+            z = axes[i]
+            if kind == "prismatic":
+                jac[:, i] = z
+            else:
+                d = tool - pts[i]
+                jac[0, i] = z[1] * d[2] - z[2] * d[1]
+                jac[1, i] = z[2] * d[0] - z[0] * d[2]
+                jac[2, i] = z[0] * d[1] - z[1] * d[0]
+        return np.ascontiguousarray(tool.T), np.ascontiguousarray(jac.transpose(2, 0, 1))
+
+    def fk(self, q: ArrayLike) -> FloatArray:
+        """Tool point in the base frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (N, n) or (n,)
+            Joint values of the active joints (not checked against the limits).
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 3) (or (3,) for a 1-D ``q``)
+        """
+        arr, single = self._as_q(q, "q")
+        tool = np.ascontiguousarray(self._forward(arr, False)[0][-1].T)
+        return tool[0] if single else tool
+
+    def link_positions(self, q: ArrayLike) -> FloatArray:
+        """Origins of the active joints, then the tool point, in the base frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (N, n) or (n,)
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, n + 1, 3) (or (n + 1, 3) for a 1-D ``q``)
+            Labelled by :attr:`point_names`.
+        """
+        arr, single = self._as_q(q, "q")
+        pts = np.ascontiguousarray(self._forward(arr, False)[0].transpose(2, 0, 1))
+        return pts[0] if single else pts
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """Positional Jacobian of the tool point, ``d fk / d q``.
+
+        Analytic: column ``i`` is ``z_i x (p_tool - p_i)`` for a revolute joint and
+        ``z_i`` for a prismatic one (``z_i`` the joint axis in the base frame, ``p_i``
+        the joint origin).
+
+        Parameters
+        ----------
+        q : array_like, shape (N, n) or (n,)
+
+        Returns
+        -------
+        numpy.ndarray, shape (N, 3, n) (or (3, n) for a 1-D ``q``)
+        """
+        arr, single = self._as_q(q, "q")
+        jac = self._fk_jac(arr)[1]
+        return jac[0] if single else jac
+
+    # ---------------------------------------------------------------------- IK
+    def ik(
+        self,
+        targets: ArrayLike,
+        q0: ArrayLike | None = None,
+        *,
+        tol: float = 1e-6,
+        max_iter: int = 100,
+        damping: float = 1e-3,
+        max_step: float = 0.5,
+    ) -> IKResult:
+        """Batched position IK (Levenberg-Marquardt with per-target adaptive damping).
+
+        Each target starts from its own row of ``q0`` and stays in that basin (no
+        random restarts): the start posture is how callers bias the solution toward a
+        similar posture (paper Section 4.2). Steps are clipped to the joint limits; a
+        joint at a limit that the step pushes further out is frozen for that step so
+        the remaining joints still make progress.
+
+        Parameters
+        ----------
+        targets : array_like, shape (M, 3) or (3,)
+            Tool points in the base frame.
+        q0 : array_like, shape (M, n) or (n,), optional
+            Start postures (one per target, or one for all). Values outside the joint
+            limits are clipped into them (a start is only a guess). Default:
+            :attr:`home` if set, else the middle of the limits.
+        tol : float
+            Success threshold on the position error, metres.
+        max_iter : int
+            Maximum LM iterations.
+        damping : float
+            Initial damping factor (m^2); adapted per target (x1/3 after a successful
+            step, x5 after a rejected one).
+        max_step : float
+            Largest joint change per iteration (rad or m); longer steps are scaled
+            down, which keeps the solver close to the start posture's branch.
+
+        Returns
+        -------
+        IKResult
+            ``converged`` is False (with the residual reported) for targets that are
+            out of reach or not solved within ``max_iter``; ``q`` is then the best
+            posture found.
+        """
+        x = as_points(targets, "targets", 3, min_rows=0)
+        m = x.shape[0]
+        check_positive(tol, "tol")
+        check_positive(max_iter, "max_iter", integer=True)
+        check_positive(damping, "damping")
+        check_positive(max_step, "max_step")
+        if q0 is None:
+            start = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
+            q = np.tile(start, (m, 1))
+        else:
+            q_arr = as_float_array(q0, "q0")
+            if q_arr.ndim == 1:
+                if q_arr.shape != (self.n_joints,):
+                    raise ValueError(
+                        f"q0 must have shape ({m}, {self.n_joints}) or ({self.n_joints},), "
+                        f"got {q_arr.shape}"
+                    )
+                q = np.tile(q_arr, (m, 1))
+            elif q_arr.shape == (m, self.n_joints):
+                q = q_arr.copy()
+            else:
+                raise ValueError(
+                    f"q0 must have shape ({m}, {self.n_joints}) (one row per target) or "
+                    f"({self.n_joints},), got {q_arr.shape}"
+                )
+        q = np.clip(q, self.lower, self.upper)
+        return self._solve(x, q, float(tol), int(max_iter), float(damping), float(max_step))
+
+    def _solve(
+        self,
+        x: FloatArray,
+        q: FloatArray,
+        tol: float,
+        max_iter: int,
+        damping: float,
+        max_step: float,
+    ) -> IKResult:
+        """The LM loop on validated input; works on the shrinking set of open targets."""
+        m, n = q.shape
+        lo, hi = self.lower, self.upper
+        eye = np.eye(n)
+        p, jac = self._fk_jac(q)
+        err = x - p
+        res = np.linalg.norm(err, axis=1)
+        lam = np.full(m, damping)
+        idx = np.flatnonzero(res > tol)  # open targets
+        # Open-set state (kept compact so every iteration only touches open targets).
+        qa, ea, ra, ja, la = q[idx], err[idx], res[idx], jac[idx], lam[idx]
+        na = np.zeros(idx.size, dtype=int)  # nudges used per open target
+        it = 0
+        while idx.size and it < max_iter:
+            it += 1
+            jt = np.swapaxes(ja, 1, 2)
+            g = np.einsum("mij,mj->mi", jt, ea)
+            dq = self._lm_step(jt, ja, g, la, eye)
+            # Freeze joints at a limit that the step pushes outward, then re-solve.
+            blocked = ((qa <= lo) & (dq < 0)) | ((qa >= hi) & (dq > 0))
+            rows = np.flatnonzero(blocked.any(axis=1))
+            if rows.size:
+                free = (~blocked[rows]).astype(float)
+                jb = ja[rows] * free[:, None, :]
+                jbt = np.swapaxes(jb, 1, 2)
+                dq[rows] = (
+                    self._lm_step(jbt, jb, np.einsum("mij,mj->mi", jbt, ea[rows]), la[rows], eye)
+                    * free
+                )
+            big = np.max(np.abs(dq), axis=1)
+            scale = np.minimum(1.0, max_step / np.maximum(big, 1e-300))
+            q_try = np.clip(qa + dq * scale[:, None], lo, hi)
+            p_try, j_try = self._fk_jac(q_try)
+            e_try = x[idx] - p_try
+            r_try = np.linalg.norm(e_try, axis=1)
+            ok = r_try < ra
+            qa[ok], ea[ok], ra[ok], ja[ok] = q_try[ok], e_try[ok], r_try[ok], j_try[ok]
+            la = np.where(ok, np.maximum(la / 3.0, 1e-12), la * 5.0)
+            stalled = (la > 1e8) & (ra > tol)
+            if stalled.any():
+                # A stall with joints at a limit is often the boundary singularity of a
+                # straight elbow (limit 0): the radial error has no first-order joint
+                # direction. Nudge those joints a little inward and retry from there
+                # (a local move, not a restart: the start posture's branch is kept).
+                at_lim = (qa <= lo) | (qa >= hi)
+                nudge = np.flatnonzero(stalled & at_lim.any(axis=1) & (na < _MAX_NUDGES))
+                if nudge.size:
+                    step = np.minimum(_NUDGE, 0.05 * (hi - lo))
+                    qn = qa[nudge]
+                    qn = np.where(qn <= lo, lo + step, np.where(qn >= hi, hi - step, qn))
+                    pn, jn = self._fk_jac(qn)
+                    qa[nudge], ja[nudge] = qn, jn
+                    ea[nudge] = x[idx[nudge]] - pn
+                    ra[nudge] = np.linalg.norm(ea[nudge], axis=1)
+                    la[nudge] = damping
+                    na[nudge] += 1
+            # Write back and drop targets that converged or stalled (damping so large
+            # that the step is below round-off: a local minimum or out of reach).
+            done = (ra <= tol) | (la > 1e8)
+            if done.any():
+                q[idx[done]], res[idx[done]] = qa[done], ra[done]
+                keep = ~done
+                idx, qa, ea, ra, ja, la = (
+                    idx[keep],
+                    qa[keep],
+                    ea[keep],
+                    ra[keep],
+                    ja[keep],
+                    la[keep],
+                )
+                na = na[keep]
+        if idx.size:
+            q[idx], res[idx] = qa, ra
+        return IKResult(q=q, residual=res, converged=res <= tol, n_iter=it)
+
+    @staticmethod
+    def _lm_step(jt: FloatArray, ja: FloatArray, g: FloatArray, lam: FloatArray, eye: FloatArray):
+        a = jt @ ja + lam[:, None, None] * eye
+        return np.linalg.solve(a, g[:, :, None])[:, :, 0]
+
+    def ik_trajectory(self, path: ArrayLike, q0: ArrayLike | None = None, **kw) -> IKResult:
+        """IK along a path, each point warm-started from the previous solution.
+
+        Warm-starting keeps consecutive solutions on the same branch, so the joint
+        trajectory is continuous wherever the path is reachable.
+
+        Parameters
+        ----------
+        path : array_like, shape (T, 3)
+            Tool points in the base frame.
+        q0 : array_like, shape (n,), optional
+            Start posture for the first point (clipped into the limits). Default:
+            :attr:`home`, else the middle of the limits.
+        **kw
+            ``tol``, ``max_iter``, ``damping``, ``max_step`` as in :meth:`ik`.
+
+        Returns
+        -------
+        IKResult
+            One row per path point.
+        """
+        x = as_float_array(path, "path", ndim=2, n_cols=3)
+        unknown = set(kw) - {"tol", "max_iter", "damping", "max_step"}
+        if unknown:
+            raise ValueError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
+        tol = kw.get("tol", 1e-6)
+        max_iter = kw.get("max_iter", 100)
+        damping = kw.get("damping", 1e-3)
+        max_step = kw.get("max_step", 0.5)
+        check_positive(tol, "tol")
+        check_positive(max_iter, "max_iter", integer=True)
+        check_positive(damping, "damping")
+        check_positive(max_step, "max_step")
+        if q0 is None:
+            start = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
+        else:
+            start = as_float_array(q0, "q0", ndim=1, n_cols=self.n_joints)
+        q = np.clip(np.asarray(start, dtype=float), self.lower, self.upper)[None, :]
+        qs = np.empty((x.shape[0], self.n_joints))
+        res = np.empty(x.shape[0])
+        n_iter = 0
+        # Sequential by nature: each point starts where the previous one ended.
+        for t in range(x.shape[0]):
+            r = self._solve(
+                x[t : t + 1], q.copy(), float(tol), int(max_iter), float(damping), float(max_step)
+            )
+            qs[t], res[t] = r.q[0], r.residual[0]
+            n_iter = max(n_iter, r.n_iter)
+            q = r.q
+        return IKResult(q=qs, residual=res, converged=res <= tol, n_iter=n_iter)
