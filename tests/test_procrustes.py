@@ -1,0 +1,147 @@
+"""Procrustes Analysis (Eqs. 6-9, Algorithms 2-3)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+
+from lpalfd import ProcrustesAnalysis
+from lpalfd.alignment.procrustes import fit_linear_map
+
+
+def _affine_problem(seed: int, n: int, d_s: int, d_t: int):
+    rng = np.random.default_rng(seed)
+    # Well-conditioned source cloud with an offset and anisotropic scales.
+    x = rng.normal(size=(n, d_s)) * rng.uniform(0.5, 2.0, size=d_s) + rng.normal(size=d_s)
+    m = rng.normal(size=(d_t, d_s))
+    c = rng.normal(size=d_t) * 3.0
+    return x, x @ m.T + c, m, c
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    d_s=st.integers(1, 7),
+    d_t=st.integers(1, 7),
+    extra=st.integers(0, 40),
+)
+def test_recovers_random_affine_maps(seed: int, d_s: int, d_t: int, extra: int) -> None:
+    n = 4 * d_s + 10 + extra
+    x, y, m, c = _affine_problem(seed, n, d_s, d_t)
+    pa = ProcrustesAnalysis().fit(x, y)
+    np.testing.assert_allclose(pa.coef_, m, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(pa.intercept_, c, rtol=1e-10, atol=1e-10)
+    x_new = np.random.default_rng(seed + 1).normal(size=(20, d_s))
+    np.testing.assert_allclose(pa.predict(x_new), x_new @ m.T + c, rtol=1e-10, atol=1e-10)
+    assert pa.A_.shape == (d_t, d_s)
+    assert pa.predict(x_new).shape == (20, d_t)
+
+
+def test_algorithm_structure() -> None:
+    """B are orthonormal eigenbases (decreasing eigenvalue) and coef = pinv(B_t) A B_s."""
+    x, y, _, _ = _affine_problem(0, 200, 4, 3)
+    pa = ProcrustesAnalysis().fit(x, y)
+    for b in (pa.B_source_, pa.B_target_):
+        np.testing.assert_allclose(b @ b.T, np.eye(b.shape[0]), atol=1e-12)
+    s = (x - pa.omega_source_) @ pa.B_source_.T
+    var = s.var(axis=0)
+    assert np.all(np.diff(var) <= 1e-12)  # decreasing eigenvalue order
+    np.testing.assert_allclose(
+        pa.coef_, np.linalg.pinv(pa.B_target_) @ pa.A_ @ pa.B_source_, atol=1e-12
+    )
+    np.testing.assert_allclose(pa.omega_source_, x.mean(axis=0))
+
+
+@pytest.mark.parametrize(
+    "x",
+    [
+        np.ones((1, 4)),  # a single sample
+        np.ones((10, 4)),  # identical points
+        np.c_[np.arange(10.0), np.arange(10.0), np.zeros(10)],  # rank 1
+        np.c_[np.arange(5.0), np.arange(5.0) ** 2, np.ones(5), np.arange(5.0) * 1e-9],
+    ],
+)
+def test_rank_deficient_stays_finite(x: np.ndarray) -> None:
+    y = np.c_[x.sum(axis=1), np.sin(x[:, 0])]
+    pa = ProcrustesAnalysis().fit(x, y)
+    q = np.random.default_rng(0).normal(size=(7, x.shape[1])) * 100
+    out = pa.predict(q)
+    assert np.all(np.isfinite(out))
+    # The training mean always maps to the target mean.
+    np.testing.assert_allclose(pa.predict(x.mean(axis=0)[None]), y.mean(axis=0)[None], atol=1e-9)
+
+
+def test_identical_points_map_to_target_mean() -> None:
+    m = fit_linear_map(np.ones((5, 3)), np.arange(10.0).reshape(5, 2))
+    np.testing.assert_array_equal(m.coef, np.zeros((2, 3)))
+    np.testing.assert_allclose(m.intercept, [4.0, 5.0])
+
+
+def test_bad_input() -> None:
+    x, y, _, _ = _affine_problem(0, 30, 3, 2)
+    pa = ProcrustesAnalysis()
+    with pytest.raises(NotFittedError):
+        pa.predict(x)
+    with pytest.raises(ValueError, match="same number of paired samples"):
+        pa.fit(x, y[:-1])
+    with pytest.raises(ValueError, match="2-D"):
+        pa.fit(x[:, 0], y)
+    with pytest.raises(ValueError, match="2-D"):
+        pa.fit(x, y[:, 0])
+    bad = x.copy()
+    bad[3, 1] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        pa.fit(bad, y)
+    bad[3, 1] = np.inf
+    with pytest.raises(ValueError, match="source contains NaN or inf"):
+        pa.fit(bad, y)
+    with pytest.raises(ValueError, match="reg"):
+        ProcrustesAnalysis(reg=-1.0).fit(x, y)
+    pa.fit(x, y)
+    with pytest.raises(ValueError, match="expecting 3 features"):
+        pa.predict(x[:, :2])
+    with pytest.raises(ValueError, match="NaN"):
+        pa.predict(np.full((2, 3), np.nan))
+
+
+def test_sklearn_conventions() -> None:
+    x, y, _, _ = _affine_problem(1, 40, 3, 3)
+    pa = ProcrustesAnalysis(reg=1e-9)
+    assert pa.get_params() == {"reg": 1e-9}
+    c = clone(pa).set_params(reg=0.0)
+    assert c.reg == 0.0
+    assert pa.fit(x, y).score(x, y) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_save_load_roundtrip(tmp_path, suffix: str) -> None:
+    x, y, _, _ = _affine_problem(2, 50, 5, 4)
+    pa = ProcrustesAnalysis(reg=1e-10).fit(x, y)
+    path = pa.save(tmp_path / f"pa{suffix}")
+    back = ProcrustesAnalysis.load(path)
+    assert back.get_params() == pa.get_params()
+    q = np.random.default_rng(3).normal(size=(100, 5))
+    assert np.array_equal(back.predict(q), pa.predict(q))
+    for key in ProcrustesAnalysis._ARRAYS:
+        assert np.array_equal(getattr(back, key), getattr(pa, key))
+
+
+def test_load_rejects_foreign_files(tmp_path) -> None:
+    junk = tmp_path / "junk.npz"
+    junk.write_bytes(b"not a zip file")
+    with pytest.raises(ValueError, match="not a valid lpalfd model file"):
+        ProcrustesAnalysis.load(junk)
+    other = tmp_path / "other.npz"
+    np.savez(other, a=np.zeros(3))
+    with pytest.raises(ValueError, match="not a valid lpalfd model file"):
+        ProcrustesAnalysis.load(other)
+    bad_json = tmp_path / "bad.json"
+    bad_json.write_text("{")
+    with pytest.raises(ValueError, match="not a valid lpalfd model file"):
+        ProcrustesAnalysis.load(bad_json)
+    with pytest.raises(ValueError, match="no such file"):
+        ProcrustesAnalysis.load(tmp_path / "missing.npz")
