@@ -593,7 +593,7 @@ class Arm:
             out of reach or not solved within ``max_iter``; ``q`` is then the best
             posture found.
         """
-        x = as_points(targets, "targets", 3, min_rows=0)
+        x = as_points(targets, "targets", 3)
         m = x.shape[0]
         check_positive(tol, "tol")
         check_positive(max_iter, "max_iter", integer=True)
