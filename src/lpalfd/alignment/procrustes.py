@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
@@ -118,20 +119,42 @@ def fit_linear_map(
     return LinearMap(A, B_s, B_t, omega_s, omega_t, coef, intercept)
 
 
+def _as_2d(x: ArrayLike, name: str, *, min_rows: int = 1) -> NDArray[np.float64]:
+    """Validate one ``(N, d)`` array; messages are worded so that scikit-learn's own
+    estimator checks recognise them (they match on phrases such as "Reshape your data")."""
+    if x is None:
+        what = "target" if name == "target" else name
+        raise ValueError(
+            f"{type(x).__name__} given for {name}: this estimator requires y to be passed, "
+            f"but the target y is None ({what} must be an (N, d) array)"
+        )
+    if sp.issparse(x):
+        raise ValueError(f"{name}: sparse data is not supported, pass a dense array")
+    if np.asarray(x).dtype.kind == "c":
+        raise ValueError(f"{name}: Complex data not supported")
+    arr = as_float_array(x, name, min_rows=0, allow_nonfinite=True)
+    if arr.ndim != 2:
+        raise ValueError(
+            f"{name} must be 2-D (N, d), got shape {arr.shape}. Reshape your data: "
+            f"a single sample with x[None, :], a single feature with x[:, None]"
+        )
+    if arr.shape[1] < 1:
+        raise ValueError(
+            f"{name} has 0 feature(s) (shape={arr.shape}) while a minimum of 1 is required."
+        )
+    return as_float_array(arr, name, min_rows=min_rows)
+
+
 def _validate_pair(
     source: ArrayLike, target: ArrayLike, *, min_rows: int = 1
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Validate paired ``(N, d_s)`` / ``(N, d_t)`` training arrays."""
-    xs = as_float_array(source, "source", ndim=2)
-    xt = as_float_array(target, "target", ndim=2)
+    xs = _as_2d(source, "source")
+    xt = _as_2d(target, "target")
     if xs.shape[0] != xt.shape[0]:
         raise ValueError(
             f"source and target must hold the same number of paired samples, "
             f"got {xs.shape[0]} and {xt.shape[0]}"
-        )
-    if xs.shape[1] < 1 or xt.shape[1] < 1:
-        raise ValueError(
-            f"source and target need at least one column, got {xs.shape} and {xt.shape}"
         )
     if xs.shape[0] < min_rows:
         raise ValueError(
@@ -143,7 +166,7 @@ def _validate_pair(
 
 def _validate_query(source: ArrayLike, n_features: int, owner: str) -> NDArray[np.float64]:
     """Validate a ``(M, n_features)`` query; the message names the expected width."""
-    xs = as_float_array(source, "source", ndim=2, min_rows=0)
+    xs = _as_2d(source, "source", min_rows=0)
     if xs.shape[1] != n_features:
         # Worded like scikit-learn's own message so its estimator checks recognise it.
         raise ValueError(

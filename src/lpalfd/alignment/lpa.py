@@ -1,0 +1,650 @@
+"""Local Procrustes Analysis (paper Section 4.3, Algorithms 1 and 4, Eqs. 3-5 and 10-12).
+
+LPA approximates a non-linear map between two paired domains (rows ``d^s_i <-> d^t_i``,
+joints then end-effector) by a Gaussian mixture over the source *joint* columns
+(Fig. 11) and one Procrustes map per mixture component:
+
+1. ``initEM`` (Algorithm 1) starts from one cluster and splits, with 2-means on the
+   GMM columns, every cluster whose mapping error ``c_k`` exceeds ``c_min`` as long as
+   both halves keep at least ``n_min`` points; it is repeated ``n_init`` times and the
+   initialisation with the highest log-likelihood is kept;
+2. scikit-learn's :class:`~sklearn.mixture.GaussianMixture`, initialised from it, is
+   trained by EM on the GMM columns; points are assigned to the component with the
+   highest responsibility, and a Procrustes map (Algorithm 2) is learned per cluster
+   on the full domain vectors;
+3. a query is transferred with the responsibility-weighted sum of the local maps
+   (Eqs. 11-12).  Responsibilities are computed in log space (log-sum-exp), so a query
+   far from every component still gets finite weights that sum to one.
+
+Mapping error (Eq. 5)
+---------------------
+Eq. (5) as printed, ``c_k = (1/N_k) sqrt(sum_i ||f_k(z^s_i) - z^t_i||^2)``, is the RMS
+residual divided by ``sqrt(N_k)``.  It shrinks with the cluster size, so with the
+paper's ``c_min = 0.005`` a planar-arm pair never splits at N = 1,000 (``c_1`` is about
+6e-4) and LPA degenerates to plain Procrustes Analysis.  The default here is the RMS
+of the cluster's residuals, ``sqrt(sum_i ||.||^2 / N_k)`` (``mapping_error="rms"``),
+which gives the "narrow clusters" behaviour the paper describes; Eq. (5) as printed is
+available as ``mapping_error="paper"``.
+
+Degenerate clusters
+-------------------
+After EM a component whose hard-assigned cluster holds fewer than
+``max(2, min(n_min, d_s + 1))`` points (too few for a well-posed affine map) is
+dropped, the mixing weights are renormalised and the points are re-assigned; this is
+repeated until every cluster is large enough (at worst one component remains).
+Rank-deficient clusters are handled by the regularised pseudo-inverse of
+:func:`lpalfd.alignment.procrustes.fit_linear_map`.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import logsumexp
+from sklearn.base import BaseEstimator, RegressorMixin
+from sklearn.cluster import KMeans
+from sklearn.exceptions import ConvergenceWarning
+from sklearn.mixture import GaussianMixture
+from sklearn.utils.validation import check_is_fitted
+from threadpoolctl import threadpool_limits
+
+from lpalfd._checks import check_positive, check_random_state
+from lpalfd.alignment import _persist
+from lpalfd.alignment.procrustes import (
+    LinearMap,
+    _validate_pair,
+    _validate_query,
+    fit_linear_map,
+)
+
+__all__ = ["LocalProcrustesAnalysis"]
+
+_LOG_2PI = float(np.log(2.0 * np.pi))
+# Rows per predict chunk are chosen so that one chunk's (rows, K, d) temporaries stay
+# around this many float64 elements (~2 MB, cache friendly): big enough for BLAS, small in memory.
+_CHUNK_ELEMS = 262_144
+_MAPPING_ERRORS = ("rms", "paper")
+
+
+def _mapping_error(
+    m: LinearMap, zs: NDArray[np.float64], zt: NDArray[np.float64], kind: str
+) -> float:
+    """c_k of Eqs. (5)/(10): ``"rms"`` (default) or ``"paper"`` (RMS / sqrt(N_k))."""
+    sq = float(np.sum((m.transfer(zs) - zt) ** 2))
+    n = zs.shape[0]
+    return float(np.sqrt(sq / n)) if kind == "rms" else float(np.sqrt(sq) / n)
+
+
+def _precision_cholesky(cov: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per-component ``L`` with ``inv(cov) = L @ L.T`` (as in scikit-learn), ``(K, d, d)``."""
+    out = np.empty_like(cov)
+    eye = np.eye(cov.shape[-1])
+    for k, c in enumerate(cov):
+        chol = np.linalg.cholesky(c)
+        out[k] = np.linalg.solve(chol, eye).T  # = inv(chol).T  (upper triangular)
+    return out
+
+
+def _log_gaussians(
+    x: NDArray[np.float64], means: NDArray[np.float64], prec_chol: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """``log N(x_n | mu_k, Sigma_k)`` for all n, k, shape ``(N, K)`` (vectorised)."""
+    n, d = x.shape
+    k = means.shape[0]
+    log_det = np.sum(np.log(np.diagonal(prec_chol, axis1=1, axis2=2)), axis=1)  # (K,)
+    # y_nk = (x_n - mu_k) @ L_k for all k as ONE (N, d) @ (d, K*d) BLAS product.
+    l_cat = prec_chol.transpose(1, 0, 2).reshape(d, k * d)
+    mu_l = np.einsum("kd,kde->ke", means, prec_chol).reshape(k * d)
+    with np.errstate(over="ignore", invalid="ignore"):
+        y = (x @ l_cat - mu_l).reshape(n, k, d)
+        maha = np.einsum("nke,nke->nk", y, y)
+    return -0.5 * (d * _LOG_2PI + maha) + log_det
+
+
+def _log_responsibilities(
+    x: NDArray[np.float64],
+    log_weights: NDArray[np.float64],
+    means: NDArray[np.float64],
+    prec_chol: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Eq. (11) in log space; always finite rows that log-sum-exp to zero."""
+    log_p = _log_gaussians(x, means, prec_chol) + log_weights
+    bad = ~np.all(np.isfinite(log_p), axis=1)
+    if np.any(bad):
+        # Only for astronomically far queries whose Mahalanobis distance overflows:
+        # compare components on a rescaled distance and give the nearest weight 1.
+        y = np.einsum("nd,kde->nke", x[bad], prec_chol) - np.einsum("kd,kde->ke", means, prec_chol)
+        scale = np.max(np.abs(y), axis=(1, 2), keepdims=True)
+        scale[scale == 0] = 1.0
+        nearest = np.argmin(np.sum((y / scale) ** 2, axis=2), axis=1)
+        rows = np.full((nearest.size, means.shape[0]), -np.inf)
+        rows[np.arange(nearest.size), nearest] = 0.0
+        log_p[bad] = rows
+        return log_p - logsumexp(log_p, axis=1, keepdims=True)
+    return log_p - logsumexp(log_p, axis=1, keepdims=True)
+
+
+class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
+    """Non-linear alignment of paired domains by Local Procrustes Analysis.
+
+    Parameters
+    ----------
+    c_min : float, default=0.005
+        Mapping-error threshold of Algorithm 1: a cluster whose error exceeds it is
+        split. Smaller values give more, narrower clusters.
+    n_min : int, default=15
+        Minimum number of points in each half of a split (Algorithm 1). Also the
+        minimum number of training samples.
+    n_init : int, default=3
+        Number of initEM runs; the one with the highest log-likelihood initialises EM.
+    max_components : int or None, default=None
+        Cap on the number of components K (None: only ``n_min`` limits K).
+    mapping_error : {"rms", "paper"}, default="rms"
+        How c_k is computed: ``"rms"`` is the RMS of the cluster's residuals;
+        ``"paper"`` is Eq. (5) as printed (RMS / sqrt(N_k)), which barely ever splits
+        at the paper's ``c_min`` (see the module docstring).
+    n_joints : int or None, default=None
+        Number of leading joint columns of the source vectors; the GMM is trained on
+        them (Fig. 11). None: ``d_s - 3`` when ``d_s > 3`` (joints then a 3-D
+        end-effector), else all columns. Ignored when ``gmm_columns`` is given.
+    gmm_columns : sequence of int or None, default=None
+        Explicit source columns the GMM is trained on (overrides ``n_joints``).
+    reg : float, default=1e-12
+        Relative ridge of each local Procrustes map (see
+        :func:`lpalfd.alignment.procrustes.fit_linear_map`).
+    reg_covar : float, default=1e-6
+        Added to the diagonal of every GMM covariance (initEM and EM).
+    max_iter : int, default=100
+        EM iterations.
+    tol : float, default=1e-3
+        EM convergence threshold on the lower bound.
+    random_state : None, int or numpy Generator, default=None
+        Seeds the 2-means splits and EM.
+
+    Attributes
+    ----------
+    n_components_ : int
+        Number of mixture components K after EM (and dropping degenerate ones).
+    weights_ : ndarray of shape (K,)
+        Mixing coefficients pi_k.
+    means_ : ndarray of shape (K, d_g)
+        Component means on the GMM columns.
+    covariances_ : ndarray of shape (K, d_g, d_g)
+        Component covariances on the GMM columns.
+    precisions_cholesky_ : ndarray of shape (K, d_g, d_g)
+        Cholesky factors of the precisions (as in scikit-learn).
+    gmm_columns_ : ndarray of int, shape (d_g,)
+        Source columns the GMM uses.
+    A_ : ndarray of shape (K, d_t, d_s)
+    B_source_ : ndarray of shape (K, d_s, d_s)
+    B_target_ : ndarray of shape (K, d_t, d_t)
+    omega_source_ : ndarray of shape (K, d_s)
+    omega_target_ : ndarray of shape (K, d_t)
+        The local Procrustes parameters Theta_k (Algorithm 2).
+    coefs_ : ndarray of shape (K, d_t, d_s)
+        Composed local maps ``pinv(B_target_k) @ A_k @ B_source_k``.
+    intercepts_ : ndarray of shape (K, d_t)
+        So that local map k is ``x @ coefs_[k].T + intercepts_[k]``.
+    labels_ : ndarray of int, shape (N,)
+        Cluster of every training sample (highest responsibility).
+    cluster_sizes_ : ndarray of int, shape (K,)
+        Number of training samples per cluster.
+    mapping_errors_ : ndarray of shape (K,)
+        c_k of every final cluster, computed as set by ``mapping_error``.
+    init_n_components_ : int
+        K found by the best initEM run (before EM and dropping).
+    init_log_likelihood_ : float
+        Mean log-likelihood of that initialisation.
+    converged_ : bool
+        Whether EM converged.
+    n_iter_ : int
+        EM iterations run.
+    n_features_in_ : int
+        d_s.
+    n_targets_ : int
+        d_t.
+    """
+
+    _KIND = "lpalfd.LocalProcrustesAnalysis"
+    _FLOAT_ARRAYS = ("weights_", "means_", "covariances_", "precisions_cholesky_", "A_",
+                     "B_source_", "B_target_", "omega_source_", "omega_target_", "coefs_",
+                     "intercepts_", "mapping_errors_")  # fmt: skip
+    _INT_ARRAYS = ("gmm_columns_", "labels_", "cluster_sizes_")
+
+    def __init__(
+        self,
+        c_min: float = 0.005,
+        n_min: int = 15,
+        n_init: int = 3,
+        max_components: int | None = None,
+        mapping_error: str = "rms",
+        n_joints: int | None = None,
+        gmm_columns: Sequence[int] | None = None,
+        reg: float = 1e-12,
+        reg_covar: float = 1e-6,
+        max_iter: int = 100,
+        tol: float = 1e-3,
+        random_state: Any = None,
+    ) -> None:
+        self.c_min = c_min
+        self.n_min = n_min
+        self.n_init = n_init
+        self.max_components = max_components
+        self.mapping_error = mapping_error
+        self.n_joints = n_joints
+        self.gmm_columns = gmm_columns
+        self.reg = reg
+        self.reg_covar = reg_covar
+        self.max_iter = max_iter
+        self.tol = tol
+        self.random_state = random_state
+
+    def __sklearn_tags__(self) -> Any:
+        tags = super().__sklearn_tags__()
+        # Domains are (N, d_t) vector sets: a 1-D target is rejected on purpose.
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = False
+        tags.non_deterministic = self.random_state is None
+        return tags
+
+    # ------------------------------------------------------------------ validation
+    def _check_params(self) -> None:
+        check_positive(self.c_min, "c_min", allow_zero=True)
+        check_positive(self.n_min, "n_min", integer=True)
+        check_positive(self.n_init, "n_init", integer=True)
+        if self.max_components is not None:
+            check_positive(self.max_components, "max_components", integer=True)
+        if self.mapping_error not in _MAPPING_ERRORS:
+            raise ValueError(
+                f"mapping_error must be one of {_MAPPING_ERRORS}, got {self.mapping_error!r}"
+            )
+        check_positive(self.reg, "reg", allow_zero=True)
+        check_positive(self.reg_covar, "reg_covar", allow_zero=True)
+        check_positive(self.max_iter, "max_iter", integer=True)
+        check_positive(self.tol, "tol", allow_zero=True)
+
+    def _resolve_columns(self, d_s: int) -> NDArray[np.intp]:
+        if self.gmm_columns is not None:
+            try:
+                cols = np.asarray(self.gmm_columns)
+                ok = cols.ndim == 1 and cols.size > 0 and np.issubdtype(cols.dtype, np.integer)
+            except (TypeError, ValueError):
+                ok = False
+            if (
+                not ok
+                or np.any(cols < 0)
+                or np.any(cols >= d_s)
+                or np.unique(cols).size != cols.size
+            ):
+                raise ValueError(
+                    f"gmm_columns must be distinct column indices in [0, {d_s}), "
+                    f"got {self.gmm_columns!r}"
+                )
+            return cols.astype(np.intp)
+        if self.n_joints is None:
+            n_j = d_s - 3 if d_s > 3 else d_s
+        else:
+            check_positive(self.n_joints, "n_joints", integer=True)
+            if self.n_joints > d_s:
+                raise ValueError(f"n_joints must be <= {d_s} (source columns), got {self.n_joints}")
+            n_j = int(self.n_joints)
+        return np.arange(n_j, dtype=np.intp)
+
+    # ------------------------------------------------------------------ initEM
+    def _gmm_from_labels(
+        self, g: NDArray[np.float64], labels: NDArray[np.intp], k: int
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """pi_k, mu_k, Sigma_k of hard clusters (last step of Algorithm 1)."""
+        d = g.shape[1]
+        weights = np.empty(k)
+        means = np.empty((k, d))
+        covs = np.empty((k, d, d))
+        for j in range(k):
+            gj = g[labels == j]
+            weights[j] = gj.shape[0] / g.shape[0]
+            means[j] = gj.mean(axis=0)
+            diff = gj - means[j]
+            covs[j] = diff.T @ diff / gj.shape[0] + self.reg_covar * np.eye(d)
+            if self.reg_covar == 0.0:  # keep Cholesky possible on degenerate clusters
+                covs[j] += 1e-12 * max(np.trace(covs[j]) / d, 1.0) * np.eye(d)
+        return weights, means, covs
+
+    def _init_em(
+        self,
+        xs: NDArray[np.float64],
+        xt: NDArray[np.float64],
+        g: NDArray[np.float64],
+        rng: np.random.Generator,
+        k_cap: int,
+    ) -> NDArray[np.intp]:
+        """One run of Algorithm 1; returns the hard cluster labels."""
+        n = xs.shape[0]
+        labels = np.zeros(n, dtype=np.intp)
+        final = [False]  # cluster can no longer be split (error small or halves too small)
+        k = 1
+        while k < k_cap:
+            # c_k of every open cluster; split the worst first so that a max_components
+            # cap spends its budget where the map is least linear.
+            cand: list[tuple[float, int]] = []
+            for j in range(k):
+                if final[j]:
+                    continue
+                idx = labels == j
+                if np.count_nonzero(idx) < 2 * self.n_min:
+                    final[j] = True
+                    continue
+                m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
+                c = _mapping_error(m, xs[idx], xt[idx], self.mapping_error)
+                if c > self.c_min:
+                    cand.append((c, j))
+                else:
+                    final[j] = True
+            if not cand:
+                break
+            split_any = False
+            for _, j in sorted(cand, reverse=True):
+                if k >= k_cap:
+                    break
+                members = np.flatnonzero(labels == j)
+                km = KMeans(n_clusters=2, n_init=1, random_state=int(rng.integers(2**31 - 1)))
+                with warnings.catch_warnings():
+                    # duplicate points can leave one 2-means half empty: rejected below
+                    warnings.simplefilter("ignore", ConvergenceWarning)
+                    half = km.fit(g[members]).labels_
+                n1 = int(np.count_nonzero(half))
+                if n1 >= self.n_min and members.size - n1 >= self.n_min:
+                    labels[members[half == 1]] = k
+                    final.append(False)
+                    k += 1
+                    split_any = True
+                else:
+                    final[j] = True
+            if not split_any:
+                break
+        return labels
+
+    # ------------------------------------------------------------------ fit
+    def fit(self, source: ArrayLike, target: ArrayLike) -> LocalProcrustesAnalysis:
+        """Learn the LPA model from paired samples (Algorithm 4).
+
+        Parameters
+        ----------
+        source : array_like of shape (N, d_s)
+            Source domain vectors, joints first (e.g. 4 joints + 3-D end-effector).
+        target : array_like of shape (N, d_t)
+            Corresponding target domain vectors.
+
+        Returns
+        -------
+        self
+
+        Raises
+        ------
+        ValueError
+            On bad hyper-parameters, non-finite or mismatched inputs, 1-D arrays, or
+            fewer than ``n_min`` samples.
+        """
+        self._check_params()
+        xs, xt = _validate_pair(source, target, min_rows=self.n_min)
+        # Every linear-algebra call in fit works on tiny (d x d) matrices or small
+        # clusters, where BLAS/OpenMP threads only add overhead, and on a loaded machine
+        # oversubscription slowed fit down by ~8x in our measurements: run it serially.
+        with threadpool_limits(limits=1):
+            return self._fit(xs, xt)
+
+    def _fit(self, xs: NDArray[np.float64], xt: NDArray[np.float64]) -> LocalProcrustesAnalysis:
+        n, d_s = xs.shape
+        cols = self._resolve_columns(d_s)
+        g = xs[:, cols]
+        rng = check_random_state(self.random_state)
+        k_cap = n // self.n_min
+        if self.max_components is not None:
+            k_cap = min(k_cap, int(self.max_components))
+        k_cap = max(k_cap, 1)
+
+        # initEM, n_init times; keep the highest log-likelihood (Section 4.3.1).
+        best: tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+        best = (-np.inf, np.empty(0), np.empty(0), np.empty(0))
+        for _ in range(self.n_init):
+            labels = self._init_em(xs, xt, g, rng, k_cap)
+            k = int(labels.max()) + 1
+            w, mu, cov = self._gmm_from_labels(g, labels, k)
+            log_p = _log_gaussians(g, mu, _precision_cholesky(cov)) + np.log(w)
+            ll = float(np.mean(logsumexp(log_p, axis=1)))
+            if ll > best[0]:
+                best = (ll, w, mu, cov)
+        ll0, w0, mu0, cov0 = best
+        self.init_n_components_ = int(w0.size)
+        self.init_log_likelihood_ = ll0
+
+        # EM on the GMM columns (Algorithm 4, fitGMM).
+        gmm = GaussianMixture(
+            n_components=w0.size,
+            covariance_type="full",
+            reg_covar=self.reg_covar,
+            max_iter=self.max_iter,
+            tol=self.tol,
+            weights_init=w0,
+            means_init=mu0,
+            precisions_init=np.linalg.inv(cov0),
+            random_state=int(rng.integers(2**31 - 1)),
+        )
+        gmm.fit(g)
+        weights = np.asarray(gmm.weights_, dtype=np.float64)
+        means = np.asarray(gmm.means_, dtype=np.float64)
+        covs = np.asarray(gmm.covariances_, dtype=np.float64)
+        prec_chol = np.asarray(gmm.precisions_cholesky_, dtype=np.float64)
+        self.converged_ = bool(gmm.converged_)
+        self.n_iter_ = int(gmm.n_iter_)
+
+        # Hard assignment; drop components whose cluster is too small for a local map.
+        min_size = max(2, min(self.n_min, d_s + 1))
+        while True:
+            log_r = _log_responsibilities(g, np.log(weights), means, prec_chol)
+            labels = np.argmax(log_r, axis=1)
+            sizes = np.bincount(labels, minlength=weights.size)
+            if weights.size == 1 or sizes.min() >= min_size:
+                break
+            keep = np.ones(weights.size, dtype=bool)
+            keep[int(np.argmin(sizes))] = False  # one at a time: others may gain points
+            weights = weights[keep] / weights[keep].sum()
+            means, covs, prec_chol = means[keep], covs[keep], prec_chol[keep]
+
+        maps = []
+        errors = []
+        for j in range(weights.size):
+            idx = labels == j
+            m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
+            maps.append(m)
+            errors.append(_mapping_error(m, xs[idx], xt[idx], self.mapping_error))
+
+        self.n_components_ = int(weights.size)
+        self.weights_ = weights
+        self.means_ = means
+        self.covariances_ = covs
+        self.precisions_cholesky_ = prec_chol
+        self.gmm_columns_ = cols
+        self.A_ = np.stack([m.A for m in maps])
+        self.B_source_ = np.stack([m.B_source for m in maps])
+        self.B_target_ = np.stack([m.B_target for m in maps])
+        self.omega_source_ = np.stack([m.omega_source for m in maps])
+        self.omega_target_ = np.stack([m.omega_target for m in maps])
+        self.coefs_ = np.stack([m.coef for m in maps])
+        self.intercepts_ = np.stack([m.intercept for m in maps])
+        self.labels_ = labels.astype(np.intp)
+        self.cluster_sizes_ = sizes.astype(np.intp)
+        self.mapping_errors_ = np.asarray(errors, dtype=np.float64)
+        self.n_features_in_ = d_s
+        self.n_targets_ = xt.shape[1]
+        self._set_stacked()
+        return self
+
+    def _set_stacked(self) -> None:
+        """Precompute the stacked local maps used by predict."""
+        k, d_t, d_s = self.coefs_.shape
+        # W[(k, i), e] = coefs_[k, e, i]: sum_k gamma_k (coefs_k x + b_k) becomes
+        # one (rows, K*d_s) @ (K*d_s, d_t) product.
+        self._w_stack = np.ascontiguousarray(self.coefs_.transpose(0, 2, 1).reshape(k * d_s, d_t))
+        self._log_weights = np.log(self.weights_)
+
+    # ------------------------------------------------------------------ transfer
+    def _chunks(self, n: int) -> range:
+        width = self.n_components_ * max(self.n_features_in_, self.gmm_columns_.size, 1)
+        step = max(1024, _CHUNK_ELEMS // width)
+        return range(0, n, step)
+
+    def _check_query(self, source: ArrayLike) -> NDArray[np.float64]:
+        check_is_fitted(self, "coefs_")
+        if not hasattr(self, "_w_stack"):
+            self._set_stacked()
+        return _validate_query(source, self.n_features_in_, type(self).__name__)
+
+    def responsibilities(self, source: ArrayLike) -> NDArray[np.float64]:
+        """Component responsibilities gamma_k of Eq. (11), computed in log space.
+
+        Parameters
+        ----------
+        source : array_like of shape (M, d_s)
+
+        Returns
+        -------
+        ndarray of shape (M, K)
+            Finite, non-negative, rows sum to 1 — also for queries far from every
+            component (the nearest one in Mahalanobis distance then gets weight ~1).
+        """
+        xs = self._check_query(source)
+        g = xs[:, self.gmm_columns_]
+        out = np.empty((xs.shape[0], self.n_components_))
+        chunks = self._chunks(xs.shape[0])
+        for i in chunks:
+            sl = slice(i, i + chunks.step)
+            out[sl] = np.exp(
+                _log_responsibilities(
+                    g[sl], self._log_weights, self.means_, self.precisions_cholesky_
+                )
+            )
+        return out
+
+    def predict(self, source: ArrayLike) -> NDArray[np.float64]:
+        """Transfer source points to the target domain (Eq. 12).
+
+        Parameters
+        ----------
+        source : array_like of shape (M, d_s)
+
+        Returns
+        -------
+        ndarray of shape (M, d_t)
+            ``sum_k gamma_k(x) (coefs_[k] @ x + intercepts_[k])``.
+        """
+        xs = self._check_query(source)
+        m = xs.shape[0]
+        k, d_t, d_s = self.coefs_.shape
+        out = np.empty((m, d_t))
+        chunks = self._chunks(m)
+        for i in chunks:
+            x = xs[i : i + chunks.step]
+            gamma = np.exp(
+                _log_responsibilities(
+                    x[:, self.gmm_columns_],
+                    self._log_weights,
+                    self.means_,
+                    self.precisions_cholesky_,
+                )
+            )
+            # (rows, K, d_s) gamma-weighted copies of x, flattened for one GEMM.
+            gx = (gamma[:, :, None] * x[:, None, :]).reshape(x.shape[0], k * d_s)
+            out[i : i + chunks.step] = gx @ self._w_stack + gamma @ self.intercepts_
+        return out
+
+    def predict_labels(self, source: ArrayLike) -> NDArray[np.intp]:
+        """Index of the most responsible component for every query, shape ``(M,)``."""
+        return np.argmax(self.responsibilities(source), axis=1)
+
+    # ------------------------------------------------------------------ persistence
+    def _json_params(self) -> dict[str, Any]:
+        params = self.get_params()
+        rs = params["random_state"]
+        # A Generator/RandomState cannot be written as JSON; the fitted model does not
+        # need it, so it is stored as None.
+        params["random_state"] = int(rs) if isinstance(rs, (int, np.integer)) else None
+        if params["gmm_columns"] is not None:
+            params["gmm_columns"] = [int(c) for c in params["gmm_columns"]]
+        for key in ("n_min", "n_init", "max_iter", "max_components", "n_joints"):
+            if params[key] is not None:
+                params[key] = int(params[key])
+        return params
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Save hyper-parameters and all fitted arrays to ``.npz`` (default) or ``.json``.
+
+        Never uses pickle; :meth:`load` restores a model whose predictions are bitwise
+        equal to this one's.
+
+        Returns
+        -------
+        pathlib.Path
+            The file written.
+        """
+        check_is_fitted(self, "coefs_")
+        arrays: dict[str, NDArray[Any]] = {k: getattr(self, k) for k in self._FLOAT_ARRAYS}
+        arrays.update({k: np.asarray(getattr(self, k), dtype=np.int64) for k in self._INT_ARRAYS})
+        arrays["scalars_"] = np.array(
+            [self.init_log_likelihood_, self.init_n_components_, self.n_iter_, self.converged_,
+             self.n_targets_], dtype=np.float64
+        )  # fmt: skip
+        return _persist.save_model(path, self._KIND, self._json_params(), arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> LocalProcrustesAnalysis:
+        """Load a model written by :meth:`save`.
+
+        Raises
+        ------
+        ValueError
+            If the file is missing, foreign, corrupt or inconsistent.
+        """
+        params, arrays = _persist.load_model(path, cls._KIND)
+        names = [*cls._FLOAT_ARRAYS, *cls._INT_ARRAYS, "scalars_"]
+        _persist.require(arrays, names, cls._KIND, path)
+        try:
+            obj = cls(**params)
+        except TypeError as exc:
+            raise ValueError(f"cannot load {cls._KIND} from {str(path)!r}: {exc}") from None
+        try:
+            for key in cls._FLOAT_ARRAYS:
+                setattr(obj, key, np.asarray(arrays[key], dtype=np.float64))
+            for key in cls._INT_ARRAYS:
+                setattr(obj, key, np.asarray(arrays[key], dtype=np.intp))
+            ll, k0, n_iter, conv, d_t = (float(v) for v in arrays["scalars_"])
+            k, d_t2, d_s = obj.coefs_.shape
+            d_g = obj.gmm_columns_.size
+            shapes_ok = (
+                int(d_t) == d_t2
+                and obj.weights_.shape == (k,)
+                and obj.means_.shape == (k, d_g)
+                and obj.covariances_.shape == (k, d_g, d_g)
+                and obj.precisions_cholesky_.shape == (k, d_g, d_g)
+                and obj.intercepts_.shape == (k, d_t2)
+                and obj.cluster_sizes_.shape == (k,)
+                and bool(np.all((obj.gmm_columns_ >= 0) & (obj.gmm_columns_ < d_s)))
+            )
+        except (ValueError, TypeError, IndexError) as exc:
+            raise ValueError(f"cannot load {cls._KIND} from {str(path)!r}: {exc}") from None
+        if not shapes_ok:
+            raise ValueError(f"cannot load {cls._KIND} from {str(path)!r}: inconsistent shapes")
+        obj.init_log_likelihood_ = ll
+        obj.init_n_components_ = int(k0)
+        obj.n_iter_ = int(n_iter)
+        obj.converged_ = bool(conv)
+        obj.n_components_ = int(k)
+        obj.n_features_in_ = int(d_s)
+        obj.n_targets_ = int(d_t2)
+        obj._set_stacked()
+        return obj

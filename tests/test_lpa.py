@@ -1,0 +1,287 @@
+"""Local Procrustes Analysis (Algorithms 1 and 4, Eqs. 3-5 and 10-12)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sklearn.base import clone
+from sklearn.exceptions import NotFittedError
+from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
+from sklearn.utils.estimator_checks import parametrize_with_checks
+
+from lpalfd import LocalProcrustesAnalysis, ProcrustesAnalysis
+
+# ---------------------------------------------------------------- planar 3-link arms
+# Two planar arms with different link ratios (as in Makondo et al., Humanoids 2015).
+SOURCE_LINKS = np.array([0.5, 0.3, 0.2])
+TARGET_LINKS = np.array([0.3, 0.4, 0.35])
+
+
+def planar_fk(q: np.ndarray, links: np.ndarray) -> np.ndarray:
+    """End-effector (x, y) of a planar serial arm, ``q`` of shape (N, 3)."""
+    a = np.cumsum(q, axis=1)
+    return np.stack([(links * np.cos(a)).sum(axis=1), (links * np.sin(a)).sum(axis=1)], axis=1)
+
+
+def planar_pair(n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Paired 5-D domains (3 joints + 2-D end-effector); target joints = source joints."""
+    q = np.random.default_rng(seed).uniform(-1.2, 1.2, size=(n, 3))
+    return np.hstack([q, planar_fk(q, SOURCE_LINKS)]), np.hstack([q, planar_fk(q, TARGET_LINKS)])
+
+
+def rmse(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
+
+
+@pytest.fixture(scope="module")
+def held_out() -> tuple[np.ndarray, np.ndarray]:
+    return planar_pair(2000, 12345)
+
+
+@pytest.fixture(scope="module")
+def fitted_small() -> tuple[LocalProcrustesAnalysis, np.ndarray, np.ndarray]:
+    x, y = planar_pair(600, 1)
+    return LocalProcrustesAnalysis(n_joints=3, random_state=0).fit(x, y), x, y
+
+
+def test_planar_lpa_beats_pa_and_improves_with_n(held_out) -> None:
+    xq, yq = held_out
+    errors = {}
+    for n in (500, 4000):
+        x, y = planar_pair(n, n)
+        pa_err = rmse(ProcrustesAnalysis().fit(x, y).predict(xq), yq)
+        lpa = LocalProcrustesAnalysis(n_joints=3, random_state=0).fit(x, y)
+        errors[n] = rmse(lpa.predict(xq), yq)
+        assert lpa.n_components_ > 1
+        assert errors[n] < 0.35 * pa_err, (n, lpa.n_components_, errors[n], pa_err)
+        assert lpa.cluster_sizes_.sum() == n
+        np.testing.assert_array_equal(np.bincount(lpa.labels_), lpa.cluster_sizes_)
+        # initEM splits until every cluster maps with c_k <= c_min or cannot split; after
+        # EM most clusters still meet it.
+        assert np.median(lpa.mapping_errors_) < 2 * lpa.c_min
+    assert errors[4000] < 0.75 * errors[500], errors
+
+
+def test_paper_mapping_error_degenerates_to_pa(held_out) -> None:
+    """Eq. (5) as printed is RMS/sqrt(N_k): at c_min = 0.005 nothing ever splits."""
+    x, y = planar_pair(1000, 3)
+    lpa = LocalProcrustesAnalysis(n_joints=3, mapping_error="paper", random_state=0).fit(x, y)
+    assert lpa.n_components_ == 1
+    assert lpa.mapping_errors_[0] < 0.005
+    pa = ProcrustesAnalysis().fit(x, y)
+    np.testing.assert_allclose(lpa.predict(held_out[0]), pa.predict(held_out[0]), atol=1e-12)
+
+
+def test_gmm_columns_defaults_and_override() -> None:
+    rng = np.random.default_rng(0)
+    x7 = rng.normal(size=(60, 7))
+    m = LocalProcrustesAnalysis(c_min=1e9, random_state=0).fit(x7, x7 * 2)
+    np.testing.assert_array_equal(m.gmm_columns_, [0, 1, 2, 3])  # 4 joints + 3-D EE
+    assert m.means_.shape == (1, 4)
+    m = LocalProcrustesAnalysis(c_min=1e9, n_joints=2, random_state=0).fit(x7, x7)
+    np.testing.assert_array_equal(m.gmm_columns_, [0, 1])
+    m = LocalProcrustesAnalysis(c_min=1e9, gmm_columns=[4, 6], random_state=0).fit(x7, x7)
+    np.testing.assert_array_equal(m.gmm_columns_, [4, 6])
+    m = LocalProcrustesAnalysis(c_min=1e9, random_state=0).fit(x7[:, :3], x7[:, :2])
+    np.testing.assert_array_equal(m.gmm_columns_, [0, 1, 2])  # d <= 3: all columns
+    for bad in ([7], [0, 0], [], [1.5]):
+        with pytest.raises(ValueError, match="gmm_columns"):
+            LocalProcrustesAnalysis(gmm_columns=bad).fit(x7, x7)
+    with pytest.raises(ValueError, match="n_joints"):
+        LocalProcrustesAnalysis(n_joints=8).fit(x7, x7)
+
+
+def test_max_components_caps_k() -> None:
+    x, y = planar_pair(1500, 4)
+    lpa = LocalProcrustesAnalysis(n_joints=3, max_components=4, random_state=0).fit(x, y)
+    assert lpa.init_n_components_ <= 4
+    assert lpa.n_components_ <= 4
+
+
+def test_tiny_clusters_after_em_are_dropped() -> None:
+    """n_min = 2 lets initEM make tiny clusters; EM may empty some: they are dropped."""
+    x, y = planar_pair(300, 5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # EM may warn about convergence at K ~ 100
+        lpa = LocalProcrustesAnalysis(n_joints=3, n_min=2, c_min=1e-4, random_state=0).fit(x, y)
+    assert lpa.cluster_sizes_.min() >= 2
+    assert lpa.weights_.sum() == pytest.approx(1.0)
+    assert np.all(np.isfinite(lpa.predict(x)))
+
+
+# ---------------------------------------------------------------- properties
+def _random_pair(seed: int, n: int, d_s: int, d_t: int):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(n, d_s)) * rng.uniform(0.2, 3.0, size=d_s)
+    y = np.tanh(x @ rng.normal(size=(d_s, d_t))) + rng.normal(size=d_t)
+    return x, y
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), d_s=st.integers(1, 7), d_t=st.integers(1, 6))
+def test_one_component_equals_pa(seed: int, d_s: int, d_t: int) -> None:
+    x, y = _random_pair(seed, 80, d_s, d_t)
+    lpa = LocalProcrustesAnalysis(max_components=1, random_state=seed % 1000).fit(x, y)
+    assert lpa.n_components_ == 1
+    pa = ProcrustesAnalysis().fit(x, y)
+    q = np.random.default_rng(seed + 1).normal(size=(30, d_s)) * 5
+    np.testing.assert_allclose(lpa.predict(q), pa.predict(q), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(lpa.coefs_[0], pa.coef_, rtol=1e-12, atol=1e-14)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    query=st.lists(
+        st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False), min_size=5, max_size=5
+    ),
+    scale=st.sampled_from([1.0, 1e3, 1e6, 1e150]),
+)
+def test_responsibilities_finite_and_normalised(fitted_small, query, scale) -> None:
+    lpa, _, _ = fitted_small
+    q = np.array([query]) * scale if scale < 1e100 else np.array([query]) * 1e-6 * scale
+    r = lpa.responsibilities(q)
+    assert r.shape == (1, lpa.n_components_)
+    assert np.all(np.isfinite(r)) and np.all(r >= 0)
+    assert r.sum() == pytest.approx(1.0, abs=1e-12)
+    assert np.all(np.isfinite(lpa.predict(q)))
+
+
+def test_responsibilities_match_sklearn_gmm(fitted_small) -> None:
+    from sklearn.mixture import GaussianMixture
+
+    lpa, x, _ = fitted_small
+    gmm = GaussianMixture(lpa.n_components_)
+    gmm.weights_, gmm.means_ = lpa.weights_, lpa.means_
+    gmm.covariances_, gmm.precisions_cholesky_ = lpa.covariances_, lpa.precisions_cholesky_
+    gmm.precisions_ = np.linalg.inv(lpa.covariances_)
+    np.testing.assert_allclose(
+        lpa.responsibilities(x), gmm.predict_proba(x[:, lpa.gmm_columns_]), atol=1e-9
+    )
+    np.testing.assert_array_equal(lpa.predict_labels(x), lpa.labels_)
+
+
+def test_predict_is_the_weighted_sum_of_local_maps(fitted_small) -> None:
+    lpa, x, _ = fitted_small
+    q = x[:50] + 0.01
+    r = lpa.responsibilities(q)
+    local = np.einsum("ked,nd->nke", lpa.coefs_, q) + lpa.intercepts_
+    np.testing.assert_allclose(lpa.predict(q), np.einsum("nk,nke->ne", r, local), atol=1e-12)
+
+
+def test_predict_chunking_is_consistent(fitted_small) -> None:
+    lpa, _, _ = fitted_small
+    q = np.random.default_rng(0).uniform(-1, 1, size=(20000, 5))
+    full = lpa.predict(q)
+    np.testing.assert_array_equal(full[12345:12350], lpa.predict(q[12345:12350]))
+
+
+# ---------------------------------------------------------------- errors
+def test_bad_input(fitted_small) -> None:
+    lpa, x, y = fitted_small
+    fresh = LocalProcrustesAnalysis()
+    with pytest.raises(NotFittedError):
+        fresh.predict(x)
+    with pytest.raises(NotFittedError):
+        fresh.responsibilities(x)
+    with pytest.raises(ValueError, match="same number of paired samples"):
+        fresh.fit(x, y[:-2])
+    with pytest.raises(ValueError, match="2-D"):
+        fresh.fit(x[:, 0], y)
+    with pytest.raises(ValueError, match="at least 15 paired samples"):
+        fresh.fit(x[:10], y[:10])
+    bad = x.copy()
+    bad[0, 0] = np.inf
+    with pytest.raises(ValueError, match="NaN or inf"):
+        fresh.fit(bad, y)
+    with pytest.raises(ValueError, match="expecting 5 features"):
+        lpa.predict(x[:, :4])
+    with pytest.raises(ValueError, match="mapping_error"):
+        LocalProcrustesAnalysis(mapping_error="mse").fit(x, y)
+    with pytest.raises(ValueError, match="n_min"):
+        LocalProcrustesAnalysis(n_min=0).fit(x, y)
+    with pytest.raises(ValueError, match="c_min"):
+        LocalProcrustesAnalysis(c_min=-1).fit(x, y)
+
+
+# ---------------------------------------------------------------- persistence
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_save_load_bitwise(tmp_path, fitted_small, suffix: str) -> None:
+    lpa, _, _ = fitted_small
+    path = lpa.save(tmp_path / f"lpa{suffix}")
+    back = LocalProcrustesAnalysis.load(path)
+    assert back.get_params() == lpa.get_params()
+    q = np.random.default_rng(1).uniform(-1.5, 1.5, size=(3000, 5))
+    assert np.array_equal(back.predict(q), lpa.predict(q))
+    assert np.array_equal(back.responsibilities(q), lpa.responsibilities(q))
+    np.testing.assert_array_equal(back.labels_, lpa.labels_)
+    assert back.n_components_ == lpa.n_components_
+    assert back.init_n_components_ == lpa.init_n_components_
+
+
+def test_load_rejects_foreign_and_corrupt(tmp_path, fitted_small) -> None:
+    lpa, x, y = fitted_small
+    pa_path = ProcrustesAnalysis().fit(x, y).save(tmp_path / "pa.npz")
+    with pytest.raises(ValueError, match=r"holds 'lpalfd\.ProcrustesAnalysis'"):
+        LocalProcrustesAnalysis.load(pa_path)
+    good = lpa.save(tmp_path / "lpa.npz")
+    corrupt = tmp_path / "corrupt.npz"
+    corrupt.write_bytes(good.read_bytes()[:200])
+    with pytest.raises(ValueError, match="not a valid lpalfd model file"):
+        LocalProcrustesAnalysis.load(corrupt)
+    with np.load(good, allow_pickle=False) as npz:
+        parts = {k: npz[k] for k in npz.files}
+    parts["means_"] = parts["means_"][:, :2]
+    np.savez(tmp_path / "shapes.npz", **parts)
+    with pytest.raises(ValueError, match="inconsistent shapes"):
+        LocalProcrustesAnalysis.load(tmp_path / "shapes.npz")
+    del parts["coefs_"]
+    np.savez(tmp_path / "missing.npz", **parts)
+    with pytest.raises(ValueError, match="missing arrays"):
+        LocalProcrustesAnalysis.load(tmp_path / "missing.npz")
+
+
+# ---------------------------------------------------------------- scikit-learn
+def test_sklearn_tools() -> None:
+    x, y = planar_pair(400, 7)
+    est = LocalProcrustesAnalysis(n_joints=3, random_state=0)
+    assert clone(est).get_params() == est.get_params()
+    est2 = clone(est).set_params(n_min=20, c_min=0.01)
+    assert (est2.n_min, est2.c_min) == (20, 0.01)
+    cv = KFold(3, shuffle=True, random_state=0)
+    scores = cross_val_score(est, x, y, cv=cv)
+    assert scores.shape == (3,) and np.all(scores > 0.99)
+    search = GridSearchCV(est, {"n_min": [10, 40]}, cv=cv).fit(x, y)
+    assert search.best_params_["n_min"] in (10, 40)
+    assert search.best_estimator_.predict(x).shape == y.shape
+
+
+_COMMON_XFAIL = {
+    "check_fit_score_takes_y": "fit(source, target): the paired domains are named as in "
+    "the paper (passed positionally, so pipelines and GridSearchCV still work)",
+    "check_dtype_object": "non-numeric entries raise ValueError naming the argument "
+    "(project convention, lpalfd._checks), not TypeError",
+}
+_N_MIN = "LPA needs at least n_min (15) samples; this check fits on fewer"
+_LPA_XFAIL = {
+    **_COMMON_XFAIL,
+    "check_fit2d_1feature": _N_MIN,
+    "check_regressor_multioutput": _N_MIN,
+    "check_regressors_no_decision_function": _N_MIN,
+    "check_estimators_nan_inf": _N_MIN,
+}
+
+
+def _expected_failures(est) -> dict[str, str]:
+    return _LPA_XFAIL if isinstance(est, LocalProcrustesAnalysis) else _COMMON_XFAIL
+
+
+@parametrize_with_checks(
+    [LocalProcrustesAnalysis(random_state=0), ProcrustesAnalysis()],
+    expected_failed_checks=_expected_failures,
+)
+def test_sklearn_estimator_checks(estimator, check) -> None:
+    check(estimator)
