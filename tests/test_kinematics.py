@@ -124,19 +124,12 @@ def test_pr2_fk_matches_pinocchio_reference(arms, shared_dir):
 
 
 def _pin_axis(model, jid) -> np.ndarray:
+    """Unit axis of a pinocchio revolute joint, in its joint frame."""
     short = model.joints[jid].shortname()
-    if short.endswith(("RX", "RX")) and "Unaligned" not in short:
-        return np.array([1.0, 0, 0])
-    if short.endswith("RY"):
-        return np.array([0, 1.0, 0])
-    if short.endswith("RZ"):
-        return np.array([0, 0, 1.0])
     if "Unaligned" in short:
         return np.asarray(model.joints[jid].extract().axis).ravel()
-    # Continuous joints (RUBX, ...): last letter is the axis.
-    return {"X": np.array([1.0, 0, 0]), "Y": np.array([0, 1.0, 0]), "Z": np.array([0, 0, 1.0])}[
-        short[-1]
-    ]
+    # JointModelRX/RY/RZ and the continuous JointModelRUBX/RUBY/RUBZ: last letter.
+    return np.eye(3)["XYZ".index(short[-1])]
 
 
 def test_meka_fk_matches_pinocchio_reference(arms, meka_reference_urdf):
@@ -476,3 +469,10 @@ def test_posture_mapping_gives_similar_postures(arms, robot, f_post, limit_deg):
     assert np.median(_angle_deg(hu, ru)) < limit_deg
     assert np.median(_angle_deg(hf, rf)) < limit_deg
     assert np.percentile(_angle_deg(hf, rf), 95) < 3 * limit_deg
+
+
+def test_reference_pr2_that_urdf_parser_py_rejects_gives_value_error(shared_dir):
+    """urdf_parser_py rejects the flattened PR2 (a <geometry> with two children)."""
+    path = shared_dir / "robots/reference/pr2/pr2.urdf"
+    with pytest.raises(ValueError, match=r"could not parse URDF .*pr2\.urdf"):
+        arm_from_urdf(path, "torso_lift_link", "l_wrist_flex_link")
