@@ -8,6 +8,17 @@
    (no pairs: Gaussians matched by KL).
 4. robot -> teacher is ``T_aux^H ∘ T_aux``; ``T_R^H`` (teacher -> robot) is its inverse.
 
+Which rough alignment: the paper uses the general solution of Eq. (2) (translation,
+rotation and scaling). It makes the demonstrations' Gaussian match that of the babbled
+points, so the letter drawn by the robot takes the size and orientation of the
+*babbling cloud*: on our set-ups it scaled letters by a further 1.5x and rotated them
+by about 48 degrees, and the robot then drew larger, turned letters (mapping errors 2-3x
+larger). Since ``T_aux`` already relates the two frames through the posture mapping,
+we default to the translation-only variant the paper mentions before Eq. (2)
+(``mode="translation"``): the demonstrations keep their orientation and are scaled by
+``T_aux`` alone (the robot's size relative to the teacher). ``mode="full"`` is the
+paper's variant.
+
 Following footnote 3 of the paper, ``T_R^H`` maps teacher-frame points into the robot
 frame and its inverse maps robot points into the teacher frame.
 """
@@ -36,9 +47,10 @@ class WorkspaceAlignment:
         The teacher's arm model (the human model, or a robot teacher with known model).
     mapping : PostureMapping
         Teacher -> robot posture mapping.
-    mode : {"full", "rotation", "translation"}
+    mode : {"translation", "rotation", "full"}
         Rough-alignment variant (see :class:`lpalfd.alignment.rough.RoughAlignment`);
-        ``"full"`` is the paper's Eq. (2).
+        ``"full"`` is the paper's Eq. (2), ``"translation"`` (default) the variant that
+        keeps the demonstrations' size and orientation (see the module docstring).
 
     Attributes
     ----------
@@ -55,7 +67,9 @@ class WorkspaceAlignment:
         are built.
     """
 
-    def __init__(self, teacher: Arm, mapping: PostureMapping, mode: RoughMode = "full") -> None:
+    def __init__(
+        self, teacher: Arm, mapping: PostureMapping, mode: RoughMode = "translation"
+    ) -> None:
         self.teacher = teacher
         self.mapping = mapping
         self.mode = mode

@@ -1,0 +1,474 @@
+"""The end-to-end chain of Fig. 4 and its scoring (Section 5).
+
+For one robot learner:
+
+1. human demonstrations: letters placed in the human workspace, traced by the human IK;
+2. babbling, workspace alignment ``T_R^H`` and correspondences (:mod:`.setup`);
+3. a mapping (PA or LPA) fitted on the correspondences;
+4. every human trajectory point (joints + end-effector) mapped to the robot, the robot
+   joint trajectories of each letter encoded by one DMP and the first demonstration
+   reproduced from it;
+5. scores: *mapping error*, the mean task-space distance between the robot's forward
+   kinematics along the mapped joint trajectory and the letter located in the robot frame
+   by ``T_R^H``; *encoding error*, the same after DMP reproduction.
+
+The IK baseline (the paper's ground truth, which knows the robot model) traces the
+letters in the robot frame with the robot's own IK and is encoded and scored the same
+way. Robot-to-robot transfer uses a robot as the teacher (:func:`robot_teacher`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lpalfd.experiments.setup import (
+    DEFAULT_BABBLE_SPREAD,
+    DEFAULT_LETTER_SIZE,
+    Letters,
+    RobotSetup,
+    TeacherDemos,
+    robot_setup,
+    teacher_demonstrations,
+    trace,
+)
+from lpalfd.kinematics.arm import Arm
+
+MappingName = Literal["pa", "lpa"]
+TimeAlignment = Literal["dtw", "none"]
+
+
+class _Regressor(Protocol):
+    def fit(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> Any: ...
+    def predict(self, x: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+
+@dataclass
+class RouteResult:
+    """Scores and trajectories of one transfer route (e.g. human -> Meka with LPA).
+
+    All errors are in metres, in the robot frame.
+
+    Attributes
+    ----------
+    name : str
+        ``"pa"``, ``"lpa"`` or ``"ik"``.
+    mapping_error, encoding_error : dict letter -> float
+        Per-letter mean task-space errors.
+    letter_size : dict letter -> float
+        Height of each letter in the robot frame (to report relative errors).
+    targets : dict letter -> list of (T, 3)
+        The letters in the robot frame (ground truth).
+    mapped_paths : dict letter -> list of (T, 3)
+        Robot FK along the mapped joint trajectories.
+    joints : dict letter -> list of (T, n)
+        The mapped robot joint trajectories.
+    reproduction : dict letter -> (T, 3)
+        Robot FK along the DMP reproduction of the first demonstration.
+    """
+
+    name: str
+    mapping_error: dict[str, float]
+    encoding_error: dict[str, float]
+    letter_size: dict[str, float]
+    targets: Letters = field(repr=False)
+    mapped_paths: Letters = field(repr=False)
+    joints: Letters = field(repr=False)
+    reproduction: dict[str, NDArray[np.float64]] = field(repr=False)
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def mapping_error_mean(self) -> float:
+        """Mean mapping error over letters (m)."""
+        return float(np.mean(list(self.mapping_error.values())))
+
+    @property
+    def encoding_error_mean(self) -> float:
+        """Mean encoding error over letters (m)."""
+        return float(np.mean(list(self.encoding_error.values())))
+
+    def relative(self, which: Literal["mapping", "encoding"] = "mapping") -> float:
+        """Mean error relative to the letter size (dimensionless)."""
+        errs = self.mapping_error if which == "mapping" else self.encoding_error
+        return float(np.mean([errs[k] / self.letter_size[k] for k in errs]))
+
+    def summary(self) -> dict[str, Any]:
+        """Numbers only (JSON-compatible)."""
+        return {
+            "route": self.name,
+            "mapping_error_m": self.mapping_error_mean,
+            "encoding_error_m": self.encoding_error_mean,
+            "mapping_error_rel": self.relative("mapping"),
+            "encoding_error_rel": self.relative("encoding"),
+            "per_letter": {
+                k: {
+                    "mapping_error_m": self.mapping_error[k],
+                    "encoding_error_m": self.encoding_error[k],
+                    "letter_size_m": self.letter_size[k],
+                }
+                for k in self.mapping_error
+            },
+            **self.info,
+        }
+
+
+def _mean_dist(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+    return float(np.mean(np.linalg.norm(a - b, axis=-1)))
+
+
+def score_joint_trajectories(
+    name: str,
+    robot: Arm,
+    joints: Letters,
+    targets: Letters,
+    *,
+    dt: float,
+    dmp_kwargs: dict[str, Any] | None = None,
+    warps: Letters | None = None,
+    up: dict[str, NDArray[np.float64]] | None = None,
+    info: dict[str, Any] | None = None,
+) -> RouteResult:
+    """Score robot joint trajectories against the letters in the robot frame.
+
+    The joint trajectories are clipped to the robot's limits (what its controller would
+    do), each letter's trajectories are encoded by one DMP, and the first demonstration
+    is reproduced from it (its own start, goal and duration). With ``warps`` (from
+    :meth:`TeacherDemos.time_warps`) the demonstrations are re-timed onto the first one
+    before the DMP fit; without, they are used as they are (the paper's variant).
+    The letter size is its extent along ``up[letter]`` (its height), or its diameter
+    when no up direction is known.
+    """
+    from lpalfd.data.placement import letter_extent
+    from lpalfd.skills.dmp import DMP
+    from lpalfd.skills.temporal import align_to_first
+
+    kw = {"n_basis": 50} | (dmp_kwargs or {})
+    mapping_error, encoding_error, sizes, paths, repro, jout = {}, {}, {}, {}, {}, {}
+    for k, trajs in joints.items():
+        trajs = [robot.clip(q) for q in trajs]
+        fk_paths = [robot.fk(q) for q in trajs]
+        tgt = targets[k]
+        mapping_error[k] = float(
+            np.mean([_mean_dist(p, t) for p, t in zip(fk_paths, tgt, strict=True)])
+        )
+        fit_on = trajs if warps is None or len(trajs) < 2 else align_to_first(trajs, warps[k])
+        dmp = DMP(**kw).fit(fit_on, dt)
+        first = trajs[0]
+        duration = dt * (first.shape[0] - 1)
+        roll = dmp.rollout(start=first[0], goal=first[-1], duration=duration, dt=dt)
+        q_rep = robot.clip(roll.y[: first.shape[0]])
+        rep = robot.fk(q_rep)
+        n = min(rep.shape[0], tgt[0].shape[0])
+        encoding_error[k] = _mean_dist(rep[:n], tgt[0][:n])
+        sizes[k] = letter_extent(tgt[0], up=None if up is None else up[k])
+        paths[k], repro[k], jout[k] = fk_paths, rep, trajs
+    return RouteResult(
+        name=name,
+        mapping_error=mapping_error,
+        encoding_error=encoding_error,
+        letter_size=sizes,
+        targets=targets,
+        mapped_paths=paths,
+        joints=jout,
+        reproduction=repro,
+        info=info or {},
+    )
+
+
+def make_mapping(kind: MappingName, **params: Any) -> _Regressor:
+    """A fresh PA or LPA estimator (``params`` go to the LPA constructor)."""
+    if kind == "pa":
+        from lpalfd.alignment.procrustes import ProcrustesAnalysis
+
+        return ProcrustesAnalysis()
+    if kind == "lpa":
+        from lpalfd.alignment.lpa import LocalProcrustesAnalysis
+
+        return LocalProcrustesAnalysis(**params)
+    raise ValueError(f"mapping must be 'pa' or 'lpa', got {kind!r}")
+
+
+def transfer(model: _Regressor, source: Letters) -> Letters:
+    """Map every source trajectory point (joints + end-effector) with a fitted model."""
+    return {k: [model.predict(s) for s in v] for k, v in source.items()}
+
+
+def evaluate_mapping(
+    setup: RobotSetup,
+    teacher: TeacherDemos,
+    kind: MappingName,
+    *,
+    lpa_params: dict[str, Any] | None = None,
+    source: Letters | None = None,
+    dmp_kwargs: dict[str, Any] | None = None,
+    time_alignment: TimeAlignment = "dtw",
+) -> tuple[RouteResult, _Regressor, Letters]:
+    """Fit PA or LPA on the set-up's correspondences and score the transfer.
+
+    ``source`` overrides the teacher's own domain vectors (used for the cascade
+    human -> PR2 -> Meka, where the source is what the PR2 received).
+
+    Returns
+    -------
+    result : RouteResult
+    model : the fitted estimator
+    mapped : dict letter -> list of (T, d_robot) mapped domain vectors
+    """
+    corr = setup.correspondences
+    model = make_mapping(kind, **(lpa_params or {}))
+    model.fit(corr.source, corr.target)
+    src = teacher.source_vectors() if source is None else source
+    mapped = transfer(model, src)
+    n = setup.robot.n_joints
+    joints = {k: [m[:, :n] for m in v] for k, v in mapped.items()}
+    info = {"n_samples": corr.n_samples, "n_dropped": corr.n_dropped}
+    if hasattr(model, "n_components_"):
+        info["n_components"] = int(model.n_components_)
+    result = score_joint_trajectories(
+        kind,
+        setup.robot,
+        joints,
+        setup.targets(teacher.points),
+        dt=teacher.dt,
+        dmp_kwargs=dmp_kwargs,
+        warps=_warps(teacher, time_alignment),
+        up=_robot_up(setup, teacher),
+        info=info,
+    )
+    return result, model, mapped
+
+
+def evaluate_ik_baseline(
+    setup: RobotSetup,
+    teacher: TeacherDemos,
+    *,
+    dmp_kwargs: dict[str, Any] | None = None,
+    time_alignment: TimeAlignment = "dtw",
+) -> RouteResult:
+    """The paper's ground truth: the robot's own IK traces the letters in its frame.
+
+    Each trace starts from ``f_post`` of the teacher's first posture, the robot posture
+    a user would show the robot; unreachable points are kept (and show up as error).
+    """
+    targets = setup.targets(teacher.points)
+    joints: Letters = {}
+    n_unreached = 0
+    for k, paths in targets.items():
+        starts = np.vstack([setup.mapping.forward(q[:1])[0] for q in teacher.joints[k]])
+        res = trace(setup.robot, np.stack(paths), setup.robot.clip(starts))
+        n_unreached += int((~res.converged).sum())
+        joints[k] = list(res.q)
+    return score_joint_trajectories(
+        "ik",
+        setup.robot,
+        joints,
+        targets,
+        dt=teacher.dt,
+        dmp_kwargs=dmp_kwargs,
+        warps=_warps(teacher, time_alignment),
+        up=_robot_up(setup, teacher),
+        info={"n_unreached_points": n_unreached},
+    )
+
+
+def _warps(teacher: TeacherDemos, time_alignment: TimeAlignment) -> Letters | None:
+    if time_alignment == "none":
+        return None
+    if time_alignment != "dtw":
+        raise ValueError(f"time_alignment must be 'dtw' or 'none', got {time_alignment!r}")
+    return teacher.time_warps()
+
+
+def _robot_up(setup: RobotSetup, teacher: TeacherDemos) -> dict[str, NDArray[np.float64]] | None:
+    """Each letter's up direction in the robot frame (for its height), if known."""
+    up = teacher.info.get("up")
+    if up is None:
+        return None
+    lin = setup.alignment.teacher_to_robot_.linear
+    return {k: lin @ v for k, v in up.items()}
+
+
+def robot_teacher(setup: RobotSetup, teacher: TeacherDemos) -> TeacherDemos:
+    """A robot that mastered the skills as a teacher ("refined" skills, Section 5.2).
+
+    The robot's own IK traces the letters in its frame, the way the human demonstrations
+    were modelled; the robot's model is assumed known for the teacher, as in the paper.
+    """
+    ik = evaluate_ik_baseline(setup, teacher, dmp_kwargs=None)
+    home = setup.home
+    return TeacherDemos(
+        arm=setup.robot,
+        points=ik.targets,
+        joints=ik.joints,
+        dt=teacher.dt,
+        home=home,
+        info={"teacher": setup.robot.name, "up": _robot_up(setup, teacher)},
+    )
+
+
+@dataclass
+class PipelineConfig:
+    """Settings of one run of the chain (defaults follow the paper where it says)."""
+
+    robot: str = "meka"
+    mapping: MappingName = "lpa"
+    n_samples: int = 5000
+    letters: list[str] | None = None
+    n_demos: int = 5
+    letter_size: float = DEFAULT_LETTER_SIZE
+    babble_spread: float = DEFAULT_BABBLE_SPREAD
+    alignment_mode: str = "translation"
+    posture_variant: str = "default"
+    time_alignment: TimeAlignment = "dtw"
+    lpa_params: dict[str, Any] = field(default_factory=dict)
+    dmp_params: dict[str, Any] = field(default_factory=dict)
+    seed: int = 0
+
+
+@dataclass
+class PipelineResult:
+    """What :func:`run_pipeline` returns: the config, the route scores, the set-up."""
+
+    config: PipelineConfig
+    result: RouteResult
+    baseline: RouteResult | None
+    setup: RobotSetup = field(repr=False)
+    teacher: TeacherDemos = field(repr=False)
+
+    def summary(self) -> dict[str, Any]:
+        """Numbers only."""
+        out = {"mapping": self.result.summary()}
+        if self.baseline is not None:
+            out["ik_baseline"] = self.baseline.summary()
+        out["correspondences"] = self.setup.correspondences.summary()
+        out["alignment"] = self.setup.alignment.summary()
+        return out
+
+
+def keep_within_reach(
+    letters3d: Letters, arm: Arm, *, max_fraction: float = 0.92, min_fraction: float = 0.4
+) -> Letters:
+    """Move each letter radially (toward or away from the shoulder) until the arm reaches it.
+
+    The reach is the sum of the arm's link lengths at its home posture; points are kept
+    between ``min_fraction`` and ``max_fraction`` of it from the first joint, away from
+    the singular stretched-out arm. A letter (all its demonstrations together) is only
+    translated, so its size and shape are unchanged.
+    """
+    pts = arm.link_positions(np.asarray(arm.home, float)[None, :])[0]
+    shoulder = pts[0]
+    reach = float(np.sum(np.linalg.norm(np.diff(pts, axis=0), axis=1)))
+    r_max, r_min = max_fraction * reach, min_fraction * reach
+    out: Letters = {}
+    for name, demos in letters3d.items():
+        allp = np.vstack(demos)
+        centre = allp.mean(axis=0)
+        radial = centre - shoulder
+        radial /= np.linalg.norm(radial)
+        shift = np.zeros(3)
+        for _ in range(50):
+            d = np.linalg.norm(allp + shift - shoulder, axis=1)
+            if d.max() > r_max:
+                shift -= (d.max() - r_max + 1e-3) * radial
+            elif d.min() < r_min:
+                shift += (r_min - d.min() + 1e-3) * radial
+            else:
+                break
+        else:
+            raise ValueError(
+                f"letter {name!r} does not fit in the reach of the {arm.name!r} arm "
+                f"({r_min:.3f}-{r_max:.3f} m from its shoulder): make the letters smaller"
+            )
+        out[name] = [p + shift for p in demos]
+    return out
+
+
+def place_and_trace(
+    letters2d: Letters, human: Arm, *, letter_size: float, seed: int, dt: float = 0.01
+) -> TeacherDemos:
+    """Place 2-D letters in the human workspace and trace them with the human IK.
+
+    Letters are placed around the hand position of the human's default home posture
+    (:func:`lpalfd.data.placement.place_letters`), moved radially into the arm's reach
+    where needed (:func:`keep_within_reach`), and the home posture of the experiment is
+    the human IK solution at the centre of all demonstrations (the paper's "human home
+    posture at the center of the demonstrations").
+    """
+    from lpalfd.data.placement import place_letters
+
+    default_home = np.asarray(human.home, float)
+    centre = human.fk(default_home[None, :])[0]
+    placed, placements = place_letters(
+        letters2d, centre, letter_size=letter_size, random_state=seed, return_placements=True
+    )
+    placed = keep_within_reach(placed, human)
+    centroid = np.vstack([p for v in placed.values() for p in v]).mean(axis=0)
+    res = human.ik(centroid[None, :], default_home[None, :])
+    home = res.q[0] if bool(res.converged[0]) else default_home
+    demos = teacher_demonstrations(human, placed, home=home, dt=dt)
+    demos.info["up"] = {k: np.asarray(p.up, float) for k, p in placements.items()}
+    return demos
+
+
+def run_pipeline(
+    letters2d: Letters,
+    config: PipelineConfig | None = None,
+    *,
+    baseline: bool = True,
+    teacher: TeacherDemos | None = None,
+) -> PipelineResult:
+    """Run the whole chain for one robot, one mapping, one sample size and one seed.
+
+    Parameters
+    ----------
+    letters2d : dict name -> list of (T, 2)
+        The handwriting demonstrations (see :mod:`lpalfd.data.letters`).
+    config : PipelineConfig
+    baseline : bool
+        Also run the IK baseline.
+    teacher : TeacherDemos, optional
+        Already traced human demonstrations (reused across runs).
+    """
+    from lpalfd.correspondence.posture import PostureMapping
+    from lpalfd.kinematics.registry import load_arm
+
+    cfg = config or PipelineConfig()
+    if cfg.letters is not None:
+        missing = [k for k in cfg.letters if k not in letters2d]
+        if missing:
+            raise ValueError(f"unknown letters {missing}; available: {sorted(letters2d)}")
+        letters2d = {k: letters2d[k] for k in cfg.letters}
+    letters2d = {k: v[: cfg.n_demos] for k, v in letters2d.items()}
+    human = load_arm("human")
+    if teacher is None:
+        teacher = place_and_trace(letters2d, human, letter_size=cfg.letter_size, seed=cfg.seed)
+    robot = load_arm(cfg.robot)
+    mapping = PostureMapping.for_robot(cfg.robot, variant=cfg.posture_variant)  # type: ignore[arg-type]
+    setup = robot_setup(
+        teacher,
+        robot,
+        mapping,
+        cfg.n_samples,
+        spread=cfg.babble_spread,
+        alignment_mode=cfg.alignment_mode,  # type: ignore[arg-type]
+        random_state=cfg.seed,
+    )
+    result, _, _ = evaluate_mapping(
+        setup,
+        teacher,
+        cfg.mapping,
+        lpa_params=cfg.lpa_params,
+        dmp_kwargs=cfg.dmp_params,
+        time_alignment=cfg.time_alignment,
+    )
+    base = (
+        evaluate_ik_baseline(
+            setup, teacher, dmp_kwargs=cfg.dmp_params, time_alignment=cfg.time_alignment
+        )
+        if baseline
+        else None
+    )
+    return PipelineResult(cfg, result, base, setup, teacher)

@@ -1,0 +1,277 @@
+"""Building blocks of an experiment: teacher demonstrations and a robot's babbling set-up.
+
+These are the steps of Fig. 4 up to the sample of correspondences:
+
+* :func:`trace` — batched trajectory IK (warm-started point by point, all demonstrations
+  at once), used for the human demonstrations and for the IK baseline.
+* :func:`teacher_demonstrations` — letters placed in the human workspace and traced by
+  the human arm (Section 5: "we used an IK solver on the left arm of the human model").
+* :func:`robot_setup` — motor babbling around ``f_post(home)``, workspace alignment and
+  correspondences for one robot learner.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpalfd._checks import as_float_array, check_random_state
+from lpalfd.alignment.rough import RoughMode
+from lpalfd.correspondence.babbling import babble
+from lpalfd.correspondence.generate import Correspondences, generate_correspondences
+from lpalfd.correspondence.posture import PostureMapping
+from lpalfd.correspondence.workspace import WorkspaceAlignment
+from lpalfd.kinematics.arm import Arm
+
+#: Half-width (rad) of the babbling box around the robot home posture.
+DEFAULT_BABBLE_SPREAD = 0.6
+#: Letter height in the human frame (m), the issue's "about 0.2 m".
+DEFAULT_LETTER_SIZE = 0.2
+
+Letters = dict[str, list[NDArray[np.float64]]]
+
+
+@dataclass(frozen=True)
+class TraceResult:
+    """Joint trajectories of :func:`trace`: ``q`` (K, T, n), ``residual`` and ``converged`` (K, T)."""
+
+    q: NDArray[np.float64]
+    residual: NDArray[np.float64]
+    converged: NDArray[np.bool_]
+
+
+def trace(
+    arm: Arm,
+    paths: ArrayLike,
+    q_start: ArrayLike,
+    *,
+    tol: float = 1e-6,
+    max_iter: int = 300,
+) -> TraceResult:
+    """Trace ``K`` task-space paths of ``T`` points at once with the arm's IK.
+
+    Point ``t`` of every path is solved from the solution of point ``t - 1`` (trajectory
+    mode: continuous joint paths); the first point starts from ``q_start``.
+
+    Parameters
+    ----------
+    arm : Arm
+    paths : array_like of shape (K, T, 3)
+    q_start : array_like of shape (n,) or (K, n)
+    """
+    p = as_float_array(paths, "paths", ndim=3)
+    if p.shape[2] != 3:
+        raise ValueError(f"paths must have shape (K, T, 3), got {p.shape}")
+    k, t_len, _ = p.shape
+    q0 = as_float_array(q_start, "q_start")
+    q0 = np.broadcast_to(q0, (k, arm.n_joints)).copy()
+    q_prev = arm.clip(q0)
+    q_out = np.empty((k, t_len, arm.n_joints))
+    res_out = np.empty((k, t_len))
+    conv_out = np.empty((k, t_len), dtype=bool)
+    for t in range(t_len):
+        res = arm.ik(p[:, t], q_prev, tol=tol, max_iter=max_iter)
+        q_out[:, t], res_out[:, t], conv_out[:, t] = res.q, res.residual, res.converged
+        q_prev = res.q
+    return TraceResult(q_out, res_out, conv_out)
+
+
+@dataclass
+class TeacherDemos:
+    """Demonstrations of a teacher in its own frame.
+
+    Attributes
+    ----------
+    arm : Arm
+        The teacher's model.
+    points : dict letter -> list of (T, 3)
+        Task-space demonstrations (teacher frame).
+    joints : dict letter -> list of (T, n)
+        The teacher's joint trajectories.
+    dt : float
+        Sampling period (s).
+    """
+
+    arm: Arm
+    points: Letters
+    joints: Letters
+    dt: float
+    home: NDArray[np.float64]
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def letters(self) -> list[str]:
+        """Letter names, in order."""
+        return list(self.points)
+
+    def stacked_points(self) -> NDArray[np.float64]:
+        """All demonstration points, ``(sum T, 3)``."""
+        return np.vstack([p for demos in self.points.values() for p in demos])
+
+    def time_warps(self) -> Letters:
+        """DTW warps of demonstrations ``1..K-1`` of each letter onto demonstration 0.
+
+        Computed once from the task-space demonstrations and cached (see
+        :mod:`lpalfd.skills.temporal`).
+        """
+        from lpalfd.skills.temporal import warp_indices
+
+        cached = self.info.get("_time_warps")
+        if cached is None:
+            cached = {
+                k: [warp_indices(demos[0], d) for d in demos[1:]]
+                for k, demos in self.points.items()
+            }
+            self.info["_time_warps"] = cached
+        return cached
+
+    def source_vectors(self) -> Letters:
+        """Domain vectors ``[joints, end-effector]`` per demonstration (``(T, n + 3)``)."""
+        return {
+            k: [np.hstack([q, x]) for q, x in zip(self.joints[k], self.points[k], strict=True)]
+            for k in self.points
+        }
+
+
+def teacher_demonstrations(
+    arm: Arm,
+    points: Letters,
+    *,
+    home: ArrayLike | None = None,
+    dt: float = 0.01,
+    tol: float = 1e-6,
+) -> TeacherDemos:
+    """Trace task-space demonstrations with the teacher's IK (warm-started from ``home``).
+
+    Raises
+    ------
+    ValueError
+        If a demonstration point cannot be reached by the teacher (named, with how far).
+    """
+    if not points:
+        raise ValueError("no demonstrations given")
+    h = arm.home if home is None else as_float_array(home, "home", ndim=1)
+    if h is None:
+        raise ValueError(f"arm {arm.name!r} has no home posture: pass home=...")
+    joints: Letters = {}
+    for name, demos in points.items():
+        lengths = {d.shape[0] for d in demos}
+        # demonstrations of one letter share their length in both data sets; trace them together
+        groups = [demos] if len(lengths) == 1 else [[d] for d in demos]
+        out = []
+        for group in groups:
+            res = trace(arm, np.stack(group), h, tol=tol)
+            if not res.converged.all():
+                d_i, t_i = np.argwhere(~res.converged)[0]
+                raise ValueError(
+                    f"the {arm.name!r} arm cannot reach demonstration {name!r} #{d_i} at "
+                    f"sample {t_i} (IK residual {res.residual[d_i, t_i] * 1000:.1f} mm, "
+                    f"{int((~res.converged).sum())} points in all): place the letters "
+                    "closer to the arm or make them smaller"
+                )
+            out.extend(list(res.q))
+        joints[name] = out
+    return TeacherDemos(arm=arm, points=points, joints=joints, dt=dt, home=np.asarray(h, float))
+
+
+@dataclass
+class RobotSetup:
+    """Everything learned about one robot learner from its babbling (no robot model used).
+
+    Attributes
+    ----------
+    robot : Arm
+        The simulated robot (used only for babbling and scoring).
+    mapping : PostureMapping
+        Teacher -> robot posture mapping.
+    home : ndarray (n,)
+        Robot home posture ``f_post(teacher home)``.
+    babble_q, babble_x : ndarray
+        Babbling data.
+    alignment : WorkspaceAlignment
+        ``T_R^H``.
+    correspondences : Correspondences
+    """
+
+    robot: Arm
+    mapping: PostureMapping
+    home: NDArray[np.float64]
+    babble_q: NDArray[np.float64]
+    babble_x: NDArray[np.float64]
+    alignment: WorkspaceAlignment
+    correspondences: Correspondences
+
+    def targets(self, teacher_points: Letters) -> Letters:
+        """Teacher-frame demonstrations located in the robot frame by ``T_R^H``."""
+        return {k: [self.alignment.to_robot(p) for p in v] for k, v in teacher_points.items()}
+
+
+def robot_setup(
+    teacher: TeacherDemos,
+    robot: Arm,
+    mapping: PostureMapping,
+    n_samples: int,
+    *,
+    spread: float | ArrayLike = DEFAULT_BABBLE_SPREAD,
+    alignment_mode: RoughMode = "translation",
+    random_state: Any = None,
+) -> RobotSetup:
+    """Babble, align the workspaces and generate correspondences for one robot.
+
+    The teacher's home posture is mapped to the robot with ``f_post`` and clipped to the
+    robot's limits (with a warning if clipping was needed).
+    """
+    rng = check_random_state(random_state)
+    home_r = mapping.forward(teacher.home)[0]
+    clipped = robot.clip(home_r[None, :])[0]
+    if not np.allclose(clipped, home_r):
+        warnings.warn(
+            f"f_post(teacher home) = {np.round(home_r, 3).tolist()} is outside the joint "
+            f"limits of {robot.name!r}; clipped to {np.round(clipped, 3).tolist()}",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    q, x = babble(robot, clipped, n_samples, spread=spread, random_state=rng)
+    alignment = WorkspaceAlignment(teacher.arm, mapping, mode=alignment_mode).fit(
+        q, x, teacher.stacked_points()
+    )
+    corr = generate_correspondences(teacher.arm, q, x, mapping, alignment)
+    return RobotSetup(robot, mapping, clipped, q, x, alignment, corr)
+
+
+def human_robot_correspondences(
+    robot: str = "meka",
+    n: int = 5000,
+    random_state: Any = 0,
+    *,
+    letters: Letters | None = None,
+) -> Correspondences:
+    """Human -> robot correspondences on the default set-up (for benchmarks and tests).
+
+    Uses the embedded LASA shapes placed in the human workspace unless ``letters``
+    (2-D demonstrations) are given.
+    """
+    from lpalfd.data.letters import load_lasa
+    from lpalfd.data.placement import place_letters
+    from lpalfd.kinematics.registry import load_arm
+
+    human = load_arm("human")
+    if letters is None:
+        letters = load_lasa(n_demos=2)
+    placed = place_letters(
+        letters,
+        human.fk(human.home[None, :])[0],
+        letter_size=DEFAULT_LETTER_SIZE,
+        random_state=0,
+    )
+    demos = TeacherDemos(
+        arm=human, points=placed, joints={}, dt=0.01, home=np.asarray(human.home, float)
+    )
+    setup = robot_setup(
+        demos, load_arm(robot), PostureMapping.for_robot(robot), n, random_state=random_state
+    )
+    return setup.correspondences
