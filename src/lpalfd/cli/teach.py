@@ -1,0 +1,235 @@
+"""``lpalfd fit | transfer | rollout | plot | simulate-babbling``: teach your own robot."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lpalfd.cli.main import CLIError
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.replace(",", " ").split()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers, got {text!r}"
+        ) from None
+
+
+@contextmanager
+def _user_warnings(command: str) -> Iterator[None]:
+    """Print lpalfd warnings as one-line messages on stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        finally:
+            for w in caught:
+                if issubclass(w.category, (UserWarning, RuntimeWarning)):
+                    print(f"lpalfd {command}: warning: {w.message}", file=sys.stderr)
+
+
+def _check_output(path: str) -> Path:
+    p = Path(path)
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise CLIError(f"output directory does not exist: {parent}")
+    return p
+
+
+def register(subparsers: Any) -> None:
+    """Add the teach-your-robot commands."""
+    p = subparsers.add_parser(
+        "fit",
+        help="learn the workspace alignment and LPA mapping from robot babbling data",
+        description="Learn a model of how the teacher's motions map to your robot, from the "
+        "robot's motor babbling (no robot model needed).",
+    )
+    p.add_argument("--robot-data", required=True, help="babbling CSV/NPZ: robot joints then x,y,z")
+    p.add_argument(
+        "--config", required=True, help="robot.toml (joints, posture mapping, home, lpa)"
+    )
+    p.add_argument("--demos", nargs="+", required=True, help="demonstration CSV files (t,x,y,z)")
+    p.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
+    p.add_argument(
+        "--tune", action="store_true", help="choose n_min (and c_min) by cross-validation"
+    )
+    p.add_argument("--drop-invalid", action="store_true", help="skip invalid/duplicated rows")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=_cmd_fit)
+
+    p = subparsers.add_parser(
+        "transfer", help="map demonstrations to the robot and fit a DMP skill"
+    )
+    p.add_argument("model", help="model.npz written by 'lpalfd fit'")
+    p.add_argument("demos", nargs="+", help="demonstration CSV files")
+    p.add_argument("-o", "--output", required=True, help="skill file to write (.json)")
+    p.add_argument("--drop-invalid", action="store_true", help="skip invalid rows")
+    p.add_argument("--quiet", action="store_true", help="no progress bars")
+    p.set_defaults(func=_cmd_transfer)
+
+    p = subparsers.add_parser("rollout", help="play a skill: a joint trajectory CSV")
+    p.add_argument("skill", help="skill.json written by 'lpalfd transfer'")
+    p.add_argument("--start", type=_floats, help="start posture (one value per robot joint)")
+    p.add_argument("--goal", type=_floats, help="goal posture (one value per robot joint)")
+    p.add_argument("--duration", type=float, help="duration in seconds")
+    p.add_argument("--dt", type=float, help="sampling period in seconds")
+    p.add_argument(
+        "-o", "--output", required=True, help="trajectory CSV (t + one column per joint)"
+    )
+    p.set_defaults(func=_cmd_rollout)
+
+    p = subparsers.add_parser("plot", help="plot demonstrations and predicted robot paths (3-D)")
+    p.add_argument("skill", help="skill.json")
+    p.add_argument("-o", "--output", required=True, help="image file (.png, .pdf, .svg)")
+    p.set_defaults(func=_cmd_plot)
+
+    p = subparsers.add_parser(
+        "simulate-babbling", help="simulate motor babbling of a URDF arm (to test a set-up)"
+    )
+    p.add_argument("--urdf", required=True, help="URDF file (or a shipped arm: human, pr2, meka)")
+    p.add_argument("--base", help="base link of the chain")
+    p.add_argument("--tip", help="tip link (its origin is the end-effector)")
+    p.add_argument("--joints", nargs="+", help="active joints (default: every movable joint)")
+    p.add_argument("-n", "--samples", type=int, default=5000, help="number of samples")
+    p.add_argument("--home", type=_floats, help="home posture (default: [home] of --config)")
+    p.add_argument("--config", help="robot.toml, for the home posture and joint order")
+    p.add_argument("--spread", type=float, default=0.6, help="half-width (rad) around home")
+    p.add_argument("--noise", type=float, default=0.0, help="position noise std (m)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("-o", "--output", required=True, help="babbling CSV or NPZ")
+    p.set_defaults(func=_cmd_simulate)
+
+
+def _cmd_fit(args: argparse.Namespace) -> int:
+    from lpalfd.teach import workflow as tw
+
+    out = _check_output(args.output)
+    cfg = tw.load_config(args.config)
+    teacher = cfg.teacher.load()
+    q, x, table = tw.read_babbling(args.robot_data, cfg.joints, drop_invalid=args.drop_invalid)
+    if table.dropped:
+        print(
+            f"lpalfd fit: skipped {len(table.dropped)} invalid row(s) of {args.robot_data} "
+            f"(first: line {table.dropped[0][0]}: {table.dropped[0][1]})",
+            file=sys.stderr,
+        )
+    demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
+    with _user_warnings("fit"):
+        model = tw.fit_model(
+            q, x, cfg, demos, tune=args.tune, progress=not args.quiet,
+            babble_info={"dropped": len(table.dropped)},
+        )  # fmt: skip
+    model.save(out)
+    s = model.summary
+    ho = s.get("held_out") or {}
+    print(f"samples: {s['n_babbled']} babbled, {s['n_used']} used "
+          f"({s['n_unreachable_by_teacher']} unreachable by the teacher)")  # fmt: skip
+    print(f"clusters: {s['n_clusters']} (n_min = {s['lpa']['n_min']}, c_min = {s['lpa']['c_min']})")
+    if ho:
+        print(f"held-out error ({ho['n_test']} samples): task-space RMS "
+              f"{ho['ee_rmse_m'] * 1000:.2f} mm, joints RMS {ho['joint_rmse_rad']:.4f} rad")  # fmt: skip
+    if "tuning" in s:
+        t = s["tuning"]
+        print(f"tuning ({t['cv']}-fold CV): chose n_min = {t['n_min']}, c_min = {t['c_min']} "
+              f"(CV end-effector RMS {t['cv_rmse_m'] * 1000:.2f} mm)")  # fmt: skip
+    print(f"model written to {out}")
+    return 0
+
+
+def _cmd_transfer(args: argparse.Namespace) -> int:
+    from lpalfd.teach import workflow as tw
+
+    out = _check_output(args.output)
+    model = tw.TeachModel.load(args.model)
+    teacher = model.teacher.load()
+    demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
+    with _user_warnings("transfer"):
+        skill = tw.transfer(model, demos, progress=not args.quiet, model_path=str(args.model))
+    tw.save_skill(skill, out)
+    for d in skill["demonstrations"]:
+        r, t = np.asarray(d["robot_path"]), np.asarray(d["target_path"])
+        dev = np.linalg.norm(r - t, axis=1).mean() * 1000
+        chk = d.get("babbling_check_m")
+        print(f"{d['name']}: {len(d['t'])} samples, predicted path vs T_R^H demonstration "
+              f"{dev:.1f} mm mean"
+              + ("" if chk is None else f"; babbling data put the joints {chk * 1000:.1f} mm "
+                 "from the predicted path (mean)")
+              + (f", {d['n_clipped']} samples clipped to the babbled ranges" if d["n_clipped"] else ""))  # fmt: skip
+    print(f"skill written to {out}")
+    return 0
+
+
+def _cmd_rollout(args: argparse.Namespace) -> int:
+    from lpalfd.teach import workflow as tw
+    from lpalfd.teach.io import write_csv
+
+    out = _check_output(args.output)
+    skill = tw.load_skill(args.skill)
+    t, q = tw.rollout(skill, start=args.start, goal=args.goal, duration=args.duration, dt=args.dt)
+    write_csv(out, ["t", *skill["joints"]], np.column_stack([t, q]))
+    print(f"{t.size} samples over {t[-1]:.3f} s written to {out}")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from lpalfd.teach import workflow as tw
+
+    out = _check_output(args.output)
+    skill = tw.load_skill(args.skill)
+    tw.plot_skill(skill, out)
+    print(f"plot written to {out}")
+    return 0
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from lpalfd.kinematics.registry import KNOWN_ARMS, load_arm
+    from lpalfd.teach import workflow as tw
+    from lpalfd.teach.io import write_csv
+
+    out = _check_output(args.output)
+    if args.samples < 1:
+        raise CLIError(f"-n must be >= 1, got {args.samples}")
+    if args.urdf.lower() not in KNOWN_ARMS and (args.base is None or args.tip is None):
+        raise CLIError("--base and --tip are required with a URDF file")
+    arm = load_arm(args.urdf, base_link=args.base, tip_link=args.tip, active_joints=args.joints)
+    home = args.home
+    names = list(arm.joint_names)
+    if args.config:
+        cfg = tw.load_config(args.config)
+        if sorted(cfg.joints) != sorted(names):
+            raise CLIError(f"the config's joints {cfg.joints} are not the arm's joints {names}")
+        if home is None:
+            home = [float(cfg.robot_home[cfg.joints.index(n)]) for n in names]
+        order = [names.index(j) for j in cfg.joints]
+    else:
+        order = list(range(len(names)))
+    if home is not None and len(home) != arm.n_joints:
+        raise CLIError(f"--home needs {arm.n_joints} values ({names}), got {len(home)}")
+    q, x = tw.simulate_babbling(
+        arm, args.samples, home=home, spread=args.spread, noise=args.noise, random_state=args.seed
+    )
+    cols = [names[i] for i in order]
+    if out.suffix.lower() == ".npz":
+        from lpalfd.teach.io import atomic_write
+
+        with atomic_write(out, "wb") as fh:
+            np.savez(fh, q=q[:, order], x=x, joints=np.array(cols))
+    else:
+        write_csv(out, [*cols, "x", "y", "z"], np.column_stack([q[:, order], x]))
+    print(f"{args.samples} babbling samples of {arm.name!r} ({', '.join(cols)}) written to {out}")
+    print(
+        json.dumps(
+            {"joint_lower": q.min(0).round(4).tolist(), "joint_upper": q.max(0).round(4).tolist()}
+        )
+    )
+    return 0

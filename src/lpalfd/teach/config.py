@@ -1,0 +1,330 @@
+"""The user's robot description (``robot.toml``): joints, posture mapping, homes, teacher,
+LPA hyper-parameters.
+
+Example::
+
+    [robot]
+    joints = ["j0", "j1", "j2", "j3"]      # columns of babble.csv, in order
+    [posture_mapping]                      # robot = matrix @ [teacher; 1]
+    matrix = [[0,1,0,0,0],[1,0,0,0,0],[0,0,1,0,1.5708],[0,0,0,1,0],[0,0,0,0,1]]
+    # or: permutation = [1, 0, 2, 3], signs = [1, 1, 1, 1], offsets = [0, 0, 1.5708, 0]
+    # or: robot = "meka"   (a shipped matrix)
+    [home]
+    human = [0.3, 0.2, 0.0, 1.2]           # or robot = [...]  (teacher = ... for a robot teacher)
+    [lpa]
+    n_min = 15
+    c_min = 0.005
+
+Optional sections: ``[teacher]`` (``urdf``, ``base``, ``tip``, ``joints``: a teacher robot
+whose model is known; default the shipped human arm), ``[alignment]`` (``mode``),
+``[fit]`` (``holdout``, ``refit``, ``seed``, ``workspace_tolerance``, ``ik_tol``),
+``[tune]`` (``n_min``, ``c_min`` grids, ``cv``), ``[dmp]`` (DMP parameters).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lpalfd.correspondence.posture import PostureMapping
+from lpalfd.teach.io import read_toml
+
+__all__ = ["TeachConfig", "TeacherSpec", "load_config"]
+
+_SECTIONS = {
+    "robot": {"joints", "name"},
+    "posture_mapping": {"matrix", "permutation", "signs", "offsets", "robot"},
+    "home": {"human", "teacher", "robot"},
+    "teacher": {"model", "urdf", "base", "tip", "joints", "name"},
+    "lpa": {"n_min", "c_min", "n_init", "max_components", "mapping_error", "random_state"},
+    "alignment": {"mode"},
+    "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol"},
+    "tune": {"n_min", "c_min", "cv"},
+    "dmp": {"n_basis", "alpha_z", "beta_z", "alpha_x", "scaling", "span_tol", "regularization"},
+}
+_ALIGN_MODES = ("translation", "rotation", "full")
+
+
+@dataclass
+class TeacherSpec:
+    """The teacher's model: the shipped human arm, or a URDF chain (a known robot)."""
+
+    kind: str = "human"  # "human" or "urdf"
+    urdf_text: str = ""
+    urdf_path: str = ""
+    base: str = ""
+    tip: str = ""
+    joints: list[str] | None = None
+    name: str = "human"
+
+    def load(self) -> Any:
+        """Build the teacher :class:`~lpalfd.kinematics.arm.Arm`."""
+        from lpalfd.kinematics.registry import load_arm
+        from lpalfd.kinematics.urdf import arm_from_urdf
+
+        if self.kind == "human":
+            return load_arm("human")
+        return arm_from_urdf(
+            self.urdf_text, self.base, self.tip, active_joints=self.joints, name=self.name
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (the URDF text is embedded so a saved model is self-contained)."""
+        return {
+            "kind": self.kind,
+            "urdf_text": self.urdf_text,
+            "urdf_path": self.urdf_path,
+            "base": self.base,
+            "tip": self.tip,
+            "joints": self.joints,
+            "name": self.name,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TeacherSpec:
+        """Inverse of :meth:`to_dict`."""
+        return cls(**{k: d[k] for k in cls.__dataclass_fields__ if k in d})
+
+
+@dataclass
+class TeachConfig:
+    """Parsed ``robot.toml``."""
+
+    joints: list[str]
+    mapping: PostureMapping
+    teacher: TeacherSpec = field(default_factory=TeacherSpec)
+    teacher_home: NDArray[np.float64] | None = None
+    robot_home: NDArray[np.float64] | None = None
+    lpa: dict[str, Any] = field(default_factory=lambda: {"n_min": 15, "c_min": 0.005})
+    alignment_mode: str = "translation"
+    holdout: float = 0.1
+    refit: bool = True
+    seed: int = 0
+    workspace_tolerance: float = 0.03
+    ik_tol: float = 1e-5
+    tune_n_min: list[int] = field(default_factory=lambda: [8, 12, 15, 20, 30, 50])
+    tune_c_min: list[float] | None = None
+    tune_cv: int = 3
+    dmp: dict[str, Any] = field(default_factory=lambda: {"n_basis": 50})
+    robot_name: str = "robot"
+    source: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-compatible form (stored in the model)."""
+        return {
+            "joints": self.joints,
+            "mapping": self.mapping.matrix.tolist(),
+            "lpa": self.lpa,
+            "alignment_mode": self.alignment_mode,
+            "holdout": self.holdout,
+            "refit": self.refit,
+            "seed": self.seed,
+            "workspace_tolerance": self.workspace_tolerance,
+            "ik_tol": self.ik_tol,
+            "dmp": self.dmp,
+            "robot_name": self.robot_name,
+            "source": self.source,
+        }
+
+
+def _get_list(sec: dict[str, Any], key: str, where: str, kind: type = float) -> list[Any]:
+    v = sec[key]
+    if not isinstance(v, list) or not v:
+        raise ValueError(f"{where}: [{key}] must be a non-empty list, got {v!r}")
+    try:
+        if kind is str:
+            if not all(isinstance(s, str) for s in v):
+                raise TypeError
+            return list(v)
+        return [kind(x) for x in v]
+    except (TypeError, ValueError):
+        raise ValueError(f"{where}: {key} must be a list of {kind.__name__}, got {v!r}") from None
+
+
+def load_config(path: str | os.PathLike[str]) -> TeachConfig:
+    """Read and validate ``robot.toml`` (``ValueError`` naming the file and the key)."""
+    raw = read_toml(path)
+    return parse_config(raw, base_dir=Path(path).resolve().parent, source=str(path))
+
+
+def parse_config(
+    raw: dict[str, Any], *, base_dir: str | os.PathLike[str] = ".", source: str = "config"
+) -> TeachConfig:
+    """Validate a configuration dictionary (the parsed TOML)."""
+    where = source
+    for sec, val in raw.items():
+        if sec not in _SECTIONS:
+            raise ValueError(f"{where}: unknown section [{sec}]; known: {sorted(_SECTIONS)}")
+        if not isinstance(val, dict):
+            raise ValueError(f"{where}: {sec} must be a [section]")
+        unknown = set(val) - _SECTIONS[sec]
+        if unknown:
+            raise ValueError(
+                f"{where}: unknown key(s) {sorted(unknown)} in [{sec}]; known: "
+                f"{sorted(_SECTIONS[sec])}"
+            )
+    robot = raw.get("robot")
+    if not robot or "joints" not in robot:
+        raise ValueError(
+            f"{where}: [robot] joints = [...] (the babbling joint columns) is required"
+        )
+    joints = _get_list(robot, "joints", f"{where} [robot]", str)
+    if len(set(joints)) != len(joints) or {"x", "y", "z", "t"} & set(joints):
+        raise ValueError(f"{where}: [robot] joints must be unique and not x/y/z/t, got {joints}")
+
+    teacher = _parse_teacher(raw.get("teacher", {}), Path(base_dir), where)
+    arm = teacher.load()
+    mapping = _parse_mapping(raw.get("posture_mapping"), arm.n_joints, where)
+    if mapping.n_target != len(joints):
+        raise ValueError(
+            f"{where}: the posture mapping gives {mapping.n_target} robot joints but [robot] "
+            f"lists {len(joints)} ({joints}); the matrix must be "
+            f"{len(joints) + 1}x{arm.n_joints + 1}"
+        )
+    if mapping.n_source != arm.n_joints:
+        raise ValueError(
+            f"{where}: the posture mapping expects {mapping.n_source} teacher joints but the "
+            f"teacher {arm.name!r} has {arm.n_joints} ({list(arm.joint_names)}); the matrix "
+            f"must be {len(joints) + 1}x{arm.n_joints + 1}"
+        )
+    cfg = TeachConfig(joints=joints, mapping=mapping, teacher=teacher, source=source)
+    cfg.robot_name = str(robot.get("name", "robot"))
+
+    home = raw.get("home", {})
+    teacher_key = [k for k in ("human", "teacher") if k in home]
+    if teacher_key and "robot" in home:
+        raise ValueError(
+            f"{where}: give either the teacher (human) home or the robot home, not both"
+        )
+    if len(teacher_key) > 1:
+        raise ValueError(f"{where}: [home] human and teacher are the same key; give one")
+    if teacher_key:
+        h = np.asarray(_get_list(home, teacher_key[0], f"{where} [home]"), float)
+        if h.size != arm.n_joints:
+            raise ValueError(
+                f"{where}: [home] {teacher_key[0]} has {h.size} values, the teacher has "
+                f"{arm.n_joints} joints"
+            )
+        cfg.teacher_home = h
+        cfg.robot_home = mapping.forward(h)[0]
+    elif "robot" in home:
+        r = np.asarray(_get_list(home, "robot", f"{where} [home]"), float)
+        if r.size != len(joints):
+            raise ValueError(
+                f"{where}: [home] robot has {r.size} values, [robot] has {len(joints)} joints"
+            )
+        cfg.robot_home = r
+        cfg.teacher_home = arm.clip(mapping.inverse(r))[0]
+    elif arm.home is not None:
+        cfg.teacher_home = np.asarray(arm.home, float)
+        cfg.robot_home = mapping.forward(cfg.teacher_home)[0]
+    else:
+        raise ValueError(f"{where}: [home] human = [...] or robot = [...] is required")
+
+    lpa = raw.get("lpa", {})
+    cfg.lpa = {"n_min": 15, "c_min": 0.005} | dict(lpa)
+    _check_lpa(cfg.lpa, where)
+    align = raw.get("alignment", {})
+    cfg.alignment_mode = str(align.get("mode", "translation"))
+    if cfg.alignment_mode not in _ALIGN_MODES:
+        raise ValueError(f"{where}: [alignment] mode must be one of {_ALIGN_MODES}")
+    fit = raw.get("fit", {})
+    cfg.holdout = float(fit.get("holdout", 0.1))
+    if not 0.0 <= cfg.holdout < 0.5:
+        raise ValueError(f"{where}: [fit] holdout must be in [0, 0.5), got {cfg.holdout}")
+    cfg.refit = bool(fit.get("refit", True))
+    cfg.seed = int(fit.get("seed", 0))
+    cfg.workspace_tolerance = float(fit.get("workspace_tolerance", 0.03))
+    cfg.ik_tol = float(fit.get("ik_tol", 1e-5))
+    tune = raw.get("tune", {})
+    if "n_min" in tune:
+        cfg.tune_n_min = _get_list(tune, "n_min", f"{where} [tune]", int)
+    if "c_min" in tune:
+        cfg.tune_c_min = _get_list(tune, "c_min", f"{where} [tune]", float)
+    cfg.tune_cv = int(tune.get("cv", 3))
+    if cfg.tune_cv < 2:
+        raise ValueError(f"{where}: [tune] cv must be >= 2")
+    cfg.dmp = {"n_basis": 50} | dict(raw.get("dmp", {}))
+    try:
+        from lpalfd.skills.dmp import DMP
+
+        DMP(**cfg.dmp)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: [dmp]: {exc}") from None
+    return cfg
+
+
+def _check_lpa(lpa: dict[str, Any], where: str) -> None:
+    n_min, c_min = lpa["n_min"], lpa["c_min"]
+    if isinstance(n_min, bool) or not isinstance(n_min, int) or n_min < 2:
+        raise ValueError(f"{where}: [lpa] n_min must be an integer >= 2, got {n_min!r}")
+    if isinstance(c_min, bool) or not isinstance(c_min, (int, float)) or c_min < 0:
+        raise ValueError(f"{where}: [lpa] c_min must be a number >= 0, got {c_min!r}")
+
+
+def _parse_teacher(sec: dict[str, Any], base_dir: Path, where: str) -> TeacherSpec:
+    if not sec or (sec.get("model", "human") == "human" and "urdf" not in sec):
+        return TeacherSpec()
+    if "urdf" not in sec:
+        raise ValueError(
+            f"{where}: [teacher] model = {sec.get('model')!r} is not supported; use the "
+            "default human model or urdf = 'teacher.urdf' with base and tip links"
+        )
+    for k in ("base", "tip"):
+        if k not in sec:
+            raise ValueError(f"{where}: [teacher] {k} = '<link name>' is required with urdf")
+    p = Path(sec["urdf"])
+    if not p.is_absolute():
+        p = base_dir / p
+    if not p.is_file():
+        raise FileNotFoundError(f"{where}: [teacher] urdf file not found: {p}")
+    joints = _get_list(sec, "joints", f"{where} [teacher]", str) if "joints" in sec else None
+    spec = TeacherSpec(
+        kind="urdf",
+        urdf_text=p.read_text(encoding="utf-8"),
+        urdf_path=str(p),
+        base=str(sec["base"]),
+        tip=str(sec["tip"]),
+        joints=joints,
+        name=str(sec.get("name", p.stem)),
+    )
+    spec.load()  # fail early on a bad chain
+    return spec
+
+
+def _parse_mapping(sec: dict[str, Any] | None, n_teacher: int, where: str) -> PostureMapping:
+    if not sec:
+        raise ValueError(
+            f"{where}: [posture_mapping] is required (matrix = [[...]], or permutation / "
+            "signs / offsets, or robot = 'meka')"
+        )
+    given = [k for k in ("matrix", "permutation", "robot") if k in sec]
+    if len(given) != 1:
+        raise ValueError(
+            f"{where}: [posture_mapping] needs exactly one of matrix, permutation or robot, "
+            f"got {given}"
+        )
+    try:
+        if "matrix" in sec:
+            m = sec["matrix"]
+            if not isinstance(m, list) or not all(isinstance(r, list) for r in m):
+                raise ValueError("matrix must be a list of rows")
+            if len({len(r) for r in m}) != 1:
+                raise ValueError(f"matrix rows have different lengths {[len(r) for r in m]}")
+            return PostureMapping(np.asarray(m, dtype=float), name="config")
+        if "robot" in sec:
+            return PostureMapping.for_robot(str(sec["robot"]))
+        return PostureMapping.from_permutation(
+            _get_list(sec, "permutation", where, int),
+            sec.get("signs"),
+            sec.get("offsets"),
+            n_source=n_teacher,
+            name="config",
+        )
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{where}: [posture_mapping]: {exc}") from None
