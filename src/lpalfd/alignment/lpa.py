@@ -34,6 +34,13 @@ dropped, the mixing weights are renormalised and the points are re-assigned; thi
 repeated until every cluster is large enough (at worst one component remains).
 Rank-deficient clusters are handled by the regularised pseudo-inverse of
 :func:`lpalfd.alignment.procrustes.fit_linear_map`.
+
+Cost
+----
+``predict`` is vectorised over samples and components (two BLAS products per chunk
+of rows), so its cost grows with ``N * K * d``; with many narrow clusters (small
+``c_min``, small ``n_min``) both EM and transfer slow down proportionally.  Use
+``max_components`` or a larger ``n_min``/``c_min`` to bound K.
 """
 
 from __future__ import annotations
