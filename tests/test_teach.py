@@ -1,0 +1,277 @@
+"""Teach your own robot, as a user would: simulate babbling from a URDF, then fit,
+transfer, rollout and plot through the CLI, and check with the URDF's forward
+kinematics that the robot draws the letter where ``transfer`` said it would."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lpalfd.cli.main import main
+from lpalfd.correspondence.posture import DEFAULT_MATRICES
+from lpalfd.kinematics.registry import load_arm
+
+DATA = Path(__file__).parent / "data"
+LANKY = DATA / "lanky_arm.urdf"
+LANKY_TOML = DATA / "lanky.toml"
+LPALFD = shutil.which("lpalfd") or str(Path(sys.executable).with_name("lpalfd"))
+
+
+def _letter(letters_npz: Path | None, name: str = "S") -> np.ndarray:
+    """A 0.2 m letter facing the human, around the human hand at home (human frame)."""
+    human = load_arm("human")
+    centre = human.fk(human.home[None, :])[0]
+    if letters_npz is not None and letters_npz.is_file():
+        from lpalfd.data.letters import load_2dletters
+        from lpalfd.data.placement import place_letters
+
+        demos = load_2dletters(letters_npz, letters=[name], n_demos=1)
+        return place_letters(demos, centre, letter_size=0.2, spread=0.0, max_tilt=0.0)[name][0]
+    s = np.linspace(0, 1, 150)  # a synthetic "S" in the y-z plane
+    y = 0.06 * np.sin(2 * np.pi * s)
+    z = 0.1 - 0.2 * s
+    return centre + np.column_stack([np.zeros_like(s), y, z])
+
+
+def _write_demo(path: Path, pts: np.ndarray, dt: float = 0.01) -> Path:
+    t = np.arange(len(pts)) * dt
+    np.savetxt(path, np.column_stack([t, pts]), delimiter=",", header="t,x,y,z", comments="")
+    return path
+
+
+def _run(*args: str) -> int:
+    return main([str(a) for a in args])
+
+
+@pytest.fixture(scope="module")
+def lanky_run(tmp_path_factory, letters_npz):
+    """simulate-babbling (N = 5,000), fit, transfer and rollout of the lanky test arm."""
+    d = tmp_path_factory.mktemp("lanky")
+    demo = _write_demo(d / "demo_S.csv", _letter(letters_npz))
+    babble = d / "babble.csv"
+    # the real console script, once
+    proc = subprocess.run(
+        [LPALFD, "simulate-babbling", "--urdf", LANKY, "--base", "base", "--tip", "tool",
+         "--config", LANKY_TOML, "-n", "5000", "-o", babble],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "written to" in proc.stdout
+    assert _run("fit", "--robot-data", babble, "--config", LANKY_TOML, "--demos", demo,
+                "-o", d / "model.npz", "--quiet") == 0  # fmt: skip
+    assert _run("transfer", d / "model.npz", demo, "-o", d / "skill.json", "--quiet") == 0
+    assert _run("rollout", d / "skill.json", "-o", d / "traj.csv") == 0
+    return d
+
+
+def test_rollout_draws_the_letter_where_transfer_said(lanky_run, capsys):
+    skill = json.loads((lanky_run / "skill.json").read_text())
+    assert skill["joints"] == ["turn", "lift", "twist", "bend"]
+    assert np.asarray(skill["alignment"]).shape == (4, 4)
+    assert skill["dmp"]["format"]
+    demo = skill["demonstrations"][0]
+    robot_path = np.asarray(demo["robot_path"])
+    header = (lanky_run / "traj.csv").read_text().splitlines()[0]
+    assert header == "t,turn,lift,twist,bend"
+    traj = np.loadtxt(lanky_run / "traj.csv", delimiter=",", skiprows=1)
+    lo = np.asarray(skill["joint_ranges"]["lower"])
+    hi = np.asarray(skill["joint_ranges"]["upper"])
+    assert np.all(traj[:, 1:] >= lo - 1e-12) and np.all(traj[:, 1:] <= hi + 1e-12)
+    arm = load_arm(LANKY, base_link="base", tip_link="tool")
+    drawn = arm.fk(traj[:, 1:])
+    n = min(len(drawn), len(robot_path))
+    err = np.linalg.norm(drawn[:n] - robot_path[:n], axis=1).mean()
+    print(f"lanky: FK(rollout) vs predicted path: {err * 1000:.2f} mm")
+    assert err < 0.01
+    # the letter keeps its size (about 0.2 m) on the robot
+    assert 0.15 < np.ptp(robot_path, axis=0).max() < 0.3
+
+
+def test_fit_summary_in_model(lanky_run):
+    from lpalfd.teach.model import TeachModel
+
+    model = TeachModel.load(lanky_run / "model.npz")
+    s = model.summary
+    assert s["n_babbled"] == 5000 and 0 < s["n_used"] <= 5000
+    assert s["n_clusters"] >= 1
+    assert s["held_out"]["ee_rmse_m"] < 0.02
+    assert model.joints == ["turn", "lift", "twist", "bend"]
+
+
+def test_plot_and_custom_rollout(lanky_run, capsys):
+    assert _run("plot", lanky_run / "skill.json", "-o", lanky_run / "skill.png") == 0
+    assert (lanky_run / "skill.png").stat().st_size > 1000
+    traj = np.loadtxt(lanky_run / "traj.csv", delimiter=",", skiprows=1)
+    goal = ",".join(str(v) for v in traj[-1, 1:] + 0.02)
+    out = lanky_run / "traj2.csv"
+    assert _run("rollout", lanky_run / "skill.json", f"--goal={goal}", "--duration", "3",
+                "-o", out) == 0  # fmt: skip
+    t2 = np.loadtxt(out, delimiter=",", skiprows=1)
+    assert t2[-1, 0] == pytest.approx(3.0, abs=0.02)
+    assert _run("rollout", lanky_run / "skill.json", "--goal", "9,9,9,9", "-o", out) == 2
+    assert "outside the babbled range" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------ bad input
+@pytest.fixture(scope="module")
+def small(tmp_path_factory, letters_npz):
+    d = tmp_path_factory.mktemp("small")
+    _write_demo(d / "demo.csv", _letter(letters_npz))
+    assert _run("simulate-babbling", "--urdf", LANKY, "--base", "base", "--tip", "tool",
+                "--config", LANKY_TOML, "-n", "600", "-o", d / "babble.csv") == 0  # fmt: skip
+    (d / "robot.toml").write_text(
+        LANKY_TOML.read_text()
+        .replace("n_min = 15", "n_min = 20")
+        .replace("c_min = 0.005", "c_min = 0.02")
+    )
+    return d
+
+
+def _fit(d: Path, babble: Path, *extra: str, config: Path | None = None) -> int:
+    return _run("fit", "--robot-data", babble, "--config", config or d / "robot.toml",
+                "--demos", d / "demo.csv", "-o", d / "out.npz", "--quiet", *extra)  # fmt: skip
+
+
+def _edit(d: Path, name: str, fn) -> Path:
+    lines = (d / "babble.csv").read_text().splitlines()
+    (d / name).write_text("\n".join(fn(lines)) + "\n")
+    return d / name
+
+
+def test_small_fit_works_and_reports(small, capsys):
+    assert _fit(small, small / "babble.csv") == 0
+    out = capsys.readouterr().out
+    assert "clusters:" in out and "held-out error" in out and "out.npz" in out
+    (small / "out.npz").unlink()
+
+
+def test_bad_cells_reported_with_line_numbers(small, capsys):
+    def spoil(lines):
+        lines[4] = lines[4].replace(lines[4].split(",")[1], "abc", 1)
+        lines[9] = ",".join(["nan", *lines[9].split(",")[1:]])
+        return lines
+
+    bad = _edit(small, "bad.csv", spoil)
+    assert _fit(small, bad) == 2
+    err = capsys.readouterr().err
+    assert "line 5" in err and "'abc' is not a number" in err and "line 10" in err
+    assert not (small / "out.npz").exists()
+    assert _fit(small, bad, "--drop-invalid") == 0
+    assert "skipped 2 invalid row(s)" in capsys.readouterr().err
+    (small / "out.npz").unlink()
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda ls: [ls[0].replace(",z", ""), *(",".join(r.split(",")[:-1]) for r in ls[1:])], "missing column(s) ['z']"),
+        (lambda ls: [ls[0] + ",w", *(r + ",1" for r in ls[1:])], "unexpected column(s) ['w']"),
+        (lambda ls: [*ls, ls[3]], "duplicated sample"),
+        (lambda ls: ls[:30], "too few babbling samples"),
+        (lambda ls: [ls[0], *ls[1:5], ls[6] + ",1", *ls[7:]], "line 6: 8 cells"),
+    ],
+)  # fmt: skip
+def test_bad_babbling(small, capsys, edit, message):
+    bad = _edit(small, "bad.csv", edit)
+    assert _fit(small, bad) == 2
+    assert message in capsys.readouterr().err
+    assert not (small / "out.npz").exists()
+
+
+def test_mapping_size_mismatch(small, capsys):
+    cfg = small / "wrong.toml"
+    cfg.write_text(
+        '[robot]\njoints = ["turn", "lift", "twist", "bend"]\n'
+        "[posture_mapping]\nmatrix = [[1,0,0,0],[0,1,0,0],[0,0,1,0],[0,0,0,1]]\n"
+        "[home]\nhuman = [0.3, 0.2, -0.5, 1.2]\n"
+    )
+    assert _fit(small, small / "babble.csv", config=cfg) == 2
+    assert "the posture mapping gives 3 robot joints" in capsys.readouterr().err
+
+
+def test_corrupt_and_foreign_model(small, capsys):
+    (small / "junk.npz").write_bytes(b"not a zip file at all")
+    assert _run("transfer", small / "junk.npz", small / "demo.csv", "-o", small / "s.json") == 2
+    assert "not an lpalfd teach model" in capsys.readouterr().err
+    np.savez(small / "foreign.npz", a=np.arange(3))
+    assert _run("transfer", small / "foreign.npz", small / "demo.csv", "-o", small / "s.json") == 2
+    assert "not an lpalfd teach model" in capsys.readouterr().err
+    assert not (small / "s.json").exists()
+
+
+def test_demo_far_outside_workspace_warns(small, capsys):
+    far = _write_demo(small / "far.csv", _letter(None) + np.array([0.0, 0.0, 0.25]))
+    assert _run("fit", "--robot-data", small / "babble.csv", "--config", small / "robot.toml",
+                "--demos", small / "demo.csv", far, "-o", small / "m.npz", "--quiet") == 0  # fmt: skip
+    err = capsys.readouterr().err
+    assert "'far' lies up to" in err and "mm outside the babbled workspace" in err
+
+
+def test_permutation_config_and_tune(small, capsys):
+    cfg = small / "perm.toml"
+    cfg.write_text(
+        '[robot]\njoints = ["turn", "lift", "twist", "bend"]\n'
+        "[posture_mapping]\npermutation = [1, 0, 2, 3]\nsigns = [-1, -1, -1, -1]\n"
+        "offsets = [0, 1.5707963267948966, 0, 0]\n"
+        "[home]\nrobot = [-0.2, 1.2708, 0.5, -1.2]\n"
+        "[lpa]\nn_min = 20\nc_min = 0.02\n[tune]\nn_min = [20, 60]\ncv = 2\n"
+    )
+    assert _fit(small, small / "babble.csv", "--tune", config=cfg) == 0
+    out = capsys.readouterr().out
+    assert "tuning (2-fold CV): chose n_min =" in out
+
+
+def test_joint_space_demo_and_robot_teacher(small, tmp_path, letters_npz, capsys):
+    """A teacher robot with a known model (its URDF) teaches the Meka; the demo is given
+    as teacher joint angles."""
+    from lpalfd.correspondence.posture import PostureMapping
+
+    lanky = load_arm(LANKY, base_link="base", tip_link="tool")
+    human_to_lanky = PostureMapping(
+        [
+            [0, -1, 0, 0, 0],
+            [-1, 0, 0, 0, np.pi / 2],
+            [0, 0, -1, 0, 0],
+            [0, 0, 0, -1, 0],
+            [0, 0, 0, 0, 1],
+        ]
+    )
+    lanky_to_meka = PostureMapping(DEFAULT_MATRICES["meka"]).compose(
+        human_to_lanky.inverse_mapping()
+    )
+    lanky_home = human_to_lanky.forward([0.3, 0.2, -0.5, 1.2])[0]
+    meka = load_arm("meka")
+    cfg = tmp_path / "meka_from_lanky.toml"
+    cfg.write_text(
+        f"[robot]\njoints = {list(meka.joint_names)!r}\n".replace("'", '"')
+        + f"[posture_mapping]\nmatrix = {lanky_to_meka.matrix.tolist()!r}\n"
+        + f"[home]\nteacher = {lanky_home.tolist()!r}\n"
+        + f'[teacher]\nurdf = "{LANKY}"\nbase = "base"\ntip = "tool"\n'
+        + "[lpa]\nn_min = 20\nc_min = 0.01\n"
+    )
+    # the demo: a letter around the lanky hand at home, given as lanky joint angles
+    from lpalfd.experiments.setup import trace
+
+    hand = lanky.fk(lanky_home[None])[0]
+    pts = _letter(None) - _letter(None).mean(axis=0) + hand
+    q = trace(lanky, pts[None], lanky_home).q[0]
+    t = np.arange(len(q)) * 0.01
+    demo = tmp_path / "lanky_demo.csv"
+    np.savetxt(demo, np.column_stack([t, q]), delimiter=",", comments="",
+               header="t," + ",".join(lanky.joint_names))  # fmt: skip
+    assert _run("simulate-babbling", "--urdf", "meka", "--config", cfg, "-n", "1500",
+                "-o", tmp_path / "meka.csv") == 0  # fmt: skip
+    assert _run("fit", "--robot-data", tmp_path / "meka.csv", "--config", cfg, "--demos", demo,
+                "-o", tmp_path / "m.npz", "--quiet") == 0  # fmt: skip
+    assert _run("transfer", tmp_path / "m.npz", demo, "-o", tmp_path / "s.json", "--quiet") == 0
+    skill = json.loads((tmp_path / "s.json").read_text())
+    d = skill["demonstrations"][0]
+    assert d["kind"] == "joint"
+    err = np.linalg.norm(meka.fk(np.asarray(d["joints"])) - np.asarray(d["robot_path"]), axis=1)
+    assert err.mean() < 0.03
