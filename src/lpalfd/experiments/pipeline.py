@@ -158,7 +158,9 @@ def score_joint_trajectories(
         dmp = DMP(**kw).fit(fit_on, dt)
         first = trajs[0]
         duration = dt * (first.shape[0] - 1)
-        roll = dmp.rollout(start=first[0], goal=first[-1], duration=duration, dt=dt)
+        # one RK4 step per sample: the DMP is smooth at this rate (1e-6 rad from a 5x
+        # finer integration on the letters) and 10x cheaper
+        roll = dmp.rollout(start=first[0], goal=first[-1], duration=duration, dt=dt, max_substep=dt)
         q_rep = robot.clip(roll.y[: first.shape[0]])
         rep = robot.fk(q_rep)
         n = min(rep.shape[0], tgt[0].shape[0])
@@ -178,7 +180,7 @@ def score_joint_trajectories(
     )
 
 
-def make_mapping(kind: MappingName, **params: Any) -> _Regressor:
+def make_mapping(kind: MappingName, random_state: Any = None, **params: Any) -> _Regressor:
     """A fresh PA or LPA estimator (``params`` go to the LPA constructor)."""
     if kind == "pa":
         from lpalfd.alignment.procrustes import ProcrustesAnalysis
@@ -187,7 +189,7 @@ def make_mapping(kind: MappingName, **params: Any) -> _Regressor:
     if kind == "lpa":
         from lpalfd.alignment.lpa import LocalProcrustesAnalysis
 
-        return LocalProcrustesAnalysis(**params)
+        return LocalProcrustesAnalysis(**({"random_state": random_state} | params))
     raise ValueError(f"mapping must be 'pa' or 'lpa', got {kind!r}")
 
 
@@ -205,6 +207,7 @@ def evaluate_mapping(
     source: Letters | None = None,
     dmp_kwargs: dict[str, Any] | None = None,
     time_alignment: TimeAlignment = "dtw",
+    random_state: Any = None,
 ) -> tuple[RouteResult, _Regressor, Letters]:
     """Fit PA or LPA on the set-up's correspondences and score the transfer.
 
@@ -218,7 +221,7 @@ def evaluate_mapping(
     mapped : dict letter -> list of (T, d_robot) mapped domain vectors
     """
     corr = setup.correspondences
-    model = make_mapping(kind, **(lpa_params or {}))
+    model = make_mapping(kind, random_state=random_state, **(lpa_params or {}))
     model.fit(corr.source, corr.target)
     src = teacher.source_vectors() if source is None else source
     mapped = transfer(model, src)
@@ -463,6 +466,7 @@ def run_pipeline(
         lpa_params=cfg.lpa_params,
         dmp_kwargs=cfg.dmp_params,
         time_alignment=cfg.time_alignment,
+        random_state=cfg.seed,
     )
     base = (
         evaluate_ik_baseline(
