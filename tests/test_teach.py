@@ -275,3 +275,32 @@ def test_joint_space_demo_and_robot_teacher(small, tmp_path, letters_npz, capsys
     assert d["kind"] == "joint"
     err = np.linalg.norm(meka.fk(np.asarray(d["joints"])) - np.asarray(d["robot_path"]), axis=1)
     assert err.mean() < 0.03
+
+
+@pytest.mark.slow
+def test_meka_urdf_workflow(tmp_path, letters_npz):
+    """The shipped Meka URDF, used as a robot nobody has a model of (N = 5,000)."""
+    urdf = Path(__file__).parents[1] / "src/lpalfd/kinematics/models/meka_left_arm.urdf"
+    joints = [f"left_arm_j{i}" for i in range(4)]
+    cfg = tmp_path / "meka.toml"
+    cfg.write_text(
+        f"[robot]\njoints = {joints!r}\n".replace("'", '"')
+        + f"[posture_mapping]\nmatrix = {DEFAULT_MATRICES['meka'].tolist()!r}\n"
+        + "[home]\nhuman = [0.3, 0.2, -0.5, 1.2]\n[lpa]\nn_min = 12\nc_min = 0.005\n"
+    )
+    demo = _write_demo(tmp_path / "demo.csv", _letter(letters_npz))
+    assert _run("simulate-babbling", "--urdf", urdf, "--base", "upper", "--tip", "palm_left",
+                "--joints", *joints, "--config", cfg, "-n", "5000",
+                "-o", tmp_path / "b.csv") == 0  # fmt: skip
+    assert _run("fit", "--robot-data", tmp_path / "b.csv", "--config", cfg, "--demos", demo,
+                "-o", tmp_path / "m.npz", "--quiet") == 0  # fmt: skip
+    assert _run("transfer", tmp_path / "m.npz", demo, "-o", tmp_path / "s.json", "--quiet") == 0
+    assert _run("rollout", tmp_path / "s.json", "-o", tmp_path / "t.csv") == 0
+    skill = json.loads((tmp_path / "s.json").read_text())
+    path = np.asarray(skill["demonstrations"][0]["robot_path"])
+    traj = np.loadtxt(tmp_path / "t.csv", delimiter=",", skiprows=1)
+    meka = load_arm(urdf, base_link="upper", tip_link="palm_left", active_joints=joints)
+    n = min(len(traj), len(path))
+    err = np.linalg.norm(meka.fk(traj[:n, 1:]) - path[:n], axis=1).mean()
+    print(f"meka: FK(rollout) vs predicted path: {err * 1000:.2f} mm")
+    assert err < 0.01
