@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from lpalfd import PostureMapping, babble, generate_correspondences, load_arm
+from lpalfd._checks import LpalfdWarning
 from lpalfd.alignment.rough import AffineTransform
 from lpalfd.correspondence.workspace import WorkspaceAlignment
 
@@ -106,7 +107,7 @@ def test_unreachable_samples_are_dropped_and_reported(human) -> None:
     q = np.tile(human.home, (10, 1))
     x = human.fk(q)
     x[:4] += 5.0  # far out of the human's reach
-    with pytest.warns(RuntimeWarning, match="could be reached"):
+    with pytest.warns(LpalfdWarning, match="could be reached"):
         corr = generate_correspondences(
             human, q, x, mapping, WorkspaceAlignment.from_matrix(np.eye(4)), min_kept_fraction=0.9
         )

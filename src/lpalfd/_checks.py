@@ -105,3 +105,7 @@ def check_random_state(seed: Any) -> np.random.Generator:
     if isinstance(seed, np.random.RandomState):
         return np.random.default_rng(seed.randint(0, 2**31 - 1))
     raise ValueError(f"random_state must be None, an int or a numpy Generator, got {seed!r}")
+
+
+class LpalfdWarning(UserWarning):
+    """Something in the user's data or set-up worth a look (never a numerical accident)."""

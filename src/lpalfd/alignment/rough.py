@@ -17,13 +17,14 @@ case in the workspace alignment, where the auxiliary alignment ``T_aux`` precede
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpalfd._checks import as_float_array
+from lpalfd._checks import LpalfdWarning, as_float_array
 
 RoughMode = Literal["full", "rotation", "translation"]
 _MODES = ("full", "rotation", "translation")
@@ -227,6 +228,14 @@ class RoughAlignment:
         lam_t, u_t = _sorted_eigh(cov_t)
         if lam_s[0] <= 0 or lam_t[0] <= 0:
             raise ValueError("source and target must not be single repeated points")
+        if self.mode == "full" and min(lam_s[-1] / lam_s[0], lam_t[-1] / lam_t[0]) < 1e-4:
+            warnings.warn(
+                "rough alignment in 'full' mode on nearly flat points (e.g. demonstrations in "
+                "one plane): Eq. (2) then stretches the flat direction arbitrarily; use "
+                "mode='translation' or demonstrations that span 3-D",
+                LpalfdWarning,
+                stacklevel=2,
+            )
         lam_s = np.maximum(lam_s, self.min_variance * lam_s[0])
         lam_t = np.maximum(lam_t, self.min_variance * lam_t[0])
         # Sign of each target eigenvector: the one closest to its source counterpart.

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpalfd._checks import as_float_array, as_points
+from lpalfd._checks import LpalfdWarning, as_float_array, as_points
 
 if TYPE_CHECKING:
     from lpalfd.correspondence.posture import PostureMapping
@@ -123,7 +123,7 @@ def generate_correspondences(
         warnings.warn(
             f"only {kept.sum()} of {kept.size} babbled samples could be reached by the "
             f"teacher {teacher.name!r}: check the workspace alignment and posture mapping",
-            RuntimeWarning,
+            LpalfdWarning,
             stacklevel=2,
         )
     q_t = res.q[kept]

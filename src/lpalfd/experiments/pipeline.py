@@ -19,12 +19,15 @@ way. Robot-to-robot transfer uses a robot as the teacher (:func:`robot_teacher`)
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
+from lpalfd._checks import LpalfdWarning
+from lpalfd.correspondence.coverage import outside_report
 from lpalfd.experiments.setup import (
     DEFAULT_BABBLE_SPREAD,
     DEFAULT_LETTER_SIZE,
@@ -208,11 +211,16 @@ def evaluate_mapping(
     dmp_kwargs: dict[str, Any] | None = None,
     time_alignment: TimeAlignment = "dtw",
     random_state: Any = None,
+    outside_tol: float = 0.02,
 ) -> tuple[RouteResult, _Regressor, Letters]:
     """Fit PA or LPA on the set-up's correspondences and score the transfer.
 
     ``source`` overrides the teacher's own domain vectors (used for the cascade
     human -> PR2 -> Meka, where the source is what the PR2 received).
+
+    Demonstration points farther than ``outside_tol`` (m) from every babbled sample
+    (both in the teacher frame) raise an ``LpalfdWarning`` naming them: LPA extrapolates
+    there.
 
     Returns
     -------
@@ -221,6 +229,18 @@ def evaluate_mapping(
     mapped : dict letter -> list of (T, d_robot) mapped domain vectors
     """
     corr = setup.correspondences
+    if corr.n_samples == 0:
+        raise ValueError("no correspondences: the teacher reached none of the babbled samples")
+    far = outside_report(teacher.points, corr.source[:, -3:], outside_tol)
+    if far:
+        warnings.warn(
+            "demonstrations leave the region the robot babbled in (LPA extrapolates "
+            "there; babble around them or move them):\n  "
+            + "\n  ".join(far[:10])
+            + (f"\n  ... and {len(far) - 10} more" if len(far) > 10 else ""),
+            LpalfdWarning,
+            stacklevel=2,
+        )
     model = make_mapping(kind, random_state=random_state, **(lpa_params or {}))
     model.fit(corr.source, corr.target)
     src = teacher.source_vectors() if source is None else source

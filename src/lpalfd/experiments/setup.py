@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpalfd._checks import as_float_array, check_random_state
+from lpalfd._checks import LpalfdWarning, as_float_array, check_positive, check_random_state
 from lpalfd.alignment.rough import RoughMode
 from lpalfd.correspondence.babbling import babble
 from lpalfd.correspondence.generate import Correspondences, generate_correspondences
@@ -154,6 +154,17 @@ def teacher_demonstrations(
     """
     if not points:
         raise ValueError("no demonstrations given")
+    check_positive(dt, "dt")
+    points = {
+        name: [
+            as_float_array(d, f"demonstration {name!r} #{i}", ndim=2, n_cols=3, min_rows=2)
+            for i, d in enumerate(demos)
+        ]
+        for name, demos in points.items()
+    }
+    empty = [name for name, demos in points.items() if not demos]
+    if empty:
+        raise ValueError(f"letters without demonstrations: {empty}")
     h = arm.home if home is None else as_float_array(home, "home", ndim=1)
     if h is None:
         raise ValueError(f"arm {arm.name!r} has no home posture: pass home=...")
@@ -232,7 +243,7 @@ def robot_setup(
         warnings.warn(
             f"f_post(teacher home) = {np.round(home_r, 3).tolist()} is outside the joint "
             f"limits of {robot.name!r}; clipped to {np.round(clipped, 3).tolist()}",
-            RuntimeWarning,
+            LpalfdWarning,
             stacklevel=2,
         )
     q, x = babble(robot, clipped, n_samples, spread=spread, random_state=rng)

@@ -31,6 +31,7 @@ from tqdm.auto import tqdm
 
 from lpalfd._checks import as_float_array, check_random_state
 from lpalfd.alignment.lpa import LocalProcrustesAnalysis
+from lpalfd.correspondence.coverage import distance_to_babbling
 from lpalfd.correspondence.generate import generate_correspondences
 from lpalfd.correspondence.workspace import WorkspaceAlignment
 from lpalfd.experiments.setup import trace
@@ -79,8 +80,7 @@ def demo_points(demo: Demo, teacher: Any) -> NDArray[np.float64]:
 
 def _outside_distance(points: NDArray[np.float64], workspace: NDArray[np.float64]) -> float:
     """Largest distance (m) of ``points`` to the nearest babbled end-effector position."""
-    d, _ = cKDTree(workspace).query(points)
-    return float(np.max(d))
+    return float(np.max(distance_to_babbling(points, workspace)))
 
 
 def _warn_outside(demos: Sequence[Demo], pts_robot: Sequence[NDArray[np.float64]],
