@@ -60,7 +60,11 @@ def robot_results(request, teacher):
 
 def test_lpa_beats_pa_and_approaches_the_ik_baseline(robot_results) -> None:
     robot, setup, lpa, pa, ik, _ = robot_results
-    assert lpa.mapping_error_mean < 0.5 * pa.mapping_error_mean, (robot, lpa.summary(), pa.summary())
+    assert lpa.mapping_error_mean < 0.5 * pa.mapping_error_mean, (
+        robot,
+        lpa.summary(),
+        pa.summary(),
+    )
     assert ik.mapping_error_mean < 1e-3
     # encoding adds the DMP's error; at this small N, LPA stays within 1 cm of the IK
     # baseline and below PA
@@ -91,9 +95,7 @@ def test_robot_to_robot_transfer(teacher) -> None:
         pr2_teacher, load_arm("meka"), meka.compose(pr2.inverse_mapping()), 3000, random_state=3
     )
     refined, _, _ = evaluate_mapping(setup_m, pr2_teacher, "lpa", random_state=0)
-    unrefined, _, _ = evaluate_mapping(
-        setup_m, pr2_teacher, "lpa", source=received, random_state=0
-    )
+    unrefined, _, _ = evaluate_mapping(setup_m, pr2_teacher, "lpa", source=received, random_state=0)
     assert np.isfinite(refined.mapping_error_mean) and np.isfinite(unrefined.mapping_error_mean)
     # errors accumulate along the cascade
     assert refined.mapping_error_mean < unrefined.mapping_error_mean
