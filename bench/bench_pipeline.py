@@ -1,0 +1,96 @@
+"""Benchmark of the end-to-end chain (issue: skills and the end-to-end pipeline).
+
+Runs :func:`lpalfd.experiments.pipeline.run_pipeline` for each robot and mapping on the
+paper's data (26 letters x 5 demonstrations of 2Dletters) at N = 5,000 correspondences
+and prints, side by side, the errors of PA, LPA and the IK baseline and the wall time
+of each whole call (human IK tracing, babbling, alignment, correspondences, fit,
+transfer, DMPs, IK baseline).
+
+Targets: LPA's mapping error below PA's on both robots; LPA's encoding error within
+1 mm of the IK baseline's; one robot + one mapping in under 60 s on 2 cores.
+
+Usage::
+
+    python bench/bench_pipeline.py [--letters PATH] [--n 5000] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+import warnings
+from pathlib import Path
+
+from lpalfd._checks import LpalfdWarning
+from lpalfd.data.letters import load_2dletters
+from lpalfd.experiments.pipeline import PipelineConfig, run_pipeline
+
+DEFAULT_LETTERS = Path(__file__).resolve().parents[2] / "shared/data/2Dletters/2Dletters.npz"
+PAPER_N_MIN = {"pr2": 15, "meka": 12}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--letters", default=os.environ.get("LPALFD_2DLETTERS", DEFAULT_LETTERS))
+    parser.add_argument("--n", type=int, default=5000)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    letters = load_2dletters(args.letters, n_demos=5)
+    warnings.simplefilter("ignore", LpalfdWarning)
+    rows = []
+    for robot in ("pr2", "meka"):
+        for mapping in ("pa", "lpa"):
+            cfg = PipelineConfig(
+                robot=robot,
+                mapping=mapping,
+                n_samples=args.n,
+                seed=args.seed,
+                lpa_params={"n_min": PAPER_N_MIN[robot]},
+            )
+            t0 = time.perf_counter()
+            res = run_pipeline(letters, cfg)
+            wall = time.perf_counter() - t0
+            r, b = res.result, res.baseline
+            assert b is not None
+            rows.append((robot, mapping, res, wall))
+            print(
+                f"{robot:5s} {mapping:4s} map {r.mapping_error_mean * 1e3:6.2f} mm "
+                f"enc {r.encoding_error_mean * 1e3:6.2f} mm (IK {b.encoding_error_mean * 1e3:5.2f}) "
+                f"{wall:5.1f} s",
+                flush=True,
+            )
+    print()
+    print(f"2Dletters, {len(letters)} letters x 5 demos, N = {args.n}, seed {args.seed}")
+    header = (
+        "robot  mapping  K    mapping [mm]  (rel)   encoding [mm]  (rel)   "
+        "IK enc [mm]  LPA-IK enc [mm]  wall [s]"
+    )
+    print(header)
+    print("-" * len(header))
+    by = {(rb, m): res for rb, m, res, _ in rows}
+    for robot, mapping, res, wall in rows:
+        r, b = res.result, res.baseline
+        k = r.info.get("n_components", 1)
+        print(
+            f"{robot:5s}  {mapping:7s}  {k:<4d} {r.mapping_error_mean * 1e3:9.2f}  "
+            f"{r.relative('mapping'):7.3f}  {r.encoding_error_mean * 1e3:10.2f}  "
+            f"{r.relative('encoding'):7.3f}  {b.encoding_error_mean * 1e3:10.2f}  "
+            f"{(r.encoding_error_mean - b.encoding_error_mean) * 1e3:13.2f}  {wall:8.1f}"
+        )
+    print()
+    for robot in ("pr2", "meka"):
+        lpa, pa = by[(robot, "lpa")].result, by[(robot, "pa")].result
+        base = by[(robot, "lpa")].baseline
+        ok1 = lpa.mapping_error_mean < pa.mapping_error_mean
+        ok2 = abs(lpa.encoding_error_mean - base.encoding_error_mean) <= 1e-3
+        print(
+            f"{robot}: LPA mapping < PA: {'yes' if ok1 else 'NO'}; "
+            f"LPA encoding within 1 mm of IK: {'yes' if ok2 else 'NO'}"
+        )
+    slow = [(rb, m, w) for rb, m, _, w in rows if w > 60]
+    print("all runs under 60 s" if not slow else f"over 60 s: {slow}")
+
+
+if __name__ == "__main__":
+    main()
