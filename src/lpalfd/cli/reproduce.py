@@ -1,0 +1,118 @@
+"""``lpalfd reproduce fig14 | table2 | letters | all``: the paper's Section 5 results."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from lpalfd.experiments import runner
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        vals = [int(float(s)) for s in text.replace(" ", "").split(",") if s]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers, got {text!r}"
+        ) from exc
+    if not vals or min(vals) < 100:
+        raise argparse.ArgumentTypeError(f"sample sizes must be >= 100, got {text!r}")
+    return vals
+
+
+def _name_list(text: str) -> list[str]:
+    return [s.strip() for s in text.split(",") if s.strip()]
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--letters", metavar="PATH", default=None,
+                   help="the 2Dletters .npz or a folder of its pbdlib .mat files "
+                   f"(default: ${runner.LETTERS_ENV})")  # fmt: skip
+    p.add_argument("--dataset", choices=("2dletters", "lasa"), default="2dletters",
+                   help="'lasa': the same protocol on the embedded LASA shapes "
+                   "(not the paper's data)")  # fmt: skip
+    p.add_argument("--robots", type=_name_list, default=None, help="comma list (pr2,meka)")
+    p.add_argument("--sizes", type=_int_list, default=None,
+                   help=f"training sample sizes (default {','.join(map(str, runner.DEFAULT_SIZES))})")  # fmt: skip
+    p.add_argument("--runs", type=int, default=None, help="runs per size (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="placement and babbling seed")
+    p.add_argument("--shapes", type=_name_list, default=None, metavar="A,B,...",
+                   help="letters (or LASA shapes) to use (default: all)")  # fmt: skip
+    p.add_argument("--demos", type=int, default=5, help="demonstrations per letter (default 5)")
+    p.add_argument("--out", type=Path, default=Path("lpalfd-reproduce"), help="output folder")
+    p.add_argument("--quick", action="store_true",
+                   help="reduced run: 6 letters, sizes 1000,3000, 2 runs (< 2 min)")  # fmt: skip
+    p.add_argument("--jobs", type=int, default=1, help="parallel workers (joblib)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def config_from_args(args: argparse.Namespace) -> runner.ExperimentConfig:
+    """Build the experiment configuration (``--quick`` only fills unset options)."""
+    lasa = args.dataset == "lasa"
+    shapes = args.shapes
+    if args.quick and shapes is None:
+        shapes = list(runner.QUICK_LASA if lasa else runner.QUICK_LETTERS)
+    if shapes is not None and not lasa:
+        shapes = [s.upper() for s in shapes]
+    sizes = args.sizes or (runner.QUICK_SIZES if args.quick else runner.DEFAULT_SIZES)
+    runs = args.runs if args.runs is not None else (runner.QUICK_RUNS if args.quick else 5)
+    return runner.ExperimentConfig(
+        dataset=args.dataset,
+        letters_path=None if args.letters is None else str(args.letters),
+        letters=None if shapes is None else tuple(shapes),
+        n_demos=args.demos,
+        sizes=tuple(sizes),
+        runs=runs,
+        seed=args.seed,
+        robots=tuple(args.robots or runner.ROBOTS),
+        jobs=args.jobs,
+        quick=bool(args.quick),
+        progress=not args.no_progress,
+    )
+
+
+def _run(args: argparse.Namespace) -> int:
+    from lpalfd.experiments import report
+
+    cfg = config_from_args(args)
+    commands = {
+        "fig14": report.reproduce_fig14,
+        "table2": report.reproduce_table2,
+        "letters": report.reproduce_letters,
+        "all": report.reproduce_all,
+    }
+    t0 = time.perf_counter()
+    paths = commands[args.what](cfg, Path(args.out))
+    wall = time.perf_counter() - t0
+    print(f"lpalfd reproduce {args.what}: {cfg.label}; done in {wall:.0f} s. Wrote:")
+    for p in paths:
+        print(f"  {p}")
+    if args.what == "all":
+        print(f"Report: {Path(args.out) / 'report.md'}")
+    sys.stdout.flush()
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add ``reproduce`` and its sub-commands."""
+    p = subparsers.add_parser(
+        "reproduce",
+        help="reproduce the paper's Section 5 (Fig. 14, Table 2, letter figures)",
+        description="Reproduce the paper's Section 5 experiments. The paper's 2Dletters data "
+        "is not shipped: pass --letters PATH (or set "
+        f"{runner.LETTERS_ENV}), or use --dataset lasa.",
+    )
+    sub = p.add_subparsers(dest="what", metavar="WHAT")
+    helps = {
+        "fig14": "error vs training sample size for PA / LPA / IK (fig14.png/.json/.csv)",
+        "table2": "three routes to the Meka (table2.json/.md, fig17.png)",
+        "letters": "reproduced letters on the ground truth (Figs. 15, 16, 18)",
+        "all": "everything above and report.md (ours vs the paper's, claims checked)",
+    }
+    for name, h in helps.items():
+        q = sub.add_parser(name, help=h, description=h)
+        _add_common(q)
+        q.set_defaults(func=_run)
+    p.set_defaults(func=lambda a: (p.print_help(), 2)[1])

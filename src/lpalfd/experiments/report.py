@@ -1,0 +1,330 @@
+"""The ``reproduce`` commands: run, write the outputs, and DIR/report.md.
+
+The report puts our Table 2 next to the paper's, lists the Fig. 14 numbers and checks
+the paper's claims *from the numbers* (criteria stated in the report):
+
+1. LPA beats PA at every size (mapping and encoding error, both robots);
+2. LPA improves with data (>= 20 % lower mapping error at the largest size than at the
+   smallest), PA does not (< 10 %);
+3. the PR2 needs less data than the Meka (smallest size whose LPA mapping error is
+   within 10 % of that robot's best);
+4. the refined PR2 teacher is about as good as the human (means within the sum of the
+   standard deviations, or better), the unrefined route is worse than both.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from lpalfd.experiments.fig14 import Fig14Result, run_fig14, write_fig14
+from lpalfd.experiments.runner import (
+    ExperimentConfig,
+    fmt_mm,
+    load_demos,
+    make_teacher,
+    stage,
+)
+from lpalfd.experiments.setup import Letters
+from lpalfd.experiments.table2 import (
+    PAPER_TABLE2,
+    ROUTE_TITLES,
+    ROUTES,
+    run_table2,
+    table2_markdown,
+    write_table2,
+)
+
+IMPROVES = 0.20
+FLAT = 0.10
+PLATEAU = 0.10
+#: The issue's targets (Human -> Meka at the best size), metres.
+TARGET_MAPPING = 0.0045
+TARGET_ENCODING = 0.0140
+
+
+# --------------------------------------------------------------------------- claims
+def check_claims(fig14: dict[str, Any], table2: dict[str, Any] | None) -> list[dict[str, Any]]:
+    """One entry per claim: ``{"claim", "holds": bool | None, "detail"}``."""
+    out: list[dict[str, Any]] = []
+    robots = fig14["robots"]
+
+    # 1. LPA beats PA at every size
+    bad = []
+    for robot, f in robots.items():
+        for i, n in enumerate(f["sizes"]):
+            for m in ("mapping", "encoding"):
+                if not f["lpa"][f"{m}_mean"][i] < f["pa"][f"{m}_mean"][i]:
+                    bad.append(f"{robot} N={n} {m}")
+    out.append({
+        "claim": "LPA beats PA at every size (mapping and encoding, every robot)",
+        "holds": not bad,
+        "detail": "LPA lower everywhere" if not bad else "not at: " + ", ".join(bad),
+    })  # fmt: skip
+
+    # 2. LPA improves with data, PA does not
+    parts, ok = [], True
+    for robot, f in robots.items():
+        if len(f["sizes"]) < 2:
+            ok = None
+            break
+        gain = {k: 1.0 - f[k]["mapping_mean"][-1] / f[k]["mapping_mean"][0] for k in ("lpa", "pa")}
+        ok = ok and gain["lpa"] >= IMPROVES and gain["pa"] < FLAT
+        parts.append(
+            f"{robot}: LPA {gain['lpa']:+.0%}, PA {gain['pa']:+.0%} lower mapping error "
+            f"at N={f['sizes'][-1]} than at N={f['sizes'][0]}"
+        )
+    out.append({
+        "claim": f"LPA improves with data (>= {IMPROVES:.0%} lower), PA does not (< {FLAT:.0%})",
+        "holds": ok,
+        "detail": "; ".join(parts) or "needs at least two sizes",
+    })  # fmt: skip
+
+    # 3. the PR2 needs less data than the Meka
+    if {"pr2", "meka"} <= set(robots) and len(robots["pr2"]["sizes"]) >= 2:
+        need = {}
+        for robot in ("pr2", "meka"):
+            f = robots[robot]
+            best = min(f["lpa"]["mapping_mean"])
+            need[robot] = next(
+                n
+                for n, v in zip(f["sizes"], f["lpa"]["mapping_mean"], strict=True)
+                if v <= (1 + PLATEAU) * best
+            )
+        out.append({
+            "claim": "The PR2 needs less data than the Meka (LPA)",
+            "holds": need["pr2"] < need["meka"],
+            "detail": f"LPA mapping error within {PLATEAU:.0%} of its best from N = "
+            f"{need['pr2']} (PR2) and N = {need['meka']} (Meka)",
+        })  # fmt: skip
+    else:
+        out.append({"claim": "The PR2 needs less data than the Meka (LPA)", "holds": None,
+                    "detail": "needs both robots and two sizes"})  # fmt: skip
+
+    # 4. refined robot teacher about as good as the human, unrefined worse
+    if table2 is not None:
+        r = table2["routes"]
+        h, ref, unr = r["human-meka"], r["pr2-meka-refined"], r["human-pr2-meka-unrefined"]
+        similar, worse, det = True, True, []
+        for m in ("mapping_error_m", "encoding_error_m"):
+            dh, dr, du = h[m], ref[m], unr[m]
+            close = (
+                dr["mean"] <= dh["mean"] or abs(dr["mean"] - dh["mean"]) <= dh["std"] + dr["std"]
+            )
+            similar = similar and close
+            worse = worse and du["mean"] > max(dh["mean"], dr["mean"])
+            det.append(
+                f"{m.split('_')[0]}: human {fmt_mm(dh['mean'], dh['std'])}, refined "
+                f"{fmt_mm(dr['mean'], dr['std'])}, unrefined {fmt_mm(du['mean'], du['std'])} mm"
+            )
+        out.append({
+            "claim": "Refined PR2 teacher about as good as the human (within the std's, or better)",
+            "holds": similar,
+            "detail": "; ".join(det),
+        })  # fmt: skip
+        out.append({
+            "claim": "Unrefined route (Human -> PR2 -> Meka) worse than both",
+            "holds": worse,
+            "detail": "; ".join(det),
+        })  # fmt: skip
+        out.append({
+            "claim": f"Target: Human -> Meka mapping <= {TARGET_MAPPING * 1000:.1f} mm and "
+            f"encoding <= {TARGET_ENCODING * 1000:.0f} mm at the best size",
+            "holds": h["mapping_error_m"]["mean"] <= TARGET_MAPPING
+            and h["encoding_error_m"]["mean"] <= TARGET_ENCODING,
+            "detail": f"{fmt_mm(h['mapping_error_m']['mean'])} mm / "
+            f"{fmt_mm(h['encoding_error_m']['mean'])} mm at N = {h['best_size']}; letters "
+            f"{table2.get('meka_letter_size_m', float('nan')) * 1000:.0f} mm tall on the Meka",
+        })  # fmt: skip
+    return out
+
+
+def _verdict(h: bool | None) -> str:
+    return "n/a" if h is None else ("PASS" if h else "FAIL")
+
+
+def fig14_markdown(fig14: dict[str, Any]) -> str:
+    """Fig. 14 numbers, mm, mean ± std over runs."""
+    lines = []
+    for robot, f in fig14["robots"].items():
+        ik = f.get("ik_baseline")
+        lines += [
+            f"**{robot.upper()}** ({f['runs']} runs; letters {f['letter_size_m'] * 1000:.0f} mm tall"
+            + (
+                f"; IK baseline mapping {fmt_mm(ik['mapping_mean'], ik['mapping_std'])}, "
+                f"encoding {fmt_mm(ik['encoding_mean'], ik['encoding_std'])} mm)"
+                if ik
+                else ")"
+            ),
+            "",
+            "| N | PA mapping | LPA mapping | PA encoding | LPA encoding | LPA K |",
+            "|---|---|---|---|---|---|",
+        ]
+        for i, n in enumerate(f["sizes"]):
+            pa, lpa = f["pa"], f["lpa"]
+            lines.append(
+                f"| {n} | {fmt_mm(pa['mapping_mean'][i], pa['mapping_std'][i])} "
+                f"| {fmt_mm(lpa['mapping_mean'][i], lpa['mapping_std'][i])} "
+                f"| {fmt_mm(pa['encoding_mean'][i], pa['encoding_std'][i])} "
+                f"| {fmt_mm(lpa['encoding_mean'][i], lpa['encoding_std'][i])} "
+                f"| {lpa.get('n_components_mean', [float('nan')] * (i + 1))[i]:.0f} |"
+            )
+        lines.append("")
+    return "\n".join(lines)
+
+
+def report_markdown(
+    fig14: dict[str, Any], table2: dict[str, Any], claims: list[dict[str, Any]], wall_s: float
+) -> str:
+    cfg = fig14["config"]
+    warn = "" if cfg["dataset"] == "2dletters" else f"\n> **{fig14['dataset']}.**\n"
+    lines = [
+        "# Reproduction of Makondo et al., Section 5",
+        warn,
+        f"Data: {fig14['dataset']}; {len(cfg['letters'] or []) or 'all'} letters, "
+        f"{cfg['n_demos']} demonstrations each, letters {cfg['letter_size']} m tall; sizes "
+        f"{cfg['sizes']}; {cfg['runs']} runs; seed {cfg['seed']}; LPA c_min {cfg['c_min']}, "
+        f"n_min {cfg['n_min']}; wall time {wall_s / 60:.1f} min with {cfg['jobs']} job(s)."
+        + (" Quick mode (reduced)." if cfg["quick"] else ""),
+        "",
+        "## Table 2: transfer to the Meka (ours next to the paper's)",
+        "",
+        table2_markdown(table2),
+        "## Fig. 14: error against training sample size (mm, mean ± std over runs)",
+        "",
+        fig14_markdown(fig14),
+        "## The paper's claims",
+        "",
+        "| claim | verdict | numbers |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {c['claim']} | {_verdict(c['holds'])} | {c['detail']} |" for c in claims]
+    lines += [
+        "",
+        "Figures: fig14.png, fig17.png, fig15_*.png (LPA), fig16_*.png (PA), fig18_*.png "
+        "(routes to the Meka).",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- letters
+def write_letter_figures(
+    fig14: Fig14Result | None,
+    table2: dict[str, Any] | None,
+    letters2d: Letters,
+    out: Path,
+    label: str,
+    size: int,
+) -> list[Path]:
+    """Figs. 15 (LPA), 16 (PA) per robot and Fig. 18 (three routes to the Meka)."""
+    from lpalfd.experiments.figures import ROUTE_COLORS, plot_letters
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths: list[Path] = []
+    if fig14 is not None:
+        for it in fig14.items:
+            if "routes" not in it or "pa" not in it["routes"]:
+                continue
+            robot, routes = it["robot"], it["routes"]
+            for fig, method, color in (("15", "lpa", "tab:blue"), ("16", "pa", "tab:orange")):
+                r = routes[method]
+                paths.append(plot_letters(
+                    r, letters2d, out / f"fig{fig}_{robot}.png", ik=routes.get("ik"), color=color,
+                    label=f"{method.upper()} reproduction",
+                    title=f"Fig. {fig}: {robot.upper()}, {method.upper()}, N = {it['size']} "
+                    f"(mapping {r.mapping_error_mean * 1000:.1f} mm, encoding "
+                    f"{r.encoding_error_mean * 1000:.1f} mm) - {label}",
+                ))  # fmt: skip
+    if table2 is not None:
+        kept = table2.get("_routes", {})
+        iks = {"human-meka": kept.get("human-meka-ik")}
+        iks["pr2-meka-refined"] = iks["human-pr2-meka-unrefined"] = kept.get("ik")
+        for name in ROUTES:
+            if name not in kept:
+                continue
+            r = kept[name]
+            paths.append(plot_letters(
+                r, letters2d, out / f"fig18_{name}.png", ik=iks[name], color=ROUTE_COLORS[name],
+                label="LPA reproduction",
+                title=f"Fig. 18: {ROUTE_TITLES[name]}, N = {size} (mapping "
+                f"{r.mapping_error_mean * 1000:.1f} mm, encoding "
+                f"{r.encoding_error_mean * 1000:.1f} mm) - {label}",
+            ))  # fmt: skip
+    return paths
+
+
+# --------------------------------------------------------------------------- commands
+def _prepare(cfg: ExperimentConfig):
+    letters2d = load_demos(cfg)
+    stage(f"[1] human demonstrations: {len(letters2d)} letters ({cfg.label})", cfg.progress)
+    t = time.perf_counter()
+    teacher = make_teacher(letters2d, cfg)
+    stage(f"    traced by the human IK in {time.perf_counter() - t:.1f} s", cfg.progress)
+    return letters2d, teacher
+
+
+def reproduce_fig14(cfg: ExperimentConfig, out: Path) -> list[Path]:
+    _, teacher = _prepare(cfg)
+    res = run_fig14(teacher, cfg)
+    return write_fig14(res, out)
+
+
+def reproduce_table2(cfg: ExperimentConfig, out: Path) -> list[Path]:
+    if set(cfg.robots) != {"pr2", "meka"}:
+        raise ValueError("table2 needs both robots (pr2 and meka)")
+    _, teacher = _prepare(cfg)
+    data = run_table2(teacher, cfg)
+    return write_table2(data, out)
+
+
+def reproduce_letters(cfg: ExperimentConfig, out: Path) -> list[Path]:
+    """Run 0 at the largest size only, both robots and the three Meka routes."""
+    size = max(cfg.sizes)
+    one = dataclasses.replace(cfg, runs=1, sizes=(size,))
+    letters2d, teacher = _prepare(one)
+    res = run_fig14(teacher, one, keep_routes_at=size, teacher_robot="pr2")
+    t2 = None
+    if {"pr2", "meka"} <= set(one.robots):
+        t2 = run_table2(teacher, one, fig14_items=res.items, keep_routes_at=size)
+    return write_letter_figures(res, t2, letters2d, out, cfg.label, size)
+
+
+def reproduce_all(cfg: ExperimentConfig, out: Path) -> list[Path]:
+    """Fig. 14, Table 2 / Fig. 17 (reusing Fig. 14's Meka runs), letter figures, report."""
+    if set(cfg.robots) != {"pr2", "meka"}:
+        raise ValueError("'reproduce all' needs both robots (pr2 and meka)")
+    t0 = time.perf_counter()
+    letters2d, teacher = _prepare(cfg)
+    size = max(cfg.sizes)
+    stage("[2] Fig. 14: human -> PR2 / Meka, PA / LPA / IK", cfg.progress)
+    res = run_fig14(teacher, cfg, keep_routes_at=size, teacher_robot="pr2")
+    paths = write_fig14(res, out)
+    stage("[3] Table 2 / Fig. 17: PR2 -> Meka (refined, unrefined)", cfg.progress)
+    t2 = run_table2(teacher, cfg, fig14_items=res.items, keep_routes_at=size)
+    paths += write_table2(t2, out)
+    stage("[4] letter figures (Figs. 15, 16, 18)", cfg.progress)
+    paths += write_letter_figures(res, t2, letters2d, out, cfg.label, size)
+    claims = check_claims(res.data, t2)
+    wall = time.perf_counter() - t0
+    (out / "claims.json").write_text(json.dumps({"claims": claims, "dataset": cfg.label,
+                                                 "wall_time_s": wall}, indent=1))  # fmt: skip
+    report = out / "report.md"
+    report.write_text(report_markdown(res.data, t2, claims, wall))
+    paths += [out / "claims.json", report]
+    return paths
+
+
+__all__ = [
+    "PAPER_TABLE2",
+    "check_claims",
+    "report_markdown",
+    "reproduce_all",
+    "reproduce_fig14",
+    "reproduce_letters",
+    "reproduce_table2",
+    "write_letter_figures",
+]

@@ -1,0 +1,300 @@
+"""Shared driver of the Section 5 experiments (Fig. 14, Table 2 / Fig. 17, Figs. 15-18).
+
+The protocol (paper Section 5):
+
+* the letters (all 26 of 2Dletters, 5 demonstrations each, about 0.2 m tall) are placed
+  in the human workspace and traced by the human IK **once** (:func:`make_teacher`);
+  that teacher is shared by every run, size and robot;
+* a *run* differs only in its babbling seed (``seed * 1000 + run``, see
+  :meth:`ExperimentConfig.babble_seed`), which also seeds LPA;
+* one work item is one (robot, run, sample size): babbling + alignment +
+  correspondences (:func:`~lpalfd.experiments.setup.robot_setup`), PA, LPA and the IK
+  baseline (:func:`fig14_task`). Items are independent and run in parallel with joblib
+  (``jobs``); every item rebuilds its arms with :func:`~lpalfd.kinematics.load_arm`.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lpalfd.experiments.pipeline import RouteResult
+from lpalfd.experiments.setup import Letters, TeacherDemos
+
+#: Label of every output made from the LASA shapes.
+LASA_LABEL = "LASA handwriting data, not the paper's 2Dletters"
+#: Label of every output made from the paper's data.
+PAPER_LABEL = "2Dletters (pbdlib-matlab), the paper's data set"
+#: Environment variable holding the default ``--letters`` path.
+LETTERS_ENV = "LPALFD_2DLETTERS"
+#: Where the 2Dletters data comes from (the paper's footnote 8).
+LETTERS_URL = "https://gitlab.idiap.ch/rli/pbdlib-matlab/tree/master/data/2Dletters"
+
+DEFAULT_SIZES = (1000, 2500, 5000, 7500, 10000)
+QUICK_SIZES = (1000, 3000)
+QUICK_RUNS = 2
+QUICK_LETTERS = ("A", "C", "L", "O", "S", "W")
+QUICK_LASA = ("Angle", "CShape", "GShape", "NShape", "Sshape", "WShape")
+#: LPA parameters of the paper (Section 5.1): c_min = 0.005, N_min 15 (PR2) / 12 (Meka).
+PAPER_N_MIN = {"pr2": 15, "meka": 12}
+PAPER_C_MIN = 0.005
+#: LASA demonstrations have 1,000 samples; every 5th is kept (200, like 2Dletters).
+LASA_STRIDE = 5
+#: Offset of the babbling seeds of the PR2 -> Meka set-ups (independent of human -> Meka).
+TABLE2_SEED_OFFSET = 500
+ROBOTS = ("pr2", "meka")
+
+
+class DataNotFoundError(ValueError):
+    """The 2Dletters data was neither passed nor found (a user error, exit code 2)."""
+
+
+def missing_data_message() -> str:
+    """How to get and pass the paper's data."""
+    return (
+        "the paper's 2Dletters data set is not shipped with lpalfd. Get it from "
+        f"{LETTERS_URL} (the <LETTER>.mat files) or as the plain 2Dletters.npz, then pass "
+        f"--letters PATH (the .npz file or the folder of .mat files) or set {LETTERS_ENV}=PATH. "
+        "Or run the same protocol on the embedded LASA shapes with --dataset lasa "
+        "(labelled as not the paper's data)."
+    )
+
+
+@dataclass
+class ExperimentConfig:
+    """Settings of a Section 5 reproduction (defaults: the paper's protocol)."""
+
+    dataset: str = "2dletters"
+    letters_path: str | None = None
+    letters: tuple[str, ...] | None = None
+    n_demos: int = 5
+    letter_size: float = 0.2
+    sizes: tuple[int, ...] = DEFAULT_SIZES
+    runs: int = 5
+    seed: int = 0
+    robots: tuple[str, ...] = ROBOTS
+    c_min: float = PAPER_C_MIN
+    n_min: dict[str, int] = field(default_factory=lambda: dict(PAPER_N_MIN))
+    jobs: int = 1
+    quick: bool = False
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        if self.dataset not in ("2dletters", "lasa"):
+            raise ValueError(f"dataset must be '2dletters' or 'lasa', got {self.dataset!r}")
+        self.sizes = tuple(sorted({int(s) for s in self.sizes}))
+        if not self.sizes or min(self.sizes) < 100:
+            raise ValueError(f"sizes must be sample sizes >= 100, got {list(self.sizes)}")
+        if int(self.runs) < 1:
+            raise ValueError(f"runs must be >= 1, got {self.runs}")
+        unknown = [r for r in self.robots if r not in ROBOTS]
+        if unknown or not self.robots:
+            raise ValueError(f"robots must be among {list(ROBOTS)}, got {list(self.robots)}")
+        if int(self.jobs) < 1:
+            raise ValueError(f"jobs must be >= 1, got {self.jobs}")
+
+    @property
+    def label(self) -> str:
+        """What data the outputs come from."""
+        return LASA_LABEL if self.dataset == "lasa" else PAPER_LABEL
+
+    @property
+    def is_paper_data(self) -> bool:
+        return self.dataset == "2dletters"
+
+    def babble_seed(self, run: int, offset: int = 0) -> int:
+        """Seed of the babbling (and LPA) of one run."""
+        return int(self.seed) * 1000 + offset + int(run)
+
+    def lpa_params(self, robot: str) -> dict[str, Any]:
+        return {"n_min": int(self.n_min[robot]), "c_min": float(self.c_min)}
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["sizes"], d["robots"] = list(self.sizes), list(self.robots)
+        d["letters"] = None if self.letters is None else list(self.letters)
+        d["label"] = self.label
+        d.pop("progress")
+        return d
+
+
+# --------------------------------------------------------------------------- data
+def load_demos(cfg: ExperimentConfig) -> Letters:
+    """The 2-D demonstrations of the configured data set (LASA resampled to 200 points)."""
+    from lpalfd.data.letters import load_2dletters, load_lasa
+
+    if cfg.dataset == "lasa":
+        raw = load_lasa(list(cfg.letters) if cfg.letters else None, n_demos=cfg.n_demos)
+        return {k: [np.ascontiguousarray(d[::LASA_STRIDE]) for d in v] for k, v in raw.items()}
+    path = cfg.letters_path or os.environ.get(LETTERS_ENV)
+    if not path:
+        raise DataNotFoundError(missing_data_message())
+    if not Path(path).exists():
+        raise DataNotFoundError(f"{path} does not exist: " + missing_data_message())
+    return load_2dletters(
+        path, letters=list(cfg.letters) if cfg.letters else None, n_demos=cfg.n_demos
+    )
+
+
+def make_teacher(letters2d: Letters, cfg: ExperimentConfig) -> TeacherDemos:
+    """Human demonstrations (placement fixed by ``cfg.seed``), DTW warps precomputed."""
+    from lpalfd.experiments.pipeline import place_and_trace
+    from lpalfd.kinematics import load_arm
+
+    teacher = place_and_trace(
+        letters2d, load_arm("human"), letter_size=cfg.letter_size, seed=cfg.seed
+    )
+    teacher.time_warps()  # cached in teacher.info and shipped to the workers
+    return teacher
+
+
+# --------------------------------------------------------------------------- scores
+def scores(result: RouteResult) -> dict[str, Any]:
+    """The numbers of one route that the experiments aggregate."""
+    out = {
+        "mapping_error_m": result.mapping_error_mean,
+        "encoding_error_m": result.encoding_error_mean,
+        "mapping_error_rel": result.relative("mapping"),
+        "encoding_error_rel": result.relative("encoding"),
+        "letter_size_m": float(np.mean(list(result.letter_size.values()))),
+    }
+    if "n_components" in result.info:
+        out["n_components"] = result.info["n_components"]
+    return out
+
+
+def fig14_task(
+    teacher: TeacherDemos,
+    robot: str,
+    run: int,
+    size: int,
+    cfg: ExperimentConfig,
+    methods: Sequence[str] = ("pa", "lpa", "ik"),
+    keep_routes: bool = False,
+    keep_teacher: bool = False,
+) -> dict[str, Any]:
+    """One (robot, run, size) of Fig. 14: set-up, then PA, LPA and the IK baseline.
+
+    ``keep_routes`` returns the :class:`RouteResult` objects (trajectories, for the
+    letter figures); ``keep_teacher`` also returns this robot as a refined teacher
+    (:func:`~lpalfd.experiments.pipeline.robot_teacher`) and what it received from
+    the human by LPA (for Table 2).
+    """
+    from lpalfd.correspondence.posture import PostureMapping
+    from lpalfd.experiments.pipeline import evaluate_ik_baseline, evaluate_mapping, robot_teacher
+    from lpalfd.experiments.setup import robot_setup
+    from lpalfd.kinematics import load_arm
+
+    t0 = time.perf_counter()
+    seed = cfg.babble_seed(run)
+    setup = robot_setup(
+        teacher, load_arm(robot), PostureMapping.for_robot(robot), size, random_state=seed
+    )
+    out: dict[str, Any] = {"robot": robot, "run": run, "size": size}
+    routes: dict[str, RouteResult] = {}
+    mapped = None
+    if "pa" in methods:
+        routes["pa"], _, _ = evaluate_mapping(setup, teacher, "pa", random_state=seed)
+    if "lpa" in methods or keep_teacher:
+        routes["lpa"], _, mapped = evaluate_mapping(
+            setup, teacher, "lpa", lpa_params=cfg.lpa_params(robot), random_state=seed
+        )
+    if "ik" in methods:
+        routes["ik"] = evaluate_ik_baseline(setup, teacher)
+    for name, res in routes.items():
+        out[name] = scores(res)
+    if keep_routes:
+        out["routes"] = routes
+    if keep_teacher:
+        rt = robot_teacher(setup, teacher)
+        rt.time_warps()
+        out["robot_teacher"], out["mapped_lpa"] = rt, mapped
+    out["time_s"] = time.perf_counter() - t0
+    return out
+
+
+# --------------------------------------------------------------------------- parallel
+def _call(i: int, fn: Callable[..., Any], args: tuple[Any, ...]) -> tuple[int, Any, list[str]]:
+    """Run one task, collecting its ``LpalfdWarning`` messages instead of printing them."""
+    from lpalfd._checks import LpalfdWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LpalfdWarning)
+        res = fn(*args)
+    msgs = [str(w.message) for w in caught if issubclass(w.category, LpalfdWarning)]
+    for w in caught:  # re-issue anything else
+        if not issubclass(w.category, LpalfdWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    if isinstance(res, dict) and msgs:
+        res["warnings"] = msgs
+    return i, res, msgs
+
+
+def run_tasks(
+    fn: Callable[..., Any],
+    tasks: Sequence[tuple[Any, ...]],
+    *,
+    jobs: int = 1,
+    desc: str = "",
+    progress: bool = True,
+) -> list[Any]:
+    """``[fn(*t) for t in tasks]``, in parallel with joblib (loky) when ``jobs > 1``.
+
+    One tqdm bar (stderr) with an ETA; results come back in task order. The pipeline's
+    ``LpalfdWarning`` (e.g. demonstrations outside the babbled region) is collected per
+    task (``result["warnings"]``) and summarised in one line instead of one per task.
+    """
+    from tqdm.auto import tqdm
+
+    results: list[Any] = [None] * len(tasks)
+    warned: list[str] = []
+    bar = tqdm(total=len(tasks), desc=desc, unit="task", file=sys.stderr, disable=not progress)
+    try:
+        if jobs <= 1 or len(tasks) <= 1:
+            gen: Any = (_call(i, fn, t) for i, t in enumerate(tasks))
+        else:
+            from joblib import Parallel, delayed
+
+            par = Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")
+            gen = par(delayed(_call)(i, fn, t) for i, t in enumerate(tasks))
+        for i, res, msgs in gen:
+            results[i] = res
+            if msgs:
+                warned.append(msgs[0].splitlines()[0].rstrip(": "))
+            bar.update()
+    finally:
+        bar.close()
+    if warned and progress:
+        first = max(set(warned), key=warned.count)
+        print(
+            f"    note: {len(warned)} of {len(tasks)} tasks warned: {first} "
+            "(details under 'warnings' in the results)",
+            file=sys.stderr,
+        )
+    return results
+
+
+def stage(msg: str, progress: bool = True) -> None:
+    """A one-line stage message on stderr."""
+    if progress:
+        print(msg, file=sys.stderr, flush=True)
+
+
+def mean_std(values: Any) -> tuple[float, float]:
+    """Mean and population standard deviation (ddof=0) of finite values."""
+    a = np.asarray(values, float).ravel()
+    return float(np.mean(a)), float(np.std(a))
+
+
+def fmt_mm(mean: float, std: float | None = None) -> str:
+    """``"4.5 ± 0.8"`` in mm."""
+    s = f"{mean * 1000:.2f}"
+    return s if std is None else f"{s} ± {std * 1000:.2f}"

@@ -1,0 +1,147 @@
+"""End-to-end tests of ``lpalfd reproduce`` (small sizes, few letters) and its reports."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lpalfd.cli.main import main
+from lpalfd.experiments import runner
+from lpalfd.experiments.report import check_claims, report_markdown
+from lpalfd.experiments.table2 import ROUTES
+
+SMALL = ["--sizes", "500,1000", "--shapes", "A,C,L", "--no-progress"]
+
+
+def _finite_positive(x: float) -> bool:
+    return math.isfinite(x) and x > 0
+
+
+@pytest.fixture(scope="module")
+def table2_out(letters_npz: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("table2")
+    rc = main(
+        ["reproduce", "table2", "--quick", "--letters", str(letters_npz), "--out", str(out), *SMALL]
+    )
+    assert rc == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def fig14_out(letters_npz: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("fig14")
+    rc = main(["reproduce", "fig14", "--quick", "--runs", "2", "--jobs", "2",
+               "--letters", str(letters_npz), "--out", str(out), *SMALL])  # fmt: skip
+    assert rc == 0
+    return out
+
+
+def test_table2_quick_outputs(table2_out: Path) -> None:
+    for name in ("table2.json", "table2.md", "fig17.png"):
+        assert (table2_out / name).stat().st_size > 0
+    data = json.loads((table2_out / "table2.json").read_text())
+    assert set(ROUTES) <= set(data["routes"])
+    assert "config" in data and data["config"]["sizes"] == [500, 1000]
+    for r in data["routes"].values():
+        for key in ("mapping_error_m", "encoding_error_m"):
+            assert _finite_positive(r[key]["mean"])
+            assert math.isfinite(r[key]["std"]) and r[key]["std"] >= 0
+        assert r["best_size"] in (500, 1000)
+    md = (table2_out / "table2.md").read_text()
+    assert "Human -> PR2 -> Meka" in md and "4.50" in md  # the paper's numbers alongside
+
+
+def test_fig14_outputs_schema_and_lpa_below_pa(fig14_out: Path) -> None:
+    data = json.loads((fig14_out / "fig14.json").read_text())
+    assert set(data["robots"]) == {"pr2", "meka"}
+    for f in data["robots"].values():
+        assert f["sizes"] == [500, 1000]
+        for method in ("pa", "lpa"):
+            for key in ("mapping_mean", "mapping_std", "encoding_mean", "encoding_std"):
+                assert len(f[method][key]) == 2
+                assert all(math.isfinite(v) for v in f[method][key])
+            assert all(_finite_positive(v) for v in f[method]["mapping_mean"])
+        ik = f["ik_baseline"]
+        for key in ("mapping_mean", "mapping_std", "encoding_mean", "encoding_std"):
+            assert isinstance(ik[key], float) and math.isfinite(ik[key])
+        assert len(ik["per_size"]["encoding_mean"]) == 2
+        # the paper's main finding, even at these sizes
+        assert np.all(np.array(f["lpa"]["mapping_mean"]) < np.array(f["pa"]["mapping_mean"]))
+    rows = list(csv.DictReader((fig14_out / "fig14.csv").open()))
+    assert {r["method"] for r in rows} == {"pa", "lpa", "ik"}
+    assert (fig14_out / "fig14.png").stat().st_size > 10_000
+
+
+def test_claims_and_report_from_numbers(fig14_out: Path, table2_out: Path) -> None:
+    fig14 = json.loads((fig14_out / "fig14.json").read_text())
+    t2 = json.loads((table2_out / "table2.json").read_text())
+    claims = check_claims(fig14, t2)
+    assert len(claims) == 6
+    assert claims[0]["holds"] is True  # LPA beats PA everywhere
+    md = report_markdown(fig14, t2, claims, 12.0)
+    assert "PASS" in md and "0.0045" not in md and "4.50" in md
+
+
+def test_claims_flip_with_the_numbers() -> None:
+    f = {"sizes": [1000, 2000], "runs": 2}
+    f["pa"] = {"mapping_mean": [0.01, 0.01], "encoding_mean": [0.02, 0.02]}
+    f["lpa"] = {"mapping_mean": [0.005, 0.002], "encoding_mean": [0.015, 0.012]}
+    fig14 = {"robots": {"pr2": f, "meka": json.loads(json.dumps(f))}}
+    assert [c["holds"] for c in check_claims(fig14, None)] == [True, True, False]
+    fig14["robots"]["meka"]["lpa"]["mapping_mean"] = [0.02, 0.001]  # worse than PA at 1000
+    assert check_claims(fig14, None)[0]["holds"] is False
+
+
+def test_missing_data_is_a_user_error(monkeypatch, tmp_path: Path, capsys) -> None:
+    monkeypatch.delenv(runner.LETTERS_ENV, raising=False)
+    rc = main(["reproduce", "fig14", "--quick", "--out", str(tmp_path)])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "--letters" in err and runner.LETTERS_ENV in err and "--dataset lasa" in err
+    assert not list(tmp_path.iterdir())
+
+
+def test_env_variable_and_bad_options(monkeypatch, letters_npz: Path, tmp_path: Path) -> None:
+    monkeypatch.setenv(runner.LETTERS_ENV, str(tmp_path / "nope.npz"))
+    assert main(["reproduce", "table2", "--quick", "--out", str(tmp_path)]) == 2
+    with pytest.raises(SystemExit):
+        main(["reproduce", "fig14", "--sizes", "ten", "--out", str(tmp_path)])
+    assert main(["reproduce", "fig14", "--robots", "r2d2", "--letters", str(letters_npz),
+                 "--out", str(tmp_path)]) == 2  # fmt: skip
+
+
+def test_lasa_outputs_are_labelled(tmp_path: Path) -> None:
+    rc = main(["reproduce", "fig14", "--dataset", "lasa", "--robots", "meka", "--runs", "1",
+               "--sizes", "500", "--shapes", "Angle,Sshape", "--demos", "2", "--no-progress",
+               "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 0
+    data = json.loads((tmp_path / "fig14.json").read_text())
+    assert data["dataset"] == runner.LASA_LABEL
+    assert data["config"]["label"] == runner.LASA_LABEL
+    assert runner.LASA_LABEL in (tmp_path / "fig14.csv").read_text()
+
+
+def test_score_source_matches_evaluate_mapping(letters_npz: Path) -> None:
+    """The unrefined route reuses the refined route's LPA model: same numbers."""
+    from lpalfd.correspondence.posture import PostureMapping
+    from lpalfd.data.letters import load_2dletters
+    from lpalfd.experiments.pipeline import evaluate_mapping
+    from lpalfd.experiments.setup import robot_setup
+    from lpalfd.experiments.table2 import score_source
+    from lpalfd.kinematics import load_arm
+
+    cfg = runner.ExperimentConfig(letters=("L",), n_demos=2, sizes=(500,), runs=1)
+    teacher = runner.make_teacher(load_2dletters(letters_npz, "L", n_demos=2), cfg)
+    setup = robot_setup(teacher, load_arm("meka"), PostureMapping.for_robot("meka"), 500,
+                        random_state=3)  # fmt: skip
+    src = {k: [v + 0.01 for v in vs] for k, vs in teacher.source_vectors().items()}
+    with pytest.warns(Warning):  # sparse babbling: demonstrations outside it
+        ref, model, _ = evaluate_mapping(setup, teacher, "lpa", source=src, random_state=1)
+    mine = score_source(setup, teacher, model, src)
+    assert mine.mapping_error == pytest.approx(ref.mapping_error)
+    assert mine.encoding_error == pytest.approx(ref.encoding_error)
