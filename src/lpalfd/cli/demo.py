@@ -1,0 +1,68 @@
+"""``lpalfd demo``: show the system to a new user on the embedded LASA shapes."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def _run(args: argparse.Namespace) -> int:
+    from lpalfd.data.letters import lasa_shapes
+    from lpalfd.experiments.demo import DEMO_SHAPES, run_demo
+    from lpalfd.experiments.runner import LASA_LABEL
+
+    shapes = (
+        tuple(s.strip() for s in args.shapes.split(",") if s.strip())
+        if args.shapes
+        else DEMO_SHAPES
+    )
+    known = {s.lower(): s for s in lasa_shapes()}
+    bad = [s for s in shapes if s.lower() not in known]
+    if bad:
+        raise ValueError(
+            f"unknown LASA shapes {bad}; available: {', '.join(sorted(known.values()))}"
+        )
+    if args.samples < 200:
+        raise ValueError(f"--samples must be >= 200, got {args.samples}")
+    res = run_demo(
+        Path(args.out),
+        shapes=tuple(known[s.lower()] for s in shapes),
+        n_demos=args.demos,
+        n_samples=args.samples,
+        seed=args.seed,
+        jobs=args.jobs,
+        progress=not args.no_progress,
+    )
+    print(
+        f"\nHuman -> robot transfer of {len(shapes)} LASA shapes ({LASA_LABEL}), "
+        f"{args.samples} babbling samples per robot:\n"
+    )
+    print(res.table)
+    print(
+        "\nmapping: robot path along the mapped joint trajectories; encoding: after DMP "
+        "reproduction; % of the letter height. PA and LPA never see the robot model, the IK "
+        "baseline does."
+    )
+    print(f"\nDone in {res.wall_s:.0f} s. Wrote:")
+    for p in res.paths:
+        print(f"  {p}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``demo`` command."""
+    p = subparsers.add_parser(
+        "demo",
+        help="learn human -> PR2 / Meka mappings on LASA shapes, print errors, plot (~1 min)",
+        description="Teach the PR2 and Meka arms a few LASA handwriting shapes from human "
+        "demonstrations with PA and LPA (learned from babbling, no robot model) and compare "
+        "with the IK baseline.",
+    )
+    p.add_argument("--out", type=Path, default=Path("lpalfd-demo"), help="output folder")
+    p.add_argument("--shapes", default=None, help="comma list of LASA shapes (default: 5)")
+    p.add_argument("--demos", type=int, default=3, help="demonstrations per shape")
+    p.add_argument("--samples", type=int, default=3000, help="babbling samples per robot")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--jobs", type=int, default=1, help="parallel workers (one per robot)")
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(func=_run)
