@@ -36,7 +36,9 @@ def test_recovers_random_affine_maps(seed: int, d_s: int, d_t: int, extra: int) 
     np.testing.assert_allclose(pa.coef_, m, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(pa.intercept_, c, rtol=1e-10, atol=1e-10)
     x_new = np.random.default_rng(seed + 1).normal(size=(20, d_s))
-    np.testing.assert_allclose(pa.predict(x_new), x_new @ m.T + c, rtol=1e-10, atol=1e-10)
+    # The relative ridge (reg=1e-12) perturbs the map by ~reg * cond(Sigma_ss); summed
+    # over d_s terms a prediction can be off by ~1e-10 (hypothesis found seed=216, d_s=5).
+    np.testing.assert_allclose(pa.predict(x_new), x_new @ m.T + c, rtol=1e-9, atol=1e-9)
     assert pa.A_.shape == (d_t, d_s)
     assert pa.predict(x_new).shape == (20, d_t)
 

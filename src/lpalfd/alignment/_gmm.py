@@ -1,0 +1,343 @@
+"""Vectorised Gaussian-mixture kernels for LPA: log-densities, EM and 2-means.
+
+Everything here works on ``(N, d)`` arrays with small ``d`` (the joint columns) and
+up to a few hundred components, and is written as a handful of BLAS products plus
+elementwise passes over ``(N, K)`` arrays; only ``(d x d)`` matrices go through
+LAPACK (batched Cholesky / inverse).
+
+Quadratic-form log-densities
+----------------------------
+With ``P_k = L_k L_k^T`` and data centred on a fixed point ``c``
+(``x' = x - c``, ``mu'_k = mu_k - c``),
+
+``log pi_k + log N(x | mu_k, Sigma_k) = -1/2 x'^T P_k x' + (P_k mu'_k)^T x' + const_k``,
+
+which is linear in the features ``phi(x') = [x'_i x'_j (i <= j), x'_i, 1]``.  All
+``K`` weighted log-densities are then ONE ``(N, q) @ (q, K)`` product
+(``q = d(d+1)/2 + d + 1``, 15 for d = 4) instead of the ``(N, K*d)`` intermediate of
+the direct form ``||(x - mu_k) L_k||^2``.  The expansion loses accuracy by
+cancellation when ``|x'|`` is large compared with the component widths;
+:func:`quadratic_error_bound` gives a rigorous per-row bound on the absolute error
+(``(q + 6) eps * sum_j |phi_j C_jk|``: GEMM rounding ``q eps``, feature and
+coefficient rounding, majorised per row by ``a |x'|^2 + b |x'| + c`` with constants
+that are maxima over the components), and callers recompute the
+rows whose bound exceeds their tolerance with the direct form.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from sklearn.exceptions import ConvergenceWarning
+
+_LOG_2PI = float(np.log(2.0 * np.pi))
+_EPS = float(np.finfo(np.float64).eps)
+# Absolute error allowed in a quadratic-form log-density before the row is recomputed
+# by the direct form (responsibilities then carry a relative error <= 2 * this).
+FAST_LOGP_TOL = 1e-8
+_EXP_FLOOR = 600.0
+
+
+# ---------------------------------------------------------------------- Cholesky
+def precision_cholesky(cov: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Batched ``L_k`` (upper triangular) with ``inv(cov_k) = L_k @ L_k.T``, as sklearn.
+
+    Raises ``numpy.linalg.LinAlgError`` if some covariance is not positive definite.
+    """
+    chol = np.linalg.cholesky(cov)  # lower, batched
+    inv = np.linalg.inv(chol)  # batched (d x d)
+    return np.ascontiguousarray(np.swapaxes(np.tril(inv), -1, -2))
+
+
+def log_det_precision(prec_chol: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``log det L_k`` = ``1/2 log det P_k``, shape ``(K,)``."""
+    return np.sum(np.log(np.diagonal(prec_chol, axis1=1, axis2=2)), axis=1)
+
+
+# ---------------------------------------------------------------------- quadratic form
+@dataclass(frozen=True)
+class QuadraticForm:
+    """Coefficients of the weighted log-densities as a linear map of ``phi(x - centre)``."""
+
+    centre: NDArray[np.float64]  # (d,)
+    coef: NDArray[np.float64]  # (q, K)
+    # Majorants of sum_j |phi_j C_jk| = a r^2 + b r + c0, r = |x - centre| (max over k).
+    a: float
+    b: float
+    c0: float
+
+    @property
+    def n_terms(self) -> int:
+        return int(self.coef.shape[0])
+
+
+def _triu(d: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    return np.triu_indices(d)
+
+
+def quadratic_form(
+    log_weights: NDArray[np.float64],
+    means: NDArray[np.float64],
+    prec_chol: NDArray[np.float64],
+    centre: NDArray[np.float64],
+) -> QuadraticForm:
+    """Build the ``(q, K)`` coefficients of ``log pi_k + log N(x | k)`` (see module doc)."""
+    k, d = means.shape
+    iu, ju = _triu(d)
+    prec = prec_chol @ np.swapaxes(prec_chol, 1, 2)  # P_k = L_k L_k^T
+    prec = 0.5 * (prec + np.swapaxes(prec, 1, 2))
+    mup = means - centre
+    p_mu = np.einsum("kij,kj->ki", prec, mup)
+    const = (
+        log_weights
+        + log_det_precision(prec_chol)
+        - 0.5 * d * _LOG_2PI
+        - 0.5 * np.einsum("ki,ki->k", mup, p_mu)
+    )
+    nq = iu.size
+    coef = np.empty((nq + d + 1, k))
+    off = np.where(iu == ju, 1.0, 2.0)  # x_i x_j appears twice for i != j
+    coef[:nq] = (-0.5 * off * prec[:, iu, ju]).T
+    coef[nq : nq + d] = p_mu.T
+    coef[nq + d] = const
+    # sum_ij |P_ij x_i x_j| <= ||abs(P)||_2 |x|^2 (abs(P) is symmetric: eigvalsh)
+    a = float(np.max(0.5 * np.linalg.eigvalsh(np.abs(prec))[:, -1])) if k else 0.0
+    b = float(np.max(np.sum(np.abs(p_mu), axis=1))) if k else 0.0
+    c0 = float(np.max(np.abs(const))) if k else 0.0
+    return QuadraticForm(np.asarray(centre, dtype=np.float64), np.ascontiguousarray(coef), a, b, c0)
+
+
+def quadratic_features(x: NDArray[np.float64], centre: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``phi(x - centre)``, shape ``(N, q)``."""
+    n, d = x.shape
+    iu, ju = _triu(d)
+    xc = x - centre
+    phi = np.empty((n, iu.size + d + 1))
+    np.multiply(xc[:, iu], xc[:, ju], out=phi[:, : iu.size])
+    phi[:, iu.size : iu.size + d] = xc
+    phi[:, -1] = 1.0
+    return phi
+
+
+def quadratic_error_bound(phi: NDArray[np.float64], qf: QuadraticForm) -> NDArray[np.float64]:
+    """Per-row bound on the absolute rounding error of ``phi @ qf.coef`` (all k)."""
+    d = qf.centre.size
+    nq = d * (d + 1) // 2
+    r2 = np.sum(phi[:, nq : nq + d] ** 2, axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        mag = qf.a * r2 + qf.b * np.sqrt(r2) + qf.c0
+    return (qf.n_terms + 6) * _EPS * mag
+
+
+def shifted_exp(lp: NDArray[np.float64]) -> NDArray[np.float64]:
+    """In place ``exp(lp - rowmax)`` with the exponent floored at ``-_EXP_FLOOR``; returns the row max.
+
+    The floor keeps every weight a normal float: ``exp`` producing subnormals and BLAS
+    products with subnormal operands are 5-10x slower on x86.  A weight that would be
+    below ``exp(-600) ~ 3e-261`` (relative to the largest one in its row) is stored as
+    ``3e-261`` instead, which changes sums of such weights by far less than one ulp.
+    """
+    mx = np.max(lp, axis=1, keepdims=True)
+    lp -= mx
+    np.maximum(lp, -_EXP_FLOOR, out=lp)
+    np.exp(lp, out=lp)
+    return mx
+
+
+def log_gaussians(
+    x: NDArray[np.float64], means: NDArray[np.float64], prec_chol: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Direct form ``log N(x_n | mu_k, Sigma_k)`` for all n, k, shape ``(N, K)``."""
+    n, d = x.shape
+    k = means.shape[0]
+    log_det = log_det_precision(prec_chol)
+    # y_nk = (x_n - mu_k) @ L_k for all k as ONE (N, d) @ (d, K*d) BLAS product.
+    l_cat = prec_chol.transpose(1, 0, 2).reshape(d, k * d)
+    mu_l = np.einsum("kd,kde->ke", means, prec_chol).reshape(k * d)
+    with np.errstate(over="ignore", invalid="ignore"):
+        y = (x @ l_cat - mu_l).reshape(n, k, d)
+        maha = np.einsum("nke,nke->nk", y, y)
+    return -0.5 * (d * _LOG_2PI + maha) + log_det
+
+
+# ---------------------------------------------------------------------- EM
+@dataclass
+class EMResult:
+    weights: NDArray[np.float64]
+    means: NDArray[np.float64]
+    covariances: NDArray[np.float64]
+    precisions_cholesky: NDArray[np.float64]
+    converged: bool
+    n_iter: int
+    lower_bound: float
+
+
+def _covariances(
+    x: NDArray[np.float64],
+    resp: NDArray[np.float64],
+    nk: NDArray[np.float64],
+    means: NDArray[np.float64],
+    xx: NDArray[np.float64],
+    reg_covar: float,
+) -> NDArray[np.float64]:
+    """Weighted covariances ``sum_n r_nk (x_n - mu_k)(x_n - mu_k)^T / N_k + reg I``.
+
+    One GEMM on the second moments of the (globally centred) data; exact per-component
+    two-pass covariances as a fallback for any component that is not positive definite.
+    """
+    k, d = means.shape
+    second = (resp.T @ xx).reshape(k, d, d) / nk[:, None, None]
+    cov = second - means[:, :, None] * means[:, None, :]
+    cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
+    cov[:, np.arange(d), np.arange(d)] += reg_covar
+    return cov
+
+
+def _exact_covariance(
+    x: NDArray[np.float64], r: NDArray[np.float64], nk: float, mu: NDArray[np.float64], reg: float
+) -> NDArray[np.float64]:
+    diff = x - mu
+    c = (r[:, None] * diff).T @ diff / nk
+    c.flat[:: c.shape[0] + 1] += reg
+    return c
+
+
+def _safe_precision_cholesky(
+    cov: NDArray[np.float64],
+    recompute: object,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    try:
+        return cov, precision_cholesky(cov)
+    except np.linalg.LinAlgError:
+        pass
+    cov = cov.copy()
+    for j in range(cov.shape[0]):
+        try:
+            np.linalg.cholesky(cov[j])
+        except np.linalg.LinAlgError:
+            cov[j] = recompute(j)  # type: ignore[operator]
+    try:
+        return cov, precision_cholesky(cov)
+    except np.linalg.LinAlgError:
+        raise ValueError(
+            "Fitting the mixture model failed because some components have ill-defined "
+            "empirical covariance (for instance caused by singleton or collapsed samples). "
+            "Try to decrease the number of components, or increase reg_covar."
+        ) from None
+
+
+def fit_em(
+    x: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    means: NDArray[np.float64],
+    prec_chol: NDArray[np.float64],
+    *,
+    reg_covar: float,
+    max_iter: int,
+    tol: float,
+) -> EMResult:
+    """EM for a full-covariance GMM, same algorithm and stopping rule as scikit-learn.
+
+    Starts from ``(weights, means, prec_chol)`` (E-step first, like
+    ``GaussianMixture`` with ``weights_init/means_init/precisions_init``), stops when
+    the mean log-likelihood changes by less than ``tol`` or after ``max_iter``
+    iterations, and returns the parameters of the last M-step.  M-step as in sklearn:
+    ``N_k = sum_n r_nk + 10 eps``, ``mu_k``, ``Sigma_k + reg_covar I``, ``pi_k`` renormalised.
+    """
+    n, d = x.shape
+    centre = x.mean(axis=0)
+    xc = x - centre
+    phi = quadratic_features(x, centre)
+    xx = (xc[:, :, None] * xc[:, None, :]).reshape(n, d * d)
+    means_c = means - centre
+    cov = np.empty((means.shape[0], d, d))
+    lower = -np.inf
+    converged = False
+    n_iter = 0
+    for n_iter in range(1, max_iter + 1):  # noqa: B007
+        prev = lower
+        # E-step (weighted log-densities by one GEMM; exact rows where needed).
+        qf = quadratic_form(np.log(weights), means_c, prec_chol, np.zeros(d))
+        lp = phi @ qf.coef
+        bad = ~(quadratic_error_bound(phi, qf) <= FAST_LOGP_TOL)
+        if np.any(bad):
+            lp[bad] = log_gaussians(xc[bad], means_c, prec_chol) + np.log(weights)
+        mx = shifted_exp(lp)
+        s = np.sum(lp, axis=1)
+        lower = float(np.mean(np.log(s) + mx[:, 0]))
+        lp /= s[:, None]
+        resp = lp
+        # M-step.
+        nk = resp.sum(axis=0) + 10 * _EPS
+        means_c = (resp.T @ xc) / nk[:, None]
+        cov = _covariances(xc, resp, nk, means_c, xx, reg_covar)
+
+        def _recompute(j: int, _r=resp, _nk=nk, _m=means_c) -> NDArray[np.float64]:
+            return _exact_covariance(xc, _r[:, j], float(_nk[j]), _m[j], reg_covar)
+
+        cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
+        weights = nk / n
+        weights = weights / weights.sum()
+        if abs(lower - prev) < tol:
+            converged = True
+            break
+    if not converged:
+        warnings.warn(
+            "EM did not converge. Try different init parameters, or increase max_iter, "
+            "tol, or check for degenerate data.",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+    return EMResult(weights, means_c + centre, cov, prec_chol, converged, n_iter, lower)
+
+
+# ---------------------------------------------------------------------- 2-means
+def two_means(
+    x: NDArray[np.float64], rng: np.random.Generator, max_iter: int = 300, tol: float = 1e-4
+) -> NDArray[np.intp]:
+    """Labels (0/1) of a 2-means clustering of ``x`` (``(n, d)``, n >= 2).
+
+    Same algorithm as ``sklearn.cluster.KMeans(n_clusters=2, n_init=1)``: greedy
+    k-means++ seeding (2 local trials) followed by Lloyd iterations until the labels
+    stop changing or the centre shift drops below ``tol`` times the mean variance.
+    Duplicate points can leave one half empty (all labels 0).
+    """
+    n = x.shape[0]
+    xc = x - x.mean(axis=0)
+    c0 = xc[int(rng.integers(n))]
+    d0 = np.sum((xc - c0) ** 2, axis=1)
+    pot = float(d0.sum())
+    if not pot > 0.0:
+        return np.zeros(n, dtype=np.intp)
+    cand = np.searchsorted(np.cumsum(d0), rng.random(2) * pot)
+    cand = np.minimum(cand, n - 1)
+    dc = np.sum((xc[None, :, :] - xc[cand][:, None, :]) ** 2, axis=2)
+    best = int(np.argmin(np.minimum(d0, dc).sum(axis=1)))
+    c1 = xc[cand[best]]
+    thr = tol * float(np.mean(np.var(xc, axis=0)))
+    centres = np.stack([c0, c1])
+    labels = np.zeros(n, dtype=bool)
+    for it in range(max_iter):
+        # ||x - c1||^2 < ||x - c0||^2  <=>  2 x.(c1 - c0) > |c1|^2 - |c0|^2
+        new = 2.0 * (xc @ (centres[1] - centres[0])) > (centres[1] @ centres[1]) - (
+            centres[0] @ centres[0]
+        )
+        if it > 0 and np.array_equal(new, labels):
+            break
+        labels = new
+        n1 = int(np.count_nonzero(labels))
+        if n1 == 0 or n1 == n:
+            break
+        s1 = xc[labels].sum(axis=0)
+        new_c = np.stack([(xc.sum(axis=0) - s1) / (n - n1), s1 / n1])
+        shift = float(np.sum((new_c - centres) ** 2))
+        centres = new_c
+        if shift <= thr:
+            labels = 2.0 * (xc @ (centres[1] - centres[0])) > (centres[1] @ centres[1]) - (
+                centres[0] @ centres[0]
+            )
+            break
+    return labels.astype(np.intp)
