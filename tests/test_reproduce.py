@@ -145,3 +145,12 @@ def test_score_source_matches_evaluate_mapping(letters_npz: Path) -> None:
     mine = score_source(setup, teacher, model, src)
     assert mine.mapping_error == pytest.approx(ref.mapping_error)
     assert mine.encoding_error == pytest.approx(ref.encoding_error)
+
+
+def test_letters_figures(letters_npz: Path, tmp_path: Path) -> None:
+    rc = main(["reproduce", "letters", "--letters", str(letters_npz), "--sizes", "500",
+               "--shapes", "L,O", "--demos", "2", "--no-progress", "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 0
+    names = {p.name for p in tmp_path.glob("*.png")}
+    assert {"fig15_pr2.png", "fig15_meka.png", "fig16_pr2.png", "fig16_meka.png"} <= names
+    assert {f"fig18_{r}.png" for r in ROUTES} <= names
