@@ -172,6 +172,50 @@ def test_predict_is_the_weighted_sum_of_local_maps(fitted_small) -> None:
     np.testing.assert_allclose(lpa.predict(q), np.einsum("nk,nke->ne", r, local), atol=1e-12)
 
 
+def test_numpy_em_matches_sklearn_gaussian_mixture() -> None:
+    """em="numpy" (default) is sklearn's EM vectorised: same init -> same fit to rounding."""
+    x, y = planar_pair(1500, 11)
+    fast = LocalProcrustesAnalysis(n_joints=3, random_state=0).fit(x, y)
+    ref = LocalProcrustesAnalysis(n_joints=3, random_state=0, em="sklearn").fit(x, y)
+    assert fast.init_log_likelihood_ == ref.init_log_likelihood_  # same initEM
+    assert fast.n_components_ == ref.n_components_ > 5
+    assert (fast.n_iter_, fast.converged_) == (ref.n_iter_, ref.converged_)
+    np.testing.assert_allclose(fast.weights_, ref.weights_, rtol=1e-7, atol=1e-10)
+    np.testing.assert_allclose(fast.means_, ref.means_, rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(fast.covariances_, ref.covariances_, rtol=1e-6, atol=1e-10)
+    np.testing.assert_array_equal(fast.labels_, ref.labels_)
+    g = x[:, fast.gmm_columns_]
+
+    def loglik(m):
+        from scipy.special import logsumexp
+
+        from lpalfd.alignment._gmm import log_gaussians
+
+        lp = log_gaussians(g, m.means_, m.precisions_cholesky_) + np.log(m.weights_)
+        return float(np.mean(logsumexp(lp, axis=1)))
+
+    assert loglik(fast) == pytest.approx(loglik(ref), abs=1e-9)
+    np.testing.assert_allclose(fast.predict(x), ref.predict(x), atol=1e-8)
+    with pytest.raises(ValueError, match="em must be"):
+        LocalProcrustesAnalysis(em="torch").fit(x, y)
+
+
+def test_fast_and_exact_responsibilities_agree(fitted_small, held_out) -> None:
+    """The quadratic-form GEMM path is exact to its bound (1e-8 in log-density)."""
+    lpa, x, _ = fitted_small
+    q = np.vstack([held_out[0], x, held_out[0] * 3.0, held_out[0] * 1e4])  # incl. far rows
+    r_fast, r_exact = lpa.responsibilities(q), lpa.responsibilities(q, exact=True)
+    p_fast, p_exact = lpa.predict(q), lpa.predict(q, exact=True)
+    d_r, d_p = np.abs(r_fast - r_exact).max(), np.abs(p_fast - p_exact).max()
+    print(f"max |fast - exact|: responsibilities {d_r:.2e}, predict {d_p:.2e}")
+    assert d_r < 1e-10
+    n_h = held_out[0].shape[0]
+    near = slice(0, n_h + x.shape[0])
+    np.testing.assert_allclose(p_fast[near], p_exact[near], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(p_fast, p_exact, rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(lpa.predict_labels(x), np.argmax(r_exact[near][n_h:], axis=1))
+
+
 def test_predict_chunking_is_consistent(fitted_small) -> None:
     lpa, _, _ = fitted_small
     q = np.random.default_rng(0).uniform(-1, 1, size=(20000, 5))

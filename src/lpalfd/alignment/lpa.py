@@ -8,8 +8,10 @@ joints then end-effector) by a Gaussian mixture over the source *joint* columns
    GMM columns, every cluster whose mapping error ``c_k`` exceeds ``c_min`` as long as
    both halves keep at least ``n_min`` points; it is repeated ``n_init`` times and the
    initialisation with the highest log-likelihood is kept;
-2. scikit-learn's :class:`~sklearn.mixture.GaussianMixture`, initialised from it, is
-   trained by EM on the GMM columns; points are assigned to the component with the
+2. a full-covariance GMM, initialised from it, is trained by EM on the GMM columns
+   (default ``em="numpy"``: scikit-learn's EM algorithm vectorised over components
+   in :mod:`lpalfd.alignment._gmm`, ~20x faster at K ~ 150; ``em="sklearn"`` runs
+   :class:`~sklearn.mixture.GaussianMixture` itself — both agree to rounding); points are assigned to the component with the
    highest responsibility, and a Procrustes map (Algorithm 2) is learned per cluster
    on the full domain vectors;
 3. a query is transferred with the responsibility-weighted sum of the local maps
@@ -37,9 +39,12 @@ Rank-deficient clusters are handled by the regularised pseudo-inverse of
 
 Cost
 ----
-``predict`` is vectorised over samples and components (two BLAS products per chunk
-of rows), so its cost grows with ``N * K * d``; with many narrow clusters (small
-``c_min``, small ``n_min``) both EM and transfer slow down proportionally.  Use
+The weighted log-densities of all K components are one GEMM of quadratic features
+(:mod:`lpalfd.alignment._gmm`; rows whose rounding bound exceeds 1e-8 are recomputed
+by the direct form, ``exact=True`` forces it everywhere), and Eq. (12) is a second
+GEMM ``gamma @ [coefs_k | intercepts_k]``, on row chunks spread over the available
+cores; so EM and transfer cost grow with ``N * K``.  At N = 10,000 (K ~ 160) on the
+human -> Meka data fit takes ~2 s and predict ~1e6 points/s on 2 cores.  Use
 ``max_components`` or a larger ``n_min``/``c_min`` to bound K.
 """
 
