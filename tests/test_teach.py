@@ -304,3 +304,134 @@ def test_meka_urdf_workflow(tmp_path, letters_npz):
     err = np.linalg.norm(meka.fk(traj[:n, 1:]) - path[:n], axis=1).mean()
     print(f"meka: FK(rollout) vs predicted path: {err * 1000:.2f} mm")
     assert err < 0.01
+
+
+# ------------------------------------------------------------ robot teacher by babbling
+@pytest.fixture(scope="module")
+def pr2_teaches_meka(tmp_path_factory, letters_npz):
+    """The PR2 teaches the Meka; both known only by their babbling (N = 5,000 each).
+
+    The demonstration is the PR2's own joint trajectory of a 0.2 m letter, traced with
+    the real PR2 arm's IK (a skill the PR2 has mastered)."""
+    from lpalfd.correspondence.posture import PostureMapping
+    from lpalfd.experiments.setup import trace
+
+    d = tmp_path_factory.mktemp("pr2_meka")
+    pr2, meka = load_arm("pr2"), load_arm("meka")
+    pr2_home = PostureMapping.for_robot("pr2").forward([0.3, 0.2, -0.5, 1.2])[0]
+    pr2_to_meka = PostureMapping.for_robot("meka").compose(
+        PostureMapping.for_robot("pr2").inverse_mapping()
+    )
+    # 1. the teacher's babbling (the user records it on the PR2)
+    assert _run("simulate-babbling", "--urdf", "pr2", "--home=" + ",".join(map(str, pr2_home)),
+                "-n", "5000", "--seed", "1", "-o", d / "teacher_babble.csv") == 0  # fmt: skip
+    cfg = d / "meka.toml"
+    cfg.write_text(
+        f'[robot]\nname = "meka"\njoints = {list(meka.joint_names)!r}\n'.replace("'", '"')
+        + f"[posture_mapping]  # meka = M @ [pr2; 1]\nmatrix = {pr2_to_meka.matrix.tolist()!r}\n"
+        + f"[home]\nteacher = {pr2_home.tolist()!r}\n"
+        + '[teacher]\nname = "pr2"\nbabbling = "teacher_babble.csv"\n'
+        + f"joints = {list(pr2.joint_names)!r}\n".replace("'", '"')
+        + "[lpa]\nn_min = 12\nc_min = 0.005\n"
+    )
+    # 2. the learner's babbling, around f_post(teacher home)
+    assert _run("simulate-babbling", "--urdf", "meka", "--config", cfg, "-n", "5000",
+                "-o", d / "meka_babble.csv") == 0  # fmt: skip
+    # 3. the demonstration: a letter around the PR2 hand, as PR2 joint angles
+    hand = pr2.fk(pr2_home[None])[0]
+    letter = _letter(letters_npz)
+    pts = letter - letter.mean(axis=0) + hand
+    tr = trace(pr2, pts[None], pr2_home)
+    assert tr.converged.all()
+    t = np.arange(len(pts)) * 0.01
+    demo = d / "pr2_demo.csv"
+    np.savetxt(demo, np.column_stack([t, tr.q[0]]), delimiter=",", comments="",
+               header="t," + ",".join(pr2.joint_names))  # fmt: skip
+    # 4. fit (teacher babbling, no teacher model), transfer, rollout
+    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos", demo,
+                "-o", d / "model.npz", "--quiet") == 0  # fmt: skip
+    assert _run("transfer", d / "model.npz", demo, "-o", d / "skill.json", "--quiet") == 0
+    assert _run("rollout", d / "skill.json", "-o", d / "traj.csv") == 0
+    return d, pts
+
+
+def test_robot_teacher_by_babbling_end_to_end(pr2_teaches_meka):
+    d, letter_pr2 = pr2_teaches_meka
+    meka = load_arm("meka")
+    skill = json.loads((d / "skill.json").read_text())
+    demo = skill["demonstrations"][0]
+    assert demo["kind"] == "joint" and skill["joints"] == list(meka.joint_names)
+    robot_path = np.asarray(demo["robot_path"])
+    traj = np.loadtxt(d / "traj.csv", delimiter=",", skiprows=1)
+    n = min(len(traj), len(robot_path))
+    drawn = meka.fk(traj[:n, 1:])
+    err = np.linalg.norm(drawn - robot_path[:n], axis=1)
+    # where T_R^H puts the PR2's true letter in the Meka frame
+    a = np.asarray(skill["alignment"])
+    true_target = letter_pr2 @ a[:3, :3].T + a[:3, 3]
+    err_true = np.linalg.norm(drawn - true_target[:n], axis=1)
+    print(f"PR2 -> Meka by babbling: FK(rollout) vs predicted path {err.mean() * 1e3:.2f} mm "
+          f"mean ({err.max() * 1e3:.1f} max); vs T_R^H(true PR2 letter) "
+          f"{err_true.mean() * 1e3:.2f} mm mean")  # fmt: skip
+    assert err.mean() < 0.01 and err_true.mean() < 0.01
+    assert 0.1 < np.ptp(robot_path, axis=0).max() < 0.3  # the letter keeps about its size
+
+
+def test_robot_teacher_model_is_self_contained(pr2_teaches_meka, capsys):
+    from lpalfd.kinematics.learned import BabbledArm
+    from lpalfd.teach.model import TeachModel
+
+    d, _ = pr2_teaches_meka
+    model = TeachModel.load(d / "model.npz")
+    assert model.teacher.kind == "babbling" and model.teacher.n_babbled == 5000
+    teacher = model.teacher.load()
+    assert isinstance(teacher, BabbledArm) and teacher.q_.shape == (5000, 4)
+    assert model.summary["teacher_model"]["kind"] == "babbling"
+    # transfer does not need the teacher's babbling file any more
+    (d / "teacher_babble.csv").rename(d / "moved.csv")
+    try:
+        assert _run("transfer", d / "model.npz", d / "pr2_demo.csv", "-o", d / "s2.json",
+                    "--quiet") == 0  # fmt: skip
+    finally:
+        (d / "moved.csv").rename(d / "teacher_babble.csv")
+    a = json.loads((d / "skill.json").read_text())["demonstrations"][0]["joints"]
+    b = json.loads((d / "s2.json").read_text())["demonstrations"][0]["joints"]
+    np.testing.assert_allclose(a, b)
+
+
+def test_robot_teacher_task_space_demo(pr2_teaches_meka):
+    """A t,x,y,z demonstration in the PR2 frame is traced with the learned PR2 model."""
+    d, letter_pr2 = pr2_teaches_meka
+    demo = _write_demo(d / "pr2_task_demo.csv", letter_pr2)
+    assert _run("transfer", d / "model.npz", demo, "-o", d / "s3.json", "--quiet") == 0
+    dm = json.loads((d / "s3.json").read_text())["demonstrations"][0]
+    assert dm["kind"] == "task"
+    err = np.linalg.norm(np.asarray(dm["robot_path"]) - np.asarray(dm["target_path"]), axis=1)
+    assert err.mean() < 0.01
+
+
+def test_robot_teacher_bad_babbling(pr2_teaches_meka, tmp_path, capsys):
+    d, _ = pr2_teaches_meka
+    lines = (d / "teacher_babble.csv").read_text().splitlines()
+    lines[7] = lines[7].replace(lines[7].split(",")[2], "oops", 1)
+    (tmp_path / "teacher_babble.csv").write_text("\n".join(lines) + "\n")
+    cfg = tmp_path / "meka.toml"
+    cfg.write_text((d / "meka.toml").read_text())
+    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos",
+                d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet") == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert "teacher_babble.csv" in err and "line 8" in err and "'oops' is not a number" in err
+    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos",
+                d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet", "--drop-invalid") == 0  # fmt: skip
+    assert "skipped 1 invalid row(s) of the teacher babbling" in capsys.readouterr().err
+    (tmp_path / "m.npz").unlink()
+    (tmp_path / "teacher_babble.csv").write_text("\n".join(lines[:1] + lines[10:40]) + "\n")
+    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos",
+                d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet") == 2  # fmt: skip
+    assert "too few babbling samples" in capsys.readouterr().err
+    cfg.write_text((d / "meka.toml").read_text().replace('babbling = "teacher_babble.csv"\n',
+                   'babbling = "teacher_babble.csv"\nbase = "x"\n'))  # fmt: skip
+    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos",
+                d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet") == 2  # fmt: skip
+    assert "does not apply with babbling" in capsys.readouterr().err
+    assert not (tmp_path / "m.npz").exists()

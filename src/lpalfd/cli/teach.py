@@ -58,7 +58,10 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--config", required=True, help="robot.toml (joints, posture mapping, home, lpa)"
     )
-    p.add_argument("--demos", nargs="+", required=True, help="demonstration CSV files (t,x,y,z)")
+    p.add_argument(
+        "--demos", nargs="+", required=True,
+        help="demonstration CSV files (t,x,y,z or t + teacher joints)",
+    )  # fmt: skip
     p.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
     p.add_argument(
         "--tune", action="store_true", help="choose n_min (and c_min) by cross-validation"
@@ -114,8 +117,15 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
 
     out = _check_output(args.output)
-    cfg = tw.load_config(args.config)
+    cfg = tw.load_config(args.config, drop_invalid=args.drop_invalid)
     teacher = cfg.teacher.load()
+    if cfg.teacher.dropped:
+        ln, why = cfg.teacher.dropped[0]
+        print(
+            f"lpalfd fit: skipped {len(cfg.teacher.dropped)} invalid row(s) of the teacher "
+            f"babbling {cfg.teacher.babbling_path} (first: line {ln}: {why})",
+            file=sys.stderr,
+        )
     q, x, table = tw.read_babbling(args.robot_data, cfg.joints, drop_invalid=args.drop_invalid)
     if table.dropped:
         print(
@@ -134,6 +144,11 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     ho = s.get("held_out") or {}
     print(f"samples: {s['n_babbled']} babbled, {s['n_used']} used "
           f"({s['n_unreachable_by_teacher']} unreachable by the teacher)")  # fmt: skip
+    tm = s.get("teacher_model") or {}
+    if tm.get("kind") == "babbling":
+        print(f"teacher: {s['teacher']!r} known by its babbling ({tm['n_samples']} samples, "
+              f"local fits of degree {tm['degree']} on k = {tm['k']} neighbours; teacher IK "
+              f"tolerance {tm['ik_tol_m'] * 1000:.2f} mm)")  # fmt: skip
     print(f"clusters: {s['n_clusters']} (n_min = {s['lpa']['n_min']}, c_min = {s['lpa']['c_min']})")
     if ho:
         print(f"held-out error ({ho['n_test']} samples): task-space RMS "

@@ -16,7 +16,9 @@ Example::
     c_min = 0.005
 
 Optional sections: ``[teacher]`` (``urdf``, ``base``, ``tip``, ``joints``: a teacher robot
-whose model is known; default the shipped human arm), ``[alignment]`` (``mode``),
+whose model is known; or ``babbling`` and ``joints``: a teacher robot known only by its
+own babbling, modelled by :class:`~lpalfd.kinematics.learned.BabbledArm`; default the
+shipped human arm), ``[alignment]`` (``mode``),
 ``[fit]`` (``holdout``, ``refit``, ``seed``, ``workspace_tolerance``, ``ik_tol``),
 ``[tune]`` (``n_min``, ``c_min`` grids, ``cv``), ``[dmp]`` (DMP parameters).
 """
@@ -40,7 +42,18 @@ _SECTIONS = {
     "robot": {"joints", "name"},
     "posture_mapping": {"matrix", "permutation", "signs", "offsets", "robot"},
     "home": {"human", "teacher", "robot"},
-    "teacher": {"model", "urdf", "base", "tip", "joints", "name"},
+    "teacher": {
+        "model",
+        "urdf",
+        "base",
+        "tip",
+        "joints",
+        "name",
+        "babbling",
+        "k",
+        "degree",
+        "drop_invalid",
+    },
     "lpa": {"n_min", "c_min", "n_init", "max_components", "mapping_error", "random_state"},
     "alignment": {"mode"},
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol"},
@@ -50,31 +63,68 @@ _SECTIONS = {
 _ALIGN_MODES = ("translation", "rotation", "full")
 
 
+#: At most this many teacher babbling samples are kept (a seeded random subsample
+#: beyond), embedded in the model so that ``transfer`` rebuilds the same teacher.
+TEACHER_MAX_SAMPLES = 50_000
+
+
 @dataclass
 class TeacherSpec:
-    """The teacher's model: the shipped human arm, or a URDF chain (a known robot)."""
+    """The teacher's model: the shipped human arm, a URDF chain (a known robot), or a
+    robot known only by its babbling (``kind = "babbling"``: ``babble_q``/``babble_x``
+    build a :class:`~lpalfd.kinematics.learned.BabbledArm` with ``params``)."""
 
-    kind: str = "human"  # "human" or "urdf"
+    kind: str = "human"  # "human", "urdf" or "babbling"
     urdf_text: str = ""
     urdf_path: str = ""
     base: str = ""
     tip: str = ""
     joints: list[str] | None = None
     name: str = "human"
+    babbling_path: str = ""
+    params: dict[str, Any] = field(default_factory=dict)
+    n_babbled: int = 0
+    dropped: list[tuple[int, str]] = field(default_factory=list)
+    babble_q: NDArray[np.float64] | None = field(default=None, repr=False)
+    babble_x: NDArray[np.float64] | None = field(default=None, repr=False)
 
     def load(self) -> Any:
-        """Build the teacher :class:`~lpalfd.kinematics.arm.Arm`."""
+        """Build the teacher arm (:class:`~lpalfd.kinematics.arm.Arm` or ``BabbledArm``)."""
         from lpalfd.kinematics.registry import load_arm
         from lpalfd.kinematics.urdf import arm_from_urdf
 
         if self.kind == "human":
             return load_arm("human")
+        if self.kind == "babbling":
+            return self._babbled_arm()
         return arm_from_urdf(
             self.urdf_text, self.base, self.tip, active_joints=self.joints, name=self.name
         )
 
+    def _babbled_arm(self) -> Any:
+        from lpalfd.kinematics.learned import BabbledArm
+
+        cached = self.__dict__.get("_arm")
+        if cached is not None:
+            return cached
+        if self.babble_q is None or self.babble_x is None:
+            raise ValueError(f"teacher {self.name!r}: its babbling samples are missing")
+        arm = BabbledArm(
+            self.babble_q, self.babble_x, joint_names=self.joints, name=self.name,
+            **{k: v for k, v in self.params.items() if k in ("k", "degree")},
+        )  # fmt: skip
+        self.__dict__["_arm"] = arm
+        return arm
+
+    def arrays(self) -> dict[str, NDArray[np.float64]]:
+        """The arrays a saved model embeds (the teacher's babbling), by name."""
+        if self.kind != "babbling" or self.babble_q is None or self.babble_x is None:
+            return {}
+        return {"q": self.babble_q, "x": self.babble_x}
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON form (the URDF text is embedded so a saved model is self-contained)."""
+        """JSON form (the URDF text is embedded so a saved model is self-contained; the
+        babbling arrays are separate, see :meth:`arrays`)."""
         return {
             "kind": self.kind,
             "urdf_text": self.urdf_text,
@@ -83,12 +133,26 @@ class TeacherSpec:
             "tip": self.tip,
             "joints": self.joints,
             "name": self.name,
+            "babbling_path": self.babbling_path,
+            "params": self.params,
+            "n_babbled": self.n_babbled,
         }
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> TeacherSpec:
-        """Inverse of :meth:`to_dict`."""
-        return cls(**{k: d[k] for k in cls.__dataclass_fields__ if k in d})
+    def from_dict(
+        cls, d: dict[str, Any], arrays: dict[str, NDArray[np.float64]] | None = None
+    ) -> TeacherSpec:
+        """Inverse of :meth:`to_dict` (+ :meth:`arrays` for a babbling teacher)."""
+        skip = {"babble_q", "babble_x"}
+        spec = cls(**{k: d[k] for k in cls.__dataclass_fields__ if k in d and k not in skip})
+        if spec.kind == "babbling":
+            arrays = arrays or {}
+            if "q" not in arrays or "x" not in arrays:
+                raise ValueError("the teacher's babbling arrays are missing")
+            n = len(spec.joints or [])
+            spec.babble_q = np.asarray(arrays["q"], float).reshape(-1, n)
+            spec.babble_x = np.asarray(arrays["x"], float).reshape(-1, 3)
+        return spec
 
 
 @dataclass
@@ -146,14 +210,24 @@ def _get_list(sec: dict[str, Any], key: str, where: str, kind: type = float) -> 
         raise ValueError(f"{where}: {key} must be a list of {kind.__name__}, got {v!r}") from None
 
 
-def load_config(path: str | os.PathLike[str]) -> TeachConfig:
-    """Read and validate ``robot.toml`` (``ValueError`` naming the file and the key)."""
+def load_config(path: str | os.PathLike[str], *, drop_invalid: bool = False) -> TeachConfig:
+    """Read and validate ``robot.toml`` (``ValueError`` naming the file and the key).
+
+    ``drop_invalid`` skips invalid rows of a ``[teacher] babbling`` file (as
+    ``[teacher] drop_invalid = true`` does) instead of failing.
+    """
     raw = read_toml(path)
-    return parse_config(raw, base_dir=Path(path).resolve().parent, source=str(path))
+    return parse_config(
+        raw, base_dir=Path(path).resolve().parent, source=str(path), drop_invalid=drop_invalid
+    )
 
 
 def parse_config(
-    raw: dict[str, Any], *, base_dir: str | os.PathLike[str] = ".", source: str = "config"
+    raw: dict[str, Any],
+    *,
+    base_dir: str | os.PathLike[str] = ".",
+    source: str = "config",
+    drop_invalid: bool = False,
 ) -> TeachConfig:
     """Validate a configuration dictionary (the parsed TOML)."""
     where = source
@@ -177,7 +251,7 @@ def parse_config(
     if len(set(joints)) != len(joints) or {"x", "y", "z", "t"} & set(joints):
         raise ValueError(f"{where}: [robot] joints must be unique and not x/y/z/t, got {joints}")
 
-    teacher = _parse_teacher(raw.get("teacher", {}), Path(base_dir), where)
+    teacher = _parse_teacher(raw.get("teacher", {}), Path(base_dir), where, drop_invalid)
     arm = teacher.load()
     mapping = _parse_mapping(raw.get("posture_mapping"), arm.n_joints, where)
     if mapping.n_target != len(joints):
@@ -225,6 +299,15 @@ def parse_config(
         cfg.robot_home = mapping.forward(cfg.teacher_home)[0]
     else:
         raise ValueError(f"{where}: [home] human = [...] or robot = [...] is required")
+    if teacher.kind == "babbling":
+        out = (cfg.teacher_home < arm.lower - 1e-9) | (cfg.teacher_home > arm.upper + 1e-9)
+        if out.any():
+            j = int(np.argmax(out))
+            raise ValueError(
+                f"{where}: [home] the teacher home {cfg.teacher_home.tolist()} is outside "
+                f"the teacher's babbled range: joint {arm.joint_names[j]} = "
+                f"{cfg.teacher_home[j]:.4f} not in [{arm.lower[j]:.4f}, {arm.upper[j]:.4f}]"
+            )
 
     lpa = raw.get("lpa", {})
     cfg.lpa = {"n_min": 15, "c_min": 0.005} | dict(lpa)
@@ -267,13 +350,26 @@ def _check_lpa(lpa: dict[str, Any], where: str) -> None:
         raise ValueError(f"{where}: [lpa] c_min must be a number >= 0, got {c_min!r}")
 
 
-def _parse_teacher(sec: dict[str, Any], base_dir: Path, where: str) -> TeacherSpec:
+def _parse_teacher(
+    sec: dict[str, Any], base_dir: Path, where: str, drop_invalid: bool = False
+) -> TeacherSpec:
+    if "urdf" in sec and "babbling" in sec:
+        raise ValueError(
+            f"{where}: [teacher] give either urdf (a known model) or babbling (a teacher "
+            "robot known by its babbling data), not both"
+        )
+    if "babbling" in sec:
+        return _parse_babbling_teacher(sec, base_dir, where, drop_invalid)
+    extra = sorted({"k", "degree", "drop_invalid"} & set(sec))
+    if extra:
+        raise ValueError(f"{where}: [teacher] {extra} only apply with babbling = '...'")
     if not sec or (sec.get("model", "human") == "human" and "urdf" not in sec):
         return TeacherSpec()
     if "urdf" not in sec:
         raise ValueError(
             f"{where}: [teacher] model = {sec.get('model')!r} is not supported; use the "
-            "default human model or urdf = 'teacher.urdf' with base and tip links"
+            "default human model, urdf = 'teacher.urdf' with base and tip links, or "
+            "babbling = 'teacher_babble.csv' with joints"
         )
     for k in ("base", "tip"):
         if k not in sec:
@@ -294,6 +390,63 @@ def _parse_teacher(sec: dict[str, Any], base_dir: Path, where: str) -> TeacherSp
         name=str(sec.get("name", p.stem)),
     )
     spec.load()  # fail early on a bad chain
+    return spec
+
+
+def _parse_babbling_teacher(
+    sec: dict[str, Any], base_dir: Path, where: str, drop_invalid: bool
+) -> TeacherSpec:
+    """A teacher robot known only by its babbling: read it now (line-numbered errors)."""
+    from lpalfd.teach.io import read_babbling
+
+    if "joints" not in sec:
+        raise ValueError(
+            f"{where}: [teacher] joints = [...] (the teacher babbling's joint columns) is "
+            "required with babbling"
+        )
+    joints = _get_list(sec, "joints", f"{where} [teacher]", str)
+    if len(set(joints)) != len(joints) or {"x", "y", "z", "t"} & set(joints):
+        raise ValueError(f"{where}: [teacher] joints must be unique and not x/y/z/t, got {joints}")
+    for key in ("base", "tip", "model"):
+        if key in sec:
+            raise ValueError(f"{where}: [teacher] {key} does not apply with babbling")
+    if not isinstance(sec["babbling"], str):
+        raise ValueError(f"{where}: [teacher] babbling must be a file name")
+    p = Path(sec["babbling"])
+    if not p.is_absolute():
+        p = base_dir / p
+    if not p.is_file():
+        raise FileNotFoundError(f"{where}: [teacher] babbling file not found: {p}")
+    params: dict[str, Any] = {}
+    for key in ("k", "degree"):
+        if key in sec:
+            v = sec[key]
+            if isinstance(v, bool) or not isinstance(v, int):
+                raise ValueError(f"{where}: [teacher] {key} must be an integer, got {v!r}")
+            params[key] = v
+    drop = sec.get("drop_invalid", False)
+    if not isinstance(drop, bool):
+        raise ValueError(f"{where}: [teacher] drop_invalid must be true or false")
+    q, x, table = read_babbling(p, joints, drop_invalid=drop or drop_invalid)
+    n_babbled = int(q.shape[0])
+    if n_babbled > TEACHER_MAX_SAMPLES:
+        keep = np.sort(np.random.default_rng(0).permutation(n_babbled)[:TEACHER_MAX_SAMPLES])
+        q, x = q[keep], x[keep]
+    spec = TeacherSpec(
+        kind="babbling",
+        joints=joints,
+        name=str(sec.get("name", p.stem)),
+        babbling_path=str(p),
+        params=params,
+        n_babbled=n_babbled,
+        dropped=[(int(ln), str(why)) for ln, why in table.dropped],
+        babble_q=q,
+        babble_x=x,
+    )
+    try:
+        spec.load()  # fail early: too few samples, a joint that does not move, bad k
+    except ValueError as exc:
+        raise ValueError(f"{where}: [teacher] babbling {p}: {exc}") from None
     return spec
 
 

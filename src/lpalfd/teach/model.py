@@ -2,8 +2,10 @@
 
 It holds a JSON header (format tag, version, robot joints, teacher, configuration,
 summary), the babbling joint ranges and workspace, the posture mapping, the homes, the
-workspace alignment ``T_R^H`` (and its inverse) and the LPA's own saved arrays under the
-``lpa/`` prefix (written and read by :meth:`LocalProcrustesAnalysis.save` / ``load``).
+workspace alignment ``T_R^H`` (and its inverse), the LPA's own saved arrays under the
+``lpa/`` prefix (written and read by :meth:`LocalProcrustesAnalysis.save` / ``load``) and,
+for a teacher robot known by its babbling, that babbling under ``teacher/`` (``q``, ``x``:
+``transfer`` rebuilds the same :class:`~lpalfd.kinematics.learned.BabbledArm`).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ MODEL_FORMAT = "lpalfd.teach.model"
 MODEL_VERSION = 1
 _HEADER = "__lpalfd_teach__"
 _LPA_PREFIX = "lpa/"
+_TEACHER_PREFIX = "teacher/"
 _ARRAYS = ("lower", "upper", "mapping", "teacher_home", "robot_home", "T_R_H", "T_H_R",
            "workspace")  # fmt: skip
 
@@ -101,6 +104,8 @@ class TeachModel:
         }
         if self.babble_q is not None:
             arrays["babble_q"] = self.babble_q
+        for k, v in self.teacher.arrays().items():
+            arrays[_TEACHER_PREFIX + k] = v
         with tempfile.TemporaryDirectory() as tmp:
             lpa_file = self.lpa.save(Path(tmp) / "lpa.npz")
             with np.load(lpa_file, allow_pickle=False) as npz:
@@ -157,7 +162,14 @@ class TeachModel:
                 lower=np.asarray(arrays["lower"], float).reshape(n),
                 upper=np.asarray(arrays["upper"], float).reshape(n),
                 mapping=PostureMapping(arrays["mapping"]),
-                teacher=TeacherSpec.from_dict(header["teacher"]),
+                teacher=TeacherSpec.from_dict(
+                    header["teacher"],
+                    {
+                        k[len(_TEACHER_PREFIX) :]: v
+                        for k, v in arrays.items()
+                        if k.startswith(_TEACHER_PREFIX)
+                    },
+                ),
                 teacher_home=np.asarray(arrays["teacher_home"], float).ravel(),
                 robot_home=np.asarray(arrays["robot_home"], float).reshape(n),
                 alignment=AffineTransform(np.asarray(arrays["T_R_H"], float)),

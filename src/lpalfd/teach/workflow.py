@@ -10,8 +10,9 @@
 >>> t, traj = tw.rollout(skill)                             # doctest: +SKIP
 
 The steps are those of the paper's Section 4.2-4.4 with the robot replaced by its data:
-the teacher model (human arm, or a teacher robot given by its URDF) is the only
-kinematic model used.
+the teacher model (human arm, a teacher robot given by its URDF, or a teacher robot
+known only by its own babbling, Section 4.3.3's robot-to-robot transfer, modelled by
+:class:`~lpalfd.kinematics.learned.BabbledArm`) is the only kinematic model used.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from lpalfd.correspondence.coverage import distance_to_babbling
 from lpalfd.correspondence.generate import generate_correspondences
 from lpalfd.correspondence.workspace import WorkspaceAlignment
 from lpalfd.experiments.setup import trace
+from lpalfd.kinematics.learned import local_linear_fits
 from lpalfd.teach.config import TeachConfig, load_config
 from lpalfd.teach.io import Demo, atomic_write, read_babbling, read_demo
 from lpalfd.teach.model import TeachModel
@@ -103,9 +105,10 @@ def _warn_outside(demos: Sequence[Demo], pts_robot: Sequence[NDArray[np.float64]
 class LocalForwardModel:
     """Data-driven forward kinematics from babbling: local linear fits on nearest neighbours.
 
-    ``predict(q)`` fits ``x = a + J (q - q_query)`` by least squares on the ``k`` babbled
-    samples nearest to each query (joint distances scaled by the babbled ranges). It is
-    what the babbling data say about where the robot goes; no robot model is used.
+    ``predict(q)`` fits ``x = a + J (q - q_query)`` by (unweighted) least squares on the
+    ``k`` babbled samples nearest to each query (joint distances scaled by the babbled
+    ranges), all queries at once (:func:`lpalfd.kinematics.learned.local_linear_fits`).
+    It is what the babbling data say about where the robot goes; no robot model is used.
     """
 
     def __init__(self, q: NDArray[np.float64], x: NDArray[np.float64], k: int = 24) -> None:
@@ -116,15 +119,9 @@ class LocalForwardModel:
 
     def _fits(self, qs: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         qs = np.atleast_2d(np.asarray(qs, float))
-        _, idx = self.tree.query(qs / self.scale, k=self.k)
-        a_out = np.empty((qs.shape[0], 3))
-        j_out = np.empty((qs.shape[0], 3, qs.shape[1]))
-        for i, nb in enumerate(np.atleast_2d(idx)):
-            d = self.q[nb] - qs[i]
-            design = np.hstack([np.ones((nb.size, 1)), d])
-            coef, *_ = np.linalg.lstsq(design, self.x[nb], rcond=None)
-            a_out[i], j_out[i] = coef[0], coef[1:].T
-        return a_out, j_out
+        return local_linear_fits(
+            self.tree, self.q, self.x, self.scale, qs, self.k, kernel="uniform", ridge=1e-10
+        )
 
     def predict(self, qs: ArrayLike) -> NDArray[np.float64]:
         """Estimated end-effector positions ``(M, 3)`` at joint postures ``(M, n)``."""
@@ -335,6 +332,7 @@ def fit_model(
     summary = {
         "robot": config.robot_name,
         "teacher": teacher.name,
+        "teacher_model": _teacher_summary(config, teacher),
         "n_babbled": int(q.shape[0]),
         **({"babbling_rows_dropped": babble_info.get("dropped", 0)} if babble_info else {}),
         "n_used": int(corr.n_samples),
@@ -368,6 +366,19 @@ def fit_model(
     )
 
 
+def _teacher_summary(config: TeachConfig, teacher: Any) -> dict[str, Any]:
+    out: dict[str, Any] = {"kind": config.teacher.kind}
+    if config.teacher.kind == "babbling":
+        out |= {
+            "n_babbled": config.teacher.n_babbled,
+            "n_samples": int(teacher.q_.shape[0]),
+            "k": teacher.k,
+            "degree": teacher.degree,
+            "ik_tol_m": teacher.effective_tol(config.ik_tol),
+        }
+    return out
+
+
 # ---------------------------------------------------------------------------- transfer
 def teacher_joints_of(demo: Demo, teacher: Any, home: NDArray[np.float64], tol: float = 1e-6):
     """Teacher joint trajectory of a demonstration (IK from ``home`` for task-space demos)."""
@@ -376,9 +387,16 @@ def teacher_joints_of(demo: Demo, teacher: Any, home: NDArray[np.float64], tol: 
         bad = (q < teacher.lower - 1e-9) | (q > teacher.upper + 1e-9)
         if bad.any():
             i, j = np.argwhere(bad)[0]
+            what = (
+                "the teacher's babbled range (a teacher known by its babbling is only "
+                "known there: babble around the demonstration)"
+                if hasattr(teacher, "q_")
+                else "the teacher's limits"
+            )
             raise ValueError(
                 f"demonstration {demo.name!r}: sample {i}: joint {teacher.joint_names[j]} = "
-                f"{q[i, j]:.4f} is outside the teacher's limits"
+                f"{q[i, j]:.4f} is outside {what} [{teacher.lower[j]:.4f}, "
+                f"{teacher.upper[j]:.4f}]"
             )
         return q
     res = trace(teacher, demo.points[None], home, tol=tol)  # type: ignore[index]

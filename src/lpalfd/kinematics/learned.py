@@ -1,0 +1,494 @@
+"""An arm model learned from motor babbling alone: :class:`BabbledArm`.
+
+A robot that teaches another robot (paper Section 4.3.3, "robot-to-robot transfer")
+must play the part of the human model: the correspondences need its forward kinematics
+and a (biased) IK. The paper assumes that the teacher robot "has successfully learned
+its kinematic models". :class:`BabbledArm` is such a learned model, built only from the
+teacher's own babbling ``(q, x)`` (joint angles and measured end-effector positions):
+
+* ``fk(q)`` is locally weighted regression (LWR) on the ``k`` babbled samples
+  nearest to ``q`` (joint distances scaled by the babbled ranges): per query, the
+  weighted least-squares fit ``x_i ~ a + J (q_i - q) [+ c^T vech((q_i - q)(q_i - q)^T)]``
+  with tricube (default) or Gaussian weights; ``a`` is the estimate of ``fk(q)`` and
+  ``J`` of its Jacobian. The quadratic terms (``degree=2``, default; ``degree=1`` is
+  the plain local linear fit) remove the linear fit's curvature bias. Every query is
+  solved at once: the ``(M, k, p)`` designs (``p = n + 1`` for the linear fit) give
+  ``(M, p, p)`` normal equations with a small ridge, solved by one batched
+  :func:`numpy.linalg.solve` (no per-query ``lstsq``).
+* ``jacobian(q)`` is that ``J``.
+* ``ik`` is the same damped-least-squares (Levenberg-Marquardt) scheme as
+  :meth:`lpalfd.kinematics.arm.Arm.ik`, with these ``fk``/``J`` and the babbled joint
+  ranges as limits, so it stays in the start posture's basin as the paper's biased IK
+  requires.
+
+With the tricube kernel the bandwidth of each query is the distance to its ``k``-th
+neighbour, whose weight is zero: a sample enters or leaves the neighbourhood with zero
+weight, so ``fk`` is continuous (which the IK needs).
+
+Accuracy: ``fk`` is an interpolation of the babbling. On 5,000 samples of the shipped
+Meka arm babbled +-0.6 rad around a home posture, the held-out error inside the box is
+about 0.15 mm median, 0.5 mm at the 95th percentile and 1.6 mm at worst (at the box's
+faces and corners, where the neighbourhoods are one-sided); the local linear fit
+(``degree=1``, ``k=20``) gives 2.6 mm median, 11 mm at worst (see
+``tests/test_learned_arm.py``). IK tolerances below the model's accuracy are
+meaningless; requested tolerances below :attr:`BabbledArm.min_tol` (default 0.1 mm)
+are raised to it (``IKResult.converged`` is ``residual <= max(tol, min_tol)``), so
+callers written for analytic arms (``tol = 1e-5`` or ``1e-6``) work unchanged.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from lpalfd._checks import as_float_array, as_points, check_positive
+from lpalfd.kinematics.arm import IKResult
+
+__all__ = ["BabbledArm", "local_linear_fits"]
+
+FloatArray = NDArray[np.float64]
+
+#: Queries per block in :func:`local_linear_fits` (bounds the (block, k, n+1) temporaries).
+_BLOCK = 8192
+_KERNELS = ("tricube", "gaussian", "uniform")
+#: IK: every this many iterations, open targets that improved by less than this fraction
+#: are stopped (stalled).
+_CHECK_EVERY = 5
+_MIN_PROGRESS = 0.02
+
+
+def _n_params(n: int, degree: int) -> int:
+    return 1 + n + (n * (n + 1) // 2 if degree == 2 else 0)
+
+
+def local_linear_fits(
+    tree: cKDTree,
+    q: FloatArray,
+    x: FloatArray,
+    scale: FloatArray,
+    queries: FloatArray,
+    k: int,
+    *,
+    kernel: str = "tricube",
+    ridge: float = 1e-8,
+    degree: int = 1,
+) -> tuple[FloatArray, FloatArray]:
+    """Batched locally weighted regression ``x ~ a + J (q_nb - q*) [+ quadratic terms]``.
+
+    Parameters
+    ----------
+    tree : scipy.spatial.cKDTree
+        Built on ``q / scale``.
+    q : ndarray (N, n), x : ndarray (N, d)
+        Samples (inputs and outputs).
+    scale : ndarray (n,)
+        Per-input scale (the babbled ranges): the design uses ``(q_nb - q*) / scale``
+        so the ridge acts alike on every joint.
+    queries : ndarray (M, n)
+    k : int
+        Neighbours per query.
+    kernel : {"tricube", "gaussian", "uniform"}
+        Weights of the neighbours by scaled distance ``d``: ``(1 - (d/h)^3)^3`` with
+        ``h`` the ``k``-th neighbour's distance (continuous in the query), a Gaussian
+        with standard deviation ``h / 2``, or 1.
+    ridge : float
+        Added to the diagonal of the non-constant terms of the normal equations
+        (relative to the sum of the weights); keeps degenerate neighbourhoods solvable.
+    degree : {1, 2}
+        1: local linear (design ``(M, k, n + 1)``); 2: local quadratic (adds the
+        ``n (n + 1) / 2`` products of the joint offsets, which removes the curvature
+        bias of the linear fit; ``J`` is still the slope at the query).
+
+    Returns
+    -------
+    a : ndarray (M, d)
+        Fitted values at the queries.
+    jac : ndarray (M, d, n)
+        Fitted slopes ``d x / d q`` at the queries (per radian).
+    """
+    m, n = queries.shape
+    d_out = x.shape[1]
+    p = _n_params(n, degree)
+    a_out = np.empty((m, d_out))
+    j_out = np.empty((m, d_out, n))
+    reg = np.ones(p)
+    reg[0] = 0.0
+    iu = np.triu_indices(n)
+    for s in range(0, m, _BLOCK):
+        qs = queries[s : s + _BLOCK]
+        b = qs.shape[0]
+        dist, idx = tree.query(qs / scale, k=k)
+        dist = dist.reshape(b, k)
+        idx = idx.reshape(b, k)
+        h = np.maximum(dist[:, -1:], 1e-12)
+        if kernel == "tricube":
+            w = (1.0 - np.clip(dist / h, 0.0, 1.0) ** 3) ** 3
+        elif kernel == "gaussian":
+            w = np.exp(-2.0 * (dist / h) ** 2)
+        else:
+            w = np.ones_like(dist)
+        off = (q[idx] - qs[:, None, :]) / scale
+        design = np.empty((b, k, p))
+        design[:, :, 0] = 1.0
+        design[:, :, 1 : n + 1] = off
+        if degree == 2:
+            for c, (i, j) in enumerate(zip(*iu, strict=True), start=n + 1):
+                np.multiply(off[:, :, i], off[:, :, j], out=design[:, :, c])
+        wdt = np.swapaxes(design * w[:, :, None], 1, 2)  # (b, p, k)
+        lhs = wdt @ design
+        lhs += (ridge * w.sum(axis=1))[:, None, None] * np.diag(reg)
+        coef = np.linalg.solve(lhs, wdt @ x[idx])  # (b, p, d)
+        a_out[s : s + b] = coef[:, 0]
+        j_out[s : s + b] = np.swapaxes(coef[:, 1 : n + 1], 1, 2) / scale
+    return a_out, j_out
+
+
+class BabbledArm:
+    """An arm known only by its babbling: LWR forward model, Jacobian and DLS IK.
+
+    Usable wherever an :class:`~lpalfd.kinematics.arm.Arm` is used as a *teacher*
+    (workspace alignment, correspondences, tracing demonstrations).
+
+    Parameters
+    ----------
+    q : array_like (N, n)
+        Babbled joint angles (rad).
+    x : array_like (N, 3)
+        Measured end-effector positions (m), the arm's base frame.
+    joint_names : sequence of str, optional
+        Default ``j0 .. j{n-1}``.
+    name : str
+    k : int, optional
+        Neighbours per local fit; default four times the number of local parameters
+        (``1 + n`` for degree 1, ``1 + n + n (n + 1) / 2`` for degree 2), at least 20:
+        60 for 4 joints and degree 2.
+    home : array_like (n,), optional
+        Default start posture of the IK; default the babbling's per-joint median.
+    ridge : float
+        Ridge on the local slopes (see :func:`local_linear_fits`).
+    kernel : {"tricube", "gaussian", "uniform"}
+        Neighbour weights; tricube (default) keeps ``fk`` continuous.
+    degree : {1, 2}
+        Local linear (1) or local quadratic (2, default) regression. The quadratic terms
+        remove the curvature bias of the linear fit: on the Meka test set-up the
+        median error drops from about 2.6 mm (degree 1) to 0.15 mm (degree 2).
+    min_tol : float
+        Floor (m) of the IK tolerance (see the module docstring).
+
+    Attributes
+    ----------
+    joint_names, n_joints, name, home
+    lower, upper : ndarray (n,)
+        The babbled joint ranges: the only region where the model is known.
+    point_names : tuple of str
+        ``("tool",)``: :meth:`link_positions` only knows the end-effector.
+    q_, x_ : ndarray
+        The babbling samples.
+    """
+
+    def __init__(
+        self,
+        q: ArrayLike,
+        x: ArrayLike,
+        *,
+        joint_names: Sequence[str] | None = None,
+        name: str = "babbled",
+        k: int | None = None,
+        home: ArrayLike | None = None,
+        ridge: float = 1e-8,
+        kernel: str = "tricube",
+        degree: int = 2,
+        min_tol: float = 1e-4,
+    ) -> None:
+        qa = as_float_array(q, "q", ndim=2)
+        n = qa.shape[1]
+        if n < 1:
+            raise ValueError("q must have at least one joint column")
+        xa = as_float_array(x, "x", ndim=2, n_cols=3)
+        if xa.shape[0] != qa.shape[0]:
+            raise ValueError(f"q has {qa.shape[0]} rows but x has {xa.shape[0]}")
+        if degree not in (1, 2) or isinstance(degree, bool):
+            raise ValueError(
+                f"degree must be 1 (local linear) or 2 (local quadratic), got {degree!r}"
+            )
+        n_par = _n_params(n, degree)
+        kk = max(4 * n_par, 20) if k is None else k
+        if isinstance(kk, bool) or not isinstance(kk, (int, np.integer)) or kk < n_par + 1:
+            raise ValueError(
+                f"k must be an integer >= {n_par + 1} (the {n_par} local parameters + 1) "
+                f"for {n} joints and degree {degree}, got {k!r}"
+            )
+        kk = int(kk)
+        need = max(2 * kk, 10 * (n + 1))
+        if qa.shape[0] < need:
+            raise ValueError(
+                f"too few babbling samples: {qa.shape[0]}, need at least {need} for "
+                f"{n} joints and k = {kk} (thousands for mm accuracy)"
+            )
+        if kernel not in _KERNELS:
+            raise ValueError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
+        check_positive(min_tol, "min_tol")
+        if not (np.isfinite(ridge) and ridge >= 0):
+            raise ValueError(f"ridge must be a finite number >= 0, got {ridge!r}")
+        lower, upper = qa.min(axis=0), qa.max(axis=0)
+        span = upper - lower
+        if np.any(span <= 1e-9):
+            j = int(np.argmin(span))
+            raise ValueError(
+                f"joint {j} does not move in the babbling (range {span[j]:.3g}): every "
+                "joint must be babbled"
+            )
+        if joint_names is None:
+            names = tuple(f"j{i}" for i in range(n))
+        else:
+            if isinstance(joint_names, str):
+                raise ValueError("joint_names must be a sequence of names, not a string")
+            names = tuple(str(s) for s in joint_names)
+            if len(names) != n or len(set(names)) != n:
+                raise ValueError(f"joint_names must be {n} unique names, got {list(names)}")
+        self.name = str(name)
+        self.joint_names: tuple[str, ...] = names
+        self.n_joints = n
+        self.point_names: tuple[str, ...] = ("tool",)
+        self.k = kk
+        self.ridge = float(ridge)
+        self.kernel = kernel
+        self.degree = int(degree)
+        self.min_tol = float(min_tol)
+        self.q_ = qa.copy()
+        self.x_ = xa.copy()
+        self.lower = lower
+        self.upper = upper
+        self.lower.setflags(write=False)
+        self.upper.setflags(write=False)
+        self._scale = span
+        self._tree = cKDTree(qa / span)
+        h = np.median(qa, axis=0) if home is None else as_float_array(home, "home", ndim=1)
+        self.home: FloatArray = self.check_limits(h, "home").copy()
+        self.home.setflags(write=False)
+
+    def __repr__(self) -> str:
+        return (
+            f"BabbledArm(name={self.name!r}, joint_names={self.joint_names}, "
+            f"n_samples={self.q_.shape[0]}, k={self.k})"
+        )
+
+    def params(self) -> dict[str, Any]:
+        """The constructor's scalar parameters (to rebuild the same model)."""
+        return {
+            "k": self.k,
+            "ridge": self.ridge,
+            "kernel": self.kernel,
+            "degree": self.degree,
+            "min_tol": self.min_tol,
+            "home": self.home.tolist(),
+        }
+
+    # --------------------------------------------------------------- helpers
+    def _as_q(self, q: ArrayLike, name: str) -> tuple[FloatArray, bool]:
+        arr = as_float_array(q, name)
+        single = arr.ndim == 1
+        if single:
+            arr = arr[None, :]
+        arr = as_float_array(arr, name, ndim=2, n_cols=self.n_joints)
+        return arr, single
+
+    def clip(self, q: ArrayLike) -> FloatArray:
+        """Clip postures into the babbled joint ranges."""
+        arr, single = self._as_q(q, "q")
+        out = np.clip(arr, self.lower, self.upper)
+        return out[0] if single else out
+
+    def check_limits(self, q: ArrayLike, name: str = "q", *, atol: float = 1e-9) -> FloatArray:
+        """Return ``q`` as an array; ``ValueError`` when outside the babbled ranges."""
+        arr, single = self._as_q(q, name)
+        bad = (arr < self.lower - atol) | (arr > self.upper + atol)
+        if np.any(bad):
+            r, c = np.argwhere(bad)[0]
+            where = f"[{c}]" if single else f"[{r}, {c}]"
+            raise ValueError(
+                f"{name}{where} = {arr[r, c]!r} is outside the babbled range of joint "
+                f"{self.joint_names[c]!r} [{self.lower[c]}, {self.upper[c]}] "
+                f"({int(bad.any(axis=1).sum())} sample(s) out of range)"
+            )
+        return arr[0] if single else arr
+
+    def _fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        return local_linear_fits(
+            self._tree, self.q_, self.x_, self._scale, q, self.k,
+            kernel=self.kernel, ridge=self.ridge, degree=self.degree,
+        )  # fmt: skip
+
+    # ------------------------------------------------------------ kinematics
+    def fk(self, q: ArrayLike) -> FloatArray:
+        """Estimated tool point ``(N, 3)`` (or ``(3,)``) at postures ``(N, n)`` (or ``(n,)``).
+
+        Outside the babbled ranges the local fits extrapolate (no error is raised, as
+        for :meth:`Arm.fk`); keep queries inside with :meth:`clip`.
+        """
+        arr, single = self._as_q(q, "q")
+        x = self._fk_jac(arr)[0]
+        return x[0] if single else x
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """Estimated positional Jacobian ``(N, 3, n)`` (or ``(3, n)``): the local slopes."""
+        arr, single = self._as_q(q, "q")
+        jac = self._fk_jac(arr)[1]
+        return jac[0] if single else jac
+
+    def link_positions(self, q: ArrayLike) -> FloatArray:
+        """Only the tool point is known: ``(N, 1, 3)`` (or ``(1, 3)``)."""
+        arr, single = self._as_q(q, "q")
+        pts = self._fk_jac(arr)[0][:, None, :]
+        return pts[0] if single else pts
+
+    # -------------------------------------------------------------------- IK
+    def effective_tol(self, tol: float) -> float:
+        """The tolerance the IK uses: ``max(tol, min_tol)``."""
+        return max(float(tol), self.min_tol)
+
+    def ik(
+        self,
+        targets: ArrayLike,
+        q0: ArrayLike | None = None,
+        *,
+        tol: float = 1e-4,
+        max_iter: int = 100,
+        damping: float = 1e-3,
+        max_step: float = 0.3,
+    ) -> IKResult:
+        """Batched damped-least-squares IK on the learned model, within the babbled ranges.
+
+        Same scheme as :meth:`lpalfd.kinematics.arm.Arm.ik` (per-target adaptive
+        damping, steps accepted only when they reduce the error, joints at a range
+        limit frozen when pushed outward, no restarts: each target stays in the basin
+        of its start posture).
+
+        Parameters
+        ----------
+        targets : array_like (M, 3) or (3,)
+        q0 : array_like (M, n) or (n,), optional
+            Start postures (clipped into the babbled ranges); default :attr:`home`.
+        tol : float
+            Position tolerance (m); raised to :attr:`min_tol` when smaller (the model is
+            an interpolation, accurate to about a millimetre: ``1e-4`` to ``1e-3`` m are
+            sensible values).
+        max_iter, damping, max_step
+            As in :meth:`Arm.ik`.
+
+        Returns
+        -------
+        IKResult
+            ``converged = residual <= max(tol, min_tol)``; residuals are with respect to
+            the learned ``fk``.
+        """
+        x = as_points(targets, "targets", 3)
+        m = x.shape[0]
+        check_positive(tol, "tol")
+        check_positive(max_iter, "max_iter", integer=True)
+        check_positive(damping, "damping")
+        check_positive(max_step, "max_step")
+        if q0 is None:
+            q = np.tile(self.home, (m, 1))
+        else:
+            q_arr = as_float_array(q0, "q0")
+            if q_arr.ndim == 1 and q_arr.shape == (self.n_joints,):
+                q = np.tile(q_arr, (m, 1))
+            elif q_arr.shape == (m, self.n_joints):
+                q = q_arr.copy()
+            else:
+                raise ValueError(
+                    f"q0 must have shape ({m}, {self.n_joints}) (one row per target) or "
+                    f"({self.n_joints},), got {q_arr.shape}"
+                )
+        q = np.clip(q, self.lower, self.upper)
+        return self._solve(
+            x, q, self.effective_tol(tol), int(max_iter), float(damping), float(max_step)
+        )
+
+    def _solve(
+        self, x: FloatArray, q: FloatArray, tol: float, max_iter: int, damping: float,
+        max_step: float,
+    ) -> IKResult:  # fmt: skip
+        m, n = q.shape
+        lo, hi = self.lower, self.upper
+        eye = np.eye(n)
+        p, jac = self._fk_jac(q)
+        err = x - p
+        res = np.linalg.norm(err, axis=1)
+        lam = np.full(m, damping)
+        idx = np.flatnonzero(res > tol)
+        qa, ea, ra, ja, la = q[idx], err[idx], res[idx], jac[idx], lam[idx]
+        r_check = ra.copy()  # residuals at the last progress check
+        it = 0
+        while idx.size and it < max_iter:
+            it += 1
+            dq = _lm_step(ja, ea, la, eye)
+            blocked = ((qa <= lo) & (dq < 0)) | ((qa >= hi) & (dq > 0))
+            rows = np.flatnonzero(blocked.any(axis=1))
+            if rows.size:
+                free = (~blocked[rows]).astype(float)
+                dq[rows] = _lm_step(ja[rows] * free[:, None, :], ea[rows], la[rows], eye) * free
+            big = np.max(np.abs(dq), axis=1)
+            scale = np.minimum(1.0, max_step / np.maximum(big, 1e-300))
+            q_try = np.clip(qa + dq * scale[:, None], lo, hi)
+            p_try, j_try = self._fk_jac(q_try)
+            e_try = x[idx] - p_try
+            r_try = np.linalg.norm(e_try, axis=1)
+            ok = r_try < ra
+            qa[ok], ea[ok], ra[ok], ja[ok] = q_try[ok], e_try[ok], r_try[ok], j_try[ok]
+            la = np.where(ok, np.maximum(la / 3.0, 1e-12), la * 5.0)
+            done = (ra <= tol) | (la > 1e8)
+            if it % _CHECK_EVERY == 0:
+                # Stalled: less than 2 % progress in the last iterations (typically a
+                # target outside the babbled workspace, crawling along a range limit).
+                done |= ra > (1.0 - _MIN_PROGRESS) * r_check
+                r_check = ra.copy()
+            if done.any():
+                q[idx[done]], res[idx[done]] = qa[done], ra[done]
+                keep = ~done
+                idx, qa, ea, ra, ja, la = (
+                    idx[keep],
+                    qa[keep],
+                    ea[keep],
+                    ra[keep],
+                    ja[keep],
+                    la[keep],
+                )
+                r_check = r_check[keep]
+        if idx.size:
+            q[idx], res[idx] = qa, ra
+        return IKResult(q=q, residual=res, converged=res <= tol, n_iter=it)
+
+    def ik_trajectory(self, path: ArrayLike, q0: ArrayLike | None = None, **kw: Any) -> IKResult:
+        """IK along a path ``(T, 3)``, each point warm-started from the previous solution.
+
+        ``**kw``: ``tol``, ``max_iter``, ``damping``, ``max_step`` as in :meth:`ik`.
+        """
+        x = as_float_array(path, "path", ndim=2, n_cols=3)
+        unknown = set(kw) - {"tol", "max_iter", "damping", "max_step"}
+        if unknown:
+            raise ValueError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
+        start = self.home if q0 is None else as_float_array(q0, "q0", ndim=1, n_cols=self.n_joints)
+        q = np.asarray(start, dtype=float)
+        qs = np.empty((x.shape[0], self.n_joints))
+        res = np.empty(x.shape[0])
+        conv = np.empty(x.shape[0], dtype=bool)
+        n_iter = 0
+        for t in range(x.shape[0]):
+            r = self.ik(x[t : t + 1], q, **kw)
+            qs[t], res[t], conv[t] = r.q[0], r.residual[0], r.converged[0]
+            n_iter = max(n_iter, r.n_iter)
+            q = r.q[0]
+        return IKResult(q=qs, residual=res, converged=conv, n_iter=n_iter)
+
+
+def _lm_step(ja: FloatArray, e: FloatArray, lam: FloatArray, eye: FloatArray) -> FloatArray:
+    jt = np.swapaxes(ja, 1, 2)
+    a = jt @ ja + lam[:, None, None] * eye
+    g = np.einsum("mij,mj->mi", jt, e)
+    return np.linalg.solve(a, g[:, :, None])[:, :, 0]
