@@ -30,7 +30,8 @@ Meka arm babbled +-0.6 rad around a home posture, the held-out error inside the 
 about 0.15 mm median, 0.5 mm at the 95th percentile and 1.6 mm at worst (at the box's
 faces and corners, where the neighbourhoods are one-sided); the local linear fit
 (``degree=1``, ``k=20``) gives 2.6 mm median, 11 mm at worst (see
-``tests/test_learned_arm.py``). IK tolerances below the model's accuracy are
+``tests/test_learned_arm.py``). Measurement noise passes into the model (1 mm of noise:
+about 1 mm median error with ``k=60``, 0.7 mm with ``k=120``). IK tolerances below the model's accuracy are
 meaningless; requested tolerances below :attr:`BabbledArm.min_tol` (default 0.1 mm)
 are raised to it (``IKResult.converged`` is ``residual <= max(tol, min_tol)``), so
 callers written for analytic arms (``tol = 1e-5`` or ``1e-6``) work unchanged.

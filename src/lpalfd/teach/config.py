@@ -68,7 +68,7 @@ _ALIGN_MODES = ("translation", "rotation", "full")
 TEACHER_MAX_SAMPLES = 50_000
 
 
-@dataclass
+@dataclass(eq=False)
 class TeacherSpec:
     """The teacher's model: the shipped human arm, a URDF chain (a known robot), or a
     robot known only by its babbling (``kind = "babbling"``: ``babble_q``/``babble_x``
