@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -128,6 +129,7 @@ def test_lasa_outputs_are_labelled(tmp_path: Path) -> None:
 
 def test_score_source_matches_evaluate_mapping(letters_npz: Path) -> None:
     """The unrefined route reuses the refined route's LPA model: same numbers."""
+    from lpalfd._checks import LpalfdWarning
     from lpalfd.correspondence.posture import PostureMapping
     from lpalfd.data.letters import load_2dletters
     from lpalfd.experiments.pipeline import evaluate_mapping
@@ -140,7 +142,8 @@ def test_score_source_matches_evaluate_mapping(letters_npz: Path) -> None:
     setup = robot_setup(teacher, load_arm("meka"), PostureMapping.for_robot("meka"), 500,
                         random_state=3)  # fmt: skip
     src = {k: [v + 0.01 for v in vs] for k, vs in teacher.source_vectors().items()}
-    with pytest.warns(Warning):  # sparse babbling: demonstrations outside it
+    with warnings.catch_warnings():  # sparse babbling: the letter may leave it
+        warnings.simplefilter("ignore", LpalfdWarning)
         ref, model, _ = evaluate_mapping(setup, teacher, "lpa", source=src, random_state=1)
     mine = score_source(setup, teacher, model, src)
     assert mine.mapping_error == pytest.approx(ref.mapping_error)
