@@ -53,7 +53,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``demo`` command."""
     p = subparsers.add_parser(
         "demo",
-        help="learn human -> PR2 / Meka mappings on LASA shapes, print errors, plot (~1 min)",
+        help="learn human -> PR2 / Meka mappings on LASA shapes, print errors, plot (about 10 s)",
         description="Teach the PR2 and Meka arms a few LASA handwriting shapes from human "
         "demonstrations with PA and LPA (learned from babbling, no robot model) and compare "
         "with the IK baseline.",
