@@ -127,14 +127,13 @@ def test_lasa_outputs_are_labelled(tmp_path: Path) -> None:
     assert runner.LASA_LABEL in (tmp_path / "fig14.csv").read_text()
 
 
-def test_score_source_matches_evaluate_mapping(letters_npz: Path) -> None:
+def test_reusing_a_fitted_model_gives_the_same_numbers(letters_npz: Path) -> None:
     """The unrefined route reuses the refined route's LPA model: same numbers."""
     from lpalfd._checks import LpalfdWarning
     from lpalfd.correspondence.posture import PostureMapping
     from lpalfd.data.letters import load_2dletters
     from lpalfd.experiments.pipeline import evaluate_mapping
     from lpalfd.experiments.setup import robot_setup
-    from lpalfd.experiments.table2 import score_source
     from lpalfd.kinematics import load_arm
 
     cfg = runner.ExperimentConfig(letters=("L",), n_demos=2, sizes=(500,), runs=1)
@@ -145,7 +144,10 @@ def test_score_source_matches_evaluate_mapping(letters_npz: Path) -> None:
     with warnings.catch_warnings():  # sparse babbling: the letter may leave it
         warnings.simplefilter("ignore", LpalfdWarning)
         ref, model, _ = evaluate_mapping(setup, teacher, "lpa", source=src, random_state=1)
-    mine = score_source(setup, teacher, model, src)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LpalfdWarning)
+        mine, same, _ = evaluate_mapping(setup, teacher, "lpa", source=src, model=model)
+    assert same is model
     assert mine.mapping_error == pytest.approx(ref.mapping_error)
     assert mine.encoding_error == pytest.approx(ref.encoding_error)
 

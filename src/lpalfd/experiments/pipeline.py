@@ -212,11 +212,15 @@ def evaluate_mapping(
     time_alignment: TimeAlignment = "dtw",
     random_state: Any = None,
     outside_tol: float = 0.02,
+    model: _Regressor | None = None,
 ) -> tuple[RouteResult, _Regressor, Letters]:
     """Fit PA or LPA on the set-up's correspondences and score the transfer.
 
     ``source`` overrides the teacher's own domain vectors (used for the cascade
     human -> PR2 -> Meka, where the source is what the PR2 received).
+
+    ``model``, an estimator already fitted on these correspondences, is used as it is
+    (e.g. the PR2 -> Meka model shared by the refined and unrefined routes).
 
     Demonstration points farther than ``outside_tol`` (m) from every babbled sample
     (both in the teacher frame) raise an ``LpalfdWarning`` naming them: LPA extrapolates
@@ -241,8 +245,9 @@ def evaluate_mapping(
             LpalfdWarning,
             stacklevel=2,
         )
-    model = make_mapping(kind, random_state=random_state, **(lpa_params or {}))
-    model.fit(corr.source, corr.target)
+    if model is None:
+        model = make_mapping(kind, random_state=random_state, **(lpa_params or {}))
+        model.fit(corr.source, corr.target)
     src = teacher.source_vectors() if source is None else source
     mapped = transfer(model, src)
     n = setup.robot.n_joints

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from lpalfd.experiments.pipeline import RouteResult, score_joint_trajectories, transfer
+from lpalfd.experiments.pipeline import RouteResult
 from lpalfd.experiments.runner import (
     TABLE2_SEED_OFFSET,
     ExperimentConfig,
@@ -31,7 +31,7 @@ from lpalfd.experiments.runner import (
     run_tasks,
     scores,
 )
-from lpalfd.experiments.setup import Letters, RobotSetup, TeacherDemos
+from lpalfd.experiments.setup import Letters, TeacherDemos
 
 ROUTES = ("human-meka", "pr2-meka-refined", "human-pr2-meka-unrefined")
 ROUTE_TITLES = {
@@ -56,34 +56,6 @@ def pr2_to_meka_mapping():
     )
 
 
-def score_source(
-    setup: RobotSetup, teacher: TeacherDemos, model: Any, source: Letters, name: str = "lpa"
-) -> RouteResult:
-    """Score a fitted mapping on another source, like ``evaluate_mapping(source=...)``.
-
-    Saves refitting the same LPA model for the unrefined route (same correspondences,
-    same seed: the same model).
-    """
-    from lpalfd.experiments.pipeline import _robot_up
-
-    n = setup.robot.n_joints
-    mapped = transfer(model, source)
-    joints = {k: [m[:, :n] for m in v] for k, v in mapped.items()}
-    info = {"n_samples": setup.correspondences.n_samples}
-    if hasattr(model, "n_components_"):
-        info["n_components"] = int(model.n_components_)
-    return score_joint_trajectories(
-        name,
-        setup.robot,
-        joints,
-        setup.targets(teacher.points),
-        dt=teacher.dt,
-        warps=teacher.time_warps(),
-        up=_robot_up(setup, teacher),
-        info=info,
-    )
-
-
 def table2_task(
     pr2_teacher: TeacherDemos,
     mapped_pr2: Letters,
@@ -105,7 +77,7 @@ def table2_task(
     refined, model, _ = evaluate_mapping(
         setup, pr2_teacher, "lpa", lpa_params=cfg.lpa_params("meka"), random_state=seed
     )
-    unrefined = score_source(setup, pr2_teacher, model, mapped_pr2)
+    unrefined, _, _ = evaluate_mapping(setup, pr2_teacher, "lpa", source=mapped_pr2, model=model)
     out: dict[str, Any] = {
         "run": run,
         "size": size,
