@@ -12,9 +12,11 @@ might pick instead: ``KNeighborsRegressor``, ``GaussianProcessRegressor`` (only 
 N <= ``--gpr-max``, it is cubic in N) and ``MLPRegressor``, all on the same samples.
 
 Data: ``lpalfd.experiments.setup.human_robot_correspondences(robot=..., n=...,
-random_state=...)`` when it is importable (the real human -> Meka pipeline; it may
-return fewer than ``n`` rows because unreachable postures are discarded), otherwise a
-planar 3-link arm pair (3 joints + 2-D end-effector), with a printed note.
+random_state=...)`` (the real human -> robot pipeline), exactly N correspondences per
+size. Besides the RMSE over the full 7-D vector, the table gives the task-space error
+that matters to the robot: the robot's forward kinematics at the predicted joints
+against the held-out robot end-effector position (mm; the robot model is used only
+for this score).
 """
 
 from __future__ import annotations
@@ -35,26 +37,21 @@ class Data:
     origin: str
 
 
-def _planar(n: int, seed: int) -> Data:
-    links_s, links_t = np.array([0.5, 0.3, 0.2]), np.array([0.3, 0.4, 0.35])
-
-    def fk(q: np.ndarray, links: np.ndarray) -> np.ndarray:
-        a = np.cumsum(q, axis=1)
-        return np.stack([(links * np.cos(a)).sum(1), (links * np.sin(a)).sum(1)], axis=1)
-
-    q = np.random.default_rng(seed).uniform(-1.2, 1.2, size=(n, 3))
-    return Data(np.hstack([q, fk(q, links_s)]), np.hstack([q, fk(q, links_t)]), "planar")
-
-
 def load_correspondences(robot: str, n: int, seed: int) -> Data:
-    """Paired (n, d) human -> robot samples; planar-arm fallback if the pipeline is absent."""
-    try:
-        from lpalfd.experiments.setup import human_robot_correspondences
-    except ImportError as exc:
-        print(f"NOTE: human_robot_correspondences unavailable ({exc}); using planar arms")
-        return _planar(n, seed)
-    c = human_robot_correspondences(robot=robot, n=n, random_state=seed)
-    return Data(np.asarray(c.source), np.asarray(c.target), f"human->{robot}")
+    """Exactly ``n`` paired human -> robot samples (7-D each) from the real pipeline.
+
+    The pipeline drops babbled samples the human cannot reach, so it babbles more than
+    ``n`` and keeps the first ``n`` pairs: N in the table is the number of
+    correspondences the estimators are trained on.
+    """
+    from lpalfd.experiments.setup import human_robot_correspondences
+
+    n_babble = int(n * 1.5) + 10
+    while True:
+        c = human_robot_correspondences(robot=robot, n=n_babble, random_state=seed)
+        if c.n_samples >= n:
+            return Data(np.asarray(c.source[:n]), np.asarray(c.target[:n]), f"human->{robot}")
+        n_babble = int(n_babble * 1.5)
 
 
 def _models(n: int, gpr_max: int, seed: int, n_joints: int) -> dict[str, Callable[[], object]]:
@@ -107,11 +104,14 @@ def main(argv: list[str] | None = None) -> None:
     test = load_correspondences(args.robot, args.n_test, args.seed + 10_000)
     print(f"data: {test.origin}; held-out set: {test.source.shape[0]} samples, "
           f"d_s={test.source.shape[1]}, d_t={test.target.shape[1]}; cpus={os.cpu_count()}")  # fmt: skip
-    n_joints = test.source.shape[1] - (2 if test.origin == "planar" else 3)
+    n_joints = test.source.shape[1] - 3
+    from lpalfd import load_arm
+
+    arm = load_arm(args.robot)
     reps = max(1, args.n_query // test.source.shape[0])
     query = np.tile(test.source, (reps, 1))
-    header = f"{'N(req)':>7} {'N(got)':>7} {'model':<11} {'fit [s]':>8} {'pred [pts/s]':>13} " \
-             f"{'RMSE':>9} {'R2':>7} {'K':>4}"  # fmt: skip
+    header = f"{'N':>7} {'model':<11} {'fit [s]':>8} {'pred [pts/s]':>13} " \
+             f"{'RMSE':>9} {'R2':>7} {'task [mm]':>10} {'K':>4}"  # fmt: skip
     print(header)
     print("-" * len(header))
     for n in args.sizes:
@@ -130,9 +130,12 @@ def main(argv: list[str] | None = None) -> None:
             pred = model.predict(test.source)  # type: ignore[attr-defined]
             rmse = float(np.sqrt(np.mean(np.sum((pred - test.target) ** 2, axis=1))))
             r2 = float(model.score(test.source, test.target))  # type: ignore[attr-defined]
+            task = np.linalg.norm(
+                arm.fk(arm.clip(pred[:, :n_joints])) - test.target[:, n_joints:], axis=1
+            )
             k = getattr(model, "n_components_", "")
-            print(f"{n:>7} {x.shape[0]:>7} {name:<11} {t_fit:>8.2f} {rate:>13.3g} "
-                  f"{rmse:>9.5f} {r2:>7.4f} {k!s:>4}", flush=True)  # fmt: skip
+            print(f"{x.shape[0]:>7} {name:<11} {t_fit:>8.2f} {rate:>13.3g} "
+                  f"{rmse:>9.5f} {r2:>7.4f} {task.mean() * 1e3:>10.2f} {k!s:>4}", flush=True)  # fmt: skip
         print()
 
 

@@ -11,7 +11,7 @@ Targets: LPA's mapping error below PA's on both robots; LPA's encoding error wit
 
 Usage::
 
-    python bench/bench_pipeline.py [--letters PATH] [--n 5000] [--seed 0]
+    python bench/bench_pipeline.py [--letters PATH] [--n 5000] [--seed 0] [--runs 3]
 """
 
 from __future__ import annotations
@@ -21,6 +21,8 @@ import os
 import time
 import warnings
 from pathlib import Path
+
+import numpy as np
 
 from lpalfd._checks import LpalfdWarning
 from lpalfd.data.letters import load_2dletters
@@ -35,61 +37,74 @@ def main() -> None:
     parser.add_argument("--letters", default=os.environ.get("LPALFD_2DLETTERS", DEFAULT_LETTERS))
     parser.add_argument("--n", type=int, default=5000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--runs", type=int, default=3, help="seeds seed..seed+runs-1")
     args = parser.parse_args()
     letters = load_2dletters(args.letters, n_demos=5)
     warnings.simplefilter("ignore", LpalfdWarning)
-    rows = []
+    rows = {}
     for robot in ("pr2", "meka"):
         for mapping in ("pa", "lpa"):
-            cfg = PipelineConfig(
-                robot=robot,
-                mapping=mapping,
-                n_samples=args.n,
-                seed=args.seed,
-                lpa_params={"n_min": PAPER_N_MIN[robot]},
-            )
-            t0 = time.perf_counter()
-            res = run_pipeline(letters, cfg)
-            wall = time.perf_counter() - t0
-            r, b = res.result, res.baseline
-            assert b is not None
-            rows.append((robot, mapping, res, wall))
-            print(
-                f"{robot:5s} {mapping:4s} map {r.mapping_error_mean * 1e3:6.2f} mm "
-                f"enc {r.encoding_error_mean * 1e3:6.2f} mm (IK {b.encoding_error_mean * 1e3:5.2f}) "
-                f"{wall:5.1f} s",
-                flush=True,
-            )
+            runs = []
+            for seed in range(args.seed, args.seed + args.runs):
+                cfg = PipelineConfig(
+                    robot=robot,
+                    mapping=mapping,
+                    n_samples=args.n,
+                    seed=seed,
+                    lpa_params={"n_min": PAPER_N_MIN[robot]},
+                )
+                t0 = time.perf_counter()
+                res = run_pipeline(letters, cfg)
+                wall = time.perf_counter() - t0
+                r, b = res.result, res.baseline
+                assert b is not None
+                runs.append(
+                    {
+                        "map": r.mapping_error_mean,
+                        "enc": r.encoding_error_mean,
+                        "map_rel": r.relative("mapping"),
+                        "enc_rel": r.relative("encoding"),
+                        "ik_enc": b.encoding_error_mean,
+                        "k": r.info.get("n_components", 1),
+                        "wall": wall,
+                    }
+                )
+                print(
+                    f"{robot:5s} {mapping:4s} seed {seed}: map {r.mapping_error_mean * 1e3:6.2f} mm "
+                    f"enc {r.encoding_error_mean * 1e3:6.2f} mm (IK {b.encoding_error_mean * 1e3:5.2f}) "
+                    f"{wall:5.1f} s",
+                    flush=True,
+                )
+            rows[(robot, mapping)] = {k: float(np.mean([x[k] for x in runs])) for k in runs[0]}
     print()
-    print(f"2Dletters, {len(letters)} letters x 5 demos, N = {args.n}, seed {args.seed}")
+    print(
+        f"2Dletters, {len(letters)} letters x 5 demos, N = {args.n}, "
+        f"mean over {args.runs} seeds (from {args.seed})"
+    )
     header = (
         "robot  mapping  K    mapping [mm]  (rel)   encoding [mm]  (rel)   "
         "IK enc [mm]  LPA-IK enc [mm]  wall [s]"
     )
     print(header)
     print("-" * len(header))
-    by = {(rb, m): res for rb, m, res, _ in rows}
-    for robot, mapping, res, wall in rows:
-        r, b = res.result, res.baseline
-        k = r.info.get("n_components", 1)
+    for (robot, mapping), m in rows.items():
         print(
-            f"{robot:5s}  {mapping:7s}  {k:<4d} {r.mapping_error_mean * 1e3:9.2f}  "
-            f"{r.relative('mapping'):7.3f}  {r.encoding_error_mean * 1e3:10.2f}  "
-            f"{r.relative('encoding'):7.3f}  {b.encoding_error_mean * 1e3:10.2f}  "
-            f"{(r.encoding_error_mean - b.encoding_error_mean) * 1e3:13.2f}  {wall:8.1f}"
+            f"{robot:5s}  {mapping:7s}  {m['k']:<4.0f} {m['map'] * 1e3:9.2f}  "
+            f"{m['map_rel']:7.3f}  {m['enc'] * 1e3:10.2f}  "
+            f"{m['enc_rel']:7.3f}  {m['ik_enc'] * 1e3:10.2f}  "
+            f"{(m['enc'] - m['ik_enc']) * 1e3:13.2f}  {m['wall']:8.1f}"
         )
     print()
     for robot in ("pr2", "meka"):
-        lpa, pa = by[(robot, "lpa")].result, by[(robot, "pa")].result
-        base = by[(robot, "lpa")].baseline
-        ok1 = lpa.mapping_error_mean < pa.mapping_error_mean
-        ok2 = abs(lpa.encoding_error_mean - base.encoding_error_mean) <= 1e-3
+        lpa, pa = rows[(robot, "lpa")], rows[(robot, "pa")]
+        ok1 = lpa["map"] < pa["map"]
+        ok2 = abs(lpa["enc"] - lpa["ik_enc"]) <= 1e-3
         print(
             f"{robot}: LPA mapping < PA: {'yes' if ok1 else 'NO'}; "
             f"LPA encoding within 1 mm of IK: {'yes' if ok2 else 'NO'}"
         )
-    slow = [(rb, m, w) for rb, m, _, w in rows if w > 60]
-    print("all runs under 60 s" if not slow else f"over 60 s: {slow}")
+    slow = [(k, m["wall"]) for k, m in rows.items() if m["wall"] > 60]
+    print("every run under 60 s (mean)" if not slow else f"over 60 s: {slow}")
 
 
 if __name__ == "__main__":
