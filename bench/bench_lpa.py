@@ -125,7 +125,9 @@ def main(argv: list[str] | None = None) -> None:
             model.fit(x, y)  # type: ignore[attr-defined]
             t_fit = time.perf_counter() - t0
             t0 = time.perf_counter()
-            model.predict(query)  # type: ignore[attr-defined]
+            # in chunks, so that a kernel method's (queries x N) matrix fits in memory
+            for i in range(0, query.shape[0], 20_000):
+                model.predict(query[i : i + 20_000])  # type: ignore[attr-defined]
             rate = query.shape[0] / (time.perf_counter() - t0)
             pred = model.predict(test.source)  # type: ignore[attr-defined]
             rmse = float(np.sqrt(np.mean(np.sum((pred - test.target) ** 2, axis=1))))
