@@ -26,7 +26,10 @@ rows whose bound exceeds their tolerance with the direct form.
 
 from __future__ import annotations
 
+import itertools
+import os
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,6 +38,8 @@ from sklearn.exceptions import ConvergenceWarning
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _EPS = float(np.finfo(np.float64).eps)
+#: Row chunks of the EM steps (fixed, so results do not depend on the thread count).
+_EM_CHUNKS = 4
 # Absolute error allowed in a quadratic-form log-density before the row is recomputed
 # by the direct form (responsibilities then carry a relative error <= 2 * this).
 FAST_LOGP_TOL = 1e-8
@@ -175,22 +180,20 @@ class EMResult:
     lower_bound: float
 
 
-def _covariances(
-    x: NDArray[np.float64],
-    resp: NDArray[np.float64],
+def _covariances_from_moments(
+    second: NDArray[np.float64],
     nk: NDArray[np.float64],
     means: NDArray[np.float64],
-    xx: NDArray[np.float64],
     reg_covar: float,
 ) -> NDArray[np.float64]:
     """Weighted covariances ``sum_n r_nk (x_n - mu_k)(x_n - mu_k)^T / N_k + reg I``.
 
-    One GEMM on the second moments of the (globally centred) data; exact per-component
-    two-pass covariances as a fallback for any component that is not positive definite.
+    From the second moments ``second = resp.T @ xx`` of the (globally centred) data: one
+    GEMM instead of K passes; exact per-component two-pass covariances are the fallback
+    for any component that comes out not positive definite.
     """
     k, d = means.shape
-    second = (resp.T @ xx).reshape(k, d, d) / nk[:, None, None]
-    cov = second - means[:, :, None] * means[:, None, :]
+    cov = second.reshape(k, d, d) / nk[:, None, None] - means[:, :, None] * means[:, None, :]
     cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
     cov[:, np.arange(d), np.arange(d)] += reg_covar
     return cov
@@ -229,6 +232,12 @@ def _safe_precision_cholesky(
         ) from None
 
 
+def _em_workers(n_chunks: int) -> int:
+    """Threads for the E-step chunks (BLAS runs single-threaded inside ``fit``)."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(n_chunks, cpus or 1))
+
+
 def fit_em(
     x: NDArray[np.float64],
     weights: NDArray[np.float64],
@@ -246,6 +255,10 @@ def fit_em(
     the mean log-likelihood changes by less than ``tol`` or after ``max_iter``
     iterations, and returns the parameters of the last M-step.  M-step as in sklearn:
     ``N_k = sum_n r_nk + 10 eps``, ``mu_k``, ``Sigma_k + reg_covar I``, ``pi_k`` renormalised.
+
+    The E-step and the M-step's sufficient statistics are computed on a fixed number of
+    row chunks in parallel threads (numpy and the single-threaded BLAS release the GIL)
+    and summed in chunk order, so the result does not depend on the number of threads.
     """
     n, d = x.shape
     centre = x.mean(axis=0)
@@ -257,33 +270,62 @@ def fit_em(
     lower = -np.inf
     converged = False
     n_iter = 0
-    for n_iter in range(1, max_iter + 1):  # noqa: B007
-        prev = lower
-        # E-step (weighted log-densities by one GEMM; exact rows where needed).
-        qf = quadratic_form(np.log(weights), means_c, prec_chol, np.zeros(d))
-        lp = phi @ qf.coef
-        bad = ~(quadratic_error_bound(phi, qf) <= FAST_LOGP_TOL)
+    n_chunks = _EM_CHUNKS if n >= _EM_CHUNKS * 512 else 1
+    bounds = np.linspace(0, n, n_chunks + 1).astype(int)
+    chunks = [slice(int(a), int(b)) for a, b in itertools.pairwise(bounds)]
+    resp_chunks: list[NDArray[np.float64]] = [np.empty(0)] * n_chunks
+
+    def e_step(
+        i: int,
+        qf: QuadraticForm,
+        log_w: NDArray[np.float64],
+        prec: NDArray[np.float64],
+        mu: NDArray[np.float64],
+    ) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        sl = chunks[i]
+        lp = phi[sl] @ qf.coef
+        bad = ~(quadratic_error_bound(phi[sl], qf) <= FAST_LOGP_TOL)
         if np.any(bad):
-            lp[bad] = log_gaussians(xc[bad], means_c, prec_chol) + np.log(weights)
+            lp[bad] = log_gaussians(xc[sl][bad], mu, prec) + log_w
         mx = shifted_exp(lp)
         s = np.sum(lp, axis=1)
-        lower = float(np.mean(np.log(s) + mx[:, 0]))
+        ll = float(np.sum(np.log(s) + mx[:, 0]))
         lp /= s[:, None]
-        resp = lp
-        # M-step.
-        nk = resp.sum(axis=0) + 10 * _EPS
-        means_c = (resp.T @ xc) / nk[:, None]
-        cov = _covariances(xc, resp, nk, means_c, xx, reg_covar)
+        resp_chunks[i] = lp
+        return ll, lp.sum(axis=0), lp.T @ xc[sl], lp.T @ xx[sl]
 
-        def _recompute(j: int, _r=resp, _nk=nk, _m=means_c) -> NDArray[np.float64]:
-            return _exact_covariance(xc, _r[:, j], float(_nk[j]), _m[j], reg_covar)
+    workers = _em_workers(n_chunks)
+    pool = ThreadPoolExecutor(workers) if workers > 1 else None
+    try:
+        for n_iter in range(1, max_iter + 1):  # noqa: B007
+            prev = lower
+            log_w = np.log(weights)
+            qf = quadratic_form(log_w, means_c, prec_chol, np.zeros(d))
+            args = (qf, log_w, prec_chol, means_c)
+            if pool is None:
+                parts = [e_step(i, *args) for i in range(n_chunks)]
+            else:
+                parts = list(pool.map(e_step, range(n_chunks), *([a] * n_chunks for a in args)))
+            lower = sum(p[0] for p in parts) / n
+            # M-step from the summed sufficient statistics (chunk order fixed).
+            nk = sum(p[1] for p in parts) + 10 * _EPS
+            means_c = sum(p[2] for p in parts) / nk[:, None]
+            second = sum(p[3] for p in parts)
+            cov = _covariances_from_moments(second, nk, means_c, reg_covar)
 
-        cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
-        weights = nk / n
-        weights = weights / weights.sum()
-        if abs(lower - prev) < tol:
-            converged = True
-            break
+            def _recompute(j: int, _nk=nk, _m=means_c) -> NDArray[np.float64]:
+                r = np.concatenate([c[:, j] for c in resp_chunks])
+                return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
+
+            cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
+            weights = nk / n
+            weights = weights / weights.sum()
+            if abs(lower - prev) < tol:
+                converged = True
+                break
+    finally:
+        if pool is not None:
+            pool.shutdown()
     if not converged:
         warnings.warn(
             "EM did not converge. Try different init parameters, or increase max_iter, "
