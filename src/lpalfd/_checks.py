@@ -6,6 +6,9 @@ wrong, so users never meet a NaN or a stack trace from deep inside numpy.
 
 from __future__ import annotations
 
+import os
+import zipfile
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -109,3 +112,26 @@ def check_random_state(seed: Any) -> np.random.Generator:
 
 class LpalfdWarning(UserWarning):
     """Something in the user's data or set-up worth a look (never a numerical accident)."""
+
+
+def read_npz(path: str | os.PathLike[str], what: str = "file") -> dict[str, NDArray[Any]]:
+    """All arrays of an ``.npz`` file, never unpickling anything.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``path`` does not exist.
+    ValueError
+        If it is not an ``.npz`` archive (numpy's own message would talk about pickles)
+        or holds object arrays.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{what} not found: {p}")
+    if not zipfile.is_zipfile(p):
+        raise ValueError(f"{what} {p} is not an .npz archive")
+    try:
+        with np.load(p, allow_pickle=False) as npz:
+            return {k: npz[k] for k in npz.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ValueError(f"{what} {p} cannot be read as .npz: {exc}") from None

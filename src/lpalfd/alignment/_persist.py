@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from lpalfd._checks import read_npz
+
 FORMAT_VERSION = 1
 _HEADER_KEY = "__lpalfd_header__"
 
@@ -105,11 +107,11 @@ def load_model(
                 for k, v in doc["arrays"].items()
             }
         else:
-            with np.load(path, allow_pickle=False) as npz:
-                if _HEADER_KEY not in npz.files:
-                    raise ValueError("no lpalfd header")
-                header = json.loads(str(npz[_HEADER_KEY][()]))
-                arrays = {k: npz[k] for k in npz.files if k != _HEADER_KEY}
+            npz = read_npz(path, "model file")
+            if _HEADER_KEY not in npz:
+                raise ValueError("no lpalfd header")
+            header = json.loads(str(npz[_HEADER_KEY][()]))
+            arrays = {k: v for k, v in npz.items() if k != _HEADER_KEY}
     except (OSError, KeyError, TypeError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise ValueError(
             f"cannot load {kind} from {str(path)!r}: not a valid lpalfd model file ({exc})"

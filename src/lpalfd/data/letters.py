@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lpalfd._checks import as_float_array, check_positive
+from lpalfd._checks import as_float_array, check_positive, read_npz
 
 __all__ = ["lasa_dir", "lasa_shapes", "load_2dletters", "load_lasa"]
 
@@ -158,19 +158,17 @@ def load_2dletters(
 
 def _load_npz(p: Path, letters: Any, n_demos: int | None) -> Demos:
     grouped: dict[str, list[tuple[int, str]]] = {}
-    with np.load(p, allow_pickle=False) as data:
-        for key in data.files:
-            m = _NPZ_KEY.match(key)
-            if m is None:
-                raise ValueError(f"{p}: unexpected key {key!r} (expected '<LETTER>/<index>')")
-            grouped.setdefault(m.group(1).upper(), []).append((int(m.group(2)), key))
-        names = _select(grouped, letters, "letter")
-        return {
-            n: _take(
-                [_as_demo(data[k], f"{p.name}[{k!r}]") for _, k in sorted(grouped[n])], n_demos, n
-            )
-            for n in names
-        }
+    data = read_npz(p, "2Dletters file")
+    for key in data:
+        m = _NPZ_KEY.match(key)
+        if m is None:
+            raise ValueError(f"{p}: unexpected key {key!r} (expected '<LETTER>/<index>')")
+        grouped.setdefault(m.group(1).upper(), []).append((int(m.group(2)), key))
+    names = _select(grouped, letters, "letter")
+    return {
+        n: _take([_as_demo(data[k], f"{p.name}[{k!r}]") for _, k in sorted(grouped[n])], n_demos, n)
+        for n in names
+    }
 
 
 def _read_letter_mat(f: Path) -> list[NDArray[np.float64]]:

@@ -23,6 +23,8 @@ from typing import IO, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from lpalfd._checks import read_npz
+
 __all__ = [
     "Table",
     "atomic_write",
@@ -179,11 +181,7 @@ def _parse_row(cells: Sequence[str], header: Sequence[str]) -> tuple[list[float]
 
 
 def _read_npz_table(p: Path, what: str, min_rows: int) -> Table:
-    try:
-        with np.load(p, allow_pickle=False) as npz:
-            arrays = {k: np.asarray(npz[k]) for k in npz.files}
-    except Exception as exc:  # zip / format errors: a user-facing message
-        raise ValueError(f"{what} file {p} is not a readable NPZ file ({exc})") from None
+    arrays = read_npz(p, f"{what} file")
     cols: list[str] = []
     data: list[NDArray[np.float64]] = []
     # conveniences: q (N, n) + joints names, x (N, 3)

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -21,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from lpalfd._checks import read_npz
 from lpalfd.alignment.lpa import LocalProcrustesAnalysis
 from lpalfd.alignment.rough import AffineTransform
 from lpalfd.correspondence.posture import PostureMapping
@@ -124,10 +124,9 @@ class TeachModel:
             raise FileNotFoundError(f"model file not found: {p}")
         bad = f"{p} is not an lpalfd teach model (written by 'lpalfd fit')"
         try:
-            with np.load(p, allow_pickle=False) as npz:
-                arrays = {k: npz[k] for k in npz.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-            raise ValueError(f"{bad}: cannot read it as npz ({exc})") from None
+            arrays = read_npz(p, "model file")
+        except ValueError as exc:
+            raise ValueError(f"{bad}: {exc}") from None
         if _HEADER not in arrays:
             raise ValueError(f"{bad}: no lpalfd teach header")
         try:
