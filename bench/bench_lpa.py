@@ -13,7 +13,8 @@ N <= ``--gpr-max``, it is cubic in N) and ``MLPRegressor``, all on the same samp
 
 Data: ``lpalfd.experiments.setup.human_robot_correspondences(robot=..., n=...,
 random_state=...)`` (the real human -> robot pipeline), exactly N correspondences per
-size. Besides the RMSE over the full 7-D vector, the table gives the task-space error
+size plus ``--n-test`` held-out ones from the same babbling set (each babbling set has
+its own workspace alignment, so train and test must share it). Besides the RMSE over the full 7-D vector, the table gives the task-space error
 that matters to the robot: the robot's forward kinematics at the predicted joints
 against the held-out robot end-effector position (mm; the robot model is used only
 for this score).
@@ -101,21 +102,24 @@ def main(argv: list[str] | None = None) -> None:
 
         threadpool_limits(args.threads)
 
-    test = load_correspondences(args.robot, args.n_test, args.seed + 10_000)
-    print(f"data: {test.origin}; held-out set: {test.source.shape[0]} samples, "
-          f"d_s={test.source.shape[1]}, d_t={test.target.shape[1]}; cpus={os.cpu_count()}")  # fmt: skip
-    n_joints = test.source.shape[1] - 3
     from lpalfd import load_arm
 
     arm = load_arm(args.robot)
-    reps = max(1, args.n_query // test.source.shape[0])
-    query = np.tile(test.source, (reps, 1))
+    print(f"data: human->{args.robot} correspondences; per size, {args.n_test} held-out samples "
+          f"from the same babbling and alignment; cpus={os.cpu_count()}")  # fmt: skip
     header = f"{'N':>7} {'model':<11} {'fit [s]':>8} {'pred [pts/s]':>13} " \
              f"{'RMSE':>9} {'R2':>7} {'task [mm]':>10} {'K':>4}"  # fmt: skip
     print(header)
     print("-" * len(header))
     for n in args.sizes:
-        train = load_correspondences(args.robot, n, args.seed + n)
+        # train and held-out samples from ONE babbling set: each set has its own
+        # workspace alignment, so samples of different sets are not in the same frame
+        data = load_correspondences(args.robot, n + args.n_test, args.seed + n)
+        train = Data(data.source[:n], data.target[:n], data.origin)
+        test = Data(data.source[n:], data.target[n:], data.origin)
+        n_joints = test.source.shape[1] - 3
+        reps = max(1, args.n_query // test.source.shape[0])
+        query = np.tile(test.source, (reps, 1))
         x, y = train.source, train.target
         for name, make in _models(x.shape[0], args.gpr_max, args.seed, n_joints).items():
             if name in args.skip:
