@@ -25,7 +25,7 @@ from lpalfd.correspondence.babbling import babble
 from lpalfd.correspondence.generate import Correspondences, generate_correspondences
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.correspondence.workspace import WorkspaceAlignment
-from lpalfd.kinematics.arm import Arm
+from lpalfd.kinematics.arm import Arm, warm_started_ik
 
 #: Half-width (rad) of the babbling box around the robot home posture.
 DEFAULT_BABBLE_SPREAD = 0.6
@@ -66,18 +66,9 @@ def trace(
     p = as_float_array(paths, "paths", ndim=3)
     if p.shape[2] != 3:
         raise ValueError(f"paths must have shape (K, T, 3), got {p.shape}")
-    k, t_len, _ = p.shape
     q0 = as_float_array(q_start, "q_start")
-    q0 = np.broadcast_to(q0, (k, arm.n_joints)).copy()
-    q_prev = arm.clip(q0)
-    q_out = np.empty((k, t_len, arm.n_joints))
-    res_out = np.empty((k, t_len))
-    conv_out = np.empty((k, t_len), dtype=bool)
-    for t in range(t_len):
-        res = arm.ik(p[:, t], q_prev, tol=tol, max_iter=max_iter)
-        q_out[:, t], res_out[:, t], conv_out[:, t] = res.q, res.residual, res.converged
-        q_prev = res.q
-    return TraceResult(q_out, res_out, conv_out)
+    q, res, conv, _ = warm_started_ik(arm, p, q0, tol=tol, max_iter=max_iter)
+    return TraceResult(q, res, conv)
 
 
 @dataclass

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -735,28 +736,42 @@ class Arm:
         unknown = set(kw) - {"tol", "max_iter", "damping", "max_step"}
         if unknown:
             raise ValueError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
-        tol = kw.get("tol", 1e-6)
-        max_iter = kw.get("max_iter", 100)
-        damping = kw.get("damping", 1e-3)
-        max_step = kw.get("max_step", 0.5)
-        check_positive(tol, "tol")
-        check_positive(max_iter, "max_iter", integer=True)
-        check_positive(damping, "damping")
-        check_positive(max_step, "max_step")
         if q0 is None:
             start = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
         else:
             start = as_float_array(q0, "q0", ndim=1, n_cols=self.n_joints)
-        q = np.clip(np.asarray(start, dtype=float), self.lower, self.upper)[None, :]
-        qs = np.empty((x.shape[0], self.n_joints))
-        res = np.empty(x.shape[0])
-        n_iter = 0
-        # Sequential by nature: each point starts where the previous one ended.
-        for t in range(x.shape[0]):
-            r = self._solve(
-                x[t : t + 1], q.copy(), float(tol), int(max_iter), float(damping), float(max_step)
-            )
-            qs[t], res[t] = r.q[0], r.residual[0]
-            n_iter = max(n_iter, r.n_iter)
-            q = r.q
-        return IKResult(q=qs, residual=res, converged=res <= tol, n_iter=n_iter)
+        q, res, conv, n_iter = warm_started_ik(self, x[None], start, **kw)
+        return IKResult(q=q[0], residual=res[0], converged=conv[0], n_iter=n_iter)
+
+
+def warm_started_ik(
+    arm: Any, paths: FloatArray, q_start: ArrayLike, **ik_kw: Any
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], int]:
+    """Trajectory IK for ``K`` paths of ``T`` points at once, warm-started point by point.
+
+    Point ``t`` of every path is solved by ``arm.ik`` from the solutions of point
+    ``t - 1`` (sequential by nature: it keeps consecutive solutions on one branch, so the
+    joint paths are continuous wherever the paths are reachable); the first point starts
+    from ``q_start`` (``(n,)`` or ``(K, n)``, clipped into the arm's limits). Serves
+    :meth:`Arm.ik_trajectory`, the learned arm's and :func:`lpalfd.experiments.setup.trace`.
+
+    Returns
+    -------
+    q : (K, T, n)
+    residual : (K, T)
+    converged : (K, T) bool
+    n_iter : int
+        The largest iteration count of any point.
+    """
+    k, t_len, _ = paths.shape
+    q_prev = arm.clip(np.broadcast_to(np.asarray(q_start, float), (k, arm.n_joints)).copy())
+    q_out = np.empty((k, t_len, arm.n_joints))
+    res_out = np.empty((k, t_len))
+    conv_out = np.empty((k, t_len), dtype=bool)
+    n_iter = 0
+    for t in range(t_len):
+        r = arm.ik(paths[:, t], q_prev, **ik_kw)
+        q_out[:, t], res_out[:, t], conv_out[:, t] = r.q, r.residual, r.converged
+        n_iter = max(n_iter, r.n_iter)
+        q_prev = r.q
+    return q_out, res_out, conv_out, n_iter

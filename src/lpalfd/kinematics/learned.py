@@ -47,7 +47,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from lpalfd._checks import as_float_array, as_points, check_positive
-from lpalfd.kinematics.arm import IKResult
+from lpalfd.kinematics.arm import IKResult, warm_started_ik
 
 __all__ = ["BabbledArm", "local_linear_fits"]
 
@@ -475,17 +475,8 @@ class BabbledArm:
         if unknown:
             raise ValueError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
         start = self.home if q0 is None else as_float_array(q0, "q0", ndim=1, n_cols=self.n_joints)
-        q = np.asarray(start, dtype=float)
-        qs = np.empty((x.shape[0], self.n_joints))
-        res = np.empty(x.shape[0])
-        conv = np.empty(x.shape[0], dtype=bool)
-        n_iter = 0
-        for t in range(x.shape[0]):
-            r = self.ik(x[t : t + 1], q, **kw)
-            qs[t], res[t], conv[t] = r.q[0], r.residual[0], r.converged[0]
-            n_iter = max(n_iter, r.n_iter)
-            q = r.q[0]
-        return IKResult(q=qs, residual=res, converged=conv, n_iter=n_iter)
+        q, res, conv, n_iter = warm_started_ik(self, x[None], start, **kw)
+        return IKResult(q=q[0], residual=res[0], converged=conv[0], n_iter=n_iter)
 
 
 def _lm_step(ja: FloatArray, e: FloatArray, lam: FloatArray, eye: FloatArray) -> FloatArray:
