@@ -14,6 +14,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lpalfd.exceptions import DataError, FileFormatError, LpalfdWarning
+
+__all__ = [
+    "LpalfdWarning",
+    "as_float_array",
+    "as_points",
+    "check_positive",
+    "check_random_state",
+    "read_npz",
+]
+
 
 def as_float_array(
     x: ArrayLike,
@@ -54,20 +65,20 @@ def as_float_array(
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric array, got {type(x).__name__}: {exc}") from None
+        raise DataError(f"{name} must be a numeric array, got {type(x).__name__}: {exc}") from None
     if ndim is not None and arr.ndim != ndim:
         hint = ""
         if ndim == 2 and arr.ndim == 1:
             hint = " (reshape a single sample with x[None, :], a single feature with x[:, None])"
-        raise ValueError(f"{name} must be {ndim}-D, got shape {arr.shape}{hint}")
+        raise DataError(f"{name} must be {ndim}-D, got shape {arr.shape}{hint}")
     if n_cols is not None and (arr.ndim == 0 or arr.shape[-1] != n_cols):
-        raise ValueError(f"{name} must have {n_cols} columns, got shape {arr.shape}")
+        raise DataError(f"{name} must have {n_cols} columns, got shape {arr.shape}")
     if arr.ndim > 0 and arr.shape[0] < min_rows:
-        raise ValueError(f"{name} must have at least {min_rows} row(s), got shape {arr.shape}")
+        raise DataError(f"{name} must have at least {min_rows} row(s), got shape {arr.shape}")
     if not allow_nonfinite and not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.isfinite(arr))[0]
         where = ", ".join(str(int(i)) for i in bad)
-        raise ValueError(
+        raise DataError(
             f"{name} contains NaN or inf (first at index [{where}]: {arr[tuple(bad)]!r})"
         )
     return arr
@@ -92,10 +103,10 @@ def check_positive(
     )
     if isinstance(value, bool) or not ok_type:
         kind = "an integer" if integer else "a number"
-        raise ValueError(f"{name} must be {kind}, got {value!r}")
+        raise DataError(f"{name} must be {kind}, got {value!r}")
     if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"{name} must be {bound}, got {value!r}")
+        raise DataError(f"{name} must be {bound}, got {value!r}")
     return value
 
 
@@ -107,11 +118,7 @@ def check_random_state(seed: Any) -> np.random.Generator:
         return np.random.default_rng(seed)
     if isinstance(seed, np.random.RandomState):
         return np.random.default_rng(seed.randint(0, 2**31 - 1))
-    raise ValueError(f"random_state must be None, an int or a numpy Generator, got {seed!r}")
-
-
-class LpalfdWarning(UserWarning):
-    """Something in the user's data or set-up worth a look (never a numerical accident)."""
+    raise DataError(f"random_state must be None, an int or a numpy Generator, got {seed!r}")
 
 
 def read_npz(path: str | os.PathLike[str], what: str = "file") -> dict[str, NDArray[Any]]:
@@ -129,9 +136,9 @@ def read_npz(path: str | os.PathLike[str], what: str = "file") -> dict[str, NDAr
     if not p.is_file():
         raise FileNotFoundError(f"{what} not found: {p}")
     if not zipfile.is_zipfile(p):
-        raise ValueError(f"{what} {p} is not an .npz archive")
+        raise FileFormatError(f"{what} {p} is not an .npz archive")
     try:
         with np.load(p, allow_pickle=False) as npz:
             return {k: npz[k] for k in npz.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ValueError(f"{what} {p} cannot be read as .npz: {exc}") from None
+        raise FileFormatError(f"{what} {p} cannot be read as .npz: {exc}") from None

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, as_points, check_positive
+from lpalfd.kinematics.base import IKResult
 
 __all__ = ["Arm", "IKResult", "JointSpec", "transform_from_xyz_rpy"]
 
@@ -135,34 +136,6 @@ class JointSpec:
         object.__setattr__(self, "axis", axis / norm)
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
-
-
-@dataclass(frozen=True)
-class IKResult:
-    """Result of :meth:`Arm.ik` / :meth:`Arm.ik_trajectory`.
-
-    Attributes
-    ----------
-    q : numpy.ndarray, shape (M, n)
-        Joint solutions, always within the joint limits (for unconverged targets:
-        the best posture found).
-    residual : numpy.ndarray, shape (M,)
-        Final Euclidean position error of each target, metres.
-    converged : numpy.ndarray of bool, shape (M,)
-        ``residual <= tol``.
-    n_iter : int
-        Iterations run (for trajectories: the maximum over the points).
-    """
-
-    q: FloatArray
-    residual: FloatArray
-    converged: NDArray[np.bool_]
-    n_iter: int
-
-    @property
-    def success_rate(self) -> float:
-        """Fraction of converged targets."""
-        return float(np.mean(self.converged)) if self.converged.size else 1.0
 
 
 @dataclass

@@ -1,0 +1,1 @@
+"""Reading and writing files: one archive format, tables, atomic writes."""

@@ -1,0 +1,1 @@
+"""The transfer chain for any robot: babbling + teacher + demonstrations -> skill."""
