@@ -17,7 +17,7 @@ from lpalfd.cli.main import main
 from lpalfd.correspondence.posture import DEFAULT_MATRICES
 from lpalfd.kinematics.registry import load_arm
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "fixtures"
 LANKY = DATA / "lanky_arm.urdf"
 LANKY_TOML = DATA / "lanky.toml"
 LPALFD = shutil.which("lpalfd") or str(Path(sys.executable).with_name("lpalfd"))
@@ -280,7 +280,7 @@ def test_joint_space_demo_and_robot_teacher(small, tmp_path, letters_npz, capsys
 @pytest.mark.slow
 def test_meka_urdf_workflow(tmp_path, letters_npz):
     """The shipped Meka URDF, used as a robot nobody has a model of (N = 5,000)."""
-    urdf = Path(__file__).parents[1] / "src/lpalfd/kinematics/models/meka_left_arm.urdf"
+    urdf = Path(__file__).parents[2] / "src/lpalfd/kinematics/models/meka_left_arm.urdf"
     joints = [f"left_arm_j{i}" for i in range(4)]
     cfg = tmp_path / "meka.toml"
     cfg.write_text(
