@@ -15,6 +15,7 @@ __all__ = [
     "FileFormatError",
     "LpalfdError",
     "LpalfdWarning",
+    "MissingFileError",
     "ResourceLimitError",
 ]
 
@@ -33,6 +34,10 @@ class ConfigError(LpalfdError):
 
 class FileFormatError(LpalfdError):
     """A file is not what it claims to be (foreign, corrupt, tampered or too new)."""
+
+
+class MissingFileError(FileNotFoundError, LpalfdError):
+    """An input file does not exist (both a ``FileNotFoundError`` and an ``LpalfdError``)."""
 
 
 class ResourceLimitError(LpalfdError):

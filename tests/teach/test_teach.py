@@ -198,19 +198,20 @@ def test_mapping_size_mismatch(small, capsys):
 def test_corrupt_and_foreign_model(small, capsys):
     (small / "junk.npz").write_bytes(b"not a zip file at all")
     assert _run("transfer", small / "junk.npz", small / "demo.csv", "-o", small / "s.json") == 2
-    assert "not an lpalfd teach model" in capsys.readouterr().err
+    assert "not an lpalfd transfer model" in capsys.readouterr().err
     np.savez(small / "foreign.npz", a=np.arange(3))
     assert _run("transfer", small / "foreign.npz", small / "demo.csv", "-o", small / "s.json") == 2
-    assert "not an lpalfd teach model" in capsys.readouterr().err
+    assert "not an lpalfd transfer model" in capsys.readouterr().err
     assert not (small / "s.json").exists()
 
 
 def test_demo_far_outside_workspace_warns(small, capsys):
-    far = _write_demo(small / "far.csv", _letter(None) + np.array([0.0, 0.0, 0.25]))
+    # one policy for fit, transfer and the experiments: the teacher frame, spacing-aware
+    far = _write_demo(small / "far.csv", _letter(None) + np.array([0.0, 0.0, 0.5]))
     assert _run("fit", "--robot-data", small / "babble.csv", "--config", small / "robot.toml",
                 "--demos", small / "demo.csv", far, "-o", small / "m.npz", "--quiet") == 0  # fmt: skip
     err = capsys.readouterr().err
-    assert "'far' lies up to" in err and "mm outside the babbled workspace" in err
+    assert "outside the babbled region" in err and "'far':" in err
 
 
 def test_permutation_config_and_tune(small, capsys):
@@ -256,7 +257,7 @@ def test_joint_space_demo_and_robot_teacher(small, tmp_path, letters_npz, capsys
         + "[lpa]\nn_min = 20\nc_min = 0.01\n"
     )
     # the demo: a letter around the lanky hand at home, given as lanky joint angles
-    from lpalfd.experiments.setup import trace
+    from lpalfd.transfer.chain import trace
 
     hand = lanky.fk(lanky_home[None])[0]
     pts = _letter(None) - _letter(None).mean(axis=0) + hand
@@ -314,7 +315,7 @@ def pr2_teaches_meka(tmp_path_factory, letters_npz):
     The demonstration is the PR2's own joint trajectory of a 0.2 m letter, traced with
     the real PR2 arm's IK (a skill the PR2 has mastered)."""
     from lpalfd.correspondence.posture import PostureMapping
-    from lpalfd.experiments.setup import trace
+    from lpalfd.transfer.chain import trace
 
     d = tmp_path_factory.mktemp("pr2_meka")
     pr2, meka = load_arm("pr2"), load_arm("meka")

@@ -1,39 +1,62 @@
-"""npz / JSON persistence helpers for the alignment estimators (never pickle).
+"""Persistence of the alignment estimators, on lpalfd's one archive format.
 
-A saved model is a flat mapping of named float/int arrays plus a JSON header that
-names the estimator class, the format version and the constructor hyper-parameters.
-Two containers hold the same content:
+A saved estimator is an :class:`lpalfd.io.archive.Archive`: the format tag is the
+estimator's kind, ``params`` its constructor hyper-parameters, ``arrays`` its fitted
+arrays; ``.npz`` (default) or ``.json`` (:mod:`lpalfd.io.archive`). Never pickle.
 
-* ``.npz`` (default): every array stored natively; the header is a 0-d unicode array
-  (``np.load(..., allow_pickle=False)`` reads both);
-* ``.json``: the arrays as nested lists with their dtype and shape.  Python's ``json``
-  writes floats with ``repr``, which round-trips float64 exactly, so predictions from
-  a JSON round trip are bitwise equal as well.
+An estimator can also be written into, and read from, memory (:func:`to_archive`,
+:func:`from_archive`), so that a transfer model embeds its LPA without temporary
+files: the estimators' own ``save``/``load`` are used with an in-memory sink/source.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import zipfile
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-import numpy as np
 from numpy.typing import NDArray
 
-from lpalfd._checks import read_npz
+from lpalfd.exceptions import FileFormatError, MissingFileError
+from lpalfd.io.archive import Archive, read_archive, write_archive
+
+__all__ = [
+    "from_archive",
+    "from_legacy_arrays",
+    "load_model",
+    "require",
+    "save_model",
+    "to_archive",
+]
 
 FORMAT_VERSION = 1
-_HEADER_KEY = "__lpalfd_header__"
+_LEGACY_HEADER = "__lpalfd_header__"
+
+T = TypeVar("T")
 
 
-def _is_json(path: Path) -> bool:
-    return path.suffix.lower() == ".json"
+class _MemorySink:
+    """Stands for a path in ``save``: the archive is kept in memory."""
+
+    archive: Archive | None = None
+
+    def __str__(self) -> str:
+        return "<memory>"
+
+
+class _MemorySource:
+    """Stands for a path in ``load``: the archive comes from memory."""
+
+    def __init__(self, archive: Archive, where: str) -> None:
+        self.archive, self.where = archive, where
+
+    def __str__(self) -> str:
+        return self.where
 
 
 def save_model(
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | _MemorySink,
     kind: str,
     params: dict[str, Any],
     arrays: dict[str, NDArray[Any]],
@@ -43,95 +66,98 @@ def save_model(
     Parameters
     ----------
     path : path-like
-        Destination. A ``.json`` suffix selects JSON; anything else writes npz (numpy
-        appends ``.npz`` when the suffix is missing, so the real path is returned).
+        Destination. A ``.json`` suffix selects JSON; anything else writes npz (with
+        ``.npz`` appended when the suffix is missing, as numpy does; the real path is
+        returned). The write is atomic.
     kind : str
-        Estimator identifier written to the header and checked by :func:`load_model`.
+        Estimator identifier, the archive's format tag.
     params : dict
         Constructor hyper-parameters (JSON-serialisable values only).
     arrays : dict of str to ndarray
         Fitted arrays (numeric dtypes only).
-
-    Returns
-    -------
-    pathlib.Path
-        The file written.
     """
-    path = Path(path)
-    header = {"kind": kind, "format_version": FORMAT_VERSION, "params": params}
-    if _is_json(path):
-        doc = {
-            "header": header,
-            "arrays": {
-                k: {"dtype": str(v.dtype), "shape": list(v.shape), "data": v.ravel().tolist()}
-                for k, v in arrays.items()
-            },
-        }
-        path.write_text(json.dumps(doc))
-        return path
-    if path.suffix.lower() != ".npz":
-        path = path.with_name(path.name + ".npz")
-    payload: dict[str, NDArray[Any]] = {k: np.asarray(v) for k, v in arrays.items()}
-    payload[_HEADER_KEY] = np.array(json.dumps(header))
-    np.savez(path, **payload)  # type: ignore[arg-type]
-    return path
+    arc = Archive(format=kind, version=FORMAT_VERSION, params=params, arrays=dict(arrays))
+    if isinstance(path, _MemorySink):
+        path.archive = arc
+        return Path(str(path))
+    p = Path(path)
+    if p.suffix.lower() not in (".json", ".npz"):
+        p = p.with_name(p.name + ".npz")
+    return write_archive(p, arc)
 
 
 def load_model(
-    path: str | os.PathLike[str], kind: str
+    path: str | os.PathLike[str] | _MemorySource, kind: str
 ) -> tuple[dict[str, Any], dict[str, NDArray[Any]]]:
-    """Read a file written by :func:`save_model` and check that it holds ``kind``.
-
-    Returns
-    -------
-    params : dict
-        The stored hyper-parameters.
-    arrays : dict of str to ndarray
-        The stored arrays.
+    """Read a file written by :func:`save_model` (or lpalfd 0.1) holding ``kind``.
 
     Raises
     ------
-    ValueError
-        If the file is missing, is not an lpalfd model file, holds another estimator,
-        has an unknown format version or is corrupt.
+    FileNotFoundError
+        If the file is missing.
+    FileFormatError
+        If it is not an lpalfd model file, holds another estimator, has an unknown
+        format version or is corrupt.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise ValueError(f"cannot load {kind}: no such file {str(path)!r}")
-    try:
-        if _is_json(path):
-            doc = json.loads(path.read_text())
-            header = doc["header"]
-            arrays = {
-                k: np.asarray(v["data"], dtype=np.dtype(v["dtype"])).reshape(v["shape"])
-                for k, v in doc["arrays"].items()
-            }
-        else:
-            npz = read_npz(path, "model file")
-            if _HEADER_KEY not in npz:
-                raise ValueError("no lpalfd header")
-            header = json.loads(str(npz[_HEADER_KEY][()]))
-            arrays = {k: v for k, v in npz.items() if k != _HEADER_KEY}
-    except (OSError, KeyError, TypeError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise ValueError(
-            f"cannot load {kind} from {str(path)!r}: not a valid lpalfd model file ({exc})"
-        ) from None
-    if not isinstance(header, dict) or header.get("kind") != kind:
-        found = header.get("kind") if isinstance(header, dict) else None
-        raise ValueError(f"cannot load {kind} from {str(path)!r}: the file holds {found!r}")
-    if header.get("format_version") != FORMAT_VERSION:
-        raise ValueError(
-            f"cannot load {kind} from {str(path)!r}: unsupported format version "
-            f"{header.get('format_version')!r} (expected {FORMAT_VERSION})"
-        )
-    params = header.get("params")
-    if not isinstance(params, dict):
-        raise ValueError(f"cannot load {kind} from {str(path)!r}: missing hyper-parameters")
-    return params, arrays
+    if isinstance(path, _MemorySource):
+        arc = path.archive
+        if arc.format != kind:
+            raise FileFormatError(f"{path}: holds {arc.format!r}, not {kind!r}")
+    else:
+        p = Path(path)
+        if not p.is_file():
+            raise MissingFileError(f"cannot load {kind}: no such file {str(p)!r}")
+        try:
+            arc = read_archive(p, what="model file")
+        except FileFormatError as exc:
+            raise FileFormatError(
+                f"cannot load {kind} from {str(p)!r}: not a valid lpalfd model file ({exc})"
+            ) from None
+        if arc.format != kind:
+            raise FileFormatError(
+                f"cannot load {kind} from {str(p)!r}: the file holds {arc.format!r}"
+            )
+        if arc.version != FORMAT_VERSION:
+            raise FileFormatError(
+                f"cannot load {kind} from {str(p)!r}: unsupported format version "
+                f"{arc.version!r} (expected {FORMAT_VERSION})"
+            )
+    return arc.params, arc.arrays
 
 
 def require(arrays: dict[str, NDArray[Any]], names: list[str], kind: str, path: Any) -> None:
-    """Raise ``ValueError`` if any of ``names`` is missing from ``arrays``."""
+    """Raise :class:`FileFormatError` if any of ``names`` is missing from ``arrays``."""
     missing = [n for n in names if n not in arrays]
     if missing:
-        raise ValueError(f"cannot load {kind} from {str(path)!r}: missing arrays {missing}")
+        raise FileFormatError(f"cannot load {kind} from {str(path)!r}: missing arrays {missing}")
+
+
+def to_archive(estimator: Any) -> Archive:
+    """The archive an estimator's ``save`` would write, in memory."""
+    sink = _MemorySink()
+    estimator.save(sink)
+    assert sink.archive is not None
+    return sink.archive
+
+
+def from_archive(cls: type[T], archive: Archive, where: str = "embedded model") -> T:
+    """An estimator of class ``cls`` rebuilt by its ``load`` from an in-memory archive."""
+    return cls.load(_MemorySource(archive, where))  # type: ignore[attr-defined]
+
+
+def from_legacy_arrays(cls: type[T], arrays: dict[str, NDArray[Any]], where: str) -> T:
+    """An estimator from the flattened arrays an lpalfd 0.1 teach model embedded."""
+    arrays = dict(arrays)
+    if _LEGACY_HEADER not in arrays:
+        raise FileFormatError(f"{where}: the embedded estimator has no header")
+    try:
+        header = json.loads(str(arrays.pop(_LEGACY_HEADER)[()]))
+        arc = Archive(
+            format=str(header["kind"]),
+            version=int(header["format_version"]),
+            params=dict(header["params"]),
+            arrays=arrays,
+        )
+    except (KeyError, TypeError, ValueError) as exc:
+        raise FileFormatError(f"{where}: corrupt embedded estimator header ({exc})") from None
+    return from_archive(cls, arc, where)

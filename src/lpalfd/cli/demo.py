@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from lpalfd.exceptions import ConfigError
+
 
 def _run(args: argparse.Namespace) -> int:
     from lpalfd.data.letters import lasa_shapes
@@ -19,11 +21,11 @@ def _run(args: argparse.Namespace) -> int:
     known = {s.lower(): s for s in lasa_shapes()}
     bad = [s for s in shapes if s.lower() not in known]
     if bad:
-        raise ValueError(
+        raise ConfigError(
             f"unknown LASA shapes {bad}; available: {', '.join(sorted(known.values()))}"
         )
     if args.samples < 200:
-        raise ValueError(f"--samples must be >= 200, got {args.samples}")
+        raise ConfigError(f"--samples must be >= 200, got {args.samples}")
     res = run_demo(
         Path(args.out),
         shapes=tuple(known[s.lower()] for s in shapes),

@@ -1,7 +1,12 @@
 """Entry point of the ``lpalfd`` console script.
 
 Each command group lives in its own module with a ``register(subparsers)`` function;
-this module only assembles them and turns user errors into a message and exit code 2.
+this module only assembles them and applies one error policy:
+
+* a user error (:class:`lpalfd.exceptions.LpalfdError`, a missing or unwritable file)
+  is one line on stderr, exit code 2;
+* Ctrl-C is one line, exit code 130; a closed pipe (``lpalfd ... | head``) exits quietly;
+* anything else is a bug in lpalfd: its traceback is shown (exit code 1).
 """
 
 from __future__ import annotations
@@ -11,6 +16,8 @@ import importlib
 import sys
 from collections.abc import Sequence
 
+from lpalfd.exceptions import LpalfdError
+
 # modules that add sub-commands; a module that is missing is skipped
 _COMMAND_MODULES = (
     "lpalfd.cli.demo",
@@ -19,10 +26,10 @@ _COMMAND_MODULES = (
 )
 
 EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
 
-
-class CLIError(Exception):
-    """A user-facing error: printed without a traceback, exit code 2."""
+# a user-facing error: printed without a traceback, exit code 2
+CLIError = LpalfdError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,11 +65,34 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     try:
         result = args.func(args)
-    except (CLIError, ValueError, FileNotFoundError, KeyError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"lpalfd {args.command}: error: {msg}", file=sys.stderr)
+    except (LpalfdError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"lpalfd {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"lpalfd {args.command}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 0
     return int(result or 0)
+
+
+def _one_line(exc: BaseException) -> str:
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        return f"{exc.strerror}: {exc.filename}"
+    return " ".join(str(exc).split())
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe, point stdout at /dev/null so the interpreter's final flush
+    does not print a second error (Python's documented recipe)."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from lpalfd.cli.main import CLIError
+from lpalfd.exceptions import ConfigError as CLIError
+from lpalfd.transfer import defaults
 
 
 def _floats(text: str) -> list[float]:
@@ -103,10 +104,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--base", help="base link of the chain")
     p.add_argument("--tip", help="tip link (its origin is the end-effector)")
     p.add_argument("--joints", nargs="+", help="active joints (default: every movable joint)")
-    p.add_argument("-n", "--samples", type=int, default=5000, help="number of samples")
+    p.add_argument(
+        "-n", "--samples", type=int, default=defaults.BABBLE_SAMPLES, help="number of samples"
+    )
     p.add_argument("--home", type=_floats, help="home posture (default: [home] of --config)")
     p.add_argument("--config", help="robot.toml, for the home posture and joint order")
-    p.add_argument("--spread", type=float, default=0.6, help="half-width (rad) around home")
+    p.add_argument(
+        "--spread", type=float, default=defaults.BABBLE_SPREAD, help="half-width (rad) around home"
+    )
     p.add_argument("--noise", type=float, default=0.0, help="position noise std (m)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--output", required=True, help="babbling CSV or NPZ")
@@ -163,35 +168,32 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 
 def _cmd_transfer(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
+    from lpalfd.transfer.model import TransferModel
 
     out = _check_output(args.output)
-    model = tw.TeachModel.load(args.model)
+    model = TransferModel.load(args.model)
     teacher = model.teacher.load()
     demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
     with _user_warnings("transfer"):
         skill = tw.transfer(model, demos, progress=not args.quiet, model_path=str(args.model))
-    tw.save_skill(skill, out)
-    for d in skill["demonstrations"]:
-        r, t = np.asarray(d["robot_path"]), np.asarray(d["target_path"])
-        dev = np.linalg.norm(r - t, axis=1).mean() * 1000
-        chk = d.get("babbling_check_m")
-        print(f"{d['name']}: {len(d['t'])} samples, predicted path vs T_R^H demonstration "
+    skill.save(out)
+    for d in skill.demonstrations:
+        dev = np.linalg.norm(d.robot_path - d.target_path, axis=1).mean() * 1000
+        print(f"{d.name}: {d.t.size} samples, mapped end-effector columns vs T_R^H demonstration "
               f"{dev:.1f} mm mean"
-              + ("" if chk is None else f"; babbling data put the joints {chk * 1000:.1f} mm "
-                 "from the predicted path (mean)")
-              + (f", {d['n_clipped']} samples clipped to the babbled ranges" if d["n_clipped"] else ""))  # fmt: skip
+              + (f", {d.n_clipped} samples clipped to the babbled ranges" if d.n_clipped else ""))  # fmt: skip
     print(f"skill written to {out}")
     return 0
 
 
 def _cmd_rollout(args: argparse.Namespace) -> int:
+    from lpalfd.io.tables import write_csv
     from lpalfd.teach import workflow as tw
-    from lpalfd.teach.io import write_csv
 
     out = _check_output(args.output)
     skill = tw.load_skill(args.skill)
     t, q = tw.rollout(skill, start=args.start, goal=args.goal, duration=args.duration, dt=args.dt)
-    write_csv(out, ["t", *skill["joints"]], np.column_stack([t, q]))
+    write_csv(out, ["t", *skill.joints], np.column_stack([t, q]))
     print(f"{t.size} samples over {t[-1]:.3f} s written to {out}")
     return 0
 
@@ -207,9 +209,9 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from lpalfd.io.tables import write_csv
     from lpalfd.kinematics.registry import KNOWN_ARMS, load_arm
     from lpalfd.teach import workflow as tw
-    from lpalfd.teach.io import write_csv
 
     out = _check_output(args.output)
     if args.samples < 1:
@@ -235,7 +237,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     )
     cols = [names[i] for i in order]
     if out.suffix.lower() == ".npz":
-        from lpalfd.teach.io import atomic_write
+        from lpalfd.io.atomic import atomic_write
 
         with atomic_write(out, "wb") as fh:
             np.savez(fh, q=q[:, order], x=x, joints=np.array(cols))

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_positive, check_random_state
+from lpalfd.exceptions import LpalfdError
 
 if TYPE_CHECKING:
     from lpalfd.kinematics.arm import Arm
@@ -29,14 +30,14 @@ def babble_box(
     """
     h = as_float_array(home, "home", ndim=1)
     if h.size != arm.n_joints:
-        raise ValueError(f"home has {h.size} joints, the arm {arm.name!r} has {arm.n_joints}")
+        raise LpalfdError(f"home has {h.size} joints, the arm {arm.name!r} has {arm.n_joints}")
     s = np.broadcast_to(as_float_array(spread, "spread"), h.shape).astype(float)
     if np.any(s <= 0):
-        raise ValueError(f"spread must be > 0, got {s}")
+        raise LpalfdError(f"spread must be > 0, got {s}")
     outside = (h < arm.lower - 1e-9) | (h > arm.upper + 1e-9)
     if np.any(outside):
         j = int(np.argmax(outside))
-        raise ValueError(
+        raise LpalfdError(
             f"home posture is outside the joint limits of {arm.name!r}: joint "
             f"{arm.joint_names[j]} = {h[j]:.4f} not in [{arm.lower[j]:.4f}, {arm.upper[j]:.4f}]"
         )

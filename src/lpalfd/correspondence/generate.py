@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import LpalfdWarning, as_float_array, as_points
+from lpalfd.exceptions import LpalfdError
 
 if TYPE_CHECKING:
     from lpalfd.correspondence.posture import PostureMapping
@@ -108,9 +109,9 @@ def generate_correspondences(
     q = as_float_array(robot_q, "robot_q", ndim=2, n_cols=mapping.n_target)
     x = as_points(robot_x, "robot_x")
     if x.shape[0] != q.shape[0]:
-        raise ValueError(f"robot_q has {q.shape[0]} rows but robot_x has {x.shape[0]}")
+        raise LpalfdError(f"robot_q has {q.shape[0]} rows but robot_x has {x.shape[0]}")
     if mapping.n_source != teacher.n_joints:
-        raise ValueError(
+        raise LpalfdError(
             f"the posture mapping expects {mapping.n_source} teacher joints, "
             f"the teacher {teacher.name!r} has {teacher.n_joints}"
         )

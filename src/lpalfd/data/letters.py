@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lpalfd._checks import as_float_array, check_positive, read_npz
+from lpalfd.exceptions import DataError
 
 __all__ = ["lasa_dir", "lasa_shapes", "load_2dletters", "load_lasa"]
 
@@ -51,13 +52,13 @@ def _select(available: Iterable[str], wanted: str | Iterable[str] | None, what: 
     out, unknown = [], []
     for w in wanted:
         if not isinstance(w, str):
-            raise ValueError(f"{what} names must be strings, got {w!r}")
+            raise DataError(f"{what} names must be strings, got {w!r}")
         name = lookup.get(w.lower())
         (out if name is not None else unknown).append(name if name is not None else w)
     if unknown:
-        raise ValueError(f"unknown {what}(s) {unknown}; available: {', '.join(names)}")
+        raise DataError(f"unknown {what}(s) {unknown}; available: {', '.join(names)}")
     if not out:
-        raise ValueError(f"no {what} requested; available: {', '.join(names)}")
+        raise DataError(f"no {what} requested; available: {', '.join(names)}")
     return list(dict.fromkeys(out))  # keep order, drop duplicates
 
 
@@ -65,7 +66,7 @@ def _take(demos: list[NDArray[np.float64]], n_demos: int | None, name: str) -> l
     if n_demos is None:
         return demos
     if len(demos) < n_demos:
-        raise ValueError(f"{name!r} has only {len(demos)} demonstrations, {n_demos} requested")
+        raise DataError(f"{name!r} has only {len(demos)} demonstrations, {n_demos} requested")
     return demos[:n_demos]
 
 
@@ -134,7 +135,7 @@ def load_2dletters(
         p = p / _NPZ_NAME
     if p.is_file():
         if p.suffix.lower() != ".npz":
-            raise ValueError(f"{p}: expected a .npz file or a folder, got a {p.suffix!r} file")
+            raise DataError(f"{p}: expected a .npz file or a folder, got a {p.suffix!r} file")
         return _load_npz(p, letters, n_demos)
 
     mats = {f.stem.upper(): f for f in sorted(p.glob("*.mat"))}
@@ -144,7 +145,7 @@ def load_2dletters(
     npys = {f.stem.upper(): f for f in sorted(p.glob("*.npy"))}
     if npys:
         if not allow_pickle:
-            raise ValueError(
+            raise DataError(
                 f"{p} holds pbdlib-python .npy files, which are pickles: loading them can run "
                 "arbitrary code. Pass allow_pickle=True only if you trust these files, or use "
                 "the plain 2Dletters.npz instead"
@@ -162,7 +163,7 @@ def _load_npz(p: Path, letters: Any, n_demos: int | None) -> Demos:
     for key in data:
         m = _NPZ_KEY.match(key)
         if m is None:
-            raise ValueError(f"{p}: unexpected key {key!r} (expected '<LETTER>/<index>')")
+            raise DataError(f"{p}: unexpected key {key!r} (expected '<LETTER>/<index>')")
         grouped.setdefault(m.group(1).upper(), []).append((int(m.group(2)), key))
     names = _select(grouped, letters, "letter")
     return {
@@ -178,10 +179,10 @@ def _read_letter_mat(f: Path) -> list[NDArray[np.float64]]:
     try:
         mat = loadmat(f, simplify_cells=True)
     except Exception as exc:  # scipy raises several types for corrupt files
-        raise ValueError(f"{f}: cannot read as a MATLAB file: {exc}") from None
+        raise DataError(f"{f}: cannot read as a MATLAB file: {exc}") from None
     if "demos" not in mat:
         keys = [k for k in mat if not k.startswith("__")]
-        raise ValueError(f"{f}: no 'demos' variable (found {keys})")
+        raise DataError(f"{f}: no 'demos' variable (found {keys})")
     entries = mat["demos"]
     if isinstance(entries, dict):  # a single demonstration collapses to one struct
         entries = [entries]
@@ -190,10 +191,10 @@ def _read_letter_mat(f: Path) -> list[NDArray[np.float64]]:
     demos = []
     for k, e in enumerate(entries):
         if not isinstance(e, dict) or "pos" not in e:
-            raise ValueError(f"{f}: demos[{k}] has no field 'pos'")
+            raise DataError(f"{f}: demos[{k}] has no field 'pos'")
         demos.append(_as_demo(e["pos"], f"{f.name} demos[{k}].pos"))
     if not demos:
-        raise ValueError(f"{f}: 'demos' is empty")
+        raise DataError(f"{f}: 'demos' is empty")
     return demos
 
 
@@ -204,7 +205,7 @@ def _read_letter_npy(f: Path) -> list[NDArray[np.float64]]:
     if isinstance(obj, np.ndarray) and obj.dtype == object and obj.shape == ():
         obj = obj.item()
     if not isinstance(obj, dict) or "x" not in obj:
-        raise ValueError(f"{f}: expected a pickled dict with key 'x'")
+        raise DataError(f"{f}: expected a pickled dict with key 'x'")
     return [_as_demo(x, f"{f.name}['x'][{k}]") for k, x in enumerate(obj["x"])]
 
 

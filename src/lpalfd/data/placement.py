@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_positive, check_random_state
+from lpalfd.exceptions import DataError
 
 __all__ = ["LetterPlacement", "letter_extent", "place_letters"]
 
@@ -105,7 +106,7 @@ def letter_extent(traj: ArrayLike, up: ArrayLike | None = None) -> float:
         u = as_float_array(up, "up", ndim=1, n_cols=p.shape[1])
         norm = np.linalg.norm(u)
         if norm == 0:
-            raise ValueError("up must be a non-zero vector")
+            raise DataError("up must be a non-zero vector")
         return float(np.ptp(p @ (u / norm)))
     if p.shape[1] == 2:
         return float(np.ptp(p[:, 1]))
@@ -173,27 +174,27 @@ def place_letters(
         half = np.full(3, float(half))
     half = as_float_array(half, "spread", ndim=1, n_cols=3)
     if np.any(half < 0):
-        raise ValueError(f"spread must be >= 0, got {half}")
+        raise DataError(f"spread must be >= 0, got {half}")
     if not isinstance(demos, Mapping) or not demos:
-        raise ValueError("demos must be a non-empty mapping letter -> list of (T, 2) arrays")
+        raise DataError("demos must be a non-empty mapping letter -> list of (T, 2) arrays")
     rng = check_random_state(random_state)
 
     placed: dict[str, list[NDArray[np.float64]]] = {}
     placements: dict[str, LetterPlacement] = {}
     for name, trajs in demos.items():
         if isinstance(trajs, np.ndarray) and trajs.ndim == 2:
-            raise ValueError(f"demos[{name!r}] must be a list of (T, 2) arrays, got one array")
+            raise DataError(f"demos[{name!r}] must be a list of (T, 2) arrays, got one array")
         arrs = [
             as_float_array(t, f"demos[{name!r}][{k}]", ndim=2, n_cols=2, min_rows=2)
             for k, t in enumerate(trajs)
         ]
         if not arrs:
-            raise ValueError(f"demos[{name!r}] holds no demonstration")
+            raise DataError(f"demos[{name!r}] holds no demonstration")
         allp = np.concatenate(arrs)
         lo, hi = allp.min(axis=0), allp.max(axis=0)
         height = hi[1] - lo[1]
         if height <= 0:
-            raise ValueError(f"letter {name!r} has zero height: cannot scale it")
+            raise DataError(f"letter {name!r} has zero height: cannot scale it")
         rot = _random_rotation(rng, max_tilt) @ _FACING_HUMAN
         offset = c + rng.uniform(-half, half)
         pl = LetterPlacement(

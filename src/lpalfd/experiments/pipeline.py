@@ -19,15 +19,13 @@ way. Robot-to-robot transfer uses a robot as the teacher (:func:`robot_teacher`)
 
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, field
-from typing import Any, Literal, Protocol
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lpalfd._checks import LpalfdWarning
-from lpalfd.correspondence.coverage import outside_report
+from lpalfd.exceptions import ConfigError, DataError
 from lpalfd.experiments.setup import (
     DEFAULT_BABBLE_SPREAD,
     DEFAULT_LETTER_SIZE,
@@ -36,17 +34,21 @@ from lpalfd.experiments.setup import (
     TeacherDemos,
     robot_setup,
     teacher_demonstrations,
-    trace,
 )
 from lpalfd.kinematics.arm import Arm
+from lpalfd.transfer import defaults
+from lpalfd.transfer.chain import (
+    MappingName,
+    Regressor,
+    TimeAlignment,
+    check_coverage,
+    fit_dmp,
+    make_mapping,
+    map_trajectories,
+    trace,
+)
 
-MappingName = Literal["pa", "lpa"]
-TimeAlignment = Literal["dtw", "none"]
-
-
-class _Regressor(Protocol):
-    def fit(self, x: NDArray[np.float64], y: NDArray[np.float64]) -> Any: ...
-    def predict(self, x: NDArray[np.float64]) -> NDArray[np.float64]: ...
+_Regressor = Regressor
 
 
 @dataclass
@@ -145,10 +147,7 @@ def score_joint_trajectories(
     when no up direction is known.
     """
     from lpalfd.data.placement import letter_extent
-    from lpalfd.skills.dmp import DMP
-    from lpalfd.skills.temporal import align_to_first
 
-    kw = {"n_basis": 50} | (dmp_kwargs or {})
     mapping_error, encoding_error, sizes, paths, repro, jout = {}, {}, {}, {}, {}, {}
     for k, trajs in joints.items():
         trajs = [robot.clip(q) for q in trajs]
@@ -157,8 +156,13 @@ def score_joint_trajectories(
         mapping_error[k] = float(
             np.mean([_mean_dist(p, t) for p, t in zip(fk_paths, tgt, strict=True)])
         )
-        fit_on = trajs if warps is None or len(trajs) < 2 else align_to_first(trajs, warps[k])
-        dmp = DMP(**kw).fit(fit_on, dt)
+        dmp = fit_dmp(
+            trajs,
+            dt,
+            time_alignment="none" if warps is None else "dtw",
+            warps=None if warps is None else warps[k],
+            dmp_params=dmp_kwargs,
+        )
         first = trajs[0]
         duration = dt * (first.shape[0] - 1)
         # one RK4 step per sample: the DMP is smooth at this rate (1e-6 rad from a 5x
@@ -183,24 +187,6 @@ def score_joint_trajectories(
     )
 
 
-def make_mapping(kind: MappingName, random_state: Any = None, **params: Any) -> _Regressor:
-    """A fresh PA or LPA estimator (``params`` go to the LPA constructor)."""
-    if kind == "pa":
-        from lpalfd.alignment.procrustes import ProcrustesAnalysis
-
-        return ProcrustesAnalysis()
-    if kind == "lpa":
-        from lpalfd.alignment.lpa import LocalProcrustesAnalysis
-
-        return LocalProcrustesAnalysis(**({"random_state": random_state} | params))
-    raise ValueError(f"mapping must be 'pa' or 'lpa', got {kind!r}")
-
-
-def transfer(model: _Regressor, source: Letters) -> Letters:
-    """Map every source trajectory point (joints + end-effector) with a fitted model."""
-    return {k: [model.predict(s) for s in v] for k, v in source.items()}
-
-
 def evaluate_mapping(
     setup: RobotSetup,
     teacher: TeacherDemos,
@@ -211,7 +197,7 @@ def evaluate_mapping(
     dmp_kwargs: dict[str, Any] | None = None,
     time_alignment: TimeAlignment = "dtw",
     random_state: Any = None,
-    outside_tol: float = 0.02,
+    outside_tol: float = defaults.OUTSIDE_TOLERANCE,
     model: _Regressor | None = None,
 ) -> tuple[RouteResult, _Regressor, Letters]:
     """Fit PA or LPA on the set-up's correspondences and score the transfer.
@@ -234,24 +220,22 @@ def evaluate_mapping(
     """
     corr = setup.correspondences
     if corr.n_samples == 0:
-        raise ValueError("no correspondences: the teacher reached none of the babbled samples")
-    far = outside_report(teacher.points, corr.source[:, -3:], outside_tol)
-    if far:
-        warnings.warn(
-            "demonstrations leave the region the robot babbled in (LPA extrapolates "
-            "there; babble around them or move them):\n  "
-            + "\n  ".join(far[:10])
-            + (f"\n  ... and {len(far) - 10} more" if len(far) > 10 else ""),
-            LpalfdWarning,
-            stacklevel=2,
-        )
+        raise DataError("no correspondences: the teacher reached none of the babbled samples")
+    check_coverage(
+        {f"{k} #{i}": p for k, v in teacher.points.items() for i, p in enumerate(v)},
+        corr.source[:, -3:],
+        tol=outside_tol,
+        stacklevel=3,
+    )
     if model is None:
         model = make_mapping(kind, random_state=random_state, **(lpa_params or {}))
         model.fit(corr.source, corr.target)
     src = teacher.source_vectors() if source is None else source
-    mapped = transfer(model, src)
     n = setup.robot.n_joints
-    joints = {k: [m[:, :n] for m in v] for k, v in mapped.items()}
+    joints: Letters = {}
+    mapped: Letters = {}
+    for k, v in src.items():
+        joints[k], mapped[k], _ = map_trajectories(model, v, n)
     info = {"n_samples": corr.n_samples, "n_dropped": corr.n_dropped}
     if hasattr(model, "n_components_"):
         info["n_components"] = int(model.n_components_)
@@ -306,7 +290,7 @@ def _warps(teacher: TeacherDemos, time_alignment: TimeAlignment) -> Letters | No
     if time_alignment == "none":
         return None
     if time_alignment != "dtw":
-        raise ValueError(f"time_alignment must be 'dtw' or 'none', got {time_alignment!r}")
+        raise ConfigError(f"time_alignment must be 'dtw' or 'none', got {time_alignment!r}")
     return teacher.time_warps()
 
 
@@ -406,7 +390,7 @@ def keep_within_reach(
             else:
                 break
         else:
-            raise ValueError(
+            raise DataError(
                 f"letter {name!r} does not fit in the reach of the {arm.name!r} arm "
                 f"({r_min:.3f}-{r_max:.3f} m from its shoulder): make the letters smaller"
             )
@@ -467,7 +451,7 @@ def run_pipeline(
     if cfg.letters is not None:
         missing = [k for k in cfg.letters if k not in letters2d]
         if missing:
-            raise ValueError(f"unknown letters {missing}; available: {sorted(letters2d)}")
+            raise DataError(f"unknown letters {missing}; available: {sorted(letters2d)}")
         letters2d = {k: letters2d[k] for k in cfg.letters}
     letters2d = {k: v[: cfg.n_demos] for k, v in letters2d.items()}
     human = load_arm("human")

@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from lpalfd.exceptions import LpalfdError
 from lpalfd.experiments.fig14 import Fig14Result, run_fig14, write_fig14
 from lpalfd.experiments.runner import (
     ExperimentConfig,
@@ -275,7 +276,7 @@ def reproduce_fig14(cfg: ExperimentConfig, out: Path) -> list[Path]:
 
 def reproduce_table2(cfg: ExperimentConfig, out: Path) -> list[Path]:
     if set(cfg.robots) != {"pr2", "meka"}:
-        raise ValueError("table2 needs both robots (pr2 and meka)")
+        raise LpalfdError("table2 needs both robots (pr2 and meka)")
     _, teacher = _prepare(cfg)
     data = run_table2(teacher, cfg)
     return write_table2(data, out)
@@ -296,7 +297,7 @@ def reproduce_letters(cfg: ExperimentConfig, out: Path) -> list[Path]:
 def reproduce_all(cfg: ExperimentConfig, out: Path) -> list[Path]:
     """Fig. 14, Table 2 / Fig. 17 (reusing Fig. 14's Meka runs), letter figures, report."""
     if set(cfg.robots) != {"pr2", "meka"}:
-        raise ValueError("'reproduce all' needs both robots (pr2 and meka)")
+        raise LpalfdError("'reproduce all' needs both robots (pr2 and meka)")
     t0 = time.perf_counter()
     letters2d, teacher = _prepare(cfg)
     size = max(cfg.sizes)

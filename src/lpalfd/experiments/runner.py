@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from lpalfd.exceptions import LpalfdError
 from lpalfd.experiments.pipeline import RouteResult
 from lpalfd.experiments.setup import Letters, TeacherDemos
 
@@ -53,7 +54,7 @@ TABLE2_SEED_OFFSET = 500
 ROBOTS = ("pr2", "meka")
 
 
-class DataNotFoundError(ValueError):
+class DataNotFoundError(LpalfdError):
     """The 2Dletters data was neither passed nor found (a user error, exit code 2)."""
 
 
@@ -89,17 +90,17 @@ class ExperimentConfig:
 
     def __post_init__(self) -> None:
         if self.dataset not in ("2dletters", "lasa"):
-            raise ValueError(f"dataset must be '2dletters' or 'lasa', got {self.dataset!r}")
+            raise LpalfdError(f"dataset must be '2dletters' or 'lasa', got {self.dataset!r}")
         self.sizes = tuple(sorted({int(s) for s in self.sizes}))
         if not self.sizes or min(self.sizes) < 100:
-            raise ValueError(f"sizes must be sample sizes >= 100, got {list(self.sizes)}")
+            raise LpalfdError(f"sizes must be sample sizes >= 100, got {list(self.sizes)}")
         if int(self.runs) < 1:
-            raise ValueError(f"runs must be >= 1, got {self.runs}")
+            raise LpalfdError(f"runs must be >= 1, got {self.runs}")
         unknown = [r for r in self.robots if r not in ROBOTS]
         if unknown or not self.robots:
-            raise ValueError(f"robots must be among {list(ROBOTS)}, got {list(self.robots)}")
+            raise LpalfdError(f"robots must be among {list(ROBOTS)}, got {list(self.robots)}")
         if int(self.jobs) < 1:
-            raise ValueError(f"jobs must be >= 1, got {self.jobs}")
+            raise LpalfdError(f"jobs must be >= 1, got {self.jobs}")
 
     @property
     def label(self) -> str:

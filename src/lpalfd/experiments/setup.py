@@ -2,8 +2,8 @@
 
 These are the steps of Fig. 4 up to the sample of correspondences:
 
-* :func:`trace` — batched trajectory IK (warm-started point by point, all demonstrations
-  at once), used for the human demonstrations and for the IK baseline.
+* :func:`~lpalfd.transfer.chain.trace` — batched trajectory IK (re-exported here), used
+  for the human demonstrations and for the IK baseline.
 * :func:`teacher_demonstrations` — letters placed in the human workspace and traced by
   the human arm (Section 5: "we used an IK solver on the left arm of the human model").
 * :func:`robot_setup` — motor babbling around ``f_post(home)``, workspace alignment and
@@ -19,56 +19,33 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpalfd._checks import LpalfdWarning, as_float_array, check_positive, check_random_state
+from lpalfd._checks import as_float_array, check_positive, check_random_state
 from lpalfd.alignment.rough import RoughMode
 from lpalfd.correspondence.babbling import babble
-from lpalfd.correspondence.generate import Correspondences, generate_correspondences
+from lpalfd.correspondence.generate import Correspondences
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.correspondence.workspace import WorkspaceAlignment
-from lpalfd.kinematics.arm import Arm, warm_started_ik
+from lpalfd.exceptions import DataError, LpalfdWarning
+from lpalfd.kinematics.arm import Arm
+from lpalfd.transfer import defaults
+from lpalfd.transfer.chain import TraceResult, align_and_correspond, time_warps, trace
+
+__all__ = [
+    "RobotSetup",
+    "TeacherDemos",
+    "TraceResult",
+    "human_robot_correspondences",
+    "robot_setup",
+    "teacher_demonstrations",
+    "trace",
+]
 
 #: Half-width (rad) of the babbling box around the robot home posture.
-DEFAULT_BABBLE_SPREAD = 0.6
+DEFAULT_BABBLE_SPREAD = defaults.BABBLE_SPREAD
 #: Letter height in the human frame (m), the issue's "about 0.2 m".
-DEFAULT_LETTER_SIZE = 0.2
+DEFAULT_LETTER_SIZE = defaults.LETTER_SIZE
 
 Letters = dict[str, list[NDArray[np.float64]]]
-
-
-@dataclass(frozen=True)
-class TraceResult:
-    """Joint trajectories of :func:`trace`: ``q`` (K, T, n), ``residual`` and ``converged`` (K, T)."""
-
-    q: NDArray[np.float64]
-    residual: NDArray[np.float64]
-    converged: NDArray[np.bool_]
-
-
-def trace(
-    arm: Arm,
-    paths: ArrayLike,
-    q_start: ArrayLike,
-    *,
-    tol: float = 1e-6,
-    max_iter: int = 300,
-) -> TraceResult:
-    """Trace ``K`` task-space paths of ``T`` points at once with the arm's IK.
-
-    Point ``t`` of every path is solved from the solution of point ``t - 1`` (trajectory
-    mode: continuous joint paths); the first point starts from ``q_start``.
-
-    Parameters
-    ----------
-    arm : Arm
-    paths : array_like of shape (K, T, 3)
-    q_start : array_like of shape (n,) or (K, n)
-    """
-    p = as_float_array(paths, "paths", ndim=3)
-    if p.shape[2] != 3:
-        raise ValueError(f"paths must have shape (K, T, 3), got {p.shape}")
-    q0 = as_float_array(q_start, "q_start")
-    q, res, conv, _ = warm_started_ik(arm, p, q0, tol=tol, max_iter=max_iter)
-    return TraceResult(q, res, conv)
 
 
 @dataclass
@@ -109,14 +86,9 @@ class TeacherDemos:
         Computed once from the task-space demonstrations and cached (see
         :mod:`lpalfd.skills.temporal`).
         """
-        from lpalfd.skills.temporal import warp_indices
-
         cached = self.info.get("_time_warps")
         if cached is None:
-            cached = {
-                k: [warp_indices(demos[0], d) for d in demos[1:]]
-                for k, demos in self.points.items()
-            }
+            cached = {k: time_warps(demos) for k, demos in self.points.items()}
             self.info["_time_warps"] = cached
         return cached
 
@@ -144,7 +116,7 @@ def teacher_demonstrations(
         If a demonstration point cannot be reached by the teacher (named, with how far).
     """
     if not points:
-        raise ValueError("no demonstrations given")
+        raise DataError("no demonstrations given")
     check_positive(dt, "dt")
     points = {
         name: [
@@ -155,10 +127,10 @@ def teacher_demonstrations(
     }
     empty = [name for name, demos in points.items() if not demos]
     if empty:
-        raise ValueError(f"letters without demonstrations: {empty}")
+        raise DataError(f"letters without demonstrations: {empty}")
     h = arm.home if home is None else as_float_array(home, "home", ndim=1)
     if h is None:
-        raise ValueError(f"arm {arm.name!r} has no home posture: pass home=...")
+        raise DataError(f"arm {arm.name!r} has no home posture: pass home=...")
     joints: Letters = {}
     for name, demos in points.items():
         lengths = {d.shape[0] for d in demos}
@@ -169,7 +141,7 @@ def teacher_demonstrations(
             res = trace(arm, np.stack(group), h, tol=tol)
             if not res.converged.all():
                 d_i, t_i = np.argwhere(~res.converged)[0]
-                raise ValueError(
+                raise DataError(
                     f"the {arm.name!r} arm cannot reach demonstration {name!r} #{d_i} at "
                     f"sample {t_i} (IK residual {res.residual[d_i, t_i] * 1000:.1f} mm, "
                     f"{int((~res.converged).sum())} points in all): place the letters "
@@ -238,10 +210,9 @@ def robot_setup(
             stacklevel=2,
         )
     q, x = babble(robot, clipped, n_samples, spread=spread, random_state=rng)
-    alignment = WorkspaceAlignment(teacher.arm, mapping, mode=alignment_mode).fit(
-        q, x, teacher.stacked_points()
+    alignment, corr = align_and_correspond(
+        teacher.arm, q, x, mapping, teacher.stacked_points(), alignment_mode=alignment_mode
     )
-    corr = generate_correspondences(teacher.arm, q, x, mapping, alignment)
     return RobotSetup(robot, mapping, clipped, q, x, alignment, corr)
 
 

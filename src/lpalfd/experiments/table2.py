@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from lpalfd.exceptions import LpalfdError
 from lpalfd.experiments.pipeline import RouteResult
 from lpalfd.experiments.runner import (
     TABLE2_SEED_OFFSET,
@@ -154,7 +155,7 @@ def run_table2(
     }
     missing = [r for r in runs if r not in teachers]
     if missing:
-        raise ValueError(f"no PR2 teacher for runs {missing}: run fig14 with teacher_robot='pr2'")
+        raise LpalfdError(f"no PR2 teacher for runs {missing}: run fig14 with teacher_robot='pr2'")
     tasks2 = [
         (teachers[r][0], teachers[r][1], r, n, cfg, keep_routes_at == n and r == 0)
         for r in runs

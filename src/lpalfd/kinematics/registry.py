@@ -13,6 +13,7 @@ from importlib import resources
 
 from numpy.typing import ArrayLike
 
+from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.arm import Arm
 from lpalfd.kinematics.urdf import arm_from_urdf
 
@@ -65,7 +66,7 @@ def model_text(name: str) -> str:
     """The XML text of a shipped model (``"human"``, ``"pr2"``, ``"meka"``)."""
     key = name.lower()
     if key not in KNOWN_ARMS:
-        raise ValueError(f"unknown arm {name!r}; known arms: {sorted(KNOWN_ARMS)}")
+        raise LpalfdError(f"unknown arm {name!r}; known arms: {sorted(KNOWN_ARMS)}")
     ref = resources.files("lpalfd.kinematics").joinpath("models", KNOWN_ARMS[key].file)
     return ref.read_text(encoding="utf-8")
 
@@ -133,7 +134,7 @@ def load_arm(
             name=name or key,
         )
     if not isinstance(name_or_path, (str, os.PathLike)):
-        raise ValueError(
+        raise LpalfdError(
             f"name_or_path must be an arm name {sorted(KNOWN_ARMS)} or a URDF path, got "
             f"{type(name_or_path).__name__}"
         )
@@ -146,9 +147,9 @@ def load_arm(
         or os.path.exists(text)
     )
     if not looks_like_path:
-        raise ValueError(f"unknown arm {text!r}; known arms: {sorted(KNOWN_ARMS)} or a URDF path")
+        raise LpalfdError(f"unknown arm {text!r}; known arms: {sorted(KNOWN_ARMS)} or a URDF path")
     if base_link is None or tip_link is None:
-        raise ValueError(
+        raise LpalfdError(
             f"base_link and tip_link are required to load an arm from the URDF file {text!r}"
         )
     if not os.path.isfile(text):

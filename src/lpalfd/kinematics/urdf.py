@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from lpalfd._checks import as_float_array
+from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.arm import Arm, JointSpec, transform_from_xyz_rpy
 
 __all__ = ["arm_from_urdf", "parse_urdf"]
@@ -68,11 +69,11 @@ def parse_urdf(source: str | os.PathLike[str]):
         # Bytes: the parser refuses str input that carries an encoding declaration.
         robot = URDF.from_xml_string(text.encode("utf-8"))
     except Exception as exc:  # the parser raises AssertionError, ParseError, KeyError...
-        raise ValueError(f"could not parse URDF {label}: {type(exc).__name__}: {exc}") from None
+        raise LpalfdError(f"could not parse URDF {label}: {type(exc).__name__}: {exc}") from None
     finally:
         core.on_error = previous
     if robot is None or not getattr(robot, "links", None):
-        raise ValueError(f"could not parse URDF {label}: no links found")
+        raise LpalfdError(f"could not parse URDF {label}: no links found")
     return robot
 
 
@@ -123,7 +124,7 @@ def arm_from_urdf(
     links = sorted(robot.link_map)
     for arg, link in (("base_link", base_link), ("tip_link", tip_link)):
         if not isinstance(link, str) or link not in robot.link_map:
-            raise ValueError(
+            raise LpalfdError(
                 f"{arg} {link!r} is not a link of URDF robot {robot.name!r}; "
                 f"available links: {links}"
             )
@@ -132,7 +133,7 @@ def arm_from_urdf(
     link = tip_link
     while link != base_link:
         if link not in robot.parent_map:
-            raise ValueError(
+            raise LpalfdError(
                 f"tip_link {tip_link!r} is not below base_link {base_link!r} in URDF robot "
                 f"{robot.name!r}"
             )
@@ -151,7 +152,7 @@ def arm_from_urdf(
             acc = origin
             continue
         if j.type not in ("revolute", "continuous", "prismatic"):
-            raise ValueError(
+            raise LpalfdError(
                 f"joint {j.name!r} has type {j.type!r}; only revolute, continuous, prismatic "
                 "and fixed joints are supported"
             )
@@ -160,7 +161,7 @@ def arm_from_urdf(
             lower, upper = CONTINUOUS_LIMITS
         else:
             if j.limit is None or j.limit.lower is None or j.limit.upper is None:
-                raise ValueError(f"joint {j.name!r} ({j.type}) has no <limit lower upper>")
+                raise LpalfdError(f"joint {j.name!r} ({j.type}) has no <limit lower upper>")
             lower, upper = float(j.limit.lower), float(j.limit.upper)
         specs.append(
             JointSpec(
@@ -174,7 +175,7 @@ def arm_from_urdf(
         )
         acc = np.eye(4)
     if not specs:
-        raise ValueError(
+        raise LpalfdError(
             f"the chain {base_link!r} -> {tip_link!r} of URDF robot {robot.name!r} has no "
             "movable joints"
         )

@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array
+from lpalfd.exceptions import LpalfdError
 
 
 def dtw_path(a: ArrayLike, b: ArrayLike) -> NDArray[np.int64]:
@@ -86,5 +87,5 @@ def align_to_first(
     if warps is None:
         warps = [warp_indices(trajs[0], t) for t in trajs[1:]]
     if len(warps) != len(trajs) - 1:
-        raise ValueError(f"need {len(trajs) - 1} warps, got {len(warps)}")
+        raise LpalfdError(f"need {len(trajs) - 1} warps, got {len(warps)}")
     return [trajs[0]] + [apply_warp(t, w) for t, w in zip(trajs[1:], warps, strict=True)]

@@ -34,7 +34,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lpalfd.correspondence.posture import PostureMapping
-from lpalfd.teach.io import read_toml
+from lpalfd.exceptions import ConfigError
+from lpalfd.io.tables import read_toml
+from lpalfd.transfer import defaults
+from lpalfd.transfer.model import TransferSettings
+from lpalfd.transfer.teacher import TEACHER_MAX_SAMPLES, TeacherSpec
 
 __all__ = ["TeachConfig", "TeacherSpec", "load_config"]
 
@@ -56,103 +60,11 @@ _SECTIONS = {
     },
     "lpa": {"n_min", "c_min", "n_init", "max_components", "mapping_error", "random_state"},
     "alignment": {"mode"},
-    "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol"},
+    "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
     "tune": {"n_min", "c_min", "cv"},
     "dmp": {"n_basis", "alpha_z", "beta_z", "alpha_x", "scaling", "span_tol", "regularization"},
 }
 _ALIGN_MODES = ("translation", "rotation", "full")
-
-
-#: At most this many teacher babbling samples are kept (a seeded random subsample
-#: beyond), embedded in the model so that ``transfer`` rebuilds the same teacher.
-TEACHER_MAX_SAMPLES = 50_000
-
-
-@dataclass(eq=False)
-class TeacherSpec:
-    """The teacher's model: the shipped human arm, a URDF chain (a known robot), or a
-    robot known only by its babbling (``kind = "babbling"``: ``babble_q``/``babble_x``
-    build a :class:`~lpalfd.kinematics.learned.BabbledArm` with ``params``)."""
-
-    kind: str = "human"  # "human", "urdf" or "babbling"
-    urdf_text: str = ""
-    urdf_path: str = ""
-    base: str = ""
-    tip: str = ""
-    joints: list[str] | None = None
-    name: str = "human"
-    babbling_path: str = ""
-    params: dict[str, Any] = field(default_factory=dict)
-    n_babbled: int = 0
-    dropped: list[tuple[int, str]] = field(default_factory=list)
-    babble_q: NDArray[np.float64] | None = field(default=None, repr=False)
-    babble_x: NDArray[np.float64] | None = field(default=None, repr=False)
-
-    def load(self) -> Any:
-        """Build the teacher arm (:class:`~lpalfd.kinematics.arm.Arm` or ``BabbledArm``)."""
-        from lpalfd.kinematics.registry import load_arm
-        from lpalfd.kinematics.urdf import arm_from_urdf
-
-        if self.kind == "human":
-            return load_arm("human")
-        if self.kind == "babbling":
-            return self._babbled_arm()
-        return arm_from_urdf(
-            self.urdf_text, self.base, self.tip, active_joints=self.joints, name=self.name
-        )
-
-    def _babbled_arm(self) -> Any:
-        from lpalfd.kinematics.learned import BabbledArm
-
-        cached = self.__dict__.get("_arm")
-        if cached is not None:
-            return cached
-        if self.babble_q is None or self.babble_x is None:
-            raise ValueError(f"teacher {self.name!r}: its babbling samples are missing")
-        arm = BabbledArm(
-            self.babble_q, self.babble_x, joint_names=self.joints, name=self.name,
-            **{k: v for k, v in self.params.items() if k in ("k", "degree")},
-        )  # fmt: skip
-        self.__dict__["_arm"] = arm
-        return arm
-
-    def arrays(self) -> dict[str, NDArray[np.float64]]:
-        """The arrays a saved model embeds (the teacher's babbling), by name."""
-        if self.kind != "babbling" or self.babble_q is None or self.babble_x is None:
-            return {}
-        return {"q": self.babble_q, "x": self.babble_x}
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form (the URDF text is embedded so a saved model is self-contained; the
-        babbling arrays are separate, see :meth:`arrays`)."""
-        return {
-            "kind": self.kind,
-            "urdf_text": self.urdf_text,
-            "urdf_path": self.urdf_path,
-            "base": self.base,
-            "tip": self.tip,
-            "joints": self.joints,
-            "name": self.name,
-            "babbling_path": self.babbling_path,
-            "params": self.params,
-            "n_babbled": self.n_babbled,
-        }
-
-    @classmethod
-    def from_dict(
-        cls, d: dict[str, Any], arrays: dict[str, NDArray[np.float64]] | None = None
-    ) -> TeacherSpec:
-        """Inverse of :meth:`to_dict` (+ :meth:`arrays` for a babbling teacher)."""
-        skip = {"babble_q", "babble_x"}
-        spec = cls(**{k: d[k] for k in cls.__dataclass_fields__ if k in d and k not in skip})
-        if spec.kind == "babbling":
-            arrays = arrays or {}
-            if "q" not in arrays or "x" not in arrays:
-                raise ValueError("the teacher's babbling arrays are missing")
-            n = len(spec.joints or [])
-            spec.babble_q = np.asarray(arrays["q"], float).reshape(-1, n)
-            spec.babble_x = np.asarray(arrays["x"], float).reshape(-1, 3)
-        return spec
 
 
 @dataclass
@@ -164,22 +76,40 @@ class TeachConfig:
     teacher: TeacherSpec = field(default_factory=TeacherSpec)
     teacher_home: NDArray[np.float64] | None = None
     robot_home: NDArray[np.float64] | None = None
-    lpa: dict[str, Any] = field(default_factory=lambda: {"n_min": 15, "c_min": 0.005})
-    alignment_mode: str = "translation"
-    holdout: float = 0.1
-    refit: bool = True
+    lpa: dict[str, Any] = field(default_factory=lambda: dict(defaults.LPA_PARAMS))
+    alignment_mode: str = defaults.ALIGNMENT_MODE
+    holdout: float = defaults.HOLDOUT
+    refit: bool = defaults.REFIT
     seed: int = 0
-    workspace_tolerance: float = 0.03
-    ik_tol: float = 1e-5
-    tune_n_min: list[int] = field(default_factory=lambda: [8, 12, 15, 20, 30, 50])
+    workspace_tolerance: float = defaults.OUTSIDE_TOLERANCE
+    ik_tol: float = defaults.CORRESPONDENCE_IK_TOL
+    time_alignment: str = defaults.TIME_ALIGNMENT
+    tune_n_min: list[int] = field(default_factory=lambda: list(defaults.TUNE_N_MIN))
     tune_c_min: list[float] | None = None
-    tune_cv: int = 3
-    dmp: dict[str, Any] = field(default_factory=lambda: {"n_basis": 50})
+    tune_cv: int = defaults.TUNE_CV
+    dmp: dict[str, Any] = field(default_factory=lambda: dict(defaults.DMP_PARAMS))
     robot_name: str = "robot"
     source: str = ""
 
+    def settings(self) -> TransferSettings:
+        """How the transfer chain runs for this configuration."""
+        return TransferSettings(
+            lpa=dict(self.lpa),
+            dmp=dict(self.dmp),
+            time_alignment=self.time_alignment,
+            alignment_mode=self.alignment_mode,
+            holdout=self.holdout,
+            refit=self.refit,
+            seed=self.seed,
+            outside_tolerance=self.workspace_tolerance,
+            ik_tol=self.ik_tol,
+            tune_n_min=list(self.tune_n_min),
+            tune_c_min=None if self.tune_c_min is None else list(self.tune_c_min),
+            tune_cv=self.tune_cv,
+        )
+
     def to_dict(self) -> dict[str, Any]:
-        """JSON-compatible form (stored in the model)."""
+        """JSON-compatible form."""
         return {
             "joints": self.joints,
             "mapping": self.mapping.matrix.tolist(),
@@ -199,7 +129,7 @@ class TeachConfig:
 def _get_list(sec: dict[str, Any], key: str, where: str, kind: type = float) -> list[Any]:
     v = sec[key]
     if not isinstance(v, list) or not v:
-        raise ValueError(f"{where}: [{key}] must be a non-empty list, got {v!r}")
+        raise ConfigError(f"{where}: [{key}] must be a non-empty list, got {v!r}")
     try:
         if kind is str:
             if not all(isinstance(s, str) for s in v):
@@ -207,7 +137,7 @@ def _get_list(sec: dict[str, Any], key: str, where: str, kind: type = float) -> 
             return list(v)
         return [kind(x) for x in v]
     except (TypeError, ValueError):
-        raise ValueError(f"{where}: {key} must be a list of {kind.__name__}, got {v!r}") from None
+        raise ConfigError(f"{where}: {key} must be a list of {kind.__name__}, got {v!r}") from None
 
 
 def load_config(path: str | os.PathLike[str], *, drop_invalid: bool = False) -> TeachConfig:
@@ -233,35 +163,35 @@ def parse_config(
     where = source
     for sec, val in raw.items():
         if sec not in _SECTIONS:
-            raise ValueError(f"{where}: unknown section [{sec}]; known: {sorted(_SECTIONS)}")
+            raise ConfigError(f"{where}: unknown section [{sec}]; known: {sorted(_SECTIONS)}")
         if not isinstance(val, dict):
-            raise ValueError(f"{where}: {sec} must be a [section]")
+            raise ConfigError(f"{where}: {sec} must be a [section]")
         unknown = set(val) - _SECTIONS[sec]
         if unknown:
-            raise ValueError(
+            raise ConfigError(
                 f"{where}: unknown key(s) {sorted(unknown)} in [{sec}]; known: "
                 f"{sorted(_SECTIONS[sec])}"
             )
     robot = raw.get("robot")
     if not robot or "joints" not in robot:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: [robot] joints = [...] (the babbling joint columns) is required"
         )
     joints = _get_list(robot, "joints", f"{where} [robot]", str)
     if len(set(joints)) != len(joints) or {"x", "y", "z", "t"} & set(joints):
-        raise ValueError(f"{where}: [robot] joints must be unique and not x/y/z/t, got {joints}")
+        raise ConfigError(f"{where}: [robot] joints must be unique and not x/y/z/t, got {joints}")
 
     teacher = _parse_teacher(raw.get("teacher", {}), Path(base_dir), where, drop_invalid)
     arm = teacher.load()
     mapping = _parse_mapping(raw.get("posture_mapping"), arm.n_joints, where)
     if mapping.n_target != len(joints):
-        raise ValueError(
+        raise ConfigError(
             f"{where}: the posture mapping gives {mapping.n_target} robot joints but [robot] "
             f"lists {len(joints)} ({joints}); the matrix must be "
             f"{len(joints) + 1}x{arm.n_joints + 1}"
         )
     if mapping.n_source != arm.n_joints:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: the posture mapping expects {mapping.n_source} teacher joints but the "
             f"teacher {arm.name!r} has {arm.n_joints} ({list(arm.joint_names)}); the matrix "
             f"must be {len(joints) + 1}x{arm.n_joints + 1}"
@@ -272,15 +202,15 @@ def parse_config(
     home = raw.get("home", {})
     teacher_key = [k for k in ("human", "teacher") if k in home]
     if teacher_key and "robot" in home:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: give either the teacher (human) home or the robot home, not both"
         )
     if len(teacher_key) > 1:
-        raise ValueError(f"{where}: [home] human and teacher are the same key; give one")
+        raise ConfigError(f"{where}: [home] human and teacher are the same key; give one")
     if teacher_key:
         h = np.asarray(_get_list(home, teacher_key[0], f"{where} [home]"), float)
         if h.size != arm.n_joints:
-            raise ValueError(
+            raise ConfigError(
                 f"{where}: [home] {teacher_key[0]} has {h.size} values, the teacher has "
                 f"{arm.n_joints} joints"
             )
@@ -289,7 +219,7 @@ def parse_config(
     elif "robot" in home:
         r = np.asarray(_get_list(home, "robot", f"{where} [home]"), float)
         if r.size != len(joints):
-            raise ValueError(
+            raise ConfigError(
                 f"{where}: [home] robot has {r.size} values, [robot] has {len(joints)} joints"
             )
         cfg.robot_home = r
@@ -298,63 +228,68 @@ def parse_config(
         cfg.teacher_home = np.asarray(arm.home, float)
         cfg.robot_home = mapping.forward(cfg.teacher_home)[0]
     else:
-        raise ValueError(f"{where}: [home] human = [...] or robot = [...] is required")
+        raise ConfigError(f"{where}: [home] human = [...] or robot = [...] is required")
     if teacher.kind == "babbling":
         out = (cfg.teacher_home < arm.lower - 1e-9) | (cfg.teacher_home > arm.upper + 1e-9)
         if out.any():
             j = int(np.argmax(out))
-            raise ValueError(
+            raise ConfigError(
                 f"{where}: [home] the teacher home {cfg.teacher_home.tolist()} is outside "
                 f"the teacher's babbled range: joint {arm.joint_names[j]} = "
                 f"{cfg.teacher_home[j]:.4f} not in [{arm.lower[j]:.4f}, {arm.upper[j]:.4f}]"
             )
 
     lpa = raw.get("lpa", {})
-    cfg.lpa = {"n_min": 15, "c_min": 0.005} | dict(lpa)
+    cfg.lpa = defaults.LPA_PARAMS | dict(lpa)
     _check_lpa(cfg.lpa, where)
     align = raw.get("alignment", {})
     cfg.alignment_mode = str(align.get("mode", "translation"))
     if cfg.alignment_mode not in _ALIGN_MODES:
-        raise ValueError(f"{where}: [alignment] mode must be one of {_ALIGN_MODES}")
+        raise ConfigError(f"{where}: [alignment] mode must be one of {_ALIGN_MODES}")
     fit = raw.get("fit", {})
     cfg.holdout = float(fit.get("holdout", 0.1))
     if not 0.0 <= cfg.holdout < 0.5:
-        raise ValueError(f"{where}: [fit] holdout must be in [0, 0.5), got {cfg.holdout}")
+        raise ConfigError(f"{where}: [fit] holdout must be in [0, 0.5), got {cfg.holdout}")
     cfg.refit = bool(fit.get("refit", True))
     cfg.seed = int(fit.get("seed", 0))
-    cfg.workspace_tolerance = float(fit.get("workspace_tolerance", 0.03))
-    cfg.ik_tol = float(fit.get("ik_tol", 1e-5))
+    cfg.workspace_tolerance = float(fit.get("workspace_tolerance", defaults.OUTSIDE_TOLERANCE))
+    cfg.ik_tol = float(fit.get("ik_tol", defaults.CORRESPONDENCE_IK_TOL))
+    cfg.time_alignment = str(fit.get("time_alignment", defaults.TIME_ALIGNMENT))
+    if cfg.time_alignment not in ("dtw", "none"):
+        raise ConfigError(
+            f"{where}: [fit] time_alignment must be 'dtw' or 'none', got {cfg.time_alignment!r}"
+        )
     tune = raw.get("tune", {})
     if "n_min" in tune:
         cfg.tune_n_min = _get_list(tune, "n_min", f"{where} [tune]", int)
     if "c_min" in tune:
         cfg.tune_c_min = _get_list(tune, "c_min", f"{where} [tune]", float)
-    cfg.tune_cv = int(tune.get("cv", 3))
+    cfg.tune_cv = int(tune.get("cv", defaults.TUNE_CV))
     if cfg.tune_cv < 2:
-        raise ValueError(f"{where}: [tune] cv must be >= 2")
-    cfg.dmp = {"n_basis": 50} | dict(raw.get("dmp", {}))
+        raise ConfigError(f"{where}: [tune] cv must be >= 2")
+    cfg.dmp = defaults.DMP_PARAMS | dict(raw.get("dmp", {}))
     try:
         from lpalfd.skills.dmp import DMP
 
         DMP(**cfg.dmp)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: [dmp]: {exc}") from None
+        raise ConfigError(f"{where}: [dmp]: {exc}") from None
     return cfg
 
 
 def _check_lpa(lpa: dict[str, Any], where: str) -> None:
     n_min, c_min = lpa["n_min"], lpa["c_min"]
     if isinstance(n_min, bool) or not isinstance(n_min, int) or n_min < 2:
-        raise ValueError(f"{where}: [lpa] n_min must be an integer >= 2, got {n_min!r}")
+        raise ConfigError(f"{where}: [lpa] n_min must be an integer >= 2, got {n_min!r}")
     if isinstance(c_min, bool) or not isinstance(c_min, (int, float)) or c_min < 0:
-        raise ValueError(f"{where}: [lpa] c_min must be a number >= 0, got {c_min!r}")
+        raise ConfigError(f"{where}: [lpa] c_min must be a number >= 0, got {c_min!r}")
 
 
 def _parse_teacher(
     sec: dict[str, Any], base_dir: Path, where: str, drop_invalid: bool = False
 ) -> TeacherSpec:
     if "urdf" in sec and "babbling" in sec:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: [teacher] give either urdf (a known model) or babbling (a teacher "
             "robot known by its babbling data), not both"
         )
@@ -362,18 +297,18 @@ def _parse_teacher(
         return _parse_babbling_teacher(sec, base_dir, where, drop_invalid)
     extra = sorted({"k", "degree", "drop_invalid"} & set(sec))
     if extra:
-        raise ValueError(f"{where}: [teacher] {extra} only apply with babbling = '...'")
+        raise ConfigError(f"{where}: [teacher] {extra} only apply with babbling = '...'")
     if not sec or (sec.get("model", "human") == "human" and "urdf" not in sec):
         return TeacherSpec()
     if "urdf" not in sec:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: [teacher] model = {sec.get('model')!r} is not supported; use the "
             "default human model, urdf = 'teacher.urdf' with base and tip links, or "
             "babbling = 'teacher_babble.csv' with joints"
         )
     for k in ("base", "tip"):
         if k not in sec:
-            raise ValueError(f"{where}: [teacher] {k} = '<link name>' is required with urdf")
+            raise ConfigError(f"{where}: [teacher] {k} = '<link name>' is required with urdf")
     p = Path(sec["urdf"])
     if not p.is_absolute():
         p = base_dir / p
@@ -397,21 +332,21 @@ def _parse_babbling_teacher(
     sec: dict[str, Any], base_dir: Path, where: str, drop_invalid: bool
 ) -> TeacherSpec:
     """A teacher robot known only by its babbling: read it now (line-numbered errors)."""
-    from lpalfd.teach.io import read_babbling
+    from lpalfd.io.tables import read_babbling
 
     if "joints" not in sec:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: [teacher] joints = [...] (the teacher babbling's joint columns) is "
             "required with babbling"
         )
     joints = _get_list(sec, "joints", f"{where} [teacher]", str)
     if len(set(joints)) != len(joints) or {"x", "y", "z", "t"} & set(joints):
-        raise ValueError(f"{where}: [teacher] joints must be unique and not x/y/z/t, got {joints}")
+        raise ConfigError(f"{where}: [teacher] joints must be unique and not x/y/z/t, got {joints}")
     for key in ("base", "tip", "model"):
         if key in sec:
-            raise ValueError(f"{where}: [teacher] {key} does not apply with babbling")
+            raise ConfigError(f"{where}: [teacher] {key} does not apply with babbling")
     if not isinstance(sec["babbling"], str):
-        raise ValueError(f"{where}: [teacher] babbling must be a file name")
+        raise ConfigError(f"{where}: [teacher] babbling must be a file name")
     p = Path(sec["babbling"])
     if not p.is_absolute():
         p = base_dir / p
@@ -422,11 +357,11 @@ def _parse_babbling_teacher(
         if key in sec:
             v = sec[key]
             if isinstance(v, bool) or not isinstance(v, int):
-                raise ValueError(f"{where}: [teacher] {key} must be an integer, got {v!r}")
+                raise ConfigError(f"{where}: [teacher] {key} must be an integer, got {v!r}")
             params[key] = v
     drop = sec.get("drop_invalid", False)
     if not isinstance(drop, bool):
-        raise ValueError(f"{where}: [teacher] drop_invalid must be true or false")
+        raise ConfigError(f"{where}: [teacher] drop_invalid must be true or false")
     q, x, table = read_babbling(p, joints, drop_invalid=drop or drop_invalid)
     n_babbled = int(q.shape[0])
     if n_babbled > TEACHER_MAX_SAMPLES:
@@ -446,19 +381,19 @@ def _parse_babbling_teacher(
     try:
         spec.load()  # fail early: too few samples, a joint that does not move, bad k
     except ValueError as exc:
-        raise ValueError(f"{where}: [teacher] babbling {p}: {exc}") from None
+        raise ConfigError(f"{where}: [teacher] babbling {p}: {exc}") from None
     return spec
 
 
 def _parse_mapping(sec: dict[str, Any] | None, n_teacher: int, where: str) -> PostureMapping:
     if not sec:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: [posture_mapping] is required (matrix = [[...]], or permutation / "
             "signs / offsets, or robot = 'meka')"
         )
     given = [k for k in ("matrix", "permutation", "robot") if k in sec]
     if len(given) != 1:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: [posture_mapping] needs exactly one of matrix, permutation or robot, "
             f"got {given}"
         )
@@ -466,9 +401,9 @@ def _parse_mapping(sec: dict[str, Any] | None, n_teacher: int, where: str) -> Po
         if "matrix" in sec:
             m = sec["matrix"]
             if not isinstance(m, list) or not all(isinstance(r, list) for r in m):
-                raise ValueError("matrix must be a list of rows")
+                raise ConfigError("matrix must be a list of rows")
             if len({len(r) for r in m}) != 1:
-                raise ValueError(f"matrix rows have different lengths {[len(r) for r in m]}")
+                raise ConfigError(f"matrix rows have different lengths {[len(r) for r in m]}")
             return PostureMapping(np.asarray(m, dtype=float), name="config")
         if "robot" in sec:
             return PostureMapping.for_robot(str(sec["robot"]))
@@ -480,4 +415,4 @@ def _parse_mapping(sec: dict[str, Any] | None, n_teacher: int, where: str) -> Po
             name="config",
         )
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{where}: [posture_mapping]: {exc}") from None
+        raise ConfigError(f"{where}: [posture_mapping]: {exc}") from None

@@ -1,0 +1,361 @@
+"""Reading the user's tables (CSV / NPZ / TOML) with line-numbered errors; writing CSV.
+
+Every reader raises ``ValueError`` with the file name and, for tables, the line numbers
+of the offending rows, so a user can fix the file. Writers go through
+:func:`atomic_write`: the data are written to a temporary file in the destination's
+directory and renamed over the destination only when complete, so a failure never
+leaves a half-written output.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import tomllib
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lpalfd._checks import read_npz
+from lpalfd.exceptions import DataError
+from lpalfd.io.atomic import atomic_write
+
+__all__ = [
+    "Table",
+    "read_babbling",
+    "read_demo",
+    "read_table",
+    "read_toml",
+    "write_csv",
+]
+
+#: End-effector columns of a babbling file.
+XYZ = ("x", "y", "z")
+#: How many bad rows an error message lists before "...".
+_MAX_LISTED = 8
+
+
+@dataclass
+class Table:
+    """A numeric table read from a file.
+
+    Attributes
+    ----------
+    columns : list of str
+        Column names (header row).
+    data : ndarray of shape (N, len(columns))
+    lines : ndarray of int, shape (N,)
+        The 1-based line number of every row in the file (0 for NPZ input).
+    dropped : list of (line, reason)
+        Rows skipped by ``drop_invalid``.
+    """
+
+    columns: list[str]
+    data: NDArray[np.float64]
+    lines: NDArray[np.int64]
+    path: str = ""
+    dropped: list[tuple[int, str]] = field(default_factory=list)
+
+    def column(self, name: str) -> NDArray[np.float64]:
+        """One column by name."""
+        return self.data[:, self.columns.index(name)]
+
+    def select(self, names: Sequence[str]) -> NDArray[np.float64]:
+        """The named columns, in the given order."""
+        idx = [self.columns.index(n) for n in names]
+        return self.data[:, idx]
+
+
+def _listing(items: Sequence[str]) -> str:
+    shown = "; ".join(items[:_MAX_LISTED])
+    more = f"; ... ({len(items) - _MAX_LISTED} more)" if len(items) > _MAX_LISTED else ""
+    return shown + more
+
+
+def _check_file(path: str | os.PathLike[str], what: str) -> Path:
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{what} file not found: {p}")
+    return p
+
+
+def read_table(
+    path: str | os.PathLike[str],
+    *,
+    what: str = "data",
+    drop_invalid: bool = False,
+    min_rows: int = 1,
+) -> Table:
+    """Read a CSV (header row, then numbers) or an NPZ file of named columns.
+
+    CSV: blank lines and lines starting with ``#`` are ignored; cells are separated by
+    commas. A row with the wrong number of cells, a non-numeric cell, or an empty /
+    NaN / inf cell makes the row invalid: all invalid rows are reported with their line
+    numbers (``ValueError``), or skipped when ``drop_invalid`` is set.
+
+    NPZ: one 1-D array per column (the array names are the column names).
+    """
+    p = _check_file(path, what)
+    if p.suffix.lower() == ".npz":
+        return _read_npz_table(p, what, min_rows)
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise DataError(f"{what} file {p} is not a text (CSV) file") from None
+    header: list[str] | None = None
+    header_line = 0
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    bad: list[tuple[int, str]] = []
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        stripped = raw.strip()
+        if not stripped or stripped.startswith("#"):
+            continue
+        cells = [c.strip() for c in next(csv.reader([raw]))]
+        if header is None:
+            header, header_line = cells, lineno
+            dup = sorted({c for c in cells if cells.count(c) > 1})
+            if dup:
+                raise DataError(f"{p}: line {lineno}: duplicated column names {dup}")
+            if any(not c for c in cells):
+                raise DataError(f"{p}: line {lineno}: empty column name in the header")
+            if _all_numeric(cells):
+                raise DataError(
+                    f"{p}: line {lineno}: the first row must be a header naming the "
+                    f"columns, got numbers {cells[:6]}"
+                )
+            continue
+        if len(cells) != len(header):
+            bad.append((lineno, f"{len(cells)} cells, the header has {len(header)}"))
+            continue
+        values, reason = _parse_row(cells, header)
+        if reason:
+            bad.append((lineno, reason))
+            continue
+        rows.append(values)
+        lines.append(lineno)
+    if header is None:
+        raise DataError(f"{what} file {p} is empty (no header row)")
+    if bad and not drop_invalid:
+        listed = _listing([f"line {ln}: {why}" for ln, why in bad])
+        raise DataError(
+            f"{p}: {len(bad)} invalid row(s): {listed} (fix them or pass --drop-invalid "
+            "to skip them)"
+        )
+    data = np.asarray(rows, dtype=np.float64).reshape(len(rows), len(header))
+    if data.shape[0] < min_rows:
+        raise DataError(
+            f"{p}: {data.shape[0]} valid data row(s) after the header (line {header_line}), "
+            f"need at least {min_rows}"
+        )
+    return Table(header, data, np.asarray(lines, dtype=np.int64), str(p), bad)
+
+
+def _all_numeric(cells: Sequence[str]) -> bool:
+    try:
+        [float(c) for c in cells]
+    except ValueError:
+        return False
+    return True
+
+
+def _parse_row(cells: Sequence[str], header: Sequence[str]) -> tuple[list[float], str]:
+    values = []
+    for name, cell in zip(header, cells, strict=True):
+        if cell == "":
+            return [], f"column {name!r} is empty"
+        try:
+            v = float(cell)
+        except ValueError:
+            return [], f"column {name!r}: {cell!r} is not a number"
+        if not np.isfinite(v):
+            return [], f"column {name!r} is {cell}"
+        values.append(v)
+    return values, ""
+
+
+def _read_npz_table(p: Path, what: str, min_rows: int) -> Table:
+    arrays = read_npz(p, f"{what} file")
+    cols: list[str] = []
+    data: list[NDArray[np.float64]] = []
+    # conveniences: q (N, n) + joints names, x (N, 3)
+    if "q" in arrays and "joints" in arrays:
+        names = [str(n) for n in np.atleast_1d(arrays.pop("joints"))]
+        q = np.atleast_2d(arrays.pop("q").astype(float))
+        if q.shape[1] != len(names):
+            raise DataError(f"{p}: 'q' has {q.shape[1]} columns but {len(names)} joint names")
+        cols += names
+        data += list(q.T)
+    if "x" in arrays and arrays["x"].ndim == 2:
+        x = arrays.pop("x").astype(float)
+        if x.shape[1] != 3:
+            raise DataError(f"{p}: 'x' must have 3 columns (x, y, z), got {x.shape}")
+        cols += list(XYZ)
+        data += list(x.T)
+    for k, v in arrays.items():
+        if v.ndim != 1 or not np.issubdtype(v.dtype, np.number):
+            raise DataError(
+                f"{p}: array {k!r} must be a 1-D numeric column, got {v.shape} {v.dtype}"
+            )
+        cols.append(k)
+        data.append(v.astype(float))
+    lengths = {d.size for d in data}
+    if not data or len(lengths) != 1:
+        raise DataError(f"{p}: the NPZ columns must be non-empty and of equal length")
+    table = np.column_stack(data)
+    finite = np.isfinite(table).all(axis=1)
+    if not finite.all():
+        rows = np.flatnonzero(~finite)
+        raise DataError(
+            f"{p}: {rows.size} row(s) with NaN/inf (rows {rows[:_MAX_LISTED].tolist()})"
+        )
+    if table.shape[0] < min_rows:
+        raise DataError(f"{p}: {table.shape[0]} rows, need at least {min_rows}")
+    return Table(cols, table, np.zeros(table.shape[0], dtype=np.int64), str(p))
+
+
+def _check_columns(table: Table, expected: Sequence[str], what: str) -> None:
+    missing = [c for c in expected if c not in table.columns]
+    extra = [c for c in table.columns if c not in expected]
+    if missing or extra:
+        parts = []
+        if missing:
+            parts.append(f"missing column(s) {missing}")
+        if extra:
+            parts.append(f"unexpected column(s) {extra}")
+        raise DataError(
+            f"{table.path}: {' and '.join(parts)}; a {what} file needs the columns {list(expected)}"
+        )
+
+
+def read_babbling(
+    path: str | os.PathLike[str],
+    joints: Sequence[str],
+    *,
+    drop_invalid: bool = False,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], Table]:
+    """Read motor babbling: the robot joints (``joints``, in that order) then ``x, y, z``.
+
+    Duplicated samples (identical joint values) are an error listing their lines, or are
+    dropped (the first one kept) with ``drop_invalid``.
+
+    Returns
+    -------
+    q : ndarray (N, n_joints), x : ndarray (N, 3), table : Table
+    """
+    table = read_table(path, what="babbling", drop_invalid=drop_invalid)
+    expected = [*joints, *XYZ]
+    _check_columns(table, expected, "babbling")
+    q = table.select(joints)
+    x = table.select(XYZ)
+    _, first, inverse = np.unique(q, axis=0, return_index=True, return_inverse=True)
+    inverse = np.asarray(inverse).ravel()
+    dup = np.ones(q.shape[0], dtype=bool)
+    dup[first] = False
+    if dup.any():
+        idx = np.flatnonzero(dup)
+        where = [
+            f"line {table.lines[i]} repeats line {table.lines[first[inverse[i]]]}" for i in idx
+        ]
+        if not drop_invalid:
+            raise DataError(
+                f"{table.path}: {idx.size} duplicated sample(s) (same joint values): "
+                f"{_listing(where)} (remove them or pass --drop-invalid)"
+            )
+        keep = ~dup
+        table.dropped += [(int(table.lines[i]), "duplicated sample") for i in idx]
+        q, x = q[keep], x[keep]
+        table.data, table.lines = table.data[keep], table.lines[keep]
+    return q, x, table
+
+
+@dataclass
+class Demo:
+    """One demonstration: times ``t`` (T,), and task-space points or teacher joints."""
+
+    name: str
+    t: NDArray[np.float64]
+    points: NDArray[np.float64] | None = None
+    joints: NDArray[np.float64] | None = None
+
+    @property
+    def kind(self) -> str:
+        """``"task"`` (t, x, y, z) or ``"joint"`` (t + teacher joints)."""
+        return "task" if self.points is not None else "joint"
+
+    @property
+    def dt(self) -> float:
+        """Mean sampling period (s)."""
+        return float(np.mean(np.diff(self.t)))
+
+
+def read_demo(
+    path: str | os.PathLike[str],
+    teacher_joints: Sequence[str],
+    *,
+    drop_invalid: bool = False,
+) -> Demo:
+    """Read a demonstration: ``t,x,y,z`` (teacher frame, metres) or ``t`` + teacher joints.
+
+    The kind is detected from the header. ``t`` must increase strictly.
+    """
+    table = read_table(path, what="demonstration", drop_invalid=drop_invalid, min_rows=4)
+    name = Path(path).stem
+    cols = set(table.columns)
+    if cols == {"t", *XYZ}:
+        demo = Demo(name, table.column("t"), points=table.select(XYZ))
+    elif cols == {"t", *teacher_joints}:
+        demo = Demo(name, table.column("t"), joints=table.select(teacher_joints))
+    else:
+        raise DataError(
+            f"{table.path}: cannot tell the kind of demonstration from the columns "
+            f"{table.columns}: expected either {['t', *XYZ]} (end-effector positions in "
+            f"the teacher frame) or {['t', *teacher_joints]} (teacher joint angles)"
+        )
+    steps = np.diff(demo.t)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0))
+        raise DataError(
+            f"{table.path}: line {table.lines[i + 1]}: the time column t must increase "
+            f"strictly (t = {demo.t[i + 1]!r} after {demo.t[i]!r})"
+        )
+    if np.ptp(steps) > 0.05 * np.mean(steps):
+        raise DataError(
+            f"{table.path}: the time column t must be evenly sampled (steps from "
+            f"{steps.min():.4g} to {steps.max():.4g} s); resample the demonstration"
+        )
+    return demo
+
+
+def read_toml(path: str | os.PathLike[str], what: str = "configuration") -> dict[str, Any]:
+    """Parse a TOML file (``ValueError`` with the parser's line/column on syntax errors)."""
+    p = _check_file(path, what)
+    try:
+        return tomllib.loads(p.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise DataError(f"{p}: invalid TOML: {exc}") from None
+    except UnicodeDecodeError:
+        raise DataError(f"{p}: not a text (TOML) file") from None
+
+
+def write_csv(
+    path: str | os.PathLike[str],
+    columns: Sequence[str],
+    data: NDArray[np.float64],
+    *,
+    fmt: Callable[[float], str] = repr,
+) -> Path:
+    """Write a header row and ``data`` atomically."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(list(columns))
+    for row in np.asarray(data, dtype=float):
+        w.writerow([fmt(float(v)) for v in row])
+    with atomic_write(path) as fh:
+        fh.write(buf.getvalue())
+    return Path(path)

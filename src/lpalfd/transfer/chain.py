@@ -1,0 +1,271 @@
+"""The steps of the transfer chain (Fig. 4), shared by every robot and every caller.
+
+Both the user's workflow (:mod:`lpalfd.transfer.model`, :mod:`lpalfd.transfer.skill`,
+the ``lpalfd`` commands) and the paper's experiments (:mod:`lpalfd.experiments`) are
+made of these functions, so a change to the method lands once:
+
+1. :func:`trace` — a teacher's trajectory IK (task-space demonstrations -> teacher
+   joints), warm-started point by point;
+2. :func:`align_and_correspond` — workspace alignment ``T_R^H`` and the
+   correspondences from the robot's babbling (Section 4.2);
+3. :func:`make_mapping` — the PA or LPA estimator (Section 4.3);
+4. :func:`map_trajectories` — teacher trajectories -> robot joint trajectories;
+5. :func:`fit_dmp` — one DMP on a skill's robot trajectories, re-timed onto the first
+   by DTW (our default) or as they are (the paper's variant) (Section 4.4);
+6. :func:`check_coverage` — the one "outside the babbled region" policy.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Literal, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpalfd._checks import as_float_array
+from lpalfd.correspondence.coverage import babbling_spacing, distance_to_babbling
+from lpalfd.correspondence.generate import Correspondences, generate_correspondences
+from lpalfd.correspondence.posture import PostureMapping
+from lpalfd.correspondence.workspace import WorkspaceAlignment
+from lpalfd.exceptions import ConfigError, LpalfdWarning
+from lpalfd.kinematics.arm import warm_started_ik
+from lpalfd.kinematics.base import KinematicModel
+from lpalfd.transfer import defaults
+
+__all__ = [
+    "MappingName",
+    "TimeAlignment",
+    "TraceResult",
+    "align_and_correspond",
+    "check_coverage",
+    "fit_dmp",
+    "make_mapping",
+    "map_trajectories",
+    "time_warps",
+    "trace",
+]
+
+MappingName = Literal["pa", "lpa"]
+TimeAlignment = Literal["dtw", "none"]
+_MAPPINGS = ("pa", "lpa")
+_TIME_ALIGNMENTS = ("dtw", "none")
+
+FloatArray = NDArray[np.float64]
+
+
+class Regressor(Protocol):
+    """What the chain needs of a mapping (PA, LPA or any scikit-learn regressor)."""
+
+    def fit(self, X: FloatArray, y: FloatArray) -> Any: ...
+    def predict(self, X: FloatArray) -> FloatArray: ...
+
+
+# ---------------------------------------------------------------------- 1. teacher IK
+@dataclass(frozen=True)
+class TraceResult:
+    """Joint trajectories of :func:`trace`: ``q`` (K, T, n), ``residual`` and ``converged`` (K, T)."""
+
+    q: FloatArray
+    residual: FloatArray
+    converged: NDArray[np.bool_]
+
+
+def trace(
+    arm: KinematicModel,
+    paths: ArrayLike,
+    q_start: ArrayLike,
+    *,
+    tol: float = defaults.TRACE_IK_TOL,
+    max_iter: int = 300,
+) -> TraceResult:
+    """Trace ``K`` task-space paths of ``T`` points at once with the arm's IK.
+
+    Point ``t`` of every path is solved from the solution of point ``t - 1`` (continuous
+    joint paths); the first point starts from ``q_start`` (``(n,)`` or ``(K, n)``).
+    """
+    p = as_float_array(paths, "paths", ndim=3)
+    if p.shape[2] != 3:
+        raise ConfigError(f"paths must have shape (K, T, 3), got {p.shape}")
+    q0 = as_float_array(q_start, "q_start")
+    q, res, conv, _ = warm_started_ik(arm, p, q0, tol=tol, max_iter=max_iter)
+    return TraceResult(q, res, conv)
+
+
+# -------------------------------------------------------- 2. alignment, correspondences
+def align_and_correspond(
+    teacher: KinematicModel,
+    robot_q: ArrayLike,
+    robot_x: ArrayLike,
+    mapping: PostureMapping,
+    demo_points: ArrayLike,
+    *,
+    alignment_mode: str = defaults.ALIGNMENT_MODE,
+    ik_tol: float = defaults.CORRESPONDENCE_IK_TOL,
+) -> tuple[WorkspaceAlignment, Correspondences]:
+    """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
+
+    Parameters
+    ----------
+    teacher : KinematicModel
+    robot_q, robot_x : array_like (N, n_r), (N, 3)
+        The robot's babbling (joints, measured end-effector positions, robot frame).
+    mapping : PostureMapping
+        Teacher -> robot posture mapping ``f_post``.
+    demo_points : array_like (M, 3)
+        All demonstration points (teacher frame): they drive the rough alignment.
+    """
+    alignment = WorkspaceAlignment(teacher, mapping, mode=alignment_mode)  # type: ignore[arg-type]
+    alignment.fit(robot_q, robot_x, demo_points)
+    corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
+    return alignment, corr
+
+
+# ----------------------------------------------------------------------- 3. mapping
+def make_mapping(kind: str = "lpa", random_state: Any = None, **params: Any) -> Regressor:
+    """A fresh PA or LPA estimator; ``params`` override :data:`defaults.LPA_PARAMS`."""
+    if kind == "pa":
+        from lpalfd.alignment.procrustes import ProcrustesAnalysis
+
+        return ProcrustesAnalysis()
+    if kind == "lpa":
+        from lpalfd.alignment.lpa import LocalProcrustesAnalysis
+
+        kw = defaults.LPA_PARAMS | {"random_state": random_state} | params
+        return LocalProcrustesAnalysis(**kw)
+    raise ConfigError(f"mapping must be one of {_MAPPINGS}, got {kind!r}")
+
+
+# ----------------------------------------------------------------------- 4. transfer
+def map_trajectories(
+    model: Regressor,
+    sources: Sequence[FloatArray],
+    n_joints: int,
+    *,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+) -> tuple[list[FloatArray], list[FloatArray], list[int]]:
+    """Map teacher trajectories (``[joints, end-effector]`` rows) to robot joints.
+
+    Returns
+    -------
+    joints : list of (T, n_joints)
+        The robot joint trajectories, clipped to ``[lower, upper]`` when given (what the
+        robot's controller would do with postures outside its babbled ranges).
+    predicted : list of (T, d_robot)
+        The mapping's raw output (joints and its end-effector columns).
+    n_clipped : list of int
+        Samples of each trajectory that were clipped.
+    """
+    joints, predicted, clipped = [], [], []
+    for src in sources:
+        pred = model.predict(np.asarray(src, float))
+        q = pred[:, :n_joints]
+        if lower is not None or upper is not None:
+            lo = -np.inf if lower is None else np.asarray(lower, float)
+            hi = np.inf if upper is None else np.asarray(upper, float)
+            qc = np.clip(q, lo, hi)
+            clipped.append(int(np.sum(np.any(qc != q, axis=1))))
+            q = qc
+        else:
+            clipped.append(0)
+        joints.append(q)
+        predicted.append(pred)
+    return joints, predicted, clipped
+
+
+# --------------------------------------------------------------------------- 5. DMP
+def time_warps(points: Sequence[FloatArray]) -> list[NDArray[np.int64]]:
+    """DTW warps of demonstrations ``1..K-1`` onto demonstration 0 (task space)."""
+    from lpalfd.skills.temporal import warp_indices
+
+    return [warp_indices(points[0], p) for p in points[1:]]
+
+
+def fit_dmp(
+    trajectories: Sequence[FloatArray],
+    dt: float | Sequence[float],
+    *,
+    time_alignment: str = defaults.TIME_ALIGNMENT,
+    warps: Sequence[NDArray[np.int64]] | None = None,
+    teacher_points: Sequence[FloatArray] | None = None,
+    dmp_params: Mapping[str, Any] | None = None,
+) -> Any:
+    """Fit one DMP on the robot joint trajectories of one skill.
+
+    With ``time_alignment="dtw"`` (our default; a deviation from the paper, see README
+    "Where we deviate", 4.) demonstrations ``1..K-1`` are re-timed onto the first one
+    before the fit, with ``warps`` or warps computed from ``teacher_points`` (the
+    teacher's task-space demonstrations); ``"none"`` fits them as they are (the
+    paper's variant).
+    """
+    from lpalfd.skills.dmp import DMP
+    from lpalfd.skills.temporal import align_to_first
+
+    if time_alignment not in _TIME_ALIGNMENTS:
+        raise ConfigError(
+            f"time_alignment must be one of {_TIME_ALIGNMENTS}, got {time_alignment!r}"
+        )
+    trajs = list(trajectories)
+    fit_on = trajs
+    if time_alignment == "dtw" and len(trajs) > 1:
+        if warps is None:
+            if teacher_points is None:
+                raise ConfigError("DTW re-timing needs the warps or the teacher's points")
+            warps = time_warps(teacher_points)
+        fit_on = align_to_first(trajs, list(warps))
+        if not np.isscalar(dt):  # re-timed onto the first: its period for all
+            dt = float(np.asarray(dt, float).ravel()[0])
+    kw = defaults.DMP_PARAMS | dict(dmp_params or {})
+    return DMP(**kw).fit(fit_on, dt)
+
+
+# ---------------------------------------------------------------------- 6. coverage
+def check_coverage(
+    demos: Mapping[str, FloatArray],
+    babbled: ArrayLike,
+    *,
+    tol: float = defaults.OUTSIDE_TOLERANCE,
+    warn: bool = True,
+    stacklevel: int = 2,
+) -> dict[str, float]:
+    """How far each demonstration leaves the babbled region, in the teacher frame.
+
+    The one policy of lpalfd: a point is outside when its nearest babbled sample
+    (``babbled``: the babbled end-effector positions located in the teacher frame) is
+    farther than ``tol`` (m) and than three times the babbling's typical spacing (in a
+    sparse cloud a point can be centimetres from its nearest sample without being
+    outside it). LPA extrapolates outside; an :class:`LpalfdWarning` names the
+    demonstration, the samples and the distance.
+
+    Returns
+    -------
+    dict name -> largest distance (m) to the nearest babbled sample
+    """
+    b = np.asarray(babbled, float)
+    limit = max(tol, 3.0 * babbling_spacing(b)) if len(b) > 1 else tol
+    out: dict[str, float] = {}
+    lines = []
+    for name, pts in demos.items():
+        d = distance_to_babbling(pts, b)
+        out[name] = float(d.max())
+        far = np.flatnonzero(d > limit)
+        if far.size:
+            lines.append(
+                f"{name!r}: {far.size} of {d.size} samples ({far[0]}-{far[-1]}) up to "
+                f"{d.max() * 1000:.0f} mm from the nearest babbled sample (limit "
+                f"{limit * 1000:.0f} mm)"
+            )
+    if warn and lines:
+        shown = "; ".join(lines[:5]) + (
+            f"; ... and {len(lines) - 5} more" if len(lines) > 5 else ""
+        )
+        warnings.warn(
+            f"demonstrations lie outside the babbled region (the mapping extrapolates there; "
+            f"babble around them or move them): {shown}",
+            LpalfdWarning,
+            stacklevel=stacklevel,
+        )
+    return out

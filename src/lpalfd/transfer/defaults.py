@@ -1,0 +1,54 @@
+"""Every default of the transfer chain, in one place.
+
+The command line, the TOML configuration, the Python API and the paper's experiments
+all read these; change a default here and it changes everywhere.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: Half-width (rad) of the babbling box around the robot home posture.
+BABBLE_SPREAD = 0.6
+#: Babbling samples simulated by default.
+BABBLE_SAMPLES = 5000
+
+#: LPA hyper-parameters (the paper's c_min and n_min; 3 EM initialisations, which the
+#: experiments showed to be worth their cost).
+LPA_PARAMS: dict[str, Any] = {"n_min": 15, "c_min": 0.005, "n_init": 3}
+
+#: DMP hyper-parameters.
+DMP_PARAMS: dict[str, Any] = {"n_basis": 50}
+
+#: Re-timing of the demonstrations of one skill before the multi-demonstration DMP fit
+#: ("dtw": onto the first by dynamic time warping; "none": the paper's variant).
+TIME_ALIGNMENT = "dtw"
+
+#: Workspace alignment's rough-alignment mode (see WorkspaceAlignment).
+ALIGNMENT_MODE = "translation"
+
+#: A demonstration point farther than this (m, teacher frame) from every babbled sample,
+#: and than three times the babbling's spacing, is outside the babbled region.
+OUTSIDE_TOLERANCE = 0.02
+
+#: Tolerance (m) of the teacher IK that gives the corresponding teacher postures.
+CORRESPONDENCE_IK_TOL = 1e-5
+#: Tolerance (m) of the teacher IK that traces task-space demonstrations.
+TRACE_IK_TOL = 1e-6
+
+#: Fraction of correspondences held out to estimate the mapping error, and whether the
+#: final model is refitted on all of them.
+HOLDOUT = 0.1
+REFIT = True
+
+#: Babbled samples embedded in a saved model (workspace checks, learned forward model).
+MODEL_WORKSPACE_SAMPLES = 4000
+
+#: Cross-validation grid of ``fit --tune``.
+TUNE_N_MIN = (8, 12, 15, 20, 30, 50)
+TUNE_CV = 3
+
+#: Sampling period (s) of the paper's letters.
+LETTER_DT = 0.01
+#: Letter height in the human frame (m).
+LETTER_SIZE = 0.2

@@ -1,0 +1,494 @@
+"""The transfer model: what is learned about one robot from its babbling (no robot model).
+
+:func:`fit_transfer_model` runs the chain's learning steps (:mod:`lpalfd.transfer.chain`)
+for any robot; :class:`TransferModel` holds the result and is saved as one archive
+(:mod:`lpalfd.io.archive`: npz, no pickle) that ``lpalfd transfer`` reads.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from tqdm.auto import tqdm
+
+from lpalfd._checks import as_float_array, check_random_state
+from lpalfd.alignment.lpa import LocalProcrustesAnalysis
+from lpalfd.alignment.rough import AffineTransform
+from lpalfd.correspondence.posture import PostureMapping
+from lpalfd.exceptions import DataError, FileFormatError, LpalfdWarning
+from lpalfd.io.archive import (
+    Archive,
+    archive_bytes,
+    read_archive,
+    read_archive_bytes,
+    write_archive,
+)
+from lpalfd.io.tables import Demo
+from lpalfd.transfer import defaults
+from lpalfd.transfer._forward import LocalForwardModel, task_error_estimate
+from lpalfd.transfer.chain import align_and_correspond, check_coverage, make_mapping, trace
+from lpalfd.transfer.teacher import TeacherSpec
+
+__all__ = [
+    "MODEL_FORMAT",
+    "MODEL_VERSION",
+    "TransferModel",
+    "TransferSettings",
+    "demo_points",
+    "fit_transfer_model",
+    "teacher_trajectory",
+]
+
+MODEL_FORMAT = "lpalfd.teach.model"
+MODEL_VERSION = 2
+_READS = (1, 2)
+_LPA_PREFIX = "lpa/"  # lpalfd 0.1: the LPA's arrays flattened under this prefix
+_TEACHER_PREFIX = "teacher/"
+_ARRAYS = ["lower", "upper", "mapping", "teacher_home", "robot_home", "T_R_H", "workspace"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass
+class TransferSettings:
+    """How the chain is run (every default from :mod:`lpalfd.transfer.defaults`)."""
+
+    lpa: dict[str, Any] = field(default_factory=lambda: dict(defaults.LPA_PARAMS))
+    dmp: dict[str, Any] = field(default_factory=lambda: dict(defaults.DMP_PARAMS))
+    time_alignment: str = defaults.TIME_ALIGNMENT
+    alignment_mode: str = defaults.ALIGNMENT_MODE
+    holdout: float = defaults.HOLDOUT
+    refit: bool = defaults.REFIT
+    seed: int = 0
+    outside_tolerance: float = defaults.OUTSIDE_TOLERANCE
+    ik_tol: float = defaults.CORRESPONDENCE_IK_TOL
+    tune_n_min: list[int] = field(default_factory=lambda: list(defaults.TUNE_N_MIN))
+    tune_c_min: list[float] | None = None
+    tune_cv: int = defaults.TUNE_CV
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (stored in the model)."""
+        return {
+            "lpa": dict(self.lpa),
+            "dmp": dict(self.dmp),
+            "time_alignment": self.time_alignment,
+            "alignment_mode": self.alignment_mode,
+            "holdout": self.holdout,
+            "refit": self.refit,
+            "seed": self.seed,
+            "outside_tolerance": self.outside_tolerance,
+            "ik_tol": self.ik_tol,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> TransferSettings:
+        """Inverse of :meth:`to_dict`; also reads an lpalfd 0.1 model's ``config``."""
+        s = cls()
+        s.lpa = defaults.LPA_PARAMS | dict(d.get("lpa", {}))
+        s.dmp = defaults.DMP_PARAMS | dict(d.get("dmp", {}))
+        # lpalfd 0.1 fitted teach models without re-timing (and with n_init 1)
+        s.time_alignment = str(d.get("time_alignment", "none"))
+        s.alignment_mode = str(d.get("alignment_mode", s.alignment_mode))
+        s.holdout = float(d.get("holdout", s.holdout))
+        s.refit = bool(d.get("refit", s.refit))
+        s.seed = int(d.get("seed", s.seed))
+        s.outside_tolerance = float(d.get("outside_tolerance", s.outside_tolerance))
+        s.ik_tol = float(d.get("ik_tol", s.ik_tol))
+        return s
+
+
+@dataclass
+class TransferModel:
+    """Everything a transfer needs, learned from babbling data.
+
+    Attributes
+    ----------
+    joints : list of str
+        Robot joint names (babbling columns).
+    lower, upper : ndarray (n,)
+        Joint ranges seen in the babbling data.
+    mapping : PostureMapping
+        Teacher -> robot posture mapping.
+    teacher : TeacherSpec
+    teacher_home, robot_home : ndarray
+    alignment : AffineTransform
+        ``T_R^H``: teacher-frame points -> robot frame.
+    lpa : LocalProcrustesAnalysis
+        Fitted on ``[teacher joints, teacher x] -> [robot joints, robot x]``.
+    workspace : ndarray (M, 3)
+        A subsample of the babbled end-effector positions (robot frame).
+    babble_q : ndarray (M, n)
+        The joints of the same subsample.
+    summary : dict
+    settings : TransferSettings
+    """
+
+    joints: list[str]
+    lower: FloatArray
+    upper: FloatArray
+    mapping: PostureMapping
+    teacher: TeacherSpec
+    teacher_home: FloatArray
+    robot_home: FloatArray
+    alignment: AffineTransform
+    lpa: LocalProcrustesAnalysis
+    workspace: FloatArray
+    babble_q: FloatArray | None = None
+    summary: dict[str, Any] = field(default_factory=dict)
+    settings: TransferSettings = field(default_factory=TransferSettings)
+    robot_name: str = "robot"
+
+    @property
+    def n_joints(self) -> int:
+        """Number of robot joints."""
+        return len(self.joints)
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The settings as a dictionary (compatibility with lpalfd 0.1's ``TeachModel``)."""
+        return self.settings.to_dict()
+
+    def workspace_in_teacher_frame(self) -> FloatArray:
+        """The babbled end-effector positions located in the teacher frame."""
+        return self.alignment.inverse()(self.workspace)
+
+    def forward_model(self) -> LocalForwardModel | None:
+        """A forward model learned from the embedded babbling (None without joints)."""
+        if self.babble_q is None or self.babble_q.shape[0] != self.workspace.shape[0]:
+            return None
+        return LocalForwardModel(self.babble_q, self.workspace)
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the model atomically to ``path`` (npz, whatever the suffix)."""
+        from lpalfd.alignment import _persist
+
+        lpa_arc = _persist.to_archive(self.lpa)
+        arrays: dict[str, NDArray[Any]] = {
+            "lower": self.lower,
+            "upper": self.upper,
+            "mapping": self.mapping.matrix,
+            "teacher_home": self.teacher_home,
+            "robot_home": self.robot_home,
+            "T_R_H": self.alignment.matrix,
+            "workspace": self.workspace,
+            "lpa": np.frombuffer(archive_bytes(lpa_arc), dtype=np.uint8),
+        }
+        if self.babble_q is not None:
+            arrays["babble_q"] = self.babble_q
+        for k, v in self.teacher.arrays().items():
+            arrays[_TEACHER_PREFIX + k] = v
+        arc = Archive(
+            format=MODEL_FORMAT,
+            version=MODEL_VERSION,
+            meta={
+                "joints": self.joints,
+                "robot_name": self.robot_name,
+                "teacher": self.teacher.to_dict(),
+                "summary": self.summary,
+                "settings": self.settings.to_dict(),
+            },
+            arrays=arrays,
+        )
+        return write_archive(Path(path), arc, compress=True)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> TransferModel:
+        """Read a model written by :meth:`save` (or by lpalfd 0.1's ``lpalfd fit``)."""
+        from lpalfd.alignment import _persist
+
+        p = Path(path)
+        bad = f"{p} is not an lpalfd transfer model (written by 'lpalfd fit')"
+        try:
+            arc = read_archive(p, MODEL_FORMAT, what="model file", versions=_READS)
+        except FileFormatError as exc:
+            raise FileFormatError(f"{bad}: {exc}") from None
+        arc.require(_ARRAYS, bad)
+        meta, arrays = arc.meta, arc.arrays
+        try:
+            if "lpa" in arrays:
+                lpa = _persist.from_archive(
+                    LocalProcrustesAnalysis, read_archive_bytes(arrays["lpa"], f"{p}: the LPA")
+                )
+            else:  # lpalfd 0.1
+                lpa_arrays = {
+                    k[len(_LPA_PREFIX) :]: v for k, v in arrays.items() if k.startswith(_LPA_PREFIX)
+                }
+                lpa = _persist.from_legacy_arrays(LocalProcrustesAnalysis, lpa_arrays, str(p))
+        except (FileFormatError, ValueError) as exc:
+            raise FileFormatError(f"{p}: the LPA mapping is corrupt ({exc})") from None
+        try:
+            joints = [str(j) for j in meta["joints"]]
+            n = len(joints)
+            settings = TransferSettings.from_dict(meta.get("settings", meta.get("config", {})))
+            model = cls(
+                joints=joints,
+                lower=np.asarray(arrays["lower"], float).reshape(n),
+                upper=np.asarray(arrays["upper"], float).reshape(n),
+                mapping=PostureMapping(arrays["mapping"]),
+                teacher=TeacherSpec.from_dict(
+                    meta["teacher"],
+                    {
+                        k[len(_TEACHER_PREFIX) :]: v
+                        for k, v in arrays.items()
+                        if k.startswith(_TEACHER_PREFIX)
+                    },
+                ),
+                teacher_home=np.asarray(arrays["teacher_home"], float).ravel(),
+                robot_home=np.asarray(arrays["robot_home"], float).reshape(n),
+                alignment=AffineTransform(np.asarray(arrays["T_R_H"], float)),
+                lpa=lpa,
+                workspace=np.asarray(arrays["workspace"], float).reshape(-1, 3),
+                babble_q=np.asarray(arrays["babble_q"], float).reshape(-1, n)
+                if "babble_q" in arrays
+                else None,
+                summary=dict(meta.get("summary", {})),
+                settings=settings,
+                robot_name=str(
+                    meta.get("robot_name", meta.get("summary", {}).get("robot", "robot"))
+                ),
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise FileFormatError(f"{bad}: inconsistent content ({exc})") from None
+        d_s = model.teacher_home.size + 3
+        if lpa.n_features_in_ != d_s or lpa.n_targets_ != n + 3:
+            raise FileFormatError(f"{bad}: the LPA shapes do not match the joints")
+        return model
+
+
+# --------------------------------------------------------------------------- helpers
+def demo_points(demo: Demo, teacher: Any) -> FloatArray:
+    """Task-space points of a demonstration in the teacher frame (FK for joint demos)."""
+    if demo.points is not None:
+        return demo.points
+    assert demo.joints is not None
+    return teacher.fk(teacher.clip(demo.joints))
+
+
+def teacher_trajectory(
+    demo: Demo, teacher: Any, home: ArrayLike, tol: float = defaults.TRACE_IK_TOL
+) -> FloatArray:
+    """Teacher joint trajectory of a demonstration (IK from ``home`` for task-space demos).
+
+    Joint demonstrations outside the teacher's limits are clipped (with a warning
+    counting the samples), the same in ``fit`` and ``transfer``.
+    """
+    if demo.joints is not None:
+        q = demo.joints
+        clipped = teacher.clip(q)
+        n_bad = int(np.sum(np.any(np.abs(clipped - q) > 1e-9, axis=1)))
+        if n_bad:
+            what = (
+                "the teacher's babbled range (a teacher known by its babbling is only "
+                "known there: babble around the demonstration)"
+                if hasattr(teacher, "q_")
+                else "the teacher's joint limits"
+            )
+            warnings.warn(
+                f"demonstration {demo.name!r}: {n_bad} of {q.shape[0]} samples are outside "
+                f"{what}; clipped",
+                LpalfdWarning,
+                stacklevel=2,
+            )
+        return clipped
+    res = trace(teacher, demo.points[None], home, tol=tol)  # type: ignore[index]
+    if not res.converged.all():
+        t_i = int(np.argmax(~res.converged[0]))
+        raise DataError(
+            f"the teacher {teacher.name!r} cannot reach demonstration {demo.name!r} at "
+            f"sample {t_i} (IK residual {res.residual[0, t_i] * 1000:.1f} mm): the "
+            "demonstration must be in the teacher's frame and reach"
+        )
+    return res.q[0]
+
+
+def _teacher_summary(spec: TeacherSpec, teacher: Any, ik_tol: float) -> dict[str, Any]:
+    out: dict[str, Any] = {"kind": spec.kind}
+    if spec.kind == "babbling":
+        out |= {
+            "n_babbled": spec.n_babbled,
+            "n_samples": int(teacher.q_.shape[0]),
+            "k": teacher.k,
+            "degree": teacher.degree,
+            "ik_tol_m": teacher.effective_tol(ik_tol),
+        }
+    return out
+
+
+# ------------------------------------------------------------------------------ fit
+def fit_transfer_model(
+    babble_q: ArrayLike,
+    babble_x: ArrayLike,
+    demos: Sequence[Demo],
+    *,
+    joints: Sequence[str],
+    mapping: PostureMapping,
+    teacher: TeacherSpec | None = None,
+    teacher_home: ArrayLike | None = None,
+    robot_home: ArrayLike | None = None,
+    settings: TransferSettings | None = None,
+    robot_name: str = "robot",
+    tune: bool = False,
+    progress: bool = True,
+    babble_info: dict[str, Any] | None = None,
+) -> TransferModel:
+    """Learn the workspace alignment and the LPA mapping from a robot's babbling.
+
+    Parameters
+    ----------
+    babble_q : array_like (N, n_robot_joints)
+        Babbled robot joint angles (radians), columns in ``joints`` order.
+    babble_x : array_like (N, 3)
+        The measured end-effector positions (robot frame, metres).
+    demos : sequence of Demo
+        The teacher's demonstrations (their points drive the rough alignment).
+    joints : sequence of str
+        The robot's joint names.
+    mapping : PostureMapping
+        Teacher -> robot posture mapping.
+    teacher : TeacherSpec, optional
+        Default: the shipped human arm.
+    teacher_home : array_like, optional
+        Default: the teacher's own home posture.
+    robot_home : array_like, optional
+        Default: ``f_post(teacher_home)``.
+    settings : TransferSettings, optional
+    tune : bool
+        Choose ``n_min``/``c_min`` by cross-validation (:func:`lpalfd.transfer.tuning.tune_lpa`).
+
+    Returns
+    -------
+    TransferModel
+    """
+    st = settings or TransferSettings()
+    spec = teacher or TeacherSpec()
+    n_r = len(joints)
+    q = as_float_array(babble_q, "babble_q", ndim=2, n_cols=n_r)
+    x = as_float_array(babble_x, "babble_x", ndim=2, n_cols=3)
+    if q.shape[0] != x.shape[0]:
+        raise DataError(f"babble_q has {q.shape[0]} rows but babble_x has {x.shape[0]}")
+    if not demos:
+        raise DataError("at least one demonstration is needed (for the workspace alignment)")
+    n_min = int(st.lpa["n_min"])
+    need = max(2 * n_min, 20)
+    if q.shape[0] < need:
+        raise DataError(
+            f"too few babbling samples: {q.shape[0]}, need at least {need} for n_min = "
+            f"{n_min} (and thousands for an accurate mapping)"
+        )
+    arm = spec.load()
+    h_home = np.asarray(arm.home if teacher_home is None else teacher_home, float)
+    pts = [demo_points(d, arm) for d in demos]
+    alignment, corr = align_and_correspond(
+        arm, q, x, mapping, np.vstack(pts), alignment_mode=st.alignment_mode, ik_tol=st.ik_tol
+    )
+    rng = check_random_state(st.seed)
+    ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
+    outside = check_coverage(
+        {d.name: p for d, p in zip(demos, pts, strict=True)},
+        alignment.to_teacher(x[ws_idx]),
+        tol=st.outside_tolerance,
+    )
+    if corr.n_samples < need:
+        raise DataError(
+            f"only {corr.n_samples} of {q.shape[0]} babbled samples could be reached by the "
+            f"teacher {arm.name!r} (need {need} for n_min = {n_min}): check the posture "
+            "mapping, the home posture and the demonstrations"
+        )
+    forward = LocalForwardModel(q, x)
+    lpa_params = dict(st.lpa)
+    tuning = None
+    if tune:
+        from lpalfd.transfer.tuning import tune_lpa
+
+        tuning = tune_lpa(
+            corr.source,
+            corr.target,
+            arm.n_joints,
+            forward,
+            n_min_grid=st.tune_n_min,
+            c_min_grid=st.tune_c_min or [float(lpa_params["c_min"])],
+            cv=st.tune_cv,
+            seed=st.seed,
+            base_params={k: v for k, v in lpa_params.items() if k not in ("n_min", "c_min")},
+            progress=progress,
+        )
+        lpa_params["n_min"], lpa_params["c_min"] = tuning["n_min"], tuning["c_min"]
+    holdout: dict[str, Any] = {}
+    n = corr.n_samples
+    n_test = round(st.holdout * n)
+    steps = (["held-out fit"] if n_test else []) + (["final fit"] if st.refit or not n_test else [])
+    bar = tqdm(total=len(steps), desc="fitting LPA", disable=not progress, file=sys.stderr)
+    lpa = None
+    if n_test:
+        perm = rng.permutation(n)
+        test, train = perm[:n_test], perm[n_test:]
+        lpa = make_mapping("lpa", random_state=st.seed, n_joints=arm.n_joints, **lpa_params)
+        lpa.fit(corr.source[train], corr.target[train])
+        pred = lpa.predict(corr.source[test])
+        err = task_error_estimate(forward, corr.target[test, :n_r], pred[:, :n_r])
+        jerr = pred[:, :n_r] - corr.target[test, :n_r]
+        holdout = {
+            "n_test": int(n_test),
+            "fraction": st.holdout,
+            "ee_rmse_m": float(np.sqrt(np.mean(err**2))),
+            "ee_mean_m": float(err.mean()),
+            "ee_p95_m": float(np.percentile(err, 95)),
+            "joint_rmse_rad": float(np.sqrt(np.mean(jerr**2))),
+            "refit_on_all": bool(st.refit),
+        }
+        bar.update()
+    if lpa is None or st.refit:
+        lpa = make_mapping("lpa", random_state=st.seed, n_joints=arm.n_joints, **lpa_params)
+        lpa.fit(corr.source, corr.target)
+        bar.update()
+    bar.close()
+    assert isinstance(lpa, LocalProcrustesAnalysis)
+    summary = {
+        "robot": robot_name,
+        "teacher": arm.name,
+        "teacher_model": _teacher_summary(spec, arm, st.ik_tol),
+        "n_babbled": int(q.shape[0]),
+        **({"babbling_rows_dropped": babble_info.get("dropped", 0)} if babble_info else {}),
+        "n_used": int(corr.n_samples),
+        "n_unreachable_by_teacher": int(corr.n_dropped),
+        "n_clusters": int(lpa.n_components_),
+        "lpa": dict(lpa_params),
+        "held_out": holdout,
+        "alignment": {
+            "mode": st.alignment_mode,
+            "aux_residual_m": float(alignment.aux_residual_),
+            "T_R_H": alignment.teacher_to_robot_.to_list(),
+        },
+        "demos": {d.name: {"outside_workspace_m": outside[d.name]} for d in demos},
+    }
+    if tuning is not None:
+        summary["tuning"] = tuning
+    st_out = TransferSettings.from_dict(st.to_dict() | {"lpa": lpa_params})
+    st_out.tune_n_min, st_out.tune_c_min, st_out.tune_cv = st.tune_n_min, st.tune_c_min, st.tune_cv
+    return TransferModel(
+        joints=list(joints),
+        lower=q.min(axis=0),
+        upper=q.max(axis=0),
+        mapping=mapping,
+        teacher=spec,
+        teacher_home=h_home,
+        robot_home=mapping.forward(h_home)[0]
+        if robot_home is None
+        else np.asarray(robot_home, float).reshape(n_r),
+        alignment=alignment.teacher_to_robot_,
+        lpa=lpa,
+        workspace=x[ws_idx],
+        babble_q=q[ws_idx],
+        summary=summary,
+        settings=st_out,
+        robot_name=robot_name,
+    )
