@@ -23,3 +23,11 @@ def shared_dir() -> Path:
 def letters_npz(shared_dir: Path) -> Path:
     """The 2Dletters data set as plain arrays."""
     return shared_dir / "data" / "2Dletters" / "2Dletters.npz"
+
+
+@pytest.fixture(scope="session")
+def letter_file() -> Path | None:
+    """The 2Dletters file when the reference material is there, else None (the tests
+    that take it fall back to a letter they make themselves, so they always run)."""
+    path = SHARED / "data" / "2Dletters" / "2Dletters.npz"
+    return path if path.is_file() else None

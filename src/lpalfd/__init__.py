@@ -11,40 +11,34 @@ command-line call only loads the parts it uses.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from lpalfd._lazy import attach
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
-# public name -> module that defines it
-_EXPORTS: dict[str, str] = {
-    "Arm": "lpalfd.kinematics.arm",
-    "IKResult": "lpalfd.kinematics.arm",
-    "load_arm": "lpalfd.kinematics.registry",
-    "PostureMapping": "lpalfd.correspondence.posture",
-    "babble": "lpalfd.correspondence.babbling",
-    "Correspondences": "lpalfd.correspondence.generate",
-    "generate_correspondences": "lpalfd.correspondence.generate",
-    "AffineTransform": "lpalfd.alignment.rough",
-    "RoughAlignment": "lpalfd.alignment.rough",
-    "WorkspaceAlignment": "lpalfd.correspondence.workspace",
-    "ProcrustesAnalysis": "lpalfd.alignment.procrustes",
-    "LocalProcrustesAnalysis": "lpalfd.alignment.lpa",
-    "DMP": "lpalfd.skills.dmp",
-}
-
-__all__ = ["__version__", *sorted(_EXPORTS)]
-
-
-def __getattr__(name: str) -> Any:
-    try:
-        module = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module 'lpalfd' has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__, _names = attach(
+    __name__,
+    {
+        "Arm": "lpalfd.kinematics.arm",
+        "IKResult": "lpalfd.kinematics.base",
+        "KinematicModel": "lpalfd.kinematics.base",
+        "load_arm": "lpalfd.kinematics.registry",
+        "PostureMapping": "lpalfd.correspondence.posture",
+        "babble": "lpalfd.correspondence.babbling",
+        "Correspondences": "lpalfd.correspondence.generate",
+        "generate_correspondences": "lpalfd.correspondence.generate",
+        "AffineTransform": "lpalfd.alignment.rough",
+        "RoughAlignment": "lpalfd.alignment.rough",
+        "WorkspaceAlignment": "lpalfd.correspondence.workspace",
+        "ProcrustesAnalysis": "lpalfd.alignment.procrustes",
+        "LocalProcrustesAnalysis": "lpalfd.alignment.lpa",
+        "DMP": "lpalfd.skills.dmp",
+        "TransferModel": "lpalfd.transfer.model",
+        "TransferSettings": "lpalfd.transfer.model",
+        "fit_transfer_model": "lpalfd.transfer.model",
+        "Skill": "lpalfd.transfer.skill",
+        "make_skill": "lpalfd.transfer.skill",
+        "LpalfdError": "lpalfd.exceptions",
+        "LpalfdWarning": "lpalfd.exceptions",
+    },
+)
+__all__ = ["__version__", *_names]

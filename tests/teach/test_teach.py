@@ -23,15 +23,15 @@ LANKY_TOML = DATA / "lanky.toml"
 LPALFD = shutil.which("lpalfd") or str(Path(sys.executable).with_name("lpalfd"))
 
 
-def _letter(letters_npz: Path | None, name: str = "S") -> np.ndarray:
+def _letter(letter_file: Path | None, name: str = "S") -> np.ndarray:
     """A 0.2 m letter facing the human, around the human hand at home (human frame)."""
     human = load_arm("human")
     centre = human.fk(human.home[None, :])[0]
-    if letters_npz is not None and letters_npz.is_file():
+    if letter_file is not None and letter_file.is_file():
         from lpalfd.data.letters import load_2dletters
         from lpalfd.data.placement import place_letters
 
-        demos = load_2dletters(letters_npz, letters=[name], n_demos=1)
+        demos = load_2dletters(letter_file, letters=[name], n_demos=1)
         return place_letters(demos, centre, letter_size=0.2, spread=0.0, max_tilt=0.0)[name][0]
     s = np.linspace(0, 1, 150)  # a synthetic "S" in the y-z plane
     y = 0.06 * np.sin(2 * np.pi * s)
@@ -50,10 +50,10 @@ def _run(*args: str) -> int:
 
 
 @pytest.fixture(scope="module")
-def lanky_run(tmp_path_factory, letters_npz):
+def lanky_run(tmp_path_factory, letter_file):
     """simulate-babbling (N = 5,000), fit, transfer and rollout of the lanky test arm."""
     d = tmp_path_factory.mktemp("lanky")
-    demo = _write_demo(d / "demo_S.csv", _letter(letters_npz))
+    demo = _write_demo(d / "demo_S.csv", _letter(letter_file))
     babble = d / "babble.csv"
     # the real console script, once
     proc = subprocess.run(
@@ -120,9 +120,9 @@ def test_plot_and_custom_rollout(lanky_run, capsys):
 
 # ------------------------------------------------------------------------ bad input
 @pytest.fixture(scope="module")
-def small(tmp_path_factory, letters_npz):
+def small(tmp_path_factory, letter_file):
     d = tmp_path_factory.mktemp("small")
-    _write_demo(d / "demo.csv", _letter(letters_npz))
+    _write_demo(d / "demo.csv", _letter(letter_file))
     assert _run("simulate-babbling", "--urdf", LANKY, "--base", "base", "--tip", "tool",
                 "--config", LANKY_TOML, "-n", "600", "-o", d / "babble.csv") == 0  # fmt: skip
     (d / "robot.toml").write_text(
@@ -228,7 +228,7 @@ def test_permutation_config_and_tune(small, capsys):
     assert "tuning (2-fold CV): chose n_min =" in out
 
 
-def test_joint_space_demo_and_robot_teacher(small, tmp_path, letters_npz, capsys):
+def test_joint_space_demo_and_robot_teacher(small, tmp_path, letter_file, capsys):
     """A teacher robot with a known model (its URDF) teaches the Meka; the demo is given
     as teacher joint angles."""
     from lpalfd.correspondence.posture import PostureMapping
@@ -279,7 +279,7 @@ def test_joint_space_demo_and_robot_teacher(small, tmp_path, letters_npz, capsys
 
 
 @pytest.mark.slow
-def test_meka_urdf_workflow(tmp_path, letters_npz):
+def test_meka_urdf_workflow(tmp_path, letter_file):
     """The shipped Meka URDF, used as a robot nobody has a model of (N = 5,000)."""
     urdf = Path(__file__).parents[2] / "src/lpalfd/kinematics/models/meka_left_arm.urdf"
     joints = [f"left_arm_j{i}" for i in range(4)]
@@ -289,7 +289,7 @@ def test_meka_urdf_workflow(tmp_path, letters_npz):
         + f"[posture_mapping]\nmatrix = {DEFAULT_MATRICES['meka'].tolist()!r}\n"
         + "[home]\nhuman = [0.3, 0.2, -0.5, 1.2]\n[lpa]\nn_min = 12\nc_min = 0.005\n"
     )
-    demo = _write_demo(tmp_path / "demo.csv", _letter(letters_npz))
+    demo = _write_demo(tmp_path / "demo.csv", _letter(letter_file))
     assert _run("simulate-babbling", "--urdf", urdf, "--base", "upper", "--tip", "palm_left",
                 "--joints", *joints, "--config", cfg, "-n", "5000",
                 "-o", tmp_path / "b.csv") == 0  # fmt: skip
@@ -309,7 +309,7 @@ def test_meka_urdf_workflow(tmp_path, letters_npz):
 
 # ------------------------------------------------------------ robot teacher by babbling
 @pytest.fixture(scope="module")
-def pr2_teaches_meka(tmp_path_factory, letters_npz):
+def pr2_teaches_meka(tmp_path_factory, letter_file):
     """The PR2 teaches the Meka; both known only by their babbling (N = 5,000 each).
 
     The demonstration is the PR2's own joint trajectory of a 0.2 m letter, traced with
@@ -340,7 +340,7 @@ def pr2_teaches_meka(tmp_path_factory, letters_npz):
                 "-o", d / "meka_babble.csv") == 0  # fmt: skip
     # 3. the demonstration: a letter around the PR2 hand, as PR2 joint angles
     hand = pr2.fk(pr2_home[None])[0]
-    letter = _letter(letters_npz)
+    letter = _letter(letter_file)
     pts = letter - letter.mean(axis=0) + hand
     tr = trace(pr2, pts[None], pr2_home)
     assert tr.converged.all()

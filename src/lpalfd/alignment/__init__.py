@@ -1,2 +1,14 @@
-"""Alignment between domains: rough alignment of Gaussians (Eqs. 1-2), Procrustes Analysis
-(Eqs. 6-9) and Local Procrustes Analysis (Algorithms 1-4, Eqs. 3-12)."""
+"""Manifold alignment: rough alignment (Eqs. 1-2), Procrustes Analysis, Local Procrustes
+Analysis (Algorithms 1-4)."""
+
+from lpalfd._lazy import attach
+
+__getattr__, __dir__, __all__ = attach(
+    __name__,
+    {
+        "AffineTransform": "rough",
+        "RoughAlignment": "rough",
+        "ProcrustesAnalysis": "procrustes",
+        "LocalProcrustesAnalysis": "lpa",
+    },
+)

@@ -1,9 +1,19 @@
 """Arm models, batched forward kinematics, Jacobians and inverse kinematics.
 
-``load_arm("human" | "pr2" | "meka" | path.urdf, ...)`` returns an :class:`Arm`.
+``load_arm("human" | "pr2" | "meka" | path.urdf, ...)`` returns an :class:`Arm`; every
+model follows the :class:`KinematicModel` protocol.
 """
 
-from lpalfd.kinematics.arm import Arm, IKResult
-from lpalfd.kinematics.registry import load_arm
+from lpalfd._lazy import attach
 
-__all__ = ["Arm", "IKResult", "load_arm"]
+__getattr__, __dir__, __all__ = attach(
+    __name__,
+    {
+        "Arm": "arm",
+        "IKResult": "base",
+        "KinematicModel": "base",
+        "JointSpec": "arm",
+        "load_arm": "registry",
+        "BabbledArm": "learned",
+    },
+)

@@ -1,1 +1,7 @@
-"""Teach your own robot: babbling data in, a skill out, with no robot model."""
+"""Teach your own robot: ``robot.toml`` + babbling + demonstrations -> model -> skill."""
+
+from lpalfd._lazy import attach
+
+__getattr__, __dir__, __all__ = attach(
+    __name__, {"TeachConfig": "config", "load_config": "config", "TeachModel": "model"}
+)
