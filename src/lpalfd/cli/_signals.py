@@ -1,0 +1,109 @@
+"""Turn SIGTERM (and SIGHUP) into an exception, so a killed command cleans up after itself.
+
+Python's default for SIGTERM is to die at once: ``finally`` blocks and ``except
+BaseException`` clean-ups never run, so an interrupted atomic write leaves its
+``.name.XXXX.tmp`` file behind. :func:`install_signal_handlers` makes those signals raise
+:class:`Terminated`, a subclass of ``KeyboardInterrupt``: code that already cleans up
+on Ctrl-C (``except BaseException``, ``finally``, context managers) does the same on
+``kill``, while ``except Exception`` handlers do not swallow it.
+
+The command line installs the handlers around a command and turns :class:`Terminated`
+into the shell's convention, exit code ``128 + signal number``::
+
+    restore = install_signal_handlers()
+    try:
+        return run(args)
+    except Terminated as exc:
+        print(f"lpalfd: {exc}", file=sys.stderr)
+        return exc.exit_code
+    finally:
+        restore()
+
+Only the first signal raises: a second one that arrives while the first is being
+handled (during the clean-up) is ignored, so it cannot interrupt the removal of a
+temporary file half-way. ``SIGKILL`` cannot be caught; what survives it is described in
+:mod:`lpalfd.io.atomic`.
+"""
+
+from __future__ import annotations
+
+import signal
+import threading
+from collections.abc import Callable, Iterable
+from types import FrameType
+from typing import Any
+
+__all__ = ["Terminated", "install_signal_handlers", "restore_signal_handlers"]
+
+#: The signals turned into :class:`Terminated` by default (``kill``; a closed terminal).
+DEFAULT_SIGNALS: tuple[signal.Signals, ...] = tuple(
+    getattr(signal, name) for name in ("SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+
+class Terminated(KeyboardInterrupt):
+    """The process received a termination signal (``kill``, a closed terminal).
+
+    Attributes
+    ----------
+    signum : int
+        The signal number.
+    exit_code : int
+        ``128 + signum``, what a shell reports for a process killed by that signal.
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = int(signum)
+        self.exit_code = 128 + self.signum
+        try:
+            name = signal.Signals(self.signum).name
+        except ValueError:
+            name = f"signal {self.signum}"
+        super().__init__(f"terminated by {name}; partial outputs were removed")
+
+
+#: A restore function: puts back the handlers that were active before the install.
+Restore = Callable[[], None]
+
+
+def install_signal_handlers(signals: Iterable[int] = DEFAULT_SIGNALS) -> Restore:
+    """Make ``signals`` raise :class:`Terminated` in the main thread.
+
+    Parameters
+    ----------
+    signals : iterable of int
+        The signals to handle (default: SIGTERM and SIGHUP). SIGINT already raises
+        ``KeyboardInterrupt`` and is left alone.
+
+    Returns
+    -------
+    callable
+        A function without arguments that restores the previous handlers (call it in a
+        ``finally``). Outside the main thread nothing is installed (Python allows signal
+        handlers only there) and the function does nothing.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    fired = False
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        nonlocal fired
+        if fired:
+            # Already terminating: let the clean-up of the first signal finish.
+            return
+        fired = True
+        raise Terminated(signum)
+
+    previous: dict[int, Any] = {}
+    for sig in signals:
+        previous[int(sig)] = signal.signal(sig, handler)
+    return lambda: restore_signal_handlers(previous)
+
+
+def restore_signal_handlers(previous: dict[int, Any]) -> None:
+    """Put back the handlers in ``previous`` (signal number -> handler, as returned by
+    ``signal.signal``); a ``None`` handler (installed from C) becomes the default."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for sig, old in previous.items():
+        signal.signal(sig, signal.SIG_DFL if old is None else old)
