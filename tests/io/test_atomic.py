@@ -300,3 +300,23 @@ def test_handlers_not_installed_off_main_thread() -> None:
     t.join()
     assert results == [None]
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
+
+
+def test_fd_aliases_are_written_through(tmp_path: Path) -> None:
+    f = tmp_path / "redirected.txt"
+    f.write_text("shell truncates, then we write")
+    fd = os.open(f, os.O_WRONLY)
+    try:
+        alias = f"/proc/self/fd/{fd}"
+        if not os.path.exists(alias):
+            pytest.skip("no /proc here")
+        assert resolve_output(alias) == (Path(alias), True)
+        with atomic_write(alias) as fh:
+            fh.write("via the descriptor")
+    finally:
+        os.close(fd)
+    # the same inode was written (no rename): what the shell's redirection points to
+    assert f.read_text() == "via the descriptor"
+    assert _leftovers(tmp_path) == []
+    if os.path.exists("/dev/stdout"):
+        assert resolve_output("/dev/stdout")[1] is True

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 from pathlib import Path
@@ -116,24 +115,33 @@ def test_symlinked_output_folder(tmp_path: Path) -> None:
     assert link.is_symlink() and (real / "a.txt").read_text() == "2"
 
 
+DEAD = 2**22 + 12345  # above the default pid_max: never a live process
+
+
 def test_stale_temp_of_dead_process_cleaned(tmp_path: Path) -> None:
     dest = tmp_path / "results"
     _run(dest, "1")
-    # what a SIGKILL-ed run leaves: a temp folder whose marker names a dead process
-    stale = tmp_path / f".results.{'0' * 16}.tmp"
+    marker = (dest / MARKER).read_text()
+    # what SIGKILL-ed runs leave: a temp folder with the marker, an empty one
+    stale = tmp_path / f".results.{DEAD}-{'0' * 16}.tmp"
     stale.mkdir()
-    marker = json.loads((dest / MARKER).read_text())
-    marker["pid"] = 2**22 + 12345  # above the default pid_max: never alive
-    (stale / MARKER).write_text(json.dumps(marker))
-    # a temp folder of a live process and a folder without marker are left alone
-    live = tmp_path / f".results.{'1' * 16}.tmp"
+    (stale / MARKER).write_text(marker)
+    (stale / "a.txt").write_text("half")
+    empty = tmp_path / f".results.{DEAD}-{'4' * 16}.tmp"
+    empty.mkdir()
+    # left alone: a live process's temp folder, a folder without marker, another name
+    live = tmp_path / f".results.{os.getppid()}-{'1' * 16}.tmp"
     live.mkdir()
-    (live / MARKER).write_text(json.dumps(marker | {"pid": os.getppid()}))
-    foreign = tmp_path / f".results.{'2' * 16}.tmp"
+    (live / MARKER).write_text(marker)
+    foreign = tmp_path / f".results.{DEAD}-{'2' * 16}.tmp"
     foreign.mkdir()
+    (foreign / "mine.txt").write_text("user data")
+    other = tmp_path / f".other.{DEAD}-{'5' * 16}.tmp"
+    other.mkdir()
+    (other / MARKER).write_text(marker)
     _run(dest, "2")
-    assert not stale.exists()
-    assert live.exists() and foreign.exists()
+    assert not stale.exists() and not empty.exists()
+    assert live.exists() and (foreign / "mine.txt").exists() and other.exists()
 
 
 def test_fallback_swap_and_recovery(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -144,10 +152,8 @@ def test_fallback_swap_and_recovery(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     assert (dest / "a.txt").read_text() == "2"
     assert _hidden(tmp_path) == []
     # killed between the two renames: no `results`, the old one under .results.X.old
-    old = tmp_path / f".results.{'3' * 16}.old"
+    old = tmp_path / f".results.{DEAD}-{'3' * 16}.old"
     os.rename(dest, old)
-    marker = json.loads((old / MARKER).read_text()) | {"pid": 2**22 + 12345}
-    (old / MARKER).write_text(json.dumps(marker))
     with pytest.raises(RuntimeError):
         with atomic_output_dir(dest):
             # before the new run starts, the old folder is back

@@ -205,19 +205,21 @@ def create_temp_file(dest: Path) -> tuple[int, Path]:
 def remove_quietly(path: StrPath) -> None:
     """Remove a file, ignoring a missing file; retried when a signal interrupts it.
 
-    Used in ``except BaseException`` clean-ups: the original exception is re-raised by
-    the caller, so a ``KeyboardInterrupt`` arriving during the removal must not stop it.
+    Used in ``except BaseException`` clean-ups: a ``KeyboardInterrupt`` (or SIGTERM's
+    ``Terminated``) arriving during the removal does not stop it; it is raised again
+    once the file is gone.
     """
+    pending: BaseException | None = None
     for _ in range(5):
         try:
             os.unlink(path)
-            return
-        except FileNotFoundError:
-            return
-        except OSError:
-            return
-        except KeyboardInterrupt:
-            continue
+            break
+        except OSError:  # missing already, or not ours to remove
+            break
+        except KeyboardInterrupt as exc:
+            pending = exc
+    if pending is not None:
+        raise pending
 
 
 def fsync_dir(directory: StrPath) -> None:

@@ -1,21 +1,22 @@
 """Atomic output folders: a command's files all come from one run, or the old ones stay.
 
 A command that writes several files (a report, figures, a model) writes them into a
-temporary folder ``.NAME.XXXXXXXXXXXXXXXX.tmp`` beside the destination, inside
+temporary folder ``.NAME.PID-XXXXXXXXXXXXXXXX.tmp`` beside the destination, inside
 :func:`atomic_output_dir`. When the ``with`` block ends without an exception the
 temporary folder replaces the old output folder in one step:
 
 - on Linux with ``renameat2(RENAME_EXCHANGE)`` (glibc >= 2.28, most local file systems)
   the two folders swap names atomically: at every instant ``NAME`` is the complete old
   folder or the complete new one; the old one is then deleted;
-- elsewhere the old folder is renamed to ``.NAME.XXXX.old``, the new one to ``NAME``, and
+- elsewhere the old folder is renamed to ``.NAME.PID-XXXX.old``, the new one to ``NAME``, and
   the old one deleted. A kill between the two renames leaves no ``NAME``; the next run
   puts the old folder back before it starts (never a mix of two runs).
 
 On an exception (also ``KeyboardInterrupt`` and SIGTERM turned into an exception by
 :func:`lpalfd.cli._signals.install_signal_handlers`) the temporary folder is removed and
 the old folder is untouched. After SIGKILL the temporary folder stays; the next run with
-the same destination deletes it (it holds a marker naming a process that no longer runs).
+the same destination deletes it: its name holds the id of a process that no longer runs
+and it holds the marker (removed last) or nothing.
 
 Every output folder holds a marker file :data:`MARKER` (``.lpalfd-output``). An existing
 destination folder without the marker that is not empty (say the user's home folder
@@ -31,6 +32,7 @@ import errno
 import json
 import os
 import re
+import secrets
 import shutil
 import socket
 import sys
@@ -40,7 +42,7 @@ from pathlib import Path
 from typing import Any
 
 from lpalfd.exceptions import LpalfdError
-from lpalfd.io.atomic import StrPath, fsync_dir, temp_name
+from lpalfd.io.atomic import StrPath, fsync_dir
 
 __all__ = ["MARKER", "atomic_output_dir", "check_output_dir", "is_output_dir"]
 
@@ -134,37 +136,76 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
-def _stale(path: Path) -> bool:
+def _temp_dir(target: Path, suffix: str) -> Path:
+    # The creating process's id is in the name: a leftover is stale once it is gone.
+    return target.parent / f".{target.name}.{os.getpid()}-{secrets.token_hex(8)}{suffix}"
+
+
+def _leftover_pattern(target: Path) -> re.Pattern[str]:
+    return re.compile(rf"^\.{re.escape(target.name)}\.(\d+)-[0-9a-f]{{16}}\.(tmp|old)$")
+
+
+def _stale(path: Path, pid: int) -> bool:
+    """A leftover of a dead process of this host: ours (marker) or empty."""
+    if pid == os.getpid() or _pid_alive(pid):
+        return False
     data = _marker(path)
     if data is None:
-        return False  # not ours (or still being created): never deleted
-    pid = data.get("pid")
-    if data.get("host") != socket.gethostname() or not isinstance(pid, int):
+        # Not ours, unless empty (killed between mkdir and the marker, or at the very
+        # end of a removal): an empty folder loses nothing.
+        with contextlib.suppress(OSError):
+            return not any(path.iterdir())
         return False
-    return pid != os.getpid() and not _pid_alive(pid)
+    return data.get("host") == socket.gethostname()
 
 
 def _rmtree(path: Path) -> None:
-    # Clean-up that a second Ctrl-C must not stop half-way (the caller re-raises).
+    """Remove an output folder, the marker last, so a kill half-way leaves a folder that
+    is still recognised (marker) or empty, which the next run removes.
+
+    A ``KeyboardInterrupt`` (or SIGTERM's ``Terminated``) arriving during the removal does
+    not stop it; it is raised again once the folder is gone.
+    """
+    pending: BaseException | None = None
     for _ in range(5):
         try:
+            with contextlib.suppress(FileNotFoundError):
+                for child in path.iterdir():
+                    if child.name == MARKER:
+                        continue
+                    if child.is_dir() and not child.is_symlink():
+                        shutil.rmtree(child, ignore_errors=True)
+                    else:
+                        with contextlib.suppress(OSError):
+                            child.unlink()
+                with contextlib.suppress(FileNotFoundError):
+                    (path / MARKER).unlink()
+                path.rmdir()
+            break
+        except KeyboardInterrupt as exc:
+            pending = exc
+        except OSError:
             shutil.rmtree(path, ignore_errors=True)
-            return
-        except KeyboardInterrupt:
-            continue
+            break
+    if pending is not None:
+        raise pending
 
 
 def _clean_stale(target: Path) -> None:
-    pattern = re.compile(rf"^\.{re.escape(target.name)}\.[0-9a-f]{{16}}\.(tmp|old)$")
-    leftovers = [p for p in target.parent.iterdir() if pattern.match(p.name) and p.is_dir()]
-    olds = [p for p in leftovers if p.name.endswith(".old") and _stale(p)]
+    pattern = _leftover_pattern(target)
+    stale = []
+    for p in target.parent.iterdir():
+        m = pattern.match(p.name)
+        if m and p.is_dir() and not p.is_symlink() and _stale(p, int(m.group(1))):
+            stale.append(p)
+    olds = [p for p in stale if p.name.endswith(".old") and _marker(p) is not None]
     if not target.exists() and olds:
         # Killed between the two renames of the fallback swap: put the old folder back.
         newest = max(olds, key=lambda p: p.stat().st_mtime)
         os.rename(newest, target)
-    for p in leftovers:
-        if p.exists() and _stale(p):
-            _rmtree(p)
+        stale.remove(newest)
+    for p in stale:
+        _rmtree(p)
 
 
 # ------------------------------------------------------------------------ the swap
@@ -215,7 +256,7 @@ def _replace(tmp: Path, target: Path) -> None:
     if _exchange(tmp, target):
         _rmtree(tmp)  # now the old folder
         return
-    old = temp_name(target, ".old")
+    old = _temp_dir(target, ".old")
     os.rename(target, old)
     try:
         os.rename(tmp, target)
@@ -252,9 +293,9 @@ def atomic_output_dir(path: StrPath, *, what: str = "output folder") -> Iterator
     """
     target = _resolve_dir(path, what)
     _clean_stale(target)
-    tmp = temp_name(target)
-    os.mkdir(tmp, 0o777)  # the umask applies, as for any folder the user makes
+    tmp = _temp_dir(target, ".tmp")
     try:
+        os.mkdir(tmp, 0o777)  # the umask applies, as for any folder the user makes
         marker = {
             "format": MARKER_FORMAT,
             "version": 1,
