@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import signal
 import stat
@@ -320,3 +321,26 @@ def test_fd_aliases_are_written_through(tmp_path: Path) -> None:
     assert _leftovers(tmp_path) == []
     if os.path.exists("/dev/stdout"):
         assert resolve_output("/dev/stdout")[1] is True
+
+
+def test_disk_full_is_one_line_and_keeps_old_file(tmp_path: Path) -> None:
+    out = tmp_path / "model.npz"
+    out.write_bytes(b"old")
+    with pytest.raises(LpalfdError, match="No space left on device; the previous file"):
+        with atomic_write(out, "wb") as fh:
+            fh.write(b"new")
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    assert out.read_bytes() == b"old"
+    assert _leftovers(tmp_path) == []
+    with pytest.raises(OSError, match="unrelated") as info:  # other errors are not hidden
+        with atomic_write(out, "wb"):
+            raise OSError(errno.EACCES, "unrelated")
+    assert not isinstance(info.value, LpalfdError)
+
+
+def test_dev_full_written_through_reports_one_line() -> None:
+    if not os.access("/dev/full", os.W_OK):
+        pytest.skip("no /dev/full")
+    with pytest.raises(LpalfdError, match=r"'/dev/full'.*the output is incomplete"):
+        with atomic_write("/dev/full", "wb") as fh:
+            fh.write(b"x" * 100_000)

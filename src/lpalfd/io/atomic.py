@@ -36,6 +36,7 @@ before the work starts; :func:`atomic_write` applies the same rules):
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import re
 import secrets
@@ -256,6 +257,25 @@ def _open_kwargs(mode: str, encoding: str) -> dict[str, Any]:
     )
 
 
+# Errors of the output's device, not bugs: one line, and say what happened to the file.
+_OUTPUT_ERRNOS = frozenset(
+    getattr(errno, name)
+    for name in ("ENOSPC", "EDQUOT", "EFBIG", "EROFS", "EPIPE")
+    if hasattr(errno, name)
+)
+
+
+@contextlib.contextmanager
+def _output_errors(path: StrPath, through: bool) -> Iterator[None]:
+    try:
+        yield
+    except OSError as exc:
+        if exc.errno not in _OUTPUT_ERRNOS:
+            raise
+        state = "the output is incomplete" if through else "the previous file (if any) is unchanged"
+        raise LpalfdError(f"cannot write {_describe(path)}: {exc.strerror}; {state}") from None
+
+
 @contextlib.contextmanager
 def atomic_write(path: StrPath, mode: str = "w", *, encoding: str = "utf-8") -> Iterator[IO[Any]]:
     """Open ``path`` for writing; the file appears complete or not at all.
@@ -282,38 +302,41 @@ def atomic_write(path: StrPath, mode: str = "w", *, encoding: str = "utf-8") -> 
     Raises
     ------
     LpalfdError
-        If the path cannot be an output (see :func:`check_output_path`).
+        If the path cannot be an output (see :func:`check_output_path`), or the device
+        fails (disk full, quota, file too large, read-only file system, closed pipe):
+        one line saying the old file is unchanged (or, written through, incomplete).
     """
     kwargs = _open_kwargs(mode, encoding)
     target, through = resolve_output(path)
-    if through:
-        with open(target, mode, **kwargs) as fh:
-            yield fh
-        return
-    try:
-        old: os.stat_result | None = os.stat(target)
-    except FileNotFoundError:
-        old = None
-    try:
-        fd, tmp = create_temp_file(target)
-    except PermissionError:
-        raise LpalfdError(
-            f"output {_describe(path)}: the folder {str(target.parent)!r} is not writable"
-        ) from None
-    try:
+    with _output_errors(path, through):
+        if through:
+            with open(target, mode, **kwargs) as fh:
+                yield fh
+            return
         try:
-            if old is not None:
-                _copy_metadata(fd, old)
-            fh = os.fdopen(fd, mode, **kwargs)
+            old: os.stat_result | None = os.stat(target)
+        except FileNotFoundError:
+            old = None
+        try:
+            fd, tmp = create_temp_file(target)
+        except PermissionError:
+            raise LpalfdError(
+                f"output {_describe(path)}: the folder {str(target.parent)!r} is not writable"
+            ) from None
+        try:
+            try:
+                if old is not None:
+                    _copy_metadata(fd, old)
+                fh = os.fdopen(fd, mode, **kwargs)
+            except BaseException:
+                os.close(fd)
+                raise
+            with fh:
+                yield fh
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, target)
         except BaseException:
-            os.close(fd)
+            remove_quietly(tmp)
             raise
-        with fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        remove_quietly(tmp)
-        raise
-    fsync_dir(target.parent)
+        fsync_dir(target.parent)
