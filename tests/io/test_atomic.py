@@ -344,3 +344,16 @@ def test_dev_full_written_through_reports_one_line() -> None:
     with pytest.raises(LpalfdError, match=r"'/dev/full'.*the output is incomplete"):
         with atomic_write("/dev/full", "wb") as fh:
             fh.write(b"x" * 100_000)
+
+
+def test_handled_signals_context_restores() -> None:
+    from lpalfd.cli._signals import handled_signals
+
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(Terminated):
+        with handled_signals():
+            assert signal.getsignal(signal.SIGTERM) is not before
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(1000):
+                pass
+    assert signal.getsignal(signal.SIGTERM) is before

@@ -7,6 +7,8 @@ import tomllib
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from lpalfd.exceptions import ConfigError
 from lpalfd.io.values import get_bool, get_float, get_int, get_list_of, get_str
@@ -101,3 +103,31 @@ def test_list_of() -> None:
     _refused(get_list_of, _fit("c = [0.1, nan]"), "c", match="finite", kind=float)
     with pytest.raises(TypeError):
         get_list_of({"a": [1]}, "a", W, complex)
+
+
+scalars = st.one_of(
+    st.booleans(),
+    st.integers(-(10**6), 10**6),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=5),
+    st.none(),
+)
+
+
+@given(scalars)
+def test_no_coercion_property(value: object) -> None:
+    """Each reader returns the value unchanged when its type is right and refuses it
+    otherwise: nothing is ever converted from another type."""
+    sec = {"k": value}
+    is_int = isinstance(value, int) and not isinstance(value, bool)
+    for fn, ok in (
+        (get_bool, isinstance(value, bool)),
+        (get_int, is_int),
+        (get_float, is_int or (isinstance(value, float) and math.isfinite(value))),
+        (get_str, isinstance(value, str) and bool(value.strip())),
+    ):
+        if ok:
+            assert fn(sec, "k", W) == value
+        else:
+            with pytest.raises(ConfigError, match=r"^robot\.toml \[fit\] k "):
+                fn(sec, "k", W)

@@ -29,11 +29,17 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from types import FrameType
 from typing import Any
 
-__all__ = ["Terminated", "install_signal_handlers", "restore_signal_handlers"]
+__all__ = [
+    "Terminated",
+    "handled_signals",
+    "install_signal_handlers",
+    "restore_signal_handlers",
+]
 
 #: The signals turned into :class:`Terminated` by default (``kill``; a closed terminal).
 DEFAULT_SIGNALS: tuple[signal.Signals, ...] = tuple(
@@ -107,3 +113,14 @@ def restore_signal_handlers(previous: dict[int, Any]) -> None:
         return
     for sig, old in previous.items():
         signal.signal(sig, signal.SIG_DFL if old is None else old)
+
+
+@contextmanager
+def handled_signals(signals: Iterable[int] = DEFAULT_SIGNALS) -> Iterator[None]:
+    """``with handled_signals(): run()``: :func:`install_signal_handlers` for the block,
+    the previous handlers restored after it (also when it raises)."""
+    restore = install_signal_handlers(signals)
+    try:
+        yield
+    finally:
+        restore()
