@@ -193,3 +193,18 @@ def test_new_folder_follows_umask(tmp_path: Path) -> None:
     finally:
         os.umask(old)
     assert (tmp_path / "r").stat().st_mode & 0o777 == 0o750
+
+
+def test_symlink_loop_refused(tmp_path: Path) -> None:
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.symlink_to(b)
+    b.symlink_to(a)
+    with pytest.raises(LpalfdError, match="loop"):
+        check_output_dir(a)
+
+
+def test_dangling_symlink_creates_target(tmp_path: Path) -> None:
+    link = tmp_path / "link"
+    link.symlink_to(tmp_path / "made")
+    _run(link, "1")
+    assert link.is_symlink() and (tmp_path / "made" / "a.txt").read_text() == "1"

@@ -77,7 +77,11 @@ def _resolve_dir(path: StrPath, what: str) -> Path:
         target = Path(os.path.realpath(p))
         if not target.is_dir():
             raise LpalfdError(f"{what} {raw!r} exists and is not a folder")
-        if _marker(target) is None and any(target.iterdir()):
+        try:
+            empty = not any(target.iterdir())
+        except OSError as exc:
+            raise LpalfdError(f"{what} {raw!r} cannot be read: {exc.strerror}") from None
+        if _marker(target) is None and not empty:
             raise LpalfdError(
                 f"{what} {raw!r} exists and is not an lpalfd output folder (no {MARKER} "
                 "file); it is never replaced: choose a new or empty folder"
@@ -86,6 +90,8 @@ def _resolve_dir(path: StrPath, what: str) -> Path:
             raise LpalfdError(f"{what} {raw!r} is the file system root")
     else:
         target = Path(os.path.realpath(p)) if os.path.islink(p) else Path(os.path.abspath(p))
+        if os.path.islink(target):
+            raise LpalfdError(f"{what} {raw!r} is a loop of symbolic links")
     parent = target.parent
     if not parent.is_dir():
         why = "is not a folder" if parent.exists() else "does not exist"
