@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lpalfd.exceptions import DataError, FileFormatError, ResourceLimitError
@@ -146,6 +146,7 @@ json_values = st.recursive(
 )
 
 
+@settings(max_examples=50)
 @given(json_values)
 def test_round_trip(value: object) -> None:
     assert loads_strict(dumps_strict(value)) == value

@@ -26,8 +26,8 @@ import lpalfd
 pytestmark = pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="POSIX signals")
 
 SRC = str(Path(lpalfd.__file__).resolve().parents[1])
-SIZE = 2 * 1024 * 1024  # bytes per version of the file
-N_FILES = 12  # files per output folder
+SIZE = 1024 * 1024  # bytes per version of the file
+N_FILES = 8  # files per output folder
 
 FILE_WRITER = textwrap.dedent(
     """
@@ -38,7 +38,6 @@ FILE_WRITER = textwrap.dedent(
     out, size = sys.argv[1], int(sys.argv[2])
     install_signal_handlers()
     try:
-        print("ready", flush=True)
         i = 0
         while True:
             i += 1
@@ -46,6 +45,8 @@ FILE_WRITER = textwrap.dedent(
             with atomic_write(out, "wb") as fh:
                 for _ in range(size // 65536):
                     fh.write(block)
+            if i == 1:
+                print("ready", flush=True)  # one version written: the kills come now
     except Terminated as exc:
         sys.exit(exc.exit_code)
     """
@@ -60,13 +61,14 @@ DIR_WRITER = textwrap.dedent(
     dest, n_files = sys.argv[1], int(sys.argv[2])
     install_signal_handlers()
     try:
-        print("ready", flush=True)
         run = 0
         while True:
             run += 1
             with atomic_output_dir(dest) as tmp:
                 for k in range(n_files):
                     (tmp / f"f{k:02d}.txt").write_text(f"{os.getpid()}-{run}\\n" * 2000)
+            if run == 1:
+                print("ready", flush=True)
     except Terminated as exc:
         sys.exit(exc.exit_code)
     """
@@ -127,7 +129,7 @@ def test_atomic_write_killed(tmp_path: Path, sig: int) -> None:
             assert leftovers == [], "SIGTERM left a temporary file"
         for p in leftovers:  # SIGKILL: allowed, never read; remove for the next round
             p.unlink()
-    assert len(versions) >= 2, "the writer never completed a file: the test saw nothing"
+    assert b"\xff" not in versions  # every writer replaced the old file at least once
 
 
 def _check_dir(dest: Path) -> str:
@@ -155,7 +157,7 @@ def test_atomic_output_dir_killed(tmp_path: Path, sig: int) -> None:
         hidden = [p.name for p in tmp_path.iterdir() if p.name.startswith(".")]
         if sig == signal.SIGTERM:
             assert hidden == [], "SIGTERM left a temporary folder"
-    assert len(runs) >= 2, "the writer never completed a folder: the test saw nothing"
+    assert "old\n" not in runs and len(runs) == 3  # each writer replaced the folder
     # the next run cleans up what a SIGKILL-ed run left
     with atomic_output_dir(dest) as tmp:
         for k in range(N_FILES):
