@@ -357,3 +357,16 @@ def test_handled_signals_context_restores() -> None:
             for _ in range(1000):
                 pass
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_ignored_signal_stays_ignored() -> None:
+    """Under ``nohup`` SIGHUP is ignored: installing the handlers must not undo that."""
+    old = signal.signal(signal.SIGHUP, signal.SIG_IGN)
+    try:
+        restore = install_signal_handlers()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+        assert signal.getsignal(signal.SIGTERM) not in (signal.SIG_DFL, signal.SIG_IGN)
+        restore()
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, old)

@@ -79,7 +79,8 @@ def install_signal_handlers(signals: Iterable[int] = DEFAULT_SIGNALS) -> Restore
     ----------
     signals : iterable of int
         The signals to handle (default: SIGTERM and SIGHUP). SIGINT already raises
-        ``KeyboardInterrupt`` and is left alone.
+        ``KeyboardInterrupt`` and is left alone. A signal that is ignored (``SIG_IGN``,
+        as ``nohup`` sets SIGHUP) stays ignored.
 
     Returns
     -------
@@ -102,6 +103,8 @@ def install_signal_handlers(signals: Iterable[int] = DEFAULT_SIGNALS) -> Restore
 
     previous: dict[int, Any] = {}
     for sig in signals:
+        if signal.getsignal(sig) is signal.SIG_IGN:
+            continue  # ignored on purpose (``nohup`` ignores SIGHUP): keep it so
         previous[int(sig)] = signal.signal(sig, handler)
     return lambda: restore_signal_handlers(previous)
 
