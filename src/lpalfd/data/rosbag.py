@@ -1,0 +1,261 @@
+"""Motor babbling from a real robot's recording: ROS 2 bag (sqlite3 / MCAP) or ROS 1 bag.
+
+Joint positions come from a ``sensor_msgs/JointState`` topic, the end-effector position
+from a ``geometry_msgs/PoseStamped`` (or ``PoseWithCovarianceStamped``,
+``TransformStamped``, ``PointStamped``, or ``tf2_msgs/TFMessage`` filtered by child
+frame) topic. The two streams are paired by time stamp: every end-effector message
+takes the joint message nearest in time, if it is within ``tolerance`` seconds (each
+joint message is used at most once). The result is what
+:func:`lpalfd.teach.io.read_babbling` returns: ``(q (N, n), x (N, 3), joint_names)``.
+
+Reading goes through the maintained ``rosbags`` package (pure Python, no ROS install).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lpalfd.data.units import check_units
+from lpalfd.exceptions import ConfigError, DataError, FileFormatError, LpalfdWarning
+
+__all__ = ["POSE_TYPES", "pair_by_time", "read_bag_babbling"]
+
+FloatArray = NDArray[np.float64]
+
+JOINT_TYPE = "sensor_msgs/msg/JointState"
+#: End-effector message types and how to get the position out of one message.
+POSE_TYPES = {
+    "geometry_msgs/msg/PoseStamped": lambda m: m.pose.position,
+    "geometry_msgs/msg/PoseWithCovarianceStamped": lambda m: m.pose.pose.position,
+    "geometry_msgs/msg/TransformStamped": lambda m: m.transform.translation,
+    "geometry_msgs/msg/PointStamped": lambda m: m.point,
+}
+TF_TYPE = "tf2_msgs/msg/TFMessage"
+
+
+def _stamp(header: Any) -> float:
+    s = header.stamp
+    return float(s.sec) + 1e-9 * float(s.nanosec)
+
+
+def pair_by_time(
+    t_joint: FloatArray, t_pose: FloatArray, tolerance: float
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Indices ``(i_joint, i_pose)`` of nearest-in-time pairs within ``tolerance`` (s).
+
+    Every pose takes the nearest joint sample; a joint sample claimed by several poses
+    keeps only the closest one. Pairs come out in pose-time order.
+    """
+    tj = np.asarray(t_joint, dtype=float)
+    tp = np.asarray(t_pose, dtype=float)
+    order = np.argsort(tj, kind="stable")
+    tjs = tj[order]
+    k = np.clip(np.searchsorted(tjs, tp), 1, max(tjs.size - 1, 1))
+    left = np.clip(k - 1, 0, tjs.size - 1)
+    right = np.clip(k, 0, tjs.size - 1)
+    take_left = np.abs(tp - tjs[left]) <= np.abs(tjs[right] - tp)
+    nearest = np.where(take_left, left, right)
+    gap = np.abs(tjs[nearest] - tp)
+    ok = gap <= tolerance
+    ip = np.flatnonzero(ok)
+    ij = nearest[ok]
+    # one joint sample, one pose: keep the closest (stable in time order)
+    by_gap = np.lexsort((ip, gap[ok]))
+    _, first = np.unique(ij[by_gap], return_index=True)
+    keep = np.sort(by_gap[first])
+    return order[ij[keep]], ip[keep]
+
+
+def _typestore(name: str):
+    from rosbags.typesys import Stores, get_typestore
+
+    try:
+        store = Stores[name.upper()]
+    except KeyError:
+        raise ConfigError(
+            f"typestore must be one of {[s.name.lower() for s in Stores]}, got {name!r}"
+        ) from None
+    return get_typestore(store)
+
+
+def read_bag_babbling(
+    path: str | os.PathLike[str],
+    *,
+    joint_topic: str = "/joint_states",
+    pose_topic: str,
+    joints: Sequence[str] | None = None,
+    tolerance: float = 0.01,
+    time_source: Literal["header", "log"] = "header",
+    child_frame: str | None = None,
+    typestore: str = "ros2_humble",
+) -> tuple[FloatArray, FloatArray, list[str]]:
+    """Babbling ``(q, x, joint_names)`` from a ROS bag.
+
+    Parameters
+    ----------
+    path : path-like
+        A ROS 2 bag directory (sqlite3 or MCAP storage), or a ROS 1 ``.bag`` file.
+    joint_topic : str
+        The ``sensor_msgs/JointState`` topic.
+    pose_topic : str
+        The end-effector topic (:data:`POSE_TYPES` or ``tf2_msgs/TFMessage``).
+    joints : sequence of str, optional
+        Joint names to keep, in this order (default: all, in the first message's order).
+    tolerance : float
+        Largest time difference (s) between paired joint and pose messages (default
+        10 ms; at 100 Hz joint states the nearest one is at most 5 ms away).
+    time_source : {"header", "log"}
+        Pair by the messages' ``header.stamp`` (default; falls back to the bag's log
+        time, with a warning, for a topic whose stamps are all zero) or by log time.
+    child_frame : str, optional
+        For a TF topic: the end-effector frame (``child_frame_id``); required there.
+    typestore : str
+        ``rosbags`` type store for bags without embedded message definitions (ROS 2
+        sqlite3 bags before Iron): a ``rosbags.typesys.Stores`` name.
+
+    Returns
+    -------
+    q : ndarray (N, n), x : ndarray (N, 3), joint_names : list of str
+
+    Raises
+    ------
+    DataError
+        A topic missing or of the wrong type, a named joint absent, no pairs within the
+        tolerance.
+    FileFormatError
+        Not a readable bag.
+    """
+    try:
+        from rosbags.highlevel import AnyReader
+    except ImportError:
+        raise ConfigError("reading ROS bags needs rosbags (pip install rosbags)") from None
+    p = Path(path)
+    if not p.exists():
+        raise FileNotFoundError(f"bag not found: {p}")
+    if not (np.isfinite(tolerance) and tolerance > 0):
+        raise ConfigError(f"tolerance must be > 0 seconds, got {tolerance!r}")
+    if time_source not in ("header", "log"):
+        raise ConfigError(f"time_source must be 'header' or 'log', got {time_source!r}")
+    try:
+        reader = AnyReader([p], default_typestore=_typestore(typestore))
+        reader.open()
+    except (OSError, ValueError) as exc:
+        raise FileFormatError(f"{p}: not a readable ROS bag: {exc}") from None
+    except Exception as exc:  # rosbags' own reader errors
+        raise FileFormatError(f"{p}: not a readable ROS bag: {type(exc).__name__}: {exc}") from None
+    try:
+        topics = {c.topic: c.msgtype for c in reader.connections}
+        for topic, kinds in (
+            (joint_topic, [JOINT_TYPE]),
+            (pose_topic, [*POSE_TYPES, TF_TYPE]),
+        ):
+            if topic not in topics:
+                listing = ", ".join(f"{k} ({v})" for k, v in sorted(topics.items()))
+                raise DataError(f"{p}: no topic {topic!r} in the bag; topics: {listing}")
+            if topics[topic] not in kinds:
+                raise DataError(f"{p}: topic {topic!r} is {topics[topic]}, expected one of {kinds}")
+        if topics[pose_topic] == TF_TYPE and not child_frame:
+            raise ConfigError(
+                f"{p}: {pose_topic!r} is a TF topic: pass child_frame=<end-effector frame>"
+            )
+        names, qs, tj_head, tj_log = _read_joints(reader, joint_topic, joints, p)
+        xs, tp_head, tp_log = _read_poses(reader, pose_topic, child_frame, p)
+    finally:
+        reader.close()
+    zero = [tp for tp, h in ((joint_topic, tj_head), (pose_topic, tp_head)) if np.all(h == 0)]
+    if time_source == "header" and zero:
+        # one clock for both streams: never pair header stamps with log times
+        warnings.warn(
+            f"{p}: the header stamps of {zero} are all zero; pairing by the bag's log time",
+            LpalfdWarning,
+            stacklevel=2,
+        )
+        time_source = "log"
+    tj, tp = (tj_log, tp_log) if time_source == "log" else (tj_head, tp_head)
+    ij, ip = pair_by_time(tj, tp, tolerance)
+    if ij.size == 0:
+        gap = np.min(np.abs(tj[:, None] - tp[None, :])) if tj.size * tp.size < 4e7 else np.nan
+        raise DataError(
+            f"{p}: no {pose_topic!r} message within {tolerance} s of a {joint_topic!r} "
+            f"message (closest: {gap:.4g} s); raise tolerance or use time_source='log'"
+        )
+    q, x = qs[ij], xs[ip]
+    _, first = np.unique(q, axis=0, return_index=True)
+    if first.size < q.shape[0]:
+        keep = np.sort(first)
+        warnings.warn(
+            f"{p}: {q.shape[0] - keep.size} paired sample(s) repeat the joint values of an "
+            "earlier one (robot at rest) and were dropped",
+            LpalfdWarning,
+            stacklevel=2,
+        )
+        q, x = q[keep], x[keep]
+    check_units(q, names, "joint", source=f"{p} {joint_topic}")
+    check_units(x, ["x", "y", "z"], "position", source=f"{p} {pose_topic}")
+    return q, x, names
+
+
+def _read_joints(reader, topic: str, joints: Sequence[str] | None, p: Path):
+    conns = [c for c in reader.connections if c.topic == topic]
+    names: list[str] | None = list(joints) if joints is not None else None
+    rows, t_head, t_log = [], [], []
+    for conn, t_ns, raw in reader.messages(connections=conns):
+        msg = reader.deserialize(raw, conn.msgtype)
+        msg_names = list(msg.name)
+        pos = np.asarray(msg.position, dtype=float)
+        if pos.size != len(msg_names):
+            raise DataError(
+                f"{p}: {topic!r} message at {t_ns * 1e-9:.6f} s has {len(msg_names)} names "
+                f"but {pos.size} positions"
+            )
+        if names is None:
+            names = msg_names
+        index = {n: i for i, n in enumerate(msg_names)}
+        absent = [n for n in names if n not in index]
+        if absent:
+            raise DataError(
+                f"{p}: joint(s) {absent} not in the {topic!r} message at {t_ns * 1e-9:.6f} s "
+                f"(it has {msg_names})"
+            )
+        rows.append(pos[[index[n] for n in names]])
+        t_head.append(_stamp(msg.header))
+        t_log.append(t_ns * 1e-9)
+    if not rows or names is None:
+        raise DataError(f"{p}: the topic {topic!r} has no messages")
+    q = np.asarray(rows, dtype=float)
+    if not np.isfinite(q).all():
+        i = int(np.argmax(~np.isfinite(q).all(axis=1)))
+        raise DataError(f"{p}: {topic!r} message {i} has NaN/inf joint positions")
+    return names, q, np.asarray(t_head), np.asarray(t_log)
+
+
+def _read_poses(reader, topic: str, child_frame: str | None, p: Path):
+    conns = [c for c in reader.connections if c.topic == topic]
+    rows, t_head, t_log = [], [], []
+    for conn, t_ns, raw in reader.messages(connections=conns):
+        msg = reader.deserialize(raw, conn.msgtype)
+        if conn.msgtype == TF_TYPE:
+            items = [tr for tr in msg.transforms if tr.child_frame_id == child_frame]
+        else:
+            items = [msg]
+        kind = "geometry_msgs/msg/TransformStamped" if conn.msgtype == TF_TYPE else conn.msgtype
+        for item in items:
+            v = POSE_TYPES[kind](item)
+            rows.append([v.x, v.y, v.z])
+            t_head.append(_stamp(item.header))
+            t_log.append(t_ns * 1e-9)
+    if not rows:
+        what = f" with child_frame_id {child_frame!r}" if child_frame else ""
+        raise DataError(f"{p}: the topic {topic!r} has no messages{what}")
+    x = np.asarray(rows, dtype=float)
+    if not np.isfinite(x).all():
+        i = int(np.argmax(~np.isfinite(x).all(axis=1)))
+        raise DataError(f"{p}: {topic!r} message {i} has a NaN/inf position")
+    return x, np.asarray(t_head), np.asarray(t_log)

@@ -1,0 +1,152 @@
+"""Tests for lpalfd.data.rosbag: babbling from ROS 1 / ROS 2 (sqlite3, MCAP) bags."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lpalfd.data.rosbag import pair_by_time, read_bag_babbling
+from lpalfd.exceptions import DataError, LpalfdWarning
+from lpalfd.kinematics.registry import load_arm
+from lpalfd.teach.io import read_babbling, write_csv
+
+rosbags = pytest.importorskip("rosbags")
+from rosbags.typesys import Stores, get_typestore  # noqa: E402
+
+ARM = load_arm("pr2")
+NAMES = list(ARM.joint_names)
+DURATION = 4.0
+TOL = 0.006
+
+
+def q_of(t: np.ndarray) -> np.ndarray:
+    mid, half = (ARM.lower + ARM.upper) / 2, (ARM.upper - ARM.lower) / 3
+    return mid + half * np.sin(np.outer(t, [0.7, 1.1, 1.3, 0.9]) + np.arange(4.0))
+
+
+def write_bag(path, kind: str = "ros2", pose_type: str = "PoseStamped") -> None:
+    """JointState at 100 Hz, end-effector pose at 30 Hz (clocks offset by 1.7 ms)."""
+    store = get_typestore(Stores.ROS2_HUMBLE if kind != "ros1" else Stores.ROS1_NOETIC)
+    T = store.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    tj = np.arange(0.0, DURATION, 0.01) + 100.0
+    tp = np.arange(0.0, DURATION, 1 / 30) + 100.0017
+    if kind == "ros1":
+        from rosbags.rosbag1 import Writer
+
+        writer, ser = Writer(path), store.serialize_ros1
+    else:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        plugin = StoragePlugin.MCAP if kind == "mcap" else StoragePlugin.SQLITE3
+        writer, ser = Writer(path, version=8, storage_plugin=plugin), store.serialize_cdr
+
+    def header(t: float, frame: str = "base"):
+        sec = int(t)
+        if kind == "ros1":
+            return Header(
+                seq=0, stamp=Time(sec=sec, nanosec=round((t - sec) * 1e9)), frame_id=frame
+            )
+        return Header(stamp=Time(sec=sec, nanosec=round((t - sec) * 1e9)), frame_id=frame)
+
+    Point = T["geometry_msgs/msg/Point"]
+    Quat = T["geometry_msgs/msg/Quaternion"]
+    with writer:
+        cj = writer.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
+        mtype = f"geometry_msgs/msg/{pose_type}"
+        cp = writer.add_connection("/ee", mtype, typestore=store)
+        events = [(t, "j") for t in tj] + [(t, "p") for t in tp]
+        for t, what in sorted(events):
+            stamp_ns = round(t * 1e9) + 2_000_000  # log time: received 2 ms later
+            if what == "j":
+                # names in another order than NAMES: the reader must reorder them
+                order = [3, 0, 2, 1]
+                q = q_of(np.array([t - 100.0]))[0]
+                msg = T["sensor_msgs/msg/JointState"](
+                    header=header(t),
+                    name=[NAMES[i] for i in order],
+                    position=q[order],
+                    velocity=np.zeros(0),
+                    effort=np.zeros(0),
+                )
+                writer.write(cj, stamp_ns, ser(msg, "sensor_msgs/msg/JointState"))
+            else:
+                x = ARM.fk(q_of(np.array([t - 100.0])))[0]
+                if pose_type == "PoseStamped":
+                    pose = T["geometry_msgs/msg/Pose"](
+                        position=Point(x=x[0], y=x[1], z=x[2]), orientation=Quat(x=0, y=0, z=0, w=1)
+                    )
+                    msg = T[mtype](header=header(t), pose=pose)
+                else:
+                    tr = T["geometry_msgs/msg/Transform"](
+                        translation=T["geometry_msgs/msg/Vector3"](x=x[0], y=x[1], z=x[2]),
+                        rotation=Quat(x=0, y=0, z=0, w=1),
+                    )
+                    msg = T[mtype](header=header(t), child_frame_id="tool", transform=tr)
+                writer.write(cp, stamp_ns, ser(msg, mtype))
+
+
+@pytest.mark.parametrize(("kind", "name"), [("ros2", "bag2"), ("mcap", "bagm"), ("ros1", "b.bag")])
+def test_bag_pairs_like_the_csv(tmp_path, kind, name) -> None:
+    path = tmp_path / name
+    write_bag(path, kind)
+    q, x, names = read_bag_babbling(path, pose_topic="/ee", joints=NAMES, tolerance=TOL)
+    assert names == NAMES
+    assert q.shape[0] == pytest.approx(DURATION * 30, abs=1) and x.shape == (q.shape[0], 3)
+    # the equivalent CSV: every joint message, x = fk(q)
+    tj = np.arange(0.0, DURATION, 0.01)
+    csv = write_csv(
+        tmp_path / "b.csv", [*NAMES, "x", "y", "z"], np.column_stack([q_of(tj), ARM.fk(q_of(tj))])
+    )
+    qc, xc, _ = read_babbling(csv, NAMES)
+    # same q: every paired q is one of the CSV's samples
+    d = np.abs(q[:, None, :] - qc[None, :, :]).max(axis=2).min(axis=1)
+    assert d.max() < 1e-12
+    # x within the pairing tolerance: |fk(q) - x| <= end-effector speed * tolerance
+    speed = np.linalg.norm(np.diff(xc, axis=0), axis=1).max() / 0.01
+    err = np.linalg.norm(ARM.fk(q) - x, axis=1)
+    assert err.max() <= speed * TOL
+    assert err.max() > 0  # really paired across streams, not identical samples
+
+
+def test_transform_stamped_and_log_time(tmp_path) -> None:
+    path = tmp_path / "bagt"
+    write_bag(path, "ros2", "TransformStamped")
+    q, x, names = read_bag_babbling(path, pose_topic="/ee", tolerance=TOL, time_source="log")
+    assert names == [NAMES[i] for i in (3, 0, 2, 1)]  # the messages' order by default
+    assert q.shape[0] > 100
+    q = q[:, [names.index(n) for n in NAMES]]
+    assert np.linalg.norm(ARM.fk(q) - x, axis=1).max() < 0.01
+
+
+def test_bag_errors(tmp_path) -> None:
+    path = tmp_path / "bag2"
+    write_bag(path, "ros2")
+    with pytest.raises(DataError, match=r"no topic '/tool_pose' in the bag; topics: /ee") as exc:
+        read_bag_babbling(path, pose_topic="/tool_pose")
+    assert "\n" not in str(exc.value)
+    with pytest.raises(DataError, match=r"topic '/ee' is geometry_msgs/msg/PoseStamped, expected"):
+        read_bag_babbling(path, joint_topic="/ee", pose_topic="/ee")
+    with pytest.raises(DataError, match=r"joint\(s\) \['elbow'\] not in"):
+        read_bag_babbling(path, pose_topic="/ee", joints=[NAMES[0], "elbow"])
+    with pytest.raises(DataError, match="no '/ee' message within 1e-05 s"):
+        read_bag_babbling(path, pose_topic="/ee", tolerance=1e-5)
+    with pytest.raises(FileNotFoundError):
+        read_bag_babbling(tmp_path / "nope", pose_topic="/ee")
+
+
+def test_pair_by_time_one_to_one() -> None:
+    tj = np.array([0.0, 0.1, 0.2])
+    tp = np.array([0.01, 0.02, 0.19, 0.5])
+    ij, ip = pair_by_time(tj, tp, 0.05)
+    assert ij.tolist() == [0, 2] and ip.tolist() == [0, 2]
+
+
+def test_no_spurious_warnings(tmp_path) -> None:
+    import warnings
+
+    path = tmp_path / "bag2"
+    write_bag(path, "ros2")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LpalfdWarning)
+        read_bag_babbling(path, pose_topic="/ee", tolerance=TOL)
