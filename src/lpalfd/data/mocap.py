@@ -1,0 +1,317 @@
+"""Motion-capture files: BVH (skeleton animation) and C3D (markers), read as skeletons.
+
+Both go through maintained libraries (``bvhio`` for BVH, ``ezc3d`` for C3D): the arm's
+joints or markers, chosen by name, give per-frame world positions of the shoulder,
+elbow, wrist, the other shoulder and the hips, which are then projected onto the human
+arm model exactly like a skeleton CSV (:func:`lpalfd.data.skeleton.project_skeleton`).
+
+BVH joint names (defaults, matched case-insensitively, ignoring a ``namespace:``
+prefix and ``_``/``-``): the shoulder is the *upper-arm* joint (``LeftArm`` in CMU and
+Mixamo files, ``LeftUpperArm`` (Xsens), ``lShldr`` (Poser/DAZ)); ``LeftShoulder`` is
+the clavicle there and is only used when none of those exist. C3D marker names: the
+Plug-in Gait set (``LSHO``, ``LELB``, wrist = mean of ``LWRA``/``LWRB``, ``RSHO``,
+hips = ``LASI``/``LPSI`` and ``RASI``/``RPSI``), then the skeleton CSV names.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lpalfd.data.skeleton import (
+    ROLES,
+    Side,
+    SkeletonProjection,
+    _norm,
+    keypoint_aliases,
+    project_skeleton,
+)
+from lpalfd.exceptions import ConfigError, DataError, FileFormatError
+
+__all__ = [
+    "bvh_joint_names",
+    "bvh_keypoints",
+    "c3d_keypoints",
+    "c3d_marker_names",
+    "read_bvh",
+    "read_c3d",
+]
+
+FloatArray = NDArray[np.float64]
+Spec = str | Sequence[str]
+
+
+def _sided(arm: Side) -> tuple[str, str]:
+    if arm not in ("left", "right"):
+        raise ConfigError(f"arm must be 'left' or 'right', got {arm!r}")
+    return ("Left", "Right") if arm == "left" else ("Right", "Left")
+
+
+def bvh_joint_names(arm: Side = "left") -> dict[str, list[str]]:
+    """Default BVH joint names per role (first one present wins)."""
+    s, o = _sided(arm)
+    ls, lo = s[0].lower(), o[0].lower()
+
+    def arm_names(side: str, low: str) -> list[str]:
+        return [f"{side}Arm", f"{side}UpperArm", f"{low}Shldr", f"{side}Shoulder"]
+
+    return {
+        "shoulder": arm_names(s, ls),
+        "elbow": [f"{s}ForeArm", f"{s}LowerArm", f"{ls}ForeArm", f"{s}Elbow"],
+        "wrist": [f"{s}Hand", f"{ls}Hand", f"{s}Wrist"],
+        "other_shoulder": arm_names(o, lo),
+        "left_hip": ["LeftUpLeg", "LeftUpperLeg", "lThigh", "LeftHip"],
+        "right_hip": ["RightUpLeg", "RightUpperLeg", "rThigh", "RightHip"],
+        "hips": ["Hips", "Pelvis", "hip"],
+    }
+
+
+def c3d_marker_names(arm: Side = "left") -> dict[str, list[Spec]]:
+    """Default C3D markers per role: alternatives, each a name or names to average."""
+    s, o = (c[0] for c in _sided(arm))
+    return {
+        "shoulder": [f"{s}SHO"],
+        "elbow": [f"{s}ELB"],
+        "wrist": [(f"{s}WRA", f"{s}WRB"), f"{s}WRA", f"{s}WRB", f"{s}WRI"],
+        "hand": [f"{s}FIN"],
+        "other_shoulder": [f"{o}SHO"],
+        "left_hip": [("LASI", "LPSI"), "LASI"],
+        "right_hip": [("RASI", "RPSI"), "RASI"],
+    }
+
+
+def _name_key(name: str) -> str:
+    return _norm(name.rsplit(":", 1)[-1])
+
+
+def _choose(
+    available: Sequence[str],
+    arm: Side,
+    defaults: Mapping[str, Sequence[Spec]],
+    given: Mapping[str, Spec] | None,
+    what: str,
+    source: Path,
+) -> dict[str, list[int]]:
+    """Role -> indices (into ``available``) of the names to average."""
+    index: dict[str, int] = {}
+    for i, n in enumerate(available):
+        index.setdefault(_name_key(n), i)
+    given = dict(given or {})
+    unknown = [r for r in given if r not in ROLES]
+    if unknown:
+        raise ConfigError(f"unknown role(s) {unknown}; roles: {list(ROLES)}")
+    out: dict[str, list[int]] = {}
+    for role in ROLES:
+        if role in given:
+            names = [given[role]] if isinstance(given[role], str) else list(given[role])
+            absent = [n for n in names if _name_key(n) not in index]
+            if absent:
+                raise DataError(
+                    f"{source}: no {what} {absent} for {role!r}; {what}s: {list(available)}"
+                )
+            out[role] = [index[_name_key(n)] for n in names]
+            continue
+        alternatives = [*defaults.get(role, []), *keypoint_aliases(role, arm)]
+        for alt in alternatives:
+            names = [alt] if isinstance(alt, str) else list(alt)
+            if all(_name_key(n) in index for n in names):
+                out[role] = [index[_name_key(n)] for n in names]
+                break
+    missing = [r for r in ("shoulder", "elbow", "wrist", "other_shoulder") if r not in out]
+    if missing:
+        role = missing[0]
+        tried = [a if isinstance(a, str) else "+".join(a) for a in defaults.get(role, [])]
+        raise DataError(
+            f"{source}: no {what} for {role!r} of the {arm} arm (tried {tried}); pass "
+            f"{what}s={{{role!r}: '<name>'}}; {what}s in the file: {list(available)[:40]}"
+        )
+    if "hips" in out and ("left_hip" in out or "right_hip" in out):
+        del out["hips"]
+    return out
+
+
+# ------------------------------------------------------------------------ BVH
+def _quat_rotate(q: FloatArray, v: FloatArray) -> FloatArray:
+    """Rotate vectors ``v`` (F, 3) by unit quaternions ``q`` (F, 4) as (w, x, y, z)."""
+    w, u = q[:, :1], q[:, 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def _quat_mul(a: FloatArray, b: FloatArray) -> FloatArray:
+    aw, ax, ay, az = a.T
+    bw, bx, by, bz = b.T
+    return np.column_stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ]
+    )
+
+
+def bvh_keypoints(
+    path: str | os.PathLike[str],
+    *,
+    arm: Side = "left",
+    joints: Mapping[str, Spec] | None = None,
+) -> tuple[FloatArray, dict[str, FloatArray]]:
+    """Per-frame world positions of the arm's BVH joints.
+
+    Parameters
+    ----------
+    path : path-like
+        A BVH file (read with ``bvhio.readAsBvh``).
+    arm : {"left", "right"}
+    joints : mapping role -> joint name (or names to average), optional
+        Overrides :func:`bvh_joint_names`.
+
+    Returns
+    -------
+    t : ndarray (F,)
+        ``frame * Frame Time`` (s).
+    points : dict role -> ndarray (F, 3)
+        World positions in the file's units and frame.
+    """
+    try:
+        import bvhio
+    except ImportError:
+        raise ConfigError("reading BVH files needs bvhio (pip install bvhio)") from None
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"BVH file not found: {p}")
+    try:
+        bvh = bvhio.readAsBvh(str(p))
+    except (SyntaxError, ValueError, IndexError) as exc:
+        raise FileFormatError(f"{p}: not a valid BVH file: {exc}") from None
+    parent: dict[int, int] = {}
+    nodes: list[Any] = []
+
+    def walk(node: Any, up: int) -> None:
+        nodes.append(node)
+        me = len(nodes) - 1
+        parent[me] = up
+        for child in node.Children:
+            walk(child, me)
+
+    walk(bvh.Root, -1)
+    names = [n.Name for n in nodes]
+    chosen = _choose(names, arm, bvh_joint_names(arm), joints, "joint", p)
+    n_frames = int(bvh.FrameCount)
+    if n_frames < 1 or any(len(n.Keyframes) != n_frames for n in nodes):
+        raise FileFormatError(f"{p}: the BVH motion has {n_frames} frames but incomplete data")
+    # world pose of every joint on the chosen chains: world = parent o T(pos) R(rot)
+    cache: dict[int, tuple[FloatArray, FloatArray]] = {}
+
+    def world(i: int) -> tuple[FloatArray, FloatArray]:
+        if i in cache:
+            return cache[i]
+        keys = nodes[i].Keyframes
+        pos = np.array([[k.Position.x, k.Position.y, k.Position.z] for k in keys], dtype=float)
+        rot = np.array([[k.Rotation.w, k.Rotation.x, k.Rotation.y, k.Rotation.z] for k in keys])
+        if parent[i] >= 0:
+            ppos, prot = world(parent[i])
+            pos = ppos + _quat_rotate(prot, pos)
+            rot = _quat_mul(prot, rot)
+        cache[i] = (pos, rot)
+        return cache[i]
+
+    points = {role: np.mean([world(i)[0] for i in idx], axis=0) for role, idx in chosen.items()}
+    t = np.arange(n_frames) * float(bvh.FrameTime)
+    return t, points
+
+
+def read_bvh(
+    path: str | os.PathLike[str],
+    *,
+    arm: Side = "left",
+    joints: Mapping[str, Spec] | None = None,
+    units: str | float = "cm",
+    **options: Any,
+) -> SkeletonProjection:
+    """Read a BVH file's arm motion and project it onto the human model.
+
+    ``units`` is the BVH length unit (default ``"cm"``, as Mixamo and most suits
+    write; the angles do not depend on it). Other keywords go to
+    :func:`lpalfd.data.skeleton.project_skeleton` (``lowpass_hz``, ...).
+    """
+    t, points = bvh_keypoints(path, arm=arm, joints=joints)
+    return project_skeleton(t, points, arm=arm, units=units, source=str(path), **options)
+
+
+# ------------------------------------------------------------------------ C3D
+_C3D_UNITS = {"mm": "mm", "cm": "cm", "m": "m", "in": "in"}
+
+
+def c3d_keypoints(
+    path: str | os.PathLike[str],
+    *,
+    arm: Side = "left",
+    markers: Mapping[str, Spec] | None = None,
+) -> tuple[FloatArray, dict[str, FloatArray], str]:
+    """Per-frame positions of the arm's C3D markers (NaN where a marker is missing).
+
+    Returns
+    -------
+    t : ndarray (F,)
+        ``(first_frame + frame) / rate`` (s).
+    points : dict role -> ndarray (F, 3)
+        In the file's units.
+    units : str
+        The file's ``POINT:UNITS`` (``"mm"`` when absent, the C3D default).
+    """
+    try:
+        import ezc3d
+    except ImportError:
+        raise ConfigError("reading C3D files needs ezc3d (pip install ezc3d)") from None
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"C3D file not found: {p}")
+    try:
+        c3d = ezc3d.c3d(str(p))
+    except Exception as exc:  # ezc3d raises plain RuntimeError/IOError on bad files
+        raise FileFormatError(f"{p}: not a readable C3D file: {exc}") from None
+    point_params = c3d["parameters"]["POINT"]
+    labels = [str(s).strip() for s in point_params["LABELS"]["value"]]
+    data = np.asarray(c3d["data"]["points"], dtype=float)  # (4, n_markers, n_frames)
+    chosen = _choose(labels, arm, c3d_marker_names(arm), markers, "marker", p)
+    residuals = c3d["data"]["meta_points"]["residuals"]
+    xyz = data[:3].copy()
+    if residuals.size:
+        xyz[:, np.asarray(residuals)[0] < 0] = np.nan  # C3D: a negative residual = invalid
+    points = {role: np.mean([xyz[:, i].T for i in idx], axis=0) for role, idx in chosen.items()}
+    rate = float(c3d["header"]["points"]["frame_rate"])
+    if not rate > 0:
+        raise FileFormatError(f"{p}: the C3D point rate is {rate!r}")
+    first = int(c3d["header"]["points"]["first_frame"])
+    t = (first + np.arange(xyz.shape[2])) / rate
+    unit_values = list(point_params.get("UNITS", {}).get("value", []))
+    unit = str(unit_values[0]).strip().lower() if unit_values else "mm"
+    if unit not in _C3D_UNITS:
+        raise FileFormatError(
+            f"{p}: unknown POINT:UNITS {unit!r}; expected one of {list(_C3D_UNITS)}"
+        )
+    return t, points, unit
+
+
+def read_c3d(
+    path: str | os.PathLike[str],
+    *,
+    arm: Side = "left",
+    markers: Mapping[str, Spec] | None = None,
+    **options: Any,
+) -> SkeletonProjection:
+    """Read a C3D file's arm markers and project them onto the human model.
+
+    Frames where a chosen marker is missing raise a ``DataError`` naming the marker
+    role and frame (gap-fill in the capture software first). The units come from the
+    file. Other keywords go to :func:`lpalfd.data.skeleton.project_skeleton`.
+    """
+    t, points, unit = c3d_keypoints(path, arm=arm, markers=markers)
+    return project_skeleton(t, points, arm=arm, units=unit, source=str(path), **options)
