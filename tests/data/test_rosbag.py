@@ -24,7 +24,14 @@ def q_of(t: np.ndarray) -> np.ndarray:
     return mid + half * np.sin(np.outer(t, [0.7, 1.1, 1.3, 0.9]) + np.arange(4.0))
 
 
-def write_bag(path, kind: str = "ros2", pose_type: str = "PoseStamped") -> None:
+def write_bag(
+    path,
+    kind: str = "ros2",
+    pose_type: str = "PoseStamped",
+    *,
+    zero_stamps: bool = False,
+    static: bool = False,
+) -> None:
     """JointState at 100 Hz, end-effector pose at 30 Hz (clocks offset by 1.7 ms)."""
     store = get_typestore(Stores.ROS2_HUMBLE if kind != "ros1" else Stores.ROS1_NOETIC)
     T = store.types
@@ -42,6 +49,7 @@ def write_bag(path, kind: str = "ros2", pose_type: str = "PoseStamped") -> None:
         writer, ser = Writer(path, version=8, storage_plugin=plugin), store.serialize_cdr
 
     def header(t: float, frame: str = "base"):
+        t = 0.0 if zero_stamps else t
         sec = int(t)
         if kind == "ros1":
             return Header(
@@ -61,7 +69,7 @@ def write_bag(path, kind: str = "ros2", pose_type: str = "PoseStamped") -> None:
             if what == "j":
                 # names in another order than NAMES: the reader must reorder them
                 order = [3, 0, 2, 1]
-                q = q_of(np.array([t - 100.0]))[0]
+                q = q_of(np.array([0.0 if static else t - 100.0]))[0]
                 msg = T["sensor_msgs/msg/JointState"](
                     header=header(t),
                     name=[NAMES[i] for i in order],
@@ -71,7 +79,7 @@ def write_bag(path, kind: str = "ros2", pose_type: str = "PoseStamped") -> None:
                 )
                 writer.write(cj, stamp_ns, ser(msg, "sensor_msgs/msg/JointState"))
             else:
-                x = ARM.fk(q_of(np.array([t - 100.0])))[0]
+                x = ARM.fk(q_of(np.array([0.0 if static else t - 100.0])))[0]
                 if pose_type == "PoseStamped":
                     pose = T["geometry_msgs/msg/Pose"](
                         position=Point(x=x[0], y=x[1], z=x[2]), orientation=Quat(x=0, y=0, z=0, w=1)
@@ -150,3 +158,20 @@ def test_no_spurious_warnings(tmp_path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error", LpalfdWarning)
         read_bag_babbling(path, pose_topic="/ee", tolerance=TOL)
+
+
+def test_zero_stamps_fall_back_to_log_time(tmp_path) -> None:
+    path = tmp_path / "bagz"
+    write_bag(path, "ros2", zero_stamps=True)
+    with pytest.warns(LpalfdWarning, match="header stamps of .* are all zero"):
+        q, x, _ = read_bag_babbling(path, pose_topic="/ee", joints=NAMES, tolerance=TOL)
+    assert q.shape[0] > 100
+    assert np.linalg.norm(ARM.fk(q) - x, axis=1).max() < 0.01
+
+
+def test_static_robot_duplicates_dropped(tmp_path) -> None:
+    path = tmp_path / "bags"
+    write_bag(path, "ros2", static=True)
+    with pytest.warns(LpalfdWarning, match="repeat the joint values"):
+        q, _, _ = read_bag_babbling(path, pose_topic="/ee", tolerance=TOL)
+    assert q.shape[0] == 1
