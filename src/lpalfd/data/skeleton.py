@@ -31,7 +31,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -40,6 +40,9 @@ from lpalfd._checks import as_float_array
 from lpalfd.data.units import check_units
 from lpalfd.exceptions import ConfigError, DataError, LpalfdWarning
 from lpalfd.kinematics.arm import Arm
+
+if TYPE_CHECKING:
+    from lpalfd.teach.io import Demo
 
 __all__ = [
     "HUMAN_JOINTS",
@@ -146,7 +149,7 @@ class SkeletonProjection:
     joint_names: tuple[str, ...] = HUMAN_JOINTS
     source: str = ""
 
-    def to_demo(self, name: str | None = None):
+    def to_demo(self, name: str | None = None) -> Demo:
         """This projection as a joint-space :class:`lpalfd.teach.io.Demo` (teacher joints)."""
         from lpalfd.teach.io import Demo
 
