@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from lpalfd.data.rosbag import pair_by_time, read_bag_babbling
 from lpalfd.exceptions import DataError, LpalfdWarning
@@ -175,3 +177,29 @@ def test_static_robot_duplicates_dropped(tmp_path) -> None:
     with pytest.warns(LpalfdWarning, match="repeat the joint values"):
         q, _, _ = read_bag_babbling(path, pose_topic="/ee", tolerance=TOL)
     assert q.shape[0] == 1
+
+
+def test_bare_mcap_file(tmp_path) -> None:
+    """An MCAP recording without the rosbag2 metadata.yaml (e.g. from Foxglove)."""
+    write_bag(tmp_path / "bagm", "mcap")
+    (tmp_path / "bagm" / "metadata.yaml").unlink()
+    q, x, _ = read_bag_babbling(
+        tmp_path / "bagm" / "bagm.mcap", pose_topic="/ee", joints=NAMES, tolerance=TOL
+    )
+    assert q.shape[0] == pytest.approx(DURATION * 30, abs=1)
+    assert np.linalg.norm(ARM.fk(q) - x, axis=1).max() < 0.01
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(st.floats(0, 10), min_size=1, max_size=40),
+    st.lists(st.floats(0, 10), min_size=1, max_size=40),
+    st.floats(0.001, 1.0),
+)
+def test_pairs_are_within_tolerance_and_one_to_one(tj, tp, tol) -> None:
+    """Property: every pair is within the tolerance, no sample is used twice, pose order."""
+    tj, tp = np.array(tj), np.array(tp)
+    ij, ip = pair_by_time(tj, tp, tol)
+    assert np.all(np.abs(tj[ij] - tp[ip]) <= tol)
+    assert len(set(ij.tolist())) == ij.size and len(set(ip.tolist())) == ip.size
+    assert np.all(np.diff(ip) > 0)
