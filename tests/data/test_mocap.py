@@ -44,14 +44,17 @@ def root_motion(n: int) -> tuple[np.ndarray, np.ndarray]:
     return rot, pos
 
 
-def write_bvh(path, q: np.ndarray) -> None:
+def write_bvh(path, q: np.ndarray, prefix: str = "") -> None:
     bvhio = pytest.importorskip("bvhio")
     import glm
 
     pts = body_points(q)
     n = q.shape[0]
     root_rot, root_pos = root_motion(n)
-    J = bvhio.Joint
+
+    def J(name: str, position):
+        return bvhio.Joint(prefix + name, position=position)
+
     root = J("Hips", position=glm.vec3(0, 95, 0))
     lleg, rleg = (
         J("LeftUpLeg", position=glm.vec3(10, 0, 0)),
@@ -183,3 +186,14 @@ def test_bvh_missing_joint(tmp_path) -> None:
     write_bvh(tmp_path / "m.bvh", q)
     with pytest.raises(DataError, match=r"no joint for 'elbow' of the right arm"):
         read_bvh(tmp_path / "m.bvh", arm="right")
+
+
+def test_mixamo_names(tmp_path) -> None:
+    _t, q = motion(40)
+    write_bvh(tmp_path / "mixamo.bvh", q, prefix="mixamorig:")
+    proj = read_bvh(tmp_path / "mixamo.bvh")
+    np.testing.assert_allclose(proj.joints, q, atol=1e-5)
+    explicit = read_bvh(
+        tmp_path / "mixamo.bvh", joints={"elbow": "mixamorig:LeftForeArm", "hips": "Hips"}
+    )
+    np.testing.assert_allclose(explicit.joints, q, atol=1e-5)
