@@ -42,7 +42,7 @@ from lpalfd.exceptions import ConfigError, DataError, LpalfdWarning
 from lpalfd.kinematics.arm import Arm
 
 if TYPE_CHECKING:
-    from lpalfd.teach.io import Demo
+    from lpalfd.io.tables import Demo
 
 __all__ = [
     "HUMAN_JOINTS",
@@ -150,8 +150,8 @@ class SkeletonProjection:
     source: str = ""
 
     def to_demo(self, name: str | None = None) -> Demo:
-        """This projection as a joint-space :class:`lpalfd.teach.io.Demo` (teacher joints)."""
-        from lpalfd.teach.io import Demo
+        """This projection as a joint-space :class:`lpalfd.io.tables.Demo` (teacher joints)."""
+        from lpalfd.io.tables import Demo
 
         stem = name if name is not None else (Path(self.source).stem or "skeleton")
         return Demo(stem, self.t.copy(), joints=self.joints.copy())
@@ -661,7 +661,7 @@ def write_skeleton_csv(
     path: str | os.PathLike[str], t: ArrayLike, points: Mapping[str, ArrayLike]
 ) -> Path:
     """Write keypoints as a skeleton CSV (``t``, then ``<name>_x, _y, _z`` per keypoint)."""
-    from lpalfd.teach.io import write_csv
+    from lpalfd.io.tables import write_csv
 
     tt = as_float_array(t, "t", ndim=1)
     names = list(points)

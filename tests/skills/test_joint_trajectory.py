@@ -1,4 +1,4 @@
-"""Tests for lpalfd.io.trajectory: JointTrajectory-shaped JSON/YAML."""
+"""Tests for lpalfd.skills.joint_trajectory: JointTrajectory-shaped JSON/YAML."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lpalfd.exceptions import FileFormatError
-from lpalfd.io.trajectory import (
+from lpalfd.skills.joint_trajectory import (
     joint_trajectory_message,
     read_joint_trajectory,
     write_joint_trajectory,

@@ -140,7 +140,7 @@ def write_joint_trajectory(
     ``format`` defaults to YAML for a ``.yaml``/``.yml`` name, JSON otherwise; other
     keywords go to :func:`joint_trajectory_message`.
     """
-    from lpalfd.teach.io import atomic_write
+    from lpalfd.io.atomic import atomic_write
 
     p = Path(path)
     fmt = _format(p, format)
