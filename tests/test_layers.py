@@ -60,7 +60,9 @@ def _violations() -> list[str]:
             if tgt == own or tgt not in RANKS:
                 continue
             if RANKS[tgt] >= RANKS[own]:
-                bad.append(f"{f.relative_to(SRC.parent)}:{line}: {own or 'lpalfd'} imports {target}")
+                bad.append(
+                    f"{f.relative_to(SRC.parent)}:{line}: {own or 'lpalfd'} imports {target}"
+                )
     return bad
 
 

@@ -71,7 +71,7 @@ def plot_fig14(data: dict[str, Any], path: Path) -> Path:
 
 def plot_fig17(data: dict[str, Any], path: Path) -> Path:
     """The three routes to the Meka: error against sample size (mm)."""
-    from lpalfd.experiments.table2 import ROUTE_TITLES
+    from lpalfd.experiments.paper import ROUTE_TITLES
 
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(10.5, 4.0))

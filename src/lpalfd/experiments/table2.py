@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from lpalfd.exceptions import LpalfdError
+from lpalfd.experiments.paper import PAPER_TABLE2, ROUTE_TITLES, ROUTES
 from lpalfd.experiments.pipeline import RouteResult
 from lpalfd.experiments.runner import (
     TABLE2_SEED_OFFSET,
@@ -33,19 +34,6 @@ from lpalfd.experiments.runner import (
     scores,
 )
 from lpalfd.experiments.setup import Letters, TeacherDemos
-
-ROUTES = ("human-meka", "pr2-meka-refined", "human-pr2-meka-unrefined")
-ROUTE_TITLES = {
-    "human-meka": "Human -> Meka",
-    "pr2-meka-refined": "PR2 -> Meka (refined)",
-    "human-pr2-meka-unrefined": "Human -> PR2 -> Meka (unrefined)",
-}
-#: The paper's Table 2 (metres): mean and standard deviation.
-PAPER_TABLE2 = {
-    "human-meka": {"mapping": (0.0045, 0.0008), "encoding": (0.0140, 0.0013)},
-    "pr2-meka-refined": {"mapping": (0.0062, 0.0041), "encoding": (0.0138, 0.0005)},
-    "human-pr2-meka-unrefined": {"mapping": (0.0152, 0.0035), "encoding": (0.0192, 0.0012)},
-}
 
 
 def pr2_to_meka_mapping():
