@@ -194,3 +194,48 @@ def test_bad_queries(setup):
         arm.ik(np.zeros((2, 3)), np.zeros((3, 4)))
     with pytest.raises(ValueError, match="targets"):
         arm.ik(np.zeros((2, 2)))
+
+
+# ------------------------------------------------- one learned forward model (issue 10)
+def test_is_a_kinematic_model(setup):
+    from lpalfd.kinematics.base import KinematicModel
+    from lpalfd.kinematics.learned import LearnedArm
+
+    assert isinstance(setup.arm, KinematicModel)
+    assert LearnedArm is BabbledArm
+
+
+def test_predict_matches_fk_and_uncertainty_tracks_error(setup, meka):
+    q = _held_out(setup.lo, setup.hi, 500, seed=3)
+    x, jac, unc = setup.arm.predict(q)
+    np.testing.assert_allclose(x, setup.arm.fk(q))
+    np.testing.assert_allclose(jac, setup.arm.jacobian(q))
+    np.testing.assert_allclose(unc, setup.arm.fk_uncertainty(q))
+    err = np.linalg.norm(x - meka.fk(q), axis=1)
+    # the model's own error estimate is of the size of its true error (conservative)
+    assert 0.8 * err.mean() < unc.mean() < 3.0 * err.mean()
+    # and grows with measurement noise
+    noisy = BabbledArm(setup.q, setup.x + np.random.default_rng(0).normal(0, 2e-3, setup.x.shape))
+    assert noisy.fk_uncertainty(q).mean() > 5 * unc.mean()
+
+
+def test_distance_to_babbling_flags_outside(setup):
+    arm = setup.arm
+    inside = _held_out(setup.lo, setup.hi, 200, seed=4)
+    assert arm.spacing > 0
+    assert np.max(arm.distance_to_babbling(inside)) < 3.0
+    outside = setup.hi + 0.3
+    assert arm.distance_to_babbling(outside) > 3.0
+
+
+def test_learn_forward_model_picks_degree(setup, meka):
+    from lpalfd.kinematics.learned import learn_forward_model
+
+    full = learn_forward_model(setup.q, setup.x)
+    assert full.degree == 2 and full.k == 60
+    small = learn_forward_model(setup.q[:80], setup.x[:80])
+    assert small.degree == 1
+    q = _held_out(setup.lo, setup.hi, 50, seed=5)
+    assert np.linalg.norm(small.fk(q) - meka.fk(q), axis=1).mean() < 0.05
+    with pytest.raises(ValueError, match="too few babbling samples"):
+        learn_forward_model(setup.q[:30], setup.x[:30])

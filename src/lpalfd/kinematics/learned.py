@@ -49,7 +49,7 @@ from scipy.spatial import cKDTree
 from lpalfd._checks import as_float_array, as_points, check_positive
 from lpalfd.kinematics.arm import IKResult, warm_started_ik
 
-__all__ = ["BabbledArm", "local_linear_fits"]
+__all__ = ["BabbledArm", "LearnedArm", "learn_forward_model", "local_linear_fits"]
 
 FloatArray = NDArray[np.float64]
 
@@ -77,7 +77,8 @@ def local_linear_fits(
     kernel: str = "tricube",
     ridge: float = 1e-8,
     degree: int = 1,
-) -> tuple[FloatArray, FloatArray]:
+    return_loo: bool = False,
+) -> tuple[FloatArray, FloatArray] | tuple[FloatArray, FloatArray, FloatArray]:
     """Batched locally weighted regression ``x ~ a + J (q_nb - q*) [+ quadratic terms]``.
 
     Parameters
@@ -103,6 +104,8 @@ def local_linear_fits(
         1: local linear (design ``(M, k, n + 1)``); 2: local quadratic (adds the
         ``n (n + 1) / 2`` products of the joint offsets, which removes the curvature
         bias of the linear fit; ``J`` is still the slope at the query).
+    return_loo : bool
+        Also return each query's leave-one-out residual (see ``loo`` below).
 
     Returns
     -------
@@ -110,12 +113,23 @@ def local_linear_fits(
         Fitted values at the queries.
     jac : ndarray (M, d, n)
         Fitted slopes ``d x / d q`` at the queries (per radian).
+    loo : ndarray (M,), only with ``return_loo``
+        The standard error (m) of the fitted value at each query: ``sigma * |s_0|``, with
+        ``a = s_0 . x_nb`` the fit's value as a weighted sum of the neighbours' positions
+        and ``sigma`` the neighbourhood's weighted RMS leave-one-out residual
+        ``sqrt(sum_i w_i |r_i / (1 - h_ii)|^2 / sum_i w_i)`` (``r_i`` the residual at
+        neighbour ``i``, ``h_ii`` its leverage: the exact leave-one-out residual of a
+        weighted least-squares fit, without refitting). It is the model's own estimate of
+        its error near the query (misfit and measurement noise alike); on the public
+        arms of ``bench/public_arms.py`` (N = 5,000) it is about 1.5 times the true
+        error of ``fk`` on average (0.3 vs 0.19 mm noiseless, 2.7 vs 1.9 mm with 2 mm noise).
     """
     m, n = queries.shape
     d_out = x.shape[1]
     p = _n_params(n, degree)
     a_out = np.empty((m, d_out))
     j_out = np.empty((m, d_out, n))
+    loo_out = np.empty(m) if return_loo else None
     reg = np.ones(p)
     reg[0] = 0.0
     iu = np.triu_indices(n)
@@ -142,9 +156,22 @@ def local_linear_fits(
         wdt = np.swapaxes(design * w[:, :, None], 1, 2)  # (b, p, k)
         lhs = wdt @ design
         lhs += (ridge * w.sum(axis=1))[:, None, None] * np.diag(reg)
-        coef = np.linalg.solve(lhs, wdt @ x[idx])  # (b, p, d)
+        xn = x[idx]
+        if loo_out is None:
+            coef = np.linalg.solve(lhs, wdt @ xn)  # (b, p, d)
+        else:
+            smat = np.linalg.solve(lhs, wdt)  # (b, p, k): coef = smat @ xn
+            coef = smat @ xn
+            lev = np.einsum("bkp,bpk->bk", design, smat)  # hat-matrix diagonal
+            r = np.linalg.norm(xn - design @ coef, axis=2) / np.maximum(1.0 - lev, 1e-3)
+            sigma = np.sqrt((w * r**2).sum(axis=1) / np.maximum(w.sum(axis=1), 1e-300))
+            # the fitted value at the query is a = smat[0] @ xn: its standard error is
+            # sigma * |smat[0]| for independent errors of size sigma
+            loo_out[s : s + b] = sigma * np.linalg.norm(smat[:, 0], axis=1)
         a_out[s : s + b] = coef[:, 0]
         j_out[s : s + b] = np.swapaxes(coef[:, 1 : n + 1], 1, 2) / scale
+    if loo_out is not None:
+        return a_out, j_out, loo_out
     return a_out, j_out
 
 
@@ -268,6 +295,7 @@ class BabbledArm:
         self.upper.setflags(write=False)
         self._scale = span
         self._tree = cKDTree(qa / span)
+        self._spacing: float | None = None
         h = np.median(qa, axis=0) if home is None else as_float_array(home, "home", ndim=1)
         self.home: FloatArray = self.check_limits(h, "home").copy()
         self.home.setflags(write=False)
@@ -346,6 +374,55 @@ class BabbledArm:
         arr, single = self._as_q(q, "q")
         pts = self._fk_jac(arr)[0][:, None, :]
         return pts[0] if single else pts
+
+    # ------------------------------------------------------------ uncertainty
+    def predict(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Forward model with its own error estimate, in one pass.
+
+        Returns
+        -------
+        x : ndarray (N, 3)
+            Estimated tool points (as :meth:`fk`).
+        jac : ndarray (N, 3, n)
+            Estimated Jacobians (as :meth:`jacobian`).
+        uncertainty : ndarray (N,)
+            The model's own estimate (m) of the error of ``x`` (standard error of the local
+            fit from its leave-one-out residuals, see :func:`local_linear_fits`); about
+            1.5 times the true error on average (conservative).
+        """
+        arr, _ = self._as_q(q, "q")
+        return local_linear_fits(
+            self._tree, self.q_, self.x_, self._scale, arr, self.k,
+            kernel=self.kernel, ridge=self.ridge, degree=self.degree, return_loo=True,
+        )  # type: ignore[return-value]  # fmt: skip
+
+    def fk_uncertainty(self, q: ArrayLike) -> FloatArray:
+        """The model's own error estimate (m) near each posture ``(N,)``; see :meth:`predict`."""
+        return self.predict(q)[2]
+
+    @property
+    def spacing(self) -> float:
+        """Median distance between a babbled posture and its nearest babbled neighbour.
+
+        In the scaled joint space (each joint divided by its babbled range) used by the
+        neighbour search; the unit of :meth:`distance_to_babbling`.
+        """
+        if self._spacing is None:
+            m = self.q_.shape[0]
+            sub = np.random.default_rng(0).permutation(m)[: min(m, 2000)]
+            d = self._tree.query(self.q_[sub] / self._scale, k=2)[0][:, 1]
+            self._spacing = float(max(np.median(d), 1e-12))
+        return self._spacing
+
+    def distance_to_babbling(self, q: ArrayLike) -> FloatArray:
+        """Distance of postures ``(N, n)`` to the nearest babbled posture, in :attr:`spacing`.
+
+        About 1 inside the babbled region (a typical gap between samples); much larger
+        away from it, where the model extrapolates.
+        """
+        arr, single = self._as_q(q, "q")
+        d = self._tree.query(arr / self._scale, k=1)[0] / self.spacing
+        return d[0] if single else d
 
     # -------------------------------------------------------------------- IK
     def effective_tol(self, tol: float) -> float:
@@ -484,3 +561,43 @@ def _lm_step(ja: FloatArray, e: FloatArray, lam: FloatArray, eye: FloatArray) ->
     a = jt @ ja + lam[:, None, None] * eye
     g = np.einsum("mij,mj->mi", jt, e)
     return np.linalg.solve(a, g[:, :, None])[:, :, 0]
+
+
+#: The one forward model learned from babbling (estimate, refinement, babbled teacher).
+LearnedArm = BabbledArm
+
+
+def learn_forward_model(
+    q: ArrayLike,
+    x: ArrayLike,
+    *,
+    joint_names: Sequence[str] | None = None,
+    name: str = "learned",
+    k: int | None = None,
+    degree: int | None = None,
+    **kw: Any,
+) -> BabbledArm:
+    """Learn the forward model of a robot from its babbling ``(q, x)``.
+
+    The local quadratic fit (``degree=2``) needs ``k >= 4 (1 + n + n (n + 1) / 2)``
+    neighbours and twice as many samples (120 for 4 joints); with fewer samples (or
+    ``degree=1``) the local linear fit is used (``k = max(4 (n + 1), 20)``), which needs
+    ``max(2 k, 10 (n + 1))`` samples (40 for 4 joints).
+
+    Parameters
+    ----------
+    q : array_like (N, n), x : array_like (N, 3)
+        Babbled joint angles (rad) and measured tool points (m).
+    joint_names, name, k
+        As in :class:`BabbledArm`.
+    degree : {1, 2}, optional
+        Default: 2 when there are enough samples for the default ``k``, else 1.
+    **kw
+        Other :class:`BabbledArm` parameters (``home``, ``ridge``, ``kernel``, ``min_tol``).
+    """
+    qa = as_float_array(q, "q", ndim=2)
+    n = qa.shape[1]
+    if degree is None:
+        k2 = max(4 * _n_params(n, 2), 20) if k is None else k
+        degree = 2 if qa.shape[0] >= max(2 * k2, 10 * (n + 1)) and k2 > _n_params(n, 2) else 1
+    return BabbledArm(qa, x, joint_names=joint_names, name=name, k=k, degree=degree, **kw)

@@ -1,0 +1,312 @@
+"""Refinement of a transferred joint trajectory on the forward model learned from babbling.
+
+The LPA maps the teacher's postures to human-like robot postures, but its mapping is
+learned from correspondences that are themselves an approximation (posture mapping,
+workspace alignment, a local linear model per cluster): on public arms the robot
+misses the target by 2-45 mm (issue 10). The babbling data know where the robot
+really goes; :func:`refine_trajectory` corrects the LPA trajectory ``q_init`` with
+the learned forward model ``f`` (:class:`lpalfd.kinematics.learned.BabbledArm`):
+
+.. math::
+
+    \\min_{q}\\ \\sum_t \\|f(q_t) - y_t\\|^2 + \\alpha^2 \\sum_t \\|q_t - q^{LPA}_t\\|^2
+    + \\beta^2 \\sum_t \\|(q_{t+1} - q^{LPA}_{t+1}) - (q_t - q^{LPA}_t)\\|^2,
+    \\quad \\text{lower} \\le q_t \\le \\text{upper}
+
+``alpha`` (``posture_weight``) keeps the solution at the LPA's (human-like) postures:
+moving one radian away costs as much as missing the target by ``alpha`` metres; it
+decides the redundant directions (4 joints for a 3-D target). ``beta``
+(``smooth_weight``) keeps the *correction* smooth in time (the LPA's own motion is
+not damped). Solved by Levenberg-Marquardt on the whole trajectory at once: the normal
+equations are banded (bandwidth ``n``), solved by :func:`scipy.linalg.solveh_banded`,
+with the joints clipped into the babbled ranges after each step and steps accepted only
+when they lower the cost.
+
+This is not in the paper (which reports the LPA mapping as is); it is on by default in
+the chain and can be switched off there (the paper's variant).
+
+Refinement never makes the estimated error worse: if the refined trajectory's
+estimated mean or max error is larger than the LPA's, ``q_init`` is returned
+(``RefineResult.accepted`` is False).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import solveh_banded
+
+from lpalfd._checks import as_float_array, check_positive
+from lpalfd.exceptions import DataError
+from lpalfd.kinematics.base import IKResult
+from lpalfd.kinematics.learned import BabbledArm
+from lpalfd.transfer.estimate import DEFAULT_MAX_DISTANCE, ErrorEstimate, estimate_error
+
+__all__ = [
+    "DEFAULT_POSTURE_WEIGHT",
+    "DEFAULT_SMOOTH_WEIGHT",
+    "RefineResult",
+    "learned_ik_baseline",
+    "refine_trajectory",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Default ``posture_weight`` (m/rad); chosen in bench/bench_refine.py (see its docstring).
+DEFAULT_POSTURE_WEIGHT = 0.003
+#: Default ``smooth_weight`` (m/rad).
+DEFAULT_SMOOTH_WEIGHT = 0.1
+#: Samples whose refined model error exceeds this (m) are reported as not reached.
+DEFAULT_REACH_TOL = 1e-3
+
+
+@dataclass(frozen=True)
+class RefineResult:
+    """Result of :func:`refine_trajectory`.
+
+    Attributes
+    ----------
+    q : ndarray (T, n)
+        Refined joint trajectory (within the babbled ranges); ``q_init`` (clipped) when
+        refinement did not lower the estimated error.
+    q_init : ndarray (T, n)
+        The start trajectory clipped into the babbled ranges.
+    before, after : ErrorEstimate
+        Estimated error of ``q_init`` and of ``q``.
+    accepted : bool
+        Whether the refined trajectory was kept.
+    unreached : ndarray of int
+        Samples whose estimated error after refinement still exceeds ``reach_tol``: the
+        target is not reachable within the babbled ranges (or the posture prior holds
+        it back), e.g. a target outside the babbled workspace.
+    n_iter : int
+    cost : ndarray
+        Cost after each accepted iteration (the first entry: ``q_init``).
+    posture_change_rad : float
+        Mean ``|q - q_init|`` over samples and joints.
+    time_s : float
+    """
+
+    q: FloatArray
+    q_init: FloatArray
+    before: ErrorEstimate
+    after: ErrorEstimate
+    accepted: bool
+    unreached: NDArray[np.intp]
+    n_iter: int
+    cost: FloatArray
+    posture_change_rad: float
+    time_s: float
+
+
+def _bounds(model: BabbledArm, lower: ArrayLike | None, upper: ArrayLike | None, n: int):
+    lo = model.lower if lower is None else as_float_array(lower, "lower", ndim=1, n_cols=n)
+    hi = model.upper if upper is None else as_float_array(upper, "upper", ndim=1, n_cols=n)
+    if lo.shape != (n,) or hi.shape != (n,):
+        raise DataError(f"lower and upper must have {n} entries (one per joint)")
+    if np.any(lo > hi):
+        j = int(np.argmax(lo > hi))
+        raise DataError(f"lower[{j}] = {lo[j]} is above upper[{j}] = {hi[j]}")
+    # Never outside the babbled ranges: the model is only known there.
+    return np.maximum(lo, model.lower), np.minimum(hi, model.upper)
+
+
+def _banded_system(jac: FloatArray, alpha2: float, beta2: float, lam: float) -> NDArray[np.float64]:
+    """Upper banded form (bandwidth n) of blockdiag(J^T J) + a^2 I + b^2 (L^T L kron I) + lam I."""
+    t, _, n = jac.shape
+    jtj = np.einsum("tki,tkj->tij", jac, jac)  # (T, n, n)
+    ab = np.zeros((n + 1, t * n))
+    # row n - d of ab holds the d-th superdiagonal (solveh_banded's upper form)
+    for d in range(n):
+        vals = np.zeros((t, n))
+        vals[:, d:] = np.einsum("tii->ti", jtj[:, np.arange(n - d)[:, None], np.arange(d, n)])
+        ab[n - d] = vals.reshape(-1)
+    lap = np.full(t, 2.0)
+    lap[[0, -1]] = 1.0
+    if t == 1:
+        lap[:] = 0.0
+    ab[n] += alpha2 + lam + beta2 * np.repeat(lap, n)
+    # coupling (t, i) - (t + 1, i): superdiagonal n, entries -beta2 (first n entries unused)
+    ab[0, n:] = -beta2
+    return ab
+
+
+def _smooth_grad(dq: FloatArray) -> FloatArray:
+    """``(L^T L) dq`` for the first-difference operator L along time."""
+    g = np.zeros_like(dq)
+    diff = np.diff(dq, axis=0)
+    g[:-1] -= diff
+    g[1:] += diff
+    return g
+
+
+def refine_trajectory(
+    model: BabbledArm,
+    q_init: ArrayLike,
+    target: ArrayLike,
+    *,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+    posture_weight: float = DEFAULT_POSTURE_WEIGHT,
+    smooth_weight: float = DEFAULT_SMOOTH_WEIGHT,
+    max_iter: int = 30,
+    rtol: float = 1e-4,
+    max_step: float = 0.2,
+    reach_tol: float = DEFAULT_REACH_TOL,
+    max_distance: float = DEFAULT_MAX_DISTANCE,
+) -> RefineResult:
+    """Correct a transferred joint trajectory so the learned model reaches the target path.
+
+    Parameters
+    ----------
+    model : BabbledArm
+        Forward model learned from the robot's babbling.
+    q_init : array_like (T, n)
+        The LPA's joint trajectory (clipped into the joint ranges first).
+    target : array_like (T, 3)
+        Target path in the robot frame.
+    lower, upper : array_like (n,), optional
+        Joint ranges; default (and always within) the babbled ranges ``model.lower`` /
+        ``model.upper``.
+    posture_weight : float
+        ``alpha`` (m/rad, >= 0): one radian away from the LPA's posture costs as much as
+        ``alpha`` metres of task error. Small values reach the target; large values stay
+        at the LPA's postures.
+    smooth_weight : float
+        ``beta`` (m/rad, >= 0): penalty on changes of the correction between samples.
+    max_iter : int
+        Levenberg-Marquardt iterations at most.
+    rtol : float
+        Stop when an accepted step lowers the cost by less than this fraction.
+    max_step : float
+        Largest change of any joint in one step (rad).
+    reach_tol : float
+        Samples with a refined estimated error above this (m) are listed in
+        ``RefineResult.unreached``.
+    max_distance : float
+        Passed to :func:`estimate_error`.
+
+    Returns
+    -------
+    RefineResult
+    """
+    t0 = time.perf_counter()
+    qa = as_float_array(q_init, "q_init", ndim=2, n_cols=model.n_joints, min_rows=1)
+    ya = as_float_array(target, "target", ndim=2, n_cols=3, min_rows=1)
+    if qa.shape[0] != ya.shape[0]:
+        raise DataError(
+            f"q_init has {qa.shape[0]} samples but target has {ya.shape[0]}: one target point "
+            "per joint sample"
+        )
+    for val, nm in ((posture_weight, "posture_weight"), (smooth_weight, "smooth_weight")):
+        if not (np.isfinite(val) and val >= 0):
+            raise DataError(f"{nm} must be a finite number >= 0 (m/rad), got {val!r}")
+    check_positive(max_iter, "max_iter", integer=True)
+    check_positive(rtol, "rtol")
+    check_positive(max_step, "max_step")
+    check_positive(reach_tol, "reach_tol")
+    t_n, n = qa.shape
+    lo, hi = _bounds(model, lower, upper, n)
+    q0 = np.clip(qa, lo, hi)
+    before = estimate_error(model, qa, ya, max_distance=max_distance)
+    alpha2, beta2 = float(posture_weight) ** 2, float(smooth_weight) ** 2
+
+    def cost_of(q: FloatArray, x: FloatArray) -> float:
+        dq = q - q0
+        c = float(np.sum((x - ya) ** 2) + alpha2 * np.sum(dq**2))
+        return c + beta2 * float(np.sum(np.diff(dq, axis=0) ** 2))
+
+    q = q0.copy()
+    x, jac = model._fk_jac(q)
+    cost = cost_of(q, x)
+    costs = [cost]
+    lam = 1e-4
+    it = 0
+    while it < max_iter:
+        it += 1
+        dq = q - q0
+        grad = np.einsum("tki,tk->ti", jac, x - ya) + alpha2 * dq + beta2 * _smooth_grad(dq)
+        # Joints at a range limit pushed outward are frozen for this step (projected LM).
+        blocked = ((q <= lo) & (grad > 0)) | ((q >= hi) & (grad < 0))
+        jb = jac * (~blocked)[:, None, :]
+        ab = _banded_system(jb, alpha2, beta2, lam)
+        rhs = np.where(blocked, 0.0, -grad).reshape(-1)
+        try:
+            step = solveh_banded(ab, rhs, lower=False).reshape(t_n, n)
+        except np.linalg.LinAlgError:
+            lam *= 10.0
+            continue
+        step[blocked] = 0.0
+        big = float(np.max(np.abs(step))) if step.size else 0.0
+        if big > max_step:
+            step *= max_step / big
+        q_try = np.clip(q + step, lo, hi)
+        x_try, j_try = model._fk_jac(q_try)
+        c_try = cost_of(q_try, x_try)
+        if c_try < cost:
+            gain = (cost - c_try) / max(cost, 1e-300)
+            q, x, jac, cost = q_try, x_try, j_try, c_try
+            costs.append(cost)
+            lam = max(lam / 3.0, 1e-9)
+            if gain < rtol:
+                break
+        else:
+            lam *= 5.0
+            if lam > 1e4:
+                break
+    after = estimate_error(model, q, ya, max_distance=max_distance)
+    # Never worse than the LPA alone (by the model's own estimate).
+    accepted = after.mean_m <= before.mean_m and after.max_m <= before.max_m
+    if not accepted:
+        q, after = q0, estimate_error(model, q0, ya, max_distance=max_distance)
+    unreached = np.flatnonzero(after.residual_m > reach_tol)
+    return RefineResult(
+        q=q,
+        q_init=q0,
+        before=before,
+        after=after,
+        accepted=bool(accepted),
+        unreached=unreached,
+        n_iter=it,
+        cost=np.asarray(costs),
+        posture_change_rad=float(np.mean(np.abs(q - q0))),
+        time_s=time.perf_counter() - t0,
+    )
+
+
+def learned_ik_baseline(
+    model: BabbledArm,
+    target: ArrayLike,
+    q_home: ArrayLike,
+    *,
+    tol: float = 1e-5,
+    max_iter: int = 100,
+) -> IKResult:
+    """The learned-model IK peer of the LPA: IK on the babbling-learned model, no LPA.
+
+    Learn the forward model from the same babbling, then solve IK for the target path
+    point by point, each point warm-started from the previous solution, the first from
+    ``q_home`` (the posture-mapped teacher home ``f_post(home)``), within the babbled
+    ranges (:meth:`BabbledArm.ik_trajectory`).
+
+    Parameters
+    ----------
+    model : BabbledArm
+    target : array_like (T, 3)
+        Target path in the robot frame.
+    q_home : array_like (n,)
+        Start posture.
+    tol, max_iter
+        IK tolerance (m; raised to ``model.min_tol``) and iterations per point.
+
+    Returns
+    -------
+    IKResult
+        ``q`` (T, n), ``residual`` (T,) on the learned model.
+    """
+    ya = as_float_array(target, "target", ndim=2, n_cols=3, min_rows=1)
+    home = as_float_array(q_home, "q_home", ndim=1, n_cols=model.n_joints)
+    return model.ik_trajectory(ya, model.clip(home), tol=tol, max_iter=max_iter)

@@ -1,0 +1,114 @@
+"""refine_trajectory and the learned-model IK peer, checked against the arm's true FK."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from lpalfd.correspondence.babbling import babble
+from lpalfd.correspondence.posture import PostureMapping
+from lpalfd.exceptions import DataError
+from lpalfd.kinematics.learned import learn_forward_model
+from lpalfd.kinematics.registry import load_arm
+from lpalfd.transfer.estimate import estimate_error
+from lpalfd.transfer.refine import learned_ik_baseline, refine_trajectory
+
+
+@pytest.fixture(scope="module")
+def case():
+    arm = load_arm("meka")
+    home = PostureMapping.for_robot("meka").forward([0.3, 0.2, -0.5, 1.2])[0]
+    q, x = babble(arm, home, 4000, spread=0.6, random_state=0)
+    model = learn_forward_model(q, x)
+    t = np.linspace(0.0, 1.0, 200)[:, None]
+    q_path = home + 0.25 * np.hstack(
+        [np.sin(2 * np.pi * t), np.cos(2 * np.pi * t) - 1, 0.5 * np.sin(4 * np.pi * t), t]
+    )
+    target = arm.fk(q_path)
+    q_lpa = q_path + 0.02 * np.sin(3 * np.pi * t + np.arange(4))
+    return SimpleNamespace(
+        arm=arm, model=model, home=home, q_path=q_path, target=target, q_lpa=q_lpa
+    )
+
+
+def _true(case, q):
+    return np.linalg.norm(case.arm.fk(q) - case.target, axis=1)
+
+
+def test_refinement_fixes_a_missing_trajectory(case):
+    before = _true(case, case.q_lpa)
+    assert before.mean() > 5e-3
+    res = refine_trajectory(case.model, case.q_lpa, case.target)
+    after = _true(case, res.q)
+    assert res.accepted and after.mean() < 2e-3 and after.mean() < 0.1 * before.mean()
+    # the estimate tracks the true error, before and after
+    assert abs(res.before.mean_m - before.mean()) <= max(0.3 * before.mean(), 1e-3)
+    assert abs(res.after.mean_m - after.mean()) <= max(0.3 * after.mean(), 1e-3)
+    assert res.unreached.size == 0
+    # close to the LPA postures and smooth (the posture prior)
+    assert res.posture_change_rad < 0.05
+    assert np.abs(np.diff(res.q - res.q_init, axis=0)).max() < 0.01
+    assert res.cost[-1] < res.cost[0]
+
+
+def test_respects_ranges(case):
+    lo = case.model.lower + 0.1
+    hi = case.model.upper - 0.1
+    res = refine_trajectory(case.model, case.q_lpa, case.target, lower=lo, upper=hi)
+    assert np.all(res.q >= lo - 1e-12) and np.all(res.q <= hi + 1e-12)
+    # wider than the babbling: held to the babbled ranges
+    res = refine_trajectory(
+        case.model, case.q_lpa + 0.5, case.target, lower=lo - 1.0, upper=hi + 1.0
+    )
+    assert np.all(res.q >= case.model.lower) and np.all(res.q <= case.model.upper)
+
+
+def test_unreachable_target_is_reported(case):
+    far = case.target.copy()
+    far[100:120] += np.array([0.0, 0.0, 0.5])  # half a metre off: outside the workspace
+    res = refine_trajectory(case.model, case.q_lpa, far)
+    assert set(range(100, 120)) <= set(res.unreached.tolist())
+    assert len(res.unreached) < 40
+
+
+@settings(
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    amp=st.floats(0.0, 0.1),
+    phase=st.floats(0.0, 6.0),
+    pw=st.sampled_from([0.0, 0.003, 0.03, 1.0]),
+    sw=st.sampled_from([0.0, 0.1, 1.0]),
+)
+def test_never_worse(case, amp, phase, pw, sw):
+    t = np.linspace(0.0, 1.0, 200)[:, None]
+    q0 = case.q_path + amp * np.sin(2 * np.pi * t + phase + np.arange(4))
+    res = refine_trajectory(case.model, q0, case.target, posture_weight=pw, smooth_weight=sw)
+    assert res.after.mean_m <= res.before.mean_m + 1e-12
+    assert res.after.max_m <= res.before.max_m + 1e-12
+    assert np.all(res.q >= case.model.lower) and np.all(res.q <= case.model.upper)
+    q0c = case.model.clip(q0)
+    assert _true(case, res.q).mean() <= _true(case, q0c).mean() + 2e-4
+
+
+def test_learned_ik_baseline(case):
+    res = learned_ik_baseline(case.model, case.target, case.home)
+    assert res.q.shape == case.q_path.shape
+    assert _true(case, res.q).mean() < 1e-3
+    est = estimate_error(case.model, res.q, case.target)
+    assert abs(est.mean_m - _true(case, res.q).mean()) < 1e-3
+
+
+def test_bad_input(case):
+    with pytest.raises(DataError, match="one target point per joint sample"):
+        refine_trajectory(case.model, case.q_lpa, case.target[:10])
+    with pytest.raises(DataError, match="posture_weight"):
+        refine_trajectory(case.model, case.q_lpa, case.target, posture_weight=-1.0)
+    with pytest.raises(DataError, match="lower"):
+        refine_trajectory(
+            case.model, case.q_lpa, case.target, lower=case.model.upper, upper=case.model.lower
+        )
