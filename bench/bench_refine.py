@@ -42,9 +42,12 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from lpalfd.alignment.lpa import LocalProcrustesAnalysis
+from lpalfd.correspondence.babbling import babble
+from lpalfd.correspondence.generate import generate_correspondences
 from lpalfd.correspondence.posture import PostureMapping
+from lpalfd.correspondence.workspace import WorkspaceAlignment
 from lpalfd.experiments.pipeline import place_and_trace
-from lpalfd.experiments.setup import robot_setup
+from lpalfd.experiments.setup import RobotSetup, robot_setup
 from lpalfd.kinematics.learned import learn_forward_model
 from lpalfd.kinematics.registry import load_arm
 from lpalfd.skills.dmp import DMP
@@ -114,11 +117,20 @@ def run(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         teacher = place_and_trace(_letters(arm, letter), human, letter_size=LETTER_SIZE, seed=seed)
-        setup = robot_setup(teacher, robot, mapping, n, spread=0.6, random_state=seed)
-        bx = setup.babble_x
         if noise:
-            # noise on the *measured* positions only: the correspondences keep the exact ones
+            # noisy measured positions feed the whole chain (alignment, correspondences,
+            # the learned model), as a real recording would
+            home = robot.clip(mapping.forward(teacher.home))[0]
+            bq, bx = babble(robot, home, n, spread=0.6, random_state=seed)
             bx = bx + np.random.default_rng(seed + 1).normal(0.0, noise, bx.shape)
+            align = WorkspaceAlignment(human, mapping, mode="translation").fit(
+                bq, bx, teacher.stacked_points()
+            )
+            corr = generate_correspondences(human, bq, bx, mapping, align)
+            setup = RobotSetup(robot, mapping, home, bq, bx, align, corr)
+        else:
+            setup = robot_setup(teacher, robot, mapping, n, spread=0.6, random_state=seed)
+            bx = setup.babble_x
         t0 = time.perf_counter()
         lpa = LocalProcrustesAnalysis(n_joints=human.n_joints, n_init=3, random_state=seed)
         lpa.fit(setup.correspondences.source, setup.correspondences.target)
@@ -155,8 +167,12 @@ def run(
         roll = roll[np.linspace(0, roll.shape[0] - 1, q.shape[0]).round().astype(int)]
         est_r = estimate_error(model, roll, target)
         true_r = _err(oracle, model.clip(roll), target)
+        inside = np.ones(q.shape[0], bool)
+        inside[ref.unreached] = False  # where the tool says the target is not reachable
         row[key] = {
             "map_mm": true.mean() * 1000,
+            "map_in_mm": true[inside].mean() * 1000,
+            "roll_in_mm": true_r[inside].mean() * 1000,
             "map_max_mm": true.max() * 1000,
             "est_mm": est.mean_m * 1000,
             "est_max_mm": est.max_m * 1000,
@@ -211,7 +227,12 @@ def _print_main(rows: list[dict[str, Any]]) -> None:
             f"{c['post_rad']:5.3f} | {a['upper_deg']:5.1f} {b['upper_deg']:5.1f} "
             f"{c['upper_deg']:5.1f} | {r['t_refine_s'] * 1000:5.0f}"
             + ("" if b["reliable"] else "  (outside babbled region)")
-            + ("" if r["n_unreached"] == 0 else f"  unreached {r['n_unreached']}")
+            + (
+                ""
+                if r["n_unreached"] == 0
+                else f"  {r['n_unreached']} unreached; elsewhere: +ref {b['map_in_mm']:.3f}, "
+                f"L-IK {c['map_in_mm']:.3f}, roll R {b['roll_in_mm']:.3f}"
+            )
         )
 
 

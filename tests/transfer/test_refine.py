@@ -15,7 +15,7 @@ from lpalfd.exceptions import DataError
 from lpalfd.kinematics.learned import learn_forward_model
 from lpalfd.kinematics.registry import load_arm
 from lpalfd.transfer.estimate import estimate_error
-from lpalfd.transfer.refine import learned_ik_baseline, refine_trajectory
+from lpalfd.transfer.refine import learned_ik_baseline, refine_trajectory, refine_warnings
 
 
 @pytest.fixture(scope="module")
@@ -73,6 +73,9 @@ def test_unreachable_target_is_reported(case):
     res = refine_trajectory(case.model, case.q_lpa, far)
     assert set(range(100, 120)) <= set(res.unreached.tolist())
     assert len(res.unreached) < 40
+    (msg,) = refine_warnings(res, name="letter B")
+    assert "letter B" in msg and "not reachable" in msg and "\n" not in msg
+    assert not refine_warnings(refine_trajectory(case.model, case.q_lpa, case.target))
 
 
 @settings(

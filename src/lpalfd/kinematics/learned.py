@@ -573,8 +573,10 @@ def learn_forward_model(
     *,
     joint_names: Sequence[str] | None = None,
     name: str = "learned",
-    k: int | None = None,
+    k: int | str | None = "auto",
     degree: int | None = None,
+    n_holdout: int = 300,
+    random_state: int = 0,
     **kw: Any,
 ) -> BabbledArm:
     """Learn the forward model of a robot from its babbling ``(q, x)``.
@@ -588,16 +590,47 @@ def learn_forward_model(
     ----------
     q : array_like (N, n), x : array_like (N, 3)
         Babbled joint angles (rad) and measured tool points (m).
-    joint_names, name, k
+    joint_names, name
         As in :class:`BabbledArm`.
+    k : int, "auto" or None
+        Neighbours per local fit. ``None``: :class:`BabbledArm`'s default (60 for 4
+        joints, degree 2). ``"auto"`` (default): chosen among 1, 2, 4 and 8 times that
+        default by the error on ``n_holdout`` babbled samples left out of the fit (the
+        measurement noise adds the same to every candidate, so the smallest held-out
+        error is the most accurate model): noiseless babbling keeps the default, noisy
+        babbling gets larger neighbourhoods that average the noise (2 mm of noise, 5,000
+        samples on the public arms: k = 240 to 480, model error 1.9 -> about 1 mm).
     degree : {1, 2}, optional
         Default: 2 when there are enough samples for the default ``k``, else 1.
+    n_holdout : int
+        Held-out samples for ``k="auto"``.
+    random_state : int
+        Seed of the held-out draw.
     **kw
         Other :class:`BabbledArm` parameters (``home``, ``ridge``, ``kernel``, ``min_tol``).
     """
     qa = as_float_array(q, "q", ndim=2)
+    xa = as_float_array(x, "x", ndim=2, n_cols=3)
     n = qa.shape[1]
+    m = qa.shape[0]
     if degree is None:
-        k2 = max(4 * _n_params(n, 2), 20) if k is None else k
-        degree = 2 if qa.shape[0] >= max(2 * k2, 10 * (n + 1)) and k2 > _n_params(n, 2) else 1
-    return BabbledArm(qa, x, joint_names=joint_names, name=name, k=k, degree=degree, **kw)
+        k2 = max(4 * _n_params(n, 2), 20) if not isinstance(k, (int, np.integer)) else int(k)
+        degree = 2 if m >= max(2 * k2, 10 * (n + 1)) and k2 > _n_params(n, 2) else 1
+    base = max(4 * _n_params(n, degree), 20)
+    if isinstance(k, str):
+        if k != "auto":
+            raise ValueError(f"k must be an integer, 'auto' or None, got {k!r}")
+        check_positive(n_holdout, "n_holdout", integer=True)
+        n_out = min(int(n_holdout), m // 10)
+        candidates = [c * base for c in (1, 2, 4, 8) if 2 * c * base <= m - n_out]
+        k = base
+        if n_out >= 20 and len(candidates) > 1:
+            perm = np.random.default_rng(random_state).permutation(m)
+            test, train = perm[:n_out], perm[n_out:]
+            best = np.inf
+            for kk in candidates:
+                fit = BabbledArm(qa[train], xa[train], k=kk, degree=degree, **kw)
+                e = float(np.mean(np.sum((fit.fk(qa[test]) - xa[test]) ** 2, axis=1)))
+                if e < best * 0.97:  # a larger k must clearly win (it costs time)
+                    best, k = e, kk
+    return BabbledArm(qa, xa, joint_names=joint_names, name=name, k=k, degree=degree, **kw)

@@ -51,6 +51,7 @@ __all__ = [
     "RefineResult",
     "learned_ik_baseline",
     "refine_trajectory",
+    "refine_warnings",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -153,7 +154,7 @@ def refine_trajectory(
     posture_weight: float = DEFAULT_POSTURE_WEIGHT,
     smooth_weight: float = DEFAULT_SMOOTH_WEIGHT,
     max_iter: int = 30,
-    rtol: float = 1e-4,
+    rtol: float = 1e-3,
     max_step: float = 0.2,
     reach_tol: float = DEFAULT_REACH_TOL,
     max_distance: float = DEFAULT_MAX_DISTANCE,
@@ -275,6 +276,32 @@ def refine_trajectory(
         posture_change_rad=float(np.mean(np.abs(q - q0))),
         time_s=time.perf_counter() - t0,
     )
+
+
+def refine_warnings(result: RefineResult, *, name: str = "demonstration") -> list[str]:
+    """The warnings (one line each) a transfer should print after :func:`refine_trajectory`.
+
+    Conditions: target samples not reachable within the babbled ranges
+    (``result.unreached``); the refinement was not kept (it did not lower the estimated
+    error). Combine with :func:`lpalfd.transfer.estimate.error_warnings` on
+    ``result.after``.
+    """
+    out = []
+    idx = result.unreached
+    if idx.size:
+        worst = float(result.after.residual_m[idx].max())
+        out.append(
+            f"{name}: {idx.size} of {result.q.shape[0]} target samples (first {int(idx[0])}, "
+            f"last {int(idx[-1])}) are not reachable within the babbled joint ranges "
+            f"(estimated miss up to {worst * 1000:.1f} mm): babble a wider range around them, "
+            "or move the demonstration"
+        )
+    if not result.accepted:
+        out.append(
+            f"{name}: refinement did not lower the estimated error; the transferred "
+            "trajectory is kept unrefined"
+        )
+    return out
 
 
 def learned_ik_baseline(
