@@ -62,7 +62,7 @@ from lpalfd.transfer.refine import (
     learned_ik_baseline,
     refine_trajectory,
 )
-from public_arms import ARMS
+from public_arms import ARMS, REDUNDANT_ARMS
 
 LETTER_SIZE = 0.12
 T_SAMPLES = 200
@@ -88,8 +88,8 @@ def _letters(arm: str, letter: str) -> dict[str, list[np.ndarray]]:
 
 def _robot(arm: str) -> tuple[Any, PostureMapping, Any, Any]:
     """(Arm, mapping, oracle fk(q), link positions(q) or None)."""
-    if arm in ARMS:
-        spec = ARMS[arm]
+    if arm in ARMS or arm in REDUNDANT_ARMS:
+        spec = (ARMS | REDUNDANT_ARMS)[arm]
         return spec.load(), spec.mapping, spec.pin_fk, spec.link_positions
     robot = load_arm(arm)
     return robot, PostureMapping.for_robot(arm), robot.fk, None
@@ -109,6 +109,7 @@ def run(
     posture_weight: float = DEFAULT_POSTURE_WEIGHT,
     smooth_weight: float = DEFAULT_SMOOTH_WEIGHT,
     weights: list[tuple[float, float]] | None = None,
+    repeat: int = 1,
 ) -> dict[str, Any]:
     """One arm, one letter: every method's errors, estimates and posture distances."""
     letter = letter or ("G" if arm in ("pr2", "meka") else "GShape")
@@ -143,14 +144,19 @@ def run(
     nj = robot.n_joints
     q_lpa = np.clip(pred[:, :nj], model.lower, model.upper)
     q_post = mapping.forward(q_h)
-    t0 = time.perf_counter()
-    ref = refine_trajectory(
-        model, q_lpa, target, posture_weight=posture_weight, smooth_weight=smooth_weight
-    )
-    t_ref = time.perf_counter() - t0
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        ref = refine_trajectory(
+            model, q_lpa, target, posture_weight=posture_weight, smooth_weight=smooth_weight
+        )
+        times.append(time.perf_counter() - t0)
+    t_ref = float(np.median(times))
     ik = learned_ik_baseline(model, target, setup.home)
     row: dict[str, Any] = {
         "arm": arm,
+        "letter": letter,
+        "k": model.k,
         "n": n,
         "noise_mm": noise * 1000,
         "t_lpa_s": t_lpa,
@@ -208,7 +214,7 @@ def run(
 
 def _print_main(rows: list[dict[str, Any]]) -> None:
     head = (
-        f"{'arm':7s} {'N':>5s} {'noise':>5s} | {'LPA':>6s} {'est':>6s} | {'+ref':>6s} "
+        f"{'arm:letter':13s} {'N':>5s} {'noise':>5s} | {'LPA':>6s} {'est':>6s} | {'+ref':>6s} "
         f"{'est':>6s} {'max':>6s} | {'L-IK':>6s} {'est':>6s} | {'roll L':>6s} {'est':>6s} "
         f"{'roll R':>6s} {'est':>6s} | {'post L':>6s} {'R':>5s} {'IK':>5s} | {'upA L':>5s} "
         f"{'R':>5s} {'IK':>5s} | {'t ref':>5s}"
@@ -220,7 +226,7 @@ def _print_main(rows: list[dict[str, Any]]) -> None:
     for r in rows:
         a, b, c = r["lpa"], r["refine"], r["ik"]
         print(
-            f"{r['arm']:7s} {r['n']:5d} {r['noise_mm']:5.1f} | {a['map_mm']:6.2f} {a['est_mm']:6.2f} | "
+            f"{r['arm'] + ':' + r['letter'][:6]:13s} {r['n']:5d} {r['noise_mm']:5.1f} | {a['map_mm']:6.2f} {a['est_mm']:6.2f} | "
             f"{b['map_mm']:6.3f} {b['est_mm']:6.3f} {b['map_max_mm']:6.2f} | {c['map_mm']:6.3f} "
             f"{c['est_mm']:6.3f} | {a['roll_mm']:6.2f} {a['roll_est_mm']:6.2f} {b['roll_mm']:6.3f} "
             f"{b['roll_est_mm']:6.3f} | {a['post_rad']:6.3f} {b['post_rad']:5.3f} "
@@ -242,7 +248,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--n", nargs="+", type=int, default=[5000])
     p.add_argument("--noise", type=float, default=0.0, help="babbling noise std (m)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--letter", default=None)
+    p.add_argument("--letters", nargs="+", default=[None], help="default GShape / G")
+    p.add_argument("--repeat", type=int, default=1, help="refinement timing repeats (median)")
     p.add_argument("--weights", action="store_true", help="sweep posture/smooth weights")
     args = p.parse_args(argv)
     grid = None
@@ -251,15 +258,24 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     for n in args.n:
         for arm in args.arms:
-            rows.append(
-                run(arm, n, noise=args.noise, seed=args.seed, letter=args.letter, weights=grid)
-            )
+            for letter in args.letters:
+                rows.append(
+                    run(
+                        arm,
+                        n,
+                        noise=args.noise,
+                        seed=args.seed,
+                        letter=letter,
+                        weights=grid,
+                        repeat=args.repeat,
+                    )
+                )
             print(f"  [{arm} N={n} done, LPA fit {rows[-1]['t_lpa_s']:.1f} s]", file=sys.stderr)
     _print_main(rows)
     print("\nper-joint posture distance (rad) to f_post(q_h): LPA / refine / IK")
     for r in rows:
         print(
-            f"{r['arm']:7s} {r['n']:5d}  "
+            f"{r['arm'] + ':' + r['letter'][:6]:13s} {r['n']:5d}  "
             + " / ".join(
                 str(np.round(r[k]["post_joint_rad"], 3).tolist()) for k in ("lpa", "refine", "ik")
             )

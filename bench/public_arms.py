@@ -40,7 +40,7 @@ from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.kinematics.arm import Arm
 from lpalfd.kinematics.registry import load_arm
 
-__all__ = ["ARMS", "HUMAN_HOME", "ArmSpec", "robots_dir"]
+__all__ = ["ARMS", "HUMAN_HOME", "REDUNDANT_ARMS", "ArmSpec", "robots_dir"]
 
 #: The shipped human arm's default home posture (pitch, yaw, roll, elbow), radians.
 HUMAN_HOME = np.array([0.3, 0.2, -0.5, 1.2])
@@ -112,7 +112,7 @@ class ArmSpec:
 
     @property
     def mapping(self) -> PostureMapping:
-        """Human (4 joints) -> robot (4 joints) posture mapping."""
+        """Human (4 joints) -> robot (4 active joints; 5 for :data:`REDUNDANT_ARMS`) mapping."""
         return PostureMapping.from_permutation(
             self.permutation, self.signs, self.offsets, n_source=4, name=f"human->{self.name}"
         )
@@ -278,15 +278,42 @@ ARMS: dict[str, ArmSpec] = {
 }
 
 
+#: Arms with more active joints than the human's 4 (redundancy beyond the 3-D task): the
+#: extra joint has no human counterpart; the mapping holds it at its offset (a zero row),
+#: so ``f_post`` says where a human-like posture keeps it. Not in :data:`ARMS` (which
+#: other benchmarks iterate expecting 4 joints).
+REDUNDANT_ARMS: dict[str, ArmSpec] = {
+    "panda5": ArmSpec(
+        name="panda5",
+        urdf="panda_description/urdf/panda.urdf",
+        base_link="panda_link0",
+        tip_link="panda_link8",
+        active_joints=(
+            "panda_joint1",
+            "panda_joint2",
+            "panda_joint3",
+            "panda_joint4",
+            "panda_joint5",
+        ),
+        permutation=(1, 0, 2, 3, 0),
+        signs=(1.0, 1.0, 1.0, -1.0, 0.0),
+        offsets=(0.0, 0.8, 0.0, 0.0, 0.0),
+        shoulder_link="panda_link2",
+        elbow_link="panda_link4",
+        note="Panda with joint 5 (forearm roll) active too: held at 0 by the mapping",
+    ),
+}
+
+
 def _check() -> None:
     rng = np.random.default_rng(0)
     print(f"{'arm':8s} {'home (rad)':34s} {'tool at home (m)':26s} {'|lpalfd-pin| max':>16s}  "
           "cond(J)")  # fmt: skip
-    for name, spec in ARMS.items():
+    for name, spec in (ARMS | REDUNDANT_ARMS).items():
         arm = spec.load()
         home = spec.home
         inside = bool(np.all((home >= arm.lower) & (home <= arm.upper)))
-        q = np.clip(home + rng.uniform(-0.6, 0.6, (200, 4)), arm.lower, arm.upper)
+        q = np.clip(home + rng.uniform(-0.6, 0.6, (200, home.size)), arm.lower, arm.upper)
         diff = np.abs(arm.fk(q) - spec.pin_fk(q)).max()
         cond = np.linalg.cond(arm.jacobian(home[None])[0])
         print(
