@@ -15,7 +15,8 @@ Errors are against the target path (the demonstration located by ``T_R^H``), by 
 oracle: pinocchio FK on the URDF for the public arms (bench/public_arms.py), the lpalfd
 FK for the paper's PR2 / Meka. ``est`` is :func:`lpalfd.transfer.estimate.estimate_error`
 (babbling data only). ``map`` is before the DMP, ``roll`` after a DMP fit (50 basis
-functions) and rollout of the (refined) trajectory. Posture distance: mean ``|q -
+functions) and rollout of the (refined) trajectory, started with the demonstration's
+start velocity (``--at-rest``: from rest, the DMP default). Posture distance: mean ``|q -
 f_post(q_human)|`` (rad) and, for the public arms, the mean angle between the robot's
 upper-arm directions at ``q`` and at ``f_post(q_human)`` (pinocchio link positions).
 
@@ -110,6 +111,8 @@ def run(
     smooth_weight: float = DEFAULT_SMOOTH_WEIGHT,
     weights: list[tuple[float, float]] | None = None,
     repeat: int = 1,
+    n_basis: int = 50,
+    at_rest: bool = False,
 ) -> dict[str, Any]:
     """One arm, one letter: every method's errors, estimates and posture distances."""
     letter = letter or ("G" if arm in ("pr2", "meka") else "GShape")
@@ -169,7 +172,10 @@ def run(
     for key, q in (("lpa", q_lpa), ("refine", ref.q), ("ik", ik.q)):
         true = _err(oracle, q, target)
         est = estimate_error(model, q, target)
-        roll = DMP(n_basis=50).fit([q], dt).rollout().y
+        # the demonstration starts moving: a DMP started at rest lags behind it (up to
+        # 0.5 mm more on the W shapes), so the rollout gets the demonstration's start velocity
+        v0 = (q[1] - q[0]) / dt if at_rest is False else None
+        roll = DMP(n_basis=n_basis).fit([q], dt).rollout(start_velocity=v0).y
         roll = roll[np.linspace(0, roll.shape[0] - 1, q.shape[0]).round().astype(int)]
         est_r = estimate_error(model, roll, target)
         true_r = _err(oracle, model.clip(roll), target)
@@ -249,6 +255,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--noise", type=float, default=0.0, help="babbling noise std (m)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--letters", nargs="+", default=[None], help="default GShape / G")
+    p.add_argument("--n-basis", type=int, default=50, help="DMP basis functions")
+    p.add_argument("--at-rest", action="store_true", help="DMP rollout from rest (v0 = 0)")
     p.add_argument("--repeat", type=int, default=1, help="refinement timing repeats (median)")
     p.add_argument("--weights", action="store_true", help="sweep posture/smooth weights")
     args = p.parse_args(argv)
@@ -268,6 +276,8 @@ def main(argv: list[str] | None = None) -> None:
                         letter=letter,
                         weights=grid,
                         repeat=args.repeat,
+                        n_basis=args.n_basis,
+                        at_rest=args.at_rest,
                     )
                 )
             print(f"  [{arm} N={n} done, LPA fit {rows[-1]['t_lpa_s']:.1f} s]", file=sys.stderr)

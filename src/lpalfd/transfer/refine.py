@@ -56,9 +56,15 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Default ``posture_weight`` (m/rad); chosen in bench/bench_refine.py (see its docstring).
+#: Default ``posture_weight`` (m/rad). Chosen by ``bench/bench_refine.py --weights`` (Panda,
+#: UR5, xArm7, Jaco2, N = 5,000, 0.12 m letter, pinocchio check): the refined error is flat
+#: up to 0.01 and grows beyond (0.03: Jaco2 2.1 mm; 0.1: 0.5-6.9 mm) while the posture
+#: distance to ``f_post(teacher)`` hardly changes (within 0.02 rad over 0.001-0.1): the
+#: smallest-error region with a margin from the ill-conditioned direction of the Jaco2.
 DEFAULT_POSTURE_WEIGHT = 0.003
-#: Default ``smooth_weight`` (m/rad).
+#: Default ``smooth_weight`` (m/rad): 0.1 makes the refined trajectory as smooth as the
+#: LPA's or smoother (mean |second difference| on the xArm7 1.3e-3 vs 2.1e-3 without, LPA
+#: 1.9e-3) for 0.01-0.04 mm more error; 0.3 costs 0.05-0.5 mm.
 DEFAULT_SMOOTH_WEIGHT = 0.1
 #: Samples whose refined model error exceeds this (m) are reported as not reached.
 DEFAULT_REACH_TOL = 1e-3
