@@ -148,14 +148,17 @@ def local_linear_fits(
             w = np.exp(-2.0 * (dist / h) ** 2)
         else:
             w = np.ones_like(dist)
-        off = (q[idx] - qs[:, None, :]) / scale
-        design = np.empty((b, k, p))
-        design[:, :, 0] = 1.0
-        design[:, :, 1 : n + 1] = off
+        # the design is built transposed, (b, p, k): contiguous rows per term (writing
+        # the (b, k, p) layout column by column was most of the cost at large k)
+        off = np.swapaxes((q[idx] - qs[:, None, :]) / scale, 1, 2)  # (b, n, k)
+        dt = np.empty((b, p, k))
+        dt[:, 0] = 1.0
+        dt[:, 1 : n + 1] = off
         if degree == 2:
             for c, (i, j) in enumerate(zip(*iu, strict=True), start=n + 1):
-                np.multiply(off[:, :, i], off[:, :, j], out=design[:, :, c])
-        wdt = np.swapaxes(design * w[:, :, None], 1, 2)  # (b, p, k)
+                np.multiply(off[:, i], off[:, j], out=dt[:, c])
+        design = np.swapaxes(dt, 1, 2)  # (b, k, p) view
+        wdt = dt * w[:, None, :]  # (b, p, k)
         lhs = wdt @ design
         lhs += (ridge * w.sum(axis=1))[:, None, None] * np.diag(reg)
         xn = x[idx]
@@ -164,7 +167,7 @@ def local_linear_fits(
         else:
             smat = np.linalg.solve(lhs, wdt)  # (b, p, k): coef = smat @ xn
             coef = smat @ xn
-            lev = np.einsum("bkp,bpk->bk", design, smat)  # hat-matrix diagonal
+            lev = np.einsum("bpk,bpk->bk", dt, smat)  # hat-matrix diagonal
             r = np.linalg.norm(xn - design @ coef, axis=2) / np.maximum(1.0 - lev, 1e-3)
             w2 = w**2
             sigma = np.sqrt((w2 * r**2).sum(axis=1) / np.maximum(w2.sum(axis=1), 1e-300))
