@@ -147,13 +147,14 @@ def run(
     nj = robot.n_joints
     q_lpa = np.clip(pred[:, :nj], model.lower, model.upper)
     q_post = mapping.forward(q_h)
-    times = []
+    times, cpu = [], []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ref = refine_trajectory(
             model, q_lpa, target, posture_weight=posture_weight, smooth_weight=smooth_weight
         )
         times.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     t_ref = float(np.median(times))
     ik = learned_ik_baseline(model, target, setup.home)
     row: dict[str, Any] = {
@@ -164,6 +165,7 @@ def run(
         "noise_mm": noise * 1000,
         "t_lpa_s": t_lpa,
         "t_refine_s": t_ref,
+        "cpu_refine_s": float(np.median(cpu)),
         "refine_iter": ref.n_iter,
         "accepted": ref.accepted,
         "n_unreached": int(ref.unreached.size),
@@ -282,6 +284,12 @@ def main(argv: list[str] | None = None) -> None:
                 )
             print(f"  [{arm} N={n} done, LPA fit {rows[-1]['t_lpa_s']:.1f} s]", file=sys.stderr)
     _print_main(rows)
+    print("\nrefinement time (median of --repeat runs): wall / CPU (ms), learned-model k")
+    for r in rows:
+        print(
+            f"{r['arm'] + ':' + r['letter'][:6]:13s} {r['n']:5d}  {r['t_refine_s'] * 1000:6.0f} / "
+            f"{r['cpu_refine_s'] * 1000:6.0f}  k = {r['k']}"
+        )
     print("\nper-joint posture distance (rad) to f_post(q_h): LPA / refine / IK")
     for r in rows:
         print(
