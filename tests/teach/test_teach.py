@@ -93,6 +93,58 @@ def test_rollout_draws_the_letter_where_transfer_said(lanky_run, capsys):
     assert 0.15 < np.ptp(robot_path, axis=0).max() < 0.3
 
 
+def _pin_fk(urdf: Path, q: np.ndarray, tip: str = "tool") -> np.ndarray:
+    """The independent oracle: pinocchio's FK of the URDF (joints in the URDF's order)."""
+    pin = pytest.importorskip("pinocchio")
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
+    fid = model.getFrameId(tip)
+    out = []
+    for row in q:
+        pin.framesForwardKinematics(model, data, np.asarray(row, float))
+        out.append(data.oMf[fid].translation.copy())
+    return np.asarray(out)
+
+
+def _printed_mm(text: str, label: str) -> list[float]:
+    import re
+
+    return [float(v) for v in re.findall(label + r" ([0-9.]+) mm mean", text)]
+
+
+@pytest.mark.parametrize("refine", [True, False])
+def test_printed_errors_agree_with_pinocchio(lanky_run, capsys, refine):
+    """Every error `transfer` and `rollout` print is checked against the truth: pinocchio's
+    FK of the arm's URDF at the joints they write (never seen by the method)."""
+    skill_path = lanky_run / f"skill_{refine}.json"
+    args = ["transfer", lanky_run / "model.npz", lanky_run / "demo_S.csv", "-o", skill_path]
+    assert _run(*args, "--quiet", *([] if refine else ["--no-refine"])) == 0
+    printed = _printed_mm(capsys.readouterr().out, "estimated error")
+    skill = json.loads(skill_path.read_text())
+    d = skill["demonstrations"][0]
+    truth = np.linalg.norm(
+        _pin_fk(LANKY, np.asarray(d["joints"])) - np.asarray(d["target_path"]), axis=1
+    )
+    assert printed and printed[0] == pytest.approx(d["estimated_error_m"] * 1000, abs=0.006)
+    est = d["estimated_error_m"]
+    print(f"refine={refine}: estimated {est * 1000:.2f} mm, true {truth.mean() * 1000:.2f} mm")
+    assert abs(est - truth.mean()) <= max(0.3 * truth.mean(), 0.001)
+    if refine:
+        assert truth.mean() < 0.002 and d["refined"] is True
+    # the rollout's printed estimate, against the truth of the trajectory it wrote
+    traj_path = lanky_run / f"traj_{refine}.csv"
+    assert _run("rollout", skill_path, "-o", traj_path) == 0
+    printed = _printed_mm(capsys.readouterr().out, "demonstration 'demo_S':")
+    traj = np.loadtxt(traj_path, delimiter=",", skiprows=1)
+    tgt = np.asarray(d["target_path"])
+    s_new = np.linspace(0, 1, len(traj))
+    s_old = np.linspace(0, 1, len(tgt))
+    tgt = np.column_stack([np.interp(s_new, s_old, tgt[:, i]) for i in range(3)])
+    true_roll = np.linalg.norm(_pin_fk(LANKY, traj[:, 1:]) - tgt, axis=1).mean()
+    assert printed, "rollout prints its estimated error"
+    assert abs(printed[0] / 1000 - true_roll) <= max(0.3 * true_roll, 0.001), (printed, true_roll)
+
+
 def test_fit_summary_in_model(lanky_run):
     from lpalfd.teach.model import TeachModel
 

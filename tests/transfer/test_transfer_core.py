@@ -147,7 +147,7 @@ def test_lpalfd_01_files_still_load(tmp_path) -> None:
     m = TransferModel.load(old / "model.npz")
     assert m.settings.time_alignment == "none"  # what 0.1 did
     demo = np.loadtxt(old / "demo.csv", delimiter=",", skiprows=1)
-    skill = make_skill(m, [_demo("demo", demo[:, 1:])], progress=False)
+    skill = make_skill(m, [_demo("demo", demo[:, 1:])], progress=False, refine=False)
     old_skill = Skill.load(old / "skill.json")
     assert np.allclose(skill.demonstrations[0].joints, old_skill.demonstrations[0].joints)
     t, q = old_skill.rollout()

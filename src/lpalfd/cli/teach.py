@@ -75,6 +75,19 @@ def register(subparsers: Any) -> None:
         "transfer", help="map demonstrations to the robot and fit a DMP skill"
     )
     p.add_argument("model", help="model.npz written by 'lpalfd fit'")
+    p.add_argument(
+        "--no-refine",
+        dest="refine",
+        action="store_false",
+        default=None,
+        help="keep the LPA's joint trajectories as they are (the paper's method; default: "
+        "refine them on the robot's babbling, as [transfer] refine in robot.toml says)",
+    )
+    p.add_argument(
+        "--error-threshold",
+        type=float,
+        help="warn when the estimated mean error exceeds this (m; default 0.01)",
+    )
     p.add_argument("demos", nargs="+", help="demonstration CSV files")
     p.add_argument("-o", "--output", required=True, help="skill file to write (.json)")
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid rows")
@@ -87,6 +100,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--goal", type=_floats, help="goal posture (one value per robot joint)")
     p.add_argument("--duration", type=float, help="duration in seconds")
     p.add_argument("--dt", type=float, help="sampling period in seconds")
+    p.add_argument(
+        "--model",
+        help="model.npz, for the error estimate (default: the model the skill was made with)",
+    )
     p.add_argument(
         "-o", "--output", required=True, help="trajectory CSV (t + one column per joint)"
     )
@@ -169,21 +186,41 @@ def _cmd_fit(args: argparse.Namespace) -> int:
 def _cmd_transfer(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
     from lpalfd.transfer.model import TransferModel
+    from lpalfd.transfer.skill import make_skill
 
     out = _check_output(args.output)
     model = TransferModel.load(args.model)
     teacher = model.teacher.load()
     demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
     with _user_warnings("transfer"):
-        skill = tw.transfer(model, demos, progress=not args.quiet, model_path=str(args.model))
+        skill = make_skill(
+            model, demos, progress=not args.quiet, model_path=str(args.model),
+            refine=args.refine, error_threshold=args.error_threshold,
+        )  # fmt: skip
     skill.save(out)
     for d in skill.demonstrations:
-        dev = np.linalg.norm(d.robot_path - d.target_path, axis=1).mean() * 1000
-        print(f"{d.name}: {d.t.size} samples, mapped end-effector columns vs T_R^H demonstration "
-              f"{dev:.1f} mm mean"
-              + (f", {d.n_clipped} samples clipped to the babbled ranges" if d.n_clipped else ""))  # fmt: skip
+        print(_demo_headline(d))
     print(f"skill written to {out}")
     return 0
+
+
+def _demo_headline(d: Any) -> str:
+    """One line per transferred demonstration: the estimated real error first."""
+    e = d.extra
+    if "estimated_error_m" not in e:
+        return f"{d.name}: {d.t.size} samples (no error estimate: the model has no babbled joints)"
+    line = (
+        f"{d.name}: {d.t.size} samples, estimated error {e['estimated_error_m'] * 1000:.2f} mm "
+        f"mean, {e['estimated_error_max_m'] * 1000:.2f} mm max "
+        f"(+- {e['estimated_error_uncertainty_m'] * 1000:.2f} mm; from the babbling)"
+    )
+    if e.get("refined"):
+        line += f"; LPA alone {e['lpa_estimated_error_m'] * 1000:.2f} mm before refinement"
+    if not e.get("estimate_reliable", True):
+        line += "; UNRELIABLE: the path leaves the babbled region"
+    if d.n_clipped:
+        line += f"; {d.n_clipped} samples clipped to the babbled ranges"
+    return line
 
 
 def _cmd_rollout(args: argparse.Namespace) -> int:
@@ -195,7 +232,48 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
     t, q = tw.rollout(skill, start=args.start, goal=args.goal, duration=args.duration, dt=args.dt)
     write_csv(out, ["t", *skill.joints], np.column_stack([t, q]))
     print(f"{t.size} samples over {t[-1]:.3f} s written to {out}")
+    _print_rollout_estimate(args, skill, q)
     return 0
+
+
+def _print_rollout_estimate(args: argparse.Namespace, skill: Any, q: np.ndarray) -> None:
+    """The rollout's estimated real error (from the babbling in the skill's model)."""
+    from lpalfd.exceptions import LpalfdError
+    from lpalfd.transfer.estimate import error_warnings
+    from lpalfd.transfer.model import TransferModel
+    from lpalfd.transfer.skill import rollout_estimate
+
+    path = args.model or skill.model
+    if not path or not Path(path).is_file():
+        print("no error estimate: the skill's model file was not found (pass --model model.npz)")
+        return
+    try:
+        model = TransferModel.load(path)
+    except LpalfdError as exc:
+        print(f"no error estimate: {exc}")
+        return
+    if args.start is not None or args.goal is not None:
+        fwd = model.forward_model()
+        if fwd is None:
+            return
+        end = fwd.fk(np.clip(q[-1:], fwd.lower, fwd.upper))[0]
+        unc = float(fwd.fk_uncertainty(np.clip(q[-1:], fwd.lower, fwd.upper))[0])
+        print(
+            f"estimated end point (robot frame): {np.round(end, 4).tolist()} m "
+            f"(+- {unc * 1000:.2f} mm; a new start/goal has no demonstrated path to compare)"
+        )
+        return
+    est = rollout_estimate(skill, model, q)
+    if est is None:
+        return
+    print(
+        f"estimated error of the rollout vs demonstration {skill.demonstrations[0].name!r}: "
+        f"{est.mean_m * 1000:.2f} mm mean, {est.max_m * 1000:.2f} mm max "
+        f"(+- {est.uncertainty_m * 1000:.2f} mm; from the babbling)"
+    )
+    threshold = model.settings.error_threshold
+    for line in error_warnings(est, name="rollout", threshold_m=threshold):
+        print(f"lpalfd rollout: warning: {line}", file=sys.stderr)
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:

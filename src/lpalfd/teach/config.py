@@ -20,7 +20,8 @@ whose model is known; or ``babbling`` and ``joints``: a teacher robot known only
 own babbling, modelled by :class:`~lpalfd.kinematics.learned.BabbledArm`; default the
 shipped human arm), ``[alignment]`` (``mode``),
 ``[fit]`` (``holdout``, ``refit``, ``seed``, ``workspace_tolerance``, ``ik_tol``),
-``[tune]`` (``n_min``, ``c_min`` grids, ``cv``), ``[dmp]`` (DMP parameters).
+``[tune]`` (``n_min``, ``c_min`` grids, ``cv``), ``[transfer]`` (``refine``,
+``error_threshold``), ``[dmp]`` (DMP parameters).
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ _SECTIONS = {
     "alignment": {"mode"},
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
     "tune": {"n_min", "c_min", "cv"},
+    "transfer": {"refine", "error_threshold"},
     "dmp": {"n_basis", "alpha_z", "beta_z", "alpha_x", "scaling", "span_tol", "regularization"},
 }
 _ALIGN_MODES = ("translation", "rotation", "full")
@@ -84,6 +86,8 @@ class TeachConfig:
     workspace_tolerance: float = defaults.OUTSIDE_TOLERANCE
     ik_tol: float = defaults.CORRESPONDENCE_IK_TOL
     time_alignment: str = defaults.TIME_ALIGNMENT
+    refine: bool = defaults.REFINE
+    error_threshold: float = defaults.ERROR_THRESHOLD
     tune_n_min: list[int] = field(default_factory=lambda: list(defaults.TUNE_N_MIN))
     tune_c_min: list[float] | None = None
     tune_cv: int = defaults.TUNE_CV
@@ -103,6 +107,8 @@ class TeachConfig:
             seed=self.seed,
             outside_tolerance=self.workspace_tolerance,
             ik_tol=self.ik_tol,
+            refine=self.refine,
+            error_threshold=self.error_threshold,
             tune_n_min=list(self.tune_n_min),
             tune_c_min=None if self.tune_c_min is None else list(self.tune_c_min),
             tune_cv=self.tune_cv,
@@ -259,6 +265,20 @@ def parse_config(
         raise ConfigError(
             f"{where}: [fit] time_alignment must be 'dtw' or 'none', got {cfg.time_alignment!r}"
         )
+    tr = raw.get("transfer", {})
+    if "refine" in tr:
+        if not isinstance(tr["refine"], bool):
+            raise ConfigError(
+                f"{where}: [transfer] refine must be true or false, got {tr['refine']!r}"
+            )
+        cfg.refine = tr["refine"]
+    if "error_threshold" in tr:
+        v = tr["error_threshold"]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
+            raise ConfigError(
+                f"{where}: [transfer] error_threshold must be a number > 0 (metres), got {v!r}"
+            )
+        cfg.error_threshold = float(v)
     tune = raw.get("tune", {})
     if "n_min" in tune:
         cfg.tune_n_min = _get_list(tune, "n_min", f"{where} [tune]", int)

@@ -41,8 +41,15 @@ TRACE_IK_TOL = 1e-6
 HOLDOUT = 0.1
 REFIT = True
 
-#: Babbled samples embedded in a saved model (workspace checks, learned forward model).
-MODEL_WORKSPACE_SAMPLES = 4000
+#: Babbled samples embedded in a saved model (workspace checks, the learned forward model
+#: of the error estimate and the refinement).
+MODEL_WORKSPACE_SAMPLES = 50_000
+
+#: Refine the LPA's joint trajectories on the robot's own babbling (a deviation from the
+#: paper, which stops at LPA; ``False`` is the paper's variant).
+REFINE = True
+#: Warn when the estimated mean task-space error of a transfer exceeds this (m).
+ERROR_THRESHOLD = 0.01
 
 #: Cross-validation grid of ``fit --tune``.
 TUNE_N_MIN = (8, 12, 15, 20, 30, 50)

@@ -32,8 +32,8 @@ from lpalfd.io.archive import (
     write_archive,
 )
 from lpalfd.io.tables import Demo
+from lpalfd.kinematics.learned import BabbledArm, learn_forward_model
 from lpalfd.transfer import defaults
-from lpalfd.transfer._forward import LocalForwardModel, task_error_estimate
 from lpalfd.transfer.chain import align_and_correspond, check_coverage, make_mapping, trace
 from lpalfd.transfer.teacher import TeacherSpec
 
@@ -70,6 +70,8 @@ class TransferSettings:
     seed: int = 0
     outside_tolerance: float = defaults.OUTSIDE_TOLERANCE
     ik_tol: float = defaults.CORRESPONDENCE_IK_TOL
+    refine: bool = defaults.REFINE
+    error_threshold: float = defaults.ERROR_THRESHOLD
     tune_n_min: list[int] = field(default_factory=lambda: list(defaults.TUNE_N_MIN))
     tune_c_min: list[float] | None = None
     tune_cv: int = defaults.TUNE_CV
@@ -77,6 +79,8 @@ class TransferSettings:
     def to_dict(self) -> dict[str, Any]:
         """JSON form (stored in the model)."""
         return {
+            "refine": self.refine,
+            "error_threshold": self.error_threshold,
             "lpa": dict(self.lpa),
             "dmp": dict(self.dmp),
             "time_alignment": self.time_alignment,
@@ -102,6 +106,8 @@ class TransferSettings:
         s.seed = int(d.get("seed", s.seed))
         s.outside_tolerance = float(d.get("outside_tolerance", s.outside_tolerance))
         s.ik_tol = float(d.get("ik_tol", s.ik_tol))
+        s.refine = bool(d.get("refine", s.refine))
+        s.error_threshold = float(d.get("error_threshold", s.error_threshold))
         return s
 
 
@@ -160,11 +166,25 @@ class TransferModel:
         """The babbled end-effector positions located in the teacher frame."""
         return self.alignment.inverse()(self.workspace)
 
-    def forward_model(self) -> LocalForwardModel | None:
-        """A forward model learned from the embedded babbling (None without joints)."""
+    def forward_model(self) -> BabbledArm | None:
+        """The robot's forward model learned from the embedded babbling (the same one the
+        fit chose; None for a model without the babbled joints)."""
         if self.babble_q is None or self.babble_q.shape[0] != self.workspace.shape[0]:
             return None
-        return LocalForwardModel(self.babble_q, self.workspace)
+        cached = self.__dict__.get("_forward")
+        if cached is None:
+            params = dict(self.summary.get("forward_model", {}).get("params", {}))
+            if params:
+                cached = BabbledArm(
+                    self.babble_q, self.workspace, joint_names=self.joints, name=self.robot_name,
+                    **params,
+                )  # fmt: skip
+            else:  # an lpalfd 0.1 model: choose k on the embedded babbling
+                cached = learn_forward_model(
+                    self.babble_q, self.workspace, joint_names=self.joints, name=self.robot_name
+                )
+            self.__dict__["_forward"] = cached
+        return cached
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -310,6 +330,11 @@ def teacher_trajectory(
     return res.q[0]
 
 
+def robot_q_clip(q: FloatArray, babbled: FloatArray) -> FloatArray:
+    """Joint postures clipped into the babbled joint ranges."""
+    return np.clip(q, babbled.min(axis=0), babbled.max(axis=0))
+
+
 def _teacher_summary(spec: TeacherSpec, teacher: Any, ik_tol: float) -> dict[str, Any]:
     out: dict[str, Any] = {"kind": spec.kind}
     if spec.kind == "babbling":
@@ -403,7 +428,11 @@ def fit_transfer_model(
             f"teacher {arm.name!r} (need {need} for n_min = {n_min}): check the posture "
             "mapping, the home posture and the demonstrations"
         )
-    forward = LocalForwardModel(q, x)
+    # the robot's forward model learned from the babbling: the held-out estimate, the
+    # transfer's error estimate and refinement all use it (issue: honest errors)
+    forward = learn_forward_model(
+        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed
+    )
     lpa_params = dict(st.lpa)
     tuning = None
     if tune:
@@ -434,7 +463,11 @@ def fit_transfer_model(
         lpa = make_mapping("lpa", random_state=st.seed, n_joints=arm.n_joints, **lpa_params)
         lpa.fit(corr.source[train], corr.target[train])
         pred = lpa.predict(corr.source[test])
-        err = task_error_estimate(forward, corr.target[test, :n_r], pred[:, :n_r])
+        # where the babbling says the predicted joints take the robot, vs the held-out
+        # sample's measured position
+        err = np.linalg.norm(
+            forward.fk(robot_q_clip(pred[:, :n_r], q)) - corr.target[test, n_r:], axis=1
+        )
         jerr = pred[:, :n_r] - corr.target[test, :n_r]
         holdout = {
             "n_test": int(n_test),
@@ -469,6 +502,7 @@ def fit_transfer_model(
             "T_R_H": alignment.teacher_to_robot_.to_list(),
         },
         "demos": {d.name: {"outside_workspace_m": outside[d.name]} for d in demos},
+        "forward_model": {"params": forward.params(), "k": int(forward.k)},
     }
     if tuning is not None:
         summary["tuning"] = tuning

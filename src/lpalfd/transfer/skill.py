@@ -276,16 +276,37 @@ def make_skill(
     progress: bool = True,
     model_path: str = "",
     time_alignment: str | None = None,
+    refine: bool | None = None,
+    error_threshold: float | None = None,
 ) -> Skill:
     """Map every demonstration to the robot and fit one DMP on the robot trajectories.
 
+    Each demonstration is mapped by the LPA (the posture-similar first guess), refined on
+    the robot's own babbling (:func:`lpalfd.transfer.refine.refine_trajectory`: the
+    learned forward model is driven onto the target path, staying close to the LPA's
+    postures and smooth; a deviation from the paper, off with ``refine=False``), and its
+    real task-space error is estimated from the babbling alone
+    (:func:`lpalfd.transfer.estimate.estimate_error`): ``estimated_error_m`` /
+    ``estimated_error_max_m`` per demonstration, with an :class:`LpalfdWarning` above
+    ``error_threshold`` (m), for clipped samples and for an unreliable estimate.
+
     ``time_alignment`` overrides the model's setting (``"dtw"``: re-time the
-    demonstrations onto the first before the fit; ``"none"``: the paper's variant).
+    demonstrations onto the first before the fit; ``"none"``: the paper's variant);
+    ``refine`` and ``error_threshold`` override the model's settings.
     """
+    import warnings
+
+    from lpalfd.exceptions import LpalfdWarning
+    from lpalfd.transfer.estimate import error_warnings, estimate_error
+    from lpalfd.transfer.refine import refine_trajectory, refine_warnings
+
     if not demos:
         raise DataError("no demonstrations given")
     teacher = model.teacher.load()
     st = model.settings
+    do_refine = st.refine if refine is None else bool(refine)
+    threshold = st.error_threshold if error_threshold is None else float(error_threshold)
+    forward = model.forward_model()
     pts_all = [demo_points(d, teacher) for d in demos]
     outside = check_coverage(
         {d.name: p for d, p in zip(demos, pts_all, strict=True)},
@@ -305,17 +326,48 @@ def make_skill(
         (q_r,), (pred,), (n_clip,) = map_trajectories(
             model.lpa, [np.hstack([q_h, x_h])], model.n_joints, lower=model.lower, upper=model.upper
         )
+        target = model.alignment(pts)
+        extra: dict[str, Any] = {}
+        robot_path = pred[:, model.n_joints :]
+        if forward is not None:
+            lines: list[str] = []
+            if do_refine:
+                res = refine_trajectory(forward, q_r, target, lower=model.lower, upper=model.upper)
+                est, lpa_est = res.after, res.before
+                q_r = res.q
+                lines += refine_warnings(res, name=demo.name)
+                extra["refined"] = True
+                extra["lpa_estimated_error_m"] = lpa_est.mean_m
+                extra["refine_posture_change_rad"] = float(res.posture_change_rad)
+            else:
+                est = estimate_error(forward, q_r, target)
+                extra["refined"] = False
+            summary = est.summary()
+            summary.pop("n_clipped", None)  # the LPA's clipping is SkillDemo.n_clipped
+            extra |= summary
+            # where the babbling says the robot goes at these joints (not the mapping's
+            # own end-effector columns, which copy the teacher's: a tautology)
+            robot_path = est.predicted
+            lines = error_warnings(est, name=demo.name, threshold_m=threshold) + lines
+            if n_clip and not est.n_clipped:
+                lines.append(
+                    f"{demo.name}: {n_clip} of {q_r.shape[0]} LPA samples were clipped to the "
+                    "babbled joint ranges: babble a wider range around the demonstration"
+                )
+            for line in lines:
+                warnings.warn(line, LpalfdWarning, stacklevel=2)
         out.append(
             SkillDemo(
                 name=demo.name,
                 kind=demo.kind,
                 t=demo.t,
                 joints=q_r,
-                robot_path=pred[:, model.n_joints :],
-                target_path=model.alignment(pts),
+                robot_path=robot_path,
+                target_path=target,
                 demo_path=pts,
                 outside_workspace_m=outside[demo.name],
                 n_clipped=n_clip,
+                extra=extra,
             )
         )
         trajs.append(q_r)
@@ -340,3 +392,27 @@ def make_skill(
             k: model.summary.get(k) for k in ("n_used", "n_clusters", "held_out", "lpa")
         },
     )
+
+
+def rollout_estimate(
+    skill: Skill, model: TransferModel, q: ArrayLike, *, reference: int = 0
+) -> Any:
+    """Where a rollout ``q`` (T, n) will take the robot, and how far from the demonstration.
+
+    The target is demonstration ``reference``'s path in the robot frame, resampled to the
+    rollout's length over normalised time (a rollout reproducing the demonstrations: the
+    default start, goal and duration, or another duration). Estimated from the babbling
+    alone (:func:`lpalfd.transfer.estimate.estimate_error`); ``None`` when the model has
+    no babbled joints to learn the forward model from.
+    """
+    from lpalfd.transfer.estimate import estimate_error
+
+    forward = model.forward_model()
+    if forward is None:
+        return None
+    qa = as_float_array(q, "q", ndim=2, n_cols=skill.n_joints, min_rows=2)
+    tgt = skill.demonstrations[reference].target_path
+    s_old = np.linspace(0.0, 1.0, tgt.shape[0])
+    s_new = np.linspace(0.0, 1.0, qa.shape[0])
+    target = np.column_stack([np.interp(s_new, s_old, tgt[:, i]) for i in range(3)])
+    return estimate_error(forward, qa, target)

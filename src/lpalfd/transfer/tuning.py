@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
 from lpalfd.exceptions import DataError
-from lpalfd.transfer._forward import LocalForwardModel, task_error_estimate
+from lpalfd.kinematics.learned import BabbledArm
 from lpalfd.transfer.chain import make_mapping
 
 __all__ = ["tune_lpa"]
@@ -21,12 +21,14 @@ __all__ = ["tune_lpa"]
 class _TaskScorer:
     """scikit-learn scorer: minus the RMS estimated task-space error of the predicted joints."""
 
-    def __init__(self, forward: LocalForwardModel, n_joints: int) -> None:
+    def __init__(self, forward: BabbledArm, n_joints: int) -> None:
         self.forward, self.n = forward, n_joints
 
     def __call__(self, estimator: Any, x: NDArray[np.float64], y: NDArray[np.float64]) -> float:
         pred = estimator.predict(x)
-        err = task_error_estimate(self.forward, y[:, : self.n], pred[:, : self.n])
+        # where the learned model puts the predicted joints vs the measured position
+        q = np.clip(pred[:, : self.n], self.forward.lower, self.forward.upper)
+        err = np.linalg.norm(self.forward.fk(q) - y[:, self.n :], axis=1)
         return -float(np.sqrt(np.mean(err**2)))
 
 
@@ -34,7 +36,7 @@ def tune_lpa(
     source: NDArray[np.float64],
     target: NDArray[np.float64],
     n_joints: int,
-    forward: LocalForwardModel,
+    forward: BabbledArm,
     *,
     n_min_grid: Sequence[int],
     c_min_grid: Sequence[float],
@@ -47,7 +49,7 @@ def tune_lpa(
 
     Every grid point is scored with :func:`sklearn.model_selection.cross_val_score` on
     the LPA estimator, the score being the RMS task-space error (robot frame) of the
-    held-out correspondences' predicted robot joints (:func:`task_error_estimate`).
+    held-out correspondences' predicted robot joints (by the learned forward model).
 
     Returns
     -------
