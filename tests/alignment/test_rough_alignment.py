@@ -7,7 +7,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lpalfd.alignment.rough import AffineTransform, RoughAlignment, fit_affine, gaussian_kl
+from lpalfd.alignment.rough import (
+    AffineTransform,
+    RoughAlignment,
+    fit_affine,
+    fit_similarity,
+    gaussian_kl,
+    similarity_linear,
+)
 
 
 def _rotation(rng: np.random.Generator, max_angle: float) -> np.ndarray:
@@ -95,3 +102,56 @@ def test_gaussian_kl_zero_for_identical() -> None:
     cov = np.array([[2.0, 0.3], [0.3, 1.0]])
     assert gaussian_kl([0, 0], cov, [0, 0], cov) == pytest.approx(0.0, abs=1e-12)
     assert gaussian_kl([1, 0], cov, [0, 0], cov) > 0
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_fit_similarity_recovers_random_similarities(seed: int) -> None:
+    """Exact similarity data: rotation, scale and translation come back; shape is kept."""
+    rng = np.random.default_rng(seed)
+    r = _rotation(rng, np.pi)
+    scale = rng.uniform(0.2, 5.0)
+    b = rng.normal(size=3)
+    src = rng.normal(size=(40, 3))
+    t = fit_similarity(src, scale * src @ r.T + b)
+    np.testing.assert_allclose(t.linear, scale * r, atol=1e-9)
+    np.testing.assert_allclose(t.translation, b, atol=1e-9)
+    d = t.describe()
+    assert d["anisotropy"] == pytest.approx(1.0, abs=1e-9)
+    assert d["scale"] == pytest.approx(scale, rel=1e-9)
+    assert not d["reflection"]
+    rigid = fit_similarity(src, scale * src @ r.T + b, with_scale=False)
+    np.testing.assert_allclose(rigid.linear, r, atol=1e-9)
+
+
+def test_fit_similarity_never_reflects_and_is_least_squares() -> None:
+    """Mirrored data: the best proper rotation, and no other similarity fits better."""
+    rng = np.random.default_rng(3)
+    src = rng.normal(size=(200, 3)) * [1.0, 0.5, 0.2]
+    tgt = src * [1.0, 1.0, -1.0] + rng.normal(scale=0.01, size=src.shape)
+    t = fit_similarity(src, tgt)
+    assert np.linalg.det(t.linear) > 0
+    best = np.sum((t(src) - tgt) ** 2)
+    for _ in range(20):  # random perturbations of the fit do no better
+        k = _rotation(rng, 0.05)
+        lin = t.linear @ k * rng.uniform(0.95, 1.05)
+        other = AffineTransform.from_parts(lin, tgt.mean(0) - lin @ src.mean(0))
+        assert np.sum((other(src) - tgt) ** 2) >= best - 1e-12
+    # the batched linear part gives the same answer for a stack of problems
+    stack = similarity_linear(
+        (src - src.mean(0))[None].repeat(2, 0), np.stack([tgt - tgt.mean(0), src - src.mean(0)])
+    )
+    np.testing.assert_allclose(stack[0], t.linear, atol=1e-12)
+    np.testing.assert_allclose(stack[1], np.eye(3), atol=1e-12)
+
+
+def test_describe_reports_the_anisotropy_of_an_affine_map() -> None:
+    r = _rotation(np.random.default_rng(4), 1.0)
+    t = AffineTransform.from_parts(r @ np.diag([3.0, 2.0, 1.5]), [0.0, 0.0, 0.0])
+    d = t.describe()
+    np.testing.assert_allclose(d["singular_values"], [3.0, 2.0, 1.5], atol=1e-12)
+    assert d["anisotropy"] == pytest.approx(2.0)
+    np.testing.assert_allclose(np.asarray(d["rotation"]) @ np.asarray(d["rotation"]).T, np.eye(3),
+                               atol=1e-12)  # fmt: skip
+    with pytest.raises(ValueError, match="degenerate"):
+        fit_similarity(np.ones((5, 3)), np.zeros((5, 3)))

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -118,6 +118,37 @@ class AffineTransform:
         """Geometric-mean scale factor ``|det(linear)|^(1/d)``."""
         return float(abs(np.linalg.det(self.linear)) ** (1.0 / self.dim))
 
+    def describe(self) -> dict[str, Any]:
+        """Rotation, scales and anisotropy of the linear part (polar decomposition).
+
+        ``linear = R @ S`` with ``R`` the nearest rotation (a reflection if ``det < 0``)
+        and ``S`` symmetric positive: ``singular_values`` are the scalings along S's
+        axes, ``anisotropy`` their ratio (1 for a similarity: the shape is kept).
+
+        Returns
+        -------
+        dict
+            ``rotation`` (d x d nested list), ``rotation_deg`` (angle of the rotation),
+            ``scale`` (geometric mean, as :meth:`scale`), ``singular_values``
+            (decreasing), ``anisotropy`` (largest / smallest singular value),
+            ``reflection`` (bool).
+        """
+        u, sv, vt = np.linalg.svd(self.linear)
+        rot = u @ vt
+        cos = np.clip((np.trace(rot) - 1.0) / 2.0, -1.0, 1.0) if self.dim == 3 else rot[0, 0]
+        if self.dim == 2:
+            angle = float(np.degrees(np.arctan2(rot[1, 0], rot[0, 0])))
+        else:
+            angle = float(np.degrees(np.arccos(cos)))
+        return {
+            "rotation": rot.tolist(),
+            "rotation_deg": angle,
+            "scale": self.scale(),
+            "singular_values": sv.tolist(),
+            "anisotropy": float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf"),
+            "reflection": bool(np.linalg.det(rot) < 0),
+        }
+
     def to_list(self) -> list[list[float]]:
         """The homogeneous matrix as nested lists (for JSON)."""
         return self.matrix.tolist()
@@ -159,6 +190,65 @@ def fit_affine(source: ArrayLike, target: ArrayLike) -> AffineTransform:
     sol, *_ = np.linalg.lstsq(sc, t - mu_t, rcond=None)
     a = sol.T
     return AffineTransform.from_parts(a, mu_t - a @ mu_s)
+
+
+def fit_similarity(
+    source: ArrayLike, target: ArrayLike, *, with_scale: bool = True
+) -> AffineTransform:
+    """Least-squares similarity (rotation, one scale, translation) between paired points.
+
+    The closed-form solution of Umeyama (1991): the rotation from the SVD of the
+    cross-covariance (a proper rotation, never a reflection), the scale that minimises
+    the squared residual given it. Unlike :func:`fit_affine` it cannot stretch one
+    direction more than another, so shapes mapped through it stay the same shape.
+
+    Parameters
+    ----------
+    source, target : array_like of shape (N, d)
+        Corresponding points, ``N >= 2`` and the source not all one point.
+    with_scale : bool
+        ``False`` fixes the scale to 1 (a rigid map: sizes are kept too).
+
+    Returns
+    -------
+    AffineTransform
+    """
+    s = as_float_array(source, "source", ndim=2, min_rows=2)
+    t = as_float_array(target, "target", ndim=2, n_cols=s.shape[1])
+    if t.shape[0] != s.shape[0]:
+        raise ValueError(f"source has {s.shape[0]} points but target has {t.shape[0]}")
+    mu_s, mu_t = s.mean(axis=0), t.mean(axis=0)
+    sc, tc = s - mu_s, t - mu_t
+    var_s = float(np.sum(sc**2)) / s.shape[0]
+    if var_s <= 0:
+        raise ValueError("source points are degenerate (all the same point)")
+    a = similarity_linear(sc, tc, with_scale=with_scale)
+    return AffineTransform.from_parts(a, mu_t - a @ mu_s)
+
+
+def similarity_linear(
+    source_centred: NDArray[np.float64],
+    target_centred: NDArray[np.float64],
+    *,
+    with_scale: bool = True,
+) -> NDArray[np.float64]:
+    """Linear part of :func:`fit_similarity` on centred points; batched over leading axes.
+
+    ``source_centred``, ``target_centred`` : ``(..., N, d)``; returns ``(..., d, d)``
+    (used by the posture-mapping search to score many candidates at once).
+    """
+    n = source_centred.shape[-2]
+    cov = np.swapaxes(target_centred, -1, -2) @ source_centred / n
+    u, sv, vt = np.linalg.svd(cov)
+    d = np.ones(sv.shape)
+    det = np.linalg.det(u) * np.linalg.det(vt)
+    d[..., -1] = np.where(det < 0, -1.0, 1.0)
+    rot = (u * d[..., None, :]) @ vt
+    if not with_scale:
+        return rot
+    var_s = np.sum(source_centred**2, axis=(-2, -1)) / n
+    scale = np.sum(sv * d, axis=-1) / np.maximum(var_s, 1e-300)
+    return rot * np.asarray(scale)[..., None, None]
 
 
 def gaussian_kl(mu_s: ArrayLike, cov_s: ArrayLike, mu_t: ArrayLike, cov_t: ArrayLike) -> float:

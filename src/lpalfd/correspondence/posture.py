@@ -66,6 +66,11 @@ class PostureMapping:
         ``target = matrix @ [source; 1]``; the last row must be ``[0, ..., 0, 1]``.
     name : str, optional
         A label used in messages and saved files.
+    source_rest : array_like of shape (n_source,), optional
+        Teacher joint values the inverse uses where the robot postures say nothing (a
+        teacher joint with no robot counterpart, a zero column of ``matrix``): such a
+        joint is held there (e.g. at the teacher's home). Default 0, the minimum-norm
+        least-squares inverse.
 
     Examples
     --------
@@ -74,7 +79,9 @@ class PostureMapping:
     array([[ 1.271, -0.2  ,  1.071,  1.2  ]])
     """
 
-    def __init__(self, matrix: ArrayLike, name: str | None = None) -> None:
+    def __init__(
+        self, matrix: ArrayLike, name: str | None = None, source_rest: ArrayLike | None = None
+    ) -> None:
         m = as_float_array(matrix, "posture mapping matrix", ndim=2)
         if m.shape[0] < 2 or m.shape[1] < 2:
             raise ValueError(f"posture mapping matrix must be at least 2x2, got {m.shape}")
@@ -87,6 +94,16 @@ class PostureMapping:
             )
         self.matrix = m
         self.name = name
+        if source_rest is None:
+            self.source_rest = None
+        else:
+            rest = as_float_array(source_rest, "source_rest", ndim=1)
+            if rest.size != m.shape[1] - 1:
+                raise ValueError(
+                    f"source_rest needs one value per teacher joint ({m.shape[1] - 1}), "
+                    f"got {rest.size}"
+                )
+            self.source_rest = rest
 
     # -- construction -------------------------------------------------------------
     @classmethod
@@ -114,13 +131,20 @@ class PostureMapping:
         offsets: Sequence[float] | None = None,
         n_source: int | None = None,
         name: str | None = None,
+        source_rest: ArrayLike | None = None,
     ) -> PostureMapping:
-        """``target[i] = signs[i] * source[permutation[i]] + offsets[i]``."""
+        """``target[i] = signs[i] * source[permutation[i]] + offsets[i]``.
+
+        ``permutation[i] = -1`` holds robot joint ``i`` at ``offsets[i]`` (no teacher
+        counterpart); ``source_rest`` as in the class docstring.
+        """
         perm = [int(p) for p in permutation]
         n_t = len(perm)
         n_s = n_source if n_source is not None else n_t
-        if any(p < 0 or p >= n_s for p in perm):
-            raise ValueError(f"permutation entries must be in [0, {n_s}), got {perm}")
+        if any(p < -1 or p >= n_s for p in perm):
+            raise ValueError(
+                f"permutation entries must be in [0, {n_s}) (or -1: no counterpart), got {perm}"
+            )
         sg = np.ones(n_t) if signs is None else as_float_array(signs, "signs", ndim=1)
         off = np.zeros(n_t) if offsets is None else as_float_array(offsets, "offsets", ndim=1)
         if sg.size != n_t or off.size != n_t:
@@ -129,10 +153,12 @@ class PostureMapping:
                 f"robot joint ({n_t})"
             )
         m = np.zeros((n_t + 1, n_s + 1))
-        m[np.arange(n_t), perm] = sg
+        rows = np.arange(n_t)
+        held = np.asarray(perm) < 0
+        m[rows[~held], np.asarray(perm)[~held]] = sg[~held]
         m[:n_t, -1] = off
         m[-1, -1] = 1.0
-        return cls(m, name=name)
+        return cls(m, name=name, source_rest=source_rest)
 
     @classmethod
     def identity(cls, n: int) -> PostureMapping:
@@ -159,16 +185,24 @@ class PostureMapping:
     def inverse(self, q_target: ArrayLike) -> NDArray[np.float64]:
         """Robot postures -> similar teacher postures (least-squares inverse if not square)."""
         q = _as_postures(q_target, "q_target", self.n_target)
+        ai, c = self._inverse_parts()
+        return q @ ai.T + c
+
+    def _inverse_parts(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``teacher = ai @ robot + c`` (least squares; ``source_rest`` in the null space)."""
         a, b = self.matrix[:-1, :-1], self.matrix[:-1, -1]
-        return (q - b) @ np.linalg.pinv(a).T
+        ai = np.linalg.pinv(a)
+        c = -ai @ b
+        if self.source_rest is not None:
+            c = c + (np.eye(self.n_source) - ai @ a) @ self.source_rest
+        return ai, c
 
     def inverse_mapping(self) -> PostureMapping:
         """The mapping in the other direction (robot -> teacher)."""
-        a, b = self.matrix[:-1, :-1], self.matrix[:-1, -1]
-        ai = np.linalg.pinv(a)
+        ai, c = self._inverse_parts()
         m = np.zeros((self.n_source + 1, self.n_target + 1))
         m[:-1, :-1] = ai
-        m[:-1, -1] = -ai @ b
+        m[:-1, -1] = c
         m[-1, -1] = 1.0
         return PostureMapping(m, name=None if self.name is None else f"inverse({self.name})")
 
@@ -179,19 +213,26 @@ class PostureMapping:
                 f"cannot compose: the first mapping gives {first.n_target} joints, "
                 f"this one expects {self.n_source}"
             )
-        return PostureMapping(self.matrix @ first.matrix)
+        return PostureMapping(self.matrix @ first.matrix, source_rest=first.source_rest)
 
     # -- persistence ----------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """JSON-compatible representation."""
-        return {"matrix": self.matrix.tolist(), "name": self.name}
+        out: dict[str, Any] = {"matrix": self.matrix.tolist(), "name": self.name}
+        if self.source_rest is not None:
+            out["source_rest"] = self.source_rest.tolist()
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PostureMapping:
         """Inverse of :meth:`to_dict`."""
         if "matrix" not in data:
             raise ValueError("a posture mapping needs a 'matrix' entry")
-        return cls(np.asarray(data["matrix"], dtype=float), name=data.get("name"))
+        return cls(
+            np.asarray(data["matrix"], dtype=float),
+            name=data.get("name"),
+            source_rest=data.get("source_rest"),
+        )
 
     def __repr__(self) -> str:
         label = f" {self.name!r}" if self.name else ""

@@ -3,7 +3,8 @@
 1. The babbled robot postures are mapped into the teacher's joint space with the
    inverse posture mapping and put through the teacher's forward kinematics, giving
    auxiliary points ``x_aux`` in the teacher frame, paired with the robot points.
-2. ``T_aux``: least-squares affine map robot points -> ``x_aux`` (pairs are known).
+2. ``T_aux``: least-squares map robot points -> ``x_aux`` (pairs are known): a
+   similarity by default (``transform="similarity"``), see "Which T_aux" below.
 3. ``T_aux^H``: the rough alignment (Eqs. 1-2) of ``x_aux`` onto the demonstrations
    (no pairs: Gaussians matched by KL).
 4. robot -> teacher is ``T_aux^H ∘ T_aux``; ``T_R^H`` (teacher -> robot) is its inverse.
@@ -19,23 +20,66 @@ we default to the translation-only variant the paper mentions before Eq. (2)
 ``T_aux`` alone (the robot's size relative to the teacher). ``mode="full"`` is the
 paper's variant.
 
+Which ``T_aux``: the paper fits a general affine map (``transform="affine"``, the paper's
+variant, kept). A general affine map stretches the robot's workspace unequally along
+different axes, and ``T_R^H`` (its inverse, composed with the rough alignment) then
+places a *distorted* copy of the demonstration in the robot's workspace: on arms that are
+built unlike the human (a UR5, a Jaco2), its singular values differ by up to 1.8x and a
+flat letter tilts into depth, so the robot draws a different shape. The paper's goal is
+to keep "the shape and size of the letters, rather than mimicking the posture".
+Deviation: we default to a similarity (rotation, one scale, translation; Umeyama's
+closed form, :func:`lpalfd.alignment.rough.fit_similarity`), so the demonstration's
+shape is kept and only its size follows the relative size of the arms;
+``transform="rigid"`` also keeps its metric size (scale 1). The summary reports the
+rotation, scale(s), anisotropy and fit residual, and a warning says when the chosen form
+fits the babbling badly (a relative residual above ``max_relative_residual``: usually a
+poor posture mapping, see :mod:`lpalfd.correspondence.auto_mapping`).
+
 Following footnote 3 of the paper, ``T_R^H`` maps teacher-frame points into the robot
 frame and its inverse maps robot points into the teacher frame.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+import warnings
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, as_points
-from lpalfd.alignment.rough import AffineTransform, RoughAlignment, RoughMode, fit_affine
+from lpalfd.alignment.rough import (
+    AffineTransform,
+    RoughAlignment,
+    RoughMode,
+    fit_affine,
+    fit_similarity,
+)
+from lpalfd.exceptions import ConfigError, DataError, LpalfdWarning
 
 if TYPE_CHECKING:
     from lpalfd.correspondence.posture import PostureMapping
     from lpalfd.kinematics.arm import Arm
+
+AuxTransform = Literal["similarity", "rigid", "affine"]
+AUX_TRANSFORMS: tuple[str, ...] = ("similarity", "rigid", "affine")
+
+#: Above this RMS residual of ``T_aux``, relative to the RMS spread of the auxiliary
+#: points, the fit is poor (the posture mapping or the chosen form do not suit the arms).
+DEFAULT_MAX_RELATIVE_RESIDUAL = 0.3
+
+
+def fit_aux(
+    source: ArrayLike, target: ArrayLike, transform: AuxTransform = "similarity"
+) -> AffineTransform:
+    """``T_aux`` of the chosen form: ``"similarity"``, ``"rigid"`` or ``"affine"`` (paper)."""
+    if transform == "affine":
+        return fit_affine(source, target)
+    if transform == "similarity":
+        return fit_similarity(source, target)
+    if transform == "rigid":
+        return fit_similarity(source, target, with_scale=False)
+    raise ConfigError(f"transform must be one of {AUX_TRANSFORMS}, got {transform!r}")
 
 
 class WorkspaceAlignment:
@@ -51,6 +95,13 @@ class WorkspaceAlignment:
         Rough-alignment variant (see :class:`lpalfd.alignment.rough.RoughAlignment`);
         ``"full"`` is the paper's Eq. (2), ``"translation"`` (default) the variant that
         keeps the demonstrations' size and orientation (see the module docstring).
+    transform : {"similarity", "rigid", "affine"}
+        Form of ``T_aux``: ``"similarity"`` (default: rotation, one scale, translation;
+        the demonstration's shape is kept), ``"rigid"`` (scale 1: its size is kept too)
+        or ``"affine"`` (the paper's general affine fit; it may distort the shape).
+    max_relative_residual : float
+        Warn (:class:`~lpalfd.exceptions.LpalfdWarning`) when the RMS residual of
+        ``T_aux`` exceeds this fraction of the auxiliary points' RMS spread.
 
     Attributes
     ----------
@@ -65,14 +116,27 @@ class WorkspaceAlignment:
     aux_residual_ : float
         RMS residual (m) of the auxiliary fit, a measure of how differently the two arms
         are built.
+    aux_relative_residual_ : float
+        ``aux_residual_`` divided by the RMS spread of the auxiliary points (0: perfect).
+    aux_affine_residual_ : float
+        RMS residual (m) the general affine fit would have (for comparison).
     """
 
     def __init__(
-        self, teacher: Arm, mapping: PostureMapping, mode: RoughMode = "translation"
+        self,
+        teacher: Arm,
+        mapping: PostureMapping,
+        mode: RoughMode = "translation",
+        transform: AuxTransform = "similarity",
+        max_relative_residual: float = DEFAULT_MAX_RELATIVE_RESIDUAL,
     ) -> None:
+        if transform not in AUX_TRANSFORMS:
+            raise ConfigError(f"transform must be one of {AUX_TRANSFORMS}, got {transform!r}")
         self.teacher = teacher
         self.mapping = mapping
         self.mode = mode
+        self.transform = transform
+        self.max_relative_residual = float(max_relative_residual)
 
     def fit(self, robot_q: ArrayLike, robot_x: ArrayLike, demos_x: ArrayLike) -> WorkspaceAlignment:
         """Fit from robot babbling ``(q, x)`` and the demonstrations' task-space points.
@@ -87,12 +151,29 @@ class WorkspaceAlignment:
         q = as_float_array(robot_q, "robot_q", ndim=2, n_cols=self.mapping.n_target, min_rows=4)
         x = as_points(robot_x, "robot_x", min_rows=4)
         if x.shape[0] != q.shape[0]:
-            raise ValueError(f"robot_q has {q.shape[0]} rows but robot_x has {x.shape[0]}")
+            raise DataError(f"robot_q has {q.shape[0]} rows but robot_x has {x.shape[0]}")
         demos = as_points(demos_x, "demos_x", min_rows=4)
         q_teacher = self.teacher.clip(self.mapping.inverse(q))
         x_aux = self.teacher.fk(q_teacher)
-        self.aux_ = fit_affine(x, x_aux)
-        self.aux_residual_ = float(np.sqrt(np.mean(np.sum((self.aux_(x) - x_aux) ** 2, axis=1))))
+        self.aux_ = fit_aux(x, x_aux, self.transform)
+        self.aux_residual_ = _rms(self.aux_(x) - x_aux)
+        spread = _rms(x_aux - x_aux.mean(axis=0))
+        self.aux_relative_residual_ = self.aux_residual_ / max(spread, 1e-300)
+        self.aux_affine_residual_ = (
+            self.aux_residual_
+            if self.transform == "affine"
+            else _rms(fit_affine(x, x_aux)(x) - x_aux)
+        )
+        if self.aux_relative_residual_ > self.max_relative_residual:
+            warnings.warn(
+                f"the {self.transform} workspace fit T_aux leaves an RMS residual of "
+                f"{self.aux_residual_ * 1000:.1f} mm ({self.aux_relative_residual_:.0%} of the "
+                f"babbling's spread; affine fit: {self.aux_affine_residual_ * 1000:.1f} mm): "
+                "the posture mapping probably does not suit the arms; check it with "
+                "lpalfd.correspondence.auto_mapping.diagnose_mapping",
+                LpalfdWarning,
+                stacklevel=2,
+            )
         self.rough_ = RoughAlignment(mode=self.mode).fit(x_aux, demos)
         self.robot_to_teacher_ = self.rough_.transform_.compose(self.aux_)
         self.teacher_to_robot_ = self.robot_to_teacher_.inverse()
@@ -120,16 +201,30 @@ class WorkspaceAlignment:
             )
 
     def summary(self) -> dict[str, Any]:
-        """Diagnostics for logs and saved models."""
+        """Diagnostics for logs and saved models.
+
+        ``teacher_to_robot_shape`` describes ``T_R^H`` (rotation, scale, singular values,
+        anisotropy: 1 means the demonstration's shape is kept), ``aux_shape`` the same
+        for ``T_aux``.
+        """
         self._check_fitted()
         return {
             "mode": self.mode,
+            "transform": self.transform,
             "aux_residual_m": self.aux_residual_,
+            "aux_relative_residual": self.aux_relative_residual_,
+            "aux_affine_residual_m": self.aux_affine_residual_,
+            "aux_shape": self.aux_.describe(),
+            "teacher_to_robot_shape": self.teacher_to_robot_.describe(),
             "scale_teacher_to_robot": self.teacher_to_robot_.scale(),
             "kl_before": self.rough_.kl_before_,
             "kl_after": self.rough_.kl_after_,
             "teacher_to_robot": self.teacher_to_robot_.to_list(),
         }
+
+
+def _rms(d: NDArray[np.float64]) -> float:
+    return float(np.sqrt(np.mean(np.sum(d**2, axis=1))))
 
 
 class FixedAlignment:
