@@ -32,8 +32,9 @@ closed form, :func:`lpalfd.alignment.rough.fit_similarity`), so the demonstratio
 shape is kept and only its size follows the relative size of the arms;
 ``transform="rigid"`` also keeps its metric size (scale 1). The summary reports the
 rotation, scale(s), anisotropy and fit residual, and a warning says when the chosen form
-fits the babbling badly (a relative residual above ``max_relative_residual``: usually a
-poor posture mapping, see :mod:`lpalfd.correspondence.auto_mapping`).
+fits the babbling badly: 1.5x the affine fit's residual (the form does not suit), or a
+relative residual above ``max_relative_residual`` (usually a poor posture mapping, see
+:mod:`lpalfd.correspondence.auto_mapping`).
 
 Following footnote 3 of the paper, ``T_R^H`` maps teacher-frame points into the robot
 frame and its inverse maps robot points into the teacher frame.
@@ -65,8 +66,13 @@ AuxTransform = Literal["similarity", "rigid", "affine"]
 AUX_TRANSFORMS: tuple[str, ...] = ("similarity", "rigid", "affine")
 
 #: Above this RMS residual of ``T_aux``, relative to the RMS spread of the auxiliary
-#: points, the fit is poor (the posture mapping or the chosen form do not suit the arms).
-DEFAULT_MAX_RELATIVE_RESIDUAL = 0.3
+#: points, the fit is poor whatever its form (a swapped pair of joints gives 0.45-0.8; the
+#: Meka and PR2 with their matrices 0.05 and 0.16, but public arms built unlike the human
+#: 0.45-0.8 with their best mappings too, so this warns, it does not decide).
+DEFAULT_MAX_RELATIVE_RESIDUAL = 0.5
+
+#: The chosen form "fits badly" when its residual exceeds the affine fit's by this factor.
+FORM_RESIDUAL_FACTOR = 1.5
 
 
 def fit_aux(
@@ -164,7 +170,26 @@ class WorkspaceAlignment:
             if self.transform == "affine"
             else _rms(fit_affine(x, x_aux)(x) - x_aux)
         )
-        if self.aux_relative_residual_ > self.max_relative_residual:
+        form_bad = (
+            self.transform != "affine"
+            and self.aux_relative_residual_ > 0.1
+            and self.aux_residual_ > FORM_RESIDUAL_FACTOR * self.aux_affine_residual_
+        )
+        if form_bad:
+            warnings.warn(
+                f"the {self.transform} workspace fit T_aux leaves an RMS residual of "
+                f"{self.aux_residual_ * 1000:.1f} mm, {self.aux_residual_ / self.aux_affine_residual_:.1f}"
+                f"x the affine fit's ({self.aux_affine_residual_ * 1000:.1f} mm): "
+                + (
+                    "the arms differ in size; transform='similarity' scales the skill to the robot"
+                    if self.transform == "rigid"
+                    else "the arms differ in proportions along some axis; transform='affine' "
+                    "follows the babbling more closely but distorts the skill's shape"
+                ),
+                LpalfdWarning,
+                stacklevel=2,
+            )
+        elif self.aux_relative_residual_ > self.max_relative_residual:
             warnings.warn(
                 f"the {self.transform} workspace fit T_aux leaves an RMS residual of "
                 f"{self.aux_residual_ * 1000:.1f} mm ({self.aux_relative_residual_:.0%} of the "
