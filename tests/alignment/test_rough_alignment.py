@@ -155,3 +155,20 @@ def test_describe_reports_the_anisotropy_of_an_affine_map() -> None:
                                atol=1e-12)  # fmt: skip
     with pytest.raises(ValueError, match="degenerate"):
         fit_similarity(np.ones((5, 3)), np.zeros((5, 3)))
+
+
+def test_spread_scale_is_free_of_regression_dilution() -> None:
+    """Loosely paired points: the least-squares scale shrinks, the spread ratio does not."""
+    rng = np.random.default_rng(5)
+    src = rng.normal(size=(5000, 3))
+    target = 2.0 * src
+    loose = src + rng.normal(size=src.shape)  # source only loosely paired (correlation 0.7)
+    lsq = fit_similarity(loose, target).scale()
+    spread = fit_similarity(loose, target, scale="spread").scale()
+    ratio = np.sqrt(np.sum((target - target.mean(0)) ** 2) / np.sum((loose - loose.mean(0)) ** 2))
+    assert spread == pytest.approx(ratio, rel=1e-12)
+    assert lsq == pytest.approx(ratio * 0.707, rel=0.05)  # diluted by the correlation
+    exact = fit_similarity(src, target, scale="spread")
+    np.testing.assert_allclose(exact.linear, 2.0 * np.eye(3), atol=1e-9)
+    with pytest.raises(ValueError, match="scale"):
+        fit_similarity(src, target, scale="median")  # type: ignore[arg-type]

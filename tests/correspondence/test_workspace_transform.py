@@ -80,5 +80,11 @@ def test_transform_is_validated() -> None:
         WorkspaceAlignment(load_arm("human"), PostureMapping.identity(4), transform="bogus")  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="transform"):
         fit_aux(np.eye(3), np.eye(3), "shear")  # type: ignore[arg-type]
-    t = fit_aux(np.random.default_rng(0).normal(size=(10, 3)), np.zeros((10, 3)) + 1.0)
-    assert isinstance(t, AffineTransform)
+    with pytest.raises(ConfigError, match="scale"):
+        WorkspaceAlignment(load_arm("human"), PostureMapping.identity(4), scale="max")  # type: ignore[arg-type]
+    src = np.random.default_rng(0).normal(size=(10, 3))
+    assert isinstance(fit_aux(src, src + 1.0), AffineTransform)
+    for scale in ("spread", "lsq"):  # the two scales agree on exactly similar clouds
+        np.testing.assert_allclose(
+            fit_aux(src, 3 * src, scale=scale).linear, 3 * np.eye(3), atol=1e-12
+        )

@@ -193,7 +193,11 @@ def fit_affine(source: ArrayLike, target: ArrayLike) -> AffineTransform:
 
 
 def fit_similarity(
-    source: ArrayLike, target: ArrayLike, *, with_scale: bool = True
+    source: ArrayLike,
+    target: ArrayLike,
+    *,
+    with_scale: bool = True,
+    scale: Literal["lsq", "spread"] = "lsq",
 ) -> AffineTransform:
     """Least-squares similarity (rotation, one scale, translation) between paired points.
 
@@ -208,6 +212,14 @@ def fit_similarity(
         Corresponding points, ``N >= 2`` and the source not all one point.
     with_scale : bool
         ``False`` fixes the scale to 1 (a rigid map: sizes are kept too).
+    scale : {"lsq", "spread"}
+        ``"lsq"``: the least-squares scale (Umeyama). ``"spread"``: the ratio of the two
+        clouds' RMS spreads, ``|target - mean| / |source - mean|``. When the points
+        correspond only loosely the least-squares scale shrinks with the correlation
+        (regression dilution: it is ``spread ratio x correlation``), so an alignment built
+        from it makes things too small in one direction and too large in the other;
+        the spread ratio is the size ratio whatever the fit's quality. Both agree on
+        exact data.
 
     Returns
     -------
@@ -222,7 +234,13 @@ def fit_similarity(
     var_s = float(np.sum(sc**2)) / s.shape[0]
     if var_s <= 0:
         raise ValueError("source points are degenerate (all the same point)")
-    a = similarity_linear(sc, tc, with_scale=with_scale)
+    if scale not in ("lsq", "spread"):
+        raise ValueError(f"scale must be 'lsq' or 'spread', got {scale!r}")
+    if with_scale and scale == "spread":
+        rot = similarity_linear(sc, tc, with_scale=False)
+        a = rot * np.sqrt(np.sum(tc**2) / np.sum(sc**2))
+    else:
+        a = similarity_linear(sc, tc, with_scale=with_scale)
     return AffineTransform.from_parts(a, mu_t - a @ mu_s)
 
 

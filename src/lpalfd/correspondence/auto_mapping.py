@@ -951,7 +951,7 @@ def _fmt(v: float) -> str:
     r = round(float(v))
     if abs(v - r) < 1e-12:
         return str(int(r))
-    return repr(round(float(v), 10))
+    return repr(float(v))  # full precision: the pasted mapping is the found one exactly
 
 
 def mapping_to_toml(mapping: PostureMapping, *, comment: str = "") -> str:

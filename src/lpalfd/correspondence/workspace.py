@@ -29,7 +29,9 @@ flat letter tilts into depth, so the robot draws a different shape. The paper's 
 to keep "the shape and size of the letters, rather than mimicking the posture".
 Deviation: we default to a similarity (rotation, one scale, translation; Umeyama's
 closed form, :func:`lpalfd.alignment.rough.fit_similarity`), so the demonstration's
-shape is kept and only its size follows the relative size of the arms;
+shape is kept and only its size follows the relative size of the arms (the ratio of the
+two clouds' spreads, ``scale="spread"``, rather than the least-squares scale, which
+shrinks with the fit's quality);
 ``transform="rigid"`` also keeps its metric size (scale 1). The summary reports the
 rotation, scale(s), anisotropy and fit residual, and a warning says when the chosen form
 fits the babbling badly: 1.5x the affine fit's residual (the form does not suit), or a
@@ -64,6 +66,8 @@ if TYPE_CHECKING:
 
 AuxTransform = Literal["similarity", "rigid", "affine"]
 AUX_TRANSFORMS: tuple[str, ...] = ("similarity", "rigid", "affine")
+AuxScale = Literal["spread", "lsq"]
+AUX_SCALES: tuple[str, ...] = ("spread", "lsq")
 
 #: Above this RMS residual of ``T_aux``, relative to the RMS spread of the auxiliary
 #: points, the fit is poor whatever its form (a swapped pair of joints gives 0.45-0.8; the
@@ -76,13 +80,22 @@ FORM_RESIDUAL_FACTOR = 1.5
 
 
 def fit_aux(
-    source: ArrayLike, target: ArrayLike, transform: AuxTransform = "similarity"
+    source: ArrayLike,
+    target: ArrayLike,
+    transform: AuxTransform = "similarity",
+    scale: AuxScale = "spread",
 ) -> AffineTransform:
-    """``T_aux`` of the chosen form: ``"similarity"``, ``"rigid"`` or ``"affine"`` (paper)."""
+    """``T_aux`` of the chosen form: ``"similarity"``, ``"rigid"`` or ``"affine"`` (paper).
+
+    ``scale`` (similarity only): ``"spread"`` (default) the ratio of the clouds' sizes,
+    ``"lsq"`` the least-squares scale (see :func:`lpalfd.alignment.rough.fit_similarity`).
+    """
     if transform == "affine":
         return fit_affine(source, target)
     if transform == "similarity":
-        return fit_similarity(source, target)
+        if scale not in AUX_SCALES:
+            raise ConfigError(f"scale must be one of {AUX_SCALES}, got {scale!r}")
+        return fit_similarity(source, target, scale=scale)
     if transform == "rigid":
         return fit_similarity(source, target, with_scale=False)
     raise ConfigError(f"transform must be one of {AUX_TRANSFORMS}, got {transform!r}")
@@ -105,6 +118,12 @@ class WorkspaceAlignment:
         Form of ``T_aux``: ``"similarity"`` (default: rotation, one scale, translation;
         the demonstration's shape is kept), ``"rigid"`` (scale 1: its size is kept too)
         or ``"affine"`` (the paper's general affine fit; it may distort the shape).
+    scale : {"spread", "lsq"}
+        Scale of the similarity ``T_aux``: ``"spread"`` (default) the ratio of the RMS
+        spreads of the robot's points and the auxiliary points; ``"lsq"`` the
+        least-squares scale, which shrinks with the fit's quality (regression dilution)
+        and so enlarged the letters of arms built unlike the human 1.3-1.8x more (Panda,
+        xArm7: rollout errors 11 -> 6 mm and 84 -> 16 mm with ``"spread"``).
     max_relative_residual : float
         Warn (:class:`~lpalfd.exceptions.LpalfdWarning`) when the RMS residual of
         ``T_aux`` exceeds this fraction of the auxiliary points' RMS spread.
@@ -135,9 +154,13 @@ class WorkspaceAlignment:
         mode: RoughMode = "translation",
         transform: AuxTransform = "similarity",
         max_relative_residual: float = DEFAULT_MAX_RELATIVE_RESIDUAL,
+        scale: AuxScale = "spread",
     ) -> None:
         if transform not in AUX_TRANSFORMS:
             raise ConfigError(f"transform must be one of {AUX_TRANSFORMS}, got {transform!r}")
+        if scale not in AUX_SCALES:
+            raise ConfigError(f"scale must be one of {AUX_SCALES}, got {scale!r}")
+        self.scale = scale
         self.teacher = teacher
         self.mapping = mapping
         self.mode = mode
@@ -161,7 +184,7 @@ class WorkspaceAlignment:
         demos = as_points(demos_x, "demos_x", min_rows=4)
         q_teacher = self.teacher.clip(self.mapping.inverse(q))
         x_aux = self.teacher.fk(q_teacher)
-        self.aux_ = fit_aux(x, x_aux, self.transform)
+        self.aux_ = fit_aux(x, x_aux, self.transform, self.scale)
         self.aux_residual_ = _rms(self.aux_(x) - x_aux)
         spread = _rms(x_aux - x_aux.mean(axis=0))
         self.aux_relative_residual_ = self.aux_residual_ / max(spread, 1e-300)
@@ -236,6 +259,7 @@ class WorkspaceAlignment:
         return {
             "mode": self.mode,
             "transform": self.transform,
+            "scale": self.scale,
             "aux_residual_m": self.aux_residual_,
             "aux_relative_residual": self.aux_relative_residual_,
             "aux_affine_residual_m": self.aux_affine_residual_,
