@@ -19,8 +19,8 @@ each is tried on the teacher joint that suits it best ("given to the nearest one
 fewer, the unpaired teacher joints are held at the teacher's home. Offsets start where
 the teacher's home posture maps to the robot's home (the centre of the babbling, as in
 Fig. 9 where the robot babbles around ``f_post(teacher home)``), are optionally refined by
-a local search, and are snapped to multiples of ``offset_step`` (pi/2) when that costs no score;
-both stay within ``max_offset_shift`` of the anchor. That bound matters: the teacher
+a local search, and are snapped to multiples of ``offset_step`` (pi/2) when that costs
+no score; both stay within ``max_offset_shift`` of the anchor. That bound matters: the teacher
 postures that mimic the babbling must surround the teacher's demonstrations (near its
 home), or the learnt map extrapolates (an offset moved by pi/2 fitted the workspaces of a
 Panda well and mapped its letters 0.2 m off).
@@ -30,10 +30,19 @@ The score of a mapping: map the babbled robot postures to the teacher
 alignment ``T_aux`` (a similarity by default) from the robot's measured points to these,
 and take its RMS residual relative to the RMS spread of the teacher points (0: the robot's
 babbling and the teacher's mimicry of it have the same shape), plus ``reach_weight``
-times the share of babbled postures the teacher cannot take (outside its joint limits).
-This is the quantity the workspace alignment warns about
-(:class:`~lpalfd.correspondence.workspace.WorkspaceAlignment`), so a mapping chosen here is
-one under which the teacher's and robot's workspaces correspond best.
+times the share of babbled postures the teacher cannot take (outside its joint limits),
+plus ``tilt_weight * (1 - cos tilt)`` where tilt is the angle by which ``T_aux`` turns the
+robot's up direction away from the teacher's (both frames have z up; without this term a
+mapping that lays the robot on its side fits about as well, and the skill is then drawn
+on a table instead of a wall). All pairings are ranked by this; the best ``n_keep`` are
+then re-ranked adding ``consistency_weight`` times their *consistency*: on a few hundred
+samples the teacher's IK, started at ``f_post^-1(robot)``, reaches the robot's point
+located by ``T_aux`` (what the correspondence generation does), and the residual of one
+affine joint map over these pairs, relative to the robot joints' spread, says how
+consistently the teacher resolves its redundancy like the robot (and the share of failed
+solves is added with ``reach_weight``). Without that term the workspace residual alone
+preferred, on a Panda and a UR5, mappings that then mapped the letters 0.1-0.4 m off.
+The weights are heuristics set on the six arms of ``bench/bench_auto_mapping.py``.
 """
 
 from __future__ import annotations
