@@ -42,7 +42,10 @@ affine joint map over these pairs, relative to the robot joints' spread, says ho
 consistently the teacher resolves its redundancy like the robot (and the share of failed
 solves is added with ``reach_weight``). Without that term the workspace residual alone
 preferred, on a Panda and a UR5, mappings that then mapped the letters 0.1-0.4 m off.
-The weights are heuristics set on the six arms of ``bench/bench_auto_mapping.py``.
+The weights are heuristics set on the six arms of ``bench/bench_auto_mapping.py``: of
+their 36 best and hand-written candidates, the 8 with consistency above 0.4 gave rollout
+errors of 32-450 mm, 21 of the 22 below 0.3 gave 2-45 mm (one 146 mm), whatever their
+workspace residual; hence the weight 4 (2 left a tie on the xArm7, broken the wrong way).
 """
 
 from __future__ import annotations
@@ -232,7 +235,7 @@ class AutoMappingResult:
             f"{self.seconds:.1f} s; score = relative {self.transform} residual + "
             f"{self.params.get('reach_weight', 0.5):g} x share out of the teacher's reach + "
             f"{self.params.get('tilt_weight', 1.0):g} x (1 - cos tilt) + "
-            f"{self.params.get('consistency_weight', 2.0):g} x consistency):"
+            f"{self.params.get('consistency_weight', 4.0):g} x consistency):"
         ]
         for rank, c in enumerate(self.ranking[:n], 1):
             lines.append(
@@ -434,7 +437,7 @@ def score_mapping(
     reach_weight: float = 0.5,
     up: ArrayLike | None = (0.0, 0.0, 1.0),
     tilt_weight: float = 1.0,
-    consistency_weight: float = 2.0,
+    consistency_weight: float = 4.0,
     n_points: int = 2000,
     n_check: int = 300,
     random_state: Any = 0,
@@ -559,7 +562,7 @@ def auto_mapping(
     n_search: int = 300,
     n_final: int = 2000,
     n_keep: int = 12,
-    consistency_weight: float = 2.0,
+    consistency_weight: float = 4.0,
     n_check: int = 300,
     robot_names: Sequence[str] | None = None,
     random_state: Any = 0,
