@@ -230,7 +230,8 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
     out = _check_output(args.output)
     skill = tw.load_skill(args.skill)
     t, q = tw.rollout(skill, start=args.start, goal=args.goal, duration=args.duration, dt=args.dt)
-    write_csv(out, ["t", *skill.joints], np.column_stack([t, q]))
+    # every robot joint, held ones at their value, so a controller can play it as it is
+    write_csv(out, ["t", *skill.all_joints], np.column_stack([t, skill.full_trajectory(q)]))
     print(f"{t.size} samples over {t[-1]:.3f} s written to {out}")
     _print_rollout_estimate(args, skill, q)
     return 0

@@ -333,6 +333,8 @@ class PipelineConfig:
     letter_size: float = DEFAULT_LETTER_SIZE
     babble_spread: float = DEFAULT_BABBLE_SPREAD
     alignment_mode: str = "translation"
+    #: T_aux form; the paper's affine fit by default (our user default is "similarity")
+    aux_transform: str = defaults.PAPER_AUX_TRANSFORM
     posture_variant: str = "default"
     time_alignment: TimeAlignment = "dtw"
     lpa_params: dict[str, Any] = field(default_factory=dict)
@@ -466,6 +468,7 @@ def run_pipeline(
         cfg.n_samples,
         spread=cfg.babble_spread,
         alignment_mode=cfg.alignment_mode,  # type: ignore[arg-type]
+        aux_transform=cfg.aux_transform,
         random_state=cfg.seed,
     )
     result, _, _ = evaluate_mapping(

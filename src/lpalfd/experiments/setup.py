@@ -192,6 +192,7 @@ def robot_setup(
     *,
     spread: float | ArrayLike = DEFAULT_BABBLE_SPREAD,
     alignment_mode: RoughMode = "translation",
+    aux_transform: str = defaults.PAPER_AUX_TRANSFORM,
     random_state: Any = None,
 ) -> RobotSetup:
     """Babble, align the workspaces and generate correspondences for one robot.
@@ -211,7 +212,13 @@ def robot_setup(
         )
     q, x = babble(robot, clipped, n_samples, spread=spread, random_state=rng)
     alignment, corr = align_and_correspond(
-        teacher.arm, q, x, mapping, teacher.stacked_points(), alignment_mode=alignment_mode
+        teacher.arm,
+        q,
+        x,
+        mapping,
+        teacher.stacked_points(),
+        alignment_mode=alignment_mode,
+        aux_transform=aux_transform,
     )
     return RobotSetup(robot, mapping, clipped, q, x, alignment, corr)
 

@@ -44,8 +44,16 @@ from lpalfd.transfer.teacher import TEACHER_MAX_SAMPLES, TeacherSpec
 __all__ = ["TeachConfig", "TeacherSpec", "load_config"]
 
 _SECTIONS = {
-    "robot": {"joints", "name"},
-    "posture_mapping": {"matrix", "permutation", "signs", "offsets", "robot"},
+    "robot": {"joints", "name", "fixed", "order"},
+    "posture_mapping": {
+        "matrix",
+        "permutation",
+        "signs",
+        "offsets",
+        "robot",
+        "auto",
+        "teacher_rest",
+    },
     "home": {"human", "teacher", "robot"},
     "teacher": {
         "model",
@@ -60,7 +68,7 @@ _SECTIONS = {
         "drop_invalid",
     },
     "lpa": {"n_min", "c_min", "n_init", "max_components", "mapping_error", "random_state"},
-    "alignment": {"mode"},
+    "alignment": {"mode", "transform", "scale"},
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
     "tune": {"n_min", "c_min", "cv"},
     "transfer": {"refine", "error_threshold"},
@@ -80,6 +88,14 @@ class TeachConfig:
     robot_home: NDArray[np.float64] | None = None
     lpa: dict[str, Any] = field(default_factory=lambda: dict(defaults.LPA_PARAMS))
     alignment_mode: str = defaults.ALIGNMENT_MODE
+    aux_transform: str = defaults.AUX_TRANSFORM
+    aux_scale: str = defaults.AUX_SCALE
+    #: the posture mapping is searched from the babbling at fit time
+    auto_mapping: bool = False
+    #: robot joints held at constant values (not in the babbling), name -> value
+    fixed: dict[str, float] = field(default_factory=dict)
+    #: every robot joint in the controller's order (moving and held ones)
+    order: list[str] = field(default_factory=list)
     holdout: float = defaults.HOLDOUT
     refit: bool = defaults.REFIT
     seed: int = 0
@@ -102,6 +118,8 @@ class TeachConfig:
             dmp=dict(self.dmp),
             time_alignment=self.time_alignment,
             alignment_mode=self.alignment_mode,
+            aux_transform=self.aux_transform,
+            aux_scale=self.aux_scale,
             holdout=self.holdout,
             refit=self.refit,
             seed=self.seed,
@@ -187,9 +205,24 @@ def parse_config(
     if len(set(joints)) != len(joints) or {"x", "y", "z", "t"} & set(joints):
         raise ConfigError(f"{where}: [robot] joints must be unique and not x/y/z/t, got {joints}")
 
+    fixed, order = _parse_fixed(robot, joints, where)
     teacher = _parse_teacher(raw.get("teacher", {}), Path(base_dir), where, drop_invalid)
     arm = teacher.load()
-    mapping = _parse_mapping(raw.get("posture_mapping"), arm.n_joints, where)
+    pm = raw.get("posture_mapping") or {}
+    auto = pm.get("auto", False)
+    if not isinstance(auto, bool):
+        raise ConfigError(f"{where}: [posture_mapping] auto must be true or false, got {auto!r}")
+    if auto and set(pm) - {"auto"}:
+        raise ConfigError(
+            f"{where}: [posture_mapping] auto = true searches the mapping from the babbling; "
+            f"remove {sorted(set(pm) - {'auto'})} (or set auto = false)"
+        )
+    # with auto = true the mapping is found at fit time; a placeholder until then
+    mapping = (
+        _identity_mapping(len(joints), arm.n_joints)
+        if auto
+        else _parse_mapping(pm, arm.n_joints, where)
+    )
     if mapping.n_target != len(joints):
         raise ConfigError(
             f"{where}: the posture mapping gives {mapping.n_target} robot joints but [robot] "
@@ -204,6 +237,7 @@ def parse_config(
         )
     cfg = TeachConfig(joints=joints, mapping=mapping, teacher=teacher, source=source)
     cfg.robot_name = str(robot.get("name", "robot"))
+    cfg.auto_mapping, cfg.fixed, cfg.order = auto, fixed, order
 
     home = raw.get("home", {})
     teacher_key = [k for k in ("human", "teacher") if k in home]
@@ -221,7 +255,7 @@ def parse_config(
                 f"{arm.n_joints} joints"
             )
         cfg.teacher_home = h
-        cfg.robot_home = mapping.forward(h)[0]
+        cfg.robot_home = None if auto else mapping.forward(h)[0]
     elif "robot" in home:
         r = np.asarray(_get_list(home, "robot", f"{where} [home]"), float)
         if r.size != len(joints):
@@ -229,13 +263,14 @@ def parse_config(
                 f"{where}: [home] robot has {r.size} values, [robot] has {len(joints)} joints"
             )
         cfg.robot_home = r
-        cfg.teacher_home = arm.clip(mapping.inverse(r))[0]
+        # with auto = true the teacher home is found with the mapping at fit time
+        cfg.teacher_home = None if auto else arm.clip(mapping.inverse(r))[0]
     elif arm.home is not None:
         cfg.teacher_home = np.asarray(arm.home, float)
-        cfg.robot_home = mapping.forward(cfg.teacher_home)[0]
+        cfg.robot_home = None if auto else mapping.forward(cfg.teacher_home)[0]
     else:
         raise ConfigError(f"{where}: [home] human = [...] or robot = [...] is required")
-    if teacher.kind == "babbling":
+    if teacher.kind == "babbling" and cfg.teacher_home is not None:
         out = (cfg.teacher_home < arm.lower - 1e-9) | (cfg.teacher_home > arm.upper + 1e-9)
         if out.any():
             j = int(np.argmax(out))
@@ -252,6 +287,17 @@ def parse_config(
     cfg.alignment_mode = str(align.get("mode", "translation"))
     if cfg.alignment_mode not in _ALIGN_MODES:
         raise ConfigError(f"{where}: [alignment] mode must be one of {_ALIGN_MODES}")
+    for key, attr, choices in (
+        ("transform", "aux_transform", ("similarity", "rigid", "affine")),
+        ("scale", "aux_scale", ("spread", "lsq")),
+    ):
+        if key in align:
+            v = align[key]
+            if v not in choices:
+                raise ConfigError(
+                    f"{where}: [alignment] {key} must be one of {list(choices)}, got {v!r}"
+                )
+            setattr(cfg, attr, v)
     fit = raw.get("fit", {})
     cfg.holdout = float(fit.get("holdout", 0.1))
     if not 0.0 <= cfg.holdout < 0.5:
@@ -405,6 +451,43 @@ def _parse_babbling_teacher(
     return spec
 
 
+def _identity_mapping(n_robot: int, n_teacher: int) -> PostureMapping:
+    m = np.zeros((n_robot + 1, n_teacher + 1))
+    m[np.arange(min(n_robot, n_teacher)), np.arange(min(n_robot, n_teacher))] = 1.0
+    m[-1, -1] = 1.0
+    return PostureMapping(m, name="placeholder (auto)")
+
+
+def _parse_fixed(
+    robot: dict[str, Any], joints: list[str], where: str
+) -> tuple[dict[str, float], list[str]]:
+    """``[robot] fixed = { name = value }`` and ``order = [...]`` (every joint)."""
+    fixed_raw = robot.get("fixed", {})
+    if not isinstance(fixed_raw, dict):
+        raise ConfigError(
+            f"{where}: [robot] fixed must be a table of joint = value, e.g. "
+            f"fixed = {{ joint_5 = 0.52 }}, got {fixed_raw!r}"
+        )
+    fixed: dict[str, float] = {}
+    for name, v in fixed_raw.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+            raise ConfigError(f"{where}: [robot] fixed.{name} must be a number (rad), got {v!r}")
+        if name in joints:
+            raise ConfigError(f"{where}: [robot] joint {name!r} is both babbled (joints) and fixed")
+        fixed[str(name)] = float(v)
+    order = robot.get("order")
+    if order is None:
+        return fixed, [*joints, *fixed]
+    if not isinstance(order, list) or not all(isinstance(o, str) for o in order):
+        raise ConfigError(f"{where}: [robot] order must be a list of joint names")
+    if sorted(order) != sorted([*joints, *fixed]):
+        raise ConfigError(
+            f"{where}: [robot] order must list every joint once: the babbled "
+            f"{joints} and the fixed {list(fixed)}, got {order}"
+        )
+    return fixed, list(order)
+
+
 def _parse_mapping(sec: dict[str, Any] | None, n_teacher: int, where: str) -> PostureMapping:
     if not sec:
         raise ConfigError(
@@ -414,9 +497,24 @@ def _parse_mapping(sec: dict[str, Any] | None, n_teacher: int, where: str) -> Po
     given = [k for k in ("matrix", "permutation", "robot") if k in sec]
     if len(given) != 1:
         raise ConfigError(
-            f"{where}: [posture_mapping] needs exactly one of matrix, permutation or robot, "
-            f"got {given}"
+            f"{where}: [posture_mapping] needs exactly one of matrix, permutation, robot or "
+            f"auto = true, got {given}"
         )
+    rest = None
+    if "teacher_rest" in sec:
+        rest = _get_list(sec, "teacher_rest", f"{where} [posture_mapping]", float)
+        if len(rest) != n_teacher:
+            raise ConfigError(
+                f"{where}: [posture_mapping] teacher_rest needs {n_teacher} values (one per "
+                f"teacher joint), got {len(rest)}"
+            )
+    mapping = _parse_mapping_form(sec, n_teacher, where)
+    if rest is not None:
+        mapping = PostureMapping(mapping.matrix, name=mapping.name, source_rest=rest)
+    return mapping
+
+
+def _parse_mapping_form(sec: dict[str, Any], n_teacher: int, where: str) -> PostureMapping:
     try:
         if "matrix" in sec:
             m = sec["matrix"]

@@ -68,7 +68,7 @@ def fit_model(
         babble_x,
         demos,
         joints=config.joints,
-        mapping=config.mapping,
+        mapping=None if config.auto_mapping else config.mapping,
         teacher=config.teacher,
         teacher_home=config.teacher_home,
         robot_home=config.robot_home,
@@ -77,6 +77,8 @@ def fit_model(
         tune=tune,
         progress=progress,
         babble_info=babble_info,
+        fixed=config.fixed,
+        order=config.order,
     )
 
 

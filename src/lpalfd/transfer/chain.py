@@ -103,6 +103,8 @@ def align_and_correspond(
     demo_points: ArrayLike,
     *,
     alignment_mode: str = defaults.ALIGNMENT_MODE,
+    aux_transform: str = defaults.AUX_TRANSFORM,
+    aux_scale: str = defaults.AUX_SCALE,
     ik_tol: float = defaults.CORRESPONDENCE_IK_TOL,
 ) -> tuple[WorkspaceAlignment, Correspondences]:
     """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
@@ -116,8 +118,14 @@ def align_and_correspond(
         Teacher -> robot posture mapping ``f_post``.
     demo_points : array_like (M, 3)
         All demonstration points (teacher frame): they drive the rough alignment.
+    alignment_mode, aux_transform, aux_scale
+        The rough alignment's mode and the form of ``T_aux`` (see
+        :class:`~lpalfd.correspondence.workspace.WorkspaceAlignment`; the paper's is
+        ``aux_transform="affine"``).
     """
-    alignment = WorkspaceAlignment(teacher, mapping, mode=alignment_mode)  # type: ignore[arg-type]
+    alignment = WorkspaceAlignment(
+        teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
+    )  # type: ignore[arg-type]
     alignment.fit(robot_q, robot_x, demo_points)
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
     return alignment, corr

@@ -26,6 +26,13 @@ TIME_ALIGNMENT = "dtw"
 
 #: Workspace alignment's rough-alignment mode (see WorkspaceAlignment).
 ALIGNMENT_MODE = "translation"
+#: Form of T_aux: "similarity" keeps the demonstration's shape (a deviation from the
+#: paper's general affine fit, "affine", which the paper reproduction keeps); its scale
+#: from the ratio of the point clouds' spreads ("spread"; or least squares, "lsq").
+AUX_TRANSFORM = "similarity"
+AUX_SCALE = "spread"
+#: The paper's T_aux (Section 4.2), used by `lpalfd reproduce`.
+PAPER_AUX_TRANSFORM = "affine"
 
 #: A demonstration point farther than this (m, teacher frame) from every babbled sample,
 #: and than three times the babbling's spacing, is outside the babbled region.

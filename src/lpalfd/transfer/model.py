@@ -65,6 +65,8 @@ class TransferSettings:
     dmp: dict[str, Any] = field(default_factory=lambda: dict(defaults.DMP_PARAMS))
     time_alignment: str = defaults.TIME_ALIGNMENT
     alignment_mode: str = defaults.ALIGNMENT_MODE
+    aux_transform: str = defaults.AUX_TRANSFORM
+    aux_scale: str = defaults.AUX_SCALE
     holdout: float = defaults.HOLDOUT
     refit: bool = defaults.REFIT
     seed: int = 0
@@ -85,6 +87,8 @@ class TransferSettings:
             "dmp": dict(self.dmp),
             "time_alignment": self.time_alignment,
             "alignment_mode": self.alignment_mode,
+            "aux_transform": self.aux_transform,
+            "aux_scale": self.aux_scale,
             "holdout": self.holdout,
             "refit": self.refit,
             "seed": self.seed,
@@ -101,6 +105,9 @@ class TransferSettings:
         # lpalfd 0.1 fitted teach models without re-timing (and with n_init 1)
         s.time_alignment = str(d.get("time_alignment", "none"))
         s.alignment_mode = str(d.get("alignment_mode", s.alignment_mode))
+        # lpalfd 0.1 fitted the paper's affine T_aux
+        s.aux_transform = str(d.get("aux_transform", "affine"))
+        s.aux_scale = str(d.get("aux_scale", s.aux_scale))
         s.holdout = float(d.get("holdout", s.holdout))
         s.refit = bool(d.get("refit", s.refit))
         s.seed = int(d.get("seed", s.seed))
@@ -151,6 +158,10 @@ class TransferModel:
     summary: dict[str, Any] = field(default_factory=dict)
     settings: TransferSettings = field(default_factory=TransferSettings)
     robot_name: str = "robot"
+    #: robot joints held at constant values (not babbled), name -> value
+    fixed: dict[str, float] = field(default_factory=dict)
+    #: every robot joint in the controller's order (default: ``joints`` then ``fixed``)
+    order: list[str] = field(default_factory=list)
 
     @property
     def n_joints(self) -> int:
@@ -215,6 +226,8 @@ class TransferModel:
                 "teacher": self.teacher.to_dict(),
                 "summary": self.summary,
                 "settings": self.settings.to_dict(),
+                "fixed": self.fixed,
+                "order": self.order,
             },
             arrays=arrays,
         )
@@ -272,6 +285,8 @@ class TransferModel:
                 else None,
                 summary=dict(meta.get("summary", {})),
                 settings=settings,
+                fixed={str(k): float(v) for k, v in dict(meta.get("fixed", {})).items()},
+                order=[str(o) for o in meta.get("order", [])],
                 robot_name=str(
                     meta.get("robot_name", meta.get("summary", {}).get("robot", "robot"))
                 ),
@@ -355,7 +370,7 @@ def fit_transfer_model(
     demos: Sequence[Demo],
     *,
     joints: Sequence[str],
-    mapping: PostureMapping,
+    mapping: PostureMapping | None,
     teacher: TeacherSpec | None = None,
     teacher_home: ArrayLike | None = None,
     robot_home: ArrayLike | None = None,
@@ -364,6 +379,9 @@ def fit_transfer_model(
     tune: bool = False,
     progress: bool = True,
     babble_info: dict[str, Any] | None = None,
+    diagnose: bool = True,
+    fixed: dict[str, float] | None = None,
+    order: Sequence[str] | None = None,
 ) -> TransferModel:
     """Learn the workspace alignment and the LPA mapping from a robot's babbling.
 
@@ -377,8 +395,12 @@ def fit_transfer_model(
         The teacher's demonstrations (their points drive the rough alignment).
     joints : sequence of str
         The robot's joint names.
-    mapping : PostureMapping
-        Teacher -> robot posture mapping.
+    mapping : PostureMapping or None
+        Teacher -> robot posture mapping. None: searched from the babbling
+        (:func:`lpalfd.correspondence.auto_mapping.auto_mapping`; the result, its score and
+        the runner-up are in ``summary["posture_mapping"]``). A given mapping is checked
+        against the babbling (:func:`~lpalfd.correspondence.auto_mapping.diagnose_mapping`)
+        unless ``diagnose=False``; the verdict is in the same place.
     teacher : TeacherSpec, optional
         Default: the shipped human arm.
     teacher_home : array_like, optional
@@ -410,11 +432,35 @@ def fit_transfer_model(
             f"{n_min} (and thousands for an accurate mapping)"
         )
     arm = spec.load()
+    mapping_info: dict[str, Any]
+    if mapping is None:
+        from lpalfd.correspondence.auto_mapping import auto_mapping
+
+        found = auto_mapping(
+            arm, q, x, teacher_home=teacher_home, robot_home=robot_home,
+            transform=st.aux_transform, robot_names=list(joints), random_state=st.seed,
+        )  # fmt: skip
+        mapping = found.mapping
+        mapping_info = {"auto": True, "report": found.report(), "toml": found.to_toml()}
+        mapping_info |= found.summary()
+        if teacher_home is None and robot_home is not None:
+            teacher_home = arm.clip(mapping.inverse(np.asarray(robot_home, float)))[0]
+    elif diagnose:
+        from lpalfd.correspondence.auto_mapping import diagnose_mapping
+
+        verdict = diagnose_mapping(
+            arm, mapping, q, x, transform=st.aux_transform, teacher_home=teacher_home,
+            robot_home=robot_home, robot_names=list(joints), random_state=st.seed,
+        )  # fmt: skip
+        mapping_info = {"auto": False, "ok": bool(verdict.ok), "message": verdict.message}
+    else:
+        mapping_info = {"auto": False}
     h_home = np.asarray(arm.home if teacher_home is None else teacher_home, float)
     pts = [demo_points(d, arm) for d in demos]
     alignment, corr = align_and_correspond(
-        arm, q, x, mapping, np.vstack(pts), alignment_mode=st.alignment_mode, ik_tol=st.ik_tol
-    )
+        arm, q, x, mapping, np.vstack(pts), alignment_mode=st.alignment_mode,
+        aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
+    )  # fmt: skip
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
     outside = check_coverage(
@@ -496,11 +542,8 @@ def fit_transfer_model(
         "n_clusters": int(lpa.n_components_),
         "lpa": dict(lpa_params),
         "held_out": holdout,
-        "alignment": {
-            "mode": st.alignment_mode,
-            "aux_residual_m": float(alignment.aux_residual_),
-            "T_R_H": alignment.teacher_to_robot_.to_list(),
-        },
+        "alignment": alignment.summary() | {"T_R_H": alignment.teacher_to_robot_.to_list()},
+        "posture_mapping": mapping_info,
         "demos": {d.name: {"outside_workspace_m": outside[d.name]} for d in demos},
         "forward_model": {"params": forward.params(), "k": int(forward.k)},
     }
@@ -525,4 +568,6 @@ def fit_transfer_model(
         summary=summary,
         settings=st_out,
         robot_name=robot_name,
+        fixed=dict(fixed or {}),
+        order=list(order) if order else [*joints, *(fixed or {})],
     )

@@ -136,11 +136,28 @@ class Skill:
     demonstrations: list[SkillDemo]
     model: str = ""
     model_summary: dict[str, Any] = field(default_factory=dict)
+    #: robot joints held at constant values, name -> value
+    fixed: dict[str, float] = field(default_factory=dict)
+    #: every robot joint in the controller's order (default: ``joints`` then ``fixed``)
+    order: list[str] = field(default_factory=list)
 
     @property
     def n_joints(self) -> int:
         """Number of robot joints."""
         return len(self.joints)
+
+    @property
+    def all_joints(self) -> list[str]:
+        """Every robot joint, moving and held, in the controller's order."""
+        return list(self.order) if self.order else [*self.joints, *self.fixed]
+
+    def full_trajectory(self, q: ArrayLike) -> FloatArray:
+        """Joint trajectory ``(T, n)`` of the moving joints -> every joint (held ones at
+        their value), in :attr:`all_joints` order, for a controller to play as it is."""
+        qa = as_float_array(q, "q", ndim=2, n_cols=self.n_joints)
+        cols = {name: qa[:, i] for i, name in enumerate(self.joints)}
+        cols |= {name: np.full(qa.shape[0], v) for name, v in self.fixed.items()}
+        return np.column_stack([cols[name] for name in self.all_joints])
 
     # -------------------------------------------------------------------- rollout
     def rollout(
@@ -196,6 +213,8 @@ class Skill:
             "dmp": self.dmp.to_dict(),
             "demonstrations": [d.to_dict() for d in self.demonstrations],
             "model_summary": self.model_summary,
+            "fixed_joints": dict(self.fixed),
+            "all_joints": self.all_joints,
         }
 
     @classmethod
@@ -247,6 +266,8 @@ class Skill:
             demonstrations=[SkillDemo.from_dict(d, n, where) for d in demos],
             model=str(doc.get("model", "")),
             model_summary=dict(doc.get("model_summary") or {}),
+            fixed={str(k): float(v) for k, v in dict(doc.get("fixed_joints") or {}).items()},
+            order=[str(o) for o in doc.get("all_joints") or []],
         )
 
     def save(self, path: str | os.PathLike[str]) -> Path:
