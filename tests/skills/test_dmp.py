@@ -38,6 +38,21 @@ def fitted(demo: np.ndarray) -> DMP:
     return DMP(n_basis=50).fit(demo, DT)
 
 
+@pytest.fixture
+def fitted_span(demo: np.ndarray) -> DMP:
+    return DMP(n_basis=50, scaling="span").fit(demo, DT)
+
+
+def test_default_is_eq16_as_printed(demo: np.ndarray, fitted: DMP) -> None:
+    # Eq. (16) has no (g - y0) factor: the forcing term does not depend on start or goal
+    assert fitted.scaling == "none" and not fitted.scaled_.any()
+    x = np.linspace(1.0, 0.01, 50)
+    np.testing.assert_array_equal(
+        fitted.forcing(x), fitted.forcing(x, start=np.zeros(4), goal=np.full(4, 3.0))
+    )
+    np.testing.assert_allclose(fitted.forcing(x), fitted._features(x) @ fitted.weights_)
+
+
 def test_defaults_follow_paper() -> None:
     dmp = DMP()
     assert dmp.beta_z == pytest.approx(dmp.alpha_z / 4)
@@ -63,7 +78,8 @@ def test_tuple_unpacking(fitted: DMP) -> None:
     assert t.ndim == 1 and y.shape == (len(t), 4)
 
 
-def test_zero_span_dimension_is_not_scaled(fitted: DMP) -> None:
+def test_zero_span_dimension_is_not_scaled(fitted_span: DMP) -> None:
+    fitted = fitted_span
     assert fitted.scaled_.tolist() == [True, True, True, False]
     # moving that dimension's goal off the start must not blow up the shape
     goal = fitted.goal_.copy()
@@ -90,7 +106,8 @@ def test_new_goal_start_and_duration(demo: np.ndarray, fitted: DMP) -> None:
     assert len(res.t) == len(demo)  # twice as long at twice the step
 
 
-def test_span_scaling_scales_the_shape(demo: np.ndarray, fitted: DMP) -> None:
+def test_span_scaling_scales_the_shape(demo: np.ndarray, fitted_span: DMP) -> None:
+    fitted = fitted_span
     # doubling the span of dimension 0 doubles that dimension's trajectory
     goal = fitted.goal_.copy()
     goal[0] = demo[0, 0] + 2 * (demo[-1, 0] - demo[0, 0])
@@ -170,6 +187,30 @@ def test_json_round_trip(tmp_path, fitted: DMP) -> None:
     np.testing.assert_array_equal(loaded.rollout().y, fitted.rollout().y)
     # an unfitted DMP round-trips too
     assert DMP.from_dict(DMP(7).to_dict()).n_basis == 7
+
+
+def test_span_form_round_trips_and_old_files_load_as_span(fitted_span: DMP) -> None:
+    goal = fitted_span.goal_ + 0.3
+    ref = fitted_span.rollout(goal=goal).y
+    data = json.loads(json.dumps(fitted_span.to_dict()))
+    assert data["params"]["scaling"] == "span"
+    np.testing.assert_array_equal(DMP.from_dict(data).rollout(goal=goal).y, ref)
+    # a file written before the option existed has no "scaling": it is the span form
+    del data["params"]["scaling"]
+    old = DMP.from_dict(data)
+    assert old.scaling == "span"
+    np.testing.assert_array_equal(old.rollout(goal=goal).y, ref)
+    # and refitting it gives the span form again, not the new default
+    assert old.fit(smooth_demo(), DT).scaled_.tolist() == [True, True, True, False]
+
+
+def test_forms_differ_only_on_new_goals(demo: np.ndarray, fitted: DMP, fitted_span: DMP) -> None:
+    # same reproduction of the demonstration; a moved goal rescales only the span form
+    np.testing.assert_allclose(fitted.rollout().y, fitted_span.rollout().y, atol=1e-6)
+    goal = fitted.goal_ + np.array([0.2, 0.0, 0.0, 0.0])
+    a, b = fitted.rollout(goal=goal).y, fitted_span.rollout(goal=goal).y
+    assert np.abs(a[:, 0] - b[:, 0]).max() > 1e-3
+    np.testing.assert_allclose(a[-1], goal, atol=5e-3)
 
 
 def test_from_dict_rejects_garbage(tmp_path) -> None:

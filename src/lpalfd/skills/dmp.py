@@ -9,15 +9,19 @@ Per dimension ``d`` (all dimensions share the phase ``x`` and the time constant 
     f_d(x) = s_d * sum_i w_id Psi_i(x) / sum_i Psi_i(x) * x             (16)
     Psi_i(x) = exp(-h_i (x - c_i)^2)                                    (17)
 
-``s_d`` is the spatial scaling of the forcing term (Ijspeert et al. 2013): ``s_d = g_d -
-y0_d`` so that moving the goal stretches the learned shape. That scaling is singular
-when a demonstration starts and ends at (almost) the same value (a closed letter such as
-"O", or a joint that hardly moves): dividing the target forcing term by a tiny span
-amplifies noise, and any new goal then blows the shape up or mirrors it. As
-``movement_primitives`` does for all dimensions (it never scales), such *degenerate*
-dimensions are left unscaled (``s_d = 1``): a dimension is scaled only when, in every
-demonstration, ``|g - y0|`` is at least ``span_tol`` times that dimension's range of
-motion. ``scaling="none"`` switches the scaling off everywhere.
+``s_d`` is the spatial scaling of the forcing term. The paper's Eq. (16) has none:
+``s_d = 1``, the default (``scaling="none"``). ``scaling="span"`` is the variant of
+Ijspeert et al. (2013), ``s_d = g_d - y0_d``, so that moving the goal stretches the
+learned shape; it was this library's default before 0.2 (a deviation from Eq. (16), kept
+as an option; see docs/dmp-forms.md for the measurements that made Eq. (16) as printed
+the default: lower encoding errors on the paper's routes, and smaller shape errors when
+the goal of a letter moves). The span scaling is singular when a demonstration starts
+and ends at (almost) the same value (a closed letter such as "O", or a joint that hardly
+moves): dividing the target forcing term by a tiny span amplifies noise, and any new goal
+then blows the shape up or mirrors it. Such *degenerate* dimensions are therefore left
+unscaled (``s_d = 1``) even with ``scaling="span"``: a dimension is scaled only when, in
+every demonstration, ``|g - y0|`` is at least ``span_tol`` times that dimension's range
+of motion.
 
 The weights are learned by one **global ridge regression** (not locally weighted
 regression) over all samples of all demonstrations: neighbouring basis functions overlap,
@@ -43,12 +47,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_positive
+from lpalfd.exceptions import ConfigError
 
 __all__ = ["DMP", "DMPRollout", "NotFittedError"]
 
 _FORMAT = "lpalfd.DMP"
 _FORMAT_VERSION = 1
-_SCALINGS = ("span", "none")
+_SCALINGS = ("none", "span")
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -97,8 +102,10 @@ class DMP:
         Decay rate of the phase, Eq. (15). The default 4.6 gives ``x(tau) = 0.01``: the
         forcing term (proportional to ``x``) is still active near the end of the movement,
         which a closed shape like a letter needs.
-    scaling : {"span", "none"}
-        Spatial scaling of the forcing term; see the module docstring.
+    scaling : {"none", "span"}
+        Spatial scaling of the forcing term: ``"none"`` is Eq. (16) as printed (default);
+        ``"span"`` multiplies it by ``g - y0`` in the dimensions that move (see the module
+        docstring).
     span_tol : float
         A dimension is scaled by ``g - y0`` only when ``|g - y0| >= span_tol *`` its range
         of motion in every demonstration.
@@ -126,7 +133,7 @@ class DMP:
         beta_z: float | None = None,
         alpha_x: float = 4.6,
         *,
-        scaling: str = "span",
+        scaling: str = "none",
         span_tol: float = 0.05,
         regularization: float = 1e-8,
     ) -> None:
@@ -137,7 +144,7 @@ class DMP:
         check_positive(beta_z, "beta_z")
         check_positive(alpha_x, "alpha_x")
         if scaling not in _SCALINGS:
-            raise ValueError(f"scaling must be one of {_SCALINGS}, got {scaling!r}")
+            raise ConfigError(f"scaling must be one of {_SCALINGS}, got {scaling!r}")
         check_positive(span_tol, "span_tol", allow_zero=True)
         check_positive(regularization, "regularization", allow_zero=True)
         self.n_basis = int(n_basis)
@@ -469,7 +476,9 @@ class DMP:
         if data.get("version") != _FORMAT_VERSION:
             raise ValueError(f"unsupported DMP format version {data.get('version')!r}")
         try:
-            dmp = cls(**data["params"])
+            # A file without "scaling" predates the option: it had the span scaling.
+            params = {"scaling": "span"} | dict(data["params"])
+            dmp = cls(**params)
             fitted = data.get("fitted")
             if fitted is not None:
                 w = as_float_array(fitted["weights"], "weights", ndim=2)
