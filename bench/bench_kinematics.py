@@ -136,6 +136,52 @@ def bench_fk(arm, urdf_path: str, rng, n_ours: int, n_pin: int) -> list[tuple[st
     return rows
 
 
+class _ViaIK:
+    """The arm seen through its public ``ik`` only (warm_started_ik's generic path)."""
+
+    def __init__(self, arm) -> None:
+        self.arm, self.n_joints, self.clip, self.ik = arm, arm.n_joints, arm.clip, arm.ik
+
+
+def bench_trajectories(arm, rng, k: int = 130, t_len: int = 200) -> list[tuple]:
+    """warm_started_ik on ``k`` smooth reachable paths of ``t_len`` points."""
+    from lpalfd.kinematics.arm import warm_started_ik
+
+    # FK of smooth joint paths: every point is reachable (a real trace's case).
+    q_c = 0.5 * (arm.lower + arm.upper)
+    span = 0.25 * (arm.upper - arm.lower)
+    s = np.linspace(0, 1, t_len)[None, :, None]
+    ph = rng.uniform(0, 2 * np.pi, (k, 1, arm.n_joints))
+    freq = rng.uniform(0.5, 1.5, (k, 1, arm.n_joints))
+    q_path = arm.clip((q_c + span * np.sin(2 * np.pi * freq * s + ph)).reshape(-1, arm.n_joints))
+    paths = arm.fk(q_path).reshape(k, t_len, 3)
+    q_mid = arm.clip(
+        q_path.reshape(k, t_len, -1)[:, 0] + rng.uniform(-0.05, 0.05, (k, arm.n_joints))
+    )
+    rows = []
+    variants = [
+        ("arm.ik per point, per path", _ViaIK(arm), False, {}),
+        ("solve_lm per point, per path", arm, False, {"carry_damping": False}),
+        ("+ carried damping, per path", arm, False, {}),
+        ("arm.ik per point, all paths", _ViaIK(arm), True, {}),
+        ("solve_lm, all paths at once", arm, True, {"carry_damping": False}),
+        ("+ carried damping, all paths", arm, True, {}),
+    ]
+    for name, model, batched, kw in variants:
+        t0 = time.perf_counter()
+        if batched:
+            _, res, conv, _ = warm_started_ik(model, paths, q_mid, tol=TOL, **kw)
+        else:
+            parts = [
+                warm_started_ik(model, paths[i : i + 1], q_mid[i], tol=TOL, **kw) for i in range(k)
+            ]
+            res = np.concatenate([p[1] for p in parts])
+            conv = np.concatenate([p[2] for p in parts])
+        dt = time.perf_counter() - t0
+        rows.append((name, dt, float(conv.mean()), float(res.max()), float(res.mean())))
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10_000, help="number of IK targets")
@@ -159,6 +205,11 @@ def main() -> None:
             print("ikpy not installed: skipped")
         rows.append(bench_scipy(arm, x[s], q0[s]))
         fk_rows = bench_fk(arm, urdf_path, rng, 1_000_000, 20_000)
+        try:
+            traj_rows = bench_trajectories(arm, rng)
+        except TypeError as exc:  # an older lpalfd without carry_damping
+            print(f"trajectory IK skipped: {exc}")
+            traj_rows = []
 
     print(f"\nIK on Meka left arm (4 DoF), tolerance {TOL:g} m, same targets and starts")
     head = f"{'solver':36s} {'targets':>8s} {'solves/s':>12s} {'success':>8s} "
@@ -178,6 +229,17 @@ def main() -> None:
     print(
         f"batched IK / scipy loop solves per second: {by['lpalfd']['rate'] / by['scipy']['rate']:.0f}x"
     )
+
+    print("\nTrajectory IK (warm_started_ik): 130 reachable paths x 200 points, tol 1e-6 m")
+    head = f"{'variant':32s} {'time [s]':>9s} {'points/s':>10s} {'converged':>10s} "
+    head += f"{'max res':>9s} {'mean res':>9s}"
+    print(head)
+    print("-" * len(head))
+    for name, dt, conv, rmax, rmean in traj_rows:
+        print(
+            f"{name:32s} {dt:9.2f} {130 * 200 / dt:10.0f} {100 * conv:9.2f}% "
+            f"{rmax:9.2e} {rmean:9.2e}"
+        )
 
     print("\nForward kinematics throughput (Meka palm point)")
     for name, rate, note in fk_rows:

@@ -27,10 +27,18 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpalfd._checks import as_float_array, as_points, check_positive
+from lpalfd._checks import as_float_array, as_points
 from lpalfd.kinematics.base import IKResult
+from lpalfd.kinematics.solver import LMOptions, solve_lm
 
-__all__ = ["Arm", "IKResult", "JointSpec", "transform_from_xyz_rpy"]
+__all__ = [
+    "Arm",
+    "IKResult",
+    "JointSpec",
+    "transform_from_xyz_rpy",
+    "warm_started_ik",
+    "warm_started_ik_many",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -569,10 +577,7 @@ class Arm:
         """
         x = as_points(targets, "targets", 3)
         m = x.shape[0]
-        check_positive(tol, "tol")
-        check_positive(max_iter, "max_iter", integer=True)
-        check_positive(damping, "damping")
-        check_positive(max_step, "max_step")
+        opt = self.lm_options(tol=tol, max_iter=max_iter, damping=damping, max_step=max_step)
         if q0 is None:
             start = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
             q = np.tile(start, (m, 1))
@@ -592,97 +597,29 @@ class Arm:
                     f"q0 must have shape ({m}, {self.n_joints}) (one row per target) or "
                     f"({self.n_joints},), got {q_arr.shape}"
                 )
-        q = np.clip(q, self.lower, self.upper)
-        return self._solve(x, q, float(tol), int(max_iter), float(damping), float(max_step))
+        return solve_lm(self._fk_jac, x, q, self.lower, self.upper, opt).ik_result()
 
-    def _solve(
+    def lm_options(
         self,
-        x: FloatArray,
-        q: FloatArray,
-        tol: float,
-        max_iter: int,
-        damping: float,
-        max_step: float,
-    ) -> IKResult:
-        """The LM loop on validated input; works on the shrinking set of open targets."""
-        m, n = q.shape
-        lo, hi = self.lower, self.upper
-        eye = np.eye(n)
-        p, jac = self._fk_jac(q)
-        err = x - p
-        res = np.linalg.norm(err, axis=1)
-        lam = np.full(m, damping)
-        idx = np.flatnonzero(res > tol)  # open targets
-        # Open-set state (kept compact so every iteration only touches open targets).
-        qa, ea, ra, ja, la = q[idx], err[idx], res[idx], jac[idx], lam[idx]
-        na = np.zeros(idx.size, dtype=int)  # nudges used per open target
-        it = 0
-        while idx.size and it < max_iter:
-            it += 1
-            jt = np.swapaxes(ja, 1, 2)
-            g = np.einsum("mij,mj->mi", jt, ea)
-            dq = self._lm_step(jt, ja, g, la, eye)
-            # Freeze joints at a limit that the step pushes outward, then re-solve.
-            blocked = ((qa <= lo) & (dq < 0)) | ((qa >= hi) & (dq > 0))
-            rows = np.flatnonzero(blocked.any(axis=1))
-            if rows.size:
-                free = (~blocked[rows]).astype(float)
-                jb = ja[rows] * free[:, None, :]
-                jbt = np.swapaxes(jb, 1, 2)
-                dq[rows] = (
-                    self._lm_step(jbt, jb, np.einsum("mij,mj->mi", jbt, ea[rows]), la[rows], eye)
-                    * free
-                )
-            big = np.max(np.abs(dq), axis=1)
-            scale = np.minimum(1.0, max_step / np.maximum(big, 1e-300))
-            q_try = np.clip(qa + dq * scale[:, None], lo, hi)
-            p_try, j_try = self._fk_jac(q_try)
-            e_try = x[idx] - p_try
-            r_try = np.linalg.norm(e_try, axis=1)
-            ok = r_try < ra
-            qa[ok], ea[ok], ra[ok], ja[ok] = q_try[ok], e_try[ok], r_try[ok], j_try[ok]
-            la = np.where(ok, np.maximum(la / 3.0, 1e-12), la * 5.0)
-            stalled = (la > 1e8) & (ra > tol)
-            if stalled.any():
-                # A stall with joints at a limit is often the boundary singularity of a
-                # straight elbow (limit 0): the radial error has no first-order joint
-                # direction. Nudge those joints a little inward and retry from there
-                # (a local move, not a restart: the start posture's branch is kept).
-                at_lim = (qa <= lo) | (qa >= hi)
-                nudge = np.flatnonzero(stalled & at_lim.any(axis=1) & (na < _MAX_NUDGES))
-                if nudge.size:
-                    step = np.minimum(_NUDGE, 0.05 * (hi - lo))
-                    qn = qa[nudge]
-                    qn = np.where(qn <= lo, lo + step, np.where(qn >= hi, hi - step, qn))
-                    pn, jn = self._fk_jac(qn)
-                    qa[nudge], ja[nudge] = qn, jn
-                    ea[nudge] = x[idx[nudge]] - pn
-                    ra[nudge] = np.linalg.norm(ea[nudge], axis=1)
-                    la[nudge] = damping
-                    na[nudge] += 1
-            # Write back and drop targets that converged or stalled (damping so large
-            # that the step is below round-off: a local minimum or out of reach).
-            done = (ra <= tol) | (la > 1e8)
-            if done.any():
-                q[idx[done]], res[idx[done]] = qa[done], ra[done]
-                keep = ~done
-                idx, qa, ea, ra, ja, la = (
-                    idx[keep],
-                    qa[keep],
-                    ea[keep],
-                    ra[keep],
-                    ja[keep],
-                    la[keep],
-                )
-                na = na[keep]
-        if idx.size:
-            q[idx], res[idx] = qa, ra
-        return IKResult(q=q, residual=res, converged=res <= tol, n_iter=it)
+        *,
+        tol: float = 1e-6,
+        max_iter: int = 100,
+        damping: float = 1e-3,
+        max_step: float = 0.5,
+    ) -> LMOptions:
+        """The :class:`~lpalfd.kinematics.solver.LMOptions` :meth:`ik` runs with.
 
-    @staticmethod
-    def _lm_step(jt: FloatArray, ja: FloatArray, g: FloatArray, lam: FloatArray, eye: FloatArray):
-        a = jt @ ja + lam[:, None, None] * eye
-        return np.linalg.solve(a, g[:, :, None])[:, :, 0]
+        The arm's extra: up to 3 nudges of joints stalled at a limit (see
+        :mod:`lpalfd.kinematics.solver`). :func:`warm_started_ik` solves with these.
+        """
+        return LMOptions(
+            tol=float(tol),
+            max_iter=int(max_iter),
+            damping=float(damping),
+            max_step=float(max_step),
+            max_nudges=_MAX_NUDGES,
+            nudge=_NUDGE,
+        )
 
     def ik_trajectory(self, path: ArrayLike, q0: ArrayLike | None = None, **kw) -> IKResult:
         """IK along a path, each point warm-started from the previous solution.
@@ -718,15 +655,38 @@ class Arm:
 
 
 def warm_started_ik(
-    arm: Any, paths: FloatArray, q_start: ArrayLike, **ik_kw: Any
+    arm: Any,
+    paths: FloatArray,
+    q_start: ArrayLike,
+    *,
+    carry_damping: bool = False,
+    **ik_kw: Any,
 ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], int]:
     """Trajectory IK for ``K`` paths of ``T`` points at once, warm-started point by point.
 
-    Point ``t`` of every path is solved by ``arm.ik`` from the solutions of point
-    ``t - 1`` (sequential by nature: it keeps consecutive solutions on one branch, so the
-    joint paths are continuous wherever the paths are reachable); the first point starts
-    from ``q_start`` (``(n,)`` or ``(K, n)``, clipped into the arm's limits). Serves
+    Point ``t`` of every path is solved from the solutions of point ``t - 1`` (sequential
+    by nature: it keeps consecutive solutions on one branch, so the joint paths are
+    continuous wherever the paths are reachable); the first point starts from
+    ``q_start`` (``(n,)`` or ``(K, n)``, clipped into the arm's limits). Serves
     :meth:`Arm.ik_trajectory`, the learned arm's and :func:`lpalfd.experiments.setup.trace`.
+    Solving many paths in one call is much cheaper than one call per path (the Python
+    cost is per point, the numpy cost per point and path).
+
+    Models with ``lm_options(**ik_kw)`` and ``_fk_jac`` (:class:`Arm`) are solved by
+    :func:`~lpalfd.kinematics.solver.solve_lm` directly (no per-point validation);
+    others through their ``ik(targets, q0, **ik_kw)``.
+
+    Parameters
+    ----------
+    carry_damping : bool
+        Start each point's LM damping from the damping the previous point of the same
+        path ended with (at most the initial ``damping``), instead of from ``damping``.
+        On the letters it saves about 10 % of the iterations at the same convergence;
+        on hard paths (near the limits) it converges less often and is slower (unreached
+        points need more rejected steps to stall), so it is off by default (see
+        bench/bench_kinematics.py). Only with the fast path.
+    **ik_kw
+        ``tol``, ``max_iter``, ``damping``, ``max_step`` as in the model's ``ik``.
 
     Returns
     -------
@@ -742,9 +702,63 @@ def warm_started_ik(
     res_out = np.empty((k, t_len))
     conv_out = np.empty((k, t_len), dtype=bool)
     n_iter = 0
+    fast = hasattr(arm, "lm_options") and hasattr(arm, "_fk_jac")
+    if fast:
+        opt = arm.lm_options(**ik_kw)
+        fk_jac, lo, hi = arm._fk_jac, arm.lower, arm.upper
+        targets = np.ascontiguousarray(paths, dtype=float)
+        lam = None
+        for t in range(t_len):
+            r = solve_lm(fk_jac, targets[:, t], q_prev, lo, hi, opt, damping=lam)
+            q_out[:, t], res_out[:, t], conv_out[:, t] = r.q, r.residual, r.converged
+            n_iter = max(n_iter, r.n_iter)
+            q_prev = r.q
+            if carry_damping:
+                # A stalled point (huge damping) must not slow the next one down.
+                lam = np.minimum(r.damping, opt.damping)
+        return q_out, res_out, conv_out, n_iter
     for t in range(t_len):
         r = arm.ik(paths[:, t], q_prev, **ik_kw)
         q_out[:, t], res_out[:, t], conv_out[:, t] = r.q, r.residual, r.converged
         n_iter = max(n_iter, r.n_iter)
         q_prev = r.q
     return q_out, res_out, conv_out, n_iter
+
+
+def warm_started_ik_many(
+    arm: Any, paths: Sequence[ArrayLike], q_start: ArrayLike, **ik_kw: Any
+) -> list[tuple[FloatArray, FloatArray, NDArray[np.bool_]]]:
+    """:func:`warm_started_ik` for many paths of possibly different lengths, batched.
+
+    The cost of a trajectory IK is mostly Python per point, so paths are grouped by
+    length and each group is solved in one batch (the 130 letter demonstrations of the
+    paper: 26x fewer LM loops than one call per letter). Each path is solved exactly as
+    alone (the targets of a batch are independent).
+
+    Parameters
+    ----------
+    paths : sequence of array_like
+        ``P`` paths, each ``(T_i, 3)``.
+    q_start : array_like
+        ``(n,)`` for all, or ``(P, n)``: each path's start posture.
+    **ik_kw
+        As in :func:`warm_started_ik`.
+
+    Returns
+    -------
+    list of (q (T_i, n), residual (T_i,), converged (T_i,))
+        One per path, in order.
+    """
+    ps = [as_float_array(p, f"paths[{i}]", ndim=2, n_cols=3) for i, p in enumerate(paths)]
+    starts = np.broadcast_to(np.asarray(q_start, float), (len(ps), arm.n_joints))
+    out: list[Any] = [None] * len(ps)
+    by_len: dict[int, list[int]] = {}
+    for i, p in enumerate(ps):
+        by_len.setdefault(p.shape[0], []).append(i)
+    for members in by_len.values():
+        q, res, conv, _ = warm_started_ik(
+            arm, np.stack([ps[i] for i in members]), starts[members], **ik_kw
+        )
+        for j, i in enumerate(members):
+            out[i] = (q[j], res[j], conv[j])
+    return out
