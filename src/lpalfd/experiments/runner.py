@@ -11,10 +11,17 @@ The protocol (paper Section 5):
   correspondences (:func:`~lpalfd.experiments.setup.robot_setup`), PA, LPA and the IK
   baseline (:func:`fig14_task`). Items are independent and run in parallel with joblib
   (``jobs``); every item rebuilds its arms with :func:`~lpalfd.kinematics.load_arm`.
+
+Parallel backends (``backend``): ``"loky"`` (default, local processes), ``"dask"`` (the
+workers of the current ``dask.distributed`` Client, e.g. a lab's cluster; a local
+Client is started when there is none) and ``"ray"`` (the connected Ray cluster), all
+through joblib's own :func:`joblib.parallel_config`, so a sweep runs unchanged on a
+cluster and gives the same numbers (every item is seeded by its own parameters).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time
@@ -51,6 +58,8 @@ LASA_STRIDE = 5
 #: Offset of the babbling seeds of the PR2 -> Meka set-ups (independent of human -> Meka).
 TABLE2_SEED_OFFSET = 500
 ROBOTS = ("pr2", "meka")
+#: Parallel backends of :func:`run_tasks` (joblib's names).
+BACKENDS = ("loky", "dask", "ray")
 
 
 class DataNotFoundError(ValueError):
@@ -84,6 +93,7 @@ class ExperimentConfig:
     c_min: float = PAPER_C_MIN
     n_min: dict[str, int] = field(default_factory=lambda: dict(PAPER_N_MIN))
     jobs: int = 1
+    backend: str = "loky"
     quick: bool = False
     progress: bool = True
 
@@ -100,6 +110,7 @@ class ExperimentConfig:
             raise ValueError(f"robots must be among {list(ROBOTS)}, got {list(self.robots)}")
         if int(self.jobs) < 1:
             raise ValueError(f"jobs must be >= 1, got {self.jobs}")
+        check_backend(self.backend)
 
     @property
     def label(self) -> str:
@@ -123,6 +134,7 @@ class ExperimentConfig:
         d["letters"] = None if self.letters is None else list(self.letters)
         d["label"] = self.label
         d.pop("progress")
+        d.pop("backend")  # how the items ran, not what was computed
         return d
 
 
@@ -238,6 +250,55 @@ def _call(i: int, fn: Callable[..., Any], args: tuple[Any, ...]) -> tuple[int, A
     return i, res, msgs
 
 
+def check_backend(backend: str) -> str:
+    """Validate a parallel backend name and that its package is installed.
+
+    Raises
+    ------
+    lpalfd.exceptions.ConfigError
+        Unknown name, or ``"dask"`` / ``"ray"`` without its package.
+    """
+    from lpalfd.exceptions import ConfigError
+
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
+    need = {"dask": ("distributed", "dask[distributed]"), "ray": ("ray", "ray")}
+    if backend in need:
+        import importlib.util
+
+        module, pip_name = need[backend]
+        if importlib.util.find_spec(module) is None:
+            raise ConfigError(
+                f"backend {backend!r} needs the {pip_name!r} package: pip install '{pip_name}'"
+            )
+    return backend
+
+
+def _parallel(backend: str, jobs: int) -> tuple[Any, Any]:
+    """``(context manager, joblib.Parallel)`` for one backend."""
+    from joblib import Parallel, parallel_config
+
+    if backend == "loky":
+        par = Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")
+        return contextlib.nullcontext(), par
+    stack = contextlib.ExitStack()
+    if backend == "dask":
+        from distributed import Client, get_client
+
+        try:
+            get_client()  # the caller's (cluster) client
+        except ValueError:
+            # No client yet: a local cluster, closed when the sweep ends.
+            stack.enter_context(Client(processes=True, n_workers=jobs, threads_per_worker=1))
+    else:  # ray
+        from ray.util.joblib import register_ray
+
+        register_ray()
+    # On a cluster jobs=1 means "all its workers" (n_jobs=-1): the cluster sizes itself.
+    stack.enter_context(parallel_config(backend=backend, n_jobs=jobs if jobs > 1 else -1))
+    return stack, Parallel(return_as="generator_unordered")
+
+
 def run_tasks(
     fn: Callable[..., Any],
     tasks: Sequence[tuple[Any, ...]],
@@ -245,31 +306,44 @@ def run_tasks(
     jobs: int = 1,
     desc: str = "",
     progress: bool = True,
+    backend: str = "loky",
 ) -> list[Any]:
-    """``[fn(*t) for t in tasks]``, in parallel with joblib (loky) when ``jobs > 1``.
+    """``[fn(*t) for t in tasks]``, in parallel with joblib when ``jobs > 1`` or on a cluster.
 
     One tqdm bar (stderr) with an ETA; results come back in task order. The pipeline's
     ``LpalfdWarning`` (e.g. demonstrations outside the babbled region) is collected per
     task (``result["warnings"]``) and summarised in one line instead of one per task.
+
+    Parameters
+    ----------
+    backend : {"loky", "dask", "ray"}
+        joblib backend. ``"loky"`` (local processes) runs in-process when ``jobs <= 1``;
+        ``"dask"`` uses the current ``dask.distributed`` Client (a local one with
+        ``jobs`` workers when there is none) and ``"ray"`` the connected Ray cluster,
+        with ``jobs`` workers, or all of the cluster's when ``jobs <= 1``. The results
+        do not depend on the backend.
     """
     from tqdm.auto import tqdm
 
+    check_backend(backend)
     results: list[Any] = [None] * len(tasks)
     warned: list[str] = []
     bar = tqdm(total=len(tasks), desc=desc, unit="task", file=sys.stderr, disable=not progress)
     try:
-        if jobs <= 1 or len(tasks) <= 1:
-            gen: Any = (_call(i, fn, t) for i, t in enumerate(tasks))
-        else:
-            from joblib import Parallel, delayed
+        serial = backend == "loky" and (jobs <= 1 or len(tasks) <= 1)
+        ctx, par = (contextlib.nullcontext(), None) if serial else _parallel(backend, jobs)
+        with ctx:
+            if par is None:
+                gen: Any = (_call(i, fn, t) for i, t in enumerate(tasks))
+            else:
+                from joblib import delayed
 
-            par = Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered")
-            gen = par(delayed(_call)(i, fn, t) for i, t in enumerate(tasks))
-        for i, res, msgs in gen:
-            results[i] = res
-            if msgs:
-                warned.append(msgs[0].splitlines()[0].rstrip(": "))
-            bar.update()
+                gen = par(delayed(_call)(i, fn, t) for i, t in enumerate(tasks))
+            for i, res, msgs in gen:
+                results[i] = res
+                if msgs:
+                    warned.append(msgs[0].splitlines()[0].rstrip(": "))
+                bar.update()
     finally:
         bar.close()
     if warned and progress:

@@ -1,0 +1,73 @@
+"""The parallel backend of experiments.runner: loky by default, dask/ray on a cluster."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lpalfd.exceptions import ConfigError
+from lpalfd.experiments import runner
+
+
+def _task(seed: int, n: int) -> dict[str, float]:
+    # A seeded, numpy-heavy item: its result depends only on its arguments.
+    rng = np.random.default_rng(seed)
+    a = rng.standard_normal((n, 3))
+    return {"seed": seed, "value": float(np.linalg.norm(a.T @ a))}
+
+
+TASKS = [(s, 50 + 10 * s) for s in range(6)]
+
+
+def test_unknown_backend_is_a_config_error() -> None:
+    with pytest.raises(ConfigError, match="backend"):
+        runner.run_tasks(_task, TASKS, backend="spark", progress=False)
+    with pytest.raises(ConfigError, match="backend"):
+        runner.ExperimentConfig(backend="spark")
+    assert "backend" not in runner.ExperimentConfig().to_dict()
+
+
+def test_loky_parallel_equals_serial() -> None:
+    serial = runner.run_tasks(_task, TASKS, jobs=1, progress=False)
+    par = runner.run_tasks(_task, TASKS, jobs=2, progress=False)
+    assert par == serial
+    assert [r["seed"] for r in par] == [t[0] for t in TASKS]  # task order
+
+
+def test_dask_backend_gives_the_same_numbers() -> None:
+    pytest.importorskip("distributed")
+    from distributed import Client, LocalCluster
+
+    serial = runner.run_tasks(_task, TASKS, jobs=1, progress=False)
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster),
+    ):
+        on_dask = runner.run_tasks(_task, TASKS, jobs=2, backend="dask", progress=False)
+    assert on_dask == serial
+
+
+def test_dask_backend_on_a_tiny_sweep(letters_npz) -> None:
+    # One real Fig. 14 item (babbling, PA, LPA, IK baseline) on a local dask Client
+    # gives exactly the numbers of the default backend.
+    pytest.importorskip("distributed")
+    from distributed import Client, LocalCluster
+
+    cfg = runner.ExperimentConfig(
+        letters_path=str(letters_npz), letters=("A", "L"), n_demos=2, sizes=(300,), runs=1
+    )
+    teacher = runner.make_teacher(runner.load_demos(cfg), cfg)
+    tasks = [(teacher, robot, 0, 300, cfg) for robot in ("meka", "pr2")]
+    ref = runner.run_tasks(runner.fig14_task, tasks, jobs=1, progress=False)
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster),
+    ):
+        got = runner.run_tasks(runner.fig14_task, tasks, jobs=2, backend="dask", progress=False)
+    for a, b in zip(ref, got, strict=True):
+        for method in ("pa", "lpa", "ik"):
+            assert a[method] == b[method]
