@@ -11,8 +11,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from lpalfd.kinematics.arm import Arm, IKResult, JointSpec, transform_from_xyz_rpy
+from lpalfd.kinematics.arm import (
+    Arm,
+    IKResult,
+    JointSpec,
+    transform_from_xyz_rpy,
+    warm_started_ik,
+    warm_started_ik_many,
+)
 from lpalfd.kinematics.registry import KNOWN_ARMS, load_arm, model_text
+from lpalfd.kinematics.solver import LMOptions, lm_step, solve_lm
 from lpalfd.kinematics.urdf import arm_from_urdf
 
 PR2_JOINTS = (
@@ -323,6 +331,62 @@ def test_ik_trajectory_circle_is_continuous(arms):
     r = arm.ik_trajectory(path, q_c)
     assert r.converged.all()
     assert np.max(np.abs(np.diff(r.q, axis=0))) < 0.1
+
+
+# ------------------------------------------------------------------ solver
+def test_lm_step_push_through_equals_normal_equations():
+    rng = np.random.default_rng(0)
+    ja = rng.standard_normal((20, 3, 7))
+    e = rng.standard_normal((20, 3))
+    lam = rng.uniform(1e-6, 1e-2, 20)
+    jt = np.swapaxes(ja, 1, 2)
+    ref = np.linalg.solve(jt @ ja + lam[:, None, None] * np.eye(7), jt @ e[:, :, None])[..., 0]
+    np.testing.assert_allclose(lm_step(ja, e, lam), ref, rtol=1e-8, atol=1e-12)
+    # d >= n: the n x n form, the same formula
+    jb = ja[:, :, :2]
+    jbt = np.swapaxes(jb, 1, 2)
+    ref2 = np.linalg.solve(jbt @ jb + lam[:, None, None] * np.eye(2), jbt @ e[:, :, None])[..., 0]
+    np.testing.assert_allclose(lm_step(jb, e, lam), ref2, rtol=1e-10)
+
+
+def test_solve_lm_options_and_arm_ik_agree(arms):
+    arm = arms["meka"]
+    rng = np.random.default_rng(1)
+    q = rng.uniform(arm.lower, arm.upper, (50, arm.n_joints))
+    x = arm.fk(q)
+    q0 = arm.clip(q + rng.uniform(-0.3, 0.3, q.shape))
+    r = solve_lm(arm._fk_jac, x, q0, arm.lower, arm.upper, arm.lm_options())
+    ref = arm.ik(x, q0)
+    np.testing.assert_array_equal(r.q, ref.q)
+    assert r.converged.mean() > 0.95 and r.damping.shape == (50,)
+    # far targets: the progress check stops them early, the default runs to the stall
+    far = x * 5
+    slow = solve_lm(arm._fk_jac, far, q0, arm.lower, arm.upper, LMOptions(max_iter=500))
+    fast = solve_lm(
+        arm._fk_jac, far, q0, arm.lower, arm.upper, LMOptions(max_iter=500, check_every=5)
+    )
+    assert not fast.converged.any() and fast.n_iter < slow.n_iter
+    with pytest.raises(ValueError, match="check_every"):
+        LMOptions(check_every=-1)
+
+
+def test_warm_started_ik_many_equals_one_call_per_path(arms):
+    arm = arms["meka"]
+    q_c = np.array([1.2, -0.3, 0.9, 1.2])
+    c = arm.fk(q_c)
+    paths = []
+    for n, r in ((60, 0.03), (80, 0.05), (60, 0.04)):
+        t = np.linspace(0, 2 * np.pi, n)
+        paths.append(c + r * np.c_[np.zeros_like(t), np.cos(t), np.sin(t)] - [0, r, 0])
+    many = warm_started_ik_many(arm, paths, q_c)
+    for p, (q, res, conv) in zip(paths, many, strict=True):
+        one = warm_started_ik(arm, p[None], q_c)
+        np.testing.assert_array_equal(q, one[0][0])
+        assert conv.all() and res.max() <= 1e-6
+    # the option that carries the damping from point to point solves the same paths
+    q2, _, conv2, _ = warm_started_ik(arm, paths[0][None], q_c, carry_damping=True)
+    assert conv2.all()
+    np.testing.assert_allclose(q2[0], many[0][0], atol=1e-3)
 
 
 # --------------------------------------------------------------- bad input
