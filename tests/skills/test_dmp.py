@@ -277,3 +277,20 @@ def test_letters_multi_demo(letters_npz) -> None:
     err = np.linalg.norm(res.y - demos[0], axis=1).mean()
     assert err < 0.1 * np.ptp(demos[0][:, 1])
     np.testing.assert_allclose(res.y[-1], demos[0][-1], atol=0.02)
+
+
+@pytest.mark.parametrize("form", ["none", "span"])
+def test_vectorised_rollout_equals_stepwise_rk4(demo: np.ndarray, form: str) -> None:
+    # Without phase modulation the rollout is vectorised; a constant factor 1 takes the
+    # stepwise RK4 loop: the same numbers to round-off, for new goals/durations too.
+    dmp = DMP(30, scaling=form).fit(demo, DT)
+    for kw in (
+        {},
+        {"max_substep": DT},
+        {"goal": dmp.goal_ + 0.3, "duration": 3.0, "dt": 0.02},
+        {"start_velocity": np.ones(4), "start": dmp.start_ - 0.1},
+    ):
+        a = dmp.rollout(**kw)
+        b = dmp.rollout(phase_modulation=lambda t, y: 1.0, **kw)
+        for name in ("y", "yd", "ydd", "x"):
+            np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-11, atol=1e-11)

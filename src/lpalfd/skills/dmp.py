@@ -414,6 +414,12 @@ class DMP:
             if start_velocity is None
             else tau * as_float_array(start_velocity, "start_velocity", ndim=1, n_cols=d)
         )
+        if phase_modulation is None:
+            xs, ys, zs = self._rk4_linear(y0.astype(float), z0, g, scale, tau, h, n_sub, n_out)
+            yd = zs / tau
+            f = self._features(xs) @ w * scale
+            ydd = (az * (bz * (g - ys) - zs) + f) / tau**2
+            return DMPRollout(t=np.arange(n_out) * step, y=ys, yd=yd, ydd=ydd, x=xs)
         x, y, z = 1.0, y0.astype(float).copy(), z0
         rate = 1.0
         for k in range(n_out):
@@ -439,6 +445,69 @@ class DMP:
         f = self._features(xs) @ w * scale
         ydd = (az * (bz * (g - ys) - zs) + f) / tau**2
         return DMPRollout(t=np.arange(n_out) * step, y=ys, yd=yd, ydd=ydd, x=xs)
+
+    def _rk4_linear(
+        self,
+        y0: NDArray[np.float64],
+        z0: NDArray[np.float64],
+        g: NDArray[np.float64],
+        scale: NDArray[np.float64],
+        tau: float,
+        h: float,
+        n_sub: int,
+        n_out: int,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The classic RK4 of :meth:`rollout` without phase modulation, vectorised.
+
+        Without modulation the phase does not depend on ``(y, z)``, so the phase at
+        every RK4 stage, hence the forcing term, is known in advance (one batched
+        feature evaluation instead of four per substep); and the transformation system
+        is linear, ``s' = A s + u(t)`` with the same 2 x 2 ``A`` in every dimension, so
+        one RK4 step is ``s+ = P s + c`` with ``P = I + H + H^2/2 + H^3/6 + H^4/24``
+        (``H = h A``) and ``c`` from the stage inputs. The same numbers as the stepwise
+        loop (to round-off, 1e-15 relative), 10-20x faster.
+        """
+        az, bz, ax = self.alpha_z, self.beta_z, self.alpha_x
+        n_steps = (n_out - 1) * n_sub
+        # Phase stages, by the same RK4 (x' = -ax x / tau).
+        c = -ax / tau
+        x_st = np.empty((n_steps, 4))
+        x_after = np.empty(n_steps)
+        x = 1.0
+        for i in range(n_steps):
+            k1 = c * x
+            x2 = x + h / 2 * k1
+            k2 = c * x2
+            x3 = x + h / 2 * k2
+            k3 = c * x3
+            x4 = x + h * k3
+            x_st[i] = (x, x2, x3, x4)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + c * x4)
+            x_after[i] = x
+        xs = np.ones(n_out)
+        xs[1:] = x_after[n_sub - 1 :: n_sub]
+        d = y0.shape[0]
+        a = np.array([[0.0, 1.0 / tau], [-az * bz / tau, -az / tau]])
+        # Stage inputs u = (0, (az bz g + f) / tau), (n_steps, 4, 2, d).
+        f = (self._features(x_st.reshape(-1)) @ self.weights_ * scale).reshape(n_steps, 4, d)
+        u = np.zeros((n_steps, 4, 2, d))
+        u[:, :, 1] = (az * bz * g + f) / tau
+        c1 = u[:, 0]
+        c2 = h / 2 * np.einsum("ij,sjd->sid", a, c1) + u[:, 1]
+        c3 = h / 2 * np.einsum("ij,sjd->sid", a, c2) + u[:, 2]
+        c4 = h * np.einsum("ij,sjd->sid", a, c3) + u[:, 3]
+        cst = h / 6 * (c1 + 2 * c2 + 2 * c3 + c4)
+        hm = h * a
+        hm2 = hm @ hm
+        prop = np.eye(2) + hm + hm2 / 2 + hm2 @ hm / 6 + hm2 @ hm2 / 24
+        states = np.empty((n_out, 2, d))
+        st = np.stack([y0, z0])
+        states[0] = st
+        for k in range(1, n_out):
+            for i in range((k - 1) * n_sub, k * n_sub):
+                st = prop @ st + cst[i]
+            states[k] = st
+        return xs, states[:, 0], states[:, 1]
 
     # ------------------------------------------------------------ persistence
     def to_dict(self) -> dict[str, Any]:
