@@ -12,7 +12,7 @@ Per dimension ``d`` (all dimensions share the phase ``x`` and the time constant 
 ``s_d`` is the spatial scaling of the forcing term. The paper's Eq. (16) has none:
 ``s_d = 1``, the default (``scaling="none"``). ``scaling="span"`` is the variant of
 Ijspeert et al. (2013), ``s_d = g_d - y0_d``, so that moving the goal stretches the
-learned shape; it was this library's default before 0.2 (a deviation from Eq. (16), kept
+learned shape; it was the default of lpalfd 0.1.x (a deviation from Eq. (16), kept
 as an option; see docs/dmp-forms.md for the measurements that made Eq. (16) as printed
 the default: lower encoding errors on the paper's routes, and smaller shape errors when
 the goal of a letter moves). The span scaling is singular when a demonstration starts
