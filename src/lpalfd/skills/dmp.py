@@ -9,15 +9,19 @@ Per dimension ``d`` (all dimensions share the phase ``x`` and the time constant 
     f_d(x) = s_d * sum_i w_id Psi_i(x) / sum_i Psi_i(x) * x             (16)
     Psi_i(x) = exp(-h_i (x - c_i)^2)                                    (17)
 
-``s_d`` is the spatial scaling of the forcing term (Ijspeert et al. 2013): ``s_d = g_d -
-y0_d`` so that moving the goal stretches the learned shape. That scaling is singular
-when a demonstration starts and ends at (almost) the same value (a closed letter such as
-"O", or a joint that hardly moves): dividing the target forcing term by a tiny span
-amplifies noise, and any new goal then blows the shape up or mirrors it. As
-``movement_primitives`` does for all dimensions (it never scales), such *degenerate*
-dimensions are left unscaled (``s_d = 1``): a dimension is scaled only when, in every
-demonstration, ``|g - y0|`` is at least ``span_tol`` times that dimension's range of
-motion. ``scaling="none"`` switches the scaling off everywhere.
+``s_d`` is the spatial scaling of the forcing term. The paper's Eq. (16) has none:
+``s_d = 1``, the default (``scaling="none"``). ``scaling="span"`` is the variant of
+Ijspeert et al. (2013), ``s_d = g_d - y0_d``, so that moving the goal stretches the
+learned shape; it was the default of lpalfd 0.1.x (a deviation from Eq. (16), kept
+as an option; see docs/dmp-forms.md for the measurements that made Eq. (16) as printed
+the default: lower encoding errors on the paper's routes, and smaller shape errors when
+the goal of a letter moves). The span scaling is singular when a demonstration starts
+and ends at (almost) the same value (a closed letter such as "O", or a joint that hardly
+moves): dividing the target forcing term by a tiny span amplifies noise, and any new goal
+then blows the shape up or mirrors it. Such *degenerate* dimensions are therefore left
+unscaled (``s_d = 1``) even with ``scaling="span"``: a dimension is scaled only when, in
+every demonstration, ``|g - y0|`` is at least ``span_tol`` times that dimension's range
+of motion.
 
 The weights are learned by one **global ridge regression** (not locally weighted
 regression) over all samples of all demonstrations: neighbouring basis functions overlap,
@@ -43,12 +47,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_positive
+from lpalfd.exceptions import ConfigError
 
 __all__ = ["DMP", "DMPRollout", "NotFittedError"]
 
 _FORMAT = "lpalfd.DMP"
 _FORMAT_VERSION = 1
-_SCALINGS = ("span", "none")
+_SCALINGS = ("none", "span")
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -97,8 +102,10 @@ class DMP:
         Decay rate of the phase, Eq. (15). The default 4.6 gives ``x(tau) = 0.01``: the
         forcing term (proportional to ``x``) is still active near the end of the movement,
         which a closed shape like a letter needs.
-    scaling : {"span", "none"}
-        Spatial scaling of the forcing term; see the module docstring.
+    scaling : {"none", "span"}
+        Spatial scaling of the forcing term: ``"none"`` is Eq. (16) as printed (default);
+        ``"span"`` multiplies it by ``g - y0`` in the dimensions that move (see the module
+        docstring).
     span_tol : float
         A dimension is scaled by ``g - y0`` only when ``|g - y0| >= span_tol *`` its range
         of motion in every demonstration.
@@ -126,7 +133,7 @@ class DMP:
         beta_z: float | None = None,
         alpha_x: float = 4.6,
         *,
-        scaling: str = "span",
+        scaling: str = "none",
         span_tol: float = 0.05,
         regularization: float = 1e-8,
     ) -> None:
@@ -137,7 +144,7 @@ class DMP:
         check_positive(beta_z, "beta_z")
         check_positive(alpha_x, "alpha_x")
         if scaling not in _SCALINGS:
-            raise ValueError(f"scaling must be one of {_SCALINGS}, got {scaling!r}")
+            raise ConfigError(f"scaling must be one of {_SCALINGS}, got {scaling!r}")
         check_positive(span_tol, "span_tol", allow_zero=True)
         check_positive(regularization, "regularization", allow_zero=True)
         self.n_basis = int(n_basis)
@@ -407,6 +414,12 @@ class DMP:
             if start_velocity is None
             else tau * as_float_array(start_velocity, "start_velocity", ndim=1, n_cols=d)
         )
+        if phase_modulation is None:
+            xs, ys, zs = self._rk4_linear(y0.astype(float), z0, g, scale, tau, h, n_sub, n_out)
+            yd = zs / tau
+            f = self._features(xs) @ w * scale
+            ydd = (az * (bz * (g - ys) - zs) + f) / tau**2
+            return DMPRollout(t=np.arange(n_out) * step, y=ys, yd=yd, ydd=ydd, x=xs)
         x, y, z = 1.0, y0.astype(float).copy(), z0
         rate = 1.0
         for k in range(n_out):
@@ -432,6 +445,69 @@ class DMP:
         f = self._features(xs) @ w * scale
         ydd = (az * (bz * (g - ys) - zs) + f) / tau**2
         return DMPRollout(t=np.arange(n_out) * step, y=ys, yd=yd, ydd=ydd, x=xs)
+
+    def _rk4_linear(
+        self,
+        y0: NDArray[np.float64],
+        z0: NDArray[np.float64],
+        g: NDArray[np.float64],
+        scale: NDArray[np.float64],
+        tau: float,
+        h: float,
+        n_sub: int,
+        n_out: int,
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The classic RK4 of :meth:`rollout` without phase modulation, vectorised.
+
+        Without modulation the phase does not depend on ``(y, z)``, so the phase at
+        every RK4 stage, hence the forcing term, is known in advance (one batched
+        feature evaluation instead of four per substep); and the transformation system
+        is linear, ``s' = A s + u(t)`` with the same 2 x 2 ``A`` in every dimension, so
+        one RK4 step is ``s+ = P s + c`` with ``P = I + H + H^2/2 + H^3/6 + H^4/24``
+        (``H = h A``) and ``c`` from the stage inputs. The same numbers as the stepwise
+        loop (to round-off, 1e-15 relative), 10-20x faster.
+        """
+        az, bz, ax = self.alpha_z, self.beta_z, self.alpha_x
+        n_steps = (n_out - 1) * n_sub
+        # Phase stages, by the same RK4 (x' = -ax x / tau).
+        c = -ax / tau
+        x_st = np.empty((n_steps, 4))
+        x_after = np.empty(n_steps)
+        x = 1.0
+        for i in range(n_steps):
+            k1 = c * x
+            x2 = x + h / 2 * k1
+            k2 = c * x2
+            x3 = x + h / 2 * k2
+            k3 = c * x3
+            x4 = x + h * k3
+            x_st[i] = (x, x2, x3, x4)
+            x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + c * x4)
+            x_after[i] = x
+        xs = np.ones(n_out)
+        xs[1:] = x_after[n_sub - 1 :: n_sub]
+        d = y0.shape[0]
+        a = np.array([[0.0, 1.0 / tau], [-az * bz / tau, -az / tau]])
+        # Stage inputs u = (0, (az bz g + f) / tau), (n_steps, 4, 2, d).
+        f = (self._features(x_st.reshape(-1)) @ self.weights_ * scale).reshape(n_steps, 4, d)
+        u = np.zeros((n_steps, 4, 2, d))
+        u[:, :, 1] = (az * bz * g + f) / tau
+        c1 = u[:, 0]
+        c2 = h / 2 * np.einsum("ij,sjd->sid", a, c1) + u[:, 1]
+        c3 = h / 2 * np.einsum("ij,sjd->sid", a, c2) + u[:, 2]
+        c4 = h * np.einsum("ij,sjd->sid", a, c3) + u[:, 3]
+        cst = h / 6 * (c1 + 2 * c2 + 2 * c3 + c4)
+        hm = h * a
+        hm2 = hm @ hm
+        prop = np.eye(2) + hm + hm2 / 2 + hm2 @ hm / 6 + hm2 @ hm2 / 24
+        states = np.empty((n_out, 2, d))
+        st = np.stack([y0, z0])
+        states[0] = st
+        for k in range(1, n_out):
+            for i in range((k - 1) * n_sub, k * n_sub):
+                st = prop @ st + cst[i]
+            states[k] = st
+        return xs, states[:, 0], states[:, 1]
 
     # ------------------------------------------------------------ persistence
     def to_dict(self) -> dict[str, Any]:
@@ -469,7 +545,9 @@ class DMP:
         if data.get("version") != _FORMAT_VERSION:
             raise ValueError(f"unsupported DMP format version {data.get('version')!r}")
         try:
-            dmp = cls(**data["params"])
+            # A file without "scaling" predates the option: it had the span scaling.
+            params = {"scaling": "span"} | dict(data["params"])
+            dmp = cls(**params)
             fitted = data.get("fitted")
             if fitted is not None:
                 w = as_float_array(fitted["weights"], "weights", ndim=2)
