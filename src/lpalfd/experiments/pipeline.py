@@ -45,7 +45,7 @@ from lpalfd.transfer.chain import (
     fit_dmp,
     make_mapping,
     map_trajectories,
-    trace,
+    trace_many,
 )
 
 _Regressor = Regressor
@@ -268,11 +268,16 @@ def evaluate_ik_baseline(
     targets = setup.targets(teacher.points)
     joints: Letters = {}
     n_unreached = 0
-    for k, paths in targets.items():
-        starts = np.vstack([setup.mapping.forward(q[:1])[0] for q in teacher.joints[k]])
-        res = trace(setup.robot, np.stack(paths), setup.robot.clip(starts))
-        n_unreached += int((~res.converged).sum())
-        joints[k] = list(res.q)
+    # all letters in one batch per length (see trace_many): ~20x cheaper than per letter
+    keys = [k for k, paths in targets.items() for _ in paths]
+    starts = setup.robot.clip(
+        np.vstack([setup.mapping.forward(q[:1])[0] for k in targets for q in teacher.joints[k]])
+    )
+    solved = trace_many(setup.robot, [p for paths in targets.values() for p in paths], starts)
+    joints = {k: [] for k in targets}
+    for k, (q, _, conv) in zip(keys, solved, strict=True):
+        n_unreached += int((~conv).sum())
+        joints[k].append(q)
     return score_joint_trajectories(
         "ik",
         setup.robot,

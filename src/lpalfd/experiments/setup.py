@@ -28,7 +28,13 @@ from lpalfd.correspondence.workspace import WorkspaceAlignment
 from lpalfd.exceptions import DataError, LpalfdWarning
 from lpalfd.kinematics.arm import Arm
 from lpalfd.transfer import defaults
-from lpalfd.transfer.chain import TraceResult, align_and_correspond, time_warps, trace
+from lpalfd.transfer.chain import (
+    TraceResult,
+    align_and_correspond,
+    time_warps,
+    trace,
+    trace_many,
+)
 
 __all__ = [
     "RobotSetup",
@@ -131,24 +137,22 @@ def teacher_demonstrations(
     h = arm.home if home is None else as_float_array(home, "home", ndim=1)
     if h is None:
         raise DataError(f"arm {arm.name!r} has no home posture: pass home=...")
-    joints: Letters = {}
-    for name, demos in points.items():
-        lengths = {d.shape[0] for d in demos}
-        # demonstrations of one letter share their length in both data sets; trace them together
-        groups = [demos] if len(lengths) == 1 else [[d] for d in demos]
-        out = []
-        for group in groups:
-            res = trace(arm, np.stack(group), h, tol=tol)
-            if not res.converged.all():
-                d_i, t_i = np.argwhere(~res.converged)[0]
-                raise DataError(
-                    f"the {arm.name!r} arm cannot reach demonstration {name!r} #{d_i} at "
-                    f"sample {t_i} (IK residual {res.residual[d_i, t_i] * 1000:.1f} mm, "
-                    f"{int((~res.converged).sum())} points in all): place the letters "
-                    "closer to the arm or make them smaller"
-                )
-            out.extend(list(res.q))
-        joints[name] = out
+    # all demonstrations of all letters in one batch per length (see trace_many)
+    flat = [(name, i, d) for name, demos in points.items() for i, d in enumerate(demos)]
+    solved = trace_many(arm, [d for _, _, d in flat], h, tol=tol)
+    bad = [(name, i, r) for (name, i, _), r in zip(flat, solved, strict=True) if not r[2].all()]
+    if bad:
+        name, d_i, (_, res, conv) = bad[0]
+        t_i = int(np.argmin(conv))
+        n_bad = sum(int((~r[2]).sum()) for _, _, r in bad)
+        raise DataError(
+            f"the {arm.name!r} arm cannot reach demonstration {name!r} #{d_i} at "
+            f"sample {t_i} (IK residual {res[t_i] * 1000:.1f} mm, {n_bad} points in all): "
+            "place the letters closer to the arm or make them smaller"
+        )
+    joints: Letters = {name: [] for name in points}
+    for (name, _, _), (q, _, _) in zip(flat, solved, strict=True):
+        joints[name].append(q)
     return TeacherDemos(arm=arm, points=points, joints=joints, dt=dt, home=np.asarray(h, float))
 
 

@@ -48,6 +48,7 @@ from scipy.spatial import cKDTree
 
 from lpalfd._checks import as_float_array, as_points, check_positive
 from lpalfd.kinematics.arm import IKResult, warm_started_ik
+from lpalfd.kinematics.solver import LMOptions, solve_lm
 
 __all__ = ["BabbledArm", "LearnedArm", "learn_forward_model", "local_linear_fits"]
 
@@ -474,10 +475,7 @@ class BabbledArm:
         """
         x = as_points(targets, "targets", 3)
         m = x.shape[0]
-        check_positive(tol, "tol")
-        check_positive(max_iter, "max_iter", integer=True)
-        check_positive(damping, "damping")
-        check_positive(max_step, "max_step")
+        opt = self.lm_options(tol=tol, max_iter=max_iter, damping=damping, max_step=max_step)
         if q0 is None:
             q = np.tile(self.home, (m, 1))
         else:
@@ -491,64 +489,31 @@ class BabbledArm:
                     f"q0 must have shape ({m}, {self.n_joints}) (one row per target) or "
                     f"({self.n_joints},), got {q_arr.shape}"
                 )
-        q = np.clip(q, self.lower, self.upper)
-        return self._solve(
-            x, q, self.effective_tol(tol), int(max_iter), float(damping), float(max_step)
-        )
+        return solve_lm(self._fk_jac, x, q, self.lower, self.upper, opt).ik_result()
 
-    def _solve(
-        self, x: FloatArray, q: FloatArray, tol: float, max_iter: int, damping: float,
-        max_step: float,
-    ) -> IKResult:  # fmt: skip
-        m, n = q.shape
-        lo, hi = self.lower, self.upper
-        eye = np.eye(n)
-        p, jac = self._fk_jac(q)
-        err = x - p
-        res = np.linalg.norm(err, axis=1)
-        lam = np.full(m, damping)
-        idx = np.flatnonzero(res > tol)
-        qa, ea, ra, ja, la = q[idx], err[idx], res[idx], jac[idx], lam[idx]
-        r_check = ra.copy()  # residuals at the last progress check
-        it = 0
-        while idx.size and it < max_iter:
-            it += 1
-            dq = _lm_step(ja, ea, la, eye)
-            blocked = ((qa <= lo) & (dq < 0)) | ((qa >= hi) & (dq > 0))
-            rows = np.flatnonzero(blocked.any(axis=1))
-            if rows.size:
-                free = (~blocked[rows]).astype(float)
-                dq[rows] = _lm_step(ja[rows] * free[:, None, :], ea[rows], la[rows], eye) * free
-            big = np.max(np.abs(dq), axis=1)
-            scale = np.minimum(1.0, max_step / np.maximum(big, 1e-300))
-            q_try = np.clip(qa + dq * scale[:, None], lo, hi)
-            p_try, j_try = self._fk_jac(q_try)
-            e_try = x[idx] - p_try
-            r_try = np.linalg.norm(e_try, axis=1)
-            ok = r_try < ra
-            qa[ok], ea[ok], ra[ok], ja[ok] = q_try[ok], e_try[ok], r_try[ok], j_try[ok]
-            la = np.where(ok, np.maximum(la / 3.0, 1e-12), la * 5.0)
-            done = (ra <= tol) | (la > 1e8)
-            if it % _CHECK_EVERY == 0:
-                # Stalled: less than 2 % progress in the last iterations (typically a
-                # target outside the babbled workspace, crawling along a range limit).
-                done |= ra > (1.0 - _MIN_PROGRESS) * r_check
-                r_check = ra.copy()
-            if done.any():
-                q[idx[done]], res[idx[done]] = qa[done], ra[done]
-                keep = ~done
-                idx, qa, ea, ra, ja, la = (
-                    idx[keep],
-                    qa[keep],
-                    ea[keep],
-                    ra[keep],
-                    ja[keep],
-                    la[keep],
-                )
-                r_check = r_check[keep]
-        if idx.size:
-            q[idx], res[idx] = qa, ra
-        return IKResult(q=q, residual=res, converged=res <= tol, n_iter=it)
+    def lm_options(
+        self,
+        *,
+        tol: float = 1e-4,
+        max_iter: int = 100,
+        damping: float = 1e-3,
+        max_step: float = 0.3,
+    ) -> LMOptions:
+        """The :class:`~lpalfd.kinematics.solver.LMOptions` :meth:`ik` runs with (the one
+        solver of lpalfd): ``tol`` raised to :attr:`min_tol`, and targets that improved by
+        less than 2 % in 5 iterations stopped (stalled, typically outside the babbling)."""
+        check_positive(tol, "tol")
+        check_positive(max_iter, "max_iter", integer=True)
+        check_positive(damping, "damping")
+        check_positive(max_step, "max_step")
+        return LMOptions(
+            tol=self.effective_tol(tol),
+            max_iter=int(max_iter),
+            damping=float(damping),
+            max_step=float(max_step),
+            check_every=_CHECK_EVERY,
+            min_progress=_MIN_PROGRESS,
+        )
 
     def ik_trajectory(self, path: ArrayLike, q0: ArrayLike | None = None, **kw: Any) -> IKResult:
         """IK along a path ``(T, 3)``, each point warm-started from the previous solution.
@@ -562,13 +527,6 @@ class BabbledArm:
         start = self.home if q0 is None else as_float_array(q0, "q0", ndim=1, n_cols=self.n_joints)
         q, res, conv, n_iter = warm_started_ik(self, x[None], start, **kw)
         return IKResult(q=q[0], residual=res[0], converged=conv[0], n_iter=n_iter)
-
-
-def _lm_step(ja: FloatArray, e: FloatArray, lam: FloatArray, eye: FloatArray) -> FloatArray:
-    jt = np.swapaxes(ja, 1, 2)
-    a = jt @ ja + lam[:, None, None] * eye
-    g = np.einsum("mij,mj->mi", jt, e)
-    return np.linalg.solve(a, g[:, :, None])[:, :, 0]
 
 
 #: The one forward model learned from babbling (estimate, refinement, babbled teacher).

@@ -31,7 +31,7 @@ from lpalfd.correspondence.generate import Correspondences, generate_corresponde
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.correspondence.workspace import WorkspaceAlignment
 from lpalfd.exceptions import ConfigError, LpalfdWarning
-from lpalfd.kinematics.arm import warm_started_ik
+from lpalfd.kinematics.arm import warm_started_ik, warm_started_ik_many
 from lpalfd.kinematics.base import KinematicModel
 from lpalfd.transfer import defaults
 
@@ -46,6 +46,7 @@ __all__ = [
     "map_trajectories",
     "time_warps",
     "trace",
+    "trace_many",
 ]
 
 MappingName = Literal["pa", "lpa"]
@@ -92,6 +93,20 @@ def trace(
     q0 = as_float_array(q_start, "q_start")
     q, res, conv, _ = warm_started_ik(arm, p, q0, tol=tol, max_iter=max_iter)
     return TraceResult(q, res, conv)
+
+
+def trace_many(
+    arm: KinematicModel,
+    paths: Sequence[ArrayLike],
+    q_start: ArrayLike,
+    *,
+    tol: float = defaults.TRACE_IK_TOL,
+    max_iter: int = 300,
+) -> list[tuple[FloatArray, FloatArray, NDArray[np.bool_]]]:
+    """:func:`trace` for many paths of any lengths at once (one batch per length: the
+    trajectory IK's cost is per point in Python, so this is ~20x cheaper than one call
+    per path). Returns ``(q, residual, converged)`` per path, in order."""
+    return warm_started_ik_many(arm, paths, q_start, tol=tol, max_iter=max_iter)
 
 
 # -------------------------------------------------------- 2. alignment, correspondences
