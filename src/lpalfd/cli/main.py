@@ -22,6 +22,7 @@ from lpalfd.exceptions import LpalfdError
 _COMMAND_MODULES = (
     "lpalfd.cli.demo",
     "lpalfd.cli.teach",
+    "lpalfd.cli.animate",
     "lpalfd.cli.reproduce",
 )
 

@@ -109,8 +109,13 @@ def register(subparsers: Any) -> None:
     )
     p.set_defaults(func=_cmd_rollout)
 
-    p = subparsers.add_parser("plot", help="plot demonstrations and predicted robot paths (3-D)")
+    p = subparsers.add_parser(
+        "plot", help="plot the demonstrations, the robot's estimated paths and joints"
+    )
     p.add_argument("skill", help="skill.json")
+    p.add_argument(
+        "--model", help="model.npz for the rollout's estimate (default: the skill's model)"
+    )
     p.add_argument("-o", "--output", required=True, help="image file (.png, .pdf, .svg)")
     p.set_defaults(func=_cmd_plot)
 
@@ -279,11 +284,14 @@ def _print_rollout_estimate(args: argparse.Namespace, skill: Any, q: np.ndarray)
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
+    from lpalfd.transfer.model import TransferModel
 
     out = _check_output(args.output)
     skill = tw.load_skill(args.skill)
-    tw.plot_skill(skill, out)
-    print(f"plot written to {out}")
+    path = args.model or skill.model
+    model = TransferModel.load(path) if path and Path(path).is_file() else None
+    tw.plot_skill(skill, out, model=model)
+    print(f"plot written to {out}" + ("" if model else " (no model found: no rollout estimate)"))
     return 0
 
 

@@ -568,8 +568,11 @@ class DMP:
         return dmp
 
     def save(self, path: str | PathLike[str]) -> None:
-        """Write :meth:`to_dict` as JSON to ``path``."""
-        Path(path).write_text(json.dumps(self.to_dict(), indent=1), encoding="utf-8")
+        """Write :meth:`to_dict` as strict JSON to ``path``, atomically (a failure or a
+        kill never leaves a half-written file; NaN/inf are refused, naming the entry)."""
+        from lpalfd.io.jsonsafe import write_json
+
+        write_json(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | PathLike[str]) -> DMP:

@@ -25,7 +25,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_random_state
-from lpalfd.io.atomic import atomic_write
 from lpalfd.io.tables import Demo, read_babbling, read_demo
 from lpalfd.teach.config import TeachConfig, load_config
 from lpalfd.transfer import defaults
@@ -115,36 +114,16 @@ def rollout(
     return _as_skill(skill).rollout(start=start, goal=goal, duration=duration, dt=dt)
 
 
-def plot_skill(skill: Skill | dict[str, Any], path: str | os.PathLike[str]) -> Path:
-    """The demonstrations (teacher frame) and the robot's predicted paths side by side in 3-D."""
-    import matplotlib
+def plot_skill(
+    skill: Skill | dict[str, Any],
+    path: str | os.PathLike[str],
+    *,
+    model: TransferModel | None = None,
+) -> Path:
+    """The skill's figure (:func:`lpalfd.teach.plots.plot_skill`)."""
+    from lpalfd.teach.plots import plot_skill as _plot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    sk = _as_skill(skill)
-    fig = plt.figure(figsize=(11, 5))
-    ax1 = fig.add_subplot(1, 2, 1, projection="3d")
-    ax2 = fig.add_subplot(1, 2, 2, projection="3d")
-    for d in sk.demonstrations:
-        p, r, t = d.demo_path, d.robot_path, d.target_path
-        ax1.plot(p[:, 0], p[:, 1], p[:, 2], label=d.name)
-        ax2.plot(r[:, 0], r[:, 1], r[:, 2], label=f"{d.name} predicted")
-        ax2.plot(t[:, 0], t[:, 1], t[:, 2], "--", alpha=0.6, label=f"{d.name} T_R^H demo")
-    ax1.set_title("demonstration (teacher frame)")
-    ax2.set_title("robot: predicted end-effector path")
-    for ax in (ax1, ax2):
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_zlabel("z (m)")
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    dest = Path(path)
-    fmt = dest.suffix.lstrip(".").lower() or "png"
-    with atomic_write(dest, "wb") as fh:
-        fig.savefig(fh, format=fmt, dpi=100)
-    plt.close(fig)
-    return dest
+    return _plot(_as_skill(skill), path, model=model)
 
 
 def simulate_babbling(
