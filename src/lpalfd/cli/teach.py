@@ -184,8 +184,30 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         t = s["tuning"]
         print(f"tuning ({t['cv']}-fold CV): chose n_min = {t['n_min']}, c_min = {t['c_min']} "
               f"(CV end-effector RMS {t['cv_rmse_m'] * 1000:.2f} mm)")  # fmt: skip
+    _print_alignment_and_mapping(s)
     print(f"model written to {out}")
     return 0
+
+
+def _print_alignment_and_mapping(s: dict[str, Any]) -> None:
+    """What fit found about the workspace alignment and the posture mapping."""
+    al = s.get("alignment") or {}
+    shape = al.get("teacher_to_robot_shape") or {}
+    if shape:
+        print(
+            f"workspace alignment T_R^H ({al.get('transform', 'affine')} T_aux): rotation "
+            f"{shape['rotation_deg']:.1f} deg, scale {shape['scale']:.3f}, anisotropy "
+            f"{shape['anisotropy']:.2f} (1 = the demonstration keeps its shape); T_aux "
+            f"residual {al['aux_residual_m'] * 1000:.1f} mm "
+            f"({al['aux_relative_residual']:.0%} of the workspace's spread)"
+        )
+    pm = s.get("posture_mapping") or {}
+    if pm.get("auto"):
+        print(pm["report"])
+        print("the mapping as a robot.toml section (paste it to fix the mapping):")
+        print(pm["toml"])
+    elif pm.get("ok") is False:
+        print(f"lpalfd fit: warning: {pm['message']}", file=sys.stderr)
 
 
 def _cmd_transfer(args: argparse.Namespace) -> int:
