@@ -223,7 +223,7 @@ def test_bad_cells_reported_with_line_numbers(small, capsys):
     ("edit", "message"),
     [
         (lambda ls: [ls[0].replace(",z", ""), *(",".join(r.split(",")[:-1]) for r in ls[1:])], "missing column(s) ['z']"),
-        (lambda ls: [ls[0] + ",w", *(r + ",1" for r in ls[1:])], "unexpected column(s) ['w']"),
+        (lambda ls: [ls[0].replace("turn", "tu"), *ls[1:]], "missing column(s) ['turn']"),
         (lambda ls: [*ls, ls[3]], "duplicated sample"),
         (lambda ls: ls[:30], "too few babbling samples"),
         (lambda ls: [ls[0], *ls[1:5], ls[6] + ",1", *ls[7:]], "line 6: 8 cells"),
@@ -234,6 +234,13 @@ def test_bad_babbling(small, capsys, edit, message):
     assert _fit(small, bad) == 2
     assert message in capsys.readouterr().err
     assert not (small / "out.npz").exists()
+
+
+def test_extra_babbling_columns_are_ignored(small, capsys):
+    """Timestamps and joints that are not babbled may stay in the file."""
+    extra = _edit(small, "extra.csv", lambda ls: [ls[0] + ",stamp", *(r + ",1.5" for r in ls[1:])])
+    assert _fit(small, extra) == 0
+    (small / "out.npz").unlink()
 
 
 def test_mapping_size_mismatch(small, capsys):

@@ -238,8 +238,11 @@ def read_babbling(
     joints: Sequence[str],
     *,
     drop_invalid: bool = False,
+    position: Sequence[str] = XYZ,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], Table]:
-    """Read motor babbling: the robot joints (``joints``, in that order) then ``x, y, z``.
+    """Read motor babbling: the robot joints (``joints``, in that order) and the measured
+    end-effector position columns ``position`` (default ``x, y, z``). Other columns (time
+    stamps, joints that are not babbled) are ignored.
 
     Duplicated samples (identical joint values) are an error listing their lines, or are
     dropped (the first one kept) with ``drop_invalid``.
@@ -249,10 +252,18 @@ def read_babbling(
     q : ndarray (N, n_joints), x : ndarray (N, 3), table : Table
     """
     table = read_table(path, what="babbling", drop_invalid=drop_invalid)
-    expected = [*joints, *XYZ]
-    _check_columns(table, expected, "babbling")
+    pos = list(position)
+    if len(pos) != 3:
+        raise DataError(f"position must name 3 columns (x, y, z), got {pos}")
+    expected = [*joints, *pos]
+    missing = [c for c in expected if c not in table.columns]
+    if missing:
+        raise DataError(
+            f"{table.path}: missing column(s) {missing}; a babbling file needs the joint "
+            f"columns {list(joints)} and the position columns {pos} (found {table.columns})"
+        )
     q = table.select(joints)
-    x = table.select(XYZ)
+    x = table.select(pos)
     _, first, inverse = np.unique(q, axis=0, return_index=True, return_inverse=True)
     inverse = np.asarray(inverse).ravel()
     dup = np.ones(q.shape[0], dtype=bool)

@@ -146,14 +146,55 @@ def simulate_babbling(
     return q, x
 
 
+#: Demonstration files read as people's motion (projected onto the human model).
+_MOCAP_SUFFIXES = {".bvh": "bvh", ".c3d": "c3d"}
+
+
+def _is_skeleton_csv(path: Path) -> bool:
+    """A CSV whose header has keypoint columns (``<name>_x``) rather than t,x,y,z / joints."""
+    if path.suffix.lower() != ".csv" or not path.is_file():
+        return False
+    with path.open(encoding="utf-8-sig", errors="replace") as fh:
+        for line in fh:
+            if line.strip() and not line.lstrip().startswith("#"):
+                cols = [c.strip().lower() for c in line.split(",")]
+                return sum(c.endswith("_x") for c in cols) >= 3
+    return False
+
+
 def read_demos(
     paths: Sequence[str | os.PathLike[str]],
     teacher_joints: Sequence[str],
     *,
     drop_invalid: bool = False,
+    people: dict[str, Any] | None = None,
 ) -> list[Demo]:
-    """Read several demonstration files (names made unique)."""
-    demos = [read_demo(p, teacher_joints, drop_invalid=drop_invalid) for p in paths]
+    """Read demonstration files (names made unique).
+
+    A file is, by its content: a wrist path ``t,x,y,z`` or teacher joints ``t,<joints>``
+    (:func:`lpalfd.io.tables.read_demo`); a skeleton CSV (``t`` + ``<keypoint>_x/_y/_z``
+    columns: MediaPipe, Kinect, OpenPose, mocap markers), a ``.bvh`` or a ``.c3d`` file:
+    people's motion, projected onto the shipped human arm model
+    (:mod:`lpalfd.data.skeleton`, :mod:`lpalfd.data.mocap`) with the options in
+    ``people`` (``arm``, ``units``, ``lowpass_hz``, ``keypoints``/``joints``/``markers``,
+    ``missing``; see docs/demonstrations.md).
+    """
+    opts = dict(people or {})
+    demos = []
+    for path in paths:
+        p = Path(path)
+        kind = _MOCAP_SUFFIXES.get(p.suffix.lower()) or ("skeleton" if _is_skeleton_csv(p) else "")
+        if not kind:
+            demos.append(read_demo(p, teacher_joints, drop_invalid=drop_invalid))
+            continue
+        if list(teacher_joints) != list(_human_joints()):
+            from lpalfd.exceptions import ConfigError
+
+            raise ConfigError(
+                f"{p}: people's motion ({kind}) is projected onto the human model, but the "
+                f"teacher's joints are {list(teacher_joints)}: use the default human teacher"
+            )
+        demos.append(_read_people(p, kind, opts).to_demo(p.stem))
     seen: dict[str, int] = {}
     for d in demos:
         if d.name in seen:
@@ -162,3 +203,68 @@ def read_demos(
         else:
             seen[d.name] = 0
     return demos
+
+
+def _human_joints() -> tuple[str, ...]:
+    from lpalfd.kinematics.registry import load_arm
+
+    return tuple(load_arm("human").joint_names)
+
+
+def _read_people(path: Path, kind: str, opts: dict[str, Any]) -> Any:
+    from lpalfd.data import mocap, skeleton
+
+    common = {k: v for k, v in opts.items() if k in ("arm", "lowpass_hz", "units", "up")}
+    if kind == "bvh":
+        return mocap.read_bvh(path, joints=opts.get("joints"), **common)
+    if kind == "c3d":
+        common.pop("units", None)  # a C3D file states its units
+        return mocap.read_c3d(path, markers=opts.get("markers"), **common)
+    return skeleton.read_skeleton(
+        path, keypoints=opts.get("keypoints"), missing=opts.get("missing", "error"), **common
+    )
+
+
+def read_robot_babbling(
+    path: str | os.PathLike[str],
+    joints: Sequence[str],
+    *,
+    position: Sequence[str] = ("x", "y", "z"),
+    drop_invalid: bool = False,
+    bag: dict[str, Any] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], Any]:
+    """A robot's babbling from a CSV/NPZ table or a ROS recording.
+
+    Tables: the ``joints`` columns and the measured position columns ``position``; other
+    columns (time stamps, other joints) are ignored. ROS 1/2 bags and MCAP files (a
+    directory with ``metadata.yaml``, a ``.bag``, ``.db3`` or ``.mcap``): joint positions
+    from a ``sensor_msgs/JointState`` topic and the end-effector position from a pose
+    topic, paired by time stamp (``bag``: ``joint_topic``, ``pose_topic``, ``tolerance``,
+    ``child_frame``; :func:`lpalfd.data.rosbag.read_bag_babbling`). Positions that look
+    like millimetres and joints that look like degrees are warned about.
+
+    Returns
+    -------
+    q (N, n), x (N, 3), and the table read (``dropped`` rows) or None for a bag.
+    """
+    from lpalfd.data.units import check_units
+
+    p = Path(path)
+    is_bag = p.is_dir() or p.suffix.lower() in (".bag", ".db3", ".mcap")
+    if is_bag:
+        from lpalfd.data.rosbag import read_bag_babbling
+        from lpalfd.exceptions import ConfigError
+
+        opts = dict(bag or {})
+        if "pose_topic" not in opts:
+            raise ConfigError(
+                f"{p} is a ROS recording: [babbling] pose_topic = '/...' (the end-effector "
+                "pose topic) is required"
+            )
+        q, x, _ = read_bag_babbling(p, joints=list(joints), **opts)
+        table = None
+    else:
+        q, x, table = read_babbling(p, joints, drop_invalid=drop_invalid, position=position)
+    check_units(x, list(position), "position", source=str(p))
+    check_units(q, list(joints), "joint", source=str(p))
+    return q, x, table
