@@ -23,6 +23,7 @@ _COMMAND_MODULES = (
     "lpalfd.cli.demo",
     "lpalfd.cli.teach",
     "lpalfd.cli.animate",
+    "lpalfd.cli.mapping",
     "lpalfd.cli.reproduce",
 )
 
