@@ -17,6 +17,21 @@ from lpalfd.exceptions import ConfigError as CLIError
 from lpalfd.transfer import defaults
 
 
+def _fixed_joints(text: str) -> dict[str, float]:
+    out = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name.strip():
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected name=value,... (e.g. joint_5=0.52), got {text!r}"
+            ) from None
+    return out
+
+
 def _floats(text: str) -> list[float]:
     try:
         return [float(v) for v in text.replace(",", " ").split()]
@@ -47,6 +62,27 @@ def _check_output(path: str) -> Path:
     return p
 
 
+def _people(options: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
+    """Options for people's motion: robot.toml's [demonstrations], then the command line."""
+    out = dict(options)
+    for key in ("arm", "units", "lowpass_hz"):
+        v = getattr(args, key, None)
+        if v is not None:
+            out[key] = v
+    return out
+
+
+def _add_people_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group(
+        "demonstrations of people (skeleton CSV, BVH, C3D; default: robot.toml [demonstrations])"
+    )
+    g.add_argument("--arm", choices=("left", "right"), help="the demonstrator's arm")
+    g.add_argument("--units", help="length unit of skeleton keypoints (m, cm, mm, or a factor)")
+    g.add_argument(
+        "--lowpass", dest="lowpass_hz", type=float, help="low-pass cut-off (Hz) against jitter"
+    )
+
+
 def register(subparsers: Any) -> None:
     """Add the teach-your-robot commands."""
     p = subparsers.add_parser(
@@ -69,6 +105,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid/duplicated rows")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_people_options(p)
     p.set_defaults(func=_cmd_fit)
 
     p = subparsers.add_parser(
@@ -92,6 +129,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("-o", "--output", required=True, help="skill file to write (.json)")
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid rows")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
+    _add_people_options(p)
     p.set_defaults(func=_cmd_transfer)
 
     p = subparsers.add_parser("rollout", help="play a skill: a joint trajectory CSV")
@@ -103,6 +141,27 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--model",
         help="model.npz, for the error estimate (default: the model the skill was made with)",
+    )
+    p.add_argument(
+        "--goal-xyz",
+        type=_floats,
+        help="a goal position x,y,z (m) instead of --goal, turned into joints by the forward "
+        "model learned from the babbling",
+    )
+    p.add_argument(
+        "--goal-frame",
+        choices=("teacher", "robot"),
+        default="teacher",
+        help="frame of --goal-xyz: the demonstrations' (default) or the robot's base",
+    )
+    p.add_argument(
+        "--derivatives", action="store_true", help="also write joint velocities and accelerations"
+    )
+    p.add_argument(
+        "--respect-limits",
+        action="store_true",
+        help="stretch the duration to respect the skill's joint velocity/acceleration limits "
+        "([robot] velocity_limits, acceleration_limits); default: warn with the factor needed",
     )
     p.add_argument(
         "-o", "--output", required=True, help="trajectory CSV (t + one column per joint)"
@@ -126,6 +185,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("--base", help="base link of the chain")
     p.add_argument("--tip", help="tip link (its origin is the end-effector)")
     p.add_argument("--joints", nargs="+", help="active joints (default: every movable joint)")
+    p.add_argument(
+        "--fixed",
+        type=_fixed_joints,
+        help="joints held still, name=value,... (rad; default: [robot] fixed of --config)",
+    )
     p.add_argument(
         "-n", "--samples", type=int, default=defaults.BABBLE_SAMPLES, help="number of samples"
     )
@@ -153,14 +217,21 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             f"babbling {cfg.teacher.babbling_path} (first: line {ln}: {why})",
             file=sys.stderr,
         )
-    q, x, table = tw.read_babbling(args.robot_data, cfg.joints, drop_invalid=args.drop_invalid)
+    q, x, table = tw.read_robot_babbling(
+        args.robot_data, cfg.joints, position=cfg.babbling_position, bag=cfg.bag,
+        drop_invalid=args.drop_invalid,
+    )  # fmt: skip
+    table = table if table is not None else argparse.Namespace(dropped=[])
     if table.dropped:
         print(
             f"lpalfd fit: skipped {len(table.dropped)} invalid row(s) of {args.robot_data} "
             f"(first: line {table.dropped[0][0]}: {table.dropped[0][1]})",
             file=sys.stderr,
         )
-    demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
+    demos = tw.read_demos(
+        args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
+        people=_people(cfg.people, args),
+    )  # fmt: skip
     with _user_warnings("fit"):
         model = tw.fit_model(
             q, x, cfg, demos, tune=args.tune, progress=not args.quiet,
@@ -218,7 +289,10 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     out = _check_output(args.output)
     model = TransferModel.load(args.model)
     teacher = model.teacher.load()
-    demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
+    demos = tw.read_demos(
+        args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
+        people=_people(model.summary.get("demonstration_options") or {}, args),
+    )  # fmt: skip
     with _user_warnings("transfer"):
         skill = make_skill(
             model, demos, progress=not args.quiet, model_path=str(args.model),
@@ -251,20 +325,63 @@ def _demo_headline(d: Any) -> str:
 
 
 def _cmd_rollout(args: argparse.Namespace) -> int:
-    from lpalfd.io.tables import write_csv
     from lpalfd.teach import workflow as tw
+    from lpalfd.teach.controller import controller_trajectory, goal_from_xyz
 
     out = _check_output(args.output)
     skill = tw.load_skill(args.skill)
-    t, q = tw.rollout(skill, start=args.start, goal=args.goal, duration=args.duration, dt=args.dt)
-    # every robot joint, held ones at their value, so a controller can play it as it is
-    write_csv(out, ["t", *skill.all_joints], np.column_stack([t, skill.full_trajectory(q)]))
-    print(f"{t.size} samples over {t[-1]:.3f} s written to {out}")
-    _print_rollout_estimate(args, skill, q)
+    goal = args.goal
+    if args.goal_xyz is not None:
+        if goal is not None:
+            raise CLIError("give either --goal (joints) or --goal-xyz (a position), not both")
+        model = _skill_model(args, skill)
+        if model is None:
+            raise CLIError("--goal-xyz needs the skill's model (not found: pass --model)")
+        goal = goal_from_xyz(skill, model, args.goal_xyz, frame=args.goal_frame)
+    t, q = tw.rollout(skill, start=args.start, goal=goal, duration=args.duration, dt=args.dt)
+    lim = skill.limits
+    with _user_warnings("rollout"):
+        traj = controller_trajectory(
+            skill, t, q, velocity_limits=lim.get("velocity") or None,
+            acceleration_limits=lim.get("acceleration") or None, respect=args.respect_limits,
+        )  # fmt: skip
+    if out.suffix.lower() in (".json", ".yaml", ".yml"):
+        from lpalfd.skills.joint_trajectory import write_joint_trajectory
+
+        write_joint_trajectory(
+            out, traj.t, traj.positions, traj.joint_names,
+            velocities=traj.velocities, accelerations=traj.accelerations,
+        )  # fmt: skip
+        kind = "JointTrajectory"
+    else:
+        from lpalfd.io.tables import write_csv
+
+        names, data = traj.columns(args.derivatives)
+        # every robot joint, held ones at their value, so a controller can play it as it is
+        write_csv(out, names, data)
+        kind = "samples"
+    stretched = (
+        ""
+        if traj.check is None or traj.check.factor <= 1
+        else (f" (stretched x{traj.check.factor:.2f} to respect the joint limits)")
+    )
+    print(f"{t.size} {kind} over {traj.t[-1]:.3f} s written to {out}{stretched}")
+    _print_rollout_estimate(args, skill, q, goal_changed=args.start is not None or goal is not None)
     return 0
 
 
-def _print_rollout_estimate(args: argparse.Namespace, skill: Any, q: np.ndarray) -> None:
+def _skill_model(args: argparse.Namespace, skill: Any) -> Any:
+    from lpalfd.transfer.model import TransferModel
+
+    path = args.model or skill.model
+    if not path or not Path(path).is_file():
+        return None
+    return TransferModel.load(path)
+
+
+def _print_rollout_estimate(
+    args: argparse.Namespace, skill: Any, q: np.ndarray, *, goal_changed: bool = False
+) -> None:
     """The rollout's estimated real error (from the babbling in the skill's model)."""
     from lpalfd.exceptions import LpalfdError
     from lpalfd.transfer.estimate import error_warnings
@@ -280,7 +397,7 @@ def _print_rollout_estimate(args: argparse.Namespace, skill: Any, q: np.ndarray)
     except LpalfdError as exc:
         print(f"no error estimate: {exc}")
         return
-    if args.start is not None or args.goal is not None:
+    if goal_changed:
         fwd = model.forward_model()
         if fwd is None:
             return
@@ -327,14 +444,21 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise CLIError(f"-n must be >= 1, got {args.samples}")
     if args.urdf.lower() not in KNOWN_ARMS and (args.base is None or args.tip is None):
         raise CLIError("--base and --tip are required with a URDF file")
-    arm = load_arm(args.urdf, base_link=args.base, tip_link=args.tip, active_joints=args.joints)
+    cfg = tw.load_config(args.config) if args.config else None
+    fixed = args.fixed if args.fixed is not None else (cfg.fixed if cfg else None)
+    active = args.joints
+    if active is None and cfg is not None and fixed:
+        active = list(cfg.joints)
+    arm = load_arm(
+        args.urdf, base_link=args.base, tip_link=args.tip, active_joints=active,
+        fixed_positions=fixed or None,
+    )  # fmt: skip
     home = args.home
     names = list(arm.joint_names)
-    if args.config:
-        cfg = tw.load_config(args.config)
+    if cfg is not None:
         if sorted(cfg.joints) != sorted(names):
             raise CLIError(f"the config's joints {cfg.joints} are not the arm's joints {names}")
-        if home is None:
+        if home is None and cfg.robot_home is not None:
             home = [float(cfg.robot_home[cfg.joints.index(n)]) for n in names]
         order = [names.index(j) for j in cfg.joints]
     else:

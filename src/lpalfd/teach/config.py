@@ -44,7 +44,16 @@ from lpalfd.transfer.teacher import TEACHER_MAX_SAMPLES, TeacherSpec
 __all__ = ["TeachConfig", "TeacherSpec", "load_config"]
 
 _SECTIONS = {
-    "robot": {"joints", "name", "fixed", "order"},
+    "robot": {"joints", "name", "fixed", "order", "velocity_limits", "acceleration_limits"},
+    "babbling": {
+        "position",
+        "joint_topic",
+        "pose_topic",
+        "tolerance",
+        "child_frame",
+        "time_source",
+    },
+    "demonstrations": {"arm", "units", "lowpass_hz", "keypoints", "joints", "markers", "missing"},
     "posture_mapping": {
         "matrix",
         "permutation",
@@ -96,6 +105,14 @@ class TeachConfig:
     fixed: dict[str, float] = field(default_factory=dict)
     #: every robot joint in the controller's order (moving and held ones)
     order: list[str] = field(default_factory=list)
+    #: joint velocity / acceleration limits (rad/s, rad/s^2), name -> value
+    velocity_limits: dict[str, float] | None = None
+    acceleration_limits: dict[str, float] | None = None
+    #: babbling: measured position columns, and a ROS recording's topics
+    babbling_position: list[str] = field(default_factory=lambda: ["x", "y", "z"])
+    bag: dict[str, Any] = field(default_factory=dict)
+    #: options for people's motion (skeleton CSV, BVH, C3D)
+    people: dict[str, Any] = field(default_factory=dict)
     holdout: float = defaults.HOLDOUT
     refit: bool = defaults.REFIT
     seed: int = 0
@@ -238,6 +255,10 @@ def parse_config(
     cfg = TeachConfig(joints=joints, mapping=mapping, teacher=teacher, source=source)
     cfg.robot_name = str(robot.get("name", "robot"))
     cfg.auto_mapping, cfg.fixed, cfg.order = auto, fixed, order
+    cfg.velocity_limits = _parse_limits(robot, "velocity_limits", order, where)
+    cfg.acceleration_limits = _parse_limits(robot, "acceleration_limits", order, where)
+    cfg.babbling_position, cfg.bag = _parse_babbling(raw.get("babbling", {}), where)
+    cfg.people = _parse_people(raw.get("demonstrations", {}), where)
 
     home = raw.get("home", {})
     teacher_key = [k for k in ("human", "teacher") if k in home]
@@ -456,6 +477,88 @@ def _identity_mapping(n_robot: int, n_teacher: int) -> PostureMapping:
     m[np.arange(min(n_robot, n_teacher)), np.arange(min(n_robot, n_teacher))] = 1.0
     m[-1, -1] = 1.0
     return PostureMapping(m, name="placeholder (auto)")
+
+
+def _parse_limits(
+    robot: dict[str, Any], key: str, order: list[str], where: str
+) -> dict[str, float] | None:
+    """``[robot] velocity_limits = { j0 = 2.0, ... }`` (or one number for every joint)."""
+    if key not in robot:
+        return None
+    v = robot[key]
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        v = dict.fromkeys(order, v)
+    if not isinstance(v, dict):
+        raise ConfigError(f"{where}: [robot] {key} must be a table joint = limit or a number")
+    missing = [j for j in order if j not in v]
+    unknown = [j for j in v if j not in order]
+    if missing or unknown:
+        raise ConfigError(
+            f"{where}: [robot] {key} must give every joint {order} (missing {missing}, "
+            f"unknown {unknown})"
+        )
+    out = {}
+    for j, lim in v.items():
+        if (
+            isinstance(lim, bool)
+            or not isinstance(lim, (int, float))
+            or not (np.isfinite(lim) and lim > 0)
+        ):
+            raise ConfigError(f"{where}: [robot] {key}.{j} must be a number > 0, got {lim!r}")
+        out[str(j)] = float(lim)
+    return out
+
+
+def _parse_babbling(sec: dict[str, Any], where: str) -> tuple[list[str], dict[str, Any]]:
+    """``[babbling] position = ["px", "py", "pz"]`` and a ROS recording's topics."""
+    pos = ["x", "y", "z"]
+    if "position" in sec:
+        pos = _get_list(sec, "position", f"{where} [babbling]", str)
+        if len(pos) != 3 or len(set(pos)) != 3:
+            raise ConfigError(
+                f"{where}: [babbling] position must name 3 distinct columns, got {pos}"
+            )
+    bag: dict[str, Any] = {}
+    for key in ("joint_topic", "pose_topic", "child_frame", "time_source"):
+        if key in sec:
+            if not isinstance(sec[key], str):
+                raise ConfigError(f"{where}: [babbling] {key} must be a string, got {sec[key]!r}")
+            bag[key] = sec[key]
+    if "tolerance" in sec:
+        tol = sec["tolerance"]
+        if (
+            isinstance(tol, bool)
+            or not isinstance(tol, (int, float))
+            or not (np.isfinite(tol) and tol > 0)
+        ):
+            raise ConfigError(
+                f"{where}: [babbling] tolerance must be a number > 0 (s), got {tol!r}"
+            )
+        bag["tolerance"] = float(tol)
+    return pos, bag
+
+
+def _parse_people(sec: dict[str, Any], where: str) -> dict[str, Any]:
+    """``[demonstrations]``: options for skeleton CSV, BVH and C3D demonstrations."""
+    out = dict(sec)
+    if "arm" in out and out["arm"] not in ("left", "right"):
+        raise ConfigError(
+            f"{where}: [demonstrations] arm must be 'left' or 'right', got {out['arm']!r}"
+        )
+    if "lowpass_hz" in out:
+        v = out["lowpass_hz"]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
+            raise ConfigError(
+                f"{where}: [demonstrations] lowpass_hz must be a number > 0, got {v!r}"
+            )
+    if "missing" in out and out["missing"] not in ("error", "interpolate"):
+        raise ConfigError(
+            f"{where}: [demonstrations] missing must be 'error' or 'interpolate', got {out['missing']!r}"
+        )
+    for key in ("keypoints", "joints", "markers"):
+        if key in out and not isinstance(out[key], dict):
+            raise ConfigError(f"{where}: [demonstrations] {key} must be a table role = name(s)")
+    return out
 
 
 def _parse_fixed(

@@ -62,7 +62,7 @@ def fit_model(
 
     See :func:`lpalfd.transfer.model.fit_transfer_model`.
     """
-    return fit_transfer_model(
+    model = fit_transfer_model(
         babble_q,
         babble_x,
         demos,
@@ -78,7 +78,14 @@ def fit_model(
         babble_info=babble_info,
         fixed=config.fixed,
         order=config.order,
+        limits={
+            "velocity": config.velocity_limits or {},
+            "acceleration": config.acceleration_limits or {},
+        },
     )
+    # how people's motion is read (skeleton, BVH, C3D): transfer reads it the same way
+    model.summary["demonstration_options"] = dict(config.people)
+    return model
 
 
 def transfer(

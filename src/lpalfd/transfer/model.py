@@ -162,6 +162,8 @@ class TransferModel:
     fixed: dict[str, float] = field(default_factory=dict)
     #: every robot joint in the controller's order (default: ``joints`` then ``fixed``)
     order: list[str] = field(default_factory=list)
+    #: joint limits for a controller: {"velocity": {joint: rad/s}, "acceleration": {...}}
+    limits: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def n_joints(self) -> int:
@@ -228,6 +230,7 @@ class TransferModel:
                 "settings": self.settings.to_dict(),
                 "fixed": self.fixed,
                 "order": self.order,
+                "limits": self.limits,
             },
             arrays=arrays,
         )
@@ -287,6 +290,10 @@ class TransferModel:
                 settings=settings,
                 fixed={str(k): float(v) for k, v in dict(meta.get("fixed", {})).items()},
                 order=[str(o) for o in meta.get("order", [])],
+                limits={
+                    str(k): {str(j): float(v) for j, v in dict(d).items()}
+                    for k, d in dict(meta.get("limits", {})).items()
+                },
                 robot_name=str(
                     meta.get("robot_name", meta.get("summary", {}).get("robot", "robot"))
                 ),
@@ -382,6 +389,7 @@ def fit_transfer_model(
     diagnose: bool = True,
     fixed: dict[str, float] | None = None,
     order: Sequence[str] | None = None,
+    limits: dict[str, dict[str, float]] | None = None,
 ) -> TransferModel:
     """Learn the workspace alignment and the LPA mapping from a robot's babbling.
 
@@ -570,4 +578,5 @@ def fit_transfer_model(
         robot_name=robot_name,
         fixed=dict(fixed or {}),
         order=list(order) if order else [*joints, *(fixed or {})],
+        limits={k: dict(v) for k, v in (limits or {}).items() if v},
     )

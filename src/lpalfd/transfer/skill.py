@@ -140,6 +140,8 @@ class Skill:
     fixed: dict[str, float] = field(default_factory=dict)
     #: every robot joint in the controller's order (default: ``joints`` then ``fixed``)
     order: list[str] = field(default_factory=list)
+    #: joint limits for a controller: {"velocity": {joint: rad/s}, "acceleration": {...}}
+    limits: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def n_joints(self) -> int:
@@ -215,6 +217,7 @@ class Skill:
             "model_summary": self.model_summary,
             "fixed_joints": dict(self.fixed),
             "all_joints": self.all_joints,
+            "limits": self.limits,
         }
 
     @classmethod
@@ -268,6 +271,10 @@ class Skill:
             model_summary=dict(doc.get("model_summary") or {}),
             fixed={str(k): float(v) for k, v in dict(doc.get("fixed_joints") or {}).items()},
             order=[str(o) for o in doc.get("all_joints") or []],
+            limits={
+                str(k): {str(j): float(v) for j, v in dict(d).items()}
+                for k, d in dict(doc.get("limits") or {}).items()
+            },
         )
 
     def save(self, path: str | os.PathLike[str]) -> Path:

@@ -1,0 +1,53 @@
+"""Regenerate the example files in examples/lanky/ (they are committed; run this only to
+change them): two wrist-path demonstrations of a small "S" in the human frame, the same
+motion as a right-arm skeleton seen by a camera (mm, rotated and shifted, as a tracker
+writes it) and as a BVH file.
+
+    python examples/make_examples.py
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from lpalfd.data.skeleton import synthetic_skeleton, write_skeleton_csv
+from lpalfd.io.tables import write_csv
+from lpalfd.kinematics.registry import load_arm
+from lpalfd.transfer.chain import trace
+
+HERE = Path(__file__).resolve().parent / "lanky"
+FIXTURES = Path(__file__).resolve().parents[1] / "tests" / "fixtures"
+
+
+def letter(n: int = 150, warp: float = 0.0) -> np.ndarray:
+    """A 0.16 m "S" in the y-z plane in front of the human model's chest (human frame)."""
+    human = load_arm("human")
+    centre = human.fk(human.home[None])[0]
+    u = np.linspace(0.0, 1.0, n) ** (1.0 + warp)
+    s = u - np.sin(2 * np.pi * u) / (2 * np.pi)  # from rest to rest, as people move
+    return centre + np.column_stack([0 * s, 0.05 * np.sin(2 * np.pi * s), 0.08 - 0.16 * s])
+
+
+def main() -> None:
+    HERE.mkdir(exist_ok=True)
+    shutil.copy(FIXTURES / "lanky_arm.urdf", HERE / "arm.urdf")
+    t = 0.01 * np.arange(150)
+    for name, warp in (("demo1", 0.0), ("demo2", 0.3)):
+        write_csv(HERE / f"{name}.csv", ["t", "x", "y", "z"], np.column_stack([t, letter(warp=warp)]))
+    # the same motion as a demonstrator (0.30 / 0.27 m arm) seen by a camera
+    human = load_arm("human")
+    q = trace(human, letter()[None], human.home).q[0]
+    pts = synthetic_skeleton(q, upper_length=0.30, forearm_length=0.27, arm="right")
+    rot = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]])  # camera axes
+    cam = {k: 1000.0 * (v @ rot.T + np.array([0.1, 0.3, 2.0])) for k, v in pts.items()}
+    names = {"shoulder": "right_shoulder", "elbow": "right_elbow", "wrist": "right_wrist",
+             "other_shoulder": "left_shoulder", "left_hip": "left_hip", "right_hip": "right_hip"}  # fmt: skip
+    write_skeleton_csv(HERE / "skeleton.csv", t, {names[k]: v for k, v in cam.items() if k in names})
+    print(f"wrote the examples in {HERE}")
+
+
+if __name__ == "__main__":
+    main()
