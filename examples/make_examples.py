@@ -36,7 +36,9 @@ def main() -> None:
     shutil.copy(FIXTURES / "lanky_arm.urdf", HERE / "arm.urdf")
     t = 0.01 * np.arange(150)
     for name, warp in (("demo1", 0.0), ("demo2", 0.3)):
-        write_csv(HERE / f"{name}.csv", ["t", "x", "y", "z"], np.column_stack([t, letter(warp=warp)]))
+        write_csv(
+            HERE / f"{name}.csv", ["t", "x", "y", "z"], np.column_stack([t, letter(warp=warp)])
+        )
     # the same motion as a demonstrator (0.30 / 0.27 m arm) seen by a camera
     human = load_arm("human")
     q = trace(human, letter()[None], human.home).q[0]
@@ -45,7 +47,9 @@ def main() -> None:
     cam = {k: 1000.0 * (v @ rot.T + np.array([0.1, 0.3, 2.0])) for k, v in pts.items()}
     names = {"shoulder": "right_shoulder", "elbow": "right_elbow", "wrist": "right_wrist",
              "other_shoulder": "left_shoulder", "left_hip": "left_hip", "right_hip": "right_hip"}  # fmt: skip
-    write_skeleton_csv(HERE / "skeleton.csv", t, {names[k]: v for k, v in cam.items() if k in names})
+    write_skeleton_csv(
+        HERE / "skeleton.csv", t, {names[k]: v for k, v in cam.items() if k in names}
+    )
     print(f"wrote the examples in {HERE}")
 
 

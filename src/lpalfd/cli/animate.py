@@ -20,6 +20,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--tip", help="tip link")
     p.add_argument("--demo", type=int, default=0, help="which demonstration (index)")
     p.add_argument("--fps", type=int, default=20, help="frames per second")
+    p.add_argument(
+        "--frames", type=int, default=60, help="frames drawn (default 60; each takes ~0.1-0.3 s)"
+    )
     p.add_argument("-o", "--output", required=True, help="GIF file to write")
     p.set_defaults(func=_cmd_animate)
 
@@ -39,6 +42,8 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         )
     if not 1 <= args.fps <= 100:
         raise ConfigError(f"--fps must be in [1, 100], got {args.fps}")
+    if not 2 <= args.frames <= 1000:
+        raise ConfigError(f"--frames must be in [2, 1000], got {args.frames}")
     known = args.urdf.lower() in KNOWN_ARMS
     if not known and (args.base is None or args.tip is None):
         raise ConfigError("--base and --tip are required with a URDF file")
@@ -49,6 +54,6 @@ def _cmd_animate(args: argparse.Namespace) -> int:
         active_joints=None if known else skill.joints,
         fixed_positions=None if known else skill.fixed or None,
     )
-    animate_skill(skill, arm, out, demo=args.demo, fps=args.fps)
+    animate_skill(skill, arm, out, demo=args.demo, fps=args.fps, max_frames=args.frames)
     print(f"animation written to {out}")
     return 0

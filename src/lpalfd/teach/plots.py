@@ -113,7 +113,7 @@ def animate_skill(
     teacher: Any | None = None,
     demo: int = 0,
     fps: int = 20,
-    max_frames: int = 120,
+    max_frames: int = 60,
 ) -> Path:
     """An animated GIF: the robot (links as lines, from its model) drawing the skill's
     rollout, beside the teacher drawing the demonstration.
@@ -183,7 +183,7 @@ def animate_skill(
     # PillowWriter writes to a file name: render next to the destination, then rename
     with tempfile.TemporaryDirectory(dir=dest.parent if str(dest.parent) else ".") as tmp:
         tmp_gif = Path(tmp) / "anim.gif"
-        anim.save(tmp_gif, writer=PillowWriter(fps=fps))
+        anim.save(tmp_gif, writer=PillowWriter(fps=fps), dpi=72)
         plt.close(fig)
         with atomic_write(dest, "wb") as fh:
             fh.write(tmp_gif.read_bytes())
