@@ -50,7 +50,38 @@ def main() -> None:
     write_skeleton_csv(
         HERE / "skeleton.csv", t, {names[k]: v for k, v in cam.items() if k in names}
     )
-    print(f"wrote the examples in {HERE}")
+    write_pr2_teaches_meka(HERE.parent / "pr2-teaches-meka")
+    print(f"wrote the examples in {HERE.parent}")
+
+
+def write_pr2_teaches_meka(folder: Path) -> None:
+    """A robot as the teacher: the PR2's own joint trajectory of the "S", and the Meka's
+    robot.toml with the PR2 known only by its babbling (made by the guide's first
+    command)."""
+    from lpalfd.correspondence.posture import PostureMapping
+
+    folder.mkdir(exist_ok=True)
+    pr2, meka = load_arm("pr2"), load_arm("meka")
+    pr2_home = PostureMapping.for_robot("pr2").forward([0.3, 0.2, -0.5, 1.2])[0]
+    pr2_to_meka = PostureMapping.for_robot("meka").compose(
+        PostureMapping.for_robot("pr2").inverse_mapping()
+    )
+    hand = pr2.fk(pr2_home[None])[0]
+    pts = letter() - letter().mean(axis=0) + hand
+    q = trace(pr2, pts[None], pr2_home).q[0]
+    t = 0.01 * np.arange(len(pts))
+    write_csv(folder / "pr2_demo.csv", ["t", *pr2.joint_names], np.column_stack([t, q]))
+    rows = ",\n  ".join(str([round(v, 12) for v in r]) for r in pr2_to_meka.matrix.tolist())
+    quoted = ", ".join(f'"{j}"' for j in pr2.joint_names)
+    (folder / "meka.toml").write_text(
+        "# The Meka learns from the PR2; the PR2 is known only by its babbling\n"
+        "# (teacher_babble.csv, recorded on the PR2: see docs/teach-your-robot.md).\n"
+        f'[robot]\nname = "meka"\njoints = [{", ".join(f"{chr(34)}{j}{chr(34)}" for j in meka.joint_names)}]\n\n'
+        f"[posture_mapping]  # meka = M @ [pr2; 1]: f_meka o f_pr2^-1\nmatrix = [\n  {rows},\n]\n\n"
+        f"[home]\nteacher = {[round(v, 6) for v in pr2_home.tolist()]}\n\n"
+        f'[teacher]\nname = "pr2"\nbabbling = "teacher_babble.csv"\njoints = [{quoted}]\n\n'
+        "[lpa]\nn_min = 12\nc_min = 0.005\n"
+    )
 
 
 if __name__ == "__main__":

@@ -1,4 +1,5 @@
-"""Every command of docs/teach-your-robot.md runs as written, from examples/lanky/."""
+"""Every command of docs/teach-your-robot.md runs as written, from the examples/ folder
+its code block starts in (``cd examples/...``)."""
 
 from __future__ import annotations
 
@@ -16,40 +17,51 @@ DOC = ROOT / "docs" / "teach-your-robot.md"
 EXAMPLE = ROOT / "examples" / "lanky"
 
 
+def _blocks() -> list[tuple[str, list[str]]]:
+    """(example folder, its `lpalfd ...` lines) of every sh block that runs commands."""
+    out = []
+    for block in re.findall(r"```sh\n(.*?)```", DOC.read_text(encoding="utf-8"), flags=re.S):
+        lines = [ln.strip() for ln in block.splitlines()]
+        cmds = [ln for ln in lines if ln.startswith("lpalfd ")]
+        if cmds:
+            assert lines[0].startswith("cd examples/"), (
+                f"commands must say where they run: {lines[0]}"
+            )
+            out.append((lines[0].removeprefix("cd "), cmds))
+    return out
+
+
 def _commands() -> list[str]:
-    """The `lpalfd ...` lines of the guide's first sh block (after `cd examples/lanky`)."""
-    block = re.findall(r"```sh\n(.*?)```", DOC.read_text(encoding="utf-8"), flags=re.S)[0]
-    lines = [ln.strip() for ln in block.splitlines()]
-    assert lines[0] == "cd examples/lanky", "the guide's commands run from the example folder"
-    return [ln for ln in lines if ln.startswith("lpalfd ")]
+    return [c for _, cmds in _blocks() for c in cmds]
 
 
 def test_every_command_of_the_guide_runs(tmp_path, monkeypatch, capsys) -> None:
-    work = tmp_path / "lanky"
-    shutil.copytree(EXAMPLE, work)
-    monkeypatch.chdir(work)
-    commands = _commands()
-    assert len(commands) >= 15
-    for cmd in commands:
-        argv = shlex.split(cmd)[1:]
-        if argv[0] in ("fit", "transfer"):
-            argv.append("--quiet")
-        code = main(argv)
-        out = capsys.readouterr()
-        assert code == 0, f"{cmd}\n{out.err}"
-        outputs = [argv[i + 1] for i, a in enumerate(argv) if a in ("-o", "--output")]
-        for o in outputs:
-            assert (work / o).is_file(), f"{cmd}: wrote no {o}"
-        if argv[0] == "suggest-mapping":
-            assert out.out.startswith("[posture_mapping]")
+    blocks = _blocks()
+    assert len(_commands()) >= 20 and len(blocks) >= 2
+    for folder, commands in blocks:
+        work = tmp_path / Path(folder).name
+        shutil.copytree(ROOT / folder, work)
+        monkeypatch.chdir(work)
+        for cmd in commands:
+            argv = shlex.split(cmd)[1:]
+            if argv[0] in ("fit", "transfer"):
+                argv.append("--quiet")
+            code = main(argv)
+            out = capsys.readouterr()
+            assert code == 0, f"{folder}: {cmd}\n{out.err}"
+            outputs = [argv[i + 1] for i, a in enumerate(argv) if a in ("-o", "--output")]
+            for o in outputs:
+                assert (work / o).is_file(), f"{cmd}: wrote no {o}"
+            if argv[0] == "suggest-mapping":
+                assert out.out.startswith("[posture_mapping]")
 
 
-@pytest.mark.parametrize("cmd", _commands())
-def test_commands_name_only_files_of_the_example(cmd) -> None:
-    """The inputs a command names are in examples/lanky (or made by an earlier command)."""
-    made = {"babble.csv", "model.npz", "skill.json"}
-    for tok in shlex.split(cmd):
+@pytest.mark.parametrize(("folder", "cmd"), [(f, c) for f, cs in _blocks() for c in cs])
+def test_commands_name_only_files_of_the_example(folder, cmd) -> None:
+    """The inputs a command names are in its example folder (or made by an earlier one)."""
+    made = {"babble.csv", "model.npz", "skill.json", "teacher_babble.csv", "meka_babble.csv"}
+    toks = shlex.split(cmd)
+    for i, tok in enumerate(toks):
         if re.fullmatch(r"[\w.-]+\.(csv|toml|urdf|npz|json)", tok) and tok not in made:
-            prev = shlex.split(cmd)[shlex.split(cmd).index(tok) - 1]
-            if prev not in ("-o", "--output"):
-                assert (EXAMPLE / tok).is_file(), f"{cmd}: {tok} is not in examples/lanky"
+            if toks[i - 1] not in ("-o", "--output"):
+                assert (ROOT / folder / tok).is_file(), f"{cmd}: {tok} is not in {folder}"
