@@ -14,6 +14,7 @@ from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from lpalfd import LocalProcrustesAnalysis, ProcrustesAnalysis
+from lpalfd.exceptions import ConfigError, DataError
 
 # ---------------------------------------------------------------- planar 3-link arms
 # Two planar arms with different link ratios (as in Makondo et al., Humanoids 2015).
@@ -196,7 +197,7 @@ def test_numpy_em_matches_sklearn_gaussian_mixture() -> None:
 
     assert loglik(fast) == pytest.approx(loglik(ref), abs=1e-9)
     np.testing.assert_allclose(fast.predict(x), ref.predict(x), atol=1e-8)
-    with pytest.raises(ValueError, match="em must be"):
+    with pytest.raises(ConfigError, match="em must be one of"):
         LocalProcrustesAnalysis(em="torch").fit(x, y)
 
 
@@ -231,24 +232,26 @@ def test_bad_input(fitted_small) -> None:
         fresh.predict(x)
     with pytest.raises(NotFittedError):
         fresh.responsibilities(x)
-    with pytest.raises(ValueError, match="same number of paired samples"):
+    with pytest.raises(DataError, match="inconsistent numbers of samples"):
         fresh.fit(x, y[:-2])
-    with pytest.raises(ValueError, match="2-D"):
+    with pytest.raises(DataError, match="Reshape your data"):
         fresh.fit(x[:, 0], y)
-    with pytest.raises(ValueError, match="at least 15 paired samples"):
-        fresh.fit(x[:10], y[:10])
+    with pytest.raises(DataError, match=r"y \(target domain\) must be 2-D"):
+        fresh.fit(x, y[:, 0])
     bad = x.copy()
     bad[0, 0] = np.inf
-    with pytest.raises(ValueError, match="NaN or inf"):
+    with pytest.raises(DataError, match="infinity"):
         fresh.fit(bad, y)
-    with pytest.raises(ValueError, match="expecting 5 features"):
+    with pytest.raises(DataError, match="expecting 5 features"):
         lpa.predict(x[:, :4])
-    with pytest.raises(ValueError, match="mapping_error"):
+    with pytest.raises(ConfigError, match="mapping_error must be one of 'rms', 'paper'"):
         LocalProcrustesAnalysis(mapping_error="mse").fit(x, y)
-    with pytest.raises(ValueError, match="n_min"):
+    with pytest.raises(ConfigError, match="n_min must be > 0"):
         LocalProcrustesAnalysis(n_min=0).fit(x, y)
-    with pytest.raises(ValueError, match="c_min"):
+    with pytest.raises(ConfigError, match="c_min must be >= 0"):
         LocalProcrustesAnalysis(c_min=-1).fit(x, y)
+    with pytest.raises(ConfigError, match="max_components"):
+        LocalProcrustesAnalysis(max_components=0).fit(x, y)
 
 
 # ---------------------------------------------------------------- persistence
@@ -303,29 +306,23 @@ def test_sklearn_tools() -> None:
     assert search.best_estimator_.predict(x).shape == y.shape
 
 
-_COMMON_XFAIL = {
-    "check_fit_score_takes_y": "fit(source, target): the paired domains are named as in "
-    "the paper (passed positionally, so pipelines and GridSearchCV still work)",
-    "check_dtype_object": "non-numeric entries raise ValueError naming the argument "
-    "(project convention, lpalfd._checks), not TypeError",
-}
-_N_MIN = "LPA needs at least n_min (15) samples; this check fits on fewer"
-_LPA_XFAIL = {
-    **_COMMON_XFAIL,
-    "check_fit2d_1feature": _N_MIN,
-    "check_regressor_multioutput": _N_MIN,
-    "check_regressors_no_decision_function": _N_MIN,
-    "check_estimators_nan_inf": _N_MIN,
-}
-
-
-def _expected_failures(est) -> dict[str, str]:
-    return _LPA_XFAIL if isinstance(est, LocalProcrustesAnalysis) else _COMMON_XFAIL
-
-
-@parametrize_with_checks(
-    [LocalProcrustesAnalysis(random_state=0), ProcrustesAnalysis()],
-    expected_failed_checks=_expected_failures,
-)
+@parametrize_with_checks([LocalProcrustesAnalysis(random_state=0), ProcrustesAnalysis()])
 def test_sklearn_estimator_checks(estimator, check) -> None:
     check(estimator)
+
+
+def test_check_estimator_small_n_min_passes() -> None:
+    """The brief's exact call: no failed check (small fits fall back to one component)."""
+    from sklearn.utils.estimator_checks import check_estimator
+
+    res = check_estimator(LocalProcrustesAnalysis(n_min=5, random_state=0), on_fail=None)
+    assert [r["check_name"] for r in res if r["status"] == "failed"] == []
+
+
+def test_fewer_than_two_n_min_samples_is_one_component() -> None:
+    x, y = planar_pair(20, 2)
+    lpa = LocalProcrustesAnalysis(n_joints=3, random_state=0).fit(x, y)  # n_min = 15
+    assert lpa.n_components_ == 1
+    np.testing.assert_allclose(
+        lpa.predict(x), ProcrustesAnalysis().fit(x, y).predict(x), atol=1e-12
+    )

@@ -11,6 +11,7 @@ from sklearn.exceptions import NotFittedError
 
 from lpalfd import ProcrustesAnalysis
 from lpalfd.alignment.procrustes import fit_linear_map
+from lpalfd.exceptions import ConfigError, DataError
 
 
 def _affine_problem(seed: int, n: int, d_s: int, d_t: int):
@@ -88,25 +89,27 @@ def test_bad_input() -> None:
     pa = ProcrustesAnalysis()
     with pytest.raises(NotFittedError):
         pa.predict(x)
-    with pytest.raises(ValueError, match="same number of paired samples"):
+    with pytest.raises(DataError, match="inconsistent numbers of samples"):
         pa.fit(x, y[:-1])
-    with pytest.raises(ValueError, match="2-D"):
+    with pytest.raises(DataError, match="Reshape your data"):
         pa.fit(x[:, 0], y)
-    with pytest.raises(ValueError, match="2-D"):
+    with pytest.raises(DataError, match="must be 2-D"):
         pa.fit(x, y[:, 0])
     bad = x.copy()
     bad[3, 1] = np.nan
-    with pytest.raises(ValueError, match="NaN"):
+    with pytest.raises(DataError, match="Input X contains NaN"):
         pa.fit(bad, y)
     bad[3, 1] = np.inf
-    with pytest.raises(ValueError, match="source contains NaN or inf"):
+    with pytest.raises(DataError, match="Input X contains infinity"):
         pa.fit(bad, y)
-    with pytest.raises(ValueError, match="reg"):
+    with pytest.raises(DataError, match="Input y contains NaN"):
+        pa.fit(x, np.where(y > 0, np.nan, y))
+    with pytest.raises(ConfigError, match="reg must be >= 0"):
         ProcrustesAnalysis(reg=-1.0).fit(x, y)
     pa.fit(x, y)
-    with pytest.raises(ValueError, match="expecting 3 features"):
+    with pytest.raises(DataError, match="expecting 3 features"):
         pa.predict(x[:, :2])
-    with pytest.raises(ValueError, match="NaN"):
+    with pytest.raises(DataError, match="NaN"):
         pa.predict(np.full((2, 3), np.nan))
 
 
@@ -147,3 +150,13 @@ def test_load_rejects_foreign_files(tmp_path) -> None:
         ProcrustesAnalysis.load(bad_json)
     with pytest.raises(ValueError, match="no such file"):
         ProcrustesAnalysis.load(tmp_path / "missing.npz")
+
+
+def test_feature_names_and_estimator_checks() -> None:
+    from sklearn.utils.estimator_checks import check_estimator
+
+    res = check_estimator(ProcrustesAnalysis(), on_fail=None)
+    assert [r["check_name"] for r in res if r["status"] == "failed"] == []
+    x, y, _, _ = _affine_problem(3, 30, 3, 2)
+    pa = ProcrustesAnalysis().fit(x, y)
+    assert pa.n_features_in_ == 3 and not hasattr(pa, "feature_names_in_")

@@ -64,14 +64,11 @@ from sklearn.mixture import GaussianMixture
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import ThreadpoolController, threadpool_limits
 
-from lpalfd._checks import check_positive, check_random_state
+from lpalfd._checks import check_random_state
 from lpalfd.alignment import _gmm, _persist
-from lpalfd.alignment.procrustes import (
-    LinearMap,
-    _validate_pair,
-    _validate_query,
-    fit_linear_map,
-)
+from lpalfd.alignment._validation import check_choice, check_param, validate_fit, validate_predict
+from lpalfd.alignment.procrustes import LinearMap, fit_linear_map
+from lpalfd.exceptions import ConfigError
 
 __all__ = ["LocalProcrustesAnalysis"]
 
@@ -275,21 +272,16 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ validation
     def _check_params(self) -> None:
-        check_positive(self.c_min, "c_min", allow_zero=True)
-        check_positive(self.n_min, "n_min", integer=True)
-        check_positive(self.n_init, "n_init", integer=True)
-        if self.max_components is not None:
-            check_positive(self.max_components, "max_components", integer=True)
-        if self.mapping_error not in _MAPPING_ERRORS:
-            raise ValueError(
-                f"mapping_error must be one of {_MAPPING_ERRORS}, got {self.mapping_error!r}"
-            )
-        check_positive(self.reg, "reg", allow_zero=True)
-        check_positive(self.reg_covar, "reg_covar", allow_zero=True)
-        check_positive(self.max_iter, "max_iter", integer=True)
-        check_positive(self.tol, "tol", allow_zero=True)
-        if self.em not in _EM_METHODS:
-            raise ValueError(f"em must be one of {_EM_METHODS}, got {self.em!r}")
+        check_param(self.c_min, "c_min", allow_zero=True)
+        check_param(self.n_min, "n_min", integer=True)
+        check_param(self.n_init, "n_init", integer=True)
+        check_param(self.max_components, "max_components", integer=True, allow_none=True)
+        check_choice(self.mapping_error, "mapping_error", _MAPPING_ERRORS)
+        check_param(self.reg, "reg", allow_zero=True)
+        check_param(self.reg_covar, "reg_covar", allow_zero=True)
+        check_param(self.max_iter, "max_iter", integer=True)
+        check_param(self.tol, "tol", allow_zero=True)
+        check_choice(self.em, "em", _EM_METHODS)
 
     def _resolve_columns(self, d_s: int) -> NDArray[np.intp]:
         if self.gmm_columns is not None:
@@ -304,7 +296,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
                 or np.any(cols >= d_s)
                 or np.unique(cols).size != cols.size
             ):
-                raise ValueError(
+                raise ConfigError(
                     f"gmm_columns must be distinct column indices in [0, {d_s}), "
                     f"got {self.gmm_columns!r}"
                 )
@@ -312,9 +304,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         if self.n_joints is None:
             n_j = d_s - 3 if d_s > 3 else d_s
         else:
-            check_positive(self.n_joints, "n_joints", integer=True)
+            check_param(self.n_joints, "n_joints", integer=True)
             if self.n_joints > d_s:
-                raise ValueError(f"n_joints must be <= {d_s} (source columns), got {self.n_joints}")
+                raise ConfigError(
+                    f"n_joints must be <= {d_s} (source columns), got {self.n_joints}"
+                )
             n_j = int(self.n_joints)
         return np.arange(n_j, dtype=np.intp)
 
@@ -390,28 +384,35 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         return labels
 
     # ------------------------------------------------------------------ fit
-    def fit(self, source: ArrayLike, target: ArrayLike) -> LocalProcrustesAnalysis:
+    def fit(self, X: ArrayLike, y: ArrayLike) -> LocalProcrustesAnalysis:
         """Learn the LPA model from paired samples (Algorithm 4).
 
         Parameters
         ----------
-        source : array_like of shape (N, d_s)
+        X : array_like of shape (N, d_s)
             Source domain vectors, joints first (e.g. 4 joints + 3-D end-effector).
-        target : array_like of shape (N, d_t)
-            Corresponding target domain vectors.
+        y : array_like of shape (N, d_t)
+            Corresponding target domain vectors (2-D: a 1-D ``y`` is rejected).
 
         Returns
         -------
         self
 
+        Notes
+        -----
+        With fewer than ``2 * n_min`` samples initEM cannot split (each half needs
+        ``n_min`` points), so the model has a single component: plain Procrustes
+        Analysis on all samples.
+
         Raises
         ------
-        ValueError
-            On bad hyper-parameters, non-finite or mismatched inputs, 1-D arrays, or
-            fewer than ``n_min`` samples.
+        lpalfd.exceptions.ConfigError
+            On bad hyper-parameters (the message names the parameter and valid values).
+        lpalfd.exceptions.DataError
+            On non-finite, mismatched or non-2-D inputs.
         """
         self._check_params()
-        xs, xt = _validate_pair(source, target, min_rows=self.n_min)
+        xs, xt = validate_fit(self, X, y)
         # Every linear-algebra call in fit works on tiny (d x d) matrices or small
         # clusters, where BLAS/OpenMP threads only add overhead, and on a loaded machine
         # oversubscription slowed fit down by ~8x in our measurements: run it serially.
@@ -521,7 +522,6 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         self.labels_ = labels.astype(np.intp)
         self.cluster_sizes_ = sizes.astype(np.intp)
         self.mapping_errors_ = np.asarray(errors, dtype=np.float64)
-        self.n_features_in_ = d_s
         self.n_targets_ = xt.shape[1]
         self._set_stacked()
         return self
@@ -599,7 +599,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         check_is_fitted(self, "coefs_")
         if not hasattr(self, "_w_flat"):
             self._set_stacked()
-        return _validate_query(source, self.n_features_in_, type(self).__name__)
+        return validate_predict(self, source)
 
     def responsibilities(self, source: ArrayLike, *, exact: bool = False) -> NDArray[np.float64]:
         """Component responsibilities gamma_k of Eq. (11), computed in log space.

@@ -31,13 +31,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import ArrayLike, NDArray
 from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.utils.validation import check_is_fitted
 
-from lpalfd._checks import as_float_array, check_positive
 from lpalfd.alignment import _persist
+from lpalfd.alignment._validation import check_param, validate_fit, validate_predict
 
 __all__ = ["LinearMap", "ProcrustesAnalysis", "fit_linear_map"]
 
@@ -119,63 +118,6 @@ def fit_linear_map(
     return LinearMap(A, B_s, B_t, omega_s, omega_t, coef, intercept)
 
 
-def _as_2d(x: ArrayLike, name: str, *, min_rows: int = 1) -> NDArray[np.float64]:
-    """Validate one ``(N, d)`` array; messages are worded so that scikit-learn's own
-    estimator checks recognise them (they match on phrases such as "Reshape your data")."""
-    if x is None:
-        what = "target" if name == "target" else name
-        raise ValueError(
-            f"{type(x).__name__} given for {name}: this estimator requires y to be passed, "
-            f"but the target y is None ({what} must be an (N, d) array)"
-        )
-    if sp.issparse(x):
-        raise ValueError(f"{name}: sparse data is not supported, pass a dense array")
-    if np.asarray(x).dtype.kind == "c":
-        raise ValueError(f"{name}: Complex data not supported")
-    arr = as_float_array(x, name, min_rows=0, allow_nonfinite=True)
-    if arr.ndim != 2:
-        raise ValueError(
-            f"{name} must be 2-D (N, d), got shape {arr.shape}. Reshape your data: "
-            f"a single sample with x[None, :], a single feature with x[:, None]"
-        )
-    if arr.shape[1] < 1:
-        raise ValueError(
-            f"{name} has 0 feature(s) (shape={arr.shape}) while a minimum of 1 is required."
-        )
-    return as_float_array(arr, name, min_rows=min_rows)
-
-
-def _validate_pair(
-    source: ArrayLike, target: ArrayLike, *, min_rows: int = 1
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Validate paired ``(N, d_s)`` / ``(N, d_t)`` training arrays."""
-    xs = _as_2d(source, "source")
-    xt = _as_2d(target, "target")
-    if xs.shape[0] != xt.shape[0]:
-        raise ValueError(
-            f"source and target must hold the same number of paired samples, "
-            f"got {xs.shape[0]} and {xt.shape[0]}"
-        )
-    if xs.shape[0] < min_rows:
-        raise ValueError(
-            f"need at least {min_rows} paired samples, got {xs.shape[0]} sample(s) "
-            f"(n_samples={xs.shape[0]})"
-        )
-    return xs, xt
-
-
-def _validate_query(source: ArrayLike, n_features: int, owner: str) -> NDArray[np.float64]:
-    """Validate a ``(M, n_features)`` query; the message names the expected width."""
-    xs = _as_2d(source, "source", min_rows=0)
-    if xs.shape[1] != n_features:
-        # Worded like scikit-learn's own message so its estimator checks recognise it.
-        raise ValueError(
-            f"X has {xs.shape[1]} features, but {owner} is expecting {n_features} "
-            f"features as input (source must have the columns the model was fitted on)"
-        )
-    return xs
-
-
 class ProcrustesAnalysis(RegressorMixin, BaseEstimator):
     """Global linear alignment of paired domains by Procrustes Analysis (Eqs. 6-9).
 
@@ -228,22 +170,29 @@ class ProcrustesAnalysis(RegressorMixin, BaseEstimator):
         tags.target_tags.single_output = False
         return tags
 
-    def fit(self, source: ArrayLike, target: ArrayLike) -> ProcrustesAnalysis:
+    def fit(self, X: ArrayLike, y: ArrayLike) -> ProcrustesAnalysis:
         """Learn the alignment from paired samples (Algorithm 2).
 
         Parameters
         ----------
-        source : array_like of shape (N, d_s)
+        X : array_like of shape (N, d_s)
             Source domain vectors (e.g. joints then end-effector).
-        target : array_like of shape (N, d_t)
-            Corresponding target domain vectors.
+        y : array_like of shape (N, d_t)
+            Corresponding target domain vectors (2-D: a 1-D ``y`` is rejected).
 
         Returns
         -------
         self
+
+        Raises
+        ------
+        lpalfd.exceptions.ConfigError
+            If ``reg`` is negative or not a number.
+        lpalfd.exceptions.DataError
+            On non-finite, mismatched or non-2-D inputs.
         """
-        check_positive(self.reg, "reg", allow_zero=True)
-        xs, xt = _validate_pair(source, target)
+        check_param(self.reg, "reg", allow_zero=True)
+        xs, xt = validate_fit(self, X, y)
         m = fit_linear_map(xs, xt, float(self.reg))
         self.A_ = m.A
         self.B_source_ = m.B_source
@@ -252,23 +201,22 @@ class ProcrustesAnalysis(RegressorMixin, BaseEstimator):
         self.omega_target_ = m.omega_target
         self.coef_ = m.coef
         self.intercept_ = m.intercept
-        self.n_features_in_ = xs.shape[1]
         self.n_targets_ = xt.shape[1]
         return self
 
-    def predict(self, source: ArrayLike) -> NDArray[np.float64]:
+    def predict(self, X: ArrayLike) -> NDArray[np.float64]:
         """Transfer source points to the target domain (Algorithm 3).
 
         Parameters
         ----------
-        source : array_like of shape (M, d_s)
+        X : array_like of shape (M, d_s)
 
         Returns
         -------
         ndarray of shape (M, d_t)
         """
         check_is_fitted(self, "coef_")
-        xs = _validate_query(source, self.n_features_in_, type(self).__name__)
+        xs = validate_predict(self, X)
         return xs @ self.coef_.T + self.intercept_
 
     # ------------------------------------------------------------------ persistence
