@@ -247,6 +247,7 @@ def fit_em(
     reg_covar: float,
     max_iter: int,
     tol: float,
+    progress: object = None,
 ) -> EMResult:
     """EM for a full-covariance GMM, same algorithm and stopping rule as scikit-learn.
 
@@ -320,6 +321,9 @@ def fit_em(
             cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
             weights = nk / n
             weights = weights / weights.sum()
+            if progress is not None:
+                progress.update(1)  # type: ignore[attr-defined]
+                progress.set_postfix(loglik=f"{lower:.4f}")  # type: ignore[attr-defined]
             if abs(lower - prev) < tol:
                 converged = True
                 break
@@ -334,6 +338,102 @@ def fit_em(
             stacklevel=3,
         )
     return EMResult(weights, means_c + centre, cov, prec_chol, converged, n_iter, lower)
+
+
+def fit_em_sparse(
+    x: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    means: NDArray[np.float64],
+    prec_chol: NDArray[np.float64],
+    labels: NDArray[np.intp],
+    *,
+    reg_covar: float,
+    max_iter: int,
+    tol: float,
+    resp_tol: float,
+    leaf_size: int,
+    progress: object = None,
+) -> tuple[EMResult, NDArray[np.intp]]:
+    """:func:`fit_em` with certified sparse E-steps (:mod:`._sparse`), in bounded memory.
+
+    Same M-step, ``reg_covar`` and stopping rule as :func:`fit_em`; every E-step uses,
+    for each point, only the components of its k-d leaf's halo, which carry all but at
+    most ``resp_tol`` of its total weight (see :mod:`._sparse`), so the sufficient
+    statistics equal the dense ones to a relative ``2 * resp_tol``.  Memory: O(N d^2)
+    plus one leaf block at a time, never ``N x K``.  ``labels`` (the initEM clusters)
+    seed the lower bounds of the first E-step; the hard labels of the last E-step are
+    returned with the result.  ``progress``: a tqdm-like bar updated once per iteration.
+    """
+    from lpalfd.alignment import _sparse
+
+    n, d = x.shape
+    centre = x.mean(axis=0)
+    xc = x - centre
+    index = _sparse.TrainIndex.build(xc, leaf_size)
+    means_c = means - centre
+    k = means.shape[0]
+    cov = np.empty((k, d, d))
+    lower = -np.inf
+    converged = False
+    n_iter = 0
+    labels = np.asarray(labels, dtype=np.intp).copy()
+    for n_iter in range(1, max_iter + 1):  # noqa: B007
+        prev = lower
+        comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
+        halos = _sparse.build_halos(
+            index.part, comp, _sparse.own_log_prob(comp, xc, labels), resp_tol
+        )
+        nk = np.zeros(k)
+        s1 = np.zeros((k, d))
+        s2 = np.zeros((k, d * d))
+        ll = 0.0
+        for rows, ks, lp, ok in _sparse.iter_leaf_blocks(
+            index.part, halos, comp, xc, index.leaf_of_row
+        ):
+            if not np.all(ok):  # training points are certified by construction
+                lp, ks = comp.log_prob(xc[rows], np.arange(k, dtype=np.intp)), np.arange(k)
+            xr = xc[rows]
+            j = np.argmax(lp, axis=1)
+            labels[rows] = ks[j]
+            mx = shifted_exp(lp)
+            s = np.sum(lp, axis=1)
+            ll += float(np.sum(np.log(s) + mx[:, 0]))
+            lp /= s[:, None]
+            nk[ks] += lp.sum(axis=0)
+            s1[ks] += lp.T @ xr
+            s2[ks] += lp.T @ (xr[:, :, None] * xr[:, None, :]).reshape(rows.size, d * d)
+        lower = ll / n
+        nk = nk + 10 * _EPS
+        means_c = s1 / nk[:, None]
+        cov = _covariances_from_moments(s2, nk, means_c, reg_covar)
+
+        def _recompute(j: int, _nk=nk, _m=means_c, _comp=comp) -> NDArray[np.float64]:
+            lp_j = _comp.log_prob(xc, np.arange(k, dtype=np.intp)[j : j + 1])[:, 0]
+            r = np.zeros(n)
+            for a in range(0, n, 8192):  # exact responsibilities of j, chunked
+                sl = slice(a, a + 8192)
+                full = _comp.log_prob(xc[sl], np.arange(k, dtype=np.intp))
+                mx = full.max(axis=1)
+                r[sl] = np.exp(lp_j[sl] - mx) / np.exp(full - mx[:, None]).sum(axis=1)
+            return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
+
+        cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
+        weights = nk / n
+        weights = weights / weights.sum()
+        if progress is not None:
+            progress.update(1)  # type: ignore[attr-defined]
+            progress.set_postfix(loglik=f"{lower:.4f}", K=k)  # type: ignore[attr-defined]
+        if abs(lower - prev) < tol:
+            converged = True
+            break
+    if not converged:
+        warnings.warn(
+            "EM did not converge. Try different init parameters, or increase max_iter, "
+            "tol, or check for degenerate data.",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+    return EMResult(weights, means_c + centre, cov, prec_chol, converged, n_iter, lower), labels
 
 
 # ---------------------------------------------------------------------- 2-means

@@ -50,7 +50,9 @@ human -> Meka data fit takes ~2 s and predict ~1e6 points/s on 2 cores.  Use
 
 from __future__ import annotations
 
+import functools
 import os
+import sys
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -63,12 +65,13 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.mixture import GaussianMixture
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import ThreadpoolController, threadpool_limits
+from tqdm.auto import tqdm
 
 from lpalfd._checks import check_random_state
-from lpalfd.alignment import _gmm, _persist
+from lpalfd.alignment import _gmm, _persist, _sparse
 from lpalfd.alignment._validation import check_choice, check_param, validate_fit, validate_predict
 from lpalfd.alignment.procrustes import LinearMap, fit_linear_map
-from lpalfd.exceptions import ConfigError
+from lpalfd.exceptions import ConfigError, ResourceLimitError
 
 __all__ = ["LocalProcrustesAnalysis"]
 
@@ -79,6 +82,14 @@ _CHUNK_ELEMS = 262_144
 _MIN_CHUNK, _MAX_CHUNK = 1024, 8192
 _FAST_LOGP_TOL = _gmm.FAST_LOGP_TOL
 _EM_METHODS = ("numpy", "sklearn")
+_ALGORITHMS = ("sparse", "dense")
+# k-d leaf sizes (training points per leaf) of the sparse E-steps and of predict, and the
+# extra threshold slack (nats) of the predict index, chosen on the 4-DoF benchmark pair:
+# smaller leaves give smaller halos but more per-leaf overhead; the slack certifies
+# held-out queries up to exp(-10) below the local training density (99.99% of them).
+_EM_LEAF = 64
+_PREDICT_LEAF = 256
+_PREDICT_SLACK = 10.0
 _CONTROLLER: ThreadpoolController | None = None
 
 
@@ -110,6 +121,13 @@ def _mapping_error(
     return float(np.sqrt(sq / n)) if kind == "rms" else float(np.sqrt(sq) / n)
 
 
+def _groups(labels: NDArray[np.intp], k: int) -> list[NDArray[np.intp]]:
+    """Sorted row indices of every label ``0..k-1`` (one stable sort, not k scans)."""
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(k + 1))
+    return [order[bounds[j] : bounds[j + 1]] for j in range(k)]
+
+
 _precision_cholesky = _gmm.precision_cholesky
 _log_gaussians = _gmm.log_gaussians
 
@@ -135,6 +153,62 @@ def _log_responsibilities(
         log_p[bad] = rows
         return log_p - logsumexp(log_p, axis=1, keepdims=True)
     return log_p - logsumexp(log_p, axis=1, keepdims=True)
+
+
+def _available_memory() -> int | None:
+    """Bytes this process may still allocate: MemAvailable, capped by a cgroup limit."""
+    avail: int | None = None
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    avail = int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        with open("/sys/fs/cgroup/memory.max") as fh:
+            lim = fh.read().strip()
+        with open("/sys/fs/cgroup/memory.current") as fh:
+            cur = int(fh.read().strip())
+        if lim != "max":
+            room = int(lim) - cur
+            avail = room if avail is None else min(avail, room)
+    except (OSError, ValueError):
+        pass
+    return avail
+
+
+def _estimate_fit_bytes(n: int, d_s: int, d_t: int, d_g: int, k_dense: int | None) -> int:
+    """Peak bytes of fit beyond the inputs (float64 everywhere).
+
+    Sparse: the validated copies, the centred GMM columns and their d_g^2 products, the
+    labels and bounds (O(N d^2) in total, plus leaf blocks of a few MB).  Dense EM
+    (``k_dense`` components): additionally the N x K responsibilities and their
+    exp/normalisation temporaries, about three N x K arrays.
+    """
+    q = d_g * (d_g + 1) // 2 + d_g + 1
+    per_row = 2 * (d_s + d_t) + 3 * d_g + 2 * d_g * d_g + q + 8
+    total = 8 * n * per_row + 64 * 2**20
+    if k_dense is not None:
+        total += 8 * n * 3 * k_dense
+    return int(total)
+
+
+def _check_memory(
+    est: LocalProcrustesAnalysis, n: int, d_s: int, d_t: int, d_g: int, k_dense: int | None
+) -> None:
+    limit = est.memory_limit if est.memory_limit is not None else _available_memory()
+    if limit is None:
+        return
+    need = _estimate_fit_bytes(n, d_s, d_t, d_g, k_dense)
+    if need > limit:
+        where = f"dense EM with K={k_dense}" if k_dense is not None else "the sparse fit"
+        raise ResourceLimitError(
+            f"LocalProcrustesAnalysis.fit needs about {need / 2**30:.2f} GiB for N={n} "
+            f"({where}) but only {limit / 2**30:.2f} GiB are available (memory_limit): "
+            f"use algorithm='sparse', set max_components, a larger n_min, or subsample the "
+            f"babbling"
+        )
 
 
 class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
@@ -247,6 +321,10 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         tol: float = 1e-3,
         random_state: Any = None,
         em: str = "numpy",
+        algorithm: str = "sparse",
+        resp_tol: float = 1e-12,
+        verbose: bool = False,
+        memory_limit: int | None = None,
     ) -> None:
         self.c_min = c_min
         self.n_min = n_min
@@ -261,6 +339,10 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         self.tol = tol
         self.random_state = random_state
         self.em = em
+        self.algorithm = algorithm
+        self.resp_tol = resp_tol
+        self.verbose = verbose
+        self.memory_limit = memory_limit
 
     def __sklearn_tags__(self) -> Any:
         tags = super().__sklearn_tags__()
@@ -282,6 +364,13 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         check_param(self.max_iter, "max_iter", integer=True)
         check_param(self.tol, "tol", allow_zero=True)
         check_choice(self.em, "em", _EM_METHODS)
+        check_choice(self.algorithm, "algorithm", _ALGORITHMS)
+        check_param(self.resp_tol, "resp_tol")
+        if not self.resp_tol < 1.0:
+            raise ConfigError(f"resp_tol must be in (0, 1), got {self.resp_tol!r}")
+        if not isinstance(self.verbose, (bool, np.bool_)):
+            raise ConfigError(f"verbose must be True or False, got {self.verbose!r}")
+        check_param(self.memory_limit, "memory_limit", integer=True, allow_none=True)
 
     def _resolve_columns(self, d_s: int) -> NDArray[np.intp]:
         if self.gmm_columns is not None:
@@ -321,8 +410,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         weights = np.empty(k)
         means = np.empty((k, d))
         covs = np.empty((k, d, d))
-        for j in range(k):
-            gj = g[labels == j]
+        for j, idx in enumerate(_groups(labels, k)):
+            gj = g[idx]
             weights[j] = gj.shape[0] / g.shape[0]
             means[j] = gj.mean(axis=0)
             diff = gj - means[j]
@@ -338,10 +427,18 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         g: NDArray[np.float64],
         rng: np.random.Generator,
         k_cap: int,
+        bar: Any = None,
     ) -> NDArray[np.intp]:
-        """One run of Algorithm 1; returns the hard cluster labels."""
+        """One run of Algorithm 1; returns the hard cluster labels.
+
+        Clusters are kept as index arrays (sorted, as ``flatnonzero(labels == j)``) and
+        the mapping error of a cluster is computed once per membership change, so a run
+        costs O(N log K) instead of O(N K) per round; splits and random draws are the
+        same as the label-scanning formulation (same result).
+        """
         n = xs.shape[0]
-        labels = np.zeros(n, dtype=np.intp)
+        members: list[NDArray[np.intp]] = [np.arange(n, dtype=np.intp)]
+        err: list[float | None] = [None]  # cached c_k (None: to compute)
         final = [False]  # cluster can no longer be split (error small or halves too small)
         k = 1
         while k < k_cap:
@@ -351,12 +448,14 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             for j in range(k):
                 if final[j]:
                     continue
-                idx = labels == j
-                if np.count_nonzero(idx) < 2 * self.n_min:
+                idx = members[j]
+                if idx.size < 2 * self.n_min:
                     final[j] = True
                     continue
-                m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
-                c = _mapping_error(m, xs[idx], xt[idx], self.mapping_error)
+                c = err[j]
+                if c is None:
+                    m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
+                    c = err[j] = _mapping_error(m, xs[idx], xt[idx], self.mapping_error)
                 if c > self.c_min:
                     cand.append((c, j))
                 else:
@@ -367,20 +466,28 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             for _, j in sorted(cand, reverse=True):
                 if k >= k_cap:
                     break
-                members = np.flatnonzero(labels == j)
+                idx = members[j]
                 # 2-means (k-means++ seeding + Lloyd, as sklearn's KMeans(2, n_init=1));
                 # duplicate points can leave one half empty: rejected below.
-                half = _gmm.two_means(g[members], rng)
+                half = _gmm.two_means(g[idx], rng)
                 n1 = int(np.count_nonzero(half))
-                if n1 >= self.n_min and members.size - n1 >= self.n_min:
-                    labels[members[half == 1]] = k
+                if n1 >= self.n_min and idx.size - n1 >= self.n_min:
+                    members[j] = idx[half == 0]
+                    members.append(idx[half == 1])
+                    err[j] = None
+                    err.append(None)
                     final.append(False)
                     k += 1
                     split_any = True
+                    if bar is not None:
+                        bar.update(1)
                 else:
                     final[j] = True
             if not split_any:
                 break
+        labels = np.empty(n, dtype=np.intp)
+        for j, idx in enumerate(members):
+            labels[idx] = j
         return labels
 
     # ------------------------------------------------------------------ fit
@@ -421,31 +528,46 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
 
     def _fit(self, xs: NDArray[np.float64], xt: NDArray[np.float64]) -> LocalProcrustesAnalysis:
         n, d_s = xs.shape
+        d_t = xt.shape[1]
         cols = self._resolve_columns(d_s)
-        g = xs[:, cols]
+        g = np.ascontiguousarray(xs[:, cols])
+        sparse = self.algorithm == "sparse"
         rng = check_random_state(self.random_state)
         k_cap = n // self.n_min
         if self.max_components is not None:
             k_cap = min(k_cap, int(self.max_components))
         k_cap = max(k_cap, 1)
+        _check_memory(self, n, d_s, d_t, cols.size, None)
+        resp_tol = float(self.resp_tol)
+        bar = functools.partial(tqdm, disable=not self.verbose, file=sys.stderr, leave=False)
+        init_index = _sparse.TrainIndex.build(g, _EM_LEAF) if sparse else None
 
         # initEM, n_init times; keep the highest log-likelihood (Section 4.3.1).
-        best: tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
-        best = (-np.inf, np.empty(0), np.empty(0), np.empty(0))
-        for _ in range(self.n_init):
-            labels = self._init_em(xs, xt, g, rng, k_cap)
+        best: tuple[float, Any, Any, Any, Any] = (-np.inf, None, None, None, None)
+        for run in range(self.n_init):
+            with bar(total=k_cap, desc=f"initEM {run + 1}/{self.n_init}", unit="comp") as pb:
+                pb.update(1)
+                labels = self._init_em(xs, xt, g, rng, k_cap, pb)
             k = int(labels.max()) + 1
             w, mu, cov = self._gmm_from_labels(g, labels, k)
-            log_p = _log_gaussians(g, mu, _precision_cholesky(cov)) + np.log(w)
-            ll = float(np.mean(logsumexp(log_p, axis=1)))
+            pc = _precision_cholesky(cov)
+            if sparse:
+                comp = _sparse.Components.from_gmm(np.log(w), mu, pc)
+                ll = _sparse.assign(init_index, comp, g, labels, resp_tol)[2]
+            else:
+                log_p = _log_gaussians(g, mu, pc) + np.log(w)
+                ll = float(np.mean(logsumexp(log_p, axis=1)))
             if ll > best[0]:
-                best = (ll, w, mu, cov)
-        ll0, w0, mu0, cov0 = best
+                best = (ll, w, mu, cov, labels)
+        ll0, w0, mu0, cov0, labels0 = best
         self.init_n_components_ = int(w0.size)
         self.init_log_likelihood_ = ll0
+        em_dense = self.em == "sklearn" or not sparse
+        _check_memory(self, n, d_s, d_t, cols.size, w0.size if em_dense else None)
 
         # EM on the GMM columns (Algorithm 4, fitGMM).
         gmm_seed = int(rng.integers(2**31 - 1))
+        em_labels = labels0
         if self.em == "sklearn":
             gmm = GaussianMixture(
                 n_components=w0.size,
@@ -466,42 +588,51 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             self.converged_ = bool(gmm.converged_)
             self.n_iter_ = int(gmm.n_iter_)
         else:
-            res = _gmm.fit_em(
-                g,
-                w0,
-                mu0,
-                _precision_cholesky(cov0),
-                reg_covar=float(self.reg_covar),
-                max_iter=int(self.max_iter),
-                tol=float(self.tol),
-            )
+            kw = {
+                "reg_covar": float(self.reg_covar),
+                "max_iter": int(self.max_iter),
+                "tol": float(self.tol),
+            }
+            with bar(total=int(self.max_iter), desc=f"EM (K={w0.size})", unit="it") as pb:
+                if sparse:
+                    res, em_labels = _gmm.fit_em_sparse(
+                        g, w0, mu0, _precision_cholesky(cov0), labels0,
+                        resp_tol=resp_tol, leaf_size=_EM_LEAF, progress=pb, **kw,
+                    )  # fmt: skip
+                else:
+                    res = _gmm.fit_em(g, w0, mu0, _precision_cholesky(cov0), progress=pb, **kw)
             weights, means, covs = res.weights, res.means, res.covariances
             prec_chol = res.precisions_cholesky
             self.converged_ = res.converged
             self.n_iter_ = res.n_iter
 
         # Hard assignment; drop components whose cluster is too small for a local map.
-        # Labels use the same log-densities as predict_labels (so they agree on x).
         min_size = max(2, min(self.n_min, d_s + 1))
-        while True:
-            log_w = np.log(weights)
-            qf = _gmm.quadratic_form(log_w, means, prec_chol, weights @ means)
-            labels = np.empty(n, dtype=np.intp)
-            for sl in self._row_chunks(n, weights.size):
-                lp = self._log_prob_chunk(g[sl], qf, log_w, means, prec_chol)
-                labels[sl] = np.argmax(lp, axis=1)
-            sizes = np.bincount(labels, minlength=weights.size)
-            if weights.size == 1 or sizes.min() >= min_size:
-                break
-            keep = np.ones(weights.size, dtype=bool)
-            keep[int(np.argmin(sizes))] = False  # one at a time: others may gain points
+        if sparse:
+            labels, keep = self._assign_sparse(g, weights, means, prec_chol, em_labels, min_size)
             weights = weights[keep] / weights[keep].sum()
             means, covs, prec_chol = means[keep], covs[keep], prec_chol[keep]
+            sizes = np.bincount(labels, minlength=weights.size)
+        else:
+            # Labels use the same log-densities as predict_labels (so they agree on x).
+            while True:
+                log_w = np.log(weights)
+                qf = _gmm.quadratic_form(log_w, means, prec_chol, weights @ means)
+                labels = np.empty(n, dtype=np.intp)
+                for sl in self._row_chunks(n, weights.size):
+                    lp = self._log_prob_chunk(g[sl], qf, log_w, means, prec_chol)
+                    labels[sl] = np.argmax(lp, axis=1)
+                sizes = np.bincount(labels, minlength=weights.size)
+                if weights.size == 1 or sizes.min() >= min_size:
+                    break
+                keep = np.ones(weights.size, dtype=bool)
+                keep[int(np.argmin(sizes))] = False  # one at a time: others may gain points
+                weights = weights[keep] / weights[keep].sum()
+                means, covs, prec_chol = means[keep], covs[keep], prec_chol[keep]
 
         maps = []
         errors = []
-        for j in range(weights.size):
-            idx = labels == j
+        for idx in _groups(labels, weights.size):
             m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
             maps.append(m)
             errors.append(_mapping_error(m, xs[idx], xt[idx], self.mapping_error))
@@ -522,9 +653,77 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         self.labels_ = labels.astype(np.intp)
         self.cluster_sizes_ = sizes.astype(np.intp)
         self.mapping_errors_ = np.asarray(errors, dtype=np.float64)
-        self.n_targets_ = xt.shape[1]
+        self.n_targets_ = d_t
+        self._index = None
+        if sparse:
+            self._index = self._build_predict_index(g, labels)
         self._set_stacked()
         return self
+
+    def _assign_sparse(
+        self,
+        g: NDArray[np.float64],
+        weights: NDArray[np.float64],
+        means: NDArray[np.float64],
+        prec_chol: NDArray[np.float64],
+        seed_labels: NDArray[np.intp],
+        min_size: int,
+    ) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+        """Exact hard labels, dropping too-small clusters one at a time (as the dense path).
+
+        Dropping component j and renormalising the weights shifts every log-density by
+        the same constant, so only the points labelled j need a new label: the best of
+        their leaf's halo (certified when it beats the leaf's bound on the left-out
+        components, else computed over every remaining component).
+        """
+        k = weights.size
+        comp = _sparse.Components.from_gmm(np.log(weights), means, prec_chol)
+        index = _sparse.TrainIndex.build(g, _EM_LEAF)
+        labels, _, _, halos = _sparse.assign(index, comp, g, seed_labels, float(self.resp_tol))
+        alive = np.ones(k, dtype=bool)
+        while True:
+            sizes = np.bincount(labels, minlength=k)
+            live = np.flatnonzero(alive)
+            if live.size == 1 or sizes[live].min() >= min_size:
+                break
+            j = int(live[np.argmin(sizes[live])])
+            alive[j] = False
+            rows = np.flatnonzero(labels == j)
+            if rows.size == 0:
+                continue
+            leaf_of_row = index.leaf_of_row[rows]
+            for sub, ks, lp, _ok in _sparse.iter_leaf_blocks(
+                index.part, halos, comp, g[rows], leaf_of_row
+            ):
+                leaf = int(halos.leaf_of_node[leaf_of_row[sub[0]]])
+                live_k = alive[ks]
+                ks, lp = ks[live_k], lp[:, live_k]
+                if ks.size:
+                    best = lp.max(axis=1)
+                    new = ks[np.argmax(lp, axis=1)]
+                    bad = ~(best > halos.upper[leaf])
+                else:
+                    new = np.zeros(sub.size, dtype=np.intp)
+                    bad = np.ones(sub.size, dtype=bool)
+                if np.any(bad):
+                    alive_k = np.flatnonzero(alive)
+                    full = comp.log_prob(g[rows[sub[bad]]], alive_k)
+                    new[bad] = alive_k[np.argmax(full, axis=1)]
+                labels[rows[sub]] = new
+        remap = np.cumsum(alive) - 1
+        return remap[labels].astype(np.intp), alive
+
+    def _build_predict_index(
+        self, g: NDArray[np.float64], labels: NDArray[np.intp]
+    ) -> tuple[_sparse.Partition, _sparse.Halos]:
+        """k-d leaves and halos of predict (see :mod:`._sparse`), from the final model."""
+        comp = _sparse.Components.from_gmm(
+            np.log(self.weights_), self.means_, self.precisions_cholesky_
+        )
+        part = _sparse.build_partition(g, _PREDICT_LEAF)
+        lower = _sparse.own_log_prob(comp, g, labels)  # the exact best of every point
+        halos = _sparse.build_halos(part, comp, lower, float(self.resp_tol), _PREDICT_SLACK)
+        return part, halos
 
     def _set_stacked(self) -> None:
         """Precompute the quadratic-form coefficients and stacked local maps of predict."""
@@ -539,6 +738,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         # becomes gamma @ W (one (rows, K) @ (K, d_t*(d_s+1)) GEMM) contracted with [x, 1].
         w = np.concatenate([self.coefs_, self.intercepts_[:, :, None]], axis=2)
         self._w_flat = np.ascontiguousarray(w.reshape(k, d_t * (d_s + 1)))
+        self._comp = _sparse.Components.from_gmm(
+            self._log_weights, self.means_, self.precisions_cholesky_
+        )
 
     # ------------------------------------------------------------------ transfer
     @staticmethod
@@ -621,17 +823,68 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             component (the nearest one in Mahalanobis distance then gets weight ~1).
         """
         xs = self._check_query(source)
-        g = xs[:, self.gmm_columns_]
+        g = np.ascontiguousarray(xs[:, self.gmm_columns_])
         out = np.empty((xs.shape[0], self.n_components_))
+        index = getattr(self, "_index", None)
+        if index is not None and not exact:
+            out[:] = 0.0
+
+            def leaf_work(rows, ks, lp) -> None:  # noqa: ANN001
+                _gmm.shifted_exp(lp)
+                lp /= np.sum(lp, axis=1, keepdims=True)
+                out[rows[:, None], ks[None, :]] = lp
+
+            rest = self._sparse_blocks(g, leaf_work)
+            if rest.size == 0:
+                return out
+            g, sub = g[rest], rest
+        else:
+            sub = None
 
         def work(sl: slice) -> None:
             lp = self._lp(g[sl], exact)
             _gmm.shifted_exp(lp)
             lp /= np.sum(lp, axis=1, keepdims=True)
-            out[sl] = lp
+            if sub is None:
+                out[sl] = lp
+            else:
+                out[sub[sl]] = lp
 
-        self._run_chunks(xs.shape[0], work)
+        self._run_chunks(g.shape[0], work)
         return out
+
+    def _sparse_blocks(self, g: NDArray[np.float64], leaf_work: Any) -> NDArray[np.intp]:
+        """Run ``leaf_work(rows, comps, lp)`` on the certified rows of every k-d leaf.
+
+        Returns the rows that are not certified (outside the index or below its bound):
+        the caller computes them over all K components.
+        """
+        part, halos = self._index
+        comp = self._comp
+        leaf_of_row = part.route(g)
+        rest = [np.flatnonzero(leaf_of_row < 0)]
+        blocks = list(_sparse.iter_leaf_blocks_lazy(part, halos, leaf_of_row))
+
+        def run(block: tuple[NDArray[np.intp], int]) -> NDArray[np.intp]:
+            rows, leaf = block
+            ks = halos.comps(leaf)
+            lp = comp.log_prob(g[rows], ks)
+            ok = lp.max(axis=1) - halos.delta >= halos.upper[leaf]
+            if not np.all(ok):
+                rows, lp, bad = rows[ok], lp[ok], rows[~ok]
+            else:
+                bad = rows[:0]
+            if rows.size:
+                leaf_work(rows, ks, lp)
+            return bad
+
+        n_workers = _n_workers(len(blocks) // 4)
+        if n_workers <= 1:
+            rest.extend(run(b) for b in blocks)
+        else:
+            with _controller().limit(limits=1), ThreadPoolExecutor(n_workers) as pool:
+                rest.extend(pool.map(run, blocks))
+        return np.sort(np.concatenate(rest)).astype(np.intp)
 
     def predict(self, source: ArrayLike, *, exact: bool = False) -> NDArray[np.float64]:
         """Transfer source points to the target domain (Eq. 12).
@@ -652,7 +905,34 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         m = xs.shape[0]
         _, d_t, d_s = self.coefs_.shape
         out = np.empty((m, d_t))
-        g_all = xs[:, self.gmm_columns_]
+        g_all = np.ascontiguousarray(xs[:, self.gmm_columns_])
+        index = getattr(self, "_index", None)
+        if index is not None and not exact:
+
+            def leaf_work(rows, ks, lp) -> None:  # noqa: ANN001
+                _gmm.shifted_exp(lp)
+                s = np.sum(lp, axis=1)
+                x = xs[rows]
+                gw = (lp @ self._w_flat[ks]).reshape(rows.size, d_t, d_s + 1)
+                y = np.einsum("nei,ni->ne", gw[:, :, :d_s], x)
+                y += gw[:, :, d_s]
+                y /= s[:, None]
+                out[rows] = y
+
+            rest = self._sparse_blocks(g_all, leaf_work)
+            if rest.size == 0:
+                return out
+            out[rest] = self._predict_dense(xs[rest], g_all[rest], exact)
+            return out
+        out[:] = self._predict_dense(xs, g_all, exact)
+        return out
+
+    def _predict_dense(
+        self, xs: NDArray[np.float64], g_all: NDArray[np.float64], exact: bool
+    ) -> NDArray[np.float64]:
+        m = xs.shape[0]
+        _, d_t, d_s = self.coefs_.shape
+        out = np.empty((m, d_t))
 
         def work(sl: slice) -> None:
             x = xs[sl]

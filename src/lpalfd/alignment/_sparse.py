@@ -1,0 +1,419 @@
+"""Sparse, certified responsibilities for LPA: cost local in the data (issue 15).
+
+Idea
+----
+The training points (GMM columns) are partitioned by a k-d tree (median splits on the
+widest axis) into leaves of at most ``leaf_size`` points; every node owns an axis-aligned
+box (the root box is the data's bounding box widened by ``_MARGIN`` of its extent, the
+children split it at the median).  For a node box ``B`` and a component ``k`` with
+``lp_k(x) = log pi_k + log N(x | mu_k, Sigma_k) = c_k - f_k(x)``,
+``f_k(x) = 1/2 (x - mu_k)^T P_k (x - mu_k)``, an upper bound of ``lp_k`` over ``B`` is
+``c_k - m_k(B)`` where ``m_k(B) <= min_B f_k`` is the convexity (linearisation) bound
+``f_k(y) + sum_i min(g_i (lo_i - y_i), g_i (hi_i - y_i))``, ``g = grad f_k(y)``, at a point
+``y`` of ``B`` found by a few sweeps of coordinate descent (any ``y`` gives a valid bound;
+a good one a tight bound).
+
+Each node gets a threshold ``tau(B) = min_i L_i - Delta`` over the training points in it
+(``L_i`` a lower bound of ``max_k lp_k(x_i)``, e.g. the log-density of the point's own
+component) and a *halo*: the components with ``c_k - m_k(B) >= tau(B)``.  Halos are
+computed top-down (a child only tests its parent's halo: its box is inside the parent's
+and its threshold is not lower), so building costs about ``K`` times the number of
+top-level nodes plus ``(nodes) x (halo size)``: not ``N x K``.  ``U(leaf)`` is the largest
+upper bound of a component left out anywhere on the leaf's path.
+
+Certificate
+-----------
+With ``Delta = log(K / tol)``: a query ``x`` in a leaf box whose best halo log-density
+``L(x)`` satisfies ``L(x) - Delta >= U(leaf)`` has every left-out component below
+``L(x) - Delta``, so their total weight is at most ``K exp(L(x) - Delta) = tol exp(L(x))``,
+i.e. at most ``tol`` times the total: responsibilities computed on the halo differ from
+the dense ones by at most ``2 tol`` (absolute), and a prediction by at most
+``2 tol max_k ||f_k(x) - y(x)||``.  Training points are certified by construction; other
+queries that are not (outside the root box, or far below the local density) are computed
+densely over all K components, so the bound holds for every row.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lpalfd.alignment._gmm import log_det_precision
+
+_LOG_2PI = float(np.log(2.0 * np.pi))
+#: The root box is the data's bounding box widened by this fraction of its extent.
+_MARGIN = 0.05
+#: Coordinate-descent sweeps of the box bound (more: tighter halos, slower builds).
+_CD_SWEEPS = 3
+#: Pairs (node, component) per vectorised chunk of the bound computation.
+_PAIR_CHUNK = 200_000
+
+
+@dataclass
+class Components:
+    """Per-component constants of ``lp_k(x) = c_k - 1/2 (x - mu_k)^T P_k (x - mu_k)``."""
+
+    const: NDArray[np.float64]  # (K,)
+    means: NDArray[np.float64]  # (K, d)
+    prec: NDArray[np.float64]  # (K, d, d)
+    prec_chol: NDArray[np.float64]  # (K, d, d)
+
+    @classmethod
+    def from_gmm(
+        cls,
+        log_weights: NDArray[np.float64],
+        means: NDArray[np.float64],
+        prec_chol: NDArray[np.float64],
+    ) -> Components:
+        d = means.shape[1]
+        prec = prec_chol @ np.swapaxes(prec_chol, 1, 2)
+        prec = 0.5 * (prec + np.swapaxes(prec, 1, 2))
+        const = log_weights + log_det_precision(prec_chol) - 0.5 * d * _LOG_2PI
+        return cls(const, np.ascontiguousarray(means), prec, np.ascontiguousarray(prec_chol))
+
+    @property
+    def n(self) -> int:
+        return int(self.const.size)
+
+    def log_prob(self, x: NDArray[np.float64], comps: NDArray[np.intp]) -> NDArray[np.float64]:
+        """``lp_k(x_n)`` for all rows of ``x`` and the components ``comps``: ``(n, len)``.
+
+        Direct form ``||(x - mu_k) L_k||^2`` (as scikit-learn), one ``(n, d) @ (d, m d)``
+        product: accurate far from the components too.
+        """
+        n, d = x.shape
+        m = comps.size
+        lc = self.prec_chol[comps]
+        l_cat = lc.transpose(1, 0, 2).reshape(d, m * d)
+        mu_l = np.einsum("kd,kde->ke", self.means[comps], lc).reshape(m * d)
+        with np.errstate(over="ignore", invalid="ignore"):
+            y = (x @ l_cat - mu_l).reshape(n, m, d)
+            maha = np.einsum("nke,nke->nk", y, y)
+        return self.const[comps] - 0.5 * maha
+
+
+def box_upper_bound(
+    comp: Components,
+    k: NDArray[np.intp],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Upper bound of ``lp_k`` over the boxes ``[lo, hi]`` for pairs ``(k[p], box p)``."""
+    mu = comp.means[k]
+    p = comp.prec[k]
+    d = mu.shape[1]
+    y = np.clip(mu, lo, hi)
+    diag = np.einsum("pii->pi", p)
+    # coordinate descent on f = 1/2 (y - mu)^T P (y - mu) over the box
+    for _ in range(_CD_SWEEPS):
+        for i in range(d):
+            g_i = np.einsum("pj,pj->p", p[:, i, :], y - mu)
+            y[:, i] = np.clip(y[:, i] - g_i / diag[:, i], lo[:, i], hi[:, i])
+    r = y - mu
+    g = np.einsum("pij,pj->pi", p, r)
+    f = 0.5 * np.einsum("pi,pi->p", r, g)
+    lin = np.minimum(g * (lo - y), g * (hi - y)).sum(axis=1)
+    return comp.const[k] - np.maximum(f + lin, 0.0)
+
+
+@dataclass
+class Partition:
+    """k-d tree over training points; nodes in breadth-first order, leaves last per level."""
+
+    perm: NDArray[np.intp]  # points in node order
+    start: NDArray[np.intp]  # (nodes,) first position in perm
+    stop: NDArray[np.intp]
+    lo: NDArray[np.float64]  # (nodes, d)
+    hi: NDArray[np.float64]
+    dim: NDArray[np.intp]  # split axis (-1 for a leaf)
+    thr: NDArray[np.float64]  # split value: x[dim] < thr -> left
+    left: NDArray[np.intp]  # child ids (-1 for a leaf)
+    right: NDArray[np.intp]
+    parent: NDArray[np.intp]
+    depth: NDArray[np.intp]
+
+    @property
+    def leaves(self) -> NDArray[np.intp]:
+        return np.flatnonzero(self.dim < 0)
+
+    def route(self, x: NDArray[np.float64]) -> NDArray[np.intp]:
+        """Leaf of every row of ``x`` (-1 outside the root box)."""
+        node = np.zeros(x.shape[0], dtype=np.intp)
+        inside = np.all((x >= self.lo[0]) & (x <= self.hi[0]), axis=1)
+        active = np.flatnonzero(inside)
+        while active.size:
+            nd = node[active]
+            dim = self.dim[nd]
+            inner = dim >= 0
+            active, nd, dim = active[inner], nd[inner], dim[inner]
+            if not active.size:
+                break
+            go_left = x[active, dim] < self.thr[nd]
+            node[active] = np.where(go_left, self.left[nd], self.right[nd])
+        node[~inside] = -1
+        return node
+
+
+def build_partition(g: NDArray[np.float64], leaf_size: int) -> Partition:
+    """Median k-d tree on ``g`` with leaves of at most ``leaf_size`` points."""
+    n, d = g.shape
+    perm = np.arange(n, dtype=np.intp)
+    lo0, hi0 = g.min(axis=0), g.max(axis=0)
+    ext = np.maximum(hi0 - lo0, 1e-12)
+    lo0, hi0 = lo0 - _MARGIN * ext, hi0 + _MARGIN * ext
+    start, stop, lo, hi = [0], [n], [lo0], [hi0]
+    dims: list[int] = []
+    thrs: list[float] = []
+    left: list[int] = []
+    right: list[int] = []
+    parent, depth = [-1], [0]
+    i = 0
+    while i < len(start):
+        s, e = start[i], stop[i]
+        if e - s <= leaf_size:
+            dims.append(-1)
+            thrs.append(0.0)
+            left.append(-1)
+            right.append(-1)
+            i += 1
+            continue
+        pts = g[perm[s:e]]
+        ax = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
+        half = (e - s) // 2
+        order = np.argpartition(pts[:, ax], half)
+        perm[s:e] = perm[s:e][order]
+        vals = g[perm[s:e], ax]
+        t = float(0.5 * (vals[:half].max() + vals[half:].min()))
+        if not vals[:half].max() < vals[half:].min():  # ties: keep as a leaf
+            dims.append(-1)
+            thrs.append(0.0)
+            left.append(-1)
+            right.append(-1)
+            i += 1
+            continue
+        dims.append(ax)
+        thrs.append(t)
+        for a, b in ((s, s + half), (s + half, e)):
+            lo_c, hi_c = lo[i].copy(), hi[i].copy()
+            if a == s:
+                hi_c[ax] = t
+            else:
+                lo_c[ax] = t
+            start.append(a)
+            stop.append(b)
+            lo.append(lo_c)
+            hi.append(hi_c)
+            parent.append(i)
+            depth.append(depth[i] + 1)
+        left.append(len(start) - 2)
+        right.append(len(start) - 1)
+        i += 1
+    ip = np.intp
+    return Partition(
+        perm,
+        np.asarray(start, ip),
+        np.asarray(stop, ip),
+        np.asarray(lo),
+        np.asarray(hi),
+        np.asarray(dims, ip),
+        np.asarray(thrs),
+        np.asarray(left, ip),
+        np.asarray(right, ip),
+        np.asarray(parent, ip),
+        np.asarray(depth, ip),
+    )
+
+
+def node_minimum(part: Partition, values: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``min`` of the per-point ``values`` over every node's points."""
+    leaves = part.leaves
+    by_start = leaves[np.argsort(part.start[leaves])]
+    out = np.full(part.start.size, np.inf)
+    out[by_start] = np.minimum.reduceat(values[part.perm], part.start[by_start])
+    for node in range(part.start.size - 1, -1, -1):  # children come after parents
+        if part.dim[node] >= 0:
+            out[node] = min(out[part.left[node]], out[part.right[node]])
+    return out
+
+
+@dataclass
+class Halos:
+    """Per-leaf candidate components (CSR over the partition's leaves) and bounds."""
+
+    leaf_ids: NDArray[np.intp]  # (L,) node id of every leaf
+    leaf_of_node: NDArray[np.intp]  # node id -> leaf index (-1 for inner nodes)
+    indptr: NDArray[np.intp]  # (L + 1,)
+    indices: NDArray[np.intp]
+    upper: NDArray[np.float64]  # (L,) U(leaf): bound on every left-out component
+    delta: float
+
+    def comps(self, leaf: int) -> NDArray[np.intp]:
+        return self.indices[self.indptr[leaf] : self.indptr[leaf + 1]]
+
+
+def build_halos(
+    part: Partition,
+    comp: Components,
+    lower: NDArray[np.float64],
+    tol: float,
+    slack: float = 0.0,
+) -> Halos:
+    """Halos of every node, top-down, from the per-point lower bounds ``lower`` (N,).
+
+    ``slack`` (nats) lowers every threshold: larger halos that also certify queries
+    whose density is up to ``exp(-slack)`` below the least dense training point nearby.
+    """
+    n_nodes = part.start.size
+    delta = float(np.log(max(comp.n, 1) / tol))
+    tau = node_minimum(part, lower) - delta - slack
+    halo: list[NDArray[np.intp]] = [np.empty(0, np.intp)] * n_nodes
+    upper = np.full(n_nodes, -np.inf)
+    all_k = np.arange(comp.n, dtype=np.intp)
+    # breadth-first ids: process depth by depth, vectorised over the nodes of a depth
+    for dep in range(int(part.depth.max()) + 1):
+        nodes = np.flatnonzero(part.depth == dep)
+        if dep == 0:
+            cand = [all_k]
+            up_parent = np.array([-np.inf])
+        else:
+            par = part.parent[nodes]
+            cand = [halo[p] for p in par]
+            up_parent = upper[par]
+        sizes = np.array([c.size for c in cand], dtype=np.intp)
+        node_rep = np.repeat(nodes, sizes)
+        ks = np.concatenate(cand) if sizes.sum() else np.empty(0, np.intp)
+        ub = np.empty(ks.size)
+        for a in range(0, ks.size, _PAIR_CHUNK):
+            sl = slice(a, a + _PAIR_CHUNK)
+            nr = node_rep[sl]
+            ub[sl] = box_upper_bound(comp, ks[sl], part.lo[nr], part.hi[nr])
+        keep = ub >= tau[node_rep]
+        offs = np.concatenate([[0], np.cumsum(sizes)])
+        dropped_ub = np.where(keep, -np.inf, ub)
+        for j, nd in enumerate(nodes):
+            a, b = offs[j], offs[j + 1]
+            halo[nd] = ks[a:b][keep[a:b]]
+            mx = float(dropped_ub[a:b].max()) if b > a else -np.inf
+            upper[nd] = max(float(up_parent[j]), mx)
+    leaf_ids = part.leaves
+    leaf_of_node = np.full(n_nodes, -1, dtype=np.intp)
+    leaf_of_node[leaf_ids] = np.arange(leaf_ids.size)
+    sizes = np.array([halo[i].size for i in leaf_ids], dtype=np.intp)
+    indptr = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
+    indices = (
+        np.concatenate([halo[i] for i in leaf_ids]) if leaf_ids.size else np.empty(0, np.intp)
+    )
+    return Halos(leaf_ids, leaf_of_node, indptr, indices.astype(np.intp), upper[leaf_ids], delta)
+
+
+def iter_leaf_blocks_lazy(
+    part: Partition, halos: Halos, leaf_of_row: NDArray[np.intp]
+) -> Iterator[tuple[NDArray[np.intp], int]]:
+    """Yield ``(rows, leaf index)`` for the rows routed to every leaf (rows < 0 skipped)."""
+    li = np.where(leaf_of_row >= 0, halos.leaf_of_node[np.maximum(leaf_of_row, 0)], -1)
+    order = np.argsort(li, kind="stable")
+    li_sorted = li[order]
+    first = int(np.searchsorted(li_sorted, 0))
+    if first >= li_sorted.size:
+        return
+    bounds = np.flatnonzero(np.diff(li_sorted[first:])) + 1 + first
+    starts = np.concatenate([[first], bounds])
+    stops = np.concatenate([bounds, [li_sorted.size]])
+    for a, b in zip(starts, stops, strict=True):
+        yield order[a:b], int(li_sorted[a])
+
+
+def iter_leaf_blocks(
+    part: Partition,
+    halos: Halos,
+    comp: Components,
+    x: NDArray[np.float64],
+    leaf_of_row: NDArray[np.intp],
+) -> Iterator[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], NDArray[np.bool_]]]:
+    """Yield ``(rows, comps, lp, certified)`` per leaf for the rows routed to a leaf.
+
+    ``lp`` is ``(len(rows), len(comps))``; ``certified[i]`` tells whether row i meets the
+    certificate (module docstring).  Rows with ``leaf_of_row < 0`` are not yielded.
+    """
+    li = np.where(leaf_of_row >= 0, halos.leaf_of_node[np.maximum(leaf_of_row, 0)], -1)
+    order = np.argsort(li, kind="stable")
+    li_sorted = li[order]
+    first = int(np.searchsorted(li_sorted, 0))
+    if first >= li_sorted.size:
+        return
+    bounds = np.flatnonzero(np.diff(li_sorted[first:])) + 1 + first
+    starts = np.concatenate([[first], bounds])
+    stops = np.concatenate([bounds, [li_sorted.size]])
+    for a, b in zip(starts, stops, strict=True):
+        leaf = int(li_sorted[a])
+        rows = order[a:b]
+        ks = halos.comps(leaf)
+        if ks.size == 0:
+            yield rows, ks, np.empty((rows.size, 0)), np.zeros(rows.size, dtype=bool)
+            continue
+        lp = comp.log_prob(x[rows], ks)
+        best = lp.max(axis=1)
+        ok = best - halos.delta >= halos.upper[leaf]
+        yield rows, ks, lp, ok
+
+
+# ---------------------------------------------------------------------- passes over data
+def own_log_prob(
+    comp: Components, x: NDArray[np.float64], labels: NDArray[np.intp]
+) -> NDArray[np.float64]:
+    """``lp_{labels_i}(x_i)`` for every row (a lower bound of the row's best)."""
+    out = np.empty(x.shape[0])
+    step = 65_536
+    for a in range(0, x.shape[0], step):
+        sl = slice(a, a + step)
+        lab = labels[sl]
+        y = np.einsum("nd,nde->ne", x[sl] - comp.means[lab], comp.prec_chol[lab])
+        out[sl] = comp.const[lab] - 0.5 * np.einsum("ne,ne->n", y, y)
+    return out
+
+
+@dataclass
+class TrainIndex:
+    """Fixed partition of the training points, with each point's leaf."""
+
+    part: Partition
+    leaf_of_row: NDArray[np.intp]
+
+    @classmethod
+    def build(cls, g: NDArray[np.float64], leaf_size: int) -> TrainIndex:
+        part = build_partition(g, leaf_size)
+        return cls(part, part.route(g))
+
+
+def _dense_rows(comp: Components, x: NDArray[np.float64]) -> NDArray[np.float64]:
+    return comp.log_prob(x, np.arange(comp.n, dtype=np.intp))
+
+
+def assign(
+    index: TrainIndex,
+    comp: Components,
+    x: NDArray[np.float64],
+    labels: NDArray[np.intp],
+    tol: float,
+) -> tuple[NDArray[np.intp], NDArray[np.float64], float, Halos]:
+    """Exact argmax component and best log-density of every row; mean log-likelihood.
+
+    ``labels`` (any assignment, e.g. the previous one) only serves the lower bounds.
+    """
+    lower = own_log_prob(comp, x, labels)
+    halos = build_halos(index.part, comp, lower, tol)
+    new = np.empty_like(labels)
+    best = np.empty(x.shape[0])
+    ll = 0.0
+    for rows, ks, lp, ok in iter_leaf_blocks(index.part, halos, comp, x, index.leaf_of_row):
+        if not np.all(ok):  # cannot happen on training points; exact fallback anyway
+            lp, ks = _dense_rows(comp, x[rows]), np.arange(comp.n, dtype=np.intp)
+        j = np.argmax(lp, axis=1)
+        new[rows] = ks[j]
+        mx = lp[np.arange(rows.size), j]
+        best[rows] = mx
+        ll += float(np.sum(np.log(np.sum(np.exp(lp - mx[:, None]), axis=1)) + mx))
+    return new, best, ll / max(x.shape[0], 1), halos
