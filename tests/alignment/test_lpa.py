@@ -224,6 +224,85 @@ def test_predict_chunking_is_consistent(fitted_small) -> None:
     np.testing.assert_array_equal(full[12345:12350], lpa.predict(q[12345:12350]))
 
 
+# ---------------------------------------------------------------- sparse (issue 15)
+@pytest.fixture(scope="module")
+def sparse_dense_pair():
+    x, y = planar_pair(2500, 21)
+    kw = {"n_joints": 3, "random_state": 0}
+    return (
+        LocalProcrustesAnalysis(**kw).fit(x, y),
+        LocalProcrustesAnalysis(algorithm="dense", **kw).fit(x, y),
+        x,
+    )
+
+
+def test_sparse_fit_equals_dense_fit(sparse_dense_pair, held_out) -> None:
+    """Sparse EM keeps all but resp_tol (1e-12) of every point's weight: same model."""
+    sp, de, x = sparse_dense_pair
+    assert sp.algorithm == "sparse" and de.algorithm == "dense"
+    assert sp.init_log_likelihood_ == pytest.approx(de.init_log_likelihood_, abs=1e-9)
+    assert sp.n_components_ == de.n_components_ > 10
+    assert sp.n_iter_ == de.n_iter_
+    np.testing.assert_allclose(sp.weights_, de.weights_, rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(sp.means_, de.means_, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(sp.covariances_, de.covariances_, rtol=1e-7, atol=1e-12)
+    np.testing.assert_array_equal(sp.labels_, de.labels_)
+    q = np.vstack([held_out[0], x])
+    d_pred = np.abs(sp.predict(q) - de.predict(q)).max()
+    print(f"max |sparse - dense| prediction: {d_pred:.2e}")
+    assert d_pred < 1e-8
+
+
+def test_sparse_predict_within_stated_bound(sparse_dense_pair, held_out) -> None:
+    """Same model: sparse vs exact dense responsibilities differ by <= 2 resp_tol (+ the
+    1e-8 rounding bound of the quadratic-form log-densities); far queries fall back."""
+    sp, _, x = sparse_dense_pair
+    q = np.vstack([held_out[0], x, held_out[0] * 3.0, held_out[0] * 1e4])
+    r_sp, r_ex = sp.responsibilities(q), sp.responsibilities(q, exact=True)
+    assert np.abs(r_sp - r_ex).max() < 2 * sp.resp_tol + 5e-8
+    np.testing.assert_allclose(sp.predict(q), sp.predict(q, exact=True), rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(r_sp.sum(axis=1), 1.0, atol=1e-12)
+    np.testing.assert_array_equal(sp.predict_labels(x), sp.labels_)
+    # the cost is local: a point's halo holds a fraction of the K components
+    _, halos = sp._index
+    assert np.median(np.diff(halos.indptr)) < sp.n_components_
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**16), tol=st.sampled_from([1e-12, 1e-6, 1e-3]))
+def test_sparse_bound_holds_for_any_tolerance(seed: int, tol: float) -> None:
+    x, y = planar_pair(900, seed)
+    m = LocalProcrustesAnalysis(n_joints=3, random_state=seed, resp_tol=tol).fit(x, y)
+    q = planar_pair(500, seed + 1)[0]
+    err = np.abs(m.responsibilities(q) - m.responsibilities(q, exact=True)).max()
+    assert err <= 2 * tol + 5e-8
+
+
+def test_memory_guard_refuses_cleanly() -> None:
+    from lpalfd.exceptions import ResourceLimitError
+
+    x, y = planar_pair(400, 3)
+    with pytest.raises(ResourceLimitError, match="max_components.*n_min.*subsample"):
+        LocalProcrustesAnalysis(n_joints=3, memory_limit=10_000).fit(x, y)
+    # the dense EM needs N x K: refused where the sparse one fits
+    limit = 2 * 2**20 + 64 * 2**20 + 400 * 200
+    LocalProcrustesAnalysis(n_joints=3, memory_limit=limit, random_state=0).fit(x, y)
+    with pytest.raises(ResourceLimitError, match="dense EM with K="):
+        LocalProcrustesAnalysis(
+            n_joints=3, memory_limit=64 * 2**20 + 8 * 400 * 60, algorithm="dense", n_min=2,
+            random_state=0,
+        ).fit(x, y)  # fmt: skip
+
+
+def test_verbose_shows_progress_on_stderr(capsys) -> None:
+    x, y = planar_pair(400, 4)
+    LocalProcrustesAnalysis(n_joints=3, random_state=0, verbose=True).fit(x, y)
+    err = capsys.readouterr().err
+    assert "initEM 1/3" in err and "EM (K=" in err
+    LocalProcrustesAnalysis(n_joints=3, random_state=0).fit(x, y)
+    assert capsys.readouterr().err == ""
+
+
 # ---------------------------------------------------------------- errors
 def test_bad_input(fitted_small) -> None:
     lpa, x, y = fitted_small
@@ -252,6 +331,15 @@ def test_bad_input(fitted_small) -> None:
         LocalProcrustesAnalysis(c_min=-1).fit(x, y)
     with pytest.raises(ConfigError, match="max_components"):
         LocalProcrustesAnalysis(max_components=0).fit(x, y)
+    with pytest.raises(ConfigError, match="algorithm must be one of 'sparse', 'dense'"):
+        LocalProcrustesAnalysis(algorithm="kd").fit(x, y)
+    for bad in (0.0, 1.0, -1e-3):
+        with pytest.raises(ConfigError, match="resp_tol"):
+            LocalProcrustesAnalysis(resp_tol=bad).fit(x, y)
+    with pytest.raises(ConfigError, match="verbose must be True or False"):
+        LocalProcrustesAnalysis(verbose="yes").fit(x, y)
+    with pytest.raises(ConfigError, match="memory_limit"):
+        LocalProcrustesAnalysis(memory_limit=-5).fit(x, y)
 
 
 # ---------------------------------------------------------------- persistence

@@ -43,6 +43,9 @@ _EM_CHUNKS = 4
 # Absolute error allowed in a quadratic-form log-density before the row is recomputed
 # by the direct form (responsibilities then carry a relative error <= 2 * this).
 FAST_LOGP_TOL = 1e-8
+# Extra threshold slack (nats) of the sparse E-step halos: lets them be reused while EM
+# moves the components (see _sparse.drifted_upper).
+_EM_SLACK = 5.0
 _EXP_FLOOR = 600.0
 
 
@@ -377,24 +380,23 @@ def fit_em_sparse(
     converged = False
     n_iter = 0
     labels = np.asarray(labels, dtype=np.intp).copy()
-    for n_iter in range(1, max_iter + 1):  # noqa: B007
-        prev = lower
-        comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
-        halos = _sparse.build_halos(
-            index.part, comp, _sparse.own_log_prob(comp, xc, labels), resp_tol
-        )
+    halos = None
+    ref = None
+    n_builds = 0
+
+    def e_step(comp, halos, upper):  # noqa: ANN001, ANN202
         nk = np.zeros(k)
         s1 = np.zeros((k, d))
         s2 = np.zeros((k, d * d))
         ll = 0.0
+        new_labels = labels.copy()
         for rows, ks, lp, ok in _sparse.iter_leaf_blocks(
-            index.part, halos, comp, xc, index.leaf_of_row
+            index.part, halos, comp, xc, index.leaf_of_row, upper
         ):
-            if not np.all(ok):  # training points are certified by construction
-                lp, ks = comp.log_prob(xc[rows], np.arange(k, dtype=np.intp)), np.arange(k)
+            if not np.all(ok):
+                return None
             xr = xc[rows]
-            j = np.argmax(lp, axis=1)
-            labels[rows] = ks[j]
+            new_labels[rows] = ks[np.argmax(lp, axis=1)]
             mx = shifted_exp(lp)
             s = np.sum(lp, axis=1)
             ll += float(np.sum(np.log(s) + mx[:, 0]))
@@ -402,6 +404,24 @@ def fit_em_sparse(
             nk[ks] += lp.sum(axis=0)
             s1[ks] += lp.T @ xr
             s2[ks] += lp.T @ (xr[:, :, None] * xr[:, None, :]).reshape(rows.size, d * d)
+        return nk, s1, s2, ll, new_labels
+
+    for n_iter in range(1, max_iter + 1):  # noqa: B007
+        prev = lower
+        comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
+        out = None
+        if halos is not None:
+            # Reuse the halos while the parameter drift keeps the certificate valid.
+            out = e_step(comp, halos, _sparse.drifted_upper(halos, ref, comp))
+        if out is None:
+            lower_b = _sparse.own_log_prob(comp, xc, labels)
+            halos = _sparse.build_halos(index.part, comp, lower_b, resp_tol, _EM_SLACK)
+            ref = comp
+            n_builds += 1
+            out = e_step(comp, halos, None)
+            if out is None:  # pragma: no cover - training points are certified
+                raise RuntimeError("sparse E-step: a training point is not certified")
+        nk, s1, s2, ll, labels = out
         lower = ll / n
         nk = nk + 10 * _EPS
         means_c = s1 / nk[:, None]

@@ -35,21 +35,27 @@ densely over all K components, so the bound holds for every row.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lpalfd.alignment._gmm import log_det_precision
+from lpalfd.alignment._gmm import FAST_LOGP_TOL, log_det_precision
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 #: The root box is the data's bounding box widened by this fraction of its extent.
 _MARGIN = 0.05
 #: Coordinate-descent sweeps of the box bound (more: tighter halos, slower builds).
-_CD_SWEEPS = 3
+_CD_SWEEPS = 2
 #: Pairs (node, component) per vectorised chunk of the bound computation.
 _PAIR_CHUNK = 200_000
+
+
+@functools.cache
+def _triu(d: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    return np.triu_indices(d)  # type: ignore[return-value]
 
 
 @dataclass
@@ -60,6 +66,8 @@ class Components:
     means: NDArray[np.float64]  # (K, d)
     prec: NDArray[np.float64]  # (K, d, d)
     prec_chol: NDArray[np.float64]  # (K, d, d)
+    quad: NDArray[np.float64]  # (K, d(d+1)/2): -1/2 (2 - [i == j]) P_ij, i <= j
+    a: NDArray[np.float64]  # (K,): 1/2 ||abs(P_k)||_2 (rounding-error bound)
 
     @classmethod
     def from_gmm(
@@ -72,11 +80,59 @@ class Components:
         prec = prec_chol @ np.swapaxes(prec_chol, 1, 2)
         prec = 0.5 * (prec + np.swapaxes(prec, 1, 2))
         const = log_weights + log_det_precision(prec_chol) - 0.5 * d * _LOG_2PI
-        return cls(const, np.ascontiguousarray(means), prec, np.ascontiguousarray(prec_chol))
+        iu, ju = np.triu_indices(d)
+        quad = -0.5 * np.where(iu == ju, 1.0, 2.0) * prec[:, iu, ju]
+        a = 0.5 * np.linalg.eigvalsh(np.abs(prec))[:, -1] if const.size else np.zeros(0)
+        return cls(
+            const,
+            np.ascontiguousarray(means),
+            prec,
+            np.ascontiguousarray(prec_chol),
+            np.ascontiguousarray(quad),
+            a,
+        )
 
     @property
     def n(self) -> int:
         return int(self.const.size)
+
+    def log_prob_local(
+        self, x: NDArray[np.float64], comps: NDArray[np.intp], centre: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """:meth:`log_prob` by the quadratic-form GEMM around a local ``centre``.
+
+        ``phi(x - centre) @ C`` (see :mod:`._gmm`) writes ``(n, m)`` instead of the
+        ``(n, m, d)`` of the direct form; rows whose rounding bound exceeds
+        ``FAST_LOGP_TOL`` (far from ``centre``) are recomputed by the direct form.
+        """
+        n, d = x.shape
+        m = comps.size
+        nq = d * (d + 1) // 2
+        mup = self.means[comps] - centre
+        p_mu = np.einsum("kij,kj->ki", self.prec[comps], mup)
+        const = self.const[comps] - 0.5 * np.einsum("ki,ki->k", mup, p_mu)
+        coef = np.empty((nq + d + 1, m))
+        coef[:nq] = self.quad[comps].T
+        coef[nq : nq + d] = p_mu.T
+        coef[nq + d] = const
+        iu, ju = _triu(d)
+        xc = x - centre
+        phi = np.empty((n, nq + d + 1))
+        np.multiply(xc[:, iu], xc[:, ju], out=phi[:, :nq])
+        phi[:, nq : nq + d] = xc
+        phi[:, -1] = 1.0
+        lp = phi @ coef
+        if m:
+            r2 = np.einsum("nd,nd->n", xc, xc)
+            a = float(self.a[comps].max())
+            b = float(np.abs(p_mu).sum(axis=1).max())
+            c0 = float(np.abs(const).max())
+            with np.errstate(over="ignore", invalid="ignore"):
+                bound = (nq + d + 7) * np.finfo(np.float64).eps * (a * r2 + b * np.sqrt(r2) + c0)
+            bad = ~(bound <= FAST_LOGP_TOL)
+            if np.any(bad):
+                lp[bad] = self.log_prob(x[bad], comps)
+        return lp
 
     def log_prob(self, x: NDArray[np.float64], comps: NDArray[np.intp]) -> NDArray[np.float64]:
         """``lp_k(x_n)`` for all rows of ``x`` and the components ``comps``: ``(n, len)``.
@@ -309,8 +365,49 @@ def build_halos(
     return Halos(leaf_ids, leaf_of_node, indptr, indices.astype(np.intp), upper[leaf_ids], delta)
 
 
+def certified(
+    halos: Halos, leaf: int, lp: NDArray[np.float64], upper: NDArray[np.float64] | None = None
+) -> NDArray[np.bool_]:
+    """Rows of ``lp`` (a leaf's halo log-densities) that meet the certificate.
+
+    ``FAST_LOGP_TOL`` covers the rounding of the quadratic-form log-densities;
+    ``upper`` replaces ``halos.upper`` (bounds of halos built for other parameters).
+    """
+    if lp.shape[1] == 0:
+        return np.zeros(lp.shape[0], dtype=bool)
+    u = halos.upper[leaf] if upper is None else upper[leaf]
+    return lp.max(axis=1) - FAST_LOGP_TOL - halos.delta >= u
+
+
+def drifted_upper(halos: Halos, old: Components, new: Components) -> NDArray[np.float64]:
+    """Bounds ``U(leaf)`` still valid for ``new`` parameters with halos built for ``old``.
+
+    With ``(1 - eps) P_k <= P'_k``, ``eta = ||mu'_k - mu_k||_{P_k}`` and
+    ``gamma = c'_k - c_k`` (maxima over k), a component left out of a leaf had
+    ``c_k - m_k <= U`` with ``m_k <= min_B f_k``, and
+    ``f'_k >= 1/2 (1 - eps) (||x - mu_k||_P - eta)_+^2`` gives
+    ``lp'_k <= h(c_k) = c_k + gamma - 1/2 (1 - eps) (sqrt(2 (c_k - U)) - eta)_+^2``,
+    increasing in ``c_k``: ``h(max_k c_k)`` bounds every left-out component.  So the
+    same halos stay exact (to ``tol``) while EM moves the components a little.
+    """
+    if old.n == 0 or old.n != new.n:
+        return np.full(halos.upper.shape, np.inf)
+    linv = np.linalg.inv(old.prec_chol)  # P = L L^T  ->  L^-1 P' L^-T
+    m = linv @ new.prec @ np.swapaxes(linv, 1, 2)
+    lam = np.linalg.eigvalsh(0.5 * (m + np.swapaxes(m, 1, 2)))[:, 0]
+    eps = float(max(0.0, 1.0 - lam.min()))
+    dmu = np.einsum("kd,kde->ke", new.means - old.means, old.prec_chol)
+    eta = float(np.sqrt(np.max(np.einsum("ke,ke->k", dmu, dmu))))
+    gamma = float(max(0.0, np.max(new.const - old.const)))
+    if not eps < 1.0:
+        return np.full(halos.upper.shape, np.inf)
+    c = float(old.const.max())
+    gap = np.sqrt(np.maximum(2.0 * (c - halos.upper), 0.0))
+    return c + gamma - 0.5 * (1.0 - eps) * np.maximum(gap - eta, 0.0) ** 2
+
+
 def iter_leaf_blocks_lazy(
-    part: Partition, halos: Halos, leaf_of_row: NDArray[np.intp]
+    part: Partition, halos: Halos, leaf_of_row: NDArray[np.intp], max_rows: int = 4096
 ) -> Iterator[tuple[NDArray[np.intp], int]]:
     """Yield ``(rows, leaf index)`` for the rows routed to every leaf (rows < 0 skipped)."""
     li = np.where(leaf_of_row >= 0, halos.leaf_of_node[np.maximum(leaf_of_row, 0)], -1)
@@ -323,7 +420,8 @@ def iter_leaf_blocks_lazy(
     starts = np.concatenate([[first], bounds])
     stops = np.concatenate([bounds, [li_sorted.size]])
     for a, b in zip(starts, stops, strict=True):
-        yield order[a:b], int(li_sorted[a])
+        for c in range(a, b, max_rows):  # bounded temporaries for crowded leaves
+            yield order[c : min(c + max_rows, b)], int(li_sorted[a])
 
 
 def iter_leaf_blocks(
@@ -332,6 +430,7 @@ def iter_leaf_blocks(
     comp: Components,
     x: NDArray[np.float64],
     leaf_of_row: NDArray[np.intp],
+    upper: NDArray[np.float64] | None = None,
 ) -> Iterator[tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.float64], NDArray[np.bool_]]]:
     """Yield ``(rows, comps, lp, certified)`` per leaf for the rows routed to a leaf.
 
@@ -354,10 +453,9 @@ def iter_leaf_blocks(
         if ks.size == 0:
             yield rows, ks, np.empty((rows.size, 0)), np.zeros(rows.size, dtype=bool)
             continue
-        lp = comp.log_prob(x[rows], ks)
-        best = lp.max(axis=1)
-        ok = best - halos.delta >= halos.upper[leaf]
-        yield rows, ks, lp, ok
+        node = halos.leaf_ids[leaf]
+        lp = comp.log_prob_local(x[rows], ks, 0.5 * (part.lo[node] + part.hi[node]))
+        yield rows, ks, lp, certified(halos, leaf, lp, upper)
 
 
 # ---------------------------------------------------------------------- passes over data

@@ -37,15 +37,32 @@ repeated until every cluster is large enough (at worst one component remains).
 Rank-deficient clusters are handled by the regularised pseudo-inverse of
 :func:`lpalfd.alignment.procrustes.fit_linear_map`.
 
-Cost
-----
-The weighted log-densities of all K components are one GEMM of quadratic features
-(:mod:`lpalfd.alignment._gmm`; rows whose rounding bound exceeds 1e-8 are recomputed
-by the direct form, ``exact=True`` forces it everywhere), and Eq. (12) is a second
-GEMM ``gamma @ [coefs_k | intercepts_k]``, on row chunks spread over the available
-cores; so EM and transfer cost grow with ``N * K``.  At N = 10,000 (K ~ 160) on the
-human -> Meka data fit takes ~2 s and predict ~1e6 points/s on 2 cores.  Use
-``max_components`` or a larger ``n_min``/``c_min`` to bound K.
+Cost (issue 15)
+---------------
+With the paper's hyper-parameters K grows about linearly with N (initEM keeps splitting
+where the map is non-linear), so anything that touches every (point, component) pair
+is quadratic in N.  ``algorithm="sparse"`` (default) keeps the method and makes its cost
+local (:mod:`lpalfd.alignment._sparse`): a k-d tree over the training points gives each
+leaf a *halo* of components, and a point's responsibilities are computed on its leaf's
+halo only.  The halos are certified: every left-out component carries less than
+``resp_tol`` (default 1e-12) of the point's total weight, so responsibilities differ
+from the dense ones by at most ``2 * resp_tol`` (plus the 1e-8 rounding bound of the
+quadratic-form log-densities, as in the dense fast path); query rows the certificate
+does not cover (outside the training data's bounding box, or far below its density)
+are computed over all K components.  initEM keeps clusters as index lists (O(N log K)),
+EM runs on leaf blocks (memory O(N d^2), never N x K; the halos are rebuilt only when
+the EM parameter drift could break the certificate) and predict/responsibilities cost
+per query about the halo size, not K.  Deviation from the paper: none in the model;
+the weights below ``resp_tol`` are set to exactly 0 instead of ~1e-13.
+``algorithm="dense"`` is the exact computation over all K (the paper's variant; the
+weighted log-densities of all K components as one GEMM of quadratic features, rows
+whose rounding bound exceeds 1e-8 recomputed by the direct form; ``exact=True`` forces
+the direct form everywhere), whose EM holds N x K responsibilities.
+
+Before EM, ``fit`` estimates its peak memory and raises
+:class:`lpalfd.exceptions.ResourceLimitError` when it exceeds the memory available
+(``MemAvailable``, or a cgroup limit; ``memory_limit`` overrides), instead of being
+killed; ``verbose=True`` shows tqdm progress bars of initEM and EM on stderr.
 """
 
 from __future__ import annotations
@@ -211,6 +228,72 @@ def _check_memory(
         )
 
 
+_INDEX_INT = ("dim", "left", "right", "leaf_ids", "leaf_of_node", "indptr", "indices")
+_INDEX_FLOAT = ("lo", "hi", "thr", "upper", "delta")
+
+
+def _index_to_arrays(part: _sparse.Partition, halos: _sparse.Halos) -> dict[str, NDArray[Any]]:
+    """The predict index as named arrays (only what routing and predict read)."""
+    out: dict[str, NDArray[Any]] = {}
+    for name in ("lo", "hi", "thr"):
+        out[f"index_{name}"] = np.asarray(getattr(part, name), dtype=np.float64)
+    for name in ("dim", "left", "right"):
+        out[f"index_{name}"] = np.asarray(getattr(part, name), dtype=np.int64)
+    for name in ("leaf_ids", "leaf_of_node", "indptr", "indices"):
+        out[f"index_{name}"] = np.asarray(getattr(halos, name), dtype=np.int64)
+    out["index_upper"] = np.asarray(halos.upper, dtype=np.float64)
+    out["index_delta"] = np.array([halos.delta])
+    return out
+
+
+def _index_from_arrays(
+    arrays: dict[str, NDArray[Any]], k: int, d_g: int, what: str
+) -> tuple[_sparse.Partition, _sparse.Halos] | None:
+    """Rebuild the predict index saved by :func:`_index_to_arrays` (None if absent)."""
+    names = [f"index_{n}" for n in (*_INDEX_INT, *_INDEX_FLOAT)]
+    if not any(n in arrays for n in names):
+        return None  # a file of a dense model (or of an older version): dense predict
+    if not all(n in arrays for n in names):
+        raise ValueError(f"cannot load {what}: incomplete predict index")
+    a = {n[6:]: np.asarray(arrays[n]) for n in names}
+    ints = {n: a[n].astype(np.intp) for n in _INDEX_INT}
+    n_nodes = a["dim"].size
+    n_leaves = ints["leaf_ids"].size
+    ok = (
+        a["lo"].shape == (n_nodes, d_g)
+        and a["hi"].shape == (n_nodes, d_g)
+        and all(ints[n].shape == (n_nodes,) for n in ("left", "right", "leaf_of_node"))
+        and a["thr"].shape == (n_nodes,)
+        and n_nodes > 0
+        and ints["indptr"].shape == (n_leaves + 1,)
+        and a["upper"].shape == (n_leaves,)
+        and a["delta"].shape == (1,)
+        and bool(np.all(ints["dim"] < d_g))
+        and bool(np.all((ints["leaf_ids"] >= 0) & (ints["leaf_ids"] < n_nodes)))
+        and bool(np.all(ints["leaf_of_node"] < n_leaves))
+        and bool(np.all((ints["left"] < n_nodes) & (ints["right"] < n_nodes)))
+        and bool(np.all(np.diff(ints["indptr"]) >= 0))
+        and int(ints["indptr"][0]) == 0
+        and int(ints["indptr"][-1]) == ints["indices"].size
+        and bool(np.all((ints["indices"] >= 0) & (ints["indices"] < k)))
+    )
+    inner = ints["dim"] >= 0
+    ok = ok and bool(np.all(ints["left"][inner] > np.flatnonzero(inner)))
+    ok = ok and bool(np.all(ints["right"][inner] > np.flatnonzero(inner)))
+    if not ok:
+        raise ValueError(f"cannot load {what}: inconsistent predict index")
+    empty = np.empty(0, dtype=np.intp)
+    part = _sparse.Partition(
+        empty, empty, empty, a["lo"].astype(np.float64), a["hi"].astype(np.float64),
+        ints["dim"], a["thr"].astype(np.float64), ints["left"], ints["right"], empty, empty,
+    )  # fmt: skip
+    halos = _sparse.Halos(
+        ints["leaf_ids"], ints["leaf_of_node"], ints["indptr"], ints["indices"],
+        a["upper"].astype(np.float64), float(a["delta"][0]),
+    )  # fmt: skip
+    return part, halos
+
+
 class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
     """Non-linear alignment of paired domains by Local Procrustes Analysis.
 
@@ -254,7 +337,21 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         algorithm — same E/M-steps, ``reg_covar``, stopping rule (mean log-likelihood
         change < ``tol``) and ``max_iter`` — vectorised over components (one GEMM per
         E-step, two per M-step, batched Cholesky), about 20x faster at K ~ 150.  The
-        two agree to rounding from the same initialisation (see the tests).
+        two agree to rounding from the same initialisation (see the tests).  Both are
+        dense EM (N x K responsibilities); with ``algorithm="sparse"`` and
+        ``em="numpy"`` the EM is the sparse one (same algorithm, see the module doc).
+    algorithm : {"sparse", "dense"}, default="sparse"
+        ``"sparse"``: certified sparse responsibilities in EM, labels, predict and
+        :meth:`responsibilities` (cost local in the data, memory O(N d^2)).
+        ``"dense"``: every component for every point (exact; the paper's variant).
+    resp_tol : float in (0, 1), default=1e-12
+        Sparse only: the total weight of the components left out of a point's
+        computation is below ``resp_tol`` times its total weight (module docstring).
+    verbose : bool, default=False
+        Show tqdm progress bars of initEM and EM on stderr.
+    memory_limit : int or None, default=None
+        Bytes ``fit`` may use; None: what the machine (or cgroup) has available.  A fit
+        estimated to need more raises :class:`lpalfd.exceptions.ResourceLimitError`.
 
     Attributes
     ----------
@@ -868,8 +965,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         def run(block: tuple[NDArray[np.intp], int]) -> NDArray[np.intp]:
             rows, leaf = block
             ks = halos.comps(leaf)
-            lp = comp.log_prob(g[rows], ks)
-            ok = lp.max(axis=1) - halos.delta >= halos.upper[leaf]
+            node = halos.leaf_ids[leaf]
+            lp = comp.log_prob_local(g[rows], ks, 0.5 * (part.lo[node] + part.hi[node]))
+            ok = _sparse.certified(halos, leaf, lp)
             if not np.all(ok):
                 rows, lp, bad = rows[ok], lp[ok], rows[~ok]
             else:
@@ -961,7 +1059,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         params["random_state"] = int(rs) if isinstance(rs, (int, np.integer)) else None
         if params["gmm_columns"] is not None:
             params["gmm_columns"] = [int(c) for c in params["gmm_columns"]]
-        for key in ("n_min", "n_init", "max_iter", "max_components", "n_joints"):
+        for key in ("n_min", "n_init", "max_iter", "max_components", "n_joints", "memory_limit"):
             if params[key] is not None:
                 params[key] = int(params[key])
         return params
@@ -984,6 +1082,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             [self.init_log_likelihood_, self.init_n_components_, self.n_iter_, self.converged_,
              self.n_targets_], dtype=np.float64
         )  # fmt: skip
+        if getattr(self, "_index", None) is not None:
+            arrays.update(_index_to_arrays(*self._index))
         return _persist.save_model(path, self._KIND, self._json_params(), arrays)
 
     @classmethod
@@ -1031,5 +1131,6 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         obj.n_components_ = int(k)
         obj.n_features_in_ = int(d_s)
         obj.n_targets_ = int(d_t2)
+        obj._index = _index_from_arrays(arrays, int(k), d_g, f"{cls._KIND} from {str(path)!r}")
         obj._set_stacked()
         return obj

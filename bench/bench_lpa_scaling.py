@@ -1,0 +1,149 @@
+"""LPA fit/predict scaling in the number of babbling samples N (issue 15).
+
+Run on demand (not a test)::
+
+    python bench/bench_lpa_scaling.py                       # N = 10k, 40k; sparse and dense
+    python bench/bench_lpa_scaling.py --sizes 10000 40000 200000 --algorithms sparse
+    python bench/bench_lpa_scaling.py --sizes 1000000 --algorithms sparse --verbose
+
+Every (N, algorithm) runs in its own subprocess under ``/usr/bin/time -v`` so that the
+peak RSS is the whole process's (data generation included).  Data: the non-linear pair
+of 4-DoF spatial arms of ``bench/_arm_pair.py`` (7-D domains: 4 joints + 3-D
+end-effector), default hyper-parameters (``c_min = 0.005``, ``n_min = 15``).  Columns:
+K, fit time, EM iterations, peak RSS, predict throughput (``--n-query`` held-out points,
+all cores), task error (mm: the target arm's forward kinematics at the predicted joints
+against the true target end-effector, median over the held-out points) and RMSE of the
+7-D target vector.  ``--compare`` also reports max |sparse - dense| of the predictions
+(both fitted in the same process; only for small N).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+
+
+def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool) -> None:
+    sys.path.insert(0, str(HERE))
+    from _arm_pair import _fk, arm_pair
+
+    from lpalfd import LocalProcrustesAnalysis
+
+    x, y = arm_pair(n, seed)
+    xq, yq = arm_pair(n_query, seed + 1000)
+    lpa = LocalProcrustesAnalysis(random_state=seed, algorithm=algorithm, verbose=verbose)
+    t0 = time.perf_counter()
+    lpa.fit(x, y)
+    t_fit = time.perf_counter() - t0
+    lpa.predict(xq[:1000])  # warm-up
+    t0 = time.perf_counter()
+    pred = lpa.predict(xq)
+    t_pred = time.perf_counter() - t0
+    ee = _fk(pred[:, :4], 0.40, 0.28)
+    task_mm = 1000.0 * np.linalg.norm(ee - yq[:, 4:], axis=1)
+    rmse = float(np.sqrt(np.mean(np.sum((pred - yq) ** 2, axis=1))))
+    print(
+        "RESULT "
+        + json.dumps(
+            {
+                "K": lpa.n_components_,
+                "fit_s": t_fit,
+                "n_iter": lpa.n_iter_,
+                "pred_pts_s": n_query / t_pred,
+                "task_mm": float(np.median(task_mm)),
+                "rmse": rmse,
+            }
+        ),
+        flush=True,
+    )
+
+
+def _run(n: int, algorithm: str, args: argparse.Namespace) -> dict:
+    cmd = [
+        "/usr/bin/time",
+        "-v",
+        sys.executable,
+        __file__,
+        "--child",
+        str(n),
+        algorithm,
+        "--n-query",
+        str(args.n_query),
+        "--seed",
+        str(args.seed),
+    ]
+    if args.verbose:
+        cmd.append("--verbose")
+    env = dict(os.environ)
+    t0 = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - t0
+    if args.verbose:
+        sys.stderr.write(proc.stderr)
+    m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr)
+    rss = int(m.group(1)) * 1024 if m else -1
+    res = {"N": n, "algorithm": algorithm, "wall_s": wall, "rss_gb": rss / 1e9}
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
+    if proc.returncode != 0 or not line:
+        err = proc.stderr.strip().splitlines()
+        tail = [ln for ln in err if "Error" in ln or "error" in ln][-1:] or err[-1:]
+        res["error"] = tail[0] if tail else f"exit {proc.returncode}"
+        return res
+    res.update(json.loads(line[0][7:]))
+    return res
+
+
+def _compare(n: int, seed: int) -> float:
+    sys.path.insert(0, str(HERE))
+    from _arm_pair import arm_pair
+
+    from lpalfd import LocalProcrustesAnalysis
+
+    x, y = arm_pair(n, seed)
+    xq, _ = arm_pair(20000, seed + 1000)
+    ps = LocalProcrustesAnalysis(random_state=seed).fit(x, y).predict(xq)
+    pd = LocalProcrustesAnalysis(random_state=seed, algorithm="dense").fit(x, y).predict(xq)
+    return float(np.abs(ps - pd).max())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 40_000])
+    ap.add_argument("--algorithms", nargs="+", default=["sparse", "dense"])
+    ap.add_argument("--n-query", type=int, default=200_000)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--verbose", action="store_true", help="show the fit's progress bars")
+    ap.add_argument("--compare", type=int, nargs="*", default=[], metavar="N")
+    ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        _child(int(args.child[0]), args.child[1], args.n_query, args.seed, args.verbose)
+        return
+    print(f"{'N':>9} {'algorithm':>9} {'K':>6} {'fit s':>8} {'iters':>5} {'peak RSS GB':>11} "
+          f"{'predict pts/s':>13} {'task mm':>8} {'RMSE':>8}")  # fmt: skip
+    for n in args.sizes:
+        for alg in args.algorithms:
+            r = _run(n, alg, args)
+            if "error" in r:
+                print(f"{n:>9} {alg:>9}  FAILED after {r['wall_s']:.1f} s, peak RSS "
+                      f"{r['rss_gb']:.2f} GB: {r['error']}")  # fmt: skip
+                continue
+            print(f"{n:>9} {alg:>9} {r['K']:>6} {r['fit_s']:>8.2f} {r['n_iter']:>5} "
+                  f"{r['rss_gb']:>11.2f} {r['pred_pts_s']:>13.3g} {r['task_mm']:>8.3f} "
+                  f"{r['rmse']:>8.5f}", flush=True)  # fmt: skip
+    for n in args.compare:
+        print(f"N={n}: max |sparse - dense| prediction = {_compare(n, args.seed):.2e}")
+
+
+if __name__ == "__main__":
+    main()
