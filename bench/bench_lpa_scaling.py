@@ -36,7 +36,6 @@ HERE = Path(__file__).resolve().parent
 def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool) -> None:
     sys.path.insert(0, str(HERE))
     from _arm_pair import _fk, arm_pair
-
     from lpalfd import LocalProcrustesAnalysis
 
     x, y = arm_pair(n, seed)
@@ -106,7 +105,6 @@ def _run(n: int, algorithm: str, args: argparse.Namespace) -> dict:
 def _compare(n: int, seed: int) -> float:
     sys.path.insert(0, str(HERE))
     from _arm_pair import arm_pair
-
     from lpalfd import LocalProcrustesAnalysis
 
     x, y = arm_pair(n, seed)

@@ -221,7 +221,12 @@ def test_predict_chunking_is_consistent(fitted_small) -> None:
     lpa, _, _ = fitted_small
     q = np.random.default_rng(0).uniform(-1, 1, size=(20000, 5))
     full = lpa.predict(q)
-    np.testing.assert_array_equal(full[12345:12350], lpa.predict(q[12345:12350]))
+    # a row's leaf block differs with the query set: equal to rounding, not bitwise
+    np.testing.assert_allclose(full[12345:12350], lpa.predict(q[12345:12350]), atol=1e-13)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):  # one thread: bitwise the same
+        np.testing.assert_array_equal(lpa.predict(q), full)
 
 
 # ---------------------------------------------------------------- sparse (issue 15)
@@ -282,14 +287,14 @@ def test_memory_guard_refuses_cleanly() -> None:
     from lpalfd.exceptions import ResourceLimitError
 
     x, y = planar_pair(400, 3)
-    with pytest.raises(ResourceLimitError, match="max_components.*n_min.*subsample"):
+    with pytest.raises(ResourceLimitError, match=r"max_components.*n_min.*subsample"):
         LocalProcrustesAnalysis(n_joints=3, memory_limit=10_000).fit(x, y)
     # the dense EM needs N x K: refused where the sparse one fits
     limit = 2 * 2**20 + 64 * 2**20 + 400 * 200
     LocalProcrustesAnalysis(n_joints=3, memory_limit=limit, random_state=0).fit(x, y)
-    with pytest.raises(ResourceLimitError, match="dense EM with K="):
+    with pytest.raises(ResourceLimitError, match=r"dense EM with K=.*use algorithm=.sparse."):
         LocalProcrustesAnalysis(
-            n_joints=3, memory_limit=64 * 2**20 + 8 * 400 * 60, algorithm="dense", n_min=2,
+            n_joints=3, memory_limit=64 * 2**20 + 8 * 400 * (65 + 3 * 5), algorithm="dense", n_min=2,
             random_state=0,
         ).fit(x, y)  # fmt: skip
 

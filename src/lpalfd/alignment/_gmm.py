@@ -43,9 +43,11 @@ _EM_CHUNKS = 4
 # Absolute error allowed in a quadratic-form log-density before the row is recomputed
 # by the direct form (responsibilities then carry a relative error <= 2 * this).
 FAST_LOGP_TOL = 1e-8
-# Extra threshold slack (nats) of the sparse E-step halos: lets them be reused while EM
-# moves the components (see _sparse.drifted_upper).
-_EM_SLACK = 5.0
+# Extra threshold slack (nats) of the sparse E-step halos: > 0 lets them be reused while
+# EM moves the components (see _sparse.drifted_upper).  On the 4-DoF benchmark EM moves
+# the precisions by up to ~20% per iteration, the drift exceeds any useful slack and
+# rebuilding every iteration was fastest, hence 0 (no reuse).
+_EM_SLACK = 0.0
 _EXP_FLOOR = 600.0
 
 
@@ -383,8 +385,9 @@ def fit_em_sparse(
     halos = None
     ref = None
     n_builds = 0
+    xx = (xc[:, :, None] * xc[:, None, :]).reshape(n, d * d)
 
-    def e_step(comp, halos, upper):  # noqa: ANN001, ANN202
+    def e_step(comp, halos, upper):
         nk = np.zeros(k)
         s1 = np.zeros((k, d))
         s2 = np.zeros((k, d * d))
@@ -403,14 +406,14 @@ def fit_em_sparse(
             lp /= s[:, None]
             nk[ks] += lp.sum(axis=0)
             s1[ks] += lp.T @ xr
-            s2[ks] += lp.T @ (xr[:, :, None] * xr[:, None, :]).reshape(rows.size, d * d)
+            s2[ks] += lp.T @ xx[rows]
         return nk, s1, s2, ll, new_labels
 
     for n_iter in range(1, max_iter + 1):  # noqa: B007
         prev = lower
         comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
         out = None
-        if halos is not None:
+        if halos is not None and _EM_SLACK > 0:
             # Reuse the halos while the parameter drift keeps the certificate valid.
             out = e_step(comp, halos, _sparse.drifted_upper(halos, ref, comp))
         if out is None:

@@ -68,6 +68,7 @@ class Components:
     prec_chol: NDArray[np.float64]  # (K, d, d)
     quad: NDArray[np.float64]  # (K, d(d+1)/2): -1/2 (2 - [i == j]) P_ij, i <= j
     a: NDArray[np.float64]  # (K,): 1/2 ||abs(P_k)||_2 (rounding-error bound)
+    lam_min: NDArray[np.float64]  # (K,): smallest eigenvalue of P_k
 
     @classmethod
     def from_gmm(
@@ -83,6 +84,7 @@ class Components:
         iu, ju = np.triu_indices(d)
         quad = -0.5 * np.where(iu == ju, 1.0, 2.0) * prec[:, iu, ju]
         a = 0.5 * np.linalg.eigvalsh(np.abs(prec))[:, -1] if const.size else np.zeros(0)
+        lam = np.linalg.eigvalsh(prec)[:, 0] if const.size else np.zeros(0)
         return cls(
             const,
             np.ascontiguousarray(means),
@@ -90,6 +92,7 @@ class Components:
             np.ascontiguousarray(prec_chol),
             np.ascontiguousarray(quad),
             a,
+            np.maximum(lam, 0.0),
         )
 
     @property
@@ -156,23 +159,44 @@ def box_upper_bound(
     k: NDArray[np.intp],
     lo: NDArray[np.float64],
     hi: NDArray[np.float64],
+    tau: NDArray[np.float64] | None = None,
 ) -> NDArray[np.float64]:
-    """Upper bound of ``lp_k`` over the boxes ``[lo, hi]`` for pairs ``(k[p], box p)``."""
+    """Upper bound of ``lp_k`` over the boxes ``[lo, hi]`` for pairs ``(k[p], box p)``.
+
+    With ``tau``, pairs whose cheap bound ``c_k - 1/2 lambda_min(P_k) dist(mu_k, B)^2``
+    is already below ``tau`` get that (valid, looser) bound without the descent.
+    """
     mu = comp.means[k]
+    y = np.clip(mu, lo, hi)
+    r = y - mu
+    const = comp.const[k]
+    out = np.empty(k.size)
+    if tau is not None:
+        cheap = const - 0.5 * comp.lam_min[k] * np.einsum("pi,pi->p", r, r)
+        far = cheap < tau
+        out[far] = cheap[far]
+        near = np.flatnonzero(~far)
+        if near.size < k.size:
+            mu, y, r, lo, hi, const = mu[near], y[near], r[near], lo[near], hi[near], const[near]
+            k = k[near]
+    else:
+        near = slice(None)
     p = comp.prec[k]
     d = mu.shape[1]
-    y = np.clip(mu, lo, hi)
-    diag = np.einsum("pii->pi", p)
-    # coordinate descent on f = 1/2 (y - mu)^T P (y - mu) over the box
+    # coordinate descent on f = 1/2 r^T P r, r = y - mu, over the box
     for _ in range(_CD_SWEEPS):
         for i in range(d):
-            g_i = np.einsum("pj,pj->p", p[:, i, :], y - mu)
-            y[:, i] = np.clip(y[:, i] - g_i / diag[:, i], lo[:, i], hi[:, i])
-    r = y - mu
+            g_i = p[:, i, 0] * r[:, 0]
+            for j in range(1, d):
+                g_i += p[:, i, j] * r[:, j]
+            yi = np.clip(y[:, i] - g_i / p[:, i, i], lo[:, i], hi[:, i])
+            r[:, i] += yi - y[:, i]
+            y[:, i] = yi
     g = np.einsum("pij,pj->pi", p, r)
     f = 0.5 * np.einsum("pi,pi->p", r, g)
     lin = np.minimum(g * (lo - y), g * (hi - y)).sum(axis=1)
-    return comp.const[k] - np.maximum(f + lin, 0.0)
+    out[near] = const - np.maximum(f + lin, 0.0)
+    return out
 
 
 @dataclass
@@ -215,7 +239,7 @@ class Partition:
 
 def build_partition(g: NDArray[np.float64], leaf_size: int) -> Partition:
     """Median k-d tree on ``g`` with leaves of at most ``leaf_size`` points."""
-    n, d = g.shape
+    n = g.shape[0]
     perm = np.arange(n, dtype=np.intp)
     lo0, hi0 = g.min(axis=0), g.max(axis=0)
     ext = np.maximum(hi0 - lo0, 1e-12)
@@ -345,7 +369,7 @@ def build_halos(
         for a in range(0, ks.size, _PAIR_CHUNK):
             sl = slice(a, a + _PAIR_CHUNK)
             nr = node_rep[sl]
-            ub[sl] = box_upper_bound(comp, ks[sl], part.lo[nr], part.hi[nr])
+            ub[sl] = box_upper_bound(comp, ks[sl], part.lo[nr], part.hi[nr], tau[nr])
         keep = ub >= tau[node_rep]
         offs = np.concatenate([[0], np.cumsum(sizes)])
         dropped_ub = np.where(keep, -np.inf, ub)
@@ -359,9 +383,7 @@ def build_halos(
     leaf_of_node[leaf_ids] = np.arange(leaf_ids.size)
     sizes = np.array([halo[i].size for i in leaf_ids], dtype=np.intp)
     indptr = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
-    indices = (
-        np.concatenate([halo[i] for i in leaf_ids]) if leaf_ids.size else np.empty(0, np.intp)
-    )
+    indices = np.concatenate([halo[i] for i in leaf_ids]) if leaf_ids.size else np.empty(0, np.intp)
     return Halos(leaf_ids, leaf_of_node, indptr, indices.astype(np.intp), upper[leaf_ids], delta)
 
 
@@ -395,15 +417,27 @@ def drifted_upper(halos: Halos, old: Components, new: Components) -> NDArray[np.
     linv = np.linalg.inv(old.prec_chol)  # P = L L^T  ->  L^-1 P' L^-T
     m = linv @ new.prec @ np.swapaxes(linv, 1, 2)
     lam = np.linalg.eigvalsh(0.5 * (m + np.swapaxes(m, 1, 2)))[:, 0]
-    eps = float(max(0.0, 1.0 - lam.min()))
-    dmu = np.einsum("kd,kde->ke", new.means - old.means, old.prec_chol)
-    eta = float(np.sqrt(np.max(np.einsum("ke,ke->k", dmu, dmu))))
-    gamma = float(max(0.0, np.max(new.const - old.const)))
-    if not eps < 1.0:
+    eps = np.maximum(0.0, 1.0 - lam)
+    if not np.all(eps < 1.0):
         return np.full(halos.upper.shape, np.inf)
-    c = float(old.const.max())
-    gap = np.sqrt(np.maximum(2.0 * (c - halos.upper), 0.0))
-    return c + gamma - 0.5 * (1.0 - eps) * np.maximum(gap - eta, 0.0) ** 2
+    dmu = np.einsum("kd,kde->ke", new.means - old.means, old.prec_chol)
+    eta = np.sqrt(np.einsum("ke,ke->k", dmu, dmu))
+    gamma = np.maximum(0.0, new.const - old.const)
+    c = old.const
+    # h_k(U) is increasing in U: evaluate max_k h_k on a grid of U values and give each
+    # leaf the value at the first grid point >= its U (a valid, slightly larger bound).
+    u = halos.upper
+    finite = np.isfinite(u)
+    out = np.full(u.shape, -np.inf)
+    if not np.any(finite):
+        return out
+    grid = np.unique(np.quantile(u[finite], np.linspace(0.0, 1.0, 65)))
+    gap = np.sqrt(np.maximum(2.0 * (c[None, :] - grid[:, None]), 0.0))
+    h = c + gamma - 0.5 * (1.0 - eps) * np.maximum(gap - eta, 0.0) ** 2
+    hmax = np.max(h, axis=1)
+    pos = np.minimum(np.searchsorted(grid, u[finite], side="left"), grid.size - 1)
+    out[finite] = hmax[pos]
+    return out
 
 
 def iter_leaf_blocks_lazy(

@@ -104,7 +104,7 @@ _ALGORITHMS = ("sparse", "dense")
 # extra threshold slack (nats) of the predict index, chosen on the 4-DoF benchmark pair:
 # smaller leaves give smaller halos but more per-leaf overhead; the slack certifies
 # held-out queries up to exp(-10) below the local training density (99.99% of them).
-_EM_LEAF = 64
+_EM_LEAF = 128
 _PREDICT_LEAF = 256
 _PREDICT_SLACK = 10.0
 _CONTROLLER: ThreadpoolController | None = None
@@ -223,8 +223,8 @@ def _check_memory(
         raise ResourceLimitError(
             f"LocalProcrustesAnalysis.fit needs about {need / 2**30:.2f} GiB for N={n} "
             f"({where}) but only {limit / 2**30:.2f} GiB are available (memory_limit): "
-            f"use algorithm='sparse', set max_components, a larger n_min, or subsample the "
-            f"babbling"
+            f"{'use algorithm=' + chr(39) + 'sparse' + chr(39) + ', ' if k_dense else ''}"
+            f"set max_components, a larger n_min, or subsample the babbling"
         )
 
 
@@ -926,7 +926,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         if index is not None and not exact:
             out[:] = 0.0
 
-            def leaf_work(rows, ks, lp) -> None:  # noqa: ANN001
+            def leaf_work(rows, ks, lp) -> None:
                 _gmm.shifted_exp(lp)
                 lp /= np.sum(lp, axis=1, keepdims=True)
                 out[rows[:, None], ks[None, :]] = lp
@@ -1007,7 +1007,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         index = getattr(self, "_index", None)
         if index is not None and not exact:
 
-            def leaf_work(rows, ks, lp) -> None:  # noqa: ANN001
+            def leaf_work(rows, ks, lp) -> None:
                 _gmm.shifted_exp(lp)
                 s = np.sum(lp, axis=1)
                 x = xs[rows]
