@@ -10,7 +10,8 @@ Every (N, algorithm) runs in its own subprocess under ``/usr/bin/time -v`` so th
 peak RSS is the whole process's (data generation included).  Data: the non-linear pair
 of 4-DoF spatial arms of ``bench/_arm_pair.py`` (7-D domains: 4 joints + 3-D
 end-effector), default hyper-parameters (``c_min = 0.005``, ``n_min = 15``).  Columns:
-K, fit time, EM iterations, peak RSS, predict throughput (``--n-query`` held-out points,
+K, fit wall time and CPU time (the machine may be shared: CPU time is the steadier
+number), EM iterations, peak RSS, predict throughput (``--n-query`` held-out points,
 all cores), task error (mm: the target arm's forward kinematics at the predicted joints
 against the true target end-effector, median over the held-out points) and RMSE of the
 7-D target vector.  ``--compare`` also reports max |sparse - dense| of the predictions
@@ -41,9 +42,9 @@ def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool) -> No
     x, y = arm_pair(n, seed)
     xq, yq = arm_pair(n_query, seed + 1000)
     lpa = LocalProcrustesAnalysis(random_state=seed, algorithm=algorithm, verbose=verbose)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     lpa.fit(x, y)
-    t_fit = time.perf_counter() - t0
+    t_fit, c_fit = time.perf_counter() - t0, time.process_time() - c0
     lpa.predict(xq[:1000])  # warm-up
     t0 = time.perf_counter()
     pred = lpa.predict(xq)
@@ -57,6 +58,7 @@ def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool) -> No
             {
                 "K": lpa.n_components_,
                 "fit_s": t_fit,
+                "fit_cpu_s": c_fit,
                 "n_iter": lpa.n_iter_,
                 "pred_pts_s": n_query / t_pred,
                 "task_mm": float(np.median(task_mm)),
@@ -127,7 +129,7 @@ def main() -> None:
     if args.child:
         _child(int(args.child[0]), args.child[1], args.n_query, args.seed, args.verbose)
         return
-    print(f"{'N':>9} {'algorithm':>9} {'K':>6} {'fit s':>8} {'iters':>5} {'peak RSS GB':>11} "
+    print(f"{'N':>9} {'algorithm':>9} {'K':>6} {'fit s':>8} {'fit CPU s':>9} {'iters':>5} {'peak RSS GB':>11} "
           f"{'predict pts/s':>13} {'task mm':>8} {'RMSE':>8}")  # fmt: skip
     for n in args.sizes:
         for alg in args.algorithms:
@@ -136,7 +138,7 @@ def main() -> None:
                 print(f"{n:>9} {alg:>9}  FAILED after {r['wall_s']:.1f} s, peak RSS "
                       f"{r['rss_gb']:.2f} GB: {r['error']}")  # fmt: skip
                 continue
-            print(f"{n:>9} {alg:>9} {r['K']:>6} {r['fit_s']:>8.2f} {r['n_iter']:>5} "
+            print(f"{n:>9} {alg:>9} {r['K']:>6} {r['fit_s']:>8.2f} {r['fit_cpu_s']:>9.2f} {r['n_iter']:>5} "
                   f"{r['rss_gb']:>11.2f} {r['pred_pts_s']:>13.3g} {r['task_mm']:>8.3f} "
                   f"{r['rmse']:>8.5f}", flush=True)  # fmt: skip
     for n in args.compare:

@@ -235,7 +235,7 @@ def sparse_dense_pair():
     x, y = planar_pair(2500, 21)
     kw = {"n_joints": 3, "random_state": 0}
     return (
-        LocalProcrustesAnalysis(**kw).fit(x, y),
+        LocalProcrustesAnalysis(algorithm="sparse", **kw).fit(x, y),
         LocalProcrustesAnalysis(algorithm="dense", **kw).fit(x, y),
         x,
     )
@@ -244,7 +244,7 @@ def sparse_dense_pair():
 def test_sparse_fit_equals_dense_fit(sparse_dense_pair, held_out) -> None:
     """Sparse EM keeps all but resp_tol (1e-12) of every point's weight: same model."""
     sp, de, x = sparse_dense_pair
-    assert sp.algorithm == "sparse" and de.algorithm == "dense"
+    assert sp.algorithm_ == "sparse" and de.algorithm_ == "dense"
     assert sp.init_log_likelihood_ == pytest.approx(de.init_log_likelihood_, abs=1e-9)
     assert sp.n_components_ == de.n_components_ > 10
     assert sp.n_iter_ == de.n_iter_
@@ -277,7 +277,9 @@ def test_sparse_predict_within_stated_bound(sparse_dense_pair, held_out) -> None
 @given(seed=st.integers(0, 2**16), tol=st.sampled_from([1e-12, 1e-6, 1e-3]))
 def test_sparse_bound_holds_for_any_tolerance(seed: int, tol: float) -> None:
     x, y = planar_pair(900, seed)
-    m = LocalProcrustesAnalysis(n_joints=3, random_state=seed, resp_tol=tol).fit(x, y)
+    m = LocalProcrustesAnalysis(
+        n_joints=3, random_state=seed, resp_tol=tol, algorithm="sparse"
+    ).fit(x, y)
     q = planar_pair(500, seed + 1)[0]
     err = np.abs(m.responsibilities(q) - m.responsibilities(q, exact=True)).max()
     assert err <= 2 * tol + 5e-8
@@ -291,7 +293,9 @@ def test_memory_guard_refuses_cleanly() -> None:
         LocalProcrustesAnalysis(n_joints=3, memory_limit=10_000).fit(x, y)
     # the dense EM needs N x K: refused where the sparse one fits
     limit = 2 * 2**20 + 64 * 2**20 + 400 * 200
-    LocalProcrustesAnalysis(n_joints=3, memory_limit=limit, random_state=0).fit(x, y)
+    LocalProcrustesAnalysis(n_joints=3, memory_limit=limit, random_state=0, algorithm="sparse").fit(
+        x, y
+    )
     with pytest.raises(ResourceLimitError, match=r"dense EM with K=.*use algorithm=.sparse."):
         LocalProcrustesAnalysis(
             n_joints=3, memory_limit=64 * 2**20 + 8 * 400 * (65 + 3 * 5), algorithm="dense", n_min=2,
@@ -336,7 +340,7 @@ def test_bad_input(fitted_small) -> None:
         LocalProcrustesAnalysis(c_min=-1).fit(x, y)
     with pytest.raises(ConfigError, match="max_components"):
         LocalProcrustesAnalysis(max_components=0).fit(x, y)
-    with pytest.raises(ConfigError, match="algorithm must be one of 'sparse', 'dense'"):
+    with pytest.raises(ConfigError, match="algorithm must be one of 'auto', 'sparse', 'dense'"):
         LocalProcrustesAnalysis(algorithm="kd").fit(x, y)
     for bad in (0.0, 1.0, -1e-3):
         with pytest.raises(ConfigError, match="resp_tol"):
@@ -360,6 +364,21 @@ def test_save_load_bitwise(tmp_path, fitted_small, suffix: str) -> None:
     np.testing.assert_array_equal(back.labels_, lpa.labels_)
     assert back.n_components_ == lpa.n_components_
     assert back.init_n_components_ == lpa.init_n_components_
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_save_load_bitwise_sparse(tmp_path, sparse_dense_pair, suffix: str) -> None:
+    sp, _, _ = sparse_dense_pair
+    back = LocalProcrustesAnalysis.load(sp.save(tmp_path / f"sp{suffix}"))
+    assert back.algorithm_ == "sparse"
+    q = np.random.default_rng(2).uniform(-1.5, 1.5, size=(3000, 5))
+    assert np.array_equal(back.predict(q), sp.predict(q))
+    assert np.array_equal(back.responsibilities(q), sp.responsibilities(q))
+
+
+def test_auto_picks_dense_for_small_problems(fitted_small) -> None:
+    lpa, _, _ = fitted_small
+    assert lpa.algorithm == "auto" and lpa.algorithm_ == "dense"
 
 
 def test_load_rejects_foreign_and_corrupt(tmp_path, fitted_small) -> None:

@@ -418,7 +418,9 @@ def fit_em_sparse(
             out = e_step(comp, halos, _sparse.drifted_upper(halos, ref, comp))
         if out is None:
             lower_b = _sparse.own_log_prob(comp, xc, labels)
-            halos = _sparse.build_halos(index.part, comp, lower_b, resp_tol, _EM_SLACK)
+            halos = _sparse.build_halos(
+                index.part, comp, lower_b, resp_tol, _EM_SLACK, boxes=index.boxes
+            )
             ref = comp
             n_builds += 1
             out = e_step(comp, halos, None)

@@ -334,18 +334,40 @@ class Halos:
         return self.indices[self.indptr[leaf] : self.indptr[leaf + 1]]
 
 
+def node_bbox(
+    part: Partition, g: NDArray[np.float64]
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bounding box of every node's points (inside its cell; tighter for training points)."""
+    leaves = part.leaves
+    by_start = leaves[np.argsort(part.start[leaves])]
+    gp = g[part.perm]
+    lo = part.lo.copy()
+    hi = part.hi.copy()
+    lo[by_start] = np.minimum.reduceat(gp, part.start[by_start], axis=0)
+    hi[by_start] = np.maximum.reduceat(gp, part.start[by_start], axis=0)
+    for node in range(part.start.size - 1, -1, -1):  # children come after parents
+        if part.dim[node] >= 0:
+            lo[node] = np.minimum(lo[part.left[node]], lo[part.right[node]])
+            hi[node] = np.maximum(hi[part.left[node]], hi[part.right[node]])
+    return lo, hi
+
+
 def build_halos(
     part: Partition,
     comp: Components,
     lower: NDArray[np.float64],
     tol: float,
     slack: float = 0.0,
+    boxes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
 ) -> Halos:
     """Halos of every node, top-down, from the per-point lower bounds ``lower`` (N,).
 
     ``slack`` (nats) lowers every threshold: larger halos that also certify queries
     whose density is up to ``exp(-slack)`` below the least dense training point nearby.
+    ``boxes``: per-node ``(lo, hi)`` replacing the cells (e.g. :func:`node_bbox`, when
+    only the training points themselves will be queried); must be nested like the cells.
     """
+    box_lo, box_hi = (part.lo, part.hi) if boxes is None else boxes
     n_nodes = part.start.size
     delta = float(np.log(max(comp.n, 1) / tol))
     tau = node_minimum(part, lower) - delta - slack
@@ -369,7 +391,7 @@ def build_halos(
         for a in range(0, ks.size, _PAIR_CHUNK):
             sl = slice(a, a + _PAIR_CHUNK)
             nr = node_rep[sl]
-            ub[sl] = box_upper_bound(comp, ks[sl], part.lo[nr], part.hi[nr], tau[nr])
+            ub[sl] = box_upper_bound(comp, ks[sl], box_lo[nr], box_hi[nr], tau[nr])
         keep = ub >= tau[node_rep]
         offs = np.concatenate([[0], np.cumsum(sizes)])
         dropped_ub = np.where(keep, -np.inf, ub)
@@ -513,11 +535,12 @@ class TrainIndex:
 
     part: Partition
     leaf_of_row: NDArray[np.intp]
+    boxes: tuple[NDArray[np.float64], NDArray[np.float64]]
 
     @classmethod
     def build(cls, g: NDArray[np.float64], leaf_size: int) -> TrainIndex:
         part = build_partition(g, leaf_size)
-        return cls(part, part.route(g))
+        return cls(part, part.route(g), node_bbox(part, g))
 
 
 def _dense_rows(comp: Components, x: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -536,7 +559,7 @@ def assign(
     ``labels`` (any assignment, e.g. the previous one) only serves the lower bounds.
     """
     lower = own_log_prob(comp, x, labels)
-    halos = build_halos(index.part, comp, lower, tol)
+    halos = build_halos(index.part, comp, lower, tol, boxes=index.boxes)
     new = np.empty_like(labels)
     best = np.empty(x.shape[0])
     ll = 0.0

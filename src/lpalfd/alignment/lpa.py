@@ -99,7 +99,10 @@ _CHUNK_ELEMS = 262_144
 _MIN_CHUNK, _MAX_CHUNK = 1024, 8192
 _FAST_LOGP_TOL = _gmm.FAST_LOGP_TOL
 _EM_METHODS = ("numpy", "sklearn")
-_ALGORITHMS = ("sparse", "dense")
+_ALGORITHMS = ("auto", "sparse", "dense")
+# algorithm="auto": dense when N * K (K after initEM) is at most this (dense EM then holds
+# <= ~0.25 GB of responsibilities and is faster than the sparse one's per-leaf work).
+_AUTO_NK = 10_000_000
 # k-d leaf sizes (training points per leaf) of the sparse E-steps and of predict, and the
 # extra threshold slack (nats) of the predict index, chosen on the 4-DoF benchmark pair:
 # smaller leaves give smaller halos but more per-leaf overhead; the slack certifies
@@ -340,10 +343,12 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         two agree to rounding from the same initialisation (see the tests).  Both are
         dense EM (N x K responsibilities); with ``algorithm="sparse"`` and
         ``em="numpy"`` the EM is the sparse one (same algorithm, see the module doc).
-    algorithm : {"sparse", "dense"}, default="sparse"
+    algorithm : {"auto", "sparse", "dense"}, default="auto"
         ``"sparse"``: certified sparse responsibilities in EM, labels, predict and
         :meth:`responsibilities` (cost local in the data, memory O(N d^2)).
         ``"dense"``: every component for every point (exact; the paper's variant).
+        ``"auto"``: dense when ``N * K <= 1e7`` (K after initEM; e.g. N = 10,000
+        with K ~ 400), where it is faster, else sparse.  ``algorithm_`` tells which ran.
     resp_tol : float in (0, 1), default=1e-12
         Sparse only: the total weight of the components left out of a point's
         computation is below ``resp_tol`` times its total weight (module docstring).
@@ -387,6 +392,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         K found by the best initEM run (before EM and dropping).
     init_log_likelihood_ : float
         Mean log-likelihood of that initialisation.
+    algorithm_ : {"sparse", "dense"}
+        The computation ``fit`` used (see ``algorithm``).
     converged_ : bool
         Whether EM converged.
     n_iter_ : int
@@ -418,7 +425,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         tol: float = 1e-3,
         random_state: Any = None,
         em: str = "numpy",
-        algorithm: str = "sparse",
+        algorithm: str = "auto",
         resp_tol: float = 1e-12,
         verbose: bool = False,
         memory_limit: int | None = None,
@@ -628,7 +635,6 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         d_t = xt.shape[1]
         cols = self._resolve_columns(d_s)
         g = np.ascontiguousarray(xs[:, cols])
-        sparse = self.algorithm == "sparse"
         rng = check_random_state(self.random_state)
         k_cap = n // self.n_min
         if self.max_components is not None:
@@ -637,7 +643,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         _check_memory(self, n, d_s, d_t, cols.size, None)
         resp_tol = float(self.resp_tol)
         bar = functools.partial(tqdm, disable=not self.verbose, file=sys.stderr, leave=False)
-        init_index = _sparse.TrainIndex.build(g, _EM_LEAF) if sparse else None
+        init_index = None
 
         # initEM, n_init times; keep the highest log-likelihood (Section 4.3.1).
         best: tuple[float, Any, Any, Any, Any] = (-np.inf, None, None, None, None)
@@ -648,7 +654,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             k = int(labels.max()) + 1
             w, mu, cov = self._gmm_from_labels(g, labels, k)
             pc = _precision_cholesky(cov)
-            if sparse:
+            if self._use_sparse(n, k):
+                if init_index is None:
+                    init_index = _sparse.TrainIndex.build(g, _EM_LEAF)
                 comp = _sparse.Components.from_gmm(np.log(w), mu, pc)
                 ll = _sparse.assign(init_index, comp, g, labels, resp_tol)[2]
             else:
@@ -659,6 +667,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         ll0, w0, mu0, cov0, labels0 = best
         self.init_n_components_ = int(w0.size)
         self.init_log_likelihood_ = ll0
+        sparse = self._use_sparse(n, w0.size)
+        self.algorithm_ = "sparse" if sparse else "dense"
         em_dense = self.em == "sklearn" or not sparse
         _check_memory(self, n, d_s, d_t, cols.size, w0.size if em_dense else None)
 
@@ -756,6 +766,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             self._index = self._build_predict_index(g, labels)
         self._set_stacked()
         return self
+
+    def _use_sparse(self, n: int, k: int) -> bool:
+        if self.algorithm == "auto":
+            return n * k > _AUTO_NK
+        return self.algorithm == "sparse"
 
     def _assign_sparse(
         self,
@@ -910,8 +925,12 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             False: log-densities by the quadratic-form GEMM, whose absolute error is
             bounded by ``_FAST_LOGP_TOL`` (1e-8) per entry (rows with a larger bound
             are computed exactly), i.e. responsibilities to a relative 2e-8 at worst
-            (~1e-13 measured on the human -> Meka data).  True: the direct form ``||(x - mu_k) L_k||^2`` (as
-            scikit-learn) for every row, several times slower.
+            (~1e-13 measured on the human -> Meka data); with ``algorithm="sparse"``
+            only the certified halo components of each row (the others, below
+            ``resp_tol`` of the row's weight, are 0), so entries differ from the dense
+            ones by at most ``2 * resp_tol`` more.  True: the direct form
+            ``||(x - mu_k) L_k||^2`` (as scikit-learn) over all K components for every
+            row, several times slower and O(K) per row.
 
         Returns
         -------
@@ -991,8 +1010,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         ----------
         source : array_like of shape (M, d_s)
         exact : bool, default=False
-            How the responsibilities are computed, see :meth:`responsibilities`.
-            Every component is used in both cases (no pruning).
+            How the responsibilities are computed, see :meth:`responsibilities`
+            (sparse models: True uses all K components, exactly).
 
         Returns
         -------
@@ -1132,5 +1151,6 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         obj.n_features_in_ = int(d_s)
         obj.n_targets_ = int(d_t2)
         obj._index = _index_from_arrays(arrays, int(k), d_g, f"{cls._KIND} from {str(path)!r}")
+        obj.algorithm_ = "dense" if obj._index is None else "sparse"
         obj._set_stacked()
         return obj
