@@ -14,6 +14,7 @@ from sklearn.model_selection import GridSearchCV, KFold, cross_val_score
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
 from lpalfd import LocalProcrustesAnalysis, ProcrustesAnalysis
+from lpalfd.exceptions import ConfigError, DataError
 
 # ---------------------------------------------------------------- planar 3-link arms
 # Two planar arms with different link ratios (as in Makondo et al., Humanoids 2015).
@@ -196,7 +197,7 @@ def test_numpy_em_matches_sklearn_gaussian_mixture() -> None:
 
     assert loglik(fast) == pytest.approx(loglik(ref), abs=1e-9)
     np.testing.assert_allclose(fast.predict(x), ref.predict(x), atol=1e-8)
-    with pytest.raises(ValueError, match="em must be"):
+    with pytest.raises(ConfigError, match="em must be one of"):
         LocalProcrustesAnalysis(em="torch").fit(x, y)
 
 
@@ -220,7 +221,95 @@ def test_predict_chunking_is_consistent(fitted_small) -> None:
     lpa, _, _ = fitted_small
     q = np.random.default_rng(0).uniform(-1, 1, size=(20000, 5))
     full = lpa.predict(q)
-    np.testing.assert_array_equal(full[12345:12350], lpa.predict(q[12345:12350]))
+    # a row's leaf block differs with the query set: equal to rounding, not bitwise
+    np.testing.assert_allclose(full[12345:12350], lpa.predict(q[12345:12350]), atol=1e-13)
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1):  # one thread: bitwise the same
+        np.testing.assert_array_equal(lpa.predict(q), full)
+
+
+# ---------------------------------------------------------------- sparse (issue 15)
+@pytest.fixture(scope="module")
+def sparse_dense_pair():
+    x, y = planar_pair(2500, 21)
+    kw = {"n_joints": 3, "random_state": 0}
+    return (
+        LocalProcrustesAnalysis(algorithm="sparse", **kw).fit(x, y),
+        LocalProcrustesAnalysis(algorithm="dense", **kw).fit(x, y),
+        x,
+    )
+
+
+def test_sparse_fit_equals_dense_fit(sparse_dense_pair, held_out) -> None:
+    """Sparse EM keeps all but resp_tol (1e-12) of every point's weight: same model."""
+    sp, de, x = sparse_dense_pair
+    assert sp.algorithm_ == "sparse" and de.algorithm_ == "dense"
+    assert sp.init_log_likelihood_ == pytest.approx(de.init_log_likelihood_, abs=1e-9)
+    assert sp.n_components_ == de.n_components_ > 10
+    assert sp.n_iter_ == de.n_iter_
+    np.testing.assert_allclose(sp.weights_, de.weights_, rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(sp.means_, de.means_, rtol=1e-8, atol=1e-10)
+    np.testing.assert_allclose(sp.covariances_, de.covariances_, rtol=1e-7, atol=1e-12)
+    np.testing.assert_array_equal(sp.labels_, de.labels_)
+    q = np.vstack([held_out[0], x])
+    d_pred = np.abs(sp.predict(q) - de.predict(q)).max()
+    print(f"max |sparse - dense| prediction: {d_pred:.2e}")
+    assert d_pred < 1e-8
+
+
+def test_sparse_predict_within_stated_bound(sparse_dense_pair, held_out) -> None:
+    """Same model: sparse vs exact dense responsibilities differ by <= 2 resp_tol (+ the
+    1e-8 rounding bound of the quadratic-form log-densities); far queries fall back."""
+    sp, _, x = sparse_dense_pair
+    q = np.vstack([held_out[0], x, held_out[0] * 3.0, held_out[0] * 1e4])
+    r_sp, r_ex = sp.responsibilities(q), sp.responsibilities(q, exact=True)
+    assert np.abs(r_sp - r_ex).max() < 2 * sp.resp_tol + 5e-8
+    np.testing.assert_allclose(sp.predict(q), sp.predict(q, exact=True), rtol=1e-7, atol=1e-8)
+    np.testing.assert_allclose(r_sp.sum(axis=1), 1.0, atol=1e-12)
+    np.testing.assert_array_equal(sp.predict_labels(x), sp.labels_)
+    # the cost is local: a point's halo holds a fraction of the K components
+    _, halos = sp._index
+    assert np.median(np.diff(halos.indptr)) < sp.n_components_
+
+
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**16), tol=st.sampled_from([1e-12, 1e-6, 1e-3]))
+def test_sparse_bound_holds_for_any_tolerance(seed: int, tol: float) -> None:
+    x, y = planar_pair(900, seed)
+    m = LocalProcrustesAnalysis(
+        n_joints=3, random_state=seed, resp_tol=tol, algorithm="sparse"
+    ).fit(x, y)
+    q = planar_pair(500, seed + 1)[0]
+    err = np.abs(m.responsibilities(q) - m.responsibilities(q, exact=True)).max()
+    assert err <= 2 * tol + 5e-8
+
+
+def test_memory_guard_refuses_cleanly() -> None:
+    from lpalfd.exceptions import ResourceLimitError
+
+    x, y = planar_pair(400, 3)
+    with pytest.raises(ResourceLimitError, match=r"max_components.*n_min.*subsample"):
+        LocalProcrustesAnalysis(n_joints=3, memory_limit=10_000).fit(x, y)
+    # the dense EM needs N x K: refused where the sparse one fits
+    limit = 2 * 2**20 + 64 * 2**20 + 400 * 200
+    LocalProcrustesAnalysis(n_joints=3, memory_limit=limit, random_state=0, algorithm="sparse").fit(
+        x, y
+    )
+    with pytest.raises(ResourceLimitError, match=r"dense EM with K=.*use algorithm=.sparse."):
+        LocalProcrustesAnalysis(
+            n_joints=3, memory_limit=64 * 2**20 + 8 * 400 * (65 + 3 * 5), algorithm="dense", n_min=2,
+            random_state=0,
+        ).fit(x, y)  # fmt: skip
+
+
+def test_verbose_shows_progress_on_stderr(capsys) -> None:
+    x, y = planar_pair(400, 4)
+    LocalProcrustesAnalysis(n_joints=3, random_state=0, verbose=True).fit(x, y)
+    err = capsys.readouterr().err
+    assert "initEM 1/3" in err and "EM (K=" in err
+    LocalProcrustesAnalysis(n_joints=3, random_state=0).fit(x, y)
+    assert capsys.readouterr().err == ""
 
 
 # ---------------------------------------------------------------- errors
@@ -231,24 +320,35 @@ def test_bad_input(fitted_small) -> None:
         fresh.predict(x)
     with pytest.raises(NotFittedError):
         fresh.responsibilities(x)
-    with pytest.raises(ValueError, match="same number of paired samples"):
+    with pytest.raises(DataError, match="inconsistent numbers of samples"):
         fresh.fit(x, y[:-2])
-    with pytest.raises(ValueError, match="2-D"):
+    with pytest.raises(DataError, match="Reshape your data"):
         fresh.fit(x[:, 0], y)
-    with pytest.raises(ValueError, match="at least 15 paired samples"):
-        fresh.fit(x[:10], y[:10])
+    with pytest.raises(DataError, match=r"y \(target domain\) must be 2-D"):
+        fresh.fit(x, y[:, 0])
     bad = x.copy()
     bad[0, 0] = np.inf
-    with pytest.raises(ValueError, match="NaN or inf"):
+    with pytest.raises(DataError, match="infinity"):
         fresh.fit(bad, y)
-    with pytest.raises(ValueError, match="expecting 5 features"):
+    with pytest.raises(DataError, match="expecting 5 features"):
         lpa.predict(x[:, :4])
-    with pytest.raises(ValueError, match="mapping_error"):
+    with pytest.raises(ConfigError, match="mapping_error must be one of 'rms', 'paper'"):
         LocalProcrustesAnalysis(mapping_error="mse").fit(x, y)
-    with pytest.raises(ValueError, match="n_min"):
+    with pytest.raises(ConfigError, match="n_min must be > 0"):
         LocalProcrustesAnalysis(n_min=0).fit(x, y)
-    with pytest.raises(ValueError, match="c_min"):
+    with pytest.raises(ConfigError, match="c_min must be >= 0"):
         LocalProcrustesAnalysis(c_min=-1).fit(x, y)
+    with pytest.raises(ConfigError, match="max_components"):
+        LocalProcrustesAnalysis(max_components=0).fit(x, y)
+    with pytest.raises(ConfigError, match="algorithm must be one of 'auto', 'sparse', 'dense'"):
+        LocalProcrustesAnalysis(algorithm="kd").fit(x, y)
+    for bad in (0.0, 1.0, -1e-3):
+        with pytest.raises(ConfigError, match="resp_tol"):
+            LocalProcrustesAnalysis(resp_tol=bad).fit(x, y)
+    with pytest.raises(ConfigError, match="verbose must be True or False"):
+        LocalProcrustesAnalysis(verbose="yes").fit(x, y)
+    with pytest.raises(ConfigError, match="memory_limit"):
+        LocalProcrustesAnalysis(memory_limit=-5).fit(x, y)
 
 
 # ---------------------------------------------------------------- persistence
@@ -264,6 +364,21 @@ def test_save_load_bitwise(tmp_path, fitted_small, suffix: str) -> None:
     np.testing.assert_array_equal(back.labels_, lpa.labels_)
     assert back.n_components_ == lpa.n_components_
     assert back.init_n_components_ == lpa.init_n_components_
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_save_load_bitwise_sparse(tmp_path, sparse_dense_pair, suffix: str) -> None:
+    sp, _, _ = sparse_dense_pair
+    back = LocalProcrustesAnalysis.load(sp.save(tmp_path / f"sp{suffix}"))
+    assert back.algorithm_ == "sparse"
+    q = np.random.default_rng(2).uniform(-1.5, 1.5, size=(3000, 5))
+    assert np.array_equal(back.predict(q), sp.predict(q))
+    assert np.array_equal(back.responsibilities(q), sp.responsibilities(q))
+
+
+def test_auto_picks_dense_for_small_problems(fitted_small) -> None:
+    lpa, _, _ = fitted_small
+    assert lpa.algorithm == "auto" and lpa.algorithm_ == "dense"
 
 
 def test_load_rejects_foreign_and_corrupt(tmp_path, fitted_small) -> None:
@@ -303,29 +418,23 @@ def test_sklearn_tools() -> None:
     assert search.best_estimator_.predict(x).shape == y.shape
 
 
-_COMMON_XFAIL = {
-    "check_fit_score_takes_y": "fit(source, target): the paired domains are named as in "
-    "the paper (passed positionally, so pipelines and GridSearchCV still work)",
-    "check_dtype_object": "non-numeric entries raise ValueError naming the argument "
-    "(project convention, lpalfd._checks), not TypeError",
-}
-_N_MIN = "LPA needs at least n_min (15) samples; this check fits on fewer"
-_LPA_XFAIL = {
-    **_COMMON_XFAIL,
-    "check_fit2d_1feature": _N_MIN,
-    "check_regressor_multioutput": _N_MIN,
-    "check_regressors_no_decision_function": _N_MIN,
-    "check_estimators_nan_inf": _N_MIN,
-}
-
-
-def _expected_failures(est) -> dict[str, str]:
-    return _LPA_XFAIL if isinstance(est, LocalProcrustesAnalysis) else _COMMON_XFAIL
-
-
-@parametrize_with_checks(
-    [LocalProcrustesAnalysis(random_state=0), ProcrustesAnalysis()],
-    expected_failed_checks=_expected_failures,
-)
+@parametrize_with_checks([LocalProcrustesAnalysis(random_state=0), ProcrustesAnalysis()])
 def test_sklearn_estimator_checks(estimator, check) -> None:
     check(estimator)
+
+
+def test_check_estimator_small_n_min_passes() -> None:
+    """The brief's exact call: no failed check (small fits fall back to one component)."""
+    from sklearn.utils.estimator_checks import check_estimator
+
+    res = check_estimator(LocalProcrustesAnalysis(n_min=5, random_state=0), on_fail=None)
+    assert [r["check_name"] for r in res if r["status"] == "failed"] == []
+
+
+def test_fewer_than_two_n_min_samples_is_one_component() -> None:
+    x, y = planar_pair(20, 2)
+    lpa = LocalProcrustesAnalysis(n_joints=3, random_state=0).fit(x, y)  # n_min = 15
+    assert lpa.n_components_ == 1
+    np.testing.assert_allclose(
+        lpa.predict(x), ProcrustesAnalysis().fit(x, y).predict(x), atol=1e-12
+    )

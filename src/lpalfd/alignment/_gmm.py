@@ -43,6 +43,11 @@ _EM_CHUNKS = 4
 # Absolute error allowed in a quadratic-form log-density before the row is recomputed
 # by the direct form (responsibilities then carry a relative error <= 2 * this).
 FAST_LOGP_TOL = 1e-8
+# Extra threshold slack (nats) of the sparse E-step halos: > 0 lets them be reused while
+# EM moves the components (see _sparse.drifted_upper).  On the 4-DoF benchmark EM moves
+# the precisions by up to ~20% per iteration, the drift exceeds any useful slack and
+# rebuilding every iteration was fastest, hence 0 (no reuse).
+_EM_SLACK = 0.0
 _EXP_FLOOR = 600.0
 
 
@@ -247,6 +252,7 @@ def fit_em(
     reg_covar: float,
     max_iter: int,
     tol: float,
+    progress: object = None,
 ) -> EMResult:
     """EM for a full-covariance GMM, same algorithm and stopping rule as scikit-learn.
 
@@ -320,6 +326,9 @@ def fit_em(
             cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
             weights = nk / n
             weights = weights / weights.sum()
+            if progress is not None:
+                progress.update(1)  # type: ignore[attr-defined]
+                progress.set_postfix(loglik=f"{lower:.4f}")  # type: ignore[attr-defined]
             if abs(lower - prev) < tol:
                 converged = True
                 break
@@ -334,6 +343,122 @@ def fit_em(
             stacklevel=3,
         )
     return EMResult(weights, means_c + centre, cov, prec_chol, converged, n_iter, lower)
+
+
+def fit_em_sparse(
+    x: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    means: NDArray[np.float64],
+    prec_chol: NDArray[np.float64],
+    labels: NDArray[np.intp],
+    *,
+    reg_covar: float,
+    max_iter: int,
+    tol: float,
+    resp_tol: float,
+    leaf_size: int,
+    progress: object = None,
+) -> tuple[EMResult, NDArray[np.intp]]:
+    """:func:`fit_em` with certified sparse E-steps (:mod:`._sparse`), in bounded memory.
+
+    Same M-step, ``reg_covar`` and stopping rule as :func:`fit_em`; every E-step uses,
+    for each point, only the components of its k-d leaf's halo, which carry all but at
+    most ``resp_tol`` of its total weight (see :mod:`._sparse`), so the sufficient
+    statistics equal the dense ones to a relative ``2 * resp_tol``.  Memory: O(N d^2)
+    plus one leaf block at a time, never ``N x K``.  ``labels`` (the initEM clusters)
+    seed the lower bounds of the first E-step; the hard labels of the last E-step are
+    returned with the result.  ``progress``: a tqdm-like bar updated once per iteration.
+    """
+    from lpalfd.alignment import _sparse
+
+    n, d = x.shape
+    centre = x.mean(axis=0)
+    xc = x - centre
+    index = _sparse.TrainIndex.build(xc, leaf_size)
+    means_c = means - centre
+    k = means.shape[0]
+    cov = np.empty((k, d, d))
+    lower = -np.inf
+    converged = False
+    n_iter = 0
+    labels = np.asarray(labels, dtype=np.intp).copy()
+    halos = None
+    ref = None
+    n_builds = 0
+    xx = (xc[:, :, None] * xc[:, None, :]).reshape(n, d * d)
+
+    def e_step(comp, halos, upper):
+        nk = np.zeros(k)
+        s1 = np.zeros((k, d))
+        s2 = np.zeros((k, d * d))
+        ll = 0.0
+        new_labels = labels.copy()
+        for rows, ks, lp, ok in _sparse.iter_leaf_blocks(
+            index.part, halos, comp, xc, index.leaf_of_row, upper
+        ):
+            if not np.all(ok):
+                return None
+            xr = xc[rows]
+            new_labels[rows] = ks[np.argmax(lp, axis=1)]
+            mx = shifted_exp(lp)
+            s = np.sum(lp, axis=1)
+            ll += float(np.sum(np.log(s) + mx[:, 0]))
+            lp /= s[:, None]
+            nk[ks] += lp.sum(axis=0)
+            s1[ks] += lp.T @ xr
+            s2[ks] += lp.T @ xx[rows]
+        return nk, s1, s2, ll, new_labels
+
+    for n_iter in range(1, max_iter + 1):  # noqa: B007
+        prev = lower
+        comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
+        out = None
+        if halos is not None and _EM_SLACK > 0:
+            # Reuse the halos while the parameter drift keeps the certificate valid.
+            out = e_step(comp, halos, _sparse.drifted_upper(halos, ref, comp))
+        if out is None:
+            lower_b = _sparse.own_log_prob(comp, xc, labels)
+            halos = _sparse.build_halos(
+                index.part, comp, lower_b, resp_tol, _EM_SLACK, boxes=index.boxes
+            )
+            ref = comp
+            n_builds += 1
+            out = e_step(comp, halos, None)
+            if out is None:  # pragma: no cover - training points are certified
+                raise RuntimeError("sparse E-step: a training point is not certified")
+        nk, s1, s2, ll, labels = out
+        lower = ll / n
+        nk = nk + 10 * _EPS
+        means_c = s1 / nk[:, None]
+        cov = _covariances_from_moments(s2, nk, means_c, reg_covar)
+
+        def _recompute(j: int, _nk=nk, _m=means_c, _comp=comp) -> NDArray[np.float64]:
+            lp_j = _comp.log_prob(xc, np.arange(k, dtype=np.intp)[j : j + 1])[:, 0]
+            r = np.zeros(n)
+            for a in range(0, n, 8192):  # exact responsibilities of j, chunked
+                sl = slice(a, a + 8192)
+                full = _comp.log_prob(xc[sl], np.arange(k, dtype=np.intp))
+                mx = full.max(axis=1)
+                r[sl] = np.exp(lp_j[sl] - mx) / np.exp(full - mx[:, None]).sum(axis=1)
+            return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
+
+        cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
+        weights = nk / n
+        weights = weights / weights.sum()
+        if progress is not None:
+            progress.update(1)  # type: ignore[attr-defined]
+            progress.set_postfix(loglik=f"{lower:.4f}", K=k)  # type: ignore[attr-defined]
+        if abs(lower - prev) < tol:
+            converged = True
+            break
+    if not converged:
+        warnings.warn(
+            "EM did not converge. Try different init parameters, or increase max_iter, "
+            "tol, or check for degenerate data.",
+            ConvergenceWarning,
+            stacklevel=3,
+        )
+    return EMResult(weights, means_c + centre, cov, prec_chol, converged, n_iter, lower), labels
 
 
 # ---------------------------------------------------------------------- 2-means

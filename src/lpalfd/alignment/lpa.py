@@ -37,20 +37,39 @@ repeated until every cluster is large enough (at worst one component remains).
 Rank-deficient clusters are handled by the regularised pseudo-inverse of
 :func:`lpalfd.alignment.procrustes.fit_linear_map`.
 
-Cost
-----
-The weighted log-densities of all K components are one GEMM of quadratic features
-(:mod:`lpalfd.alignment._gmm`; rows whose rounding bound exceeds 1e-8 are recomputed
-by the direct form, ``exact=True`` forces it everywhere), and Eq. (12) is a second
-GEMM ``gamma @ [coefs_k | intercepts_k]``, on row chunks spread over the available
-cores; so EM and transfer cost grow with ``N * K``.  At N = 10,000 (K ~ 160) on the
-human -> Meka data fit takes ~2 s and predict ~1e6 points/s on 2 cores.  Use
-``max_components`` or a larger ``n_min``/``c_min`` to bound K.
+Cost (issue 15)
+---------------
+With the paper's hyper-parameters K grows about linearly with N (initEM keeps splitting
+where the map is non-linear), so anything that touches every (point, component) pair
+is quadratic in N.  ``algorithm="sparse"`` (default) keeps the method and makes its cost
+local (:mod:`lpalfd.alignment._sparse`): a k-d tree over the training points gives each
+leaf a *halo* of components, and a point's responsibilities are computed on its leaf's
+halo only.  The halos are certified: every left-out component carries less than
+``resp_tol`` (default 1e-12) of the point's total weight, so responsibilities differ
+from the dense ones by at most ``2 * resp_tol`` (plus the 1e-8 rounding bound of the
+quadratic-form log-densities, as in the dense fast path); query rows the certificate
+does not cover (outside the training data's bounding box, or far below its density)
+are computed over all K components.  initEM keeps clusters as index lists (O(N log K)),
+EM runs on leaf blocks (memory O(N d^2), never N x K; the halos are rebuilt only when
+the EM parameter drift could break the certificate) and predict/responsibilities cost
+per query about the halo size, not K.  Deviation from the paper: none in the model;
+the weights below ``resp_tol`` are set to exactly 0 instead of ~1e-13.
+``algorithm="dense"`` is the exact computation over all K (the paper's variant; the
+weighted log-densities of all K components as one GEMM of quadratic features, rows
+whose rounding bound exceeds 1e-8 recomputed by the direct form; ``exact=True`` forces
+the direct form everywhere), whose EM holds N x K responsibilities.
+
+Before EM, ``fit`` estimates its peak memory and raises
+:class:`lpalfd.exceptions.ResourceLimitError` when it exceeds the memory available
+(``MemAvailable``, or a cgroup limit; ``memory_limit`` overrides), instead of being
+killed; ``verbose=True`` shows tqdm progress bars of initEM and EM on stderr.
 """
 
 from __future__ import annotations
 
+import functools
 import os
+import sys
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -63,15 +82,13 @@ from sklearn.base import BaseEstimator, RegressorMixin
 from sklearn.mixture import GaussianMixture
 from sklearn.utils.validation import check_is_fitted
 from threadpoolctl import ThreadpoolController, threadpool_limits
+from tqdm.auto import tqdm
 
-from lpalfd._checks import check_positive, check_random_state
-from lpalfd.alignment import _gmm, _persist
-from lpalfd.alignment.procrustes import (
-    LinearMap,
-    _validate_pair,
-    _validate_query,
-    fit_linear_map,
-)
+from lpalfd._checks import check_random_state
+from lpalfd.alignment import _gmm, _persist, _sparse
+from lpalfd.alignment._validation import check_choice, check_param, validate_fit, validate_predict
+from lpalfd.alignment.procrustes import LinearMap, fit_linear_map
+from lpalfd.exceptions import ConfigError, ResourceLimitError
 
 __all__ = ["LocalProcrustesAnalysis"]
 
@@ -82,6 +99,17 @@ _CHUNK_ELEMS = 262_144
 _MIN_CHUNK, _MAX_CHUNK = 1024, 8192
 _FAST_LOGP_TOL = _gmm.FAST_LOGP_TOL
 _EM_METHODS = ("numpy", "sklearn")
+_ALGORITHMS = ("auto", "sparse", "dense")
+# algorithm="auto": dense when N * K (K after initEM) is at most this (dense EM then holds
+# <= ~0.25 GB of responsibilities and is faster than the sparse one's per-leaf work).
+_AUTO_NK = 10_000_000
+# k-d leaf sizes (training points per leaf) of the sparse E-steps and of predict, and the
+# extra threshold slack (nats) of the predict index, chosen on the 4-DoF benchmark pair:
+# smaller leaves give smaller halos but more per-leaf overhead; the slack certifies
+# held-out queries up to exp(-10) below the local training density (99.99% of them).
+_EM_LEAF = 128
+_PREDICT_LEAF = 256
+_PREDICT_SLACK = 10.0
 _CONTROLLER: ThreadpoolController | None = None
 
 
@@ -113,6 +141,13 @@ def _mapping_error(
     return float(np.sqrt(sq / n)) if kind == "rms" else float(np.sqrt(sq) / n)
 
 
+def _groups(labels: NDArray[np.intp], k: int) -> list[NDArray[np.intp]]:
+    """Sorted row indices of every label ``0..k-1`` (one stable sort, not k scans)."""
+    order = np.argsort(labels, kind="stable")
+    bounds = np.searchsorted(labels[order], np.arange(k + 1))
+    return [order[bounds[j] : bounds[j + 1]] for j in range(k)]
+
+
 _precision_cholesky = _gmm.precision_cholesky
 _log_gaussians = _gmm.log_gaussians
 
@@ -138,6 +173,128 @@ def _log_responsibilities(
         log_p[bad] = rows
         return log_p - logsumexp(log_p, axis=1, keepdims=True)
     return log_p - logsumexp(log_p, axis=1, keepdims=True)
+
+
+def _available_memory() -> int | None:
+    """Bytes this process may still allocate: MemAvailable, capped by a cgroup limit."""
+    avail: int | None = None
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    avail = int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        with open("/sys/fs/cgroup/memory.max") as fh:
+            lim = fh.read().strip()
+        with open("/sys/fs/cgroup/memory.current") as fh:
+            cur = int(fh.read().strip())
+        if lim != "max":
+            room = int(lim) - cur
+            avail = room if avail is None else min(avail, room)
+    except (OSError, ValueError):
+        pass
+    return avail
+
+
+def _estimate_fit_bytes(n: int, d_s: int, d_t: int, d_g: int, k_dense: int | None) -> int:
+    """Peak bytes of fit beyond the inputs (float64 everywhere).
+
+    Sparse: the validated copies, the centred GMM columns and their d_g^2 products, the
+    labels and bounds (O(N d^2) in total, plus leaf blocks of a few MB).  Dense EM
+    (``k_dense`` components): additionally the N x K responsibilities and their
+    exp/normalisation temporaries, about three N x K arrays.
+    """
+    q = d_g * (d_g + 1) // 2 + d_g + 1
+    per_row = 2 * (d_s + d_t) + 3 * d_g + 2 * d_g * d_g + q + 8
+    total = 8 * n * per_row + 64 * 2**20
+    if k_dense is not None:
+        total += 8 * n * 3 * k_dense
+    return int(total)
+
+
+def _check_memory(
+    est: LocalProcrustesAnalysis, n: int, d_s: int, d_t: int, d_g: int, k_dense: int | None
+) -> None:
+    limit = est.memory_limit if est.memory_limit is not None else _available_memory()
+    if limit is None:
+        return
+    need = _estimate_fit_bytes(n, d_s, d_t, d_g, k_dense)
+    if need > limit:
+        where = f"dense EM with K={k_dense}" if k_dense is not None else "the sparse fit"
+        raise ResourceLimitError(
+            f"LocalProcrustesAnalysis.fit needs about {need / 2**30:.2f} GiB for N={n} "
+            f"({where}) but only {limit / 2**30:.2f} GiB are available (memory_limit): "
+            f"{'use algorithm=' + chr(39) + 'sparse' + chr(39) + ', ' if k_dense else ''}"
+            f"set max_components, a larger n_min, or subsample the babbling"
+        )
+
+
+_INDEX_INT = ("dim", "left", "right", "leaf_ids", "leaf_of_node", "indptr", "indices")
+_INDEX_FLOAT = ("lo", "hi", "thr", "upper", "delta")
+
+
+def _index_to_arrays(part: _sparse.Partition, halos: _sparse.Halos) -> dict[str, NDArray[Any]]:
+    """The predict index as named arrays (only what routing and predict read)."""
+    out: dict[str, NDArray[Any]] = {}
+    for name in ("lo", "hi", "thr"):
+        out[f"index_{name}"] = np.asarray(getattr(part, name), dtype=np.float64)
+    for name in ("dim", "left", "right"):
+        out[f"index_{name}"] = np.asarray(getattr(part, name), dtype=np.int64)
+    for name in ("leaf_ids", "leaf_of_node", "indptr", "indices"):
+        out[f"index_{name}"] = np.asarray(getattr(halos, name), dtype=np.int64)
+    out["index_upper"] = np.asarray(halos.upper, dtype=np.float64)
+    out["index_delta"] = np.array([halos.delta])
+    return out
+
+
+def _index_from_arrays(
+    arrays: dict[str, NDArray[Any]], k: int, d_g: int, what: str
+) -> tuple[_sparse.Partition, _sparse.Halos] | None:
+    """Rebuild the predict index saved by :func:`_index_to_arrays` (None if absent)."""
+    names = [f"index_{n}" for n in (*_INDEX_INT, *_INDEX_FLOAT)]
+    if not any(n in arrays for n in names):
+        return None  # a file of a dense model (or of an older version): dense predict
+    if not all(n in arrays for n in names):
+        raise ValueError(f"cannot load {what}: incomplete predict index")
+    a = {n[6:]: np.asarray(arrays[n]) for n in names}
+    ints = {n: a[n].astype(np.intp) for n in _INDEX_INT}
+    n_nodes = a["dim"].size
+    n_leaves = ints["leaf_ids"].size
+    ok = (
+        a["lo"].shape == (n_nodes, d_g)
+        and a["hi"].shape == (n_nodes, d_g)
+        and all(ints[n].shape == (n_nodes,) for n in ("left", "right", "leaf_of_node"))
+        and a["thr"].shape == (n_nodes,)
+        and n_nodes > 0
+        and ints["indptr"].shape == (n_leaves + 1,)
+        and a["upper"].shape == (n_leaves,)
+        and a["delta"].shape == (1,)
+        and bool(np.all(ints["dim"] < d_g))
+        and bool(np.all((ints["leaf_ids"] >= 0) & (ints["leaf_ids"] < n_nodes)))
+        and bool(np.all(ints["leaf_of_node"] < n_leaves))
+        and bool(np.all((ints["left"] < n_nodes) & (ints["right"] < n_nodes)))
+        and bool(np.all(np.diff(ints["indptr"]) >= 0))
+        and int(ints["indptr"][0]) == 0
+        and int(ints["indptr"][-1]) == ints["indices"].size
+        and bool(np.all((ints["indices"] >= 0) & (ints["indices"] < k)))
+    )
+    inner = ints["dim"] >= 0
+    ok = ok and bool(np.all(ints["left"][inner] > np.flatnonzero(inner)))
+    ok = ok and bool(np.all(ints["right"][inner] > np.flatnonzero(inner)))
+    if not ok:
+        raise ValueError(f"cannot load {what}: inconsistent predict index")
+    empty = np.empty(0, dtype=np.intp)
+    part = _sparse.Partition(
+        empty, empty, empty, a["lo"].astype(np.float64), a["hi"].astype(np.float64),
+        ints["dim"], a["thr"].astype(np.float64), ints["left"], ints["right"], empty, empty,
+    )  # fmt: skip
+    halos = _sparse.Halos(
+        ints["leaf_ids"], ints["leaf_of_node"], ints["indptr"], ints["indices"],
+        a["upper"].astype(np.float64), float(a["delta"][0]),
+    )  # fmt: skip
+    return part, halos
 
 
 class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
@@ -183,7 +340,23 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         algorithm — same E/M-steps, ``reg_covar``, stopping rule (mean log-likelihood
         change < ``tol``) and ``max_iter`` — vectorised over components (one GEMM per
         E-step, two per M-step, batched Cholesky), about 20x faster at K ~ 150.  The
-        two agree to rounding from the same initialisation (see the tests).
+        two agree to rounding from the same initialisation (see the tests).  Both are
+        dense EM (N x K responsibilities); with ``algorithm="sparse"`` and
+        ``em="numpy"`` the EM is the sparse one (same algorithm, see the module doc).
+    algorithm : {"auto", "sparse", "dense"}, default="auto"
+        ``"sparse"``: certified sparse responsibilities in EM, labels, predict and
+        :meth:`responsibilities` (cost local in the data, memory O(N d^2)).
+        ``"dense"``: every component for every point (exact; the paper's variant).
+        ``"auto"``: dense when ``N * K <= 1e7`` (K after initEM; e.g. N = 10,000
+        with K ~ 400), where it is faster, else sparse.  ``algorithm_`` tells which ran.
+    resp_tol : float in (0, 1), default=1e-12
+        Sparse only: the total weight of the components left out of a point's
+        computation is below ``resp_tol`` times its total weight (module docstring).
+    verbose : bool, default=False
+        Show tqdm progress bars of initEM and EM on stderr.
+    memory_limit : int or None, default=None
+        Bytes ``fit`` may use; None: what the machine (or cgroup) has available.  A fit
+        estimated to need more raises :class:`lpalfd.exceptions.ResourceLimitError`.
 
     Attributes
     ----------
@@ -219,6 +392,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         K found by the best initEM run (before EM and dropping).
     init_log_likelihood_ : float
         Mean log-likelihood of that initialisation.
+    algorithm_ : {"sparse", "dense"}
+        The computation ``fit`` used (see ``algorithm``).
     converged_ : bool
         Whether EM converged.
     n_iter_ : int
@@ -250,6 +425,10 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         tol: float = 1e-3,
         random_state: Any = None,
         em: str = "numpy",
+        algorithm: str = "auto",
+        resp_tol: float = 1e-12,
+        verbose: bool = False,
+        memory_limit: int | None = None,
     ) -> None:
         self.c_min = c_min
         self.n_min = n_min
@@ -264,6 +443,10 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         self.tol = tol
         self.random_state = random_state
         self.em = em
+        self.algorithm = algorithm
+        self.resp_tol = resp_tol
+        self.verbose = verbose
+        self.memory_limit = memory_limit
 
     def __sklearn_tags__(self) -> Any:
         tags = super().__sklearn_tags__()
@@ -275,21 +458,23 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ validation
     def _check_params(self) -> None:
-        check_positive(self.c_min, "c_min", allow_zero=True)
-        check_positive(self.n_min, "n_min", integer=True)
-        check_positive(self.n_init, "n_init", integer=True)
-        if self.max_components is not None:
-            check_positive(self.max_components, "max_components", integer=True)
-        if self.mapping_error not in _MAPPING_ERRORS:
-            raise ValueError(
-                f"mapping_error must be one of {_MAPPING_ERRORS}, got {self.mapping_error!r}"
-            )
-        check_positive(self.reg, "reg", allow_zero=True)
-        check_positive(self.reg_covar, "reg_covar", allow_zero=True)
-        check_positive(self.max_iter, "max_iter", integer=True)
-        check_positive(self.tol, "tol", allow_zero=True)
-        if self.em not in _EM_METHODS:
-            raise ValueError(f"em must be one of {_EM_METHODS}, got {self.em!r}")
+        check_param(self.c_min, "c_min", allow_zero=True)
+        check_param(self.n_min, "n_min", integer=True)
+        check_param(self.n_init, "n_init", integer=True)
+        check_param(self.max_components, "max_components", integer=True, allow_none=True)
+        check_choice(self.mapping_error, "mapping_error", _MAPPING_ERRORS)
+        check_param(self.reg, "reg", allow_zero=True)
+        check_param(self.reg_covar, "reg_covar", allow_zero=True)
+        check_param(self.max_iter, "max_iter", integer=True)
+        check_param(self.tol, "tol", allow_zero=True)
+        check_choice(self.em, "em", _EM_METHODS)
+        check_choice(self.algorithm, "algorithm", _ALGORITHMS)
+        check_param(self.resp_tol, "resp_tol")
+        if not self.resp_tol < 1.0:
+            raise ConfigError(f"resp_tol must be in (0, 1), got {self.resp_tol!r}")
+        if not isinstance(self.verbose, (bool, np.bool_)):
+            raise ConfigError(f"verbose must be True or False, got {self.verbose!r}")
+        check_param(self.memory_limit, "memory_limit", integer=True, allow_none=True)
 
     def _resolve_columns(self, d_s: int) -> NDArray[np.intp]:
         if self.gmm_columns is not None:
@@ -304,7 +489,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
                 or np.any(cols >= d_s)
                 or np.unique(cols).size != cols.size
             ):
-                raise ValueError(
+                raise ConfigError(
                     f"gmm_columns must be distinct column indices in [0, {d_s}), "
                     f"got {self.gmm_columns!r}"
                 )
@@ -312,9 +497,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         if self.n_joints is None:
             n_j = d_s - 3 if d_s > 3 else d_s
         else:
-            check_positive(self.n_joints, "n_joints", integer=True)
+            check_param(self.n_joints, "n_joints", integer=True)
             if self.n_joints > d_s:
-                raise ValueError(f"n_joints must be <= {d_s} (source columns), got {self.n_joints}")
+                raise ConfigError(
+                    f"n_joints must be <= {d_s} (source columns), got {self.n_joints}"
+                )
             n_j = int(self.n_joints)
         return np.arange(n_j, dtype=np.intp)
 
@@ -327,8 +514,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         weights = np.empty(k)
         means = np.empty((k, d))
         covs = np.empty((k, d, d))
-        for j in range(k):
-            gj = g[labels == j]
+        for j, idx in enumerate(_groups(labels, k)):
+            gj = g[idx]
             weights[j] = gj.shape[0] / g.shape[0]
             means[j] = gj.mean(axis=0)
             diff = gj - means[j]
@@ -344,10 +531,18 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         g: NDArray[np.float64],
         rng: np.random.Generator,
         k_cap: int,
+        bar: Any = None,
     ) -> NDArray[np.intp]:
-        """One run of Algorithm 1; returns the hard cluster labels."""
+        """One run of Algorithm 1; returns the hard cluster labels.
+
+        Clusters are kept as index arrays (sorted, as ``flatnonzero(labels == j)``) and
+        the mapping error of a cluster is computed once per membership change, so a run
+        costs O(N log K) instead of O(N K) per round; splits and random draws are the
+        same as the label-scanning formulation (same result).
+        """
         n = xs.shape[0]
-        labels = np.zeros(n, dtype=np.intp)
+        members: list[NDArray[np.intp]] = [np.arange(n, dtype=np.intp)]
+        err: list[float | None] = [None]  # cached c_k (None: to compute)
         final = [False]  # cluster can no longer be split (error small or halves too small)
         k = 1
         while k < k_cap:
@@ -357,12 +552,14 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             for j in range(k):
                 if final[j]:
                     continue
-                idx = labels == j
-                if np.count_nonzero(idx) < 2 * self.n_min:
+                idx = members[j]
+                if idx.size < 2 * self.n_min:
                     final[j] = True
                     continue
-                m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
-                c = _mapping_error(m, xs[idx], xt[idx], self.mapping_error)
+                c = err[j]
+                if c is None:
+                    m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
+                    c = err[j] = _mapping_error(m, xs[idx], xt[idx], self.mapping_error)
                 if c > self.c_min:
                     cand.append((c, j))
                 else:
@@ -373,45 +570,60 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             for _, j in sorted(cand, reverse=True):
                 if k >= k_cap:
                     break
-                members = np.flatnonzero(labels == j)
+                idx = members[j]
                 # 2-means (k-means++ seeding + Lloyd, as sklearn's KMeans(2, n_init=1));
                 # duplicate points can leave one half empty: rejected below.
-                half = _gmm.two_means(g[members], rng)
+                half = _gmm.two_means(g[idx], rng)
                 n1 = int(np.count_nonzero(half))
-                if n1 >= self.n_min and members.size - n1 >= self.n_min:
-                    labels[members[half == 1]] = k
+                if n1 >= self.n_min and idx.size - n1 >= self.n_min:
+                    members[j] = idx[half == 0]
+                    members.append(idx[half == 1])
+                    err[j] = None
+                    err.append(None)
                     final.append(False)
                     k += 1
                     split_any = True
+                    if bar is not None:
+                        bar.update(1)
                 else:
                     final[j] = True
             if not split_any:
                 break
+        labels = np.empty(n, dtype=np.intp)
+        for j, idx in enumerate(members):
+            labels[idx] = j
         return labels
 
     # ------------------------------------------------------------------ fit
-    def fit(self, source: ArrayLike, target: ArrayLike) -> LocalProcrustesAnalysis:
+    def fit(self, X: ArrayLike, y: ArrayLike) -> LocalProcrustesAnalysis:
         """Learn the LPA model from paired samples (Algorithm 4).
 
         Parameters
         ----------
-        source : array_like of shape (N, d_s)
+        X : array_like of shape (N, d_s)
             Source domain vectors, joints first (e.g. 4 joints + 3-D end-effector).
-        target : array_like of shape (N, d_t)
-            Corresponding target domain vectors.
+        y : array_like of shape (N, d_t)
+            Corresponding target domain vectors (2-D: a 1-D ``y`` is rejected).
 
         Returns
         -------
         self
 
+        Notes
+        -----
+        With fewer than ``2 * n_min`` samples initEM cannot split (each half needs
+        ``n_min`` points), so the model has a single component: plain Procrustes
+        Analysis on all samples.
+
         Raises
         ------
-        ValueError
-            On bad hyper-parameters, non-finite or mismatched inputs, 1-D arrays, or
-            fewer than ``n_min`` samples.
+        lpalfd.exceptions.ConfigError
+            On bad hyper-parameters (the message names the parameter and valid values).
+        lpalfd.exceptions.DataError
+            On non-finite, mismatched or non-2-D inputs.
         """
         self._check_params()
-        xs, xt = _validate_pair(source, target, min_rows=self.n_min)
+        xs, xt = validate_fit(self, X, y)
         # Every linear-algebra call in fit works on tiny (d x d) matrices or small
         # clusters, where BLAS/OpenMP threads only add overhead, and on a loaded machine
         # oversubscription slowed fit down by ~8x in our measurements: run it serially.
@@ -420,31 +632,49 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
 
     def _fit(self, xs: NDArray[np.float64], xt: NDArray[np.float64]) -> LocalProcrustesAnalysis:
         n, d_s = xs.shape
+        d_t = xt.shape[1]
         cols = self._resolve_columns(d_s)
-        g = xs[:, cols]
+        g = np.ascontiguousarray(xs[:, cols])
         rng = check_random_state(self.random_state)
         k_cap = n // self.n_min
         if self.max_components is not None:
             k_cap = min(k_cap, int(self.max_components))
         k_cap = max(k_cap, 1)
+        _check_memory(self, n, d_s, d_t, cols.size, None)
+        resp_tol = float(self.resp_tol)
+        bar = functools.partial(tqdm, disable=not self.verbose, file=sys.stderr, leave=False)
+        init_index = None
 
         # initEM, n_init times; keep the highest log-likelihood (Section 4.3.1).
-        best: tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
-        best = (-np.inf, np.empty(0), np.empty(0), np.empty(0))
-        for _ in range(self.n_init):
-            labels = self._init_em(xs, xt, g, rng, k_cap)
+        best: tuple[float, Any, Any, Any, Any] = (-np.inf, None, None, None, None)
+        for run in range(self.n_init):
+            with bar(total=k_cap, desc=f"initEM {run + 1}/{self.n_init}", unit="comp") as pb:
+                pb.update(1)
+                labels = self._init_em(xs, xt, g, rng, k_cap, pb)
             k = int(labels.max()) + 1
             w, mu, cov = self._gmm_from_labels(g, labels, k)
-            log_p = _log_gaussians(g, mu, _precision_cholesky(cov)) + np.log(w)
-            ll = float(np.mean(logsumexp(log_p, axis=1)))
+            pc = _precision_cholesky(cov)
+            if self._use_sparse(n, k):
+                if init_index is None:
+                    init_index = _sparse.TrainIndex.build(g, _EM_LEAF)
+                comp = _sparse.Components.from_gmm(np.log(w), mu, pc)
+                ll = _sparse.assign(init_index, comp, g, labels, resp_tol)[2]
+            else:
+                log_p = _log_gaussians(g, mu, pc) + np.log(w)
+                ll = float(np.mean(logsumexp(log_p, axis=1)))
             if ll > best[0]:
-                best = (ll, w, mu, cov)
-        ll0, w0, mu0, cov0 = best
+                best = (ll, w, mu, cov, labels)
+        ll0, w0, mu0, cov0, labels0 = best
         self.init_n_components_ = int(w0.size)
         self.init_log_likelihood_ = ll0
+        sparse = self._use_sparse(n, w0.size)
+        self.algorithm_ = "sparse" if sparse else "dense"
+        em_dense = self.em == "sklearn" or not sparse
+        _check_memory(self, n, d_s, d_t, cols.size, w0.size if em_dense else None)
 
         # EM on the GMM columns (Algorithm 4, fitGMM).
         gmm_seed = int(rng.integers(2**31 - 1))
+        em_labels = labels0
         if self.em == "sklearn":
             gmm = GaussianMixture(
                 n_components=w0.size,
@@ -465,42 +695,51 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             self.converged_ = bool(gmm.converged_)
             self.n_iter_ = int(gmm.n_iter_)
         else:
-            res = _gmm.fit_em(
-                g,
-                w0,
-                mu0,
-                _precision_cholesky(cov0),
-                reg_covar=float(self.reg_covar),
-                max_iter=int(self.max_iter),
-                tol=float(self.tol),
-            )
+            kw = {
+                "reg_covar": float(self.reg_covar),
+                "max_iter": int(self.max_iter),
+                "tol": float(self.tol),
+            }
+            with bar(total=int(self.max_iter), desc=f"EM (K={w0.size})", unit="it") as pb:
+                if sparse:
+                    res, em_labels = _gmm.fit_em_sparse(
+                        g, w0, mu0, _precision_cholesky(cov0), labels0,
+                        resp_tol=resp_tol, leaf_size=_EM_LEAF, progress=pb, **kw,
+                    )  # fmt: skip
+                else:
+                    res = _gmm.fit_em(g, w0, mu0, _precision_cholesky(cov0), progress=pb, **kw)
             weights, means, covs = res.weights, res.means, res.covariances
             prec_chol = res.precisions_cholesky
             self.converged_ = res.converged
             self.n_iter_ = res.n_iter
 
         # Hard assignment; drop components whose cluster is too small for a local map.
-        # Labels use the same log-densities as predict_labels (so they agree on x).
         min_size = max(2, min(self.n_min, d_s + 1))
-        while True:
-            log_w = np.log(weights)
-            qf = _gmm.quadratic_form(log_w, means, prec_chol, weights @ means)
-            labels = np.empty(n, dtype=np.intp)
-            for sl in self._row_chunks(n, weights.size):
-                lp = self._log_prob_chunk(g[sl], qf, log_w, means, prec_chol)
-                labels[sl] = np.argmax(lp, axis=1)
-            sizes = np.bincount(labels, minlength=weights.size)
-            if weights.size == 1 or sizes.min() >= min_size:
-                break
-            keep = np.ones(weights.size, dtype=bool)
-            keep[int(np.argmin(sizes))] = False  # one at a time: others may gain points
+        if sparse:
+            labels, keep = self._assign_sparse(g, weights, means, prec_chol, em_labels, min_size)
             weights = weights[keep] / weights[keep].sum()
             means, covs, prec_chol = means[keep], covs[keep], prec_chol[keep]
+            sizes = np.bincount(labels, minlength=weights.size)
+        else:
+            # Labels use the same log-densities as predict_labels (so they agree on x).
+            while True:
+                log_w = np.log(weights)
+                qf = _gmm.quadratic_form(log_w, means, prec_chol, weights @ means)
+                labels = np.empty(n, dtype=np.intp)
+                for sl in self._row_chunks(n, weights.size):
+                    lp = self._log_prob_chunk(g[sl], qf, log_w, means, prec_chol)
+                    labels[sl] = np.argmax(lp, axis=1)
+                sizes = np.bincount(labels, minlength=weights.size)
+                if weights.size == 1 or sizes.min() >= min_size:
+                    break
+                keep = np.ones(weights.size, dtype=bool)
+                keep[int(np.argmin(sizes))] = False  # one at a time: others may gain points
+                weights = weights[keep] / weights[keep].sum()
+                means, covs, prec_chol = means[keep], covs[keep], prec_chol[keep]
 
         maps = []
         errors = []
-        for j in range(weights.size):
-            idx = labels == j
+        for idx in _groups(labels, weights.size):
             m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
             maps.append(m)
             errors.append(_mapping_error(m, xs[idx], xt[idx], self.mapping_error))
@@ -521,10 +760,82 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         self.labels_ = labels.astype(np.intp)
         self.cluster_sizes_ = sizes.astype(np.intp)
         self.mapping_errors_ = np.asarray(errors, dtype=np.float64)
-        self.n_features_in_ = d_s
-        self.n_targets_ = xt.shape[1]
+        self.n_targets_ = d_t
+        self._index = None
+        if sparse:
+            self._index = self._build_predict_index(g, labels)
         self._set_stacked()
         return self
+
+    def _use_sparse(self, n: int, k: int) -> bool:
+        if self.algorithm == "auto":
+            return n * k > _AUTO_NK
+        return self.algorithm == "sparse"
+
+    def _assign_sparse(
+        self,
+        g: NDArray[np.float64],
+        weights: NDArray[np.float64],
+        means: NDArray[np.float64],
+        prec_chol: NDArray[np.float64],
+        seed_labels: NDArray[np.intp],
+        min_size: int,
+    ) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+        """Exact hard labels, dropping too-small clusters one at a time (as the dense path).
+
+        Dropping component j and renormalising the weights shifts every log-density by
+        the same constant, so only the points labelled j need a new label: the best of
+        their leaf's halo (certified when it beats the leaf's bound on the left-out
+        components, else computed over every remaining component).
+        """
+        k = weights.size
+        comp = _sparse.Components.from_gmm(np.log(weights), means, prec_chol)
+        index = _sparse.TrainIndex.build(g, _EM_LEAF)
+        labels, _, _, halos = _sparse.assign(index, comp, g, seed_labels, float(self.resp_tol))
+        alive = np.ones(k, dtype=bool)
+        while True:
+            sizes = np.bincount(labels, minlength=k)
+            live = np.flatnonzero(alive)
+            if live.size == 1 or sizes[live].min() >= min_size:
+                break
+            j = int(live[np.argmin(sizes[live])])
+            alive[j] = False
+            rows = np.flatnonzero(labels == j)
+            if rows.size == 0:
+                continue
+            leaf_of_row = index.leaf_of_row[rows]
+            for sub, ks, lp, _ok in _sparse.iter_leaf_blocks(
+                index.part, halos, comp, g[rows], leaf_of_row
+            ):
+                leaf = int(halos.leaf_of_node[leaf_of_row[sub[0]]])
+                live_k = alive[ks]
+                ks, lp = ks[live_k], lp[:, live_k]
+                if ks.size:
+                    best = lp.max(axis=1)
+                    new = ks[np.argmax(lp, axis=1)]
+                    bad = ~(best > halos.upper[leaf])
+                else:
+                    new = np.zeros(sub.size, dtype=np.intp)
+                    bad = np.ones(sub.size, dtype=bool)
+                if np.any(bad):
+                    alive_k = np.flatnonzero(alive)
+                    full = comp.log_prob(g[rows[sub[bad]]], alive_k)
+                    new[bad] = alive_k[np.argmax(full, axis=1)]
+                labels[rows[sub]] = new
+        remap = np.cumsum(alive) - 1
+        return remap[labels].astype(np.intp), alive
+
+    def _build_predict_index(
+        self, g: NDArray[np.float64], labels: NDArray[np.intp]
+    ) -> tuple[_sparse.Partition, _sparse.Halos]:
+        """k-d leaves and halos of predict (see :mod:`._sparse`), from the final model."""
+        comp = _sparse.Components.from_gmm(
+            np.log(self.weights_), self.means_, self.precisions_cholesky_
+        )
+        part = _sparse.build_partition(g, _PREDICT_LEAF)
+        lower = _sparse.own_log_prob(comp, g, labels)  # the exact best of every point
+        halos = _sparse.build_halos(part, comp, lower, float(self.resp_tol), _PREDICT_SLACK)
+        return part, halos
 
     def _set_stacked(self) -> None:
         """Precompute the quadratic-form coefficients and stacked local maps of predict."""
@@ -539,6 +850,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         # becomes gamma @ W (one (rows, K) @ (K, d_t*(d_s+1)) GEMM) contracted with [x, 1].
         w = np.concatenate([self.coefs_, self.intercepts_[:, :, None]], axis=2)
         self._w_flat = np.ascontiguousarray(w.reshape(k, d_t * (d_s + 1)))
+        self._comp = _sparse.Components.from_gmm(
+            self._log_weights, self.means_, self.precisions_cholesky_
+        )
 
     # ------------------------------------------------------------------ transfer
     @staticmethod
@@ -599,7 +913,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         check_is_fitted(self, "coefs_")
         if not hasattr(self, "_w_flat"):
             self._set_stacked()
-        return _validate_query(source, self.n_features_in_, type(self).__name__)
+        return validate_predict(self, source)
 
     def responsibilities(self, source: ArrayLike, *, exact: bool = False) -> NDArray[np.float64]:
         """Component responsibilities gamma_k of Eq. (11), computed in log space.
@@ -611,8 +925,12 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             False: log-densities by the quadratic-form GEMM, whose absolute error is
             bounded by ``_FAST_LOGP_TOL`` (1e-8) per entry (rows with a larger bound
             are computed exactly), i.e. responsibilities to a relative 2e-8 at worst
-            (~1e-13 measured on the human -> Meka data).  True: the direct form ``||(x - mu_k) L_k||^2`` (as
-            scikit-learn) for every row, several times slower.
+            (~1e-13 measured on the human -> Meka data); with ``algorithm="sparse"``
+            only the certified halo components of each row (the others, below
+            ``resp_tol`` of the row's weight, are 0), so entries differ from the dense
+            ones by at most ``2 * resp_tol`` more.  True: the direct form
+            ``||(x - mu_k) L_k||^2`` (as scikit-learn) over all K components for every
+            row, several times slower and O(K) per row.
 
         Returns
         -------
@@ -621,17 +939,69 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             component (the nearest one in Mahalanobis distance then gets weight ~1).
         """
         xs = self._check_query(source)
-        g = xs[:, self.gmm_columns_]
+        g = np.ascontiguousarray(xs[:, self.gmm_columns_])
         out = np.empty((xs.shape[0], self.n_components_))
+        index = getattr(self, "_index", None)
+        if index is not None and not exact:
+            out[:] = 0.0
+
+            def leaf_work(rows, ks, lp) -> None:
+                _gmm.shifted_exp(lp)
+                lp /= np.sum(lp, axis=1, keepdims=True)
+                out[rows[:, None], ks[None, :]] = lp
+
+            rest = self._sparse_blocks(g, leaf_work)
+            if rest.size == 0:
+                return out
+            g, sub = g[rest], rest
+        else:
+            sub = None
 
         def work(sl: slice) -> None:
             lp = self._lp(g[sl], exact)
             _gmm.shifted_exp(lp)
             lp /= np.sum(lp, axis=1, keepdims=True)
-            out[sl] = lp
+            if sub is None:
+                out[sl] = lp
+            else:
+                out[sub[sl]] = lp
 
-        self._run_chunks(xs.shape[0], work)
+        self._run_chunks(g.shape[0], work)
         return out
+
+    def _sparse_blocks(self, g: NDArray[np.float64], leaf_work: Any) -> NDArray[np.intp]:
+        """Run ``leaf_work(rows, comps, lp)`` on the certified rows of every k-d leaf.
+
+        Returns the rows that are not certified (outside the index or below its bound):
+        the caller computes them over all K components.
+        """
+        part, halos = self._index
+        comp = self._comp
+        leaf_of_row = part.route(g)
+        rest = [np.flatnonzero(leaf_of_row < 0)]
+        blocks = list(_sparse.iter_leaf_blocks_lazy(part, halos, leaf_of_row))
+
+        def run(block: tuple[NDArray[np.intp], int]) -> NDArray[np.intp]:
+            rows, leaf = block
+            ks = halos.comps(leaf)
+            node = halos.leaf_ids[leaf]
+            lp = comp.log_prob_local(g[rows], ks, 0.5 * (part.lo[node] + part.hi[node]))
+            ok = _sparse.certified(halos, leaf, lp)
+            if not np.all(ok):
+                rows, lp, bad = rows[ok], lp[ok], rows[~ok]
+            else:
+                bad = rows[:0]
+            if rows.size:
+                leaf_work(rows, ks, lp)
+            return bad
+
+        n_workers = _n_workers(len(blocks) // 4)
+        if n_workers <= 1:
+            rest.extend(run(b) for b in blocks)
+        else:
+            with _controller().limit(limits=1), ThreadPoolExecutor(n_workers) as pool:
+                rest.extend(pool.map(run, blocks))
+        return np.sort(np.concatenate(rest)).astype(np.intp)
 
     def predict(self, source: ArrayLike, *, exact: bool = False) -> NDArray[np.float64]:
         """Transfer source points to the target domain (Eq. 12).
@@ -640,8 +1010,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         ----------
         source : array_like of shape (M, d_s)
         exact : bool, default=False
-            How the responsibilities are computed, see :meth:`responsibilities`.
-            Every component is used in both cases (no pruning).
+            How the responsibilities are computed, see :meth:`responsibilities`
+            (sparse models: True uses all K components, exactly).
 
         Returns
         -------
@@ -652,7 +1022,34 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         m = xs.shape[0]
         _, d_t, d_s = self.coefs_.shape
         out = np.empty((m, d_t))
-        g_all = xs[:, self.gmm_columns_]
+        g_all = np.ascontiguousarray(xs[:, self.gmm_columns_])
+        index = getattr(self, "_index", None)
+        if index is not None and not exact:
+
+            def leaf_work(rows, ks, lp) -> None:
+                _gmm.shifted_exp(lp)
+                s = np.sum(lp, axis=1)
+                x = xs[rows]
+                gw = (lp @ self._w_flat[ks]).reshape(rows.size, d_t, d_s + 1)
+                y = np.einsum("nei,ni->ne", gw[:, :, :d_s], x)
+                y += gw[:, :, d_s]
+                y /= s[:, None]
+                out[rows] = y
+
+            rest = self._sparse_blocks(g_all, leaf_work)
+            if rest.size == 0:
+                return out
+            out[rest] = self._predict_dense(xs[rest], g_all[rest], exact)
+            return out
+        out[:] = self._predict_dense(xs, g_all, exact)
+        return out
+
+    def _predict_dense(
+        self, xs: NDArray[np.float64], g_all: NDArray[np.float64], exact: bool
+    ) -> NDArray[np.float64]:
+        m = xs.shape[0]
+        _, d_t, d_s = self.coefs_.shape
+        out = np.empty((m, d_t))
 
         def work(sl: slice) -> None:
             x = xs[sl]
@@ -681,7 +1078,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         params["random_state"] = int(rs) if isinstance(rs, (int, np.integer)) else None
         if params["gmm_columns"] is not None:
             params["gmm_columns"] = [int(c) for c in params["gmm_columns"]]
-        for key in ("n_min", "n_init", "max_iter", "max_components", "n_joints"):
+        for key in ("n_min", "n_init", "max_iter", "max_components", "n_joints", "memory_limit"):
             if params[key] is not None:
                 params[key] = int(params[key])
         return params
@@ -704,6 +1101,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             [self.init_log_likelihood_, self.init_n_components_, self.n_iter_, self.converged_,
              self.n_targets_], dtype=np.float64
         )  # fmt: skip
+        if getattr(self, "_index", None) is not None:
+            arrays.update(_index_to_arrays(*self._index))
         return _persist.save_model(path, self._KIND, self._json_params(), arrays)
 
     @classmethod
@@ -751,5 +1150,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         obj.n_components_ = int(k)
         obj.n_features_in_ = int(d_s)
         obj.n_targets_ = int(d_t2)
+        obj._index = _index_from_arrays(arrays, int(k), d_g, f"{cls._KIND} from {str(path)!r}")
+        obj.algorithm_ = "dense" if obj._index is None else "sparse"
         obj._set_stacked()
         return obj
