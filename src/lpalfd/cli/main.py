@@ -5,13 +5,18 @@ this module only assembles them and applies one error policy:
 
 * a user error (:class:`lpalfd.exceptions.LpalfdError`, a missing or unwritable file)
   is one line on stderr, exit code 2;
-* Ctrl-C is one line, exit code 130; a closed pipe (``lpalfd ... | head``) exits quietly;
+* Ctrl-C is one line, exit code 130; SIGTERM / SIGHUP clean up (temporary files are
+  removed) and exit with ``128 + signal``; a closed pipe (``lpalfd ... | head``) exits
+  quietly;
+* a ``MemoryError`` or ``RecursionError`` (a request far beyond the checked bounds) and a
+  full disk are one line, exit code 2;
 * anything else is a bug in lpalfd: its traceback is shown (exit code 1).
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import sys
 from collections.abc import Sequence
@@ -63,18 +68,52 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_USAGE
+    from lpalfd.cli._signals import Terminated, install_signal_handlers
+
+    restore = install_signal_handlers()
     try:
         result = args.func(args)
-    except (LpalfdError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        print(f"lpalfd {args.command}: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print(f"lpalfd {args.command}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        sys.stdout.flush()  # a closed pipe is seen here, inside the handlers below
     except BrokenPipeError:
         _quiet_stdout()
         return 0
+    except (LpalfdError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"lpalfd {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except OSError as exc:
+        if exc.errno not in _DEVICE_ERRNOS:
+            raise
+        print(f"lpalfd {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except MemoryError:
+        print(
+            f"lpalfd {args.command}: error: out of memory; use smaller inputs or options",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
+    except RecursionError:
+        print(
+            f"lpalfd {args.command}: error: an input is nested too deeply to be read",
+            file=sys.stderr,
+        )
+        return EXIT_USAGE
+    except Terminated as exc:
+        print(f"lpalfd {args.command}: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print(f"lpalfd {args.command}: interrupted; partial outputs were removed", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        restore()
     return int(result or 0)
+
+
+# errors of a device (disk full, quota, read-only file system, I/O): not bugs
+_DEVICE_ERRNOS = frozenset(
+    getattr(errno, n)
+    for n in ("ENOSPC", "EDQUOT", "EFBIG", "EROFS", "EIO", "EACCES", "ENOTDIR", "ELOOP", "EISDIR")
+    if hasattr(errno, n)
+)
 
 
 def _one_line(exc: BaseException) -> str:

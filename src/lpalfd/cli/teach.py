@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 import warnings
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -39,12 +41,27 @@ def _user_warnings(command: str) -> Iterator[None]:
                     print(f"lpalfd {command}: warning: {w.message}", file=sys.stderr)
 
 
-def _check_output(path: str) -> Path:
-    p = Path(path)
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise CLIError(f"output directory does not exist: {parent}")
-    return p
+def _check_output(path: str, inputs: Sequence[Any] = ()) -> Path:
+    """Refuse, before any work, an output that cannot be written or is one of the inputs
+    (see :func:`lpalfd.io.atomic.check_output_path`)."""
+    from lpalfd.io.atomic import check_output_path
+
+    return check_output_path(path, inputs=[os.fspath(i) for i in inputs if i], what="-o/--output")
+
+
+def _finite(value: float | None, name: str, *, positive: bool = False) -> None:
+    """A command-line number must be finite (and > 0, or >= 0): argparse takes 'nan'."""
+    if value is None:
+        return
+    ok = math.isfinite(value) and (value > 0 if positive else value >= 0)
+    if not ok:
+        bound = "> 0" if positive else ">= 0"
+        raise CLIError(f"{name} must be a finite number {bound}, got {value!r}")
+
+
+def _finite_list(values: list[float] | None, name: str) -> None:
+    if values is not None and not all(math.isfinite(v) for v in values):
+        raise CLIError(f"{name} must be finite numbers, got {values}")
 
 
 def register(subparsers: Any) -> None:
@@ -121,8 +138,11 @@ def register(subparsers: Any) -> None:
 def _cmd_fit(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
 
-    out = _check_output(args.output)
+    inputs = [args.robot_data, args.config, *args.demos]
+    out = _check_output(args.output, inputs)
     cfg = tw.load_config(args.config, drop_invalid=args.drop_invalid)
+    # the teacher's own files (read by the config) must not be overwritten either
+    _check_output(args.output, [cfg.teacher.urdf_path, cfg.teacher.babbling_path])
     teacher = cfg.teacher.load()
     if cfg.teacher.dropped:
         ln, why = cfg.teacher.dropped[0]
@@ -170,7 +190,7 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
     from lpalfd.transfer.model import TransferModel
 
-    out = _check_output(args.output)
+    out = _check_output(args.output, [args.model, *args.demos])
     model = TransferModel.load(args.model)
     teacher = model.teacher.load()
     demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
@@ -187,12 +207,32 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
 
 
 def _cmd_rollout(args: argparse.Namespace) -> int:
+    from lpalfd.exceptions import DataError
+    from lpalfd.io.limits import rollout_samples
     from lpalfd.io.tables import write_csv
     from lpalfd.teach import workflow as tw
 
-    out = _check_output(args.output)
+    out = _check_output(args.output, [args.skill])
+    _finite(args.duration, "--duration", positive=True)
+    _finite(args.dt, "--dt", positive=True)
+    _finite_list(args.start, "--start")
+    _finite_list(args.goal, "--goal")
     skill = tw.load_skill(args.skill)
+    duration = skill.dmp.duration_ if args.duration is None else args.duration
+    dt = skill.dmp.dt_ if args.dt is None else args.dt
+    if dt > duration:
+        raise CLIError(
+            f"--dt {dt:g} s is longer than the duration {duration:g} s: the trajectory would "
+            "have a single sample; give a smaller --dt or a longer --duration"
+        )
+    # bounded before the DMP allocates (duration, dt) arrays: 1e9 s or 1e-12 s is a typo
+    rollout_samples(duration, dt, name="--duration / --dt")
     t, q = tw.rollout(skill, start=args.start, goal=args.goal, duration=args.duration, dt=args.dt)
+    if not (np.isfinite(t).all() and np.isfinite(q).all()):
+        raise DataError(
+            f"the rollout of {args.skill} is not finite (NaN/inf): the skill file is damaged; "
+            "nothing was written"
+        )
     write_csv(out, ["t", *skill.joints], np.column_stack([t, q]))
     print(f"{t.size} samples over {t[-1]:.3f} s written to {out}")
     return 0
@@ -201,21 +241,44 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
 def _cmd_plot(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
 
-    out = _check_output(args.output)
+    out = _check_output(args.output, [args.skill])
+    _check_image_format(out)
     skill = tw.load_skill(args.skill)
     tw.plot_skill(skill, out)
     print(f"plot written to {out}")
     return 0
 
 
+def _check_image_format(out: Path) -> None:
+    """The plot's format comes from the suffix: refuse an unknown one before the work."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fmt = out.suffix.lstrip(".").lower() or "png"
+    known = FigureCanvasAgg(Figure()).get_supported_filetypes()
+    if fmt not in known:
+        raise CLIError(
+            f"-o/--output {str(out)!r}: unknown image format {fmt!r}; use one of "
+            f"{', '.join(sorted(known))}"
+        )
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    from lpalfd.io.limits import MAX_BABBLING_SAMPLES, check_memory, check_size
     from lpalfd.io.tables import write_csv
     from lpalfd.kinematics.registry import KNOWN_ARMS, load_arm
     from lpalfd.teach import workflow as tw
 
-    out = _check_output(args.output)
+    urdf_file = args.urdf if os.path.isfile(args.urdf) else None
+    out = _check_output(args.output, [urdf_file, args.config])
     if args.samples < 1:
         raise CLIError(f"-n must be >= 1, got {args.samples}")
+    check_size(args.samples, "-n/--samples", maximum=MAX_BABBLING_SAMPLES, unit="samples")
+    _finite(args.spread, "--spread", positive=True)
+    _finite(args.noise, "--noise")
+    _finite_list(args.home, "--home")
+    if args.seed < 0:
+        raise CLIError(f"--seed must be >= 0, got {args.seed}")
     if args.urdf.lower() not in KNOWN_ARMS and (args.base is None or args.tip is None):
         raise CLIError("--base and --tip are required with a URDF file")
     arm = load_arm(args.urdf, base_link=args.base, tip_link=args.tip, active_joints=args.joints)
@@ -232,6 +295,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         order = list(range(len(names)))
     if home is not None and len(home) != arm.n_joints:
         raise CLIError(f"--home needs {arm.n_joints} values ({names}), got {len(home)}")
+    # q, x and the CSV text: about 200 bytes per sample and joint
+    check_memory(200.0 * args.samples * (arm.n_joints + 3), f"-n {args.samples} samples")
     q, x = tw.simulate_babbling(
         arm, args.samples, home=home, spread=args.spread, noise=args.noise, random_state=args.seed
     )

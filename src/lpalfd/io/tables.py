@@ -24,6 +24,19 @@ from numpy.typing import NDArray
 from lpalfd._checks import read_npz
 from lpalfd.exceptions import DataError
 from lpalfd.io.atomic import atomic_write
+from lpalfd.io.limits import (
+    MAX_BABBLING_SAMPLES,
+    MAX_COLUMNS,
+    MAX_CONFIG_BYTES,
+    MAX_CONFIG_DEPTH,
+    MAX_ROLLOUT_SAMPLES,
+    MAX_TEXT_FILE_BYTES,
+    check_depth,
+    check_file_size,
+    check_npz,
+    check_size,
+    depth_guard,
+)
 
 __all__ = [
     "Table",
@@ -38,6 +51,13 @@ __all__ = [
 XYZ = ("x", "y", "z")
 #: How many bad rows an error message lists before "...".
 _MAX_LISTED = 8
+#: Largest magnitude of a table value (metres, radians, seconds): beyond it a value is a
+#: unit mistake or a corrupt file, and the fits' linear algebra overflows.
+MAX_ABS_VALUE = 1e6
+#: A babbled joint whose range is narrower than this (radians) does not move.
+MIN_JOINT_RANGE = 1e-6
+#: Sampling period bounds of a demonstration (seconds): 1 MHz to one sample every 1000 s.
+DT_RANGE = (1e-6, 1e3)
 
 
 @dataclass
@@ -103,10 +123,13 @@ def read_table(
     p = _check_file(path, what)
     if p.suffix.lower() == ".npz":
         return _read_npz_table(p, what, min_rows)
+    check_file_size(p, f"{what} file", maximum=MAX_TEXT_FILE_BYTES)
     try:
         text = p.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError:
-        raise DataError(f"{what} file {p} is not a text (CSV) file") from None
+    except UnicodeDecodeError as exc:
+        raise DataError(
+            f"{what} file {p} is not a UTF-8 text (CSV) file (byte {exc.start})"
+        ) from None
     header: list[str] | None = None
     header_line = 0
     rows: list[list[float]] = []
@@ -119,6 +142,9 @@ def read_table(
         cells = [c.strip() for c in next(csv.reader([raw]))]
         if header is None:
             header, header_line = cells, lineno
+            check_size(
+                len(cells), f"{p}: line {lineno}: the number of columns", maximum=MAX_COLUMNS
+            )
             dup = sorted({c for c in cells if cells.count(c) > 1})
             if dup:
                 raise DataError(f"{p}: line {lineno}: duplicated column names {dup}")
@@ -139,6 +165,8 @@ def read_table(
             continue
         rows.append(values)
         lines.append(lineno)
+        if len(rows) > MAX_BABBLING_SAMPLES:
+            check_size(len(rows), f"{p}: the number of rows", maximum=MAX_BABBLING_SAMPLES)
     if header is None:
         raise DataError(f"{what} file {p} is empty (no header row)")
     if bad and not drop_invalid:
@@ -169,30 +197,42 @@ def _parse_row(cells: Sequence[str], header: Sequence[str]) -> tuple[list[float]
     for name, cell in zip(header, cells, strict=True):
         if cell == "":
             return [], f"column {name!r} is empty"
+        if "_" in cell:  # Python's float() reads "1_0" as 10: a CSV number has no "_"
+            return [], f"column {name!r}: {cell!r} is not a number"
         try:
             v = float(cell)
         except ValueError:
             return [], f"column {name!r}: {cell!r} is not a number"
         if not np.isfinite(v):
             return [], f"column {name!r} is {cell}"
+        if abs(v) > MAX_ABS_VALUE:
+            return [], f"column {name!r}: {cell} is beyond +-{MAX_ABS_VALUE:g} (wrong units?)"
         values.append(v)
     return values, ""
 
 
+def _numeric(v: NDArray[Any], p: Path, name: str) -> NDArray[np.float64]:
+    # complex and bool columns would be cast silently (the imaginary part dropped)
+    if v.dtype.kind not in "iuf":
+        raise DataError(f"{p}: array {name!r} must be real numbers, got dtype {v.dtype}")
+    return v.astype(float)
+
+
 def _read_npz_table(p: Path, what: str, min_rows: int) -> Table:
+    check_npz(p, f"{what} file")
     arrays = read_npz(p, f"{what} file")
     cols: list[str] = []
     data: list[NDArray[np.float64]] = []
     # conveniences: q (N, n) + joints names, x (N, 3)
     if "q" in arrays and "joints" in arrays:
         names = [str(n) for n in np.atleast_1d(arrays.pop("joints"))]
-        q = np.atleast_2d(arrays.pop("q").astype(float))
+        q = np.atleast_2d(_numeric(arrays.pop("q"), p, "q"))
         if q.shape[1] != len(names):
             raise DataError(f"{p}: 'q' has {q.shape[1]} columns but {len(names)} joint names")
         cols += names
         data += list(q.T)
     if "x" in arrays and arrays["x"].ndim == 2:
-        x = arrays.pop("x").astype(float)
+        x = _numeric(arrays.pop("x"), p, "x")
         if x.shape[1] != 3:
             raise DataError(f"{p}: 'x' must have 3 columns (x, y, z), got {x.shape}")
         cols += list(XYZ)
@@ -203,7 +243,7 @@ def _read_npz_table(p: Path, what: str, min_rows: int) -> Table:
                 f"{p}: array {k!r} must be a 1-D numeric column, got {v.shape} {v.dtype}"
             )
         cols.append(k)
-        data.append(v.astype(float))
+        data.append(_numeric(v, p, k))
     lengths = {d.size for d in data}
     if not data or len(lengths) != 1:
         raise DataError(f"{p}: the NPZ columns must be non-empty and of equal length")
@@ -213,6 +253,17 @@ def _read_npz_table(p: Path, what: str, min_rows: int) -> Table:
         rows = np.flatnonzero(~finite)
         raise DataError(
             f"{p}: {rows.size} row(s) with NaN/inf (rows {rows[:_MAX_LISTED].tolist()})"
+        )
+    big = np.abs(table) > MAX_ABS_VALUE
+    if big.any():
+        r, c = np.argwhere(big)[0]
+        raise DataError(
+            f"{p}: column {cols[c]!r} row {r}: {table[r, c]:g} is beyond +-{MAX_ABS_VALUE:g} "
+            "(wrong units?)"
+        )
+    if len(set(cols)) != len(cols):
+        raise DataError(
+            f"{p}: duplicated column names {sorted({c for c in cols if cols.count(c) > 1})}"
         )
     if table.shape[0] < min_rows:
         raise DataError(f"{p}: {table.shape[0]} rows, need at least {min_rows}")
@@ -253,6 +304,7 @@ def read_babbling(
     _check_columns(table, expected, "babbling")
     q = table.select(joints)
     x = table.select(XYZ)
+    _check_moving(q, joints, table.path)
     _, first, inverse = np.unique(q, axis=0, return_index=True, return_inverse=True)
     inverse = np.asarray(inverse).ravel()
     dup = np.ones(q.shape[0], dtype=bool)
@@ -272,6 +324,20 @@ def read_babbling(
         q, x = q[keep], x[keep]
         table.data, table.lines = table.data[keep], table.lines[keep]
     return q, x, table
+
+
+def _check_moving(q: NDArray[np.float64], joints: Sequence[str], path: str) -> None:
+    """Every babbled joint must move: a constant one gives a mapping that claims an accuracy
+    it cannot have (nothing is learned about that joint)."""
+    span = np.ptp(q, axis=0) if q.shape[0] else np.zeros(len(joints))
+    still = np.flatnonzero(span < MIN_JOINT_RANGE)
+    if still.size:
+        j = int(still[0])
+        raise DataError(
+            f"{path}: joint column {joints[j]!r} does not move (range {span[j]:.3g} rad, "
+            f"need at least {MIN_JOINT_RANGE:g}): babble every joint listed in [robot] "
+            "joints, or remove the joint from the list"
+        )
 
 
 @dataclass
@@ -317,6 +383,7 @@ def read_demo(
             f"{table.columns}: expected either {['t', *XYZ]} (end-effector positions in "
             f"the teacher frame) or {['t', *teacher_joints]} (teacher joint angles)"
         )
+    check_size(demo.t.size, f"{table.path}: the number of samples", maximum=MAX_ROLLOUT_SAMPLES)
     steps = np.diff(demo.t)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
@@ -329,18 +396,28 @@ def read_demo(
             f"{table.path}: the time column t must be evenly sampled (steps from "
             f"{steps.min():.4g} to {steps.max():.4g} s); resample the demonstration"
         )
+    lo, hi = DT_RANGE
+    if not lo <= demo.dt <= hi:
+        raise DataError(
+            f"{table.path}: the time column t has a sampling period of {demo.dt:.4g} s; it "
+            f"must be between {lo:g} and {hi:g} s (t is in seconds)"
+        )
     return demo
 
 
 def read_toml(path: str | os.PathLike[str], what: str = "configuration") -> dict[str, Any]:
     """Parse a TOML file (``ValueError`` with the parser's line/column on syntax errors)."""
     p = _check_file(path, what)
+    check_file_size(p, what, maximum=MAX_CONFIG_BYTES)
     try:
-        return tomllib.loads(p.read_text(encoding="utf-8"))
+        with depth_guard(f"{what} {str(p)!r}", maximum=MAX_CONFIG_DEPTH):
+            raw = tomllib.loads(p.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        raise DataError(f"{p}: invalid TOML: {exc}") from None
-    except UnicodeDecodeError:
-        raise DataError(f"{p}: not a text (TOML) file") from None
+        raise DataError(f"{p}: invalid TOML: {' '.join(str(exc).split())}") from None
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{p}: not a UTF-8 text (TOML) file (byte {exc.start})") from None
+    check_depth(raw, f"{what} {str(p)!r}", maximum=MAX_CONFIG_DEPTH)
+    return raw
 
 
 def write_csv(
