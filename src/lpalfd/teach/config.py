@@ -35,7 +35,9 @@ from numpy.typing import NDArray
 
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.exceptions import ConfigError
+from lpalfd.io.limits import MAX_N_BASIS
 from lpalfd.io.tables import read_toml
+from lpalfd.io.values import get_bool, get_float, get_int, get_list_of, get_str
 from lpalfd.transfer import defaults
 from lpalfd.transfer.model import TransferSettings
 from lpalfd.transfer.teacher import TEACHER_MAX_SAMPLES, TeacherSpec
@@ -127,17 +129,17 @@ class TeachConfig:
 
 
 def _get_list(sec: dict[str, Any], key: str, where: str, kind: type = float) -> list[Any]:
-    v = sec[key]
-    if not isinstance(v, list) or not v:
-        raise ConfigError(f"{where}: [{key}] must be a non-empty list, got {v!r}")
-    try:
-        if kind is str:
-            if not all(isinstance(s, str) for s in v):
-                raise TypeError
-            return list(v)
-        return [kind(x) for x in v]
-    except (TypeError, ValueError):
-        raise ConfigError(f"{where}: {key} must be a list of {kind.__name__}, got {v!r}") from None
+    """A non-empty list of ``kind`` (checked, never coerced: see :mod:`lpalfd.io.values`).
+
+    Floats must be finite; strings non-empty.
+    """
+    return get_list_of(sec, key, where, kind)
+
+
+#: Largest cross-validation fold count and grid size of ``[tune]`` (each grid point is a
+#: full LPA fit per fold).
+MAX_TUNE_CV = 50
+MAX_TUNE_GRID = 100
 
 
 def load_config(path: str | os.PathLike[str], *, drop_invalid: bool = False) -> TeachConfig:
@@ -180,6 +182,7 @@ def parse_config(
     joints = _get_list(robot, "joints", f"{where} [robot]", str)
     if len(set(joints)) != len(joints) or {"x", "y", "z", "t"} & set(joints):
         raise ConfigError(f"{where}: [robot] joints must be unique and not x/y/z/t, got {joints}")
+    robot_name = get_str(robot, "name", f"{where} [robot]", default="robot")
 
     teacher = _parse_teacher(raw.get("teacher", {}), Path(base_dir), where, drop_invalid)
     arm = teacher.load()
@@ -197,7 +200,7 @@ def parse_config(
             f"must be {len(joints) + 1}x{arm.n_joints + 1}"
         )
     cfg = TeachConfig(joints=joints, mapping=mapping, teacher=teacher, source=source)
-    cfg.robot_name = str(robot.get("name", "robot"))
+    cfg.robot_name = robot_name
 
     home = raw.get("home", {})
     teacher_key = [k for k in ("human", "teacher") if k in home]
@@ -239,35 +242,39 @@ def parse_config(
                 f"{cfg.teacher_home[j]:.4f} not in [{arm.lower[j]:.4f}, {arm.upper[j]:.4f}]"
             )
 
-    lpa = raw.get("lpa", {})
-    cfg.lpa = defaults.LPA_PARAMS | dict(lpa)
-    _check_lpa(cfg.lpa, where)
+    cfg.lpa = defaults.LPA_PARAMS | _parse_lpa(raw.get("lpa", {}), f"{where} [lpa]")
     align = raw.get("alignment", {})
-    cfg.alignment_mode = str(align.get("mode", "translation"))
-    if cfg.alignment_mode not in _ALIGN_MODES:
-        raise ConfigError(f"{where}: [alignment] mode must be one of {_ALIGN_MODES}")
+    cfg.alignment_mode = get_str(
+        align, "mode", f"{where} [alignment]", default=defaults.ALIGNMENT_MODE, choices=_ALIGN_MODES
+    )
     fit = raw.get("fit", {})
-    cfg.holdout = float(fit.get("holdout", 0.1))
-    if not 0.0 <= cfg.holdout < 0.5:
-        raise ConfigError(f"{where}: [fit] holdout must be in [0, 0.5), got {cfg.holdout}")
-    cfg.refit = bool(fit.get("refit", True))
-    cfg.seed = int(fit.get("seed", 0))
-    cfg.workspace_tolerance = float(fit.get("workspace_tolerance", defaults.OUTSIDE_TOLERANCE))
-    cfg.ik_tol = float(fit.get("ik_tol", defaults.CORRESPONDENCE_IK_TOL))
-    cfg.time_alignment = str(fit.get("time_alignment", defaults.TIME_ALIGNMENT))
-    if cfg.time_alignment not in ("dtw", "none"):
-        raise ConfigError(
-            f"{where}: [fit] time_alignment must be 'dtw' or 'none', got {cfg.time_alignment!r}"
-        )
+    w = f"{where} [fit]"
+    cfg.holdout = get_float(
+        fit, "holdout", w, default=defaults.HOLDOUT, minimum=0.0, maximum=0.5, max_inclusive=False
+    )
+    cfg.refit = get_bool(fit, "refit", w, default=defaults.REFIT)
+    cfg.seed = get_int(fit, "seed", w, default=0, minimum=0, maximum=2**32 - 1)
+    cfg.workspace_tolerance = get_float(
+        fit, "workspace_tolerance", w, default=defaults.OUTSIDE_TOLERANCE, minimum=0.0
+    )
+    cfg.ik_tol = get_float(
+        fit, "ik_tol", w, default=defaults.CORRESPONDENCE_IK_TOL, minimum=0.0, min_inclusive=False
+    )
+    cfg.time_alignment = get_str(
+        fit, "time_alignment", w, default=defaults.TIME_ALIGNMENT, choices=("dtw", "none")
+    )
     tune = raw.get("tune", {})
+    w = f"{where} [tune]"
     if "n_min" in tune:
-        cfg.tune_n_min = _get_list(tune, "n_min", f"{where} [tune]", int)
+        cfg.tune_n_min = get_list_of(
+            tune, "n_min", w, int, minimum=2, max_len=MAX_TUNE_GRID, unique=True
+        )
     if "c_min" in tune:
-        cfg.tune_c_min = _get_list(tune, "c_min", f"{where} [tune]", float)
-    cfg.tune_cv = int(tune.get("cv", defaults.TUNE_CV))
-    if cfg.tune_cv < 2:
-        raise ConfigError(f"{where}: [tune] cv must be >= 2")
-    cfg.dmp = defaults.DMP_PARAMS | dict(raw.get("dmp", {}))
+        cfg.tune_c_min = get_list_of(
+            tune, "c_min", w, float, minimum=0.0, max_len=MAX_TUNE_GRID, unique=True
+        )
+    cfg.tune_cv = get_int(tune, "cv", w, default=defaults.TUNE_CV, minimum=2, maximum=MAX_TUNE_CV)
+    cfg.dmp = defaults.DMP_PARAMS | _parse_dmp(raw.get("dmp", {}), f"{where} [dmp]")
     try:
         from lpalfd.skills.dmp import DMP
 
@@ -277,12 +284,38 @@ def parse_config(
     return cfg
 
 
-def _check_lpa(lpa: dict[str, Any], where: str) -> None:
-    n_min, c_min = lpa["n_min"], lpa["c_min"]
-    if isinstance(n_min, bool) or not isinstance(n_min, int) or n_min < 2:
-        raise ConfigError(f"{where}: [lpa] n_min must be an integer >= 2, got {n_min!r}")
-    if isinstance(c_min, bool) or not isinstance(c_min, (int, float)) or c_min < 0:
-        raise ConfigError(f"{where}: [lpa] c_min must be a number >= 0, got {c_min!r}")
+def _parse_lpa(sec: dict[str, Any], w: str) -> dict[str, Any]:
+    """The ``[lpa]`` keys given, each checked for its type and range."""
+    out: dict[str, Any] = {}
+    if "n_min" in sec:
+        out["n_min"] = get_int(sec, "n_min", w, minimum=2)
+    if "c_min" in sec:
+        out["c_min"] = get_float(sec, "c_min", w, minimum=0.0)
+    if "n_init" in sec:
+        out["n_init"] = get_int(sec, "n_init", w, minimum=1, maximum=100)
+    if "max_components" in sec:
+        out["max_components"] = get_int(sec, "max_components", w, minimum=1, maximum=100_000)
+    if "mapping_error" in sec:
+        out["mapping_error"] = get_str(sec, "mapping_error", w, choices=("rms", "paper"))
+    if "random_state" in sec:
+        out["random_state"] = get_int(sec, "random_state", w, minimum=0, maximum=2**32 - 1)
+    return out
+
+
+def _parse_dmp(sec: dict[str, Any], w: str) -> dict[str, Any]:
+    """The ``[dmp]`` keys given, checked (``n_basis`` bounded before anything allocates)."""
+    out: dict[str, Any] = {}
+    if "n_basis" in sec:
+        out["n_basis"] = get_int(sec, "n_basis", w, minimum=1, maximum=MAX_N_BASIS)
+    for key in ("alpha_z", "beta_z", "alpha_x"):
+        if key in sec:
+            out[key] = get_float(sec, key, w, minimum=0.0, min_inclusive=False)
+    for key in ("span_tol", "regularization"):
+        if key in sec:
+            out[key] = get_float(sec, key, w, minimum=0.0)
+    if "scaling" in sec:
+        out["scaling"] = get_str(sec, "scaling", w, choices=("span", "none"))
+    return out
 
 
 def _parse_teacher(
@@ -298,7 +331,9 @@ def _parse_teacher(
     extra = sorted({"k", "degree", "drop_invalid"} & set(sec))
     if extra:
         raise ConfigError(f"{where}: [teacher] {extra} only apply with babbling = '...'")
-    if not sec or (sec.get("model", "human") == "human" and "urdf" not in sec):
+    w = f"{where} [teacher]"
+    model = get_str(sec, "model", w, default="human")
+    if not sec or (model == "human" and "urdf" not in sec):
         return TeacherSpec()
     if "urdf" not in sec:
         raise ConfigError(
@@ -309,20 +344,32 @@ def _parse_teacher(
     for k in ("base", "tip"):
         if k not in sec:
             raise ConfigError(f"{where}: [teacher] {k} = '<link name>' is required with urdf")
-    p = Path(sec["urdf"])
+    urdf = get_str(sec, "urdf", w)
+    base, tip = get_str(sec, "base", w), get_str(sec, "tip", w)
+    name = get_str(sec, "name", w, default="")
+    p = Path(urdf)
     if not p.is_absolute():
         p = base_dir / p
     if not p.is_file():
         raise FileNotFoundError(f"{where}: [teacher] urdf file not found: {p}")
     joints = _get_list(sec, "joints", f"{where} [teacher]", str) if "joints" in sec else None
+    from lpalfd.io.limits import MAX_TEXT_FILE_BYTES, check_file_size
+
+    check_file_size(p, f"{w} urdf", maximum=MAX_TEXT_FILE_BYTES)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{w} urdf {str(p)!r} is not UTF-8 text (byte {exc.start}); save it as UTF-8"
+        ) from None
     spec = TeacherSpec(
         kind="urdf",
-        urdf_text=p.read_text(encoding="utf-8"),
+        urdf_text=text,
         urdf_path=str(p),
-        base=str(sec["base"]),
-        tip=str(sec["tip"]),
+        base=base,
+        tip=tip,
         joints=joints,
-        name=str(sec.get("name", p.stem)),
+        name=name or p.stem,
     )
     spec.load()  # fail early on a bad chain
     return spec
@@ -345,9 +392,9 @@ def _parse_babbling_teacher(
     for key in ("base", "tip", "model"):
         if key in sec:
             raise ConfigError(f"{where}: [teacher] {key} does not apply with babbling")
-    if not isinstance(sec["babbling"], str):
-        raise ConfigError(f"{where}: [teacher] babbling must be a file name")
-    p = Path(sec["babbling"])
+    w = f"{where} [teacher]"
+    p = Path(get_str(sec, "babbling", w))
+    name = get_str(sec, "name", w, default="")
     if not p.is_absolute():
         p = base_dir / p
     if not p.is_file():
@@ -355,13 +402,8 @@ def _parse_babbling_teacher(
     params: dict[str, Any] = {}
     for key in ("k", "degree"):
         if key in sec:
-            v = sec[key]
-            if isinstance(v, bool) or not isinstance(v, int):
-                raise ConfigError(f"{where}: [teacher] {key} must be an integer, got {v!r}")
-            params[key] = v
-    drop = sec.get("drop_invalid", False)
-    if not isinstance(drop, bool):
-        raise ConfigError(f"{where}: [teacher] drop_invalid must be true or false")
+            params[key] = get_int(sec, key, w, minimum=0 if key == "degree" else 1)
+    drop = get_bool(sec, "drop_invalid", w, default=False)
     q, x, table = read_babbling(p, joints, drop_invalid=drop or drop_invalid)
     n_babbled = int(q.shape[0])
     if n_babbled > TEACHER_MAX_SAMPLES:
@@ -370,7 +412,7 @@ def _parse_babbling_teacher(
     spec = TeacherSpec(
         kind="babbling",
         joints=joints,
-        name=str(sec.get("name", p.stem)),
+        name=name or p.stem,
         babbling_path=str(p),
         params=params,
         n_babbled=n_babbled,
@@ -398,19 +440,23 @@ def _parse_mapping(sec: dict[str, Any] | None, n_teacher: int, where: str) -> Po
             f"got {given}"
         )
     try:
+        w = f"{where} [posture_mapping]"
         if "matrix" in sec:
             m = sec["matrix"]
-            if not isinstance(m, list) or not all(isinstance(r, list) for r in m):
-                raise ConfigError("matrix must be a list of rows")
+            if not isinstance(m, list) or not m or not all(isinstance(r, list) for r in m):
+                raise ConfigError("matrix must be a non-empty list of rows")
             if len({len(r) for r in m}) != 1:
                 raise ConfigError(f"matrix rows have different lengths {[len(r) for r in m]}")
-            return PostureMapping(np.asarray(m, dtype=float), name="config")
+            rows = [
+                get_list_of({f"matrix[{i}]": r}, f"matrix[{i}]", w, float) for i, r in enumerate(m)
+            ]
+            return PostureMapping(np.asarray(rows, dtype=float), name="config")
         if "robot" in sec:
-            return PostureMapping.for_robot(str(sec["robot"]))
+            return PostureMapping.for_robot(get_str(sec, "robot", w))
         return PostureMapping.from_permutation(
-            _get_list(sec, "permutation", where, int),
-            sec.get("signs"),
-            sec.get("offsets"),
+            get_list_of(sec, "permutation", w, int, minimum=0),
+            get_list_of(sec, "signs", w, float, default=None),
+            get_list_of(sec, "offsets", w, float, default=None),
             n_source=n_teacher,
             name="config",
         )
