@@ -122,7 +122,24 @@ def load_model(
                 f"cannot load {kind} from {str(p)!r}: unsupported format version "
                 f"{arc.version!r} (expected {FORMAT_VERSION})"
             )
+    _check_finite(arc.arrays, kind, path)
     return arc.params, arc.arrays
+
+
+def _check_finite(arrays: dict[str, NDArray[Any]], kind: str, path: Any) -> None:
+    """Fitted arrays of an estimator are finite: a NaN or inf is a tampered or damaged file
+    (predictions would be NaN without an error). Semantic checks (weights summing to one,
+    positive-definite covariances) belong to each estimator's ``load``."""
+    import numpy as np
+
+    for name, a in arrays.items():
+        if a.dtype.kind in "fc" and not np.all(np.isfinite(a)):
+            idx = np.argwhere(~np.isfinite(a))[0] if a.ndim else ()
+            at = "".join(f"[{int(i)}]" for i in idx)
+            raise FileFormatError(
+                f"cannot load {kind} from {str(path)!r}: array {name!r}{at} is "
+                f"{a[tuple(idx)]!r} (NaN/inf): the file is damaged or was edited"
+            )
 
 
 def require(arrays: dict[str, NDArray[Any]], names: list[str], kind: str, path: Any) -> None:

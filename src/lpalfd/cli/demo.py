@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 from lpalfd.exceptions import ConfigError
 
 
 def _run(args: argparse.Namespace) -> int:
     from lpalfd.data.letters import lasa_shapes
-    from lpalfd.experiments.demo import DEMO_SHAPES, run_demo
+    from lpalfd.experiments.demo import DEMO_SHAPES
     from lpalfd.experiments.runner import LASA_LABEL
 
     shapes = (
@@ -26,15 +27,23 @@ def _run(args: argparse.Namespace) -> int:
         )
     if args.samples < 200:
         raise ConfigError(f"--samples must be >= 200, got {args.samples}")
-    res = run_demo(
-        Path(args.out),
-        shapes=tuple(known[s.lower()] for s in shapes),
-        n_demos=args.demos,
-        n_samples=args.samples,
-        seed=args.seed,
-        jobs=args.jobs,
-        progress=not args.no_progress,
-    )
+    from lpalfd.io.limits import MAX_BABBLING_SAMPLES, check_size
+    from lpalfd.io.outdir import atomic_output_dir, check_output_dir
+
+    check_size(args.samples, "--samples", maximum=MAX_BABBLING_SAMPLES, unit="samples")
+    check_size(args.demos, "--demos", maximum=1000)
+    if args.demos < 1:
+        raise ConfigError(f"--demos must be >= 1, got {args.demos}")
+    if args.seed < 0:
+        raise ConfigError(f"--seed must be >= 0, got {args.seed}")
+    if args.jobs == 0 or args.jobs < -1:
+        raise ConfigError(f"--jobs must be >= 1 (or -1: every core), got {args.jobs}")
+    out = Path(args.out)
+    check_output_dir(out, what="--out")
+    # every file in a temporary folder that replaces --out only when complete
+    with atomic_output_dir(out, what="--out") as tmp:
+        res = _demo(args, tmp, tuple(known[s.lower()] for s in shapes))
+    paths = [out / Path(p).relative_to(tmp) for p in res.paths]
     print(
         f"\nHuman -> robot transfer of {len(shapes)} LASA shapes ({LASA_LABEL}), "
         f"{args.samples} babbling samples per robot:\n"
@@ -46,9 +55,23 @@ def _run(args: argparse.Namespace) -> int:
         "baseline does."
     )
     print(f"\nDone in {res.wall_s:.0f} s. Wrote:")
-    for p in res.paths:
+    for p in paths:
         print(f"  {p}")
     return 0
+
+
+def _demo(args: argparse.Namespace, out: Path, shapes: tuple[str, ...]) -> Any:
+    from lpalfd.experiments.demo import run_demo
+
+    return run_demo(
+        out,
+        shapes=shapes,
+        n_demos=args.demos,
+        n_samples=args.samples,
+        seed=args.seed,
+        jobs=args.jobs,
+        progress=not args.no_progress,
+    )
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

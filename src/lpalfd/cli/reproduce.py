@@ -48,8 +48,25 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
+def _check_counts(args: argparse.Namespace) -> None:
+    from lpalfd.exceptions import ConfigError
+    from lpalfd.io.limits import MAX_BABBLING_SAMPLES, check_size
+
+    for name, value, low in (("--runs", args.runs, 1), ("--demos", args.demos, 1),
+                             ("--seed", args.seed, 0)):  # fmt: skip
+        if value is not None and value < low:
+            raise ConfigError(f"{name} must be >= {low}, got {value}")
+    if args.jobs == 0 or args.jobs < -1:
+        raise ConfigError(f"--jobs must be >= 1 (or -1: every core), got {args.jobs}")
+    for n in args.sizes or ():
+        check_size(n, "--sizes", maximum=MAX_BABBLING_SAMPLES, unit="samples")
+    check_size(args.runs or 0, "--runs", maximum=1000)
+    check_size(args.demos, "--demos", maximum=1000)
+
+
 def config_from_args(args: argparse.Namespace) -> runner.ExperimentConfig:
     """Build the experiment configuration (``--quick`` only fills unset options)."""
+    _check_counts(args)
     lasa = args.dataset == "lasa"
     shapes = args.shapes
     if args.quick and shapes is None:
@@ -75,8 +92,12 @@ def config_from_args(args: argparse.Namespace) -> runner.ExperimentConfig:
 
 def _run(args: argparse.Namespace) -> int:
     from lpalfd.experiments import report
+    from lpalfd.io.outdir import check_output_dir
 
     cfg = config_from_args(args)
+    # before the experiments: an unusable --out (a file, a foreign folder, read-only)
+    inputs = [args.letters] if args.letters else []
+    check_output_dir(args.out, inputs=inputs, what="--out")
     commands = {
         "fig14": report.reproduce_fig14,
         "table2": report.reproduce_table2,

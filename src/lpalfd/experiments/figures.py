@@ -37,6 +37,15 @@ def _plt():
     return plt
 
 
+def _save(fig: Any, path: Path, dpi: int) -> None:
+    """Write a figure atomically (a kill never leaves a 0-byte or half-written image)."""
+    from lpalfd.io.atomic import atomic_write
+
+    fmt = Path(path).suffix.lstrip(".").lower() or "png"
+    with atomic_write(path, "wb") as fh:
+        fig.savefig(fh, format=fmt, dpi=dpi)
+
+
 def plot_fig14(data: dict[str, Any], path: Path) -> Path:
     """Mapping (top) and encoding (bottom) error in mm against sample size, per robot."""
     plt = _plt()
@@ -64,7 +73,7 @@ def plot_fig14(data: dict[str, Any], path: Path) -> Path:
             ax.legend(fontsize=8)
     fig.suptitle(f"Fig. 14 reproduction - {data['dataset']}", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    _save(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -90,7 +99,7 @@ def plot_fig17(data: dict[str, Any], path: Path) -> Path:
         ax.legend(fontsize=8)
     fig.suptitle(f"Fig. 17 reproduction - {data['dataset']}", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    _save(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -140,6 +149,6 @@ def plot_letters(
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout(rect=(0, 0.05, 1, 0.95))
-    fig.savefig(path, dpi=100)
+    _save(fig, path, dpi=100)
     plt.close(fig)
     return path

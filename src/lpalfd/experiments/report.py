@@ -15,8 +15,8 @@ the paper's claims *from the numbers* (criteria stated in the report):
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -268,22 +268,45 @@ def _prepare(cfg: ExperimentConfig):
     return letters2d, teacher
 
 
+def _in_output_dir(out: Path, write: Callable[[Path], list[Path]]) -> list[Path]:
+    """Run ``write(folder)`` in a temporary folder that replaces ``out`` only when every
+    file is written (:func:`lpalfd.io.outdir.atomic_output_dir`): a kill leaves the previous
+    complete output, never 0-byte files or a mix of two runs. Returns the final paths."""
+    from lpalfd.io.outdir import atomic_output_dir
+
+    out = Path(out)
+    with atomic_output_dir(out, what="output folder") as tmp:
+        paths = write(tmp)
+    return [out / Path(p).relative_to(tmp) for p in paths]
+
+
 def reproduce_fig14(cfg: ExperimentConfig, out: Path) -> list[Path]:
+    """Fig. 14 into the output folder ``out`` (replaced as a whole, atomically)."""
+    from lpalfd.io.outdir import check_output_dir
+
+    check_output_dir(out)  # before the experiments, not after them
     _, teacher = _prepare(cfg)
     res = run_fig14(teacher, cfg)
-    return write_fig14(res, out)
+    return _in_output_dir(out, lambda d: write_fig14(res, d))
 
 
 def reproduce_table2(cfg: ExperimentConfig, out: Path) -> list[Path]:
+    """Table 2 / Fig. 17 into the output folder ``out`` (replaced as a whole, atomically)."""
+    from lpalfd.io.outdir import check_output_dir
+
     if set(cfg.robots) != {"pr2", "meka"}:
         raise LpalfdError("table2 needs both robots (pr2 and meka)")
+    check_output_dir(out)
     _, teacher = _prepare(cfg)
     data = run_table2(teacher, cfg)
-    return write_table2(data, out)
+    return _in_output_dir(out, lambda d: write_table2(data, d))
 
 
 def reproduce_letters(cfg: ExperimentConfig, out: Path) -> list[Path]:
     """Run 0 at the largest size only, both robots and the three Meka routes."""
+    from lpalfd.io.outdir import check_output_dir
+
+    check_output_dir(out)
     size = max(cfg.sizes)
     one = dataclasses.replace(cfg, runs=1, sizes=(size,))
     letters2d, teacher = _prepare(one)
@@ -291,32 +314,43 @@ def reproduce_letters(cfg: ExperimentConfig, out: Path) -> list[Path]:
     t2 = None
     if {"pr2", "meka"} <= set(one.robots):
         t2 = run_table2(teacher, one, fig14_items=res.items, keep_routes_at=size)
-    return write_letter_figures(res, t2, letters2d, out, cfg.label, size)
+    return _in_output_dir(
+        out, lambda d: write_letter_figures(res, t2, letters2d, d, cfg.label, size)
+    )
 
 
 def reproduce_all(cfg: ExperimentConfig, out: Path) -> list[Path]:
     """Fig. 14, Table 2 / Fig. 17 (reusing Fig. 14's Meka runs), letter figures, report."""
     if set(cfg.robots) != {"pr2", "meka"}:
         raise LpalfdError("'reproduce all' needs both robots (pr2 and meka)")
+    from lpalfd.io.outdir import check_output_dir
+
+    check_output_dir(out)
     t0 = time.perf_counter()
     letters2d, teacher = _prepare(cfg)
     size = max(cfg.sizes)
     stage("[2] Fig. 14: human -> PR2 / Meka, PA / LPA / IK", cfg.progress)
     res = run_fig14(teacher, cfg, keep_routes_at=size, teacher_robot="pr2")
-    paths = write_fig14(res, out)
     stage("[3] Table 2 / Fig. 17: PR2 -> Meka (refined, unrefined)", cfg.progress)
     t2 = run_table2(teacher, cfg, fig14_items=res.items, keep_routes_at=size)
-    paths += write_table2(t2, out)
-    stage("[4] letter figures (Figs. 15, 16, 18)", cfg.progress)
-    paths += write_letter_figures(res, t2, letters2d, out, cfg.label, size)
     claims = check_claims(res.data, t2)
-    wall = time.perf_counter() - t0
-    (out / "claims.json").write_text(json.dumps({"claims": claims, "dataset": cfg.label,
-                                                 "wall_time_s": wall}, indent=1))  # fmt: skip
-    report = out / "report.md"
-    report.write_text(report_markdown(res.data, t2, claims, wall))
-    paths += [out / "claims.json", report]
-    return paths
+
+    def write(d: Path) -> list[Path]:
+        from lpalfd.io.atomic import atomic_write
+        from lpalfd.io.jsonsafe import write_json
+
+        paths = write_fig14(res, d)
+        paths += write_table2(t2, d)
+        stage("[4] letter figures (Figs. 15, 16, 18)", cfg.progress)
+        paths += write_letter_figures(res, t2, letters2d, d, cfg.label, size)
+        wall = time.perf_counter() - t0
+        write_json(d / "claims.json", {"claims": claims, "dataset": cfg.label,
+                                       "wall_time_s": wall}, indent=1)  # fmt: skip
+        with atomic_write(d / "report.md") as fh:
+            fh.write(report_markdown(res.data, t2, claims, wall))
+        return [*paths, d / "claims.json", d / "report.md"]
+
+    return _in_output_dir(out, write)
 
 
 __all__ = [

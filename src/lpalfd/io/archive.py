@@ -165,7 +165,14 @@ def _from_header(header: Any, arrays: dict[str, NDArray[Any]], where: str) -> Ar
     return Archive(fmt, version, params, meta, arrays)
 
 
-def _read_npz_source(src: Any, where: str) -> Archive:
+def _read_npz_source(src: Any, where: str, what: str | None = None) -> Archive:
+    from lpalfd.io.limits import check_npz
+
+    # shapes and dtypes from the members' headers first: a small file claiming 1e12
+    # elements is refused in one line, before numpy allocates
+    check_npz(src, where if what is None else what)
+    if hasattr(src, "seek"):
+        src.seek(0)
     try:
         with np.load(src, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
@@ -175,10 +182,11 @@ def _read_npz_source(src: Any, where: str) -> Archive:
     if key is None:
         raise FileFormatError(f"{where} is not an lpalfd file (no lpalfd header)")
     raw = arrays.pop(key)
-    try:
-        header = json.loads(str(raw[()]))
-    except (ValueError, TypeError, IndexError) as exc:
-        raise FileFormatError(f"{where}: corrupt header ({exc})") from None
+    if raw.ndim != 0 or raw.dtype.kind != "U":
+        raise FileFormatError(f"{where}: corrupt header (not a text entry)")
+    from lpalfd.io.jsonsafe import loads_strict
+
+    header = loads_strict(str(raw[()]), what=f"{where}: the header")
     for k, v in arrays.items():
         if v.dtype.kind not in "biufU":
             raise FileFormatError(f"{where}: array {k!r} has unsupported dtype {v.dtype}")
@@ -225,20 +233,34 @@ def read_archive(
         raise FileNotFoundError(f"{what} not found: {p}")
     where = f"{what} {p}"
     if p.suffix.lower() == ".json":
+        from lpalfd.io.limits import (
+            MAX_JSON_DEPTH,
+            MAX_TEXT_FILE_BYTES,
+            check_file_size,
+            depth_guard,
+        )
+
+        check_file_size(p, what, maximum=MAX_TEXT_FILE_BYTES)
         try:
-            doc = json.loads(p.read_text(encoding="utf-8"), parse_constant=_nonfinite)
+            with depth_guard(where, maximum=MAX_JSON_DEPTH):
+                doc = json.loads(p.read_text(encoding="utf-8"), parse_constant=_nonfinite)
+            if not isinstance(doc, dict) or not isinstance(doc.get("arrays"), dict):
+                raise TypeError("not an object with 'header' and 'arrays'")
             header = doc["header"]
             arrays = {
                 str(k): np.asarray(v["data"], dtype=np.dtype(v["dtype"])).reshape(v["shape"])
                 for k, v in doc["arrays"].items()
             }
+            bad = [k for k, v in arrays.items() if v.dtype.kind not in "biufU"]
+            if bad:
+                raise TypeError(f"array {bad[0]!r} is not numeric")
         except (OSError, KeyError, TypeError, ValueError, UnicodeDecodeError) as exc:
             raise FileFormatError(f"{where} is not a valid lpalfd JSON archive ({exc})") from None
         arc = _from_header(header, arrays, where)
     else:
         if not zipfile.is_zipfile(p):
             raise FileFormatError(f"{where} is not an .npz archive")
-        arc = _read_npz_source(p, where)
+        arc = _read_npz_source(p, where, what)
     if expected is not None:
         tags = (expected,) if isinstance(expected, str) else expected
         if arc.format not in tags:

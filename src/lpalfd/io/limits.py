@@ -215,9 +215,10 @@ class NpyHeader(NamedTuple):
         return self.size * self.dtype.itemsize
 
 
-def npz_headers(path: str | os.PathLike[str], what: str = "file") -> dict[str, NpyHeader]:
+def npz_headers(path: str | os.PathLike[str] | Any, what: str = "file") -> dict[str, NpyHeader]:
     """Shape and dtype of every array of an ``.npz`` archive, without reading the data.
 
+    ``path`` may also be a binary file object (``io.BytesIO``), read from its start.
     Only each member's ``.npy`` header (a few hundred bytes) is decompressed, through
     ``zipfile`` and ``numpy.lib.format.read_magic`` / ``read_array_header_*``.
 
@@ -230,7 +231,8 @@ def npz_headers(path: str | os.PathLike[str], what: str = "file") -> dict[str, N
     """
     from numpy.lib import format as npformat
 
-    p = Path(path)
+    # a path, or a binary file object (an archive embedded in another, read from memory)
+    p: Any = path if hasattr(path, "read") else Path(path)
     try:
         zf = zipfile.ZipFile(p)
     except (zipfile.BadZipFile, OSError, ValueError) as exc:
@@ -265,7 +267,7 @@ def npz_headers(path: str | os.PathLike[str], what: str = "file") -> dict[str, N
 
 
 def check_npz(
-    path: str | os.PathLike[str],
+    path: str | os.PathLike[str] | Any,
     what: str = "file",
     *,
     max_elements: int = MAX_ARRAY_ELEMENTS,
@@ -280,7 +282,7 @@ def check_npz(
     than the available memory allows (:func:`check_memory`).
     """
     headers = npz_headers(path, what)
-    shown = f"{what} {os.fspath(path)!r}"
+    shown = what if hasattr(path, "read") else f"{what} {os.fspath(path)!r}"
     total = 0
     for name, h in headers.items():
         if h.dtype.hasobject:

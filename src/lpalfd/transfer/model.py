@@ -89,19 +89,38 @@ class TransferSettings:
         }
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any]) -> TransferSettings:
-        """Inverse of :meth:`to_dict`; also reads an lpalfd 0.1 model's ``config``."""
+    def from_dict(cls, d: dict[str, Any], where: str = "settings") -> TransferSettings:
+        """Inverse of :meth:`to_dict`; also reads an lpalfd 0.1 model's ``config``.
+
+        Every value is type-checked (a saved model is read as untrusted input: a
+        ``"false"`` string is not ``True``, ``n_basis`` is bounded before a DMP allocates).
+        """
+        from lpalfd.io.limits import MAX_N_BASIS
+        from lpalfd.io.values import get_bool, get_float, get_int, get_str
+
+        if not isinstance(d, dict):
+            raise FileFormatError(f"{where} must be an object, got {type(d).__name__}")
         s = cls()
+        for key in ("lpa", "dmp"):
+            if not isinstance(d.get(key, {}), dict):
+                raise FileFormatError(f"{where} {key} must be an object")
         s.lpa = defaults.LPA_PARAMS | dict(d.get("lpa", {}))
         s.dmp = defaults.DMP_PARAMS | dict(d.get("dmp", {}))
+        get_int(s.lpa, "n_min", f"{where} lpa", minimum=2)
+        get_float(s.lpa, "c_min", f"{where} lpa", minimum=0.0)
+        get_int(s.dmp, "n_basis", f"{where} dmp", minimum=1, maximum=MAX_N_BASIS)
         # lpalfd 0.1 fitted teach models without re-timing (and with n_init 1)
-        s.time_alignment = str(d.get("time_alignment", "none"))
-        s.alignment_mode = str(d.get("alignment_mode", s.alignment_mode))
-        s.holdout = float(d.get("holdout", s.holdout))
-        s.refit = bool(d.get("refit", s.refit))
-        s.seed = int(d.get("seed", s.seed))
-        s.outside_tolerance = float(d.get("outside_tolerance", s.outside_tolerance))
-        s.ik_tol = float(d.get("ik_tol", s.ik_tol))
+        s.time_alignment = get_str(
+            d, "time_alignment", where, default="none", choices=("dtw", "none")
+        )
+        s.alignment_mode = get_str(d, "alignment_mode", where, default=s.alignment_mode)
+        s.holdout = get_float(d, "holdout", where, default=s.holdout, minimum=0.0, maximum=1.0)
+        s.refit = get_bool(d, "refit", where, default=s.refit)
+        s.seed = get_int(d, "seed", where, default=s.seed, minimum=0)
+        s.outside_tolerance = get_float(
+            d, "outside_tolerance", where, default=s.outside_tolerance, minimum=0.0
+        )
+        s.ik_tol = get_float(d, "ik_tol", where, default=s.ik_tol, minimum=0.0, min_inclusive=False)
         return s
 
 
@@ -228,7 +247,9 @@ class TransferModel:
         try:
             joints = [str(j) for j in meta["joints"]]
             n = len(joints)
-            settings = TransferSettings.from_dict(meta.get("settings", meta.get("config", {})))
+            settings = TransferSettings.from_dict(
+                meta.get("settings", meta.get("config", {})), f"{p}: settings"
+            )
             model = cls(
                 joints=joints,
                 lower=np.asarray(arrays["lower"], float).reshape(n),
@@ -256,12 +277,49 @@ class TransferModel:
                     meta.get("robot_name", meta.get("summary", {}).get("robot", "robot"))
                 ),
             )
+        except FileFormatError:
+            raise
         except (KeyError, TypeError, ValueError) as exc:
             raise FileFormatError(f"{bad}: inconsistent content ({exc})") from None
         d_s = model.teacher_home.size + 3
         if lpa.n_features_in_ != d_s or lpa.n_targets_ != n + 3:
             raise FileFormatError(f"{bad}: the LPA shapes do not match the joints")
+        _check_loaded(model, str(p))
         return model
+
+
+def _check_loaded(model: TransferModel, where: str) -> None:
+    """A loaded model's arrays are finite and consistent (a tampered file is refused in one
+    line instead of giving NaN trajectories or joints outside the babbled ranges)."""
+    named = {
+        "lower": model.lower,
+        "upper": model.upper,
+        "mapping": model.mapping.matrix,
+        "teacher_home": model.teacher_home,
+        "robot_home": model.robot_home,
+        "T_R_H": model.alignment.matrix,
+        "workspace": model.workspace,
+    }
+    if model.babble_q is not None:
+        named["babble_q"] = model.babble_q
+    for name, a in named.items():
+        if not np.all(np.isfinite(a)):
+            raise FileFormatError(
+                f"model file {where}: array {name!r} holds NaN/inf: the file is damaged or "
+                "was edited"
+            )
+    if len(set(model.joints)) != model.n_joints or not model.n_joints:
+        raise FileFormatError(f"model file {where}: the joint names must be unique and non-empty")
+    if np.any(model.lower > model.upper):
+        j = int(np.argmax(model.lower > model.upper))
+        raise FileFormatError(
+            f"model file {where}: joint {model.joints[j]!r} has lower > upper "
+            f"({model.lower[j]:g} > {model.upper[j]:g})"
+        )
+    if model.alignment.matrix.shape != (4, 4) or abs(np.linalg.det(model.alignment.matrix)) < 1e-12:
+        raise FileFormatError(f"model file {where}: T_R_H is not an invertible 4x4 transform")
+    if model.workspace.shape[0] == 0:
+        raise FileFormatError(f"model file {where}: the workspace is empty")
 
 
 # --------------------------------------------------------------------------- helpers

@@ -15,7 +15,6 @@ frame), ``outside_workspace_m``, ``n_clipped``), ``model`` and ``model_summary``
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 from collections.abc import Sequence
@@ -79,7 +78,9 @@ class SkillDemo:
         """Inverse of :meth:`to_dict` (checked shapes)."""
         if not isinstance(d, dict):
             raise FileFormatError(f"{where}: a demonstration entry is not an object")
-        name = str(d.get("name", "?"))
+        from lpalfd.io.values import get_float, get_int, get_str
+
+        name = get_str(d, "name", f"{where}: a demonstration", default="?")
         w = f"{where}: demonstration {name!r}"
         try:
             t = as_float_array(d["t"], f"{w} t", ndim=1, min_rows=2)
@@ -95,14 +96,22 @@ class SkillDemo:
             raise FileFormatError(str(exc)) from None
         if joints.shape[0] != n or any(p.shape[0] != n for p in paths.values()):
             raise FileFormatError(f"{w}: its arrays have different lengths")
+        if np.any(np.diff(t) <= 0):
+            raise FileFormatError(f"{w}: t must increase strictly")
         known = {"name", "kind", "t", "joints", "outside_workspace_m", "n_clipped", *paths}
+        try:
+            kind = get_str(d, "kind", w, default="task", choices=("task", "joint"))
+            outside = get_float(d, "outside_workspace_m", w, default=0.0, minimum=0.0)
+            n_clipped = get_int(d, "n_clipped", w, default=0, minimum=0)
+        except ConfigError as exc:
+            raise FileFormatError(str(exc)) from None
         return cls(
             name=name,
-            kind=str(d.get("kind", "task")),
+            kind=kind,
             t=t,
             joints=joints,
-            outside_workspace_m=float(d.get("outside_workspace_m", 0.0)),
-            n_clipped=int(d.get("n_clipped", 0)),
+            outside_workspace_m=outside,
+            n_clipped=n_clipped,
             extra={k: v for k, v in d.items() if k not in known},
             **paths,
         )
@@ -218,25 +227,47 @@ class Skill:
         ):
             raise FileFormatError(f"{where}: 'joints' must be a list of joint names")
         n = len(joints)
+        if len(set(joints)) != n:
+            raise FileFormatError(f"{where}: 'joints' must not repeat a name, got {joints}")
+        from lpalfd.io.limits import MAX_N_BASIS
+        from lpalfd.io.values import get_float, get_int
+
         try:
             ranges = doc["joint_ranges"]
+            if not isinstance(ranges, dict):
+                raise TypeError(f"'joint_ranges' must be an object, got {type(ranges).__name__}")
             lower = as_float_array(ranges["lower"], "joint_ranges.lower", ndim=1, n_cols=n)
             upper = as_float_array(ranges["upper"], "joint_ranges.upper", ndim=1, n_cols=n)
             alignment = as_float_array(doc["alignment"], "alignment", ndim=2, n_cols=4)
-            dt = float(doc.get("dt", 0.01))
-        except (KeyError, TypeError, DataError) as exc:
+            dt = get_float(doc, "dt", where, default=0.01, minimum=0.0, min_inclusive=False)
+        except (KeyError, TypeError, DataError, ConfigError) as exc:
             raise FileFormatError(f"{where}: bad joint ranges or alignment ({exc})") from None
-        if alignment.shape != (4, 4) or np.any(lower > upper):
-            raise FileFormatError(f"{where}: bad joint ranges or alignment")
+        if alignment.shape != (4, 4):
+            raise FileFormatError(f"{where}: 'alignment' must be a 4x4 matrix")
+        if np.any(lower > upper):
+            j = int(np.argmax(lower > upper))
+            raise FileFormatError(
+                f"{where}: joint_ranges of {joints[j]!r}: lower {lower[j]:g} > upper {upper[j]:g}"
+            )
+        raw_dmp = doc["dmp"]
         try:
-            dmp = DMP.from_dict(doc["dmp"])
+            # bounded before the DMP allocates its basis
+            params = raw_dmp.get("params") if isinstance(raw_dmp, dict) else None
+            if isinstance(params, dict) and "n_basis" in params:
+                get_int(params, "n_basis", f"{where}: dmp params", maximum=MAX_N_BASIS)
+            dmp = DMP.from_dict(raw_dmp)
         except ValueError as exc:
-            raise FileFormatError(f"{where}: {exc}") from None
+            raise FileFormatError(f"{where}: dmp: {' '.join(str(exc).split())}") from None
         if not dmp.is_fitted or dmp.n_dims != n:
             raise FileFormatError(f"{where}: the DMP does not drive the {n} joints {joints}")
         demos = doc["demonstrations"]
         if not isinstance(demos, list):
             raise FileFormatError(f"{where}: 'demonstrations' must be a list")
+        summary = doc.get("model_summary") or {}
+        if not isinstance(summary, dict):
+            raise FileFormatError(f"{where}: 'model_summary' must be an object")
+        if not isinstance(doc.get("model", ""), str):
+            raise FileFormatError(f"{where}: 'model' must be a file name (a string)")
         return cls(
             joints=list(joints),
             lower=lower,
@@ -246,12 +277,22 @@ class Skill:
             dmp=dmp,
             demonstrations=[SkillDemo.from_dict(d, n, where) for d in demos],
             model=str(doc.get("model", "")),
-            model_summary=dict(doc.get("model_summary") or {}),
+            model_summary=dict(summary),
         )
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write ``skill.json`` atomically."""
-        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
+        """Write ``skill.json`` atomically, as strict JSON.
+
+        Raises
+        ------
+        DataError
+            If the skill holds NaN or inf (a failed computation, e.g. a DMP fitted on a
+            degenerate sampling period), naming where (``dmp.fitted.weights[3][1]``);
+            nothing is written.
+        """
+        from lpalfd.io.jsonsafe import dumps_strict
+
+        text = dumps_strict(self.to_dict(), indent=1) + "\n"
         with atomic_write(path) as fh:
             fh.write(text)
         return Path(path)
@@ -259,13 +300,13 @@ class Skill:
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Skill:
         """Read and check a ``skill.json``."""
+        from lpalfd.io.jsonsafe import read_json
+
         p = Path(path)
         if not p.is_file():
             raise FileNotFoundError(f"skill file not found: {p}")
-        try:
-            doc = json.loads(p.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise FileFormatError(f"{p} is not a skill file (invalid JSON: {exc})") from None
+        # strict: NaN/Infinity tokens, duplicated keys, deep nesting and huge files refused
+        doc = read_json(p, "skill file")
         return cls.from_dict(doc, str(p))
 
 
