@@ -64,6 +64,18 @@ def _finite_list(values: list[float] | None, name: str) -> None:
         raise CLIError(f"{name} must be finite numbers, got {values}")
 
 
+def _warn_still(demos: Sequence[Any], command: str) -> None:
+    """A demonstration whose samples are all the same teaches a skill that does not move."""
+    for d in demos:
+        values = d.points if d.points is not None else d.joints
+        if values is not None and float(np.ptp(values, axis=0).max()) < 1e-9:
+            print(
+                f"lpalfd {command}: warning: demonstration {d.name!r} does not move (all "
+                f"{values.shape[0]} samples are the same): the skill will stand still",
+                file=sys.stderr,
+            )
+
+
 def register(subparsers: Any) -> None:
     """Add the teach-your-robot commands."""
     p = subparsers.add_parser(
@@ -159,6 +171,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
+    _warn_still(demos, "fit")
     with _user_warnings("fit"):
         model = tw.fit_model(
             q, x, cfg, demos, tune=args.tune, progress=not args.quiet,
@@ -194,6 +207,7 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     model = TransferModel.load(args.model)
     teacher = model.teacher.load()
     demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
+    _warn_still(demos, "transfer")
     with _user_warnings("transfer"):
         skill = tw.transfer(model, demos, progress=not args.quiet, model_path=str(args.model))
     skill.save(out)

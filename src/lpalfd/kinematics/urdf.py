@@ -33,7 +33,23 @@ def _read_source(source: str | os.PathLike[str]) -> tuple[str, str]:
     path = Path(source)
     if not path.is_file():
         raise FileNotFoundError(f"URDF file not found: {path}")
-    return path.read_text(encoding="utf-8"), str(path)
+    from lpalfd.io.limits import MAX_TEXT_FILE_BYTES, check_file_size
+
+    check_file_size(path, "URDF file", maximum=MAX_TEXT_FILE_BYTES)
+    data = path.read_bytes()
+    try:
+        return data.decode("utf-8-sig"), str(path)
+    except UnicodeDecodeError as exc:
+        raise LpalfdError(
+            f"URDF file {str(path)!r} is not UTF-8 text (byte {exc.start}: "
+            f"{data[exc.start : exc.start + 1]!r}); save it as UTF-8"
+        ) from None
+
+
+def _short(text: str, limit: int = 300) -> str:
+    """A parser's message on one line (lxml / urdf_parser_py spread theirs over lines)."""
+    one = " ".join(str(text).split())
+    return one if len(one) <= limit else one[: limit - 3] + "..."
 
 
 def parse_urdf(source: str | os.PathLike[str]):
@@ -69,7 +85,9 @@ def parse_urdf(source: str | os.PathLike[str]):
         # Bytes: the parser refuses str input that carries an encoding declaration.
         robot = URDF.from_xml_string(text.encode("utf-8"))
     except Exception as exc:  # the parser raises AssertionError, ParseError, KeyError...
-        raise LpalfdError(f"could not parse URDF {label}: {type(exc).__name__}: {exc}") from None
+        raise LpalfdError(
+            f"could not parse URDF {label}: {type(exc).__name__}: {_short(str(exc))}"
+        ) from None
     finally:
         core.on_error = previous
     if robot is None or not getattr(robot, "links", None):
@@ -151,6 +169,16 @@ def arm_from_urdf(
         if j.type == "fixed":
             acc = origin
             continue
+        if getattr(j, "mimic", None) is not None:
+            # A mimic joint moves with another one (q = multiplier * q_other + offset):
+            # treating it as independent would give a wrong model, silently.
+            mimic = j.mimic
+            raise LpalfdError(
+                f"joint {j.name!r} of URDF robot {robot.name!r} mimics joint "
+                f"{getattr(mimic, 'joint', '?')!r} (<mimic>): coupled joints in the chain "
+                f"{base_link!r} -> {tip_link!r} are not supported; remove the <mimic> tag "
+                "(the joint becomes independent) or choose another chain"
+            )
         if j.type not in ("revolute", "continuous", "prismatic"):
             raise LpalfdError(
                 f"joint {j.name!r} has type {j.type!r}; only revolute, continuous, prismatic "
