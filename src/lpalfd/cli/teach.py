@@ -76,6 +76,21 @@ def _warn_still(demos: Sequence[Any], command: str) -> None:
             )
 
 
+def _warn_clipped(demos: Sequence[Any], teacher: Any) -> None:
+    """``fit`` uses joint demonstrations clipped to the teacher's limits (for the workspace
+    alignment), as ``transfer`` does: say so, with the same count ``transfer`` gives."""
+    for d in demos:
+        if d.joints is None:
+            continue
+        n_bad = int(np.sum(np.any(np.abs(teacher.clip(d.joints) - d.joints) > 1e-9, axis=1)))
+        if n_bad:
+            print(
+                f"lpalfd fit: warning: demonstration {d.name!r}: {n_bad} of "
+                f"{d.joints.shape[0]} samples are outside the teacher's joint limits; clipped",
+                file=sys.stderr,
+            )
+
+
 def register(subparsers: Any) -> None:
     """Add the teach-your-robot commands."""
     p = subparsers.add_parser(
@@ -172,6 +187,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         )
     demos = tw.read_demos(args.demos, teacher.joint_names, drop_invalid=args.drop_invalid)
     _warn_still(demos, "fit")
+    _warn_clipped(demos, teacher)
     with _user_warnings("fit"):
         model = tw.fit_model(
             q, x, cfg, demos, tune=args.tune, progress=not args.quiet,
