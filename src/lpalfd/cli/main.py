@@ -63,45 +63,48 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the process exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not getattr(args, "func", None):
-        parser.print_help()
-        return EXIT_USAGE
     from lpalfd.cli._signals import Terminated, install_signal_handlers
 
     restore = install_signal_handlers()
+    command = "lpalfd"
     try:
+        # inside the handlers: Ctrl-C while the modules load is one line too
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        command = f"lpalfd {args.command}" if getattr(args, "command", None) else "lpalfd"
+        if not getattr(args, "func", None):
+            parser.print_help()
+            return EXIT_USAGE
         result = args.func(args)
         sys.stdout.flush()  # a closed pipe is seen here, inside the handlers below
     except BrokenPipeError:
         _quiet_stdout()
         return 0
     except (LpalfdError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-        print(f"lpalfd {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as exc:
         if exc.errno not in _DEVICE_ERRNOS:
             raise
-        print(f"lpalfd {args.command}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{command}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except MemoryError:
         print(
-            f"lpalfd {args.command}: error: out of memory; use smaller inputs or options",
+            f"{command}: error: out of memory; use smaller inputs or options",
             file=sys.stderr,
         )
         return EXIT_USAGE
     except RecursionError:
         print(
-            f"lpalfd {args.command}: error: an input is nested too deeply to be read",
+            f"{command}: error: an input is nested too deeply to be read",
             file=sys.stderr,
         )
         return EXIT_USAGE
     except Terminated as exc:
-        print(f"lpalfd {args.command}: {exc}", file=sys.stderr)
+        print(f"{command}: {exc}", file=sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
-        print(f"lpalfd {args.command}: interrupted; partial outputs were removed", file=sys.stderr)
+        print(f"{command}: interrupted; partial outputs were removed", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
         restore()

@@ -1,0 +1,203 @@
+"""Output paths, special files, modes, pipes and signals (issue 14, "paths and signals").
+
+Every refused output is refused before the work (nothing printed on stdout, no file
+touched); special files and symbolic links are handled deliberately; outputs keep the
+umask / the replaced file's mode; Ctrl-C and SIGTERM are one line with no temporary file
+left; a closed pipe is no traceback.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import stat
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from conftest import assert_user_error, snapshot
+
+ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
+
+
+def _lpalfd_env() -> dict[str, str]:
+    src = str(Path(__file__).parents[2] / "src")
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([src, os.environ.get("PYTHONPATH", "")])}
+
+
+def _commands(d: Path, out: str | Path) -> dict[str, list[object]]:
+    return {
+        "fit": ["fit", "--robot-data", d / "babble.csv", "--config", d / "robot.toml",
+                "--demos", d / "demo.csv", "-o", out, "--quiet"],
+        "transfer": ["transfer", d / "model.npz", d / "demo.csv", "-o", out, "--quiet"],
+        "rollout": ["rollout", d / "skill.json", "-o", out],
+        "plot": ["plot", d / "skill.json", "-o", out],
+        "simulate": ["simulate-babbling", "--urdf", d / "arm.urdf", "--base", "base", "--tip",
+                     "tool", "--config", d / "robot.toml", "-n", "50", "-o", out],
+    }  # fmt: skip
+
+
+SAME_AS_INPUT = [
+    ("fit", "babble.csv"),
+    ("fit", "demo.csv"),
+    ("fit", "robot.toml"),
+    ("transfer", "model.npz"),
+    ("transfer", "demo.csv"),
+    ("rollout", "skill.json"),
+    ("plot", "skill.json"),
+    ("simulate", "arm.urdf"),
+    ("simulate", "robot.toml"),
+]
+
+
+@pytest.mark.parametrize(("command", "name"), SAME_AS_INPUT, ids=[f"{c}-o-{n}" for c, n in SAME_AS_INPUT])
+def test_output_equal_to_an_input_is_refused(workdir, cli, command, name):
+    before = snapshot(workdir)
+    rc, out, err = res = cli(*_commands(workdir, workdir / name)[command])
+    assert_user_error(res, name, "input")
+    assert out == ""  # refused before the work
+    assert snapshot(workdir) == before
+
+
+def test_output_through_a_link_to_an_input_is_refused(workdir, cli):
+    (workdir / "alias.csv").symlink_to(workdir / "babble.csv")
+    before = snapshot(workdir)
+    assert_user_error(cli(*_commands(workdir, workdir / "alias.csv")["fit"]), "input")
+    assert snapshot(workdir) == before
+
+
+BAD_OUTPUTS = [
+    ("dir", lambda d: d, "is a directory"),
+    ("empty", lambda d: "", "empty"),
+    ("blank", lambda d: "  ", "empty"),
+    ("missing-folder", lambda d: d / "no" / "such" / "x.out", "does not exist"),
+    ("file-as-folder", lambda d: d / "demo.csv" / "x.out", "not a folder"),
+]
+
+
+@pytest.mark.parametrize("command", ["fit", "transfer", "rollout", "simulate"])
+@pytest.mark.parametrize(("out", "needle"), [c[1:] for c in BAD_OUTPUTS], ids=[c[0] for c in BAD_OUTPUTS])
+def test_unusable_output_is_refused_before_the_work(workdir, cli, command, out, needle):
+    before = snapshot(workdir)
+    rc, stdout, err = res = cli(*_commands(workdir, out(workdir))[command])
+    assert_user_error(res, needle)
+    assert stdout == ""
+    assert snapshot(workdir) == before
+
+
+def test_plot_unknown_format_is_refused_before_the_work(workdir, cli):
+    assert_user_error(cli(*_commands(workdir, workdir / "p.xyz")["plot"]), "'xyz'", "png")
+    assert not (workdir / "p.xyz").exists()
+
+
+@pytest.mark.skipif(ROOT, reason="root may write anywhere")
+def test_read_only_folder_and_unreadable_input(workdir, cli):
+    ro = workdir / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        assert_user_error(cli(*_commands(workdir, ro / "t.csv")["rollout"]), "not writable")
+    finally:
+        ro.chmod(0o755)
+    (workdir / "skill.json").chmod(0)
+    try:
+        assert_user_error(cli(*_commands(workdir, workdir / "t.csv")["rollout"]), "skill.json")
+    finally:
+        (workdir / "skill.json").chmod(0o644)
+
+
+@pytest.mark.parametrize("what", ["fig14", "all"])
+def test_reproduce_out_must_be_a_folder(workdir, cli, what):
+    before = snapshot(workdir)
+    res = cli("reproduce", what, "--quick", "--dataset", "lasa", "--out", workdir / "demo.csv")
+    assert_user_error(res, "demo.csv", "not a folder")
+    res = cli("reproduce", what, "--quick", "--dataset", "lasa", "--out", workdir)
+    assert_user_error(res, "not an lpalfd output folder")
+    res = cli("demo", "--out", workdir / "demo.csv")
+    assert_user_error(res, "demo.csv", "not a folder")
+    assert snapshot(workdir) == before
+
+
+def test_full_disk_is_one_line(workdir, cli):
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full")
+    assert_user_error(cli(*_commands(workdir, "/dev/full")["rollout"]), "No space left")
+
+
+# ------------------------------------------------------------------ special files, modes
+def test_dev_null_stays_a_device(workdir, cli):
+    before = os.stat("/dev/null")
+    assert cli(*_commands(workdir, "/dev/null")["rollout"])[0] == 0
+    after = os.stat("/dev/null")
+    assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev
+
+
+def test_fifo_output_is_written_through(workdir, cli):
+    fifo = workdir / "pipe"
+    os.mkfifo(fifo)
+    got: list[bytes] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()))
+    reader.start()
+    rc = cli(*_commands(workdir, fifo)["rollout"])[0]
+    reader.join(10)
+    assert rc == 0
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert got and got[0].startswith(b"t,turn,lift,twist,bend")
+
+
+def test_symlink_output_replaces_its_target_and_stays(workdir, cli):
+    (workdir / "real.csv").write_text("old\n")
+    (workdir / "link.csv").symlink_to("real.csv")
+    assert cli(*_commands(workdir, workdir / "link.csv")["rollout"])[0] == 0
+    assert (workdir / "link.csv").is_symlink()
+    assert (workdir / "real.csv").read_text().startswith("t,turn")
+
+
+def test_modes_follow_the_umask_and_the_replaced_file(workdir, cli):
+    old = os.umask(0o022)
+    try:
+        assert cli(*_commands(workdir, workdir / "new.csv")["rollout"])[0] == 0
+        assert stat.S_IMODE(os.stat(workdir / "new.csv").st_mode) == 0o644
+        for mode in (0o644, 0o640, 0o664):
+            (workdir / "old.csv").write_text("x\n")
+            (workdir / "old.csv").chmod(mode)
+            assert cli(*_commands(workdir, workdir / "old.csv")["rollout"])[0] == 0
+            assert stat.S_IMODE(os.stat(workdir / "old.csv").st_mode) == mode
+        os.umask(0o077)
+        assert cli(*_commands(workdir, workdir / "private.csv")["rollout"])[0] == 0
+        assert stat.S_IMODE(os.stat(workdir / "private.csv").st_mode) == 0o600
+    finally:
+        os.umask(old)
+
+
+# -------------------------------------------------------------------- pipes and signals
+def test_closed_pipe_is_not_a_traceback(workdir):
+    cmd = [sys.executable, "-m", "lpalfd.cli.main", "rollout", str(workdir / "skill.json"),
+           "--dt", "1e-4", "-o", "/dev/stdout"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_lpalfd_env())
+    assert proc.stdout is not None
+    proc.stdout.read(10)
+    proc.stdout.close()  # like `| head -c 10`
+    _, err = proc.communicate(timeout=60)
+    assert b"Traceback" not in err, err
+    assert proc.returncode in (0, 2), err
+    assert len(err.decode().strip().splitlines()) <= 1
+
+
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir, sig, code):
+    cmd = [sys.executable, "-m", "lpalfd.cli.main", *map(str, _commands(workdir, workdir / "m.npz")["fit"]), "--tune"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_lpalfd_env())
+    time.sleep(2.5)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    text = err.decode()
+    assert "Traceback" not in text, text
+    if proc.returncode != 0:  # finished before the signal on a fast machine: nothing to check
+        assert proc.returncode == code, text
+        assert len(text.strip().splitlines()) == 1, text
+        assert not (workdir / "m.npz").exists()
+    assert not [p for p in workdir.iterdir() if p.name.endswith(".tmp")]
