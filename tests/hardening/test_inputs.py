@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from conftest import assert_user_error, demo_points, snapshot, write_demo
 
 
@@ -107,7 +108,9 @@ ROLLOUT_CASES = [
 ]
 
 
-@pytest.mark.parametrize(("args", "needle"), ROLLOUT_CASES, ids=[" ".join(a) for a, _ in ROLLOUT_CASES])
+@pytest.mark.parametrize(
+    ("args", "needle"), ROLLOUT_CASES, ids=[" ".join(a) for a, _ in ROLLOUT_CASES]
+)
 def test_rollout_bounds(workdir, cli, args, needle):
     before = snapshot(workdir)
     res = cli("rollout", workdir / "skill.json", *args, "-o", workdir / "traj.csv")

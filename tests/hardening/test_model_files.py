@@ -9,8 +9,8 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import assert_user_error, snapshot
 
+from conftest import assert_user_error, snapshot
 from lpalfd.exceptions import LpalfdError
 
 # ------------------------------------------------------------------------- skill.json

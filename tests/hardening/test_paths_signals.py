@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from conftest import assert_user_error, snapshot
 
 ROOT = hasattr(os, "geteuid") and os.geteuid() == 0
@@ -53,10 +54,12 @@ SAME_AS_INPUT = [
 ]
 
 
-@pytest.mark.parametrize(("command", "name"), SAME_AS_INPUT, ids=[f"{c}-o-{n}" for c, n in SAME_AS_INPUT])
+@pytest.mark.parametrize(
+    ("command", "name"), SAME_AS_INPUT, ids=[f"{c}-o-{n}" for c, n in SAME_AS_INPUT]
+)
 def test_output_equal_to_an_input_is_refused(workdir, cli, command, name):
     before = snapshot(workdir)
-    rc, out, err = res = cli(*_commands(workdir, workdir / name)[command])
+    _rc, out, _err = res = cli(*_commands(workdir, workdir / name)[command])
     assert_user_error(res, name, "input")
     assert out == ""  # refused before the work
     assert snapshot(workdir) == before
@@ -79,10 +82,12 @@ BAD_OUTPUTS = [
 
 
 @pytest.mark.parametrize("command", ["fit", "transfer", "rollout", "simulate"])
-@pytest.mark.parametrize(("out", "needle"), [c[1:] for c in BAD_OUTPUTS], ids=[c[0] for c in BAD_OUTPUTS])
+@pytest.mark.parametrize(
+    ("out", "needle"), [c[1:] for c in BAD_OUTPUTS], ids=[c[0] for c in BAD_OUTPUTS]
+)
 def test_unusable_output_is_refused_before_the_work(workdir, cli, command, out, needle):
     before = snapshot(workdir)
-    rc, stdout, err = res = cli(*_commands(workdir, out(workdir))[command])
+    _rc, stdout, _err = res = cli(*_commands(workdir, out(workdir))[command])
     assert_user_error(res, needle)
     assert stdout == ""
     assert snapshot(workdir) == before
@@ -174,30 +179,44 @@ def test_modes_follow_the_umask_and_the_replaced_file(workdir, cli):
 
 
 # -------------------------------------------------------------------- pipes and signals
-def test_closed_pipe_is_not_a_traceback(workdir):
-    cmd = [sys.executable, "-m", "lpalfd.cli.main", "rollout", str(workdir / "skill.json"),
-           "--dt", "1e-4", "-o", "/dev/stdout"]  # fmt: skip
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_lpalfd_env())
-    assert proc.stdout is not None
-    proc.stdout.read(10)
-    proc.stdout.close()  # like `| head -c 10`
-    _, err = proc.communicate(timeout=60)
-    assert b"Traceback" not in err, err
-    assert proc.returncode in (0, 2), err
-    assert len(err.decode().strip().splitlines()) <= 1
-
-
-@pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir, sig, code):
-    cmd = [sys.executable, "-m", "lpalfd.cli.main", *map(str, _commands(workdir, workdir / "m.npz")["fit"]), "--tune"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_lpalfd_env())
+def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir):
+    """Ctrl-C (SIGINT) and SIGTERM during a fit, and a closed pipe (``| head -c 10``),
+    run side by side."""
+    pipe_cmd = [sys.executable, "-m", "lpalfd.cli.main", "rollout", str(workdir / "skill.json"),
+                "--dt", "1e-3", "-o", "/dev/stdout"]  # fmt: skip
+    pipe = subprocess.Popen(
+        pipe_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_lpalfd_env()
+    )
+    runs = []
+    for sig, code in ((signal.SIGINT, 130), (signal.SIGTERM, 143)):
+        out = workdir / f"m-{int(sig)}.npz"
+        cmd = [
+            sys.executable,
+            "-m",
+            "lpalfd.cli.main",
+            *map(str, _commands(workdir, out)["fit"]),
+            "--tune",
+        ]
+        proc = subprocess.Popen(
+            cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_lpalfd_env()
+        )
+        runs.append((sig, code, out, proc))
     time.sleep(2.5)
-    proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
-    text = err.decode()
-    assert "Traceback" not in text, text
-    if proc.returncode != 0:  # finished before the signal on a fast machine: nothing to check
-        assert proc.returncode == code, text
-        assert len(text.strip().splitlines()) == 1, text
-        assert not (workdir / "m.npz").exists()
+    for sig, _code, _out, proc in runs:
+        proc.send_signal(sig)
+    for _sig, code, out, proc in runs:
+        _, err = proc.communicate(timeout=60)
+        text = err.decode()
+        assert "Traceback" not in text, text
+        if proc.returncode != 0:  # finished before the signal on a fast machine: nothing to check
+            assert proc.returncode == code, text
+            assert len(text.strip().splitlines()) == 1, text
+            assert not out.exists()
     assert not [p for p in workdir.iterdir() if p.name.endswith(".tmp")]
+    assert pipe.stdout is not None
+    pipe.stdout.read(10)
+    pipe.stdout.close()
+    _, err = pipe.communicate(timeout=60)
+    assert b"Traceback" not in err, err
+    assert pipe.returncode in (0, 2), err
+    assert len(err.decode().strip().splitlines()) <= 1

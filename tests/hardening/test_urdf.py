@@ -4,8 +4,8 @@
 from __future__ import annotations
 
 import pytest
-from conftest import LANKY_URDF, assert_user_error, snapshot
 
+from conftest import LANKY_URDF, assert_user_error, snapshot
 from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.urdf import arm_from_urdf
 
