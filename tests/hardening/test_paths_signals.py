@@ -204,12 +204,14 @@ def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir):
     time.sleep(2.5)
     for sig, _code, _out, proc in runs:
         proc.send_signal(sig)
-    for _sig, code, out, proc in runs:
+    for sig, code, out, proc in runs:
         _, err = proc.communicate(timeout=60)
         text = err.decode()
         assert "Traceback" not in text, text
         if proc.returncode != 0:  # finished before the signal on a fast machine: nothing to check
-            assert proc.returncode == code, text
+            # -sig: Python re-raised the signal at exit (an import interrupted half-way);
+            # a shell reports it as 128 + sig too
+            assert proc.returncode in (code, -sig), text
             assert len(text.strip().splitlines()) == 1, text
             assert not out.exists()
     assert not [p for p in workdir.iterdir() if p.name.endswith(".tmp")]
