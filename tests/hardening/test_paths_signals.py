@@ -126,17 +126,30 @@ def test_reproduce_out_must_be_a_folder(workdir, cli, what):
     assert snapshot(workdir) == before
 
 
+def _device(workdir: Path, name: str, minor: int) -> Path:
+    """``/dev/NAME``, or as root a private node of the same device in ``workdir``: a
+    regression run as root must not replace the system's /dev/null (it did, in 0.1)."""
+    if ROOT:
+        node = workdir / name
+        os.mknod(node, stat.S_IFCHR | 0o666, os.makedev(1, minor))
+        return node
+    if not os.path.exists(f"/dev/{name}"):
+        pytest.skip(f"no /dev/{name}")
+    return Path(f"/dev/{name}")
+
+
 def test_full_disk_is_one_line(workdir, cli):
-    if not os.path.exists("/dev/full"):
-        pytest.skip("no /dev/full")
-    assert_user_error(cli(*_commands(workdir, "/dev/full")["rollout"]), "No space left")
+    full = _device(workdir, "full", 7)
+    assert_user_error(cli(*_commands(workdir, full)["rollout"]), "No space left")
+    assert stat.S_ISCHR(os.stat(full).st_mode)
 
 
 # ------------------------------------------------------------------ special files, modes
 def test_dev_null_stays_a_device(workdir, cli):
-    before = os.stat("/dev/null")
-    assert cli(*_commands(workdir, "/dev/null")["rollout"])[0] == 0
-    after = os.stat("/dev/null")
+    null = _device(workdir, "null", 3)
+    before = os.stat(null)
+    assert cli(*_commands(workdir, null)["rollout"])[0] == 0
+    after = os.stat(null)
     assert stat.S_ISCHR(after.st_mode) and after.st_rdev == before.st_rdev
 
 
