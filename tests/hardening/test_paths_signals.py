@@ -194,9 +194,10 @@ def test_modes_follow_the_umask_and_the_replaced_file(workdir, cli):
 # -------------------------------------------------------------------- pipes and signals
 def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir):
     """Ctrl-C (SIGINT) and SIGTERM during a fit, and a closed pipe (``| head -c 10``),
-    run side by side."""
+    run side by side. The pipe is named /proc/self/fd/1, not /dev/stdout: a regression run
+    as root must not replace the system's /dev/stdout link (0.1 did)."""
     pipe_cmd = [sys.executable, "-m", "lpalfd.cli.main", "rollout", str(workdir / "skill.json"),
-                "--dt", "1e-3", "-o", "/dev/stdout"]  # fmt: skip
+                "--dt", "1e-3", "-o", "/proc/self/fd/1"]  # fmt: skip
     pipe = subprocess.Popen(
         pipe_cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_lpalfd_env()
     )
