@@ -37,7 +37,7 @@ def _commands() -> list[str]:
 
 def test_every_command_of_the_guide_runs(tmp_path, monkeypatch, capsys) -> None:
     blocks = _blocks()
-    assert len(_commands()) >= 20 and len(blocks) >= 2
+    assert len(_commands()) >= 24 and len(blocks) >= 3
     for folder, commands in blocks:
         work = tmp_path / Path(folder).name
         shutil.copytree(ROOT / folder, work)
@@ -54,6 +54,9 @@ def test_every_command_of_the_guide_runs(tmp_path, monkeypatch, capsys) -> None:
                 assert (work / o).is_file(), f"{cmd}: wrote no {o}"
             if argv[0] == "suggest-mapping":
                 assert out.out.startswith("[posture_mapping]")
+            if argv[0] == "rollout" and folder.endswith("ur5"):
+                header = (work / outputs[0]).read_text().splitlines()[0]
+                assert header.endswith("wrist_2_joint,wrist_3_joint"), header  # held joints
 
 
 @pytest.mark.parametrize(("folder", "cmd"), [(f, c) for f, cs in _blocks() for c in cs])

@@ -217,8 +217,9 @@ class WorkspaceAlignment:
                 f"the {self.transform} workspace fit T_aux leaves an RMS residual of "
                 f"{self.aux_residual_ * 1000:.1f} mm ({self.aux_relative_residual_:.0%} of the "
                 f"babbling's spread; affine fit: {self.aux_affine_residual_ * 1000:.1f} mm): "
-                "the posture mapping probably does not suit the arms; check it with "
-                "lpalfd.correspondence.auto_mapping.diagnose_mapping",
+                "the arms' workspaces differ in shape, or the posture mapping does not suit "
+                "them (a hand-written one: compare it with `lpalfd suggest-mapping`, or set "
+                "[posture_mapping] auto = true)",
                 LpalfdWarning,
                 stacklevel=2,
             )

@@ -460,6 +460,9 @@ def make_skill(
         model_summary={
             k: model.summary.get(k) for k in ("n_used", "n_clusters", "held_out", "lpa")
         },
+        fixed=dict(model.fixed),
+        order=list(model.order),
+        limits={k: dict(v) for k, v in model.limits.items()},
     )
 
 
