@@ -78,7 +78,16 @@ _SECTIONS = {
         "degree",
         "drop_invalid",
     },
-    "lpa": {"n_min", "c_min", "n_init", "max_components", "mapping_error", "random_state"},
+    "lpa": {
+        "n_min",
+        "c_min",
+        "n_init",
+        "max_components",
+        "mapping_error",
+        "random_state",
+        "algorithm",
+        "resp_tol",
+    },
     "alignment": {"mode", "transform", "scale"},
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
     "tune": {"n_min", "c_min", "cv"},
@@ -378,6 +387,12 @@ def _parse_lpa(sec: dict[str, Any], w: str) -> dict[str, Any]:
         out["mapping_error"] = get_str(sec, "mapping_error", w, choices=("rms", "paper"))
     if "random_state" in sec:
         out["random_state"] = get_int(sec, "random_state", w, minimum=0, maximum=2**32 - 1)
+    if "algorithm" in sec:
+        out["algorithm"] = get_str(sec, "algorithm", w, choices=("auto", "sparse", "dense"))
+    if "resp_tol" in sec:
+        out["resp_tol"] = get_float(
+            sec, "resp_tol", w, minimum=0.0, maximum=0.1, min_inclusive=False
+        )
     return out
 
 

@@ -596,7 +596,11 @@ def fit_transfer_model(
         }
         bar.update()
     if lpa is None or st.refit:
-        lpa = make_mapping("lpa", random_state=st.seed, n_joints=arm.n_joints, **lpa_params)
+        # progress bars through initEM and EM at large N (the final fit)
+        verbose = progress and corr.n_samples >= 20_000
+        lpa = make_mapping(
+            "lpa", random_state=st.seed, n_joints=arm.n_joints, verbose=verbose, **lpa_params
+        )
         lpa.fit(corr.source, corr.target)
         bar.update()
     bar.close()
