@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, as_points
 from lpalfd.kinematics.base import IKResult
-from lpalfd.kinematics.solver import LMOptions, solve_lm
+from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
 
 __all__ = [
     "Arm",
@@ -578,25 +578,8 @@ class Arm:
         x = as_points(targets, "targets", 3)
         m = x.shape[0]
         opt = self.lm_options(tol=tol, max_iter=max_iter, damping=damping, max_step=max_step)
-        if q0 is None:
-            start = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
-            q = np.tile(start, (m, 1))
-        else:
-            q_arr = as_float_array(q0, "q0")
-            if q_arr.ndim == 1:
-                if q_arr.shape != (self.n_joints,):
-                    raise ValueError(
-                        f"q0 must have shape ({m}, {self.n_joints}) or ({self.n_joints},), "
-                        f"got {q_arr.shape}"
-                    )
-                q = np.tile(q_arr, (m, 1))
-            elif q_arr.shape == (m, self.n_joints):
-                q = q_arr.copy()
-            else:
-                raise ValueError(
-                    f"q0 must have shape ({m}, {self.n_joints}) (one row per target) or "
-                    f"({self.n_joints},), got {q_arr.shape}"
-                )
+        default = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
+        q = start_postures(q0, m, self.n_joints, default)
         return solve_lm(self._fk_jac, x, q, self.lower, self.upper, opt).ik_result()
 
     def lm_options(

@@ -30,14 +30,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lpalfd._checks import check_positive
+from lpalfd._checks import as_float_array, check_positive
+from lpalfd.exceptions import DataError
 from lpalfd.kinematics.base import IKResult
 
-__all__ = ["FkJac", "LMOptions", "LMResult", "lm_step", "solve_lm"]
+__all__ = ["FkJac", "LMOptions", "LMResult", "lm_step", "solve_lm", "start_postures"]
 
 FloatArray = NDArray[np.float64]
 #: ``fk_jac(q (M, n)) -> (x (M, d), J (M, d, n))``, no validation (the solver's inner call).
@@ -247,3 +249,16 @@ def solve_lm(
     if idx.size:
         q[idx], res[idx], lam[idx] = qa, ra, la
     return LMResult(q=q, residual=res, converged=res <= tol, n_iter=it, damping=lam)
+
+
+def start_postures(q0: Any, m: int, n: int, default: FloatArray) -> FloatArray:
+    """The ``(m, n)`` start postures of ``m`` IK targets: ``q0`` of shape ``(m, n)`` (one
+    per target) or ``(n,)`` (the same for all), or ``default`` (``(n,)``) when None."""
+    if q0 is None:
+        return np.tile(np.asarray(default, float), (m, 1))
+    q = as_float_array(q0, "q0")
+    if q.shape == (n,):
+        return np.tile(q, (m, 1))
+    if q.shape == (m, n):
+        return q.copy()
+    raise DataError(f"q0 must have shape ({m}, {n}) (one row per target) or ({n},), got {q.shape}")
