@@ -50,8 +50,20 @@ def main() -> None:
     write_skeleton_csv(
         HERE / "skeleton.csv", t, {names[k]: v for k, v in cam.items() if k in names}
     )
+    write_bvh_demo(HERE / "demo.bvh", q)
     write_pr2_teaches_meka(HERE.parent / "pr2-teaches-meka")
     print(f"wrote the examples in {HERE.parent}")
+
+
+def write_bvh_demo(path: Path, q: np.ndarray) -> None:
+    """The same motion as a BVH file written by bvhio (a walking, turning subject whose
+    left arm draws the "S"; 50 frames/s), with the BVH writer of lpalfd's own tests."""
+    import sys
+
+    sys.path.insert(0, str(FIXTURES.parent / "data"))
+    from test_mocap import write_bvh  # the tests' BVH writer (bvhio)
+
+    write_bvh(path, q)
 
 
 def write_pr2_teaches_meka(folder: Path) -> None:

@@ -65,6 +65,6 @@ def test_commands_name_only_files_of_the_example(folder, cmd) -> None:
     made = {"babble.csv", "model.npz", "skill.json", "teacher_babble.csv", "meka_babble.csv"}
     toks = shlex.split(cmd)
     for i, tok in enumerate(toks):
-        if re.fullmatch(r"[\w.-]+\.(csv|toml|urdf|npz|json)", tok) and tok not in made:
+        if re.fullmatch(r"[\w.-]+\.(csv|toml|urdf|npz|json|bvh)", tok) and tok not in made:
             if toks[i - 1] not in ("-o", "--output"):
                 assert (ROOT / folder / tok).is_file(), f"{cmd}: {tok} is not in {folder}"
