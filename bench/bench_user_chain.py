@@ -225,7 +225,7 @@ def run(
             cfgs["swap"] = PostureMapping(m)
         for key, mp in cfgs.items():
             (work / f"{key}.toml").write_text(_toml(robot, mp, h_home))
-        model_path, out = work / "model.npz", {}
+        model_path = work / "model.npz"
         t0 = time.perf_counter()
         if cli:
             so, se = _cli("fit", "--robot-data", str(bab), "--config", str(work / "main.toml"),
@@ -243,7 +243,9 @@ def run(
         row["t_fit_s"] = time.perf_counter() - t0
         pm = model.summary.get("posture_mapping", {})
         row["mapping_info"] = pm
-        row["same_as_hand"] = bool(np.allclose(model.mapping.matrix, robot.mapping.matrix, atol=0.3))
+        row["same_as_hand"] = bool(
+            np.allclose(model.mapping.matrix, robot.mapping.matrix, atol=0.3)
+        )
         demos = tw.read_demos([demo_csv], human.joint_names)
         q_h = teacher_trajectory(demos[0], human, model.teacher_home)
         q_ref = model.mapping.forward(q_h)
@@ -260,7 +262,8 @@ def run(
                 m = re.search(r"estimated error ([\d.]+) mm mean", so)
                 m2 = re.search(r"rollout vs demonstration .*?: ([\d.]+) mm mean", so2)
                 row[f"{tag}_printed"] = (
-                    float(m.group(1)) if m else np.nan, float(m2.group(1)) if m2 else np.nan
+                    float(m.group(1)) if m else np.nan,
+                    float(m2.group(1)) if m2 else np.nan,
                 )
             else:
                 with warnings.catch_warnings(record=True) as caught:
@@ -274,9 +277,11 @@ def run(
         fwd = model.forward_model()
         d = skill.demonstrations[0]
         sk_lpa = Skill.load(work / "skill_lpa.json") if cli else None
-        q_lpa = (sk_lpa or make_skill(model, demos, progress=False, refine=False)).demonstrations[
-            0
-        ].joints
+        q_lpa = (
+            (sk_lpa or make_skill(model, demos, progress=False, refine=False))
+            .demonstrations[0]
+            .joints
+        )
         t1 = time.perf_counter()
         res = refine_trajectory(fwd, q_lpa, d.target_path, lower=model.lower, upper=model.upper)
         row["t_refine_s"] = time.perf_counter() - t1

@@ -239,3 +239,51 @@ def test_learn_forward_model_picks_degree(setup, meka):
     assert np.linalg.norm(small.fk(q) - meka.fk(q), axis=1).mean() < 0.05
     with pytest.raises(ValueError, match="too few babbling samples"):
         learn_forward_model(setup.q[:30], setup.x[:30])
+
+
+def test_trig_basis_is_exact_on_a_revolute_chain(setup, meka):
+    from lpalfd.kinematics.learned import learn_forward_model
+
+    # 1,000 samples: the local fits alone miss by about 0.6 mm; the revolute-chain basis
+    # spans the FK of a serial revolute arm exactly
+    q, x = setup.q[:1000], setup.x[:1000]
+    model = learn_forward_model(q, x)
+    assert model.basis == "trig" and not model.local
+    qt = _held_out(setup.lo, setup.hi, 200, seed=7)
+    assert np.linalg.norm(model.fk(qt) - meka.fk(qt), axis=1).max() < 1e-6
+    assert np.abs(model.jacobian(qt) - meka.jacobian(qt)).max() < 1e-5
+    assert np.all(model.fk_uncertainty(qt) < 1e-6)
+    # the saved parameters rebuild the same model (TransferModel.forward_model does)
+    again = BabbledArm(q, x, **model.params())
+    np.testing.assert_allclose(again.fk(qt), model.fk(qt), atol=1e-12)
+    # the local fits carry what the basis cannot (a position quadratic in one angle)
+    bent = x + 0.01 * np.column_stack([q[:, 0] ** 2, np.zeros((1000, 2))])
+    local = learn_forward_model(q, bent, basis="none")
+    auto = learn_forward_model(q, bent)
+    want = meka.fk(qt) + 0.01 * np.column_stack([qt[:, 0] ** 2, np.zeros((200, 2))])
+    e_auto = np.linalg.norm(auto.fk(qt) - want, axis=1).mean()
+    assert e_auto <= 1.05 * np.linalg.norm(local.fk(qt) - want, axis=1).mean()
+
+
+def test_trig_basis_averages_noise(setup, meka):
+    from lpalfd.kinematics.learned import learn_forward_model
+
+    noisy = setup.x + np.random.default_rng(3).normal(0.0, 0.002, setup.x.shape)
+    model = learn_forward_model(setup.q, noisy)
+    plain = learn_forward_model(setup.q, noisy, basis="none")
+    qt = _held_out(setup.lo, setup.hi, 200, seed=8)
+    err = np.linalg.norm(model.fk(qt) - meka.fk(qt), axis=1)
+    assert model.basis == "trig"
+    assert err.mean() < 0.5e-3 < np.linalg.norm(plain.fk(qt) - meka.fk(qt), axis=1).mean()
+    # its own uncertainty tracks the error (standard error of the global fit)
+    unc = model.fk_uncertainty(qt).mean()
+    assert 0.5 * err.mean() < unc < 2.0 * err.mean()
+
+
+def test_trig_basis_bad_input(setup):
+    with pytest.raises(ValueError, match="basis must be"):
+        BabbledArm(setup.q, setup.x, basis="poly")
+    with pytest.raises(ValueError, match="local=False needs"):
+        BabbledArm(setup.q, setup.x, local=False)
+    with pytest.raises(ValueError, match="basis 'trig' needs"):
+        BabbledArm(setup.q[:150], setup.x[:150], basis="trig")

@@ -44,9 +44,10 @@ def test_estimate_tracks_true_error(case):
     assert abs(est.max_m - true.max()) <= max(0.3 * true.max(), 1e-3)
     assert est.reliable and est.n_clipped == 0 and est.outside.size == 0
     assert 0 < est.uncertainty_m < 2e-3
-    # at the true joints the estimate is small, within its own uncertainty
+    # at the true joints the estimate is small, within its own uncertainty (or below a
+    # micrometre: the revolute-chain basis makes the model exact to numerical precision)
     exact = estimate_error(case.model, case.q_path, case.target)
-    assert exact.mean_m < 3 * exact.uncertainty_m
+    assert exact.mean_m < 3 * exact.uncertainty_m + 1e-6
     assert not error_warnings(est, threshold_m=0.02)
     (msg,) = error_warnings(est, name="letter A", threshold_m=0.005)
     assert "letter A" in msg and "mm" in msg and "\n" not in msg

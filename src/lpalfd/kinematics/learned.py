@@ -16,6 +16,14 @@ teacher's own babbling ``(q, x)`` (joint angles and measured end-effector positi
   ``(M, p, p)`` normal equations with a small ridge, solved by one batched
   :func:`numpy.linalg.solve` (no per-query ``lstsq``).
 * ``jacobian(q)`` is that ``J``.
+* optionally (``basis="trig"``, chosen by :func:`learn_forward_model` when the held-out
+  error says so) the local fits model the residual of a global least-squares fit on the
+  products of ``1, sin, 1 - cos`` of every joint angle (:func:`trig_features`), a basis
+  that spans the forward kinematics of any serial revolute chain exactly: on the public
+  arms and the shipped PR2 / Meka it is exact to numerical precision from ~400 noiseless
+  samples, and with 2 mm of noise on 5,000 samples it errs by about 0.28 mm instead of
+  0.9 mm. A deviation from pure interpolation (it assumes revolute joints); the
+  held-out check falls back to the local fits when the assumption does not hold.
 * ``ik`` is the same damped-least-squares (Levenberg-Marquardt) scheme as
   :meth:`lpalfd.kinematics.arm.Arm.ik`, with these ``fk``/``J`` and the babbled joint
   ranges as limits, so it stays in the start posture's basin as the paper's biased IK
@@ -50,7 +58,14 @@ from lpalfd._checks import as_float_array, as_points, check_positive
 from lpalfd.kinematics.arm import IKResult, warm_started_ik
 from lpalfd.kinematics.solver import LMOptions, solve_lm
 
-__all__ = ["BabbledArm", "LearnedArm", "learn_forward_model", "local_linear_fits"]
+__all__ = [
+    "TRIG_MAX_JOINTS",
+    "BabbledArm",
+    "LearnedArm",
+    "learn_forward_model",
+    "local_linear_fits",
+    "trig_features",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -65,6 +80,49 @@ _MIN_PROGRESS = 0.02
 
 def _n_params(n: int, degree: int) -> int:
     return 1 + n + (n * (n + 1) // 2 if degree == 2 else 0)
+
+
+#: Global bases of :class:`BabbledArm` (``basis``).
+_BASES = ("none", "trig")
+#: The "trig" basis is used for at most this many joints (3^n terms: 729 for 6).
+TRIG_MAX_JOINTS = 6
+
+
+def _n_trig(n: int) -> int:
+    return int(3**n)
+
+
+def trig_features(
+    q: FloatArray, centre: FloatArray, *, jacobian: bool = False
+) -> tuple[FloatArray, FloatArray | None]:
+    """The revolute-chain basis: every product of one of ``1, sin u_i, 1 - cos u_i`` per joint.
+
+    ``u = q - centre``. The position of the tool point of a serial chain of revolute
+    joints is, in each joint, a combination of ``1, cos q_i, sin q_i`` (one rotation per
+    joint), so it lies exactly in the span of these ``3^n`` products (``1 - cos`` and
+    ``sin`` of the angle from the babbling's centre span the same space, better scaled
+    over a babbled box). Returns the features ``(M, 3^n)`` and, with ``jacobian``, their
+    derivatives ``(M, n, 3^n)`` per joint.
+    """
+    m, n = q.shape
+    u = q - centre
+    phi = np.stack([np.ones_like(u), np.sin(u), 1.0 - np.cos(u)], axis=2)  # (M, n, 3)
+
+    def product(factors: list[FloatArray]) -> FloatArray:
+        out = factors[0]
+        for f in factors[1:]:
+            out = (out[:, :, None] * f[:, None, :]).reshape(m, -1)
+        return out
+
+    feats = product([phi[:, i] for i in range(n)])
+    if not jacobian:
+        return feats, None
+    dphi = np.stack([np.zeros_like(u), np.cos(u), np.sin(u)], axis=2)
+    d = np.stack(
+        [product([dphi[:, i] if i == j else phi[:, i] for i in range(n)]) for j in range(n)],
+        axis=1,
+    )
+    return feats, d
 
 
 def local_linear_fits(
@@ -215,6 +273,15 @@ class BabbledArm:
         median error drops from about 2.6 mm (degree 1) to 0.15 mm (degree 2).
     min_tol : float
         Floor (m) of the IK tolerance (see the module docstring).
+    basis : {"none", "trig"}
+        ``"trig"``: a global least-squares fit on the revolute-chain basis
+        (:func:`trig_features`, ``3^n`` terms, exact for a serial revolute arm) under the
+        local fits, which then model only its residual. ``"none"`` (default): the local
+        fits alone (pure interpolation of the babbling).
+    local : bool
+        With ``basis="trig"``: ``False`` drops the local fits (the global fit alone,
+        which averages measurement noise over every sample; its uncertainty is the
+        fit's standard error).
 
     Attributes
     ----------
@@ -240,6 +307,8 @@ class BabbledArm:
         kernel: str = "tricube",
         degree: int = 2,
         min_tol: float = 1e-4,
+        basis: str = "none",
+        local: bool = True,
     ) -> None:
         qa = as_float_array(q, "q", ndim=2)
         n = qa.shape[1]
@@ -268,6 +337,15 @@ class BabbledArm:
             )
         if kernel not in _KERNELS:
             raise ValueError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
+        if basis not in _BASES:
+            raise ValueError(f"basis must be one of {_BASES}, got {basis!r}")
+        if basis == "trig" and (n > TRIG_MAX_JOINTS or qa.shape[0] < 2 * _n_trig(n)):
+            raise ValueError(
+                f"basis 'trig' needs at most {TRIG_MAX_JOINTS} joints and at least "
+                f"{2 * _n_trig(n)} samples for {n} joints, got {n} joints and {qa.shape[0]}"
+            )
+        if not local and basis == "none":
+            raise ValueError("local=False needs a global basis (basis='trig')")
         check_positive(min_tol, "min_tol")
         if not (np.isfinite(ridge) and ridge >= 0):
             raise ValueError(f"ridge must be a finite number >= 0, got {ridge!r}")
@@ -296,8 +374,29 @@ class BabbledArm:
         self.kernel = kernel
         self.degree = int(degree)
         self.min_tol = float(min_tol)
+        self.basis = basis
         self.q_ = qa.copy()
         self.x_ = xa.copy()
+        # "trig": a global least-squares fit on the revolute-chain basis (exact for a
+        # serial revolute arm, and it averages noise over every sample); the local fits
+        # then model only what it leaves (unmodelled effects, noise)
+        self._centre = (qa.min(axis=0) + qa.max(axis=0)) / 2
+        self._coef: FloatArray | None = None
+        self._resid = self.x_
+        self.local = bool(local)
+        if basis == "trig":
+            feats, _ = trig_features(qa, self._centre)
+            # normal equations with a tiny ridge (an SVD of the tall design was measured
+            # 50-100x slower with the OpenBLAS builds we run on, as in skills.dmp)
+            gram = feats.T @ feats
+            lam = 1e-13 * float(np.trace(gram)) / gram.shape[0]
+            gram[np.diag_indices_from(gram)] += lam
+            self._ginv = np.linalg.inv(gram)
+            self._coef = self._ginv @ (feats.T @ xa)
+            self._resid = xa - feats @ self._coef
+            dof = max(qa.shape[0] - feats.shape[1], 1)
+            # residual scale (m, the three axes summed): the global fit's noise level
+            self._sigma = float(np.sqrt(np.sum(self._resid**2) / dof))
         self.lower = lower
         self.upper = upper
         self.lower.setflags(write=False)
@@ -324,6 +423,8 @@ class BabbledArm:
             "degree": self.degree,
             "min_tol": self.min_tol,
             "home": self.home.tolist(),
+            "basis": self.basis,
+            "local": self.local,
         }
 
     # --------------------------------------------------------------- helpers
@@ -355,11 +456,26 @@ class BabbledArm:
             )
         return arr[0] if single else arr
 
+    def _global(self, q: FloatArray) -> tuple[FloatArray, FloatArray] | None:
+        if self._coef is None:
+            return None
+        feats, d = trig_features(q, self._centre, jacobian=True)
+        assert d is not None
+        return feats @ self._coef, np.einsum("mjf,fd->mdj", d, self._coef)
+
     def _fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        return local_linear_fits(
-            self._tree, self.q_, self.x_, self._scale, q, self.k,
+        if not self.local:
+            g = self._global(q)
+            assert g is not None
+            return g
+        x, jac = local_linear_fits(
+            self._tree, self.q_, self._resid, self._scale, q, self.k,
             kernel=self.kernel, ridge=self.ridge, degree=self.degree,
         )  # fmt: skip
+        g = self._global(q)
+        if g is not None:
+            x, jac = x + g[0], jac + g[1]
+        return x, jac
 
     # ------------------------------------------------------------ kinematics
     def fk(self, q: ArrayLike) -> FloatArray:
@@ -400,10 +516,24 @@ class BabbledArm:
             times the true mean error on the public arms (conservative).
         """
         arr, _ = self._as_q(q, "q")
-        return local_linear_fits(
-            self._tree, self.q_, self.x_, self._scale, arr, self.k,
+        if not self.local:
+            # the global fit's standard error at the query: sigma * sqrt(leverage)
+            feats, d = trig_features(arr, self._centre, jacobian=True)
+            assert d is not None and self._coef is not None
+            lev = np.einsum("mf,fg,mg->m", feats, self._ginv, feats)
+            return (
+                feats @ self._coef,
+                np.einsum("mjf,fd->mdj", d, self._coef),
+                self._sigma * np.sqrt(lev),
+            )
+        x, jac, unc = local_linear_fits(
+            self._tree, self.q_, self._resid, self._scale, arr, self.k,
             kernel=self.kernel, ridge=self.ridge, degree=self.degree, return_loo=True,
-        )  # type: ignore[return-value]  # fmt: skip
+        )  # type: ignore[misc]  # fmt: skip
+        g = self._global(arr)
+        if g is not None:
+            x, jac = x + g[0], jac + g[1]
+        return x, jac, unc
 
     def fk_uncertainty(self, q: ArrayLike) -> FloatArray:
         """The model's own error estimate (m) near each posture ``(N,)``; see :meth:`predict`."""
@@ -543,6 +673,7 @@ def learn_forward_model(
     degree: int | None = None,
     n_holdout: int = 300,
     random_state: int = 0,
+    basis: str = "auto",
     **kw: Any,
 ) -> BabbledArm:
     """Learn the forward model of a robot from its babbling ``(q, x)``.
@@ -572,6 +703,17 @@ def learn_forward_model(
         Held-out samples for ``k="auto"``.
     random_state : int
         Seed of the held-out draw.
+    basis : {"auto", "none", "trig"}
+        Global basis under the local fits (:class:`BabbledArm`). ``"auto"`` (default):
+        ``"trig"`` (the revolute-chain basis, exact for a serial revolute arm) is tried
+        too, when there are at most :data:`TRIG_MAX_JOINTS` joints and at least
+        ``4 * 3^n`` samples (324 for 4 joints), and kept only when it lowers the
+        held-out error (a prismatic joint or a coupled chain is not in its span; the
+        local fits then carry the misfit). A deviation from the pure interpolation of the
+        babbling: it assumes revolute joints, which the held-out check verifies. On the
+        public arms (N = 1,000 to 5,000, ``bench/bench_user_chain.py``) the model error
+        drops from 0.2-1 mm to numerical precision noiseless, and with 2 mm of noise to
+        about ``2 mm * sqrt(81 / N)``.
     **kw
         Other :class:`BabbledArm` parameters (``home``, ``ridge``, ``kernel``, ``min_tol``).
     """
@@ -583,20 +725,39 @@ def learn_forward_model(
         k2 = max(4 * _n_params(n, 2), 20) if not isinstance(k, (int, np.integer)) else int(k)
         degree = 2 if m >= max(2 * k2, 10 * (n + 1)) and k2 > _n_params(n, 2) else 1
     base = max(4 * _n_params(n, degree), 20)
+    if basis not in ("auto", *_BASES):
+        raise ValueError(f"basis must be 'auto' or one of {_BASES}, got {basis!r}")
+    trig_ok = n <= TRIG_MAX_JOINTS and m >= 4 * _n_trig(n)
+    bases = ["none", "trig"] if basis == "auto" and trig_ok else [basis]
+    if basis == "auto" and not trig_ok:
+        bases = ["none"]
+    check_positive(n_holdout, "n_holdout", integer=True)
+    n_out = min(int(n_holdout), m // 10)
     if isinstance(k, str):
         if k != "auto":
             raise ValueError(f"k must be an integer, 'auto' or None, got {k!r}")
-        check_positive(n_holdout, "n_holdout", integer=True)
-        n_out = min(int(n_holdout), m // 10)
-        candidates = [c * base for c in (1, 2, 4, 8) if 2 * c * base <= m - n_out]
-        k = base
-        if n_out >= 20 and len(candidates) > 1:
-            perm = np.random.default_rng(random_state).permutation(m)
-            test, train = perm[:n_out], perm[n_out:]
-            best = np.inf
-            for kk in candidates:
-                fit = BabbledArm(qa[train], xa[train], k=kk, degree=degree, **kw)
-                e = float(np.mean(np.sum((fit.fk(qa[test]) - xa[test]) ** 2, axis=1)))
-                if e < best * 0.97:  # a larger k must clearly win (it costs time)
-                    best, k = e, kk
-    return BabbledArm(qa, xa, joint_names=joint_names, name=name, k=k, degree=degree, **kw)
+        k_cands: list[int | None] = [
+            c * base for c in (1, 2, 4, 8) if 2 * c * base <= m - n_out
+        ] or [base]
+    else:
+        k_cands = [k]
+    chosen: tuple[str, int | None, bool] = (bases[0], k_cands[0], True)
+    if n_out >= 20 and len(bases) * len(k_cands) > 1:
+        perm = np.random.default_rng(random_state).permutation(m)
+        test, train = perm[:n_out], perm[n_out:]
+        best = np.inf
+        # candidates in order of cost; "trig" without local fits (the global fit alone:
+        # cheapest, and the best noise averaging when the arm is a revolute chain) first
+        cands = [("trig", kk, False) for kk in k_cands[:1] if "trig" in bases]
+        cands += [(bb, kk, True) for bb in bases for kk in k_cands]
+        for bb, kk, loc in cands:
+            fit = BabbledArm(qa[train], xa[train], k=kk, degree=degree, basis=bb, local=loc, **kw)
+            e = float(np.mean(np.sum((fit.fk(qa[test]) - xa[test]) ** 2, axis=1)))
+            # a costlier candidate must clearly win; below 1 micrometre (a model exact to
+            # numerical precision) nothing can
+            if e < best * 0.97 and best > 1e-12:
+                best, chosen = e, (bb, kk, loc)
+    return BabbledArm(
+        qa, xa, joint_names=joint_names, name=name, k=chosen[1], degree=degree,
+        basis=chosen[0], local=chosen[2], **kw,
+    )  # fmt: skip
