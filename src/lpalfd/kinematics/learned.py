@@ -757,6 +757,8 @@ def learn_forward_model(
             # numerical precision) nothing can
             if e < best * 0.97 and best > 1e-12:
                 best, chosen = e, (bb, kk, loc)
+            if best <= 1e-12:
+                break
     return BabbledArm(
         qa, xa, joint_names=joint_names, name=name, k=chosen[1], degree=degree,
         basis=chosen[0], local=chosen[2], **kw,
