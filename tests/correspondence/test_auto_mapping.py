@@ -16,7 +16,7 @@ from lpalfd.correspondence.auto_mapping import (
     mapping_to_toml,
     score_mapping,
 )
-from lpalfd.exceptions import ResourceLimitError
+from lpalfd.exceptions import LpalfdWarning, ResourceLimitError
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
 
@@ -75,13 +75,14 @@ def test_a_swapped_mapping_is_flagged_and_points_to_the_found_one(human, meka) -
     assert good.ok, good.message
     swapped = mapping.matrix.copy()
     swapped[[0, 1]] = swapped[[1, 0]]
-    bad = diagnose_mapping(human, PostureMapping(swapped, name="hand"), q, x, auto=res)
+    with pytest.warns(LpalfdWarning, match=r"looks wrong.*\[posture_mapping\] auto = true"):
+        bad = diagnose_mapping(human, PostureMapping(swapped, name="hand"), q, x, auto=res)
     assert not bad.ok
     assert "looks wrong" in bad.message and "auto = true" in bad.message
     assert "[posture_mapping]" in bad.message
     assert bad.to_dict()["auto"]["best"]["score"] == res.best.score
     # without a search the verdict still comes from the workspace fit
-    alone = diagnose_mapping(human, PostureMapping(swapped), q, x, search=False)
+    alone = diagnose_mapping(human, PostureMapping(swapped), q, x, search=False, warn=False)
     assert not alone.ok and alone.auto is None
 
 

@@ -52,6 +52,7 @@ from __future__ import annotations
 
 import itertools
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -67,7 +68,7 @@ from lpalfd.correspondence.workspace import (
     DEFAULT_MAX_RELATIVE_RESIDUAL,
     AuxTransform,
 )
-from lpalfd.exceptions import ConfigError, DataError, ResourceLimitError
+from lpalfd.exceptions import ConfigError, DataError, LpalfdWarning, ResourceLimitError
 
 if TYPE_CHECKING:
     from lpalfd.kinematics.arm import Arm
@@ -905,6 +906,7 @@ def diagnose_mapping(
     min_reach: float = 0.8,
     worse_factor: float = 1.5,
     up: ArrayLike | None = (0.0, 0.0, 1.0),
+    warn: bool = True,
     **auto_kwargs: Any,
 ) -> MappingDiagnosis:
     """Say whether a posture mapping suits the babbling, and point to the found one.
@@ -915,6 +917,10 @@ def diagnose_mapping(
     when its ``T_aux`` residual exceeds ``max_relative_residual`` of the spread.
 
     ``auto_kwargs`` go to :func:`auto_mapping` (e.g. ``teacher_home``, ``robot_home``).
+    A flagged mapping also raises an :class:`~lpalfd.exceptions.LpalfdWarning` (one
+    line, pointing to ``[posture_mapping] auto = true``; ``warn=False`` for silence),
+    so that ``fit`` says it where the user looks; the message with the TOML to paste is
+    in the result.
     """
     given = score_mapping(teacher, mapping, robot_q, robot_x, transform=transform, up=up)
     if auto is None and search:
@@ -946,6 +952,16 @@ def diagnose_mapping(
             msg += f"; the best found mapping scores {auto.best.score:.3f} (this one {given.score:.3f})"
         return MappingDiagnosis(True, msg, given, auto)
     msg = f"{head} looks wrong: " + "; ".join(problems) + "."
+    if warn:
+        hint = (
+            " Found from the babbling: "
+            + auto.best.describe(auto.teacher_names, auto.robot_names)
+            + ". Use it with [posture_mapping] auto = true (or paste its TOML, printed by "
+            "lpalfd.correspondence.auto_mapping.diagnose_mapping)"
+            if auto is not None
+            else " Try [posture_mapping] auto = true (the mapping searched from the babbling)"
+        )
+        warnings.warn(msg + hint, LpalfdWarning, stacklevel=2)
     if auto is not None:
         msg += (
             " Found from the babbling: "
