@@ -31,6 +31,18 @@ Meka), in a fresh directory:
 ``--swap`` also fits with the hand mapping's first two robot joints swapped and reports
 whether ``fit`` flags it (the summary's verdict, and whether the CLI prints it).
 
+Measured (shared 2-core machine, load 7-10; seed 0 unless said): with the revolute-chain
+basis of the learned model (``learn_forward_model`` picks it by the held-out error) the
+refined transfer misses by 0.001-0.05 mm at N = 1,000-5,000 (0.3-0.4 mm on the Panda at
+N = 500, where 28 of 200 target samples lie outside the babbled box and are reported),
+the rollout by 0.08-0.17 mm (DMP encoding from rest; 0.09-0.10 mm with the start
+velocity), the estimate equals the oracle to 0.01 mm, the shape residual is 0.06-0.46 mm
+with the hand or the found mapping; 2 mm noise, N = 5,000, 2 seeds: 0.14-0.42 mm where
+reachable. Before it (local fits alone): 0.14-0.37 mm at N = 5,000 but 0.6-2 mm at
+N = 500-1,000. A letter partly outside the babbled region (seed 1 on the Panda and the
+xArm7: 38-80 of 200 samples) is reported as such by ``transfer``; the rest is reached
+to 0.13-0.37 mm.
+
 Usage::
 
     python bench/bench_user_chain.py                               # 6 arms, N = 5000, hand
