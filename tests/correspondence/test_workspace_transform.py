@@ -71,7 +71,7 @@ def test_a_wrong_mapping_is_warned_about(human, meka_babbling) -> None:
         WorkspaceAlignment(human, mapping).fit(q, x, demos)  # the right one: silent
     swapped = mapping.matrix.copy()
     swapped[[0, 1]] = swapped[[1, 0]]
-    with pytest.warns(LpalfdWarning, match="diagnose_mapping"):
+    with pytest.warns(LpalfdWarning, match="suggest-mapping"):
         WorkspaceAlignment(human, PostureMapping(swapped)).fit(q, x, demos)
 
 

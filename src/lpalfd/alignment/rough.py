@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import LpalfdWarning, as_float_array
+from lpalfd.exceptions import LpalfdError
 
 RoughMode = Literal["full", "rotation", "translation"]
 _MODES = ("full", "rotation", "translation")
@@ -45,11 +46,11 @@ class AffineTransform:
     def __post_init__(self) -> None:
         m = as_float_array(self.matrix, "matrix", ndim=2)
         if m.shape[0] != m.shape[1] or m.shape[0] < 2:
-            raise ValueError(f"matrix must be square (d+1, d+1), got shape {m.shape}")
+            raise LpalfdError(f"matrix must be square (d+1, d+1), got shape {m.shape}")
         expected = np.zeros(m.shape[0])
         expected[-1] = 1.0
         if not np.allclose(m[-1], expected, atol=1e-12):
-            raise ValueError(
+            raise LpalfdError(
                 f"the last row of an affine matrix must be [0, ..., 0, 1], got {m[-1]}"
             )
         m = m.copy()
@@ -68,7 +69,7 @@ class AffineTransform:
         a = as_float_array(linear, "linear", ndim=2)
         b = as_float_array(translation, "translation", ndim=1)
         if a.shape != (b.size, b.size):
-            raise ValueError(f"linear {a.shape} and translation {b.shape} do not match")
+            raise LpalfdError(f"linear {a.shape} and translation {b.shape} do not match")
         m = np.eye(b.size + 1)
         m[:-1, :-1] = a
         m[:-1, -1] = b
@@ -103,7 +104,7 @@ class AffineTransform:
         """The inverse transform; ``ValueError`` if the linear part is singular."""
         cond = np.linalg.cond(self.linear)
         if not np.isfinite(cond) or cond > 1e12:
-            raise ValueError(
+            raise LpalfdError(
                 f"the affine transform is not invertible (condition number {cond:.3g})"
             )
         return AffineTransform(np.linalg.inv(self.matrix))
@@ -111,7 +112,7 @@ class AffineTransform:
     def compose(self, first: AffineTransform) -> AffineTransform:
         """``self ∘ first``: apply ``first``, then ``self``."""
         if first.dim != self.dim:
-            raise ValueError(f"cannot compose a {self.dim}-D with a {first.dim}-D transform")
+            raise LpalfdError(f"cannot compose a {self.dim}-D with a {first.dim}-D transform")
         return AffineTransform(self.matrix @ first.matrix)
 
     def scale(self) -> float:
@@ -179,14 +180,14 @@ def fit_affine(source: ArrayLike, target: ArrayLike) -> AffineTransform:
     s = as_float_array(source, "source", ndim=2, min_rows=2)
     t = as_float_array(target, "target", ndim=2, n_cols=s.shape[1])
     if t.shape[0] != s.shape[0]:
-        raise ValueError(f"source has {s.shape[0]} points but target has {t.shape[0]}")
+        raise LpalfdError(f"source has {s.shape[0]} points but target has {t.shape[0]}")
     d = s.shape[1]
     if s.shape[0] < d + 1:
-        raise ValueError(f"an affine fit in {d}-D needs at least {d + 1} points, got {s.shape[0]}")
+        raise LpalfdError(f"an affine fit in {d}-D needs at least {d + 1} points, got {s.shape[0]}")
     mu_s, mu_t = s.mean(axis=0), t.mean(axis=0)
     sc = s - mu_s
     if np.linalg.matrix_rank(sc) < d:
-        raise ValueError("source points are degenerate (they lie on a plane or line)")
+        raise LpalfdError("source points are degenerate (they lie on a plane or line)")
     sol, *_ = np.linalg.lstsq(sc, t - mu_t, rcond=None)
     a = sol.T
     return AffineTransform.from_parts(a, mu_t - a @ mu_s)
@@ -228,14 +229,14 @@ def fit_similarity(
     s = as_float_array(source, "source", ndim=2, min_rows=2)
     t = as_float_array(target, "target", ndim=2, n_cols=s.shape[1])
     if t.shape[0] != s.shape[0]:
-        raise ValueError(f"source has {s.shape[0]} points but target has {t.shape[0]}")
+        raise LpalfdError(f"source has {s.shape[0]} points but target has {t.shape[0]}")
     mu_s, mu_t = s.mean(axis=0), t.mean(axis=0)
     sc, tc = s - mu_s, t - mu_t
     var_s = float(np.sum(sc**2)) / s.shape[0]
     if var_s <= 0:
-        raise ValueError("source points are degenerate (all the same point)")
+        raise LpalfdError("source points are degenerate (all the same point)")
     if scale not in ("lsq", "spread"):
-        raise ValueError(f"scale must be 'lsq' or 'spread', got {scale!r}")
+        raise LpalfdError(f"scale must be 'lsq' or 'spread', got {scale!r}")
     if with_scale and scale == "spread":
         rot = similarity_linear(sc, tc, with_scale=False)
         a = rot * np.sqrt(np.sum(tc**2) / np.sum(sc**2))
@@ -279,7 +280,7 @@ def gaussian_kl(mu_s: ArrayLike, cov_s: ArrayLike, mu_t: ArrayLike, cov_t: Array
     m = cov_s @ inv_t
     sign, logdet = np.linalg.slogdet(m)
     if sign <= 0:
-        raise ValueError("covariance matrices must be positive definite")
+        raise LpalfdError("covariance matrices must be positive definite")
     return 0.5 * float(diff @ inv_t @ diff + np.trace(m) - d - logdet)
 
 
@@ -326,7 +327,7 @@ class RoughAlignment:
         target : array_like of shape (M, d)
         """
         if self.mode not in _MODES:
-            raise ValueError(f"mode must be one of {_MODES}, got {self.mode!r}")
+            raise LpalfdError(f"mode must be one of {_MODES}, got {self.mode!r}")
         s = as_float_array(source, "source", ndim=2, min_rows=2)
         t = as_float_array(target, "target", ndim=2, n_cols=s.shape[1], min_rows=2)
         mu_s, mu_t = s.mean(axis=0), t.mean(axis=0)
@@ -335,7 +336,7 @@ class RoughAlignment:
         lam_s, u_s = _sorted_eigh(cov_s)
         lam_t, u_t = _sorted_eigh(cov_t)
         if lam_s[0] <= 0 or lam_t[0] <= 0:
-            raise ValueError("source and target must not be single repeated points")
+            raise LpalfdError("source and target must not be single repeated points")
         if self.mode == "full" and min(lam_s[-1] / lam_s[0], lam_t[-1] / lam_t[0]) < 1e-4:
             warnings.warn(
                 "rough alignment in 'full' mode on nearly flat points (e.g. demonstrations in "
@@ -370,7 +371,7 @@ class RoughAlignment:
     def transform(self, points: ArrayLike) -> NDArray[np.float64]:
         """Map source-frame points into the target frame."""
         if not hasattr(self, "transform_"):
-            raise ValueError("RoughAlignment is not fitted yet: call fit(source, target) first")
+            raise LpalfdError("RoughAlignment is not fitted yet: call fit(source, target) first")
         return self.transform_.apply(points)
 
 

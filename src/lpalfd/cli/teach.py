@@ -326,8 +326,8 @@ def _print_alignment_and_mapping(s: dict[str, Any]) -> None:
         print(pm["report"])
         print("the mapping as a robot.toml section (paste it to fix the mapping):")
         print(pm["toml"])
-    elif pm.get("ok") is False:
-        print(f"lpalfd fit: warning: {pm['message']}", file=sys.stderr)
+    # a hand-written mapping that the babbling disagrees with is a warning of
+    # diagnose_mapping (printed with the other warnings)
 
 
 def _cmd_transfer(args: argparse.Namespace) -> int:

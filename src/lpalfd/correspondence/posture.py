@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array
+from lpalfd.exceptions import LpalfdError
 
 _HALF_PI = np.pi / 2
 
@@ -84,11 +85,11 @@ class PostureMapping:
     ) -> None:
         m = as_float_array(matrix, "posture mapping matrix", ndim=2)
         if m.shape[0] < 2 or m.shape[1] < 2:
-            raise ValueError(f"posture mapping matrix must be at least 2x2, got {m.shape}")
+            raise LpalfdError(f"posture mapping matrix must be at least 2x2, got {m.shape}")
         last = np.zeros(m.shape[1])
         last[-1] = 1.0
         if not np.allclose(m[-1], last):
-            raise ValueError(
+            raise LpalfdError(
                 "the last row of a posture mapping matrix must be [0, ..., 0, 1] "
                 f"(homogeneous coordinates), got {m[-1].tolist()}"
             )
@@ -99,7 +100,7 @@ class PostureMapping:
         else:
             rest = as_float_array(source_rest, "source_rest", ndim=1)
             if rest.size != m.shape[1] - 1:
-                raise ValueError(
+                raise LpalfdError(
                     f"source_rest needs one value per teacher joint ({m.shape[1] - 1}), "
                     f"got {rest.size}"
                 )
@@ -118,9 +119,9 @@ class PostureMapping:
         key = robot.lower()
         table = {"default": DEFAULT_MATRICES, "paper": PAPER_MATRICES}.get(variant)
         if table is None:
-            raise ValueError(f"variant must be 'default' or 'paper', got {variant!r}")
+            raise LpalfdError(f"variant must be 'default' or 'paper', got {variant!r}")
         if key not in table:
-            raise ValueError(f"no posture mapping for robot {robot!r}; known: {sorted(table)}")
+            raise LpalfdError(f"no posture mapping for robot {robot!r}; known: {sorted(table)}")
         return cls(table[key], name=f"human->{key}" + ("" if variant == "default" else " (paper)"))
 
     @classmethod
@@ -142,13 +143,13 @@ class PostureMapping:
         n_t = len(perm)
         n_s = n_source if n_source is not None else n_t
         if any(p < -1 or p >= n_s for p in perm):
-            raise ValueError(
+            raise LpalfdError(
                 f"permutation entries must be in [0, {n_s}) (or -1: no counterpart), got {perm}"
             )
         sg = np.ones(n_t) if signs is None else as_float_array(signs, "signs", ndim=1)
         off = np.zeros(n_t) if offsets is None else as_float_array(offsets, "offsets", ndim=1)
         if sg.size != n_t or off.size != n_t:
-            raise ValueError(
+            raise LpalfdError(
                 f"signs ({sg.size}) and offsets ({off.size}) must have one entry per "
                 f"robot joint ({n_t})"
             )
@@ -209,7 +210,7 @@ class PostureMapping:
     def compose(self, first: PostureMapping) -> PostureMapping:
         """``self ∘ first``: e.g. ``human->meka ∘ pr2->human`` gives ``pr2->meka``."""
         if first.n_target != self.n_source:
-            raise ValueError(
+            raise LpalfdError(
                 f"cannot compose: the first mapping gives {first.n_target} joints, "
                 f"this one expects {self.n_source}"
             )
@@ -227,7 +228,7 @@ class PostureMapping:
     def from_dict(cls, data: dict[str, Any]) -> PostureMapping:
         """Inverse of :meth:`to_dict`."""
         if "matrix" not in data:
-            raise ValueError("a posture mapping needs a 'matrix' entry")
+            raise LpalfdError("a posture mapping needs a 'matrix' entry")
         return cls(
             np.asarray(data["matrix"], dtype=float),
             name=data.get("name"),

@@ -58,7 +58,7 @@ from lpalfd.alignment.rough import (
     fit_affine,
     fit_similarity,
 )
-from lpalfd.exceptions import ConfigError, DataError, LpalfdWarning
+from lpalfd.exceptions import ConfigError, DataError, LpalfdError, LpalfdWarning
 
 if TYPE_CHECKING:
     from lpalfd.correspondence.posture import PostureMapping
@@ -245,7 +245,7 @@ class WorkspaceAlignment:
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "teacher_to_robot_"):
-            raise ValueError(
+            raise LpalfdError(
                 "WorkspaceAlignment is not fitted: call fit(robot_q, robot_x, demos_x)"
             )
 

@@ -31,7 +31,7 @@ from typing import IO, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lpalfd.exceptions import FileFormatError
+from lpalfd.exceptions import FileFormatError, LpalfdError
 
 __all__ = [
     "HEADER_KEY",
@@ -93,7 +93,7 @@ def _check_arrays(arrays: dict[str, Any]) -> dict[str, NDArray[Any]]:
         if a.dtype.kind not in "biufU":
             raise TypeError(f"archive array {k!r} has dtype {a.dtype}: numeric arrays only")
         if k == HEADER_KEY:
-            raise ValueError(f"{HEADER_KEY!r} is reserved for the header")
+            raise LpalfdError(f"{HEADER_KEY!r} is reserved for the header")
         out[k] = a
     return out
 

@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, as_points
+from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.base import IKResult
 from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
 
@@ -128,18 +129,18 @@ class JointSpec:
     def __post_init__(self) -> None:
         origin = as_float_array(self.origin, f"origin of joint {self.name!r}", ndim=2)
         if origin.shape != (4, 4):
-            raise ValueError(f"origin of joint {self.name!r} must be 4x4, got {origin.shape}")
+            raise LpalfdError(f"origin of joint {self.name!r} must be 4x4, got {origin.shape}")
         axis = as_float_array(self.axis, f"axis of joint {self.name!r}", ndim=1, n_cols=3)
         norm = float(np.linalg.norm(axis))
         if norm < 1e-12:
-            raise ValueError(f"axis of joint {self.name!r} must be non-zero, got {axis}")
+            raise LpalfdError(f"axis of joint {self.name!r} must be non-zero, got {axis}")
         if self.kind not in ("revolute", "prismatic"):
-            raise ValueError(
+            raise LpalfdError(
                 f"kind of joint {self.name!r} must be 'revolute' or 'prismatic', got {self.kind!r}"
             )
         lo, hi = float(self.lower), float(self.upper)
         if not (np.isfinite(lo) and np.isfinite(hi)) or lo > hi:
-            raise ValueError(f"limits of joint {self.name!r} must be finite with lower <= upper")
+            raise LpalfdError(f"limits of joint {self.name!r} must be finite with lower <= upper")
         object.__setattr__(self, "origin", origin)
         object.__setattr__(self, "axis", axis / norm)
         object.__setattr__(self, "lower", lo)
@@ -224,44 +225,44 @@ class Arm:
     ) -> None:
         joints = list(joints)
         if not joints or not all(isinstance(j, JointSpec) for j in joints):
-            raise ValueError("joints must be a non-empty sequence of JointSpec")
+            raise LpalfdError("joints must be a non-empty sequence of JointSpec")
         names = [j.name for j in joints]
         if len(set(names)) != len(names):
-            raise ValueError(f"joint names must be unique, got {names}")
+            raise LpalfdError(f"joint names must be unique, got {names}")
         if active_joints is None:
             active = list(names)
         else:
             if isinstance(active_joints, str):
-                raise ValueError("active_joints must be a sequence of joint names, not a string")
+                raise LpalfdError("active_joints must be a sequence of joint names, not a string")
             active = list(active_joints)
             unknown = [a for a in active if a not in names]
             if unknown:
-                raise ValueError(
+                raise LpalfdError(
                     f"active_joints {unknown} are not movable joints of the chain; "
                     f"movable joints: {names}"
                 )
             if len(set(active)) != len(active):
-                raise ValueError(f"active_joints has duplicates: {active}")
+                raise LpalfdError(f"active_joints has duplicates: {active}")
             order = [names.index(a) for a in active]
             if order != sorted(order):
-                raise ValueError(
+                raise LpalfdError(
                     f"active_joints must be in chain order (base to tip): {[names[i] for i in sorted(order)]}"
                 )
         if not active:
-            raise ValueError("active_joints must name at least one joint")
+            raise LpalfdError("active_joints must name at least one joint")
         fixed = dict(fixed_positions or {})
         for key, value in fixed.items():
             if key not in names:
-                raise ValueError(
+                raise LpalfdError(
                     f"fixed_positions names {key!r}, which is not a movable joint of the chain; "
                     f"movable joints: {names}"
                 )
             if key in active:
-                raise ValueError(f"fixed_positions names {key!r}, which is an active joint")
+                raise LpalfdError(f"fixed_positions names {key!r}, which is an active joint")
             j = joints[names.index(key)]
             v = float(as_float_array(value, f"fixed_positions[{key!r}]", ndim=0))
             if not j.lower - 1e-12 <= v <= j.upper + 1e-12:
-                raise ValueError(
+                raise LpalfdError(
                     f"fixed_positions[{key!r}] = {v} is outside the joint limits "
                     f"[{j.lower}, {j.upper}]"
                 )
@@ -270,7 +271,7 @@ class Arm:
         for key, v in held.items():
             j = joints[names.index(key)]
             if not j.lower - 1e-12 <= v <= j.upper + 1e-12:
-                raise ValueError(
+                raise LpalfdError(
                     f"inactive joint {key!r} is held at {v}, outside its limits "
                     f"[{j.lower}, {j.upper}]; give fixed_positions[{key!r}]"
                 )
@@ -283,7 +284,7 @@ class Arm:
         if tip_transform is not None:
             tip = as_float_array(tip_transform, "tip_transform", ndim=2)
             if tip.shape != (4, 4):
-                raise ValueError(f"tip_transform must be 4x4, got {tip.shape}")
+                raise LpalfdError(f"tip_transform must be 4x4, got {tip.shape}")
 
         self.name = str(name)
         self.base_link = base_link
@@ -362,7 +363,7 @@ class Arm:
         if single:
             arr = arr[None, :]
         if arr.ndim != 2 or arr.shape[1] != self.n_joints:
-            raise ValueError(
+            raise LpalfdError(
                 f"{name} must have shape (N, {self.n_joints}) or ({self.n_joints},) for "
                 f"arm {self.name!r} (joints {self.joint_names}), got shape {np.shape(q)}"
             )
@@ -405,7 +406,7 @@ class Arm:
         if np.any(bad):
             r, c = np.argwhere(bad)[0]
             where = f"[{c}]" if single else f"[{r}, {c}]"
-            raise ValueError(
+            raise LpalfdError(
                 f"{name}{where} = {arr[r, c]!r} is outside the limits of joint "
                 f"{self.joint_names[c]!r} [{self.lower[c]}, {self.upper[c]}] "
                 f"({int(bad.any(axis=1).sum())} sample(s) out of limits)"
@@ -628,7 +629,7 @@ class Arm:
         x = as_float_array(path, "path", ndim=2, n_cols=3)
         unknown = set(kw) - {"tol", "max_iter", "damping", "max_step"}
         if unknown:
-            raise ValueError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
+            raise LpalfdError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
         if q0 is None:
             start = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
         else:

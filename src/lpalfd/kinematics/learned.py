@@ -55,8 +55,9 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from lpalfd._checks import as_float_array, as_points, check_positive
+from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.arm import IKResult, warm_started_ik
-from lpalfd.kinematics.solver import LMOptions, solve_lm
+from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
 
 __all__ = [
     "TRIG_MAX_JOINTS",
@@ -313,47 +314,47 @@ class BabbledArm:
         qa = as_float_array(q, "q", ndim=2)
         n = qa.shape[1]
         if n < 1:
-            raise ValueError("q must have at least one joint column")
+            raise LpalfdError("q must have at least one joint column")
         xa = as_float_array(x, "x", ndim=2, n_cols=3)
         if xa.shape[0] != qa.shape[0]:
-            raise ValueError(f"q has {qa.shape[0]} rows but x has {xa.shape[0]}")
+            raise LpalfdError(f"q has {qa.shape[0]} rows but x has {xa.shape[0]}")
         if degree not in (1, 2) or isinstance(degree, bool):
-            raise ValueError(
+            raise LpalfdError(
                 f"degree must be 1 (local linear) or 2 (local quadratic), got {degree!r}"
             )
         n_par = _n_params(n, degree)
         kk = max(4 * n_par, 20) if k is None else k
         if isinstance(kk, bool) or not isinstance(kk, (int, np.integer)) or kk < n_par + 1:
-            raise ValueError(
+            raise LpalfdError(
                 f"k must be an integer >= {n_par + 1} (the {n_par} local parameters + 1) "
                 f"for {n} joints and degree {degree}, got {k!r}"
             )
         kk = int(kk)
         need = max(2 * kk, 10 * (n + 1))
         if qa.shape[0] < need:
-            raise ValueError(
+            raise LpalfdError(
                 f"too few babbling samples: {qa.shape[0]}, need at least {need} for "
                 f"{n} joints and k = {kk} (thousands for mm accuracy)"
             )
         if kernel not in _KERNELS:
-            raise ValueError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
+            raise LpalfdError(f"kernel must be one of {_KERNELS}, got {kernel!r}")
         if basis not in _BASES:
-            raise ValueError(f"basis must be one of {_BASES}, got {basis!r}")
+            raise LpalfdError(f"basis must be one of {_BASES}, got {basis!r}")
         if basis == "trig" and (n > TRIG_MAX_JOINTS or qa.shape[0] < 2 * _n_trig(n)):
-            raise ValueError(
+            raise LpalfdError(
                 f"basis 'trig' needs at most {TRIG_MAX_JOINTS} joints and at least "
                 f"{2 * _n_trig(n)} samples for {n} joints, got {n} joints and {qa.shape[0]}"
             )
         if not local and basis == "none":
-            raise ValueError("local=False needs a global basis (basis='trig')")
+            raise LpalfdError("local=False needs a global basis (basis='trig')")
         check_positive(min_tol, "min_tol")
         if not (np.isfinite(ridge) and ridge >= 0):
-            raise ValueError(f"ridge must be a finite number >= 0, got {ridge!r}")
+            raise LpalfdError(f"ridge must be a finite number >= 0, got {ridge!r}")
         lower, upper = qa.min(axis=0), qa.max(axis=0)
         span = upper - lower
         if np.any(span <= 1e-9):
             j = int(np.argmin(span))
-            raise ValueError(
+            raise LpalfdError(
                 f"joint {j} does not move in the babbling (range {span[j]:.3g}): every "
                 "joint must be babbled"
             )
@@ -361,10 +362,10 @@ class BabbledArm:
             names = tuple(f"j{i}" for i in range(n))
         else:
             if isinstance(joint_names, str):
-                raise ValueError("joint_names must be a sequence of names, not a string")
+                raise LpalfdError("joint_names must be a sequence of names, not a string")
             names = tuple(str(s) for s in joint_names)
             if len(names) != n or len(set(names)) != n:
-                raise ValueError(f"joint_names must be {n} unique names, got {list(names)}")
+                raise LpalfdError(f"joint_names must be {n} unique names, got {list(names)}")
         self.name = str(name)
         self.joint_names: tuple[str, ...] = names
         self.n_joints = n
@@ -449,7 +450,7 @@ class BabbledArm:
         if np.any(bad):
             r, c = np.argwhere(bad)[0]
             where = f"[{c}]" if single else f"[{r}, {c}]"
-            raise ValueError(
+            raise LpalfdError(
                 f"{name}{where} = {arr[r, c]!r} is outside the babbled range of joint "
                 f"{self.joint_names[c]!r} [{self.lower[c]}, {self.upper[c]}] "
                 f"({int(bad.any(axis=1).sum())} sample(s) out of range)"
@@ -606,19 +607,7 @@ class BabbledArm:
         x = as_points(targets, "targets", 3)
         m = x.shape[0]
         opt = self.lm_options(tol=tol, max_iter=max_iter, damping=damping, max_step=max_step)
-        if q0 is None:
-            q = np.tile(self.home, (m, 1))
-        else:
-            q_arr = as_float_array(q0, "q0")
-            if q_arr.ndim == 1 and q_arr.shape == (self.n_joints,):
-                q = np.tile(q_arr, (m, 1))
-            elif q_arr.shape == (m, self.n_joints):
-                q = q_arr.copy()
-            else:
-                raise ValueError(
-                    f"q0 must have shape ({m}, {self.n_joints}) (one row per target) or "
-                    f"({self.n_joints},), got {q_arr.shape}"
-                )
+        q = start_postures(q0, m, self.n_joints, self.home)
         return solve_lm(self._fk_jac, x, q, self.lower, self.upper, opt).ik_result()
 
     def lm_options(
@@ -653,7 +642,7 @@ class BabbledArm:
         x = as_float_array(path, "path", ndim=2, n_cols=3)
         unknown = set(kw) - {"tol", "max_iter", "damping", "max_step"}
         if unknown:
-            raise ValueError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
+            raise LpalfdError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
         start = self.home if q0 is None else as_float_array(q0, "q0", ndim=1, n_cols=self.n_joints)
         q, res, conv, n_iter = warm_started_ik(self, x[None], start, **kw)
         return IKResult(q=q[0], residual=res[0], converged=conv[0], n_iter=n_iter)
@@ -726,7 +715,7 @@ def learn_forward_model(
         degree = 2 if m >= max(2 * k2, 10 * (n + 1)) and k2 > _n_params(n, 2) else 1
     base = max(4 * _n_params(n, degree), 20)
     if basis not in ("auto", *_BASES):
-        raise ValueError(f"basis must be 'auto' or one of {_BASES}, got {basis!r}")
+        raise LpalfdError(f"basis must be 'auto' or one of {_BASES}, got {basis!r}")
     trig_ok = n <= TRIG_MAX_JOINTS and m >= 4 * _n_trig(n)
     bases = ["none", "trig"] if basis == "auto" and trig_ok else [basis]
     if basis == "auto" and not trig_ok:
@@ -735,7 +724,7 @@ def learn_forward_model(
     n_out = min(int(n_holdout), m // 10)
     if isinstance(k, str):
         if k != "auto":
-            raise ValueError(f"k must be an integer, 'auto' or None, got {k!r}")
+            raise LpalfdError(f"k must be an integer, 'auto' or None, got {k!r}")
         k_cands: list[int | None] = [
             c * base for c in (1, 2, 4, 8) if 2 * c * base <= m - n_out
         ] or [base]
