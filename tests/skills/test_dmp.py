@@ -3,11 +3,19 @@
 from __future__ import annotations
 
 import json
+import warnings
 
 import numpy as np
 import pytest
 
 from lpalfd import DMP
+from lpalfd.exceptions import (
+    ConfigError,
+    DataError,
+    FileFormatError,
+    LpalfdError,
+    ResourceLimitError,
+)
 from lpalfd.skills.dmp import DMPRollout, NotFittedError
 
 DT = 0.01
@@ -222,7 +230,7 @@ def test_from_dict_rejects_garbage(tmp_path) -> None:
         DMP.from_dict(bad)
     p = tmp_path / "bad.json"
     p.write_text("{not json")
-    with pytest.raises(ValueError, match="not valid JSON"):
+    with pytest.raises(FileFormatError, match=r"bad\.json.*invalid JSON"):
         DMP.load(p)
     with pytest.raises(FileNotFoundError):
         DMP.load(tmp_path / "missing.json")
@@ -294,3 +302,174 @@ def test_vectorised_rollout_equals_stepwise_rk4(demo: np.ndarray, form: str) -> 
         b = dmp.rollout(phase_modulation=lambda t, y: 1.0, **kw)
         for name in ("y", "yd", "ydd", "x"):
             np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-11, atol=1e-11)
+
+
+# ------------------------------------------------------------------ hardening (issue 14)
+def test_fit_refuses_a_period_below_a_nanosecond(demo: np.ndarray) -> None:
+    # 1e-300 s gave NaN weights without an error
+    for dt in (1e-300, 1e-12):
+        with pytest.raises(DataError, match=r"^dt = .* s is below 1e-09 s"):
+            DMP(10).fit(demo, dt)
+    with pytest.raises(DataError, match=r"dt\[1\] = "):
+        DMP(10).fit([demo, demo], [DT, 1e-10])
+    assert np.isfinite(DMP(10).fit(demo, 1e-9).weights_).all()
+
+
+@pytest.mark.parametrize("dt", ["0.01", ["a", "b"]])
+def test_fit_refuses_a_dt_that_is_not_a_number(demo: np.ndarray, dt) -> None:
+    with pytest.raises(DataError, match="dt must be a number"):
+        DMP(10).fit(demo, dt)
+
+
+def test_fit_on_timestamps_times_1e300_is_one_error_not_an_overflow(demo: np.ndarray) -> None:
+    t = np.arange(len(demo)) * DT * 1e300
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning on the way either
+        with pytest.raises(DataError, match=r"trajectories: .*not finite.*seconds") as info:
+            DMP(10).fit(demo, float(np.mean(np.diff(t))))
+    assert "\n" not in str(info.value)
+    with pytest.raises(DataError, match=r"trajectories\[1\]: "):
+        DMP(10).fit([demo, demo], [DT, 1e298])
+
+
+def test_fit_with_exactly_singular_normal_equations_is_finite() -> None:
+    # regularization=0 and fewer samples than basis functions: min-norm weights, no LinAlgError
+    dmp = DMP(20, regularization=0.0).fit(np.zeros((3, 2)), DT)
+    assert np.isfinite(dmp.weights_).all()
+
+
+def test_rollout_refuses_dt_longer_than_duration(fitted: DMP) -> None:
+    with pytest.raises(ConfigError, match=r"dt = 5 s is longer than the duration 2 s"):
+        fitted.rollout(duration=2.0, dt=5.0)
+    assert len(fitted.rollout(duration=2.0, dt=2.0).t) == 2
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [
+        ({"duration": 1e9}, r"duration / dt = .* exceeds the limit"),
+        ({"dt": 1e-12}, r"duration / dt = .* exceeds the limit"),
+        ({"duration": 1e300, "dt": 1e-300}, r"duration / dt"),
+        ({"max_substep": 1e-12}, r"duration / max_substep = .* exceeds the limit"),
+        ({"max_substep": 1e-300, "dt": 1.0}, r"duration / max_substep"),
+    ],
+)
+def test_rollout_is_bounded_before_allocating(fitted: DMP, kw, match) -> None:
+    with pytest.raises(ResourceLimitError, match=match):
+        fitted.rollout(**kw)
+
+
+def test_rollout_never_returns_nan_or_inf(fitted: DMP) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(DataError, match="rollout is not finite"):
+            fitted.rollout(goal=np.full(4, 1e308))
+        bad = DMP.from_dict(fitted.to_dict())
+        bad.weights_ = bad.weights_ * 1e305
+        with pytest.raises(DataError, match="rollout is not finite"):
+            bad.rollout()
+        with pytest.raises(DataError, match="rollout is not finite"):
+            fitted.rollout(goal=np.full(4, 1e308), phase_modulation=lambda t, y: 1.0)
+    # a huge but finite time scale is not an OverflowError (tau**2 of a Python float)
+    res = fitted.rollout(duration=1e200, dt=1e197)
+    assert np.isfinite(res.y).all()
+
+
+@pytest.mark.parametrize(
+    ("func", "match"),
+    [
+        (3, "phase_modulation must be a function"),
+        (lambda t, y: "fast", "finite factor >= 0, got 'fast'"),
+        (lambda t, y: -1.0, "finite factor >= 0, got -1.0"),
+        (lambda t, y: float("nan"), "finite factor >= 0, got nan"),
+    ],
+)
+def test_bad_phase_modulation(fitted: DMP, func, match) -> None:
+    with pytest.raises(ConfigError, match=match):
+        fitted.rollout(phase_modulation=func)
+
+
+def test_n_basis_is_bounded() -> None:
+    with pytest.raises(ResourceLimitError, match="n_basis = 1_000_000_000 exceeds the limit"):
+        DMP(10**9)
+
+
+def test_chunked_fit_and_rollout_give_the_same_numbers(monkeypatch, demo: np.ndarray) -> None:
+    # the features are built in row chunks to bound the memory: a tiny chunk changes
+    # nothing but round-off
+    import lpalfd.skills.dmp as dmp_module
+
+    ref = DMP(30).fit([demo, demo[::2]], [DT, 2 * DT])
+    ref_roll = ref.rollout(goal=ref.goal_ + 0.1)
+    monkeypatch.setattr(dmp_module, "_CHUNK_ELEMENTS", 97)
+    small = DMP(30).fit([demo, demo[::2]], [DT, 2 * DT])
+    np.testing.assert_allclose(small.weights_, ref.weights_, rtol=1e-9, atol=1e-9)
+    roll = ref.rollout(goal=ref.goal_ + 0.1)
+    for name in ("y", "yd", "ydd", "x"):
+        np.testing.assert_allclose(getattr(roll, name), getattr(ref_roll, name), atol=1e-12)
+    np.testing.assert_allclose(
+        ref.forcing(np.linspace(1, 0, 77)), ref._features(np.linspace(1, 0, 77)) @ ref.weights_
+    )
+
+
+def _edit(doc: dict, where: str, key: str, value) -> dict:
+    out = json.loads(json.dumps(doc))
+    (out if where == "" else out[where])[key] = value
+    return out
+
+
+TAMPERED = [
+    ("params", "colour", "red", r"unknown DMP parameter\(s\) \['colour'\]"),
+    ("params", "n_basis", 10**9, r"n_basis must be in \[1, 10000\]"),
+    ("params", "n_basis", 50.0, "n_basis must be an integer"),
+    ("params", "n_basis", True, "n_basis must be an integer"),
+    ("params", "alpha_z", "25", "alpha_z must be a number"),
+    ("params", "scaling", "wide", "scaling must be one of"),
+    ("", "params", [1, 2], "'params' must be an object"),
+    ("", "version", True, "unsupported DMP format version True"),
+    ("", "fitted", "yes", "'fitted' state must be an object"),
+    ("fitted", "weights", [[1.0, 2.0]], r"weights have shape \(1, 2\), expected \(50"),
+    ("fitted", "weights", [[1.0], [1.0, 2.0]], "weights must be a numeric array"),
+    ("fitted", "scaled", [1, 0, 0, 0], "scaled must be a list of 4 true/false"),
+    ("fitted", "scaled", [False], "scaled must be a list of 4 true/false"),
+    ("fitted", "start", [0.0], "start must have 4 columns"),
+    ("fitted", "goal", "far", "goal must be a numeric array"),
+    ("fitted", "duration", 0, "duration must be > 0"),
+    ("fitted", "dt", "0.01", "dt must be a number"),
+    ("fitted", "n_demos", 0, "n_demos must be >= 1"),
+]
+
+
+@pytest.mark.parametrize(("where", "key", "value", "match"), TAMPERED)
+def test_from_dict_names_what_is_wrong_in_one_line(fitted: DMP, where, key, value, match) -> None:
+    doc = _edit(fitted.to_dict(), where, key, value)
+    with pytest.raises(FileFormatError, match=match) as info:
+        DMP.from_dict(doc)
+    assert "\n" not in str(info.value)
+    with pytest.raises(FileFormatError, match=r"^skill\.json: "):
+        DMP.from_dict(doc, "skill.json")
+
+
+def test_from_dict_names_the_missing_fitted_entries(fitted: DMP) -> None:
+    doc = fitted.to_dict()
+    del doc["fitted"]["goal"], doc["fitted"]["dt"]
+    with pytest.raises(FileFormatError, match=r"missing the entries \['goal', 'dt'\]"):
+        DMP.from_dict(doc)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ('{"format": "lpalfd.DMP", "version": 1, "params": {"alpha_z": NaN}}', "NaN"),
+        ('{"format": "lpalfd.DMP", "format": "x"}', "appears twice"),
+        ('{"format": "lpalfd.DMP", "version": 1, "params": {"alpha_z": 1e999}}', "too large"),
+        ("[" * 100 + "]" * 100, "deeper|nest"),
+        ('{"format": "lpalfd.DMP", "version": 1, "params": {"n_basis": 99999999}}', "n_basis"),
+    ],
+)
+def test_load_reads_strict_json(tmp_path, text: str, match: str) -> None:
+    p = tmp_path / "dmp.json"
+    p.write_text(text)
+    with pytest.raises(LpalfdError, match=match) as info:
+        DMP.load(p)
+    assert "dmp.json" in str(info.value) and "\n" not in str(info.value)

@@ -35,25 +35,36 @@ The phase is integrated as a differential equation alongside the transformation 
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from os import PathLike
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_positive
-from lpalfd.exceptions import ConfigError
+from lpalfd.exceptions import ConfigError, DataError, FileFormatError, LpalfdError
+from lpalfd.io.limits import MAX_N_BASIS, MAX_ROLLOUT_SAMPLES, check_size, rollout_samples
 
 __all__ = ["DMP", "DMPRollout", "NotFittedError"]
 
 _FORMAT = "lpalfd.DMP"
 _FORMAT_VERSION = 1
 _SCALINGS = ("none", "span")
+_PARAMS = ("n_basis", "alpha_z", "beta_z", "alpha_x", "scaling", "span_tol", "regularization")
+_FITTED = ("weights", "scaled", "start", "goal", "duration", "dt", "n_demos")
+
+#: Shortest sampling period (s) :meth:`DMP.fit` accepts: below it the finite differences
+#: of the fit overflow or lose every digit (1e-300 gave NaN weights); a demonstration
+#: timed in seconds is never sampled at a nanosecond.
+MIN_DT = 1e-9
+
+#: Largest float64 temporary (elements) the fit and the rollout build at once: the
+#: features are (samples x n_basis), which for a 1e6-sample rollout of 50 basis
+#: functions would be 1.6 GB in one piece.
+_CHUNK_ELEMENTS = 1 << 22
 
 
 class NotFittedError(ValueError, AttributeError):
@@ -138,6 +149,8 @@ class DMP:
         regularization: float = 1e-8,
     ) -> None:
         check_positive(n_basis, "n_basis", integer=True)
+        # bounded before the basis (and later the (samples x n_basis) features) is made
+        check_size(n_basis, "n_basis", maximum=MAX_N_BASIS)
         check_positive(alpha_z, "alpha_z")
         if beta_z is None:
             beta_z = alpha_z / 4.0
@@ -175,6 +188,20 @@ class DMP:
         psi = np.exp(-self.widths * (x[:, None] - self.centers) ** 2)
         # The floor keeps the normalisation finite far outside all centres.
         return psi / np.maximum(psi.sum(axis=1, keepdims=True), 1e-300) * x[:, None]
+
+    def _chunk_rows(self, width: int = 0) -> int:
+        """Rows per chunk so that a (rows, max(n_basis, width)) temporary stays small."""
+        return max(1, _CHUNK_ELEMENTS // max(self.n_basis, width, 1))
+
+    def _forcing_at(
+        self, x: NDArray[np.float64], scale: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """``(M, d)`` forcing term at the phases ``x`` (M,), in row chunks (bounded memory)."""
+        out = np.empty((x.size, self.weights_.shape[1]))
+        rows = self._chunk_rows()
+        for i in range(0, x.size, rows):
+            out[i : i + rows] = self._features(x[i : i + rows]) @ self.weights_ * scale
+        return out
 
     # -------------------------------------------------------------------- fit
     @property
@@ -234,28 +261,56 @@ class DMP:
         else:
             scaled = np.zeros(d, dtype=bool)
 
-        feats, targets = [], []
-        for y, step, g, s in zip(demos, dts, goals, spans, strict=True):
-            tau = (len(y) - 1) * step
-            yd = np.gradient(y, step, axis=0)
-            ydd = np.gradient(yd, step, axis=0)
-            f = tau**2 * ydd - self.alpha_z * (self.beta_z * (g - y) - tau * yd)
-            f = np.where(scaled, f / np.where(scaled, s, 1.0), f)
-            x = np.exp(-self.alpha_x * np.arange(len(y)) * step / tau)
-            feats.append(self._features(x))
-            targets.append(f)
-        a = np.concatenate(feats)
-        b = np.concatenate(targets)
+        phases, targets = [], []
+        # errstate: an overflow (a period of 1e298 s, values of 1e300) becomes inf, which
+        # is reported below naming the demonstration, instead of a RuntimeWarning and NaN
+        # weights (or an OverflowError from a Python float).
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            for k, (y, step, g, s) in enumerate(zip(demos, dts, goals, spans, strict=True)):
+                tau = (len(y) - 1) * step
+                yd = np.gradient(y, step, axis=0)
+                ydd = np.gradient(yd, step, axis=0)
+                f = tau * tau * ydd - self.alpha_z * (self.beta_z * (g - y) - tau * yd)
+                f = np.where(scaled, f / np.where(scaled, s, 1.0), f)
+                if not np.all(np.isfinite(f)):
+                    name = "trajectories" if len(demos) == 1 else f"trajectories[{k}]"
+                    raise DataError(
+                        f"{name}: the DMP's target forcing term is not finite (dt = {step:g} s, "
+                        f"duration {tau:g} s, values up to {float(np.abs(y).max()):g}): give "
+                        "times in seconds and values in radians or metres"
+                    )
+                phases.append(np.exp(-self.alpha_x * np.arange(len(y)) * step / tau))
+                targets.append(f)
+            x_all = np.concatenate(phases)
+            b = np.concatenate(targets)
 
-        # Ridge regression by the normal equations. The Gram matrix is only n_basis x
-        # n_basis and the ridge keeps it well conditioned; an SVD/QR-based lstsq of the
-        # tall (sum T_k x n_basis) matrix was measured 1000x slower with the OpenBLAS
-        # builds we run on (0.3 s a fit).
-        gram = a.T @ a
-        gram_scale = float(np.mean(np.diag(gram)))
-        lam = self.regularization * max(gram_scale, 1e-300)
-        gram[np.diag_indices_from(gram)] += lam
-        w = np.linalg.solve(gram, a.T @ b)
+            # Ridge regression by the normal equations. The Gram matrix is only n_basis x
+            # n_basis and the ridge keeps it well conditioned; an SVD/QR-based lstsq of the
+            # tall (sum T_k x n_basis) matrix was measured 1000x slower with the OpenBLAS
+            # builds we run on (0.3 s a fit). The features are built in row chunks (one
+            # chunk, hence the same numbers, for any usual size) to bound the memory.
+            gram = np.zeros((self.n_basis, self.n_basis))
+            rhs = np.zeros((self.n_basis, d))
+            rows = self._chunk_rows()
+            for i in range(0, x_all.size, rows):
+                a = self._features(x_all[i : i + rows])
+                gram += a.T @ a
+                rhs += a.T @ b[i : i + rows]
+            gram_scale = float(np.mean(np.diag(gram)))
+            lam = self.regularization * max(gram_scale, 1e-300)
+            gram[np.diag_indices_from(gram)] += lam
+            try:
+                w = np.linalg.solve(gram, rhs)
+            except np.linalg.LinAlgError:
+                # exactly singular: only with regularization=0 and fewer samples than basis
+                # functions; the minimum-norm solution is the natural answer
+                w = np.linalg.lstsq(gram, rhs, rcond=None)[0]
+        if not np.all(np.isfinite(w)):
+            raise DataError(
+                "the DMP's fitted weights are not finite (the demonstrations' timing or "
+                f"values are out of range: dt = {min(dts):g} s to {max(dts):g} s); give times "
+                "in seconds and values in radians or metres"
+            )
 
         self.weights_ = w
         self.scaled_ = scaled
@@ -275,7 +330,7 @@ class DMP:
             raw = list(trajectories) if trajectories.ndim == 3 else [trajectories]
         elif isinstance(trajectories, list | tuple):
             if len(trajectories) == 0:
-                raise ValueError("trajectories must hold at least one demonstration, got none")
+                raise DataError("trajectories must hold at least one demonstration, got none")
             first = trajectories[0]
             several = isinstance(first, np.ndarray) or (
                 isinstance(first, list | tuple)
@@ -284,7 +339,7 @@ class DMP:
             )
             raw = list(trajectories) if several else [trajectories]
         else:
-            raise ValueError(
+            raise DataError(
                 "trajectories must be a (T, d) array or a list of them, "
                 f"got {type(trajectories).__name__}"
             )
@@ -296,9 +351,9 @@ class DMP:
                 arr = arr[:, None]
             arr = as_float_array(arr, name, ndim=2, min_rows=2)
             if arr.shape[1] == 0:
-                raise ValueError(f"{name} must have at least one dimension, got shape {arr.shape}")
+                raise DataError(f"{name} must have at least one dimension, got shape {arr.shape}")
             if demos and arr.shape[1] != demos[0].shape[1]:
-                raise ValueError(
+                raise DataError(
                     f"{name} has {arr.shape[1]} dimensions but trajectories[0] has "
                     f"{demos[0].shape[1]}: all demonstrations must have the same dimensions"
                 )
@@ -307,16 +362,25 @@ class DMP:
 
     @staticmethod
     def _as_dts(dt: float | Sequence[float], n: int) -> list[float]:
-        if isinstance(dt, Sequence) or isinstance(dt, np.ndarray):
-            dts = list(np.asarray(dt, dtype=float).ravel())
+        if not isinstance(dt, str) and isinstance(dt, Sequence | np.ndarray):
+            try:
+                dts = list(np.asarray(dt, dtype=float).ravel())
+            except (TypeError, ValueError):
+                raise DataError(f"dt must be a number or a list of numbers, got {dt!r}") from None
             if len(dts) != n:
-                raise ValueError(
+                raise DataError(
                     f"dt must be one number or {n} (one per demonstration), got {len(dts)}"
                 )
         else:
             dts = [dt] * n
         for k, step in enumerate(dts):
-            check_positive(step, "dt" if n == 1 else f"dt[{k}]")
+            name = "dt" if n == 1 else f"dt[{k}]"
+            check_positive(step, name)
+            if step < MIN_DT:
+                raise DataError(
+                    f"{name} = {step:g} s is below {MIN_DT:g} s: the sampling period must be "
+                    "in seconds"
+                )
         return [float(s) for s in dts]
 
     # ---------------------------------------------------------------- rollout
@@ -340,7 +404,7 @@ class DMP:
             else as_float_array(start, "start", ndim=1, n_cols=self.n_dims)
         )
         g = self.goal_ if goal is None else as_float_array(goal, "goal", ndim=1, n_cols=self.n_dims)
-        return self._features(x) @ self.weights_ * self._scale(y0, g)
+        return self._forcing_at(x, self._scale(y0, g))
 
     def _scale(self, y0: NDArray[np.float64], g: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.where(self.scaled_, g - y0, 1.0)
@@ -389,61 +453,115 @@ class DMP:
         g = self.goal_ if goal is None else as_float_array(goal, "goal", ndim=1, n_cols=d)
         tau = self.duration_ if duration is None else float(check_positive(duration, "duration"))
         step = self.dt_ if dt is None else float(check_positive(dt, "dt"))
+        if step > tau:
+            raise ConfigError(
+                f"dt = {step:g} s is longer than the duration {tau:g} s: the rollout would have "
+                "a single sample; give a smaller dt or a longer duration"
+            )
+        # bounded before any (duration / dt)-sized array is allocated
+        n_out = rollout_samples(tau, step)
         h_max = (
             tau / 1000.0
             if max_substep is None
             else float(check_positive(max_substep, "max_substep"))
         )
-        n_sub = max(1, math.ceil(step / h_max - 1e-9))
+        ratio = step / h_max
+        check_size(
+            (n_out - 1) * max(ratio, 1.0),
+            "the integration steps duration / max_substep",
+            maximum=MAX_ROLLOUT_SAMPLES,
+            unit="steps",
+        )
+        n_sub = max(1, math.ceil(ratio - 1e-9))
         h = step / n_sub
-        n_out = round(tau / step) + 1
-
-        scale = self._scale(y0, g)
-        w = self.weights_
-        az, bz, ax = self.alpha_z, self.beta_z, self.alpha_x
-
-        def deriv(x: float, y: NDArray, z: NDArray, rate: float) -> tuple[float, NDArray, NDArray]:
-            f = (self._features(np.array([x])) @ w)[0] * scale
-            return -ax * x * rate / tau, z / tau, (az * (bz * (g - y) - z) + f) / tau
-
-        ys = np.empty((n_out, d))
-        zs = np.empty((n_out, d))
-        xs = np.empty(n_out)
+        if phase_modulation is not None and not callable(phase_modulation):
+            raise ConfigError(
+                "phase_modulation must be a function (t, y) -> factor, got "
+                f"{type(phase_modulation).__name__}"
+            )
         z0 = (
             np.zeros(d)
             if start_velocity is None
             else tau * as_float_array(start_velocity, "start_velocity", ndim=1, n_cols=d)
         )
+        # errstate: a divergence (weights or goals far out of range) is reported once, as
+        # a DataError below, not as RuntimeWarnings and NaN samples
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            res = self._integrate(y0.astype(float), z0, g, tau, step, h, n_sub, n_out,
+                                  phase_modulation)  # fmt: skip
+        bad = ~(
+            np.isfinite(res.y).all(axis=1)
+            & np.isfinite(res.yd).all(axis=1)
+            & np.isfinite(res.ydd).all(axis=1)
+            & np.isfinite(res.x)
+        )
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise DataError(
+                f"the DMP rollout is not finite (NaN/inf from t = {k * step:g} s): its weights, "
+                "start, goal or start_velocity are out of range"
+            )
+        return res
+
+    def _integrate(
+        self,
+        y0: NDArray[np.float64],
+        z0: NDArray[np.float64],
+        g: NDArray[np.float64],
+        tau: float,
+        step: float,
+        h: float,
+        n_sub: int,
+        n_out: int,
+        phase_modulation: Callable[[float, NDArray[np.float64]], float] | None,
+    ) -> DMPRollout:
+        """The RK4 integration of :meth:`rollout` on checked arguments."""
+        d = y0.shape[0]
+        scale = self._scale(y0, g)
+        w = self.weights_
+        az, bz, ax = self.alpha_z, self.beta_z, self.alpha_x
+        # tau * tau, not tau**2: a Python float's ** raises OverflowError where * gives inf
+        tau2 = tau * tau
+
         if phase_modulation is None:
-            xs, ys, zs = self._rk4_linear(y0.astype(float), z0, g, scale, tau, h, n_sub, n_out)
-            yd = zs / tau
-            f = self._features(xs) @ w * scale
-            ydd = (az * (bz * (g - ys) - zs) + f) / tau**2
-            return DMPRollout(t=np.arange(n_out) * step, y=ys, yd=yd, ydd=ydd, x=xs)
-        x, y, z = 1.0, y0.astype(float).copy(), z0
-        rate = 1.0
-        for k in range(n_out):
-            xs[k], ys[k], zs[k] = x, y, z
-            if k == n_out - 1:
-                break
-            if phase_modulation is not None:
-                rate = float(phase_modulation(k * step, y.copy()))
-                if not np.isfinite(rate) or rate < 0:
-                    raise ValueError(
-                        f"phase_modulation must return a finite factor >= 0, got {rate}"
+            xs, ys, zs = self._rk4_linear(y0, z0, g, scale, tau, h, n_sub, n_out)
+        else:
+
+            def deriv(
+                x: float, y: NDArray, z: NDArray, rate: float
+            ) -> tuple[float, NDArray, NDArray]:
+                f = (self._features(np.array([x])) @ w)[0] * scale
+                return -ax * x * rate / tau, z / tau, (az * (bz * (g - y) - z) + f) / tau
+
+            ys = np.empty((n_out, d))
+            zs = np.empty((n_out, d))
+            xs = np.empty(n_out)
+            x, y, z = 1.0, y0.copy(), z0
+            for k in range(n_out):
+                xs[k], ys[k], zs[k] = x, y, z
+                if k == n_out - 1:
+                    break
+                value = phase_modulation(k * step, y.copy())
+                try:
+                    rate = float(value)
+                except (TypeError, ValueError):
+                    rate = math.nan
+                if not math.isfinite(rate) or rate < 0:
+                    raise ConfigError(
+                        f"phase_modulation must return a finite factor >= 0, got {value!r}"
                     )
-            for _ in range(n_sub):  # classic RK4 on (x, y, z)
-                k1 = deriv(x, y, z, rate)
-                k2 = deriv(x + h / 2 * k1[0], y + h / 2 * k1[1], z + h / 2 * k1[2], rate)
-                k3 = deriv(x + h / 2 * k2[0], y + h / 2 * k2[1], z + h / 2 * k2[2], rate)
-                k4 = deriv(x + h * k3[0], y + h * k3[1], z + h * k3[2], rate)
-                x = x + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-                y = y + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-                z = z + h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+                for _ in range(n_sub):  # classic RK4 on (x, y, z)
+                    k1 = deriv(x, y, z, rate)
+                    k2 = deriv(x + h / 2 * k1[0], y + h / 2 * k1[1], z + h / 2 * k1[2], rate)
+                    k3 = deriv(x + h / 2 * k2[0], y + h / 2 * k2[1], z + h / 2 * k2[2], rate)
+                    k4 = deriv(x + h * k3[0], y + h * k3[1], z + h * k3[2], rate)
+                    x = x + h / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+                    y = y + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+                    z = z + h / 6 * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
 
         yd = zs / tau
-        f = self._features(xs) @ w * scale
-        ydd = (az * (bz * (g - ys) - zs) + f) / tau**2
+        f = self._forcing_at(xs, scale)
+        ydd = (az * (bz * (g - ys) - zs) + f) / tau2
         return DMPRollout(t=np.arange(n_out) * step, y=ys, yd=yd, ydd=ydd, x=xs)
 
     def _rk4_linear(
@@ -465,7 +583,8 @@ class DMP:
         is linear, ``s' = A s + u(t)`` with the same 2 x 2 ``A`` in every dimension, so
         one RK4 step is ``s+ = P s + c`` with ``P = I + H + H^2/2 + H^3/6 + H^4/24``
         (``H = h A``) and ``c`` from the stage inputs. The same numbers as the stepwise
-        loop (to round-off, 1e-15 relative), 10-20x faster.
+        loop (to round-off, 1e-15 relative), 10-20x faster. The stage inputs are built
+        in chunks of steps, so the memory stays bounded for a million-sample rollout.
         """
         az, bz, ax = self.alpha_z, self.beta_z, self.alpha_x
         n_steps = (n_out - 1) * n_sub
@@ -488,25 +607,31 @@ class DMP:
         xs[1:] = x_after[n_sub - 1 :: n_sub]
         d = y0.shape[0]
         a = np.array([[0.0, 1.0 / tau], [-az * bz / tau, -az / tau]])
-        # Stage inputs u = (0, (az bz g + f) / tau), (n_steps, 4, 2, d).
-        f = (self._features(x_st.reshape(-1)) @ self.weights_ * scale).reshape(n_steps, 4, d)
-        u = np.zeros((n_steps, 4, 2, d))
-        u[:, :, 1] = (az * bz * g + f) / tau
-        c1 = u[:, 0]
-        c2 = h / 2 * np.einsum("ij,sjd->sid", a, c1) + u[:, 1]
-        c3 = h / 2 * np.einsum("ij,sjd->sid", a, c2) + u[:, 2]
-        c4 = h * np.einsum("ij,sjd->sid", a, c3) + u[:, 3]
-        cst = h / 6 * (c1 + 2 * c2 + 2 * c3 + c4)
         hm = h * a
         hm2 = hm @ hm
         prop = np.eye(2) + hm + hm2 / 2 + hm2 @ hm / 6 + hm2 @ hm2 / 24
         states = np.empty((n_out, 2, d))
         st = np.stack([y0, z0])
         states[0] = st
-        for k in range(1, n_out):
-            for i in range((k - 1) * n_sub, k * n_sub):
-                st = prop @ st + cst[i]
-            states[k] = st
+        # Steps per chunk: the features are (4 rows, n_basis) and the inputs (4, 2, d)
+        # per step.
+        rows = max(1, self._chunk_rows(2 * d) // 4)
+        for s0 in range(0, n_steps, rows):
+            s1 = min(n_steps, s0 + rows)
+            m = s1 - s0
+            # Stage inputs u = (0, (az bz g + f) / tau), (m, 4, 2, d).
+            f = self._forcing_at(x_st[s0:s1].reshape(-1), scale).reshape(m, 4, d)
+            u = np.zeros((m, 4, 2, d))
+            u[:, :, 1] = (az * bz * g + f) / tau
+            c1 = u[:, 0]
+            c2 = h / 2 * np.einsum("ij,sjd->sid", a, c1) + u[:, 1]
+            c3 = h / 2 * np.einsum("ij,sjd->sid", a, c2) + u[:, 2]
+            c4 = h * np.einsum("ij,sjd->sid", a, c3) + u[:, 3]
+            cst = h / 6 * (c1 + 2 * c2 + 2 * c3 + c4)
+            for i in range(s0, s1):
+                st = prop @ st + cst[i - s0]
+                if (i + 1) % n_sub == 0:
+                    states[(i + 1) // n_sub] = st
         return xs, states[:, 0], states[:, 1]
 
     # ------------------------------------------------------------ persistence
@@ -538,33 +663,80 @@ class DMP:
         return out
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> DMP:
-        """Rebuild a DMP written by :meth:`to_dict` (exact round trip)."""
-        if not isinstance(data, dict) or data.get("format") != _FORMAT:
-            raise ValueError(f"not a serialised DMP (expected format {_FORMAT!r})")
-        if data.get("version") != _FORMAT_VERSION:
-            raise ValueError(f"unsupported DMP format version {data.get('version')!r}")
+    def from_dict(cls, data: dict[str, Any], where: str = "") -> DMP:
+        """Rebuild a DMP written by :meth:`to_dict` (exact round trip).
+
+        Parameters
+        ----------
+        data : dict
+            The document (parsed JSON).
+        where : str
+            What it is called in messages (a file name); prefixes them.
+
+        Raises
+        ------
+        FileFormatError
+            One line naming the entry for anything :meth:`to_dict` would not have written:
+            another format or version, an unknown parameter, ``n_basis`` above
+            :data:`~lpalfd.io.limits.MAX_N_BASIS`, weights of the wrong shape, NaN/inf.
+        """
         try:
-            # A file without "scaling" predates the option: it had the span scaling.
-            params = {"scaling": "span"} | dict(data["params"])
-            dmp = cls(**params)
-            fitted = data.get("fitted")
-            if fitted is not None:
-                w = as_float_array(fitted["weights"], "weights", ndim=2)
-                if w.shape[0] != dmp.n_basis:
-                    raise ValueError(
-                        f"weights have {w.shape[0]} rows, expected n_basis={dmp.n_basis}"
-                    )
-                d = w.shape[1]
-                dmp.weights_ = w
-                dmp.scaled_ = np.array(fitted["scaled"], dtype=bool).reshape(d)
-                dmp.start_ = as_float_array(fitted["start"], "start", ndim=1, n_cols=d)
-                dmp.goal_ = as_float_array(fitted["goal"], "goal", ndim=1, n_cols=d)
-                dmp.duration_ = float(check_positive(fitted["duration"], "duration"))
-                dmp.dt_ = float(check_positive(fitted["dt"], "dt"))
-                dmp.n_demos_ = int(fitted["n_demos"])
-        except (KeyError, TypeError) as exc:
-            raise ValueError(f"malformed serialised DMP: {exc!r}") from None
+            return cls._from_dict(data)
+        except LpalfdError as exc:
+            msg = " ".join(str(exc).split())
+            raise FileFormatError(f"{where}: {msg}" if where else msg) from None
+
+    @classmethod
+    def _from_dict(cls, data: Any) -> DMP:
+        from lpalfd.io.values import get_float, get_int
+
+        if not isinstance(data, dict) or data.get("format") != _FORMAT:
+            raise FileFormatError(f"not a serialised DMP (expected format {_FORMAT!r})")
+        version = data.get("version")
+        if isinstance(version, bool) or version != _FORMAT_VERSION:
+            raise FileFormatError(f"unsupported DMP format version {version!r}")
+        raw = data.get("params")
+        if not isinstance(raw, dict):
+            raise FileFormatError(f"the DMP 'params' must be an object, got {raw!r:.60}")
+        unknown = sorted(set(raw) - set(_PARAMS))
+        if unknown:
+            raise FileFormatError(
+                f"unknown DMP parameter(s) {unknown} in 'params' (known: {list(_PARAMS)})"
+            )
+        if "n_basis" in raw:  # bounded before the constructor allocates the basis
+            get_int(raw, "n_basis", "DMP params", minimum=1, maximum=MAX_N_BASIS)
+        # A file without "scaling" predates the option: it had the span scaling.
+        dmp = cls(**({"scaling": "span"} | raw))
+        fitted = data.get("fitted")
+        if fitted is None:
+            return dmp
+        where = "DMP fitted"
+        if not isinstance(fitted, dict):
+            raise FileFormatError(f"the DMP 'fitted' state must be an object, got {fitted!r:.60}")
+        missing = [k for k in _FITTED if k not in fitted]
+        if missing:
+            raise FileFormatError(f"the DMP 'fitted' state is missing the entries {missing}")
+        w = as_float_array(fitted["weights"], f"{where} weights", ndim=2)
+        if w.shape[0] != dmp.n_basis or w.shape[1] == 0:
+            raise FileFormatError(
+                f"{where} weights have shape {w.shape}, expected ({dmp.n_basis}, d >= 1) "
+                f"(n_basis = {dmp.n_basis})"
+            )
+        d = w.shape[1]
+        scaled = fitted["scaled"]
+        if (
+            not isinstance(scaled, list)
+            or len(scaled) != d
+            or not all(isinstance(v, bool) for v in scaled)
+        ):
+            raise FileFormatError(f"{where} scaled must be a list of {d} true/false values")
+        dmp.weights_ = w
+        dmp.scaled_ = np.array(scaled, dtype=bool)
+        dmp.start_ = as_float_array(fitted["start"], f"{where} start", ndim=1, n_cols=d)
+        dmp.goal_ = as_float_array(fitted["goal"], f"{where} goal", ndim=1, n_cols=d)
+        dmp.duration_ = get_float(fitted, "duration", where, minimum=0.0, min_inclusive=False)
+        dmp.dt_ = get_float(fitted, "dt", where, minimum=0.0, min_inclusive=False)
+        dmp.n_demos_ = get_int(fitted, "n_demos", where, minimum=1)
         return dmp
 
     def save(self, path: str | PathLike[str]) -> None:
@@ -576,15 +748,23 @@ class DMP:
 
     @classmethod
     def load(cls, path: str | PathLike[str]) -> DMP:
-        """Read a DMP saved by :meth:`save`."""
-        p = Path(path)
-        if not p.is_file():
-            raise FileNotFoundError(f"no DMP file at {p}")
-        try:
-            data = json.loads(p.read_text(encoding="utf-8"))
-        except json.JSONDecodeError as exc:
-            raise ValueError(f"{p} is not valid JSON: {exc}") from None
-        return cls.from_dict(data)
+        """Read a DMP saved by :meth:`save`.
+
+        The JSON is read strictly (:func:`lpalfd.io.jsonsafe.read_json`: no NaN/Infinity,
+        no duplicated keys, bounded size and depth) and checked by :meth:`from_dict`.
+
+        Raises
+        ------
+        FileNotFoundError
+            If there is no file at ``path``.
+        FileFormatError
+            One line naming the file and the entry.
+        """
+        from lpalfd.io.jsonsafe import read_json
+
+        shown = f"DMP file {str(path)!r}"
+        data = read_json(path, "DMP file")
+        return cls.from_dict(data, shown)
 
     def __repr__(self) -> str:
         state = f", fitted on {self.n_demos_} demo(s), d={self.n_dims}" if self.is_fitted else ""
