@@ -160,3 +160,101 @@ def test_feature_names_and_estimator_checks() -> None:
     x, y, _, _ = _affine_problem(3, 30, 3, 2)
     pa = ProcrustesAnalysis().fit(x, y)
     assert pa.n_features_in_ == 3 and not hasattr(pa, "feature_names_in_")
+
+
+# ------------------------------------------------------------ load checks (issue 14)
+@settings(max_examples=25, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    d_s=st.integers(1, 6),
+    d_t=st.integers(1, 6),
+    n=st.integers(1, 30),
+    unit=st.sampled_from([1e-6, 1.0, 1e6]),
+)
+def test_every_saved_fit_loads_back(tmp_path_factory, seed, d_s, d_t, n, unit) -> None:
+    # the consistency checks of load never refuse what save wrote (rank-deficient,
+    # single-sample and badly scaled fits included)
+    x, y, _, _ = _affine_problem(seed, n, d_s, d_t)
+    pa = ProcrustesAnalysis().fit(x * unit, y / unit)
+    path = pa.save(tmp_path_factory.mktemp("pa") / "pa.npz")
+    back = ProcrustesAnalysis.load(path)
+    assert np.array_equal(back.coef_, pa.coef_)
+
+
+def _saved(tmp_path, edit, suffix: str = ".npz"):
+    from lpalfd.io.archive import read_archive, write_archive
+
+    x, y, _, _ = _affine_problem(4, 40, 3, 2)
+    path = ProcrustesAnalysis().fit(x, y).save(tmp_path / f"pa{suffix}")
+    arc = read_archive(path)
+    edit(arc)
+    write_archive(path, arc)
+    return path
+
+
+def _set_array(name, value):
+    def edit(arc):
+        arc.arrays[name] = value(arc.arrays[name]) if callable(value) else value
+
+    return edit
+
+
+def _set_param(name, value):
+    def edit(arc):
+        arc.params[name] = value
+
+    return edit
+
+
+def _nudge(a):
+    a = a.copy()
+    a.flat[0] += 0.5
+    return a
+
+
+LOAD_CASES = [
+    (_set_param("colour", "red"), r"unknown parameter\(s\) \['colour'\]"),
+    (_set_param("reg", -1.0), "reg must be >= 0"),
+    (_set_param("reg", "small"), "reg must be a number"),
+    (_set_array("coef_", np.zeros(3)), r"'coef_' must be a \(d_t, d_s\) matrix"),
+    (_set_array("coef_", np.zeros((2, 0))), r"'coef_' must be a \(d_t, d_s\) matrix"),
+    (_set_array("intercept_", np.zeros(3)), r"'intercept_' is \(3,\), expected \(2,\)"),
+    (_set_array("A_", np.zeros((3, 2))), r"'A_' is \(3, 2\), expected \(2, 3\)"),
+    (_set_array("B_source_", np.eye(2)), r"'B_source_' is \(2, 2\), expected \(3, 3\)"),
+    (_set_array("omega_source_", np.zeros(2)), r"'omega_source_' is \(2,\)"),
+    (_set_array("B_target_", lambda b: 2 * b), "'B_target_' is not a rotation"),
+    (_set_array("coef_", _nudge), "'coef_' is not pinv"),
+    (_set_array("A_", _nudge), "'coef_' is not pinv"),
+    (_set_array("intercept_", _nudge), "'intercept_' is not omega_target_"),
+    (_set_array("omega_source_", _nudge), "'intercept_' is not omega_target_"),
+    (_set_array("coef_", lambda a: a.astype(str)), "'coef_' has dtype <U"),
+    (_set_array("coef_", lambda a: np.where(a == a.flat[0], np.inf, a)), "NaN/inf"),
+]
+
+
+@pytest.mark.parametrize(("edit", "match"), LOAD_CASES)
+@pytest.mark.parametrize("suffix", [".npz", ".json"])
+def test_load_refuses_tampered_files_in_one_line(tmp_path, edit, match, suffix) -> None:
+    from lpalfd.exceptions import FileFormatError
+
+    try:
+        path = _saved(tmp_path, edit, suffix)
+    except ValueError:  # JSON cannot hold this edit (inf): npz only
+        assert suffix == ".json"
+        return
+    with pytest.raises(FileFormatError, match=match) as info:
+        ProcrustesAnalysis.load(path)
+    msg = str(info.value)
+    assert "\n" not in msg and path.name in msg
+
+
+def test_load_refuses_complex_arrays(tmp_path) -> None:
+    from lpalfd.exceptions import FileFormatError
+
+    path = _saved(tmp_path, lambda arc: None)
+    with np.load(path) as npz:
+        data = {k: npz[k] for k in npz.files}
+    data["coef_"] = data["coef_"] + 1j
+    np.savez(path, **data)
+    with pytest.raises(FileFormatError, match="'coef_' has unsupported dtype complex128"):
+        ProcrustesAnalysis.load(path)

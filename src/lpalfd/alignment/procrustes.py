@@ -37,6 +37,7 @@ from sklearn.utils.validation import check_is_fitted
 
 from lpalfd.alignment import _persist
 from lpalfd.alignment._validation import check_param, validate_fit, validate_predict
+from lpalfd.exceptions import ConfigError, FileFormatError
 
 __all__ = ["LinearMap", "ProcrustesAnalysis", "fit_linear_map"]
 
@@ -234,18 +235,96 @@ class ProcrustesAnalysis(RegressorMixin, BaseEstimator):
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> ProcrustesAnalysis:
-        """Load a model written by :meth:`save`; ``ValueError`` on a foreign/corrupt file."""
+        """Load a model written by :meth:`save`.
+
+        Raises
+        ------
+        FileNotFoundError
+            If the file is missing.
+        lpalfd.exceptions.FileFormatError
+            One line naming the file and the entry if it is foreign, corrupt or
+            inconsistent: an unknown or invalid parameter, a non-numeric array, NaN/inf,
+            shapes that do not fit together, rotations ``B`` that are not orthonormal, a
+            composed map ``coef_`` / ``intercept_`` that does not follow from ``A_``,
+            ``B_*`` and ``omega_*`` (an edited file).
+        """
         params, arrays = _persist.load_model(path, cls._KIND)
         _persist.require(arrays, list(cls._ARRAYS), cls._KIND, path)
-        try:
-            obj = cls(**params)
-        except TypeError as exc:
-            raise ValueError(f"cannot load {cls._KIND} from {str(path)!r}: {exc}") from None
+        where = f"cannot load {cls._KIND} from {str(path)!r}"
+        obj = cls(**_check_params(params, where))
         for k in cls._ARRAYS:
-            setattr(obj, k, np.asarray(arrays[k], dtype=np.float64))
+            a = arrays[k]
+            if a.dtype.kind not in "fiu":
+                raise FileFormatError(f"{where}: array {k!r} has dtype {a.dtype}, not numbers")
+            setattr(obj, k, np.asarray(a, dtype=np.float64))
+        _check_loaded(obj, where)
         d_t, d_s = obj.coef_.shape
-        if obj.intercept_.shape != (d_t,) or obj.A_.shape != (d_t, d_s):
-            raise ValueError(f"cannot load {cls._KIND} from {str(path)!r}: inconsistent shapes")
         obj.n_features_in_ = int(d_s)
         obj.n_targets_ = int(d_t)
         return obj
+
+
+def _check_params(params: dict[str, Any], where: str) -> dict[str, Any]:
+    """The saved hyper-parameters: only ``reg``, a finite number >= 0."""
+    from lpalfd.io.values import get_float
+
+    unknown = sorted(set(params) - {"reg"})
+    if unknown:
+        raise FileFormatError(f"{where}: unknown parameter(s) {unknown} (known: ['reg'])")
+    try:
+        reg = get_float(params, "reg", f"{where}: parameter", default=1e-12, minimum=0.0)
+    except ConfigError as exc:
+        raise FileFormatError(str(exc)) from None
+    return {"reg": reg}
+
+
+def _check_loaded(obj: ProcrustesAnalysis, where: str) -> None:
+    """Semantic checks of loaded arrays (finiteness is checked by ``_persist``)."""
+    coef = obj.coef_
+    if coef.ndim != 2 or 0 in coef.shape:
+        raise FileFormatError(
+            f"{where}: 'coef_' must be a (d_t, d_s) matrix, got shape {coef.shape}"
+        )
+    d_t, d_s = coef.shape
+    expected = {
+        "A_": (d_t, d_s),
+        "B_source_": (d_s, d_s),
+        "B_target_": (d_t, d_t),
+        "omega_source_": (d_s,),
+        "omega_target_": (d_t,),
+        "intercept_": (d_t,),
+    }
+    for k, shape in expected.items():
+        got = getattr(obj, k).shape
+        if got != shape:
+            raise FileFormatError(
+                f"{where}: inconsistent shapes: {k!r} is {got}, expected {shape} "
+                f"(coef_ is {coef.shape})"
+            )
+    # The rows of B are covariance eigenvectors: orthonormal (to round-off).
+    for k in ("B_source_", "B_target_"):
+        b = getattr(obj, k)
+        err = float(np.abs(b @ b.T - np.eye(b.shape[0])).max())
+        if err > 1e-6:
+            raise FileFormatError(
+                f"{where}: {k!r} is not a rotation (rows not orthonormal, error {err:.3g})"
+            )
+    # coef_ and intercept_ (which predict uses) follow from A, B and omega (Alg. 3); a
+    # file edited in one place only is refused. Tolerance: far above round-off.
+    composed = np.linalg.pinv(obj.B_target_) @ obj.A_ @ obj.B_source_
+    scale = max(float(np.abs(obj.A_).max()), float(np.abs(coef).max()), 1e-300)
+    if float(np.abs(composed - coef).max()) > 1e-6 * scale:
+        raise FileFormatError(
+            f"{where}: 'coef_' is not pinv(B_target_) @ A_ @ B_source_ (the file was edited)"
+        )
+    icpt = obj.omega_target_ - coef @ obj.omega_source_
+    scale = max(
+        float(np.abs(obj.omega_target_).max()),
+        float(np.abs(coef).max() * np.abs(obj.omega_source_).max()),
+        1e-300,
+    )
+    if float(np.abs(icpt - obj.intercept_).max()) > 1e-6 * scale:
+        raise FileFormatError(
+            f"{where}: 'intercept_' is not omega_target_ - coef_ @ omega_source_ "
+            "(the file was edited)"
+        )
