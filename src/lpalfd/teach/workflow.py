@@ -142,9 +142,42 @@ def simulate_babbling(
     noise: float = 0.0,
     random_state: Any = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Simulated motor babbling around ``home`` (default: the middle of the joint limits)."""
-    from lpalfd.correspondence.babbling import babble
+    """Simulated motor babbling around ``home`` (default: the middle of the joint limits).
 
+    ``n`` postures (an integer, at most :data:`lpalfd.io.limits.MAX_BABBLING_SAMPLES`)
+    uniformly within ``home +- spread`` (radians, > 0) and the joint limits; ``noise``
+    (metres, >= 0) is the standard deviation of Gaussian noise added to the measured
+    end-effector positions.
+
+    Raises
+    ------
+    ConfigError
+        If ``n``, ``spread`` or ``noise`` is not a valid number (one line naming it).
+    ResourceLimitError
+        If ``n`` exceeds the limit or the arrays would not fit in the memory available.
+    """
+    from lpalfd.correspondence.babbling import babble
+    from lpalfd.exceptions import ConfigError
+    from lpalfd.io.limits import MAX_BABBLING_SAMPLES, check_memory, check_size
+
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise ConfigError(f"n (the number of babbling samples) must be an integer >= 1, got {n!r}")
+    check_size(n, "n (the number of babbling samples)", maximum=MAX_BABBLING_SAMPLES,
+               unit="samples")  # fmt: skip
+    if (
+        isinstance(noise, bool)
+        or not isinstance(noise, int | float | np.integer | np.floating)
+        or not (np.isfinite(noise) and noise >= 0)
+    ):
+        raise ConfigError(f"noise (metres) must be a finite number >= 0, got {noise!r}")
+    try:
+        spreads = np.asarray(spread, dtype=float)
+    except (TypeError, ValueError):
+        spreads = np.array(np.nan)
+    if spreads.size == 0 or not np.all(np.isfinite(spreads) & (spreads > 0)):
+        raise ConfigError(f"spread (radians) must be finite and > 0, got {spread!r}")
+    # q, x and the forward kinematics' temporaries, float64
+    check_memory(8.0 * 4 * int(n) * (arm.n_joints + 3), f"n = {int(n)} babbling samples")
     h = (arm.lower + arm.upper) / 2 if home is None else as_float_array(home, "home", ndim=1)
     rng = check_random_state(random_state)
     q, x = babble(arm, h, n, spread=spread, random_state=rng)

@@ -29,6 +29,7 @@ from tqdm.auto import tqdm
 from lpalfd._checks import as_float_array
 from lpalfd.exceptions import ConfigError, DataError, FileFormatError
 from lpalfd.io.atomic import atomic_write
+from lpalfd.io.limits import rollout_samples
 from lpalfd.io.tables import Demo
 from lpalfd.skills.dmp import DMP
 from lpalfd.transfer.chain import check_coverage, fit_dmp, map_trajectories
@@ -201,12 +202,30 @@ class Skill:
                     f"{label}: joint {names[j]} = {a[j]:.4f} is outside the babbled range "
                     f"[{lo[j]:.4f}, {hi[j]:.4f}]"
                 )
-        if duration is not None and not (np.isfinite(duration) and duration > 0):
-            raise ConfigError(f"duration must be > 0 seconds, got {duration}")
-        if dt is not None and not (np.isfinite(dt) and dt > 0):
-            raise ConfigError(f"dt must be > 0 seconds, got {dt}")
+        for label, v in (("duration", duration), ("dt", dt)):
+            if v is not None and (
+                isinstance(v, bool)
+                or not isinstance(v, int | float | np.integer | np.floating)
+                or not (np.isfinite(v) and v > 0)
+            ):
+                raise ConfigError(f"{label} must be > 0 seconds, got {v!r}")
+        tau = self.dmp.duration_ if duration is None else float(duration)
+        step = self.dmp.dt_ if dt is None else float(dt)
+        if step > tau:
+            raise ConfigError(
+                f"dt {step:g} s is longer than the duration {tau:g} s: the trajectory would "
+                "have a single sample; give a smaller dt or a longer duration"
+            )
+        # bounded before the DMP allocates (duration / dt)-sized arrays
+        rollout_samples(tau, step, name="duration / dt")
         res = self.dmp.rollout(start=start, goal=goal, duration=duration, dt=dt)
-        return np.asarray(res.t, float), np.clip(np.asarray(res.y, float), lo, hi)
+        t, q = np.asarray(res.t, float), np.asarray(res.y, float)
+        if not (np.isfinite(t).all() and np.isfinite(q).all()):
+            # DMP.rollout raises first; kept so that no caller ever gets NaN/inf joints
+            raise DataError(
+                "the skill's rollout is not finite (NaN/inf): its DMP is damaged; refit it"
+            )
+        return t, np.clip(q, lo, hi)
 
     # ----------------------------------------------------------------- persistence
     def to_dict(self) -> dict[str, Any]:
@@ -371,6 +390,35 @@ def make_skill(
 
     if not demos:
         raise DataError("no demonstrations given")
+    from lpalfd.io.tables import DT_RANGE
+
+    for d in demos:
+        # The timing, checked before the mapping's work: read_demo checks files alike, a
+        # Demo built in Python is not (t * 1e300 overflowed in the DMP fit, at the end).
+        t = as_float_array(d.t, f"demonstration {d.name!r}: t", ndim=1, min_rows=2)
+        if np.any(np.diff(t) <= 0):
+            raise DataError(f"demonstration {d.name!r}: the times t must increase strictly")
+        lo, hi = DT_RANGE
+        if not lo <= d.dt <= hi:
+            raise DataError(
+                f"demonstration {d.name!r}: its sampling period is {d.dt:.4g} s; it must be "
+                f"between {lo:g} and {hi:g} s (t is in seconds)"
+            )
+        # a demonstration whose samples are all the same teaches a skill that does not
+        # move (the CLI's wording, "lpalfd transfer: warning: ..." on the command line)
+        values = np.asarray(d.points if d.points is not None else d.joints)
+        if (
+            values.dtype.kind in "fiu"
+            and values.ndim == 2
+            and values.size
+            and float(np.ptp(values, axis=0).max()) < 1e-9
+        ):
+            warnings.warn(
+                f"demonstration {d.name!r} does not move (all {values.shape[0]} samples are "
+                "the same): the skill will stand still",
+                LpalfdWarning,
+                stacklevel=2,
+            )
     teacher = model.teacher.load()
     st = model.settings
     do_refine = st.refine if refine is None else bool(refine)
