@@ -92,7 +92,7 @@ def test_still_demonstration_warns(workdir, cli):
     write_demo(workdir / "still.csv", pts)
     rc, _out, err = cli("transfer", workdir / "model.npz", workdir / "still.csv",
                         "-o", workdir / "s.json", "--quiet")  # fmt: skip
-    assert "does not move" in err and "still" in err
+    assert "does not move" in err and "still" in err and err.count("does not move") == 1
     assert "Traceback" not in err
     assert rc in (0, 2)
 

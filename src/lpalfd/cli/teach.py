@@ -342,7 +342,6 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
         args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
         people=_people(model.summary.get("demonstration_options") or {}, args),
     )  # fmt: skip
-    _warn_still(demos, "transfer")
     with _user_warnings("transfer"):
         skill = make_skill(
             model, demos, progress=not args.quiet, model_path=str(args.model),
