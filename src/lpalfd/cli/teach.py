@@ -354,18 +354,23 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     return 0
 
 
+def _mm(metres: float) -> str:
+    """Millimetres with 3 significant digits (an estimate of 0.004 mm is not "0.00")."""
+    return np.format_float_positional(metres * 1000, precision=3, fractional=False, trim="-")
+
+
 def _demo_headline(d: Any) -> str:
     """One line per transferred demonstration: the estimated real error first."""
     e = d.extra
     if "estimated_error_m" not in e:
         return f"{d.name}: {d.t.size} samples (no error estimate: the model has no babbled joints)"
     line = (
-        f"{d.name}: {d.t.size} samples, estimated error {e['estimated_error_m'] * 1000:.2f} mm "
-        f"mean, {e['estimated_error_max_m'] * 1000:.2f} mm max "
-        f"(+- {e['estimated_error_uncertainty_m'] * 1000:.2f} mm; from the babbling)"
+        f"{d.name}: {d.t.size} samples, estimated error {_mm(e['estimated_error_m'])} mm "
+        f"mean, {_mm(e['estimated_error_max_m'])} mm max "
+        f"(+- {_mm(e['estimated_error_uncertainty_m'])} mm; from the babbling)"
     )
     if e.get("refined"):
-        line += f"; LPA alone {e['lpa_estimated_error_m'] * 1000:.2f} mm before refinement"
+        line += f"; LPA alone {_mm(e['lpa_estimated_error_m'])} mm before refinement"
     if not e.get("estimate_reliable", True):
         line += "; UNRELIABLE: the path leaves the babbled region"
     if d.n_clipped:
@@ -474,7 +479,7 @@ def _print_rollout_estimate(
         unc = float(fwd.fk_uncertainty(np.clip(q[-1:], fwd.lower, fwd.upper))[0])
         print(
             f"estimated end point (robot frame): {np.round(end, 4).tolist()} m "
-            f"(+- {unc * 1000:.2f} mm; a new start/goal has no demonstrated path to compare)"
+            f"(+- {_mm(unc)} mm; a new start/goal has no demonstrated path to compare)"
         )
         return
     est = rollout_estimate(skill, model, q)
@@ -482,8 +487,8 @@ def _print_rollout_estimate(
         return
     print(
         f"estimated error of the rollout vs demonstration {skill.demonstrations[0].name!r}: "
-        f"{est.mean_m * 1000:.2f} mm mean, {est.max_m * 1000:.2f} mm max "
-        f"(+- {est.uncertainty_m * 1000:.2f} mm; from the babbling)"
+        f"{_mm(est.mean_m)} mm mean, {_mm(est.max_m)} mm max "
+        f"(+- {_mm(est.uncertainty_m)} mm; from the babbling)"
     )
     threshold = model.settings.error_threshold
     for line in error_warnings(est, name="rollout", threshold_m=threshold):

@@ -57,17 +57,23 @@ class TeacherSpec:
         )
 
     def _babbled_arm(self) -> Any:
-        from lpalfd.kinematics.learned import BabbledArm
+        from lpalfd.kinematics.learned import BabbledArm, learn_forward_model
 
         cached = self.__dict__.get("_arm")
         if cached is not None:
             return cached
         if self.babble_q is None or self.babble_x is None:
             raise ConfigError(f"teacher {self.name!r}: its babbling samples are missing")
-        arm = BabbledArm(
-            self.babble_q, self.babble_x, joint_names=self.joints, name=self.name,
-            **{k: v for k, v in self.params.items() if k in ("k", "degree")},
-        )  # fmt: skip
+        given = {k: v for k, v in self.params.items() if k in ("k", "degree")}
+        if given:  # the user chose the local fits' parameters: exactly those
+            arm = BabbledArm(
+                self.babble_q, self.babble_x, joint_names=self.joints, name=self.name, **given
+            )
+        else:  # the same learned model as the robot's (deterministic: the same teacher
+            # is rebuilt from the embedded babbling at transfer)
+            arm = learn_forward_model(
+                self.babble_q, self.babble_x, joint_names=self.joints, name=self.name
+            )
         self.__dict__["_arm"] = arm
         return arm
 
