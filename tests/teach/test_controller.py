@@ -56,7 +56,7 @@ def test_limits_warn_then_stretch(lanky, capsys) -> None:
 def test_goal_xyz_reaches_the_point(lanky) -> None:
     """A task-space goal, through the learned model, checked by the arm's own FK."""
     skill = json.loads((lanky / "s.json").read_text())
-    goal_teacher = [*np.asarray(skill["demonstrations"][0]["demo_path"][-1]), 0.0, 0.0, 0.02]
+    goal_teacher = np.asarray(skill["demonstrations"][0]["demo_path"][-1]) + np.array([0, 0, 0.02])
     arg = "--goal-xyz=" + ",".join(map(str, goal_teacher))
     assert main(["rollout", str(lanky / "s.json"), arg, "-o", str(lanky / "g.csv")]) == 0
     _, g = _traj(lanky / "g.csv")
