@@ -186,7 +186,7 @@ def test_bad_input(meka, kwargs, message):
 
 def test_bad_queries(setup):
     arm = setup.arm
-    with pytest.raises(ValueError, match="4 columns"):
+    with pytest.raises(ValueError, match=r"shape \(N, 4\)"):
         arm.fk(np.zeros((3, 5)))
     with pytest.raises(ValueError, match="NaN"):
         arm.fk([np.nan, 0, 0, 0])

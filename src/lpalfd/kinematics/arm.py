@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, as_points
 from lpalfd.exceptions import LpalfdError
-from lpalfd.kinematics.base import IKResult
+from lpalfd.kinematics.base import IKResult, JointRangeMixin
 from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
 
 __all__ = [
@@ -162,7 +162,7 @@ class _Stage:
         self.cols_t = np.ascontiguousarray(self.cols.T)
 
 
-class Arm:
+class Arm(JointRangeMixin):
     """A serial arm with batched FK, Jacobian and damped-least-squares IK.
 
     Parameters
@@ -356,64 +356,6 @@ class Arm:
             f"tool_offset={self.tool_offset.tolist()})"
         )
 
-    def _as_q(self, q: ArrayLike, name: str) -> tuple[FloatArray, bool]:
-        """Validate ``(N, n)`` or ``(n,)`` joint values; returns 2-D array + was-1-D flag."""
-        arr = as_float_array(q, name, min_rows=0)
-        single = arr.ndim == 1
-        if single:
-            arr = arr[None, :]
-        if arr.ndim != 2 or arr.shape[1] != self.n_joints:
-            raise LpalfdError(
-                f"{name} must have shape (N, {self.n_joints}) or ({self.n_joints},) for "
-                f"arm {self.name!r} (joints {self.joint_names}), got shape {np.shape(q)}"
-            )
-        return as_float_array(arr, name, ndim=2, n_cols=self.n_joints, min_rows=0), single
-
-    def clip(self, q: ArrayLike) -> FloatArray:
-        """Clip joint values into the joint limits.
-
-        Parameters
-        ----------
-        q : array_like, shape (N, n) or (n,)
-
-        Returns
-        -------
-        numpy.ndarray
-            Same shape as ``q``.
-        """
-        arr, single = self._as_q(q, "q")
-        out = np.clip(arr, self.lower, self.upper)
-        return out[0] if single else out
-
-    def check_limits(self, q: ArrayLike, name: str = "q", *, atol: float = 1e-9) -> FloatArray:
-        """Return ``q`` as a float array, raising ``ValueError`` if it leaves the limits.
-
-        Parameters
-        ----------
-        q : array_like, shape (N, n) or (n,)
-        name : str
-            Argument name for the error message.
-        atol : float
-            Tolerance on the limits (absorbs round-off of mapped postures).
-
-        Raises
-        ------
-        ValueError
-            Naming the first offending sample and joint.
-        """
-        arr, single = self._as_q(q, name)
-        bad = (arr < self.lower - atol) | (arr > self.upper + atol)
-        if np.any(bad):
-            r, c = np.argwhere(bad)[0]
-            where = f"[{c}]" if single else f"[{r}, {c}]"
-            raise LpalfdError(
-                f"{name}{where} = {arr[r, c]!r} is outside the limits of joint "
-                f"{self.joint_names[c]!r} [{self.lower[c]}, {self.upper[c]}] "
-                f"({int(bad.any(axis=1).sum())} sample(s) out of limits)"
-            )
-        return arr[0] if single else arr
-
-    # -------------------------------------------------------------- kinematics
     def _forward(self, q: FloatArray, want_axes: bool) -> tuple[FloatArray, FloatArray | None]:
         """Points (n+1, 3, N) and, optionally, world joint axes (n, 3, N); no validation.
 

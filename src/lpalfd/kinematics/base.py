@@ -14,7 +14,10 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["IKResult", "KinematicModel"]
+from lpalfd._checks import as_float_array
+from lpalfd.exceptions import LpalfdError
+
+__all__ = ["IKResult", "JointRangeMixin", "KinematicModel"]
 
 FloatArray = NDArray[np.float64]
 
@@ -76,3 +79,53 @@ class KinematicModel(Protocol):
     def ik(self, targets: ArrayLike, q0: ArrayLike, **kw: Any) -> IKResult:
         """Batched IK, each target from its own start (no restarts)."""
         ...
+
+
+class JointRangeMixin:
+    """Posture validation, clipping and range checks shared by every kinematic model.
+
+    Needs ``name``, ``joint_names``, ``n_joints``, ``lower`` and ``upper``; ``_RANGE``
+    names the range in messages ("limits" for a URDF arm, "babbled range" for a model
+    learned from babbling).
+    """
+
+    name: str
+    joint_names: tuple[str, ...]
+    n_joints: int
+    lower: FloatArray
+    upper: FloatArray
+    _RANGE = "limits"
+
+    def _as_q(self, q: ArrayLike, name: str) -> tuple[FloatArray, bool]:
+        """Validate ``(N, n)`` or ``(n,)`` joint values; returns 2-D array + was-1-D flag."""
+        arr = as_float_array(q, name, min_rows=0)
+        single = arr.ndim == 1
+        if single:
+            arr = arr[None, :]
+        if arr.ndim != 2 or arr.shape[1] != self.n_joints:
+            raise LpalfdError(
+                f"{name} must have shape (N, {self.n_joints}) or ({self.n_joints},) for "
+                f"arm {self.name!r} (joints {self.joint_names}), got shape {np.shape(q)}"
+            )
+        return arr, single
+
+    def clip(self, q: ArrayLike) -> FloatArray:
+        """Clip joint values into the joint range; same shape as ``q``."""
+        arr, single = self._as_q(q, "q")
+        out = np.clip(arr, self.lower, self.upper)
+        return out[0] if single else out
+
+    def check_limits(self, q: ArrayLike, name: str = "q", *, atol: float = 1e-9) -> FloatArray:
+        """Return ``q`` as a float array; ``LpalfdError`` naming the first sample and joint
+        outside the range (``atol`` absorbs round-off of mapped postures)."""
+        arr, single = self._as_q(q, name)
+        bad = (arr < self.lower - atol) | (arr > self.upper + atol)
+        if np.any(bad):
+            r, c = np.argwhere(bad)[0]
+            where = f"[{c}]" if single else f"[{r}, {c}]"
+            raise LpalfdError(
+                f"{name}{where} = {arr[r, c]!r} is outside the {self._RANGE} of joint "
+                f"{self.joint_names[c]!r} [{self.lower[c]}, {self.upper[c]}] "
+                f"({int(bad.any(axis=1).sum())} sample(s) outside)"
+            )
+        return arr[0] if single else arr

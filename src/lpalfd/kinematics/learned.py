@@ -57,6 +57,7 @@ from scipy.spatial import cKDTree
 from lpalfd._checks import as_float_array, as_points, check_positive
 from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.arm import IKResult, warm_started_ik
+from lpalfd.kinematics.base import JointRangeMixin
 from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
 
 __all__ = [
@@ -243,7 +244,7 @@ def local_linear_fits(
     return a_out, j_out
 
 
-class BabbledArm:
+class BabbledArm(JointRangeMixin):
     """An arm known only by its babbling: LWR forward model, Jacobian and DLS IK.
 
     Usable wherever an :class:`~lpalfd.kinematics.arm.Arm` is used as a *teacher*
@@ -294,6 +295,8 @@ class BabbledArm:
     q_, x_ : ndarray
         The babbling samples.
     """
+
+    _RANGE = "babbled range"
 
     def __init__(
         self,
@@ -429,34 +432,6 @@ class BabbledArm:
         }
 
     # --------------------------------------------------------------- helpers
-    def _as_q(self, q: ArrayLike, name: str) -> tuple[FloatArray, bool]:
-        arr = as_float_array(q, name)
-        single = arr.ndim == 1
-        if single:
-            arr = arr[None, :]
-        arr = as_float_array(arr, name, ndim=2, n_cols=self.n_joints)
-        return arr, single
-
-    def clip(self, q: ArrayLike) -> FloatArray:
-        """Clip postures into the babbled joint ranges."""
-        arr, single = self._as_q(q, "q")
-        out = np.clip(arr, self.lower, self.upper)
-        return out[0] if single else out
-
-    def check_limits(self, q: ArrayLike, name: str = "q", *, atol: float = 1e-9) -> FloatArray:
-        """Return ``q`` as an array; ``ValueError`` when outside the babbled ranges."""
-        arr, single = self._as_q(q, name)
-        bad = (arr < self.lower - atol) | (arr > self.upper + atol)
-        if np.any(bad):
-            r, c = np.argwhere(bad)[0]
-            where = f"[{c}]" if single else f"[{r}, {c}]"
-            raise LpalfdError(
-                f"{name}{where} = {arr[r, c]!r} is outside the babbled range of joint "
-                f"{self.joint_names[c]!r} [{self.lower[c]}, {self.upper[c]}] "
-                f"({int(bad.any(axis=1).sum())} sample(s) out of range)"
-            )
-        return arr[0] if single else arr
-
     def _global(self, q: FloatArray) -> tuple[FloatArray, FloatArray] | None:
         if self._coef is None:
             return None
