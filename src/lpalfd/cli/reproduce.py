@@ -45,6 +45,14 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true",
                    help="reduced run: 6 letters, sizes 1000,3000, 2 runs (< 2 min)")  # fmt: skip
     p.add_argument("--jobs", type=int, default=1, help="parallel workers (joblib)")
+    p.add_argument("--backend", choices=runner.BACKENDS, default="loky",
+                   help="joblib backend of the sweeps: loky (local processes, default), dask "
+                   "(the current dask.distributed Client, or a local one with --jobs "
+                   "workers) or ray (the connected Ray cluster); same numbers on all")  # fmt: skip
+    p.add_argument("--protocols", type=_name_list, default=None, metavar="P,Q",
+                   help="protocols side by side: paper (as printed), ours (lpalfd's "
+                   "defaults + refinement row), 0.1 (lpalfd 0.1's defaults); default "
+                   "paper,ours")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
@@ -68,6 +76,8 @@ def config_from_args(args: argparse.Namespace) -> runner.ExperimentConfig:
         seed=args.seed,
         robots=tuple(args.robots or runner.ROBOTS),
         jobs=args.jobs,
+        backend=args.backend,
+        protocols=tuple(args.protocols or runner.DEFAULT_PROTOCOLS),
         quick=bool(args.quick),
         progress=not args.no_progress,
     )

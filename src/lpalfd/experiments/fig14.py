@@ -25,6 +25,8 @@ from lpalfd.experiments.runner import (
 from lpalfd.experiments.setup import TeacherDemos
 
 METHODS = ("pa", "lpa", "ik")
+#: Methods aggregated per protocol (``lpa+refine``: ours, at the largest size only).
+ALL_METHODS = ("pa", "lpa", "lpa+refine", "ik")
 
 
 @dataclass
@@ -76,9 +78,23 @@ def fig14_tasks(
     return tasks
 
 
-def aggregate(items: list[dict[str, Any]], cfg: ExperimentConfig, robots=None) -> dict[str, Any]:
-    """fig14.json content from the items."""
-    out: dict[str, Any] = {"robots": {}, "config": cfg.to_dict(), "dataset": cfg.label}
+def aggregate(
+    items: list[dict[str, Any]], cfg: ExperimentConfig, robots=None, protocol: str | None = None
+) -> dict[str, Any]:
+    """fig14.json content of one protocol (default: the first of ``cfg.protocols``).
+
+    ``lpa+refine`` (protocols that refine) is scored at the largest size only: its
+    lists hold one value.
+    """
+    from lpalfd.experiments.protocols import PROTOCOLS
+
+    pn = protocol or cfg.protocols[0]
+    out: dict[str, Any] = {
+        "robots": {},
+        "config": cfg.to_dict(),
+        "dataset": cfg.label,
+        "protocol": PROTOCOLS[pn].to_dict(),
+    }
     for robot in robots or cfg.robots:
         mine = [it for it in items if it["robot"] == robot]
         if not mine:
@@ -86,14 +102,18 @@ def aggregate(items: list[dict[str, Any]], cfg: ExperimentConfig, robots=None) -
         sizes = sorted({it["size"] for it in mine})
         runs = sorted({it["run"] for it in mine})
         f: dict[str, Any] = {"sizes": sizes, "runs": len(runs)}
-        for method in METHODS:
-            if method not in mine[0]:
+        for method in ALL_METHODS:
+            ns = [n for n in sizes if any(
+                it["size"] == n and method in it["protocols"][pn] for it in mine)]  # fmt: skip
+            if not ns:
                 continue
             grid = {
-                m: np.array([[_get(mine, r, n, method, m) for n in sizes] for r in runs], float)
+                m: np.array([[_get(mine, r, n, pn, method, m) for n in ns] for r in runs], float)
                 for m in ("mapping", "encoding")
             }
             e: dict[str, Any] = {}
+            if method == "lpa+refine":
+                e["sizes"] = ns
             for m, g in grid.items():
                 e[f"{m}_mean"] = g.mean(axis=0).tolist()
                 e[f"{m}_std"] = g.std(axis=0).tolist()
@@ -110,13 +130,16 @@ def aggregate(items: list[dict[str, Any]], cfg: ExperimentConfig, robots=None) -
             else:
                 if method == "lpa":
                     e["n_components_mean"] = [
-                        float(np.mean([_get(mine, r, n, method, "n_components") for r in runs]))
+                        float(np.mean([_get(mine, r, n, pn, method, "n_components") for r in runs]))
                         for n in sizes
                     ]
                 f[method] = e
         f["letter_size_m"] = float(
-            np.mean([it[k]["letter_size_m"] for it in mine for k in METHODS if k in it])
-        )
+            np.mean([
+                it["protocols"][pn][k]["letter_size_m"]
+                for it in mine for k in METHODS if k in it["protocols"][pn]
+            ])
+        )  # fmt: skip
         f["task_time_s"] = {
             str(n): float(np.mean([it["time_s"] for it in mine if it["size"] == n])) for n in sizes
         }
@@ -124,11 +147,13 @@ def aggregate(items: list[dict[str, Any]], cfg: ExperimentConfig, robots=None) -
     return out
 
 
-def _get(items: list[dict[str, Any]], run: int, size: int, method: str, metric: str) -> float:
+def _get(
+    items: list[dict[str, Any]], run: int, size: int, proto: str, method: str, metric: str
+) -> float:
     for it in items:
         if it["run"] == run and it["size"] == size:
             key = metric if metric == "n_components" else f"{metric}_error_m"
-            return float(it[method].get(key, np.nan))
+            return float(it["protocols"][proto][method].get(key, np.nan))
     return float("nan")
 
 
@@ -139,43 +164,64 @@ def run_fig14(
     keep_routes_at: int | None = None,
     teacher_robot: str | None = None,
 ) -> Fig14Result:
-    """Every (robot, run, size) item, aggregated."""
+    """Every (robot, run, size) item, aggregated per protocol (``data["protocols"]``)."""
     tasks = fig14_tasks(teacher, cfg, keep_routes_at=keep_routes_at, teacher_robot=teacher_robot)
     items = run_tasks(
-        fig14_task, tasks, jobs=cfg.jobs, desc="fig14 (robot, run, size)", progress=cfg.progress
+        fig14_task,
+        tasks,
+        jobs=cfg.jobs,
+        desc="fig14 (robot, run, size)",
+        progress=cfg.progress,
+        backend=cfg.backend,
     )
-    return Fig14Result(aggregate(items, cfg), items)
+    data = {
+        "protocols": {p: aggregate(items, cfg, protocol=p) for p in cfg.protocols},
+        "config": cfg.to_dict(),
+        "dataset": cfg.label,
+    }
+    return Fig14Result(data, items)
 
 
 def write_fig14(result: Fig14Result, out: Path) -> list[Path]:
-    """DIR/fig14.json, DIR/fig14.csv and DIR/fig14.png."""
+    """DIR/fig14.json, DIR/fig14.csv and DIR/fig14_<protocol>.png (one per protocol)."""
     from lpalfd.experiments.figures import plot_fig14
 
     out.mkdir(parents=True, exist_ok=True)
     data = result.data
-    pj, pc, pp = out / "fig14.json", out / "fig14.csv", out / "fig14.png"
+    pj, pc = out / "fig14.json", out / "fig14.csv"
     pj.write_text(json.dumps(data, indent=1))
     with pc.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(["dataset", "robot", "method", "size", "metric", "mean_m", "std_m", "runs"])
-        for robot, f in data["robots"].items():
-            for method in ("pa", "lpa"):
-                if method not in f:
-                    continue
-                for i, n in enumerate(f["sizes"]):
-                    for m in ("mapping", "encoding"):
-                        w.writerow([data["dataset"], robot, method, n, m,
-                                    f[method][f"{m}_mean"][i], f[method][f"{m}_std"][i],
-                                    f["runs"]])  # fmt: skip
-            if "ik_baseline" in f:
-                ik = f["ik_baseline"]
-                for i, n in enumerate(f["sizes"]):
-                    for m in ("mapping", "encoding"):
-                        w.writerow([data["dataset"], robot, "ik", n, m,
-                                    ik["per_size"][f"{m}_mean"][i],
-                                    ik["per_size"][f"{m}_std"][i], f["runs"]])  # fmt: skip
+        w.writerow(["dataset", "protocol", "robot", "method", "size", "metric", "mean_m",
+                    "std_m", "runs"])  # fmt: skip
+        for proto, pdata in data["protocols"].items():
+            for row in _csv_rows(pdata):
+                w.writerow([data["dataset"], proto, *row])
+    pngs = []
+    for proto, pdata in data["protocols"].items():
+        pp = out / f"fig14_{proto}.png"
+        plot_fig14(pdata, pp)
+        pngs.append(pp)
+    return [*pngs, pj, pc]
+
+
+def _csv_rows(data: dict[str, Any]) -> list[list[Any]]:
+    """fig14.csv rows of one protocol (without dataset and protocol)."""
+    rows: list[list[Any]] = []
+    for robot, f in data["robots"].items():
+        for method in ("pa", "lpa", "lpa+refine"):
+            if method not in f:
+                continue
+            for i, n in enumerate(f[method].get("sizes", f["sizes"])):
                 for m in ("mapping", "encoding"):
-                    w.writerow([data["dataset"], robot, "ik", "all", m,
-                                ik[f"{m}_mean"], ik[f"{m}_std"], f["runs"]])  # fmt: skip
-    plot_fig14(data, pp)
-    return [pp, pj, pc]
+                    rows.append([robot, method, n, m, f[method][f"{m}_mean"][i],
+                                 f[method][f"{m}_std"][i], f["runs"]])  # fmt: skip
+        if "ik_baseline" in f:
+            ik = f["ik_baseline"]
+            for i, n in enumerate(f["sizes"]):
+                for m in ("mapping", "encoding"):
+                    rows.append([robot, "ik", n, m, ik["per_size"][f"{m}_mean"][i],
+                                 ik["per_size"][f"{m}_std"][i], f["runs"]])  # fmt: skip
+            for m in ("mapping", "encoding"):
+                rows.append([robot, "ik", "all", m, ik[f"{m}_mean"], ik[f"{m}_std"], f["runs"]])
+    return rows

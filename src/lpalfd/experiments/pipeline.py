@@ -124,6 +124,92 @@ def _mean_dist(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
     return float(np.mean(np.linalg.norm(a - b, axis=-1)))
 
 
+def _stack(letters: Letters) -> tuple[NDArray[np.float64], list[int]]:
+    """All trajectories of all letters stacked (rows), and the split points."""
+    arrs = [np.asarray(a, float) for v in letters.values() for a in v]
+    return np.vstack(arrs), np.cumsum([a.shape[0] for a in arrs])[:-1].tolist()
+
+
+def _unstack(stacked: NDArray[np.float64], cuts: list[int], like: Letters) -> Letters:
+    parts = iter(np.split(stacked, cuts))
+    return {k: [next(parts) for _ in v] for k, v in like.items()}
+
+
+#: One DMP encoding of a route: (DMP parameters, DTW warps per letter or None).
+Encoding = tuple[dict[str, Any] | None, Letters | None]
+
+
+def score_routes(
+    name: str,
+    robot: Arm,
+    joints: Letters,
+    targets: Letters,
+    *,
+    dt: float,
+    encodings: dict[Any, Encoding],
+    up: dict[str, NDArray[np.float64]] | None = None,
+    info: dict[str, Any] | None = None,
+) -> dict[Any, RouteResult]:
+    """:func:`score_joint_trajectories` under several DMP encodings at once.
+
+    The mapping error (FK along the clipped joint trajectories) does not depend on the
+    encoding and is computed once, for all letters in one FK call; each encoding
+    (``key -> (dmp_kwargs, warps)``) then fits one DMP per letter and reproduces the
+    first demonstration. Returns ``key -> RouteResult`` (they share the mapping part).
+    """
+    from lpalfd.data.placement import letter_extent
+
+    stacked, cuts = _stack(joints)
+    q_all = robot.clip(stacked)
+    jout = _unstack(q_all, cuts, joints)
+    paths = _unstack(robot.fk(q_all), cuts, joints)
+    mapping_error, sizes = {}, {}
+    for k, fk_paths in paths.items():
+        tgt = targets[k]
+        mapping_error[k] = float(
+            np.mean([_mean_dist(p, t) for p, t in zip(fk_paths, tgt, strict=True)])
+        )
+        sizes[k] = letter_extent(tgt[0], up=None if up is None else up[k])
+    out: dict[Any, RouteResult] = {}
+    for key, (dmp_kwargs, warps) in encodings.items():
+        reps = {}
+        for k, trajs in jout.items():
+            dmp = fit_dmp(
+                trajs,
+                dt,
+                time_alignment="none" if warps is None else "dtw",
+                warps=None if warps is None else warps[k],
+                dmp_params=dmp_kwargs,
+            )
+            first = trajs[0]
+            duration = dt * (first.shape[0] - 1)
+            # one RK4 step per sample: the DMP is smooth at this rate (1e-6 rad from a 5x
+            # finer integration on the letters) and 10x cheaper
+            roll = dmp.rollout(
+                start=first[0], goal=first[-1], duration=duration, dt=dt, max_substep=dt
+            )
+            reps[k] = [roll.y[: first.shape[0]]]
+        rs, rcuts = _stack(reps)
+        repro = {k: v[0] for k, v in _unstack(robot.fk(robot.clip(rs)), rcuts, reps).items()}
+        encoding_error = {}
+        for k, rep in repro.items():
+            tgt0 = targets[k][0]
+            n = min(rep.shape[0], tgt0.shape[0])
+            encoding_error[k] = _mean_dist(rep[:n], tgt0[:n])
+        out[key] = RouteResult(
+            name=name,
+            mapping_error=mapping_error,
+            encoding_error=encoding_error,
+            letter_size=sizes,
+            targets=targets,
+            mapped_paths=paths,
+            joints=jout,
+            reproduction=repro,
+            info=dict(info or {}),
+        )
+    return out
+
+
 def score_joint_trajectories(
     name: str,
     robot: Arm,
@@ -146,45 +232,65 @@ def score_joint_trajectories(
     The letter size is its extent along ``up[letter]`` (its height), or its diameter
     when no up direction is known.
     """
-    from lpalfd.data.placement import letter_extent
+    return score_routes(
+        name, robot, joints, targets, dt=dt, encodings={0: (dmp_kwargs, warps)}, up=up, info=info
+    )[0]
 
-    mapping_error, encoding_error, sizes, paths, repro, jout = {}, {}, {}, {}, {}, {}
+
+def map_letters(model: _Regressor, sources: Letters, n_joints: int) -> tuple[Letters, Letters]:
+    """Map every letter's domain vectors with one ``predict`` call (not one per trajectory).
+
+    PA and LPA predict row by row, so this equals per-trajectory
+    :func:`~lpalfd.transfer.chain.map_trajectories` (130 calls on the paper's letters,
+    8-14 % of a reproduction). Returns ``(joints, mapped)`` per letter.
+    """
+    stacked, cuts = _stack(sources)
+    (q,), (pred,), _ = map_trajectories(model, [stacked], n_joints)
+    return _unstack(q, cuts, sources), _unstack(pred, cuts, sources)
+
+
+def refine_letters(
+    forward: Any, robot: Arm, joints: Letters, targets: Letters
+) -> tuple[Letters, dict[str, Any]]:
+    """LPA + refinement: each trajectory refined on the forward model learned from babbling.
+
+    Not the paper's method (it stops at LPA): :func:`lpalfd.transfer.refine.refine_trajectory`
+    drives ``forward`` (a :class:`~lpalfd.kinematics.learned.BabbledArm` of this robot's
+    babbling, no robot model) onto the target path, close to the LPA's postures, within
+    the robot's joint limits and the babbled ranges.
+    """
+    from lpalfd.transfer.refine import refine_trajectory
+
+    out: Letters = {}
+    n_acc = n_all = 0
     for k, trajs in joints.items():
-        trajs = [robot.clip(q) for q in trajs]
-        fk_paths = [robot.fk(q) for q in trajs]
-        tgt = targets[k]
-        mapping_error[k] = float(
-            np.mean([_mean_dist(p, t) for p, t in zip(fk_paths, tgt, strict=True)])
-        )
-        dmp = fit_dmp(
-            trajs,
-            dt,
-            time_alignment="none" if warps is None else "dtw",
-            warps=None if warps is None else warps[k],
-            dmp_params=dmp_kwargs,
-        )
-        first = trajs[0]
-        duration = dt * (first.shape[0] - 1)
-        # one RK4 step per sample: the DMP is smooth at this rate (1e-6 rad from a 5x
-        # finer integration on the letters) and 10x cheaper
-        roll = dmp.rollout(start=first[0], goal=first[-1], duration=duration, dt=dt, max_substep=dt)
-        q_rep = robot.clip(roll.y[: first.shape[0]])
-        rep = robot.fk(q_rep)
-        n = min(rep.shape[0], tgt[0].shape[0])
-        encoding_error[k] = _mean_dist(rep[:n], tgt[0][:n])
-        sizes[k] = letter_extent(tgt[0], up=None if up is None else up[k])
-        paths[k], repro[k], jout[k] = fk_paths, rep, trajs
-    return RouteResult(
-        name=name,
-        mapping_error=mapping_error,
-        encoding_error=encoding_error,
-        letter_size=sizes,
-        targets=targets,
-        mapped_paths=paths,
-        joints=jout,
-        reproduction=repro,
-        info=info or {},
+        out[k] = []
+        for q, y in zip(trajs, targets[k], strict=True):
+            res = refine_trajectory(forward, q, y, lower=robot.lower, upper=robot.upper)
+            out[k].append(res.q)
+            n_acc += int(res.accepted)
+            n_all += 1
+    return out, {"n_refined": n_acc, "n_trajectories": n_all}
+
+
+def ik_joints(setup: RobotSetup, teacher: TeacherDemos) -> tuple[Letters, int]:
+    """The IK baseline's joint trajectories (all letters in one batch per length).
+
+    Each trace starts from ``f_post`` of the teacher's first posture; returns the joints
+    per letter and the number of points the IK did not reach.
+    """
+    targets = setup.targets(teacher.points)
+    keys = [k for k, paths in targets.items() for _ in paths]
+    starts = setup.robot.clip(
+        np.vstack([setup.mapping.forward(q[:1])[0] for k in targets for q in teacher.joints[k]])
     )
+    solved = trace_many(setup.robot, [p for paths in targets.values() for p in paths], starts)
+    joints: Letters = {k: [] for k in targets}
+    n_unreached = 0
+    for k, (q, _, conv) in zip(keys, solved, strict=True):
+        n_unreached += int((~conv).sum())
+        joints[k].append(q)
+    return joints, n_unreached
 
 
 def evaluate_mapping(
@@ -232,10 +338,7 @@ def evaluate_mapping(
         model.fit(corr.source, corr.target)
     src = teacher.source_vectors() if source is None else source
     n = setup.robot.n_joints
-    joints: Letters = {}
-    mapped: Letters = {}
-    for k, v in src.items():
-        joints[k], mapped[k], _ = map_trajectories(model, v, n)
+    joints, mapped = map_letters(model, src, n)
     info = {"n_samples": corr.n_samples, "n_dropped": corr.n_dropped}
     if hasattr(model, "n_components_"):
         info["n_components"] = int(model.n_components_)
@@ -266,18 +369,7 @@ def evaluate_ik_baseline(
     a user would show the robot; unreachable points are kept (and show up as error).
     """
     targets = setup.targets(teacher.points)
-    joints: Letters = {}
-    n_unreached = 0
-    # all letters in one batch per length (see trace_many): ~20x cheaper than per letter
-    keys = [k for k, paths in targets.items() for _ in paths]
-    starts = setup.robot.clip(
-        np.vstack([setup.mapping.forward(q[:1])[0] for k in targets for q in teacher.joints[k]])
-    )
-    solved = trace_many(setup.robot, [p for paths in targets.values() for p in paths], starts)
-    joints = {k: [] for k in targets}
-    for k, (q, _, conv) in zip(keys, solved, strict=True):
-        n_unreached += int((~conv).sum())
-        joints[k].append(q)
+    joints, n_unreached = ik_joints(setup, teacher)
     return score_joint_trajectories(
         "ik",
         setup.robot,

@@ -173,14 +173,27 @@ def fig14_markdown(fig14: dict[str, Any]) -> str:
                 f"| {fmt_mm(lpa['encoding_mean'][i], lpa['encoding_std'][i])} "
                 f"| {lpa.get('n_components_mean', [float('nan')] * (i + 1))[i]:.0f} |"
             )
+        ref = f.get("lpa+refine")
+        if ref:
+            for i, n in enumerate(ref["sizes"]):
+                lines.append(
+                    f"| {n}, LPA + refinement (not the paper's) | - "
+                    f"| {fmt_mm(ref['mapping_mean'][i], ref['mapping_std'][i])} | - "
+                    f"| {fmt_mm(ref['encoding_mean'][i], ref['encoding_std'][i])} | |"
+                )
         lines.append("")
     return "\n".join(lines)
 
 
 def report_markdown(
-    fig14: dict[str, Any], table2: dict[str, Any], claims: list[dict[str, Any]], wall_s: float
+    fig14: dict[str, Any],
+    table2: dict[str, Any],
+    claims: dict[str, list[dict[str, Any]]],
+    wall_s: float,
 ) -> str:
+    """report.md: Table 2 (paper's and each protocol's), Fig. 14 and the claims per protocol."""
     cfg = fig14["config"]
+    protos = list(fig14["protocols"])
     warn = "" if cfg["dataset"] == "2dletters" else f"\n> **{fig14['dataset']}.**\n"
     lines = [
         "# Reproduction of Makondo et al., Section 5",
@@ -191,22 +204,45 @@ def report_markdown(
         f"n_min {cfg['n_min']}; wall time {wall_s / 60:.1f} min with {cfg['jobs']} job(s)."
         + (" Quick mode (reduced)." if cfg["quick"] else ""),
         "",
-        "## Table 2: transfer to the Meka (ours next to the paper's)",
+        'Protocols (docs/reproducing-the-paper.md, "Protocols"):',
+        "",
+    ]
+    for p in protos:
+        d = fig14["protocols"][p]["protocol"]
+        lines.append(
+            f"- **{p}**: {d['title']}. DMP {d['dmp_params'] or 'defaults'}, re-timing "
+            f"{d['time_alignment']}, T_aux {d['aux_transform']}, refinement row "
+            f"{'yes' if d['refine'] else 'no'}."
+        )
+    lines += [
+        "- Both: LPA splits by the RMS of the cluster residuals (Eq. (5) as printed never "
+        'splits: README "Where we deviate" 2); posture mappings: the Meka\'s as printed, '
+        "the PR2's with its elbow entry flipped (deviation 1).",
+        "",
+        "## Table 2: transfer to the Meka",
         "",
         table2_markdown(table2),
         "## Fig. 14: error against training sample size (mm, mean ± std over runs)",
         "",
-        fig14_markdown(fig14),
-        "## The paper's claims",
-        "",
-        "| claim | verdict | numbers |",
-        "|---|---|---|",
     ]
-    lines += [f"| {c['claim']} | {_verdict(c['holds'])} | {c['detail']} |" for c in claims]
+    for p in protos:
+        lines += [f"### Protocol {p}", "", fig14_markdown(fig14["protocols"][p])]
+    lines += [
+        "## The paper's claims, under each protocol",
+        "",
+        "| claim | " + " | ".join(protos) + " | numbers (" + " / ".join(protos) + ") |",
+        "|---|" + "---|" * len(protos) + "---|",
+    ]
+    first = claims[protos[0]]
+    for i, c in enumerate(first):
+        verdicts = [_verdict(claims[p][i]["holds"]) for p in protos]
+        details = " / ".join(f"{p}: {claims[p][i]['detail']}" for p in protos)
+        lines.append(f"| {c['claim']} | " + " | ".join(verdicts) + f" | {details} |")
     lines += [
         "",
-        "Figures: fig14.png, fig17.png, fig15_*.png (LPA), fig16_*.png (PA), fig18_*.png "
-        "(routes to the Meka).",
+        "Figures: fig14_<protocol>.png, fig17_<protocol>.png, fig15_*.png (LPA), "
+        "fig16_*.png (PA), fig18_*.png (routes to the Meka), for the protocol "
+        f"{protos[0]!r}.",
         "",
     ]
     return "\n".join(lines)
@@ -220,17 +256,23 @@ def write_letter_figures(
     out: Path,
     label: str,
     size: int,
+    protocol: str | None = None,
 ) -> list[Path]:
-    """Figs. 15 (LPA), 16 (PA) per robot and Fig. 18 (three routes to the Meka)."""
+    """Figs. 15 (LPA), 16 (PA) per robot and Fig. 18 (three routes to the Meka).
+
+    One protocol's trajectories (default: the first one run, normally ``"paper"``).
+    """
     from lpalfd.experiments.figures import ROUTE_COLORS, plot_letters
 
     out.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
     if fig14 is not None:
+        protocol = protocol or next(iter(fig14.data["protocols"]))
         for it in fig14.items:
-            if "routes" not in it or "pa" not in it["routes"]:
+            routes = it.get("routes", {}).get(protocol, {})
+            if "pa" not in routes:
                 continue
-            robot, routes = it["robot"], it["routes"]
+            robot = it["robot"]
             for fig, method, color in (("15", "lpa", "tab:blue"), ("16", "pa", "tab:orange")):
                 r = routes[method]
                 paths.append(plot_letters(
@@ -241,7 +283,8 @@ def write_letter_figures(
                     f"{r.encoding_error_mean * 1000:.1f} mm) - {label}",
                 ))  # fmt: skip
     if table2 is not None:
-        kept = table2.get("_routes", {})
+        protocol = protocol or next(iter(table2["protocols"]))
+        kept = table2["protocols"][protocol].get("_routes", {})
         iks = {"human-meka": kept.get("human-meka-ik")}
         iks["pr2-meka-refined"] = iks["human-pr2-meka-unrefined"] = kept.get("ik")
         for name in ROUTES:
@@ -309,7 +352,7 @@ def reproduce_all(cfg: ExperimentConfig, out: Path) -> list[Path]:
     paths += write_table2(t2, out)
     stage("[4] letter figures (Figs. 15, 16, 18)", cfg.progress)
     paths += write_letter_figures(res, t2, letters2d, out, cfg.label, size)
-    claims = check_claims(res.data, t2)
+    claims = {p: check_claims(res.data["protocols"][p], t2["protocols"][p]) for p in cfg.protocols}
     wall = time.perf_counter() - t0
     (out / "claims.json").write_text(json.dumps({"claims": claims, "dataset": cfg.label,
                                                  "wall_time_s": wall}, indent=1))  # fmt: skip

@@ -22,6 +22,7 @@ cluster and gives the same numbers (every item is seeded by its own parameters).
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import sys
 import time
@@ -59,6 +60,8 @@ LASA_STRIDE = 5
 #: Offset of the babbling seeds of the PR2 -> Meka set-ups (independent of human -> Meka).
 TABLE2_SEED_OFFSET = 500
 ROBOTS = ("pr2", "meka")
+#: Protocols of ``reproduce`` by default (see :mod:`lpalfd.experiments.protocols`).
+DEFAULT_PROTOCOLS = ("paper", "ours")
 #: Parallel backends of :func:`run_tasks` (joblib's names).
 BACKENDS = ("loky", "dask", "ray")
 
@@ -95,6 +98,8 @@ class ExperimentConfig:
     n_min: dict[str, int] = field(default_factory=lambda: dict(PAPER_N_MIN))
     jobs: int = 1
     backend: str = "loky"
+    #: protocols run side by side (see :mod:`lpalfd.experiments.protocols`)
+    protocols: tuple[str, ...] = DEFAULT_PROTOCOLS
     quick: bool = False
     progress: bool = True
 
@@ -112,6 +117,9 @@ class ExperimentConfig:
         if int(self.jobs) < 1:
             raise LpalfdError(f"jobs must be >= 1, got {self.jobs}")
         check_backend(self.backend)
+        from lpalfd.experiments.protocols import get_protocols
+
+        self.protocols = tuple(p.name for p in get_protocols(tuple(self.protocols)))
 
     @property
     def label(self) -> str:
@@ -133,6 +141,7 @@ class ExperimentConfig:
         d = asdict(self)
         d["sizes"], d["robots"] = list(self.sizes), list(self.robots)
         d["letters"] = None if self.letters is None else list(self.letters)
+        d["protocols"] = list(self.protocols)
         d["label"] = self.label
         d.pop("progress")
         d.pop("backend")  # how the items ran, not what was computed
@@ -184,6 +193,43 @@ def scores(result: RouteResult) -> dict[str, Any]:
     return out
 
 
+def _encodings(protocols: Sequence[Any], teacher: TeacherDemos) -> dict[Any, Any]:
+    """The distinct DMP encodings of these protocols (``Protocol.encoding`` -> args)."""
+    encs: dict[Any, Any] = {}
+    for p in protocols:
+        warps = teacher.time_warps() if p.time_alignment == "dtw" else None
+        encs.setdefault(p.encoding, (dict(p.dmp_params), warps))
+    return encs
+
+
+def _forward_model(setup: Any) -> Any:
+    """The robot's forward model learned from this set-up's babbling (for refinement)."""
+    from lpalfd.kinematics.learned import BabbledArm
+
+    r = setup.robot
+    return BabbledArm(setup.babble_q, setup.babble_x, joint_names=r.joint_names, name=r.name)
+
+
+def babble_setups(
+    teachers: dict[str, TeacherDemos], robot: Any, mapping: Any, size: int, seed: int
+) -> dict[str, Any]:
+    """One set-up per ``T_aux`` form (``aux -> teacher``), all on one babbling.
+
+    The teachers share their home posture (they are the same demonstrations located by
+    different alignments), so the babbling (seeded by ``seed``) is the same for all.
+    """
+    from lpalfd.experiments.setup import robot_setup
+
+    out: dict[str, Any] = {}
+    babbling = None
+    for aux, teacher in teachers.items():
+        out[aux] = robot_setup(
+            teacher, robot, mapping, size, aux_transform=aux, random_state=seed, babbling=babbling
+        )
+        babbling = (out[aux].babble_q, out[aux].babble_x)
+    return out
+
+
 def fig14_task(
     teacher: TeacherDemos,
     robot: str,
@@ -194,42 +240,110 @@ def fig14_task(
     keep_routes: bool = False,
     keep_teacher: bool = False,
 ) -> dict[str, Any]:
-    """One (robot, run, size) of Fig. 14: set-up, then PA, LPA and the IK baseline.
+    """One (robot, run, size) of Fig. 14 under every protocol of ``cfg.protocols``.
 
-    ``keep_routes`` returns the :class:`RouteResult` objects (trajectories, for the
-    letter figures); ``keep_teacher`` also returns this robot as a refined teacher
-    (:func:`~lpalfd.experiments.pipeline.robot_teacher`) and what it received from
-    the human by LPA (for Table 2).
+    One babbling; per distinct ``T_aux`` one alignment, one set of correspondences, one
+    PA and one LPA fit, one IK trace; per distinct DMP encoding one DMP fit per letter;
+    LPA + refinement (``"lpa+refine"``) for the protocols that refine. Scores are under
+    ``out["protocols"][name][method]``.
+
+    ``keep_routes`` returns the :class:`RouteResult` objects (``out["routes"][name]``,
+    for the letter figures); ``keep_teacher`` also returns this robot as a refined
+    teacher per ``T_aux`` (``out["robot_teacher"][aux]``: its own IK traces the letters)
+    and what it received from the human (``out["mapped"][aux]``: ``"lpa"``, and
+    ``"lpa+refine"`` when a protocol refines), for Table 2. Refinement runs at the
+    largest size only.
     """
     from lpalfd.correspondence.posture import PostureMapping
-    from lpalfd.experiments.pipeline import evaluate_ik_baseline, evaluate_mapping, robot_teacher
-    from lpalfd.experiments.setup import robot_setup
+    from lpalfd.experiments.pipeline import (
+        _robot_up,
+        ik_joints,
+        map_letters,
+        refine_letters,
+        score_routes,
+    )
+    from lpalfd.experiments.protocols import get_protocols
     from lpalfd.kinematics import load_arm
+    from lpalfd.transfer.chain import check_coverage, make_mapping
 
     t0 = time.perf_counter()
     seed = cfg.babble_seed(run)
-    setup = robot_setup(
-        teacher, load_arm(robot), PostureMapping.for_robot(robot), size, random_state=seed
+    protos = get_protocols(cfg.protocols)
+    arm = load_arm(robot)
+    setups = babble_setups(
+        {p.aux_transform: teacher for p in protos}, arm, PostureMapping.for_robot(robot), size, seed
     )
-    out: dict[str, Any] = {"robot": robot, "run": run, "size": size}
-    routes: dict[str, RouteResult] = {}
-    mapped = None
-    if "pa" in methods:
-        routes["pa"], _, _ = evaluate_mapping(setup, teacher, "pa", random_state=seed)
-    if "lpa" in methods or keep_teacher:
-        routes["lpa"], _, mapped = evaluate_mapping(
-            setup, teacher, "lpa", lpa_params=cfg.lpa_params(robot), random_state=seed
+    need_lpa = "lpa" in methods or keep_teacher
+    forward = None
+    # LPA + refinement at the largest size only: ~0.1 s a trajectory (13 s an item on
+    # the 26 letters), too slow for every size of a 3-minute reproduction
+    if need_lpa and size == max(cfg.sizes) and any(p.refine for p in protos):
+        forward = _forward_model(next(iter(setups.values())))
+    out: dict[str, Any] = {"robot": robot, "run": run, "size": size, "protocols": {}}
+    kept: dict[str, Any] = {}
+    for aux, setup in setups.items():
+        mine = [p for p in protos if p.aux_transform == aux]
+        encs = _encodings(mine, teacher)
+        corr = setup.correspondences
+        check_coverage(
+            {f"{k} #{i}": p for k, v in teacher.points.items() for i, p in enumerate(v)},
+            corr.source[:, -3:],
         )
-    if "ik" in methods:
-        routes["ik"] = evaluate_ik_baseline(setup, teacher)
-    for name, res in routes.items():
-        out[name] = scores(res)
+        targets = setup.targets(teacher.points)
+        up = _robot_up(setup, teacher)
+        src = teacher.source_vectors()
+        info = {"n_samples": corr.n_samples, "n_dropped": corr.n_dropped}
+        res: dict[str, dict[Any, RouteResult]] = {}
+        score = functools.partial(
+            score_routes, robot=arm, targets=targets, dt=teacher.dt, encodings=encs, up=up
+        )
+        mapped: dict[str, Letters] = {}
+        for kind in ("pa", "lpa"):
+            if kind not in methods and not (kind == "lpa" and need_lpa):
+                continue
+            params = cfg.lpa_params(robot) if kind == "lpa" else {}
+            model = make_mapping(kind, random_state=seed, **params)
+            model.fit(corr.source, corr.target)
+            joints, mapped[kind] = map_letters(model, src, arm.n_joints)
+            inf = dict(info)
+            if hasattr(model, "n_components_"):
+                inf["n_components"] = int(model.n_components_)
+            res[kind] = score(kind, joints=joints, info=inf)
+            if kind == "lpa" and forward is not None and any(p.refine for p in mine):
+                ref, rinfo = refine_letters(forward, arm, res[kind][next(iter(encs))].joints,
+                                            targets)  # fmt: skip
+                res["lpa+refine"] = score("lpa+refine", joints=ref, info=inf | rinfo)
+                mapped["lpa+refine"] = {
+                    k: [np.hstack([q, forward.fk(q)]) for q in v] for k, v in ref.items()
+                }
+        iks = None
+        if "ik" in methods or keep_teacher:
+            iks, n_unreached = ik_joints(setup, teacher)
+            res["ik"] = score("ik", joints=iks, info={"n_unreached_points": n_unreached})
+        for p in mine:
+            pr = {m: r[p.encoding] for m, r in res.items() if m in methods or m == "lpa+refine"}
+            if not p.refine:
+                pr.pop("lpa+refine", None)
+            out["protocols"][p.name] = {m: scores(r) for m, r in pr.items()}
+            kept[p.name] = pr
+        if keep_teacher:
+            assert iks is not None
+            rt = TeacherDemos(
+                arm=setup.robot,
+                points=targets,
+                joints=next(iter(res["ik"].values())).joints,  # clipped to the limits
+                dt=teacher.dt,
+                home=setup.home,
+                info={"teacher": setup.robot.name, "up": up},
+            )
+            if any(p.time_alignment == "dtw" for p in protos):
+                rt.time_warps()
+            out.setdefault("robot_teacher", {})[aux] = rt
+            out.setdefault("mapped", {})[aux] = {
+                k: v for k, v in mapped.items() if k in ("lpa", "lpa+refine")
+            }
     if keep_routes:
-        out["routes"] = routes
-    if keep_teacher:
-        rt = robot_teacher(setup, teacher)
-        rt.time_warps()
-        out["robot_teacher"], out["mapped_lpa"] = rt, mapped
+        out["routes"] = kept
     out["time_s"] = time.perf_counter() - t0
     return out
 

@@ -198,11 +198,14 @@ def robot_setup(
     alignment_mode: RoughMode = "translation",
     aux_transform: str = defaults.PAPER_AUX_TRANSFORM,
     random_state: Any = None,
+    babbling: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
 ) -> RobotSetup:
     """Babble, align the workspaces and generate correspondences for one robot.
 
     The teacher's home posture is mapped to the robot with ``f_post`` and clipped to the
-    robot's limits (with a warning if clipping was needed).
+    robot's limits (with a warning if clipping was needed). ``babbling``, the ``(q, x)``
+    of an earlier set-up of the same robot, home and seed, is reused instead of babbling
+    again (the protocols of a reproduction share it).
     """
     rng = check_random_state(random_state)
     home_r = mapping.forward(teacher.home)[0]
@@ -214,7 +217,10 @@ def robot_setup(
             LpalfdWarning,
             stacklevel=2,
         )
-    q, x = babble(robot, clipped, n_samples, spread=spread, random_state=rng)
+    if babbling is None:
+        q, x = babble(robot, clipped, n_samples, spread=spread, random_state=rng)
+    else:
+        q, x = babbling
     alignment, corr = align_and_correspond(
         teacher.arm,
         q,
