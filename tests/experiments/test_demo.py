@@ -21,9 +21,11 @@ def test_demo_end_to_end(tmp_path: Path, capsys) -> None:
     data = json.loads((out / "demo.json").read_text())
     assert data["dataset"] == LASA_LABEL
     res = {(r["robot"], r["method"]): r for r in data["results"]}
-    assert set(res) == {(r, m) for r in ("pr2", "meka") for m in ("pa", "lpa", "ik")}
+    methods = ("pa", "lpa", "lpa+refine", "ik")
+    assert set(res) == {(r, m) for r in ("pr2", "meka") for m in methods}
+    assert "LPA + refine" in printed and "not the paper's method" in printed
     for robot in ("pr2", "meka"):
-        for m in ("pa", "lpa"):
+        for m in ("pa", "lpa", "lpa+refine"):
             for key in ("mapping_error_m", "encoding_error_m"):
                 v = res[(robot, m)][key]
                 assert math.isfinite(v) and v > 0

@@ -14,7 +14,7 @@ import pytest
 from lpalfd.cli.main import main
 from lpalfd.experiments import runner
 from lpalfd.experiments.report import check_claims, report_markdown
-from lpalfd.experiments.table2 import ROUTES
+from lpalfd.experiments.table2 import REFINE_ROUTES, ROUTES
 
 SMALL = ["--sizes", "500,1000", "--shapes", "A,C,L", "--no-progress"]
 
@@ -43,23 +43,37 @@ def fig14_out(letters_npz: Path, tmp_path_factory: pytest.TempPathFactory) -> Pa
 
 
 def test_table2_quick_outputs(table2_out: Path) -> None:
-    for name in ("table2.json", "table2.md", "fig17.png"):
+    for name in ("table2.json", "table2.md", "fig17_paper.png", "fig17_ours.png"):
         assert (table2_out / name).stat().st_size > 0
     data = json.loads((table2_out / "table2.json").read_text())
-    assert set(ROUTES) <= set(data["routes"])
+    assert list(data["protocols"]) == ["paper", "ours"]
     assert "config" in data and data["config"]["sizes"] == [500, 1000]
-    for r in data["routes"].values():
-        for key in ("mapping_error_m", "encoding_error_m"):
-            assert _finite_positive(r[key]["mean"])
-            assert math.isfinite(r[key]["std"]) and r[key]["std"] >= 0
-        assert r["best_size"] in (500, 1000)
+    assert set(data["protocols"]["paper"]["routes"]) == set(ROUTES)
+    # the refinement rows (ours only), at the largest size
+    assert set(data["protocols"]["ours"]["routes"]) == set(ROUTES) | set(REFINE_ROUTES)
+    for proto in data["protocols"].values():
+        for name, r in proto["routes"].items():
+            for key in ("mapping_error_m", "encoding_error_m"):
+                assert _finite_positive(r[key]["mean"])
+                assert math.isfinite(r[key]["std"]) and r[key]["std"] >= 0
+            assert r["best_size"] == 1000 if name.endswith("+refine") else r["best_size"] in (
+                500, 1000)  # fmt: skip
     md = (table2_out / "table2.md").read_text()
     assert "Human -> PR2 -> Meka" in md and "4.50" in md  # the paper's numbers alongside
+    assert "mapping, paper" in md and "mapping, ours" in md and "not the paper's" in md
 
 
 def test_fig14_outputs_schema_and_lpa_below_pa(fig14_out: Path) -> None:
-    data = json.loads((fig14_out / "fig14.json").read_text())
+    both = json.loads((fig14_out / "fig14.json").read_text())
+    assert list(both["protocols"]) == ["paper", "ours"]
+    data = both["protocols"]["paper"]
+    assert data["protocol"]["time_alignment"] == "none"
+    assert both["protocols"]["ours"]["protocol"]["refine"] is True
     assert set(data["robots"]) == {"pr2", "meka"}
+    for f in both["protocols"]["ours"]["robots"].values():
+        ref = f["lpa+refine"]
+        assert ref["sizes"] == [1000] and _finite_positive(ref["mapping_mean"][0])
+        assert "lpa+refine" not in data["robots"]["pr2"]
     for f in data["robots"].values():
         assert f["sizes"] == [500, 1000]
         for method in ("pa", "lpa"):
@@ -74,18 +88,23 @@ def test_fig14_outputs_schema_and_lpa_below_pa(fig14_out: Path) -> None:
         # the paper's main finding, even at these sizes
         assert np.all(np.array(f["lpa"]["mapping_mean"]) < np.array(f["pa"]["mapping_mean"]))
     rows = list(csv.DictReader((fig14_out / "fig14.csv").open()))
-    assert {r["method"] for r in rows} == {"pa", "lpa", "ik"}
-    assert (fig14_out / "fig14.png").stat().st_size > 10_000
+    assert {r["method"] for r in rows if r["protocol"] == "paper"} == {"pa", "lpa", "ik"}
+    assert {r["method"] for r in rows if r["protocol"] == "ours"} == {"pa", "lpa", "lpa+refine",
+                                                                       "ik"}  # fmt: skip
+    for proto in ("paper", "ours"):
+        assert (fig14_out / f"fig14_{proto}.png").stat().st_size > 10_000
 
 
 def test_claims_and_report_from_numbers(fig14_out: Path, table2_out: Path) -> None:
     fig14 = json.loads((fig14_out / "fig14.json").read_text())
     t2 = json.loads((table2_out / "table2.json").read_text())
-    claims = check_claims(fig14, t2)
-    assert len(claims) == 6
-    assert claims[0]["holds"] is True  # LPA beats PA everywhere
+    claims = {p: check_claims(fig14["protocols"][p], t2["protocols"][p]) for p in ("paper", "ours")}
+    for c in claims.values():
+        assert len(c) == 6
+        assert c[0]["holds"] is True  # LPA beats PA everywhere
     md = report_markdown(fig14, t2, claims, 12.0)
     assert "PASS" in md and "0.0045" not in md and "4.50" in md
+    assert "| claim | paper | ours |" in md and "### Protocol ours" in md
 
 
 def test_claims_flip_with_the_numbers() -> None:
@@ -123,6 +142,7 @@ def test_lasa_outputs_are_labelled(tmp_path: Path) -> None:
     assert rc == 0
     data = json.loads((tmp_path / "fig14.json").read_text())
     assert data["dataset"] == runner.LASA_LABEL
+    assert all(p["dataset"] == runner.LASA_LABEL for p in data["protocols"].values())
     assert data["config"]["label"] == runner.LASA_LABEL
     assert runner.LASA_LABEL in (tmp_path / "fig14.csv").read_text()
 
@@ -159,3 +179,46 @@ def test_letters_figures(letters_npz: Path, tmp_path: Path) -> None:
     names = {p.name for p in tmp_path.glob("*.png")}
     assert {"fig15_pr2.png", "fig15_meka.png", "fig16_pr2.png", "fig16_meka.png"} <= names
     assert {f"fig18_{r}.png" for r in ROUTES} <= names
+
+
+def test_protocols_share_the_fits_and_match_the_single_route_api(letters_npz: Path) -> None:
+    """One babbling, one LPA fit for the protocols with the same T_aux: "paper" and "0.1"
+    have equal mapping errors (only the encoding differs), and "paper" gives exactly what
+    the one-route API gives with the paper's settings."""
+    from lpalfd._checks import LpalfdWarning
+    from lpalfd.correspondence.posture import PostureMapping
+    from lpalfd.experiments.pipeline import evaluate_ik_baseline, evaluate_mapping
+    from lpalfd.experiments.setup import robot_setup
+    from lpalfd.kinematics import load_arm
+
+    cfg = runner.ExperimentConfig(
+        letters_path=str(letters_npz), letters=("L", "O"), n_demos=2, sizes=(400,), runs=1,
+        protocols=("paper", "0.1"),
+    )  # fmt: skip
+    teacher = runner.make_teacher(runner.load_demos(cfg), cfg)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LpalfdWarning)
+        it = runner.fig14_task(teacher, "meka", 0, 400, cfg)
+        seed = cfg.babble_seed(0)
+        setup = robot_setup(teacher, load_arm("meka"), PostureMapping.for_robot("meka"), 400,
+                            aux_transform="affine", random_state=seed)  # fmt: skip
+        one, _, _ = evaluate_mapping(setup, teacher, "lpa", lpa_params=cfg.lpa_params("meka"),
+                                     random_state=seed, time_alignment="none",
+                                     dmp_kwargs={"scaling": "none"})  # fmt: skip
+        ik = evaluate_ik_baseline(setup, teacher, time_alignment="none",
+                                  dmp_kwargs={"scaling": "none"})  # fmt: skip
+    paper, old = it["protocols"]["paper"], it["protocols"]["0.1"]
+    for m in ("pa", "lpa", "ik"):
+        assert paper[m]["mapping_error_m"] == pytest.approx(old[m]["mapping_error_m"], rel=1e-12)
+    assert paper["ik"]["encoding_error_m"] != pytest.approx(old["ik"]["encoding_error_m"])
+    assert "lpa+refine" not in paper
+    assert paper["lpa"]["mapping_error_m"] == pytest.approx(one.mapping_error_mean, rel=1e-9)
+    assert paper["lpa"]["encoding_error_m"] == pytest.approx(one.encoding_error_mean, rel=1e-9)
+    assert paper["ik"]["encoding_error_m"] == pytest.approx(ik.encoding_error_mean, rel=1e-9)
+
+
+def test_unknown_protocol_is_a_user_error(letters_npz: Path, tmp_path: Path, capsys) -> None:
+    rc = main(["reproduce", "fig14", "--protocols", "paper,best", "--letters", str(letters_npz),
+               "--out", str(tmp_path)])  # fmt: skip
+    assert rc == 2
+    assert "protocols must be among" in capsys.readouterr().err

@@ -69,5 +69,33 @@ def test_dask_backend_on_a_tiny_sweep(letters_npz) -> None:
     ):
         got = runner.run_tasks(runner.fig14_task, tasks, jobs=2, backend="dask", progress=False)
     for a, b in zip(ref, got, strict=True):
-        for method in ("pa", "lpa", "ik"):
-            assert a[method] == b[method]
+        assert a["protocols"] == b["protocols"]
+
+
+def test_reproduce_table2_on_dask_gives_the_default_numbers(letters_npz, tmp_path) -> None:
+    # `lpalfd reproduce table2 --backend dask` (a local dask Client) writes exactly the
+    # numbers of the default backend (both protocols, refinement rows included).
+    pytest.importorskip("distributed")
+    import json
+
+    from distributed import Client, LocalCluster
+
+    from lpalfd.cli.main import main
+
+    tiny = ["--letters", str(letters_npz), "--shapes", "A,L", "--demos", "2", "--sizes",
+            "300", "--runs", "1", "--no-progress"]  # fmt: skip
+    assert main(["reproduce", "table2", *tiny, "--out", str(tmp_path / "loky")]) == 0
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster),
+    ):
+        rc = main(["reproduce", "table2", *tiny, "--backend", "dask", "--jobs", "2",
+                   "--out", str(tmp_path / "dask")])  # fmt: skip
+    assert rc == 0
+    ref = json.loads((tmp_path / "loky" / "table2.json").read_text())
+    got = json.loads((tmp_path / "dask" / "table2.json").read_text())
+    assert got["protocols"] == ref["protocols"]
+    assert "lpa+refine" not in ref["protocols"]["paper"]["routes"]
+    assert "human-meka+refine" in ref["protocols"]["ours"]["routes"]

@@ -33,6 +33,7 @@ def _run(args: argparse.Namespace) -> int:
         n_samples=args.samples,
         seed=args.seed,
         jobs=args.jobs,
+        backend=args.backend,
         progress=not args.no_progress,
     )
     print(
@@ -43,7 +44,8 @@ def _run(args: argparse.Namespace) -> int:
     print(
         "\nmapping: robot path along the mapped joint trajectories; encoding: after DMP "
         "reproduction; % of the letter height. PA and LPA never see the robot model, the IK "
-        "baseline does."
+        "baseline does. LPA + refine: refined on the model learned from the babbling (not "
+        "the paper's method)."
     )
     print(f"\nDone in {res.wall_s:.0f} s. Wrote:")
     for p in res.paths:
@@ -66,5 +68,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, default=3000, help="babbling samples per robot")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", type=int, default=1, help="parallel workers (one per robot)")
+    p.add_argument("--backend", choices=("loky", "dask", "ray"), default="loky",
+                   help="joblib backend (dask/ray: a cluster; same numbers)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(func=_run)

@@ -4,7 +4,10 @@ A human arm model demonstrates a handful of LASA handwriting shapes (about 0.2 m
 tall); the human -> PR2 and human -> Meka mappings are learned from each robot's motor
 babbling (N samples) with Procrustes Analysis (PA) and Local Procrustes Analysis (LPA);
 the mapped trajectories are encoded by DMPs and reproduced on the robots. The IK
-baseline (which, unlike PA and LPA, uses the robot model) is the reference.
+baseline (which, unlike PA and LPA, uses the robot model) is the reference. The demo
+runs lpalfd's own defaults (the ``ours`` protocol of :mod:`.protocols`: DTW re-timing,
+similarity ``T_aux``) and shows LPA + refinement (on the forward model learned from
+the babbling; not the paper's method) next to LPA.
 """
 
 from __future__ import annotations
@@ -29,7 +32,9 @@ from lpalfd.experiments.runner import (
 )
 
 DEMO_SHAPES = ("Angle", "GShape", "NShape", "Sshape", "WShape")
-METHOD_TITLES = {"pa": "PA", "lpa": "LPA", "ik": "IK baseline"}
+METHOD_TITLES = {"pa": "PA", "lpa": "LPA", "lpa+refine": "LPA + refine", "ik": "IK baseline"}
+#: Protocol of the demo (lpalfd's defaults).
+DEMO_PROTOCOL = "ours"
 
 
 @dataclass
@@ -63,7 +68,7 @@ def plot_demo(items: list[dict[str, Any]], letters2d: dict, path: Path, title: s
         len(items), len(names), figsize=(2.3 * len(names), 2.5 * len(items) + 0.7), squeeze=False
     )
     for i, it in enumerate(items):
-        routes = it["routes"]
+        routes = it["routes"][DEMO_PROTOCOL]
         for j, k in enumerate(names):
             ax = axes[i, j]
             tgt = routes["lpa"].targets[k][0]
@@ -97,22 +102,29 @@ def run_demo(
     robots: tuple[str, ...] = ROBOTS,
     seed: int = 0,
     jobs: int = 1,
+    backend: str = "loky",
     progress: bool = True,
 ) -> DemoResult:
     """Learn human -> robot mappings, transfer the shapes, score, plot (see module doc)."""
     t0 = time.perf_counter()
     cfg = ExperimentConfig(
         dataset="lasa", letters=tuple(shapes), n_demos=n_demos, sizes=(n_samples,), runs=1,
-        seed=seed, robots=tuple(robots), jobs=jobs, progress=progress,
+        seed=seed, robots=tuple(robots), jobs=jobs, backend=backend, progress=progress,
+        protocols=(DEMO_PROTOCOL,),
     )  # fmt: skip
     letters2d = load_demos(cfg)
     stage(f"[1/3] human demonstrations: {len(letters2d)} LASA shapes x {n_demos}", progress)
     teacher = make_teacher(letters2d, cfg)
     stage(f"[2/3] babbling {n_samples} samples per robot; PA, LPA, IK baseline", progress)
     tasks = [(teacher, r, 0, n_samples, cfg, ("pa", "lpa", "ik"), True, False) for r in robots]
-    items = run_tasks(fig14_task, tasks, jobs=jobs, desc="robots", progress=progress)
+    items = run_tasks(
+        fig14_task, tasks, jobs=jobs, desc="robots", progress=progress, backend=backend
+    )
     rows = [
-        {"robot": it["robot"], "method": m, **it[m]} for it in items for m in ("pa", "lpa", "ik")
+        {"robot": it["robot"], "method": m, **it["protocols"][DEMO_PROTOCOL][m]}
+        for it in items
+        for m in METHOD_TITLES
+        if m in it["protocols"][DEMO_PROTOCOL]
     ]
     stage("[3/3] figure", progress)
     out.mkdir(parents=True, exist_ok=True)
