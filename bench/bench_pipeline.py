@@ -9,9 +9,17 @@ transfer, DMPs, IK baseline).
 Targets: LPA's mapping error below PA's on both robots; LPA's encoding error within
 1 mm of the IK baseline's; one robot + one mapping in under 60 s on 2 cores.
 
+``--profile``: where the time of ``lpalfd reproduce all`` goes. One in-process run
+(``jobs = 1``) under cProfile on a reduced sweep (all letters x 5 demonstrations, sizes
+``--sizes``, ``--runs`` runs, both robots, Table 2 included), cumulative seconds per stage
+(a stage's time includes what it calls; the stages do not nest, except "scoring", which
+holds the DMP and FK rows). Run it with another checkout first on ``PYTHONPATH`` for
+a before/after comparison (the same API: ``ExperimentConfig`` and ``reproduce_all``).
+
 Usage::
 
     python bench/bench_pipeline.py [--letters PATH] [--n 5000] [--seed 0] [--runs 3]
+    python bench/bench_pipeline.py --profile [--sizes 1000,10000] [--runs 1]
 """
 
 from __future__ import annotations
@@ -32,13 +40,74 @@ DEFAULT_LETTERS = Path(__file__).resolve().parents[2] / "shared/data/2Dletters/2
 PAPER_N_MIN = {"pr2": 15, "meka": 12}
 
 
+#: Profile stages: (label, function names matched as "file-suffix:name").
+STAGES = (
+    ("human demonstrations (trace + DTW)", ("experiments/runner.py:make_teacher",)),
+    ("babbling", ("correspondence/babbling.py:babble",)),
+    ("workspace alignment", ("correspondence/workspace.py:fit",)),
+    ("correspondences (teacher IK)", ("correspondence/generate.py:generate_correspondences",)),
+    ("LPA fit", ("alignment/lpa.py:fit",)),
+    ("PA fit", ("alignment/procrustes.py:fit",)),
+    ("LPA / PA predict", ("alignment/lpa.py:predict", "alignment/procrustes.py:predict")),
+    ("IK baseline traces", ("kinematics/arm.py:warm_started_ik_many",)),
+    ("DTW warps (robot teacher)", ("skills/temporal.py:warp_indices",)),
+    ("refinement", ("transfer/refine.py:refine_trajectory",)),
+    ("scoring (FK, DMP fit + rollout)", ("experiments/pipeline.py:score_routes",
+                                         "experiments/pipeline.py:score_joint_trajectories")),
+    ("  of which DMP fit", ("skills/dmp.py:fit",)),
+    ("  of which DMP rollout", ("skills/dmp.py:rollout",)),
+    ("figures", ("experiments/figures.py:plot_fig14", "experiments/figures.py:plot_fig17",
+                 "experiments/figures.py:plot_letters")),
+)  # fmt: skip
+
+
+def profile_reproduce(args: argparse.Namespace) -> None:
+    """cProfile one in-process ``reproduce all`` and print seconds per stage."""
+    import cProfile
+    import dataclasses
+    import pstats
+    import tempfile
+
+    import lpalfd
+    from lpalfd.experiments import report, runner
+
+    fields = {f.name for f in dataclasses.fields(runner.ExperimentConfig)}
+    kw = {"protocols": tuple(args.protocols.split(","))} if "protocols" in fields else {}
+    cfg = runner.ExperimentConfig(
+        letters_path=str(args.letters), sizes=tuple(int(n) for n in args.sizes.split(",")),
+        runs=args.runs, jobs=1, progress=False, **kw,
+    )  # fmt: skip
+    prof = cProfile.Profile()
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as out:
+        prof.runcall(report.reproduce_all, cfg, Path(out))
+    wall = time.perf_counter() - t0
+    st = pstats.Stats(prof).stats  # type: ignore[attr-defined]
+    print(f"lpalfd at {Path(lpalfd.__file__).parent}; protocols {kw.get('protocols', '(one)')}")
+    print(f"reproduce all, jobs 1, sizes {cfg.sizes}, {cfg.runs} run(s): {wall:.1f} s wall")
+    print(f"{'stage':40s} {'s':>7s} {'%':>6s} {'calls':>6s}")
+    for label, names in STAGES:
+        ct, nc = 0.0, 0
+        for (fname, _, fn), (_, ncalls, _, cum, _) in st.items():
+            if any(fname.endswith(n.split(":")[0]) and fn == n.split(":")[1] for n in names):
+                ct += cum
+                nc += ncalls
+        print(f"{label:40s} {ct:7.1f} {ct / wall * 100:5.1f}% {nc:6d}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--letters", default=os.environ.get("LPALFD_2DLETTERS", DEFAULT_LETTERS))
     parser.add_argument("--n", type=int, default=5000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--runs", type=int, default=3, help="seeds seed..seed+runs-1")
+    parser.add_argument("--profile", action="store_true", help="profile reproduce all")
+    parser.add_argument("--sizes", default="1000,10000", help="--profile: sample sizes")
+    parser.add_argument("--protocols", default="paper,ours", help="--profile: protocols")
     args = parser.parse_args()
+    if args.profile:
+        profile_reproduce(args)
+        return
     letters = load_2dletters(args.letters, n_demos=5)
     warnings.simplefilter("ignore", LpalfdWarning)
     rows = {}

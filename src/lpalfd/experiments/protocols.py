@@ -16,10 +16,12 @@ IK traces are shared too when two protocols have the same ``T_aux``):
   the DMP fit (deviation 4), and the refinement step (LPA + refinement on the forward
   model learned from the babbling, :func:`lpalfd.transfer.refine.refine_trajectory`;
   not the paper's method, reported as its own row ``lpa+refine`` next to plain LPA).
-  ``T_aux`` is the users' default similarity (scale from the clouds' spreads), measured
-  on the paper's humanoid routes against the affine fit (N = 10,000, 2 runs, 26
-  letters, LPA mapping error): PR2 2.04 vs 2.49 mm (similarity better), Meka 1.09 vs
-  1.05 mm (4 % worse); see docs/reproducing-the-paper.md "Protocols".
+  ``T_aux`` is the paper's affine fit, not the users' default similarity: measured on
+  the paper's humanoid routes (N = 10,000, 2 runs, 26 letters, LPA mapping error) the
+  similarity is worse on the Meka, where every Table 2 route ends (1.09 vs 1.05 mm,
+  4 %), better on the PR2 (2.04 vs 2.49 mm); with the affine fit in both protocols the
+  alignment, correspondences, fits and IK traces are shared, which halves the cost of
+  the two-protocol sweep. See docs/reproducing-the-paper.md "Protocols".
 * ``0.1`` — lpalfd 0.1's defaults (span-scaled DMP, DTW, affine ``T_aux``, no
   refinement): the one protocol of ``reproduce`` before the two-protocol report, kept
   to compare numbers across versions (``--protocols 0.1``).
@@ -92,12 +94,12 @@ PROTOCOLS: dict[str, Protocol] = {
     ),
     "ours": Protocol(
         "ours",
-        "ours (lpalfd defaults: DTW re-timing, similarity T_aux, refinement row)",
+        "ours (lpalfd defaults: DTW re-timing, refinement row; affine T_aux)",
         dmp_params=dict(defaults.DMP_PARAMS),
         time_alignment=defaults.TIME_ALIGNMENT,
-        # Measured on the humanoid routes: better than affine on the PR2, 4 % worse on
-        # the Meka (docs/reproducing-the-paper.md, "Protocols"): our default is kept.
-        aux_transform=defaults.AUX_TRANSFORM,
+        # Measured: the users' similarity is 4 % worse on the Meka (where Table 2 ends),
+        # 18 % better on the PR2; affine shares the fits with "paper" (module docstring).
+        aux_transform=defaults.PAPER_AUX_TRANSFORM,
         refine=defaults.REFINE,
     ),
     "0.1": Protocol(
