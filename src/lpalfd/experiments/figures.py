@@ -139,7 +139,11 @@ def plot_letters(
     handles.append(Line2D([], [], color=color, label=label))
     fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
     fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0.05, 1, 0.95))
+    # fixed margins: the panels have no axes, and tight_layout (measuring every panel's
+    # text) was half the time of a 26-letter figure
+    top = 1.0 - 0.55 / fig.get_figheight()
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.45 / fig.get_figheight(), top=top,
+                        wspace=0.05, hspace=0.35)  # fmt: skip
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
