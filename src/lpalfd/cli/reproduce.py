@@ -53,6 +53,9 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="protocols side by side: paper (as printed), ours (lpalfd's "
                    "defaults + refinement row), 0.1 (lpalfd 0.1's defaults); default "
                    "paper,ours")  # fmt: skip
+    p.add_argument("--refine-runs", type=int, default=1, metavar="K",
+                   help="LPA + refinement rows (protocol ours) on the first K runs, largest "
+                   "size only (default 1: refinement is ~45%% of the sweep's time per run)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
 
 
@@ -77,6 +80,7 @@ def config_from_args(args: argparse.Namespace) -> runner.ExperimentConfig:
         robots=tuple(args.robots or runner.ROBOTS),
         jobs=args.jobs,
         backend=args.backend,
+        refine_runs=args.refine_runs,
         protocols=tuple(args.protocols or runner.DEFAULT_PROTOCOLS),
         quick=bool(args.quick),
         progress=not args.no_progress,

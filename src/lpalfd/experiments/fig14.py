@@ -83,8 +83,8 @@ def aggregate(
 ) -> dict[str, Any]:
     """fig14.json content of one protocol (default: the first of ``cfg.protocols``).
 
-    ``lpa+refine`` (protocols that refine) is scored at the largest size only: its
-    lists hold one value.
+    ``lpa+refine`` (protocols that refine) is scored at the largest size only, on the
+    first ``cfg.refine_runs`` runs: its lists hold one value (``"runs"``: how many).
     """
     from lpalfd.experiments.protocols import PROTOCOLS
 
@@ -107,13 +107,15 @@ def aggregate(
                 it["size"] == n and method in it["protocols"][pn] for it in mine)]  # fmt: skip
             if not ns:
                 continue
+            rs = [r for r in runs if any(
+                it["run"] == r and method in it["protocols"][pn] for it in mine)]  # fmt: skip
             grid = {
-                m: np.array([[_get(mine, r, n, pn, method, m) for n in ns] for r in runs], float)
+                m: np.array([[_get(mine, r, n, pn, method, m) for n in ns] for r in rs], float)
                 for m in ("mapping", "encoding")
             }
             e: dict[str, Any] = {}
             if method == "lpa+refine":
-                e["sizes"] = ns
+                e["sizes"], e["runs"] = ns, len(rs)
             for m, g in grid.items():
                 e[f"{m}_mean"] = g.mean(axis=0).tolist()
                 e[f"{m}_std"] = g.std(axis=0).tolist()

@@ -177,7 +177,7 @@ def fig14_markdown(fig14: dict[str, Any]) -> str:
         if ref:
             for i, n in enumerate(ref["sizes"]):
                 lines.append(
-                    f"| {n}, LPA + refinement (not the paper's) | - "
+                    f"| {n}, LPA + refinement (not the paper's; {ref.get('runs', '?')} run(s)) | - "
                     f"| {fmt_mm(ref['mapping_mean'][i], ref['mapping_std'][i])} | - "
                     f"| {fmt_mm(ref['encoding_mean'][i], ref['encoding_std'][i])} | |"
                 )

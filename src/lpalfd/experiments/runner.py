@@ -100,6 +100,9 @@ class ExperimentConfig:
     backend: str = "loky"
     #: protocols run side by side (see :mod:`lpalfd.experiments.protocols`)
     protocols: tuple[str, ...] = DEFAULT_PROTOCOLS
+    #: LPA + refinement on the first this many runs (largest size only): ~0.1-0.3 s a
+    #: trajectory, 130 a route, it was 45 % of a reproduction on every run
+    refine_runs: int = 1
     quick: bool = False
     progress: bool = True
 
@@ -116,6 +119,8 @@ class ExperimentConfig:
             raise LpalfdError(f"robots must be among {list(ROBOTS)}, got {list(self.robots)}")
         if int(self.jobs) < 1:
             raise LpalfdError(f"jobs must be >= 1, got {self.jobs}")
+        if int(self.refine_runs) < 0:
+            raise LpalfdError(f"refine_runs must be >= 0, got {self.refine_runs}")
         check_backend(self.backend)
         from lpalfd.experiments.protocols import get_protocols
 
@@ -252,7 +257,7 @@ def fig14_task(
     teacher per ``T_aux`` (``out["robot_teacher"][aux]``: its own IK traces the letters)
     and what it received from the human (``out["mapped"][aux]``: ``"lpa"``, and
     ``"lpa+refine"`` when a protocol refines), for Table 2. Refinement runs at the
-    largest size only.
+    largest size only, on the first ``cfg.refine_runs`` runs.
     """
     from lpalfd.correspondence.posture import PostureMapping
     from lpalfd.experiments.pipeline import (
@@ -277,7 +282,12 @@ def fig14_task(
     forward = None
     # LPA + refinement at the largest size only: ~0.1 s a trajectory (13 s an item on
     # the 26 letters), too slow for every size of a 3-minute reproduction
-    if need_lpa and size == max(cfg.sizes) and any(p.refine for p in protos):
+    if (
+        need_lpa
+        and size == max(cfg.sizes)
+        and run < cfg.refine_runs
+        and any(p.refine for p in protos)
+    ):
         forward = _forward_model(next(iter(setups.values())))
     out: dict[str, Any] = {"robot": robot, "run": run, "size": size, "protocols": {}}
     kept: dict[str, Any] = {}

@@ -60,7 +60,7 @@ def table2_task(
     routes. Protocols that refine add ``"<route>+refine"``: the refined route refined on
     the Meka's learned model; the unrefined route from what the PR2 got by LPA +
     refinement (on its own babbling), mapped by the same LPA and refined on the Meka's.
-    Refinement runs at the largest size only.
+    Refinement runs at the largest size only, on the first ``cfg.refine_runs`` runs.
     """
     import functools
 
@@ -85,7 +85,7 @@ def table2_task(
         {a: pr2_teachers[a] for a in auxes}, meka, pr2_to_meka_mapping(), size, seed
     )
     # refinement at the largest size only (its cost, see fig14_task)
-    do_refine = size == max(cfg.sizes) and any(p.refine for p in protos)
+    do_refine = size == max(cfg.sizes) and run < cfg.refine_runs and any(p.refine for p in protos)
     forward = _forward_model(setups[auxes[0]]) if do_refine else None
     out: dict[str, Any] = {"run": run, "size": size, "protocols": {}}
     kept: dict[str, Any] = {}
@@ -232,21 +232,23 @@ def run_table2(
     data: dict[str, Any] = {"protocols": {}, "config": cfg.to_dict(), "dataset": cfg.label}
     for proto in get_protocols(cfg.protocols):
         pn = proto.name
-        grids: dict[str, tuple[list[dict[str, Any]], str, list[int]]] = {
-            "human-meka": (meka, "lpa", sizes),
-            "pr2-meka-refined": (items2, "pr2-meka-refined", sizes),
-            "human-pr2-meka-unrefined": (items2, "human-pr2-meka-unrefined", sizes),
+        grids: dict[str, tuple[list[dict[str, Any]], str, list[int], list[int]]] = {
+            "human-meka": (meka, "lpa", sizes, runs),
+            "pr2-meka-refined": (items2, "pr2-meka-refined", sizes, runs),
+            "human-pr2-meka-unrefined": (items2, "human-pr2-meka-unrefined", sizes, runs),
         }
         if proto.refine:
-            grids["human-meka+refine"] = (meka, "lpa+refine", [largest])
+            rr = runs[: cfg.refine_runs]
+            grids["human-meka+refine"] = (meka, "lpa+refine", [largest], rr)
             for r in ROUTES[1:]:
-                grids[r + "+refine"] = (items2, r + "+refine", [largest])
+                grids[r + "+refine"] = (items2, r + "+refine", [largest], rr)
         routes: dict[str, Any] = {}
-        for name, (its, key, ns) in grids.items():
+        for name, (its, key, ns, rs) in grids.items():
             r = _route_summary(
-                _grid(its, pn, key, ns, runs, "mapping"), _grid(its, pn, key, ns, runs, "encoding"),
+                _grid(its, pn, key, ns, rs, "mapping"), _grid(its, pn, key, ns, rs, "encoding"),
                 ns,
             )  # fmt: skip
+            r["runs"] = len(rs)
             base = name.removesuffix("+refine")
             pp = PAPER_TABLE2[base]
             r["paper"] = {
@@ -320,10 +322,19 @@ def table2_markdown(data: dict[str, Any]) -> str:
     if any(n.endswith("+refine") for n in names):
         lines.append(
             "- *LPA + refinement* rows: not the paper's method (our refinement on the "
-            "forward model learned from the babbling), at the largest size only; the "
-            "paper's column shows its plain-LPA number for reference."
+            "forward model learned from the babbling), at the largest size only, on the "
+            f"first {_refine_runs(data)} run(s) (std over those); the paper's column shows "
+            "its plain-LPA number for reference."
         )
     return "\n".join(lines) + "\n"
+
+
+def _refine_runs(data: dict[str, Any]) -> int:
+    return max(
+        (r.get("runs", 0) for d in data["protocols"].values() for n, r in d["routes"].items()
+         if n.endswith("+refine")),
+        default=0,
+    )  # fmt: skip
 
 
 def table2_json(data: dict[str, Any]) -> dict[str, Any]:
