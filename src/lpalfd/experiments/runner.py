@@ -208,11 +208,14 @@ def _encodings(protocols: Sequence[Any], teacher: TeacherDemos) -> dict[Any, Any
 
 
 def _forward_model(setup: Any) -> Any:
-    """The robot's forward model learned from this set-up's babbling (for refinement)."""
-    from lpalfd.kinematics.learned import BabbledArm
+    """The robot's forward model learned from this set-up's babbling (for refinement): the
+    same learned model as the user's transfer (:func:`learn_forward_model`)."""
+    from lpalfd.kinematics.learned import learn_forward_model
 
     r = setup.robot
-    return BabbledArm(setup.babble_q, setup.babble_x, joint_names=r.joint_names, name=r.name)
+    return learn_forward_model(
+        setup.babble_q, setup.babble_x, joint_names=r.joint_names, name=r.name
+    )
 
 
 def babble_setups(
