@@ -48,6 +48,8 @@ FAST_LOGP_TOL = 1e-8
 # the precisions by up to ~20% per iteration, the drift exceeds any useful slack and
 # rebuilding every iteration was fastest, hence 0 (no reuse).
 _EM_SLACK = 0.0
+#: Groups of k-d leaves of the sparse E-step (fixed: results independent of threads).
+_EM_GROUPS = 8
 _EXP_FLOOR = 600.0
 
 
@@ -387,70 +389,104 @@ def fit_em_sparse(
     n_builds = 0
     xx = (xc[:, :, None] * xc[:, None, :]).reshape(n, d * d)
 
-    def e_step(comp, halos, upper):
+    # Leaf blocks (fixed by the partition) in _EM_GROUPS contiguous groups; each group
+    # sums its own statistics and the groups are added in order, so the result does not
+    # depend on the number of threads (numpy and the single-threaded BLAS release the GIL).
+    blocks = list(_sparse.iter_leaf_blocks_lazy(index.part, index.leaf_index(), index.leaf_of_row))
+    n_groups = min(_EM_GROUPS, max(len(blocks), 1))
+    cuts = np.linspace(0, len(blocks), n_groups + 1).astype(int)
+    groups = [blocks[a:b] for a, b in itertools.pairwise(cuts)]
+    centres = 0.5 * (index.part.lo + index.part.hi)
+    new_labels = labels.copy()
+
+    def e_group(group, comp, halos, upper):
         nk = np.zeros(k)
         s1 = np.zeros((k, d))
         s2 = np.zeros((k, d * d))
         ll = 0.0
-        new_labels = labels.copy()
-        for rows, ks, lp, ok in _sparse.iter_leaf_blocks(
-            index.part, halos, comp, xc, index.leaf_of_row, upper
-        ):
-            if not np.all(ok):
+        for rows, leaf in group:
+            ks = halos.comps(leaf)
+            lp = comp.log_prob_local(xc[rows], ks, centres[halos.leaf_ids[leaf]])
+            if not np.all(_sparse.certified(halos, leaf, lp, upper)):
                 return None
-            xr = xc[rows]
             new_labels[rows] = ks[np.argmax(lp, axis=1)]
             mx = shifted_exp(lp)
             s = np.sum(lp, axis=1)
             ll += float(np.sum(np.log(s) + mx[:, 0]))
             lp /= s[:, None]
             nk[ks] += lp.sum(axis=0)
-            s1[ks] += lp.T @ xr
+            s1[ks] += lp.T @ xc[rows]
             s2[ks] += lp.T @ xx[rows]
-        return nk, s1, s2, ll, new_labels
+        return nk, s1, s2, ll
 
-    for n_iter in range(1, max_iter + 1):  # noqa: B007
-        prev = lower
-        comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
-        out = None
-        if halos is not None and _EM_SLACK > 0:
-            # Reuse the halos while the parameter drift keeps the certificate valid.
-            out = e_step(comp, halos, _sparse.drifted_upper(halos, ref, comp))
-        if out is None:
-            lower_b = _sparse.own_log_prob(comp, xc, labels)
-            halos = _sparse.build_halos(
-                index.part, comp, lower_b, resp_tol, _EM_SLACK, boxes=index.boxes
-            )
-            ref = comp
-            n_builds += 1
-            out = e_step(comp, halos, None)
-            if out is None:  # pragma: no cover - training points are certified
-                raise RuntimeError("sparse E-step: a training point is not certified")
-        nk, s1, s2, ll, labels = out
-        lower = ll / n
-        nk = nk + 10 * _EPS
-        means_c = s1 / nk[:, None]
-        cov = _covariances_from_moments(s2, nk, means_c, reg_covar)
+    workers = _em_workers(n_groups)
+    pool = ThreadPoolExecutor(workers) if workers > 1 else None
 
-        def _recompute(j: int, _nk=nk, _m=means_c, _comp=comp) -> NDArray[np.float64]:
-            lp_j = _comp.log_prob(xc, np.arange(k, dtype=np.intp)[j : j + 1])[:, 0]
-            r = np.zeros(n)
-            for a in range(0, n, 8192):  # exact responsibilities of j, chunked
-                sl = slice(a, a + 8192)
-                full = _comp.log_prob(xc[sl], np.arange(k, dtype=np.intp))
-                mx = full.max(axis=1)
-                r[sl] = np.exp(lp_j[sl] - mx) / np.exp(full - mx[:, None]).sum(axis=1)
-            return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
+    def e_step(comp, halos, upper):
+        args = (comp, halos, upper)
+        if pool is None:
+            parts = [e_group(gr, *args) for gr in groups]
+        else:
+            parts = list(pool.map(e_group, groups, *([a] * n_groups for a in args)))
+        if any(p is None for p in parts):
+            return None
+        nk = np.zeros(k)
+        s1 = np.zeros((k, d))
+        s2 = np.zeros((k, d * d))
+        ll = 0.0
+        for p in parts:  # fixed order
+            nk += p[0]
+            s1 += p[1]
+            s2 += p[2]
+            ll += p[3]
+        return nk, s1, s2, ll, new_labels.copy()
 
-        cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
-        weights = nk / n
-        weights = weights / weights.sum()
-        if progress is not None:
-            progress.update(1)  # type: ignore[attr-defined]
-            progress.set_postfix(loglik=f"{lower:.4f}", K=k)  # type: ignore[attr-defined]
-        if abs(lower - prev) < tol:
-            converged = True
-            break
+    try:
+        for n_iter in range(1, max_iter + 1):  # noqa: B007
+            prev = lower
+            comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
+            out = None
+            if halos is not None and _EM_SLACK > 0:
+                # Reuse the halos while the parameter drift keeps the certificate valid.
+                out = e_step(comp, halos, _sparse.drifted_upper(halos, ref, comp))
+            if out is None:
+                lower_b = _sparse.own_log_prob(comp, xc, labels)
+                halos = _sparse.build_halos(
+                    index.part, comp, lower_b, resp_tol, _EM_SLACK, boxes=index.boxes
+                )
+                ref = comp
+                n_builds += 1
+                out = e_step(comp, halos, None)
+                if out is None:  # pragma: no cover - training points are certified
+                    raise RuntimeError("sparse E-step: a training point is not certified")
+            nk, s1, s2, ll, labels = out
+            lower = ll / n
+            nk = nk + 10 * _EPS
+            means_c = s1 / nk[:, None]
+            cov = _covariances_from_moments(s2, nk, means_c, reg_covar)
+
+            def _recompute(j: int, _nk=nk, _m=means_c, _comp=comp) -> NDArray[np.float64]:
+                lp_j = _comp.log_prob(xc, np.arange(k, dtype=np.intp)[j : j + 1])[:, 0]
+                r = np.zeros(n)
+                for a in range(0, n, 8192):  # exact responsibilities of j, chunked
+                    sl = slice(a, a + 8192)
+                    full = _comp.log_prob(xc[sl], np.arange(k, dtype=np.intp))
+                    mx = full.max(axis=1)
+                    r[sl] = np.exp(lp_j[sl] - mx) / np.exp(full - mx[:, None]).sum(axis=1)
+                return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
+
+            cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
+            weights = nk / n
+            weights = weights / weights.sum()
+            if progress is not None:
+                progress.update(1)  # type: ignore[attr-defined]
+                progress.set_postfix(loglik=f"{lower:.4f}", K=k)  # type: ignore[attr-defined]
+            if abs(lower - prev) < tol:
+                converged = True
+                break
+    finally:
+        if pool is not None:
+            pool.shutdown()
     if not converged:
         warnings.warn(
             "EM did not converge. Try different init parameters, or increase max_iter, "

@@ -36,8 +36,11 @@ densely over all K components, so the bound holds for every row.
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Iterator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,6 +54,8 @@ _MARGIN = 0.05
 _CD_SWEEPS = 2
 #: Pairs (node, component) per vectorised chunk of the bound computation.
 _PAIR_CHUNK = 200_000
+#: Smallest chunk handed to a thread.
+_MIN_PAIR_CHUNK = 20_000
 
 
 @functools.cache
@@ -368,12 +373,38 @@ def build_halos(
     only the training points themselves will be queried); must be nested like the cells.
     """
     box_lo, box_hi = (part.lo, part.hi) if boxes is None else boxes
-    n_nodes = part.start.size
     delta = float(np.log(max(comp.n, 1) / tol))
     tau = node_minimum(part, lower) - delta - slack
+    all_k = np.arange(comp.n, dtype=np.intp)
+    workers = _cpus()
+    pool = ThreadPoolExecutor(workers) if workers > 1 else None
+    try:
+        return _build_halos(part, comp, tau, delta, box_lo, box_hi, all_k, workers, pool)
+    finally:
+        if pool is not None:
+            pool.shutdown()
+
+
+def _cpus() -> int:
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return os.cpu_count() or 1
+
+
+def _build_halos(
+    part: Partition,
+    comp: Components,
+    tau: NDArray[np.float64],
+    delta: float,
+    box_lo: NDArray[np.float64],
+    box_hi: NDArray[np.float64],
+    all_k: NDArray[np.intp],
+    workers: int,
+    pool: ThreadPoolExecutor | None,
+) -> Halos:
+    n_nodes = part.start.size
     halo: list[NDArray[np.intp]] = [np.empty(0, np.intp)] * n_nodes
     upper = np.full(n_nodes, -np.inf)
-    all_k = np.arange(comp.n, dtype=np.intp)
     # breadth-first ids: process depth by depth, vectorised over the nodes of a depth
     for dep in range(int(part.depth.max()) + 1):
         nodes = np.flatnonzero(part.depth == dep)
@@ -388,10 +419,19 @@ def build_halos(
         node_rep = np.repeat(nodes, sizes)
         ks = np.concatenate(cand) if sizes.sum() else np.empty(0, np.intp)
         ub = np.empty(ks.size)
-        for a in range(0, ks.size, _PAIR_CHUNK):
-            sl = slice(a, a + _PAIR_CHUNK)
+
+        def bound_chunk(sl: slice, ks=ks, node_rep=node_rep, ub=ub) -> None:
             nr = node_rep[sl]
             ub[sl] = box_upper_bound(comp, ks[sl], box_lo[nr], box_hi[nr], tau[nr])
+
+        # elementwise in the pairs: the chunking (and the threads) do not change ub
+        step = min(_PAIR_CHUNK, max(_MIN_PAIR_CHUNK, -(-ks.size // workers)))
+        chunks = [slice(a, a + step) for a in range(0, ks.size, step)]
+        if pool is None or len(chunks) < 2:
+            for sl in chunks:
+                bound_chunk(sl)
+        else:
+            list(pool.map(bound_chunk, chunks))
         keep = ub >= tau[node_rep]
         offs = np.concatenate([[0], np.cumsum(sizes)])
         dropped_ub = np.where(keep, -np.inf, ub)
@@ -463,7 +503,10 @@ def drifted_upper(halos: Halos, old: Components, new: Components) -> NDArray[np.
 
 
 def iter_leaf_blocks_lazy(
-    part: Partition, halos: Halos, leaf_of_row: NDArray[np.intp], max_rows: int = 4096
+    part: Partition,
+    halos: Halos | SimpleNamespace,
+    leaf_of_row: NDArray[np.intp],
+    max_rows: int = 4096,
 ) -> Iterator[tuple[NDArray[np.intp], int]]:
     """Yield ``(rows, leaf index)`` for the rows routed to every leaf (rows < 0 skipped)."""
     li = np.where(leaf_of_row >= 0, halos.leaf_of_node[np.maximum(leaf_of_row, 0)], -1)
@@ -541,6 +584,12 @@ class TrainIndex:
     def build(cls, g: NDArray[np.float64], leaf_size: int) -> TrainIndex:
         part = build_partition(g, leaf_size)
         return cls(part, part.route(g), node_bbox(part, g))
+
+    def leaf_index(self) -> SimpleNamespace:
+        """Node id -> leaf index map (``.leaf_of_node``), as :class:`Halos` have it."""
+        leaf_of_node = np.full(self.part.start.size, -1, dtype=np.intp)
+        leaf_of_node[self.part.leaves] = np.arange(self.part.leaves.size)
+        return SimpleNamespace(leaf_of_node=leaf_of_node)
 
 
 def _dense_rows(comp: Components, x: NDArray[np.float64]) -> NDArray[np.float64]:
