@@ -15,22 +15,28 @@ a good one a tight bound).
 
 Each node gets a threshold ``tau(B) = min_i L_i - Delta`` over the training points in it
 (``L_i`` a lower bound of ``max_k lp_k(x_i)``, e.g. the log-density of the point's own
-component) and a *halo*: the components with ``c_k - m_k(B) >= tau(B)``.  Halos are
+component), ``Delta = log(K / tol)``, and a *halo*: the components it keeps.  Halos are
 computed top-down (a child only tests its parent's halo: its box is inside the parent's
 and its threshold is not lower), so building costs about ``K`` times the number of
-top-level nodes plus ``(nodes) x (halo size)``: not ``N x K``.  ``U(leaf)`` is the largest
-upper bound of a component left out anywhere on the leaf's path.
+top-level nodes plus ``(nodes) x (halo size)``: not ``N x K``.  An inner node drops a
+component whose bound is below ``tau(B) - log 2``; a leaf drops its candidates of
+smallest bound for as long as the sum of their ``exp(bound)`` plus the inherited sum
+stays within its budget ``tol exp(min_i L_i)`` (each component is dropped at most once
+on a path and thresholds do not decrease downwards, so the inner nodes use at most half
+of any leaf's budget).  ``U(leaf)`` is the log of the summed bounds of every component
+left out on the leaf's path (rounded up).
 
 Certificate
 -----------
-With ``Delta = log(K / tol)``: a query ``x`` in a leaf box whose best halo log-density
-``L(x)`` satisfies ``L(x) - Delta >= U(leaf)`` has every left-out component below
-``L(x) - Delta``, so their total weight is at most ``K exp(L(x) - Delta) = tol exp(L(x))``,
-i.e. at most ``tol`` times the total: responsibilities computed on the halo differ from
-the dense ones by at most ``2 tol`` (absolute), and a prediction by at most
-``2 tol max_k ||f_k(x) - y(x)||``.  Training points are certified by construction; other
-queries that are not (outside the root box, or far below the local density) are computed
-densely over all K components, so the bound holds for every row.
+A query ``x`` in a leaf box whose best halo log-density ``L(x)`` satisfies
+``L(x) + log tol >= U(leaf)`` (``Halos.delta = -log tol``) has a left-out weight of at
+most ``exp(U) <= tol exp(L(x))``, i.e. at most ``tol`` times the total: responsibilities
+computed on the halo differ from the dense ones by at most ``2 tol`` (absolute), and a
+prediction by at most ``2 tol max_k ||f_k(x) - y(x)||``.  Training points are certified
+by construction; other queries that are not (outside the root box, or far below the
+local density) are computed densely over all K components, so the bound holds for every
+row.  (Files saved before the summed bounds stored ``U`` = the largest single bound and
+``delta = log(K / tol)``: the same test, ``K exp(U) <= tol exp(L)``, certifies them.)
 """
 
 from __future__ import annotations
@@ -48,6 +54,9 @@ from numpy.typing import NDArray
 from lpalfd.alignment._gmm import FAST_LOGP_TOL, log_det_precision
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
+_LOG_2 = float(np.log(2.0))
+#: Added to logs of summed bounds: covers their rounding (relative 1e-12).
+_LOG_ROUND = 1e-12
 #: The root box is the data's bounding box widened by this fraction of its extent.
 _MARGIN = 0.05
 #: Coordinate-descent sweeps of the box bound (more: tighter halos, slower builds).
@@ -379,10 +388,37 @@ def build_halos(
     workers = _cpus()
     pool = ThreadPoolExecutor(workers) if workers > 1 else None
     try:
-        return _build_halos(part, comp, tau, delta, box_lo, box_hi, all_k, workers, pool)
+        return _build_halos(part, comp, tau, tol, box_lo, box_hi, all_k, workers, pool)
     finally:
         if pool is not None:
             pool.shutdown()
+
+
+def _log_add(log_a: float, values: NDArray[np.float64]) -> float:
+    """``log(exp(log_a) + sum(exp(values)))``, rounded up (it is a bound)."""
+    if values.size == 0:
+        return log_a
+    m = max(log_a, float(values.max()))
+    if m == -np.inf:
+        return m
+    tot = float(np.exp(log_a - m)) + float(np.sum(np.exp(values - m)))
+    return m + float(np.log(tot)) + _LOG_ROUND
+
+
+def _leaf_keep(ub: NDArray[np.float64], inherited: float, budget: float) -> NDArray[np.bool_]:
+    """Leaf halo: drop the components of smallest bound while the summed bound fits.
+
+    ``inherited``: log of the summed bounds left out above the leaf; ``budget``: log of
+    the mass allowed, ``log tol + min L - slack``.  Keeps the rest (True).
+    """
+    order = np.argsort(ub, kind="stable")
+    # weights relative to the budget; bounds far above it cannot be dropped anyway
+    w = np.exp(np.minimum(ub[order] - budget, 1.0))
+    cum = float(np.exp(min(inherited - budget, 1.0))) + np.cumsum(w)
+    n_drop = int(np.searchsorted(cum, 1.0 - 1e-9, side="right"))
+    keep = np.ones(ub.size, dtype=bool)
+    keep[order[:n_drop]] = False
+    return keep
 
 
 def _cpus() -> int:
@@ -395,7 +431,7 @@ def _build_halos(
     part: Partition,
     comp: Components,
     tau: NDArray[np.float64],
-    delta: float,
+    tol: float,
     box_lo: NDArray[np.float64],
     box_hi: NDArray[np.float64],
     all_k: NDArray[np.intp],
@@ -404,7 +440,12 @@ def _build_halos(
 ) -> Halos:
     n_nodes = part.start.size
     halo: list[NDArray[np.intp]] = [np.empty(0, np.intp)] * n_nodes
-    upper = np.full(n_nodes, -np.inf)
+    upper = np.full(n_nodes, -np.inf)  # log of the summed bounds of the left-out ones
+    log_k = float(np.log(max(comp.n, 1)))
+    # Inner nodes drop a component when its bound is below the node's threshold minus
+    # log 2: each component is dropped at most once on a path and thresholds only grow
+    # downwards, so a leaf inherits at most half of its budget (module docstring).
+    thr = tau - _LOG_2
     # breadth-first ids: process depth by depth, vectorised over the nodes of a depth
     for dep in range(int(part.depth.max()) + 1):
         nodes = np.flatnonzero(part.depth == dep)
@@ -422,7 +463,7 @@ def _build_halos(
 
         def bound_chunk(sl: slice, ks=ks, node_rep=node_rep, ub=ub) -> None:
             nr = node_rep[sl]
-            ub[sl] = box_upper_bound(comp, ks[sl], box_lo[nr], box_hi[nr], tau[nr])
+            ub[sl] = box_upper_bound(comp, ks[sl], box_lo[nr], box_hi[nr], thr[nr])
 
         # elementwise in the pairs: the chunking (and the threads) do not change ub
         step = min(_PAIR_CHUNK, max(_MIN_PAIR_CHUNK, -(-ks.size // workers)))
@@ -432,21 +473,24 @@ def _build_halos(
                 bound_chunk(sl)
         else:
             list(pool.map(bound_chunk, chunks))
-        keep = ub >= tau[node_rep]
+        keep = ub >= thr[node_rep]
         offs = np.concatenate([[0], np.cumsum(sizes)])
-        dropped_ub = np.where(keep, -np.inf, ub)
         for j, nd in enumerate(nodes):
             a, b = offs[j], offs[j + 1]
-            halo[nd] = ks[a:b][keep[a:b]]
-            mx = float(dropped_ub[a:b].max()) if b > a else -np.inf
-            upper[nd] = max(float(up_parent[j]), mx)
+            seg_ub, seg_keep = ub[a:b], keep[a:b]
+            if part.dim[nd] < 0 and b > a:
+                seg_keep = _leaf_keep(seg_ub, float(up_parent[j]), float(tau[nd]) + log_k)
+            halo[nd] = ks[a:b][seg_keep]
+            upper[nd] = _log_add(float(up_parent[j]), seg_ub[~seg_keep])
     leaf_ids = part.leaves
     leaf_of_node = np.full(n_nodes, -1, dtype=np.intp)
     leaf_of_node[leaf_ids] = np.arange(leaf_ids.size)
     sizes = np.array([halo[i].size for i in leaf_ids], dtype=np.intp)
     indptr = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
     indices = np.concatenate([halo[i] for i in leaf_ids]) if leaf_ids.size else np.empty(0, np.intp)
-    return Halos(leaf_ids, leaf_of_node, indptr, indices.astype(np.intp), upper[leaf_ids], delta)
+    return Halos(
+        leaf_ids, leaf_of_node, indptr, indices.astype(np.intp), upper[leaf_ids], -np.log(tol)
+    )
 
 
 def certified(
@@ -498,7 +542,9 @@ def drifted_upper(halos: Halos, old: Components, new: Components) -> NDArray[np.
     h = c + gamma - 0.5 * (1.0 - eps) * np.maximum(gap - eta, 0.0) ** 2
     hmax = np.max(h, axis=1)
     pos = np.minimum(np.searchsorted(grid, u[finite], side="left"), grid.size - 1)
-    out[finite] = hmax[pos]
+    # upper is the log of a sum of at most K bounds: each is <= upper, each drifts to
+    # <= hmax, so K exp(hmax) bounds the sum
+    out[finite] = hmax[pos] + np.log(old.n)
     return out
 
 

@@ -105,10 +105,14 @@ _ALGORITHMS = ("auto", "sparse", "dense")
 _AUTO_NK = 10_000_000
 # k-d leaf sizes (training points per leaf) of the sparse E-steps and of predict, and the
 # extra threshold slack (nats) of the predict index, chosen on the 4-DoF benchmark pair:
-# smaller leaves give smaller halos but more per-leaf overhead; the slack certifies
-# held-out queries up to exp(-10) below the local training density (99.99% of them).
-_EM_LEAF = 128
-_PREDICT_LEAF = 256
+# smaller leaves give smaller halos but cost more halo bounds per EM iteration (rebuilt
+# every iteration) and more per-leaf overhead.  CPU per EM iteration (leaf 128 / 256 /
+# 512 / 1024): N=10k 0.10 / 0.09 / 0.05 / 0.04 s, N=40k - / 0.51 / 0.33 / 0.35 s.
+# Predict builds its halos once: smaller leaves (smaller halos) pay off there.  The
+# slack certifies held-out queries up to exp(-10) below the local training density
+# (99.99% of them).
+_EM_LEAF = 512
+_PREDICT_LEAF = 128
 _PREDICT_SLACK = 10.0
 _CONTROLLER: ThreadpoolController | None = None
 

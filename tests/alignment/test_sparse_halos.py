@@ -1,0 +1,66 @@
+"""Certified halos of the sparse responsibilities (lpalfd.alignment._sparse, issue 15)."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lpalfd.alignment import _sparse
+
+
+def _random_gmm(rng: np.random.Generator, k: int, d: int, scale: float = 0.3):
+    means = rng.uniform(-1.0, 1.0, size=(k, d))
+    a = rng.normal(size=(k, d, d)) * rng.uniform(0.02, scale, size=(k, 1, 1))
+    cov = a @ np.swapaxes(a, 1, 2) + 1e-3 * np.eye(d)
+    chol = np.linalg.cholesky(cov)
+    prec_chol = np.swapaxes(np.linalg.inv(chol), 1, 2)  # P = L L^T
+    w = rng.dirichlet(np.ones(k))
+    return _sparse.Components.from_gmm(np.log(w), means, np.ascontiguousarray(prec_chol))
+
+
+@settings(max_examples=10, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    tol=st.sampled_from([1e-12, 1e-6, 1e-2]),
+    leaf=st.sampled_from([8, 32, 128]),
+)
+def test_left_out_mass_is_bounded_for_every_training_point(seed: int, tol: float, leaf: int):
+    """Sum over left-out components of exp(lp) <= exp(U(leaf)) <= tol * total weight."""
+    rng = np.random.default_rng(seed)
+    k, d = 40, 3
+    comp = _random_gmm(rng, k, d)
+    x = rng.uniform(-1.2, 1.2, size=(600, d))
+    index = _sparse.TrainIndex.build(x, leaf)
+    labels, _best, _, halos = _sparse.assign(index, comp, x, np.zeros(600, np.intp), tol)
+    full = comp.log_prob(x, np.arange(k))
+    np.testing.assert_array_equal(labels, np.argmax(full, axis=1))  # exact argmax
+    li = halos.leaf_of_node[index.leaf_of_row]
+    for leaf_i in np.unique(li):
+        rows = np.flatnonzero(li == leaf_i)
+        out = np.setdiff1d(np.arange(k), halos.comps(leaf_i))
+        mass = np.exp(full[np.ix_(rows, out)]).sum(axis=1)
+        assert np.all(mass <= np.exp(halos.upper[leaf_i]) * (1 + 1e-9))
+        total = np.exp(full[rows]).sum(axis=1)
+        assert np.all(mass <= tol * total * (1 + 1e-6))
+
+
+def test_leaf_drops_smallest_bounds_within_budget() -> None:
+    ub = np.log(np.array([0.5, 0.1, 0.2, 10.0, 0.05]))
+    keep = _sparse._leaf_keep(ub, np.log(0.3), 0.0)  # budget 1, inherited 0.3
+    # 0.05 + 0.1 + 0.2 = 0.35 fits (0.65 <= 1); adding 0.5 would not
+    np.testing.assert_array_equal(keep, [True, False, False, True, False])
+    assert _sparse._leaf_keep(ub, -np.inf, -10.0).all()  # tiny budget: keep everything
+
+
+def test_halos_are_local_for_narrow_components() -> None:
+    rng = np.random.default_rng(3)
+    k = 200
+    comp = _random_gmm(rng, k, 2, scale=0.05)
+    # points drawn from the mixture (a fitted GMM covers its training points)
+    lab = rng.choice(k, size=4000, p=np.exp(comp.const) / np.exp(comp.const).sum())
+    z = rng.normal(size=(4000, 2))
+    x = comp.means[lab] + np.einsum("nd,nde->ne", z, np.linalg.inv(comp.prec_chol[lab]))
+    index = _sparse.TrainIndex.build(x, 32)
+    halos = _sparse.assign(index, comp, x, np.zeros(4000, np.intp), 1e-12)[3]
+    assert np.median(np.diff(halos.indptr)) < k
