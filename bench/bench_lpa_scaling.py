@@ -13,8 +13,9 @@ end-effector), default hyper-parameters (``c_min = 0.005``, ``n_min = 15``).  Co
 K, fit wall time and CPU time (the machine may be shared: CPU time is the steadier
 number), EM iterations, peak RSS, predict throughput (``--n-query`` held-out points,
 all cores), task error (mm: the target arm's forward kinematics at the predicted joints
-against the true target end-effector, median over the held-out points) and RMSE of the
-7-D target vector.  ``--compare`` also reports max |sparse - dense| of the predictions
+against the true target end-effector, median over the held-out points), RMSE of the
+7-D target vector and the 1-minute load average (the larger of start and end of the
+run).  ``--compare`` also reports max |sparse - dense| of the predictions
 (both fitted in the same process; only for small N).
 """
 
@@ -86,6 +87,7 @@ def _run(n: int, algorithm: str, args: argparse.Namespace) -> dict:
     if args.verbose:
         cmd.append("--verbose")
     env = dict(os.environ)
+    load = os.getloadavg()[0]  # the machine may be shared: report its load
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
@@ -93,7 +95,8 @@ def _run(n: int, algorithm: str, args: argparse.Namespace) -> dict:
         sys.stderr.write(proc.stderr)
     m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr)
     rss = int(m.group(1)) * 1024 if m else -1
-    res = {"N": n, "algorithm": algorithm, "wall_s": wall, "rss_gb": rss / 1e9}
+    load = max(load, os.getloadavg()[0])
+    res = {"N": n, "algorithm": algorithm, "wall_s": wall, "rss_gb": rss / 1e9, "load": load}
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     if proc.returncode != 0 or not line:
         err = proc.stderr.strip().splitlines()
@@ -130,7 +133,7 @@ def main() -> None:
         _child(int(args.child[0]), args.child[1], args.n_query, args.seed, args.verbose)
         return
     print(f"{'N':>9} {'algorithm':>9} {'K':>6} {'fit s':>8} {'fit CPU s':>9} {'iters':>5} {'peak RSS GB':>11} "
-          f"{'predict pts/s':>13} {'task mm':>8} {'RMSE':>8}")  # fmt: skip
+          f"{'predict pts/s':>13} {'task mm':>8} {'RMSE':>8} {'load':>5}")  # fmt: skip
     for n in args.sizes:
         for alg in args.algorithms:
             r = _run(n, alg, args)
@@ -140,7 +143,7 @@ def main() -> None:
                 continue
             print(f"{n:>9} {alg:>9} {r['K']:>6} {r['fit_s']:>8.2f} {r['fit_cpu_s']:>9.2f} {r['n_iter']:>5} "
                   f"{r['rss_gb']:>11.2f} {r['pred_pts_s']:>13.3g} {r['task_mm']:>8.3f} "
-                  f"{r['rmse']:>8.5f}", flush=True)  # fmt: skip
+                  f"{r['rmse']:>8.5f} {r['load']:>5.1f}", flush=True)  # fmt: skip
     for n in args.compare:
         print(f"N={n}: max |sparse - dense| prediction = {_compare(n, args.seed):.2e}")
 
