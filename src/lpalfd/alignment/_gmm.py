@@ -399,25 +399,33 @@ def fit_em_sparse(
     centres = 0.5 * (index.part.lo + index.part.hi)
     new_labels = labels.copy()
 
+    # [1, x, vec(x x^T)] of every row: the M-step statistics of a leaf block are ONE
+    # product gamma^T @ (feats / s), the row normaliser s applied to the narrow factor
+    feats = np.concatenate([np.ones((n, 1)), xc, xx], axis=1)
+    n_stat = feats.shape[1]
+
     def e_group(group, comp, halos, upper):
-        nk = np.zeros(k)
-        s1 = np.zeros((k, d))
-        s2 = np.zeros((k, d * d))
+        stats = np.zeros((k, n_stat))
         ll = 0.0
+        bounds = halos.upper if upper is None else upper
         for rows, leaf in group:
             ks = halos.comps(leaf)
-            lp = comp.log_prob_local(xc[rows], ks, centres[halos.leaf_ids[leaf]])
-            if not np.all(_sparse.certified(halos, leaf, lp, upper)):
+            if ks.size == 0:
                 return None
-            new_labels[rows] = ks[np.argmax(lp, axis=1)]
-            mx = shifted_exp(lp)
+            lp = comp.log_prob_local(xc[rows], ks, centres[halos.leaf_ids[leaf]])
+            j = np.argmax(lp, axis=1)
+            mx = lp[np.arange(rows.size), j]
+            # the certificate of _sparse.certified, on the row maxima computed here
+            if not np.all(mx - FAST_LOGP_TOL - halos.delta >= bounds[leaf]):
+                return None
+            new_labels[rows] = ks[j]
+            lp -= mx[:, None]
+            np.maximum(lp, -_EXP_FLOOR, out=lp)  # see shifted_exp
+            np.exp(lp, out=lp)
             s = np.sum(lp, axis=1)
-            ll += float(np.sum(np.log(s) + mx[:, 0]))
-            lp /= s[:, None]
-            nk[ks] += lp.sum(axis=0)
-            s1[ks] += lp.T @ xc[rows]
-            s2[ks] += lp.T @ xx[rows]
-        return nk, s1, s2, ll
+            ll += float(np.sum(np.log(s) + mx))
+            stats[ks] += lp.T @ (feats[rows] / s[:, None])
+        return stats, ll
 
     workers = _em_workers(n_groups)
     pool = ThreadPoolExecutor(workers) if workers > 1 else None
@@ -430,15 +438,12 @@ def fit_em_sparse(
             parts = list(pool.map(e_group, groups, *([a] * n_groups for a in args)))
         if any(p is None for p in parts):
             return None
-        nk = np.zeros(k)
-        s1 = np.zeros((k, d))
-        s2 = np.zeros((k, d * d))
+        stats = np.zeros((k, n_stat))
         ll = 0.0
         for p in parts:  # fixed order
-            nk += p[0]
-            s1 += p[1]
-            s2 += p[2]
-            ll += p[3]
+            stats += p[0]
+            ll += p[1]
+        nk, s1, s2 = stats[:, 0], stats[:, 1 : 1 + d], stats[:, 1 + d :]
         return nk, s1, s2, ll, new_labels.copy()
 
     try:
