@@ -206,12 +206,13 @@ def _estimate_fit_bytes(n: int, d_s: int, d_t: int, d_g: int, k_dense: int | Non
     """Peak bytes of fit beyond the inputs (float64 everywhere).
 
     Sparse: the validated copies, the centred GMM columns and their d_g^2 products, the
-    labels and bounds (O(N d^2) in total, plus leaf blocks of a few MB).  Dense EM
+    E-step's ``[1, x, x x^T]`` rows, the labels and bounds (O(N d^2) in total, plus leaf
+    blocks and halo-bound chunks of some 10 MB).  Dense EM
     (``k_dense`` components): additionally the N x K responsibilities and their
     exp/normalisation temporaries, about three N x K arrays.
     """
     q = d_g * (d_g + 1) // 2 + d_g + 1
-    per_row = 2 * (d_s + d_t) + 3 * d_g + 2 * d_g * d_g + q + 8
+    per_row = 2 * (d_s + d_t) + 4 * d_g + 3 * d_g * d_g + q + 9
     total = 8 * n * per_row + 64 * 2**20
     if k_dense is not None:
         total += 8 * n * 3 * k_dense
