@@ -105,10 +105,14 @@ _ALGORITHMS = ("auto", "sparse", "dense")
 _AUTO_NK = 10_000_000
 # k-d leaf sizes (training points per leaf) of the sparse E-steps and of predict, and the
 # extra threshold slack (nats) of the predict index, chosen on the 4-DoF benchmark pair:
-# smaller leaves give smaller halos but more per-leaf overhead; the slack certifies
-# held-out queries up to exp(-10) below the local training density (99.99% of them).
-_EM_LEAF = 128
-_PREDICT_LEAF = 256
+# smaller leaves give smaller halos but cost more halo bounds per EM iteration (rebuilt
+# every iteration) and more per-leaf overhead.  CPU per EM iteration (leaf 128 / 256 /
+# 512 / 1024): N=10k 0.10 / 0.09 / 0.05 / 0.04 s, N=40k - / 0.51 / 0.33 / 0.35 s.
+# Predict builds its halos once: smaller leaves (smaller halos) pay off there.  The
+# slack certifies held-out queries up to exp(-10) below the local training density
+# (99.99% of them).
+_EM_LEAF = 512
+_PREDICT_LEAF = 128
 _PREDICT_SLACK = 10.0
 _CONTROLLER: ThreadpoolController | None = None
 
@@ -202,12 +206,13 @@ def _estimate_fit_bytes(n: int, d_s: int, d_t: int, d_g: int, k_dense: int | Non
     """Peak bytes of fit beyond the inputs (float64 everywhere).
 
     Sparse: the validated copies, the centred GMM columns and their d_g^2 products, the
-    labels and bounds (O(N d^2) in total, plus leaf blocks of a few MB).  Dense EM
+    E-step's ``[1, x, x x^T]`` rows, the labels and bounds (O(N d^2) in total, plus leaf
+    blocks and halo-bound chunks of some 10 MB).  Dense EM
     (``k_dense`` components): additionally the N x K responsibilities and their
     exp/normalisation temporaries, about three N x K arrays.
     """
     q = d_g * (d_g + 1) // 2 + d_g + 1
-    per_row = 2 * (d_s + d_t) + 3 * d_g + 2 * d_g * d_g + q + 8
+    per_row = 2 * (d_s + d_t) + 4 * d_g + 3 * d_g * d_g + q + 9
     total = 8 * n * per_row + 64 * 2**20
     if k_dense is not None:
         total += 8 * n * 3 * k_dense
