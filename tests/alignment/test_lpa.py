@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -401,6 +402,85 @@ def test_load_rejects_foreign_and_corrupt(tmp_path, fitted_small) -> None:
     np.savez(tmp_path / "missing.npz", **parts)
     with pytest.raises(ValueError, match="missing arrays"):
         LocalProcrustesAnalysis.load(tmp_path / "missing.npz")
+
+
+def _tamper(arrays, name, edit):
+    arrays = dict(arrays)
+    arrays[name] = edit(arrays[name].copy())
+    return arrays
+
+
+def _neg_first(a):
+    a.flat[0] = -abs(a.flat[0]) - 1.0
+    return a
+
+
+def _nudge(a):
+    a.flat[0] += 0.5
+    return a
+
+
+LOAD_EDITS = [
+    ("weights_", _neg_first, "'weights_' must be > 0 and sum to 1"),
+    ("weights_", lambda a: 2 * a, "'weights_' must be > 0 and sum to 1"),
+    (
+        "precisions_cholesky_",
+        lambda a: -a,
+        "'precisions_cholesky_' must be upper triangular",
+    ),
+    (
+        "precisions_cholesky_",
+        lambda a: a + 1.0,
+        "'precisions_cholesky_' must be upper triangular",
+    ),
+    ("labels_", lambda a: a + 10**6, "'labels_' must be cluster numbers"),
+    ("cluster_sizes_", _neg_first, "'cluster_sizes_' must be >= 0"),
+    ("mapping_errors_", _neg_first, "'mapping_errors_' must be >= 0"),
+    ("A_", lambda a: a[:, :1], "'A_' is"),
+    ("B_source_", lambda a: 2 * a, "'B_source_' holds a matrix that is not a rotation"),
+    ("coefs_", _nudge, "'coefs_' is not pinv"),
+    ("intercepts_", _nudge, "'intercepts_' is not omega_target_"),
+    ("gmm_columns_", lambda a: np.zeros_like(a), "'gmm_columns_' repeats a column"),
+    (
+        "scalars_",
+        lambda a: np.concatenate([a[:2], [-1.0], a[3:]]),
+        "'scalars_' are not valid",
+    ),
+]
+
+
+@pytest.mark.parametrize(("name", "edit", "match"), LOAD_EDITS)
+def test_load_refuses_tampered_arrays_in_one_line(tmp_path, fitted_small, name, edit, match):
+    from lpalfd.exceptions import FileFormatError
+
+    lpa, _, _ = fitted_small
+    good = lpa.save(tmp_path / "lpa.npz")
+    with np.load(good, allow_pickle=False) as npz:
+        parts = {k: npz[k] for k in npz.files}
+    np.savez(tmp_path / "bad.npz", **_tamper(parts, name, edit))
+    with pytest.raises(FileFormatError, match=re.escape(match)) as info:
+        LocalProcrustesAnalysis.load(tmp_path / "bad.npz")
+    assert "\n" not in str(info.value) and "bad.npz" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "match"),
+    [
+        ("colour", "red", "unknown parameter(s) ['colour']"),
+        ("c_min", -1.0, "c_min must be"),
+    ],
+)
+def test_load_refuses_bad_parameters(tmp_path, fitted_small, key, value, match):
+    from lpalfd.exceptions import FileFormatError
+    from lpalfd.io.archive import read_archive, write_archive
+
+    lpa, _, _ = fitted_small
+    path = lpa.save(tmp_path / "lpa.npz")
+    arc = read_archive(path)
+    arc.params[key] = value
+    write_archive(path, arc)
+    with pytest.raises(FileFormatError, match=re.escape(match)):
+        LocalProcrustesAnalysis.load(path)
 
 
 # ---------------------------------------------------------------- scikit-learn

@@ -36,13 +36,13 @@ import numpy as np
 from numpy.typing import NDArray
 from sklearn.exceptions import ConvergenceWarning
 
+from lpalfd.alignment._gauss import FAST_LOGP_TOL, log_det_precision, precision_cholesky
+from lpalfd.exceptions import LpalfdError
+
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _EPS = float(np.finfo(np.float64).eps)
 #: Row chunks of the EM steps (fixed, so results do not depend on the thread count).
 _EM_CHUNKS = 4
-# Absolute error allowed in a quadratic-form log-density before the row is recomputed
-# by the direct form (responsibilities then carry a relative error <= 2 * this).
-FAST_LOGP_TOL = 1e-8
 # Extra threshold slack (nats) of the sparse E-step halos: > 0 lets them be reused while
 # EM moves the components (see _sparse.drifted_upper).  On the 4-DoF benchmark EM moves
 # the precisions by up to ~20% per iteration, the drift exceeds any useful slack and
@@ -51,22 +51,6 @@ _EM_SLACK = 0.0
 #: Groups of k-d leaves of the sparse E-step (fixed: results independent of threads).
 _EM_GROUPS = 8
 _EXP_FLOOR = 600.0
-
-
-# ---------------------------------------------------------------------- Cholesky
-def precision_cholesky(cov: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Batched ``L_k`` (upper triangular) with ``inv(cov_k) = L_k @ L_k.T``, as sklearn.
-
-    Raises ``numpy.linalg.LinAlgError`` if some covariance is not positive definite.
-    """
-    chol = np.linalg.cholesky(cov)  # lower, batched
-    inv = np.linalg.inv(chol)  # batched (d x d)
-    return np.ascontiguousarray(np.swapaxes(np.tril(inv), -1, -2))
-
-
-def log_det_precision(prec_chol: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``log det L_k`` = ``1/2 log det P_k``, shape ``(K,)``."""
-    return np.sum(np.log(np.diagonal(prec_chol, axis1=1, axis2=2)), axis=1)
 
 
 # ---------------------------------------------------------------------- quadratic form
@@ -232,7 +216,7 @@ def _safe_precision_cholesky(
     try:
         return cov, precision_cholesky(cov)
     except np.linalg.LinAlgError:
-        raise ValueError(
+        raise LpalfdError(
             "Fitting the mixture model failed because some components have ill-defined "
             "empirical covariance (for instance caused by singleton or collapsed samples). "
             "Try to decrease the number of components, or increase reg_covar."

@@ -51,7 +51,7 @@ from types import SimpleNamespace
 import numpy as np
 from numpy.typing import NDArray
 
-from lpalfd.alignment._gmm import FAST_LOGP_TOL, log_det_precision
+from lpalfd.alignment._gauss import FAST_LOGP_TOL, log_det_precision
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
 _LOG_2 = float(np.log(2.0))

@@ -88,7 +88,7 @@ from lpalfd._checks import check_random_state
 from lpalfd.alignment import _gmm, _persist, _sparse
 from lpalfd.alignment._validation import check_choice, check_param, validate_fit, validate_predict
 from lpalfd.alignment.procrustes import LinearMap, fit_linear_map
-from lpalfd.exceptions import ConfigError, ResourceLimitError
+from lpalfd.exceptions import ConfigError, FileFormatError, LpalfdError, ResourceLimitError
 
 __all__ = ["LocalProcrustesAnalysis"]
 
@@ -262,7 +262,7 @@ def _index_from_arrays(
     if not any(n in arrays for n in names):
         return None  # a file of a dense model (or of an older version): dense predict
     if not all(n in arrays for n in names):
-        raise ValueError(f"cannot load {what}: incomplete predict index")
+        raise FileFormatError(f"cannot load {what}: incomplete predict index")
     a = {n[6:]: np.asarray(arrays[n]) for n in names}
     ints = {n: a[n].astype(np.intp) for n in _INDEX_INT}
     n_nodes = a["dim"].size
@@ -289,7 +289,7 @@ def _index_from_arrays(
     ok = ok and bool(np.all(ints["left"][inner] > np.flatnonzero(inner)))
     ok = ok and bool(np.all(ints["right"][inner] > np.flatnonzero(inner)))
     if not ok:
-        raise ValueError(f"cannot load {what}: inconsistent predict index")
+        raise FileFormatError(f"cannot load {what}: inconsistent predict index")
     empty = np.empty(0, dtype=np.intp)
     part = _sparse.Partition(
         empty, empty, empty, a["lo"].astype(np.float64), a["hi"].astype(np.float64),
@@ -1116,16 +1116,41 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
 
         Raises
         ------
-        ValueError
-            If the file is missing, foreign, corrupt or inconsistent.
+        FileNotFoundError
+            If the file is missing.
+        lpalfd.exceptions.FileFormatError
+            One line naming the file and the entry if it is foreign, corrupt or
+            inconsistent: unknown or invalid parameters, shapes that do not fit together,
+            mixing weights that are not positive or do not sum to one, Cholesky factors of
+            the precisions that are not upper triangular with a positive diagonal, labels
+            outside the clusters, negative sizes or errors, rotations ``B`` that are not
+            orthonormal, local maps ``coefs_`` / ``intercepts_`` that do not follow from
+            ``A_``, ``B_*`` and ``omega_*`` (an edited file).
         """
         params, arrays = _persist.load_model(path, cls._KIND)
         names = [*cls._FLOAT_ARRAYS, *cls._INT_ARRAYS, "scalars_"]
         _persist.require(arrays, names, cls._KIND, path)
+        where = f"cannot load {cls._KIND} from {str(path)!r}"
+        known = set(cls._get_param_names())
+        unknown = sorted(set(params) - known)
+        if unknown:
+            raise FileFormatError(
+                f"{where}: unknown parameter(s) {unknown} (known: {sorted(known)})"
+            )
+        obj = cls(**params)
         try:
-            obj = cls(**params)
-        except TypeError as exc:
-            raise ValueError(f"cannot load {cls._KIND} from {str(path)!r}: {exc}") from None
+            obj._check_params()
+        except LpalfdError as exc:
+            raise FileFormatError(f"{where}: parameter {exc}") from None
+        for key in names:
+            if arrays[key].dtype.kind not in "fiu":
+                raise FileFormatError(
+                    f"{where}: array {key!r} has dtype {arrays[key].dtype}, not numbers"
+                )
+        for key in cls._INT_ARRAYS:
+            a = arrays[key]
+            if a.dtype.kind == "f" and not np.array_equal(a, np.round(a)):
+                raise FileFormatError(f"{where}: array {key!r} must hold integers")
         try:
             for key in cls._FLOAT_ARRAYS:
                 setattr(obj, key, np.asarray(arrays[key], dtype=np.float64))
@@ -1145,9 +1170,10 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
                 and bool(np.all((obj.gmm_columns_ >= 0) & (obj.gmm_columns_ < d_s)))
             )
         except (ValueError, TypeError, IndexError) as exc:
-            raise ValueError(f"cannot load {cls._KIND} from {str(path)!r}: {exc}") from None
+            raise FileFormatError(f"{where}: {' '.join(str(exc).split())}") from None
         if not shapes_ok:
-            raise ValueError(f"cannot load {cls._KIND} from {str(path)!r}: inconsistent shapes")
+            raise FileFormatError(f"{where}: inconsistent shapes")
+        _check_loaded(obj, (ll, k0, n_iter, conv, d_t), where)
         obj.init_log_likelihood_ = ll
         obj.init_n_components_ = int(k0)
         obj.n_iter_ = int(n_iter)
@@ -1159,3 +1185,74 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         obj.algorithm_ = "dense" if obj._index is None else "sparse"
         obj._set_stacked()
         return obj
+
+
+def _check_loaded(obj: LocalProcrustesAnalysis, scalars: tuple[float, ...], where: str) -> None:
+    """Semantic checks of a loaded LPA (finiteness is checked by ``_persist``, the shapes
+    of the GMM arrays by ``load``): what predict relies on without checking it."""
+    ll, k0, n_iter, conv, d_t = scalars
+    k, _, d_s = obj.coefs_.shape
+    d_g = obj.gmm_columns_.size
+
+    def bad(msg: str) -> FileFormatError:
+        return FileFormatError(f"{where}: {msg}")
+
+    if k < 1 or d_s < 1 or d_t < 1 or d_g < 1:
+        raise bad(f"no clusters or no dimensions (coefs_ {obj.coefs_.shape}, {d_g} GMM columns)")
+    if np.unique(obj.gmm_columns_).size != d_g:
+        raise bad(f"'gmm_columns_' repeats a column: {obj.gmm_columns_.tolist()}")
+    expected = {
+        "A_": (k, int(d_t), d_s),
+        "B_source_": (k, d_s, d_s),
+        "B_target_": (k, int(d_t), int(d_t)),
+        "omega_source_": (k, d_s),
+        "omega_target_": (k, int(d_t)),
+        "mapping_errors_": (k,),
+    }
+    for key, shape in expected.items():
+        got = getattr(obj, key).shape
+        if got != shape:
+            raise bad(f"inconsistent shapes: {key!r} is {got}, expected {shape}")
+    if obj.labels_.ndim != 1:
+        raise bad(f"'labels_' must be 1-D, got shape {obj.labels_.shape}")
+    # the mixing weights (log taken by predict) are > 0 and sum to one
+    w = obj.weights_
+    if np.any(w <= 0) or abs(float(w.sum()) - 1.0) > 1e-6:
+        raise bad(f"'weights_' must be > 0 and sum to 1, got min {w.min():.3g}, sum {w.sum():.6g}")
+    # predict's log-determinant is the sum of the logs of the Cholesky factor's diagonal
+    pc = obj.precisions_cholesky_
+    diag = np.diagonal(pc, axis1=1, axis2=2)
+    if np.any(diag <= 0) or np.any(np.tril(pc, -1) != 0):
+        raise bad("'precisions_cholesky_' must be upper triangular with a positive diagonal")
+    cov = obj.covariances_
+    asym = float(np.abs(cov - np.swapaxes(cov, 1, 2)).max())
+    if asym > 1e-8 * max(float(np.abs(cov).max()), 1e-300):
+        raise bad("'covariances_' must be symmetric")
+    if obj.labels_.size and (obj.labels_.min() < 0 or obj.labels_.max() >= k):
+        raise bad(f"'labels_' must be cluster numbers in [0, {k - 1}]")
+    if np.any(obj.cluster_sizes_ < 0):
+        raise bad("'cluster_sizes_' must be >= 0")
+    if np.any(obj.mapping_errors_ < 0):
+        raise bad("'mapping_errors_' must be >= 0")
+    counts_ok = k0 >= 1 and k0 == round(k0) and n_iter >= 0 and n_iter == round(n_iter)
+    if not (counts_ok and conv in (0.0, 1.0) and d_t == round(d_t)):
+        raise bad(f"'scalars_' are not valid: {[ll, k0, n_iter, conv, d_t]}")
+    # The rows of every B_k are covariance eigenvectors (orthonormal), and the local maps
+    # predict uses follow from them (Alg. 3): a file edited in one place is refused.
+    for key in ("B_source_", "B_target_"):
+        b = getattr(obj, key)
+        err = float(np.abs(b @ np.swapaxes(b, 1, 2) - np.eye(b.shape[1])).max())
+        if err > 1e-6:
+            raise bad(f"{key!r} holds a matrix that is not a rotation (error {err:.3g})")
+    composed = np.linalg.pinv(obj.B_target_) @ obj.A_ @ obj.B_source_
+    scale = max(float(np.abs(obj.A_).max()), float(np.abs(obj.coefs_).max()), 1e-300)
+    if float(np.abs(composed - obj.coefs_).max()) > 1e-6 * scale:
+        raise bad("'coefs_' is not pinv(B_target_) @ A_ @ B_source_ (the file was edited)")
+    icpt = obj.omega_target_ - np.einsum("kij,kj->ki", obj.coefs_, obj.omega_source_)
+    scale = max(
+        float(np.abs(obj.omega_target_).max()),
+        float(np.abs(obj.coefs_).max() * np.abs(obj.omega_source_).max()),
+        1e-300,
+    )
+    if float(np.abs(icpt - obj.intercepts_).max()) > 1e-6 * scale:
+        raise bad("'intercepts_' is not omega_target_ - coefs_ @ omega_source_ (file edited)")
