@@ -68,3 +68,17 @@ def test_commands_name_only_files_of_the_example(folder, cmd) -> None:
         if re.fullmatch(r"[\w.-]+\.(csv|toml|urdf|npz|json|bvh)", tok) and tok not in made:
             if toks[i - 1] not in ("-o", "--output"):
                 assert (ROOT / folder / tok).is_file(), f"{cmd}: {tok} is not in {folder}"
+
+
+def test_the_guides_python_example_runs(tmp_path, monkeypatch, capsys) -> None:
+    """The guide's Python API block, from examples/lanky after step 0 (the babbling)."""
+    work = tmp_path / "lanky"
+    shutil.copytree(EXAMPLE, work)
+    monkeypatch.chdir(work)
+    first = next(c for f, cs in _blocks() if f.endswith("lanky") for c in cs)
+    assert main(shlex.split(first)[1:]) == 0  # simulate-babbling -> babble.csv
+    code = re.findall(r"```python\n(.*?)```", DOC.read_text(encoding="utf-8"), flags=re.S)
+    assert len(code) == 1
+    exec(compile(code[0], "docs/teach-your-robot.md", "exec"), {"__name__": "guide"})
+    assert (work / "skill.png").is_file() and (work / "model.npz").is_file()
+    assert "mm (estimated)" in capsys.readouterr().out
