@@ -329,7 +329,10 @@ def atomic_write(path: StrPath, mode: str = "w", *, encoding: str = "utf-8") -> 
                     _copy_metadata(fd, old)
                 fh = os.fdopen(fd, mode, **kwargs)
             except BaseException:
-                os.close(fd)
+                # a signal can land inside fdopen after the file object took the
+                # descriptor (and closed it while unwinding): the close may find it gone
+                with contextlib.suppress(OSError):
+                    os.close(fd)
                 raise
             with fh:
                 yield fh
