@@ -400,6 +400,7 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
     # bounded before the DMP allocates (duration, dt) arrays: 1e9 s or 1e-12 s is a typo
     rollout_samples(duration, dt, name="--duration / --dt")
     goal = args.goal
+    model = None  # loaded at most once: for --goal-xyz, then for the estimate
     if args.goal_xyz is not None:
         if goal is not None:
             raise CLIError("give either --goal (joints) or --goal-xyz (a position), not both")
@@ -440,7 +441,9 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
         else (f" (stretched x{traj.check.factor:.2f} to respect the joint limits)")
     )
     print(f"{t.size} {kind} over {traj.t[-1]:.3f} s written to {out}{stretched}")
-    _print_rollout_estimate(args, skill, q, goal_changed=args.start is not None or goal is not None)
+    _print_rollout_estimate(
+        args, skill, q, model=model, goal_changed=args.start is not None or goal is not None
+    )
     return 0
 
 
@@ -454,22 +457,27 @@ def _skill_model(args: argparse.Namespace, skill: Any) -> Any:
 
 
 def _print_rollout_estimate(
-    args: argparse.Namespace, skill: Any, q: np.ndarray, *, goal_changed: bool = False
+    args: argparse.Namespace,
+    skill: Any,
+    q: np.ndarray,
+    *,
+    model: Any = None,
+    goal_changed: bool = False,
 ) -> None:
-    """The rollout's estimated real error (from the babbling in the skill's model)."""
+    """The rollout's estimated real error (from the babbling in the skill's model; a
+    ``model`` already loaded by the caller is used as it is)."""
     from lpalfd.exceptions import LpalfdError
     from lpalfd.transfer.estimate import error_warnings
-    from lpalfd.transfer.model import TransferModel
     from lpalfd.transfer.skill import rollout_estimate
 
-    path = args.model or skill.model
-    if not path or not Path(path).is_file():
+    if model is None:
+        try:
+            model = _skill_model(args, skill)
+        except LpalfdError as exc:
+            print(f"no error estimate: {exc}")
+            return
+    if model is None:
         print("no error estimate: the skill's model file was not found (pass --model model.npz)")
-        return
-    try:
-        model = TransferModel.load(path)
-    except LpalfdError as exc:
-        print(f"no error estimate: {exc}")
         return
     if goal_changed:
         fwd = model.forward_model()
@@ -497,13 +505,11 @@ def _print_rollout_estimate(
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
-    from lpalfd.transfer.model import TransferModel
 
     out = _check_output(args.output, [args.skill])
     _check_image_format(out)
     skill = tw.load_skill(args.skill)
-    path = args.model or skill.model
-    model = TransferModel.load(path) if path and Path(path).is_file() else None
+    model = _skill_model(args, skill)
     tw.plot_skill(skill, out, model=model)
     print(f"plot written to {out}" + ("" if model else " (no model found: no rollout estimate)"))
     return 0
