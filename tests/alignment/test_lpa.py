@@ -518,3 +518,15 @@ def test_fewer_than_two_n_min_samples_is_one_component() -> None:
     np.testing.assert_allclose(
         lpa.predict(x), ProcrustesAnalysis().fit(x, y).predict(x), atol=1e-12
     )
+
+
+def test_sparse_predict_error_within_stated_bound(sparse_dense_pair, held_out) -> None:
+    """predict (compiled kernel): |sparse - exact| <= 4 resp_tol max_k |f_k(x) - y(x)|
+    (halo and per-point pruning each leave out <= resp_tol of a point's weight)."""
+    sp, _, x = sparse_dense_pair
+    q = np.vstack([held_out[0], x])
+    exact = sp.predict(q, exact=True)
+    local = np.einsum("kei,ni->nke", sp.coefs_, q) + sp.intercepts_[None]
+    spread = np.linalg.norm(local - exact[:, None, :], axis=2).max(axis=1)
+    err = np.linalg.norm(sp.predict(q) - exact, axis=1)
+    assert np.all(err <= 4 * sp.resp_tol * spread + 1e-9)

@@ -64,3 +64,66 @@ def test_halos_are_local_for_narrow_components() -> None:
     index = _sparse.TrainIndex.build(x, 32)
     halos = _sparse.assign(index, comp, x, np.zeros(4000, np.intp), 1e-12)[3]
     assert np.median(np.diff(halos.indptr)) < k
+
+
+# ------------------------------------------------------------ compiled kernels (_kernels)
+@settings(max_examples=12, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    tol=st.sampled_from([1e-12, 1e-6, 1e-2]),
+    leaf=st.sampled_from([4, 16, 64]),
+    d=st.sampled_from([2, 4, 5]),
+    slack=st.sampled_from([0.0, 10.0]),
+    cells=st.booleans(),
+)
+def test_compiled_halos_equal_the_numpy_reference(seed, tol, leaf, d, slack, cells) -> None:
+    """The depth-first numba build gives the very halos of the breadth-first numpy one."""
+    rng = np.random.default_rng(seed)
+    comp = _random_gmm(rng, 60, d)
+    x = rng.uniform(-1.2, 1.2, size=(700, d))
+    index = _sparse.TrainIndex.build(x, leaf)
+    lower = _sparse.own_log_prob(comp, x, rng.integers(0, 60, size=700))
+    boxes = None if cells else index.boxes
+    ref = _sparse.build_halos(index.part, comp, lower, tol, slack, boxes, compiled=False)
+    new = _sparse.build_halos(index.part, comp, lower, tol, slack, boxes)
+    np.testing.assert_array_equal(new.leaf_ids, ref.leaf_ids)
+    np.testing.assert_array_equal(new.indptr, ref.indptr)
+    np.testing.assert_array_equal(new.indices, ref.indices)
+    np.testing.assert_allclose(new.upper, ref.upper, rtol=0, atol=1e-12)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**16), tol=st.sampled_from([1e-12, 1e-4]), d=st.sampled_from([3, 4]))
+def test_compiled_estep_matches_dense_statistics(seed: int, tol: float, d: int) -> None:
+    """Sparse E-step statistics vs the dense ones: the left-out weight is <= 2 tol per point."""
+    from lpalfd.alignment import _kernels
+
+    rng = np.random.default_rng(seed)
+    k = 50
+    comp = _random_gmm(rng, k, d)
+    x = rng.uniform(-1.2, 1.2, size=(800, d))
+    index = _sparse.TrainIndex.build(x, 16)
+    full = comp.log_prob(x, np.arange(k))
+    halos = _sparse.build_halos(index.part, comp, full.max(axis=1), tol, boxes=index.boxes)
+    stats, ll, labels, best = _kernels.estep(index.part, halos, comp, x, 3)
+    resp = np.exp(full - full.max(axis=1, keepdims=True))
+    resp /= resp.sum(axis=1, keepdims=True)
+    feats = np.hstack([np.ones((800, 1)), x, (x[:, :, None] * x[:, None, :]).reshape(800, -1)])
+    dense = resp.T @ feats
+    # each point's responsibilities move by <= 4 tol in total (2 tol left out, renormalised)
+    bound = 4 * tol * np.abs(feats).max(axis=0) * 800 + 1e-9
+    assert np.all(np.abs(stats - dense) <= bound)
+    np.testing.assert_array_equal(labels, np.argmax(full, axis=1))
+    np.testing.assert_allclose(best, full.max(axis=1), rtol=0, atol=1e-9)
+    dense_ll = float(np.sum(np.log(np.exp(full - full.max(1, keepdims=True)).sum(1)) + full.max(1)))
+    assert abs(ll - dense_ll) <= 800 * 2 * tol + 1e-8
+    # the same statistics whatever the thread count (fixed groups, summed in order)
+    import numba
+
+    n_threads = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        again = _kernels.estep(index.part, halos, comp, x, 3)
+    finally:
+        numba.set_num_threads(n_threads)
+    np.testing.assert_array_equal(again[0], stats)

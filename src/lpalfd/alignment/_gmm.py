@@ -26,6 +26,7 @@ rows whose bound exceeds their tolerance with the direct form.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import os
 import warnings
@@ -355,7 +356,7 @@ def fit_em_sparse(
     seed the lower bounds of the first E-step; the hard labels of the last E-step are
     returned with the result.  ``progress``: a tqdm-like bar updated once per iteration.
     """
-    from lpalfd.alignment import _sparse
+    from lpalfd.alignment import _kernels, _sparse
 
     n, d = x.shape
     centre = x.mean(axis=0)
@@ -371,65 +372,18 @@ def fit_em_sparse(
     halos = None
     ref = None
     n_builds = 0
-    xx = (xc[:, :, None] * xc[:, None, :]).reshape(n, d * d)
-
-    # Leaf blocks (fixed by the partition) in _EM_GROUPS contiguous groups; each group
-    # sums its own statistics and the groups are added in order, so the result does not
-    # depend on the number of threads (numpy and the single-threaded BLAS release the GIL).
-    blocks = list(_sparse.iter_leaf_blocks_lazy(index.part, index.leaf_index(), index.leaf_of_row))
-    n_groups = min(_EM_GROUPS, max(len(blocks), 1))
-    cuts = np.linspace(0, len(blocks), n_groups + 1).astype(int)
-    groups = [blocks[a:b] for a, b in itertools.pairwise(cuts)]
-    centres = 0.5 * (index.part.lo + index.part.hi)
-    new_labels = labels.copy()
-
-    # [1, x, vec(x x^T)] of every row: the M-step statistics of a leaf block are ONE
-    # product gamma^T @ (feats / s), the row normaliser s applied to the narrow factor
-    feats = np.concatenate([np.ones((n, 1)), xc, xx], axis=1)
-    n_stat = feats.shape[1]
-
-    def e_group(group, comp, halos, upper):
-        stats = np.zeros((k, n_stat))
-        ll = 0.0
-        bounds = halos.upper if upper is None else upper
-        for rows, leaf in group:
-            ks = halos.comps(leaf)
-            if ks.size == 0:
-                return None
-            lp = comp.log_prob_local(xc[rows], ks, centres[halos.leaf_ids[leaf]])
-            j = np.argmax(lp, axis=1)
-            mx = lp[np.arange(rows.size), j]
-            # the certificate of _sparse.certified, on the row maxima computed here
-            if not np.all(mx - FAST_LOGP_TOL - halos.delta >= bounds[leaf]):
-                return None
-            new_labels[rows] = ks[j]
-            lp -= mx[:, None]
-            np.maximum(lp, -_EXP_FLOOR, out=lp)  # see shifted_exp
-            np.exp(lp, out=lp)
-            s = np.sum(lp, axis=1)
-            ll += float(np.sum(np.log(s) + mx))
-            stats[ks] += lp.T @ (feats[rows] / s[:, None])
-        return stats, ll
-
-    workers = _em_workers(n_groups)
-    pool = ThreadPoolExecutor(workers) if workers > 1 else None
 
     def e_step(comp, halos, upper):
-        args = (comp, halos, upper)
-        if pool is None:
-            parts = [e_group(gr, *args) for gr in groups]
-        else:
-            parts = list(pool.map(e_group, groups, *([a] * n_groups for a in args)))
-        if any(p is None for p in parts):
+        if upper is not None:
+            halos = dataclasses.replace(halos, upper=upper)
+        out = _kernels.estep(index.part, halos, comp, xc, _EM_GROUPS)
+        if out is None:
             return None
-        stats = np.zeros((k, n_stat))
-        ll = 0.0
-        for p in parts:  # fixed order
-            stats += p[0]
-            ll += p[1]
+        stats, ll, new_labels, _best = out
         nk, s1, s2 = stats[:, 0], stats[:, 1 : 1 + d], stats[:, 1 + d :]
-        return nk, s1, s2, ll, new_labels.copy()
+        return nk, s1, s2, ll, new_labels
 
+    pool = None
     try:
         for n_iter in range(1, max_iter + 1):  # noqa: B007
             prev = lower

@@ -373,6 +373,7 @@ def build_halos(
     tol: float,
     slack: float = 0.0,
     boxes: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None,
+    compiled: bool = True,
 ) -> Halos:
     """Halos of every node, top-down, from the per-point lower bounds ``lower`` (N,).
 
@@ -380,18 +381,34 @@ def build_halos(
     whose density is up to ``exp(-slack)`` below the least dense training point nearby.
     ``boxes``: per-node ``(lo, hi)`` replacing the cells (e.g. :func:`node_bbox`, when
     only the training points themselves will be queried); must be nested like the cells.
+    ``compiled``: the numba kernel (:mod:`._kernels`, depth first, one thread per
+    subtree); False: the numpy reference (breadth first, vectorised per depth), which
+    gives the same halos and serves the tests.
     """
     box_lo, box_hi = (part.lo, part.hi) if boxes is None else boxes
     delta = float(np.log(max(comp.n, 1) / tol))
     tau = node_minimum(part, lower) - delta - slack
-    all_k = np.arange(comp.n, dtype=np.intp)
     workers = _cpus()
     pool = ThreadPoolExecutor(workers) if workers > 1 else None
     try:
-        return _build_halos(part, comp, tau, tol, box_lo, box_hi, all_k, workers, pool)
+        if not compiled:
+            all_k = np.arange(comp.n, dtype=np.intp)
+            return _build_halos(part, comp, tau, tol, box_lo, box_hi, all_k, workers, pool)
+        from lpalfd.alignment import _kernels
+
+        nodes, lens, indices, upper = _kernels.build_halos(
+            part, comp, tau, box_lo, box_hi, tol, pool
+        )
     finally:
         if pool is not None:
             pool.shutdown()
+    leaf_ids = part.leaves
+    if not np.array_equal(nodes, leaf_ids):  # pragma: no cover - a kernel bug
+        raise RuntimeError("halo kernel: leaves do not match the partition")
+    leaf_of_node = np.full(part.start.size, -1, dtype=np.intp)
+    leaf_of_node[leaf_ids] = np.arange(leaf_ids.size)
+    indptr = np.concatenate([[0], np.cumsum(lens)]).astype(np.intp)
+    return Halos(leaf_ids, leaf_of_node, indptr, indices, upper, -np.log(tol))
 
 
 def _log_add(log_a: float, values: NDArray[np.float64]) -> float:
@@ -655,15 +672,10 @@ def assign(
     """
     lower = own_log_prob(comp, x, labels)
     halos = build_halos(index.part, comp, lower, tol, boxes=index.boxes)
-    new = np.empty_like(labels)
-    best = np.empty(x.shape[0])
-    ll = 0.0
-    for rows, ks, lp, ok in iter_leaf_blocks(index.part, halos, comp, x, index.leaf_of_row):
-        if not np.all(ok):  # cannot happen on training points; exact fallback anyway
-            lp, ks = _dense_rows(comp, x[rows]), np.arange(comp.n, dtype=np.intp)
-        j = np.argmax(lp, axis=1)
-        new[rows] = ks[j]
-        mx = lp[np.arange(rows.size), j]
-        best[rows] = mx
-        ll += float(np.sum(np.log(np.sum(np.exp(lp - mx[:, None]), axis=1)) + mx))
+    from lpalfd.alignment import _kernels
+
+    out = _kernels.estep(index.part, halos, comp, x, 16, with_stats=False)
+    if out is None:  # pragma: no cover - training points are certified by construction
+        raise RuntimeError("sparse assignment: a training point is not certified")
+    _, ll, new, best = out
     return new, best, ll / max(x.shape[0], 1), halos

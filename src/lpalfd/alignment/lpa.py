@@ -1030,21 +1030,15 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         g_all = np.ascontiguousarray(xs[:, self.gmm_columns_])
         index = getattr(self, "_index", None)
         if index is not None and not exact:
+            from lpalfd.alignment import _kernels
 
-            def leaf_work(rows, ks, lp) -> None:
-                _gmm.shifted_exp(lp)
-                s = np.sum(lp, axis=1)
-                x = xs[rows]
-                gw = (lp @ self._w_flat[ks]).reshape(rows.size, d_t, d_s + 1)
-                y = np.einsum("nei,ni->ne", gw[:, :, :d_s], x)
-                y += gw[:, :, d_s]
-                y /= s[:, None]
-                out[rows] = y
-
-            rest = self._sparse_blocks(g_all, leaf_work)
-            if rest.size == 0:
-                return out
-            out[rest] = self._predict_dense(xs[rest], g_all[rest], exact)
+            part, halos = index
+            out, ok = _kernels.predict(
+                part, halos, self._comp, g_all, xs, self.coefs_, self.intercepts_
+            )
+            rest = np.flatnonzero(~ok)
+            if rest.size:
+                out[rest] = self._predict_dense(xs[rest], g_all[rest], exact)
             return out
         out[:] = self._predict_dense(xs, g_all, exact)
         return out

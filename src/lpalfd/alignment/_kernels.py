@@ -1,0 +1,252 @@
+"""Compiled per-point kernels of the sparse LPA: E-step, predict, routing (issue 15).
+
+Why compiled code
+-----------------
+The certified halos of :mod:`._sparse` bound, per k-d leaf, the components a point
+can need; inside the halo a point only needs the few components within
+``log(H / tol)`` of its best.  Written with numpy, the work is one BLAS product per
+leaf over the whole halo plus ~10 elementwise passes over ``(rows, halo)`` arrays and
+~30 Python-level calls per leaf, so small leaves (tight halos) drown in per-leaf
+overhead and large leaves (cheap overhead) compute 10-20 times more log-densities
+than needed.  These loops run per point, with no per-leaf overhead, on every core
+(numba ``prange``), and accumulate the M-step statistics of a point only for the
+components that carry its weight.  numba (a maintained JIT compiler for numpy code)
+is the library for this; nothing else here is hand-written that numpy or scipy
+offers.
+
+Per-point pruning (on top of the halo certificate)
+--------------------------------------------------
+With ``H`` halo components and ``L(x)`` the best halo log-density, the components
+with ``lp_k(x) < L(x) - log(H / tol)`` together weigh less than ``tol exp(L(x))``,
+i.e. less than ``tol`` of the point's total: they are left out too.  With the halo's
+own ``tol``, at most ``2 tol`` of a point's weight is left out, so responsibilities
+differ from the dense ones by at most ``4 tol`` (sum over components) and a
+prediction by at most ``4 tol max_k ||f_k(x) - y(x)||``.
+
+Determinism: E-step statistics are summed per fixed group of leaves (serially inside
+a group) and the groups are added in order, so the result does not depend on the
+number of threads; predict rows are independent.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+#: Levels of the halo tree built before the subtrees are handed to threads (16 tasks).
+_SPLIT_DEPTH = 4
+
+
+@functools.cache
+def _jit() -> Any:
+    """The compiled kernels (numba compiles them on first use, or loads its cache).
+
+    Imported lazily: numba costs ~0.5 s to import, and the dense path never needs it.
+    """
+    from lpalfd.alignment import _numba_kernels
+
+    return _numba_kernels
+
+
+def _upper_tri(prec_chol: NDArray[np.float64]) -> bool:
+    """True when every ``L_k`` is upper triangular (as fitted): 10 of 16 products for d=4."""
+    d = prec_chol.shape[1]
+    return bool(np.all(prec_chol[:, np.tril_indices(d, -1)[0], np.tril_indices(d, -1)[1]] == 0.0))
+
+
+def route(part: Any, x: NDArray[np.float64]) -> NDArray[np.intp]:
+    """Leaf node id of every row of ``x`` (-1 outside the root box); as ``Partition.route``."""
+    return _jit().route(
+        np.ascontiguousarray(x, dtype=np.float64),
+        part.lo[0],
+        part.hi[0],
+        part.dim,
+        part.thr,
+        part.left,
+        part.right,
+    )
+
+
+def predict(
+    part: Any,
+    halos: Any,
+    comp: Any,
+    g: NDArray[np.float64],
+    xs: NDArray[np.float64],
+    coefs: NDArray[np.float64],
+    intercepts: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Sparse LPA prediction of the certified rows; ``ok[i]`` False: compute row i densely."""
+    node = route(part, g)
+    leaf = np.where(node >= 0, halos.leaf_of_node[np.maximum(node, 0)], -1).astype(np.intp)
+    order = np.argsort(leaf, kind="stable").astype(np.intp)
+    ls = leaf[order]
+    first = int(np.searchsorted(ls, 0))
+    order = order[first:]
+    ls = ls[first:]
+    cuts = np.flatnonzero(np.diff(ls)) + 1
+    gstart = np.concatenate([[0], cuts, [ls.size]]).astype(np.intp)
+    gleaf = ls[gstart[:-1]].astype(np.intp) if ls.size else np.empty(0, np.intp)
+    # rows in leaf order, contiguous (the kernel then reads and writes sequentially)
+    gs = np.ascontiguousarray(g[order])
+    xss = np.ascontiguousarray(xs[order])
+    out_s = np.zeros((order.size, coefs.shape[1]))
+    ok_s = np.zeros(order.size, dtype=np.bool_)
+    w_flat = np.concatenate([coefs, intercepts[:, :, None]], axis=2).reshape(coefs.shape[0], -1)
+    _jit().predict(
+        gs,
+        xss,
+        gstart,
+        gleaf,
+        halos.indptr,
+        halos.indices,
+        halos.upper,
+        float(halos.delta),
+        comp.const,
+        comp.means,
+        comp.prec_chol,
+        _upper_tri(comp.prec_chol),
+        np.ascontiguousarray(w_flat),
+        int(coefs.shape[1]),
+        out_s,
+        ok_s,
+    )
+    out = np.zeros((g.shape[0], coefs.shape[1]))
+    ok = np.zeros(g.shape[0], dtype=np.bool_)
+    out[order] = out_s
+    ok[order] = ok_s
+    return out, ok
+
+
+def estep(
+    part: Any,
+    halos: Any,
+    comp: Any,
+    x: NDArray[np.float64],
+    n_groups: int,
+    with_stats: bool = True,
+) -> tuple[NDArray[np.float64] | None, float, NDArray[np.intp], NDArray[np.float64]] | None:
+    """One sparse E-step over the training points ``x`` (those the partition was built on).
+
+    Returns ``(stats, ll, labels, best)``: ``stats`` ``(K, 1 + d + d*d)`` =
+    ``sum_n gamma_nk [1, x_n, vec(x_n x_n^T)]`` (None without ``with_stats``), the
+    summed log-likelihood, the argmax component and best log-density of every point;
+    None if some point is not certified (cannot happen for halos built on these points).
+    """
+    n, d = x.shape
+    k = comp.n
+    leaf_ids = halos.leaf_ids
+    lstart = part.start[leaf_ids]
+    lstop = part.stop[leaf_ids]
+    n_leaves = leaf_ids.size
+    n_groups = max(1, min(n_groups, n_leaves))
+    # contiguous groups of leaves with about equal numbers of points
+    csum = np.concatenate([[0], np.cumsum(lstop - lstart)])
+    cuts = np.searchsorted(csum, np.linspace(0, csum[-1], n_groups + 1)[1:-1])
+    cuts = np.concatenate([[0], cuts, [n_leaves]]).astype(np.intp)
+    n_stat = 1 + d + d * (d + 1) // 2
+    stats = np.empty((n_groups, k, n_stat) if with_stats else (n_groups, 1, 1))
+    ll = np.zeros(n_groups)
+    labels = np.zeros(n, dtype=np.intp)
+    best = np.full(n, -np.inf)
+    fail = np.zeros(n_groups, dtype=np.bool_)
+    _jit().estep(
+        np.ascontiguousarray(x),
+        part.perm,
+        lstart,
+        lstop,
+        halos.indptr,
+        halos.indices,
+        halos.upper,
+        float(halos.delta),
+        comp.const,
+        comp.means,
+        comp.prec_chol,
+        _upper_tri(comp.prec_chol),
+        cuts,
+        with_stats,
+        stats,
+        ll,
+        labels,
+        best,
+        fail,
+    )
+    if np.any(fail):
+        return None
+    total = None
+    if with_stats:
+        packed = stats[0].copy()
+        for gi in range(1, n_groups):  # fixed order: independent of the thread count
+            packed += stats[gi]
+        iu, ju = np.triu_indices(d)
+        total = np.empty((k, 1 + d + d * d))
+        total[:, : 1 + d] = packed[:, : 1 + d]
+        second = total[:, 1 + d :].reshape(k, d, d)
+        second[:, iu, ju] = packed[:, 1 + d :]
+        second[:, ju, iu] = packed[:, 1 + d :]
+    return total, float(np.sum(ll)), labels, best
+
+
+def build_halos(
+    part: Any,
+    comp: Any,
+    tau: NDArray[np.float64],
+    box_lo: NDArray[np.float64],
+    box_hi: NDArray[np.float64],
+    tol: float,
+    pool: Any = None,
+) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
+    """Leaf halos (same rules as :func:`._sparse._build_halos`), compiled and threaded.
+
+    The top ``_SPLIT_DEPTH`` levels are built first, then every subtree below them on
+    its own thread (the kernel releases the GIL).  Returns ``(leaf nodes, lengths,
+    indices, uppers)`` in leaf-node order.
+    """
+    kern = _jit()
+    k = comp.n
+    log_k = float(np.log(max(k, 1)))
+    thr = tau - np.log(2.0)
+    args = (part.dim, part.left, part.right, part.depth, box_lo, box_hi, tau, thr, log_k,
+            comp.const, comp.means, comp.prec, comp.lam_min)  # fmt: skip
+    split = min(_SPLIT_DEPTH, int(part.depth.max()))
+    all_k = np.arange(k, dtype=np.intp)
+    nodes, lens, idx, ups = kern.halo_subtree(0, True, all_k, -np.inf, split, *args)
+    offs = np.concatenate([[0], np.cumsum(lens)])
+    res_nodes, res_lens, res_idx, res_ups = [], [], [], []
+    jobs = []
+    for t, nd in enumerate(nodes):
+        seg = idx[offs[t] : offs[t + 1]]
+        if part.dim[nd] < 0:
+            res_nodes.append(nodes[t : t + 1])
+            res_lens.append(lens[t : t + 1])
+            res_idx.append(seg)
+            res_ups.append(ups[t : t + 1])
+        else:
+            jobs.append((int(nd), seg, float(ups[t])))
+
+    def run(job: tuple[int, NDArray[np.intp], float]) -> tuple[Any, Any, Any, Any]:
+        nd, seg, up = job
+        return kern.halo_subtree(nd, False, seg, up, -1, *args)
+
+    results = list(pool.map(run, jobs)) if pool is not None else [run(j) for j in jobs]
+    for r in results:
+        res_nodes.append(r[0])
+        res_lens.append(r[1])
+        res_idx.append(r[2])
+        res_ups.append(r[3])
+    nodes = np.concatenate(res_nodes)
+    lens = np.concatenate(res_lens)
+    ups = np.concatenate(res_ups)
+    seg_off = np.concatenate([[0], np.cumsum(lens)])
+    flat = np.concatenate(res_idx) if res_idx else np.empty(0, np.intp)
+    order = np.argsort(nodes, kind="stable")
+    lens_o = lens[order]
+    starts = seg_off[:-1][order]
+    # gather the segments in leaf-node order
+    total = int(lens_o.sum())
+    pos = np.repeat(starts - np.concatenate([[0], np.cumsum(lens_o)[:-1]]), lens_o)
+    indices = flat[np.arange(total) + pos] if total else np.empty(0, np.intp)
+    return nodes[order], lens_o, indices.astype(np.intp), ups[order]

@@ -1,0 +1,405 @@
+"""The numba kernels of :mod:`._kernels` (imported only when the sparse path runs).
+
+Kept in their own module so that ``import lpalfd`` never imports numba (~0.5 s) and
+numba can cache the compiled code (``cache=True``) next to this file.
+
+Layout: every point of a k-d leaf needs the log-densities of the same halo, so a leaf's
+halo parameters are first gathered into one contiguous component-minor array (see
+:func:`gather`); the per-point loops then
+run over the halo index ``j`` innermost, with no reduction across ``j``, which the
+compiler turns into SIMD code (a scalar loop per component was 5-10x slower).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+# Log-densities here use the direct form ||(x - mu) L||^2 (accurate far from the
+# components too); this margin covers its rounding in the certificate test.
+LOGP_MARGIN = 1e-9
+#: Added to logs of summed bounds: covers their rounding (as _sparse._LOG_ROUND).
+LOG_ROUND = 1e-12
+CD_SWEEPS = 2
+
+
+@nb.njit(cache=True, nogil=True)
+def gather(ks, const, means, prec_chol, par):
+    """Halo parameters, component-minor, in one ``(d + d*d + 1, H)`` array ``par``.
+
+    Rows ``[0, d)``: ``mu_j``; row ``d + e*d + i``: ``L_j[i, e]``; last row: ``c_j``.
+    """
+    d = means.shape[1]
+    for j in range(ks.size):
+        k = ks[j]
+        for i in range(d):
+            par[i, j] = means[k, i]
+            for e in range(d):
+                par[d + e * d + i, j] = prec_chol[k, i, e]
+        par[d + d * d, j] = const[k]
+
+
+@nb.njit(cache=True, nogil=True)
+def leaf_log_prob(x, h, par, upper_tri, dbuf, acc, out):
+    """``out[j] = c_j - 1/2 ||(x - mu_j) L_j||^2`` for the ``h`` gathered components."""
+    d = x.shape[0]
+    cr = d + d * d
+    if d == 4 and upper_tri:  # the 4-joint arms of the paper: unrolled, ~3x faster
+        x0, x1, x2, x3 = x[0], x[1], x[2], x[3]
+        for j in range(h):
+            d0 = x0 - par[0, j]
+            d1 = x1 - par[1, j]
+            d2 = x2 - par[2, j]
+            d3 = x3 - par[3, j]
+            y0 = d0 * par[4, j]
+            y1 = d0 * par[8, j] + d1 * par[9, j]
+            y2 = d0 * par[12, j] + d1 * par[13, j] + d2 * par[14, j]
+            y3 = d0 * par[16, j] + d1 * par[17, j] + d2 * par[18, j] + d3 * par[19, j]
+            out[j] = par[cr, j] - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+        return
+    for i in range(d):
+        xi = x[i]
+        for j in range(h):
+            dbuf[i, j] = xi - par[i, j]
+    for j in range(h):
+        out[j] = 0.0
+    for e in range(d):
+        for j in range(h):
+            acc[j] = 0.0
+        top = e + 1 if upper_tri else d
+        for i in range(top):
+            row = d + e * d + i
+            for j in range(h):
+                acc[j] += dbuf[i, j] * par[row, j]
+        for j in range(h):
+            out[j] += acc[j] * acc[j]
+    for j in range(h):
+        out[j] = par[cr, j] - 0.5 * out[j]
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def route(x, lo0, hi0, dim, thr, left, right):
+    n, d = x.shape
+    out = np.empty(n, dtype=np.intp)
+    for r in nb.prange(n):
+        inside = True
+        for i in range(d):
+            if not (x[r, i] >= lo0[i] and x[r, i] <= hi0[i]):
+                inside = False
+        if not inside:
+            out[r] = -1
+            continue
+        node = 0
+        while dim[node] >= 0:
+            if x[r, dim[node]] < thr[node]:
+                node = left[node]
+            else:
+                node = right[node]
+        out[r] = node
+    return out
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, const, means,
+            prec_chol, upper_tri, w_flat, d_t, out, ok):  # fmt: skip
+    """Rows ``gstart[t]:gstart[t+1]`` all lie in leaf ``gleaf[t]``.
+
+    ``w_flat[k]`` = ``[coefs_k | intercepts_k]`` row-major, shape ``(K, d_t (d_s + 1))``.
+    """
+    d = g.shape[1]
+    nw = w_flat.shape[1]
+    d_s = nw // d_t - 1
+    hmax = 1
+    for j in range(indptr.size - 1):
+        hmax = max(hmax, indptr[j + 1] - indptr[j])
+    for t in nb.prange(gleaf.size):
+        lf = gleaf[t]
+        a, b = indptr[lf], indptr[lf + 1]
+        h = b - a
+        if h == 0:
+            continue
+        ks = indices[a:b]
+        par = np.empty((d + d * d + 1, h))
+        gather(ks, const, means, prec_chol, par)
+        dbuf = np.empty((d, h))
+        acc = np.empty(h)
+        lp = np.empty(h)
+        wacc = np.empty(nw)
+        cut_gap = math.log(h) + delta
+        for r in range(gstart[t], gstart[t + 1]):
+            leaf_log_prob(g[r], h, par, upper_tri, dbuf, acc, lp)
+            mx = -np.inf
+            for j in range(h):
+                if lp[j] > mx:
+                    mx = lp[j]
+            if not (mx - LOGP_MARGIN - delta >= upper[lf]):
+                continue  # not certified: the caller computes the row densely
+            cut = mx - cut_gap
+            s = 0.0
+            for q in range(nw):
+                wacc[q] = 0.0
+            for j in range(h):
+                v = lp[j]
+                if v < cut:
+                    continue
+                w = math.exp(v - mx)
+                s += w
+                wk = w_flat[ks[j]]
+                for q in range(nw):  # contiguous axpy: sum_k w_k [coefs_k | b_k]
+                    wacc[q] += w * wk[q]
+            for e in range(d_t):
+                val = wacc[e * (d_s + 1) + d_s]
+                for i in range(d_s):
+                    val += wacc[e * (d_s + 1) + i] * xs[r, i]
+                out[r, e] = val / s
+            ok[r] = True
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, const, means, prec_chol,
+          upper_tri, cuts, with_stats, stats, ll, labels, best, fail):  # fmt: skip
+    d = x.shape[1]
+    n_groups = cuts.size - 1
+    for gi in nb.prange(n_groups):
+        if with_stats:
+            stats[gi, :, :] = 0.0
+        acc_ll = 0.0
+        failed = False
+        for lf in range(cuts[gi], cuts[gi + 1]):
+            if failed:
+                break
+            a, b = indptr[lf], indptr[lf + 1]
+            h = b - a
+            if h == 0:
+                if lstop[lf] > lstart[lf]:
+                    failed = True
+                continue
+            ks = indices[a:b]
+            par = np.empty((d + d * d + 1, h))
+            gather(ks, const, means, prec_chol, par)
+            dbuf = np.empty((d, h))
+            acc = np.empty(h)
+            lp = np.empty(h)
+            cut_gap = math.log(h) + delta
+            kept = np.empty(h, dtype=np.intp)
+            for p in range(lstart[lf], lstop[lf]):
+                r = perm[p]
+                leaf_log_prob(x[r], h, par, upper_tri, dbuf, acc, lp)
+                mx = -np.inf
+                for j in range(h):  # no argmax here: this loop vectorises
+                    mx = max(mx, lp[j])
+                if not (mx - LOGP_MARGIN - delta >= upper[lf]):
+                    failed = True
+                    break
+                best[r] = mx
+                cut = mx - cut_gap
+                n_kept = 0
+                for j in range(h):
+                    if lp[j] >= cut:
+                        kept[n_kept] = j
+                        n_kept += 1
+                s = 0.0
+                arg = -1
+                for t in range(n_kept):
+                    j = kept[t]
+                    if arg < 0 and lp[j] == mx:
+                        arg = j  # the first maximum, as numpy's argmax
+                    w = math.exp(lp[j] - mx)
+                    lp[j] = w
+                    s += w
+                labels[r] = ks[arg]
+                acc_ll += math.log(s) + mx
+                if not with_stats:
+                    continue
+                inv = 1.0 / s
+                for t in range(n_kept):
+                    j = kept[t]
+                    w = lp[j] * inv
+                    st = stats[gi, ks[j]]
+                    st[0] += w
+                    col = 1 + d
+                    for i in range(d):
+                        wx = w * x[r, i]
+                        st[1 + i] += wx
+                        for i2 in range(i, d):  # upper triangle of x x^T
+                            st[col] += wx * x[r, i2]
+                            col += 1
+        ll[gi] = acc_ll
+        fail[gi] = failed
+
+
+# ---------------------------------------------------------------------- halo build
+@nb.njit(cache=True, nogil=True)
+def _box_bound(k, lo, hi, thr, const, means, prec, lam_min, y, r, g):
+    """As _sparse.box_upper_bound for one pair (cheap bound first, then descent)."""
+    d = means.shape[1]
+    rr = 0.0
+    for i in range(d):
+        m = means[k, i]
+        yi = min(max(m, lo[i]), hi[i])
+        y[i] = yi
+        r[i] = yi - m
+        rr += r[i] * r[i]
+    cheap = const[k] - 0.5 * lam_min[k] * rr
+    if cheap < thr:
+        return cheap
+    for _ in range(CD_SWEEPS):
+        for i in range(d):
+            gi = 0.0
+            for j in range(d):
+                gi += prec[k, i, j] * r[j]
+            yi = min(max(y[i] - gi / prec[k, i, i], lo[i]), hi[i])
+            r[i] += yi - y[i]
+            y[i] = yi
+    f = 0.0
+    lin = 0.0
+    for i in range(d):
+        gi = 0.0
+        for j in range(d):
+            gi += prec[k, i, j] * r[j]
+        g[i] = gi
+        f += 0.5 * r[i] * gi
+        lin += min(gi * (lo[i] - y[i]), gi * (hi[i] - y[i]))
+    return const[k] - max(f + lin, 0.0)
+
+
+@nb.njit(cache=True, nogil=True)
+def _log_add(log_a, vals, n):
+    if n == 0:
+        return log_a
+    m = log_a
+    for t in range(n):
+        if vals[t] > m:
+            m = vals[t]
+    if m == -np.inf:
+        return m
+    tot = math.exp(log_a - m)
+    for t in range(n):
+        tot += math.exp(vals[t] - m)
+    return m + math.log(tot) + LOG_ROUND
+
+
+@nb.njit(cache=True, nogil=True)
+def halo_subtree(root, process_root, cand0, up0, stop_depth, dim, left, right, depth,
+                 box_lo, box_hi, tau, thr, log_k, const, means, prec, lam_min):  # fmt: skip
+    """Halos of the leaves under ``root`` (and of its nodes at ``stop_depth``), depth first.
+
+    Same rules as :func:`._sparse._build_halos`: an inner node keeps the parent's
+    candidates whose box bound is ``>= thr`` (``tau - log 2``); a leaf drops those of
+    smallest bound while their summed bound (plus the inherited sum) stays within its
+    budget ``tau + log K``.  Returns ``(nodes, lengths, indices, uppers)``.
+    """
+    d = means.shape[1]
+    m0 = cand0.size
+    levels = int(depth.max()) - int(depth[root]) + 3
+    cbuf = np.empty((levels, max(m0, 1)), dtype=np.intp)
+    upl = np.empty(levels)
+    cnt = np.zeros(levels, dtype=np.intp)
+    ub = np.empty(max(m0, 1))
+    dropped = np.empty(max(m0, 1))
+    y = np.empty(d)
+    r = np.empty(d)
+    gg = np.empty(d)
+    cap = 1024
+    out_idx = np.empty(cap, dtype=np.intp)
+    n_out = 0
+    out_node = np.empty(64, dtype=np.intp)
+    out_len = np.empty(64, dtype=np.intp)
+    out_up = np.empty(64)
+    n_nodes = 0
+    stack_node = np.empty(2 * levels + 4, dtype=np.intp)
+    stack_lvl = np.empty(2 * levels + 4, dtype=np.intp)
+    sp = 0
+    if process_root:
+        cbuf[0, :m0] = cand0
+        cnt[0] = m0
+        upl[0] = up0
+        stack_node[0] = root
+        stack_lvl[0] = 1
+        sp = 1
+    elif dim[root] >= 0:
+        cbuf[1, :m0] = cand0
+        cnt[1] = m0
+        upl[1] = up0
+        stack_node[0] = right[root]
+        stack_lvl[0] = 2
+        stack_node[1] = left[root]
+        stack_lvl[1] = 2
+        sp = 2
+    while sp > 0:
+        sp -= 1
+        node = stack_node[sp]
+        lv = stack_lvl[sp]
+        m = cnt[lv - 1]
+        inherited = upl[lv - 1]
+        lo = box_lo[node]
+        hi = box_hi[node]
+        t_node = thr[node]
+        for t in range(m):
+            ub[t] = _box_bound(cbuf[lv - 1, t], lo, hi, t_node, const, means, prec, lam_min,
+                               y, r, gg)  # fmt: skip
+        is_leaf = dim[node] < 0
+        n_keep = 0
+        n_drop = 0
+        if is_leaf and m > 0:
+            budget = tau[node] + log_k
+            order = np.argsort(ub[:m], kind="mergesort")
+            cum = math.exp(min(inherited - budget, 1.0))
+            n_cut = 0
+            for t in range(m):
+                cum += math.exp(min(ub[order[t]] - budget, 1.0))
+                if cum <= 1.0 - 1e-9:
+                    n_cut += 1
+                else:
+                    break
+            keep = np.ones(m, dtype=np.bool_)
+            for t in range(n_cut):
+                keep[order[t]] = False
+            for t in range(m):
+                if keep[t]:
+                    cbuf[lv, n_keep] = cbuf[lv - 1, t]
+                    n_keep += 1
+                else:
+                    dropped[n_drop] = ub[t]
+                    n_drop += 1
+        else:
+            for t in range(m):
+                if ub[t] >= t_node:
+                    cbuf[lv, n_keep] = cbuf[lv - 1, t]
+                    n_keep += 1
+                else:
+                    dropped[n_drop] = ub[t]
+                    n_drop += 1
+        cnt[lv] = n_keep
+        upl[lv] = _log_add(inherited, dropped, n_drop)
+        if is_leaf or depth[node] == stop_depth:
+            while n_out + n_keep > cap:
+                cap *= 2
+                grown = np.empty(cap, dtype=np.intp)
+                grown[:n_out] = out_idx[:n_out]
+                out_idx = grown
+            out_idx[n_out : n_out + n_keep] = cbuf[lv, :n_keep]
+            n_out += n_keep
+            if n_nodes == out_node.size:
+                on = np.empty(2 * n_nodes, dtype=np.intp)
+                on[:n_nodes] = out_node
+                out_node = on
+                ol = np.empty(2 * n_nodes, dtype=np.intp)
+                ol[:n_nodes] = out_len
+                out_len = ol
+                ou = np.empty(2 * n_nodes)
+                ou[:n_nodes] = out_up
+                out_up = ou
+            out_node[n_nodes] = node
+            out_len[n_nodes] = n_keep
+            out_up[n_nodes] = upl[lv]
+            n_nodes += 1
+            continue
+        stack_node[sp] = right[node]
+        stack_lvl[sp] = lv + 1
+        stack_node[sp + 1] = left[node]
+        stack_lvl[sp + 1] = lv + 1
+        sp += 2
+    return out_node[:n_nodes], out_len[:n_nodes], out_idx[:n_out].copy(), out_up[:n_nodes]
