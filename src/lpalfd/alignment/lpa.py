@@ -1024,9 +1024,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             ``sum_k gamma_k(x) (coefs_[k] @ x + intercepts_[k])``.
         """
         xs = self._check_query(source)
-        m = xs.shape[0]
-        _, d_t, d_s = self.coefs_.shape
-        out = np.empty((m, d_t))
+        out = np.empty((xs.shape[0], self.coefs_.shape[1]))
         g_all = np.ascontiguousarray(xs[:, self.gmm_columns_])
         index = getattr(self, "_index", None)
         if index is not None and not exact:
