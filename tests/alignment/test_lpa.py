@@ -530,3 +530,26 @@ def test_sparse_predict_error_within_stated_bound(sparse_dense_pair, held_out) -
     spread = np.linalg.norm(local - exact[:, None, :], axis=2).max(axis=1)
     err = np.linalg.norm(sp.predict(q) - exact, axis=1)
     assert np.all(err <= 4 * sp.resp_tol * spread + 1e-9)
+
+
+def test_auto_dense_fit_predicts_through_the_index() -> None:
+    """K >= 64 with a dense EM: predict uses the certified index (within its bound) and
+    the saved model says which EM ran."""
+    x, y = planar_pair(3000, 5)
+    lpa = LocalProcrustesAnalysis(n_joints=3, random_state=0, n_min=8).fit(x, y)
+    assert lpa.algorithm_ == "dense" and lpa.n_components_ >= 64
+    assert lpa._index is not None
+    q = planar_pair(800, 6)[0]
+    exact = lpa.predict(q, exact=True)
+    local = np.einsum("kei,ni->nke", lpa.coefs_, q) + lpa.intercepts_[None]
+    spread = np.linalg.norm(local - exact[:, None, :], axis=2).max(axis=1)
+    assert np.all(np.linalg.norm(lpa.predict(q) - exact, axis=1) <= 4e-12 * spread + 1e-9)
+
+
+def test_auto_dense_model_round_trips(tmp_path) -> None:
+    x, y = planar_pair(3000, 5)
+    lpa = LocalProcrustesAnalysis(n_joints=3, random_state=0, n_min=8).fit(x, y)
+    back = LocalProcrustesAnalysis.load(lpa.save(tmp_path / "m.npz"))
+    assert back.algorithm_ == "dense" and back._index is not None
+    q = planar_pair(300, 7)[0]
+    assert np.array_equal(back.predict(q), lpa.predict(q))

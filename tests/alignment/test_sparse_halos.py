@@ -127,3 +127,15 @@ def test_compiled_estep_matches_dense_statistics(seed: int, tol: float, d: int) 
     finally:
         numba.set_num_threads(n_threads)
     np.testing.assert_array_equal(again[0], stats)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**16), leaf=st.sampled_from([1, 8, 64]))
+def test_compiled_route_equals_the_partition_route(seed: int, leaf: int) -> None:
+    from lpalfd.alignment import _kernels
+
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(500, 3))
+    part = _sparse.build_partition(x, leaf)
+    q = np.vstack([x, rng.normal(scale=2.0, size=(300, 3))])  # some outside the root box
+    np.testing.assert_array_equal(_kernels.route(part, q), part.route(q))

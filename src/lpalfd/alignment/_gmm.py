@@ -349,10 +349,13 @@ def fit_em_sparse(
     """:func:`fit_em` with certified sparse E-steps (:mod:`._sparse`), in bounded memory.
 
     Same M-step, ``reg_covar`` and stopping rule as :func:`fit_em`; every E-step uses,
-    for each point, only the components of its k-d leaf's halo, which carry all but at
-    most ``resp_tol`` of its total weight (see :mod:`._sparse`), so the sufficient
-    statistics equal the dense ones to a relative ``2 * resp_tol``.  Memory: O(N d^2)
-    plus one leaf block at a time, never ``N x K``.  ``labels`` (the initEM clusters)
+    for each point, only the components of its k-d leaf's halo that lie within
+    ``log(H / resp_tol)`` of its best (the halo leaves out at most ``resp_tol`` of its
+    total weight, see :mod:`._sparse`, the per-point cut at most ``resp_tol`` more, see
+    :mod:`._kernels`), so each point's responsibilities move by at most
+    ``4 * resp_tol`` in total and the sufficient statistics equal the dense ones to that
+    relative bound.  The loops are compiled (:mod:`._kernels`).  Memory: O(N d) plus
+    ``_EM_GROUPS`` x K statistics and the halos, never ``N x K``.  ``labels`` (the initEM clusters)
     seed the lower bounds of the first E-step; the hard labels of the last E-step are
     returned with the result.  ``progress``: a tqdm-like bar updated once per iteration.
     """
@@ -383,53 +386,49 @@ def fit_em_sparse(
         nk, s1, s2 = stats[:, 0], stats[:, 1 : 1 + d], stats[:, 1 + d :]
         return nk, s1, s2, ll, new_labels
 
-    pool = None
-    try:
-        for n_iter in range(1, max_iter + 1):  # noqa: B007
-            prev = lower
-            comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
-            out = None
-            if halos is not None and _EM_SLACK > 0:
-                # Reuse the halos while the parameter drift keeps the certificate valid.
-                out = e_step(comp, halos, _sparse.drifted_upper(halos, ref, comp))
-            if out is None:
-                lower_b = _sparse.own_log_prob(comp, xc, labels)
-                halos = _sparse.build_halos(
-                    index.part, comp, lower_b, resp_tol, _EM_SLACK, boxes=index.boxes
-                )
-                ref = comp
-                n_builds += 1
-                out = e_step(comp, halos, None)
-                if out is None:  # pragma: no cover - training points are certified
-                    raise RuntimeError("sparse E-step: a training point is not certified")
-            nk, s1, s2, ll, labels = out
-            lower = ll / n
-            nk = nk + 10 * _EPS
-            means_c = s1 / nk[:, None]
-            cov = _covariances_from_moments(s2, nk, means_c, reg_covar)
+    for n_iter in range(1, max_iter + 1):  # noqa: B007
+        prev = lower
+        comp = _sparse.Components.from_gmm(np.log(weights), means_c, prec_chol)
+        out = None
+        if halos is not None and _EM_SLACK > 0:
+            # Reuse the halos while the parameter drift keeps the certificate valid.
+            out = e_step(comp, halos, _sparse.drifted_upper(halos, ref, comp))
+        if out is None:
+            lower_b = _sparse.own_log_prob(comp, xc, labels)
+            halos = _sparse.build_halos(
+                index.part, comp, lower_b, resp_tol, _EM_SLACK, boxes=index.boxes
+            )
+            ref = comp
+            n_builds += 1
+            out = e_step(comp, halos, None)
+            if out is None:  # pragma: no cover - training points are certified
+                raise RuntimeError("sparse E-step: a training point is not certified")
+        nk, s1, s2, ll, labels = out
+        lower = ll / n
+        nk = nk + 10 * _EPS
+        means_c = s1 / nk[:, None]
+        cov = _covariances_from_moments(s2, nk, means_c, reg_covar)
 
-            def _recompute(j: int, _nk=nk, _m=means_c, _comp=comp) -> NDArray[np.float64]:
-                lp_j = _comp.log_prob(xc, np.arange(k, dtype=np.intp)[j : j + 1])[:, 0]
-                r = np.zeros(n)
-                for a in range(0, n, 8192):  # exact responsibilities of j, chunked
-                    sl = slice(a, a + 8192)
-                    full = _comp.log_prob(xc[sl], np.arange(k, dtype=np.intp))
-                    mx = full.max(axis=1)
-                    r[sl] = np.exp(lp_j[sl] - mx) / np.exp(full - mx[:, None]).sum(axis=1)
-                return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
+        def _recompute(j: int, _nk=nk, _m=means_c, _comp=comp) -> NDArray[np.float64]:
+            lp_j = _comp.log_prob(xc, np.arange(k, dtype=np.intp)[j : j + 1])[:, 0]
+            r = np.zeros(n)
+            step = max(1, 2**24 // k)  # exact responsibilities of j, <= 128 MB at a time
+            for a in range(0, n, step):
+                sl = slice(a, a + step)
+                full = _comp.log_prob(xc[sl], np.arange(k, dtype=np.intp))
+                mx = full.max(axis=1)
+                r[sl] = np.exp(lp_j[sl] - mx) / np.exp(full - mx[:, None]).sum(axis=1)
+            return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
 
-            cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
-            weights = nk / n
-            weights = weights / weights.sum()
-            if progress is not None:
-                progress.update(1)  # type: ignore[attr-defined]
-                progress.set_postfix(loglik=f"{lower:.4f}", K=k)  # type: ignore[attr-defined]
-            if abs(lower - prev) < tol:
-                converged = True
-                break
-    finally:
-        if pool is not None:
-            pool.shutdown()
+        cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
+        weights = nk / n
+        weights = weights / weights.sum()
+        if progress is not None:
+            progress.update(1)  # type: ignore[attr-defined]
+            progress.set_postfix(loglik=f"{lower:.4f}", K=k)  # type: ignore[attr-defined]
+        if abs(lower - prev) < tol:
+            converged = True
+            break
     if not converged:
         warnings.warn(
             "EM did not converge. Try different init parameters, or increase max_iter, "

@@ -80,25 +80,16 @@ def predict(
     intercepts: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Sparse LPA prediction of the certified rows; ``ok[i]`` False: compute row i densely."""
+    kern = _jit()
+    g = np.ascontiguousarray(g, dtype=np.float64)
     node = route(part, g)
-    leaf = np.where(node >= 0, halos.leaf_of_node[np.maximum(node, 0)], -1).astype(np.intp)
-    order = np.argsort(leaf, kind="stable").astype(np.intp)
-    ls = leaf[order]
-    first = int(np.searchsorted(ls, 0))
-    order = order[first:]
-    ls = ls[first:]
-    cuts = np.flatnonzero(np.diff(ls)) + 1
-    gstart = np.concatenate([[0], cuts, [ls.size]]).astype(np.intp)
-    gleaf = ls[gstart[:-1]].astype(np.intp) if ls.size else np.empty(0, np.intp)
-    # rows in leaf order, contiguous (the kernel then reads and writes sequentially)
-    gs = np.ascontiguousarray(g[order])
-    xss = np.ascontiguousarray(xs[order])
+    order, gstart, gleaf = kern.bucket(node, halos.leaf_of_node, halos.leaf_ids.size)
     out_s = np.zeros((order.size, coefs.shape[1]))
     ok_s = np.zeros(order.size, dtype=np.bool_)
     w_flat = np.concatenate([coefs, intercepts[:, :, None]], axis=2).reshape(coefs.shape[0], -1)
-    _jit().predict(
-        gs,
-        xss,
+    kern.predict(
+        kern.take_rows(g, order),
+        kern.take_rows(np.ascontiguousarray(xs, dtype=np.float64), order),
         gstart,
         gleaf,
         halos.indptr,
@@ -116,8 +107,7 @@ def predict(
     )
     out = np.zeros((g.shape[0], coefs.shape[1]))
     ok = np.zeros(g.shape[0], dtype=np.bool_)
-    out[order] = out_s
-    ok[order] = ok_s
+    kern.put_rows(out, order, out_s, ok, ok_s)
     return out, ok
 
 

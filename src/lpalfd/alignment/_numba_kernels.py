@@ -26,6 +26,49 @@ CD_SWEEPS = 2
 
 
 @nb.njit(cache=True, nogil=True)
+def row_max(v, h):
+    """``max(v[:h])`` with four independent running maxima (no loop-carried chain)."""
+    m0 = -np.inf
+    m1 = -np.inf
+    m2 = -np.inf
+    m3 = -np.inf
+    j = 0
+    while j + 4 <= h:
+        a0, a1, a2, a3 = v[j], v[j + 1], v[j + 2], v[j + 3]
+        m0 = a0 if a0 > m0 else m0
+        m1 = a1 if a1 > m1 else m1
+        m2 = a2 if a2 > m2 else m2
+        m3 = a3 if a3 > m3 else m3
+        j += 4
+    while j < h:
+        m0 = v[j] if v[j] > m0 else m0
+        j += 1
+    return max(max(m0, m1), max(m2, m3))
+
+
+@nb.njit(cache=True, nogil=True)
+def kept_weights(lp, h, mx, cut, kept, w):
+    """Components with ``lp >= cut``: their indices in ``kept``, ``exp(lp - mx)`` in ``w``.
+
+    Returns ``(count, sum of w, first j with lp[j] == mx)``.
+    """
+    n = 0
+    arg = -1
+    for j in range(h):
+        v = lp[j]
+        if v >= cut:
+            if arg < 0 and v == mx:
+                arg = j
+            kept[n] = j
+            w[n] = math.exp(v - mx)
+            n += 1
+    s = 0.0
+    for t in range(n):
+        s += w[t]
+    return n, s, arg
+
+
+@nb.njit(cache=True, nogil=True)
 def gather(ks, const, means, prec_chol, par):
     """Halo parameters, component-minor, in one ``(d + d*d + 1, H)`` array ``par``.
 
@@ -101,6 +144,61 @@ def route(x, lo0, hi0, dim, thr, left, right):
     return out
 
 
+@nb.njit(cache=True, nogil=True)
+def bucket(node, leaf_of_node, n_leaves):
+    """Counting sort of the rows by leaf: ``(order, gstart, gleaf)`` (rows outside skipped).
+
+    Rows ``order[gstart[t]:gstart[t + 1]]`` lie in leaf ``gleaf[t]``.
+    """
+    n = node.size
+    leaf = np.empty(n, dtype=np.intp)
+    count = np.zeros(n_leaves + 1, dtype=np.intp)
+    for r in range(n):
+        lf = leaf_of_node[node[r]] if node[r] >= 0 else -1
+        leaf[r] = lf
+        if lf >= 0:
+            count[lf + 1] += 1
+    n_groups = 0
+    for lf in range(n_leaves):
+        if count[lf + 1] > 0:
+            n_groups += 1
+        count[lf + 1] += count[lf]
+    order = np.empty(count[n_leaves], dtype=np.intp)
+    pos = count[:n_leaves].copy()
+    for r in range(n):
+        lf = leaf[r]
+        if lf >= 0:
+            order[pos[lf]] = r
+            pos[lf] += 1
+    gstart = np.empty(n_groups + 1, dtype=np.intp)
+    gleaf = np.empty(n_groups, dtype=np.intp)
+    t = 0
+    for lf in range(n_leaves):
+        if count[lf + 1] > count[lf]:
+            gstart[t] = count[lf]
+            gleaf[t] = lf
+            t += 1
+    gstart[n_groups] = count[n_leaves]
+    return order, gstart, gleaf
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def take_rows(a, order):
+    """``a[order]`` (a tight gather: the predict loop then reads its rows in sequence)."""
+    out = np.empty((order.size, a.shape[1]))
+    for p in nb.prange(order.size):
+        out[p] = a[order[p]]
+    return out
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def put_rows(dst, order, src, ok_dst, ok_src):
+    """``dst[order] = src`` and ``ok_dst[order] = ok_src``."""
+    for p in nb.prange(order.size):
+        dst[order[p]] = src[p]
+        ok_dst[order[p]] = ok_src[p]
+
+
 @nb.njit(cache=True, nogil=True, parallel=True)
 def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, const, means,
             prec_chol, upper_tri, w_flat, d_t, out, ok):  # fmt: skip
@@ -127,26 +225,23 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, const, means,
         acc = np.empty(h)
         lp = np.empty(h)
         wacc = np.empty(nw)
+        w_leaf = np.empty((h, nw))  # the halo's local maps, contiguous (cache-resident)
+        for j in range(h):
+            w_leaf[j] = w_flat[ks[j]]
+        kept = np.empty(h, dtype=np.intp)
+        wts = np.empty(h)
         cut_gap = math.log(h) + delta
         for r in range(gstart[t], gstart[t + 1]):
             leaf_log_prob(g[r], h, par, upper_tri, dbuf, acc, lp)
-            mx = -np.inf
-            for j in range(h):
-                if lp[j] > mx:
-                    mx = lp[j]
+            mx = row_max(lp, h)
             if not (mx - LOGP_MARGIN - delta >= upper[lf]):
                 continue  # not certified: the caller computes the row densely
-            cut = mx - cut_gap
-            s = 0.0
+            n_kept, s, _ = kept_weights(lp, h, mx, mx - cut_gap, kept, wts)
             for q in range(nw):
                 wacc[q] = 0.0
-            for j in range(h):
-                v = lp[j]
-                if v < cut:
-                    continue
-                w = math.exp(v - mx)
-                s += w
-                wk = w_flat[ks[j]]
+            for u in range(n_kept):
+                w = wts[u]
+                wk = w_leaf[kept[u]]
                 for q in range(nw):  # contiguous axpy: sum_k w_k [coefs_k | b_k]
                     wacc[q] += w * wk[q]
             for e in range(d_t):
@@ -184,40 +279,28 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, const, means, p
             lp = np.empty(h)
             cut_gap = math.log(h) + delta
             kept = np.empty(h, dtype=np.intp)
+            wts = np.empty(h)
+            if with_stats:  # the leaf's statistics, contiguous; added to stats at its end
+                st_leaf = np.zeros((h, stats.shape[2]))
+            else:
+                st_leaf = np.zeros((1, 1))
             for p in range(lstart[lf], lstop[lf]):
                 r = perm[p]
                 leaf_log_prob(x[r], h, par, upper_tri, dbuf, acc, lp)
-                mx = -np.inf
-                for j in range(h):  # no argmax here: this loop vectorises
-                    mx = max(mx, lp[j])
+                mx = row_max(lp, h)
                 if not (mx - LOGP_MARGIN - delta >= upper[lf]):
                     failed = True
                     break
                 best[r] = mx
-                cut = mx - cut_gap
-                n_kept = 0
-                for j in range(h):
-                    if lp[j] >= cut:
-                        kept[n_kept] = j
-                        n_kept += 1
-                s = 0.0
-                arg = -1
-                for t in range(n_kept):
-                    j = kept[t]
-                    if arg < 0 and lp[j] == mx:
-                        arg = j  # the first maximum, as numpy's argmax
-                    w = math.exp(lp[j] - mx)
-                    lp[j] = w
-                    s += w
-                labels[r] = ks[arg]
+                n_kept, s, arg = kept_weights(lp, h, mx, mx - cut_gap, kept, wts)
+                labels[r] = ks[arg]  # the first maximum, as numpy's argmax
                 acc_ll += math.log(s) + mx
                 if not with_stats:
                     continue
                 inv = 1.0 / s
                 for t in range(n_kept):
-                    j = kept[t]
-                    w = lp[j] * inv
-                    st = stats[gi, ks[j]]
+                    w = wts[t] * inv
+                    st = st_leaf[kept[t]]
                     st[0] += w
                     col = 1 + d
                     for i in range(d):
@@ -226,6 +309,9 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, const, means, p
                         for i2 in range(i, d):  # upper triangle of x x^T
                             st[col] += wx * x[r, i2]
                             col += 1
+            if with_stats:
+                for j in range(h):
+                    stats[gi, ks[j]] += st_leaf[j]
         ll[gi] = acc_ll
         fail[gi] = failed
 

@@ -35,7 +35,9 @@ computed on the halo differ from the dense ones by at most ``2 tol`` (absolute),
 prediction by at most ``2 tol max_k ||f_k(x) - y(x)||``.  Training points are certified
 by construction; other queries that are not (outside the root box, or far below the
 local density) are computed densely over all K components, so the bound holds for every
-row.  (Files saved before the summed bounds stored ``U`` = the largest single bound and
+row.  (The compiled kernels of :mod:`._kernels` that serve fit and predict also skip,
+per point, the halo components more than ``log(H / tol)`` below its best: ``tol``
+more, bound ``4 tol``.)  (Files saved before the summed bounds stored ``U`` = the largest single bound and
 ``delta = log(K / tol)``: the same test, ``K exp(U) <= tol exp(L)``, certifies them.)
 """
 

@@ -44,16 +44,20 @@ where the map is non-linear), so anything that touches every (point, component) 
 is quadratic in N.  ``algorithm="sparse"`` (default) keeps the method and makes its cost
 local (:mod:`lpalfd.alignment._sparse`): a k-d tree over the training points gives each
 leaf a *halo* of components, and a point's responsibilities are computed on its leaf's
-halo only.  The halos are certified: every left-out component carries less than
-``resp_tol`` (default 1e-12) of the point's total weight, so responsibilities differ
-from the dense ones by at most ``2 * resp_tol`` (plus the 1e-8 rounding bound of the
-quadratic-form log-densities, as in the dense fast path); query rows the certificate
-does not cover (outside the training data's bounding box, or far below its density)
-are computed over all K components.  initEM keeps clusters as index lists (O(N log K)),
-EM runs on leaf blocks (memory O(N d^2), never N x K; the halos are rebuilt only when
-the EM parameter drift could break the certificate) and predict/responsibilities cost
-per query about the halo size, not K.  Deviation from the paper: none in the model;
-the weights below ``resp_tol`` are set to exactly 0 instead of ~1e-13.
+halo only.  The halos are certified: the left-out components together carry less than
+``resp_tol`` (default 1e-12) of the point's total weight; inside the halo, ``fit`` and
+``predict`` also skip the components more than ``log(H / resp_tol)`` below the point's
+best (at most ``resp_tol`` more, :mod:`lpalfd.alignment._kernels`), so a point's
+responsibilities differ from the dense ones by at most ``4 * resp_tol`` in total
+(``responsibilities()``, which returns them all: ``2 * resp_tol``, plus the 1e-8
+rounding bound of its quadratic-form log-densities) and a prediction by at most
+``4 * resp_tol * max_k ||f_k(x) - y(x)||``; query rows the certificate does not cover
+(outside the training data's bounding box, or far below its density) are computed
+over all K components.  initEM keeps clusters as index lists (O(N log K)); the
+E-steps, the halo builds and predict are compiled per-point loops (numba) on all
+cores, in memory O(N d) plus the halos, never N x K, and predict costs per query
+about the halo size, not K.  Deviation from the paper: none in the model; the
+weights below the cut are exactly 0 instead of ~1e-13.
 ``algorithm="dense"`` is the exact computation over all K (the paper's variant; the
 weighted log-densities of all K components as one GEMM of quadratic features, rows
 whose rounding bound exceeds 1e-8 recomputed by the direct form; ``exact=True`` forces
@@ -104,15 +108,19 @@ _ALGORITHMS = ("auto", "sparse", "dense")
 # <= ~0.25 GB of responsibilities and is faster than the sparse one's per-leaf work).
 _AUTO_NK = 10_000_000
 # k-d leaf sizes (training points per leaf) of the sparse E-steps and of predict, and the
-# extra threshold slack (nats) of the predict index, chosen on the 4-DoF benchmark pair:
-# smaller leaves give smaller halos but cost more halo bounds per EM iteration (rebuilt
-# every iteration) and more per-leaf overhead.  CPU per EM iteration (leaf 128 / 256 /
-# 512 / 1024): N=10k 0.10 / 0.09 / 0.05 / 0.04 s, N=40k - / 0.51 / 0.33 / 0.35 s.
-# Predict builds its halos once: smaller leaves (smaller halos) pay off there.  The
-# slack certifies held-out queries up to exp(-10) below the local training density
-# (99.99% of them).
+# extra threshold slack (nats) of the predict index, chosen on the 4-DoF benchmark pair
+# (compiled kernels): smaller leaves give smaller halos but cost more halo bounds per
+# EM iteration (the halos are rebuilt every iteration).  Fit at N = 40k, leaf 64 / 128
+# / 256 / 512: 19.2 / 15.0 / 14.0 / 13.3 s.  Predict builds its halos once, and
+# smaller leaves (smaller halos) pay off there: 200k queries at leaf 16 / 32 / 64 /
+# 128: 0.17 / 0.19 / 0.21 / 0.25 s in the kernel; 32 keeps the index (saved with the
+# model) at half the size of 16's.  The slack certifies held-out queries up to exp(-10)
+# below the local training density (99.99% of them; 4 nats: 98%, the rest dense).
 _EM_LEAF = 512
-_PREDICT_LEAF = 128
+# algorithm="auto": predict through the certified index from this many components on
+# (dense predict runs at ~1.6e8 / K points/s on 2 cores, the index at ~1e6 whatever K).
+_INDEX_MIN_K = 64
+_PREDICT_LEAF = 32
 _PREDICT_SLACK = 10.0
 _CONTROLLER: ThreadpoolController | None = None
 
@@ -352,8 +360,10 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         ``"sparse"``: certified sparse responsibilities in EM, labels, predict and
         :meth:`responsibilities` (cost local in the data, memory O(N d^2)).
         ``"dense"``: every component for every point (exact; the paper's variant).
-        ``"auto"``: dense when ``N * K <= 1e7`` (K after initEM; e.g. N = 10,000
-        with K ~ 400), where it is faster, else sparse.  ``algorithm_`` tells which ran.
+        ``"auto"``: dense EM when ``N * K <= 1e7`` (K after initEM; e.g. N = 10,000
+        with K ~ 400), where it is faster, else sparse; ``algorithm_`` tells which ran.
+        With K >= 64, predict and :meth:`responsibilities` then use the certified
+        index whichever EM ran (cost per query independent of K).
     resp_tol : float in (0, 1), default=1e-12
         Sparse only: the total weight of the components left out of a point's
         computation is below ``resp_tol`` times its total weight (module docstring).
@@ -767,7 +777,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         self.mapping_errors_ = np.asarray(errors, dtype=np.float64)
         self.n_targets_ = d_t
         self._index = None
-        if sparse:
+        if sparse or (self.algorithm == "auto" and weights.size >= _INDEX_MIN_K):
+            # predict through the certified index whatever EM ran: per query the cost
+            # of the halo, not of K (the dense GEMM is faster only for small K)
             self._index = self._build_predict_index(g, labels)
         self._set_stacked()
         return self
@@ -1016,7 +1028,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         source : array_like of shape (M, d_s)
         exact : bool, default=False
             How the responsibilities are computed, see :meth:`responsibilities`
-            (sparse models: True uses all K components, exactly).
+            (sparse models: False is the compiled halo kernel, within
+            ``4 * resp_tol * max_k ||f_k(x) - y(x)||`` of the exact prediction; True
+            uses all K components, exactly).
 
         Returns
         -------
@@ -1100,6 +1114,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         )  # fmt: skip
         if getattr(self, "_index", None) is not None:
             arrays.update(_index_to_arrays(*self._index))
+            arrays["fit_sparse_"] = np.array([self.algorithm_ == "sparse"], dtype=np.int64)
         return _persist.save_model(path, self._KIND, self._json_params(), arrays)
 
     @classmethod
@@ -1174,7 +1189,10 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         obj.n_features_in_ = int(d_s)
         obj.n_targets_ = int(d_t2)
         obj._index = _index_from_arrays(arrays, int(k), d_g, f"{cls._KIND} from {str(path)!r}")
-        obj.algorithm_ = "dense" if obj._index is None else "sparse"
+        sparse_fit = obj._index is not None  # files before "fit_sparse_": index <=> sparse
+        if "fit_sparse_" in arrays:
+            sparse_fit = bool(np.asarray(arrays["fit_sparse_"]).reshape(-1)[:1].any())
+        obj.algorithm_ = "sparse" if sparse_fit else "dense"
         obj._set_stacked()
         return obj
 

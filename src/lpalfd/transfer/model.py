@@ -572,11 +572,15 @@ def fit_transfer_model(
     n_test = round(st.holdout * n)
     steps = (["held-out fit"] if n_test else []) + (["final fit"] if st.refit or not n_test else [])
     bar = tqdm(total=len(steps), desc="fitting LPA", disable=not progress, file=sys.stderr)
+    # progress bars through initEM and EM at large N (both fits)
+    verbose = progress and corr.n_samples >= 20_000
     lpa = None
     if n_test:
         perm = rng.permutation(n)
         test, train = perm[:n_test], perm[n_test:]
-        lpa = make_mapping("lpa", random_state=st.seed, n_joints=arm.n_joints, **lpa_params)
+        lpa = make_mapping(
+            "lpa", random_state=st.seed, n_joints=arm.n_joints, verbose=verbose, **lpa_params
+        )
         lpa.fit(corr.source[train], corr.target[train])
         pred = lpa.predict(corr.source[test])
         # where the babbling says the predicted joints take the robot, vs the held-out
@@ -596,8 +600,6 @@ def fit_transfer_model(
         }
         bar.update()
     if lpa is None or st.refit:
-        # progress bars through initEM and EM at large N (the final fit)
-        verbose = progress and corr.n_samples >= 20_000
         lpa = make_mapping(
             "lpa", random_state=st.seed, n_joints=arm.n_joints, verbose=verbose, **lpa_params
         )
