@@ -7,8 +7,10 @@ Run on demand (not a test)::
 
 Runs :func:`lpalfd.experiments.pipeline.run_pipeline` (the chain of
 ``bench/bench_pipeline.py``, paper hyper-parameters ``n_min`` 15 / 12) with
-``algorithm="sparse"`` and ``algorithm="dense"`` for each robot and seed and prints the
-mapping and encoding errors (mm) of both and their largest difference.
+``algorithm="sparse"``, ``"auto"`` (the default: dense EM here, predict through the
+certified index when K >= 64) and ``"dense"`` (exact, the paper's) for each robot and
+seed and prints the mapping and encoding errors (mm) and the largest difference of
+sparse and auto from dense.
 """
 
 from __future__ import annotations
@@ -37,13 +39,13 @@ def main() -> None:
     letters = load_2dletters(args.letters, n_demos=5)
     warnings.simplefilter("ignore", LpalfdWarning)
     print(f"{'robot':5} {'seed':>4} {'K':>5} {'map sparse':>10} {'map dense':>10} "
-          f"{'enc sparse':>10} {'enc dense':>10} {'max |diff| mm':>13} {'s sparse':>8} "
-          f"{'s dense':>8}")  # fmt: skip
+          f"{'enc sparse':>10} {'enc dense':>10} {'max |diff| mm':>13} {'auto |diff|':>11} "
+          f"{'s sparse':>8} {'s dense':>8}")  # fmt: skip
     worst = 0.0
     for robot in args.robots:
         for seed in args.seeds:
             out = {}
-            for alg in ("sparse", "dense"):
+            for alg in ("sparse", "auto", "dense"):
                 cfg = PipelineConfig(
                     robot=robot,
                     mapping="lpa",
@@ -60,11 +62,13 @@ def main() -> None:
                     time.perf_counter() - t0,
                 )
             (ms, es, k, ts), (md, ed, _, td) = out["sparse"], out["dense"]
+            ma, ea = out["auto"][:2]
             diff = max(abs(ms - md), abs(es - ed))
-            worst = max(worst, diff)
+            diff_auto = max(abs(ma - md), abs(ea - ed))
+            worst = max(worst, diff, diff_auto)
             print(f"{robot:5} {seed:>4} {k:>5} {ms:>10.4f} {md:>10.4f} {es:>10.4f} {ed:>10.4f} "
-                  f"{diff:>13.2e} {ts:>8.1f} {td:>8.1f}", flush=True)  # fmt: skip
-    print(f"largest |sparse - dense| error difference: {worst:.2e} mm (target <= 0.01 mm)")
+                  f"{diff:>13.2e} {diff_auto:>11.2e} {ts:>8.1f} {td:>8.1f}", flush=True)  # fmt: skip
+    print(f"largest |sparse or auto - dense| error difference: {worst:.2e} mm (target <= 0.01 mm)")
 
 
 if __name__ == "__main__":

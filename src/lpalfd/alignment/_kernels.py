@@ -6,9 +6,11 @@ The certified halos of :mod:`._sparse` bound, per k-d leaf, the components a poi
 can need; inside the halo a point only needs the few components within
 ``log(H / tol)`` of its best.  Written with numpy, the work is one BLAS product per
 leaf over the whole halo plus ~10 elementwise passes over ``(rows, halo)`` arrays and
-~30 Python-level calls per leaf, so small leaves (tight halos) drown in per-leaf
-overhead and large leaves (cheap overhead) compute 10-20 times more log-densities
-than needed.  These loops run per point, with no per-leaf overhead, on every core
+~30 Python-level calls per leaf, and the halo build a Python loop over the tree's
+nodes, so small leaves (tight halos) drown in per-leaf overhead and large leaves
+(cheap overhead) weigh 10-20 times more components than needed (on the 4-DoF
+benchmark pair: fit at N = 40k 26 s with numpy, 13 s compiled; halo build 0.11 s ->
+0.03 s).  These loops run per point, with no per-leaf overhead, on every core
 (numba ``prange``), and accumulate the M-step statistics of a point only for the
 components that carry its weight.  numba (a maintained JIT compiler for numpy code)
 is the library for this; nothing else here is hand-written that numpy or scipy

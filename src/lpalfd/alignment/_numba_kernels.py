@@ -5,9 +5,12 @@ numba can cache the compiled code (``cache=True``) next to this file.
 
 Layout: every point of a k-d leaf needs the log-densities of the same halo, so a leaf's
 halo parameters are first gathered into one contiguous component-minor array (see
-:func:`gather`); the per-point loops then
-run over the halo index ``j`` innermost, with no reduction across ``j``, which the
-compiler turns into SIMD code (a scalar loop per component was 5-10x slower).
+:func:`gather`); the per-point loops then run over the halo index ``j`` innermost, with
+no reduction across ``j``, which the compiler turns into SIMD code.  Measured per
+log-density (one core): 29 ns with a loop per component over the ``(K, d, d)`` arrays,
+2.6 ns gathered, 0.9 ns gathered and unrolled for d = 4.  Likewise the local maps
+(predict) and the statistics (E-step) of a leaf's halo are kept in contiguous
+leaf-local arrays.
 """
 
 from __future__ import annotations
@@ -489,3 +492,175 @@ def halo_subtree(root, process_root, cand0, up0, stop_depth, dim, left, right, d
         stack_lvl[sp + 1] = lv + 1
         sp += 2
     return out_node[:n_nodes], out_len[:n_nodes], out_idx[:n_out].copy(), out_up[:n_nodes]
+
+
+# ---------------------------------------------------------------------- initEM
+@nb.njit(cache=True, nogil=True)
+def _sq(c):
+    s = 0.0
+    for i in range(c.size):
+        s += c[i] * c[i]
+    return s
+
+
+@nb.njit(cache=True, nogil=True)
+def two_means_start(x, i0):
+    """Centred ``x``, squared distances to the first seed ``xc[i0]`` and their sum."""
+    n, d = x.shape
+    mean = np.zeros(d)
+    for r in range(n):
+        for i in range(d):
+            mean[i] += x[r, i]
+    for i in range(d):
+        mean[i] /= n
+    xc = np.empty((n, d))
+    for r in range(n):
+        for i in range(d):
+            xc[r, i] = x[r, i] - mean[i]
+    d0 = np.empty(n)
+    pot = 0.0
+    for r in range(n):
+        s = 0.0
+        for i in range(d):
+            t = xc[r, i] - xc[i0, i]
+            s += t * t
+        d0[r] = s
+        pot += s
+    return xc, d0, pot
+
+
+@nb.njit(cache=True, nogil=True)
+def two_means_finish(xc, d0, pot, i0, u, max_iter, tol):
+    """k-means++ second seed (2 local trials drawn as ``u``) and Lloyd iterations.
+
+    The arithmetic of :func:`lpalfd.alignment._gmm.two_means` step by step (greedy
+    seeding, the ``2 x.(c1 - c0) > |c1|^2 - |c0|^2`` test, the centre-shift stop).
+    """
+    n, d = xc.shape
+    csum = np.cumsum(d0)
+    best_c = -1
+    best_pot = np.inf
+    for t in range(2):
+        c = np.searchsorted(csum, u[t] * pot)
+        c = min(c, n - 1)
+        s = 0.0
+        for r in range(n):
+            dd = 0.0
+            for i in range(d):
+                v = xc[r, i] - xc[c, i]
+                dd += v * v
+            s += min(d0[r], dd)
+        if s < best_pot:
+            best_pot = s
+            best_c = c
+    var_mean = 0.0
+    for i in range(d):
+        m = 0.0
+        for r in range(n):
+            m += xc[r, i]
+        m /= n
+        v = 0.0
+        for r in range(n):
+            q = xc[r, i] - m
+            v += q * q
+        var_mean += v / n
+    thr = tol * (var_mean / d)
+    c0 = xc[i0].copy()
+    c1 = xc[best_c].copy()
+    labels = np.zeros(n, dtype=np.bool_)
+    new = np.empty(n, dtype=np.bool_)
+    tot = np.zeros(d)
+    for r in range(n):
+        for i in range(d):
+            tot[i] += xc[r, i]
+    s1 = np.empty(d)
+    for it in range(max_iter):
+        rhs = _sq(c1) - _sq(c0)
+        same = True
+        n1 = 0
+        for r in range(n):
+            lhs = 0.0
+            for i in range(d):
+                lhs += xc[r, i] * (c1[i] - c0[i])
+            b = 2.0 * lhs > rhs
+            new[r] = b
+            if b != labels[r]:
+                same = False
+            if b:
+                n1 += 1
+        if it > 0 and same:
+            break
+        labels[:] = new
+        if n1 == 0 or n1 == n:
+            break
+        s1[:] = 0.0
+        for r in range(n):
+            if labels[r]:
+                for i in range(d):
+                    s1[i] += xc[r, i]
+        shift = 0.0
+        for i in range(d):
+            a0 = (tot[i] - s1[i]) / (n - n1)
+            a1 = s1[i] / n1
+            shift += (a0 - c0[i]) ** 2 + (a1 - c1[i]) ** 2
+            c0[i] = a0
+            c1[i] = a1
+        if shift <= thr:
+            rhs = _sq(c1) - _sq(c0)
+            for r in range(n):
+                lhs = 0.0
+                for i in range(d):
+                    lhs += xc[r, i] * (c1[i] - c0[i])
+                labels[r] = 2.0 * lhs > rhs
+            break
+    return labels.astype(np.intp)
+
+
+@nb.njit(cache=True, nogil=True)
+def cluster_sq_residual(xs, xt, idx, reg):
+    """Sum of squared residuals of Algorithm 2's map fitted on the rows ``idx``.
+
+    The eigenbasis rotations of Eqs. (6)-(7) are orthogonal, so the map's residuals
+    equal those of ``xt_c ~ xs_c C_ss^+ C_st`` in the original coordinates (centred
+    rows, ``C`` the covariances), with the pseudo-inverse and ridge of
+    :func:`lpalfd.alignment.procrustes.fit_linear_map` applied to ``C_ss``'s
+    eigenvalues: one ``(d_s x d_s)`` eigendecomposition per cluster.
+    """
+    n = idx.size
+    d_s, d_t = xs.shape[1], xt.shape[1]
+    ms = np.zeros(d_s)
+    mt = np.zeros(d_t)
+    for p in range(n):
+        r = idx[p]
+        for i in range(d_s):
+            ms[i] += xs[r, i]
+        for i in range(d_t):
+            mt[i] += xt[r, i]
+    ms /= n
+    mt /= n
+    zs = np.empty((n, d_s))
+    zt = np.empty((n, d_t))
+    for p in range(n):
+        r = idx[p]
+        for i in range(d_s):
+            zs[p, i] = xs[r, i] - ms[i]
+        for i in range(d_t):
+            zt[p, i] = xt[r, i] - mt[i]
+    css = zs.T @ zs / n
+    cts = zt.T @ zs / n
+    lam, vecs = np.linalg.eigh(css)
+    lam_max = lam[-1] if lam.size else 0.0
+    inv = np.zeros(d_s)
+    if lam_max > 0.0:
+        rcond = max(d_s, d_t) * np.finfo(np.float64).eps
+        for i in range(d_s):
+            if lam[i] > rcond * lam_max:
+                inv[i] = 1.0 / (lam[i] + reg * lam_max)
+    pinv = (vecs * inv) @ vecs.T
+    coef = cts @ pinv
+    res = zs @ coef.T - zt
+    sq = 0.0
+    for p in range(n):
+        for i in range(d_t):
+            sq += res[p, i] * res[p, i]
+    return sq

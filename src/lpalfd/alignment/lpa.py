@@ -210,30 +210,43 @@ def _available_memory() -> int | None:
     return avail
 
 
-def _estimate_fit_bytes(n: int, d_s: int, d_t: int, d_g: int, k_dense: int | None) -> int:
+def _estimate_fit_bytes(
+    n: int, d_s: int, d_t: int, d_g: int, k_dense: int | None, k: int | None = None
+) -> int:
     """Peak bytes of fit beyond the inputs (float64 everywhere).
 
-    Sparse: the validated copies, the centred GMM columns and their d_g^2 products, the
-    E-step's ``[1, x, x x^T]`` rows, the labels and bounds (O(N d^2) in total, plus leaf
-    blocks and halo-bound chunks of some 10 MB).  Dense EM
-    (``k_dense`` components): additionally the N x K responsibilities and their
-    exp/normalisation temporaries, about three N x K arrays.
+    Sparse: the validated copies, the centred GMM columns and their products, the
+    labels and bounds (O(N d^2) in total), plus, once K is known (``k``), the E-step's
+    per-group statistics (16 x K x (1 + d + d(d+1)/2)) and the halos of the EM and
+    predict indexes (at most min(K, 1024) components per leaf, and twice that while
+    they are built).  Dense EM (``k_dense`` components): additionally the N x K
+    responsibilities and their exp/normalisation temporaries, about three N x K arrays.
     """
     q = d_g * (d_g + 1) // 2 + d_g + 1
     per_row = 2 * (d_s + d_t) + 4 * d_g + 3 * d_g * d_g + q + 9
     total = 8 * n * per_row + 64 * 2**20
+    if k is not None:
+        total += 8 * 16 * k * (1 + d_g + d_g * (d_g + 1) // 2)
+        leaves = n // _PREDICT_LEAF + n // _EM_LEAF + 2
+        total += 2 * 8 * leaves * min(k, 1024)
     if k_dense is not None:
         total += 8 * n * 3 * k_dense
     return int(total)
 
 
 def _check_memory(
-    est: LocalProcrustesAnalysis, n: int, d_s: int, d_t: int, d_g: int, k_dense: int | None
+    est: LocalProcrustesAnalysis,
+    n: int,
+    d_s: int,
+    d_t: int,
+    d_g: int,
+    k_dense: int | None,
+    k: int | None = None,
 ) -> None:
     limit = est.memory_limit if est.memory_limit is not None else _available_memory()
     if limit is None:
         return
-    need = _estimate_fit_bytes(n, d_s, d_t, d_g, k_dense)
+    need = _estimate_fit_bytes(n, d_s, d_t, d_g, k_dense, k)
     if need > limit:
         where = f"dense EM with K={k_dense}" if k_dense is not None else "the sparse fit"
         raise ResourceLimitError(
@@ -555,6 +568,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         costs O(N log K) instead of O(N K) per round; splits and random draws are the
         same as the label-scanning formulation (same result).
         """
+        from lpalfd.alignment import _kernels
+
+        kern = _kernels._jit()
+        xs = np.ascontiguousarray(xs, dtype=np.float64)
+        xt = np.ascontiguousarray(xt, dtype=np.float64)
         n = xs.shape[0]
         members: list[NDArray[np.intp]] = [np.arange(n, dtype=np.intp)]
         err: list[float | None] = [None]  # cached c_k (None: to compute)
@@ -573,8 +591,13 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
                     continue
                 c = err[j]
                 if c is None:
-                    m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
-                    c = err[j] = _mapping_error(m, xs[idx], xt[idx], self.mapping_error)
+                    # c_k of Algorithm 2's map on the cluster, compiled (one (d_s x d_s)
+                    # eigendecomposition; see _numba_kernels.cluster_sq_residual)
+                    sq = kern.cluster_sq_residual(xs, xt, idx, float(self.reg))
+                    c = float(np.sqrt(sq / idx.size))
+                    if self.mapping_error != "rms":
+                        c = float(np.sqrt(sq) / idx.size)
+                    err[j] = c
                 if c > self.c_min:
                     cand.append((c, j))
                 else:
@@ -685,7 +708,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         sparse = self._use_sparse(n, w0.size)
         self.algorithm_ = "sparse" if sparse else "dense"
         em_dense = self.em == "sklearn" or not sparse
-        _check_memory(self, n, d_s, d_t, cols.size, w0.size if em_dense else None)
+        _check_memory(self, n, d_s, d_t, cols.size, w0.size if em_dense else None, w0.size)
 
         # EM on the GMM columns (Algorithm 4, fitGMM).
         gmm_seed = int(rng.integers(2**31 - 1))
