@@ -26,6 +26,8 @@ LOGP_MARGIN = 1e-9
 #: Added to logs of summed bounds: covers their rounding (as _sparse._LOG_ROUND).
 LOG_ROUND = 1e-12
 CD_SWEEPS = 2
+#: Leaf groups per parallel task of predict (and leaves per scratch allocation).
+LEAVES_PER_TASK = 16
 
 
 @nb.njit(cache=True, nogil=True)
@@ -215,44 +217,53 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, const, means,
     hmax = 1
     for j in range(indptr.size - 1):
         hmax = max(hmax, indptr[j + 1] - indptr[j])
-    for t in nb.prange(gleaf.size):
-        lf = gleaf[t]
-        a, b = indptr[lf], indptr[lf + 1]
-        h = b - a
-        if h == 0:
-            continue
-        ks = indices[a:b]
-        par = np.empty((d + d * d + 1, h))
-        gather(ks, const, means, prec_chol, par)
-        dbuf = np.empty((d, h))
-        acc = np.empty(h)
-        lp = np.empty(h)
+    # blocks of leaf groups per parallel task: the scratch buffers (sized for the
+    # largest halo) are allocated once per block, not per leaf (large per-leaf
+    # allocations cost page faults at ~10 queries per leaf)
+    n_tasks = (gleaf.size + LEAVES_PER_TASK - 1) // LEAVES_PER_TASK
+    for task in nb.prange(n_tasks):
+        par = np.empty((d + d * d + 1, hmax))
+        dbuf = np.empty((d, hmax))
+        acc = np.empty(hmax)
+        lp = np.empty(hmax)
         wacc = np.empty(nw)
-        w_leaf = np.empty((h, nw))  # the halo's local maps, contiguous (cache-resident)
-        for j in range(h):
-            w_leaf[j] = w_flat[ks[j]]
-        kept = np.empty(h, dtype=np.intp)
-        wts = np.empty(h)
-        cut_gap = math.log(h) + delta
-        for r in range(gstart[t], gstart[t + 1]):
-            leaf_log_prob(g[r], h, par, upper_tri, dbuf, acc, lp)
-            mx = row_max(lp, h)
-            if not (mx - LOGP_MARGIN - delta >= upper[lf]):
-                continue  # not certified: the caller computes the row densely
-            n_kept, s, _ = kept_weights(lp, h, mx, mx - cut_gap, kept, wts)
-            for q in range(nw):
-                wacc[q] = 0.0
-            for u in range(n_kept):
-                w = wts[u]
-                wk = w_leaf[kept[u]]
-                for q in range(nw):  # contiguous axpy: sum_k w_k [coefs_k | b_k]
-                    wacc[q] += w * wk[q]
-            for e in range(d_t):
-                val = wacc[e * (d_s + 1) + d_s]
-                for i in range(d_s):
-                    val += wacc[e * (d_s + 1) + i] * xs[r, i]
-                out[r, e] = val / s
-            ok[r] = True
+        w_leaf = np.empty((hmax, nw))
+        kept = np.empty(hmax, dtype=np.intp)
+        wts = np.empty(hmax)
+        for t in range(task * LEAVES_PER_TASK, min(gleaf.size, (task + 1) * LEAVES_PER_TASK)):
+            lf = gleaf[t]
+            a, b = indptr[lf], indptr[lf + 1]
+            h = b - a
+            if h == 0:
+                continue
+            ks = indices[a:b]
+            gather(ks, const, means, prec_chol, par)
+            # the halo's local maps, contiguous (cache-resident) when several queries
+            # share them; else read in place
+            local = gstart[t + 1] - gstart[t] >= 4
+            if local:
+                for j in range(h):
+                    w_leaf[j] = w_flat[ks[j]]
+            cut_gap = math.log(h) + delta
+            for r in range(gstart[t], gstart[t + 1]):
+                leaf_log_prob(g[r], h, par, upper_tri, dbuf, acc, lp)
+                mx = row_max(lp, h)
+                if not (mx - LOGP_MARGIN - delta >= upper[lf]):
+                    continue  # not certified: the caller computes the row densely
+                n_kept, s, _ = kept_weights(lp, h, mx, mx - cut_gap, kept, wts)
+                for q in range(nw):
+                    wacc[q] = 0.0
+                for u in range(n_kept):
+                    w = wts[u]
+                    wk = w_leaf[kept[u]] if local else w_flat[ks[kept[u]]]
+                    for q in range(nw):  # contiguous axpy: sum_k w_k [coefs_k | b_k]
+                        wacc[q] += w * wk[q]
+                for e in range(d_t):
+                    val = wacc[e * (d_s + 1) + d_s]
+                    for i in range(d_s):
+                        val += wacc[e * (d_s + 1) + i] * xs[r, i]
+                    out[r, e] = val / s
+                ok[r] = True
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
@@ -260,9 +271,20 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, const, means, p
           upper_tri, cuts, with_stats, stats, ll, labels, best, fail):  # fmt: skip
     d = x.shape[1]
     n_groups = cuts.size - 1
+    hmax = 1
+    for j in range(indptr.size - 1):
+        hmax = max(hmax, indptr[j + 1] - indptr[j])
     for gi in nb.prange(n_groups):
         if with_stats:
             stats[gi, :, :] = 0.0
+        # scratch buffers for the largest halo, once per group (not per leaf)
+        par = np.empty((d + d * d + 1, hmax))
+        dbuf = np.empty((d, hmax))
+        acc = np.empty(hmax)
+        lp = np.empty(hmax)
+        kept = np.empty(hmax, dtype=np.intp)
+        wts = np.empty(hmax)
+        st_leaf = np.zeros((hmax, stats.shape[2]) if with_stats else (1, 1))
         acc_ll = 0.0
         failed = False
         for lf in range(cuts[gi], cuts[gi + 1]):
@@ -275,18 +297,10 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, const, means, p
                     failed = True
                 continue
             ks = indices[a:b]
-            par = np.empty((d + d * d + 1, h))
             gather(ks, const, means, prec_chol, par)
-            dbuf = np.empty((d, h))
-            acc = np.empty(h)
-            lp = np.empty(h)
             cut_gap = math.log(h) + delta
-            kept = np.empty(h, dtype=np.intp)
-            wts = np.empty(h)
             if with_stats:  # the leaf's statistics, contiguous; added to stats at its end
-                st_leaf = np.zeros((h, stats.shape[2]))
-            else:
-                st_leaf = np.zeros((1, 1))
+                st_leaf[:h] = 0.0
             for p in range(lstart[lf], lstop[lf]):
                 r = perm[p]
                 leaf_log_prob(x[r], h, par, upper_tri, dbuf, acc, lp)
