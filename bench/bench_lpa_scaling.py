@@ -11,8 +11,9 @@ peak RSS is the whole process's (data generation included).  Data: the non-linea
 of 4-DoF spatial arms of ``bench/_arm_pair.py`` (7-D domains: 4 joints + 3-D
 end-effector), default hyper-parameters (``c_min = 0.005``, ``n_min = 15``).  Columns:
 K, fit wall time and CPU time (the machine may be shared: CPU time is the steadier
-number), EM iterations, peak RSS, the memory guard's estimate (``fit`` refuses when it
-exceeds the memory available; plus the inputs), predict throughput (``--n-query`` held-out points,
+number), EM iterations, peak RSS of the process, its growth during ``fit`` and the
+memory guard's estimate of that growth (``fit`` refuses when the estimate exceeds the
+memory available), predict throughput (``--n-query`` held-out points,
 all cores), task error (mm: the target arm's forward kinematics at the predicted joints
 against the true target end-effector, median over the held-out points), RMSE of the
 7-D target vector and the 1-minute load average (the larger of start and end of the
@@ -46,8 +47,12 @@ def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool) -> No
     from lpalfd.alignment.lpa import _estimate_fit_bytes
 
     lpa = LocalProcrustesAnalysis(random_state=seed, algorithm=algorithm, verbose=verbose)
+    import resource
+
+    rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     t0, c0 = time.perf_counter(), time.process_time()
     lpa.fit(x, y)
+    rss_fit = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - rss_before
     t_fit, c_fit = time.perf_counter() - t0, time.process_time() - c0
     lpa.predict(xq[:1000])  # warm-up
     t0 = time.perf_counter()
@@ -67,20 +72,18 @@ def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool) -> No
                 "pred_pts_s": n_query / t_pred,
                 "task_mm": float(np.median(task_mm)),
                 "rmse": rmse,
-                # the memory guard's estimate (beyond the inputs), for the measured RSS
-                "est_gb": (
-                    _estimate_fit_bytes(
-                        n,
-                        7,
-                        7,
-                        4,
-                        lpa.init_n_components_ if lpa.algorithm_ == "dense" else None,
-                        lpa.init_n_components_,
-                    )
-                    + x.nbytes
-                    + y.nbytes
+                # the memory guard's estimate (beyond the inputs), for the growth of
+                # the peak RSS during fit
+                "est_gb": _estimate_fit_bytes(
+                    n,
+                    7,
+                    7,
+                    4,
+                    lpa.init_n_components_ if lpa.algorithm_ == "dense" else None,
+                    lpa.init_n_components_,
                 )
                 / 1e9,
+                "fit_rss_gb": rss_fit / 1e9,
             }
         ),
         flush=True,
@@ -150,7 +153,7 @@ def main() -> None:
         _child(int(args.child[0]), args.child[1], args.n_query, args.seed, args.verbose)
         return
     print(f"{'N':>9} {'algorithm':>9} {'K':>6} {'fit s':>8} {'fit CPU s':>9} {'iters':>5} {'peak RSS GB':>11} "
-          f"{'guard est GB':>12} {'predict pts/s':>13} {'task mm':>8} {'RMSE':>8} {'load':>5}")  # fmt: skip
+          f"{'fit RSS GB':>10} {'guard est GB':>12} {'predict pts/s':>13} {'task mm':>8} {'RMSE':>8} {'load':>5}")  # fmt: skip
     for n in args.sizes:
         for alg in args.algorithms:
             r = _run(n, alg, args)
@@ -159,7 +162,7 @@ def main() -> None:
                       f"{r['rss_gb']:.2f} GB: {r['error']}")  # fmt: skip
                 continue
             print(f"{n:>9} {alg:>9} {r['K']:>6} {r['fit_s']:>8.2f} {r['fit_cpu_s']:>9.2f} {r['n_iter']:>5} "
-                  f"{r['rss_gb']:>11.2f} {r['est_gb']:>12.2f} {r['pred_pts_s']:>13.3g} {r['task_mm']:>8.3f} "
+                  f"{r['rss_gb']:>11.2f} {r['fit_rss_gb']:>10.2f} {r['est_gb']:>12.2f} {r['pred_pts_s']:>13.3g} {r['task_mm']:>8.3f} "
                   f"{r['rmse']:>8.5f} {r['load']:>5.1f}", flush=True)  # fmt: skip
     for n in args.compare:
         print(f"N={n}: max |sparse - dense| prediction = {_compare(n, args.seed):.2e}")

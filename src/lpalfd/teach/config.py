@@ -87,6 +87,7 @@ _SECTIONS = {
         "random_state",
         "algorithm",
         "resp_tol",
+        "memory_limit_gb",
     },
     "alignment": {"mode", "transform", "scale"},
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
@@ -393,6 +394,10 @@ def _parse_lpa(sec: dict[str, Any], w: str) -> dict[str, Any]:
         out["resp_tol"] = get_float(
             sec, "resp_tol", w, minimum=0.0, maximum=0.1, min_inclusive=False
         )
+    if "memory_limit_gb" in sec:
+        # the fit refuses (one line) when it estimates needing more than this
+        gb = get_float(sec, "memory_limit_gb", w, minimum=0.0, min_inclusive=False)
+        out["memory_limit"] = int(gb * 2**30)
     return out
 
 
