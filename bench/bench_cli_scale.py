@@ -51,7 +51,8 @@ def _fit(folder: Path, n: int, extra_toml: str = "") -> dict:
     rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", err)
     status = re.search(r"Exit status: (\d+)", err)
     bars = err.replace("\r", "\n")
-    own = [ln for ln in err.splitlines() if ln.startswith("lpalfd")]
+    # the command's own lines (after tqdm's cursor codes on the same line)
+    own = re.findall(r"lpalfd fit: [^\r\n]*", err)
     return {
         "n": n,
         "exit": int(status.group(1)) if status else proc.returncode,

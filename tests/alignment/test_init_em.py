@@ -1,4 +1,4 @@
-"""initEM's compiled 2-means (issue 15) against its numpy formulation (the oracle)."""
+"""initEM's compiled loops (issue 15) against the numpy formulation (the oracle)."""
 
 from __future__ import annotations
 
@@ -7,45 +7,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lpalfd.alignment import _gmm
-
-
-def two_means_numpy(x, rng, max_iter=300, tol=1e-4):
-    """The numpy 2-means initEM used before the compiled loops (same random draws)."""
-    n = x.shape[0]
-    xc = x - x.mean(axis=0)
-    c0 = xc[int(rng.integers(n))]
-    d0 = np.sum((xc - c0) ** 2, axis=1)
-    pot = float(d0.sum())
-    if not pot > 0.0:
-        return np.zeros(n, dtype=np.intp)
-    cand = np.searchsorted(np.cumsum(d0), rng.random(2) * pot)
-    cand = np.minimum(cand, n - 1)
-    dc = np.sum((xc[None, :, :] - xc[cand][:, None, :]) ** 2, axis=2)
-    best = int(np.argmin(np.minimum(d0, dc).sum(axis=1)))
-    c1 = xc[cand[best]]
-    thr = tol * float(np.mean(np.var(xc, axis=0)))
-    centres = np.stack([c0, c1])
-    labels = np.zeros(n, dtype=bool)
-    for it in range(max_iter):
-        new = 2.0 * (xc @ (centres[1] - centres[0])) > (centres[1] @ centres[1]) - (
-            centres[0] @ centres[0]
-        )
-        if it > 0 and np.array_equal(new, labels):
-            break
-        labels = new
-        n1 = int(np.count_nonzero(labels))
-        if n1 == 0 or n1 == n:
-            break
-        s1 = xc[labels].sum(axis=0)
-        new_c = np.stack([(xc.sum(axis=0) - s1) / (n - n1), s1 / n1])
-        shift = float(np.sum((new_c - centres) ** 2))
-        centres = new_c
-        if shift <= thr:
-            labels = 2.0 * (xc @ (centres[1] - centres[0])) > (centres[1] @ centres[1]) - (
-                centres[0] @ centres[0]
-            )
-            break
-    return labels.astype(np.intp)
 
 
 @settings(max_examples=40, deadline=None)
@@ -61,13 +22,13 @@ def test_compiled_two_means_equals_the_numpy_formulation(seed, n, d, dup) -> Non
     if dup:  # duplicates (one half may stay empty) and a constant column
         x[: n // 2] = x[0]
         x[:, 0] = 1.5
-    a = _gmm.two_means(x, np.random.default_rng(seed + 1))
-    b = two_means_numpy(x, np.random.default_rng(seed + 1))
+    a = _gmm.two_means(x, np.random.default_rng(seed + 1), compiled=True)
+    b = _gmm.two_means(x, np.random.default_rng(seed + 1), compiled=False)
     np.testing.assert_array_equal(a, b)
     # the same random stream is consumed (initEM's later splits depend on it)
     r1, r2 = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
-    _gmm.two_means(x, r1)
-    two_means_numpy(x, r2)
+    _gmm.two_means(x, r1, compiled=True)
+    _gmm.two_means(x, r2, compiled=False)
     assert r1.random() == r2.random()
 
 
@@ -94,3 +55,23 @@ def test_compiled_cluster_error_equals_algorithm_2(seed, n, d_s, d_t, rank_defic
     ref = float(np.sum((m.transfer(xs[idx]) - xt[idx]) ** 2))
     got = _kernels._jit().cluster_sq_residual(xs, xt, idx, 1e-12)
     assert abs(got - ref) <= 1e-9 * max(ref, 1.0)
+
+
+def test_compiled_init_em_gives_the_same_clusters(monkeypatch) -> None:
+    """Large N runs initEM compiled: the very clusters of the numpy run."""
+    from lpalfd.alignment import LocalProcrustesAnalysis
+    from lpalfd.alignment import lpa as lpa_mod
+
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-1.5, 1.5, size=(3000, 3))
+    xs = np.hstack([q, np.cos(q[:, :1]) + np.sin(q[:, 1:2])])
+    xt = np.hstack([q + 0.3 * np.sin(2 * q), np.cos(q[:, 1:2]) * q[:, :1]])
+    est = LocalProcrustesAnalysis(n_joints=3, n_min=10)
+    est._check_params()
+    out = []
+    for min_n in (0, 10**9):  # compiled, numpy
+        monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_N", min_n)
+        g = np.ascontiguousarray(xs[:, :3])
+        out.append(est._init_em(xs, xt, g, np.random.default_rng(7), 300))
+    assert out[0].max() > 20  # it did split
+    np.testing.assert_array_equal(out[0], out[1])

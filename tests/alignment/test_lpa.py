@@ -39,6 +39,15 @@ def rmse(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum((a - b) ** 2, axis=1))))
 
 
+@pytest.fixture(autouse=True)
+def _compiled_predict_for_any_size(monkeypatch):
+    """Predict through the compiled kernel whatever the batch (by default only from
+    M x K = 2e7 on): the tests here check the kernel on small query sets."""
+    from lpalfd.alignment import lpa as lpa_mod
+
+    monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_WORK", 0)
+
+
 @pytest.fixture(scope="module")
 def held_out() -> tuple[np.ndarray, np.ndarray]:
     return planar_pair(2000, 12345)

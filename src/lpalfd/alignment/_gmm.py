@@ -441,24 +441,65 @@ def fit_em_sparse(
 
 # ---------------------------------------------------------------------- 2-means
 def two_means(
-    x: NDArray[np.float64], rng: np.random.Generator, max_iter: int = 300, tol: float = 1e-4
+    x: NDArray[np.float64],
+    rng: np.random.Generator,
+    max_iter: int = 300,
+    tol: float = 1e-4,
+    compiled: bool = False,
 ) -> NDArray[np.intp]:
     """Labels (0/1) of a 2-means clustering of ``x`` (``(n, d)``, n >= 2).
 
     Same algorithm as ``sklearn.cluster.KMeans(n_clusters=2, n_init=1)``: greedy
     k-means++ seeding (2 local trials) followed by Lloyd iterations until the labels
     stop changing or the centre shift drops below ``tol`` times the mean variance.
-    Duplicate points can leave one half empty (all labels 0).  The loops are compiled
-    (:mod:`._numba_kernels`); the numpy formulation is the tests' oracle.
+    Duplicate points can leave one half empty (all labels 0).  ``compiled``: the same
+    arithmetic and random draws as compiled loops (:mod:`._numba_kernels`; initEM on
+    large N, where its ~N / 10 calls dominate; the same labels, tested).
     """
-    from lpalfd.alignment import _kernels
+    if compiled:
+        from lpalfd.alignment import _kernels
 
-    # the random draws stay here, in the same order (the same stream as before the
-    # compiled loops); the arithmetic runs compiled (initEM calls this ~N / 10 times)
+        # the random draws stay here, in the same order (the same stream)
+        n = x.shape[0]
+        kern = _kernels._jit()
+        i0 = int(rng.integers(n))
+        xc, d0, pot = kern.two_means_start(np.ascontiguousarray(x, dtype=np.float64), i0)
+        if not pot > 0.0:
+            return np.zeros(n, dtype=np.intp)
+        return kern.two_means_finish(xc, d0, pot, i0, rng.random(2), int(max_iter), float(tol))
     n = x.shape[0]
-    kern = _kernels._jit()
-    i0 = int(rng.integers(n))
-    xc, d0, pot = kern.two_means_start(np.ascontiguousarray(x, dtype=np.float64), i0)
+    xc = x - x.mean(axis=0)
+    c0 = xc[int(rng.integers(n))]
+    d0 = np.sum((xc - c0) ** 2, axis=1)
+    pot = float(d0.sum())
     if not pot > 0.0:
         return np.zeros(n, dtype=np.intp)
-    return kern.two_means_finish(xc, d0, pot, i0, rng.random(2), int(max_iter), float(tol))
+    cand = np.searchsorted(np.cumsum(d0), rng.random(2) * pot)
+    cand = np.minimum(cand, n - 1)
+    dc = np.sum((xc[None, :, :] - xc[cand][:, None, :]) ** 2, axis=2)
+    best = int(np.argmin(np.minimum(d0, dc).sum(axis=1)))
+    c1 = xc[cand[best]]
+    thr = tol * float(np.mean(np.var(xc, axis=0)))
+    centres = np.stack([c0, c1])
+    labels = np.zeros(n, dtype=bool)
+    for it in range(max_iter):
+        # ||x - c1||^2 < ||x - c0||^2  <=>  2 x.(c1 - c0) > |c1|^2 - |c0|^2
+        new = 2.0 * (xc @ (centres[1] - centres[0])) > (centres[1] @ centres[1]) - (
+            centres[0] @ centres[0]
+        )
+        if it > 0 and np.array_equal(new, labels):
+            break
+        labels = new
+        n1 = int(np.count_nonzero(labels))
+        if n1 == 0 or n1 == n:
+            break
+        s1 = xc[labels].sum(axis=0)
+        new_c = np.stack([(xc.sum(axis=0) - s1) / (n - n1), s1 / n1])
+        shift = float(np.sum((new_c - centres) ** 2))
+        centres = new_c
+        if shift <= thr:
+            labels = 2.0 * (xc @ (centres[1] - centres[0])) > (centres[1] @ centres[1]) - (
+                centres[0] @ centres[0]
+            )
+            break
+    return labels.astype(np.intp)

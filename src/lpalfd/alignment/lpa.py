@@ -117,6 +117,11 @@ _AUTO_NK = 10_000_000
 # model) at half the size of 16's.  The slack certifies held-out queries up to exp(-10)
 # below the local training density (99.99% of them; 4 nats: 98%, the rest dense).
 _EM_LEAF = 512
+# Compiled kernels (numba; ~10-25 s to compile once, then cached): initEM from this many
+# samples on, predict from this much dense work on (M rows x K components; below, the
+# exact dense predict takes < ~0.2 s and needs no compilation).
+_KERNEL_MIN_N = 20_000
+_KERNEL_MIN_WORK = 20_000_000
 # algorithm="auto": predict through the certified index from this many components on
 # (dense predict runs at ~1.6e8 / K points/s on 2 cores, the index at ~1e6 whatever K).
 _INDEX_MIN_K = 64
@@ -375,8 +380,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         ``"dense"``: every component for every point (exact; the paper's variant).
         ``"auto"``: dense EM when ``N * K <= 1e7`` (K after initEM; e.g. N = 10,000
         with K ~ 400), where it is faster, else sparse; ``algorithm_`` tells which ran.
-        With K >= 64, predict and :meth:`responsibilities` then use the certified
-        index whichever EM ran (cost per query independent of K).
+        With K >= 64, predict (large batches) and :meth:`responsibilities` then use
+        the certified index whichever EM ran (cost per query: the components near it).
     resp_tol : float in (0, 1), default=1e-12
         Sparse only: the total weight of the components left out of a point's
         computation is below ``resp_tol`` times its total weight (module docstring).
@@ -568,12 +573,16 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         costs O(N log K) instead of O(N K) per round; splits and random draws are the
         same as the label-scanning formulation (same result).
         """
-        from lpalfd.alignment import _kernels
-
-        kern = _kernels._jit()
-        xs = np.ascontiguousarray(xs, dtype=np.float64)
-        xt = np.ascontiguousarray(xt, dtype=np.float64)
         n = xs.shape[0]
+        # compiled 2-means and cluster errors from _KERNEL_MIN_N samples on (the same
+        # clusters, tested); below, numpy, which needs no compilation (~10 s, once)
+        compiled = n >= _KERNEL_MIN_N
+        if compiled:
+            from lpalfd.alignment import _kernels
+
+            kern = _kernels._jit()
+            xs = np.ascontiguousarray(xs, dtype=np.float64)
+            xt = np.ascontiguousarray(xt, dtype=np.float64)
         members: list[NDArray[np.intp]] = [np.arange(n, dtype=np.intp)]
         err: list[float | None] = [None]  # cached c_k (None: to compute)
         final = [False]  # cluster can no longer be split (error small or halves too small)
@@ -590,7 +599,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
                     final[j] = True
                     continue
                 c = err[j]
-                if c is None:
+                if c is None and compiled:
                     # c_k of Algorithm 2's map on the cluster, compiled (one (d_s x d_s)
                     # eigendecomposition; see _numba_kernels.cluster_sq_residual)
                     sq = kern.cluster_sq_residual(xs, xt, idx, float(self.reg))
@@ -598,6 +607,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
                     if self.mapping_error != "rms":
                         c = float(np.sqrt(sq) / idx.size)
                     err[j] = c
+                elif c is None:
+                    m = fit_linear_map(xs[idx], xt[idx], float(self.reg))
+                    c = err[j] = _mapping_error(m, xs[idx], xt[idx], self.mapping_error)
                 if c > self.c_min:
                     cand.append((c, j))
                 else:
@@ -611,7 +623,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
                 idx = members[j]
                 # 2-means (k-means++ seeding + Lloyd, as sklearn's KMeans(2, n_init=1));
                 # duplicate points can leave one half empty: rejected below.
-                half = _gmm.two_means(g[idx], rng)
+                half = _gmm.two_means(g[idx], rng, compiled=compiled)
                 n1 = int(np.count_nonzero(half))
                 if n1 >= self.n_min and idx.size - n1 >= self.n_min:
                     members[j] = idx[half == 0]
@@ -803,7 +815,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         if sparse or (self.algorithm == "auto" and weights.size >= _INDEX_MIN_K):
             # predict through the certified index whatever EM ran: per query the cost
             # of the halo, not of K (the dense GEMM is faster only for small K)
-            self._index = self._build_predict_index(g, labels)
+            self._index = self._build_predict_index(g, labels, compiled=sparse)
         self._set_stacked()
         return self
 
@@ -866,15 +878,21 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         return remap[labels].astype(np.intp), alive
 
     def _build_predict_index(
-        self, g: NDArray[np.float64], labels: NDArray[np.intp]
+        self, g: NDArray[np.float64], labels: NDArray[np.intp], compiled: bool = True
     ) -> tuple[_sparse.Partition, _sparse.Halos]:
-        """k-d leaves and halos of predict (see :mod:`._sparse`), from the final model."""
+        """k-d leaves and halos of predict (see :mod:`._sparse`), from the final model.
+
+        ``compiled=False``: the numpy halo build (same halos; no compilation, for the
+        small problems of a dense EM).
+        """
         comp = _sparse.Components.from_gmm(
             np.log(self.weights_), self.means_, self.precisions_cholesky_
         )
         part = _sparse.build_partition(g, _PREDICT_LEAF)
         lower = _sparse.own_log_prob(comp, g, labels)  # the exact best of every point
-        halos = _sparse.build_halos(part, comp, lower, float(self.resp_tol), _PREDICT_SLACK)
+        halos = _sparse.build_halos(
+            part, comp, lower, float(self.resp_tol), _PREDICT_SLACK, compiled=compiled
+        )
         return part, halos
 
     def _set_stacked(self) -> None:
@@ -1051,9 +1069,10 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         source : array_like of shape (M, d_s)
         exact : bool, default=False
             How the responsibilities are computed, see :meth:`responsibilities`
-            (sparse models: False is the compiled halo kernel, within
-            ``4 * resp_tol * max_k ||f_k(x) - y(x)||`` of the exact prediction; True
-            uses all K components, exactly).
+            (models with a certified index: False is the compiled halo kernel for
+            batches with M x K >= 2e7, within ``4 * resp_tol * max_k ||f_k(x) - y(x)||``
+            of the exact prediction, and the exact dense computation for smaller
+            batches; True uses all K components, exactly).
 
         Returns
         -------
@@ -1064,7 +1083,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         out = np.empty((xs.shape[0], self.coefs_.shape[1]))
         g_all = np.ascontiguousarray(xs[:, self.gmm_columns_])
         index = getattr(self, "_index", None)
-        if index is not None and not exact:
+        # the compiled halo kernel when the dense work would be large (M x K >=
+        # _KERNEL_MIN_WORK log-densities); smaller batches are computed exactly over all
+        # K (cheap, and no compilation for a demonstration's few hundred rows)
+        big = xs.shape[0] * self.n_components_ >= _KERNEL_MIN_WORK
+        if index is not None and not exact and big:
             from lpalfd.alignment import _kernels
 
             part, halos = index
