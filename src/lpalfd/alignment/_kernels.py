@@ -59,6 +59,12 @@ def _upper_tri(prec_chol: NDArray[np.float64]) -> bool:
     return bool(np.all(prec_chol[:, np.tril_indices(d, -1)[0], np.tril_indices(d, -1)[1]] == 0.0))
 
 
+def _halo_args(halos: Any, comp: Any) -> tuple[Any, ...]:
+    """The halo CSR, its certificate and the components, as the kernels take them."""
+    return (halos.indptr, halos.indices, halos.upper, float(halos.delta), comp.const,
+            comp.means, comp.prec_chol, _upper_tri(comp.prec_chol))  # fmt: skip
+
+
 def route(part: Any, x: NDArray[np.float64]) -> NDArray[np.intp]:
     """Leaf node id of every row of ``x`` (-1 outside the root box); as ``Partition.route``."""
     return _jit().route(
@@ -94,14 +100,7 @@ def predict(
         kern.take_rows(np.ascontiguousarray(xs, dtype=np.float64), order),
         gstart,
         gleaf,
-        halos.indptr,
-        halos.indices,
-        halos.upper,
-        float(halos.delta),
-        comp.const,
-        comp.means,
-        comp.prec_chol,
-        _upper_tri(comp.prec_chol),
+        *_halo_args(halos, comp),
         np.ascontiguousarray(w_flat),
         int(coefs.shape[1]),
         out_s,
@@ -150,14 +149,7 @@ def estep(
         part.perm,
         lstart,
         lstop,
-        halos.indptr,
-        halos.indices,
-        halos.upper,
-        float(halos.delta),
-        comp.const,
-        comp.means,
-        comp.prec_chol,
-        _upper_tri(comp.prec_chol),
+        *_halo_args(halos, comp),
         cuts,
         with_stats,
         stats,
