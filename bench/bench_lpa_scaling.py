@@ -54,10 +54,14 @@ def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool) -> No
     lpa.fit(x, y)
     rss_fit = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 - rss_before
     t_fit, c_fit = time.perf_counter() - t0, time.process_time() - c0
-    lpa.predict(xq[:1000])  # warm-up
-    t0 = time.perf_counter()
-    pred = lpa.predict(xq)
-    t_pred = time.perf_counter() - t0
+    # warm-up on the whole batch: the first call of the compiled kernel loads it from
+    # numba's cache (or compiles it), which is not the cost of a prediction
+    lpa.predict(xq)
+    t_pred = np.inf
+    for _ in range(3):  # the best of three (the machine may be shared)
+        t0 = time.perf_counter()
+        pred = lpa.predict(xq)
+        t_pred = min(t_pred, time.perf_counter() - t0)
     ee = _fk(pred[:, :4], 0.40, 0.28)
     task_mm = 1000.0 * np.linalg.norm(ee - yq[:, 4:], axis=1)
     rmse = float(np.sqrt(np.mean(np.sum((pred - yq) ** 2, axis=1))))
