@@ -84,17 +84,20 @@ def predict(
     comp: Any,
     g: NDArray[np.float64],
     xs: NDArray[np.float64],
-    coefs: NDArray[np.float64],
-    intercepts: NDArray[np.float64],
+    w_flat: NDArray[np.float64],
+    d_t: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-    """Sparse LPA prediction of the certified rows; ``ok[i]`` False: compute row i densely."""
+    """Sparse LPA prediction of the certified rows; ``ok[i]`` False: compute row i densely.
+
+    ``w_flat[k]`` = ``[coefs_k | intercepts_k]`` row-major, ``(K, d_t (d_s + 1))`` (the
+    stacked maps the estimator keeps for its dense predict).
+    """
     kern = _jit()
     g = np.ascontiguousarray(g, dtype=np.float64)
     node = route(part, g)
     order, gstart, gleaf = kern.bucket(node, halos.leaf_of_node, halos.leaf_ids.size)
-    out_s = np.zeros((order.size, coefs.shape[1]))
+    out_s = np.zeros((order.size, d_t))
     ok_s = np.zeros(order.size, dtype=np.bool_)
-    w_flat = np.concatenate([coefs, intercepts[:, :, None]], axis=2).reshape(coefs.shape[0], -1)
     kern.predict(
         kern.take_rows(g, order),
         kern.take_rows(np.ascontiguousarray(xs, dtype=np.float64), order),
@@ -102,11 +105,11 @@ def predict(
         gleaf,
         *_halo_args(halos, comp),
         np.ascontiguousarray(w_flat),
-        int(coefs.shape[1]),
+        int(d_t),
         out_s,
         ok_s,
     )
-    out = np.zeros((g.shape[0], coefs.shape[1]))
+    out = np.zeros((g.shape[0], d_t))
     ok = np.zeros(g.shape[0], dtype=np.bool_)
     kern.put_rows(out, order, out_s, ok, ok_s)
     return out, ok
@@ -180,7 +183,6 @@ def build_halos(
     tau: NDArray[np.float64],
     box_lo: NDArray[np.float64],
     box_hi: NDArray[np.float64],
-    tol: float,
     pool: Any = None,
 ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.intp], NDArray[np.float64]]:
     """Leaf halos (same rules as :func:`._sparse._build_halos`), compiled and threaded.

@@ -48,7 +48,6 @@ import os
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from types import SimpleNamespace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -398,18 +397,28 @@ def build_halos(
             return _build_halos(part, comp, tau, tol, box_lo, box_hi, all_k, workers, pool)
         from lpalfd.alignment import _kernels
 
-        nodes, lens, indices, upper = _kernels.build_halos(
-            part, comp, tau, box_lo, box_hi, tol, pool
-        )
+        nodes, lens, indices, upper = _kernels.build_halos(part, comp, tau, box_lo, box_hi, pool)
     finally:
         if pool is not None:
             pool.shutdown()
-    leaf_ids = part.leaves
-    if not np.array_equal(nodes, leaf_ids):  # pragma: no cover - a kernel bug
+    if not np.array_equal(nodes, part.leaves):  # pragma: no cover - a kernel bug
         raise RuntimeError("halo kernel: leaves do not match the partition")
+    return _leaf_halos(part, lens, indices, upper, tol)
+
+
+def _leaf_halos(
+    part: Partition,
+    lens: NDArray[np.intp],
+    indices: NDArray[np.intp],
+    upper: NDArray[np.float64],
+    tol: float,
+) -> Halos:
+    """:class:`Halos` from every leaf's halo length, the concatenated halos and bounds."""
+    leaf_ids = part.leaves
     leaf_of_node = np.full(part.start.size, -1, dtype=np.intp)
     leaf_of_node[leaf_ids] = np.arange(leaf_ids.size)
     indptr = np.concatenate([[0], np.cumsum(lens)]).astype(np.intp)
+    indices = np.asarray(indices, dtype=np.intp)
     return Halos(leaf_ids, leaf_of_node, indptr, indices, upper, -np.log(tol))
 
 
@@ -502,14 +511,9 @@ def _build_halos(
             halo[nd] = ks[a:b][seg_keep]
             upper[nd] = _log_add(float(up_parent[j]), seg_ub[~seg_keep])
     leaf_ids = part.leaves
-    leaf_of_node = np.full(n_nodes, -1, dtype=np.intp)
-    leaf_of_node[leaf_ids] = np.arange(leaf_ids.size)
     sizes = np.array([halo[i].size for i in leaf_ids], dtype=np.intp)
-    indptr = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
     indices = np.concatenate([halo[i] for i in leaf_ids]) if leaf_ids.size else np.empty(0, np.intp)
-    return Halos(
-        leaf_ids, leaf_of_node, indptr, indices.astype(np.intp), upper[leaf_ids], -np.log(tol)
-    )
+    return _leaf_halos(part, sizes, indices, upper[leaf_ids], tol)
 
 
 def certified(
@@ -569,7 +573,7 @@ def drifted_upper(halos: Halos, old: Components, new: Components) -> NDArray[np.
 
 def iter_leaf_blocks_lazy(
     part: Partition,
-    halos: Halos | SimpleNamespace,
+    halos: Halos,
     leaf_of_row: NDArray[np.intp],
     max_rows: int = 4096,
 ) -> Iterator[tuple[NDArray[np.intp], int]]:
@@ -599,20 +603,10 @@ def iter_leaf_blocks(
     """Yield ``(rows, comps, lp, certified)`` per leaf for the rows routed to a leaf.
 
     ``lp`` is ``(len(rows), len(comps))``; ``certified[i]`` tells whether row i meets the
-    certificate (module docstring).  Rows with ``leaf_of_row < 0`` are not yielded.
+    certificate (module docstring).  Rows with ``leaf_of_row < 0`` are not yielded; a
+    crowded leaf comes in blocks of bounded size (:func:`iter_leaf_blocks_lazy`).
     """
-    li = np.where(leaf_of_row >= 0, halos.leaf_of_node[np.maximum(leaf_of_row, 0)], -1)
-    order = np.argsort(li, kind="stable")
-    li_sorted = li[order]
-    first = int(np.searchsorted(li_sorted, 0))
-    if first >= li_sorted.size:
-        return
-    bounds = np.flatnonzero(np.diff(li_sorted[first:])) + 1 + first
-    starts = np.concatenate([[first], bounds])
-    stops = np.concatenate([bounds, [li_sorted.size]])
-    for a, b in zip(starts, stops, strict=True):
-        leaf = int(li_sorted[a])
-        rows = order[a:b]
+    for rows, leaf in iter_leaf_blocks_lazy(part, halos, leaf_of_row):
         ks = halos.comps(leaf)
         if ks.size == 0:
             yield rows, ks, np.empty((rows.size, 0)), np.zeros(rows.size, dtype=bool)
@@ -649,12 +643,6 @@ class TrainIndex:
     def build(cls, g: NDArray[np.float64], leaf_size: int) -> TrainIndex:
         part = build_partition(g, leaf_size)
         return cls(part, part.route(g), node_bbox(part, g))
-
-    def leaf_index(self) -> SimpleNamespace:
-        """Node id -> leaf index map (``.leaf_of_node``), as :class:`Halos` have it."""
-        leaf_of_node = np.full(self.part.start.size, -1, dtype=np.intp)
-        leaf_of_node[self.part.leaves] = np.arange(self.part.leaves.size)
-        return SimpleNamespace(leaf_of_node=leaf_of_node)
 
 
 def _dense_rows(comp: Components, x: NDArray[np.float64]) -> NDArray[np.float64]:

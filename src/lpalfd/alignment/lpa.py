@@ -1092,7 +1092,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
 
             part, halos = index
             out, ok = _kernels.predict(
-                part, halos, self._comp, g_all, xs, self.coefs_, self.intercepts_
+                part, halos, self._comp, g_all, xs, self._w_flat, self.coefs_.shape[1]
             )
             rest = np.flatnonzero(~ok)
             if rest.size:
