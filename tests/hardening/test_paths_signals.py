@@ -215,19 +215,27 @@ def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir):
             cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=_lpalfd_env()
         )
         runs.append((sig, code, out, proc))
-    time.sleep(2.5)
+    # the fit takes ~2 s here, its imports ~0.8 s: the signals land in the work on most
+    # machines. One that lands after the work (a fast machine) must be ignored: the
+    # outputs are complete, the command exits 0 (a kill in the interpreter's 0.2 s
+    # shutdown was a silent exit -15 before run() ignored late signals).
+    time.sleep(1.2)
     for sig, _code, _out, proc in runs:
         proc.send_signal(sig)
     for sig, code, out, proc in runs:
         _, err = proc.communicate(timeout=60)
         text = err.decode()
         assert "Traceback" not in text, text
-        if proc.returncode != 0:  # finished before the signal on a fast machine: nothing to check
-            # -sig: Python re-raised the signal at exit (an import interrupted half-way);
-            # a shell reports it as 128 + sig too
-            assert proc.returncode in (code, -sig), text
-            assert len(text.strip().splitlines()) == 1, text
-            assert not out.exists()
+        if proc.returncode == 0:  # finished before the signal: a complete model
+            from lpalfd.transfer.model import TransferModel
+
+            TransferModel.load(out)
+            continue
+        # -sig: after the one line, Python re-raised SIGINT at exit (a Ctrl-C that hit an
+        # import run by C code marks the interpreter): a shell reports it as 128 + sig too
+        assert proc.returncode in (code, -sig), (proc.returncode, text)
+        assert len(text.strip().splitlines()) == 1, text
+        assert not out.exists()
     assert not [p for p in workdir.iterdir() if p.name.endswith(".tmp")]
     assert pipe.stdout is not None
     pipe.stdout.read(10)
@@ -236,3 +244,31 @@ def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir):
     assert b"Traceback" not in err, err
     assert pipe.returncode in (0, 2), err
     assert len(err.decode().strip().splitlines()) <= 1
+
+
+def test_signal_after_the_work_is_ignored(workdir):
+    """The console script's entry (``run``): once a command is done, a signal during the
+    interpreter's shutdown does not turn it into a silent kill. The command below
+    finishes, then sends itself SIGTERM and SIGINT from an exit hook (as a late ``kill``
+    would land): the exit code stays 0 and nothing is printed."""
+    code = (
+        "import atexit, os, signal, sys, time\n"
+        "from lpalfd.cli.main import run\n"
+        "def late():\n"
+        "    os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    time.sleep(0.2)\n"
+        "atexit.register(late)\n"
+        "sys.argv[1:] = ['rollout', sys.argv[1], '-o', sys.argv[2]]\n"
+        "sys.exit(run())\n"
+    )
+    out = workdir / "late.csv"
+    proc = subprocess.run(
+        [sys.executable, "-c", code, str(workdir / "skill.json"), str(out)],
+        capture_output=True,
+        env=_lpalfd_env(),
+        timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr.decode()
+    assert proc.stderr.decode().strip() == ""
+    assert out.read_bytes() == (workdir / "traj.csv").read_bytes()

@@ -37,6 +37,7 @@ from typing import Any
 __all__ = [
     "Terminated",
     "handled_signals",
+    "ignore_signals",
     "install_signal_handlers",
     "restore_signal_handlers",
 ]
@@ -116,6 +117,22 @@ def restore_signal_handlers(previous: dict[int, Any]) -> None:
         return
     for sig, old in previous.items():
         signal.signal(sig, signal.SIG_DFL if old is None else old)
+
+
+def ignore_signals(signals: Iterable[int] = (*DEFAULT_SIGNALS, signal.SIGINT)) -> None:
+    """Ignore ``signals`` (default: SIGTERM, SIGHUP and SIGINT) from now on.
+
+    For the end of a process whose work is done and whose outputs are complete: the
+    interpreter's own shutdown takes a noticeable time (0.2 s with numpy, scipy and
+    scikit-learn loaded), and a signal that lands in it would otherwise turn a finished
+    command into a silent kill (exit code -15, no message) or a traceback. Nothing is left
+    to clean up then, so the command exits with the code of its work. Outside the main
+    thread nothing is changed.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for sig in signals:
+        signal.signal(sig, signal.SIG_IGN)
 
 
 @contextmanager

@@ -6,8 +6,9 @@ this module only assembles them and applies one error policy:
 * a user error (:class:`lpalfd.exceptions.LpalfdError`, a missing or unwritable file)
   is one line on stderr, exit code 2;
 * Ctrl-C is one line, exit code 130; SIGTERM / SIGHUP clean up (temporary files are
-  removed) and exit with ``128 + signal``; a closed pipe (``lpalfd ... | head``) exits
-  quietly;
+  removed) and exit with ``128 + signal``; once a command is done (its outputs complete)
+  the console script ignores them until the process has exited; a closed pipe
+  (``lpalfd ... | head``) exits quietly;
 * a ``MemoryError`` or ``RecursionError`` (a request far beyond the checked bounds) and a
   full disk are one line, exit code 2;
 * anything else is a bug in lpalfd: its traceback is shown (exit code 1).
@@ -64,8 +65,27 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the process exit code."""
-    from lpalfd.cli._signals import Terminated, install_signal_handlers
+    """Run the command line; returns the process exit code.
+
+    For callers inside a Python process (tests, scripts): the signal handlers the command
+    installs are restored when it returns. The ``lpalfd`` console script is :func:`run`.
+    """
+    return _main(argv, at_exit=False)
+
+
+def run() -> int:
+    """Entry point of the ``lpalfd`` console script and of ``python -m lpalfd.cli.main``.
+
+    As :func:`main`, but once the command is done its process is about to exit: from then
+    on SIGINT / SIGTERM / SIGHUP are ignored instead of restored, so that a signal during
+    the interpreter's shutdown cannot turn a finished command (its outputs complete) into
+    a silent kill.
+    """
+    return _main(None, at_exit=True)
+
+
+def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
+    from lpalfd.cli._signals import Terminated, ignore_signals, install_signal_handlers
 
     restore = install_signal_handlers()
     command = "lpalfd"
@@ -79,6 +99,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_USAGE
         result = args.func(args)
         sys.stdout.flush()  # a closed pipe is seen here, inside the handlers below
+        if at_exit:
+            ignore_signals()  # done, outputs complete: nothing left for a signal to undo
     except BrokenPipeError:
         _quiet_stdout()
         return 0
@@ -109,7 +131,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{command}: interrupted; partial outputs were removed", file=sys.stderr)
         return EXIT_INTERRUPTED
     finally:
-        restore()
+        if at_exit:
+            ignore_signals()  # also after an error line: the process only has to exit
+        else:
+            restore()
     return int(result or 0)
 
 
@@ -140,4 +165,4 @@ def _quiet_stdout() -> None:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(run())
