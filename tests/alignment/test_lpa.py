@@ -562,3 +562,20 @@ def test_auto_dense_model_round_trips(tmp_path) -> None:
     assert back.algorithm_ == "dense" and back._index is not None
     q = planar_pair(300, 7)[0]
     assert np.array_equal(back.predict(q), lpa.predict(q))
+
+
+def test_refit_drops_the_kernel_layout_of_the_old_model() -> None:
+    """The compiled predict's layout is cached per model: a refit must not predict
+    through the previous model's (a stale cache would give the old model's numbers)."""
+    x1, y1 = planar_pair(2500, 31)
+    x2, y2 = planar_pair(2500, 32)
+    y2 = y2 + 0.05
+    kw = {"n_joints": 3, "random_state": 0, "algorithm": "sparse"}
+    q = planar_pair(600, 33)[0]
+    m = LocalProcrustesAnalysis(**kw).fit(x1, y1)
+    first = m.predict(q)
+    assert m._layout is not None  # the kernel ran (autouse fixture: no size threshold)
+    m.fit(x2, y2)
+    fresh = LocalProcrustesAnalysis(**kw).fit(x2, y2)
+    np.testing.assert_array_equal(m.predict(q), fresh.predict(q))
+    assert np.abs(m.predict(q) - first).max() > 1e-3

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -139,3 +140,64 @@ def test_compiled_route_equals_the_partition_route(seed: int, leaf: int) -> None
     part = _sparse.build_partition(x, leaf)
     q = np.vstack([x, rng.normal(scale=2.0, size=(300, 3))])  # some outside the root box
     np.testing.assert_array_equal(_kernels.route(part, q), part.route(q))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    n=st.integers(0, 300),
+    low=st.sampled_from([-40.0, -700.0, -1e4]),
+)
+def test_compiled_exp_weights_match_numpy(seed: int, n: int, low: float) -> None:
+    """predict's polynomial exp: exp(lp - max) within 1e-15 of numpy's (relative), the
+    sum likewise; below exp(-700) a weight is clamped to ~1e-304 (nothing to blend)."""
+    from lpalfd.alignment import _kernels
+
+    kern = _kernels._jit()
+    rng = np.random.default_rng(seed)
+    lp = rng.uniform(low, 0.0, size=n + 5) + rng.normal(scale=50.0)
+    kept = np.sort(rng.choice(lp.size, size=n, replace=False)).astype(np.intp)
+    mx = float(lp.max())
+    w = np.full(lp.size, np.nan)
+    bits = np.zeros(lp.size, dtype=np.int64)
+    s = kern.shifted_exp(lp, kept, n, mx, w, bits)
+    ref = np.exp(np.maximum(lp[kept] - mx, -700.0))
+    np.testing.assert_allclose(w[:n], ref, rtol=1e-15, atol=0)
+    assert s == pytest.approx(ref.sum(), rel=1e-15, abs=0)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**16), d=st.sampled_from([3, 4]), tol=st.sampled_from([1e-12, 1e-3]))
+def test_predict_layout_renumbers_without_changing_predictions(seed, d, tol) -> None:
+    """The kernel's layout (components in k-d order, halos renumbered and sorted) gives
+    the predictions of the identity layout (to rounding: the blend's order changes)."""
+    from lpalfd.alignment import _kernels
+
+    rng = np.random.default_rng(seed)
+    k, d_t = 60, 2
+    comp = _random_gmm(rng, k, d)
+    x = rng.uniform(-1.2, 1.2, size=(900, d))
+    part = _sparse.build_partition(x, 16)
+    full = comp.log_prob(x, np.arange(k))
+    halos = _sparse.build_halos(part, comp, full.max(axis=1), tol, 10.0)
+    w_flat = rng.normal(size=(k, d_t * (d + 1)))
+    lay = _kernels.predict_layout(part, halos, comp, w_flat)
+    assert lay.indices.dtype == np.int32
+    ident = _kernels.PredictLayout(
+        halos.indices.astype(np.int32), _kernels.pack_components(comp), w_flat
+    )
+    for a, b in zip(halos.indptr[:-1], halos.indptr[1:], strict=True):
+        seg = lay.indices[a:b]
+        assert np.all(np.diff(seg) > 0)  # sorted, no repeats
+        # the same components: their packed rows and maps match as sets
+        np.testing.assert_array_equal(
+            np.sort(lay.w_flat[seg][:, 0]), np.sort(w_flat[halos.indices[a:b]][:, 0])
+        )
+    q = rng.uniform(-1.3, 1.3, size=(700, d))
+    xs = rng.normal(size=(700, d))  # the maps' inputs (here not the GMM's columns)
+    upper = _kernels._upper_tri(comp.prec_chol)
+    out, ok = _kernels.predict(part, halos, lay, upper, q, xs, d_t)
+    ref, ok_ref = _kernels.predict(part, halos, ident, upper, q, xs, d_t)
+    np.testing.assert_array_equal(ok, ok_ref)
+    assert ok.mean() > 0.5
+    np.testing.assert_allclose(out[ok], ref[ok], rtol=1e-12, atol=1e-13)

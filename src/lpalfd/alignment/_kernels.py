@@ -33,6 +33,7 @@ number of threads; predict rows are independent.
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -78,19 +79,69 @@ def route(part: Any, x: NDArray[np.float64]) -> NDArray[np.intp]:
     )
 
 
+@dataclass(frozen=True)
+class PredictLayout:
+    """The predict index re-laid for the compiled kernel (built once per model, not saved).
+
+    Components are numbered in k-d order (by the leaf their mean falls in), so that the
+    halo of a leaf, and the maps its points blend, are a few nearby runs of rows instead
+    of ``H`` random ones: at K = 14,000 the blend's reads were memory-bound (2.0 -> 1.5
+    us per query, one core). ``indices``: the halos in the new numbers (int32, sorted
+    within each halo); ``packed``: ``[mu | L^T | c]`` per component (one read per
+    component in the gather); ``w_flat``: the stacked maps in the new order.
+    """
+
+    indices: NDArray[np.int32]
+    packed: NDArray[np.float64]
+    w_flat: NDArray[np.float64]
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.indices.nbytes + self.packed.nbytes + self.w_flat.nbytes)
+
+
+def pack_components(comp: Any) -> NDArray[np.float64]:
+    """``(K, d + d*d + 1)`` rows ``[mu_k | L_k^T (row-major) | c_k]``: the layout
+    :func:`~lpalfd.alignment._numba_kernels.gather` writes, one row per component."""
+    k, d = comp.means.shape
+    out = np.empty((k, d + d * d + 1))
+    out[:, :d] = comp.means
+    out[:, d : d + d * d] = np.transpose(comp.prec_chol, (0, 2, 1)).reshape(k, d * d)
+    out[:, -1] = comp.const
+    return out
+
+
+def predict_layout(part: Any, halos: Any, comp: Any, w_flat: NDArray[np.float64]) -> PredictLayout:
+    """The :class:`PredictLayout` of a predict index (``O(K + halo entries)``)."""
+    kern = _jit()
+    node = route(part, comp.means)
+    n_leaves = halos.leaf_ids.size
+    # components whose mean lies outside the root box go last
+    key = np.where(node >= 0, halos.leaf_of_node[np.maximum(node, 0)], n_leaves)
+    order = np.argsort(key, kind="stable")  # new number -> old
+    new_id = np.empty(order.size, dtype=np.intp)
+    new_id[order] = np.arange(order.size)
+    return PredictLayout(
+        indices=kern.renumber_halos(halos.indptr, halos.indices, new_id),
+        packed=np.ascontiguousarray(pack_components(comp)[order]),
+        w_flat=np.ascontiguousarray(w_flat[order]),
+    )
+
+
 def predict(
     part: Any,
     halos: Any,
-    comp: Any,
+    layout: PredictLayout,
+    upper_tri: bool,
     g: NDArray[np.float64],
     xs: NDArray[np.float64],
-    w_flat: NDArray[np.float64],
     d_t: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Sparse LPA prediction of the certified rows; ``ok[i]`` False: compute row i densely.
 
-    ``w_flat[k]`` = ``[coefs_k | intercepts_k]`` row-major, ``(K, d_t (d_s + 1))`` (the
-    stacked maps the estimator keeps for its dense predict).
+    ``layout``: :func:`predict_layout` of the model (its stacked maps ``w_flat`` =
+    ``[coefs_k | intercepts_k]`` row-major, ``(K, d_t (d_s + 1))``); ``upper_tri``:
+    :func:`_upper_tri` of its precision factors.
     """
     kern = _jit()
     g = np.ascontiguousarray(g, dtype=np.float64)
@@ -103,8 +154,13 @@ def predict(
         kern.take_rows(np.ascontiguousarray(xs, dtype=np.float64), order),
         gstart,
         gleaf,
-        *_halo_args(halos, comp),
-        np.ascontiguousarray(w_flat),
+        halos.indptr,
+        layout.indices,
+        halos.upper,
+        float(halos.delta),
+        layout.packed,
+        bool(upper_tri),
+        layout.w_flat,
         int(d_t),
         out_s,
         ok_s,

@@ -8,9 +8,12 @@ halo parameters are first gathered into one contiguous component-minor array (se
 :func:`gather`); the per-point loops then run over the halo index ``j`` innermost, with
 no reduction across ``j``, which the compiler turns into SIMD code.  Measured per
 log-density (one core): 29 ns with a loop per component over the ``(K, d, d)`` arrays,
-2.6 ns gathered, 0.9 ns gathered and unrolled for d = 4.  Likewise the local maps
-(predict) and the statistics (E-step) of a leaf's halo are kept in contiguous
-leaf-local arrays.
+2.6 ns gathered, 0.9 ns gathered and unrolled for d = 4.  Likewise the statistics
+(E-step) of a leaf's halo are kept in contiguous leaf-local arrays.  Predict reads the
+local maps in place, from an array whose components are numbered in k-d order (see
+:class:`lpalfd.alignment._kernels.PredictLayout`), so that a halo's maps lie in a few
+runs of nearby rows, and computes its weights with a polynomial ``exp`` that
+vectorises (:func:`shifted_exp`).
 """
 
 from __future__ import annotations
@@ -55,15 +58,9 @@ def row_max(v, h):
 def kept_weights(lp, h, mx, cut, kept, w):
     """Components with ``lp >= cut``: their indices in ``kept``, ``exp(lp - mx)`` in ``w``.
 
-    Returns ``(count, sum of w, first j with lp[j] == mx)``.  The selection is
-    branch-free (an index is always written, the count advances by the test): about
-    15 % of a halo passes, in no predictable pattern, and a branch per entry cost
-    more than the rest of the loop (measured 2 ns -> 0.5 ns per entry).
+    Returns ``(count, sum of w, first j with lp[j] == mx)`` (the E-step's labels).
     """
-    n = 0
-    for j in range(h):
-        kept[n] = j
-        n += lp[j] >= cut
+    n = kept_of(lp, h, cut, kept)
     arg = -1
     s = 0.0
     for t in range(n):
@@ -207,12 +204,149 @@ def put_rows(dst, order, src, ok_dst, ok_src):
         ok_dst[order[p]] = ok_src[p]
 
 
+# exp(x) = 2^k p(r), x = k ln 2 + r, |r| <= ln(2) / 2 (Cody-Waite split of ln 2); p is
+# the degree-12 Taylor polynomial: relative error < 5e-16 on [-700, 0] (measured 4.4e-16
+# against numpy's exp over [-40, 0]). Written out so that the loop vectorises (libm's
+# exp is a scalar call per weight: ~5 ns, a quarter of predict at K = 14,000).
+LOG2E = 1.4426950408889634
+LN2_HI = 6.93147180369123816490e-01
+LN2_LO = 1.90821492927058770002e-10
+EXP_MIN = -700.0  # exp(-700) ~ 1e-304: still a normal double, 2^k needs no subnormal
+
+
+@nb.njit(cache=True, nogil=True, fastmath={"contract"})
+def _exp_core(w, n, bits):
+    """In place ``w[t] = p(r)``, ``bits[t] = `` the bits of ``2^k`` (``w[t] = k ln2 + r``).
+
+    A loop of its own over contiguous arrays (no gather, no reduction) so that it
+    vectorises; ``contract`` lets the compiler fuse the polynomial into FMAs (1.8 ns
+    per weight measured, libm's exp 4.9 ns).
+    """
+    for t in range(n):
+        x = w[t]
+        kf = np.floor(x * LOG2E + 0.5)
+        r = (x - kf * LN2_HI) - kf * LN2_LO
+        q = 1.0 / 479001600.0
+        q = q * r + 1.0 / 39916800.0
+        q = q * r + 1.0 / 3628800.0
+        q = q * r + 1.0 / 362880.0
+        q = q * r + 1.0 / 40320.0
+        q = q * r + 1.0 / 5040.0
+        q = q * r + 1.0 / 720.0
+        q = q * r + 1.0 / 120.0
+        q = q * r + 1.0 / 24.0
+        q = q * r + 1.0 / 6.0
+        q = q * r + 0.5
+        q = q * r + 1.0
+        w[t] = q * r + 1.0
+        bits[t] = (np.int64(kf) + 1023) << 52
+
+
+@nb.njit(cache=True, nogil=True)
+def shifted_exp(lp, kept, n, mx, w, bits):
+    """``w[t] = exp(lp[kept[t]] - mx)`` for ``t < n`` (each <= 1); returns their sum.
+
+    ``bits`` is int64 scratch of at least ``n`` entries: ``2^k`` is built from its
+    exponent bits (``(k + 1023) << 52``), which vectorises where ``ldexp`` does not.
+    """
+    for t in range(n):
+        w[t] = max(lp[kept[t]] - mx, EXP_MIN)
+    _exp_core(w, n, bits)
+    scale = bits.view(np.float64)
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    t = 0
+    while t + 4 <= n:  # four running sums: no loop-carried chain of additions
+        w[t] *= scale[t]
+        w[t + 1] *= scale[t + 1]
+        w[t + 2] *= scale[t + 2]
+        w[t + 3] *= scale[t + 3]
+        s0 += w[t]
+        s1 += w[t + 1]
+        s2 += w[t + 2]
+        s3 += w[t + 3]
+        t += 4
+    while t < n:
+        w[t] *= scale[t]
+        s0 += w[t]
+        t += 1
+    return (s0 + s1) + (s2 + s3)
+
+
+@nb.njit(cache=True, nogil=True)
+def gather_packed(ks, packed, par):
+    """As :func:`gather`, from one ``(K, d + d*d + 1)`` row per component (see
+    :func:`pack_components`): one contiguous read per component instead of three."""
+    nr = packed.shape[1]
+    for j in range(ks.size):
+        row = packed[ks[j]]
+        for i in range(nr):
+            par[i, j] = row[i]
+
+
+@nb.njit(cache=True, nogil=True)
+def blend(n, kept, wts, ks, w_flat, wacc):
+    """``wacc = sum_t wts[t] w_flat[ks[kept[t]]]``, four rows per pass over ``wacc``."""
+    nw = wacc.size
+    for q in range(nw):
+        wacc[q] = 0.0
+    u = 0
+    while u + 4 <= n:
+        w0, w1, w2, w3 = wts[u], wts[u + 1], wts[u + 2], wts[u + 3]
+        i0, i1, i2, i3 = ks[kept[u]], ks[kept[u + 1]], ks[kept[u + 2]], ks[kept[u + 3]]
+        for q in range(nw):
+            wacc[q] += (w0 * w_flat[i0, q] + w1 * w_flat[i1, q]) + (
+                w2 * w_flat[i2, q] + w3 * w_flat[i3, q]
+            )
+        u += 4
+    while u < n:
+        w0 = wts[u]
+        i0 = ks[kept[u]]
+        for q in range(nw):
+            wacc[q] += w0 * w_flat[i0, q]
+        u += 1
+
+
+@nb.njit(cache=True, nogil=True)
+def kept_of(lp, h, cut, kept):
+    """Indices ``j < h`` with ``lp[j] >= cut`` in ``kept``; returns their count.
+
+    Branch-free (an index is always written, the count advances by the test): about
+    15 % of a halo passes, in no predictable pattern, and a branch per entry cost more
+    than the rest of the loop (measured 2 ns -> 0.5 ns per entry).
+    """
+    n = 0
+    for j in range(h):
+        kept[n] = j
+        n += lp[j] >= cut
+    return n
+
+
 @nb.njit(cache=True, nogil=True, parallel=True)
-def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, const, means,
-            prec_chol, upper_tri, w_flat, d_t, out, ok):  # fmt: skip
+def renumber_halos(indptr, indices, new_id):
+    """``new_id[indices]`` as int32, sorted within each halo (ascending addresses)."""
+    out = np.empty(indices.size, dtype=np.int32)
+    for lf in nb.prange(indptr.size - 1):
+        a, b = indptr[lf], indptr[lf + 1]
+        seg = np.empty(b - a, dtype=np.int32)
+        for j in range(b - a):
+            seg[j] = new_id[indices[a + j]]
+        seg.sort()
+        out[a:b] = seg
+    return out
+
+
+@nb.njit(cache=True, nogil=True, parallel=True)
+def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_tri,
+            w_flat, d_t, out, ok):  # fmt: skip
     """Rows ``gstart[t]:gstart[t+1]`` all lie in leaf ``gleaf[t]``.
 
-    ``w_flat[k]`` = ``[coefs_k | intercepts_k]`` row-major, shape ``(K, d_t (d_s + 1))``.
+    ``indices``, ``packed`` and ``w_flat`` are in the layout order of
+    :func:`lpalfd.alignment._kernels.predict_layout` (components numbered in k-d
+    order, so that a halo's rows lie close together in memory); ``w_flat[k]`` =
+    ``[coefs_k | intercepts_k]`` row-major, shape ``(K, d_t (d_s + 1))``.
     """
     d = g.shape[1]
     nw = w_flat.shape[1]
@@ -230,9 +364,9 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, const, means,
         acc = np.empty(hmax)
         lp = np.empty(hmax)
         wacc = np.empty(nw)
-        w_leaf = np.empty((hmax, nw))
         kept = np.empty(hmax, dtype=np.intp)
         wts = np.empty(hmax)
+        bits = np.empty(hmax, dtype=np.int64)
         for t in range(task * LEAVES_PER_TASK, min(gleaf.size, (task + 1) * LEAVES_PER_TASK)):
             lf = gleaf[t]
             a, b = indptr[lf], indptr[lf + 1]
@@ -240,27 +374,18 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, const, means,
             if h == 0:
                 continue
             ks = indices[a:b]
-            gather(ks, const, means, prec_chol, par)
-            # the halo's local maps, contiguous (cache-resident) when several queries
-            # share them; else read in place
-            local = gstart[t + 1] - gstart[t] >= 4
-            if local:
-                for j in range(h):
-                    w_leaf[j] = w_flat[ks[j]]
+            gather_packed(ks, packed, par)
             cut_gap = math.log(h) + delta
             for r in range(gstart[t], gstart[t + 1]):
                 leaf_log_prob(g[r], h, par, upper_tri, dbuf, acc, lp)
                 mx = row_max(lp, h)
                 if not (mx - LOGP_MARGIN - delta >= upper[lf]):
                     continue  # not certified: the caller computes the row densely
-                n_kept, s, _ = kept_weights(lp, h, mx, mx - cut_gap, kept, wts)
-                for q in range(nw):
-                    wacc[q] = 0.0
-                for u in range(n_kept):
-                    w = wts[u]
-                    wk = w_leaf[kept[u]] if local else w_flat[ks[kept[u]]]
-                    for q in range(nw):  # contiguous axpy: sum_k w_k [coefs_k | b_k]
-                        wacc[q] += w * wk[q]
+                # the maps are read in place (not copied per leaf): at ~6 queries per
+                # leaf a copy of the halo's maps cost more than the reads it saved
+                n_kept = kept_of(lp, h, mx - cut_gap, kept)
+                s = shifted_exp(lp, kept, n_kept, mx, wts, bits)
+                blend(n_kept, kept, wts, ks, w_flat, wacc)
                 for e in range(d_t):
                     val = wacc[e * (d_s + 1) + d_s]
                     for i in range(d_s):

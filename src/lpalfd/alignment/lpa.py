@@ -911,6 +911,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         self._comp = _sparse.Components.from_gmm(
             self._log_weights, self.means_, self.precisions_cholesky_
         )
+        # the compiled predict's layout of the index: built on the first large predict
+        self._layout: tuple[Any, bool] | None = None
 
     # ------------------------------------------------------------------ transfer
     @staticmethod
@@ -1091,9 +1093,12 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             from lpalfd.alignment import _kernels
 
             part, halos = index
-            out, ok = _kernels.predict(
-                part, halos, self._comp, g_all, xs, self._w_flat, self.coefs_.shape[1]
-            )
+            if self._layout is None:  # once per model: components renumbered in k-d order
+                self._layout = (
+                    _kernels.predict_layout(part, halos, self._comp, self._w_flat),
+                    _kernels._upper_tri(self._comp.prec_chol),
+                )
+            out, ok = _kernels.predict(part, halos, *self._layout, g_all, xs, self.coefs_.shape[1])
             rest = np.flatnonzero(~ok)
             if rest.size:
                 out[rest] = self._predict_dense(xs[rest], g_all[rest], exact)
