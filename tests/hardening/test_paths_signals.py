@@ -219,6 +219,8 @@ def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir):
     # machines. One that lands after the work (a fast machine) must be ignored: the
     # outputs are complete, the command exits 0 (a kill in the interpreter's 0.2 s
     # shutdown was a silent exit -15 before run() ignored late signals).
+    from lpalfd.transfer.model import TransferModel
+
     time.sleep(1.2)
     for sig, _code, _out, proc in runs:
         proc.send_signal(sig)
@@ -227,15 +229,14 @@ def test_interrupt_is_one_line_and_leaves_no_temporary_file(workdir):
         text = err.decode()
         assert "Traceback" not in text, text
         if proc.returncode == 0:  # finished before the signal: a complete model
-            from lpalfd.transfer.model import TransferModel
-
             TransferModel.load(out)
             continue
         # -sig: after the one line, Python re-raised SIGINT at exit (a Ctrl-C that hit an
         # import run by C code marks the interpreter): a shell reports it as 128 + sig too
         assert proc.returncode in (code, -sig), (proc.returncode, text)
         assert len(text.strip().splitlines()) == 1, text
-        assert not out.exists()
+        if out.exists():  # the signal came after the atomic rename: complete, never partial
+            TransferModel.load(out)
     assert not [p for p in workdir.iterdir() if p.name.endswith(".tmp")]
     assert pipe.stdout is not None
     pipe.stdout.read(10)
