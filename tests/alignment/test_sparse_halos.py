@@ -184,7 +184,10 @@ def test_predict_layout_renumbers_without_changing_predictions(seed, d, tol) -> 
     lay = _kernels.predict_layout(part, halos, comp, w_flat)
     assert lay.indices.dtype == np.int32
     ident = _kernels.PredictLayout(
-        halos.indices.astype(np.int32), _kernels.pack_components(comp), w_flat
+        halos.indices.astype(np.int32),
+        _kernels.pack_components(comp),
+        w_flat,
+        _kernels._upper_tri(comp.prec_chol),
     )
     for a, b in zip(halos.indptr[:-1], halos.indptr[1:], strict=True):
         seg = lay.indices[a:b]
@@ -195,9 +198,8 @@ def test_predict_layout_renumbers_without_changing_predictions(seed, d, tol) -> 
         )
     q = rng.uniform(-1.3, 1.3, size=(700, d))
     xs = rng.normal(size=(700, d))  # the maps' inputs (here not the GMM's columns)
-    upper = _kernels._upper_tri(comp.prec_chol)
-    out, ok = _kernels.predict(part, halos, lay, upper, q, xs, d_t)
-    ref, ok_ref = _kernels.predict(part, halos, ident, upper, q, xs, d_t)
+    out, ok = _kernels.predict(part, halos, lay, q, xs, d_t)
+    ref, ok_ref = _kernels.predict(part, halos, ident, q, xs, d_t)
     np.testing.assert_array_equal(ok, ok_ref)
     assert ok.mean() > 0.5
     np.testing.assert_allclose(out[ok], ref[ok], rtol=1e-12, atol=1e-13)

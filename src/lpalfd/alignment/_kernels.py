@@ -61,9 +61,9 @@ def _upper_tri(prec_chol: NDArray[np.float64]) -> bool:
 
 
 def _halo_args(halos: Any, comp: Any) -> tuple[Any, ...]:
-    """The halo CSR, its certificate and the components, as the kernels take them."""
-    return (halos.indptr, halos.indices, halos.upper, float(halos.delta), comp.const,
-            comp.means, comp.prec_chol, _upper_tri(comp.prec_chol))  # fmt: skip
+    """The halo CSR, its certificate and the components, as the E-step kernel takes them."""
+    return (halos.indptr, halos.indices, halos.upper, float(halos.delta),
+            pack_components(comp), _upper_tri(comp.prec_chol))  # fmt: skip
 
 
 def route(part: Any, x: NDArray[np.float64]) -> NDArray[np.intp]:
@@ -87,13 +87,14 @@ class PredictLayout:
     halo of a leaf, and the maps its points blend, are a few nearby runs of rows instead
     of ``H`` random ones: at K = 14,000 the blend's reads were memory-bound (2.0 -> 1.5
     us per query, one core). ``indices``: the halos in the new numbers (int32, sorted
-    within each halo); ``packed``: ``[mu | L^T | c]`` per component (one read per
-    component in the gather); ``w_flat``: the stacked maps in the new order.
+    within each halo); ``packed``: :func:`pack_components` in the new order;
+    ``w_flat``: the stacked maps in the new order; ``upper_tri``: :func:`_upper_tri`.
     """
 
     indices: NDArray[np.int32]
     packed: NDArray[np.float64]
     w_flat: NDArray[np.float64]
+    upper_tri: bool
 
     @property
     def nbytes(self) -> int:
@@ -101,8 +102,8 @@ class PredictLayout:
 
 
 def pack_components(comp: Any) -> NDArray[np.float64]:
-    """``(K, d + d*d + 1)`` rows ``[mu_k | L_k^T (row-major) | c_k]``: the layout
-    :func:`~lpalfd.alignment._numba_kernels.gather` writes, one row per component."""
+    """``(K, d + d*d + 1)`` rows ``[mu_k | L_k^T (row-major) | c_k]``, one per component:
+    what :func:`~lpalfd.alignment._numba_kernels.gather` reads."""
     k, d = comp.means.shape
     out = np.empty((k, d + d * d + 1))
     out[:, :d] = comp.means
@@ -125,6 +126,7 @@ def predict_layout(part: Any, halos: Any, comp: Any, w_flat: NDArray[np.float64]
         indices=kern.renumber_halos(halos.indptr, halos.indices, new_id),
         packed=np.ascontiguousarray(pack_components(comp)[order]),
         w_flat=np.ascontiguousarray(w_flat[order]),
+        upper_tri=_upper_tri(comp.prec_chol),
     )
 
 
@@ -132,7 +134,6 @@ def predict(
     part: Any,
     halos: Any,
     layout: PredictLayout,
-    upper_tri: bool,
     g: NDArray[np.float64],
     xs: NDArray[np.float64],
     d_t: int,
@@ -140,8 +141,7 @@ def predict(
     """Sparse LPA prediction of the certified rows; ``ok[i]`` False: compute row i densely.
 
     ``layout``: :func:`predict_layout` of the model (its stacked maps ``w_flat`` =
-    ``[coefs_k | intercepts_k]`` row-major, ``(K, d_t (d_s + 1))``); ``upper_tri``:
-    :func:`_upper_tri` of its precision factors.
+    ``[coefs_k | intercepts_k]`` row-major, ``(K, d_t (d_s + 1))``).
     """
     kern = _jit()
     g = np.ascontiguousarray(g, dtype=np.float64)
@@ -159,7 +159,7 @@ def predict(
         halos.upper,
         float(halos.delta),
         layout.packed,
-        bool(upper_tri),
+        layout.upper_tri,
         layout.w_flat,
         int(d_t),
         out_s,

@@ -74,19 +74,20 @@ def kept_weights(lp, h, mx, cut, kept, w):
 
 
 @nb.njit(cache=True, nogil=True)
-def gather(ks, const, means, prec_chol, par):
+def gather(ks, packed, par):
     """Halo parameters, component-minor, in one ``(d + d*d + 1, H)`` array ``par``.
 
-    Rows ``[0, d)``: ``mu_j``; row ``d + e*d + i``: ``L_j[i, e]``; last row: ``c_j``.
+    ``packed``: one row ``[mu_k | L_k^T (row-major) | c_k]`` per component (see
+    :func:`lpalfd.alignment._kernels.pack_components`), so that row ``[0, d)`` of
+    ``par`` is ``mu_j``, row ``d + e*d + i`` is ``L_j[i, e]`` and the last is ``c_j``;
+    one contiguous read per component (three from the ``(K, d)``, ``(K, d, d)`` and
+    ``(K,)`` arrays cost 1.2 instead of 0.8 us per query at K = 14,000).
     """
-    d = means.shape[1]
+    nr = packed.shape[1]
     for j in range(ks.size):
-        k = ks[j]
-        for i in range(d):
-            par[i, j] = means[k, i]
-            for e in range(d):
-                par[d + e * d + i, j] = prec_chol[k, i, e]
-        par[d + d * d, j] = const[k]
+        row = packed[ks[j]]
+        for i in range(nr):
+            par[i, j] = row[i]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -276,17 +277,6 @@ def shifted_exp(lp, kept, n, mx, w, bits):
 
 
 @nb.njit(cache=True, nogil=True)
-def gather_packed(ks, packed, par):
-    """As :func:`gather`, from one ``(K, d + d*d + 1)`` row per component (see
-    :func:`pack_components`): one contiguous read per component instead of three."""
-    nr = packed.shape[1]
-    for j in range(ks.size):
-        row = packed[ks[j]]
-        for i in range(nr):
-            par[i, j] = row[i]
-
-
-@nb.njit(cache=True, nogil=True)
 def blend(n, kept, wts, ks, w_flat, wacc):
     """``wacc = sum_t wts[t] w_flat[ks[kept[t]]]``, four rows per pass over ``wacc``."""
     nw = wacc.size
@@ -374,7 +364,7 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
             if h == 0:
                 continue
             ks = indices[a:b]
-            gather_packed(ks, packed, par)
+            gather(ks, packed, par)
             cut_gap = math.log(h) + delta
             for r in range(gstart[t], gstart[t + 1]):
                 leaf_log_prob(g[r], h, par, upper_tri, dbuf, acc, lp)
@@ -395,8 +385,8 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
-def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, const, means, prec_chol,
-          upper_tri, cuts, with_stats, stats, ll, labels, best, fail):  # fmt: skip
+def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, packed, upper_tri, cuts,
+          with_stats, stats, ll, labels, best, fail):  # fmt: skip
     d = x.shape[1]
     n_groups = cuts.size - 1
     hmax = 1
@@ -425,7 +415,7 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, const, means, p
                     failed = True
                 continue
             ks = indices[a:b]
-            gather(ks, const, means, prec_chol, par)
+            gather(ks, packed, par)
             cut_gap = math.log(h) + delta
             if with_stats:  # the leaf's statistics, contiguous; added to stats at its end
                 st_leaf[:h] = 0.0
@@ -646,6 +636,16 @@ def _sq(c):
 
 
 @nb.njit(cache=True, nogil=True)
+def _row_sq_dist(xc, r, c):
+    """``||xc[r] - xc[c]||^2`` (summed in coordinate order, as numpy's row sums)."""
+    s = 0.0
+    for i in range(xc.shape[1]):
+        t = xc[r, i] - xc[c, i]
+        s += t * t
+    return s
+
+
+@nb.njit(cache=True, nogil=True)
 def two_means_start(x, i0):
     """Centred ``x``, squared distances to the first seed ``xc[i0]`` and their sum."""
     n, d = x.shape
@@ -662,10 +662,7 @@ def two_means_start(x, i0):
     d0 = np.empty(n)
     pot = 0.0
     for r in range(n):
-        s = 0.0
-        for i in range(d):
-            t = xc[r, i] - xc[i0, i]
-            s += t * t
+        s = _row_sq_dist(xc, r, i0)
         d0[r] = s
         pot += s
     return xc, d0, pot
@@ -687,11 +684,7 @@ def two_means_finish(xc, d0, pot, i0, u, max_iter, tol):
         c = min(c, n - 1)
         s = 0.0
         for r in range(n):
-            dd = 0.0
-            for i in range(d):
-                v = xc[r, i] - xc[c, i]
-                dd += v * v
-            s += min(d0[r], dd)
+            s += min(d0[r], _row_sq_dist(xc, r, c))
         if s < best_pot:
             best_pot = s
             best_c = c

@@ -912,7 +912,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             self._log_weights, self.means_, self.precisions_cholesky_
         )
         # the compiled predict's layout of the index: built on the first large predict
-        self._layout: tuple[Any, bool] | None = None
+        self._layout: Any = None  # a _kernels.PredictLayout (numba is imported lazily)
 
     # ------------------------------------------------------------------ transfer
     @staticmethod
@@ -1094,11 +1094,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
 
             part, halos = index
             if self._layout is None:  # once per model: components renumbered in k-d order
-                self._layout = (
-                    _kernels.predict_layout(part, halos, self._comp, self._w_flat),
-                    _kernels._upper_tri(self._comp.prec_chol),
-                )
-            out, ok = _kernels.predict(part, halos, *self._layout, g_all, xs, self.coefs_.shape[1])
+                self._layout = _kernels.predict_layout(part, halos, self._comp, self._w_flat)
+            out, ok = _kernels.predict(part, halos, self._layout, g_all, xs, self.coefs_.shape[1])
             rest = np.flatnonzero(~ok)
             if rest.size:
                 out[rest] = self._predict_dense(xs[rest], g_all[rest], exact)
