@@ -25,9 +25,14 @@ def _fk(q: np.ndarray, l1: float, l2: float) -> np.ndarray:
     return np.stack([x, y, z], axis=1)
 
 
-def arm_pair(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` paired babbling samples ``(source (n, 7), target (n, 7))``."""
-    q = np.random.default_rng(seed).uniform(-1.5, 1.5, size=(n, 4))
+def arm_pair(n: int, seed: int = 0, half_range: float = 1.5) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` paired babbling samples ``(source (n, 7), target (n, 7))``.
+
+    Source joints uniform in ``[-half_range, half_range]`` rad (default 1.5: the
+    scaling benchmark's pair); a wider range at the same samples per unit volume
+    gives more components at the same overlap between them.
+    """
+    q = np.random.default_rng(seed).uniform(-half_range, half_range, size=(n, 4))
     qt = q + 0.35 * np.sin(1.5 * q)
     return (
         np.hstack([q, _fk(q, 0.30, 0.25)]),

@@ -97,10 +97,13 @@ from lpalfd.exceptions import ConfigError, FileFormatError, LpalfdError, Resourc
 __all__ = ["LocalProcrustesAnalysis"]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
-# Rows per predict chunk are chosen so that one chunk's (rows, K, d) temporaries stay
-# around this many float64 elements (~2 MB, cache friendly): big enough for BLAS, small in memory.
+# Rows per predict chunk are chosen so that one chunk's (rows, K) temporaries stay
+# around this many float64 elements (~2 MB, cache friendly): big enough for BLAS, small in
+# memory; at least _MIN_CHUNK rows (the direct form's (rows, K, d) then stays below ~60 MB
+# up to K = 14,000: with 1,024 rows, exact=True on 1,000 rows at K = 7,733 grew the RSS
+# by 0.47 GB).
 _CHUNK_ELEMS = 262_144
-_MIN_CHUNK, _MAX_CHUNK = 1024, 8192
+_MIN_CHUNK, _MAX_CHUNK = 128, 8192
 _FAST_LOGP_TOL = _gmm.FAST_LOGP_TOL
 _EM_METHODS = ("numpy", "sklearn")
 _ALGORITHMS = ("auto", "sparse", "dense")
@@ -119,9 +122,16 @@ _AUTO_NK = 10_000_000
 _EM_LEAF = 512
 # Compiled kernels (numba; ~10-25 s to compile once, then cached): initEM from this many
 # samples on, predict from this much dense work on (M rows x K components; below, the
-# exact dense predict takes < ~0.2 s and needs no compilation).
+# dense predict takes < ~0.1 s and needs no compilation: a demonstration's few hundred
+# rows on models up to K ~ 10,000).  Loading the cached kernel costs ~0.6 s once per
+# process, a call then 2-20 ms where the dense predict of the same batch takes longer
+# the thinner the components: 4-DoF benchmark pair, 2,000 rows, dense / kernel
+# (second call): K = 421: 10 / 3 ms, K = 1,687: 172 / 4.5 ms (the quadratic form's
+# rounding bound fails on 73 % of the rows, recomputed by the direct form), K =
+# 14,011: 0.7-1.0 s / 20 ms at 1,400 rows (the former threshold 2e7: 1,400 rows took
+# 60 times longer than 1,500).
 _KERNEL_MIN_N = 20_000
-_KERNEL_MIN_WORK = 20_000_000
+_KERNEL_MIN_WORK = 2_000_000
 # algorithm="auto": predict through the certified index from this many components on
 # (dense predict runs at ~1.6e8 / K points/s on 2 cores, the index at ~1e6 whatever K).
 _INDEX_MIN_K = 64
@@ -1072,7 +1082,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         exact : bool, default=False
             How the responsibilities are computed, see :meth:`responsibilities`
             (models with a certified index: False is the compiled halo kernel for
-            batches with M x K >= 2e7, within ``4 * resp_tol * max_k ||f_k(x) - y(x)||``
+            batches with M x K >= 2e6, within ``4 * resp_tol * max_k ||f_k(x) - y(x)||``
             of the exact prediction, and the exact dense computation for smaller
             batches; True uses all K components, exactly).
 
