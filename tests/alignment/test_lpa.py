@@ -175,6 +175,24 @@ def test_responsibilities_match_sklearn_gmm(fitted_small) -> None:
     np.testing.assert_array_equal(lpa.predict_labels(x), lpa.labels_)
 
 
+@pytest.mark.parametrize("model", ["dense", "sparse"])
+def test_predict_labels_in_row_blocks_match_the_whole_matrix(
+    model, fitted_small, sparse_dense_pair, monkeypatch
+) -> None:
+    """Labels come in blocks of rows (never the whole (M, K) matrix; a model with an
+    index takes the rows in k-d order): blocks of 1 to 7 rows, the last one short, give
+    the argmax of the whole responsibility matrix, in the input order."""
+    from lpalfd.alignment import lpa as lpa_mod
+
+    lpa, x = (fitted_small[0], fitted_small[1]) if model == "dense" else sparse_dense_pair[::2]
+    assert (getattr(lpa, "_index", None) is not None) == (model == "sparse")
+    q = np.vstack([x[:40], x[:23] + 0.02])
+    whole = np.argmax(lpa.responsibilities(q), axis=1)
+    for rows in (1, 2, 7):
+        monkeypatch.setattr(lpa_mod, "_LABEL_BLOCK_ELEMS", rows * lpa.n_components_)
+        np.testing.assert_array_equal(lpa.predict_labels(q), whole)
+
+
 def test_predict_is_the_weighted_sum_of_local_maps(fitted_small) -> None:
     lpa, x, _ = fitted_small
     q = x[:50] + 0.01

@@ -103,6 +103,8 @@ _LOG_2PI = float(np.log(2.0 * np.pi))
 # up to K = 14,000: with 1,024 rows, exact=True on 1,000 rows at K = 7,733 grew the RSS
 # by 0.47 GB).
 _CHUNK_ELEMS = 262_144
+#: predict_labels: (rows, K) responsibilities per block, ~128 MB.
+_LABEL_BLOCK_ELEMS = 16_777_216
 _MIN_CHUNK, _MAX_CHUNK = 128, 8192
 _FAST_LOGP_TOL = _gmm.FAST_LOGP_TOL
 _EM_METHODS = ("numpy", "sklearn")
@@ -1135,8 +1137,26 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         return out
 
     def predict_labels(self, source: ArrayLike) -> NDArray[np.intp]:
-        """Index of the most responsible component for every query, shape ``(M,)``."""
-        return np.argmax(self.responsibilities(source), axis=1)
+        """Index of the most responsible component for every query, shape ``(M,)``.
+
+        Computed in row blocks of about ``_LABEL_BLOCK_ELEMS / K`` rows, never as the
+        whole ``(M, K)`` responsibility matrix (10^6 queries at K = 14,000 would be 112 GB).
+        """
+        xs = self._check_query(source)
+        step = max(1, _LABEL_BLOCK_ELEMS // self.n_components_)
+        order = np.arange(xs.shape[0])
+        index = getattr(self, "_index", None)
+        if index is not None and xs.shape[0] > step:
+            # blocks of nearby rows (by k-d leaf): each block then visits few leaves, as
+            # one call on all rows would (50,000 queries at K = 7,733: 5.7 s; in input
+            # order 20 s; one call 13.6 s and 3.2 GB)
+            leaf = index[0].route(np.ascontiguousarray(xs[:, self.gmm_columns_]))
+            order = np.argsort(leaf, kind="stable")
+        out = np.empty(xs.shape[0], dtype=np.intp)
+        for a in range(0, xs.shape[0], step):
+            rows = order[a : a + step]
+            out[rows] = np.argmax(self.responsibilities(xs[rows]), axis=1)
+        return out
 
     # ------------------------------------------------------------------ persistence
     def _json_params(self) -> dict[str, Any]:
