@@ -1139,8 +1139,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
     def predict_labels(self, source: ArrayLike) -> NDArray[np.intp]:
         """Index of the most responsible component for every query, shape ``(M,)``.
 
-        Computed in row blocks of about ``_LABEL_BLOCK_ELEMS / K`` rows, never as the
-        whole ``(M, K)`` responsibility matrix (10^6 queries at K = 14,000 would be 112 GB).
+        Computed in row blocks of about ``1.7e7 / K`` rows (~128 MB of responsibilities
+        each), never as the whole ``(M, K)`` matrix (10^6 queries at K = 14,000 would be
+        112 GB); the labels are those of :meth:`responsibilities`.
         """
         xs = self._check_query(source)
         step = max(1, _LABEL_BLOCK_ELEMS // self.n_components_)
