@@ -6,8 +6,9 @@ Run on demand (not a test)::
     python bench/bench_predict_batches.py --sizes 40000 --rows 200 1000 5000
 
 ``LocalProcrustesAnalysis.predict`` computes a batch densely over all K components
-(no compilation) below ``M x K = _KERNEL_MIN_WORK`` and through the compiled halo
-kernel from there on.  For every model (sparse fit of the 4-DoF pair of
+(no compilation) while its estimated dense work (``M x K``, more where the quadratic
+form's rounding bound fails: ``_dense_work``) is below ``_KERNEL_MIN_WORK``, and
+through the compiled halo kernel from there on.  For every model (sparse fit of the 4-DoF pair of
 ``bench/_arm_pair.py``, default hyper-parameters) and batch size this prints the
 time of both paths side by side (in-process, after a warm-up call, best of 3) and the
 path ``predict`` takes, and the largest difference of the kernel from the exact
@@ -69,7 +70,8 @@ def main() -> None:
                 times[name] = _best(lpa.predict, xq)
             lpa_mod._KERNEL_MIN_WORK = default
             diff = float(np.abs(pred - lpa.predict(xq, exact=True)).max())
-            uses = "kernel" if m * k >= default else "dense"
+            g = np.ascontiguousarray(xq[:, lpa.gmm_columns_])
+            uses = "kernel" if lpa._dense_work(g) >= default else "dense"
             print(f"{n:>8} {k:>6} {m:>6} {m * k:>8.1e} {times['dense'] * 1e3:>9.1f} "
                   f"{times['kernel'] * 1e3:>9.1f} {uses:>12} {diff:>19.1e}", flush=True)  # fmt: skip
 

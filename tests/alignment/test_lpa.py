@@ -42,7 +42,7 @@ def rmse(a: np.ndarray, b: np.ndarray) -> float:
 @pytest.fixture(autouse=True)
 def _compiled_predict_for_any_size(monkeypatch):
     """Predict through the compiled kernel whatever the batch (by default only from
-    M x K = 2e6 on): the tests here check the kernel on small query sets."""
+    M x K = 2e6-2e7 on): the tests here check the kernel on small query sets."""
     from lpalfd.alignment import lpa as lpa_mod
 
     monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_WORK", 0)

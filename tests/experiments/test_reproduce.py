@@ -87,7 +87,8 @@ def test_fig14_outputs_schema_and_lpa_below_pa(fig14_out: Path) -> None:
         assert len(ik["per_size"]["encoding_mean"]) == 2
         # the paper's main finding, even at these sizes
         assert np.all(np.array(f["lpa"]["mapping_mean"]) < np.array(f["pa"]["mapping_mean"]))
-    rows = list(csv.DictReader((fig14_out / "fig14.csv").open()))
+    with (fig14_out / "fig14.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
     assert {r["method"] for r in rows if r["protocol"] == "paper"} == {"pa", "lpa", "ik"}
     assert {r["method"] for r in rows if r["protocol"] == "ours"} == {"pa", "lpa", "lpa+refine",
                                                                        "ik"}  # fmt: skip

@@ -123,19 +123,22 @@ _AUTO_NK = 10_000_000
 # below the local training density (99.99% of them; 4 nats: 98%, the rest dense).
 _EM_LEAF = 512
 # Compiled kernels (numba; ~10-25 s to compile once, then cached): initEM from this many
-# samples on, predict from this much dense work on (M rows x K components; below, the
-# dense predict takes < ~0.1 s and needs no compilation: a demonstration's few hundred
-# rows on models up to K ~ 10,000).  Loading the cached kernel costs ~0.6 s once per
-# process, a call then 2-20 ms where the dense predict of the same batch takes longer
-# the thinner the components: 4-DoF benchmark pair, 2,000 rows, dense / kernel
-# (second call): K = 421: 10 / 3 ms, K = 1,687: 172 / 4.5 ms (the quadratic form's
-# rounding bound fails on 73 % of the rows, recomputed by the direct form), K =
-# 14,011: 0.7-1.0 s / 20 ms at 1,400 rows (the former threshold 2e7: 1,400 rows took
-# 60 times longer than 1,500).
+# samples on, predict from this much dense work on (M rows x K components, counted in
+# quadratic-form entries: a row whose rounding bound fails takes the direct form over all
+# K, ~10 entries' cost each; below, the dense predict takes < ~0.1-0.2 s and needs no
+# numba: loading the cached kernel costs ~0.6 s once per process, a call then 2-20 ms).
+# Thin components make the bound fail (4-DoF benchmark pair, 2,000 rows: 0 % of the rows
+# at K = 421, 73 % at K = 1,687, 34 % at K = 14,011), and a dense threshold on M x K
+# alone made 1,400 rows at K = 14,011 take 0.7-1.0 s (dense) and 1,500 rows 15 ms
+# (kernel).  Below _KERNEL_MIN_ROWS_WORK (M x K) the dense path is taken regardless.
 _KERNEL_MIN_N = 20_000
-_KERNEL_MIN_WORK = 2_000_000
+_KERNEL_MIN_WORK = 20_000_000
+_KERNEL_MIN_ROWS_WORK = 2_000_000
+_DIRECT_COST = 10.0
 # algorithm="auto": predict through the certified index from this many components on
-# (dense predict runs at ~1.6e8 / K points/s on 2 cores, the index at ~1e6 whatever K).
+# (dense predict runs at ~1.6e8 / K points/s on 2 cores where its quadratic bound holds,
+# ~2e7 / K where it fails; the index at 1-2e6 up to K ~ 2,000 and 4-9e5 at K = 7,700-14,000
+# on the 4-DoF benchmark pair: its cost per query is the overlap, which grows with N there).
 _INDEX_MIN_K = 64
 _PREDICT_LEAF = 32
 _PREDICT_SLACK = 10.0
@@ -1084,9 +1087,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         exact : bool, default=False
             How the responsibilities are computed, see :meth:`responsibilities`
             (models with a certified index: False is the compiled halo kernel for
-            batches with M x K >= 2e6, within ``4 * resp_tol * max_k ||f_k(x) - y(x)||``
-            of the exact prediction, and the exact dense computation for smaller
-            batches; True uses all K components, exactly).
+            large batches, M x K >= 2e7, or >= 2e6 when the dense computation's
+            rounding bound fails on many rows, within
+            ``4 * resp_tol * max_k ||f_k(x) - y(x)||`` of the exact prediction, and the
+            exact dense computation for smaller batches; True uses all K components,
+            exactly).
 
         Returns
         -------
@@ -1097,11 +1102,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         out = np.empty((xs.shape[0], self.coefs_.shape[1]))
         g_all = np.ascontiguousarray(xs[:, self.gmm_columns_])
         index = getattr(self, "_index", None)
-        # the compiled halo kernel when the dense work would be large (M x K >=
-        # _KERNEL_MIN_WORK log-densities); smaller batches are computed exactly over all
-        # K (cheap, and no compilation for a demonstration's few hundred rows)
-        big = xs.shape[0] * self.n_components_ >= _KERNEL_MIN_WORK
-        if index is not None and not exact and big:
+        # the compiled halo kernel when the dense work would be large (see
+        # _KERNEL_MIN_WORK); smaller batches are computed exactly over all K (cheap, and
+        # no compilation for a demonstration's few hundred rows)
+        big = index is not None and not exact and self._dense_work(g_all) >= _KERNEL_MIN_WORK
+        if big:
             from lpalfd.alignment import _kernels
 
             part, halos = index
@@ -1114,6 +1119,17 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             return out
         out[:] = self._predict_dense(xs, g_all, exact)
         return out
+
+    def _dense_work(self, g: NDArray[np.float64]) -> float:
+        """Dense predict's cost in quadratic-form entries: ``M K (1 + c f)``, ``f`` the
+        fraction of rows whose rounding bound fails (recomputed by the direct form, ``c``
+        = ``_DIRECT_COST``); O(M), computed only between the two thresholds."""
+        work = float(g.shape[0] * self.n_components_)
+        if work < _KERNEL_MIN_ROWS_WORK or work >= _KERNEL_MIN_WORK:
+            return work
+        phi = _gmm.quadratic_features(g, self._qf.centre)
+        bad = ~(_gmm.quadratic_error_bound(phi, self._qf) <= _FAST_LOGP_TOL)
+        return work * (1.0 + _DIRECT_COST * float(np.mean(bad)))
 
     def _predict_dense(
         self, xs: NDArray[np.float64], g_all: NDArray[np.float64], exact: bool
