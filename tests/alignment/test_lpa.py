@@ -175,6 +175,33 @@ def test_responsibilities_match_sklearn_gmm(fitted_small) -> None:
     np.testing.assert_array_equal(lpa.predict_labels(x), lpa.labels_)
 
 
+def test_dense_work_counts_the_rows_whose_quadratic_bound_fails(sparse_dense_pair, monkeypatch):
+    """Predict's choice of path: M x K entries, each row whose rounding bound fails
+    (direct form over all K) counted _DIRECT_COST more; only between the two thresholds
+    (below: dense whatever; above: the kernel whatever)."""
+    from lpalfd.alignment import lpa as lpa_mod
+
+    sp, _, x = sparse_dense_pair
+    g = np.ascontiguousarray(x[:, sp.gmm_columns_])
+    mk = float(g.shape[0] * sp.n_components_)
+    monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_ROWS_WORK", 0.5 * mk)
+    monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_WORK", 2.0 * mk)
+    monkeypatch.setattr(lpa_mod, "_FAST_LOGP_TOL", np.inf)  # no row fails
+    assert sp._dense_work(g) == mk
+    monkeypatch.setattr(lpa_mod, "_FAST_LOGP_TOL", -1.0)  # every row fails
+    assert sp._dense_work(g) == pytest.approx(mk * (1.0 + lpa_mod._DIRECT_COST))
+    half = np.concatenate(
+        [np.zeros(g.shape[0] // 2, bool), np.ones(g.shape[0] - g.shape[0] // 2, bool)]
+    )
+    monkeypatch.setattr(
+        lpa_mod._gmm, "quadratic_error_bound", lambda phi, qf: np.where(half, 1.0, 0.0)
+    )
+    monkeypatch.setattr(lpa_mod, "_FAST_LOGP_TOL", 0.5)  # the second half fails
+    assert sp._dense_work(g) == pytest.approx(mk * (1.0 + lpa_mod._DIRECT_COST * np.mean(half)))
+    monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_ROWS_WORK", 2.0 * mk)  # below the floor
+    assert sp._dense_work(g) == mk
+
+
 @pytest.mark.parametrize("model", ["dense", "sparse"])
 def test_predict_labels_in_row_blocks_match_the_whole_matrix(
     model, fitted_small, sparse_dense_pair, monkeypatch
