@@ -184,7 +184,7 @@ def test_dense_work_counts_the_rows_whose_quadratic_bound_fails(sparse_dense_pai
     sp, _, x = sparse_dense_pair
     g = np.ascontiguousarray(x[:, sp.gmm_columns_])
     mk = float(g.shape[0] * sp.n_components_)
-    monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_ROWS_WORK", 0.5 * mk)
+    monkeypatch.setattr(lpa_mod, "_DENSE_BELOW_MK", 0.5 * mk)
     monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_WORK", 2.0 * mk)
     monkeypatch.setattr(lpa_mod, "_FAST_LOGP_TOL", np.inf)  # no row fails
     assert sp._dense_work(g) == mk
@@ -198,7 +198,7 @@ def test_dense_work_counts_the_rows_whose_quadratic_bound_fails(sparse_dense_pai
     )
     monkeypatch.setattr(lpa_mod, "_FAST_LOGP_TOL", 0.5)  # the second half fails
     assert sp._dense_work(g) == pytest.approx(mk * (1.0 + lpa_mod._DIRECT_COST * np.mean(half)))
-    monkeypatch.setattr(lpa_mod, "_KERNEL_MIN_ROWS_WORK", 2.0 * mk)  # below the floor
+    monkeypatch.setattr(lpa_mod, "_DENSE_BELOW_MK", 2.0 * mk)  # below the floor
     assert sp._dense_work(g) == mk
 
 

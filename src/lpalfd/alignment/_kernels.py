@@ -96,10 +96,6 @@ class PredictLayout:
     w_flat: NDArray[np.float64]
     upper_tri: bool
 
-    @property
-    def nbytes(self) -> int:
-        return int(self.indices.nbytes + self.packed.nbytes + self.w_flat.nbytes)
-
 
 def pack_components(comp: Any) -> NDArray[np.float64]:
     """``(K, d + d*d + 1)`` rows ``[mu_k | L_k^T (row-major) | c_k]``, one per component:

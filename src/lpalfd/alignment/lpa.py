@@ -103,9 +103,9 @@ _LOG_2PI = float(np.log(2.0 * np.pi))
 # up to K = 14,000: with 1,024 rows, exact=True on 1,000 rows at K = 7,733 grew the RSS
 # by 0.47 GB).
 _CHUNK_ELEMS = 262_144
+_MIN_CHUNK, _MAX_CHUNK = 128, 8192
 #: predict_labels: (rows, K) responsibilities per block, ~128 MB.
 _LABEL_BLOCK_ELEMS = 16_777_216
-_MIN_CHUNK, _MAX_CHUNK = 128, 8192
 _FAST_LOGP_TOL = _gmm.FAST_LOGP_TOL
 _EM_METHODS = ("numpy", "sklearn")
 _ALGORITHMS = ("auto", "sparse", "dense")
@@ -130,10 +130,10 @@ _EM_LEAF = 512
 # Thin components make the bound fail (4-DoF benchmark pair, 2,000 rows: 0 % of the rows
 # at K = 421, 73 % at K = 1,687, 34 % at K = 14,011), and a dense threshold on M x K
 # alone made 1,400 rows at K = 14,011 take 0.7-1.0 s (dense) and 1,500 rows 15 ms
-# (kernel).  Below _KERNEL_MIN_ROWS_WORK (M x K) the dense path is taken regardless.
+# (kernel).  Below _DENSE_BELOW_MK (M x K) the dense path is taken regardless.
 _KERNEL_MIN_N = 20_000
 _KERNEL_MIN_WORK = 20_000_000
-_KERNEL_MIN_ROWS_WORK = 2_000_000
+_DENSE_BELOW_MK = 2_000_000
 _DIRECT_COST = 10.0
 # algorithm="auto": predict through the certified index from this many components on
 # (dense predict runs at ~1.6e8 / K points/s on 2 cores where its quadratic bound holds,
@@ -1125,7 +1125,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         fraction of rows whose rounding bound fails (recomputed by the direct form, ``c``
         = ``_DIRECT_COST``); O(M), computed only between the two thresholds."""
         work = float(g.shape[0] * self.n_components_)
-        if work < _KERNEL_MIN_ROWS_WORK or work >= _KERNEL_MIN_WORK:
+        if work < _DENSE_BELOW_MK or work >= _KERNEL_MIN_WORK:
             return work
         phi = _gmm.quadratic_features(g, self._qf.centre)
         bad = ~(_gmm.quadratic_error_bound(phi, self._qf) <= _FAST_LOGP_TOL)
