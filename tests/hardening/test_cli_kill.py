@@ -89,11 +89,12 @@ def _check_file(path: Path, old: bytes) -> None:
 
 REPRODUCE = ["reproduce", "fig14", "--quick", "--dataset", "lasa", "--sizes", "200", "--runs",
              "1", "--shapes", "Sshape", "--demos", "1", "--robots", "pr2", "--no-progress"]  # fmt: skip
-FIG14 = ("fig14.png", "fig14.json", "fig14.csv")
+# what a complete run writes (one figure per protocol: ours and the paper's)
+FIG14 = ("fig14_ours.png", "fig14_paper.png", "fig14.json", "fig14.csv")
 
 
 def _old_output_folder(target: Path) -> dict[str, bytes]:
-    """A previous output folder (marker + the three files of an earlier run)."""
+    """A previous output folder (marker + the files of an earlier run)."""
     from lpalfd.io.outdir import atomic_output_dir
 
     with atomic_output_dir(target) as tmp:
@@ -116,7 +117,9 @@ def _check_folder(target: Path, old: dict[str, bytes], sig: int) -> None:
     assert len(same) in (0, len(old)), (sig, same)
     if not same:
         json.loads(now["fig14.json"])
-        assert now["fig14.png"].startswith(b"\x89PNG")
+        for name in FIG14:
+            if name.endswith(".png"):
+                assert now[name].startswith(b"\x89PNG"), name
     if sig == signal.SIGTERM:
         left = [p.name for p in target.parent.iterdir() if p.name.startswith(f".{target.name}.")]
         assert not left, left

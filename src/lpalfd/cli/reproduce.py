@@ -141,7 +141,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     sub = p.add_subparsers(dest="what", metavar="WHAT")
     helps = {
-        "fig14": "error vs training sample size for PA / LPA / IK (fig14.png/.json/.csv)",
+        "fig14": "error vs training sample size for PA / LPA / IK (fig14.json/.csv, fig14_<protocol>.png)",
         "table2": "three routes to the Meka (table2.json/.md, fig17.png)",
         "letters": "reproduced letters on the ground truth (Figs. 15, 16, 18)",
         "all": "everything above and report.md (ours vs the paper's, claims checked)",
