@@ -81,13 +81,26 @@ def gather(ks, packed, par):
     :func:`lpalfd.alignment._kernels.pack_components`), so that row ``[0, d)`` of
     ``par`` is ``mu_j``, row ``d + e*d + i`` is ``L_j[i, e]`` and the last is ``c_j``;
     one contiguous read per component (three from the ``(K, d)``, ``(K, d, d)`` and
-    ``(K,)`` arrays cost 1.2 instead of 0.8 us per query at K = 14,000).
+    ``(K,)`` arrays cost 1.2 instead of 0.8 us per query at K = 14,000).  Eight
+    components per pass, so that each row of ``par`` gets eight consecutive stores
+    (measured per 525-component halo at K = 14,000: 4.0 us, one component per pass 4.7).
     """
     nr = packed.shape[1]
-    for j in range(ks.size):
-        row = packed[ks[j]]
+    h = ks.size
+    j = 0
+    while j + 8 <= h:
+        a0, a1, a2, a3 = packed[ks[j]], packed[ks[j + 1]], packed[ks[j + 2]], packed[ks[j + 3]]
+        a4, a5, a6, a7 = packed[ks[j + 4]], packed[ks[j + 5]], packed[ks[j + 6]], packed[ks[j + 7]]
         for i in range(nr):
-            par[i, j] = row[i]
+            p = par[i]
+            p[j], p[j + 1], p[j + 2], p[j + 3] = a0[i], a1[i], a2[i], a3[i]
+            p[j + 4], p[j + 5], p[j + 6], p[j + 7] = a4[i], a5[i], a6[i], a7[i]
+        j += 8
+    while j < h:
+        a0 = packed[ks[j]]
+        for i in range(nr):
+            par[i, j] = a0[i]
+        j += 1
 
 
 @nb.njit(cache=True, nogil=True)
@@ -276,26 +289,46 @@ def shifted_exp(lp, kept, n, mx, w, bits):
     return (s0 + s1) + (s2 + s3)
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, nogil=True, fastmath={"contract"})
 def blend(n, kept, wts, ks, w_flat, wacc):
-    """``wacc = sum_t wts[t] w_flat[ks[kept[t]]]``, four rows per pass over ``wacc``."""
+    """``wacc = sum_t wts[t] w_flat[ks[kept[t]]]``, eight rows per pass over ``wacc``.
+
+    Each entry of ``wacc`` is loaded once per eight rows and gets a chain of eight
+    fused multiply-adds (``contract``): one vector load, eight FMAs with a memory operand
+    and one store per four entries.  Measured against four rows per pass summed as a
+    tree of products: 1.6 -> 1.2 us per query for the blend alone (one core, 156 rows
+    of 56 at K = 14,000); with the eight-wide :func:`gather`, the whole-process time
+    of 200,000-query predicts fell to 0.91-0.95 of before (paired runs at K = 1,687
+    and 14,011).
+    """
     nw = wacc.size
     for q in range(nw):
         wacc[q] = 0.0
     u = 0
-    while u + 4 <= n:
+    while u + 8 <= n:
         w0, w1, w2, w3 = wts[u], wts[u + 1], wts[u + 2], wts[u + 3]
-        i0, i1, i2, i3 = ks[kept[u]], ks[kept[u + 1]], ks[kept[u + 2]], ks[kept[u + 3]]
+        w4, w5, w6, w7 = wts[u + 4], wts[u + 5], wts[u + 6], wts[u + 7]
+        r0, r1 = w_flat[ks[kept[u]]], w_flat[ks[kept[u + 1]]]
+        r2, r3 = w_flat[ks[kept[u + 2]]], w_flat[ks[kept[u + 3]]]
+        r4, r5 = w_flat[ks[kept[u + 4]]], w_flat[ks[kept[u + 5]]]
+        r6, r7 = w_flat[ks[kept[u + 6]]], w_flat[ks[kept[u + 7]]]
         for q in range(nw):
-            wacc[q] += (w0 * w_flat[i0, q] + w1 * w_flat[i1, q]) + (
-                w2 * w_flat[i2, q] + w3 * w_flat[i3, q]
-            )
-        u += 4
+            v = wacc[q]
+            v += w0 * r0[q]
+            v += w1 * r1[q]
+            v += w2 * r2[q]
+            v += w3 * r3[q]
+            v += w4 * r4[q]
+            v += w5 * r5[q]
+            v += w6 * r6[q]
+            v += w7 * r7[q]
+            wacc[q] = v
+        u += 8
     while u < n:
         w0 = wts[u]
-        i0 = ks[kept[u]]
+        r0 = w_flat[ks[kept[u]]]
         for q in range(nw):
-            wacc[q] += w0 * w_flat[i0, q]
+            wacc[q] += w0 * r0[q]
         u += 1
 
 
