@@ -5,6 +5,7 @@ Run on demand (not a test)::
     python bench/bench_lpa_scaling.py                       # N = 10k, 40k; sparse and dense
     python bench/bench_lpa_scaling.py --sizes 10000 40000 200000 --algorithms sparse
     python bench/bench_lpa_scaling.py --sizes 1000000 --algorithms sparse --verbose
+    python bench/bench_lpa_scaling.py --sizes 200000 --algorithms sparse --resp-tol 1e-6
 
 Every (N, algorithm) runs in its own subprocess under ``/usr/bin/time -v`` so that the
 peak RSS is the whole process's (data generation included).  Data: the non-linear pair
@@ -28,7 +29,9 @@ prediction on them.  On this pair the overlap grows with N (the joint box is fix
 so the components get thinner).  ``--density N0`` widens the joint box with N instead
 (half range ``1.5 (N / N0)^(1/4)`` rad: the samples per unit volume of ``N0`` samples
 in +-1.5 rad), which keeps the overlap about constant while K grows with N: that
-separates the cost of K from the cost of overlap.
+separates the cost of K from the cost of overlap.  ``--resp-tol`` sets the estimator's
+``resp_tol`` (default 1e-12: the weight a point may leave out, which sets the halos'
+and the per-point cut's width, so the overlap a query pays for).
 """
 
 from __future__ import annotations
@@ -88,7 +91,9 @@ def _overlap(lpa: object, xq: np.ndarray) -> tuple[float, float, float]:
     return float(h.mean()), float(kept.mean()), diff
 
 
-def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool, density: int) -> None:
+def _child(
+    n: int, algorithm: str, n_query: int, seed: int, verbose: bool, density: int, resp_tol: float
+) -> None:
     sys.path.insert(0, str(HERE))
     from _arm_pair import _fk, arm_pair
     from lpalfd import LocalProcrustesAnalysis
@@ -98,7 +103,9 @@ def _child(n: int, algorithm: str, n_query: int, seed: int, verbose: bool, densi
     xq, yq = arm_pair(n_query, seed + 1000, half)
     from lpalfd.alignment.lpa import _estimate_fit_bytes
 
-    lpa = LocalProcrustesAnalysis(random_state=seed, algorithm=algorithm, verbose=verbose)
+    lpa = LocalProcrustesAnalysis(
+        random_state=seed, algorithm=algorithm, verbose=verbose, resp_tol=resp_tol
+    )
     import resource
 
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -166,6 +173,8 @@ def _run(n: int, algorithm: str, args: argparse.Namespace) -> dict:
         str(args.seed),
         "--density",
         str(args.density),
+        "--resp-tol",
+        repr(args.resp_tol),
     ]
     if args.verbose:
         cmd.append("--verbose")
@@ -212,11 +221,13 @@ def main() -> None:
     ap.add_argument("--compare", type=int, nargs="*", default=[], metavar="N")
     ap.add_argument("--density", type=int, default=0, metavar="N0",
                     help="widen the joint box with N at the density of N0 samples in +-1.5 rad")  # fmt: skip
+    ap.add_argument("--resp-tol", type=float, default=1e-12,
+                    help="the estimator's resp_tol (default 1e-12)")  # fmt: skip
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
         _child(int(args.child[0]), args.child[1], args.n_query, args.seed, args.verbose,
-               args.density)  # fmt: skip
+               args.density, args.resp_tol)  # fmt: skip
         return
     print(f"{'N':>9} {'algorithm':>9} {'K':>6} {'fit s':>8} {'fit CPU s':>9} {'iters':>5} {'peak RSS GB':>11} "
           f"{'fit RSS GB':>10} {'guard est GB':>12} {'predict pts/s':>13} {'task mm':>8} {'RMSE':>8} {'load':>5} "
