@@ -166,6 +166,33 @@ def test_compiled_exp_weights_match_numpy(seed: int, n: int, low: float) -> None
     assert s == pytest.approx(ref.sum(), rel=1e-15, abs=0)
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**16), h=st.integers(0, 40), nw=st.sampled_from([3, 8, 56]))
+def test_compiled_gather_and_blend_match_numpy(seed: int, h: int, nw: int) -> None:
+    """predict's gather is the transpose of the halo's packed rows, and its blend the
+    weighted sum of the kept maps (to rounding), for halo and kept sizes on both sides
+    of the kernels' eight-wide passes, with the unused scratch left alone."""
+    from lpalfd.alignment import _kernels
+
+    kern = _kernels._jit()
+    rng = np.random.default_rng(seed)
+    k = 50
+    packed = rng.normal(size=(k, 21))
+    ks = rng.choice(k, size=h, replace=False).astype(np.int32)
+    par = np.full((21, h + 3), np.nan)
+    kern.gather(ks, packed, par)
+    np.testing.assert_array_equal(par[:, :h], packed[ks].T)
+    assert np.all(np.isnan(par[:, h:]))
+    w_flat = rng.normal(size=(k, nw))
+    n = int(rng.integers(0, h + 1))
+    kept = np.sort(rng.choice(h, size=n, replace=False)).astype(np.intp)
+    wts = rng.uniform(0.0, 1.0, size=h + 2)
+    wacc = np.full(nw, np.nan)
+    kern.blend(n, kept, wts, ks, w_flat, wacc)
+    ref = wts[:n] @ w_flat[ks[kept]] if n else np.zeros(nw)
+    np.testing.assert_allclose(wacc, ref, rtol=0, atol=1e-13)
+
+
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(0, 2**16), d=st.sampled_from([3, 4]), tol=st.sampled_from([1e-12, 1e-3]))
 def test_predict_layout_renumbers_without_changing_predictions(seed, d, tol) -> None:
