@@ -129,6 +129,14 @@ def quadratic_error_bound(phi: NDArray[np.float64], qf: QuadraticForm) -> NDArra
     return (qf.n_terms + 6) * _EPS * mag
 
 
+def quadratic_bound_fails(
+    phi: NDArray[np.float64], qf: QuadraticForm, tol: float = FAST_LOGP_TOL
+) -> NDArray[np.bool_]:
+    """Rows whose rounding bound exceeds ``tol`` (or is NaN): the fast form cannot be
+    trusted there and the direct form recomputes them."""
+    return ~(quadratic_error_bound(phi, qf) <= tol)
+
+
 def shifted_exp(lp: NDArray[np.float64]) -> NDArray[np.float64]:
     """In place ``exp(lp - rowmax)`` with the exponent floored at ``-_EXP_FLOOR``; returns the row max.
 
@@ -277,7 +285,7 @@ def fit_em(
     ) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         sl = chunks[i]
         lp = phi[sl] @ qf.coef
-        bad = ~(quadratic_error_bound(phi[sl], qf) <= FAST_LOGP_TOL)
+        bad = quadratic_bound_fails(phi[sl], qf)
         if np.any(bad):
             lp[bad] = log_gaussians(xc[sl][bad], mu, prec) + log_w
         mx = shifted_exp(lp)

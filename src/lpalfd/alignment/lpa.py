@@ -956,7 +956,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         phi = _gmm.quadratic_features(g, qf.centre)
         lp = phi @ qf.coef
         # the bound majorises |lp| too, so rows it accepts are finite
-        bad = ~(_gmm.quadratic_error_bound(phi, qf) <= _FAST_LOGP_TOL)
+        bad = _gmm.quadratic_bound_fails(phi, qf, _FAST_LOGP_TOL)
         if np.any(bad):
             lp[bad] = _log_responsibilities(g[bad], log_w, means, prec_chol)
         return lp
@@ -1128,7 +1128,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         if work < _DENSE_BELOW_MK or work >= _KERNEL_MIN_WORK:
             return work
         phi = _gmm.quadratic_features(g, self._qf.centre)
-        bad = ~(_gmm.quadratic_error_bound(phi, self._qf) <= _FAST_LOGP_TOL)
+        bad = _gmm.quadratic_bound_fails(phi, self._qf, _FAST_LOGP_TOL)
         return work * (1.0 + _DIRECT_COST * float(np.mean(bad)))
 
     def _predict_dense(
