@@ -61,6 +61,27 @@ def test_error_policy(monkeypatch, capsys, exc, code, needle):
         assert err == ""
 
 
+@pytest.mark.parametrize(
+    ("sig", "code", "needle"),
+    [
+        (Terminated(signal.SIGTERM), 128 + signal.SIGTERM, "SIGTERM"),
+        (KeyboardInterrupt(), 130, "interrupted"),
+    ],
+)
+def test_a_signal_wrapped_by_c_code_is_still_one_line(monkeypatch, capsys, sig, code, needle):
+    """A signal that lands while a compiled module initialises reaches the command as
+    pybind11's "ImportError: initialization failed", the signal as its cause (seen in a
+    kill test on a clean clone): one line and the signal's exit code, no traceback."""
+    try:
+        raise ImportError("initialization failed") from sig
+    except ImportError as wrapped:
+        rc, _out, err = _run_raising(monkeypatch, capsys, wrapped)
+    assert rc == code
+    assert needle in err
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+
+
 def test_a_bug_still_shows_its_traceback(monkeypatch, capsys):
     with pytest.raises(ZeroDivisionError):
         _run_raising(monkeypatch, capsys, ZeroDivisionError("bug"))

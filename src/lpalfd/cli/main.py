@@ -124,12 +124,16 @@ def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
             file=sys.stderr,
         )
         return EXIT_USAGE
-    except Terminated as exc:
-        print(f"{command}: {exc}", file=sys.stderr)
-        return exc.exit_code
-    except KeyboardInterrupt:
-        print(f"{command}: interrupted; partial outputs were removed", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except (Terminated, KeyboardInterrupt) as exc:
+        return _signalled(command, exc)
+    except Exception as exc:
+        # a signal that lands while C code runs (e.g. a compiled module initialising on
+        # import) can reach us wrapped: pybind11 turns it into "ImportError:
+        # initialization failed", the signal's exception as its cause
+        sig = _signal_in_chain(exc)
+        if sig is None:
+            raise
+        return _signalled(command, sig)
     finally:
         if at_exit:
             ignore_signals()  # also after an error line: the process only has to exit
@@ -144,6 +148,31 @@ _DEVICE_ERRNOS = frozenset(
     for n in ("ENOSPC", "EDQUOT", "EFBIG", "EROFS", "EIO", "EACCES", "ENOTDIR", "ELOOP", "EISDIR")
     if hasattr(errno, n)
 )
+
+
+def _signalled(command: str, exc: BaseException) -> int:
+    """The one line and exit code of a command stopped by a signal (or Ctrl-C)."""
+    from lpalfd.cli._signals import Terminated
+
+    if isinstance(exc, Terminated):
+        print(f"{command}: {exc}", file=sys.stderr)
+        return exc.exit_code
+    print(f"{command}: interrupted; partial outputs were removed", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
+def _signal_in_chain(exc: BaseException) -> BaseException | None:
+    """The Terminated / KeyboardInterrupt among ``exc``'s causes and contexts, if any."""
+    from lpalfd.cli._signals import Terminated
+
+    seen: set[int] = set()
+    cur: BaseException | None = exc
+    while cur is not None and id(cur) not in seen:
+        if isinstance(cur, (Terminated, KeyboardInterrupt)):
+            return cur
+        seen.add(id(cur))
+        cur = cur.__cause__ or cur.__context__
+    return None
 
 
 def _one_line(exc: BaseException) -> str:
