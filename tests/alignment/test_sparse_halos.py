@@ -10,12 +10,18 @@ from hypothesis import strategies as st
 from lpalfd.alignment import _sparse
 
 
-def _random_gmm(rng: np.random.Generator, k: int, d: int, scale: float = 0.3):
+def _random_gmm(
+    rng: np.random.Generator, k: int, d: int, scale: float = 0.3, triangular: bool = False
+):
+    """``triangular``: the factors' rounding-level entries below the diagonal set to
+    zero, as in a fitted model (the kernels then take their upper-triangular paths)."""
     means = rng.uniform(-1.0, 1.0, size=(k, d))
     a = rng.normal(size=(k, d, d)) * rng.uniform(0.02, scale, size=(k, 1, 1))
     cov = a @ np.swapaxes(a, 1, 2) + 1e-3 * np.eye(d)
     chol = np.linalg.cholesky(cov)
     prec_chol = np.swapaxes(np.linalg.inv(chol), 1, 2)  # P = L L^T
+    if triangular:
+        prec_chol = np.triu(prec_chol)
     w = rng.dirichlet(np.ones(k))
     return _sparse.Components.from_gmm(np.log(w), means, np.ascontiguousarray(prec_chol))
 
@@ -230,3 +236,71 @@ def test_predict_layout_renumbers_without_changing_predictions(seed, d, tol) -> 
     np.testing.assert_array_equal(ok, ok_ref)
     assert ok.mean() > 0.5
     np.testing.assert_allclose(out[ok], ref[ok], rtol=1e-12, atol=1e-13)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**16), h=st.integers(0, 40), spread=st.sampled_from([0.01, 0.3, 3.0]))
+def test_centred_log_densities_match_the_direct_form(seed: int, h: int, spread: float) -> None:
+    """predict's centred form for d = 4 (``L^T (x - c) - L^T (mu - c)``, four rows per
+    pass) gives the direct form's log-densities to rounding, the four-row pass the
+    one-row values bitwise, for points near and far from the centre ``c``."""
+    from lpalfd.alignment import _kernels
+
+    kern = _kernels._jit()
+    rng = np.random.default_rng(seed)
+    k = 50
+    comp = _random_gmm(rng, k, 4, scale=0.05, triangular=True)
+    packed = _kernels.pack_components(comp)
+    ks = rng.choice(k, size=h, replace=False).astype(np.int32)
+    g = rng.uniform(-1.0, 1.0, size=4) + rng.normal(scale=spread, size=(6, 4))
+    c = g[0].copy()
+    direct = np.full((21, h + 1), np.nan)
+    kern.gather(ks, packed, direct)
+    par = np.full((21, h + 1), np.nan)
+    kern.gather_centred4(ks, packed, c, par)
+    scratch = np.empty((4, h + 1)), np.empty(h + 1)
+    four = np.full((4, h + 1), np.nan)
+    kern.centred_log_prob4x4(g, 1, c, h, par, four)
+    for r in range(6):
+        ref = np.full(h + 1, np.nan)
+        kern.leaf_log_prob(g[r], h, direct, True, scratch[0], scratch[1], ref)
+        np.testing.assert_allclose(ref[:h], comp.log_prob(g[r : r + 1], ks)[0], rtol=1e-12)
+        one = np.full(h + 1, np.nan)
+        kern.centred_log_prob4(g, r, c, h, par, one)
+        # rounding of both forms: u |L| (|x - mu| + |x - c| + |mu - c|) |y| per entry
+        np.testing.assert_allclose(one[:h], ref[:h], rtol=1e-11, atol=1e-9)
+        assert np.isnan(one[h])
+        if 1 <= r <= 4:
+            np.testing.assert_array_equal(four[r - 1, :h], one[:h])
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**16), d=st.sampled_from([3, 4]), triangular=st.booleans())
+def test_compiled_predict_equals_the_exact_blend(seed: int, d: int, triangular: bool) -> None:
+    """The kernel's certified rows are the exact responsibility-weighted blend of the
+    maps (all K components), within its bound plus rounding; d = 4 with triangular
+    factors takes the centred form (four rows per pass and the rest one by one), the
+    others the direct one."""
+    from lpalfd.alignment import _kernels
+
+    rng = np.random.default_rng(seed)
+    k, d_t = 60, 2
+    comp = _random_gmm(rng, k, d, triangular=triangular)
+    assert _kernels._upper_tri(comp.prec_chol) == triangular
+    x = rng.uniform(-1.2, 1.2, size=(900, d))
+    part = _sparse.build_partition(x, 16)
+    full = comp.log_prob(x, np.arange(k))
+    halos = _sparse.build_halos(part, comp, full.max(axis=1), 1e-12, 10.0)
+    w_flat = rng.normal(size=(k, d_t * (d + 1)))
+    lay = _kernels.predict_layout(part, halos, comp, w_flat)
+    q = rng.uniform(-1.3, 1.3, size=(700, d))
+    xs = rng.normal(size=(700, d))
+    out, ok = _kernels.predict(part, halos, lay, q, xs, d_t)
+    assert ok.mean() > 0.5
+    lp = comp.log_prob(q, np.arange(k))
+    r = np.exp(lp - lp.max(axis=1, keepdims=True))
+    r /= r.sum(axis=1, keepdims=True)
+    maps = w_flat.reshape(k, d_t, d + 1)
+    f = np.einsum("ked,nd->nke", maps[:, :, :d], xs) + maps[:, :, d][None]
+    exact = np.einsum("nk,nke->ne", r, f)
+    np.testing.assert_allclose(out[ok], exact[ok], rtol=0, atol=1e-11)

@@ -8,7 +8,9 @@ halo parameters are first gathered into one contiguous component-minor array (se
 :func:`gather`); the per-point loops then run over the halo index ``j`` innermost, with
 no reduction across ``j``, which the compiler turns into SIMD code.  Measured per
 log-density (one core): 29 ns with a loop per component over the ``(K, d, d)`` arrays,
-2.6 ns gathered, 0.9 ns gathered and unrolled for d = 4.  Likewise the statistics
+2.6 ns gathered, 0.9 ns gathered and unrolled for d = 4; predict's centred form for
+d = 4, four queries per pass over the halo, 1.1 ns per query and component where the
+direct form took 1.9 at K = 14,000 (:func:`centred_log_prob4x4`).  Likewise the statistics
 (E-step) of a leaf's halo are kept in contiguous leaf-local arrays.  Predict reads the
 local maps in place, from an array whose components are numbered in k-d order (see
 :class:`lpalfd.alignment._kernels.PredictLayout`), so that a halo's maps lie in a few
@@ -139,6 +141,102 @@ def leaf_log_prob(x, h, par, upper_tri, dbuf, acc, out):
             out[j] += acc[j] * acc[j]
     for j in range(h):
         out[j] = par[cr, j] - 0.5 * out[j]
+
+
+@nb.njit(cache=True, nogil=True, fastmath={"contract"})
+def gather_centred4(ks, packed, c, par):
+    """:func:`gather` for d = 4 and upper-triangular ``L``, in the centred form of
+    :func:`centred_log_prob4`: rows ``[0, 4)`` of ``par`` hold ``b_j = L_j^T (mu_j - c)``
+    instead of ``mu_j``, the rows of the zeros of ``L_j`` are not written.
+
+    ``c`` is a point of the leaf (its first query).  Computing ``b_j`` here costs ten
+    fused multiply-adds per component per leaf, which the gather's memory reads hide
+    (measured with the predict kernel at K = 14,000, one core: 0.61 us per query
+    against the plain gather's 0.68).
+    """
+    c0, c1, c2, c3 = c[0], c[1], c[2], c[3]
+    for j in range(ks.size):
+        a = packed[ks[j]]
+        m0, m1, m2, m3 = a[0] - c0, a[1] - c1, a[2] - c2, a[3] - c3
+        l4, l8, l9 = a[4], a[8], a[9]
+        l12, l13, l14 = a[12], a[13], a[14]
+        l16, l17, l18, l19 = a[16], a[17], a[18], a[19]
+        par[0, j] = m0 * l4
+        par[1, j] = m0 * l8 + m1 * l9
+        par[2, j] = m0 * l12 + m1 * l13 + m2 * l14
+        par[3, j] = m0 * l16 + m1 * l17 + m2 * l18 + m3 * l19
+        par[4, j] = l4
+        par[8, j], par[9, j] = l8, l9
+        par[12, j], par[13, j], par[14, j] = l12, l13, l14
+        par[16, j], par[17, j], par[18, j], par[19, j] = l16, l17, l18, l19
+        par[20, j] = a[20]
+
+
+@nb.njit(cache=True, nogil=True, fastmath={"contract"})
+def centred_log_prob4(g, r, c, h, par, out):
+    """``out[j] = c_j - 1/2 ||L_j^T (x - c) - b_j||^2`` for the row ``x = g[r]``
+    (:func:`gather_centred4`'s halo): the log-density of :func:`leaf_log_prob`.
+
+    Why centred: ``L^T (x - mu) = L^T (x - c) - L^T (mu - c)`` saves the four
+    subtractions per component and query, and the compiler fuses the rest into
+    multiply-adds (15 operations instead of 29).  Rounding: the computed ``y`` is
+    within about ``6 u |L| (|x - c| + |mu - c|)`` of the exact one (``u`` = 1.1e-16),
+    the direct form's bound with ``|x - mu|`` replaced by ``|x - c| + |mu - c|``;
+    ``x`` and ``c`` share a leaf, so for the components near ``x``, the only ones
+    whose log-density decides anything, the two bounds are of the same size and far
+    inside ``LOGP_MARGIN`` (measured: predictions 2.0e-14 from the exact ones, as
+    with the direct form).
+    """
+    x0, x1, x2, x3 = g[r, 0] - c[0], g[r, 1] - c[1], g[r, 2] - c[2], g[r, 3] - c[3]
+    for j in range(h):
+        y0 = x0 * par[4, j] - par[0, j]
+        y1 = x0 * par[8, j] + x1 * par[9, j] - par[1, j]
+        y2 = x0 * par[12, j] + x1 * par[13, j] + x2 * par[14, j] - par[2, j]
+        y3 = x0 * par[16, j] + x1 * par[17, j] + x2 * par[18, j] + x3 * par[19, j] - par[3, j]
+        out[j] = par[20, j] - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+
+
+@nb.njit(cache=True, nogil=True, fastmath={"contract"})
+def centred_log_prob4x4(g, r, c, h, par, out):
+    """:func:`centred_log_prob4` of the four rows ``g[r:r+4]`` in one pass over the
+    halo, into ``out[0:4]``.
+
+    A query's pass streams the gathered halo (15 rows of ``H`` doubles, 63 KB at
+    ``H`` = 528: more than L1) for 15 multiply-adds per component; four queries per
+    pass read it once.  Measured at K = 14,000 (one core): 0.58 us per query against
+    0.87 one query per pass (the direct form: 1.0).  The arithmetic per query is the
+    same, so the results equal :func:`centred_log_prob4`'s bitwise.
+    """
+    a0, a1, a2, a3 = g[r, 0] - c[0], g[r, 1] - c[1], g[r, 2] - c[2], g[r, 3] - c[3]
+    b0, b1, b2, b3 = g[r + 1, 0] - c[0], g[r + 1, 1] - c[1], g[r + 1, 2] - c[2], g[r + 1, 3] - c[3]
+    e0, e1, e2, e3 = g[r + 2, 0] - c[0], g[r + 2, 1] - c[1], g[r + 2, 2] - c[2], g[r + 2, 3] - c[3]
+    f0, f1, f2, f3 = g[r + 3, 0] - c[0], g[r + 3, 1] - c[1], g[r + 3, 2] - c[2], g[r + 3, 3] - c[3]
+    oa, ob, oe, of = out[0], out[1], out[2], out[3]
+    for j in range(h):
+        p4, p8, p9 = par[4, j], par[8, j], par[9, j]
+        p12, p13, p14 = par[12, j], par[13, j], par[14, j]
+        p16, p17, p18, p19 = par[16, j], par[17, j], par[18, j], par[19, j]
+        q0, q1, q2, q3, cc = par[0, j], par[1, j], par[2, j], par[3, j], par[20, j]
+        y0 = a0 * p4 - q0
+        y1 = a0 * p8 + a1 * p9 - q1
+        y2 = a0 * p12 + a1 * p13 + a2 * p14 - q2
+        y3 = a0 * p16 + a1 * p17 + a2 * p18 + a3 * p19 - q3
+        oa[j] = cc - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+        y0 = b0 * p4 - q0
+        y1 = b0 * p8 + b1 * p9 - q1
+        y2 = b0 * p12 + b1 * p13 + b2 * p14 - q2
+        y3 = b0 * p16 + b1 * p17 + b2 * p18 + b3 * p19 - q3
+        ob[j] = cc - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+        y0 = e0 * p4 - q0
+        y1 = e0 * p8 + e1 * p9 - q1
+        y2 = e0 * p12 + e1 * p13 + e2 * p14 - q2
+        y3 = e0 * p16 + e1 * p17 + e2 * p18 + e3 * p19 - q3
+        oe[j] = cc - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+        y0 = f0 * p4 - q0
+        y1 = f0 * p8 + f1 * p9 - q1
+        y2 = f0 * p12 + f1 * p13 + f2 * p14 - q2
+        y3 = f0 * p16 + f1 * p17 + f2 * p18 + f3 * p19 - q3
+        of[j] = cc - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
@@ -374,6 +472,9 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
     d = g.shape[1]
     nw = w_flat.shape[1]
     d_s = nw // d_t - 1
+    # d = 4 with upper-triangular L (the 4-joint arms): the centred form, four queries
+    # per pass over the halo (see centred_log_prob4x4); else the direct form
+    centred = d == 4 and upper_tri
     hmax = 1
     for j in range(indptr.size - 1):
         hmax = max(hmax, indptr[j + 1] - indptr[j])
@@ -385,7 +486,7 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
         par = np.empty((d + d * d + 1, hmax))
         dbuf = np.empty((d, hmax))
         acc = np.empty(hmax)
-        lp = np.empty(hmax)
+        lpq = np.empty((4, hmax))
         wacc = np.empty(nw)
         kept = np.empty(hmax, dtype=np.intp)
         wts = np.empty(hmax)
@@ -397,24 +498,42 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
             if h == 0:
                 continue
             ks = indices[a:b]
-            gather(ks, packed, par)
+            c = g[gstart[t]]
+            if centred:
+                gather_centred4(ks, packed, c, par)
+            else:
+                gather(ks, packed, par)
             cut_gap = math.log(h) + delta
-            for r in range(gstart[t], gstart[t + 1]):
-                leaf_log_prob(g[r], h, par, upper_tri, dbuf, acc, lp)
-                mx = row_max(lp, h)
-                if not (mx - LOGP_MARGIN - delta >= upper[lf]):
-                    continue  # not certified: the caller computes the row densely
-                # the maps are read in place (not copied per leaf): at ~6 queries per
-                # leaf a copy of the halo's maps cost more than the reads it saved
-                n_kept = kept_of(lp, h, mx - cut_gap, kept)
-                s = shifted_exp(lp, kept, n_kept, mx, wts, bits)
-                blend(n_kept, kept, wts, ks, w_flat, wacc)
-                for e in range(d_t):
-                    val = wacc[e * (d_s + 1) + d_s]
-                    for i in range(d_s):
-                        val += wacc[e * (d_s + 1) + i] * xs[r, i]
-                    out[r, e] = val / s
-                ok[r] = True
+            r0 = gstart[t]
+            while r0 < gstart[t + 1]:
+                # the log-densities of up to four rows, then each row on its own
+                nr = min(4, gstart[t + 1] - r0)
+                if centred and nr == 4:
+                    centred_log_prob4x4(g, r0, c, h, par, lpq)
+                else:
+                    for u in range(nr):
+                        if centred:
+                            centred_log_prob4(g, r0 + u, c, h, par, lpq[u])
+                        else:
+                            leaf_log_prob(g[r0 + u], h, par, upper_tri, dbuf, acc, lpq[u])
+                for u in range(nr):
+                    r = r0 + u
+                    lp = lpq[u]
+                    mx = row_max(lp, h)
+                    if not (mx - LOGP_MARGIN - delta >= upper[lf]):
+                        continue  # not certified: the caller computes the row densely
+                    # the maps are read in place (not copied per leaf): at ~6 queries
+                    # per leaf a copy of the halo's maps cost more than the reads saved
+                    n_kept = kept_of(lp, h, mx - cut_gap, kept)
+                    s = shifted_exp(lp, kept, n_kept, mx, wts, bits)
+                    blend(n_kept, kept, wts, ks, w_flat, wacc)
+                    for e in range(d_t):
+                        val = wacc[e * (d_s + 1) + d_s]
+                        for i in range(d_s):
+                            val += wacc[e * (d_s + 1) + i] * xs[r, i]
+                        out[r, e] = val / s
+                    ok[r] = True
+                r0 += nr
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
