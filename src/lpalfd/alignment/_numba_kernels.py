@@ -172,6 +172,26 @@ def gather_centred4(ks, packed, c, par):
         par[20, j] = a[20]
 
 
+@nb.njit(inline="always", fastmath={"contract"})
+def _centred_sq(x0, x1, x2, x3, p):
+    """``||L^T x' - b||^2`` of one component; ``p`` = the ten entries of its upper
+    triangular ``L`` by columns, then ``b`` (:func:`_centred_par`)."""
+    y0 = x0 * p[0] - p[10]
+    y1 = x0 * p[1] + x1 * p[2] - p[11]
+    y2 = x0 * p[3] + x1 * p[4] + x2 * p[5] - p[12]
+    y3 = x0 * p[6] + x1 * p[7] + x2 * p[8] + x3 * p[9] - p[13]
+    return y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3
+
+
+@nb.njit(inline="always")
+def _centred_par(par, j):
+    """Component ``j``'s entries for :func:`_centred_sq`, read once into registers (a
+    caller that stores between the reads would otherwise read them again)."""
+    return (par[4, j], par[8, j], par[9, j], par[12, j], par[13, j], par[14, j],
+            par[16, j], par[17, j], par[18, j], par[19, j],
+            par[0, j], par[1, j], par[2, j], par[3, j])  # fmt: skip
+
+
 @nb.njit(cache=True, nogil=True, fastmath={"contract"})
 def centred_log_prob4(g, r, c, h, par, out):
     """``out[j] = c_j - 1/2 ||L_j^T (x - c) - b_j||^2`` for the row ``x = g[r]``
@@ -189,11 +209,7 @@ def centred_log_prob4(g, r, c, h, par, out):
     """
     x0, x1, x2, x3 = g[r, 0] - c[0], g[r, 1] - c[1], g[r, 2] - c[2], g[r, 3] - c[3]
     for j in range(h):
-        y0 = x0 * par[4, j] - par[0, j]
-        y1 = x0 * par[8, j] + x1 * par[9, j] - par[1, j]
-        y2 = x0 * par[12, j] + x1 * par[13, j] + x2 * par[14, j] - par[2, j]
-        y3 = x0 * par[16, j] + x1 * par[17, j] + x2 * par[18, j] + x3 * par[19, j] - par[3, j]
-        out[j] = par[20, j] - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+        out[j] = par[20, j] - 0.5 * _centred_sq(x0, x1, x2, x3, _centred_par(par, j))
 
 
 @nb.njit(cache=True, nogil=True, fastmath={"contract"})
@@ -213,30 +229,12 @@ def centred_log_prob4x4(g, r, c, h, par, out):
     f0, f1, f2, f3 = g[r + 3, 0] - c[0], g[r + 3, 1] - c[1], g[r + 3, 2] - c[2], g[r + 3, 3] - c[3]
     oa, ob, oe, of = out[0], out[1], out[2], out[3]
     for j in range(h):
-        p4, p8, p9 = par[4, j], par[8, j], par[9, j]
-        p12, p13, p14 = par[12, j], par[13, j], par[14, j]
-        p16, p17, p18, p19 = par[16, j], par[17, j], par[18, j], par[19, j]
-        q0, q1, q2, q3, cc = par[0, j], par[1, j], par[2, j], par[3, j], par[20, j]
-        y0 = a0 * p4 - q0
-        y1 = a0 * p8 + a1 * p9 - q1
-        y2 = a0 * p12 + a1 * p13 + a2 * p14 - q2
-        y3 = a0 * p16 + a1 * p17 + a2 * p18 + a3 * p19 - q3
-        oa[j] = cc - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
-        y0 = b0 * p4 - q0
-        y1 = b0 * p8 + b1 * p9 - q1
-        y2 = b0 * p12 + b1 * p13 + b2 * p14 - q2
-        y3 = b0 * p16 + b1 * p17 + b2 * p18 + b3 * p19 - q3
-        ob[j] = cc - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
-        y0 = e0 * p4 - q0
-        y1 = e0 * p8 + e1 * p9 - q1
-        y2 = e0 * p12 + e1 * p13 + e2 * p14 - q2
-        y3 = e0 * p16 + e1 * p17 + e2 * p18 + e3 * p19 - q3
-        oe[j] = cc - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
-        y0 = f0 * p4 - q0
-        y1 = f0 * p8 + f1 * p9 - q1
-        y2 = f0 * p12 + f1 * p13 + f2 * p14 - q2
-        y3 = f0 * p16 + f1 * p17 + f2 * p18 + f3 * p19 - q3
-        of[j] = cc - 0.5 * (y0 * y0 + y1 * y1 + y2 * y2 + y3 * y3)
+        p = _centred_par(par, j)
+        cc = par[20, j]
+        oa[j] = cc - 0.5 * _centred_sq(a0, a1, a2, a3, p)
+        ob[j] = cc - 0.5 * _centred_sq(b0, b1, b2, b3, p)
+        oe[j] = cc - 0.5 * _centred_sq(e0, e1, e2, e3, p)
+        of[j] = cc - 0.5 * _centred_sq(f0, f1, f2, f3, p)
 
 
 @nb.njit(cache=True, nogil=True, parallel=True)
