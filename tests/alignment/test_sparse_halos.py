@@ -99,17 +99,27 @@ def test_compiled_halos_equal_the_numpy_reference(seed, tol, leaf, d, slack, cel
     np.testing.assert_allclose(new.upper, ref.upper, rtol=0, atol=1e-12)
 
 
-@settings(max_examples=10, deadline=None)
-@given(seed=st.integers(0, 2**16), tol=st.sampled_from([1e-12, 1e-4]), d=st.sampled_from([3, 4]))
-def test_compiled_estep_matches_dense_statistics(seed: int, tol: float, d: int) -> None:
-    """Sparse E-step statistics vs the dense ones: the left-out weight is <= 2 tol per point."""
+@settings(max_examples=16, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    tol=st.sampled_from([1e-12, 1e-4]),
+    d=st.sampled_from([3, 4]),
+    triangular=st.booleans(),
+    leaf=st.sampled_from([6, 16]),
+)
+def test_compiled_estep_matches_dense_statistics(
+    seed: int, tol: float, d: int, triangular: bool, leaf: int
+) -> None:
+    """Sparse E-step statistics vs the dense ones: the left-out weight is <= 2 tol per point
+    (d = 4 with triangular factors: the centred form, four points per pass and the rest
+    of a leaf one by one)."""
     from lpalfd.alignment import _kernels
 
     rng = np.random.default_rng(seed)
     k = 50
-    comp = _random_gmm(rng, k, d)
+    comp = _random_gmm(rng, k, d, triangular=triangular)
     x = rng.uniform(-1.2, 1.2, size=(800, d))
-    index = _sparse.TrainIndex.build(x, 16)
+    index = _sparse.TrainIndex.build(x, leaf)
     full = comp.log_prob(x, np.arange(k))
     halos = _sparse.build_halos(index.part, comp, full.max(axis=1), tol, boxes=index.boxes)
     stats, ll, labels, best = _kernels.estep(index.part, halos, comp, x, 3)
@@ -260,7 +270,7 @@ def test_centred_log_densities_match_the_direct_form(seed: int, h: int, spread: 
     kern.gather_centred4(ks, packed, c, par)
     scratch = np.empty((4, h + 1)), np.empty(h + 1)
     four = np.full((4, h + 1), np.nan)
-    kern.centred_log_prob4x4(g, 1, c, h, par, four)
+    kern.centred_log_prob4x4(g, 1, 2, 3, 4, c, h, par, four)
     for r in range(6):
         ref = np.full(h + 1, np.nan)
         kern.leaf_log_prob(g[r], h, direct, True, scratch[0], scratch[1], ref)

@@ -8,9 +8,11 @@ halo parameters are first gathered into one contiguous component-minor array (se
 :func:`gather`); the per-point loops then run over the halo index ``j`` innermost, with
 no reduction across ``j``, which the compiler turns into SIMD code.  Measured per
 log-density (one core): 29 ns with a loop per component over the ``(K, d, d)`` arrays,
-2.6 ns gathered, 0.9 ns gathered and unrolled for d = 4; predict's centred form for
-d = 4, four queries per pass over the halo, 1.1 ns per query and component where the
-direct form took 1.9 at K = 14,000 (:func:`centred_log_prob4x4`).  Likewise the statistics
+2.6 ns gathered, 0.9 ns gathered and unrolled for d = 4; the centred form for d = 4
+(predict and the E-step), four points per pass over the halo, 1.1 ns per point and
+component where the direct form took 1.9 at K = 14,000 (:func:`centred_log_prob4x4`);
+the E-step's weights by the same polynomial ``exp`` as predict's (it took libm's):
+E-step 32.7 -> 23.8 s of a 200k-sample fit.  Likewise the statistics
 (E-step) of a leaf's halo are kept in contiguous leaf-local arrays.  Predict reads the
 local maps in place, from an array whose components are numbered in k-d order (see
 :class:`lpalfd.alignment._kernels.PredictLayout`), so that a halo's maps lie in a few
@@ -57,22 +59,12 @@ def row_max(v, h):
 
 
 @nb.njit(cache=True, nogil=True)
-def kept_weights(lp, h, mx, cut, kept, w):
-    """Components with ``lp >= cut``: their indices in ``kept``, ``exp(lp - mx)`` in ``w``.
-
-    Returns ``(count, sum of w, first j with lp[j] == mx)`` (the E-step's labels).
-    """
-    n = kept_of(lp, h, cut, kept)
-    arg = -1
-    s = 0.0
+def first_max(lp, kept, n, mx):
+    """The first kept index ``j`` with ``lp[j] == mx`` (numpy's argmax over the row)."""
     for t in range(n):
-        v = lp[kept[t]]
-        if arg < 0 and v == mx:
-            arg = kept[t]
-        e = math.exp(v - mx)
-        w[t] = e
-        s += e
-    return n, s, arg
+        if lp[kept[t]] == mx:
+            return kept[t]
+    return -1
 
 
 @nb.njit(cache=True, nogil=True)
@@ -213,9 +205,9 @@ def centred_log_prob4(g, r, c, h, par, out):
 
 
 @nb.njit(cache=True, nogil=True, fastmath={"contract"})
-def centred_log_prob4x4(g, r, c, h, par, out):
-    """:func:`centred_log_prob4` of the four rows ``g[r:r+4]`` in one pass over the
-    halo, into ``out[0:4]``.
+def centred_log_prob4x4(g, r0, r1, r2, r3, c, h, par, out):
+    """:func:`centred_log_prob4` of the four rows ``g[r0]``, ..., ``g[r3]`` in one pass
+    over the halo, into ``out[0:4]``.
 
     A query's pass streams the gathered halo (15 rows of ``H`` doubles, 63 KB at
     ``H`` = 528: more than L1) for 15 multiply-adds per component; four queries per
@@ -223,10 +215,10 @@ def centred_log_prob4x4(g, r, c, h, par, out):
     0.87 one query per pass (the direct form: 1.0).  The arithmetic per query is the
     same, so the results equal :func:`centred_log_prob4`'s bitwise.
     """
-    a0, a1, a2, a3 = g[r, 0] - c[0], g[r, 1] - c[1], g[r, 2] - c[2], g[r, 3] - c[3]
-    b0, b1, b2, b3 = g[r + 1, 0] - c[0], g[r + 1, 1] - c[1], g[r + 1, 2] - c[2], g[r + 1, 3] - c[3]
-    e0, e1, e2, e3 = g[r + 2, 0] - c[0], g[r + 2, 1] - c[1], g[r + 2, 2] - c[2], g[r + 2, 3] - c[3]
-    f0, f1, f2, f3 = g[r + 3, 0] - c[0], g[r + 3, 1] - c[1], g[r + 3, 2] - c[2], g[r + 3, 3] - c[3]
+    a0, a1, a2, a3 = g[r0, 0] - c[0], g[r0, 1] - c[1], g[r0, 2] - c[2], g[r0, 3] - c[3]
+    b0, b1, b2, b3 = g[r1, 0] - c[0], g[r1, 1] - c[1], g[r1, 2] - c[2], g[r1, 3] - c[3]
+    e0, e1, e2, e3 = g[r2, 0] - c[0], g[r2, 1] - c[1], g[r2, 2] - c[2], g[r2, 3] - c[3]
+    f0, f1, f2, f3 = g[r3, 0] - c[0], g[r3, 1] - c[1], g[r3, 2] - c[2], g[r3, 3] - c[3]
     oa, ob, oe, of = out[0], out[1], out[2], out[3]
     for j in range(h):
         p = _centred_par(par, j)
@@ -507,7 +499,7 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
                 # the log-densities of up to four rows, then each row on its own
                 nr = min(4, gstart[t + 1] - r0)
                 if centred and nr == 4:
-                    centred_log_prob4x4(g, r0, c, h, par, lpq)
+                    centred_log_prob4x4(g, r0, r0 + 1, r0 + 2, r0 + 3, c, h, par, lpq)
                 else:
                     for u in range(nr):
                         if centred:
@@ -539,6 +531,7 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, packed, upper_t
           with_stats, stats, ll, labels, best, fail):  # fmt: skip
     d = x.shape[1]
     n_groups = cuts.size - 1
+    centred = d == 4 and upper_tri  # as in predict
     hmax = 1
     for j in range(indptr.size - 1):
         hmax = max(hmax, indptr[j + 1] - indptr[j])
@@ -549,9 +542,10 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, packed, upper_t
         par = np.empty((d + d * d + 1, hmax))
         dbuf = np.empty((d, hmax))
         acc = np.empty(hmax)
-        lp = np.empty(hmax)
+        lpq = np.empty((4, hmax))
         kept = np.empty(hmax, dtype=np.intp)
         wts = np.empty(hmax)
+        bits = np.empty(hmax, dtype=np.int64)
         st_leaf = np.zeros((hmax, stats.shape[2]) if with_stats else (1, 1))
         acc_ll = 0.0
         failed = False
@@ -565,35 +559,54 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, packed, upper_t
                     failed = True
                 continue
             ks = indices[a:b]
-            gather(ks, packed, par)
+            c = x[perm[lstart[lf]]]
+            if centred:
+                gather_centred4(ks, packed, c, par)
+            else:
+                gather(ks, packed, par)
             cut_gap = math.log(h) + delta
             if with_stats:  # the leaf's statistics, contiguous; added to stats at its end
                 st_leaf[:h] = 0.0
-            for p in range(lstart[lf], lstop[lf]):
-                r = perm[p]
-                leaf_log_prob(x[r], h, par, upper_tri, dbuf, acc, lp)
-                mx = row_max(lp, h)
-                if not (mx - LOGP_MARGIN - delta >= upper[lf]):
-                    failed = True
-                    break
-                best[r] = mx
-                n_kept, s, arg = kept_weights(lp, h, mx, mx - cut_gap, kept, wts)
-                labels[r] = ks[arg]  # the first maximum, as numpy's argmax
-                acc_ll += math.log(s) + mx
-                if not with_stats:
-                    continue
-                inv = 1.0 / s
-                for t in range(n_kept):
-                    w = wts[t] * inv
-                    st = st_leaf[kept[t]]
-                    st[0] += w
-                    col = 1 + d
-                    for i in range(d):
-                        wx = w * x[r, i]
-                        st[1 + i] += wx
-                        for i2 in range(i, d):  # upper triangle of x x^T
-                            st[col] += wx * x[r, i2]
-                            col += 1
+            p0 = lstart[lf]
+            while p0 < lstop[lf] and not failed:
+                # the log-densities of up to four points (as in predict), then each alone
+                nr = min(4, lstop[lf] - p0)
+                if centred and nr == 4:
+                    centred_log_prob4x4(x, perm[p0], perm[p0 + 1], perm[p0 + 2], perm[p0 + 3],
+                                        c, h, par, lpq)  # fmt: skip
+                else:
+                    for u in range(nr):
+                        if centred:
+                            centred_log_prob4(x, perm[p0 + u], c, h, par, lpq[u])
+                        else:
+                            leaf_log_prob(x[perm[p0 + u]], h, par, upper_tri, dbuf, acc, lpq[u])
+                for u in range(nr):
+                    r = perm[p0 + u]
+                    lp = lpq[u]
+                    mx = row_max(lp, h)
+                    if not (mx - LOGP_MARGIN - delta >= upper[lf]):
+                        failed = True
+                        break
+                    best[r] = mx
+                    n_kept = kept_of(lp, h, mx - cut_gap, kept)
+                    s = shifted_exp(lp, kept, n_kept, mx, wts, bits)
+                    labels[r] = ks[first_max(lp, kept, n_kept, mx)]  # as numpy's argmax
+                    acc_ll += math.log(s) + mx
+                    if not with_stats:
+                        continue
+                    inv = 1.0 / s
+                    for t in range(n_kept):
+                        w = wts[t] * inv
+                        st = st_leaf[kept[t]]
+                        st[0] += w
+                        col = 1 + d
+                        for i in range(d):
+                            wx = w * x[r, i]
+                            st[1 + i] += wx
+                            for i2 in range(i, d):  # upper triangle of x x^T
+                                st[col] += wx * x[r, i2]
+                                col += 1
+                p0 += nr
             if with_stats:
                 for j in range(h):
                     stats[gi, ks[j]] += st_leaf[j]
