@@ -229,6 +229,22 @@ def centred_log_prob4x4(g, r0, r1, r2, r3, c, h, par, out):
         of[j] = cc - 0.5 * _centred_sq(f0, f1, f2, f3, p)
 
 
+@nb.njit(cache=True, nogil=True)
+def rows_log_prob(x, rows, nr, centred, c, h, par, upper_tri, dbuf, acc, lpq):
+    """Log-densities of the ``nr <= 4`` points ``x[rows[:nr]]`` of one leaf into
+    ``lpq[:nr]``: four in one pass in the centred form (:func:`centred_log_prob4x4`),
+    fewer one by one, the direct form (:func:`leaf_log_prob`) where not ``centred``.
+    Predict and the E-step both call it (their rows: consecutive / through ``perm``)."""
+    if centred and nr == 4:
+        centred_log_prob4x4(x, rows[0], rows[1], rows[2], rows[3], c, h, par, lpq)
+        return
+    for u in range(nr):
+        if centred:
+            centred_log_prob4(x, rows[u], c, h, par, lpq[u])
+        else:
+            leaf_log_prob(x[rows[u]], h, par, upper_tri, dbuf, acc, lpq[u])
+
+
 @nb.njit(cache=True, nogil=True, parallel=True)
 def route(x, lo0, hi0, dim, thr, left, right):
     n, d = x.shape
@@ -477,6 +493,7 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
         dbuf = np.empty((d, hmax))
         acc = np.empty(hmax)
         lpq = np.empty((4, hmax))
+        rows = np.empty(4, dtype=np.intp)
         wacc = np.empty(nw)
         kept = np.empty(hmax, dtype=np.intp)
         wts = np.empty(hmax)
@@ -498,16 +515,11 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
             while r0 < gstart[t + 1]:
                 # the log-densities of up to four rows, then each row on its own
                 nr = min(4, gstart[t + 1] - r0)
-                if centred and nr == 4:
-                    centred_log_prob4x4(g, r0, r0 + 1, r0 + 2, r0 + 3, c, h, par, lpq)
-                else:
-                    for u in range(nr):
-                        if centred:
-                            centred_log_prob4(g, r0 + u, c, h, par, lpq[u])
-                        else:
-                            leaf_log_prob(g[r0 + u], h, par, upper_tri, dbuf, acc, lpq[u])
                 for u in range(nr):
-                    r = r0 + u
+                    rows[u] = r0 + u
+                rows_log_prob(g, rows, nr, centred, c, h, par, upper_tri, dbuf, acc, lpq)
+                for u in range(nr):
+                    r = rows[u]
                     lp = lpq[u]
                     mx = row_max(lp, h)
                     if not (mx - LOGP_MARGIN - delta >= upper[lf]):
@@ -543,6 +555,7 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, packed, upper_t
         dbuf = np.empty((d, hmax))
         acc = np.empty(hmax)
         lpq = np.empty((4, hmax))
+        rows = np.empty(4, dtype=np.intp)
         kept = np.empty(hmax, dtype=np.intp)
         wts = np.empty(hmax)
         bits = np.empty(hmax, dtype=np.int64)
@@ -571,17 +584,11 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, packed, upper_t
             while p0 < lstop[lf] and not failed:
                 # the log-densities of up to four points (as in predict), then each alone
                 nr = min(4, lstop[lf] - p0)
-                if centred and nr == 4:
-                    centred_log_prob4x4(x, perm[p0], perm[p0 + 1], perm[p0 + 2], perm[p0 + 3],
-                                        c, h, par, lpq)  # fmt: skip
-                else:
-                    for u in range(nr):
-                        if centred:
-                            centred_log_prob4(x, perm[p0 + u], c, h, par, lpq[u])
-                        else:
-                            leaf_log_prob(x[perm[p0 + u]], h, par, upper_tri, dbuf, acc, lpq[u])
                 for u in range(nr):
-                    r = perm[p0 + u]
+                    rows[u] = perm[p0 + u]
+                rows_log_prob(x, rows, nr, centred, c, h, par, upper_tri, dbuf, acc, lpq)
+                for u in range(nr):
+                    r = rows[u]
                     lp = lpq[u]
                     mx = row_max(lp, h)
                     if not (mx - LOGP_MARGIN - delta >= upper[lf]):
