@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 import re
 import warnings
 
@@ -290,7 +291,8 @@ def sparse_dense_pair():
     x, y = planar_pair(2500, 21)
     kw = {"n_joints": 3, "random_state": 0}
     return (
-        LocalProcrustesAnalysis(algorithm="sparse", **kw).fit(x, y),
+        # a tight tolerance: the same model as the dense EM to rounding
+        LocalProcrustesAnalysis(algorithm="sparse", resp_tol=1e-12, **kw).fit(x, y),
         LocalProcrustesAnalysis(algorithm="dense", **kw).fit(x, y),
         x,
     )
@@ -326,6 +328,27 @@ def test_sparse_predict_within_stated_bound(sparse_dense_pair, held_out) -> None
     # the cost is local: a point's halo holds a fraction of the K components
     _, halos = sp._index
     assert np.median(np.diff(halos.indptr)) < sp.n_components_
+
+
+@pytest.mark.parametrize("algorithm", ["dense", "sparse"])
+def test_em_that_stops_early_warns_from_the_estimator(algorithm: str) -> None:
+    """Both EM loops warn ConvergenceWarning when max_iter ends them, naming the
+    estimator's fit (the shared warning keeps their stacklevel)."""
+    from sklearn.exceptions import ConvergenceWarning
+
+    x, y = planar_pair(900, 3)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        m = LocalProcrustesAnalysis(
+            n_joints=3, random_state=0, max_iter=1, algorithm=algorithm
+        ).fit(x, y)
+    hits = [w for w in rec if issubclass(w.category, ConvergenceWarning)]
+    assert m.n_iter_ == 1 and not m.converged_
+    assert len(hits) == 1 and "EM did not converge" in str(hits[0].message)
+    # named: LocalProcrustesAnalysis.fit (the method the user called)
+    lines, first = inspect.getsourcelines(LocalProcrustesAnalysis.fit)
+    assert hits[0].filename == inspect.getsourcefile(LocalProcrustesAnalysis.fit)
+    assert first <= hits[0].lineno < first + len(lines)
 
 
 @settings(max_examples=8, deadline=None)
@@ -597,7 +620,9 @@ def test_auto_dense_fit_predicts_through_the_index() -> None:
     exact = lpa.predict(q, exact=True)
     local = np.einsum("kei,ni->nke", lpa.coefs_, q) + lpa.intercepts_[None]
     spread = np.linalg.norm(local - exact[:, None, :], axis=2).max(axis=1)
-    assert np.all(np.linalg.norm(lpa.predict(q) - exact, axis=1) <= 4e-12 * spread + 1e-9)
+    assert np.all(
+        np.linalg.norm(lpa.predict(q) - exact, axis=1) <= 4 * lpa.resp_tol * spread + 1e-9
+    )
 
 
 def test_auto_dense_model_round_trips(tmp_path) -> None:
@@ -624,3 +649,15 @@ def test_refit_drops_the_kernel_layout_of_the_old_model() -> None:
     fresh = LocalProcrustesAnalysis(**kw).fit(x2, y2)
     np.testing.assert_array_equal(m.predict(q), fresh.predict(q))
     assert np.abs(m.predict(q) - first).max() > 1e-3
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(1, 10**7), k=st.integers(1, 10**5))
+def test_predict_leaf_is_about_the_points_per_component(n: int, k: int) -> None:
+    """predict's k-d leaves: a power of two in [32, 128], the largest <= N / K."""
+    from lpalfd.alignment.lpa import _predict_leaf
+
+    leaf = _predict_leaf(n, k)
+    assert leaf in (32, 64, 128)
+    assert leaf == 32 or leaf <= n / k
+    assert leaf == 128 or 2 * leaf > n / k

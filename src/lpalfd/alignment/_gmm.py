@@ -30,6 +30,7 @@ import dataclasses
 import itertools
 import os
 import warnings
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -232,6 +233,45 @@ def _safe_precision_cholesky(
         ) from None
 
 
+def _m_step(
+    xc: NDArray[np.float64],
+    nk: NDArray[np.float64],
+    s1: NDArray[np.float64],
+    s2: NDArray[np.float64],
+    reg_covar: float,
+    resp_of: Callable[[int], NDArray[np.float64]],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """scikit-learn's M-step from summed statistics: ``(weights, means, cov, prec_chol)``.
+
+    ``nk``, ``s1``, ``s2``: the sums of the responsibilities, of ``r x`` and of
+    ``r x x^T`` (flattened) over the centred data ``xc``; ``N_k = nk + 10 eps``;
+    ``resp_of(j)``: component j's responsibilities over all of ``xc``, asked only for a
+    component whose covariance from the moments is not positive definite (recomputed
+    by the exact two-pass formula, see :func:`_safe_precision_cholesky`).
+    """
+    nk = nk + 10 * _EPS
+    means_c = s1 / nk[:, None]
+    cov = _covariances_from_moments(s2, nk, means_c, reg_covar)
+
+    def _recompute(j: int) -> NDArray[np.float64]:
+        return _exact_covariance(xc, resp_of(j), float(nk[j]), means_c[j], reg_covar)
+
+    cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
+    weights = nk / xc.shape[0]
+    return weights / weights.sum(), means_c, cov, prec_chol
+
+
+def _warn_not_converged() -> None:
+    # stacklevel 4 from here is 3 from fit_em / fit_em_sparse, where the warning was
+    # raised before this helper: the same frame of the estimator is named
+    warnings.warn(
+        "EM did not converge. Try different init parameters, or increase max_iter, "
+        "tol, or check for degenerate data.",
+        ConvergenceWarning,
+        stacklevel=4,
+    )
+
+
 def _em_workers(n_chunks: int) -> int:
     """Threads for the E-step chunks (BLAS runs single-threaded inside ``fit``)."""
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
@@ -309,18 +349,14 @@ def fit_em(
                 parts = list(pool.map(e_step, range(n_chunks), *([a] * n_chunks for a in args)))
             lower = sum(p[0] for p in parts) / n
             # M-step from the summed sufficient statistics (chunk order fixed).
-            nk = sum(p[1] for p in parts) + 10 * _EPS
-            means_c = sum(p[2] for p in parts) / nk[:, None]
-            second = sum(p[3] for p in parts)
-            cov = _covariances_from_moments(second, nk, means_c, reg_covar)
-
-            def _recompute(j: int, _nk=nk, _m=means_c) -> NDArray[np.float64]:
-                r = np.concatenate([c[:, j] for c in resp_chunks])
-                return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
-
-            cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
-            weights = nk / n
-            weights = weights / weights.sum()
+            weights, means_c, cov, prec_chol = _m_step(
+                xc,
+                sum(p[1] for p in parts),
+                sum(p[2] for p in parts),
+                sum(p[3] for p in parts),
+                reg_covar,
+                lambda j: np.concatenate([c[:, j] for c in resp_chunks]),
+            )
             if progress is not None:
                 progress.update(1)  # type: ignore[attr-defined]
                 progress.set_postfix(loglik=f"{lower:.4f}")  # type: ignore[attr-defined]
@@ -331,12 +367,7 @@ def fit_em(
         if pool is not None:
             pool.shutdown()
     if not converged:
-        warnings.warn(
-            "EM did not converge. Try different init parameters, or increase max_iter, "
-            "tol, or check for degenerate data.",
-            ConvergenceWarning,
-            stacklevel=3,
-        )
+        _warn_not_converged()
     return EMResult(weights, means_c + centre, cov, prec_chol, converged, n_iter, lower)
 
 
@@ -413,11 +444,8 @@ def fit_em_sparse(
                 raise RuntimeError("sparse E-step: a training point is not certified")
         nk, s1, s2, ll, labels = out
         lower = ll / n
-        nk = nk + 10 * _EPS
-        means_c = s1 / nk[:, None]
-        cov = _covariances_from_moments(s2, nk, means_c, reg_covar)
 
-        def _recompute(j: int, _nk=nk, _m=means_c, _comp=comp) -> NDArray[np.float64]:
+        def _resp(j: int, _comp=comp) -> NDArray[np.float64]:
             lp_j = _comp.log_prob(xc, np.arange(k, dtype=np.intp)[j : j + 1])[:, 0]
             r = np.zeros(n)
             step = max(1, 2**24 // k)  # exact responsibilities of j, <= 128 MB at a time
@@ -426,11 +454,9 @@ def fit_em_sparse(
                 full = _comp.log_prob(xc[sl], np.arange(k, dtype=np.intp))
                 mx = full.max(axis=1)
                 r[sl] = np.exp(lp_j[sl] - mx) / np.exp(full - mx[:, None]).sum(axis=1)
-            return _exact_covariance(xc, r, float(_nk[j]), _m[j], reg_covar)
+            return r
 
-        cov, prec_chol = _safe_precision_cholesky(cov, _recompute)
-        weights = nk / n
-        weights = weights / weights.sum()
+        weights, means_c, cov, prec_chol = _m_step(xc, nk, s1, s2, reg_covar, _resp)
         if progress is not None:
             progress.update(1)  # type: ignore[attr-defined]
             progress.set_postfix(loglik=f"{lower:.4f}", K=k)  # type: ignore[attr-defined]
@@ -438,12 +464,7 @@ def fit_em_sparse(
             converged = True
             break
     if not converged:
-        warnings.warn(
-            "EM did not converge. Try different init parameters, or increase max_iter, "
-            "tol, or check for degenerate data.",
-            ConvergenceWarning,
-            stacklevel=3,
-        )
+        _warn_not_converged()
     return EMResult(weights, means_c + centre, cov, prec_chol, converged, n_iter, lower), labels
 
 

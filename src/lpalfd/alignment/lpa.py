@@ -45,7 +45,7 @@ is quadratic in N.  ``algorithm="sparse"`` (default) keeps the method and makes 
 local (:mod:`lpalfd.alignment._sparse`): a k-d tree over the training points gives each
 leaf a *halo* of components, and a point's responsibilities are computed on its leaf's
 halo only.  The halos are certified: the left-out components together carry less than
-``resp_tol`` (default 1e-12) of the point's total weight; inside the halo, ``fit`` and
+``resp_tol`` (default 1e-6) of the point's total weight; inside the halo, ``fit`` and
 ``predict`` also skip the components more than ``log(H / resp_tol)`` below the point's
 best (at most ``resp_tol`` more, :mod:`lpalfd.alignment._kernels`), so a point's
 responsibilities differ from the dense ones by at most ``4 * resp_tol`` in total
@@ -57,7 +57,16 @@ over all K components.  initEM keeps clusters as index lists (O(N log K)); the
 E-steps, the halo builds and predict are compiled per-point loops (numba) on all
 cores, in memory O(N d) plus the halos, never N x K, and predict costs per query
 about the halo size, not K.  Deviation from the paper: none in the model; the
-weights below the cut are exactly 0 instead of ~1e-13.
+weights below the cut are exactly 0 instead of below ``resp_tol`` of the point's.
+
+The default ``resp_tol = 1e-6`` (it was 1e-12; saved models keep theirs): a millionth
+of a point's weight bounds a prediction's difference from the exact one by
+``4e-6 max_k ||f_k(x) - y(x)||`` (measured 5.8e-9, in radians and metres, on the
+scaling benchmark's pair: a thousandth of a micrometre at the hand), and it halves
+what a query pays for at 10^6 samples (halo 528 -> 333 components, kept 156 -> 65):
+predict 5.9e5 -> 9.4e5-1.0e6 points/s, fit 253-302 -> 151-193 s, the same K, EM
+iterations and task error (``bench/bench_lpa_scaling.py``).  ``resp_tol=1e-12`` gives
+predictions within ~1e-14 of the exact ones, at that cost.
 ``algorithm="dense"`` is the exact computation over all K (the paper's variant; the
 weighted log-densities of all K components as one GEMM of quadratic features, rows
 whose rounding bound exceeds 1e-8 recomputed by the direct form; ``exact=True`` forces
@@ -140,9 +149,29 @@ _DIRECT_COST = 10.0
 # ~2e7 / K where it fails; the index at 1-2e6 up to K ~ 2,000 and 4-9e5 at K = 7,700-14,000
 # on the 4-DoF benchmark pair: its cost per query is the overlap, which grows with N there).
 _INDEX_MIN_K = 64
-_PREDICT_LEAF = 32
+_PREDICT_LEAF = 32  # the smallest leaf of predict's index (see _predict_leaf)
+_PREDICT_LEAF_MAX = 128
 _PREDICT_SLACK = 10.0
 _CONTROLLER: ThreadpoolController | None = None
+
+
+def _predict_leaf(n: int, k: int) -> int:
+    """Training points per k-d leaf of predict's index: about ``n / k``, a power of two
+    from ``_PREDICT_LEAF`` (32) to ``_PREDICT_LEAF_MAX`` (128).
+
+    A leaf's queries share one gather of its halo, whose size is set by the components
+    overlapping the leaf, not by the leaf's points: with many points per component
+    (N / K = 71 at N = 10^6 on the scaling pair), leaves of 32 points cut a component's
+    region into several leaves that gather nearly the same halo, each for fewer
+    queries.  Measured (200,000 queries, whole predict, resp_tol 1e-6): N = 10^6, K =
+    14,040, leaves of 64: 180 ms vs 200 with 32 (1e-12: 322 vs 336); at N / K = 24-26
+    (N = 40k, 200k, and 400k at constant overlap) 64 was slower or the same (40k: 73-77
+    vs 65-70 ms), so those keep 32.
+    """
+    leaf = _PREDICT_LEAF
+    while 2 * leaf <= n / max(k, 1) and 2 * leaf <= _PREDICT_LEAF_MAX:
+        leaf *= 2
+    return leaf
 
 
 def _controller() -> ThreadpoolController:
@@ -397,9 +426,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         with K ~ 400), where it is faster, else sparse; ``algorithm_`` tells which ran.
         With K >= 64, predict (large batches) and :meth:`responsibilities` then use
         the certified index whichever EM ran (cost per query: the components near it).
-    resp_tol : float in (0, 1), default=1e-12
+    resp_tol : float in (0, 1), default=1e-6
         Sparse only: the total weight of the components left out of a point's
-        computation is below ``resp_tol`` times its total weight (module docstring).
+        computation is below ``resp_tol`` times its total weight, so predictions are
+        within ``4 * resp_tol * max_k ||f_k(x) - y(x)||`` of the exact ones (module
+        docstring; 1e-12: ~1e-14, and slower at large N).
     verbose : bool, default=False
         Show tqdm progress bars of initEM and EM on stderr.
     memory_limit : int or None, default=None
@@ -474,7 +505,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         random_state: Any = None,
         em: str = "numpy",
         algorithm: str = "auto",
-        resp_tol: float = 1e-12,
+        resp_tol: float = 1e-6,
         verbose: bool = False,
         memory_limit: int | None = None,
     ) -> None:
@@ -903,7 +934,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
         comp = _sparse.Components.from_gmm(
             np.log(self.weights_), self.means_, self.precisions_cholesky_
         )
-        part = _sparse.build_partition(g, _PREDICT_LEAF)
+        part = _sparse.build_partition(g, _predict_leaf(g.shape[0], self.weights_.size))
         lower = _sparse.own_log_prob(comp, g, labels)  # the exact best of every point
         halos = _sparse.build_halos(
             part, comp, lower, float(self.resp_tol), _PREDICT_SLACK, compiled=compiled
