@@ -5,7 +5,7 @@ Run on demand (not a test)::
     python bench/bench_lpa_scaling.py                       # N = 10k, 40k; sparse and dense
     python bench/bench_lpa_scaling.py --sizes 10000 40000 200000 --algorithms sparse
     python bench/bench_lpa_scaling.py --sizes 1000000 --algorithms sparse --verbose
-    python bench/bench_lpa_scaling.py --sizes 200000 --algorithms sparse --resp-tol 1e-6
+    python bench/bench_lpa_scaling.py --sizes 200000 --algorithms sparse --resp-tol 1e-12
 
 Every (N, algorithm) runs in its own subprocess under ``/usr/bin/time -v`` so that the
 peak RSS is the whole process's (data generation included).  Data: the non-linear pair
@@ -30,8 +30,9 @@ so the components get thinner).  ``--density N0`` widens the joint box with N in
 (half range ``1.5 (N / N0)^(1/4)`` rad: the samples per unit volume of ``N0`` samples
 in +-1.5 rad), which keeps the overlap about constant while K grows with N: that
 separates the cost of K from the cost of overlap.  ``--resp-tol`` sets the estimator's
-``resp_tol`` (default 1e-12: the weight a point may leave out, which sets the halos'
-and the per-point cut's width, so the overlap a query pays for).
+``resp_tol`` (default: the estimator's, 1e-6; the weight a point may leave out, which
+sets the halos' and the per-point cut's width, so the overlap a query pays for); the
+``tol`` column says which ran.
 """
 
 from __future__ import annotations
@@ -92,7 +93,13 @@ def _overlap(lpa: object, xq: np.ndarray) -> tuple[float, float, float]:
 
 
 def _child(
-    n: int, algorithm: str, n_query: int, seed: int, verbose: bool, density: int, resp_tol: float
+    n: int,
+    algorithm: str,
+    n_query: int,
+    seed: int,
+    verbose: bool,
+    density: int,
+    resp_tol: float | None,
 ) -> None:
     sys.path.insert(0, str(HERE))
     from _arm_pair import _fk, arm_pair
@@ -103,9 +110,8 @@ def _child(
     xq, yq = arm_pair(n_query, seed + 1000, half)
     from lpalfd.alignment.lpa import _estimate_fit_bytes
 
-    lpa = LocalProcrustesAnalysis(
-        random_state=seed, algorithm=algorithm, verbose=verbose, resp_tol=resp_tol
-    )
+    kw = {} if resp_tol is None else {"resp_tol": resp_tol}
+    lpa = LocalProcrustesAnalysis(random_state=seed, algorithm=algorithm, verbose=verbose, **kw)
     import resource
 
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
@@ -140,6 +146,7 @@ def _child(
                 "halo": halo,
                 "kept": kept,
                 "max_diff": diff,
+                "tol": float(lpa.resp_tol),
                 # the memory guard's estimate (beyond the inputs), for the growth of
                 # the peak RSS during fit
                 "est_gb": _estimate_fit_bytes(
@@ -173,9 +180,9 @@ def _run(n: int, algorithm: str, args: argparse.Namespace) -> dict:
         str(args.seed),
         "--density",
         str(args.density),
-        "--resp-tol",
-        repr(args.resp_tol),
     ]
+    if args.resp_tol is not None:
+        cmd += ["--resp-tol", repr(args.resp_tol)]
     if args.verbose:
         cmd.append("--verbose")
     env = dict(os.environ)
@@ -221,8 +228,8 @@ def main() -> None:
     ap.add_argument("--compare", type=int, nargs="*", default=[], metavar="N")
     ap.add_argument("--density", type=int, default=0, metavar="N0",
                     help="widen the joint box with N at the density of N0 samples in +-1.5 rad")  # fmt: skip
-    ap.add_argument("--resp-tol", type=float, default=1e-12,
-                    help="the estimator's resp_tol (default 1e-12)")  # fmt: skip
+    ap.add_argument("--resp-tol", type=float, default=None,
+                    help="the estimator's resp_tol (default: the estimator's default)")  # fmt: skip
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -231,7 +238,7 @@ def main() -> None:
         return
     print(f"{'N':>9} {'algorithm':>9} {'K':>6} {'fit s':>8} {'fit CPU s':>9} {'iters':>5} {'peak RSS GB':>11} "
           f"{'fit RSS GB':>10} {'guard est GB':>12} {'predict pts/s':>13} {'task mm':>8} {'RMSE':>8} {'load':>5} "
-          f"{'range':>5} {'halo/q':>6} {'kept/q':>6} {'max|d|':>8}")  # fmt: skip
+          f"{'range':>5} {'halo/q':>6} {'kept/q':>6} {'max|d|':>8} {'tol':>6}")  # fmt: skip
     for n in args.sizes:
         for alg in args.algorithms:
             r = _run(n, alg, args)
@@ -242,7 +249,7 @@ def main() -> None:
             print(f"{n:>9} {alg:>9} {r['K']:>6} {r['fit_s']:>8.2f} {r['fit_cpu_s']:>9.2f} {r['n_iter']:>5} "
                   f"{r['rss_gb']:>11.2f} {r['fit_rss_gb']:>10.2f} {r['est_gb']:>12.2f} {r['pred_pts_s']:>13.3g} {r['task_mm']:>8.3f} "
                   f"{r['rmse']:>8.5f} {r['load']:>5.1f} {r['half_range']:>5.2f} {r['halo']:>6.0f} {r['kept']:>6.0f} "
-                  f"{r['max_diff']:>8.1e}", flush=True)  # fmt: skip
+                  f"{r['max_diff']:>8.1e} {r['tol']:>6.0e}", flush=True)  # fmt: skip
     for n in args.compare:
         print(f"N={n}: max |sparse - dense| prediction = {_compare(n, args.seed):.2e}")
 

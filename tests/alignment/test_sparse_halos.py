@@ -146,16 +146,24 @@ def test_compiled_estep_matches_dense_statistics(
     np.testing.assert_array_equal(again[0], stats)
 
 
-@settings(max_examples=10, deadline=None)
-@given(seed=st.integers(0, 2**16), leaf=st.sampled_from([1, 8, 64]))
-def test_compiled_route_equals_the_partition_route(seed: int, leaf: int) -> None:
+@settings(max_examples=15, deadline=None)
+@given(
+    seed=st.integers(0, 2**16),
+    leaf=st.sampled_from([1, 8, 64]),
+    m=st.sampled_from([0, 1, 13, 300, 4096 + 5, 9001]),
+)
+def test_compiled_route_equals_the_partition_route(seed: int, leaf: int, m: int) -> None:
+    """The compiled route (eight rows descending together, tasks of 4,096 rows) gives
+    the partition's leaves, for any number of rows (partial lanes and tasks)."""
     from lpalfd.alignment import _kernels
 
     rng = np.random.default_rng(seed)
     x = rng.normal(size=(500, 3))
     part = _sparse.build_partition(x, leaf)
-    q = np.vstack([x, rng.normal(scale=2.0, size=(300, 3))])  # some outside the root box
+    q = np.vstack([x, rng.normal(scale=2.0, size=(m, 3))])  # some outside the root box
+    q = q[rng.permutation(q.shape[0])]
     np.testing.assert_array_equal(_kernels.route(part, q), part.route(q))
+    np.testing.assert_array_equal(_kernels.route(part, q[:0]), part.route(q[:0]))
 
 
 @settings(max_examples=30, deadline=None)

@@ -245,25 +245,48 @@ def rows_log_prob(x, rows, nr, centred, c, h, par, upper_tri, dbuf, acc, lpq):
             leaf_log_prob(x[rows[u]], h, par, upper_tri, dbuf, acc, lpq[u])
 
 
+#: Rows per parallel task of :func:`route`, and rows descending the tree together.
+ROUTE_TASK = 4096
+ROUTE_LANES = 8
+
+
 @nb.njit(cache=True, nogil=True, parallel=True)
 def route(x, lo0, hi0, dim, thr, left, right):
+    """Leaf node of every row (-1 outside the root box ``[lo0, hi0]``).
+
+    ``ROUTE_LANES`` rows descend together, one level per pass: a row's descent is a
+    chain of dependent loads (node -> split -> child), so one row at a time waits on
+    each level's load; eight independent chains overlap them (200,000 rows, a tree of
+    16,384 leaves, 2 threads: 11.7 -> 4.8 ms; the same leaves, tested).
+    """
     n, d = x.shape
     out = np.empty(n, dtype=np.intp)
-    for r in nb.prange(n):
-        inside = True
-        for i in range(d):
-            if not (x[r, i] >= lo0[i] and x[r, i] <= hi0[i]):
-                inside = False
-        if not inside:
-            out[r] = -1
-            continue
-        node = 0
-        while dim[node] >= 0:
-            if x[r, dim[node]] < thr[node]:
-                node = left[node]
-            else:
-                node = right[node]
-        out[r] = node
+    n_tasks = (n + ROUTE_TASK - 1) // ROUTE_TASK
+    for task in nb.prange(n_tasks):
+        a = task * ROUTE_TASK
+        b = min(n, a + ROUTE_TASK)
+        for r in range(a, b):
+            inside = True
+            for i in range(d):
+                if not (x[r, i] >= lo0[i] and x[r, i] <= hi0[i]):
+                    inside = False
+            out[r] = 0 if inside else -1
+        r0 = a
+        while r0 < b:
+            r1 = min(b, r0 + ROUTE_LANES)
+            busy = True
+            while busy:
+                busy = False
+                for r in range(r0, r1):
+                    node = out[r]
+                    if node < 0:
+                        continue
+                    dn = dim[node]
+                    if dn < 0:
+                        continue
+                    busy = True
+                    out[r] = left[node] if x[r, dn] < thr[node] else right[node]
+            r0 = r1
     return out
 
 
