@@ -61,12 +61,12 @@ weights below the cut are exactly 0 instead of below ``resp_tol`` of the point's
 
 The default ``resp_tol = 1e-6`` (it was 1e-12; saved models keep theirs): a millionth
 of a point's weight bounds a prediction's difference from the exact one by
-``4e-6 max_k ||f_k(x) - y(x)||`` (measured 5.8e-9, in radians and metres, on the
-scaling benchmark's pair: a thousandth of a micrometre at the hand), and it halves
-what a query pays for at 10^6 samples (halo 528 -> 333 components, kept 156 -> 65):
-predict 5.9e5 -> 9.4e5-1.0e6 points/s, fit 253-302 -> 151-193 s, the same K, EM
-iterations and task error (``bench/bench_lpa_scaling.py``).  ``resp_tol=1e-12`` gives
-predictions within ~1e-14 of the exact ones, at that cost.
+``4e-6 max_k ||f_k(x) - y(x)||`` (measured 3e-9 to 2e-8, in radians and metres, on
+the scaling benchmark's pair), and at 10^6 samples it cuts what a query pays for
+(halo 611 -> 397 components, kept 157 -> 66): predict 6.6e5 -> 1.2e6 points/s, fit
+250 -> 152 s, the same K, EM iterations and task error (``bench/bench_lpa_scaling.py``,
+docs/benchmarks.md).  ``resp_tol=1e-12`` gives predictions within ~1e-14 of the exact
+ones, at that cost.
 ``algorithm="dense"`` is the exact computation over all K (the paper's variant; the
 weighted log-densities of all K components as one GEMM of quadratic features, rows
 whose rounding bound exceeds 1e-8 recomputed by the direct form; ``exact=True`` forces
