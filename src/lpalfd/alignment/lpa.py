@@ -146,8 +146,8 @@ _DENSE_BELOW_MK = 2_000_000
 _DIRECT_COST = 10.0
 # algorithm="auto": predict through the certified index from this many components on
 # (dense predict runs at ~1.6e8 / K points/s on 2 cores where its quadratic bound holds,
-# ~2e7 / K where it fails; the index at 1-2e6 up to K ~ 2,000 and 4-9e5 at K = 7,700-14,000
-# on the 4-DoF benchmark pair: its cost per query is the overlap, which grows with N there).
+# ~2e7 / K where it fails; the index at 3-3.5e6 up to K ~ 2,000 and 1.2-2e6 at K = 7,700-
+# 41,500 on the 4-DoF benchmark pair at resp_tol 1e-6: its cost per query is the overlap).
 _INDEX_MIN_K = 64
 _PREDICT_LEAF = 32  # the smallest leaf of predict's index (see _predict_leaf)
 _PREDICT_LEAF_MAX = 128
