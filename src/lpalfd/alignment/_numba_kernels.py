@@ -245,6 +245,24 @@ def rows_log_prob(x, rows, nr, centred, c, h, par, upper_tri, dbuf, acc, lpq):
             leaf_log_prob(x[rows[u]], h, par, upper_tri, dbuf, acc, lpq[u])
 
 
+@nb.njit(inline="always")
+def centred_form(d, upper_tri):
+    """Whether a halo is gathered and evaluated in the centred form: d = 4 with
+    upper-triangular ``L`` (the 4-joint arms); else the direct form."""
+    return d == 4 and upper_tri
+
+
+@nb.njit(cache=True, nogil=True)
+def gather_leaf(ks, packed, c, centred, par):
+    """A leaf's halo in the form :func:`rows_log_prob` reads with the same ``centred``:
+    :func:`gather_centred4` around the leaf point ``c``, else :func:`gather`.
+    Predict and the E-step both call it."""
+    if centred:
+        gather_centred4(ks, packed, c, par)
+    else:
+        gather(ks, packed, par)
+
+
 #: Rows per parallel task of :func:`route`, and rows descending the tree together.
 ROUTE_TASK = 4096
 ROUTE_LANES = 8
@@ -501,9 +519,8 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
     d = g.shape[1]
     nw = w_flat.shape[1]
     d_s = nw // d_t - 1
-    # d = 4 with upper-triangular L (the 4-joint arms): the centred form, four queries
-    # per pass over the halo (see centred_log_prob4x4); else the direct form
-    centred = d == 4 and upper_tri
+    # the centred form: four queries per pass over the halo (see centred_log_prob4x4)
+    centred = centred_form(d, upper_tri)
     hmax = 1
     for j in range(indptr.size - 1):
         hmax = max(hmax, indptr[j + 1] - indptr[j])
@@ -529,10 +546,7 @@ def predict(g, xs, gstart, gleaf, indptr, indices, upper, delta, packed, upper_t
                 continue
             ks = indices[a:b]
             c = g[gstart[t]]
-            if centred:
-                gather_centred4(ks, packed, c, par)
-            else:
-                gather(ks, packed, par)
+            gather_leaf(ks, packed, c, centred, par)
             cut_gap = math.log(h) + delta
             r0 = gstart[t]
             while r0 < gstart[t + 1]:
@@ -566,7 +580,7 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, packed, upper_t
           with_stats, stats, ll, labels, best, fail):  # fmt: skip
     d = x.shape[1]
     n_groups = cuts.size - 1
-    centred = d == 4 and upper_tri  # as in predict
+    centred = centred_form(d, upper_tri)
     hmax = 1
     for j in range(indptr.size - 1):
         hmax = max(hmax, indptr[j + 1] - indptr[j])
@@ -596,10 +610,7 @@ def estep(x, perm, lstart, lstop, indptr, indices, upper, delta, packed, upper_t
                 continue
             ks = indices[a:b]
             c = x[perm[lstart[lf]]]
-            if centred:
-                gather_centred4(ks, packed, c, par)
-            else:
-                gather(ks, packed, par)
+            gather_leaf(ks, packed, c, centred, par)
             cut_gap = math.log(h) + delta
             if with_stats:  # the leaf's statistics, contiguous; added to stats at its end
                 st_leaf[:h] = 0.0
