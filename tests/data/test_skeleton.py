@@ -135,6 +135,42 @@ def test_clipping_warns_with_count() -> None:
     assert np.all(proj.joints >= HUMAN.lower) and np.all(proj.joints <= HUMAN.upper)
 
 
+def test_walking_arm_swing_fits_peoples_ranges() -> None:
+    """An arm swinging 55 deg behind the torso (walking) is a human posture: no clipping."""
+    t = np.arange(120) / FPS
+    swing = np.deg2rad(55.0) * np.sin(2 * np.pi * t / t[-1])  # +-55 deg about hanging down
+    q = np.column_stack([np.pi / 2 + swing, 0.05 + 0 * t, -0.3 + 0 * t, 0.3 + 0.2 * np.abs(swing)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LpalfdWarning)
+        proj = project_skeleton(t, synthetic_skeleton(q))
+    assert proj.n_clipped == 0
+    np.testing.assert_allclose(
+        HUMAN.link_positions(proj.joints), HUMAN.link_positions(q), atol=1e-9
+    )
+
+
+def test_clipping_names_joint_frames_and_cause() -> None:
+    """Beyond 60 deg of extension in a run of frames: the joint, the frames, the posture."""
+    t, q = joint_trajectory(60)
+    q[20:31, 0] = np.pi / 2 + np.deg2rad(75.0)  # 75 deg behind the torso, frames 20-30
+    q[20:31, 1] = 0.1
+    with pytest.warns(LpalfdWarning) as rec:
+        proj = project_skeleton(t, synthetic_skeleton(q))
+    msg = " ".join(str(w.message) for w in rec)
+    assert "shoulder_pitch above 2.618 rad in frame(s) 20-30" in msg, msg
+    assert "behind the torso" in msg and "11 frame(s)" in msg
+    assert proj.n_clipped == 11
+    # one glitch frame: a tracking glitch, not a posture
+    t, q = joint_trajectory(60)
+    q[40, 0], q[40, 1] = np.pi / 2 + np.deg2rad(75.0), 0.1
+    with pytest.warns(LpalfdWarning, match=r"frame\(s\) 40 .*tracking glitch"):
+        project_skeleton(t, synthetic_skeleton(q))
+    # most of the clip: a set-up error
+    q[:, 0], q[:, 1] = np.pi / 2 + np.deg2rad(75.0), 0.1
+    with pytest.warns(LpalfdWarning, match=r"set-up error.*arm="):
+        project_skeleton(t, synthetic_skeleton(q))
+
+
 def test_length_jump_warning() -> None:
     t, q = joint_trajectory(60)
     pts = synthetic_skeleton(q)

@@ -174,7 +174,8 @@ def test_human_model_matches_spec(arms):
     assert h.joint_names == ("shoulder_pitch", "shoulder_yaw", "upper_arm_roll", "elbow_flex")
     np.testing.assert_array_equal(h.home, [0.3, 0.2, -0.5, 1.2])
     np.testing.assert_array_equal(h.lower, [-2.0, -1.5, -2.6, 0.0])
-    np.testing.assert_array_equal(h.upper, [2.0, 2.2, 2.3, 2.5])
+    # people's ranges (AAOS): 60 deg of shoulder extension, 150 deg of elbow flexion
+    np.testing.assert_allclose(h.upper, np.deg2rad([90 + 60, 126.05, 131.78, 150]), atol=1e-3)
     assert set(h.fixed_positions) == {"forearm_roll", "wrist_flex", "wrist_yaw"}
     np.testing.assert_allclose(h.fk(np.zeros(4)), [0.5, 0.2, 0.0], atol=1e-15)
     # Positive pitch: arm down; positive yaw: arm left; flexion bends toward -y.

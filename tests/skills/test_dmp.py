@@ -473,3 +473,62 @@ def test_load_reads_strict_json(tmp_path, text: str, match: str) -> None:
     with pytest.raises(LpalfdError, match=match) as info:
         DMP.load(p)
     assert "dmp.json" in str(info.value) and "\n" not in str(info.value)
+
+
+def _clip(duration: float, fps: float, seed: int = 0, velocity: bool = False):
+    """A mocap-like joint clip: six sines of 0.1-1.5 Hz per joint (waving), 30 Hz."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, duration, 1.0 / fps)
+    q = np.zeros((t.size, 3))
+    v0 = np.zeros(3)
+    for j in range(3):
+        for f in rng.uniform(0.1, 1.5, 6):
+            phase = rng.uniform(0, 6)
+            q[:, j] += 0.15 * np.sin(2 * np.pi * f * t + phase)
+            v0[j] += 0.15 * 2 * np.pi * f * np.cos(phase)
+    return (q, 1.0 / fps, v0) if velocity else (q, 1.0 / fps)
+
+
+def test_spline_derivatives_remove_the_finite_difference_floor() -> None:
+    """At 30 Hz the finite differences miss a wave's accelerations: ~3e-3 rad whatever the
+    basis count; the spline's derivatives reproduce the same clip 10x closer."""
+    q, dt, v0 = _clip(10.0, 30.0, velocity=True)
+    grad = DMP(n_basis=400).fit(q, dt)
+    spline = DMP(n_basis=400, derivatives="spline", oversample=4).fit(q, dt)
+    e_grad = grad.reproduction_error(q, dt)[0]
+    e_spline = spline.reproduction_error(q, dt)[0]
+    assert e_grad > 5e-3 and e_spline < 0.1 * e_grad, (e_grad, e_spline)
+    # the fitted start velocity is the clip's own (the spline's derivative at t = 0)
+    np.testing.assert_allclose(spline.start_velocity_, v0, atol=0.02 * np.abs(v0).max())
+
+
+def test_auto_basis_count_is_measured_per_clip() -> None:
+    """'auto' keeps the smallest tried count that reproduces to auto_tol: a long clip gets
+    more basis functions than a short one, and meets the tolerance."""
+    short, dt = _clip(3.0, 30.0, seed=1)
+    long_, _ = _clip(20.0, 30.0, seed=1)
+    a = DMP(n_basis="auto", derivatives="spline", oversample=4).fit(short, dt)
+    b = DMP(n_basis="auto", derivatives="spline", oversample=4).fit(long_, dt)
+    assert isinstance(a.n_basis, int) and isinstance(b.n_basis, int)
+    assert b.n_basis > a.n_basis
+    assert b.reproduction_error(long_, dt)[0] <= b.auto_tol
+    tried = [n for n, _ in b.n_basis_report_]
+    assert tried == sorted(tried) and tried[-1] == b.n_basis
+    # every count before the chosen one missed the tolerance
+    assert all(e > b.auto_tol for _, e in b.n_basis_report_[:-1])
+    # the file keeps the chosen count and the start velocity, exactly
+    back = DMP.from_dict(json.loads(json.dumps(b.to_dict())))
+    assert back.n_basis == b.n_basis
+    np.testing.assert_array_equal(back.start_velocity_, b.start_velocity_)
+    np.testing.assert_array_equal(back.rollout().y, b.rollout().y)
+
+
+def test_old_files_without_start_velocity_load_at_rest() -> None:
+    q, dt = _clip(3.0, 30.0)
+    doc = DMP(n_basis=30).fit(q, dt).to_dict()
+    del doc["fitted"]["start_velocity"]
+    for key in ("derivatives", "oversample"):
+        del doc["params"][key]
+    back = DMP.from_dict(doc)
+    np.testing.assert_array_equal(back.start_velocity_, np.zeros(3))
+    assert back.derivatives == "gradient"

@@ -267,10 +267,19 @@ def test_corrupt_and_foreign_model(small, capsys):
 def test_demo_far_outside_workspace_warns(small, capsys):
     # one policy for fit, transfer and the experiments: the teacher frame, spacing-aware
     far = _write_demo(small / "far.csv", _letter(None) + np.array([0.0, 0.0, 0.5]))
+    # at the arms' size (the paper's): the far demonstration is outside, and said to be
+    arms = small / "arms.toml"
+    arms.write_text((small / "robot.toml").read_text() + '\n[placement]\nsize = "arms"\n')
+    assert _run("fit", "--robot-data", small / "babble.csv", "--config", arms,
+                "--demos", small / "demo.csv", far, "-o", small / "m.npz", "--quiet") == 0  # fmt: skip
+    cap = capsys.readouterr()
+    assert "outside the babbled region" in cap.err and "'far':" in cap.err
+    assert "demonstration 'far': " in cap.out and "inside the babbled region" in cap.out
+    # the default ("fit") shrinks the skill to bring it in, and says so
     assert _run("fit", "--robot-data", small / "babble.csv", "--config", small / "robot.toml",
                 "--demos", small / "demo.csv", far, "-o", small / "m.npz", "--quiet") == 0  # fmt: skip
-    err = capsys.readouterr().err
-    assert "outside the babbled region" in err and "'far':" in err
+    out = capsys.readouterr().out
+    assert "skill size: 0." in out and "shrunk to fit what the robot babbled" in out
 
 
 def test_permutation_config_and_tune(small, capsys):

@@ -171,3 +171,39 @@ def test_foreign_files_are_refused(tmp_path) -> None:
 def test_settings_round_trip() -> None:
     st = TransferSettings(time_alignment="none", seed=3)
     assert TransferSettings.from_dict(st.to_dict()).to_dict() == st.to_dict()
+
+
+def test_a_wide_motion_is_shrunk_into_the_babbled_region_and_reached() -> None:
+    """A wave wider than the babbling: at the arms' size part of it lies outside the
+    babbled region and the robot misses there; "fit" shrinks it until it is all inside
+    (the summary says by how much), and the robot (its true FK) then follows it closer."""
+    import warnings
+
+    from lpalfd.correspondence.posture import PostureMapping
+
+    human, meka = load_arm("human"), load_arm("meka")
+    mapping = PostureMapping.for_robot("meka")
+    q, x = babble(meka, mapping.forward(human.home)[0], 2000, random_state=0)
+    s = np.linspace(0, 1, 150)
+    qh = np.column_stack(
+        [0.3 + 0.7 * np.sin(2 * np.pi * s), 0.2 + 0.5 * np.sin(4 * np.pi * s), -0.5 + 0 * s,
+         1.2 + 0.6 * np.sin(2 * np.pi * s)]
+    )  # fmt: skip
+    demo = Demo("wave", 0.02 * np.arange(150), joints=qh)
+    err, size = {}, {}
+    for mode in ("arms", "fit"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", LpalfdWarning)
+            m = fit_transfer_model(
+                q, x, [demo], joints=list(meka.joint_names), mapping=mapping,
+                settings=TransferSettings(size=mode), progress=False,
+            )  # fmt: skip
+            d = make_skill(m, [demo], progress=False).demonstrations[0]
+        err[mode] = np.linalg.norm(meka.fk(d.joints) - d.target_path, axis=1).mean()
+        size[mode] = m.summary["alignment"]["size"]
+    assert size["arms"]["factor"] == 1.0 and size["arms"]["inside_after"] < 1.0
+    assert size["fit"]["factor"] < 1.0 and size["fit"]["inside_after"] == 1.0
+    assert size["fit"]["scale_after"] == pytest.approx(
+        size["fit"]["factor"] * size["fit"]["scale_before"]
+    )
+    assert err["fit"] < 0.5 * err["arms"], err

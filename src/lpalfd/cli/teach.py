@@ -127,6 +127,27 @@ def _add_people_options(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_crop_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("cropping the demonstrations (each one alike)")
+    g.add_argument(
+        "--start", dest="crop_start", metavar="TIME",
+        help="keep from here: seconds from the clip's first sample ('2.5' or '2.5s') or a "
+        "frame ('75f', from 0)",
+    )  # fmt: skip
+    g.add_argument(
+        "--end", dest="crop_end", metavar="TIME", help="keep up to here (same forms as --start)"
+    )
+
+
+def _crop(demos: list[Any], args: argparse.Namespace) -> list[Any]:
+    from lpalfd.io.tables import crop_demo
+
+    start, end = getattr(args, "crop_start", None), getattr(args, "crop_end", None)
+    if start is None and end is None:
+        return demos
+    return [crop_demo(d, start, end) for d in demos]
+
+
 def register(subparsers: Any) -> None:
     """Add the teach-your-robot commands."""
     p = subparsers.add_parser(
@@ -150,6 +171,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid/duplicated rows")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     _add_people_options(p)
+    _add_crop_options(p)
     p.set_defaults(func=_cmd_fit)
 
     p = subparsers.add_parser(
@@ -174,6 +196,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid rows")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     _add_people_options(p)
+    _add_crop_options(p)
     p.set_defaults(func=_cmd_transfer)
 
     p = subparsers.add_parser("rollout", help="play a skill: a joint trajectory CSV")
@@ -279,6 +302,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
         people=_people(cfg.people, args),
     )  # fmt: skip
+    demos = _crop(demos, args)
     _warn_still(demos, "fit")
     _warn_clipped(demos, teacher)
     with _user_warnings("fit"):
@@ -321,6 +345,20 @@ def _print_alignment_and_mapping(s: dict[str, Any]) -> None:
             f"residual {al['aux_residual_m'] * 1000:.1f} mm "
             f"({al['aux_relative_residual']:.0%} of the workspace's spread)"
         )
+    size = al.get("size")
+    if size:
+        from lpalfd.correspondence.sizing import SkillSize
+
+        centre = size.get("centre")
+        print(
+            SkillSize(
+                **(size | {"centre": None if centre is None else np.asarray(centre)})
+            ).message()
+        )
+    for name, d in (s.get("demos") or {}).items():
+        if "inside_babbled" in d:
+            print(f"demonstration {name!r}: {d['inside_babbled']:.0%} of its samples inside the "
+                  "babbled region")  # fmt: skip
     pm = s.get("posture_mapping") or {}
     if pm.get("auto"):
         print(pm["report"])
@@ -342,6 +380,7 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
         args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
         people=_people(model.summary.get("demonstration_options") or {}, args),
     )  # fmt: skip
+    demos = _crop(demos, args)
     with _user_warnings("transfer"):
         skill = make_skill(
             model, demos, progress=not args.quiet, model_path=str(args.model),

@@ -228,6 +228,50 @@ class WorkspaceAlignment:
         self.teacher_to_robot_ = self.robot_to_teacher_.inverse()
         return self
 
+    def place(
+        self,
+        robot_x: ArrayLike,
+        demos_x: ArrayLike,
+        *,
+        size: str | float = "arms",
+        centre: ArrayLike | None = None,
+        tol: float,
+    ) -> WorkspaceAlignment:
+        """Give the skill its size and place (:mod:`lpalfd.correspondence.sizing`).
+
+        ``size="arms"`` without ``centre`` leaves the fitted ``T_R^H`` as it is (the
+        paper's); the result is in ``size_`` (:class:`~lpalfd.correspondence.sizing.
+        SkillSize`) either way.
+        """
+        from lpalfd.correspondence.sizing import (
+            SkillSize,
+            choose_size,
+            inside_fraction,
+            resize_alignment,
+        )
+
+        self._check_fitted()
+        x = as_points(robot_x, "robot_x", min_rows=4)
+        demos = as_points(demos_x, "demos_x", min_rows=1)
+        before = self.teacher_to_robot_
+        inside_before, _ = inside_fraction(demos, self.robot_to_teacher_(x), tol)
+        factor = choose_size(demos, self.robot_to_teacher_(x), self.robot_to_teacher_,
+                             size=size, tol=tol)  # fmt: skip
+        if factor != 1.0 or centre is not None:
+            self.teacher_to_robot_ = resize_alignment(before, demos, factor, centre)
+            self.robot_to_teacher_ = self.teacher_to_robot_.inverse()
+        inside_after, _ = inside_fraction(demos, self.robot_to_teacher_(x), tol)
+        self.size_ = SkillSize(
+            mode=size if isinstance(size, str) else "scale",
+            factor=float(factor),
+            scale_before=before.scale(),
+            scale_after=self.teacher_to_robot_.scale(),
+            inside_before=inside_before,
+            inside_after=inside_after,
+            centre=None if centre is None else np.asarray(centre, float).reshape(3),
+        )
+        return self
+
     @classmethod
     def from_matrix(cls, teacher_to_robot: ArrayLike) -> FixedAlignment:
         """A fixed, already known ``T_R^H`` (4x4 homogeneous matrix)."""
@@ -270,6 +314,7 @@ class WorkspaceAlignment:
             "kl_before": self.rough_.kl_before_,
             "kl_after": self.rough_.kl_after_,
             "teacher_to_robot": self.teacher_to_robot_.to_list(),
+            **({"size": self.size_.to_dict()} if hasattr(self, "size_") else {}),
         }
 
 

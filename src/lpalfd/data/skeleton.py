@@ -437,12 +437,10 @@ def project_skeleton(
     clipped = (q < model.lower) | (q > model.upper)
     n_clipped = int(clipped.sum())
     if n_clipped:
-        per = {
-            model.joint_names[j]: int(clipped[:, j].sum()) for j in range(4) if clipped[:, j].any()
-        }
         warnings.warn(
             f"{where}{n_clipped} joint value(s) of the projected skeleton were outside the "
-            f"human model's limits and were clipped ({per}); check the arm side and the frame",
+            f"human model's limits and were clipped: "
+            + describe_clipping(q, model.lower, model.upper, model.joint_names, tt),
             LpalfdWarning,
             stacklevel=2,
         )
@@ -456,6 +454,89 @@ def project_skeleton(
         n_clipped=n_clipped,
         source=source,
     )
+
+
+#: What exceeding each limit of the human model means for the person (the model's ranges
+#: are people's: AAOS 1965, see kinematics/models/human.urdf).
+_LIMIT_MEANING = {
+    ("shoulder_pitch", "upper"): "the upper arm further behind the torso than 60 deg of extension",
+    ("shoulder_pitch", "lower"): "the upper arm raised beyond overhead, toward the back",
+    ("shoulder_yaw", "upper"): "the upper arm swung further out to its side than the model allows",
+    ("shoulder_yaw", "lower"): "the upper arm further across the chest than the model allows",
+    ("upper_arm_roll", "upper"): "the upper arm rotated beyond the model's range",
+    ("upper_arm_roll", "lower"): "the upper arm rotated beyond the model's range",
+    ("elbow_flex", "upper"): "the elbow bent beyond 150 deg",
+    ("elbow_flex", "lower"): "the elbow straighter than straight",
+}
+
+
+def _frame_runs(frames: NDArray[np.int64]) -> list[tuple[int, int]]:
+    """Consecutive runs ``(first, last)`` of sorted frame indices."""
+    if frames.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(frames) > 1)
+    starts = np.r_[frames[0], frames[breaks + 1]]
+    ends = np.r_[frames[breaks], frames[-1]]
+    return [(int(a), int(b)) for a, b in zip(starts, ends, strict=True)]
+
+
+def describe_clipping(
+    q: ArrayLike,
+    lower: ArrayLike,
+    upper: ArrayLike,
+    joint_names: Sequence[str],
+    t: ArrayLike,
+) -> str:
+    """Say, per joint, which limit a projected clip exceeds, in which frames, and why.
+
+    The cause is judged from the pattern: most of the clip beyond a limit is a set-up
+    error (the wrong ``arm=`` side, a left-handed frame, a wrong ``up``); a few isolated
+    frames are tracking glitches; runs of frames are a real posture beyond the model's
+    (people's) range, which the transfer then follows only up to the limit.
+
+    Returns
+    -------
+    str
+        One line, e.g. ``"shoulder_pitch above 2.618 rad in frames 120-180 (t 4.00-6.00
+        s; 61 frames, worst 2.90 rad): the upper arm further behind the torso ...; ..."``.
+    """
+    qq = as_float_array(q, "q", ndim=2)
+    lo = as_float_array(lower, "lower", ndim=1, n_cols=qq.shape[1])
+    hi = as_float_array(upper, "upper", ndim=1, n_cols=qq.shape[1])
+    tt = as_float_array(t, "t", ndim=1)
+    n = qq.shape[0]
+    parts: list[str] = []
+    for j, name in enumerate(joint_names[: qq.shape[1]]):
+        for side, bad, limit, worst in (
+            ("above", qq[:, j] > hi[j], hi[j], np.max(qq[:, j])),
+            ("below", qq[:, j] < lo[j], lo[j], np.min(qq[:, j])),
+        ):
+            frames = np.flatnonzero(bad)
+            if frames.size == 0:
+                continue
+            runs = _frame_runs(frames)
+            shown = ", ".join(f"{a}" if a == b else f"{a}-{b}" for a, b in runs[:3]) + (
+                f" and {len(runs) - 3} more run(s)" if len(runs) > 3 else ""
+            )
+            if frames.size > 0.5 * n:
+                cause = (
+                    "most of the clip: probably a set-up error, not the person (check arm= "
+                    "the demonstrating side, left_handed=, up=)"
+                )
+            elif max(b - a + 1 for a, b in runs) <= 2:
+                cause = "isolated frames: tracking glitches (gap-fill or filter the recording)"
+            else:
+                meaning = _LIMIT_MEANING.get(
+                    (name, "upper" if side == "above" else "lower"), "beyond the model's range"
+                )
+                cause = (
+                    f"{meaning}: a posture beyond people's usual range, followed up to the limit"
+                )
+            parts.append(
+                f"{name} {side} {limit:.3f} rad in frame(s) {shown} (t {tt[frames[0]]:.2f}-"
+                f"{tt[frames[-1]]:.2f} s; {frames.size} frame(s), worst {worst:.2f} rad): {cause}"
+            )
+    return "; ".join(parts)
 
 
 def _warn_length_jumps(lengths: FloatArray, t: FloatArray, limit: float, where: str) -> None:

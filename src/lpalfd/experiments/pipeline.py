@@ -179,7 +179,8 @@ def score_routes(
                 dt,
                 time_alignment="none" if warps is None else "dtw",
                 warps=None if warps is None else warps[k],
-                dmp_params=dmp_kwargs,
+                # the paper's fixed DMP form unless the experiment says otherwise
+                dmp_params=defaults.PAPER_DMP_PARAMS | dict(dmp_kwargs or {}),
             )
             first = trajs[0]
             duration = dt * (first.shape[0] - 1)

@@ -87,7 +87,7 @@ PROTOCOLS: dict[str, Protocol] = {
     "paper": Protocol(
         "paper",
         "paper (Eq. 16, no re-timing, affine T_aux, no refinement)",
-        dmp_params={"scaling": "none"},
+        dmp_params=defaults.PAPER_DMP_PARAMS | {"scaling": "none"},
         time_alignment="none",
         aux_transform=defaults.PAPER_AUX_TRANSFORM,
         refine=False,
@@ -95,7 +95,8 @@ PROTOCOLS: dict[str, Protocol] = {
     "ours": Protocol(
         "ours",
         "ours (lpalfd defaults: DTW re-timing, refinement row; affine T_aux)",
-        dmp_params=dict(defaults.DMP_PARAMS),
+        # the paper's fixed DMP form: Table 2's encoding compares with the paper's
+        dmp_params=dict(defaults.PAPER_DMP_PARAMS),
         time_alignment=defaults.TIME_ALIGNMENT,
         # Measured: the users' similarity is 4 % worse on the Meka (where Table 2 ends),
         # 18 % better on the PR2; affine shares the fits with "paper" (module docstring).
@@ -105,7 +106,7 @@ PROTOCOLS: dict[str, Protocol] = {
     "0.1": Protocol(
         "0.1",
         "lpalfd 0.1 defaults (span DMP, DTW, affine T_aux)",
-        dmp_params={"scaling": "span"},
+        dmp_params=defaults.PAPER_DMP_PARAMS | {"scaling": "span"},
         time_alignment="dtw",
         aux_transform=defaults.PAPER_AUX_TRANSFORM,
         refine=False,

@@ -371,6 +371,59 @@ class Demo:
         return float(np.mean(np.diff(self.t)))
 
 
+def parse_clip_time(text: str) -> tuple[float, str]:
+    """``"2.5"`` / ``"2.5s"`` -> ``(2.5, "s")`` (seconds); ``"75f"`` -> ``(75, "f")`` (frame)."""
+    raw = str(text).strip().lower()
+    unit = "f" if raw.endswith("f") else "s"
+    number = raw[:-1] if raw.endswith(("f", "s")) else raw
+    try:
+        value = float(number)
+    except ValueError:
+        raise DataError(
+            f"a crop time must be seconds ('2.5' or '2.5s') or a frame ('75f'), got {text!r}"
+        ) from None
+    if not np.isfinite(value) or value < 0 or (unit == "f" and value != int(value)):
+        raise DataError(f"a crop time must be >= 0 seconds or a whole frame number, got {text!r}")
+    return value, unit
+
+
+def crop_demo(demo: Demo, start: str | None = None, end: str | None = None) -> Demo:
+    """The part of ``demo`` between ``start`` and ``end`` (both kept; see :func:`parse_clip_time`).
+
+    Seconds count from the demonstration's first sample (as a player shows a clip), frames
+    from 0. A crop that keeps fewer than 4 samples, or starts after it ends, is a
+    :class:`DataError` naming the demonstration and its length.
+    """
+    n = demo.t.size
+    rel = demo.t - demo.t[0]
+
+    def index(text: str | None, default: int, side: str) -> int:
+        if text is None:
+            return default
+        value, unit = parse_clip_time(text)
+        if unit == "f":
+            return int(value)
+        # the first sample at or after start; the last at or before end (1 us of slack)
+        if side == "start":
+            return int(np.searchsorted(rel, value - 1e-6, side="left"))
+        return int(np.searchsorted(rel, value + 1e-6, side="right")) - 1
+
+    i0, i1 = index(start, 0, "start"), min(index(end, n - 1, "end"), n - 1)
+    if i1 - i0 + 1 < 4:
+        raise DataError(
+            f"demonstration {demo.name!r}: --start {start} / --end {end} keep "
+            f"{max(i1 - i0 + 1, 0)} sample(s); it has {n} frames over {rel[-1]:.3f} s "
+            "(seconds count from its first sample, frames from 0; 4 samples at least)"
+        )
+    keep = slice(i0, i1 + 1)
+    return Demo(
+        demo.name,
+        demo.t[keep].copy(),
+        points=None if demo.points is None else demo.points[keep].copy(),
+        joints=None if demo.joints is None else demo.joints[keep].copy(),
+    )
+
+
 def read_demo(
     path: str | os.PathLike[str],
     teacher_joints: Sequence[str],

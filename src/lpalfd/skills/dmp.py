@@ -53,8 +53,26 @@ __all__ = ["DMP", "DMPRollout", "NotFittedError"]
 _FORMAT = "lpalfd.DMP"
 _FORMAT_VERSION = 1
 _SCALINGS = ("none", "span")
-_PARAMS = ("n_basis", "alpha_z", "beta_z", "alpha_x", "scaling", "span_tol", "regularization")
+_DERIVATIVES = ("gradient", "spline")
+_PARAMS = (
+    "n_basis",
+    "alpha_z",
+    "beta_z",
+    "alpha_x",
+    "scaling",
+    "span_tol",
+    "regularization",
+    "derivatives",
+    "oversample",
+)
 _FITTED = ("weights", "scaled", "start", "goal", "duration", "dt", "n_demos")
+#: Largest oversampling factor of the spline fit (the fit's rows are samples x factor).
+MAX_OVERSAMPLE = 16
+#: Basis counts ``n_basis="auto"`` tries, smallest first.
+AUTO_N_BASIS = (25, 50, 100, 200, 400, 800, 1600)
+#: ``n_basis="auto"``: the largest rollout deviation from the demonstrations accepted
+#: (1e-3 rad is ~0.5-1 mm at the tool of a 0.5-1 m arm).
+AUTO_TOL = 1e-3
 
 #: Shortest sampling period (s) :meth:`DMP.fit` accepts: below it the finite differences
 #: of the fit overflow or lose every digit (1e-300 gave NaN weights); a demonstration
@@ -122,6 +140,25 @@ class DMP:
         of motion in every demonstration.
     regularization : float
         Ridge factor, relative to the mean diagonal of the normal equations.
+    derivatives : {"gradient", "spline"}
+        How :meth:`fit` gets the velocities and accelerations of the target forcing term.
+        ``"gradient"`` (default): second-order finite differences (``numpy.gradient``) at
+        the samples. ``"spline"``: the analytic derivatives of a quintic interpolating
+        spline through the samples (``scipy.interpolate.make_interp_spline``), evaluated
+        on a grid ``oversample`` times finer. The finite differences of a motion sampled
+        at a mocap rate (30 Hz) miss its accelerations by ``(omega dt)^2 / 12`` (3 % at
+        1.5 Hz), and the integrated rollout then misses by ~3e-3 rad however many basis
+        functions it has; with the spline a 20 s, 30 Hz clip is reproduced to ~1e-4 rad
+        (docs/dmp-forms.md). Not in the paper, which does not say how it differentiates.
+    oversample : int
+        Grid refinement of ``derivatives="spline"`` (1 = the samples themselves).
+    auto_tol : float
+        With ``n_basis="auto"``: :meth:`fit` tries :data:`AUTO_N_BASIS` (up to the
+        fit's rows / 2) and keeps the smallest count whose rollouts reproduce every
+        demonstration to ``auto_tol`` (largest deviation, the demonstrations' unit: rad
+        for joints), or the most accurate one (a count that reproduces a 3 s letter
+        over-fits a 20 s clip's gaps, too few blur its waves: measured, not guessed from
+        the duration). The choice and the errors are in ``n_basis_report_``.
 
     Attributes
     ----------
@@ -147,10 +184,15 @@ class DMP:
         scaling: str = "none",
         span_tol: float = 0.05,
         regularization: float = 1e-8,
+        derivatives: str = "gradient",
+        oversample: int = 1,
+        auto_tol: float = AUTO_TOL,
     ) -> None:
-        check_positive(n_basis, "n_basis", integer=True)
-        # bounded before the basis (and later the (samples x n_basis) features) is made
-        check_size(n_basis, "n_basis", maximum=MAX_N_BASIS)
+        auto = isinstance(n_basis, str) and n_basis == "auto"
+        if not auto:
+            check_positive(n_basis, "n_basis", integer=True)
+            # bounded before the basis (and later the (samples x n_basis) features) is made
+            check_size(n_basis, "n_basis", maximum=MAX_N_BASIS)
         check_positive(alpha_z, "alpha_z")
         if beta_z is None:
             beta_z = alpha_z / 4.0
@@ -160,14 +202,22 @@ class DMP:
             raise ConfigError(f"scaling must be one of {_SCALINGS}, got {scaling!r}")
         check_positive(span_tol, "span_tol", allow_zero=True)
         check_positive(regularization, "regularization", allow_zero=True)
-        self.n_basis = int(n_basis)
+        if derivatives not in _DERIVATIVES:
+            raise ConfigError(f"derivatives must be one of {_DERIVATIVES}, got {derivatives!r}")
+        check_positive(oversample, "oversample", integer=True)
+        check_size(oversample, "oversample", maximum=MAX_OVERSAMPLE)
+        self.derivatives = derivatives
+        self.oversample = int(oversample)
+        self.auto_tol = float(check_positive(auto_tol, "auto_tol"))
+        self.n_basis: int | str = "auto" if auto else int(n_basis)
         self.alpha_z = float(alpha_z)
         self.beta_z = float(beta_z)
         self.alpha_x = float(alpha_x)
         self.scaling = scaling
         self.span_tol = float(span_tol)
         self.regularization = float(regularization)
-        self.centers, self.widths = self._basis(self.n_basis, self.alpha_x)
+        if not auto:
+            self.centers, self.widths = self._basis(int(self.n_basis), self.alpha_x)
 
     # ------------------------------------------------------------------ basis
     @staticmethod
@@ -247,6 +297,8 @@ class DMP:
         """
         demos = self._as_demos(trajectories)
         dts = self._as_dts(dt, len(demos))
+        if self.n_basis == "auto":
+            return self._fit_auto(demos, dts)
         d = demos[0].shape[1]
 
         starts = np.array([y[0] for y in demos])
@@ -266,10 +318,9 @@ class DMP:
         # is reported below naming the demonstration, instead of a RuntimeWarning and NaN
         # weights (or an OverflowError from a Python float).
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-            for k, (y, step, g, s) in enumerate(zip(demos, dts, goals, spans, strict=True)):
-                tau = (len(y) - 1) * step
-                yd = np.gradient(y, step, axis=0)
-                ydd = np.gradient(yd, step, axis=0)
+            for k, (y_k, step_k, g, s) in enumerate(zip(demos, dts, goals, spans, strict=True)):
+                tau = (len(y_k) - 1) * step_k
+                y, yd, ydd, step = self._derivatives(y_k, step_k)
                 f = tau * tau * ydd - self.alpha_z * (self.beta_z * (g - y) - tau * yd)
                 f = np.where(scaled, f / np.where(scaled, s, 1.0), f)
                 if not np.all(np.isfinite(f)):
@@ -319,7 +370,88 @@ class DMP:
         self.duration_ = float(np.mean([(len(y) - 1) * s for y, s in zip(demos, dts, strict=True)]))
         self.dt_ = float(dts[0])
         self.n_demos_ = len(demos)
+        self.start_velocity_ = np.mean(
+            [self._derivatives(y, s)[1][0] for y, s in zip(demos, dts, strict=True)], axis=0
+        )
         return self
+
+    def reproduction_error(
+        self, trajectories: ArrayLike | Sequence[ArrayLike], dt: float | Sequence[float]
+    ) -> NDArray[np.float64]:
+        """Largest deviation (per demonstration) of the rollout from each demonstration.
+
+        Each demonstration is rolled out from its own start, to its own goal, over its own
+        duration, starting with its own first velocity (the spline's or the gradient's,
+        as the fit saw it), and compared at its samples (max over samples and dimensions).
+        """
+        self._check_fitted()
+        demos = self._as_demos(trajectories)
+        dts = self._as_dts(dt, len(demos))
+        out = np.empty(len(demos))
+        for k, (y, step) in enumerate(zip(demos, dts, strict=True)):
+            tau = (len(y) - 1) * step
+            v0 = self._derivatives(y, step)[1][0]
+            r = self.rollout(start=y[0], goal=y[-1], duration=tau, dt=step, start_velocity=v0)
+            n = min(len(y), len(r.y))
+            out[k] = float(np.max(np.abs(r.y[:n] - y[:n])))
+        return out
+
+    def _fit_auto(self, demos: list[NDArray[np.float64]], dts: list[float]) -> DMP:
+        """``n_basis="auto"``: the smallest tried count reproducing to ``auto_tol``."""
+        rows = sum((len(y) - 1) * (self.oversample if self.derivatives == "spline" else 1) + 1
+                   for y in demos)  # fmt: skip
+        # more basis functions than half the fit's rows only over-fit between samples
+        counts = [n for n in AUTO_N_BASIS if n <= max(rows // 2, AUTO_N_BASIS[0])]
+        report: list[tuple[int, float]] = []
+        best: tuple[float, DMP] | None = None
+        for n in counts:
+            trial = self._with_n_basis(n).fit(demos, dts)
+            err = float(trial.reproduction_error(demos, dts).max())
+            report.append((n, err))
+            if best is None or err < best[0]:
+                best = (err, trial)
+            if err <= self.auto_tol:
+                break
+            # two counts in a row no better than the best: more will not help
+            if len(report) >= 3 and min(e for _, e in report[-2:]) > best[0]:
+                break
+        assert best is not None
+        chosen = best[1]
+        for key in ("weights_", "scaled_", "start_", "goal_", "duration_", "dt_", "n_demos_",
+                    "start_velocity_"):  # fmt: skip
+            setattr(self, key, getattr(chosen, key))
+        self.n_basis = chosen.n_basis
+        self.centers, self.widths = chosen.centers, chosen.widths
+        self.n_basis_report_ = report
+        return self
+
+    def _with_n_basis(self, n: int) -> DMP:
+        return DMP(
+            n,
+            self.alpha_z,
+            self.beta_z,
+            self.alpha_x,
+            scaling=self.scaling,
+            span_tol=self.span_tol,
+            regularization=self.regularization,
+            derivatives=self.derivatives,
+            oversample=self.oversample,
+        )
+
+    def _derivatives(
+        self, y: NDArray[np.float64], step: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]:
+        """Positions, velocities and accelerations on the fit's grid, and its period."""
+        if self.derivatives == "gradient" or len(y) < 6:
+            # (a quintic spline needs 6 samples; shorter demonstrations keep the gradient)
+            yd = np.gradient(y, step, axis=0)
+            return y, yd, np.gradient(yd, step, axis=0), step
+        from scipy.interpolate import make_interp_spline
+
+        t = np.arange(len(y)) * step
+        spline = make_interp_spline(t, y, k=5)
+        fine = np.linspace(0.0, t[-1], (len(y) - 1) * self.oversample + 1)
+        return spline(fine), spline(fine, 1), spline(fine, 2), step / self.oversample
 
     @staticmethod
     def _as_demos(trajectories: ArrayLike | Sequence[ArrayLike]) -> list[NDArray[np.float64]]:
@@ -648,6 +780,8 @@ class DMP:
                 "scaling": self.scaling,
                 "span_tol": self.span_tol,
                 "regularization": self.regularization,
+                "derivatives": self.derivatives,
+                "oversample": self.oversample,
             },
         }
         if self.is_fitted:
@@ -659,6 +793,7 @@ class DMP:
                 "duration": self.duration_,
                 "dt": self.dt_,
                 "n_demos": self.n_demos_,
+                "start_velocity": self.start_velocity_.tolist(),
             }
         return out
 
@@ -703,8 +838,10 @@ class DMP:
             raise FileFormatError(
                 f"unknown DMP parameter(s) {unknown} in 'params' (known: {list(_PARAMS)})"
             )
-        if "n_basis" in raw:  # bounded before the constructor allocates the basis
+        if "n_basis" in raw and raw["n_basis"] != "auto":  # bounded before the basis is made
             get_int(raw, "n_basis", "DMP params", minimum=1, maximum=MAX_N_BASIS)
+        if "oversample" in raw:
+            get_int(raw, "oversample", "DMP params", minimum=1, maximum=MAX_OVERSAMPLE)
         # A file without "scaling" predates the option: it had the span scaling.
         dmp = cls(**({"scaling": "span"} | raw))
         fitted = data.get("fitted")
@@ -737,6 +874,13 @@ class DMP:
         dmp.duration_ = get_float(fitted, "duration", where, minimum=0.0, min_inclusive=False)
         dmp.dt_ = get_float(fitted, "dt", where, minimum=0.0, min_inclusive=False)
         dmp.n_demos_ = get_int(fitted, "n_demos", where, minimum=1)
+        # written since lpalfd 0.3; older files: a start at rest
+        sv = fitted.get("start_velocity")
+        dmp.start_velocity_ = (
+            np.zeros(d)
+            if sv is None
+            else as_float_array(sv, f"{where} start_velocity", ndim=1, n_cols=d)
+        )
         return dmp
 
     def save(self, path: str | PathLike[str]) -> None:

@@ -90,10 +90,22 @@ _SECTIONS = {
         "memory_limit_gb",
     },
     "alignment": {"mode", "transform", "scale"},
+    "placement": {"size", "centre"},
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
     "tune": {"n_min", "c_min", "cv"},
     "transfer": {"refine", "error_threshold"},
-    "dmp": {"n_basis", "alpha_z", "beta_z", "alpha_x", "scaling", "span_tol", "regularization"},
+    "dmp": {
+        "n_basis",
+        "alpha_z",
+        "beta_z",
+        "alpha_x",
+        "scaling",
+        "span_tol",
+        "regularization",
+        "derivatives",
+        "oversample",
+        "auto_tol",
+    },
 }
 _ALIGN_MODES = ("translation", "rotation", "full")
 
@@ -111,6 +123,9 @@ class TeachConfig:
     alignment_mode: str = defaults.ALIGNMENT_MODE
     aux_transform: str = defaults.AUX_TRANSFORM
     aux_scale: str = defaults.AUX_SCALE
+    #: the skill's size on the robot ("fit", "arms", "human" or a scale) and centre
+    size: str | float = defaults.SKILL_SIZE
+    centre: list[float] | None = None
     #: the posture mapping is searched from the babbling at fit time
     auto_mapping: bool = False
     #: robot joints held at constant values (not in the babbling), name -> value
@@ -149,6 +164,8 @@ class TeachConfig:
             alignment_mode=self.alignment_mode,
             aux_transform=self.aux_transform,
             aux_scale=self.aux_scale,
+            size=self.size,
+            centre=None if self.centre is None else list(self.centre),
             holdout=self.holdout,
             refit=self.refit,
             seed=self.seed,
@@ -330,6 +347,21 @@ def parse_config(
         default=defaults.AUX_SCALE,
         choices=("spread", "lsq"),
     )
+    place = raw.get("placement", {})
+    wp = f"{where} [placement]"
+    if "size" in place:
+        v = place["size"]
+        if isinstance(v, str):
+            cfg.size = get_str(place, "size", wp, choices=("fit", "arms", "human"))
+        else:
+            cfg.size = get_float(place, "size", wp, minimum=0.0, min_inclusive=False)
+    if "centre" in place:
+        c = get_list_of(place, "centre", wp, float)
+        if len(c) != 3 or not all(np.isfinite(c)):
+            raise ConfigError(
+                f"{wp}: centre must be 3 finite numbers (x, y, z in the robot frame, m)"
+            )
+        cfg.centre = [float(v) for v in c]
     fit = raw.get("fit", {})
     w = f"{where} [fit]"
     cfg.holdout = get_float(
@@ -405,7 +437,17 @@ def _parse_dmp(sec: dict[str, Any], w: str) -> dict[str, Any]:
     """The ``[dmp]`` keys given, checked (``n_basis`` bounded before anything allocates)."""
     out: dict[str, Any] = {}
     if "n_basis" in sec:
-        out["n_basis"] = get_int(sec, "n_basis", w, minimum=1, maximum=MAX_N_BASIS)
+        out["n_basis"] = (
+            "auto"
+            if sec["n_basis"] == "auto"
+            else get_int(sec, "n_basis", w, minimum=1, maximum=MAX_N_BASIS)
+        )
+    if "auto_tol" in sec:
+        out["auto_tol"] = get_float(sec, "auto_tol", w, minimum=0.0, min_inclusive=False)
+    if "derivatives" in sec:
+        out["derivatives"] = get_str(sec, "derivatives", w, choices=("spline", "gradient"))
+    if "oversample" in sec:
+        out["oversample"] = get_int(sec, "oversample", w, minimum=1, maximum=16)
     for key in ("alpha_z", "beta_z", "alpha_x"):
         if key in sec:
             out[key] = get_float(sec, key, w, minimum=0.0, min_inclusive=False)

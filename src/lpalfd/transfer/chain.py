@@ -121,6 +121,9 @@ def align_and_correspond(
     aux_transform: str = defaults.AUX_TRANSFORM,
     aux_scale: str = defaults.AUX_SCALE,
     ik_tol: float = defaults.CORRESPONDENCE_IK_TOL,
+    size: str | float = "arms",
+    centre: ArrayLike | None = None,
+    outside_tol: float = defaults.OUTSIDE_TOLERANCE,
 ) -> tuple[WorkspaceAlignment, Correspondences]:
     """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
 
@@ -137,11 +140,18 @@ def align_and_correspond(
         The rough alignment's mode and the form of ``T_aux`` (see
         :class:`~lpalfd.correspondence.workspace.WorkspaceAlignment`; the paper's is
         ``aux_transform="affine"``).
+    size, centre, outside_tol
+        The skill's size and place (:meth:`WorkspaceAlignment.place`; the default
+        ``"arms"`` is the paper's ``T_R^H``; the users' default is
+        :data:`lpalfd.transfer.defaults.SKILL_SIZE`), judged with the coverage
+        tolerance ``outside_tol``. They are set before the correspondences are made,
+        which then surround the placed demonstrations.
     """
     alignment = WorkspaceAlignment(
         teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
     )  # type: ignore[arg-type]
     alignment.fit(robot_q, robot_x, demo_points)
+    alignment.place(robot_x, demo_points, size=size, centre=centre, tol=outside_tol)
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
     return alignment, corr
 

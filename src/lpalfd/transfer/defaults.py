@@ -17,8 +17,15 @@ BABBLE_SAMPLES = 5000
 #: experiments showed to be worth their cost).
 LPA_PARAMS: dict[str, Any] = {"n_min": 15, "c_min": 0.005, "n_init": 3}
 
-#: DMP hyper-parameters.
-DMP_PARAMS: dict[str, Any] = {"n_basis": 50}
+#: DMP hyper-parameters of the user's chain: the basis count measured per skill (the
+#: smallest that reproduces the transferred joints to 1e-3 rad: a 3 s letter needs ~50,
+#: a 20 s clip several hundred) and the derivatives of the fit from a quintic spline on a
+#: 4x finer grid (finite differences at a 30 Hz mocap rate miss a wave's accelerations by
+#: a few per cent, ~3e-3 rad of rollout error whatever the count). Deviations from the
+#: paper, which gives neither (skills/dmp.py); PAPER_DMP_PARAMS is its fixed form.
+DMP_PARAMS: dict[str, Any] = {"n_basis": "auto", "derivatives": "spline", "oversample": 4}
+#: The DMP of the paper's reproduction: 50 basis functions, finite differences.
+PAPER_DMP_PARAMS: dict[str, Any] = {"n_basis": 50, "derivatives": "gradient", "oversample": 1}
 
 #: Re-timing of the demonstrations of one skill before the multi-demonstration DMP fit
 #: ("dtw": onto the first by dynamic time warping; "none": the paper's variant).
@@ -31,6 +38,10 @@ ALIGNMENT_MODE = "translation"
 #: from the ratio of the point clouds' spreads ("spread"; or least squares, "lsq").
 AUX_TRANSFORM = "similarity"
 AUX_SCALE = "spread"
+#: The skill's size on the robot (correspondence/sizing.py): "fit" keeps the arms'
+#: relative size unless the babbled region cannot hold the demonstrations, then shrinks
+#: it until it does (a deviation: the paper's is "arms", T_aux's scale as it is).
+SKILL_SIZE = "fit"
 #: The paper's T_aux (Section 4.2), used by `lpalfd reproduce`.
 PAPER_AUX_TRANSFORM = "affine"
 

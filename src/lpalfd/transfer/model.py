@@ -23,6 +23,7 @@ from lpalfd._checks import as_float_array, check_random_state
 from lpalfd.alignment.lpa import LocalProcrustesAnalysis
 from lpalfd.alignment.rough import AffineTransform
 from lpalfd.correspondence.posture import PostureMapping
+from lpalfd.correspondence.sizing import inside_fraction
 from lpalfd.exceptions import DataError, FileFormatError, LpalfdWarning
 from lpalfd.io.archive import (
     Archive,
@@ -67,6 +68,8 @@ class TransferSettings:
     alignment_mode: str = defaults.ALIGNMENT_MODE
     aux_transform: str = defaults.AUX_TRANSFORM
     aux_scale: str = defaults.AUX_SCALE
+    size: str | float = defaults.SKILL_SIZE
+    centre: list[float] | None = None
     holdout: float = defaults.HOLDOUT
     refit: bool = defaults.REFIT
     seed: int = 0
@@ -89,6 +92,8 @@ class TransferSettings:
             "alignment_mode": self.alignment_mode,
             "aux_transform": self.aux_transform,
             "aux_scale": self.aux_scale,
+            "size": self.size,
+            "centre": self.centre,
             "holdout": self.holdout,
             "refit": self.refit,
             "seed": self.seed,
@@ -116,7 +121,13 @@ class TransferSettings:
         s.dmp = defaults.DMP_PARAMS | dict(d.get("dmp", {}))
         get_int(s.lpa, "n_min", f"{where} lpa", minimum=2)
         get_float(s.lpa, "c_min", f"{where} lpa", minimum=0.0)
-        get_int(s.dmp, "n_basis", f"{where} dmp", minimum=1, maximum=MAX_N_BASIS)
+        if s.dmp.get("n_basis") != "auto":
+            get_int(s.dmp, "n_basis", f"{where} dmp", minimum=1, maximum=MAX_N_BASIS)
+        for key, hi in (("oversample", 16),):
+            if key in s.dmp:
+                get_int(s.dmp, key, f"{where} dmp", minimum=1, maximum=hi)
+        if s.dmp.get("derivatives", "gradient") not in ("gradient", "spline"):
+            raise FileFormatError(f"{where} dmp derivatives must be 'gradient' or 'spline'")
         # lpalfd 0.1 fitted teach models without re-timing (and with n_init 1)
         s.time_alignment = get_str(
             d, "time_alignment", where, default="none", choices=("dtw", "none")
@@ -127,6 +138,18 @@ class TransferSettings:
             d, "aux_transform", where, default="affine", choices=("similarity", "rigid", "affine")
         )
         s.aux_scale = get_str(d, "aux_scale", where, default=s.aux_scale, choices=("spread", "lsq"))
+        # models before the placement option had the arms' size
+        size = d.get("size", "arms")
+        if isinstance(size, str):
+            s.size = get_str(d, "size", where, default="arms", choices=("fit", "arms", "human"))
+        else:
+            s.size = get_float(d, "size", where, minimum=0.0, min_inclusive=False)
+        centre = d.get("centre")
+        if centre is not None:
+            c = as_float_array(centre, f"{where} centre", ndim=1, n_cols=3)
+            s.centre = [float(v) for v in c]
+        else:
+            s.centre = None
         s.holdout = get_float(d, "holdout", where, default=s.holdout, minimum=0.0, maximum=1.0)
         s.refit = get_bool(d, "refit", where, default=s.refit)
         s.seed = get_int(d, "seed", where, default=s.seed, minimum=0)
@@ -530,6 +553,7 @@ def fit_transfer_model(
     alignment, corr = align_and_correspond(
         arm, q, x, mapping, np.vstack(pts), alignment_mode=st.alignment_mode,
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
+        size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
     )  # fmt: skip
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
@@ -620,7 +644,15 @@ def fit_transfer_model(
         "held_out": holdout,
         "alignment": alignment.summary() | {"T_R_H": alignment.teacher_to_robot_.to_list()},
         "posture_mapping": mapping_info,
-        "demos": {d.name: {"outside_workspace_m": outside[d.name]} for d in demos},
+        "demos": {
+            d.name: {
+                "outside_workspace_m": outside[d.name],
+                "inside_babbled": inside_fraction(
+                    p, alignment.to_teacher(x[ws_idx]), st.outside_tolerance
+                )[0],
+            }
+            for d, p in zip(demos, pts, strict=True)
+        },
         "forward_model": {"params": forward.params(), "k": int(forward.k)},
     }
     if tuning is not None:

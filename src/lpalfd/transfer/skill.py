@@ -218,7 +218,14 @@ class Skill:
             )
         # bounded before the DMP allocates (duration / dt)-sized arrays
         rollout_samples(tau, step, name="duration / dt")
-        res = self.dmp.rollout(start=start, goal=goal, duration=duration, dt=dt)
+        # Reproducing the demonstrations (their start), the DMP starts with their first
+        # velocity, as it was fitted: a clip cut out of a longer motion does not start at
+        # rest, and a start at rest costs a transient of millimetres (a DMP normally starts
+        # at rest: a new start does). Velocities follow the duration (the demo's / tau's).
+        v0 = None
+        if start is None and getattr(self.dmp, "start_velocity_", None) is not None:
+            v0 = self.dmp.start_velocity_ * (self.dmp.duration_ / tau)
+        res = self.dmp.rollout(start=start, goal=goal, duration=duration, dt=dt, start_velocity=v0)
         t, q = np.asarray(res.t, float), np.asarray(res.y, float)
         if not (np.isfinite(t).all() and np.isfinite(q).all()):
             # DMP.rollout raises first; kept so that no caller ever gets NaN/inf joints
@@ -496,7 +503,7 @@ def make_skill(
         teacher_points=pts_all,
         dmp_params=st.dmp,
     )
-    return Skill(
+    skill = Skill(
         joints=list(model.joints),
         lower=model.lower.copy(),
         upper=model.upper.copy(),
@@ -512,6 +519,51 @@ def make_skill(
         order=list(model.order),
         limits={k: dict(v) for k, v in model.limits.items()},
     )
+    _check_rollout(skill, forward, warn=len(demos) == 1)
+    return skill
+
+
+#: A single-demonstration skill's rollout farther than this (mean, m) from its transferred
+#: path, or 5x this at its worst sample, is a warning: the DMP did not encode the motion.
+ROLLOUT_TOLERANCE = 0.001
+
+
+def _check_rollout(skill: Skill, forward: Any, *, warn: bool) -> None:
+    """Roll the skill out as it stands and compare it with the first transferred path.
+
+    The DMP is the last step of the chain: a long or fast clip that its basis cannot
+    follow would make the robot miss by centimetres while the transfer reads
+    sub-millimetre. The difference (through the learned forward model, task space; and
+    in joints) goes into the first demonstration's ``extra``; with one demonstration,
+    above :data:`ROLLOUT_TOLERANCE`, a warning says what to do.
+    """
+    import warnings
+
+    from lpalfd.exceptions import LpalfdWarning
+
+    first = skill.demonstrations[0]
+    _, q = skill.rollout(
+        duration=float(first.t[-1] - first.t[0]), dt=float(first.t[1] - first.t[0])
+    )
+    n = min(len(q), len(first.joints))
+    dq = np.abs(q[:n] - first.joints[:n]).max(axis=1)
+    first.extra["rollout_vs_transfer_rad_max"] = float(dq.max())
+    first.extra["dmp_n_basis"] = int(skill.dmp.n_basis)
+    if forward is None:
+        return
+    d = np.linalg.norm(forward.fk(q[:n]) - forward.fk(first.joints[:n]), axis=1)
+    first.extra["rollout_vs_transfer_m"] = float(d.mean())
+    first.extra["rollout_vs_transfer_max_m"] = float(d.max())
+    if warn and (d.mean() > ROLLOUT_TOLERANCE or d.max() > 5 * ROLLOUT_TOLERANCE):
+        i = int(np.argmax(d))
+        warnings.warn(
+            f"{first.name}: the skill's rollout (a DMP of {skill.dmp.n_basis} basis functions) "
+            f"leaves the transferred path by {d.mean() * 1000:.1f} mm on average, "
+            f"{d.max() * 1000:.1f} mm at its worst (t = {first.t[i] - first.t[0]:.2f} s): set "
+            '[dmp] n_basis = "auto" (or a larger count), or crop the clip (--start/--end)',
+            LpalfdWarning,
+            stacklevel=3,
+        )
 
 
 def rollout_estimate(

@@ -1,0 +1,194 @@
+"""The skill's size and place on the robot: a demonstration the robot can reach.
+
+The workspace alignment ``T_R^H`` (:mod:`lpalfd.correspondence.workspace`) gives the
+demonstration the arms' relative size (``T_aux``'s scale: a UR5 is ~1.7x a person's
+arm) and puts its centre on the babbling's. A person's motion uses a large part of the
+person's reach (a wave, an arm swing); at 1.7x, 9-37 % of a real clip then lay beyond
+what a UR5's babbling covered, and the robot missed by centimetres there (issue 23).
+
+Deviation from the paper (which places letters by hand inside both workspaces):
+``size="fit"`` (the users' default) keeps the arms' relative size when the babbled region
+holds the demonstration, and otherwise shrinks the skill about its centre, by the least
+factor of :data:`SHRINK_STEPS` (at most 2x) that brings every demonstration sample inside the babbled
+region (the one policy of :func:`lpalfd.transfer.chain.check_coverage`: within
+``max(tol, 3 x spacing)`` of a babbled sample). Shrinking the skill in the robot frame is
+enlarging the robot's babbled cloud in the teacher frame about the demonstrations'
+centre, so the correspondences of the LPA (the cloud's points and their teacher IK
+solutions) then surround the demonstration instead of lying inside it. What is inside
+the babbled region is reachable: the robot was there. ``size="arms"`` is the paper's
+size (``T_aux``'s), ``"human"`` the demonstration's metric size, a number a given scale
+(robot metres per teacher metre); ``centre`` puts the demonstrations' centre at a point
+of the robot frame.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpalfd._checks import as_float_array, as_points
+from lpalfd.alignment.rough import AffineTransform
+from lpalfd.correspondence.coverage import babbling_spacing, distance_to_babbling
+from lpalfd.exceptions import ConfigError
+
+__all__ = ["SIZES", "SkillSize", "choose_size", "inside_fraction", "resize_alignment"]
+
+#: The named sizes (or a number > 0: robot metres per teacher metre).
+SIZES: tuple[str, ...] = ("fit", "arms", "human")
+
+#: The shrink factors ``size="fit"`` tries, from none to half the arms' relative size.
+#: Not further: shrinking the skill enlarges the robot's cloud in the teacher frame by
+#: the inverse, and beyond 2x most of it leaves the teacher's reach, so the teacher IK
+#: finds no correspondences there (a demonstration 0.5 m off the babbling, shrunk 4x,
+#: kept 262 of 600 babbled samples); what is still outside is reported as before.
+SHRINK_STEPS = tuple(float(v) for v in np.geomspace(1.0, 0.5, 15))
+
+
+@dataclass(frozen=True)
+class SkillSize:
+    """The size chosen for a skill and why.
+
+    Attributes
+    ----------
+    mode : str
+        ``"fit"``, ``"arms"``, ``"human"`` or ``"scale"``.
+    factor : float
+        The skill's size relative to the arms' relative size (1: ``T_aux``'s scale).
+    scale_before, scale_after : float
+        ``T_R^H``'s scale (robot metres per teacher metre) before and after.
+    inside_before, inside_after : float
+        Fraction of the demonstration samples inside the babbled region.
+    centre : numpy.ndarray or None
+        The robot-frame point the demonstrations' centre was put at, if asked.
+    """
+
+    mode: str
+    factor: float
+    scale_before: float
+    scale_after: float
+    inside_before: float
+    inside_after: float
+    centre: NDArray[np.float64] | None = None
+
+    def message(self) -> str:
+        """One line for ``lpalfd fit``."""
+        line = (
+            f"skill size: {self.factor:.2f} x the arms' relative size (T_R^H scale "
+            f"{self.scale_after:.3f}, {self.mode!r}); {self.inside_after:.0%} of the "
+            f"demonstration samples inside the babbled region"
+        )
+        if self.mode == "fit" and self.factor < 1.0:
+            line += (
+                f" ({self.inside_before:.0%} at the full size: shrunk to fit what the robot "
+                "babbled; to teach it at full size, babble where it needs: lpalfd "
+                'plan-babbling, or [placement] size = "arms")'
+            )
+        elif self.inside_after < 0.999:
+            line += (
+                " (the rest is extrapolated: babble around the demonstrations, or "
+                '[placement] size = "fit")'
+            )
+        return line
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form (the model's summary)."""
+        return {
+            "mode": self.mode,
+            "factor": self.factor,
+            "scale_before": self.scale_before,
+            "scale_after": self.scale_after,
+            "inside_before": self.inside_before,
+            "inside_after": self.inside_after,
+            "centre": None if self.centre is None else self.centre.tolist(),
+        }
+
+
+def inside_fraction(
+    points: ArrayLike, babbled: ArrayLike, tol: float
+) -> tuple[float, NDArray[np.bool_]]:
+    """Fraction of ``points`` inside the babbled region, and which (the coverage policy)."""
+    p = as_points(points, "points")
+    b = as_points(babbled, "babbled", min_rows=2)
+    limit = max(float(tol), 3.0 * babbling_spacing(b))
+    inside = distance_to_babbling(p, b) <= limit
+    return float(inside.mean()), inside
+
+
+def _scaling_about(centre: NDArray[np.float64], factor: float) -> AffineTransform:
+    return AffineTransform.from_parts(factor * np.eye(3), centre - factor * centre)
+
+
+def choose_size(
+    demo_points: ArrayLike,
+    babbled_teacher: ArrayLike,
+    robot_to_teacher: AffineTransform,
+    *,
+    size: str | float = "fit",
+    tol: float,
+) -> float:
+    """The factor (relative to the arms' size) a skill gets; see the module docstring.
+
+    Parameters
+    ----------
+    demo_points : array_like (M, 3)
+        Every demonstration sample, teacher frame.
+    babbled_teacher : array_like (N, 3)
+        The babbled end-effector positions located in the teacher frame.
+    robot_to_teacher : AffineTransform
+        ``(T_R^H)^-1`` as fitted (for its scale).
+    size : {"fit", "arms", "human"} or float
+    tol : float
+        The coverage tolerance (m, teacher frame).
+    """
+    if isinstance(size, str):
+        if size not in SIZES:
+            raise ConfigError(f"size must be one of {SIZES} or a number > 0, got {size!r}")
+    elif isinstance(size, bool) or not (np.isfinite(size) and size > 0):
+        raise ConfigError(f"size must be one of {SIZES} or a number > 0, got {size!r}")
+    scale = 1.0 / robot_to_teacher.scale()  # T_R^H's: robot metres per teacher metre
+    if size == "arms":
+        return 1.0
+    if size == "human":
+        return 1.0 / scale
+    if not isinstance(size, str):
+        return float(size) / scale
+    demos = as_points(demo_points, "demo_points")
+    b = as_points(babbled_teacher, "babbled_teacher", min_rows=2)
+    centre = demos.mean(axis=0)
+    spacing = babbling_spacing(b)
+    d_b = None
+    best = (-1.0, 1.0)
+    for factor in SHRINK_STEPS:
+        # the babbled cloud enlarged by 1/factor about the centre (the skill shrunk by
+        # factor on the robot): its spacing and the tolerance grow alike
+        grown = centre + (b - centre) / factor
+        limit = max(float(tol), 3.0 * spacing / factor)
+        d_b = distance_to_babbling(demos, grown)
+        frac = float(np.mean(d_b <= limit))
+        if frac > best[0] + 1e-12:
+            best = (frac, factor)
+        if frac >= 1.0:
+            return factor
+    return best[1]
+
+
+def resize_alignment(
+    teacher_to_robot: AffineTransform,
+    demo_points: ArrayLike,
+    factor: float,
+    centre: Sequence[float] | ArrayLike | None = None,
+) -> AffineTransform:
+    """``T_R^H`` with the skill scaled by ``factor`` about the demonstrations' centre, and
+    that centre moved to ``centre`` (robot frame) if given."""
+    demos = as_points(demo_points, "demo_points")
+    c_teacher = demos.mean(axis=0)
+    c_robot = teacher_to_robot(c_teacher[None])[0]
+    out = _scaling_about(c_robot, float(factor)).compose(teacher_to_robot)
+    if centre is not None:
+        target = as_float_array(centre, "centre", ndim=1, n_cols=3)
+        out = AffineTransform.from_parts(np.eye(3), target - c_robot).compose(out)
+    return out

@@ -1,0 +1,69 @@
+"""The skill's size and place on the robot (correspondence/sizing.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lpalfd.alignment.rough import AffineTransform
+from lpalfd.correspondence.sizing import choose_size, inside_fraction, resize_alignment
+from lpalfd.exceptions import ConfigError
+
+RNG = np.random.default_rng(0)
+# a babbled cloud: a 0.2 m cube, 6,000 samples (spacing ~4 mm)
+CLOUD = RNG.uniform(-0.1, 0.1, (6000, 3))
+HALF = AffineTransform.from_parts(0.5 * np.eye(3), np.zeros(3))  # robot -> teacher
+
+
+def _circle(radius: float, n: int = 200) -> np.ndarray:
+    s = np.linspace(0, 2 * np.pi, n)
+    return np.column_stack([radius * np.cos(s), radius * np.sin(s), 0 * s])
+
+
+def test_fit_keeps_the_size_of_a_demonstration_the_region_holds() -> None:
+    assert choose_size(_circle(0.05), CLOUD, HALF, size="fit", tol=0.01) == 1.0
+
+
+def test_fit_shrinks_just_enough_to_bring_every_sample_inside() -> None:
+    demo = _circle(0.16)  # beyond the cube's 0.1 m half-width
+    before, _ = inside_fraction(demo, CLOUD, 0.01)
+    factor = choose_size(demo, CLOUD, HALF, size="fit", tol=0.01)
+    assert before < 0.6 and 0.5 <= factor < 0.75
+    t = resize_alignment(AffineTransform.identity(), demo, factor)
+    after, _ = inside_fraction(t(demo), CLOUD, 0.01)
+    assert after == 1.0
+    # the previous step of the ladder did not bring every sample in
+    from lpalfd.correspondence.sizing import SHRINK_STEPS
+
+    i = SHRINK_STEPS.index(factor)
+    t_prev = resize_alignment(AffineTransform.identity(), demo, SHRINK_STEPS[i - 1])
+    assert inside_fraction(t_prev(demo), CLOUD, 0.01)[0] < 1.0
+
+
+def test_fit_shrinks_at_most_by_half() -> None:
+    """Far beyond: half the size, the most "fit" shrinks (the rest is reported)."""
+    assert choose_size(_circle(0.25), CLOUD, HALF, size="fit", tol=0.01) == pytest.approx(0.5)
+
+
+def test_named_and_given_sizes() -> None:
+    # T_R^H's scale is 2 (robot metres per teacher metre): "human" is 1/2 of it
+    assert choose_size(_circle(0.3), CLOUD, HALF, size="arms", tol=0.01) == 1.0
+    assert choose_size(_circle(0.3), CLOUD, HALF, size="human", tol=0.01) == pytest.approx(0.5)
+    assert choose_size(_circle(0.3), CLOUD, HALF, size=3.0, tol=0.01) == pytest.approx(1.5)
+    for bad in ("big", 0.0, -1.0, float("nan"), True):
+        with pytest.raises(ConfigError, match="size must be one of"):
+            choose_size(_circle(0.3), CLOUD, HALF, size=bad, tol=0.01)
+
+
+def test_resize_keeps_the_shape_and_moves_the_centre() -> None:
+    rot = AffineTransform.from_parts(
+        1.7 * np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]]), [0.3, 0.1, 0.5]
+    )
+    demo = _circle(0.1) + np.array([0.2, 0.1, 0.0])
+    out = resize_alignment(rot, demo, 0.5, centre=[1.0, 2.0, 3.0])
+    np.testing.assert_allclose(out(demo).mean(axis=0), [1.0, 2.0, 3.0], atol=1e-12)
+    assert out.scale() == pytest.approx(0.85)
+    assert out.describe()["anisotropy"] == pytest.approx(1.0)
+    # without a centre, the demonstrations' centre stays where T_R^H put it
+    same = resize_alignment(rot, demo, 0.5)
+    np.testing.assert_allclose(same(demo).mean(axis=0), rot(demo).mean(axis=0), atol=1e-12)
