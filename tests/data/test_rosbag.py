@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lpalfd.data.rosbag import pair_by_time, read_bag_babbling
-from lpalfd.exceptions import DataError, LpalfdWarning
+from lpalfd.exceptions import ConfigError, DataError, LpalfdWarning
 from lpalfd.kinematics.registry import load_arm
 from lpalfd.teach.io import read_babbling, write_csv
 
@@ -33,13 +33,23 @@ def write_bag(
     *,
     zero_stamps: bool = False,
     static: bool = False,
+    joint_clock: float = 0.0,
+    derived_lag: float | None = None,
 ) -> None:
-    """JointState at 100 Hz, end-effector pose at 30 Hz (clocks offset by 1.7 ms)."""
+    """JointState at 100 Hz, end-effector pose at 30 Hz (clocks offset by 1.7 ms).
+
+    ``joint_clock`` (s) is added to the joint header stamps only: a robot whose clock is
+    not the recorder's (the Franka bag's joint stamps are 203.6 s ahead).
+    An unstamped ``pose_type`` (``Pose``, ``Point``, ``Transform``) has no header.
+    ``derived_lag`` (s): instead, every third joint sample's exact FK is published that
+    much later (a node computing the pose from the joint states it received)."""
     store = get_typestore(Stores.ROS2_HUMBLE if kind != "ros1" else Stores.ROS1_NOETIC)
     T = store.types
     Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
     tj = np.arange(0.0, DURATION, 0.01) + 100.0
     tp = np.arange(0.0, DURATION, 1 / 30) + 100.0017
+    if derived_lag is not None:
+        tp = tj[::3] + derived_lag
     if kind == "ros1":
         from rosbags.rosbag1 import Writer
 
@@ -73,7 +83,7 @@ def write_bag(
                 order = [3, 0, 2, 1]
                 q = q_of(np.array([0.0 if static else t - 100.0]))[0]
                 msg = T["sensor_msgs/msg/JointState"](
-                    header=header(t),
+                    header=header(t + joint_clock),
                     name=[NAMES[i] for i in order],
                     position=q[order],
                     velocity=np.zeros(0),
@@ -81,8 +91,19 @@ def write_bag(
                 )
                 writer.write(cj, stamp_ns, ser(msg, "sensor_msgs/msg/JointState"))
             else:
-                x = ARM.fk(q_of(np.array([0.0 if static else t - 100.0])))[0]
-                if pose_type == "PoseStamped":
+                t_q = t - (derived_lag or 0.0)
+                x = ARM.fk(q_of(np.array([0.0 if static else t_q - 100.0])))[0]
+                point = Point(x=x[0], y=x[1], z=x[2])
+                if pose_type == "Point":
+                    msg = point
+                elif pose_type == "Pose":
+                    msg = T[mtype](position=point, orientation=Quat(x=0, y=0, z=0, w=1))
+                elif pose_type == "Transform":
+                    msg = T[mtype](
+                        translation=T["geometry_msgs/msg/Vector3"](x=x[0], y=x[1], z=x[2]),
+                        rotation=Quat(x=0, y=0, z=0, w=1),
+                    )
+                elif pose_type == "PoseStamped":
                     pose = T["geometry_msgs/msg/Pose"](
                         position=Point(x=x[0], y=x[1], z=x[2]), orientation=Quat(x=0, y=0, z=0, w=1)
                     )
@@ -127,6 +148,66 @@ def test_transform_stamped_and_log_time(tmp_path) -> None:
     assert q.shape[0] > 100
     q = q[:, [names.index(n) for n in NAMES]]
     assert np.linalg.norm(ARM.fk(q) - x, axis=1).max() < 0.01
+
+
+@pytest.mark.parametrize("pose_type", ["Pose", "Point", "Transform"])
+@pytest.mark.parametrize(("kind", "name"), [("ros1", "b.bag"), ("ros2", "bag2")])
+def test_unstamped_pose_pairs_by_receive_time(tmp_path, kind, name, pose_type) -> None:
+    """An unstamped pose is paired by receive time, and so is the joint stream: its header
+    stamps are on another clock (203.6 s ahead) and would pair nothing."""
+    path = tmp_path / name
+    write_bag(path, kind, pose_type, joint_clock=203.6)
+    with pytest.warns(
+        LpalfdWarning, match=r"no header stamp\): pairing it with '/joint_states' by"
+    ):
+        q, x, names = read_bag_babbling(path, pose_topic="/ee", joints=NAMES, tolerance=TOL)
+    assert names == NAMES
+    assert q.shape[0] == pytest.approx(DURATION * 30, abs=1)
+    err = np.linalg.norm(ARM.fk(q) - x, axis=1)
+    assert 0 < err.max() < 0.01
+    # stamped poses with joints on that clock pair nothing by header stamps (4 s of data)
+    write_bag(tmp_path / "s2", "ros2", "PoseStamped", joint_clock=203.6)
+    with pytest.raises(DataError, match=r"closest: 199.6 s"):
+        read_bag_babbling(tmp_path / "s2", pose_topic="/ee", tolerance=TOL)
+
+
+def test_unstamped_pose_with_log_time_given_does_not_warn(tmp_path) -> None:
+    import warnings
+
+    write_bag(tmp_path / "b.bag", "ros1", "Pose")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LpalfdWarning)
+        q, _, _ = read_bag_babbling(
+            tmp_path / "b.bag", pose_topic="/ee", tolerance=TOL, time_source="log"
+        )
+    assert q.shape[0] > 100
+
+
+def test_pairing_previous_takes_the_latest_joint_sample() -> None:
+    tj = np.array([0.0, 0.1, 0.2, 0.3])
+    tp = np.array([0.09, 0.19, 0.35, 0.31])
+    ij, ip = pair_by_time(tj, tp, 0.1, "previous")
+    # 0.09 -> 0.0 (not the nearer 0.1); 0.19 -> 0.1; 0.31 and 0.35 both claim 0.3: 0.31 keeps it
+    assert ij.tolist() == [0, 1, 3] and ip.tolist() == [0, 1, 3]
+    ij, ip = pair_by_time(tj, tp, 0.1, "nearest")
+    assert ij.tolist() == [1, 2, 3] and ip.tolist() == [0, 1, 3]
+    ij, _ = pair_by_time(np.array([0.5]), np.array([0.45]), 1.0, "previous")
+    assert ij.size == 0  # no joint sample before the pose
+
+
+def test_pairing_previous_in_a_bag(tmp_path) -> None:
+    """Poses computed from a joint sample and received 7 ms later (joints at 100 Hz): the
+    nearest joint sample is the next one, 'previous' takes the one the pose came from."""
+    write_bag(tmp_path / "b.bag", "ros1", "Pose", derived_lag=0.007)
+    opts = {"pose_topic": "/ee", "joints": NAMES, "tolerance": 0.009, "time_source": "log"}
+    q, x, _ = read_bag_babbling(tmp_path / "b.bag", pairing="previous", **opts)
+    qn, xn, _ = read_bag_babbling(tmp_path / "b.bag", **opts)
+    assert q.shape[0] == qn.shape[0] == pytest.approx(DURATION * 100 / 3, abs=1)
+    assert np.linalg.norm(ARM.fk(q) - x, axis=1).max() < 1e-12  # exact pairs
+    # nearest: one sample late, but for the last pose (no later joint sample)
+    assert np.sum(np.linalg.norm(ARM.fk(qn) - xn, axis=1) > 1e-3) == qn.shape[0] - 1
+    with pytest.raises(ConfigError, match="pairing must be 'nearest' or 'previous'"):
+        read_bag_babbling(tmp_path / "b.bag", pose_topic="/ee", pairing="latest")
 
 
 def test_bag_errors(tmp_path) -> None:

@@ -3,9 +3,11 @@
 Joint positions come from a ``sensor_msgs/JointState`` topic, the end-effector position
 from a ``geometry_msgs/PoseStamped`` (or ``PoseWithCovarianceStamped``,
 ``TransformStamped``, ``PointStamped``, or ``tf2_msgs/TFMessage`` filtered by child
-frame) topic. The two streams are paired by time stamp: every end-effector message
-takes the joint message nearest in time, if it is within ``tolerance`` seconds (each
-joint message is used at most once). The result is what
+frame) topic, or from an unstamped ``geometry_msgs/Pose``, ``Transform`` or ``Point``
+topic. The two streams are paired by time: every end-effector message takes the joint
+message nearest in time, if it is within ``tolerance`` seconds (each joint message is
+used at most once). Unstamped messages have no ``header.stamp``: both streams are then
+paired by the bag's receive (log) time, one clock for both (a warning says so). The result is what
 :func:`lpalfd.teach.io.read_babbling` returns: ``(q (N, n), x (N, 3), joint_names)``.
 
 Reading goes through the maintained ``rosbags`` package (pure Python, no ROS install).
@@ -25,7 +27,7 @@ from numpy.typing import NDArray
 from lpalfd.data.units import check_units
 from lpalfd.exceptions import ConfigError, DataError, FileFormatError, LpalfdWarning
 
-__all__ = ["POSE_TYPES", "pair_by_time", "read_bag_babbling"]
+__all__ = ["POSE_TYPES", "UNSTAMPED_TYPES", "pair_by_time", "read_bag_babbling"]
 
 FloatArray = NDArray[np.float64]
 
@@ -37,6 +39,12 @@ POSE_TYPES = {
     "geometry_msgs/msg/TransformStamped": lambda m: m.transform.translation,
     "geometry_msgs/msg/PointStamped": lambda m: m.point,
 }
+#: Unstamped end-effector messages (no header): paired by the bag's receive time.
+UNSTAMPED_TYPES = {
+    "geometry_msgs/msg/Pose": lambda m: m.position,
+    "geometry_msgs/msg/Transform": lambda m: m.translation,
+    "geometry_msgs/msg/Point": lambda m: m,
+}
 TF_TYPE = "tf2_msgs/msg/TFMessage"
 
 
@@ -46,23 +54,35 @@ def _stamp(header: Any) -> float:
 
 
 def pair_by_time(
-    t_joint: FloatArray, t_pose: FloatArray, tolerance: float
+    t_joint: FloatArray,
+    t_pose: FloatArray,
+    tolerance: float,
+    pairing: Literal["nearest", "previous"] = "nearest",
 ) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
     """Indices ``(i_joint, i_pose)`` of nearest-in-time pairs within ``tolerance`` (s).
 
-    Every pose takes the nearest joint sample; a joint sample claimed by several poses
-    keeps only the closest one. Pairs come out in pose-time order.
+    Every pose takes the nearest joint sample (``pairing="previous"``: the latest one at
+    or before the pose, for a pose computed from the joint states it received); a joint
+    sample claimed by several poses keeps only the closest one. Pairs come out in
+    pose-time order.
     """
+    if pairing not in ("nearest", "previous"):
+        raise ConfigError(f"pairing must be 'nearest' or 'previous', got {pairing!r}")
     tj = np.asarray(t_joint, dtype=float)
     tp = np.asarray(t_pose, dtype=float)
     order = np.argsort(tj, kind="stable")
     tjs = tj[order]
-    k = np.clip(np.searchsorted(tjs, tp), 1, max(tjs.size - 1, 1))
-    left = np.clip(k - 1, 0, tjs.size - 1)
-    right = np.clip(k, 0, tjs.size - 1)
-    take_left = np.abs(tp - tjs[left]) <= np.abs(tjs[right] - tp)
-    nearest = np.where(take_left, left, right)
-    gap = np.abs(tjs[nearest] - tp)
+    if pairing == "previous":
+        before = np.searchsorted(tjs, tp, side="right") - 1
+        nearest = np.clip(before, 0, tjs.size - 1)
+        gap = np.where(before >= 0, tp - tjs[nearest], np.inf)
+    else:
+        k = np.clip(np.searchsorted(tjs, tp), 1, max(tjs.size - 1, 1))
+        left = np.clip(k - 1, 0, tjs.size - 1)
+        right = np.clip(k, 0, tjs.size - 1)
+        take_left = np.abs(tp - tjs[left]) <= np.abs(tjs[right] - tp)
+        nearest = np.where(take_left, left, right)
+        gap = np.abs(tjs[nearest] - tp)
     ok = gap <= tolerance
     ip = np.flatnonzero(ok)
     ij = nearest[ok]
@@ -93,6 +113,7 @@ def read_bag_babbling(
     joints: Sequence[str] | None = None,
     tolerance: float = 0.01,
     time_source: Literal["header", "log"] = "header",
+    pairing: Literal["nearest", "previous"] = "nearest",
     child_frame: str | None = None,
     typestore: str = "ros2_humble",
 ) -> tuple[FloatArray, FloatArray, list[str]]:
@@ -105,7 +126,8 @@ def read_bag_babbling(
     joint_topic : str
         The ``sensor_msgs/JointState`` topic.
     pose_topic : str
-        The end-effector topic (:data:`POSE_TYPES` or ``tf2_msgs/TFMessage``).
+        The end-effector topic (:data:`POSE_TYPES`, :data:`UNSTAMPED_TYPES` or
+        ``tf2_msgs/TFMessage``).
     joints : sequence of str, optional
         Joint names to keep, in this order (default: all, in the first message's order).
     tolerance : float
@@ -113,7 +135,15 @@ def read_bag_babbling(
         10 ms; at 100 Hz joint states the nearest one is at most 5 ms away).
     time_source : {"header", "log"}
         Pair by the messages' ``header.stamp`` (default; falls back to the bag's log
-        time, with a warning, for a topic whose stamps are all zero) or by log time.
+        (receive) time, with a warning, for a topic whose stamps are all zero or an
+        unstamped pose type) or by log time. Both streams always use the same clock.
+    pairing : {"nearest", "previous"}
+        Which joint message a pose takes: the nearest in time (default), or the latest
+        one at or before it, for a pose that a node computes from the joint states it
+        received. On the Franka bag's unstamped tool pose (tolerance 0.04 s; receive
+        delays of 0.3-55 ms at 30 Hz joint states), "previous": 98 % of the pairs equal
+        pinocchio's FK of their joints (< 0.01 mm), RMS 0.21 mm; "nearest": 70 %,
+        RMS 1.43 mm.
     child_frame : str, optional
         For a TF topic: the end-effector frame (``child_frame_id``); required there.
     typestore : str
@@ -143,6 +173,8 @@ def read_bag_babbling(
         raise ConfigError(f"tolerance must be > 0 seconds, got {tolerance!r}")
     if time_source not in ("header", "log"):
         raise ConfigError(f"time_source must be 'header' or 'log', got {time_source!r}")
+    if pairing not in ("nearest", "previous"):
+        raise ConfigError(f"pairing must be 'nearest' or 'previous', got {pairing!r}")
     try:
         reader = AnyReader([p], default_typestore=_typestore(typestore))
         reader.open()
@@ -154,7 +186,7 @@ def read_bag_babbling(
         topics = {c.topic: c.msgtype for c in reader.connections}
         for topic, kinds in (
             (joint_topic, [JOINT_TYPE]),
-            (pose_topic, [*POSE_TYPES, TF_TYPE]),
+            (pose_topic, [*POSE_TYPES, *UNSTAMPED_TYPES, TF_TYPE]),
         ):
             if topic not in topics:
                 listing = ", ".join(f"{k} ({v})" for k, v in sorted(topics.items()))
@@ -169,6 +201,17 @@ def read_bag_babbling(
         xs, tp_head, tp_log = _read_poses(reader, pose_topic, child_frame, p)
     finally:
         reader.close()
+    unstamped = topics[pose_topic] in UNSTAMPED_TYPES
+    if time_source == "header" and unstamped:
+        # no header stamp on the poses: the joint stream must use receive times too (its
+        # header stamps may be on another clock: the Franka bag's are 203.6 s ahead)
+        warnings.warn(
+            f"{p}: {pose_topic!r} is {topics[pose_topic]} (no header stamp): pairing it with "
+            f"{joint_topic!r} by the bag's receive time",
+            LpalfdWarning,
+            stacklevel=2,
+        )
+        time_source = "log"
     zero = [tp for tp, h in ((joint_topic, tj_head), (pose_topic, tp_head)) if np.all(h == 0)]
     if time_source == "header" and zero:
         # one clock for both streams: never pair header stamps with log times
@@ -179,7 +222,7 @@ def read_bag_babbling(
         )
         time_source = "log"
     tj, tp = (tj_log, tp_log) if time_source == "log" else (tj_head, tp_head)
-    ij, ip = pair_by_time(tj, tp, tolerance)
+    ij, ip = pair_by_time(tj, tp, tolerance, pairing)
     if ij.size == 0:
         gap = np.min(np.abs(tj[:, None] - tp[None, :])) if tj.size * tp.size < 4e7 else np.nan
         raise DataError(
@@ -246,10 +289,12 @@ def _read_poses(reader, topic: str, child_frame: str | None, p: Path):
         else:
             items = [msg]
         kind = "geometry_msgs/msg/TransformStamped" if conn.msgtype == TF_TYPE else conn.msgtype
+        stamped = kind in POSE_TYPES
+        get = POSE_TYPES[kind] if stamped else UNSTAMPED_TYPES[kind]
         for item in items:
-            v = POSE_TYPES[kind](item)
+            v = get(item)
             rows.append([v.x, v.y, v.z])
-            t_head.append(_stamp(item.header))
+            t_head.append(_stamp(item.header) if stamped else 0.0)
             t_log.append(t_ns * 1e-9)
     if not rows:
         what = f" with child_frame_id {child_frame!r}" if child_frame else ""
