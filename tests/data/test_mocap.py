@@ -168,6 +168,9 @@ def test_c3d_missing_marker_and_gap(tmp_path) -> None:
     with pytest.raises(DataError, match=r"no marker for 'elbow' of the right arm") as exc:
         read_c3d(tmp_path / "m.c3d", arm="right")
     assert "\n" not in str(exc.value)
+    # names the flag and the robot.toml key a command-line user has
+    assert "--marker elbow=<name>" in str(exc.value)
+    assert "[demonstrations] markers = { elbow = " in str(exc.value)
     with pytest.raises(DataError, match=r"no marker \['LWRX'\]"):
         read_c3d(tmp_path / "m.c3d", markers={"wrist": "LWRX"})
     c3d = ezc3d.c3d(str(tmp_path / "m.c3d"))
@@ -184,8 +187,10 @@ def test_c3d_missing_marker_and_gap(tmp_path) -> None:
 def test_bvh_missing_joint(tmp_path) -> None:
     _t, q = motion(10)
     write_bvh(tmp_path / "m.bvh", q)
-    with pytest.raises(DataError, match=r"no joint for 'elbow' of the right arm"):
+    with pytest.raises(DataError, match=r"no joint for 'elbow' of the right arm") as exc:
         read_bvh(tmp_path / "m.bvh", arm="right")
+    assert "--bvh-joint elbow=<name>" in str(exc.value)
+    assert "[demonstrations] joints = { elbow = " in str(exc.value)
 
 
 def test_mixamo_names(tmp_path) -> None:

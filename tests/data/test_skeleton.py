@@ -184,6 +184,59 @@ def test_csv_round_trip_with_mediapipe_names(tmp_path) -> None:
     np.testing.assert_allclose(proj3.joints, q, atol=1e-9)
 
 
+@pytest.mark.parametrize(
+    ("time", "spell", "upper"),
+    [
+        ("t", "{}_{}", False),
+        ("time", "{}.{}", False),
+        ("Time", "{}_{}", False),
+        ("time", "{} {}", True),
+        ("t", "{} {}", False),
+        ("time", "{}_pos.{}", False),
+    ],
+)
+def test_keypoint_column_spellings(tmp_path, time, spell, upper) -> None:
+    """``time``/``t`` and ``Name_x``, ``Name.x``, ``Name X``, ``Name_pos.x`` columns."""
+    from lpalfd.io.tables import write_csv
+
+    t, q = joint_trajectory(30)
+    pts = synthetic_skeleton(q, arm="right")
+    names = {"shoulder": "Shoulder_R", "elbow": "Elbow_R", "wrist": "Wrist_R",
+             "other_shoulder": "Shoulder_L", "left_hip": "Hip_L", "right_hip": "Hip_R"}  # fmt: skip
+    cols = [time] + [
+        spell.format(names[r], a.upper() if upper else a) for r in names for a in "xyz"
+    ]
+    data = np.column_stack([t, *[pts[r] for r in names]])
+    path = write_csv(tmp_path / "k.csv", cols, data)
+    # the Bandai-style names (Shoulder_R) are no default: named per role
+    proj = read_skeleton(path, arm="right", keypoints=names)
+    np.testing.assert_allclose(proj.joints, q, atol=1e-9)
+    np.testing.assert_allclose(proj.t, t)
+    # the default names (MediaPipe's) in the same spelling need no keypoints=
+    mp = {"shoulder": "right_shoulder", "elbow": "right_elbow", "wrist": "right_wrist",
+          "other_shoulder": "left_shoulder", "left_hip": "left_hip", "right_hip": "right_hip"}  # fmt: skip
+    cols = [time] + [spell.format(mp[r], a.upper() if upper else a) for r in mp for a in "xyz"]
+    path2 = write_csv(tmp_path / "mp.csv", cols, data)
+    np.testing.assert_allclose(read_skeleton(path2, arm="right").joints, q, atol=1e-9)
+    if spell == "{}_pos.{}":  # the full prefix names it too
+        full = {r: f"{n}_pos" for r, n in names.items()}
+        np.testing.assert_allclose(read_skeleton(path, arm="right", keypoints=full).joints, q,
+                                   atol=1e-9)  # fmt: skip
+
+
+def test_csv_without_a_time_column(tmp_path) -> None:
+    from lpalfd.io.tables import write_csv
+
+    _t, q = joint_trajectory(10)
+    pts = synthetic_skeleton(q)
+    cols = [f"{r}_{a}" for r in pts for a in "xyz"]
+    path = write_csv(
+        tmp_path / "s.csv", ["frame", *cols], np.column_stack([np.arange(10), *pts.values()])
+    )
+    with pytest.raises(DataError, match="missing the time column 't' or 'time'"):
+        read_skeleton(path)
+
+
 def test_missing_column_is_one_line_error(tmp_path) -> None:
     t, q = joint_trajectory(20)
     pts = synthetic_skeleton(q)
@@ -192,6 +245,8 @@ def test_missing_column_is_one_line_error(tmp_path) -> None:
     with pytest.raises(DataError, match=r"missing keypoint column\(s\) for 'elbow'") as exc:
         read_skeleton(path)
     assert "\n" not in str(exc.value) and "s.csv" in str(exc.value)
+    assert "--keypoint elbow=<name>" in str(exc.value)
+    assert "[demonstrations] keypoints = { elbow = " in str(exc.value)
 
 
 def test_nan_frame_is_error_or_interpolated(tmp_path) -> None:

@@ -7,6 +7,7 @@ import json
 import math
 import os
 import sys
+import textwrap
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -106,25 +107,111 @@ def _warn_clipped(demos: Sequence[Any], teacher: Any) -> None:
             )
 
 
+#: robot.toml [demonstrations] name tables and the flags that add to them
+_NAME_FLAGS = {"keypoints": "--keypoint", "joints": "--bvh-joint", "markers": "--marker"}
+
+
+def _role_names(text: str) -> dict[str, str | list[str]]:
+    """``role=name`` or ``role=name+name`` (averaged), comma-separated pairs allowed."""
+    from lpalfd.teach.config import check_names_table
+
+    out: dict[str, str | list[str]] = {}
+    for item in text.split(","):
+        role, sep, names = item.partition("=")
+        parts = [n.strip() for n in names.split("+")]
+        if not sep or not role.strip() or not all(parts):
+            raise argparse.ArgumentTypeError(
+                f"expected role=name or role=name+name (e.g. wrist=LWRA+LWRB), got {text!r}"
+            )
+        out[role.strip()] = parts[0] if len(parts) == 1 else parts
+    try:
+        return check_names_table(out, "")
+    except CLIError as exc:
+        raise argparse.ArgumentTypeError(str(exc).lstrip(": ")) from None
+
+
 def _people(options: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]:
-    """Options for people's motion: robot.toml's [demonstrations], then the command line."""
+    """Options for people's motion: robot.toml's [demonstrations] (or the model's), then
+    the command line (a name flag replaces the name of its roles only)."""
     out = dict(options)
-    for key in ("arm", "units", "lowpass_hz"):
+    for key in ("arm", "units", "lowpass_hz", "missing"):
         v = getattr(args, key, None)
         if v is not None:
             out[key] = v
+    if out.get("units") is not None and isinstance(out["units"], str):
+        out["units"] = _units(out["units"])
+    for key in _NAME_FLAGS:
+        given = getattr(args, key, None)
+        if given:
+            table = dict(out.get(key) or {})
+            for item in given:
+                table |= item
+            out[key] = table
     return out
+
+
+def _units(text: str) -> str | float:
+    """``--units``: a unit name or a factor to metres (checked as robot.toml's units)."""
+    from lpalfd.data.skeleton import UNITS
+
+    if text in UNITS:
+        return text
+    try:
+        factor = float(text)
+    except ValueError:
+        factor = math.nan
+    if not (math.isfinite(factor) and factor > 0):
+        raise CLIError(f"--units must be one of {sorted(UNITS)} or a factor > 0, got {text!r}")
+    return factor
 
 
 def _add_people_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group(
-        "demonstrations of people (skeleton CSV, BVH, C3D; default: robot.toml [demonstrations])"
+        "demonstrations of people (skeleton CSV, BVH, C3D)",
+        textwrap.fill(
+            "These replace robot.toml's [demonstrations] (and, for transfer, the model's). "
+            "Roles: shoulder, elbow, wrist, other_shoulder, hips (or left_hip and right_hip), "
+            "hand.",
+            width=78,
+        ),
     )
     g.add_argument("--arm", choices=("left", "right"), help="the demonstrator's arm")
-    g.add_argument("--units", help="length unit of skeleton keypoints (m, cm, mm, or a factor)")
+    g.add_argument(
+        "--units", help="length unit of skeleton CSV / BVH positions (m, cm, mm, in, ft, or a "
+        "factor to metres)",
+    )  # fmt: skip
     g.add_argument(
         "--lowpass", dest="lowpass_hz", type=float, help="low-pass cut-off (Hz) against jitter"
     )
+    g.add_argument(
+        "--missing", choices=("error", "interpolate"),
+        help="empty keypoint cells of a skeleton CSV: refuse (default) or interpolate",
+    )  # fmt: skip
+    for key, flag, what, eg in (
+        ("keypoints", "--keypoint", "skeleton CSV keypoint (<name>_x, ...)", "wrist=LWRA+LWRB"),
+        ("joints", "--bvh-joint", "BVH joint", "shoulder=UpperArm_R"),
+        ("markers", "--marker", "C3D marker", "elbow=LELB"),
+    ):
+        g.add_argument(
+            flag, dest=key, metavar="ROLE=NAME[+NAME]", type=_role_names, action="append",
+            help=f"the {what} of a role, e.g. {eg} (+: the mean of several); repeatable; "
+            f"robot.toml [demonstrations] {key}",
+        )  # fmt: skip
+
+
+def _config_keys_epilog() -> str:
+    """The robot.toml [babbling] and [demonstrations] keys (one list with the parser's)."""
+    from lpalfd.teach.config import BABBLING_KEYS, DEMONSTRATION_KEYS
+
+    lines = []
+    for section, keys in (("babbling", BABBLING_KEYS), ("demonstrations", DEMONSTRATION_KEYS)):
+        lines.append(f"robot.toml [{section}] keys:")
+        for k, v in keys.items():
+            lines += textwrap.wrap(
+                v, width=88, initial_indent=f"  {k:<12} ", subsequent_indent=" " * 15
+            )
+    lines.append("(docs/demonstrations.md; the other sections: docs/teach-your-robot.md)")
+    return "\n".join(lines)
 
 
 def register(subparsers: Any) -> None:
@@ -134,14 +221,21 @@ def register(subparsers: Any) -> None:
         help="learn the workspace alignment and LPA mapping from robot babbling data",
         description="Learn a model of how the teacher's motions map to your robot, from the "
         "robot's motor babbling (no robot model needed).",
+        epilog=_config_keys_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--robot-data", required=True, help="babbling CSV/NPZ: robot joints then x,y,z")
+    p.add_argument(
+        "--robot-data", required=True,
+        help="the robot's babbling: a CSV/NPZ table (robot joints and x,y,z) or a ROS 1/2 "
+        "bag (.bag, .db3, .mcap or a bag directory; topics from robot.toml [babbling])",
+    )  # fmt: skip
     p.add_argument(
         "--config", required=True, help="robot.toml (joints, posture mapping, home, lpa)"
     )
     p.add_argument(
         "--demos", nargs="+", required=True,
-        help="demonstration CSV files (t,x,y,z or t + teacher joints)",
+        help="demonstration files: CSV (t,x,y,z or t + teacher joints, or a skeleton's "
+        "keypoints), BVH or C3D",
     )  # fmt: skip
     p.add_argument("-o", "--output", required=True, help="model file to write (.npz)")
     p.add_argument(
@@ -153,7 +247,13 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=_cmd_fit)
 
     p = subparsers.add_parser(
-        "transfer", help="map demonstrations to the robot and fit a DMP skill"
+        "transfer",
+        help="map demonstrations to the robot and fit a DMP skill",
+        description="Map demonstrations to the robot with a fitted model and fit a DMP skill. "
+        "People's motion is read with the model's [demonstrations] settings, the flags "
+        "below replacing them (no refit needed).",
+        epilog=_config_keys_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("model", help="model.npz written by 'lpalfd fit'")
     p.add_argument(
@@ -169,7 +269,7 @@ def register(subparsers: Any) -> None:
         type=float,
         help="warn when the estimated mean error exceeds this (m; default 0.01)",
     )
-    p.add_argument("demos", nargs="+", help="demonstration CSV files")
+    p.add_argument("demos", nargs="+", help="demonstration files (CSV, skeleton CSV, BVH, C3D)")
     p.add_argument("-o", "--output", required=True, help="skill file to write (.json)")
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid rows")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -264,10 +364,11 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             f"babbling {cfg.teacher.babbling_path} (first: line {ln}: {why})",
             file=sys.stderr,
         )
-    q, x, table = tw.read_robot_babbling(
-        args.robot_data, cfg.joints, position=cfg.babbling_position, bag=cfg.bag,
-        drop_invalid=args.drop_invalid,
-    )  # fmt: skip
+    with _user_warnings("fit"):  # a bag's pairing, unit checks: one line each
+        q, x, table = tw.read_robot_babbling(
+            args.robot_data, cfg.joints, position=cfg.babbling_position, bag=cfg.bag,
+            drop_invalid=args.drop_invalid,
+        )  # fmt: skip
     table = table if table is not None else argparse.Namespace(dropped=[])
     if table.dropped:
         print(
@@ -275,10 +376,12 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             f"(first: line {table.dropped[0][0]}: {table.dropped[0][1]})",
             file=sys.stderr,
         )
-    demos = tw.read_demos(
-        args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
-        people=_people(cfg.people, args),
-    )  # fmt: skip
+    # the flags over robot.toml, kept in the model: transfer reads people the same way
+    cfg.people = _people(cfg.people, args)
+    with _user_warnings("fit"):
+        demos = tw.read_demos(
+            args.demos, teacher.joint_names, drop_invalid=args.drop_invalid, people=cfg.people
+        )
     _warn_still(demos, "fit")
     _warn_clipped(demos, teacher)
     with _user_warnings("fit"):
@@ -338,10 +441,11 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     out = _check_output(args.output, [args.model, *args.demos])
     model = TransferModel.load(args.model)
     teacher = model.teacher.load()
-    demos = tw.read_demos(
-        args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
-        people=_people(model.summary.get("demonstration_options") or {}, args),
-    )  # fmt: skip
+    with _user_warnings("transfer"):
+        demos = tw.read_demos(
+            args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
+            people=_people(model.summary.get("demonstration_options") or {}, args),
+        )  # fmt: skip
     with _user_warnings("transfer"):
         skill = make_skill(
             model, demos, progress=not args.quiet, model_path=str(args.model),

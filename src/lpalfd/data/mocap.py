@@ -29,6 +29,7 @@ from lpalfd.data.skeleton import (
     SkeletonProjection,
     _norm,
     keypoint_aliases,
+    override_hint,
     project_skeleton,
 )
 from lpalfd.exceptions import ConfigError, DataError, FileFormatError
@@ -112,7 +113,8 @@ def _choose(
             absent = [n for n in names if _name_key(n) not in index]
             if absent:
                 raise DataError(
-                    f"{source}: no {what} {absent} for {role!r}; {what}s: {list(available)}"
+                    f"{source}: no {what} {absent} for {role!r}; {override_hint(what, role)}; "
+                    f"{what}s: {list(available)[:40]}"
                 )
             out[role] = [index[_name_key(n)] for n in names]
             continue
@@ -127,8 +129,8 @@ def _choose(
         role = missing[0]
         tried = [a if isinstance(a, str) else "+".join(a) for a in defaults.get(role, [])]
         raise DataError(
-            f"{source}: no {what} for {role!r} of the {arm} arm (tried {tried}); pass "
-            f"{what}s={{{role!r}: '<name>'}}; {what}s in the file: {list(available)[:40]}"
+            f"{source}: no {what} for {role!r} of the {arm} arm (tried {tried}); "
+            f"{override_hint(what, role)}; {what}s in the file: {list(available)[:40]}"
         )
     if "hips" in out and ("left_hip" in out or "right_hip" in out):
         del out["hips"]

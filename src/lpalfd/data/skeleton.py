@@ -17,8 +17,8 @@ shoulder and the hips, in its own camera frame and units. This module
    kinematics of those angles, i.e. the demonstrated path rescaled to the model's
    0.25 m / 0.25 m arm.
 
-The CSV format (:func:`read_skeleton`): a ``t`` column (seconds) and three columns
-``<keypoint>_x, <keypoint>_y, <keypoint>_z`` per keypoint; see docs/demonstrations.md
+The CSV format (:func:`read_skeleton`): a ``t`` (or ``time``) column (seconds) and three
+columns ``<keypoint>_x, <keypoint>_y, <keypoint>_z`` (or ``.x``, `` x``) per keypoint; see docs/demonstrations.md
 for the names accepted and how to export each tracker's output.
 """
 
@@ -50,11 +50,14 @@ __all__ = [
     "SkeletonProjection",
     "joint_angles_from_directions",
     "keypoint_aliases",
+    "keypoint_columns",
+    "override_hint",
     "project_skeleton",
     "read_skeleton",
     "resolve_keypoints",
     "skeleton_directions",
     "synthetic_skeleton",
+    "time_column",
     "write_skeleton_csv",
 ]
 
@@ -516,10 +519,23 @@ def _read_csv(path: Path) -> tuple[list[str], FloatArray, list[int]]:
     return header, np.asarray(rows, dtype=float).reshape(len(rows), len(header)), lines
 
 
-def _keypoint_columns(columns: Sequence[str]) -> dict[str, tuple[int, int, int]]:
-    """Normalised prefix -> indices of its ``_x, _y, _z`` columns."""
+#: Time column names of a skeleton CSV, in order of preference (case ignored).
+TIME_COLUMNS = ("t", "time")
+#: A trailing word of keypoint column prefixes that is not part of the name
+#: (``Hand_L_pos.x`` of a third party's export of the Bandai Namco dataset).
+_POSITION_SUFFIXES = ("position", "pos")
+
+
+def keypoint_columns(columns: Sequence[str]) -> dict[str, tuple[int, int, int]]:
+    """Normalised keypoint name -> indices of its x, y, z columns.
+
+    Accepted spellings (case ignored): ``<name>_x``, ``<name>.x``, ``<name> x``; a
+    trailing ``_pos`` / ``_position`` of the name is optional (``Hand_L_pos.x`` is
+    keypoint ``Hand_L``, and ``Hand_L_pos``).
+    """
     idx = {c.lower(): i for i, c in enumerate(columns)}
-    out = {}
+    out: dict[str, tuple[int, int, int]] = {}
+    short: dict[str, tuple[int, int, int]] = {}
     for c in columns:
         low = c.lower()
         for sep in ("_", ".", " "):
@@ -527,8 +543,53 @@ def _keypoint_columns(columns: Sequence[str]) -> dict[str, tuple[int, int, int]]
                 stem = low[:-2]
                 keys = [f"{stem}{sep}{a}" for a in "xyz"]
                 if all(k in idx for k in keys):
-                    out[_norm(stem)] = tuple(idx[k] for k in keys)
-    return out
+                    key = _norm(stem)
+                    cols = (idx[keys[0]], idx[keys[1]], idx[keys[2]])
+                    out[key] = cols
+                    for suffix in _POSITION_SUFFIXES:
+                        if key.endswith(suffix) and len(key) > len(suffix):
+                            short.setdefault(key[: -len(suffix)], cols)
+                            break
+    # a column really named like the short form wins over the stripped one
+    return short | out
+
+
+#: How a user names the file's keypoint / BVH joint / C3D marker of a role: the
+#: ``robot.toml [demonstrations]`` key (also the Python keyword) and the ``lpalfd fit``
+#: / ``transfer`` flag.
+NAME_OVERRIDES = {
+    "keypoint": ("keypoints", "--keypoint"),
+    "joint": ("joints", "--bvh-joint"),
+    "marker": ("markers", "--marker"),
+}
+
+
+def override_hint(what: str, role: str) -> str:
+    """How to name ``role``'s ``what`` (keypoint, joint, marker): flag, robot.toml, Python."""
+    key, flag = NAME_OVERRIDES[what]
+    return (
+        f"name it with {flag} {role}=<name> (lpalfd fit / transfer), robot.toml "
+        f"[demonstrations] {key} = {{ {role} = \"<name>\" }}, or {key}={{{role!r}: '<name>'}} "
+        "in Python"
+    )
+
+
+def _found(available: Mapping[str, tuple[int, int, int]]) -> list[str]:
+    """The keypoints found, once each (the shortest of the names of the same columns)."""
+    best: dict[tuple[int, int, int], str] = {}
+    for name, cols in available.items():
+        if cols not in best or len(name) < len(best[cols]):
+            best[cols] = name
+    return sorted(best.values())
+
+
+def time_column(columns: Sequence[str]) -> int | None:
+    """Index of the time column (:data:`TIME_COLUMNS`, case ignored), or None."""
+    lower = [c.strip().lower() for c in columns]
+    for name in TIME_COLUMNS:
+        if name in lower:
+            return lower.index(name)
+    return None
 
 
 def resolve_keypoints(
@@ -539,7 +600,7 @@ def resolve_keypoints(
     source: str = "",
 ) -> dict[str, list[tuple[int, int, int]]]:
     """Which columns hold each role: role -> list of (x, y, z) column indices (averaged)."""
-    available = _keypoint_columns(columns)
+    available = keypoint_columns(columns)
     chosen: dict[str, list[tuple[int, int, int]]] = {}
     given = dict(keypoints or {})
     bad_roles = [r for r in given if r not in ROLES]
@@ -556,7 +617,8 @@ def resolve_keypoints(
                 if _norm(n) not in available:
                     raise DataError(
                         f"{where}no columns {n}_x, {n}_y, {n}_z for the keypoint {role!r}; "
-                        f"keypoints found: {sorted(available)}"
+                        f"{override_hint('keypoint', role)}; keypoints found: "
+                        f"{_found(available)}"
                     )
                 cols.append(available[_norm(n)])
             chosen[role] = cols
@@ -571,8 +633,8 @@ def resolve_keypoints(
         names = ", ".join(keypoint_aliases(role, arm)[:3])
         raise DataError(
             f"{where}missing keypoint column(s) for {role!r} of the {arm} arm: expected "
-            f"<name>_x, <name>_y, <name>_z with <name> one of {names}, ... or "
-            f"keypoints={{{role!r}: '<name>'}}; keypoints found: {sorted(available)}"
+            f"<name>_x, <name>_y, <name>_z with <name> one of {names}, ...; "
+            f"{override_hint('keypoint', role)}; keypoints found: {_found(available)}"
         )
     if "hips" in chosen and ("left_hip" in chosen or "right_hip" in chosen):
         del chosen["hips"]  # both hips define the midpoint better than a pelvis point
@@ -592,8 +654,9 @@ def read_skeleton(
     Parameters
     ----------
     path : path-like
-        CSV with a ``t`` column (s) and ``<keypoint>_x, _y, _z`` columns. Keypoint
-        names are matched case-insensitively, ignoring ``_``/``-``/spaces, against
+        CSV with a ``t`` or ``time`` column (s) and ``<keypoint>_x, _y, _z`` columns
+        (or ``<keypoint>.x``, ``<keypoint> X``, ``<keypoint>_pos.x``: see
+        :func:`keypoint_columns`). Keypoint names are matched case-insensitively, ignoring ``_``/``-``/spaces, against
         :func:`keypoint_aliases` (``shoulder``/``left_shoulder``/``shoulder_left``/
         ``LShoulder``/``LSHO``, ...). Other columns are ignored.
     arm : {"left", "right"}
@@ -612,15 +675,17 @@ def read_skeleton(
     if not p.is_file():
         raise FileNotFoundError(f"skeleton file not found: {p}")
     columns, data, lines = _read_csv(p)
-    lower = [c.lower() for c in columns]
-    if "t" not in lower:
-        raise DataError(f"{p}: missing the time column 't' (seconds); columns: {columns}")
+    it = time_column(columns)
+    if it is None:
+        raise DataError(
+            f"{p}: missing the time column 't' or 'time' (seconds); columns: {columns[:20]}"
+        )
     if data.shape[0] < 4:
         raise DataError(f"{p}: {data.shape[0]} frame(s), need at least 4")
-    t = data[:, lower.index("t")]
+    t = data[:, it]
     if not np.isfinite(t).all():
         i = int(np.argmax(~np.isfinite(t)))
-        raise DataError(f"{p}: line {lines[i]}: the time column 't' is empty or NaN")
+        raise DataError(f"{p}: line {lines[i]}: the time column {columns[it]!r} is empty or NaN")
     chosen = resolve_keypoints(columns, arm, keypoints, source=str(p))
     points = {
         role: np.mean([data[:, list(ix)] for ix in idxs], axis=0) for role, idxs in chosen.items()

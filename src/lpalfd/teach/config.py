@@ -21,7 +21,9 @@ own babbling, modelled by :class:`~lpalfd.kinematics.learned.BabbledArm`; defaul
 shipped human arm), ``[alignment]`` (``mode``),
 ``[fit]`` (``holdout``, ``refit``, ``seed``, ``workspace_tolerance``, ``ik_tol``),
 ``[tune]`` (``n_min``, ``c_min`` grids, ``cv``), ``[transfer]`` (``refine``,
-``error_threshold``), ``[dmp]`` (DMP parameters).
+``error_threshold``), ``[dmp]`` (DMP parameters), ``[babbling]`` (:data:`BABBLING_KEYS`:
+babbling table columns, ROS bag topics and pairing) and ``[demonstrations]``
+(:data:`DEMONSTRATION_KEYS`: how people's motion is read).
 """
 
 from __future__ import annotations
@@ -43,19 +45,51 @@ from lpalfd.transfer import defaults
 from lpalfd.transfer.model import TransferSettings
 from lpalfd.transfer.teacher import TEACHER_MAX_SAMPLES, TeacherSpec
 
-__all__ = ["TeachConfig", "TeacherSpec", "load_config"]
+__all__ = [
+    "BABBLING_KEYS",
+    "DEMONSTRATION_KEYS",
+    "TeachConfig",
+    "TeacherSpec",
+    "check_names_table",
+    "load_config",
+]
+
+#: ``[babbling]`` keys and what each one is: the one list that the parser, ``lpalfd
+#: fit --help`` and docs/demonstrations.md (checked by a test) follow.
+BABBLING_KEYS = {
+    "position": "babbling table: the 3 measured position columns (default x, y, z)",
+    "joint_topic": "ROS bag: the sensor_msgs/JointState topic (default /joint_states)",
+    "pose_topic": "ROS bag: the end-effector topic (required): geometry_msgs PoseStamped, "
+    "PoseWithCovarianceStamped, TransformStamped, PointStamped, tf2_msgs/TFMessage, or "
+    "unstamped Pose, Transform, Point (paired by the bag's receive time)",
+    "child_frame": "ROS bag: the end-effector frame of a tf2_msgs/TFMessage topic",
+    "tolerance": "ROS bag: largest time gap (s) of a joint/pose pair (default 0.01)",
+    "time_source": '"header" (default: header stamps) or "log" (the bag\'s receive times)',
+    "pairing": '"nearest" (default) or "previous": a pose takes the latest joint message '
+    "at or before it (a pose a node computes from the joint states it received)",
+    "typestore": "ROS 2 sqlite3 bags without message definitions: a rosbags type store "
+    '(default "ros2_humble")',
+}
+#: ``[demonstrations]`` keys (people's motion: skeleton CSV, BVH, C3D) and what each is.
+DEMONSTRATION_KEYS = {
+    "arm": '"left" (default) or "right": the demonstrator\'s arm (--arm)',
+    "units": 'length unit of skeleton CSV and BVH positions: "m", "cm", "mm", "in", "ft" or '
+    "a factor to metres (default m for CSV, cm for BVH; C3D files state theirs) (--units)",
+    "lowpass_hz": "low-pass cut-off (Hz) of the keypoints against jitter (--lowpass)",
+    "missing": '"error" (default) or "interpolate": empty keypoint cells of a skeleton '
+    "CSV (--missing)",
+    "keypoints": 'skeleton CSV column names per role, e.g. { elbow = "LELB", wrist = '
+    '["LWRA", "LWRB"] } (a list is averaged) (--keypoint elbow=LELB)',
+    "joints": 'BVH joint names per role, e.g. { shoulder = "UpperArm_R" } '
+    "(--bvh-joint shoulder=UpperArm_R)",
+    "markers": 'C3D marker names per role, e.g. { wrist = ["LWRA", "LWRB"] } '
+    "(--marker wrist=LWRA+LWRB)",
+}
 
 _SECTIONS = {
     "robot": {"joints", "name", "fixed", "order", "velocity_limits", "acceleration_limits"},
-    "babbling": {
-        "position",
-        "joint_topic",
-        "pose_topic",
-        "tolerance",
-        "child_frame",
-        "time_source",
-    },
-    "demonstrations": {"arm", "units", "lowpass_hz", "keypoints", "joints", "markers", "missing"},
+    "babbling": set(BABBLING_KEYS),
+    "demonstrations": set(DEMONSTRATION_KEYS),
     "posture_mapping": {
         "matrix",
         "permutation",
@@ -573,45 +607,67 @@ def _parse_babbling(sec: dict[str, Any], where: str) -> tuple[list[str], dict[st
                 f"{where}: [babbling] position must name 3 distinct columns, got {pos}"
             )
     bag: dict[str, Any] = {}
-    for key in ("joint_topic", "pose_topic", "child_frame", "time_source"):
+    w = f"{where} [babbling]"
+    choices = {"time_source": ("header", "log"), "pairing": ("nearest", "previous")}
+    for key in ("joint_topic", "pose_topic", "child_frame", "time_source", "pairing", "typestore"):
         if key in sec:
-            if not isinstance(sec[key], str):
-                raise ConfigError(f"{where}: [babbling] {key} must be a string, got {sec[key]!r}")
-            bag[key] = sec[key]
+            bag[key] = get_str(sec, key, w, choices=choices.get(key))
     if "tolerance" in sec:
-        tol = sec["tolerance"]
-        if (
-            isinstance(tol, bool)
-            or not isinstance(tol, (int, float))
-            or not (np.isfinite(tol) and tol > 0)
-        ):
-            raise ConfigError(
-                f"{where}: [babbling] tolerance must be a number > 0 (s), got {tol!r}"
-            )
-        bag["tolerance"] = float(tol)
+        bag["tolerance"] = get_float(sec, "tolerance", w, minimum=0.0, min_inclusive=False)
     return pos, bag
+
+
+def check_names_table(value: Any, where: str) -> dict[str, str | list[str]]:
+    """A ``role = name`` (or ``role = [names]``, averaged) table of people's keypoints,
+    BVH joints or C3D markers, checked: roles of :data:`lpalfd.data.skeleton.ROLES`,
+    non-empty names."""
+    from lpalfd.data.skeleton import ROLES
+
+    if not isinstance(value, dict):
+        raise ConfigError(
+            f'{where} must be a table role = name (or [names]), e.g. {{ elbow = "LELB" }}, '
+            f"got {value!r}"
+        )
+    out: dict[str, str | list[str]] = {}
+    for role, names in value.items():
+        if role not in ROLES:
+            raise ConfigError(f"{where}: unknown role {role!r}; roles: {list(ROLES)}")
+        if isinstance(names, str) and names.strip():
+            out[role] = names.strip()
+        elif (
+            isinstance(names, list)
+            and names
+            and all(isinstance(n, str) and n.strip() for n in names)
+        ):
+            out[role] = [n.strip() for n in names]
+        else:
+            raise ConfigError(
+                f"{where}.{role} must be a name or a non-empty list of names, got {names!r}"
+            )
+    return out
 
 
 def _parse_people(sec: dict[str, Any], where: str) -> dict[str, Any]:
     """``[demonstrations]``: options for skeleton CSV, BVH and C3D demonstrations."""
-    out = dict(sec)
-    if "arm" in out and out["arm"] not in ("left", "right"):
-        raise ConfigError(
-            f"{where}: [demonstrations] arm must be 'left' or 'right', got {out['arm']!r}"
-        )
-    if "lowpass_hz" in out:
-        v = out["lowpass_hz"]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not (np.isfinite(v) and v > 0):
-            raise ConfigError(
-                f"{where}: [demonstrations] lowpass_hz must be a number > 0, got {v!r}"
-            )
-    if "missing" in out and out["missing"] not in ("error", "interpolate"):
-        raise ConfigError(
-            f"{where}: [demonstrations] missing must be 'error' or 'interpolate', got {out['missing']!r}"
-        )
+    from lpalfd.data.skeleton import UNITS
+
+    w = f"{where} [demonstrations]"
+    out: dict[str, Any] = {}
+    if "arm" in sec:
+        out["arm"] = get_str(sec, "arm", w, choices=("left", "right"))
+    if "units" in sec:
+        u = sec["units"]
+        if isinstance(u, str):
+            out["units"] = get_str(sec, "units", w, choices=sorted(UNITS))
+        else:
+            out["units"] = get_float(sec, "units", w, minimum=0.0, min_inclusive=False)
+    if "lowpass_hz" in sec:
+        out["lowpass_hz"] = get_float(sec, "lowpass_hz", w, minimum=0.0, min_inclusive=False)
+    if "missing" in sec:
+        out["missing"] = get_str(sec, "missing", w, choices=("error", "interpolate"))
     for key in ("keypoints", "joints", "markers"):
-        if key in out and not isinstance(out[key], dict):
-            raise ConfigError(f"{where}: [demonstrations] {key} must be a table role = name(s)")
+        if key in sec:
+            out[key] = check_names_table(sec[key], f"{w} {key}")
     return out
 
 

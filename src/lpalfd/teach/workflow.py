@@ -191,14 +191,19 @@ _MOCAP_SUFFIXES = {".bvh": "bvh", ".c3d": "c3d"}
 
 
 def _is_skeleton_csv(path: Path) -> bool:
-    """A CSV whose header has keypoint columns (``<name>_x``) rather than t,x,y,z / joints."""
+    """A CSV whose header has keypoint columns (``<name>_x``, ``<name>.x``, ``<name> X``)
+    rather than t,x,y,z / joints."""
+    import csv
+
+    from lpalfd.data.skeleton import keypoint_columns
+
     if path.suffix.lower() != ".csv" or not path.is_file():
         return False
     with path.open(encoding="utf-8-sig", errors="replace") as fh:
         for line in fh:
             if line.strip() and not line.lstrip().startswith("#"):
-                cols = [c.strip().lower() for c in line.split(",")]
-                return sum(c.endswith("_x") for c in cols) >= 3
+                cols = [c.strip() for c in next(csv.reader([line]))]
+                return len(set(keypoint_columns(cols).values())) >= 3
     return False
 
 
@@ -212,8 +217,9 @@ def read_demos(
     """Read demonstration files (names made unique).
 
     A file is, by its content: a wrist path ``t,x,y,z`` or teacher joints ``t,<joints>``
-    (:func:`lpalfd.io.tables.read_demo`); a skeleton CSV (``t`` + ``<keypoint>_x/_y/_z``
-    columns: MediaPipe, Kinect, OpenPose, mocap markers), a ``.bvh`` or a ``.c3d`` file:
+    (:func:`lpalfd.io.tables.read_demo`); a skeleton CSV (``t`` or ``time`` +
+    ``<keypoint>_x/_y/_z`` columns, or ``.x``, `` X``: MediaPipe, Kinect, OpenPose, mocap
+    markers, per-joint exports of BVH data), a ``.bvh`` or a ``.c3d`` file:
     people's motion, projected onto the shipped human arm model
     (:mod:`lpalfd.data.skeleton`, :mod:`lpalfd.data.mocap`) with the options in
     ``people`` (``arm``, ``units``, ``lowpass_hz``, ``keypoints``/``joints``/``markers``,
@@ -279,8 +285,10 @@ def read_robot_babbling(
     columns (time stamps, other joints) are ignored. ROS 1/2 bags and MCAP files (a
     directory with ``metadata.yaml``, a ``.bag``, ``.db3`` or ``.mcap``): joint positions
     from a ``sensor_msgs/JointState`` topic and the end-effector position from a pose
-    topic, paired by time stamp (``bag``: ``joint_topic``, ``pose_topic``, ``tolerance``,
-    ``child_frame``; :func:`lpalfd.data.rosbag.read_bag_babbling`). Positions that look
+    topic, paired by time stamp (``bag``: the ``[babbling]`` keys ``joint_topic``,
+    ``pose_topic``, ``tolerance``, ``child_frame``, ``time_source``, ``pairing``,
+    ``typestore``; :func:`lpalfd.data.rosbag.read_bag_babbling`; an unstamped pose topic
+    is paired by the bag's receive time). Positions that look
     like millimetres and joints that look like degrees are warned about.
 
     Returns

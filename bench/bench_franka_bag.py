@@ -1,0 +1,216 @@
+"""A real robot's recording from the command line: the Franka Emika Panda ROS 1 bag.
+
+``/work/shared/realdata/recorded_data.bag`` (see its SOURCES.md; never copied into the
+repository) has ``/joint_states`` (sensor_msgs/JointState, 30 Hz, header stamps on
+another clock: 203.6 s ahead of the bag's receive times) and the tool position
+``/control_arm_node/tool/current_pose`` (an **unstamped** geometry_msgs/Pose, 25 Hz).
+This runs what a user runs::
+
+    lpalfd fit --robot-data recorded_data.bag --config robot.toml --demos demo.csv -o model.npz
+
+with the pose topic in robot.toml's ``[babbling]`` and ``[posture_mapping] auto = true``
+(7 arm joints from the 4 of the human model), and checks two numbers against pinocchio's
+forward kinematics of ``panda_hand_tcp`` in ``panda_link0`` (example-robot-data's
+panda.urdf; never seen by lpalfd):
+
+1. the babbling read from the bag: the paired pose vs FK of its paired joints
+   (``pairing = "nearest"`` and ``"previous"``);
+2. the held-out error that ``fit`` prints (the learned forward model at the held-out
+   predicted joints vs the measured positions) against pinocchio FK of the same
+   predicted joints vs the same positions.
+
+Usage::
+
+    python bench/bench_franka_bag.py [--bag PATH] [--tolerance 0.04]
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import re
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from lpalfd.cli.main import main
+from lpalfd.data.rosbag import read_bag_babbling
+from lpalfd.io.tables import write_csv
+from lpalfd.kinematics.registry import load_arm
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from public_arms import robots_dir
+
+BAG = Path("/work/shared/realdata/recorded_data.bag")
+POSE_TOPIC = "/control_arm_node/tool/current_pose"
+JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
+TOML = """\
+[robot]
+name = "panda"
+joints = [{joints}]
+
+[babbling]                 # the ROS bag's topics
+pose_topic = "{pose_topic}"   # unstamped geometry_msgs/Pose: paired by receive time
+tolerance = {tolerance}
+pairing = "{pairing}"
+
+[posture_mapping]
+auto = true
+
+[home]
+human = [0.3, 0.2, -0.5, 1.2]
+"""
+
+
+class PinFK:
+    """pinocchio FK of ``panda_hand_tcp`` in ``panda_link0`` (the fingers at 0)."""
+
+    def __init__(self) -> None:
+        import pinocchio as pin
+
+        self.pin = pin
+        urdf = robots_dir() / "panda_description/urdf/panda.urdf"
+        self.model = pin.buildModelFromUrdf(str(urdf))
+        self.data = self.model.createData()
+        self.frame = self.model.getFrameId("panda_hand_tcp")
+        self.idx = [self.model.joints[self.model.getJointId(j)].idx_q for j in JOINTS]
+
+    def __call__(self, q: np.ndarray) -> np.ndarray:
+        out = np.empty((q.shape[0], 3))
+        cfg = self.pin.neutral(self.model)
+        for i, row in enumerate(q):
+            cfg[self.idx] = row
+            self.pin.framesForwardKinematics(self.model, self.data, cfg)
+            out[i] = self.data.oMf[self.frame].translation
+        return out
+
+
+def demo_csv(path: Path) -> Path:
+    """A 4 s wrist path of the human model: 15 cm sideways with a 5 cm arc (teacher frame)."""
+    w = load_arm("human").fk(np.array([[0.3, 0.2, -0.5, 1.2]]))[0]
+    t = np.linspace(0.0, 4.0, 200)
+    pts = w + np.column_stack([0 * t, 0.15 * (t / 4 - 0.5), 0.05 * np.sin(np.pi * t / 4)])
+    return write_csv(path, ["t", "x", "y", "z"], np.column_stack([t, pts]))
+
+
+def stats_mm(err_m: np.ndarray) -> str:
+    e = err_m * 1000
+    return (
+        f"median {np.median(e):.4f}, p95 {np.percentile(e, 95):.3f}, max {e.max():.3f}, "
+        f"RMS {np.sqrt(np.mean(e**2)):.3f} mm; exact (< 0.01 mm) {np.mean(e < 0.01):.1%}"
+    )
+
+
+def fit_and_record(work: Path, bag: Path, pairing: str, tolerance: float) -> dict:
+    """Run ``lpalfd fit`` in-process, recording the held-out fit's predictions."""
+    import lpalfd.transfer.model as tm
+
+    toml = TOML.format(
+        joints=", ".join(f'"{j}"' for j in JOINTS),
+        pose_topic=POSE_TOPIC,
+        tolerance=tolerance,
+        pairing=pairing,
+    )
+    (work / "robot.toml").write_text(toml)
+    demo_csv(work / "demo.csv")
+    rec: dict = {"fits": [], "predict": [], "clip": []}
+    real_make, real_clip = tm.make_mapping, tm.robot_q_clip
+
+    def make(*a, **k):
+        lpa = real_make(*a, **k)
+        fit, predict = lpa.fit, lpa.predict
+
+        def fit_rec(src, tgt, *fa, **fk):
+            rec["fits"].append((np.array(src), np.array(tgt)))
+            return fit(src, tgt, *fa, **fk)
+
+        def predict_rec(src, *pa, **pk):
+            out = predict(src, *pa, **pk)
+            rec["predict"].append((np.array(src), np.array(out)))
+            return out
+
+        lpa.fit, lpa.predict = fit_rec, predict_rec
+        return lpa
+
+    def clip(q, babbled):
+        out = real_clip(q, babbled)
+        rec["clip"].append(np.array(out))
+        return out
+
+    tm.make_mapping, tm.robot_q_clip = make, clip
+    out, err = io.StringIO(), io.StringIO()
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(
+                ["fit", "--robot-data", str(bag), "--config", str(work / "robot.toml"),
+                 "--demos", str(work / "demo.csv"), "-o", str(work / "model.npz"), "--quiet"]
+            )  # fmt: skip
+    finally:
+        tm.make_mapping, tm.robot_q_clip = real_make, real_clip
+    rec["stdout"], rec["stderr"], rec["code"] = out.getvalue(), err.getvalue(), code
+    return rec
+
+
+def main_bench() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bag", type=Path, default=BAG)
+    ap.add_argument("--tolerance", type=float, default=0.04)
+    args = ap.parse_args()
+    if not args.bag.is_file():
+        print(f"skipped: {args.bag} not found")
+        return 0
+    fk = PinFK()
+    print(f"bag: {args.bag}; pose topic {POSE_TOPIC} (unstamped Pose); oracle: pinocchio FK")
+    print("\n1. babbling read from the bag vs pinocchio FK of panda_hand_tcp at its joints")
+    for pairing in ("nearest", "previous"):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            q, x, _ = read_bag_babbling(
+                args.bag, pose_topic=POSE_TOPIC, joints=JOINTS, tolerance=args.tolerance,
+                pairing=pairing,
+            )  # fmt: skip
+        print(
+            f"   pairing={pairing!r}: {q.shape[0]} pairs; {stats_mm(np.linalg.norm(fk(q) - x, axis=1))}"
+        )
+        for w in caught:
+            print(f"     warning: {w.message}")
+    print("\n2. lpalfd fit --robot-data <bag> --config robot.toml: printed held-out error vs")
+    print("   pinocchio FK of the same predicted joints")
+    for pairing in ("nearest", "previous"):
+        with tempfile.TemporaryDirectory() as tmp:
+            rec = fit_and_record(Path(tmp), args.bag, pairing, args.tolerance)
+            if rec["code"] != 0:
+                print(rec["stdout"], rec["stderr"])
+                return 1
+            if pairing == "previous":
+                print(
+                    "   robot.toml:\n"
+                    + "\n".join(
+                        "     " + ln for ln in (Path(tmp) / "robot.toml").read_text().splitlines()
+                    )
+                )
+        line = next(ln for ln in rec["stdout"].splitlines() if ln.startswith("held-out"))
+        printed = float(re.search(r"task-space RMS ([\d.]+) mm", line).group(1))
+        # the held-out fit is the first; its predict call the first; the final fit (all
+        # correspondences) gives the measured positions of the held-out rows
+        src_test = rec["predict"][0][0]
+        src_all, tgt_all = rec["fits"][-1]
+        rows = {r.tobytes(): i for i, r in enumerate(src_all)}
+        test = np.array([rows[r.tobytes()] for r in src_test])
+        q_pred = rec["clip"][0]
+        x_meas = tgt_all[test, len(JOINTS) :]
+        pin_rms = float(np.sqrt(np.mean(np.sum((fk(q_pred) - x_meas) ** 2, axis=1)))) * 1000
+        print(f"   pairing={pairing!r}: {line}")
+        print(
+            f"     pinocchio FK of the same {len(test)} predicted joints: task-space RMS "
+            f"{pin_rms:.2f} mm (printed {printed:.2f} mm; difference {pin_rms - printed:+.2f} mm)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main_bench())
