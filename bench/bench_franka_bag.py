@@ -17,7 +17,12 @@ panda.urdf; never seen by lpalfd):
    (``pairing = "nearest"`` and ``"previous"``);
 2. the held-out error that ``fit`` prints (the learned forward model at the held-out
    predicted joints vs the measured positions) against pinocchio FK of the same
-   predicted joints vs the same positions.
+   predicted joints vs the same positions;
+3. ``lpalfd transfer`` of a real take of people's motion (Bandai Namco "bye", right
+   arm) as a keypoint CSV (``time``, ``Name_pos.x``; names by ``--keypoint``) and as the
+   BVH it was exported from (names by ``--bvh-joint``): the two readers' projected
+   wrist paths must agree (no refit; the model is the bag's). The robot's errors are
+   large there: the bag is a lab exercise, not babbling, and the wave lies outside it.
 
 Usage::
 
@@ -45,7 +50,10 @@ from lpalfd.kinematics.registry import load_arm
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from public_arms import robots_dir
 
-BAG = Path("/work/shared/realdata/recorded_data.bag")
+REALDATA = Path("/work/shared/realdata")
+BAG = REALDATA / "recorded_data.bag"
+BANDAI = {"shoulder": "UpperArm_R", "elbow": "LowerArm_R", "wrist": "Hand_R",
+          "other_shoulder": "UpperArm_L"}  # fmt: skip
 POSE_TOPIC = "/control_arm_node/tool/current_pose"
 JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
 TOML = """\
@@ -152,6 +160,7 @@ def fit_and_record(work: Path, bag: Path, pairing: str, tolerance: float) -> dic
     finally:
         tm.make_mapping, tm.robot_q_clip = real_make, real_clip
     rec["stdout"], rec["stderr"], rec["code"] = out.getvalue(), err.getvalue(), code
+    rec["model"] = work / "model.npz"
     return rec
 
 
@@ -180,19 +189,14 @@ def main_bench() -> int:
             print(f"     warning: {w.message}")
     print("\n2. lpalfd fit --robot-data <bag> --config robot.toml: printed held-out error vs")
     print("   pinocchio FK of the same predicted joints")
+    keep = Path(tempfile.mkdtemp(prefix="franka_"))
     for pairing in ("nearest", "previous"):
-        with tempfile.TemporaryDirectory() as tmp:
-            rec = fit_and_record(Path(tmp), args.bag, pairing, args.tolerance)
-            if rec["code"] != 0:
-                print(rec["stdout"], rec["stderr"])
-                return 1
-            if pairing == "previous":
-                print(
-                    "   robot.toml:\n"
-                    + "\n".join(
-                        "     " + ln for ln in (Path(tmp) / "robot.toml").read_text().splitlines()
-                    )
-                )
+        work = keep / pairing
+        work.mkdir()
+        rec = fit_and_record(work, args.bag, pairing, args.tolerance)
+        if rec["code"] != 0:
+            print(rec["stdout"], rec["stderr"])
+            return 1
         line = next(ln for ln in rec["stdout"].splitlines() if ln.startswith("held-out"))
         printed = float(re.search(r"task-space RMS ([\d.]+) mm", line).group(1))
         # the held-out fit is the first; its predict call the first; the final fit (all
@@ -209,7 +213,37 @@ def main_bench() -> int:
             f"     pinocchio FK of the same {len(test)} predicted joints: task-space RMS "
             f"{pin_rms:.2f} mm (printed {printed:.2f} mm; difference {pin_rms - printed:+.2f} mm)"
         )
+    print(f"   (robot.toml and model.npz of each run in {keep})")
+    transfer_people(keep / "previous" / "model.npz")
     return 0
+
+
+def transfer_people(model: Path) -> None:
+    """Step 3: the Bandai take as keypoint CSV and as BVH, names from the flags."""
+    import json
+
+    csv, bvh = (
+        REALDATA / "dataset-1_bye_normal_001_pos.csv",
+        REALDATA / "dataset-1_bye_normal_001.bvh",
+    )
+    if not (csv.is_file() and bvh.is_file()):
+        print("\n3. skipped: the Bandai Namco files are not there")
+        return
+    print("\n3. lpalfd transfer model.npz <Bandai take> --arm right (names by flags, no refit)")
+    paths = []
+    for path, flag, extra in ((csv, "--keypoint", ["--units", "cm"]), (bvh, "--bvh-joint", [])):
+        out = model.with_name(f"{path.suffix[1:]}.json")
+        flags = [a for r, n in BANDAI.items() for a in (flag, f"{r}={n}")]
+        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+            code = main(["transfer", str(model), str(path), "-o", str(out), "--quiet",
+                         "--arm", "right", *extra, *flags])  # fmt: skip
+        if code != 0:
+            print(f"   {path.name}: exit {code}")
+            return
+        paths.append(np.asarray(json.loads(out.read_text())["demonstrations"][0]["demo_path"]))
+        print(f"   {path.name}: {paths[-1].shape[0]} samples ({flag} ...)")
+    d = np.linalg.norm(paths[0] - paths[1], axis=1).max() * 1000
+    print(f"   projected wrist paths, CSV vs BVH reader: max difference {d:.4f} mm")
 
 
 if __name__ == "__main__":
