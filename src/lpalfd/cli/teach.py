@@ -107,8 +107,13 @@ def _warn_clipped(demos: Sequence[Any], teacher: Any) -> None:
             )
 
 
-#: robot.toml [demonstrations] name tables and the flags that add to them
-_NAME_FLAGS = {"keypoints": "--keypoint", "joints": "--bvh-joint", "markers": "--marker"}
+#: What each name flag names, and an example (the flags themselves and their robot.toml
+#: keys: lpalfd.data.skeleton.NAME_OVERRIDES, which the readers' messages name too).
+_NAME_HELP = {
+    "keypoint": ("skeleton CSV keypoint (<name>_x, ...)", "wrist=LWRA+LWRB"),
+    "joint": ("BVH joint", "shoulder=UpperArm_R"),
+    "marker": ("C3D marker", "elbow=LELB"),
+}
 
 
 def _role_names(text: str) -> dict[str, str | list[str]]:
@@ -140,7 +145,9 @@ def _people(options: dict[str, Any], args: argparse.Namespace) -> dict[str, Any]
             out[key] = v
     if out.get("units") is not None and isinstance(out["units"], str):
         out["units"] = _units(out["units"])
-    for key in _NAME_FLAGS:
+    from lpalfd.data.skeleton import NAME_OVERRIDES
+
+    for key, _flag in NAME_OVERRIDES.values():
         given = getattr(args, key, None)
         if given:
             table = dict(out.get(key) or {})
@@ -187,11 +194,10 @@ def _add_people_options(p: argparse.ArgumentParser) -> None:
         "--missing", choices=("error", "interpolate"),
         help="empty keypoint cells of a skeleton CSV: refuse (default) or interpolate",
     )  # fmt: skip
-    for key, flag, what, eg in (
-        ("keypoints", "--keypoint", "skeleton CSV keypoint (<name>_x, ...)", "wrist=LWRA+LWRB"),
-        ("joints", "--bvh-joint", "BVH joint", "shoulder=UpperArm_R"),
-        ("markers", "--marker", "C3D marker", "elbow=LELB"),
-    ):
+    from lpalfd.data.skeleton import NAME_OVERRIDES
+
+    for kind, (key, flag) in NAME_OVERRIDES.items():
+        what, eg = _NAME_HELP[kind]
         g.add_argument(
             flag, dest=key, metavar="ROLE=NAME[+NAME]", type=_role_names, action="append",
             help=f"the {what} of a role, e.g. {eg} (+: the mean of several); repeatable; "
@@ -452,12 +458,7 @@ def _print_alignment_and_mapping(s: dict[str, Any]) -> None:
     if size:
         from lpalfd.correspondence.sizing import SkillSize
 
-        centre = size.get("centre")
-        print(
-            SkillSize(
-                **(size | {"centre": None if centre is None else np.asarray(centre)})
-            ).message()
-        )
+        print(SkillSize.from_dict(size).message())
     for name, d in (s.get("demos") or {}).items():
         if "inside_babbled" in d:
             print(f"demonstration {name!r}: {d['inside_babbled']:.0%} of its samples inside the "

@@ -22,6 +22,14 @@ def distance_to_babbling(points: ArrayLike, babbled: ArrayLike) -> NDArray[np.fl
     return np.asarray(d, dtype=float)
 
 
+def outside_limit(babbled: ArrayLike, tol: float) -> float:
+    """The distance (m) beyond which a point is outside the babbled region: ``tol``, or
+    three times the babbling's typical spacing where that is larger (in a sparse cloud a
+    point can be centimetres from its nearest sample without being outside it)."""
+    b = as_points(babbled, "babbled")
+    return max(float(tol), 3.0 * babbling_spacing(b)) if len(b) > 1 else float(tol)
+
+
 def babbling_spacing(babbled: ArrayLike, max_points: int = 4000) -> float:
     """Median distance (m) between a babbled position and its nearest other one."""
     b = as_points(babbled, "babbled", min_rows=2)

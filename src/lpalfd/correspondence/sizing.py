@@ -29,13 +29,22 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
 
 from lpalfd._checks import as_float_array, as_points
 from lpalfd.alignment.rough import AffineTransform
-from lpalfd.correspondence.coverage import babbling_spacing, distance_to_babbling
+from lpalfd.correspondence.coverage import babbling_spacing, distance_to_babbling, outside_limit
 from lpalfd.exceptions import ConfigError
 
-__all__ = ["SIZES", "SkillSize", "choose_size", "inside_fraction", "resize_alignment"]
+__all__ = [
+    "SIZES",
+    "SkillSize",
+    "check_centre",
+    "check_size",
+    "choose_size",
+    "inside_fraction",
+    "resize_alignment",
+]
 
 #: The named sizes (or a number > 0: robot metres per teacher metre).
 SIZES: tuple[str, ...] = ("fit", "arms", "human")
@@ -94,6 +103,12 @@ class SkillSize:
             )
         return line
 
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> SkillSize:
+        """Inverse of :meth:`to_dict`."""
+        centre = d.get("centre")
+        return cls(**(d | {"centre": None if centre is None else np.asarray(centre, float)}))
+
     def to_dict(self) -> dict[str, Any]:
         """JSON form (the model's summary)."""
         return {
@@ -107,14 +122,43 @@ class SkillSize:
         }
 
 
+def check_size(value: Any, where: str = "size") -> str | float:
+    """A skill size setting, checked: one of :data:`SIZES` or a number > 0."""
+    if isinstance(value, str) and value in SIZES:
+        return value
+    if (
+        not isinstance(value, bool)
+        and isinstance(value, int | float | np.integer | np.floating)
+        and np.isfinite(value)
+        and value > 0
+    ):
+        return float(value)
+    raise ConfigError(f"{where} must be one of {SIZES} or a number > 0, got {value!r}")
+
+
+def check_centre(value: Any, where: str = "centre") -> list[float]:
+    """A skill centre setting, checked: 3 finite numbers (robot frame, m)."""
+    c = np.asarray(value, dtype=object).ravel() if isinstance(value, list | tuple) else None
+    if (
+        c is None
+        or c.size != 3
+        or not all(
+            not isinstance(v, bool) and isinstance(v, int | float) and np.isfinite(v) for v in c
+        )
+    ):
+        raise ConfigError(
+            f"{where} must be 3 finite numbers (x, y, z in the robot frame, m), got {value!r}"
+        )
+    return [float(v) for v in c]
+
+
 def inside_fraction(
     points: ArrayLike, babbled: ArrayLike, tol: float
 ) -> tuple[float, NDArray[np.bool_]]:
     """Fraction of ``points`` inside the babbled region, and which (the coverage policy)."""
     p = as_points(points, "points")
     b = as_points(babbled, "babbled", min_rows=2)
-    limit = max(float(tol), 3.0 * babbling_spacing(b))
-    inside = distance_to_babbling(p, b) <= limit
+    inside = distance_to_babbling(p, b) <= outside_limit(b, tol)
     return float(inside.mean()), inside
 
 
@@ -144,11 +188,7 @@ def choose_size(
     tol : float
         The coverage tolerance (m, teacher frame).
     """
-    if isinstance(size, str):
-        if size not in SIZES:
-            raise ConfigError(f"size must be one of {SIZES} or a number > 0, got {size!r}")
-    elif isinstance(size, bool) or not (np.isfinite(size) and size > 0):
-        raise ConfigError(f"size must be one of {SIZES} or a number > 0, got {size!r}")
+    size = check_size(size)
     scale = 1.0 / robot_to_teacher.scale()  # T_R^H's: robot metres per teacher metre
     if size == "arms":
         return 1.0
@@ -160,15 +200,15 @@ def choose_size(
     b = as_points(babbled_teacher, "babbled_teacher", min_rows=2)
     centre = demos.mean(axis=0)
     spacing = babbling_spacing(b)
-    d_b = None
+    tree = cKDTree(b)
     best = (-1.0, 1.0)
     for factor in SHRINK_STEPS:
         # the babbled cloud enlarged by 1/factor about the centre (the skill shrunk by
-        # factor on the robot): its spacing and the tolerance grow alike
-        grown = centre + (b - centre) / factor
-        limit = max(float(tol), 3.0 * spacing / factor)
-        d_b = distance_to_babbling(demos, grown)
-        frac = float(np.mean(d_b <= limit))
+        # factor on the robot), its spacing and the tolerance alike; measured at the
+        # cloud's own scale: the demonstrations shrunk by factor, the limit max(factor *
+        # tol, 3 x spacing) (one tree for every factor)
+        d_b, _ = tree.query(centre + factor * (demos - centre))
+        frac = float(np.mean(d_b <= max(factor * float(tol), 3.0 * spacing)))
         if frac > best[0] + 1e-12:
             best = (frac, factor)
         if frac >= 1.0:

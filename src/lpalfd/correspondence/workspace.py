@@ -254,13 +254,14 @@ class WorkspaceAlignment:
         x = as_points(robot_x, "robot_x", min_rows=4)
         demos = as_points(demos_x, "demos_x", min_rows=1)
         before = self.teacher_to_robot_
-        inside_before, _ = inside_fraction(demos, self.robot_to_teacher_(x), tol)
-        factor = choose_size(demos, self.robot_to_teacher_(x), self.robot_to_teacher_,
-                             size=size, tol=tol)  # fmt: skip
+        cloud = self.robot_to_teacher_(x)
+        inside_before, _ = inside_fraction(demos, cloud, tol)
+        factor = choose_size(demos, cloud, self.robot_to_teacher_, size=size, tol=tol)
+        inside_after = inside_before
         if factor != 1.0 or centre is not None:
             self.teacher_to_robot_ = resize_alignment(before, demos, factor, centre)
             self.robot_to_teacher_ = self.teacher_to_robot_.inverse()
-        inside_after, _ = inside_fraction(demos, self.robot_to_teacher_(x), tol)
+            inside_after, _ = inside_fraction(demos, self.robot_to_teacher_(x), tol)
         self.size_ = SkillSize(
             mode=size if isinstance(size, str) else "scale",
             factor=float(factor),

@@ -27,7 +27,19 @@ from numpy.typing import NDArray
 from lpalfd.data.units import check_units
 from lpalfd.exceptions import ConfigError, DataError, FileFormatError, LpalfdWarning
 
-__all__ = ["POSE_TYPES", "UNSTAMPED_TYPES", "pair_by_time", "read_bag_babbling"]
+__all__ = [
+    "PAIRINGS",
+    "POSE_TYPES",
+    "TIME_SOURCES",
+    "UNSTAMPED_TYPES",
+    "pair_by_time",
+    "read_bag_babbling",
+]
+
+#: Which joint message a pose takes (``pairing=``), and the clock they are paired on
+#: (``time_source=``).
+PAIRINGS = ("nearest", "previous")
+TIME_SOURCES = ("header", "log")
 
 FloatArray = NDArray[np.float64]
 
@@ -53,6 +65,12 @@ def _stamp(header: Any) -> float:
     return float(s.sec) + 1e-9 * float(s.nanosec)
 
 
+def _check_choice(value: str, name: str, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        shown = " or ".join(repr(c) for c in choices)
+        raise ConfigError(f"{name} must be {shown}, got {value!r}")
+
+
 def pair_by_time(
     t_joint: FloatArray,
     t_pose: FloatArray,
@@ -66,8 +84,7 @@ def pair_by_time(
     sample claimed by several poses keeps only the closest one. Pairs come out in
     pose-time order.
     """
-    if pairing not in ("nearest", "previous"):
-        raise ConfigError(f"pairing must be 'nearest' or 'previous', got {pairing!r}")
+    _check_choice(pairing, "pairing", PAIRINGS)
     tj = np.asarray(t_joint, dtype=float)
     tp = np.asarray(t_pose, dtype=float)
     order = np.argsort(tj, kind="stable")
@@ -171,10 +188,9 @@ def read_bag_babbling(
         raise FileNotFoundError(f"bag not found: {p}")
     if not (np.isfinite(tolerance) and tolerance > 0):
         raise ConfigError(f"tolerance must be > 0 seconds, got {tolerance!r}")
-    if time_source not in ("header", "log"):
-        raise ConfigError(f"time_source must be 'header' or 'log', got {time_source!r}")
-    if pairing not in ("nearest", "previous"):
-        raise ConfigError(f"pairing must be 'nearest' or 'previous', got {pairing!r}")
+    # checked before the bag is opened (pair_by_time checks pairing again, for its callers)
+    _check_choice(time_source, "time_source", TIME_SOURCES)
+    _check_choice(pairing, "pairing", PAIRINGS)
     try:
         reader = AnyReader([p], default_typestore=_typestore(typestore))
         reader.open()

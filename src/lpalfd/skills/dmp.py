@@ -48,13 +48,15 @@ from lpalfd._checks import as_float_array, check_positive
 from lpalfd.exceptions import ConfigError, DataError, FileFormatError, LpalfdError
 from lpalfd.io.limits import MAX_N_BASIS, MAX_ROLLOUT_SAMPLES, check_size, rollout_samples
 
-__all__ = ["DMP", "DMPRollout", "NotFittedError"]
+__all__ = ["DERIVATIVES", "DMP", "MAX_OVERSAMPLE", "PARAMS", "DMPRollout", "NotFittedError"]
 
 _FORMAT = "lpalfd.DMP"
 _FORMAT_VERSION = 1
 _SCALINGS = ("none", "span")
-_DERIVATIVES = ("gradient", "spline")
-_PARAMS = (
+#: How the fit differentiates the demonstrations (``derivatives=``).
+DERIVATIVES = ("gradient", "spline")
+#: The constructor's parameters (the ``params`` of a saved DMP, ``[dmp]`` in robot.toml).
+PARAMS = (
     "n_basis",
     "alpha_z",
     "beta_z",
@@ -64,6 +66,7 @@ _PARAMS = (
     "regularization",
     "derivatives",
     "oversample",
+    "auto_tol",
 )
 _FITTED = ("weights", "scaled", "start", "goal", "duration", "dt", "n_demos")
 #: Largest oversampling factor of the spline fit (the fit's rows are samples x factor).
@@ -146,10 +149,11 @@ class DMP:
         the samples. ``"spline"``: the analytic derivatives of a quintic interpolating
         spline through the samples (``scipy.interpolate.make_interp_spline``), evaluated
         on a grid ``oversample`` times finer. The finite differences of a motion sampled
-        at a mocap rate (30 Hz) miss its accelerations by ``(omega dt)^2 / 12`` (3 % at
-        1.5 Hz), and the integrated rollout then misses by ~3e-3 rad however many basis
-        functions it has; with the spline a 20 s, 30 Hz clip is reproduced to ~1e-4 rad
-        (docs/dmp-forms.md). Not in the paper, which does not say how it differentiates.
+        at a mocap rate (30 Hz) miss its accelerations by ``(omega dt)^2 / 3`` (the
+        gradient of the gradient; 3 % at 1.5 Hz), and the integrated rollout then misses
+        by ~1.3e-2 rad at worst however many basis functions it has; with the spline a
+        20 s, 30 Hz clip is reproduced to 3e-4-8e-4 rad at worst (400-800 basis functions;
+        ``bench/bench_dmp_long_clips.py``, docs/dmp-forms.md). Not in the paper, which does not say how it differentiates.
     oversample : int
         Grid refinement of ``derivatives="spline"`` (1 = the samples themselves).
     auto_tol : float
@@ -202,8 +206,8 @@ class DMP:
             raise ConfigError(f"scaling must be one of {_SCALINGS}, got {scaling!r}")
         check_positive(span_tol, "span_tol", allow_zero=True)
         check_positive(regularization, "regularization", allow_zero=True)
-        if derivatives not in _DERIVATIVES:
-            raise ConfigError(f"derivatives must be one of {_DERIVATIVES}, got {derivatives!r}")
+        if derivatives not in DERIVATIVES:
+            raise ConfigError(f"derivatives must be one of {DERIVATIVES}, got {derivatives!r}")
         check_positive(oversample, "oversample", integer=True)
         check_size(oversample, "oversample", maximum=MAX_OVERSAMPLE)
         self.derivatives = derivatives
@@ -297,8 +301,21 @@ class DMP:
         """
         demos = self._as_demos(trajectories)
         dts = self._as_dts(dt, len(demos))
+        # errstate: see _fit_derived (an overflow is reported there, naming the demo)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            derived = [self._derivatives(y, s) for y, s in zip(demos, dts, strict=True)]
         if self.n_basis == "auto":
-            return self._fit_auto(demos, dts)
+            return self._fit_auto(demos, dts, derived)
+        return self._fit_derived(demos, dts, derived)
+
+    def _fit_derived(
+        self,
+        demos: list[NDArray[np.float64]],
+        dts: list[float],
+        derived: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]],
+    ) -> DMP:
+        """:meth:`fit` on the demonstrations' derivatives (:meth:`_derivatives`), which do
+        not depend on the basis: ``n_basis="auto"`` computes them once for every count."""
         d = demos[0].shape[1]
 
         starts = np.array([y[0] for y in demos])
@@ -320,7 +337,7 @@ class DMP:
         with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
             for k, (y_k, step_k, g, s) in enumerate(zip(demos, dts, goals, spans, strict=True)):
                 tau = (len(y_k) - 1) * step_k
-                y, yd, ydd, step = self._derivatives(y_k, step_k)
+                y, yd, ydd, step = derived[k]
                 f = tau * tau * ydd - self.alpha_z * (self.beta_z * (g - y) - tau * yd)
                 f = np.where(scaled, f / np.where(scaled, s, 1.0), f)
                 if not np.all(np.isfinite(f)):
@@ -370,9 +387,7 @@ class DMP:
         self.duration_ = float(np.mean([(len(y) - 1) * s for y, s in zip(demos, dts, strict=True)]))
         self.dt_ = float(dts[0])
         self.n_demos_ = len(demos)
-        self.start_velocity_ = np.mean(
-            [self._derivatives(y, s)[1][0] for y, s in zip(demos, dts, strict=True)], axis=0
-        )
+        self.start_velocity_ = np.mean([yd[0] for _, yd, _, _ in derived], axis=0)
         return self
 
     def reproduction_error(
@@ -387,17 +402,31 @@ class DMP:
         self._check_fitted()
         demos = self._as_demos(trajectories)
         dts = self._as_dts(dt, len(demos))
+        v0s = [self._derivatives(y, s)[1][0] for y, s in zip(demos, dts, strict=True)]
+        return self._reproduction_error(demos, dts, v0s)
+
+    def _reproduction_error(
+        self,
+        demos: list[NDArray[np.float64]],
+        dts: list[float],
+        v0s: list[NDArray[np.float64]],
+    ) -> NDArray[np.float64]:
         out = np.empty(len(demos))
-        for k, (y, step) in enumerate(zip(demos, dts, strict=True)):
+        for k, (y, step, v0) in enumerate(zip(demos, dts, v0s, strict=True)):
             tau = (len(y) - 1) * step
-            v0 = self._derivatives(y, step)[1][0]
             r = self.rollout(start=y[0], goal=y[-1], duration=tau, dt=step, start_velocity=v0)
             n = min(len(y), len(r.y))
             out[k] = float(np.max(np.abs(r.y[:n] - y[:n])))
         return out
 
-    def _fit_auto(self, demos: list[NDArray[np.float64]], dts: list[float]) -> DMP:
+    def _fit_auto(
+        self,
+        demos: list[NDArray[np.float64]],
+        dts: list[float],
+        derived: list[tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]],
+    ) -> DMP:
         """``n_basis="auto"``: the smallest tried count reproducing to ``auto_tol``."""
+        v0s = [yd[0] for _, yd, _, _ in derived]
         rows = sum((len(y) - 1) * (self.oversample if self.derivatives == "spline" else 1) + 1
                    for y in demos)  # fmt: skip
         # more basis functions than half the fit's rows only over-fit between samples
@@ -405,8 +434,8 @@ class DMP:
         report: list[tuple[int, float]] = []
         best: tuple[float, DMP] | None = None
         for n in counts:
-            trial = self._with_n_basis(n).fit(demos, dts)
-            err = float(trial.reproduction_error(demos, dts).max())
+            trial = DMP(**(self._params() | {"n_basis": n}))._fit_derived(demos, dts, derived)
+            err = float(trial._reproduction_error(demos, dts, v0s).max())
             report.append((n, err))
             if best is None or err < best[0]:
                 best = (err, trial)
@@ -416,27 +445,14 @@ class DMP:
             if len(report) >= 3 and min(e for _, e in report[-2:]) > best[0]:
                 break
         assert best is not None
-        chosen = best[1]
-        for key in ("weights_", "scaled_", "start_", "goal_", "duration_", "dt_", "n_demos_",
-                    "start_velocity_"):  # fmt: skip
-            setattr(self, key, getattr(chosen, key))
-        self.n_basis = chosen.n_basis
-        self.centers, self.widths = chosen.centers, chosen.widths
+        # the chosen trial is this DMP with its count: its parameters, basis and fitted state
+        vars(self).update(vars(best[1]))
         self.n_basis_report_ = report
         return self
 
-    def _with_n_basis(self, n: int) -> DMP:
-        return DMP(
-            n,
-            self.alpha_z,
-            self.beta_z,
-            self.alpha_x,
-            scaling=self.scaling,
-            span_tol=self.span_tol,
-            regularization=self.regularization,
-            derivatives=self.derivatives,
-            oversample=self.oversample,
-        )
+    def _params(self) -> dict[str, Any]:
+        """The constructor's parameters (as :meth:`to_dict` writes them)."""
+        return {key: getattr(self, key) for key in PARAMS}
 
     def _derivatives(
         self, y: NDArray[np.float64], step: float
@@ -772,17 +788,7 @@ class DMP:
         out: dict[str, Any] = {
             "format": _FORMAT,
             "version": _FORMAT_VERSION,
-            "params": {
-                "n_basis": self.n_basis,
-                "alpha_z": self.alpha_z,
-                "beta_z": self.beta_z,
-                "alpha_x": self.alpha_x,
-                "scaling": self.scaling,
-                "span_tol": self.span_tol,
-                "regularization": self.regularization,
-                "derivatives": self.derivatives,
-                "oversample": self.oversample,
-            },
+            "params": self._params(),
         }
         if self.is_fitted:
             out["fitted"] = {
@@ -833,10 +839,10 @@ class DMP:
         raw = data.get("params")
         if not isinstance(raw, dict):
             raise FileFormatError(f"the DMP 'params' must be an object, got {raw!r:.60}")
-        unknown = sorted(set(raw) - set(_PARAMS))
+        unknown = sorted(set(raw) - set(PARAMS))
         if unknown:
             raise FileFormatError(
-                f"unknown DMP parameter(s) {unknown} in 'params' (known: {list(_PARAMS)})"
+                f"unknown DMP parameter(s) {unknown} in 'params' (known: {list(PARAMS)})"
             )
         if "n_basis" in raw and raw["n_basis"] != "auto":  # bounded before the basis is made
             get_int(raw, "n_basis", "DMP params", minimum=1, maximum=MAX_N_BASIS)

@@ -37,10 +37,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lpalfd.correspondence.posture import PostureMapping
+from lpalfd.correspondence.sizing import check_centre, check_size
 from lpalfd.exceptions import ConfigError
 from lpalfd.io.limits import MAX_N_BASIS
 from lpalfd.io.tables import read_toml
 from lpalfd.io.values import get_bool, get_float, get_int, get_list_of, get_str
+from lpalfd.skills.dmp import DERIVATIVES, MAX_OVERSAMPLE
+from lpalfd.skills.dmp import PARAMS as DMP_PARAMS
 from lpalfd.transfer import defaults
 from lpalfd.transfer.model import TransferSettings
 from lpalfd.transfer.teacher import TEACHER_MAX_SAMPLES, TeacherSpec
@@ -128,18 +131,7 @@ _SECTIONS = {
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
     "tune": {"n_min", "c_min", "cv"},
     "transfer": {"refine", "error_threshold"},
-    "dmp": {
-        "n_basis",
-        "alpha_z",
-        "beta_z",
-        "alpha_x",
-        "scaling",
-        "span_tol",
-        "regularization",
-        "derivatives",
-        "oversample",
-        "auto_tol",
-    },
+    "dmp": set(DMP_PARAMS),
 }
 _ALIGN_MODES = ("translation", "rotation", "full")
 
@@ -382,20 +374,10 @@ def parse_config(
         choices=("spread", "lsq"),
     )
     place = raw.get("placement", {})
-    wp = f"{where} [placement]"
     if "size" in place:
-        v = place["size"]
-        if isinstance(v, str):
-            cfg.size = get_str(place, "size", wp, choices=("fit", "arms", "human"))
-        else:
-            cfg.size = get_float(place, "size", wp, minimum=0.0, min_inclusive=False)
+        cfg.size = check_size(place["size"], f"{where} [placement] size")
     if "centre" in place:
-        c = get_list_of(place, "centre", wp, float)
-        if len(c) != 3 or not all(np.isfinite(c)):
-            raise ConfigError(
-                f"{wp}: centre must be 3 finite numbers (x, y, z in the robot frame, m)"
-            )
-        cfg.centre = [float(v) for v in c]
+        cfg.centre = check_centre(place["centre"], f"{where} [placement] centre")
     fit = raw.get("fit", {})
     w = f"{where} [fit]"
     cfg.holdout = get_float(
@@ -479,9 +461,9 @@ def _parse_dmp(sec: dict[str, Any], w: str) -> dict[str, Any]:
     if "auto_tol" in sec:
         out["auto_tol"] = get_float(sec, "auto_tol", w, minimum=0.0, min_inclusive=False)
     if "derivatives" in sec:
-        out["derivatives"] = get_str(sec, "derivatives", w, choices=("spline", "gradient"))
+        out["derivatives"] = get_str(sec, "derivatives", w, choices=DERIVATIVES)
     if "oversample" in sec:
-        out["oversample"] = get_int(sec, "oversample", w, minimum=1, maximum=16)
+        out["oversample"] = get_int(sec, "oversample", w, minimum=1, maximum=MAX_OVERSAMPLE)
     for key in ("alpha_z", "beta_z", "alpha_x"):
         if key in sec:
             out[key] = get_float(sec, key, w, minimum=0.0, min_inclusive=False)
@@ -650,7 +632,9 @@ def _parse_babbling(sec: dict[str, Any], where: str) -> tuple[list[str], dict[st
             )
     bag: dict[str, Any] = {}
     w = f"{where} [babbling]"
-    choices = {"time_source": ("header", "log"), "pairing": ("nearest", "previous")}
+    from lpalfd.data.rosbag import PAIRINGS, TIME_SOURCES
+
+    choices = {"time_source": TIME_SOURCES, "pairing": PAIRINGS}
     for key in ("joint_topic", "pose_topic", "child_frame", "time_source", "pairing", "typestore"):
         if key in sec:
             bag[key] = get_str(sec, key, w, choices=choices.get(key))

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array
-from lpalfd.correspondence.coverage import babbling_spacing, distance_to_babbling
+from lpalfd.correspondence.coverage import distance_to_babbling, outside_limit
 from lpalfd.correspondence.generate import Correspondences, generate_correspondences
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.correspondence.workspace import WorkspaceAlignment
@@ -41,6 +41,7 @@ __all__ = [
     "TraceResult",
     "align_and_correspond",
     "check_coverage",
+    "coverage",
     "fit_dmp",
     "make_mapping",
     "map_trajectories",
@@ -264,7 +265,26 @@ def check_coverage(
     warn: bool = True,
     stacklevel: int = 2,
 ) -> dict[str, float]:
-    """How far each demonstration leaves the babbled region, in the teacher frame.
+    """How far each demonstration leaves the babbled region, in the teacher frame
+    (:func:`coverage`'s largest distances; the same warning).
+
+    Returns
+    -------
+    dict name -> largest distance (m) to the nearest babbled sample
+    """
+    report = coverage(demos, babbled, tol=tol, warn=warn, stacklevel=stacklevel + 1)
+    return {name: far for name, (far, _) in report.items()}
+
+
+def coverage(
+    demos: Mapping[str, FloatArray],
+    babbled: ArrayLike,
+    *,
+    tol: float = defaults.OUTSIDE_TOLERANCE,
+    warn: bool = True,
+    stacklevel: int = 2,
+) -> dict[str, tuple[float, float]]:
+    """How far each demonstration leaves the babbled region, and how much of it is inside.
 
     The one policy of lpalfd: a point is outside when its nearest babbled sample
     (``babbled``: the babbled end-effector positions located in the teacher frame) is
@@ -275,16 +295,17 @@ def check_coverage(
 
     Returns
     -------
-    dict name -> largest distance (m) to the nearest babbled sample
+    dict name -> (largest distance (m) to the nearest babbled sample, share of the
+    demonstration's samples inside the babbled region)
     """
     b = np.asarray(babbled, float)
-    limit = max(tol, 3.0 * babbling_spacing(b)) if len(b) > 1 else tol
-    out: dict[str, float] = {}
+    limit = outside_limit(b, tol)
+    out: dict[str, tuple[float, float]] = {}
     lines = []
     for name, pts in demos.items():
         d = distance_to_babbling(pts, b)
-        out[name] = float(d.max())
         far = np.flatnonzero(d > limit)
+        out[name] = (float(d.max()), 1.0 - far.size / d.size)
         if far.size:
             lines.append(
                 f"{name!r}: {far.size} of {d.size} samples ({far[0]}-{far[-1]}) up to "

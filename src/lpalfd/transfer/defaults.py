@@ -21,7 +21,8 @@ LPA_PARAMS: dict[str, Any] = {"n_min": 15, "c_min": 0.005, "n_init": 3}
 #: smallest that reproduces the transferred joints to 1e-3 rad: a 3 s letter needs ~50,
 #: a 20 s clip several hundred) and the derivatives of the fit from a quintic spline on a
 #: 4x finer grid (finite differences at a 30 Hz mocap rate miss a wave's accelerations by
-#: a few per cent, ~3e-3 rad of rollout error whatever the count). Deviations from the
+#: a few per cent, ~1e-2 rad of rollout error at worst whatever the count; measured by
+#: bench/bench_dmp_long_clips.py). Deviations from the
 #: paper, which gives neither (skills/dmp.py); PAPER_DMP_PARAMS is its fixed form.
 DMP_PARAMS: dict[str, Any] = {"n_basis": "auto", "derivatives": "spline", "oversample": 4}
 #: The DMP of the paper's reproduction: 50 basis functions, finite differences.

@@ -23,7 +23,7 @@ from lpalfd._checks import as_float_array, check_random_state
 from lpalfd.alignment.lpa import LocalProcrustesAnalysis
 from lpalfd.alignment.rough import AffineTransform
 from lpalfd.correspondence.posture import PostureMapping
-from lpalfd.correspondence.sizing import inside_fraction
+from lpalfd.correspondence.sizing import check_centre, check_size
 from lpalfd.exceptions import DataError, FileFormatError, LpalfdWarning
 from lpalfd.io.archive import (
     Archive,
@@ -35,7 +35,7 @@ from lpalfd.io.archive import (
 from lpalfd.io.tables import Demo
 from lpalfd.kinematics.learned import BabbledArm, learn_forward_model
 from lpalfd.transfer import defaults
-from lpalfd.transfer.chain import align_and_correspond, check_coverage, make_mapping, trace
+from lpalfd.transfer.chain import align_and_correspond, coverage, make_mapping, trace
 from lpalfd.transfer.teacher import TeacherSpec
 
 __all__ = [
@@ -110,6 +110,7 @@ class TransferSettings:
         """
         from lpalfd.io.limits import MAX_N_BASIS
         from lpalfd.io.values import get_bool, get_float, get_int, get_str
+        from lpalfd.skills.dmp import DERIVATIVES, MAX_OVERSAMPLE
 
         if not isinstance(d, dict):
             raise FileFormatError(f"{where} must be an object, got {type(d).__name__}")
@@ -123,11 +124,10 @@ class TransferSettings:
         get_float(s.lpa, "c_min", f"{where} lpa", minimum=0.0)
         if s.dmp.get("n_basis") != "auto":
             get_int(s.dmp, "n_basis", f"{where} dmp", minimum=1, maximum=MAX_N_BASIS)
-        for key, hi in (("oversample", 16),):
-            if key in s.dmp:
-                get_int(s.dmp, key, f"{where} dmp", minimum=1, maximum=hi)
-        if s.dmp.get("derivatives", "gradient") not in ("gradient", "spline"):
-            raise FileFormatError(f"{where} dmp derivatives must be 'gradient' or 'spline'")
+        if "oversample" in s.dmp:
+            get_int(s.dmp, "oversample", f"{where} dmp", minimum=1, maximum=MAX_OVERSAMPLE)
+        if s.dmp.get("derivatives", "gradient") not in DERIVATIVES:
+            raise FileFormatError(f"{where} dmp derivatives must be one of {DERIVATIVES}")
         # lpalfd 0.1 fitted teach models without re-timing (and with n_init 1)
         s.time_alignment = get_str(
             d, "time_alignment", where, default="none", choices=("dtw", "none")
@@ -139,17 +139,9 @@ class TransferSettings:
         )
         s.aux_scale = get_str(d, "aux_scale", where, default=s.aux_scale, choices=("spread", "lsq"))
         # models before the placement option had the arms' size
-        size = d.get("size", "arms")
-        if isinstance(size, str):
-            s.size = get_str(d, "size", where, default="arms", choices=("fit", "arms", "human"))
-        else:
-            s.size = get_float(d, "size", where, minimum=0.0, min_inclusive=False)
+        s.size = check_size(d.get("size", "arms"), f"{where} size")
         centre = d.get("centre")
-        if centre is not None:
-            c = as_float_array(centre, f"{where} centre", ndim=1, n_cols=3)
-            s.centre = [float(v) for v in c]
-        else:
-            s.centre = None
+        s.centre = None if centre is None else check_centre(centre, f"{where} centre")
         s.holdout = get_float(d, "holdout", where, default=s.holdout, minimum=0.0, maximum=1.0)
         s.refit = get_bool(d, "refit", where, default=s.refit)
         s.seed = get_int(d, "seed", where, default=s.seed, minimum=0)
@@ -557,7 +549,7 @@ def fit_transfer_model(
     )  # fmt: skip
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
-    outside = check_coverage(
+    covered = coverage(
         {d.name: p for d, p in zip(demos, pts, strict=True)},
         alignment.to_teacher(x[ws_idx]),
         tol=st.outside_tolerance,
@@ -645,13 +637,8 @@ def fit_transfer_model(
         "alignment": alignment.summary() | {"T_R_H": alignment.teacher_to_robot_.to_list()},
         "posture_mapping": mapping_info,
         "demos": {
-            d.name: {
-                "outside_workspace_m": outside[d.name],
-                "inside_babbled": inside_fraction(
-                    p, alignment.to_teacher(x[ws_idx]), st.outside_tolerance
-                )[0],
-            }
-            for d, p in zip(demos, pts, strict=True)
+            name: {"outside_workspace_m": far, "inside_babbled": inside}
+            for name, (far, inside) in covered.items()
         },
         "forward_model": {"params": forward.params(), "k": int(forward.k)},
     }

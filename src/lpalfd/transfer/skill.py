@@ -222,9 +222,7 @@ class Skill:
         # velocity, as it was fitted: a clip cut out of a longer motion does not start at
         # rest, and a start at rest costs a transient of millimetres (a DMP normally starts
         # at rest: a new start does). Velocities follow the duration (the demo's / tau's).
-        v0 = None
-        if start is None and getattr(self.dmp, "start_velocity_", None) is not None:
-            v0 = self.dmp.start_velocity_ * (self.dmp.duration_ / tau)
+        v0 = None if start is not None else self.dmp.start_velocity_ * (self.dmp.duration_ / tau)
         res = self.dmp.rollout(start=start, goal=goal, duration=duration, dt=dt, start_velocity=v0)
         t, q = np.asarray(res.t, float), np.asarray(res.y, float)
         if not (np.isfinite(t).all() and np.isfinite(q).all()):
