@@ -1,0 +1,67 @@
+"""The DMP on long, mocap-rate clips: basis count and derivatives (docs/dmp-forms.md).
+
+A clip per duration: per joint (4), six sines of 0.1-1.5 Hz and 0.15 rad each (a waving
+arm), sampled at 30 Hz. Each DMP is fitted on the clip and rolled out from its start,
+to its goal, over its duration, with its first velocity as the fit saw it
+(:meth:`lpalfd.skills.dmp.DMP.reproduction_error`); the table gives the largest
+deviation (rad) over the clip, for finite differences (``derivatives="gradient"``, the
+paper's reproduction) and the spline on a 4x grid (``derivatives="spline"``,
+``oversample=4``, the users' default), at fixed basis counts and with ``n_basis="auto"``
+(the count it chose in brackets).
+
+Usage::
+
+    python bench/bench_dmp_long_clips.py [--durations 3.7 10 20] [--fps 30] [--seed 0]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from lpalfd.skills.dmp import DMP
+
+COUNTS = (50, 200, 400, 800)
+
+
+def clip(duration: float, fps: float, rng: np.random.Generator) -> np.ndarray:
+    """``(T, 4)`` joint clip: six sines of 0.1-1.5 Hz, 0.15 rad each, per joint."""
+    t = np.arange(0.0, duration, 1.0 / fps)
+    q = np.zeros((t.size, 4))
+    for j in range(4):
+        for f in rng.uniform(0.1, 1.5, 6):
+            q[:, j] += 0.15 * np.sin(2 * np.pi * f * t + rng.uniform(0, 6))
+    return q
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--durations", type=float, nargs="+", default=[3.7, 10.0, 20.0])
+    ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    rng = np.random.default_rng(args.seed)
+    forms = {
+        "finite differences": {"derivatives": "gradient"},
+        "spline, 4x grid": {"derivatives": "spline", "oversample": 4},
+    }
+    head = " / ".join(str(n) for n in COUNTS)
+    print("| clip | " + " | ".join(f"{k}, {head} / auto" for k in forms) + " |")
+    print("|---|" + "---|" * len(forms))
+    for duration in args.durations:
+        q = clip(duration, args.fps, rng)
+        dt = 1.0 / args.fps
+        cells = []
+        for params in forms.values():
+            errs = [
+                DMP(n_basis=n, **params).fit(q, dt).reproduction_error(q, dt)[0] for n in COUNTS
+            ]
+            auto = DMP(n_basis="auto", **params).fit(q, dt)
+            e_auto = auto.reproduction_error(q, dt)[0]
+            cells.append(" / ".join(f"{e:.1e}" for e in errs) + f" / {e_auto:.1e} ({auto.n_basis})")
+        print(f"| {duration:g} s, {args.fps:g} Hz | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main()
