@@ -14,8 +14,11 @@ SHARED = Path(os.environ.get("LPALFD_SHARED", REPO.parent / "shared"))
 @pytest.fixture(scope="session")
 def shared_dir() -> Path:
     """The project's reference material (paper, 2Dletters, robot descriptions)."""
-    if not SHARED.is_dir():
-        pytest.skip(f"reference material not found at {SHARED} (set LPALFD_SHARED)")
+    # an empty or unrelated folder (LPALFD_SHARED pointed elsewhere) skips like a missing
+    # one: the tests below read data/ and robots/ from it
+    missing = [d for d in ("data", "robots") if not (SHARED / d).is_dir()]
+    if missing:
+        pytest.skip(f"reference material not found at {SHARED} (no {missing}; set LPALFD_SHARED)")
     return SHARED
 
 
