@@ -52,6 +52,7 @@ Usage::
     python bench/bench_real_clips.py --quick               # 2 clips x 1 arm
     python bench/bench_real_clips.py --arms panda --clips-only tennis_c3d cmu_05_06
     python bench/bench_real_clips.py --json before.json
+    python bench/bench_real_clips.py --plan 5000 --json after.json   # + a planned round
     python bench/bench_real_clips.py --compare before.json after.json
 """
 
@@ -195,6 +196,72 @@ def read_clip(clip: Clip, path: Path, work: Path) -> tuple[Any, bool, list[str]]
 
 
 # ------------------------------------------------------------------------ one row
+def _position_limits(robot: Robot) -> str:
+    """``[robot] position_limits`` from the URDF's limits (a user's datasheet)."""
+    table = ", ".join(f'"{j}" = [{float(lo)!r}, {float(hi)!r}]' for j, lo, hi in
+                      zip(robot.joints, robot.arm.lower, robot.arm.upper, strict=True))  # fmt: skip
+    return f"position_limits = {{ {table} }}\n"
+
+
+def _with_limits(toml: str, robot: Robot) -> str:
+    return toml.replace("[robot]\n", "[robot]\n" + _position_limits(robot), 1)
+
+
+def _chain(
+    robot: Robot, demo: Any, cfg: Any, q: np.ndarray, x: np.ndarray, row: dict[str, Any]
+) -> Any:
+    """fit -> transfer -> rollout on babbling (q, x), scored by the oracle into ``row``;
+    returns the model."""  # fmt: skip
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        model = tw.fit_model(q, x, cfg, [demo], progress=False)
+        row["t_fit_s"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        skill = tw.transfer(model, [demo], progress=False)
+        row["t_transfer_s"] = time.perf_counter() - t1
+        _, qr = tw.rollout(skill)
+    row["chain_warnings"] = [str(w.message) for w in caught]
+    # the chain's own coverage report (check_coverage's warning): samples of the
+    # demonstration farther from the babbled workspace than its limit
+    far = [re.search(rf"'{re.escape(demo.name)}': (\d+) of (\d+) samples", m)
+           for m in row["chain_warnings"]]  # fmt: skip
+    far = [m for m in far if m]
+    row["ws_out_frac"] = int(far[-1].group(1)) / int(far[-1].group(2)) if far else 0.0
+    # 4. the oracle
+    d = skill.demonstrations[0]
+    target = d.target_path
+    true = np.linalg.norm(robot.oracle(d.joints) - target, axis=1)
+    x_roll = robot.oracle(qr)
+    true_r = np.linalg.norm(x_roll - _resample(target, qr.shape[0]), axis=1)
+    est_resid = np.linalg.norm(d.robot_path - target, axis=1)
+    e = d.extra
+    roll_est = rollout_estimate(skill, model, qr)
+    size = (model.summary.get("alignment") or {}).get("size") or {}
+    row.update(
+        n_babbled=int(q.shape[0]),
+        size_factor=float(size.get("factor", np.nan)),
+        inside_full=float(size.get("inside_before", np.nan)),
+        map_mm=1000 * float(true.mean()),
+        map_max_mm=1000 * float(true.max()),
+        est_mm=1000 * float(e.get("estimated_error_m", np.nan)),
+        est_max_mm=1000 * float(e.get("estimated_error_max_m", np.nan)),
+        reliable=bool(e.get("estimate_reliable", True)),
+        roll_mm=1000 * float(true_r.mean()),
+        roll_max_mm=1000 * float(true_r.max()),
+        roll_est_mm=1000 * float(roll_est.mean_m) if roll_est is not None else np.nan,
+        shape_mm=_shape_mm(x_roll, _resample(d.demo_path, qr.shape[0])),
+        out_frac=float(e.get("fraction_outside_babbled_region", np.nan)),
+        ws_mm=1000 * float(d.outside_workspace_m),
+        unreached_frac=float(np.mean(est_resid > REACH_TOL)),
+        true_bad_frac=float(np.mean(true > TRUE_BAD_M)),
+        lpa_clipped=int(d.n_clipped),
+        demo_span_mm=(1000 * np.ptp(d.demo_path, axis=0)).tolist(),
+        dmp_n_basis=int(e.get("dmp_n_basis", 0) or 0),
+    )
+    return model
+
+
 def run(
     clip: Clip,
     arm: str,
@@ -203,13 +270,18 @@ def run(
     n: int = 5000,
     seed: int = 0,
     home: str = "clip",
-) -> dict[str, Any]:
-    """One clip on one arm: the row of the table."""
+    plan: int = 0,
+) -> list[dict[str, Any]]:
+    """One clip on one arm: the row of the table, and with ``plan`` > 0 the row after a
+    planned round of ``plan`` postures (``lpalfd plan-babbling``'s API, the robot's
+    positions there by the URDF's FK, a fit on both rounds)."""
     t_row = time.perf_counter()
     robot = Robot(arm)
     work = Path(tempfile.mkdtemp(prefix=f"rc_{clip.key}_{arm}_"))
     row: dict[str, Any] = {"clip": clip.key, "source": clip.source, "what": clip.what,
-                           "kind": clip.kind, "arm": arm, "n": n, "seed": seed, "home": home}  # fmt: skip
+                           "kind": clip.kind, "arm": arm, "n": n, "seed": seed, "home": home,
+                           "round": 1}  # fmt: skip
+    rows = [row]
     try:
         proj, converted, read_warn = read_clip(clip, path, work)
         demo = proj.to_demo(clip.key)
@@ -220,61 +292,39 @@ def run(
         r_home = robot.arm.clip(robot.mapping.forward(h_home[None]))[0]
         row["h_home"] = h_home.tolist()
         # 2. babbling (the API behind ``lpalfd simulate-babbling``)
-        t0 = time.perf_counter()
         q, x = tw.simulate_babbling(robot.arm, n, home=r_home, random_state=seed)
         bab = work / "babble.csv"
         write_csv(bab, [*robot.joints, "x", "y", "z"], np.column_stack([q, x]))
-        (work / "robot.toml").write_text(_toml(robot, robot.mapping, h_home))
+        # the arm's joint limits in robot.toml: how far a planned round may go (they do
+        # not change the first round's fit)
+        (work / "robot.toml").write_text(_with_limits(_toml(robot, robot.mapping, h_home), robot))
         # 3. fit -> transfer -> rollout
         cfg = tw.load_config(work / "robot.toml")
         qb, xb, _ = tw.read_babbling(bab, cfg.joints)
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            model = tw.fit_model(qb, xb, cfg, [demo], progress=False)
-            row["t_fit_s"] = time.perf_counter() - t0
-            t1 = time.perf_counter()
-            skill = tw.transfer(model, [demo], progress=False)
-            row["t_transfer_s"] = time.perf_counter() - t1
-            _, qr = tw.rollout(skill)
-        row["chain_warnings"] = [str(w.message) for w in caught]
-        # the chain's own coverage report (check_coverage's warning): samples of the
-        # demonstration farther from the babbled workspace than its limit
-        far = [re.search(rf"'{re.escape(demo.name)}': (\d+) of (\d+) samples", m)
-               for m in row["chain_warnings"]]  # fmt: skip
-        far = [m for m in far if m]
-        row["ws_out_frac"] = int(far[-1].group(1)) / int(far[-1].group(2)) if far else 0.0
-        # 4. the oracle
-        d = skill.demonstrations[0]
-        target = d.target_path
-        true = np.linalg.norm(robot.oracle(d.joints) - target, axis=1)
-        x_roll = robot.oracle(qr)
-        true_r = np.linalg.norm(x_roll - _resample(target, qr.shape[0]), axis=1)
-        est_resid = np.linalg.norm(d.robot_path - target, axis=1)
-        e = d.extra
-        roll_est = rollout_estimate(skill, model, qr)
-        row.update(
-            map_mm=1000 * float(true.mean()),
-            map_max_mm=1000 * float(true.max()),
-            est_mm=1000 * float(e.get("estimated_error_m", np.nan)),
-            est_max_mm=1000 * float(e.get("estimated_error_max_m", np.nan)),
-            reliable=bool(e.get("estimate_reliable", True)),
-            roll_mm=1000 * float(true_r.mean()),
-            roll_max_mm=1000 * float(true_r.max()),
-            roll_est_mm=1000 * float(roll_est.mean_m) if roll_est is not None else np.nan,
-            shape_mm=_shape_mm(x_roll, _resample(d.demo_path, qr.shape[0])),
-            out_frac=float(e.get("fraction_outside_babbled_region", np.nan)),
-            ws_mm=1000 * float(d.outside_workspace_m),
-            unreached_frac=float(np.mean(est_resid > REACH_TOL)),
-            true_bad_frac=float(np.mean(true > TRUE_BAD_M)),
-            lpa_clipped=int(d.n_clipped),
-            demo_span_mm=(1000 * np.ptp(d.demo_path, axis=0)).tolist(),
-        )
+        model = _chain(robot, demo, cfg, qb, xb, row)
+        if plan:
+            from lpalfd.transfer.planning import plan_babbling
+
+            row2 = {k: v for k, v in row.items() if k in (
+                "clip", "source", "what", "kind", "arm", "n", "seed", "home", "frames",
+                "duration_s", "converted", "proj_clipped", "h_home")} | {"round": 2}  # fmt: skip
+            rows.append(row2)
+            try:
+                t0 = time.perf_counter()
+                planned = plan_babbling(model, [demo], plan, random_state=seed)
+                row2["t_plan_s"] = time.perf_counter() - t0
+                row2["plan"] = planned.summary()
+                q2, x2 = planned.q, robot.arm.fk(planned.q)  # the robot records them
+                _chain(robot, demo, cfg, np.vstack([qb, q2]), np.vstack([xb, x2]), row2)
+            except Exception as exc:
+                row2["error"] = f"{type(exc).__name__}: {exc}"
     except Exception as exc:  # a row that fails is a result too (the chain refused the clip)
         row["error"] = f"{type(exc).__name__}: {exc}"
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    row["t_row_s"] = time.perf_counter() - t_row
-    return row
+    for r in rows:
+        r["t_row_s"] = time.perf_counter() - t_row
+    return rows
 
 
 # ------------------------------------------------------------------------ printing
@@ -295,15 +345,17 @@ def _f(v: float, ok: bool | None = None, nd: int = 2) -> str:
 
 def print_table(rows: list[dict[str, Any]]) -> None:
     """A markdown table ('!' marks a missed issue-23 target)."""
-    head = ("| clip | src | s | frames | arm | map | roll | rmax | shape | est | e/t | ws% "
-            "| ws | out% | unr% | bad% | pclip | lclip | ok | fit s | row s |")  # fmt: skip
+    head = ("| clip | src | s | frames | arm | N | size | in% | map | roll | rmax | shape | est "
+            "| e/t | ws% | ws | out% | unr% | bad% | pclip | lclip | ok | fit s | row s |")  # fmt: skip
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for r in rows:
         base = (f"| {r['clip']}{' (conv)' if r.get('converted') else ''} | {r['source']} "
-                f"| {r.get('duration_s', np.nan):.1f} | {r.get('frames', 0)} | {r['arm']} ")  # fmt: skip
+                f"| {r.get('duration_s', np.nan):.1f} | {r.get('frames', 0)} | {r['arm']} "
+                f"| {r.get('n_babbled', r['n'])} | {r.get('size_factor', np.nan):.2f} "
+                f"| {100 * r.get('inside_full', np.nan):.0f} ")  # fmt: skip
         if "error" in r:
-            print(base + f"| failed: {r['error'][:120]} |" + " |" * 16)
+            print(base + f"| failed: {r['error'][:120]} |" + " |" * 15)
             continue
         v = _verdict(r)
         ratio = r["est_mm"] / r["map_mm"] if r["map_mm"] > 0 else np.nan
@@ -361,6 +413,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--home", choices=("clip", "fixed"), default="clip",
                    help="babble around the clip's median posture or public_arms.HUMAN_HOME")  # fmt: skip
     p.add_argument("--quick", action="store_true", help="2 clips x 1 arm")
+    p.add_argument("--plan", type=int, default=0, metavar="N",
+                   help="also a planned round of N postures (lpalfd plan-babbling), then a "
+                   "fit on both rounds: a second row per clip x arm")  # fmt: skip
     p.add_argument("--json", help="write the rows to this file")
     p.add_argument("--label", default="", help="the run's name in --compare")
     p.add_argument("--compare", nargs="+", help="print the rows of these --json files side by side")
@@ -369,7 +424,12 @@ def main(argv: list[str] | None = None) -> None:
         runs = []
         for f in args.compare:
             data = json.loads(Path(f).read_text())
-            runs.append((data.get("label") or Path(f).stem, data["rows"]))
+            label = data.get("label") or Path(f).stem
+            by_round: dict[int, list[dict[str, Any]]] = {}
+            for r in data["rows"]:
+                by_round.setdefault(int(r.get("round", 1)), []).append(r)
+            for rnd, rows in sorted(by_round.items()):
+                runs.append((label if rnd == 1 else f"{label}, planned round", rows))
         print_compare(runs)
         return
     keys = list(args.clips_only or CLIPS)
@@ -385,12 +445,15 @@ def main(argv: list[str] | None = None) -> None:
     t0 = time.perf_counter()
     for k in keys:
         for arm in arms:
-            r = run(CLIPS[k], arm, _clip_path(CLIPS[k], clips_dir, realdata), n=args.n,
-                    seed=args.seed, home=args.home)  # fmt: skip
-            rows.append(r)
-            print(f"  [{k} x {arm}: {r['t_row_s']:.0f} s{'; ' + r['error'] if 'error' in r else ''}]",
-                  file=sys.stderr, flush=True)  # fmt: skip
-    print(f"N = {args.n}, seed {args.seed}, home = {args.home}; pinocchio FK is the oracle; "
+            got = run(CLIPS[k], arm, _clip_path(CLIPS[k], clips_dir, realdata), n=args.n,
+                      seed=args.seed, home=args.home, plan=args.plan)  # fmt: skip
+            rows += got
+            for r in got:
+                print(f"  [{k} x {arm}, round {r['round']}: {r['t_row_s']:.0f} s"
+                      f"{'; ' + r['error'] if 'error' in r else ''}]", file=sys.stderr,
+                      flush=True)  # fmt: skip
+    print(f"N = {args.n}" + (f" + a planned round of {args.plan}" if args.plan else "")
+          + f", seed {args.seed}, home = {args.home}; pinocchio FK is the oracle; "
           f"total {time.perf_counter() - t0:.0f} s\n")  # fmt: skip
     print_table(rows)
     if args.json:

@@ -62,11 +62,12 @@ def test_every_command_of_the_guide_runs(tmp_path, monkeypatch, capsys) -> None:
 @pytest.mark.parametrize(("folder", "cmd"), [(f, c) for f, cs in _blocks() for c in cs])
 def test_commands_name_only_files_of_the_example(folder, cmd) -> None:
     """The inputs a command names are in its example folder (or made by an earlier one)."""
-    made = {"babble.csv", "model.npz", "skill.json", "teacher_babble.csv", "meka_babble.csv"}
+    made = {"babble.csv", "model.npz", "skill.json", "teacher_babble.csv", "meka_babble.csv",
+            "plan.csv", "planned.csv"}  # fmt: skip
     toks = shlex.split(cmd)
     for i, tok in enumerate(toks):
         if re.fullmatch(r"[\w.-]+\.(csv|toml|urdf|npz|json|bvh)", tok) and tok not in made:
-            if toks[i - 1] not in ("-o", "--output"):
+            if toks[i - 1] not in ("-o", "--output", "--trajectory"):
                 assert (ROOT / folder / tok).is_file(), f"{cmd}: {tok} is not in {folder}"
 
 

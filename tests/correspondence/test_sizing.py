@@ -67,3 +67,27 @@ def test_resize_keeps_the_shape_and_moves_the_centre() -> None:
     # without a centre, the demonstrations' centre stays where T_R^H put it
     same = resize_alignment(rot, demo, 0.5)
     np.testing.assert_allclose(same(demo).mean(axis=0), rot(demo).mean(axis=0), atol=1e-12)
+
+
+def test_fit_keeps_the_skill_within_reach() -> None:
+    """Inside the region is not enough where the babbling shows the arm cannot reach:
+    with a reach check, "fit" shrinks until every (sub)sample is within reach too."""
+    demo = _circle(0.05)  # inside the cube at full size
+    radius = 0.03  # the arm reaches only this far from the centre (teacher frame)
+
+    def reach(p):
+        return np.linalg.norm(p, axis=1) <= radius + 1e-12
+
+    assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01) == 1.0
+    factor = choose_size(demo, CLOUD, HALF, size="fit", tol=0.01, reach=reach)
+    assert 0.5 <= factor <= 0.6 and factor * 0.05 <= radius + 1e-12
+    # a reach check that says yes changes nothing
+    assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01, reach=lambda p: p[:, 0] < 9) == 1.0
+
+
+def test_reach_decides_once_nearly_every_sample_is_inside() -> None:
+    demo = _circle(0.05)
+    demo[0] = [0.0, 0.13, 0.0]  # one sample 3 cm beyond the cube
+    assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01) < 1.0
+    # the babbling reaches it: one sample of 200 just beyond the region does not shrink
+    assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01, reach=lambda p: p[:, 0] < 9) == 1.0

@@ -287,3 +287,16 @@ def test_trig_basis_bad_input(setup):
         BabbledArm(setup.q, setup.x, local=False)
     with pytest.raises(ValueError, match="basis 'trig' needs"):
         BabbledArm(setup.q[:150], setup.x[:150], basis="trig")
+
+
+def test_reachable_agrees_with_the_true_arm(setup, meka):
+    """Positions of held-out babbling-box postures are reachable; points pushed 5 cm
+    beyond the babbled cloud (away from its centre) are not."""
+    model = setup.arm
+    q_in = _held_out(setup.lo, setup.hi, 200, seed=5, margin=0.05)
+    x_in = meka.fk(q_in)
+    assert model.reachable(x_in).mean() >= 0.97
+    centre = model.x_.mean(axis=0)
+    far_dir = (x_in - centre) / np.linalg.norm(x_in - centre, axis=1, keepdims=True)
+    x_far = model.x_[np.argmax(model.x_ @ far_dir.T, axis=0)] + 0.05 * far_dir
+    assert not model.reachable(x_far).any()

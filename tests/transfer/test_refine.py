@@ -92,3 +92,74 @@ def test_bad_input(case):
         refine_trajectory(
             case.model, case.q_lpa, case.target, lower=case.model.upper, upper=case.model.lower
         )
+
+
+# ------------------------------------------------------------ continuity (issue 23)
+def _planar(q):
+    """A planar two-link arm (0.5 m, 0.4 m) in the z = 0 plane: two IK branches."""
+    a, b = q[:, 0], q[:, 0] + q[:, 1]
+    return np.column_stack([0.5 * np.cos(a) + 0.4 * np.cos(b), 0.5 * np.sin(a) + 0.4 * np.sin(b),
+                            np.zeros_like(a)])  # fmt: skip
+
+
+def _planar_ik(x, elbow):
+    c2 = (x[:, 0] ** 2 + x[:, 1] ** 2 - 0.25 - 0.16) / (2 * 0.5 * 0.4)
+    q2 = elbow * np.arccos(np.clip(c2, -1, 1))
+    q1 = np.arctan2(x[:, 1], x[:, 0]) - np.arctan2(0.4 * np.sin(q2), 0.5 + 0.4 * np.cos(q2))
+    return np.column_stack([q1, q2])
+
+
+@pytest.fixture(scope="module")
+def planar():
+    from lpalfd.kinematics.learned import learn_forward_model
+
+    rng = np.random.default_rng(0)
+    q = np.column_stack([rng.uniform(-0.5, 2.5, 6000), rng.uniform(-2.6, 2.6, 6000)])
+    model = learn_forward_model(q, _planar(q), joint_names=["a", "b"], random_state=0)
+    s = np.linspace(0, 1, 120)
+    target = np.column_stack([0.3 + 0.25 * s, 0.45 + 0.1 * np.sin(3 * s), np.zeros_like(s)])
+    return model, target
+
+
+def test_a_branch_flip_is_repaired(planar):
+    from lpalfd.transfer.refine import continuity_repair, joint_jumps
+
+    model, target = planar
+    up, down = _planar_ik(target, 1.0), _planar_ik(target, -1.0)
+    q = np.vstack([up[:60], down[60:]])  # the hand stays on the path, the elbow flips
+    assert np.abs(_planar(q) - target).max() < 1e-9
+    assert joint_jumps(q).tolist() == [59]
+    fixed, n_rep, n_left = continuity_repair(model, q, target)
+    assert n_left == 0 and n_rep == 60 and joint_jumps(fixed).size == 0
+    np.testing.assert_array_equal(fixed[:60], q[:60])  # before the flip: untouched
+    # the repaired half is the other branch, continuous with the first, on the target
+    # (by the true kinematics, not the learned model)
+    assert np.abs(fixed[60:] - up[60:]).max() < 0.01
+    assert np.linalg.norm(_planar(fixed) - target, axis=1).max() < 1e-3
+
+
+def test_a_jump_of_the_target_itself_is_kept_and_counted(planar):
+    from lpalfd.transfer.refine import continuity_repair
+
+    model, target = planar
+    jumped = target.copy()
+    jumped[60:, 1] -= 0.15  # a tracking glitch: the hand teleports 15 cm and stays there
+    q = _planar_ik(jumped, 1.0)
+    fixed, n_rep, n_left = continuity_repair(model, q, jumped)
+    # no continuous posture follows a teleport: the trajectory is kept and the jump counted
+    assert n_left == 1 and n_rep == 0
+    np.testing.assert_array_equal(fixed, q)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    freq=st.floats(0.2, 3.0),
+    rate=st.sampled_from([10.0, 30.0, 120.0]),
+    amp=st.floats(0.05, 2.0),
+)
+def test_smooth_motion_has_no_jumps(freq, rate, amp):
+    from lpalfd.transfer.refine import joint_jumps
+
+    t = np.arange(0, 4, 1 / rate)
+    q = amp * np.column_stack([np.sin(2 * np.pi * freq * t), np.cos(2 * np.pi * freq * t)])
+    assert joint_jumps(q).size == 0

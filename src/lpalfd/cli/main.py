@@ -28,6 +28,7 @@ from lpalfd.exceptions import LpalfdError
 _COMMAND_MODULES = (
     "lpalfd.cli.demo",
     "lpalfd.cli.teach",
+    "lpalfd.cli.plan",
     "lpalfd.cli.animate",
     "lpalfd.cli.mapping",
     "lpalfd.cli.reproduce",

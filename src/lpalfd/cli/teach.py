@@ -252,9 +252,11 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument(
-        "--robot-data", required=True,
-        help="the robot's babbling: a CSV/NPZ table (robot joints and x,y,z) or a ROS 1/2 "
-        "bag (.bag, .db3, .mcap or a bag directory; topics from robot.toml [babbling])",
+        "--robot-data", required=True, nargs="+",
+        help="the robot's babbling: CSV/NPZ tables (robot joints and x,y,z) or ROS 1/2 "
+        "bags (.bag, .db3, .mcap or a bag directory; topics from robot.toml [babbling]); "
+        "several files (babbling rounds, e.g. one planned by 'lpalfd plan-babbling') are "
+        "fitted together",
     )  # fmt: skip
     p.add_argument(
         "--config", required=True, help="robot.toml (joints, posture mapping, home, lpa)"
@@ -372,6 +374,11 @@ def register(subparsers: Any) -> None:
         "--spread", type=float, default=defaults.BABBLE_SPREAD, help="half-width (rad) around home"
     )
     p.add_argument("--noise", type=float, default=0.0, help="position noise std (m)")
+    p.add_argument(
+        "--postures",
+        help="record these postures instead of random ones: a CSV with one column per "
+        "joint (e.g. the plan of 'lpalfd plan-babbling'); -n, --spread, --home unused",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--output", required=True, help="babbling CSV or NPZ")
     p.set_defaults(func=_cmd_simulate)
@@ -380,7 +387,7 @@ def register(subparsers: Any) -> None:
 def _cmd_fit(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
 
-    inputs = [args.robot_data, args.config, *args.demos]
+    inputs = [*args.robot_data, args.config, *args.demos]
     out = _check_output(args.output, inputs)
     cfg = tw.load_config(args.config, drop_invalid=args.drop_invalid)
     # the teacher's own files (read by the config) must not be overwritten either
@@ -393,18 +400,35 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             f"babbling {cfg.teacher.babbling_path} (first: line {ln}: {why})",
             file=sys.stderr,
         )
-    with _user_warnings("fit"):  # a bag's pairing, unit checks: one line each
-        q, x, table = tw.read_robot_babbling(
-            args.robot_data, cfg.joints, position=cfg.babbling_position, bag=cfg.bag,
-            drop_invalid=args.drop_invalid,
-        )  # fmt: skip
-    table = table if table is not None else argparse.Namespace(dropped=[])
-    if table.dropped:
-        print(
-            f"lpalfd fit: skipped {len(table.dropped)} invalid row(s) of {args.robot_data} "
-            f"(first: line {table.dropped[0][0]}: {table.dropped[0][1]})",
-            file=sys.stderr,
+    seen = [Path(p).resolve() for p in args.robot_data]
+    if len(set(seen)) < len(seen):
+        raise CLIError(
+            f"--robot-data names a file twice ({args.robot_data}): each round once, or its "
+            "samples would count double"
         )
+    qs, xs, n_dropped = [], [], 0
+    for path in args.robot_data:
+        with _user_warnings("fit"):  # a bag's pairing, unit checks: one line each
+            q, x, table = tw.read_robot_babbling(
+                path, cfg.joints, position=cfg.babbling_position, bag=cfg.bag,
+                drop_invalid=args.drop_invalid,
+            )  # fmt: skip
+        dropped = table.dropped if table is not None else []
+        if dropped:
+            print(
+                f"lpalfd fit: skipped {len(dropped)} invalid row(s) of {path} "
+                f"(first: line {dropped[0][0]}: {dropped[0][1]})",
+                file=sys.stderr,
+            )
+        qs.append(q)
+        xs.append(x)
+        n_dropped += len(dropped)
+    q, x = np.vstack(qs), np.vstack(xs)
+    if len(args.robot_data) > 1:
+        counts = ", ".join(
+            f"{a.shape[0]} from {p}" for a, p in zip(qs, args.robot_data, strict=True)
+        )
+        print(f"babbling: {q.shape[0]} samples ({counts})")
     # the flags over robot.toml, kept in the model: transfer reads people the same way
     cfg.people = _people(cfg.people, args)
     with _user_warnings("fit"):
@@ -417,7 +441,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     with _user_warnings("fit"):
         model = tw.fit_model(
             q, x, cfg, demos, tune=args.tune, progress=not args.quiet,
-            babble_info={"dropped": len(table.dropped)},
+            babble_info={"dropped": n_dropped},
         )  # fmt: skip
     model.save(out)
     s = model.summary
@@ -673,6 +697,30 @@ def _check_image_format(out: Path) -> None:
         )
 
 
+def _record_postures(arm: Any, path: str, noise: float, seed: int) -> tuple[Any, Any]:
+    """The simulated robot at given postures: the table's joint columns (any order), the
+    arm's end-effector position there (plus ``noise``)."""
+    from lpalfd.exceptions import DataError
+    from lpalfd.io.tables import read_table
+
+    table = read_table(path, what="postures")
+    names = list(arm.joint_names)
+    missing = [j for j in names if j not in table.columns]
+    if missing:
+        raise DataError(f"{path}: no column for joint(s) {missing} (columns: {table.columns})")
+    q = table.select(names)
+    outside = np.any((q < arm.lower - 1e-9) | (q > arm.upper + 1e-9), axis=1)
+    if outside.any():
+        raise DataError(
+            f"{path}: {int(outside.sum())} postures (first row {int(np.argmax(outside)) + 1}) "
+            "are outside the arm's joint limits"
+        )
+    x = arm.fk(q)
+    if noise > 0:
+        x = x + np.random.default_rng(seed).normal(scale=noise, size=x.shape)
+    return q, x
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from lpalfd.io.limits import MAX_BABBLING_SAMPLES, check_memory, check_size
     from lpalfd.io.tables import write_csv
@@ -680,7 +728,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from lpalfd.teach import workflow as tw
 
     urdf_file = args.urdf if os.path.isfile(args.urdf) else None
-    out = _check_output(args.output, [urdf_file, args.config])
+    out = _check_output(args.output, [urdf_file, args.config, args.postures])
     if args.samples < 1:
         raise CLIError(f"-n must be >= 1, got {args.samples}")
     check_size(args.samples, "-n/--samples", maximum=MAX_BABBLING_SAMPLES, unit="samples")
@@ -712,11 +760,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         order = list(range(len(names)))
     if home is not None and len(home) != arm.n_joints:
         raise CLIError(f"--home needs {arm.n_joints} values ({names}), got {len(home)}")
-    # q, x and the CSV text: about 200 bytes per sample and joint
-    check_memory(200.0 * args.samples * (arm.n_joints + 3), f"-n {args.samples} samples")
-    q, x = tw.simulate_babbling(
-        arm, args.samples, home=home, spread=args.spread, noise=args.noise, random_state=args.seed
-    )
+    if args.postures:
+        q, x = _record_postures(arm, args.postures, args.noise, args.seed)
+        args.samples = q.shape[0]
+    else:
+        # q, x and the CSV text: about 200 bytes per sample and joint
+        check_memory(200.0 * args.samples * (arm.n_joints + 3), f"-n {args.samples} samples")
+        q, x = tw.simulate_babbling(
+            arm, args.samples, home=home, spread=args.spread, noise=args.noise,
+            random_state=args.seed,
+        )  # fmt: skip
     cols = [names[i] for i in order]
     if out.suffix.lower() == ".npz":
         from lpalfd.io.atomic import atomic_write

@@ -37,3 +37,8 @@ def babbling_spacing(babbled: ArrayLike, max_points: int = 4000) -> float:
         b = b[:: int(np.ceil(b.shape[0] / max_points))]
     d, _ = cKDTree(b).query(b, k=2)
     return float(np.median(d[:, 1]))
+
+
+#: What every "outside the babbled region" message advises: the command that lists the
+#: postures to babble there (``lpalfd plan-babbling``, :mod:`lpalfd.transfer.planning`).
+PLAN_ADVICE = "'lpalfd plan-babbling model.npz DEMO... -o plan.csv' lists the postures to babble"

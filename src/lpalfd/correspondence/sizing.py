@@ -15,7 +15,11 @@ region (the one policy of :func:`lpalfd.transfer.chain.check_coverage`: within
 enlarging the robot's babbled cloud in the teacher frame about the demonstrations'
 centre, so the correspondences of the LPA (the cloud's points and their teacher IK
 solutions) then surround the demonstration instead of lying inside it. What is inside
-the babbled region is reachable: the robot was there. ``size="arms"`` is the paper's
+the babbled region is near where the robot was; at the region's edge that is not yet
+within reach (a walk on the Panda: every sample inside, 29 % of them missed by more than
+1 mm), so with a reach check (``reach``: IK on the forward model learned from the
+babbling, :meth:`lpalfd.kinematics.learned.BabbledArm.reachable`) ``"fit"`` shrinks
+until every sample is within reach too, once 99 % are inside. ``size="arms"`` is the paper's
 size (``T_aux``'s), ``"human"`` the demonstration's metric size, a number a given scale
 (robot metres per teacher metre); ``centre`` puts the demonstrations' centre at a point
 of the robot frame.
@@ -23,7 +27,7 @@ of the robot frame.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,16 +37,24 @@ from scipy.spatial import cKDTree
 
 from lpalfd._checks import as_float_array, as_points
 from lpalfd.alignment.rough import AffineTransform
-from lpalfd.correspondence.coverage import babbling_spacing, distance_to_babbling, outside_limit
+from lpalfd.correspondence.coverage import (
+    PLAN_ADVICE,
+    babbling_spacing,
+    distance_to_babbling,
+    outside_limit,
+)
 from lpalfd.exceptions import ConfigError
 
 __all__ = [
+    "REACH_SAMPLES",
     "SIZES",
+    "Reach",
     "SkillSize",
     "check_centre",
     "check_size",
     "choose_size",
     "inside_fraction",
+    "reach_subsample",
     "resize_alignment",
 ]
 
@@ -82,24 +94,34 @@ class SkillSize:
     inside_before: float
     inside_after: float
     centre: NDArray[np.float64] | None = None
+    #: share of the demonstration samples (a subsample) within the robot's reach as the
+    #: babbling shows it (IK on the learned forward model), at full size and as placed
+    reach_before: float | None = None
+    reach_after: float | None = None
 
     def message(self) -> str:
         """One line for ``lpalfd fit``."""
+        reach = "" if self.reach_after is None else f", {self.reach_after:.0%} within reach"
         line = (
             f"skill size: {self.factor:.2f} x the arms' relative size (T_R^H scale "
             f"{self.scale_after:.3f}, {self.mode!r}); {self.inside_after:.0%} of the "
-            f"demonstration samples inside the babbled region"
+            f"demonstration samples inside the babbled region{reach}"
         )
         if self.mode == "fit" and self.factor < 1.0:
-            line += (
-                f" ({self.inside_before:.0%} at the full size: shrunk to fit what the robot "
-                "babbled; to teach it at full size, babble where it needs: lpalfd "
-                'plan-babbling, or [placement] size = "arms")'
+            at_full = f"{self.inside_before:.0%}" + (
+                "" if self.reach_before is None else f" inside, {self.reach_before:.0%} in reach"
             )
-        elif self.inside_after < 0.999:
             line += (
-                " (the rest is extrapolated: babble around the demonstrations, or "
-                '[placement] size = "fit")'
+                f" ({at_full} at the full size: shrunk to fit what the robot "
+                f"babbled; to teach it at full size, babble where it needs: {PLAN_ADVICE}, "
+                "then fit on every round)"
+            )
+        elif self.inside_after < 0.999 or (
+            self.reach_after is not None and self.reach_after < 0.999
+        ):
+            line += (
+                f" (the rest is extrapolated: babble around the demonstrations ({PLAN_ADVICE}), "
+                'or [placement] size = "fit")'
             )
         return line
 
@@ -119,6 +141,8 @@ class SkillSize:
             "inside_before": self.inside_before,
             "inside_after": self.inside_after,
             "centre": None if self.centre is None else self.centre.tolist(),
+            "reach_before": self.reach_before,
+            "reach_after": self.reach_after,
         }
 
 
@@ -173,6 +197,7 @@ def choose_size(
     *,
     size: str | float = "fit",
     tol: float,
+    reach: Reach | None = None,
 ) -> float:
     """The factor (relative to the arms' size) a skill gets; see the module docstring.
 
@@ -187,6 +212,12 @@ def choose_size(
     size : {"fit", "arms", "human"} or float
     tol : float
         The coverage tolerance (m, teacher frame).
+    reach : callable, optional
+        ``reach(points)``: which teacher-frame points ``(M, 3)`` (placed by
+        ``robot_to_teacher``'s inverse) the robot can reach, as its babbling shows. With
+        it, ``"fit"`` also shrinks until every sample (of an even subsample) is within
+        reach: inside the babbled region is not yet reachable at the region's edge (a
+        walk on the Panda: 100 % inside, 29 % of the samples missed by more than 1 mm).
     """
     size = check_size(size)
     scale = 1.0 / robot_to_teacher.scale()  # T_R^H's: robot metres per teacher metre
@@ -201,19 +232,43 @@ def choose_size(
     centre = demos.mean(axis=0)
     spacing = babbling_spacing(b)
     tree = cKDTree(b)
+    sub = reach_subsample(demos.shape[0])
     best = (-1.0, 1.0)
     for factor in SHRINK_STEPS:
         # the babbled cloud enlarged by 1/factor about the centre (the skill shrunk by
         # factor on the robot), its spacing and the tolerance alike; measured at the
         # cloud's own scale: the demonstrations shrunk by factor, the limit max(factor *
         # tol, 3 x spacing) (one tree for every factor)
-        d_b, _ = tree.query(centre + factor * (demos - centre))
-        frac = float(np.mean(d_b <= max(factor * float(tol), 3.0 * spacing)))
+        placed = centre + factor * (demos - centre)
+        d_b, _ = tree.query(placed)
+        ok = d_b <= max(factor * float(tol), 3.0 * spacing)
+        if reach is not None and ok.mean() >= REACH_INSIDE_SHARE:
+            # within reach decides; a sample or two just beyond the region's limit that
+            # the babbling still reaches do not shrink the skill (a planned round left 1
+            # of 150 samples 2 cm off the region: a 0.71x skill for nothing)
+            ok = reach(placed[sub])
+        frac = float(np.mean(ok))
         if frac > best[0] + 1e-12:
             best = (frac, factor)
         if frac >= 1.0:
             return factor
     return best[1]
+
+
+#: With a reach check, the share of samples that must be inside the babbled region before
+#: the reach check decides (the rest must be within reach too).
+REACH_INSIDE_SHARE = 0.99
+
+#: ``reach(points) -> bool array``: which points the robot reaches (see choose_size).
+Reach = Callable[[NDArray[np.float64]], NDArray[np.bool_]]
+
+#: Demonstration samples the reach check solves IK for (evenly spaced in time).
+REACH_SAMPLES = 400
+
+
+def reach_subsample(n: int) -> NDArray[np.intp]:
+    """The samples of ``n`` the reach check looks at (all of them up to REACH_SAMPLES)."""
+    return np.unique(np.linspace(0, n - 1, min(n, REACH_SAMPLES)).round().astype(np.intp))
 
 
 def resize_alignment(

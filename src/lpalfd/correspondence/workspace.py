@@ -236,17 +236,21 @@ class WorkspaceAlignment:
         size: str | float = "arms",
         centre: ArrayLike | None = None,
         tol: float,
+        reach: Any = None,
     ) -> WorkspaceAlignment:
         """Give the skill its size and place (:mod:`lpalfd.correspondence.sizing`).
 
         ``size="arms"`` without ``centre`` leaves the fitted ``T_R^H`` as it is (the
         paper's); the result is in ``size_`` (:class:`~lpalfd.correspondence.sizing.
-        SkillSize`) either way.
+        SkillSize`) either way. ``reach(points_robot) -> bool array`` (optional): which
+        robot-frame points the babbling shows the robot can reach; ``"fit"`` then keeps
+        the skill within reach too, and the share within reach is reported.
         """
         from lpalfd.correspondence.sizing import (
             SkillSize,
             choose_size,
             inside_fraction,
+            reach_subsample,
             resize_alignment,
         )
 
@@ -256,12 +260,20 @@ class WorkspaceAlignment:
         before = self.teacher_to_robot_
         cloud = self.robot_to_teacher_(x)
         inside_before, _ = inside_fraction(demos, cloud, tol)
-        factor = choose_size(demos, cloud, self.robot_to_teacher_, size=size, tol=tol)
+        reach_t = None if reach is None else (lambda p: np.asarray(reach(before(p)), bool))
+        factor = choose_size(
+            demos, cloud, self.robot_to_teacher_, size=size, tol=tol, reach=reach_t
+        )
         inside_after = inside_before
         if factor != 1.0 or centre is not None:
             self.teacher_to_robot_ = resize_alignment(before, demos, factor, centre)
             self.robot_to_teacher_ = self.teacher_to_robot_.inverse()
             inside_after, _ = inside_fraction(demos, self.robot_to_teacher_(x), tol)
+        reach_before = reach_after = None
+        if reach is not None:
+            sub = demos[reach_subsample(demos.shape[0])]
+            reach_before = float(np.mean(reach(before(sub))))
+            reach_after = float(np.mean(reach(self.teacher_to_robot_(sub))))
         self.size_ = SkillSize(
             mode=size if isinstance(size, str) else "scale",
             factor=float(factor),
@@ -270,6 +282,8 @@ class WorkspaceAlignment:
             inside_before=inside_before,
             inside_after=inside_after,
             centre=None if centre is None else np.asarray(centre, float).reshape(3),
+            reach_before=reach_before,
+            reach_after=reach_after,
         )
         return self
 

@@ -622,6 +622,22 @@ class BabbledArm(JointRangeMixin):
         q, res, conv, n_iter = warm_started_ik(self, x[None], start, **kw)
         return IKResult(q=q[0], residual=res[0], converged=conv[0], n_iter=n_iter)
 
+    def reachable(self, targets: ArrayLike, tol: float = 1e-3) -> NDArray[np.bool_]:
+        """Which task-space points ``(M, 3)`` the babbling shows the arm can reach.
+
+        IK on this model within the babbled ranges, each target started at the posture
+        of the babbled sample nearest to it in task space; reached when the model's
+        residual is at most ``max(tol, min_tol)`` (m). What the refinement of a transfer
+        can reach, by the same model.
+        """
+        x = as_points(targets, "targets", 3)
+        if not hasattr(self, "_x_tree"):
+            self._x_tree = cKDTree(self.x_)
+        _, idx = self._x_tree.query(x)
+        opt = self.lm_options(tol=tol, max_iter=60)
+        res = solve_lm(self._fk_jac, x, self.q_[idx], self.lower, self.upper, opt)
+        return np.asarray(res.residual <= self.effective_tol(tol), dtype=bool)
+
 
 #: The one forward model learned from babbling (estimate, refinement, babbled teacher).
 LearnedArm = BabbledArm

@@ -90,7 +90,15 @@ DEMONSTRATION_KEYS = {
 }
 
 _SECTIONS = {
-    "robot": {"joints", "name", "fixed", "order", "velocity_limits", "acceleration_limits"},
+    "robot": {
+        "joints",
+        "name",
+        "fixed",
+        "order",
+        "velocity_limits",
+        "acceleration_limits",
+        "position_limits",
+    },
     "babbling": set(BABBLING_KEYS),
     "demonstrations": set(DEMONSTRATION_KEYS),
     "posture_mapping": {
@@ -161,6 +169,9 @@ class TeachConfig:
     #: joint velocity / acceleration limits (rad/s, rad/s^2), name -> value
     velocity_limits: dict[str, float] | None = None
     acceleration_limits: dict[str, float] | None = None
+    #: joint position limits (rad), name -> (lower, upper): how far a planned babbling
+    #: round (lpalfd plan-babbling) may go beyond the babbled ranges
+    position_limits: dict[str, tuple[float, float]] | None = None
     #: babbling: measured position columns, and a ROS recording's topics
     babbling_position: list[str] = field(default_factory=lambda: ["x", "y", "z"])
     bag: dict[str, Any] = field(default_factory=dict)
@@ -313,6 +324,7 @@ def parse_config(
     cfg.auto_mapping, cfg.fixed, cfg.order = auto, fixed, order
     cfg.velocity_limits = _parse_limits(robot, "velocity_limits", order, where)
     cfg.acceleration_limits = _parse_limits(robot, "acceleration_limits", order, where)
+    cfg.position_limits = _parse_position_limits(robot, joints, where)
     cfg.babbling_position, cfg.bag = _parse_babbling(raw.get("babbling", {}), where)
     cfg.people = _parse_people(raw.get("demonstrations", {}), where)
 
@@ -619,6 +631,46 @@ def _parse_limits(
             raise ConfigError(f"{where}: [robot] {key}.{j} must be a number > 0, got {lim!r}")
         out[str(j)] = float(lim)
     return out
+
+
+def _parse_position_limits(
+    robot: dict[str, Any], joints: list[str], where: str
+) -> dict[str, tuple[float, float]] | None:
+    """``[robot] position_limits = { j0 = [-2.9, 2.9], ... }`` for every babbled joint."""
+    if "position_limits" not in robot:
+        return None
+    v = robot["position_limits"]
+    if not isinstance(v, dict):
+        raise ConfigError(
+            f"{where}: [robot] position_limits must be a table joint = [lower, upper] (rad)"
+        )
+    missing = [j for j in joints if j not in v]
+    unknown = [j for j in v if j not in joints]
+    if missing or unknown:
+        raise ConfigError(
+            f"{where}: [robot] position_limits must give every joint of [robot] joints "
+            f"{joints} (missing {missing}, unknown {unknown})"
+        )
+    out = {}
+    for j, lim in v.items():
+        ok = (
+            isinstance(lim, list)
+            and len(lim) == 2
+            and all(isinstance(b, int | float) and not isinstance(b, bool) for b in lim)
+            and all(np.isfinite(b) and abs(b) <= _MAX_POSITION_LIMIT for b in lim)
+            and lim[0] < lim[1]
+        )
+        if not ok:
+            raise ConfigError(
+                f"{where}: [robot] position_limits.{j} must be [lower, upper] in radians "
+                f"(finite, lower < upper, |value| <= {_MAX_POSITION_LIMIT:g}), got {lim!r}"
+            )
+        out[str(j)] = (float(lim[0]), float(lim[1]))
+    return out
+
+
+#: A joint limit beyond this many radians (10 turns) is a unit error (degrees), not a joint.
+_MAX_POSITION_LIMIT = 20 * np.pi
 
 
 def _parse_babbling(sec: dict[str, Any], where: str) -> tuple[list[str], dict[str, Any]]:

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array
+from lpalfd.correspondence.coverage import PLAN_ADVICE
 from lpalfd.exceptions import ConfigError, DataError
 from lpalfd.skills.timing import LimitCheck, joint_derivatives, respect_limits
 from lpalfd.transfer.model import TransferModel
@@ -57,7 +58,7 @@ def goal_from_xyz(
     if not bool(res.converged[0]):
         raise DataError(
             f"the goal {p.tolist()} ({frame} frame) cannot be reached within the babbled "
-            f"region (closest {res.residual[0] * 1000:.1f} mm away): babble around it"
+            f"region (closest {res.residual[0] * 1000:.1f} mm away): babble around it ({PLAN_ADVICE})"
         )
     return res.q[0]
 

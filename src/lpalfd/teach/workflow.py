@@ -81,6 +81,9 @@ def fit_model(
         limits={
             "velocity": config.velocity_limits or {},
             "acceleration": config.acceleration_limits or {},
+            # how far a planned round may go (lpalfd plan-babbling), kept in the model
+            "position_lower": {j: lo for j, (lo, _) in (config.position_limits or {}).items()},
+            "position_upper": {j: hi for j, (_, hi) in (config.position_limits or {}).items()},
         },
     )
     # how people's motion is read (skeleton, BVH, C3D): transfer reads it the same way

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array
-from lpalfd.correspondence.coverage import distance_to_babbling, outside_limit
+from lpalfd.correspondence.coverage import PLAN_ADVICE, distance_to_babbling, outside_limit
 from lpalfd.correspondence.generate import Correspondences, generate_correspondences
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.correspondence.workspace import WorkspaceAlignment
@@ -125,6 +125,7 @@ def align_and_correspond(
     size: str | float = "arms",
     centre: ArrayLike | None = None,
     outside_tol: float = defaults.OUTSIDE_TOLERANCE,
+    reach: Any = None,
 ) -> tuple[WorkspaceAlignment, Correspondences]:
     """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
 
@@ -147,12 +148,16 @@ def align_and_correspond(
         :data:`lpalfd.transfer.defaults.SKILL_SIZE`), judged with the coverage
         tolerance ``outside_tol``. They are set before the correspondences are made,
         which then surround the placed demonstrations.
+    reach : callable, optional
+        ``reach(points_robot) -> bool array``: which robot-frame points the babbling
+        shows the robot can reach (``BabbledArm.reachable``); ``"fit"`` keeps the skill
+        within reach too (none: the paper's placement, by the babbled region only).
     """
     alignment = WorkspaceAlignment(
         teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
     )  # type: ignore[arg-type]
     alignment.fit(robot_q, robot_x, demo_points)
-    alignment.place(robot_x, demo_points, size=size, centre=centre, tol=outside_tol)
+    alignment.place(robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach)
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
     return alignment, corr
 
@@ -318,7 +323,7 @@ def coverage(
         )
         warnings.warn(
             f"demonstrations lie outside the babbled region (the mapping extrapolates there; "
-            f"babble around them or move them): {shown}",
+            f"babble around them ({PLAN_ADVICE}) or move them): {shown}",
             LpalfdWarning,
             stacklevel=stacklevel,
         )

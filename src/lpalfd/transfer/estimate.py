@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_positive
+from lpalfd.correspondence.coverage import PLAN_ADVICE
 from lpalfd.exceptions import DataError
 from lpalfd.kinematics.learned import BabbledArm
 
@@ -201,12 +202,12 @@ def error_warnings(
         out.append(
             f"{name}: the robot is estimated to miss the target by {estimate.mean_m * 1000:.1f} "
             f"mm on average (max {estimate.max_m * 1000:.1f} mm; threshold "
-            f"{threshold_m * 1000:.1f} mm): babble more densely around it, or refine"
+            f"{threshold_m * 1000:.1f} mm): babble more densely around it ({PLAN_ADVICE}), or refine"
         )
     if estimate.n_clipped:
         out.append(
             f"{name}: {estimate.n_clipped} of {estimate.per_sample_m.size} samples were clipped "
-            "to the babbled joint ranges: babble a wider range around the demonstration"
+            f"to the babbled joint ranges: babble a wider range around the demonstration ({PLAN_ADVICE})"
         )
     if not estimate.reliable:
         idx = estimate.outside
@@ -214,7 +215,7 @@ def error_warnings(
             f"{name}: the error estimate is unreliable: {idx.size} of "
             f"{estimate.per_sample_m.size} samples (first {int(idx[0])}, last {int(idx[-1])}) "
             "lie outside the babbled region (up to "
-            f"{float(estimate.distance.max()):.1f} sample gaps away): babble there"
+            f"{float(estimate.distance.max()):.1f} sample gaps away): babble there ({PLAN_ADVICE})"
         )
     return out
 

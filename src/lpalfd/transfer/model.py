@@ -36,6 +36,7 @@ from lpalfd.io.tables import Demo
 from lpalfd.kinematics.learned import BabbledArm, learn_forward_model
 from lpalfd.transfer import defaults
 from lpalfd.transfer.chain import align_and_correspond, coverage, make_mapping, trace
+from lpalfd.transfer.refine import DEFAULT_REACH_TOL as REACH_TOL
 from lpalfd.transfer.teacher import TeacherSpec
 
 __all__ = [
@@ -542,10 +543,16 @@ def fit_transfer_model(
         mapping_info = {"auto": False}
     h_home = np.asarray(arm.home if teacher_home is None else teacher_home, float)
     pts = [demo_points(d, arm) for d in demos]
+    # the robot's forward model learned from the babbling: the skill's reach (placement),
+    # the held-out estimate, the transfer's error estimate and refinement all use it
+    forward = learn_forward_model(
+        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed
+    )
     alignment, corr = align_and_correspond(
         arm, q, x, mapping, np.vstack(pts), alignment_mode=st.alignment_mode,
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
         size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
+        reach=lambda p: forward.reachable(p, tol=REACH_TOL),
     )  # fmt: skip
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
@@ -560,11 +567,6 @@ def fit_transfer_model(
             f"teacher {arm.name!r} (need {need} for n_min = {n_min}): check the posture "
             "mapping, the home posture and the demonstrations"
         )
-    # the robot's forward model learned from the babbling: the held-out estimate, the
-    # transfer's error estimate and refinement all use it (issue: honest errors)
-    forward = learn_forward_model(
-        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed
-    )
     lpa_params = dict(st.lpa)
     tuning = None
     if tune:

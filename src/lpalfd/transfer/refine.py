@@ -40,15 +40,19 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import solveh_banded
 
 from lpalfd._checks import as_float_array, check_positive
+from lpalfd.correspondence.coverage import PLAN_ADVICE
 from lpalfd.exceptions import DataError
 from lpalfd.kinematics.base import IKResult
 from lpalfd.kinematics.learned import BabbledArm
+from lpalfd.kinematics.solver import solve_lm
 from lpalfd.transfer.estimate import DEFAULT_MAX_DISTANCE, ErrorEstimate, estimate_error
 
 __all__ = [
     "DEFAULT_POSTURE_WEIGHT",
     "DEFAULT_SMOOTH_WEIGHT",
     "RefineResult",
+    "continuity_repair",
+    "joint_jumps",
     "learned_ik_baseline",
     "refine_trajectory",
     "refine_warnings",
@@ -66,6 +70,10 @@ DEFAULT_POSTURE_WEIGHT = 0.003
 #: LPA's or smoother (mean |second difference| on the xArm7 1.3e-3 vs 2.1e-3 without, LPA
 #: 1.9e-3) for 0.01-0.04 mm more error; 0.3 costs 0.05-0.5 mm.
 DEFAULT_SMOOTH_WEIGHT = 0.1
+#: Where samples are still not reached, the smoothness weight is relaxed by these
+#: factors in turn (each stage kept only when no sample's estimate gets worse on average
+#: or at the worst): on letters every sample is reached with 0.1 and nothing changes.
+SMOOTH_RELAXATION = (0.1, 0.01)
 #: Samples whose refined model error exceeds this (m) are reported as not reached.
 DEFAULT_REACH_TOL = 1e-3
 
@@ -215,18 +223,72 @@ def refine_trajectory(
     check_positive(rtol, "rtol")
     check_positive(max_step, "max_step")
     check_positive(reach_tol, "reach_tol")
-    t_n, n = qa.shape
+    n = qa.shape[1]
     lo, hi = _bounds(model, lower, upper, n)
     q0 = np.clip(qa, lo, hi)
     before = estimate_error(model, qa, ya, max_distance=max_distance)
-    alpha2, beta2 = float(posture_weight) ** 2, float(smooth_weight) ** 2
+    alpha2 = float(posture_weight) ** 2
+    q, it, costs = _levenberg_marquardt(
+        model, q0, q0, ya, lo, hi, alpha2, float(smooth_weight) ** 2, max_iter, rtol, max_step
+    )
+    after = estimate_error(model, q, ya, max_distance=max_distance)
+    # Samples still not reached: the smoothness of the correction, not the model, held
+    # them back where the LPA's error changes quickly along the path (a real clip's LPA
+    # switches clusters; a letter's does not). Relax it from there, kept when the
+    # estimate says every sample is at least as close (issue 23: a wave on the UR5,
+    # 1.2 -> 0.03 mm, the joints no less smooth, since the target path itself is).
+    for relax in SMOOTH_RELAXATION:
+        if not np.any(after.residual_m > reach_tol) or smooth_weight == 0:
+            break
+        q_r, it_r, costs_r = _levenberg_marquardt(
+            model, q, q0, ya, lo, hi, alpha2, (float(smooth_weight) * relax) ** 2, max_iter,
+            rtol, max_step,
+        )  # fmt: skip
+        relaxed = estimate_error(model, q_r, ya, max_distance=max_distance)
+        if relaxed.mean_m > after.mean_m or relaxed.max_m > after.max_m:
+            break
+        q, after, it, costs = q_r, relaxed, it + it_r, costs + costs_r[1:]
+    # Never worse than the LPA alone (by the model's own estimate).
+    accepted = after.mean_m <= before.mean_m and after.max_m <= before.max_m
+    if not accepted:
+        q, after = q0, estimate_error(model, q0, ya, max_distance=max_distance)
+    unreached = np.flatnonzero(after.residual_m > reach_tol)
+    return RefineResult(
+        q=q,
+        q_init=q0,
+        before=before,
+        after=after,
+        accepted=bool(accepted),
+        unreached=unreached,
+        n_iter=it,
+        cost=np.asarray(costs),
+        posture_change_rad=float(np.mean(np.abs(q - q0))),
+        time_s=time.perf_counter() - t0,
+    )
+
+
+def _levenberg_marquardt(
+    model: BabbledArm,
+    q_start: FloatArray,
+    q0: FloatArray,
+    ya: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    alpha2: float,
+    beta2: float,
+    max_iter: int,
+    rtol: float,
+    max_step: float,
+) -> tuple[FloatArray, int, list[float]]:
+    """The refinement's LM iterations from ``q_start`` (the prior stays ``q0``)."""
+    t_n, n = q0.shape
 
     def cost_of(q: FloatArray, x: FloatArray) -> float:
         dq = q - q0
         c = float(np.sum((x - ya) ** 2) + alpha2 * np.sum(dq**2))
         return c + beta2 * float(np.sum(np.diff(dq, axis=0) ** 2))
 
-    q = q0.copy()
+    q = q_start.copy()
     x, jac = model._fk_jac(q)
     cost = cost_of(q, x)
     costs = [cost]
@@ -264,24 +326,7 @@ def refine_trajectory(
             lam *= 5.0
             if lam > 1e4:
                 break
-    after = estimate_error(model, q, ya, max_distance=max_distance)
-    # Never worse than the LPA alone (by the model's own estimate).
-    accepted = after.mean_m <= before.mean_m and after.max_m <= before.max_m
-    if not accepted:
-        q, after = q0, estimate_error(model, q0, ya, max_distance=max_distance)
-    unreached = np.flatnonzero(after.residual_m > reach_tol)
-    return RefineResult(
-        q=q,
-        q_init=q0,
-        before=before,
-        after=after,
-        accepted=bool(accepted),
-        unreached=unreached,
-        n_iter=it,
-        cost=np.asarray(costs),
-        posture_change_rad=float(np.mean(np.abs(q - q0))),
-        time_s=time.perf_counter() - t0,
-    )
+    return q, it, costs
 
 
 def refine_warnings(result: RefineResult, *, name: str = "demonstration") -> list[str]:
@@ -299,8 +344,8 @@ def refine_warnings(result: RefineResult, *, name: str = "demonstration") -> lis
         out.append(
             f"{name}: {idx.size} of {result.q.shape[0]} target samples (first {int(idx[0])}, "
             f"last {int(idx[-1])}) are not reachable within the babbled joint ranges "
-            f"(estimated miss up to {worst * 1000:.1f} mm): babble a wider range around them, "
-            "or move the demonstration"
+            f"(estimated miss up to {worst * 1000:.1f} mm): babble a wider range around them "
+            f"({PLAN_ADVICE}), or move the demonstration"
         )
     if not result.accepted:
         out.append(
@@ -308,6 +353,83 @@ def refine_warnings(result: RefineResult, *, name: str = "demonstration") -> lis
             "trajectory is kept unrefined"
         )
     return out
+
+
+#: A step of a joint trajectory is a jump (not motion) when some joint moves more than
+#: this many times the trajectory's median step (largest joint) between two samples, and
+#: more than JUMP_MIN_RAD. Relative, because real clips move fast: a dance at 120 Hz
+#: moves the robot's joints 0.05 rad per sample in the median, while its branch flips
+#: (a joint swinging 2.6-6.7 rad between two samples, the hand within 0.1 mm of its
+#: target on both sides) are 20-140x that.
+JUMP_FACTOR = 10.0
+JUMP_MIN_RAD = 0.2
+
+
+def joint_jumps(q: ArrayLike) -> NDArray[np.intp]:
+    """Indices ``i`` of the steps ``q[i] -> q[i + 1]`` that are jumps (see JUMP_FACTOR)."""
+    qa = as_float_array(q, "q", ndim=2)
+    if qa.shape[0] < 3:
+        return np.zeros(0, dtype=np.intp)
+    step = np.abs(np.diff(qa, axis=0)).max(axis=1)
+    return np.flatnonzero(step > _jump_limit(step))
+
+
+def _jump_limit(step: FloatArray) -> float:
+    return max(JUMP_FACTOR * float(np.median(step)), JUMP_MIN_RAD)
+
+
+def continuity_repair(
+    model: BabbledArm,
+    q: ArrayLike,
+    target: ArrayLike,
+    *,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+    tol: float = DEFAULT_REACH_TOL,
+) -> tuple[FloatArray, int, int]:
+    """Keep a joint trajectory on one branch where it jumps between IK branches.
+
+    The LPA maps each posture on its own; where the teacher passes a singularity of its
+    model (the human shoulder's yaw at 90 deg) or the robot's target passes near one
+    (the hand near the base axis), consecutive samples can land on different branches,
+    and refinement keeps them: the hand stays on the path while a joint swings by
+    several radians between two samples, which no robot can execute and no DMP can
+    encode (a tennis serve on the Panda: transfer 1.5 mm, rollout 79 mm). From the
+    first jump on, each sample is re-solved by IK on the learned model warm-started at
+    the previous (repaired) sample, until the refined trajectory is back within a
+    step of the repaired one. A sample whose continuous solution misses the target by
+    more than ``tol`` (and than the refined one) keeps its refined posture: the jump
+    stays, and is counted. Not in the paper.
+
+    Returns
+    -------
+    q : ndarray (T, n)
+        The repaired trajectory (``q`` where nothing jumped).
+    n_repaired : int
+        Samples re-solved.
+    n_left : int
+        Jumps that remain.
+    """
+    qa = as_float_array(q, "q", ndim=2, n_cols=model.n_joints)
+    ya = as_float_array(target, "target", ndim=2, n_cols=3)
+    if qa.shape[0] < 3 or joint_jumps(qa).size == 0:
+        return qa.copy(), 0, 0
+    lo, hi = _bounds(model, lower, upper, qa.shape[1])
+    limit = _jump_limit(np.abs(np.diff(qa, axis=0)).max(axis=1))
+    opt = model.lm_options(tol=tol, max_iter=100, max_step=max(limit / 2, 0.05))
+    res_refined = np.linalg.norm(model.fk(np.clip(qa, lo, hi)) - ya, axis=1)
+    out = qa.copy()
+    n_repaired = 0
+    for t in range(1, qa.shape[0]):
+        if np.abs(qa[t] - out[t - 1]).max() <= limit:
+            continue  # the refined sample follows on: keep it (the LPA's posture)
+        sol = solve_lm(model._fk_jac, ya[t : t + 1], out[t - 1 : t], lo, hi, opt)
+        cand = sol.q[0]
+        miss = float(sol.residual[0])
+        if miss <= max(tol, res_refined[t]) and np.abs(cand - out[t - 1]).max() <= limit:
+            out[t] = cand
+            n_repaired += 1
+    return out, n_repaired, int(joint_jumps(out).size)
 
 
 def learned_ik_baseline(

@@ -27,6 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from tqdm.auto import tqdm
 
 from lpalfd._checks import as_float_array
+from lpalfd.correspondence.coverage import PLAN_ADVICE
 from lpalfd.exceptions import ConfigError, DataError, FileFormatError
 from lpalfd.io.atomic import atomic_write
 from lpalfd.io.limits import rollout_samples
@@ -391,7 +392,12 @@ def make_skill(
 
     from lpalfd.exceptions import LpalfdWarning
     from lpalfd.transfer.estimate import error_warnings, estimate_error
-    from lpalfd.transfer.refine import refine_trajectory, refine_warnings
+    from lpalfd.transfer.refine import (
+        JUMP_FACTOR,
+        continuity_repair,
+        refine_trajectory,
+        refine_warnings,
+    )
 
     if not demos:
         raise DataError("no demonstrations given")
@@ -461,6 +467,22 @@ def make_skill(
                 extra["refined"] = True
                 extra["lpa_estimated_error_m"] = lpa_est.mean_m
                 extra["refine_posture_change_rad"] = float(res.posture_change_rad)
+                # one IK branch along the path (a deviation: see continuity_repair)
+                q_c, n_rep, n_left = continuity_repair(
+                    forward, q_r, target, lower=model.lower, upper=model.upper
+                )
+                if n_rep:
+                    q_r, est = q_c, estimate_error(forward, q_c, target)
+                extra["continuity_repaired"] = int(n_rep)
+                extra["joint_jumps"] = int(n_left)
+                if n_left:
+                    lines.append(
+                        f"{demo.name}: the joint trajectory jumps between IK branches at "
+                        f"{n_left} samples (a joint moves more than {JUMP_FACTOR:g}x its usual "
+                        "step between two samples) and no continuous posture reaches the "
+                        "target there: the robot cannot follow it at this speed; slow the "
+                        "skill down, crop the clip there (--start/--end) or move it"
+                    )
             else:
                 est = estimate_error(forward, q_r, target)
                 extra["refined"] = False
@@ -474,7 +496,7 @@ def make_skill(
             if n_clip and not est.n_clipped:
                 lines.append(
                     f"{demo.name}: {n_clip} of {q_r.shape[0]} LPA samples were clipped to the "
-                    "babbled joint ranges: babble a wider range around the demonstration"
+                    f"babbled joint ranges: babble a wider range around the demonstration ({PLAN_ADVICE})"
                 )
             for line in lines:
                 warnings.warn(line, LpalfdWarning, stacklevel=2)
