@@ -141,3 +141,50 @@ def test_score_mapping_takes_any_matrix(human, meka) -> None:
     assert s.permutation == () and 0 <= s.relative_residual < 1
     with pytest.raises(ValueError, match="columns"):
         score_mapping(human, mapping, q[:, :3], x)
+
+
+# ----------------------------------------------------------------- chain order (issue 23)
+def test_chain_segments_and_breaks(human) -> None:
+    seg = am.chain_segments(human.joint_names)
+    assert seg == (0, 0, 0, 1)  # three shoulder joints, then the elbow
+    assert am.chain_segments(["a", "b", "c", "d"]) is None  # names that say nothing
+    assert am.chain_breaks((1, 0, 2, 3), seg) == ()  # the Panda's hand mapping
+    # the Panda walk's best score: elbow on joint 2, pitch on joint 4 -> broken
+    assert am.chain_breaks((1, 3, 2, 0), seg) == ((0, 3), (2, 3))
+    # a held robot joint (-1) and an unpaired teacher joint break nothing
+    assert am.chain_breaks((-1, 0, 1, 3, 2), seg) == ((2, 3),)
+    assert am.chain_breaks((3, 0, 1), seg) == ((0, 3), (1, 3))
+    assert am.chain_breaks((0, 1, 2, 3), None) is None
+
+
+@pytest.fixture(scope="module")
+def lanky_elbow_first(human):
+    """The lanky arm babbled with its columns reordered so that its bend (paired with the
+    elbow) comes first: the right pairing then breaks the chain order."""
+    robot = load_arm(str(FIXTURES / "lanky_arm.urdf"), base_link="base", tip_link="tool")
+    cfg = tomllib.loads((FIXTURES / "lanky.toml").read_text())
+    mapping = PostureMapping(np.asarray(cfg["posture_mapping"]["matrix"], float))
+    q, x = _babbling(robot, mapping, human)
+    return q[:, [3, 0, 1, 2]], x
+
+
+def test_chain_order_decides_only_among_close_candidates(human, lanky_elbow_first) -> None:
+    q, x = lanky_elbow_first
+    res = auto_mapping(human, q, x)
+    # far ahead of any chain-ordered pairing: the score decides, the order is broken
+    assert res.best.permutation == (3, 1, 0, 2) and res.decided_by == "score"
+    assert res.best.keeps_chain_order is False
+    assert any(c.keeps_chain_order for c in res.ranking)  # they were carried to the end
+    # the same search where every candidate counts as close: the chain order decides
+    wide = auto_mapping(human, q, x, close_margin=10.0)
+    assert wide.decided_by == "chain order"
+    assert wide.best.keeps_chain_order is True
+    ordered = [c for c in wide.ranking if c.keeps_chain_order]
+    assert wide.best.score == min(c.score for c in ordered)  # the best-scoring of them
+    assert wide.best.score > wide.top.score and wide.margin < 0
+    assert wide.top.permutation == (3, 1, 0, 2)
+    text = wide.report()
+    assert "decided by: chain order" in text
+    assert "elbow_flex on q0 comes before shoulder_pitch on q2" in text
+    assert wide.summary()["decided_by"] == "chain order"
+    assert "decided by chain order" in wide.to_toml()

@@ -46,6 +46,19 @@ The weights are heuristics set on the six arms of ``bench/bench_auto_mapping.py`
 their 36 best and hand-written candidates, the 8 with consistency above 0.4 gave rollout
 errors of 32-450 mm, 21 of the 22 below 0.3 gave 2-45 mm (one 146 mm), whatever their
 workspace residual; hence the weight 4 (2 left a tie on the xArm7, broken the wrong way).
+
+Close scores (issue 23). The score is measured on subsamples of the babbling; redrawn,
+the same mapping's score moves by 1.7-4.6 % (standard deviation over 8 subsamples, Panda,
+UR5, xArm7, ``bench/bench_mapping_choice.py``), so candidates within
+:data:`CLOSE_MARGIN` of the best are not told apart by it. Among those the search prefers
+one that keeps the chain order of a human arm (the teacher's shoulder joints paired with
+robot joints before the one the elbow is paired with, along the robot's chain:
+:func:`chain_breaks`); a person reading the mapping expects it, and on a Panda babbled
+around a walking person's posture the best-scoring pairings put the elbow on joint 2 and
+the shoulder pitch on joint 4. With the user's demonstrations at hand,
+:func:`lpalfd.transfer.mapping_choice.choose_mapping` (one layer up: it needs the chain)
+then decides among them by the estimated transfer error and the posture distance. The
+result says what decided (:attr:`AutoMappingResult.decided_by`, :meth:`~AutoMappingResult.report`).
 """
 
 from __future__ import annotations
@@ -54,7 +67,7 @@ import itertools
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -74,10 +87,13 @@ if TYPE_CHECKING:
     from lpalfd.kinematics.arm import Arm
 
 __all__ = [
+    "CLOSE_MARGIN",
     "AutoMappingResult",
     "MappingCandidate",
     "MappingDiagnosis",
     "auto_mapping",
+    "chain_breaks",
+    "chain_segments",
     "diagnose_mapping",
     "mapping_to_toml",
     "score_mapping",
@@ -85,6 +101,29 @@ __all__ = [
 
 #: Above this many pairings x signs the exhaustive search refuses (ResourceLimitError).
 MAX_CANDIDATES = 200_000
+#: Candidates whose score is within this share of the best one's are "close": the score
+#: cannot tell them apart. Why 5 %: the score of one mapping, recomputed on other random
+#: subsamples of the same babbling, has a standard deviation of 1.7-4.6 % of its value
+#: (8 subsamples, the best three mappings of a Panda, UR5 and xArm7 babbled around a
+#: letter's and a walk's home, bench/bench_mapping_choice.py), so a 5 % lead is one to
+#: three standard deviations: not evidence. Among close candidates the chain order (and,
+#: with demonstrations, the estimated transfer error) decides.
+CLOSE_MARGIN = 0.05
+#: Chain-ordered pairings carried from the exhaustive ranking to the final one besides the
+#: ``n_keep`` best. The first ranking has no consistency term: on a Panda babbled around a
+#: walk (bench/bench_mapping_choice.py) none of its best 12 kept the chain order, and the
+#: chain-ordered pairing that then scores best of all (1.75 against 3.23, estimated
+#: transfer error 1.1 mm against 34 mm) was 5th-8th of the chain-ordered ones; 8 cost
+#: 0.1-0.4 s more on the six public arms and changed nothing else.
+N_ORDERED_KEPT = 8
+#: Words that place a teacher joint on a segment of a human arm, proximal first (the
+#: shipped human model's ``shoulder_pitch``, ``shoulder_yaw``, ``upper_arm_roll``,
+#: ``elbow_flex``, and the usual spellings of other arm models).
+CHAIN_SEGMENT_WORDS: tuple[tuple[str, ...], ...] = (
+    ("clavicle", "scapula", "shoulder", "upper_arm", "upperarm", "humer"),
+    ("elbow",),
+    ("forearm", "wrist", "hand", "radio", "ulna"),
+)
 _CHUNK_POINTS = 200_000  # teacher FK points per batched evaluation
 
 
@@ -136,6 +175,15 @@ class MappingCandidate:
     teacher_rest: tuple[float, ...] = ()
     consistency: float = float("nan")
     ik_kept: float = float("nan")
+    #: teacher joint pairs ``(proximal, distal)`` whose robot joints come in the other order
+    #: along the robot's chain (:func:`chain_breaks`); None when the teacher's segments are
+    #: not known (joint names that say no arm segment)
+    chain_breaks: tuple[tuple[int, int], ...] | None = None
+
+    @property
+    def keeps_chain_order(self) -> bool | None:
+        """True if no teacher joint pair is out of the chain order (None: not known)."""
+        return None if self.chain_breaks is None else not self.chain_breaks
 
     @property
     def key(self) -> tuple[tuple[int, ...], tuple[float, ...]]:
@@ -181,6 +229,10 @@ class MappingCandidate:
             "ik_kept": self.ik_kept,
             "score": self.score,
             "teacher_rest": list(self.teacher_rest),
+            "keeps_chain_order": self.keeps_chain_order,
+            "chain_breaks": None
+            if self.chain_breaks is None
+            else [list(b) for b in self.chain_breaks],
         }
 
 
@@ -191,8 +243,11 @@ class AutoMappingResult:
     Attributes
     ----------
     best : MappingCandidate
+        The chosen mapping (``ranking[0]``): the best-scoring one, or a close one
+        preferred for its chain order (:attr:`decided_by`).
     ranking : list of MappingCandidate
-        The best few distinct pairings (best first), scored on the same points.
+        The best few distinct pairings, the chosen first, then by score (scored on the
+        same points).
     mapping : PostureMapping
         ``best`` as a posture mapping.
     n_evaluated : int
@@ -200,6 +255,18 @@ class AutoMappingResult:
     seconds : float
         Wall-clock time of the search.
     teacher_names, robot_names : tuple of str
+    decided_by : str
+        What chose ``best`` among the candidates within ``close_margin`` of the best
+        score: ``"score"`` (no close candidate, or none better by the criteria below),
+        ``"chain order"``, ``"estimated transfer error"`` or ``"posture distance"`` (the
+        last two by :func:`lpalfd.transfer.mapping_choice.choose_mapping`).
+    decision : list of str
+        The reasons in plain words, one line each (printed by :meth:`report`).
+    close_margin : float
+        :data:`CLOSE_MARGIN` as used.
+    chain_segments : tuple of int or None
+        Segment of each teacher joint along the arm (0 shoulder, 1 elbow, 2 wrist;
+        :func:`chain_segments`), None when not known.
     """
 
     best: MappingCandidate
@@ -211,42 +278,112 @@ class AutoMappingResult:
     robot_names: tuple[str, ...]
     transform: str = "similarity"
     params: dict[str, Any] = field(default_factory=dict)
+    decided_by: str = "score"
+    decision: list[str] = field(default_factory=list)
+    close_margin: float = CLOSE_MARGIN
+    chain_segments: tuple[int, ...] | None = None
 
     @property
     def runner_up(self) -> MappingCandidate | None:
-        """The best mapping with a different pairing or signs (None if there is none)."""
+        """The next mapping with a different pairing or signs (None if there is none)."""
         return self.ranking[1] if len(self.ranking) > 1 else None
+
+    @property
+    def top(self) -> MappingCandidate:
+        """The best-scoring candidate (``best`` unless something else decided)."""
+        return min(self.ranking, key=lambda c: c.score)
 
     @property
     def margin(self) -> float:
         """Runner-up's score minus the best's, relative to the best's (inf if no runner-up).
 
-        Small margins (< 0.1) mean the babbling hardly tells the two mappings apart:
-        check the two with :meth:`report`, or babble over a wider range.
+        Small margins (below :attr:`close_margin`) mean the babbling hardly tells the two
+        mappings apart: :attr:`decided_by` says what chose then. Negative when the chosen
+        mapping was preferred over a better-scoring one (chain order, transfer error).
         """
         ru = self.runner_up
         if ru is None:
             return float("inf")
         return (ru.score - self.best.score) / max(self.best.score, 1e-12)
 
+    def relative_score(self, cand: MappingCandidate) -> float:
+        """How much worse ``cand`` scores than the best-scoring candidate (a share)."""
+        top = self.top.score
+        return (cand.score - top) / max(top, 1e-12)
+
+    @property
+    def contenders(self) -> list[MappingCandidate]:
+        """The candidates within :attr:`close_margin` of the best score, ``best`` first."""
+        return [c for c in self.ranking if self.relative_score(c) <= self.close_margin]
+
+    def chosen(
+        self, index: int, decided_by: str, decision: Sequence[str] = ()
+    ) -> AutoMappingResult:
+        """This result with ``ranking[index]`` chosen (moved first), and why."""
+        pick = self.ranking[index]
+        ranking = [pick] + [c for k, c in enumerate(self.ranking) if k != index]
+        return replace(
+            self,
+            best=pick,
+            ranking=ranking,
+            mapping=pick.mapping(len(self.teacher_names), name="auto"),
+            decided_by=decided_by,
+            decision=list(decision),
+        )
+
+    def describe_breaks(self, cand: MappingCandidate) -> str:
+        """The chain-order breaks of ``cand`` in words ('' if it keeps the order)."""
+        if not cand.chain_breaks:
+            return ""
+        where = {}
+        for i, p in enumerate(cand.permutation):
+            if p >= 0 and p not in where:
+                where[p] = self.robot_names[i]
+        return "; ".join(
+            f"{self.teacher_names[b]} on {where[b]} comes before {self.teacher_names[a]} on "
+            f"{where[a]}"
+            for a, b in cand.chain_breaks
+        )
+
+    def _order_words(self, cand: MappingCandidate) -> str:
+        if cand.keeps_chain_order is None:
+            return ""
+        return ", keeps the chain order" if cand.keeps_chain_order else ", breaks the chain order"
+
     def report(self, n: int = 3) -> str:
-        """A few lines for the user: the best mapping, its score, the runner-ups."""
+        """A few lines for the user: the mappings, the margin and what decided."""
         lines = [
             f"posture mapping found from the babbling ({self.n_evaluated} mappings scored in "
             f"{self.seconds:.1f} s; score = relative {self.transform} residual + "
             f"{self.params.get('reach_weight', 0.5):g} x share out of the teacher's reach + "
             f"{self.params.get('tilt_weight', 1.0):g} x (1 - cos tilt) + "
-            f"{self.params.get('consistency_weight', 4.0):g} x consistency):"
+            f"{self.params.get('consistency_weight', 4.0):g} x consistency; lower is better):"
         ]
         for rank, c in enumerate(self.ranking[:n], 1):
             lines.append(
-                f"  #{rank}: score {c.score:.3f} (residual {c.residual_m * 1000:.1f} mm = "
-                f"{c.relative_residual:.1%} of the spread, teacher reaches {c.reach:.0%}, "
-                f"tilt {c.tilt_deg:.0f} deg, consistency {c.consistency:.2f}): "
+                f"  #{rank}{' (chosen)' if rank == 1 else ''}: score {c.score:.3f} (residual "
+                f"{c.residual_m * 1000:.1f} mm = {c.relative_residual:.1%} of the spread, "
+                f"teacher reaches {c.reach:.0%}, tilt {c.tilt_deg:.0f} deg, consistency "
+                f"{c.consistency:.2f}{self._order_words(c)}): "
                 + c.describe(self.teacher_names, self.robot_names)
             )
-        if self.runner_up is not None:
-            lines.append(f"  runner-up scores {self.margin:.0%} worse than the best")
+        ru = self.runner_up
+        if ru is not None:
+            pct = abs(self.margin)
+            word = "worse" if self.margin >= 0 else "better"
+            n_close = len(self.contenders)
+            close = (
+                f"{n_close} mappings score within {self.close_margin:.0%} of the best, where "
+                "the score cannot tell them apart (it varies by a few per cent with the "
+                "babbled samples it is computed on)"
+                if n_close > 1
+                else f"no other mapping scores within {self.close_margin:.0%} of the best"
+            )
+            lines.append(
+                f"  margin: the runner-up scores {pct:.1%} {word} than the chosen; {close}"
+            )
+        lines.append(f"  decided by: {self.decided_by}")
+        lines += [f"    {d}" for d in self.decision]
         return "\n".join(lines)
 
     def to_toml(self) -> str:
@@ -255,6 +392,7 @@ class AutoMappingResult:
             f"found from the babbling: residual {self.best.relative_residual:.1%} of the "
             f"spread, teacher reaches {self.best.reach:.0%}"
             + (f"; runner-up {self.margin:.0%} worse" if self.runner_up is not None else "")
+            + (f"; decided by {self.decided_by}" if self.decided_by != "score" else "")
         )
         return mapping_to_toml(self.mapping, comment=comment)
 
@@ -268,7 +406,52 @@ class AutoMappingResult:
             "seconds": self.seconds,
             "transform": self.transform,
             "params": dict(self.params),
+            "decided_by": self.decided_by,
+            "decision": list(self.decision),
+            "close_margin": self.close_margin,
+            "n_close": len(self.contenders),
         }
+
+
+def chain_segments(names: Sequence[str]) -> tuple[int, ...] | None:
+    """The arm segment of each teacher joint from its name (0 shoulder, 1 elbow, 2 wrist).
+
+    None when a name says no segment (:data:`CHAIN_SEGMENT_WORDS`) or all joints are on
+    one segment: the chain order is then not known, and not used.
+    """
+    out = []
+    for name in names:
+        low = str(name).lower()
+        seg = next(
+            (k for k, words in enumerate(CHAIN_SEGMENT_WORDS) if any(w in low for w in words)), None
+        )
+        if seg is None:
+            return None
+        out.append(seg)
+    return tuple(out) if len(set(out)) > 1 else None
+
+
+def chain_breaks(
+    permutation: Sequence[int], segments: Sequence[int] | None
+) -> tuple[tuple[int, int], ...] | None:
+    """Teacher joint pairs whose robot joints are out of the human arm's chain order.
+
+    A pair ``(a, b)`` with ``a`` on an earlier segment than ``b`` (e.g. a shoulder joint
+    and the elbow) breaks the order when ``a``'s robot joint comes after ``b``'s along the
+    robot's chain (the robot joints' order; a teacher joint paired with several robot
+    joints counts at the first). Unpaired teacher joints break nothing. None when
+    ``segments`` is None.
+    """
+    if segments is None:
+        return None
+    first: dict[int, int] = {}
+    for i, p in enumerate(permutation):
+        if p >= 0 and p not in first:
+            first[p] = i
+    out = [
+        (a, b) for a in first for b in first if segments[a] < segments[b] and first[a] > first[b]
+    ]
+    return tuple(sorted(out))
 
 
 # ------------------------------------------------------------------------ scoring
@@ -567,6 +750,7 @@ def auto_mapping(
     n_check: int = 300,
     robot_names: Sequence[str] | None = None,
     random_state: Any = 0,
+    close_margin: float | None = None,
 ) -> AutoMappingResult:
     """Find the posture mapping teacher -> robot that makes the babbling look most alike.
 
@@ -623,6 +807,10 @@ def auto_mapping(
         Robot joint names for the report (default ``q0, q1, ...``).
     random_state : None, int or Generator
         Seed of the subsamples.
+    close_margin : float, optional
+        Candidates scoring within this share of the best are close (default
+        :data:`CLOSE_MARGIN`): among them one that keeps the human arm's chain order is
+        preferred (:func:`chain_breaks`); ``AutoMappingResult.decided_by`` says what chose.
 
     Returns
     -------
@@ -675,7 +863,15 @@ def auto_mapping(
     sign_a = np.asarray(signs, float)
     off_a = _anchored_offsets(perm_a, sign_a, h_r, rest)
     rel, _, reach = search.score(perm_a, sign_a, off_a)
-    order = np.argsort(search.total(rel, reach), kind="stable")[: max(n_keep, 2)]
+    ranked = np.argsort(search.total(rel, reach), kind="stable")
+    order = list(ranked[: max(n_keep, 2)])
+    teacher_names = tuple(getattr(teacher, "joint_names", [f"t{j}" for j in range(n_t)]))
+    segments = chain_segments(teacher_names)
+    if segments is not None:
+        # the best chain-ordered pairings too, so that a close one can be preferred
+        ordered = {p: not chain_breaks(p, segments) for p in pairings}
+        extra = [i for i in ranked[len(order) :] if ordered[tuple(int(v) for v in perm_a[i])]]
+        order += extra[:N_ORDERED_KEPT]
     top = [(perm_a[i].copy(), sign_a[i].copy(), off_a[i].copy()) for i in order]
 
     # 2. robot joints left unpaired: try each on every teacher joint (and sign)
@@ -700,10 +896,9 @@ def auto_mapping(
     ranking: list[MappingCandidate] = []
     for c in sorted(cands, key=lambda c: c.score):
         if all(c.key != r.key for r in ranking):
-            ranking.append(c)
+            ranking.append(replace(c, chain_breaks=chain_breaks(c.permutation, segments)))
     best = ranking[0]
-    teacher_names = tuple(getattr(teacher, "joint_names", [f"t{j}" for j in range(n_t)]))
-    return AutoMappingResult(
+    result = AutoMappingResult(
         best=best,
         ranking=ranking,
         mapping=best.mapping(n_t, name="auto"),
@@ -725,7 +920,36 @@ def auto_mapping(
             "robot_home": h_r.tolist(),
             "teacher_home": rest.tolist(),
         },
+        close_margin=CLOSE_MARGIN if close_margin is None else float(close_margin),
+        chain_segments=segments,
     )
+    return _prefer_chain_order(result)
+
+
+def _prefer_chain_order(result: AutoMappingResult) -> AutoMappingResult:
+    """Choose, among the close candidates, one that keeps the chain order if the
+    best-scoring one does not (the decision in words in the result)."""
+    best = result.best
+    if best.keeps_chain_order is not False:
+        return result
+    close = result.contenders
+    keep = [c for c in close if c.keeps_chain_order]
+    if not keep:
+        if len(close) > 1:
+            result.decision.append(
+                f"none of the {len(close)} close mappings keeps the chain order of a human "
+                "arm; the best-scoring is kept"
+            )
+        return result
+    pick = keep[0]
+    # after the choice the chosen is #1 and the best-scoring #2
+    why = [
+        "#1 keeps the human arm's chain order (the shoulder joints on robot joints before "
+        f"the elbow's) and scores {result.relative_score(pick):.1%} worse than #2, within "
+        f"the {result.close_margin:.0%} where the score cannot tell them apart; #2 breaks "
+        "it: " + result.describe_breaks(best)
+    ]
+    return result.chosen(result.ranking.index(pick), "chain order", why)
 
 
 def _with_consistency(
@@ -739,8 +963,6 @@ def _with_consistency(
     mapping: PostureMapping | None = None,
 ) -> MappingCandidate:
     """``cand`` with its consistency and IK share measured and added to its score."""
-    from dataclasses import replace
-
     from lpalfd.correspondence.workspace import fit_aux
 
     if mapping is None:

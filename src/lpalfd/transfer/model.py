@@ -525,9 +525,14 @@ def fit_transfer_model(
             arm, q, x, teacher_home=teacher_home, robot_home=robot_home,
             transform=st.aux_transform, robot_names=list(joints), random_state=st.seed,
         )  # fmt: skip
+        # close candidates: decided by the transfer of these demonstrations (issue 23)
+        from lpalfd.transfer.mapping_choice import choose_mapping
+
+        found, trials = choose_mapping(found, arm, q, x, demos, settings=st,
+                                       teacher_home=teacher_home, robot_home=robot_home)  # fmt: skip
         mapping = found.mapping
         mapping_info = {"auto": True, "report": found.report(), "toml": found.to_toml()}
-        mapping_info |= found.summary()
+        mapping_info |= found.summary() | {"trials": [t.to_dict() for t in trials]}
         if teacher_home is None and robot_home is not None:
             teacher_home = arm.clip(mapping.inverse(np.asarray(robot_home, float)))[0]
     elif diagnose:
