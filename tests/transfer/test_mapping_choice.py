@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import tomllib
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -77,13 +78,32 @@ def test_ties_keep_the_search_choice_and_one_candidate_runs_nothing(lanky, monke
     assert len(trials) == 2 and res.best.key == found.best.key
     assert "tie" in res.report()
     # a search with no close candidate: nothing is run, nothing changes
-    alone = auto_mapping(human, q, x)
-    if len(alone.contenders) == 1:
-        same, none = mc.choose_mapping(alone, human, q, x, [demo], forward=forward)
-        assert same is alone and none == []
+    alone = replace(found, close_margin=0.0)
+    assert alone.contenders == [found.best]
+    same, none = mc.choose_mapping(alone, human, q, x, [demo], forward=forward)
+    assert same is alone and none == []
     # a chain that fails gives an infinite error, not an exception
     bad = mc.evaluate_mapping(
         human, q[:25], x[:25], found.best.mapping(4), [demo], settings=st, forward=forward
     )
     assert "only" in bad.failed and not np.isfinite(bad.error_m)
     assert bad.to_dict()["estimated_error_m"] is None
+
+
+def test_a_lower_error_overrules_the_chain_order_and_says_so(lanky) -> None:
+    """The lanky arm with its bend first: the right pairing breaks the chain order, the
+    search (every candidate close) prefers a chain-ordered one, the transfer brings the
+    right one back and says what the order would cost."""
+    human, _, _, q, x, demo, _, _ = lanky
+    qp = q[:, [3, 0, 1, 2]]
+    found = auto_mapping(human, qp, x, close_margin=10.0, n_keep=4)
+    assert found.decided_by == "chain order" and found.top.permutation == (3, 1, 0, 2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res, _ = mc.choose_mapping(found, human, qp, x, [demo],
+                                   settings=TransferSettings(refine=False))  # fmt: skip
+    assert res.decided_by == "estimated transfer error"
+    assert res.best.permutation == (3, 1, 0, 2) and res.best.keeps_chain_order is False
+    text = res.report()
+    assert "#1 breaks the human arm's chain order (elbow_flex on q0 comes before" in text
+    assert "if you prefer the human-like order" in text

@@ -48,7 +48,7 @@ errors of 32-450 mm, 21 of the 22 below 0.3 gave 2-45 mm (one 146 mm), whatever 
 workspace residual; hence the weight 4 (2 left a tie on the xArm7, broken the wrong way).
 
 Close scores (issue 23). The score is measured on subsamples of the babbling; redrawn,
-the same mapping's score moves by 1.7-4.6 % (standard deviation over 8 subsamples, Panda,
+the same mapping's score moves by 1.1-4.4 % (standard deviation over 8 subsamples, Panda,
 UR5, xArm7, ``bench/bench_mapping_choice.py``), so candidates within
 :data:`CLOSE_MARGIN` of the best are not told apart by it. Among those the search prefers
 one that keeps the chain order of a human arm (the teacher's shoulder joints paired with
@@ -103,11 +103,12 @@ __all__ = [
 MAX_CANDIDATES = 200_000
 #: Candidates whose score is within this share of the best one's are "close": the score
 #: cannot tell them apart. Why 5 %: the score of one mapping, recomputed on other random
-#: subsamples of the same babbling, has a standard deviation of 1.7-4.6 % of its value
+#: subsamples of the same babbling, has a standard deviation of 1.1-4.4 % of its value
 #: (8 subsamples, the best three mappings of a Panda, UR5 and xArm7 babbled around a
-#: letter's and a walk's home, bench/bench_mapping_choice.py), so a 5 % lead is one to
-#: three standard deviations: not evidence. Among close candidates the chain order (and,
-#: with demonstrations, the estimated transfer error) decides.
+#: letter's and a walk's home, bench/bench_mapping_choice.py); the difference of two such
+#: scores spreads by sqrt(2) times that, 1.6-6.2 %, so a 5 % lead is at most about three
+#: standard deviations and often less than one: not evidence. Among close candidates the
+#: chain order (and, with demonstrations, the estimated transfer error) decides.
 CLOSE_MARGIN = 0.05
 #: Chain-ordered pairings carried from the exhaustive ranking to the final one besides the
 #: ``n_keep`` best. The first ranking has no consistency term: on a Panda babbled around a

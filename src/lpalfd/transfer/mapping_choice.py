@@ -53,8 +53,8 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 
 #: At most this many close candidates are run through the chain (each costs one
-#: alignment, one correspondence generation and one LPA fit: about 1-2 s at N = 5,000 on
-#: one core, bench/bench_mapping_choice.py).
+#: alignment, one correspondence generation, one LPA fit and the refinement: about 2 s at
+#: N = 5,000 on a shared 2-core machine, bench/bench_mapping_choice.py).
 MAX_CONTENDERS = 3
 #: Estimated transfer errors closer than this (m), or than the two estimates'
 #: uncertainties added, tie. 0.1 mm: the repeatability of a Franka Panda (its datasheet,
@@ -289,6 +289,16 @@ def choose_mapping(
             + chain[contenders[j].keeps_chain_order]
         )
     lines.append(_explain(case, pick, trials, num, found.decided_by))
+    kept = [j for j in range(len(contenders)) if contenders[j].keeps_chain_order]
+    if contenders[pick].keeps_chain_order is False and kept:
+        # the user sees what the lower error costs in human-likeness, and the alternative
+        alt = min(kept, key=lambda j: trials[j].error_m)
+        lines.append(
+            f"{num[pick]} breaks the human arm's chain order "
+            f"({found.describe_breaks(contenders[pick])}); {num[alt]} keeps it at "
+            f"{_mm(trials[alt].error_m)} estimated: write its pairing (listed above) in "
+            "[posture_mapping] if you prefer the human-like order"
+        )
     return found.chosen(k, decided, lines), trials
 
 
