@@ -7,7 +7,8 @@ median posture as ``bench/bench_real_clips.py`` does), babbling of N = 5,000 sam
 simulated from the URDF (seed 0):
 
 1. ``before``: the mapping :func:`auto_mapping` chose before this change (the module at
-   git revision ``--before``, default ``main``, loaded from git: the best score);
+   git revision ``--before``, default ``9f92d69``, the last commit before it, loaded from
+   git: the best score);
    ``after``: what ``fit`` chooses now (:func:`auto_mapping`, which prefers the chain
    order among close candidates, then :func:`lpalfd.transfer.mapping_choice.
    choose_mapping` on the demonstration);
@@ -271,7 +272,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--arms", nargs="+", default=["panda", "ur5", "xarm7"])
     p.add_argument("--cases", nargs="+", default=["letter", "walk"], choices=["letter", "walk"])
     p.add_argument("--n", type=int, default=5000)
-    p.add_argument("--before", default="main", help="git revision of the 'before' auto_mapping")
+    p.add_argument("--before", default="9f92d69",
+                   help="git revision of the 'before' auto_mapping (default: the last one before "
+                   "the chain-order / transfer-error choice)")  # fmt: skip
     p.add_argument("--noise-seeds", type=int, default=0)
     p.add_argument("--reports", action="store_true", help="print the chosen mapping's report")
     args = p.parse_args(argv)

@@ -23,6 +23,14 @@ def register(subparsers: Any) -> None:
         required=True,
         help="robot.toml ([robot] joints, [home], [teacher]; its [posture_mapping] is ignored)",
     )
+    p.add_argument(
+        "--demos",
+        nargs="+",
+        default=[],
+        help="demonstration files (as for fit): mappings within a few %% of the best score "
+        "are then decided by the estimated transfer error of these demonstrations, as fit "
+        "does",
+    )
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid/duplicated rows")
     p.set_defaults(func=_cmd_suggest)
 
@@ -46,6 +54,16 @@ def _cmd_suggest(args: argparse.Namespace) -> int:
         robot_names=cfg.joints,
         random_state=cfg.seed,
     )
+    if args.demos:
+        from lpalfd.transfer.mapping_choice import choose_mapping
+
+        demos = tw.read_demos(
+            args.demos, teacher.joint_names, drop_invalid=args.drop_invalid, people=cfg.people
+        )
+        res, _ = choose_mapping(
+            res, teacher, q, x, demos, settings=cfg.settings(), teacher_home=cfg.teacher_home,
+            robot_home=cfg.robot_home if cfg.auto_mapping else None,
+        )  # fmt: skip
     print(res.report(), file=sys.stderr)
     print(res.to_toml())
     return 0
