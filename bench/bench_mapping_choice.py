@@ -4,7 +4,7 @@ For each arm (Panda, UR5, xArm7 from ``bench/public_arms.py``) and case (``lette
 LASA GShape letter of ``bench/bench_user_chain.py``, babbled around its home; ``walk``:
 the real clip ``/work/realclips/cmu_02_01.bvh``, left arm, babbled around the clip's
 median posture as ``bench/bench_real_clips.py`` does), babbling of N = 5,000 samples
-simulated from the URDF (seed 0):
+simulated from the URDF (seed 0; ``--seeds``):
 
 1. ``before``: the mapping :func:`auto_mapping` chose before this change (the module at
    git revision ``--before``, default ``9f92d69``, the last commit before it, loaded from
@@ -128,17 +128,19 @@ def _key(mapping: Any) -> tuple[Any, ...]:
     return (p[0], p[1]) if p is not None else (mapping.matrix.round(6).tobytes(),)
 
 
-def run(arm_name: str, case: str, *, n: int, before_fn: Any, noise_seeds: int) -> dict[str, Any]:
+def run(
+    arm_name: str, case: str, *, n: int, before_fn: Any, noise_seeds: int, seed: int = 0
+) -> dict[str, Any]:
     human = load_arm("human")
     spec = ARMS[arm_name]
     arm = spec.load()
     h_home, demos = _case(arm_name, case, human)
     r_home = arm.clip(spec.mapping.forward(h_home[None]))[0]
-    q, x = tw.simulate_babbling(arm, n, home=r_home, random_state=0)
+    q, x = tw.simulate_babbling(arm, n, home=r_home, random_state=seed)
     names = list(arm.joint_names)
     tnames = list(human.joint_names)
     kw = {"teacher_home": h_home, "robot_names": names}
-    row: dict[str, Any] = {"arm": arm_name, "case": case}
+    row: dict[str, Any] = {"arm": arm_name, "case": case, "seed": seed}
     old = before_fn(human, q, x, **kw) if before_fn is not None else None
     t0 = time.perf_counter()
     found = auto_mapping(human, q, x, **kw)
@@ -227,14 +229,14 @@ def _f(v: float, nd: int = 2) -> str:
 def print_rows(rows: list[dict[str, Any]]) -> None:
     print("Candidates (est, LPA, true in mm; true = pinocchio FK of the transferred joints vs "
           "the target path; post in rad; dscore = score above the best, %):")  # fmt: skip
-    head = ("| arm | case | mapping | tags | dscore | chain | est | LPA | true | post |\n"
-            "|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
+    head = ("| arm | case | seed | mapping | tags | dscore | chain | est | LPA | true | post |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|")  # fmt: skip
     print(head)
     for r in rows:
         for c in sorted(r["cands"], key=lambda c: c["score"]):
             t = c["trial"]
             ds = 100 * (c["score"] - r["top_score"]) / r["top_score"]
-            print(f"| {r['arm']} | {r['case']} | {c['text']} | {','.join(c['tags'])} | {ds:.1f} "
+            print(f"| {r['arm']} | {r['case']} | {r['seed']} | {c['text']} | {','.join(c['tags'])} | {ds:.1f} "
                   f"| {'yes' if c['chain'] else 'no'} | {_f(1000 * t.error_m)} | "
                   f"{_f(1000 * t.lpa_error_m)} | {_f(c['true_mm'])} | {_f(t.posture_rad, 3)} |")  # fmt: skip
     print()
@@ -242,16 +244,16 @@ def print_rows(rows: list[dict[str, Any]]) -> None:
         "Before / after (est / true in mm; margin: runner-up's score over the best's; "
         "full: the chosen mapping through fit_transfer_model + make_skill, est / true):"
     )
-    print("| arm | case | before | after | same | margin % | close | decided by | chain b/a "
+    print("| arm | case | seed | before | after | same | margin % | close | decided by | chain b/a "
           "| est b/a | true b/a | full est/true | search s | choice s |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         b = next((c for c in r["cands"] if "before" in c["tags"]), None)
         a = next(c for c in r["cands"] if "after" in c["tags"])
         bt = b["text"] if b else "?"
         yn = {True: "yes", False: "no", None: "?"}
         print(
-            f"| {r['arm']} | {r['case']} | {bt} | {a['text']} | {'yes' if b is a else 'no'} | "
+            f"| {r['arm']} | {r['case']} | {r['seed']} | {bt} | {a['text']} | {'yes' if b is a else 'no'} | "
             f"{100 * r['margin']:.1f} | {r['n_close']} | {r['decided_by']} | "
             f"{yn[b['chain'] if b else None]}/{yn[a['chain']]} | "
             f"{_f(1000 * b['trial'].error_m) if b else '?'}/{_f(1000 * a['trial'].error_m)} | "
@@ -272,6 +274,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--arms", nargs="+", default=["panda", "ur5", "xarm7"])
     p.add_argument("--cases", nargs="+", default=["letter", "walk"], choices=["letter", "walk"])
     p.add_argument("--n", type=int, default=5000)
+    p.add_argument("--seeds", nargs="+", type=int, default=[0], help="babbling seeds")
     p.add_argument("--before", default="9f92d69",
                    help="git revision of the 'before' auto_mapping (default: the last one before "
                    "the chain-order / transfer-error choice)")  # fmt: skip
@@ -287,15 +290,16 @@ def main(argv: list[str] | None = None) -> None:
             print(f"(skipping walk: {WALK} not found)", file=sys.stderr)
             continue
         for arm in args.arms:
-            t0 = time.perf_counter()
-            rows.append(run(arm, case, n=args.n, before_fn=before_fn, noise_seeds=args.noise_seeds))
-            print(
-                f"  [{arm} {case}: {time.perf_counter() - t0:.0f} s]", file=sys.stderr, flush=True
-            )
-            if args.reports:
-                print(rows[-1]["report"], file=sys.stderr)
+            for seed in args.seeds:
+                t0 = time.perf_counter()
+                rows.append(run(arm, case, n=args.n, before_fn=before_fn,
+                                noise_seeds=args.noise_seeds, seed=seed))  # fmt: skip
+                print(f"  [{arm} {case} seed {seed}: {time.perf_counter() - t0:.0f} s]",
+                      file=sys.stderr, flush=True)  # fmt: skip
+                if args.reports:
+                    print(rows[-1]["report"], file=sys.stderr)
     print(
-        f"N = {args.n}, seed 0; before = auto_mapping at {args.before!r}; pinocchio FK is the oracle"
+        f"N = {args.n}, babbling seeds {args.seeds}; before = auto_mapping at {args.before!r}; pinocchio FK is the oracle"
     )
     print_rows(rows)
 

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from lpalfd import PostureMapping, babble, load_arm
 from lpalfd.correspondence import auto_mapping as am
@@ -155,6 +157,18 @@ def test_chain_segments_and_breaks(human) -> None:
     assert am.chain_breaks((-1, 0, 1, 3, 2), seg) == ((2, 3),)
     assert am.chain_breaks((3, 0, 1), seg) == ((0, 3), (1, 3))
     assert am.chain_breaks((0, 1, 2, 3), None) is None
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.permutations([0, 1, 2, 3, -1, -1]))
+def test_chain_order_kept_iff_the_elbow_comes_after_every_shoulder_joint(perm) -> None:
+    """Any pairing of a 6-joint robot (two held) with the human arm's 4 joints."""
+    seg = (0, 0, 0, 1)
+    breaks = am.chain_breaks(perm, seg)
+    at = {p: i for i, p in enumerate(perm) if p >= 0}
+    assert (breaks == ()) == all(at[j] < at[3] for j in range(3))
+    assert {a for a, _ in breaks} == {j for j in range(3) if at[j] > at[3]}
+    assert all(b == 3 for _, b in breaks)
 
 
 @pytest.fixture(scope="module")
