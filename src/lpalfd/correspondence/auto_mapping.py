@@ -110,12 +110,13 @@ MAX_CANDIDATES = 200_000
 #: standard deviations and often less than one: not evidence. Among close candidates the
 #: chain order (and, with demonstrations, the estimated transfer error) decides.
 CLOSE_MARGIN = 0.05
-#: Chain-ordered pairings carried from the exhaustive ranking to the final one besides the
-#: ``n_keep`` best. The first ranking has no consistency term: on a Panda babbled around a
-#: walk (bench/bench_mapping_choice.py) none of its best 12 kept the chain order, and the
+#: At least this many chain-ordered pairings reach the final ranking: the ``n_keep`` best
+#: of the exhaustive ranking are topped up with the next chain-ordered ones. The first
+#: ranking has no consistency term: on a Panda babbled around a walk
+#: (bench/bench_mapping_choice.py) none of its best 12 kept the chain order, and the
 #: chain-ordered pairing that then scores best of all (1.75 against 3.23, estimated
-#: transfer error 1.1 mm against 34 mm) was 5th-8th of the chain-ordered ones; 8 cost
-#: 0.1-0.4 s more on the six public arms and changed nothing else.
+#: transfer error 1.1 mm against 34 mm) was 5th-8th of the chain-ordered ones below them.
+#: On the six arms of bench/bench_auto_mapping.py it changes no choice.
 N_ORDERED_KEPT = 8
 #: Words that place a teacher joint on a segment of a human arm, proximal first (the
 #: shipped human model's ``shoulder_pitch``, ``shoulder_yaw``, ``upper_arm_roll``,
@@ -871,8 +872,10 @@ def auto_mapping(
     if segments is not None:
         # the best chain-ordered pairings too, so that a close one can be preferred
         ordered = {p: not chain_breaks(p, segments) for p in pairings}
-        extra = [i for i in ranked[len(order) :] if ordered[tuple(int(v) for v in perm_a[i])]]
-        order += extra[:N_ORDERED_KEPT]
+        is_ordered = [ordered[tuple(int(v) for v in perm_a[i])] for i in ranked]
+        missing = max(0, N_ORDERED_KEPT - sum(is_ordered[: len(order)]))
+        extra = [ranked[k] for k in range(len(order), ranked.size) if is_ordered[k]]
+        order += extra[:missing]
     top = [(perm_a[i].copy(), sign_a[i].copy(), off_a[i].copy()) for i in order]
 
     # 2. robot joints left unpaired: try each on every teacher joint (and sign)
