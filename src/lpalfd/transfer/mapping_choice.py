@@ -130,6 +130,7 @@ def evaluate_mapping(
     forward: BabbledArm | None = None,
     teacher_home: ArrayLike | None = None,
     robot_home: ArrayLike | None = None,
+    teacher_paths: Sequence[FloatArray] | None = None,
 ) -> MappingTrial:
     """Run one posture mapping through the chain on ``demos`` and estimate the transfer error.
 
@@ -140,7 +141,9 @@ def evaluate_mapping(
     depend on the mapping, so :func:`choose_mapping` learns it once). Warnings of the
     chain are silenced (the fit repeats them for the mapping it keeps); a chain that
     fails (too few correspondences, a demonstration the teacher cannot reach) gives a
-    trial with ``error_m = inf`` and the reason.
+    trial with ``error_m = inf`` and the reason. ``teacher_paths``: the teacher's joint
+    trajectory of each demonstration when already traced from the same home (they do not
+    depend on the mapping then).
     """
     from lpalfd.transfer.estimate import estimate_error, posture_distance
     from lpalfd.transfer.model import TransferSettings, demo_points, teacher_trajectory
@@ -174,8 +177,12 @@ def evaluate_mapping(
             lpa.fit(corr.source, corr.target)
             to_robot = alignment.teacher_to_robot_
             errs, uncs, lpa_errs, posts, joints, targets = [], [], [], [], [], []
-            for demo, p in zip(demos, pts, strict=True):
-                q_h = teacher_trajectory(demo, teacher, h_home)
+            for i, (demo, p) in enumerate(zip(demos, pts, strict=True)):
+                q_h = (
+                    teacher_trajectory(demo, teacher, h_home)
+                    if teacher_paths is None
+                    else np.asarray(teacher_paths[i], float)
+                )
                 (q_r,), _, _ = map_trajectories(
                     lpa, [np.hstack([q_h, teacher.fk(q_h)])], n_r, lower=lower, upper=upper
                 )
@@ -248,6 +255,18 @@ def choose_mapping(
         q = np.asarray(babble_q, float)
         forward = learn_forward_model(q, np.asarray(babble_x, float), random_state=seed)
     n_t = len(found.teacher_names)
+    paths = None
+    if teacher_home is not None or robot_home is None:
+        # the same teacher home for every candidate: its trajectories are traced once
+        from lpalfd.transfer.model import teacher_trajectory
+
+        h = np.asarray(teacher.home if teacher_home is None else teacher_home, float)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                paths = [teacher_trajectory(d, teacher, h) for d in demos]
+        except (LpalfdError, ValueError):
+            paths = None  # each trial then fails with the reason
     trials = [
         evaluate_mapping(
             teacher,
@@ -259,6 +278,7 @@ def choose_mapping(
             forward=forward,
             teacher_home=teacher_home,
             robot_home=robot_home,
+            teacher_paths=paths,
         )
         for c in contenders
     ]
