@@ -91,3 +91,33 @@ def test_reach_decides_once_nearly_every_sample_is_inside() -> None:
     assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01) < 1.0
     # the babbling reaches it: one sample of 200 just beyond the region does not shrink
     assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01, reach=lambda p: p[:, 0] < 9) == 1.0
+
+
+def test_rotation_turns_the_skill_about_its_centre() -> None:
+    """[placement] rotation: the placed skill is the unrotated one turned about its
+    centre (robot frame), before it is sized; bad values are one line."""
+    from lpalfd.correspondence.babbling import babble
+    from lpalfd.correspondence.posture import PostureMapping
+    from lpalfd.correspondence.sizing import check_rotation
+    from lpalfd.correspondence.workspace import WorkspaceAlignment
+    from lpalfd.kinematics.registry import load_arm
+
+    human, meka = load_arm("human"), load_arm("meka")
+    mapping = PostureMapping.for_robot("meka")
+    q, x = babble(meka, mapping.forward(human.home)[0], 1500, random_state=0)
+    demo = human.fk(human.home[None])[0] + _circle(0.03) + [0, 0, 0]
+    demo[:, 2] += np.linspace(0, 0.02, demo.shape[0])  # not flat: every axis matters
+    plain = WorkspaceAlignment(human, mapping).fit(q, x, demo)
+    plain.place(x, demo, size="arms", tol=0.02)
+    turned = WorkspaceAlignment(human, mapping).fit(q, x, demo)
+    turned.place(x, demo, size="arms", tol=0.02, rotation=[0, 0, 90])
+    a, b = plain.to_robot(demo), turned.to_robot(demo)
+    c = a.mean(axis=0)
+    np.testing.assert_allclose(b.mean(axis=0), c, atol=1e-12)
+    rz = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
+    np.testing.assert_allclose(b - c, (a - c) @ rz.T, atol=1e-12)
+    assert turned.size_.rotation == [0.0, 0.0, 90.0]
+    assert "turned [0.0, 0.0, 90.0] deg" in turned.size_.message()
+    for bad in ([0, 0], [0, 0, float("nan")], [0, 0, 400], "z90", [True, 0, 0]):
+        with pytest.raises(ConfigError, match="3 angles in degrees"):
+            check_rotation(bad)

@@ -241,3 +241,18 @@ def test_tour_and_timing_properties():
     t, qq, qd = through_postures(q[order], velocity_limits=1.0, acceleration_limits=3.0)
     assert np.all(np.diff(t) > 0) and np.allclose(qd[[0, -1]], 0)
     np.testing.assert_array_equal(qq, q[order])
+
+
+def test_placement_rotation_from_robot_toml_reaches_the_model(tmp_path):
+    from lpalfd.exceptions import ConfigError
+    from lpalfd.teach.config import load_config
+    from lpalfd.transfer.model import TransferSettings
+
+    text = (DATA / "lanky.toml").read_text() + "\n[placement]\nrotation = [0, 0, 30]\n"
+    (tmp_path / "r.toml").write_text(text)
+    st = load_config(tmp_path / "r.toml").settings()
+    assert st.rotation == [0.0, 0.0, 30.0]
+    assert TransferSettings.from_dict(st.to_dict()).rotation == [0.0, 0.0, 30.0]
+    (tmp_path / "bad.toml").write_text(text.replace("[0, 0, 30]", "[0, 30]"))
+    with pytest.raises(ConfigError, match=r"\[placement\] rotation must be 3 angles"):
+        load_config(tmp_path / "bad.toml")

@@ -51,11 +51,13 @@ __all__ = [
     "Reach",
     "SkillSize",
     "check_centre",
+    "check_rotation",
     "check_size",
     "choose_size",
     "inside_fraction",
     "reach_subsample",
     "resize_alignment",
+    "rotation_about",
 ]
 
 #: The named sizes (or a number > 0: robot metres per teacher metre).
@@ -98,6 +100,8 @@ class SkillSize:
     #: babbling shows it (IK on the learned forward model), at full size and as placed
     reach_before: float | None = None
     reach_after: float | None = None
+    #: the rotation (degrees, robot frame's x, y, z) given to the skill about its centre
+    rotation: list[float] | None = None
 
     def message(self) -> str:
         """One line for ``lpalfd fit``."""
@@ -107,6 +111,8 @@ class SkillSize:
             f"{self.scale_after:.3f}, {self.mode!r}); {self.inside_after:.0%} of the "
             f"demonstration samples inside the babbled region{reach}"
         )
+        if self.rotation is not None:
+            line += f"; turned {[round(v, 1) for v in self.rotation]} deg about its centre"
         if self.mode == "fit" and self.factor < 1.0:
             at_full = f"{self.inside_before:.0%}" + (
                 "" if self.reach_before is None else f" inside, {self.reach_before:.0%} in reach"
@@ -143,6 +149,7 @@ class SkillSize:
             "centre": None if self.centre is None else self.centre.tolist(),
             "reach_before": self.reach_before,
             "reach_after": self.reach_after,
+            "rotation": self.rotation,
         }
 
 
@@ -174,6 +181,38 @@ def check_centre(value: Any, where: str = "centre") -> list[float]:
             f"{where} must be 3 finite numbers (x, y, z in the robot frame, m), got {value!r}"
         )
     return [float(v) for v in c]
+
+
+def check_rotation(value: Any, where: str = "rotation") -> list[float]:
+    """A skill rotation setting, checked: 3 finite angles (degrees, about the robot
+    frame's x, y, z in turn, :func:`rotation_about`), each within +-360."""
+    c = list(value) if isinstance(value, list | tuple) else None
+    if (
+        c is None
+        or len(c) != 3
+        or not all(
+            not isinstance(v, bool)
+            and isinstance(v, int | float)
+            and np.isfinite(v)
+            and abs(v) <= 360
+            for v in c
+        )
+    ):
+        raise ConfigError(
+            f"{where} must be 3 angles in degrees (about the robot frame's x, y, z; each "
+            f"within +-360), got {value!r}"
+        )
+    return [float(v) for v in c]
+
+
+def rotation_about(centre: ArrayLike, degrees: Sequence[float]) -> AffineTransform:
+    """The rotation by ``degrees`` (extrinsic x, y, z: about the robot frame's axes, in
+    that order) about the point ``centre`` (robot frame)."""
+    from scipy.spatial.transform import Rotation
+
+    c = as_float_array(centre, "centre", ndim=1, n_cols=3)
+    r = Rotation.from_euler("xyz", list(degrees), degrees=True).as_matrix()
+    return AffineTransform.from_parts(r, c - r @ c)
 
 
 def inside_fraction(

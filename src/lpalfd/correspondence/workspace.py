@@ -237,6 +237,7 @@ class WorkspaceAlignment:
         centre: ArrayLike | None = None,
         tol: float,
         reach: Any = None,
+        rotation: Any = None,
     ) -> WorkspaceAlignment:
         """Give the skill its size and place (:mod:`lpalfd.correspondence.sizing`).
 
@@ -245,6 +246,8 @@ class WorkspaceAlignment:
         SkillSize`) either way. ``reach(points_robot) -> bool array`` (optional): which
         robot-frame points the babbling shows the robot can reach; ``"fit"`` then keeps
         the skill within reach too, and the share within reach is reported.
+        ``rotation`` (3 angles, degrees) turns the skill about its centre in the robot
+        frame before it is sized (with ``centre``: the skill's frame on the robot).
         """
         from lpalfd.correspondence.sizing import (
             SkillSize,
@@ -252,11 +255,18 @@ class WorkspaceAlignment:
             inside_fraction,
             reach_subsample,
             resize_alignment,
+            rotation_about,
         )
 
         self._check_fitted()
         x = as_points(robot_x, "robot_x", min_rows=4)
         demos = as_points(demos_x, "demos_x", min_rows=1)
+        if rotation is not None:
+            c_robot = self.teacher_to_robot_(demos.mean(axis=0)[None])[0]
+            self.teacher_to_robot_ = rotation_about(c_robot, rotation).compose(
+                self.teacher_to_robot_
+            )
+            self.robot_to_teacher_ = self.teacher_to_robot_.inverse()
         before = self.teacher_to_robot_
         cloud = self.robot_to_teacher_(x)
         inside_before, _ = inside_fraction(demos, cloud, tol)
@@ -265,7 +275,7 @@ class WorkspaceAlignment:
             demos, cloud, self.robot_to_teacher_, size=size, tol=tol, reach=reach_t
         )
         inside_after = inside_before
-        if factor != 1.0 or centre is not None:
+        if factor != 1.0 or centre is not None or rotation is not None:
             self.teacher_to_robot_ = resize_alignment(before, demos, factor, centre)
             self.robot_to_teacher_ = self.teacher_to_robot_.inverse()
             inside_after, _ = inside_fraction(demos, self.robot_to_teacher_(x), tol)
@@ -284,6 +294,7 @@ class WorkspaceAlignment:
             centre=None if centre is None else np.asarray(centre, float).reshape(3),
             reach_before=reach_before,
             reach_after=reach_after,
+            rotation=None if rotation is None else [float(v) for v in rotation],
         )
         return self
 

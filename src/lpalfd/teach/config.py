@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lpalfd.correspondence.posture import PostureMapping
-from lpalfd.correspondence.sizing import check_centre, check_size
+from lpalfd.correspondence.sizing import check_centre, check_rotation, check_size
 from lpalfd.exceptions import ConfigError
 from lpalfd.io.limits import MAX_N_BASIS
 from lpalfd.io.tables import read_toml
@@ -135,7 +135,7 @@ _SECTIONS = {
         "memory_limit_gb",
     },
     "alignment": {"mode", "transform", "scale"},
-    "placement": {"size", "centre"},
+    "placement": {"size", "centre", "rotation"},
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
     "tune": {"n_min", "c_min", "cv"},
     "transfer": {"refine", "error_threshold"},
@@ -160,6 +160,7 @@ class TeachConfig:
     #: the skill's size on the robot ("fit", "arms", "human" or a scale) and centre
     size: str | float = defaults.SKILL_SIZE
     centre: list[float] | None = None
+    rotation: list[float] | None = None
     #: the posture mapping is searched from the babbling at fit time
     auto_mapping: bool = False
     #: robot joints held at constant values (not in the babbling), name -> value
@@ -203,6 +204,7 @@ class TeachConfig:
             aux_scale=self.aux_scale,
             size=self.size,
             centre=None if self.centre is None else list(self.centre),
+            rotation=None if self.rotation is None else list(self.rotation),
             holdout=self.holdout,
             refit=self.refit,
             seed=self.seed,
@@ -390,6 +392,8 @@ def parse_config(
         cfg.size = check_size(place["size"], f"{where} [placement] size")
     if "centre" in place:
         cfg.centre = check_centre(place["centre"], f"{where} [placement] centre")
+    if "rotation" in place:
+        cfg.rotation = check_rotation(place["rotation"], f"{where} [placement] rotation")
     fit = raw.get("fit", {})
     w = f"{where} [fit]"
     cfg.holdout = get_float(

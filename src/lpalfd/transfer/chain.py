@@ -126,6 +126,7 @@ def align_and_correspond(
     centre: ArrayLike | None = None,
     outside_tol: float = defaults.OUTSIDE_TOLERANCE,
     reach: Any = None,
+    rotation: Any = None,
 ) -> tuple[WorkspaceAlignment, Correspondences]:
     """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
 
@@ -152,12 +153,17 @@ def align_and_correspond(
         ``reach(points_robot) -> bool array``: which robot-frame points the babbling
         shows the robot can reach (``BabbledArm.reachable``); ``"fit"`` keeps the skill
         within reach too (none: the paper's placement, by the babbled region only).
+    rotation : 3 angles (degrees), optional
+        Turns the skill about its centre in the robot frame (with ``centre``: its frame).
     """
     alignment = WorkspaceAlignment(
         teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
     )  # type: ignore[arg-type]
     alignment.fit(robot_q, robot_x, demo_points)
-    alignment.place(robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach)
+    alignment.place(
+        robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
+        rotation=rotation,
+    )  # fmt: skip
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
     return alignment, corr
 

@@ -23,7 +23,7 @@ from lpalfd._checks import as_float_array, check_random_state
 from lpalfd.alignment.lpa import LocalProcrustesAnalysis
 from lpalfd.alignment.rough import AffineTransform
 from lpalfd.correspondence.posture import PostureMapping
-from lpalfd.correspondence.sizing import check_centre, check_size
+from lpalfd.correspondence.sizing import check_centre, check_rotation, check_size
 from lpalfd.exceptions import DataError, FileFormatError, LpalfdWarning
 from lpalfd.io.archive import (
     Archive,
@@ -71,6 +71,8 @@ class TransferSettings:
     aux_scale: str = defaults.AUX_SCALE
     size: str | float = defaults.SKILL_SIZE
     centre: list[float] | None = None
+    #: the skill turned about its centre (degrees about the robot frame's x, y, z)
+    rotation: list[float] | None = None
     holdout: float = defaults.HOLDOUT
     refit: bool = defaults.REFIT
     seed: int = 0
@@ -95,6 +97,7 @@ class TransferSettings:
             "aux_scale": self.aux_scale,
             "size": self.size,
             "centre": self.centre,
+            "rotation": self.rotation,
             "holdout": self.holdout,
             "refit": self.refit,
             "seed": self.seed,
@@ -143,6 +146,8 @@ class TransferSettings:
         s.size = check_size(d.get("size", "arms"), f"{where} size")
         centre = d.get("centre")
         s.centre = None if centre is None else check_centre(centre, f"{where} centre")
+        rotation = d.get("rotation")
+        s.rotation = None if rotation is None else check_rotation(rotation, f"{where} rotation")
         s.holdout = get_float(d, "holdout", where, default=s.holdout, minimum=0.0, maximum=1.0)
         s.refit = get_bool(d, "refit", where, default=s.refit)
         s.seed = get_int(d, "seed", where, default=s.seed, minimum=0)
@@ -557,7 +562,7 @@ def fit_transfer_model(
         arm, q, x, mapping, np.vstack(pts), alignment_mode=st.alignment_mode,
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
         size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
-        reach=lambda p: forward.reachable(p, tol=REACH_TOL),
+        reach=lambda p: forward.reachable(p, tol=REACH_TOL), rotation=st.rotation,
     )  # fmt: skip
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
