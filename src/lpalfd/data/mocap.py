@@ -15,6 +15,7 @@ hips = ``LASI``/``LPSI`` and ``RASI``/``RPSI``), then the skeleton CSV names.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -138,6 +139,188 @@ def _choose(
 
 
 # ------------------------------------------------------------------------ BVH
+#: The channels bvhio reads (case-sensitive); any other is skipped by bvhio without
+#: consuming its value, which shifts every later column of the row.
+BVH_CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+
+
+class _BvhScan:
+    """What :func:`_scan_bvh` found: the motion's frame count, frame time and channels."""
+
+    def __init__(self, n_frames: int, frame_time: float, n_channels: int, n_joints: int):
+        self.n_frames = n_frames
+        self.frame_time = frame_time
+        self.n_channels = n_channels
+        self.n_joints = n_joints
+
+
+def _scan_bvh(p: Path) -> _BvhScan:
+    """Check a BVH file's structure and size before bvhio reads it.
+
+    bvhio loops forever at an unexpected end of file (an empty file, a hierarchy
+    without MOTION, fewer rows than ``Frames:``), skips unknown channels without
+    consuming their value, ignores rows past ``Frames:`` and extra values in a row, and
+    keeps ~100 bytes per value: every one of those is refused here, with the line, in
+    one pass that stops at the first problem and never reads more than
+    ``Frames: x channels`` values (bounded by :data:`~lpalfd.io.limits.MAX_BVH_VALUES`).
+    The file is decoded like bvhio opens it (the locale's encoding).
+    """
+    from lpalfd.io.limits import (
+        MAX_BVH_DEPTH,
+        MAX_BVH_JOINTS,
+        MAX_BVH_VALUES,
+        MAX_TEXT_FILE_BYTES,
+        check_file_size,
+        check_memory,
+        check_size,
+    )
+
+    check_file_size(p, "BVH file", maximum=MAX_TEXT_FILE_BYTES)
+
+    def bad(lineno: int, why: str) -> FileFormatError:
+        where = f"line {lineno}: " if lineno else ""
+        return FileFormatError(f"{p}: not a valid BVH file: {where}{why}")
+
+    def numbers(toks: list[str], lineno: int, what: str) -> list[float]:
+        try:
+            if any(not t.isascii() or "_" in t for t in toks):
+                raise ValueError
+            values = [float(t) for t in toks]
+        except ValueError:
+            raise bad(lineno, f"{what} must be numbers, got {' '.join(toks)[:60]!r}") from None
+        if not all(math.isfinite(v) for v in values):
+            raise bad(lineno, f"{what} must be finite, got {' '.join(toks)[:60]!r}")
+        return values
+
+    try:
+        fh = open(p)  # the locale's encoding, as bvhio opens it; closed below
+    except OSError as exc:
+        raise FileFormatError(f"{p}: cannot read the BVH file ({exc.strerror})") from None
+    with fh:
+        lineno = 0
+
+        def nxt(expect: str) -> list[str]:
+            nonlocal lineno
+            while True:
+                line = fh.readline()
+                if not line:
+                    if not lineno:
+                        raise bad(0, "the file is empty")
+                    raise bad(0, f"the file ends where {expect} was expected (line {lineno})")
+                lineno += 1
+                toks = line.split()
+                if toks:
+                    return toks
+
+        try:
+            toks = nxt("HIERARCHY")
+            if toks != ["HIERARCHY"]:
+                raise bad(lineno, f"the first line must be HIERARCHY, got {toks[0][:40]!r}")
+            toks = nxt("ROOT")
+            if toks[0] != "ROOT" or len(toks) < 2:
+                raise bad(lineno, "the hierarchy must start with 'ROOT <name>'")
+            n_channels, n_joints, depth = 0, 0, 0
+            # one joint per loop: its '{', OFFSET, CHANNELS, then children / End Site / '}'
+            while True:
+                n_joints += 1
+                depth += 1
+                check_size(n_joints, f"{p}: the number of BVH joints", maximum=MAX_BVH_JOINTS)
+                if depth > MAX_BVH_DEPTH:
+                    raise FileFormatError(
+                        f"{p}: the BVH hierarchy is nested deeper than the limit of "
+                        f"{MAX_BVH_DEPTH} joints (line {lineno})"
+                    )
+                if nxt("'{'") != ["{"]:
+                    raise bad(lineno, "a joint must open with '{' on its own line")
+                toks = nxt("OFFSET")
+                if toks[0] != "OFFSET" or len(toks) != 4:
+                    raise bad(lineno, "expected 'OFFSET x y z'")
+                numbers(toks[1:], lineno, "OFFSET")
+                toks = nxt("CHANNELS")
+                if toks[0] != "CHANNELS" or len(toks) < 2:
+                    raise bad(lineno, "expected 'CHANNELS <count> <names>'")
+                count = int(toks[1]) if toks[1].isascii() and toks[1].isdigit() else -1
+                if count != len(toks) - 2:
+                    raise bad(lineno, f"CHANNELS {toks[1]!r} but {len(toks) - 2} names")
+                unknown = [c for c in toks[2:] if c not in BVH_CHANNELS]
+                if unknown:
+                    raise bad(
+                        lineno, f"unknown channel {unknown[0]!r}; channels: {list(BVH_CHANNELS)}"
+                    )
+                n_channels += count
+                # children, End Sites and closing braces until this joint's level is left
+                while True:
+                    toks = nxt("'}'")
+                    if toks[0] == "JOINT":
+                        if len(toks) < 2:
+                            raise bad(lineno, "expected 'JOINT <name>'")
+                        break  # the child is read by the outer loop
+                    if toks[0] == "End":
+                        if nxt("'{'") != ["{"]:
+                            raise bad(lineno, "an End Site must open with '{'")
+                        toks = nxt("OFFSET")
+                        if toks[0] != "OFFSET" or len(toks) != 4:
+                            raise bad(lineno, "expected 'OFFSET x y z' in the End Site")
+                        numbers(toks[1:], lineno, "OFFSET")
+                        if nxt("'}'") != ["}"]:
+                            raise bad(lineno, "an End Site must close with '}'")
+                        continue
+                    if toks == ["}"]:
+                        depth -= 1
+                        if depth == 0:
+                            break
+                        continue
+                    raise bad(lineno, f"expected JOINT, End Site or '}}', got {toks[0][:40]!r}")
+                if depth == 0:
+                    break
+            if nxt("MOTION") != ["MOTION"]:
+                raise bad(lineno, "the hierarchy must be followed by MOTION")
+            toks = nxt("Frames:")
+            if toks[0] != "Frames:" or len(toks) != 2:
+                raise bad(lineno, "expected 'Frames: <count>' after MOTION")
+            if not (toks[1].isascii() and toks[1].isdigit()):
+                raise bad(lineno, f"Frames: must be a whole number, got {toks[1][:40]!r}")
+            n_frames = int(toks[1])
+            if n_frames < 2:
+                raise bad(lineno, f"Frames: {n_frames}; a demonstration needs at least 2 frames")
+            check_size(
+                n_frames * max(n_channels, 1),
+                f"{p}: the BVH motion (Frames: {n_frames} x {n_channels} channels)",
+                maximum=MAX_BVH_VALUES,
+                unit="values",
+            )
+            # bvhio keeps a pose object per joint and frame (~300 bytes, measured)
+            check_memory(n_frames * n_joints * 400.0, f"reading the BVH file {p}")
+            toks = nxt("Frame Time:")
+            if toks[:2] != ["Frame", "Time:"] or len(toks) != 3:
+                raise bad(lineno, "expected 'Frame Time: <seconds>' after Frames:")
+            (frame_time,) = numbers(toks[2:], lineno, "Frame Time:")
+            if not frame_time > 0:
+                raise bad(lineno, f"Frame Time: {toks[2]} s must be > 0")
+            rows = 0
+            for line in fh:
+                lineno += 1
+                toks = line.split()
+                if not toks:
+                    continue
+                rows += 1
+                if rows > n_frames:
+                    raise bad(lineno, f"more motion rows than 'Frames: {n_frames}'")
+                if len(toks) != n_channels:
+                    raise bad(
+                        lineno, f"frame {rows - 1} has {len(toks)} values, the hierarchy has "
+                        f"{n_channels} channels"
+                    )  # fmt: skip
+                numbers(toks, lineno, f"frame {rows - 1}'s values")
+            if rows < n_frames:
+                raise bad(
+                    0, f"'Frames: {n_frames}' but the file has {rows} motion rows (truncated?)"
+                )
+        except UnicodeDecodeError as exc:
+            raise bad(lineno + 1, f"not a text file in the {exc.encoding} encoding") from None
+    return _BvhScan(n_frames, frame_time, n_channels, n_joints)
+
+
 def _quat_rotate(q: FloatArray, v: FloatArray) -> FloatArray:
     """Rotate vectors ``v`` (F, 3) by unit quaternions ``q`` (F, 4) as (w, x, y, z)."""
     w, u = q[:, :1], q[:, 1:]
@@ -188,6 +371,7 @@ def bvh_keypoints(
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"BVH file not found: {p}")
+    scan = _scan_bvh(p)  # bvhio hangs or reads garbage on a damaged file
     try:
         bvh = bvhio.readAsBvh(str(p))
     except (SyntaxError, ValueError, IndexError) as exc:
@@ -206,7 +390,7 @@ def bvh_keypoints(
     names = [n.Name for n in nodes]
     chosen = _choose(names, arm, bvh_joint_names(arm), joints, "joint", p)
     n_frames = int(bvh.FrameCount)
-    if n_frames < 1 or any(len(n.Keyframes) != n_frames for n in nodes):
+    if n_frames != scan.n_frames or any(len(n.Keyframes) != n_frames for n in nodes):
         raise FileFormatError(f"{p}: the BVH motion has {n_frames} frames but incomplete data")
     # world pose of every joint on the chosen chains: world = parent o T(pos) R(rot)
     cache: dict[int, tuple[FloatArray, FloatArray]] = {}
@@ -251,6 +435,34 @@ def read_bvh(
 _C3D_UNITS = {"mm": "mm", "cm": "cm", "m": "m", "in": "in"}
 
 
+def _c3d_header_frames(p: Path) -> int | None:
+    """The frame count the C3D header declares (None when it cannot say).
+
+    ezc3d reads a truncated file without a word, shortening its own header to the
+    frames it found: the raw header (words 4-5: first and last frame, 16-bit, in the
+    byte order of the processor type stored in the parameter section) still tells.
+    A count at the 16-bit maximum is a saturated field (longer trials keep it in the
+    parameters): not checked.
+    """
+    import struct
+
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(512)
+            param_block = head[0] if head else 0
+            if len(head) < 10 or param_block < 2:
+                return None
+            fh.seek((param_block - 1) * 512 + 3)
+            proc = fh.read(1)
+    except OSError:
+        return None
+    order = ">" if proc == bytes([86]) else "<"  # 84 Intel, 85 DEC: little-endian words
+    first, last = struct.unpack(order + "2H", head[6:10])
+    if last == 0xFFFF or last < first:
+        return None
+    return last - first + 1
+
+
 def c3d_keypoints(
     path: str | os.PathLike[str],
     *,
@@ -282,6 +494,16 @@ def c3d_keypoints(
     point_params = c3d["parameters"]["POINT"]
     labels = [str(s).strip() for s in point_params["LABELS"]["value"]]
     data = np.asarray(c3d["data"]["points"], dtype=float)  # (4, n_markers, n_frames)
+    declared = _c3d_header_frames(p)
+    if declared is not None and data.shape[2] != declared:
+        raise FileFormatError(
+            f"{p}: the C3D header declares {declared} frames but the file holds "
+            f"{data.shape[2]} (truncated?)"
+        )
+    if data.shape[2] < 2:
+        raise FileFormatError(
+            f"{p}: the C3D file has {data.shape[2]} frame(s); a demonstration needs at least 2"
+        )
     chosen = _choose(labels, arm, c3d_marker_names(arm), markers, "marker", p)
     residuals = c3d["data"]["meta_points"]["residuals"]
     xyz = data[:3].copy()

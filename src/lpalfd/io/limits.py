@@ -29,6 +29,9 @@ __all__ = [
     "MAX_ARCHIVE_MEMBERS",
     "MAX_ARRAY_ELEMENTS",
     "MAX_BABBLING_SAMPLES",
+    "MAX_BVH_DEPTH",
+    "MAX_BVH_JOINTS",
+    "MAX_BVH_VALUES",
     "MAX_COLUMNS",
     "MAX_CONFIG_BYTES",
     "MAX_CONFIG_DEPTH",
@@ -53,6 +56,13 @@ __all__ = [
 MAX_ROLLOUT_SAMPLES = 1_000_000
 #: Babbling samples (``babble -n``, rows of a babbling file).
 MAX_BABBLING_SAMPLES = 2_000_000
+#: Motion values of one BVH file (frames x channels; 10 minutes of a 60-joint skeleton at
+#: 90 Hz): bvhio keeps about 100 bytes per value (measured: 1.26M values -> 124 MB), so
+#: this bounds a BVH read to about 1 GB.
+MAX_BVH_VALUES = 10_000_000
+#: Joints of a BVH hierarchy, and how deep it nests (bvhio parses it recursively).
+MAX_BVH_JOINTS = 10_000
+MAX_BVH_DEPTH = 200
 #: DMP basis functions per joint (the paper uses 50).
 MAX_N_BASIS = 10_000
 #: Demonstrations in one file.
