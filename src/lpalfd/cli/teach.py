@@ -488,7 +488,7 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     demos = _crop(demos, args)
     with _user_warnings("transfer"):
         skill = make_skill(
-            model, demos, progress=not args.quiet, model_path=str(args.model),
+            model, demos, progress=not args.quiet, model_path=_relative_to(args.model, out),
             refine=args.refine, error_threshold=args.error_threshold,
         )  # fmt: skip
     skill.save(out)
@@ -550,7 +550,12 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
             raise CLIError("give either --goal (joints) or --goal-xyz (a position), not both")
         model = _skill_model(args, skill)
         if model is None:
-            raise CLIError("--goal-xyz needs the skill's model (not found: pass --model)")
+            tried = _skill_model_path(args, skill)
+            raise CLIError(
+                "--goal-xyz needs the skill's model"
+                + (f" ({tried} not found" if tried else " (the skill names none")
+                + "; pass --model)"
+            )
         goal = goal_from_xyz(skill, model, args.goal_xyz, frame=args.goal_frame)
     t, q = tw.rollout(skill, start=args.start, goal=goal, duration=args.duration, dt=args.dt)
     if not (np.isfinite(t).all() and np.isfinite(q).all()):
@@ -579,10 +584,15 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
         # every robot joint, held ones at their value, so a controller can play it as it is
         write_csv(out, names, data)
         kind = "samples"
+    # only a stretch that was applied is said to be (a controller may be fed the file on
+    # the strength of this line); otherwise the factor needed and the flag that applies it
     stretched = (
         ""
         if traj.check is None or traj.check.factor <= 1
-        else (f" (stretched x{traj.check.factor:.2f} to respect the joint limits)")
+        else f" (stretched x{traj.check.factor:.2f} to respect the joint limits)"
+        if args.respect_limits
+        else f" (NOT within the joint limits: x{traj.check.factor:.2f} slower would be; "
+        "--respect-limits applies it)"
     )
     print(f"{t.size} {kind} over {traj.t[-1]:.3f} s written to {out}{stretched}")
     _print_rollout_estimate(
@@ -591,11 +601,31 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
     return 0
 
 
+def _relative_to(model: str | Path, skill_file: Path) -> str:
+    """The model's path as the skill file records it: relative to the skill's folder
+    (where :func:`_skill_model` looks), so the pair can be moved together."""
+    try:
+        return os.path.relpath(os.path.abspath(model), os.path.abspath(skill_file.parent))
+    except ValueError:  # another drive (Windows): no relative path
+        return os.path.abspath(model)
+
+
+def _skill_model_path(args: argparse.Namespace, skill: Any) -> Path | None:
+    """--model as given, else the skill's ``model`` entry beside the skill file (a
+    relative entry is relative to the skill's folder, never to the current one)."""
+    if args.model:
+        return Path(args.model)
+    if not skill.model:
+        return None
+    p = Path(skill.model)
+    return p if p.is_absolute() else Path(args.skill).parent / p
+
+
 def _skill_model(args: argparse.Namespace, skill: Any) -> Any:
     from lpalfd.transfer.model import TransferModel
 
-    path = args.model or skill.model
-    if not path or not Path(path).is_file():
+    path = _skill_model_path(args, skill)
+    if path is None or not path.is_file():
         return None
     return TransferModel.load(path)
 

@@ -104,6 +104,10 @@ class SkillDemo:
             kind = get_str(d, "kind", w, default="task", choices=("task", "joint"))
             outside = get_float(d, "outside_workspace_m", w, default=0.0, minimum=0.0)
             n_clipped = get_int(d, "n_clipped", w, default=0, minimum=0)
+            # the figures and the command line print these: numbers, or a traceback there
+            for key in NUMERIC_EXTRAS:
+                if key in d:
+                    get_float(d, key, w, minimum=0.0)
         except ConfigError as exc:
             raise FileFormatError(str(exc)) from None
         return cls(
@@ -116,6 +120,23 @@ class SkillDemo:
             extra={k: v for k, v in d.items() if k not in known},
             **paths,
         )
+
+
+#: Numbers (>= 0) a skill's demonstration may hold beside its arrays (make_skill's).
+NUMERIC_EXTRAS = (
+    "estimated_error_m",
+    "estimated_error_max_m",
+    "estimated_error_uncertainty_m",
+    "lpa_estimated_error_m",
+    "refine_posture_change_rad",
+    "max_distance_to_babbling",
+    "fraction_outside_babbled_region",
+    "n_outside_babbled_region",
+    "rollout_vs_transfer_rad_max",
+    "rollout_vs_transfer_m",
+    "rollout_vs_transfer_max_m",
+    "dmp_n_basis",
+)
 
 
 @dataclass
@@ -260,8 +281,13 @@ class Skill:
             raise FileFormatError(
                 f"{where} is not an lpalfd skill file (written by 'lpalfd transfer')"
             )
-        if doc.get("version") not in _READS:
-            raise FileFormatError(f"{where}: unsupported skill version {doc.get('version')!r}")
+        version = doc.get("version")
+        # True == 1 in Python: a bool is no version
+        if isinstance(version, bool) or version not in _READS:
+            raise FileFormatError(
+                f"{where}: unsupported skill version {version!r}; this lpalfd reads "
+                f"versions {list(_READS)}"
+            )
         for key in ("joints", "joint_ranges", "dmp", "demonstrations", "alignment"):
             if key not in doc:
                 raise FileFormatError(f"{where}: the skill file has no {key!r} entry")
@@ -307,13 +333,17 @@ class Skill:
         if not dmp.is_fitted or dmp.n_dims != n:
             raise FileFormatError(f"{where}: the DMP does not drive the {n} joints {joints}")
         demos = doc["demonstrations"]
-        if not isinstance(demos, list):
-            raise FileFormatError(f"{where}: 'demonstrations' must be a list")
+        if not isinstance(demos, list) or not demos:
+            # a skill is made of at least one (make_skill); rollouts compare with the first
+            raise FileFormatError(
+                f"{where}: 'demonstrations' must be a list of at least one demonstration"
+            )
         summary = doc.get("model_summary") or {}
         if not isinstance(summary, dict):
             raise FileFormatError(f"{where}: 'model_summary' must be an object")
         if not isinstance(doc.get("model", ""), str):
             raise FileFormatError(f"{where}: 'model' must be a file name (a string)")
+        fixed, order, limits = _controller_entries(doc, list(joints), where)
         return cls(
             joints=list(joints),
             lower=lower,
@@ -324,12 +354,9 @@ class Skill:
             demonstrations=[SkillDemo.from_dict(d, n, where) for d in demos],
             model=str(doc.get("model", "")),
             model_summary=dict(summary),
-            fixed={str(k): float(v) for k, v in dict(doc.get("fixed_joints") or {}).items()},
-            order=[str(o) for o in doc.get("all_joints") or []],
-            limits={
-                str(k): {str(j): float(v) for j, v in dict(d).items()}
-                for k, d in dict(doc.get("limits") or {}).items()
-            },
+            fixed=fixed,
+            order=order,
+            limits=limits,
         )
 
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -360,6 +387,96 @@ class Skill:
         # strict: NaN/Infinity tokens, duplicated keys, deep nesting and huge files refused
         doc = read_json(p, "skill file")
         return cls.from_dict(doc, str(p))
+
+
+#: The kinds of joint limits a skill file may hold (rad/s, rad/s^2).
+LIMIT_KINDS = ("velocity", "acceleration")
+
+
+def _controller_entries(
+    doc: dict[str, Any], joints: list[str], where: str
+) -> tuple[dict[str, float], list[str], dict[str, dict[str, float]]]:
+    """``fixed_joints``, ``all_joints`` and ``limits`` of a skill document, checked.
+
+    A hand-edited file must not change the trajectory silently: a held joint that is
+    also a moving one (it would be written constant), an ``all_joints`` that is not
+    exactly the moving and held joints (a column left out or written twice), a value
+    that is not a finite number, a limit for an unknown joint or kind.
+    """
+    from lpalfd.io.values import _got, get_float
+
+    raw_fixed = doc.get("fixed_joints") or {}
+    if not isinstance(raw_fixed, dict):
+        raise FileFormatError(
+            f"{where}: 'fixed_joints' must be an object joint -> value (rad or m), "
+            f"{_got(raw_fixed)}"
+        )
+    fixed: dict[str, float] = {}
+    for name in raw_fixed:
+        if name in joints:
+            raise FileFormatError(
+                f"{where}: fixed_joints {name!r} is a moving joint of the skill ('joints'); "
+                "a joint is either moving or held"
+            )
+        try:
+            fixed[name] = get_float(raw_fixed, name, f"{where}: fixed_joints")
+        except ConfigError as exc:
+            raise FileFormatError(str(exc)) from None
+    moving_and_held = [*joints, *fixed]
+    raw_order = doc.get("all_joints")
+    order: list[str] = []
+    if raw_order is not None and raw_order != []:
+        if not isinstance(raw_order, list) or not all(isinstance(o, str) for o in raw_order):
+            raise FileFormatError(
+                f"{where}: 'all_joints' must be a list of joint names, {_got(raw_order)}"
+            )
+        repeated = sorted({o for o in raw_order if raw_order.count(o) > 1})
+        unknown = [o for o in raw_order if o not in moving_and_held]
+        missing = [j for j in moving_and_held if j not in raw_order]
+        if repeated or unknown or missing:
+            what = (
+                f"repeats {repeated}"
+                if repeated
+                else f"names {unknown}, which is neither moving nor held"
+                if unknown
+                else f"leaves out {missing}"
+            )
+            raise FileFormatError(
+                f"{where}: 'all_joints' {what}; it must order exactly the moving and held "
+                f"joints {moving_and_held}"
+            )
+        order = list(raw_order)
+    raw_limits = doc.get("limits") or {}
+    if not isinstance(raw_limits, dict):
+        raise FileFormatError(
+            f"{where}: 'limits' must be an object {{'velocity': {{joint: rad/s}}, "
+            f"'acceleration': {{joint: rad/s^2}}}}, {_got(raw_limits)}"
+        )
+    limits: dict[str, dict[str, float]] = {}
+    for kind, per_joint in raw_limits.items():
+        if kind not in LIMIT_KINDS:
+            raise FileFormatError(
+                f"{where}: unknown limits kind {kind!r}; kinds: {list(LIMIT_KINDS)}"
+            )
+        if not isinstance(per_joint, dict):
+            raise FileFormatError(
+                f"{where}: limits.{kind} must be an object joint -> value, {_got(per_joint)}"
+            )
+        bad = [j for j in per_joint if j not in moving_and_held]
+        if bad:
+            raise FileFormatError(
+                f"{where}: limits.{kind} names {bad[0]!r}, not a joint of the skill "
+                f"{moving_and_held}"
+            )
+        try:
+            limits[kind] = {
+                j: get_float(per_joint, j, f"{where}: limits.{kind}", minimum=0.0,
+                             min_inclusive=False)
+                for j in per_joint
+            }  # fmt: skip
+        except ConfigError as exc:
+            raise FileFormatError(str(exc)) from None
+    return fixed, order, limits
 
 
 def make_skill(
