@@ -40,6 +40,7 @@ __all__ = [
     "MAX_N_BASIS",
     "MAX_ROLLOUT_SAMPLES",
     "MAX_TEXT_FILE_BYTES",
+    "MAX_TRAJECTORY_SECONDS",
     "NpyHeader",
     "available_memory_bytes",
     "check_depth",
@@ -54,6 +55,8 @@ __all__ = [
 
 #: Samples of one rollout / reproduced trajectory (``duration / dt``): 1000 s at 1 kHz.
 MAX_ROLLOUT_SAMPLES = 1_000_000
+#: Duration (s) of a trajectory stretched to respect joint limits (a day).
+MAX_TRAJECTORY_SECONDS = 86_400
 #: Babbling samples (``babble -n``, rows of a babbling file).
 MAX_BABBLING_SAMPLES = 2_000_000
 #: Motion values of one BVH file (frames x channels; 10 minutes of a 60-joint skeleton at

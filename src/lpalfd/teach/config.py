@@ -331,6 +331,14 @@ def parse_config(
                 f"{where}: [home] {teacher_key[0]} has {h.size} values, the teacher has "
                 f"{arm.n_joints} joints"
             )
+        outside = (h < arm.lower - 1e-9) | (h > arm.upper + 1e-9)
+        if outside.any():
+            j = int(np.argmax(outside))
+            raise ConfigError(
+                f"{where}: [home] {teacher_key[0]}[{j}] ({arm.joint_names[j]}) = {h[j]:g} rad is "
+                f"outside the teacher's range [{arm.lower[j]:.4g}, {arm.upper[j]:.4g}] "
+                "(radians)"
+            )
         cfg.teacher_home = h
         cfg.robot_home = None if auto else mapping.forward(h)[0]
     elif "robot" in home:
@@ -388,9 +396,12 @@ def parse_config(
     cfg.workspace_tolerance = get_float(
         fit, "workspace_tolerance", w, default=defaults.OUTSIDE_TOLERANCE, minimum=0.0
     )
+    # metres: above a centimetre the correspondences are not a posture's (1e300 passed
+    # every held-out check with "0.00 mm")
     cfg.ik_tol = get_float(
-        fit, "ik_tol", w, default=defaults.CORRESPONDENCE_IK_TOL, minimum=0.0, min_inclusive=False
-    )
+        fit, "ik_tol", w, default=defaults.CORRESPONDENCE_IK_TOL, minimum=0.0,
+        min_inclusive=False, maximum=MAX_IK_TOL,
+    )  # fmt: skip
     cfg.time_alignment = get_str(
         fit, "time_alignment", w, default=defaults.TIME_ALIGNMENT, choices=("dtw", "none")
     )
@@ -444,7 +455,9 @@ def _parse_lpa(sec: dict[str, Any], w: str) -> dict[str, Any]:
         )
     if "memory_limit_gb" in sec:
         # the fit refuses (one line) when it estimates needing more than this
-        gb = get_float(sec, "memory_limit_gb", w, minimum=0.0, min_inclusive=False)
+        gb = get_float(
+            sec, "memory_limit_gb", w, minimum=0.0, min_inclusive=False, maximum=MAX_MEMORY_GB
+        )
         out["memory_limit"] = int(gb * 2**30)
     return out
 
@@ -466,7 +479,11 @@ def _parse_dmp(sec: dict[str, Any], w: str) -> dict[str, Any]:
         out["oversample"] = get_int(sec, "oversample", w, minimum=1, maximum=MAX_OVERSAMPLE)
     for key in ("alpha_z", "beta_z", "alpha_x"):
         if key in sec:
-            out[key] = get_float(sec, key, w, minimum=0.0, min_inclusive=False)
+            # gains (1/s); the paper's are 25, 6.25 and 1: 1e300 failed as "give times in
+            # seconds", far from the key
+            out[key] = get_float(
+                sec, key, w, minimum=0.0, min_inclusive=False, maximum=MAX_DMP_GAIN
+            )
     for key in ("span_tol", "regularization"):
         if key in sec:
             out[key] = get_float(sec, key, w, minimum=0.0)
@@ -591,6 +608,19 @@ def _identity_mapping(n_robot: int, n_teacher: int) -> PostureMapping:
     return PostureMapping(m, name="placeholder (auto)")
 
 
+#: [fit] ik_tol above this (m) is refused: the correspondences would be anything.
+MAX_IK_TOL = 0.01
+#: [lpa] memory_limit_gb above this is refused (a petabyte; 1e300 overflowed).
+MAX_MEMORY_GB = 1e6
+#: [robot] velocity_limits / acceleration_limits (rad/s, rad/s^2) outside this are refused:
+#: 1e-300 stretched a rollout to 1.7e300 s.
+LIMIT_RANGE = (1e-3, 1e4)
+#: [dmp] alpha_z / beta_z / alpha_x above this are refused.
+MAX_DMP_GAIN = 1e4
+#: |entries| of a [posture_mapping] matrix (a coefficient or an offset in rad).
+MAX_MAPPING_VALUE = 100.0
+
+
 def _parse_limits(
     robot: dict[str, Any], key: str, order: list[str], where: str
 ) -> dict[str, float] | None:
@@ -611,12 +641,17 @@ def _parse_limits(
         )
     out = {}
     for j, lim in v.items():
+        lo, hi = LIMIT_RANGE
         if (
             isinstance(lim, bool)
             or not isinstance(lim, (int, float))
-            or not (np.isfinite(lim) and lim > 0)
+            or not (np.isfinite(lim) and lo <= lim <= hi)
         ):
-            raise ConfigError(f"{where}: [robot] {key}.{j} must be a number > 0, got {lim!r}")
+            unit = "rad/s (or m/s)" if key.startswith("velocity") else "rad/s^2 (or m/s^2)"
+            raise ConfigError(
+                f"{where}: [robot] {key}.{j} must be a number in [{lo:g}, {hi:g}] {unit}, "
+                f"got {lim!r}"
+            )
         out[str(j)] = float(lim)
     return out
 
@@ -763,14 +798,39 @@ def _parse_mapping_form(sec: dict[str, Any], n_teacher: int, where: str) -> Post
             if len({len(r) for r in m}) != 1:
                 raise ConfigError(f"matrix rows have different lengths {[len(r) for r in m]}")
             rows = [
-                get_list_of({f"matrix[{i}]": r}, f"matrix[{i}]", w, float) for i, r in enumerate(m)
-            ]
-            return PostureMapping(np.asarray(rows, dtype=float), name="config")
+                get_list_of(
+                    {f"matrix[{i}]": r}, f"matrix[{i}]", w, float,
+                    minimum=-MAX_MAPPING_VALUE, maximum=MAX_MAPPING_VALUE,
+                )
+                for i, r in enumerate(m)
+            ]  # fmt: skip
+            matrix = np.asarray(rows, dtype=float)
+            if matrix.shape[0] > 1 and matrix.shape[1] > 1 and not np.any(matrix[:-1, :-1]):
+                # every teacher posture -> one robot posture: nothing to learn from (a zero
+                # matrix was fitted to a 1e14 scale and a 1e16 mm error, exit 0)
+                raise ConfigError(
+                    "matrix maps every teacher posture to the same robot posture (its "
+                    "joint columns are all zero); hold joints with [robot] fixed instead"
+                )
+            return PostureMapping(matrix, name="config")
         if "robot" in sec:
             return PostureMapping.for_robot(get_str(sec, "robot", w))
+        perm = get_list_of(sec, "permutation", w, int, minimum=-1)
+        used = [p for p in perm if p >= 0]
+        if len(set(used)) != len(used):
+            raise ConfigError(
+                f"permutation {perm} repeats a teacher joint; one teacher joint drives at "
+                "most one robot joint here (write a matrix for more)"
+            )
+        signs = get_list_of(sec, "signs", w, float, default=None)
+        if signs is not None and any(sg == 0 for sg in signs):
+            raise ConfigError(
+                f"signs {signs} has a 0 (a held joint): write permutation -1 for it and its "
+                "value in offsets"
+            )
         return PostureMapping.from_permutation(
-            get_list_of(sec, "permutation", w, int, minimum=0),
-            get_list_of(sec, "signs", w, float, default=None),
+            perm,
+            signs,
             get_list_of(sec, "offsets", w, float, default=None),
             n_source=n_teacher,
             name="config",

@@ -143,5 +143,16 @@ def controller_trajectory(
             joint_names=names,
             action="stretch" if respect else "warn",
         )
+        if respect and check.factor > 1:
+            from lpalfd.io.limits import MAX_TRAJECTORY_SECONDS, check_size
+
+            # a limit of 1e-300 rad/s stretched a rollout to 1.7e300 s, exit 0
+            check_size(
+                float(ta[-1] - ta[0]),
+                f"the trajectory stretched x{check.factor:.3g} to respect the joint limits "
+                "(are they in rad/s, rad/s^2?)",
+                maximum=MAX_TRAJECTORY_SECONDS,
+                unit="s",
+            )
     qd, qdd = joint_derivatives(ta, q_all)
     return ControllerTrajectory(ta, list(names), q_all, qd, qdd, check)
