@@ -23,7 +23,19 @@ __all__ = [
     "check_positive",
     "check_random_state",
     "read_npz",
+    "reject_masked",
 ]
+
+
+def reject_masked(x: Any, name: str) -> None:
+    """Refuse a numpy masked array with masked entries (``np.asarray`` drops the mask:
+    the masked values, often fill garbage, would be used as data)."""
+    if isinstance(x, np.ma.MaskedArray) and np.ma.getmaskarray(x).any():
+        n = int(np.ma.getmaskarray(x).sum())
+        raise DataError(
+            f"{name} is a masked array with {n} masked entries; lpalfd does not honour masks: "
+            f"drop those samples or fill them first (x.filled(value), x[~x.mask.any(axis=1)])"
+        )
 
 
 def as_float_array(
@@ -62,6 +74,7 @@ def as_float_array(
     ValueError
         If ``x`` is not numeric, has the wrong shape or holds NaN/inf.
     """
+    reject_masked(x, name)
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:

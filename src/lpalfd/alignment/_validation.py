@@ -18,10 +18,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import validate_data
 
-from lpalfd._checks import check_positive
+from lpalfd._checks import check_positive, reject_masked
 from lpalfd.exceptions import ConfigError, DataError
 
 __all__ = ["check_choice", "check_param", "validate_fit", "validate_predict"]
+
+
+#: Largest |value| a training array may hold: its squares and sums stay finite.
+MAX_ABS_VALUE = 1e100
 
 
 def _one_line(msg: str) -> str:
@@ -29,13 +33,35 @@ def _one_line(msg: str) -> str:
 
 
 def validate_fit(
-    est: Any, X: ArrayLike, y: ArrayLike
+    est: Any, X: ArrayLike, y: ArrayLike, *, min_samples: int = 1
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Validate paired ``(N, d_s)`` / ``(N, d_t)`` training arrays, set ``n_features_in_``."""
+    """Validate paired ``(N, d_s)`` / ``(N, d_t)`` training arrays, set ``n_features_in_``.
+
+    Masked arrays with masked entries are refused (the mask would be dropped), and so are
+    values beyond :data:`MAX_ABS_VALUE` (their squares overflow in the covariances).
+    """
+    reject_masked(X, "X (source domain)")
+    reject_masked(y, "y (target domain)")
     try:
-        xs, xt = validate_data(est, X, y, multi_output=True, y_numeric=True, dtype=np.float64)
+        xs, xt = validate_data(
+            est,
+            X,
+            y,
+            multi_output=True,
+            y_numeric=True,
+            dtype=np.float64,
+            ensure_min_samples=min_samples,
+        )
     except ValueError as exc:
         raise DataError(_one_line(str(exc))) from None
+    for arr, name in ((xs, "X (source domain)"), (xt, "y (target domain)")):
+        big = float(np.max(np.abs(arr))) if arr.size else 0.0
+        if big > MAX_ABS_VALUE:
+            # squared in the covariances: numpy's LinAlgError ("did not converge") otherwise
+            raise DataError(
+                f"{name} holds values up to {big:.3g}, beyond +-{MAX_ABS_VALUE:g}; rescale "
+                "it (wrong units?)"
+            )
     if xt.ndim != 2:
         # Domains are vector sets: a 1-D target would silently become one column.
         raise DataError(
@@ -47,6 +73,7 @@ def validate_fit(
 
 def validate_predict(est: Any, X: ArrayLike) -> NDArray[np.float64]:
     """Validate an ``(M, n_features_in_)`` query (``M = 0`` allowed)."""
+    reject_masked(X, "X")
     try:
         xs = validate_data(est, X, reset=False, dtype=np.float64, ensure_min_samples=0)
     except ValueError as exc:

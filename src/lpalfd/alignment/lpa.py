@@ -719,7 +719,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             On non-finite, mismatched or non-2-D inputs.
         """
         self._check_params()
-        xs, xt = validate_fit(self, X, y)
+        # a local alignment of one sample is none (its clusters need n_min >= 2 points)
+        xs, xt = validate_fit(self, X, y, min_samples=2)
         # Every linear-algebra call in fit works on tiny (d x d) matrices or small
         # clusters, where BLAS/OpenMP threads only add overhead, and on a loaded machine
         # oversubscription slowed fit down by ~8x in our measurements: run it serially.

@@ -219,7 +219,10 @@ def _numeric(v: NDArray[Any], p: Path, name: str) -> NDArray[np.float64]:
 
 
 def _read_npz_table(p: Path, what: str, min_rows: int) -> Table:
-    check_npz(p, f"{what} file")
+    headers = check_npz(p, f"{what} file")
+    # the CSV reader's bound, from the headers before any array is loaded
+    rows = max((h.shape[0] for h in headers.values() if h.shape), default=0)
+    check_size(rows, f"{p}: the number of rows", maximum=MAX_BABBLING_SAMPLES)
     arrays = read_npz(p, f"{what} file")
     cols: list[str] = []
     data: list[NDArray[np.float64]] = []

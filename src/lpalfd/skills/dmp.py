@@ -511,6 +511,8 @@ class DMP:
     @staticmethod
     def _as_dts(dt: float | Sequence[float], n: int) -> list[float]:
         if not isinstance(dt, str) and isinstance(dt, Sequence | np.ndarray):
+            if np.asarray(dt).dtype == bool or any(isinstance(v, bool | np.bool_) for v in dt):
+                raise DataError(f"dt must be a number or a list of numbers (s), got {dt!r}")
             try:
                 dts = list(np.asarray(dt, dtype=float).ravel())
             except (TypeError, ValueError):
