@@ -28,16 +28,27 @@ SRC = str(Path(__file__).parents[2] / "src")
 ENV = {**os.environ, "PYTHONPATH": os.pathsep.join([SRC, os.environ.get("PYTHONPATH", "")])}
 LPALFD = [sys.executable, "-m", "lpalfd.cli.main"]
 
+# The API user's script. Its imports run with SIGTERM/SIGHUP blocked: a signal that lands
+# while a compiled module initialises (numpy's, on a loaded machine) reaches Python
+# wrapped in an ImportError whose traceback is the import machinery's, not the saves'
+# under test (the command line unwraps it: cli.main._signal_in_chain). A signal before
+# the first line gets the default action (-SIGTERM, nothing written); one during the
+# imports is delivered when they are done, inside the try: exit 143. Either way the
+# checks on disk apply.
 API_SAVER = textwrap.dedent(
     """
+    import signal
     import sys
+
+    held = {signal.SIGTERM, signal.SIGHUP}
+    signal.pthread_sigmask(signal.SIG_BLOCK, held)
     from lpalfd.cli._signals import Terminated, install_signal_handlers
+    from lpalfd.transfer.model import TransferModel
+    from lpalfd.transfer.skill import Skill
 
     install_signal_handlers()
     try:
-        from lpalfd.transfer.model import TransferModel
-        from lpalfd.transfer.skill import Skill
-
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)  # a pending signal raises here
         model = TransferModel.load(sys.argv[1])
         skill = Skill.load(sys.argv[2])
         for i in range(10_000):
