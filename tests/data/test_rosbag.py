@@ -284,3 +284,59 @@ def test_pairs_are_within_tolerance_and_one_to_one(tj, tp, tol) -> None:
     assert np.all(np.abs(tj[ij] - tp[ip]) <= tol)
     assert len(set(ij.tolist())) == ij.size and len(set(ip.tolist())) == ip.size
     assert np.all(np.diff(ip) > 0)
+
+
+def test_damaged_bag_is_one_line(tmp_path) -> None:
+    """Flipped bytes: rosbags' ReaderError / AnyReaderError / AssertionError /
+    UnicodeDecodeError were tracebacks (issue 26; 23 of 40 such files before)."""
+    from lpalfd.exceptions import LpalfdError
+
+    write_bag(tmp_path / "b.bag", "ros1")
+    good = (tmp_path / "b.bag").read_bytes()
+    refused = 0
+    for seed in range(12):
+        data = bytearray(good)
+        rng = np.random.default_rng(seed)
+        for i in rng.integers(0, len(data), (1, 5, 50, 400)[seed % 4]):
+            data[i] ^= 0xFF
+        (tmp_path / "bad.bag").write_bytes(bytes(data))
+        try:
+            read_bag_babbling(tmp_path / "bad.bag", pose_topic="/ee", tolerance=TOL)
+        except LpalfdError as exc:  # anything else fails the test with its traceback
+            assert "bad.bag" in str(exc) and "\n" not in str(exc), str(exc)
+            refused += 1
+    assert refused >= 8
+
+
+def test_absurd_joint_value_named(tmp_path, monkeypatch) -> None:
+    """A 1e300 joint value fitted, then crashed at the save (issue 26)."""
+    here = __import__(__name__)
+    real = q_of
+
+    def spiked(t):
+        q = real(t)
+        q[:, 2] = np.where(np.abs(t - 1.5) < 0.005, 1e300, q[:, 2])
+        return q
+
+    monkeypatch.setattr(here, "q_of", spiked)
+    write_bag(tmp_path / "b2", "ros2")
+    with pytest.raises(DataError, match=rf"joint position '{NAMES[2]}' = 1e\+300 is beyond"):
+        read_bag_babbling(tmp_path / "b2", pose_topic="/ee", tolerance=TOL)
+
+
+def test_still_bag_joint_named(tmp_path, monkeypatch) -> None:
+    """A joint that never moves: named, not 'joint 1' (issue 26)."""
+    from lpalfd.teach.workflow import read_robot_babbling
+
+    here = __import__(__name__)
+    real = q_of
+
+    def still(t):
+        q = real(t)
+        q[:, 1] = 0.3
+        return q
+
+    monkeypatch.setattr(here, "q_of", still)
+    write_bag(tmp_path / "b3", "ros2")
+    with pytest.raises(DataError, match=rf"joint column '{NAMES[1]}' does not move"):
+        read_robot_babbling(tmp_path / "b3", NAMES, bag={"pose_topic": "/ee", "tolerance": TOL})

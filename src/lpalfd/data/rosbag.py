@@ -25,7 +25,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lpalfd.data.units import check_units
-from lpalfd.exceptions import ConfigError, DataError, FileFormatError, LpalfdWarning
+from lpalfd.exceptions import (
+    ConfigError,
+    DataError,
+    FileFormatError,
+    LpalfdError,
+    LpalfdWarning,
+)
 
 __all__ = [
     "PAIRINGS",
@@ -213,8 +219,16 @@ def read_bag_babbling(
             raise ConfigError(
                 f"{p}: {pose_topic!r} is a TF topic: pass child_frame=<end-effector frame>"
             )
-        names, qs, tj_head, tj_log = _read_joints(reader, joint_topic, joints, p)
-        xs, tp_head, tp_log = _read_poses(reader, pose_topic, child_frame, p)
+        try:
+            names, qs, tj_head, tj_log = _read_joints(reader, joint_topic, joints, p)
+            xs, tp_head, tp_log = _read_poses(reader, pose_topic, child_frame, p)
+        except LpalfdError:
+            raise
+        except Exception as exc:  # rosbags' reader / deserialiser on a damaged file
+            raise FileFormatError(
+                f"{p}: damaged ROS bag (reading {joint_topic!r} / {pose_topic!r}): "
+                f"{type(exc).__name__}: {' '.join(str(exc).split())[:200]}"
+            ) from None
     finally:
         reader.close()
     unstamped = topics[pose_topic] in UNSTAMPED_TYPES
@@ -261,6 +275,19 @@ def read_bag_babbling(
     return q, x, names
 
 
+def _check_magnitude(a: np.ndarray, names: Sequence[str], topic: str, p: Path, what: str) -> None:
+    """The babbling files' bound (a 1e300 fitted, then failed at the save)."""
+    from lpalfd.io.tables import MAX_ABS_VALUE
+
+    big = np.abs(a) > MAX_ABS_VALUE
+    if big.any():
+        i, j = (int(v) for v in np.argwhere(big)[0])
+        raise DataError(
+            f"{p}: {topic!r} message {i}: {what} {names[j]!r} = {a[i, j]:g} is beyond "
+            f"+-{MAX_ABS_VALUE:g} (a damaged message or wrong units?)"
+        )
+
+
 def _read_joints(reader, topic: str, joints: Sequence[str] | None, p: Path):
     conns = [c for c in reader.connections if c.topic == topic]
     names: list[str] | None = list(joints) if joints is not None else None
@@ -292,6 +319,7 @@ def _read_joints(reader, topic: str, joints: Sequence[str] | None, p: Path):
     if not np.isfinite(q).all():
         i = int(np.argmax(~np.isfinite(q).all(axis=1)))
         raise DataError(f"{p}: {topic!r} message {i} has NaN/inf joint positions")
+    _check_magnitude(q, names, topic, p, "joint position")
     return names, q, np.asarray(t_head), np.asarray(t_log)
 
 
@@ -319,4 +347,5 @@ def _read_poses(reader, topic: str, child_frame: str | None, p: Path):
     if not np.isfinite(x).all():
         i = int(np.argmax(~np.isfinite(x).all(axis=1)))
         raise DataError(f"{p}: {topic!r} message {i} has a NaN/inf position")
+    _check_magnitude(x, ["x", "y", "z"], topic, p, "position")
     return x, np.asarray(t_head), np.asarray(t_log)

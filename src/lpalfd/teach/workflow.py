@@ -311,6 +311,10 @@ def read_robot_babbling(
             )
         q, x, _ = read_bag_babbling(p, joints=list(joints), **opts)
         table = None
+        from lpalfd.io.tables import _check_moving
+
+        # by name, as a babbling CSV's (the learned model's check said "joint 1")
+        _check_moving(q, list(joints), f"{p} {opts.get('joint_topic', '/joint_states')}")
     else:
         q, x, table = read_babbling(p, joints, drop_invalid=drop_invalid, position=position)
     check_units(x, list(position), "position", source=str(p))
