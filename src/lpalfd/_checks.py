@@ -127,7 +127,12 @@ def check_random_state(seed: Any) -> np.random.Generator:
     """Turn ``None``, an int or a Generator into a ``numpy.random.Generator``."""
     if isinstance(seed, np.random.Generator):
         return seed
+    if isinstance(seed, (bool, np.bool_)):
+        raise DataError(f"random_state must be None, an int or a numpy Generator, got {seed!r}")
     if seed is None or isinstance(seed, (int, np.integer)):
+        if seed is not None and seed < 0:
+            # numpy's bare "expected non-negative integer" names no argument
+            raise DataError(f"random_state must be a non-negative int (a seed), got {seed!r}")
         return np.random.default_rng(seed)
     if isinstance(seed, np.random.RandomState):
         return np.random.default_rng(seed.randint(0, 2**31 - 1))

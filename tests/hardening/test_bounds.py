@@ -68,3 +68,14 @@ def test_stretch_to_absurd_limits_is_refused(teach_files):
     assert ok.check.factor > 1 and ok.t[-1] > t[-1]
     with pytest.raises(ResourceLimitError, match=r"stretched x.*exceeds the limit of 86_400 s"):
         controller_trajectory(skill, t, q, velocity_limits=1e-300, respect=True)
+
+
+def test_demo_in_milliseconds_refused(workdir, cli):
+    """t in ms (dt = 10 "s") was a skill 1000x too slow, exit 0."""
+    from conftest import demo_points, write_demo
+
+    write_demo(workdir / "ms.csv", demo_points(), dt=10.0)
+    before = snapshot(workdir)
+    res = cli("transfer", workdir / "model.npz", workdir / "ms.csv", "-o", workdir / "s2.json")
+    assert_user_error(res, "ms.csv", "sampling period of 10 s", "milliseconds?")
+    assert snapshot(workdir) == before

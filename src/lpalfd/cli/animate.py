@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from lpalfd.cli._types import integer
+
 
 def register(subparsers: Any) -> None:
     """Add the ``animate`` command."""
@@ -18,10 +20,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--urdf", required=True, help="the robot's URDF (or a shipped arm: pr2, meka)")
     p.add_argument("--base", help="base link of the chain")
     p.add_argument("--tip", help="tip link")
-    p.add_argument("--demo", type=int, default=0, help="which demonstration (index)")
-    p.add_argument("--fps", type=int, default=20, help="frames per second")
+    p.add_argument("--demo", type=integer, default=0, help="which demonstration (index)")
+    p.add_argument("--fps", type=integer, default=20, help="frames per second")
     p.add_argument(
-        "--frames", type=int, default=60, help="frames drawn (default 60; each takes ~0.1-0.3 s)"
+        "--frames",
+        type=integer,
+        default=60,
+        help="frames drawn (default 60; each takes ~0.1-0.3 s)",
     )
     p.add_argument("-o", "--output", required=True, help="GIF file to write")
     p.set_defaults(func=_cmd_animate)

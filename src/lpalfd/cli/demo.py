@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from lpalfd.cli._types import integer
 from lpalfd.exceptions import ConfigError
 
 
@@ -87,10 +88,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", type=Path, default=Path("lpalfd-demo"), help="output folder")
     p.add_argument("--shapes", default=None, help="comma list of LASA shapes (default: 5)")
-    p.add_argument("--demos", type=int, default=3, help="demonstrations per shape")
-    p.add_argument("--samples", type=int, default=3000, help="babbling samples per robot")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--jobs", type=int, default=1, help="parallel workers (one per robot)")
+    p.add_argument("--demos", type=integer, default=3, help="demonstrations per shape")
+    p.add_argument("--samples", type=integer, default=3000, help="babbling samples per robot")
+    p.add_argument("--seed", type=integer, default=0)
+    p.add_argument("--jobs", type=integer, default=1, help="parallel workers (one per robot)")
     p.add_argument("--backend", choices=("loky", "dask", "ray"), default="loky",
                    help="joblib backend (dask/ray: a cluster; same numbers)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true")

@@ -20,7 +20,9 @@ import argparse
 import errno
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
+from typing import Any
 
 from lpalfd.exceptions import LpalfdError
 
@@ -89,6 +91,15 @@ def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
 
     restore = install_signal_handlers()
     command = "lpalfd"
+    shown = warnings.showwarning
+
+    def one_line(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+        # a warning no command wraps (a library's, numpy's) is one line too, without the
+        # two-line source excerpt Python prints
+        print(f"{command}: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+    if at_exit:  # the lpalfd process; in-process callers keep their warning machinery
+        warnings.showwarning = one_line
     try:
         # inside the handlers: Ctrl-C while the modules load is one line too
         parser = build_parser()
@@ -135,6 +146,7 @@ def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
             raise
         return _signalled(command, sig)
     finally:
+        warnings.showwarning = shown
         if at_exit:
             ignore_signals()  # also after an error line: the process only has to exit
         else:

@@ -7,11 +7,14 @@ import sys
 import time
 from pathlib import Path
 
+from lpalfd.cli._types import integer
 from lpalfd.experiments import runner
 
 
 def _int_list(text: str) -> list[int]:
     try:
+        if not text.isascii() or "_" in text:  # int()/float() read "1_0" and "١٠"
+            raise ValueError(text)
         vals = [int(float(s)) for s in text.replace(" ", "").split(",") if s]
     except ValueError as exc:
         raise argparse.ArgumentTypeError(
@@ -36,15 +39,15 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--robots", type=_name_list, default=None, help="comma list (pr2,meka)")
     p.add_argument("--sizes", type=_int_list, default=None,
                    help=f"training sample sizes (default {','.join(map(str, runner.DEFAULT_SIZES))})")  # fmt: skip
-    p.add_argument("--runs", type=int, default=None, help="runs per size (default 5)")
-    p.add_argument("--seed", type=int, default=0, help="placement and babbling seed")
+    p.add_argument("--runs", type=integer, default=None, help="runs per size (default 5)")
+    p.add_argument("--seed", type=integer, default=0, help="placement and babbling seed")
     p.add_argument("--shapes", type=_name_list, default=None, metavar="A,B,...",
                    help="letters (or LASA shapes) to use (default: all)")  # fmt: skip
-    p.add_argument("--demos", type=int, default=5, help="demonstrations per letter (default 5)")
+    p.add_argument("--demos", type=integer, default=5, help="demonstrations per letter (default 5)")
     p.add_argument("--out", type=Path, default=Path("lpalfd-reproduce"), help="output folder")
     p.add_argument("--quick", action="store_true",
                    help="reduced run: 6 letters, sizes 1000,3000, 2 runs (< 2 min)")  # fmt: skip
-    p.add_argument("--jobs", type=int, default=1, help="parallel workers (joblib)")
+    p.add_argument("--jobs", type=integer, default=1, help="parallel workers (joblib)")
     p.add_argument("--backend", choices=runner.BACKENDS, default="loky",
                    help="joblib backend of the sweeps: loky (local processes, default), dask "
                    "(the current dask.distributed Client, or a local one with --jobs "
@@ -53,7 +56,7 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="protocols side by side: paper (as printed), ours (lpalfd's "
                    "defaults + refinement row), 0.1 (lpalfd 0.1's defaults); default "
                    "paper,ours")  # fmt: skip
-    p.add_argument("--refine-runs", type=int, default=1, metavar="K",
+    p.add_argument("--refine-runs", type=integer, default=1, metavar="K",
                    help="LPA + refinement rows (protocol ours) on the first K runs, largest "
                    "size only (default 1: refinement is ~45%% of the sweep's time per run)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")

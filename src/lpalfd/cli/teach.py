@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from lpalfd.cli._types import integer, number
 from lpalfd.exceptions import ConfigError as CLIError
 from lpalfd.transfer import defaults
 
@@ -37,8 +38,8 @@ def _fixed_joints(text: str) -> dict[str, float]:
 
 def _floats(text: str) -> list[float]:
     try:
-        return [float(v) for v in text.replace(",", " ").split()]
-    except ValueError:
+        return [number(v) for v in text.replace(",", " ").split()]
+    except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(
             f"expected comma-separated numbers, got {text!r}"
         ) from None
@@ -188,7 +189,7 @@ def _add_people_options(p: argparse.ArgumentParser) -> None:
         "factor to metres)",
     )  # fmt: skip
     g.add_argument(
-        "--lowpass", dest="lowpass_hz", type=float, help="low-pass cut-off (Hz) against jitter"
+        "--lowpass", dest="lowpass_hz", type=number, help="low-pass cut-off (Hz) against jitter"
     )
     g.add_argument(
         "--missing", choices=("error", "interpolate"),
@@ -294,7 +295,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--error-threshold",
-        type=float,
+        type=number,
         help="warn when the estimated mean error exceeds this (m; default 0.01)",
     )
     p.add_argument("demos", nargs="+", help="demonstration files (CSV, skeleton CSV, BVH, C3D)")
@@ -309,8 +310,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("skill", help="skill.json written by 'lpalfd transfer'")
     p.add_argument("--start", type=_floats, help="start posture (one value per robot joint)")
     p.add_argument("--goal", type=_floats, help="goal posture (one value per robot joint)")
-    p.add_argument("--duration", type=float, help="duration in seconds")
-    p.add_argument("--dt", type=float, help="sampling period in seconds")
+    p.add_argument("--duration", type=number, help="duration in seconds")
+    p.add_argument("--dt", type=number, help="sampling period in seconds")
     p.add_argument(
         "--model",
         help="model.npz, for the error estimate (default: the model the skill was made with)",
@@ -364,15 +365,15 @@ def register(subparsers: Any) -> None:
         help="joints held still, name=value,... (rad; default: [robot] fixed of --config)",
     )
     p.add_argument(
-        "-n", "--samples", type=int, default=defaults.BABBLE_SAMPLES, help="number of samples"
+        "-n", "--samples", type=integer, default=defaults.BABBLE_SAMPLES, help="number of samples"
     )
     p.add_argument("--home", type=_floats, help="home posture (default: [home] of --config)")
     p.add_argument("--config", help="robot.toml, for the home posture and joint order")
     p.add_argument(
-        "--spread", type=float, default=defaults.BABBLE_SPREAD, help="half-width (rad) around home"
+        "--spread", type=number, default=defaults.BABBLE_SPREAD, help="half-width (rad) around home"
     )
-    p.add_argument("--noise", type=float, default=0.0, help="position noise std (m)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--noise", type=number, default=0.0, help="position noise std (m)")
+    p.add_argument("--seed", type=integer, default=0)
     p.add_argument("-o", "--output", required=True, help="babbling CSV or NPZ")
     p.set_defaults(func=_cmd_simulate)
 

@@ -81,6 +81,12 @@ def resolve_output(path: StrPath, what: str = "output") -> tuple[Path, bool]:
     raw = os.fspath(path)
     if not str(raw).strip():
         raise LpalfdError(f"{what} path is empty; give a file name")
+    if str(raw).endswith(("/", os.sep)) and not os.path.isdir(raw):
+        # Path() drops the slash: "-o newdir/" wrote a file named "newdir"
+        raise LpalfdError(
+            f"{what} {_describe(raw)} ends with '/' (a folder) but no such folder exists; "
+            "give a file name (or create the folder and name a file in it)"
+        )
     p = Path(raw)
     if _FD_ALIAS.match(os.path.abspath(p)) and os.path.exists(p):
         return p, True

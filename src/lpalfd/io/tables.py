@@ -56,8 +56,9 @@ _MAX_LISTED = 8
 MAX_ABS_VALUE = 1e6
 #: A babbled joint whose range is narrower than this (radians) does not move.
 MIN_JOINT_RANGE = 1e-6
-#: Sampling period bounds of a demonstration (seconds): 1 MHz to one sample every 1000 s.
-DT_RANGE = (1e-6, 1e3)
+#: Sampling period bounds of a demonstration (seconds): 1 MHz to 1 Hz. A recording in
+#: milliseconds (dt = 10 "s" for 100 Hz) was read as a skill 1000x too slow.
+DT_RANGE = (1e-6, 1.0)
 
 
 @dataclass
@@ -141,6 +142,13 @@ def read_table(
             continue
         cells = [c.strip() for c in next(csv.reader([raw]))]
         if header is None:
+            seps = [c for c in (";", "\t", "|") if len(cells) == 1 and c in cells[0]]
+            if seps:
+                shown = {"\t": "tabs"}.get(seps[0], repr(seps[0]))
+                raise DataError(
+                    f"{p}: line {lineno}: the header {cells[0][:60]!r} is one column separated "
+                    f"by {shown}; lpalfd reads comma-separated values (t,x,y,z)"
+                )
             header, header_line = cells, lineno
             check_size(
                 len(cells), f"{p}: line {lineno}: the number of columns", maximum=MAX_COLUMNS
@@ -197,7 +205,9 @@ def _parse_row(cells: Sequence[str], header: Sequence[str]) -> tuple[list[float]
     for name, cell in zip(header, cells, strict=True):
         if cell == "":
             return [], f"column {name!r} is empty"
-        if "_" in cell:  # Python's float() reads "1_0" as 10: a CSV number has no "_"
+        # Python's float() reads "1_0" as 10 and Arabic-Indic / fullwidth digits as
+        # numbers: a CSV number is ASCII without "_"
+        if "_" in cell or not cell.isascii():
             return [], f"column {name!r}: {cell!r} is not a number"
         try:
             v = float(cell)
@@ -467,9 +477,13 @@ def read_demo(
     if not lo <= demo.dt <= hi:
         raise DataError(
             f"{table.path}: the time column t has a sampling period of {demo.dt:.4g} s; it "
-            f"must be between {lo:g} and {hi:g} s (t is in seconds)"
+            f"must be between {lo:g} and {hi:g} s (t is in seconds{_ms_hint(demo.dt)})"
         )
     return demo
+
+
+def _ms_hint(dt: float) -> str:
+    return "; milliseconds? divide t by 1000" if dt > DT_RANGE[1] else ""
 
 
 def read_toml(path: str | os.PathLike[str], what: str = "configuration") -> dict[str, Any]:

@@ -524,7 +524,8 @@ def make_skill(
         if not lo <= d.dt <= hi:
             raise DataError(
                 f"demonstration {d.name!r}: its sampling period is {d.dt:.4g} s; it must be "
-                f"between {lo:g} and {hi:g} s (t is in seconds)"
+                f"between {lo:g} and {hi:g} s (t is in seconds"
+                + ("; milliseconds? divide t by 1000)" if d.dt > hi else ")")
             )
         # a demonstration whose samples are all the same teaches a skill that does not
         # move (the CLI's wording, "lpalfd transfer: warning: ..." on the command line)
