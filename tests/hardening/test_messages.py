@@ -105,3 +105,44 @@ def test_warnings_of_the_process_are_one_line(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
     assert r.stderr == "lpalfd x: warning: two lines\n", r.stderr
+
+
+@pytest.mark.parametrize("kind", ["mm", "degrees"])
+def test_demo_units_hint(workdir, cli, kind):
+    """A demo in mm failed as "cannot reach 403160 mm"; in degrees it was only "clipped"."""
+    if kind == "mm":
+        write_demo(workdir / "d.csv", demo_points() * 1000)
+        needle = "look like millimetres"
+    else:
+        from lpalfd.kinematics.registry import load_arm
+
+        human = load_arm("human")
+        q = np.degrees(human.home + np.linspace(0, 0.3, 30)[:, None])
+        t = np.arange(30) * 0.01
+        cols = ",".join(["t", *human.joint_names])
+        np.savetxt(workdir / "d.csv", np.column_stack([t, q]), delimiter=",", header=cols,
+                   comments="")  # fmt: skip
+        needle = "look like degrees"
+    _rc, _out, err = cli("transfer", workdir / "model.npz", workdir / "d.csv", "-o",
+                        workdir / "s.json")  # fmt: skip
+    warning = [ln for ln in err.splitlines() if "warning:" in ln]
+    assert warning and "d.csv" in warning[0] and needle in warning[0], err
+    assert "Traceback" not in err
+
+
+def test_constant_babbling_positions_name_the_file(workdir, cli):
+    """Was "source points are degenerate (all the same point)", naming no file."""
+    lines = (workdir / "babble.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    ix = [header.index(c) for c in "xyz"]
+    rows = []
+    for ln in lines[1:]:
+        cells = ln.split(",")
+        for i in ix:
+            cells[i] = "0.5"
+        rows.append(",".join(cells))
+    (workdir / "const.csv").write_text("\n".join([lines[0], *rows]) + "\n")
+    res = cli("fit", "--robot-data", workdir / "const.csv", "--config", workdir / "robot.toml",
+              "--demos", workdir / "demo.csv", "-o", workdir / "m2.npz", "--quiet")  # fmt: skip
+    assert_user_error(res, "const.csv", "position columns ['x', 'y', 'z'] never change")
+    assert not (workdir / "m2.npz").exists()

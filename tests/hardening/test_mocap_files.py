@@ -87,6 +87,7 @@ SILENT = {
     "nested 5000 deep": (bvh_text(2, depth=5000), "nested deeper than the limit"),
     "nan value": (first_value(GOOD, "nan"), "must be finite"),
     "1e400 value": (first_value(GOOD, "1e400"), "must be finite"),
+    "1e30 value": (first_value(GOOD, "1e30"), "1e30 is beyond +-1e+06"),
     "fullwidth digit": (first_value(GOOD, "\uff11"), "must be numbers"),
     "arabic-indic digit": (first_value(GOOD, "\u0661"), "must be numbers"),
     "underscore digit": (first_value(GOOD, "1_0"), "must be numbers"),
@@ -137,6 +138,13 @@ def test_truncated_c3d_refused(tmp_path: Path) -> None:
     (tmp_path / "half.c3d").write_bytes(data[: len(data) // 2])
     with pytest.raises(FileFormatError, match=r"declares 150 frames but the file holds \d+"):
         c3d_keypoints(tmp_path / "half.c3d")
+    c3d = ezc3d.c3d(str(tmp_path / "full.c3d"))
+    pts = c3d["data"]["points"]
+    pts[0, 1, 50] = 1e30  # LELB at frame 50: was clipped as a glitch (reported at frame 0)
+    c3d["data"]["points"] = pts
+    c3d.write(str(tmp_path / "spike.c3d"))
+    with pytest.raises(LpalfdError, match=r"marker 'LELB' at frame 50 is 1e\+30"):
+        c3d_keypoints(tmp_path / "spike.c3d")
     write_c3d(tmp_path / "one.c3d", 1)
     with pytest.raises(FileFormatError, match=r"1 frame\(s\); a demonstration needs at least 2"):
         c3d_keypoints(tmp_path / "one.c3d")

@@ -139,6 +139,9 @@ def _choose(
 
 
 # ------------------------------------------------------------------------ BVH
+#: |coordinate| or |angle| beyond this in a motion-capture file is a damaged sample (1 km
+#: in millimetres, 10 km in centimetres, 10^6 degrees).
+MAX_MOCAP_VALUE = 1e6
 #: The channels bvhio reads (case-sensitive); any other is skipped by bvhio without
 #: consuming its value, which shifts every later column of the row.
 BVH_CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
@@ -190,6 +193,9 @@ def _scan_bvh(p: Path) -> _BvhScan:
             raise bad(lineno, f"{what} must be numbers, got {' '.join(toks)[:60]!r}") from None
         if not all(math.isfinite(v) for v in values):
             raise bad(lineno, f"{what} must be finite, got {' '.join(toks)[:60]!r}")
+        if any(abs(v) > MAX_MOCAP_VALUE for v in values):
+            big = next(t for t, v in zip(toks, values, strict=True) if abs(v) > MAX_MOCAP_VALUE)
+            raise bad(lineno, f"{what}: {big} is beyond +-{MAX_MOCAP_VALUE:g} (a damaged value)")
         return values
 
     try:
@@ -509,6 +515,16 @@ def c3d_keypoints(
     xyz = data[:3].copy()
     if residuals.size:
         xyz[:, np.asarray(residuals)[0] < 0] = np.nan  # C3D: a negative residual = invalid
+    used = sorted({i for idx in chosen.values() for i in idx})
+    with np.errstate(invalid="ignore"):
+        big = np.abs(xyz[:, used]) > MAX_MOCAP_VALUE
+    if big.any():
+        # a damaged sample (1e30) was clipped as a "tracking glitch" by the projection
+        _axis, m, f = (int(v) for v in np.argwhere(big)[0])
+        raise DataError(
+            f"{p}: marker {labels[used[m]]!r} at frame {f} is {xyz[_axis, used[m], f]:.3g} "
+            f"(beyond +-{MAX_MOCAP_VALUE:g} in the file's units): a damaged sample"
+        )
     points = {role: np.mean([xyz[:, i].T for i in idx], axis=0) for role, idx in chosen.items()}
     rate = float(c3d["header"]["points"]["frame_rate"])
     if not rate > 0:

@@ -231,7 +231,15 @@ def read_demos(
         p = Path(path)
         kind = _MOCAP_SUFFIXES.get(p.suffix.lower()) or ("skeleton" if _is_skeleton_csv(p) else "")
         if not kind:
-            demos.append(read_demo(p, teacher_joints, drop_invalid=drop_invalid))
+            demo = read_demo(p, teacher_joints, drop_invalid=drop_invalid)
+            from lpalfd.data.units import check_units
+
+            # millimetres ("cannot reach 403160 mm") or degrees (only "clipped") said first
+            if demo.points is not None:
+                check_units(demo.points, ["x", "y", "z"], "position", source=str(p))
+            else:
+                check_units(demo.joints, list(teacher_joints), "joint", source=str(p))
+            demos.append(demo)
             continue
         if list(teacher_joints) != list(_human_joints()):
             from lpalfd.exceptions import ConfigError
@@ -317,6 +325,15 @@ def read_robot_babbling(
         _check_moving(q, list(joints), f"{p} {opts.get('joint_topic', '/joint_states')}")
     else:
         q, x, table = read_babbling(p, joints, drop_invalid=drop_invalid, position=position)
+    if x.shape[0] and float(np.ptp(x, axis=0).max()) < 1e-9:
+        # the alignment said only "source points are degenerate", naming no file
+        from lpalfd.exceptions import DataError
+
+        raise DataError(
+            f"{p}: the position columns {list(position)} never change (every sample at "
+            f"{[round(float(v), 6) for v in x[0]]}): the babbling needs the measured "
+            "end-effector position of each sample"
+        )
     check_units(x, list(position), "position", source=str(p))
     check_units(q, list(joints), "joint", source=str(p))
     return q, x, table
