@@ -24,7 +24,14 @@ __all__ = [
     "check_random_state",
     "read_npz",
     "reject_masked",
+    "shown",
 ]
+
+
+def shown(value: Any) -> str:
+    """``repr`` for a message: numpy scalars as plain Python numbers (numpy 2 writes
+    ``np.float64(0.49)``)."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
 
 
 def reject_masked(x: Any, name: str) -> None:
@@ -116,10 +123,10 @@ def check_positive(
     )
     if isinstance(value, bool) or not ok_type:
         kind = "an integer" if integer else "a number"
-        raise DataError(f"{name} must be {kind}, got {value!r}")
+        raise DataError(f"{name} must be {kind}, got {shown(value)}")
     if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise DataError(f"{name} must be {bound}, got {value!r}")
+        raise DataError(f"{name} must be {bound}, got {shown(value)}")
     return value
 
 
@@ -132,7 +139,7 @@ def check_random_state(seed: Any) -> np.random.Generator:
     if seed is None or isinstance(seed, (int, np.integer)):
         if seed is not None and seed < 0:
             # numpy's bare "expected non-negative integer" names no argument
-            raise DataError(f"random_state must be a non-negative int (a seed), got {seed!r}")
+            raise DataError(f"random_state must be a non-negative int (a seed), got {shown(seed)}")
         return np.random.default_rng(seed)
     if isinstance(seed, np.random.RandomState):
         return np.random.default_rng(seed.randint(0, 2**31 - 1))

@@ -83,3 +83,23 @@ def test_npz_babbling_row_bound(tmp_path, monkeypatch):
     (tmp_path / "b.csv").write_text("a,x,y,z\n" + "".join(f"{i},1,2,{i}\n" for i in range(n)))
     with pytest.raises(ResourceLimitError, match=r"b.csv: the number of rows = 1_001 exceeds"):
         tables.read_table(tmp_path / "b.csv", what="babbling")
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: DMP(n_basis=5).fit(X, np.float64(-0.49)),
+        lambda: ProcrustesAnalysis(reg=np.float64(-0.49)).fit(X, Y),
+        lambda: __import__("lpalfd.skills.timing", fromlist=["x"]).check_limits(
+            np.array([0.0, 0.49, 0.2]), np.zeros((3, 1)), velocity_limits=1.0
+        ),
+    ],
+    ids=["dmp-dt", "pa-reg", "timing-t"],
+)
+def test_messages_show_plain_numbers(call):
+    """numpy 2 writes np.float64(0.49): messages show 0.49."""
+    from lpalfd.exceptions import LpalfdError
+
+    with pytest.raises(LpalfdError) as exc:
+        call()
+    assert "np.float64" not in str(exc.value) and "0.49" in str(exc.value), str(exc.value)

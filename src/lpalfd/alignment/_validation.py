@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from sklearn.utils.validation import validate_data
 
-from lpalfd._checks import check_positive, reject_masked
+from lpalfd._checks import check_positive, reject_masked, shown
 from lpalfd.exceptions import ConfigError, DataError
 
 __all__ = ["check_choice", "check_param", "validate_fit", "validate_predict"]
@@ -103,4 +103,4 @@ def check_choice(value: Any, name: str, choices: Sequence[Any]) -> None:
     """Raise :class:`ConfigError` unless ``value`` is one of ``choices``."""
     if not any(value == c and type(value) is type(c) for c in choices):
         valid = ", ".join(repr(c) for c in choices)
-        raise ConfigError(f"{name} must be one of {valid}, got {value!r}")
+        raise ConfigError(f"{name} must be one of {valid}, got {shown(value)}")

@@ -466,7 +466,7 @@ def read_demo(
         i = int(np.argmax(steps <= 0))
         raise DataError(
             f"{table.path}: line {table.lines[i + 1]}: the time column t must increase "
-            f"strictly (t = {demo.t[i + 1]!r} after {demo.t[i]!r})"
+            f"strictly (t = {demo.t[i + 1]:.10g} after {demo.t[i]:.10g})"
         )
     if np.ptp(steps) > 0.05 * np.mean(steps):
         raise DataError(

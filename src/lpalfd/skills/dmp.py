@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpalfd._checks import as_float_array, check_positive
+from lpalfd._checks import as_float_array, check_positive, shown
 from lpalfd.exceptions import ConfigError, DataError, FileFormatError, LpalfdError
 from lpalfd.io.limits import MAX_N_BASIS, MAX_ROLLOUT_SAMPLES, check_size, rollout_samples
 
@@ -698,7 +698,7 @@ class DMP:
                     rate = math.nan
                 if not math.isfinite(rate) or rate < 0:
                     raise ConfigError(
-                        f"phase_modulation must return a finite factor >= 0, got {value!r}"
+                        f"phase_modulation must return a finite factor >= 0, got {shown(value)}"
                     )
                 for _ in range(n_sub):  # classic RK4 on (x, y, z)
                     k1 = deriv(x, y, z, rate)

@@ -34,7 +34,7 @@ def _as_trajectory(t: ArrayLike, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
     steps = np.diff(tt)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0)) + 1
-        raise DataError(f"t must increase strictly (sample {i}: {tt[i]!r} after {tt[i - 1]!r})")
+        raise DataError(f"t must increase strictly (sample {i}: {tt[i]:g} after {tt[i - 1]:g})")
     return tt, qq
 
 

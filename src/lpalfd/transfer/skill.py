@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from tqdm.auto import tqdm
 
-from lpalfd._checks import as_float_array
+from lpalfd._checks import as_float_array, shown
 from lpalfd.exceptions import ConfigError, DataError, FileFormatError
 from lpalfd.io.atomic import atomic_write
 from lpalfd.io.limits import rollout_samples
@@ -229,7 +229,7 @@ class Skill:
                 or not isinstance(v, int | float | np.integer | np.floating)
                 or not (np.isfinite(v) and v > 0)
             ):
-                raise ConfigError(f"{label} must be > 0 seconds, got {v!r}")
+                raise ConfigError(f"{label} must be > 0 seconds, got {shown(v)}")
         tau = self.dmp.duration_ if duration is None else float(duration)
         step = self.dmp.dt_ if dt is None else float(dt)
         if step > tau:
