@@ -41,6 +41,7 @@ CASES = [
     ("fixed-string-value", _edit("fixed_joints", {"grip": "0.5"}), "fixed_joints grip must be a number"),
     ("fixed-bool", _edit("fixed_joints", {"grip": True}), "fixed_joints grip must be a number"),
     ("version-true", _edit("version", True), "unsupported skill version True"),
+    ("alignment-zero", _edit("alignment", [[0.0] * 4] * 4), "'alignment' must be an invertible"),
     # tracebacks before
     ("fixed-list", _edit("fixed_joints", ["grip", 0.5]), "'fixed_joints' must be an object"),
     ("fixed-text", _edit("fixed_joints", "grip=0.5"), "'fixed_joints' must be an object"),

@@ -316,6 +316,15 @@ class Skill:
             raise FileFormatError(f"{where}: bad joint ranges or alignment ({exc})") from None
         if alignment.shape != (4, 4):
             raise FileFormatError(f"{where}: 'alignment' must be a 4x4 matrix")
+        if not np.allclose(alignment[3], [0.0, 0.0, 0.0, 1.0]) or not (
+            abs(np.linalg.det(alignment[:3, :3])) > 1e-12
+        ):
+            # T_R^H maps teacher-frame points into the robot frame: a singular one sends
+            # every goal to one point (an all-zero matrix was rolled out, exit 0)
+            raise FileFormatError(
+                f"{where}: 'alignment' must be an invertible 4x4 transform with last row "
+                "[0, 0, 0, 1]"
+            )
         if np.any(lower > upper):
             j = int(np.argmax(lower > upper))
             raise FileFormatError(
