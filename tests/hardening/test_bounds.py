@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import LANKY_TOML, assert_user_error, snapshot
+from conftest import LANKY_TOML, assert_user_error, demo_points, snapshot, write_demo
 
 BASE = LANKY_TOML.read_text()
 MAPPING = BASE[BASE.index("[posture_mapping]") : BASE.index("[home]")]
@@ -72,8 +72,6 @@ def test_stretch_to_absurd_limits_is_refused(teach_files):
 
 def test_demo_in_milliseconds_refused(workdir, cli):
     """t in ms (dt = 10 "s") was a skill 1000x too slow, exit 0."""
-    from conftest import demo_points, write_demo
-
     write_demo(workdir / "ms.csv", demo_points(), dt=10.0)
     before = snapshot(workdir)
     res = cli("transfer", workdir / "model.npz", workdir / "ms.csv", "-o", workdir / "s2.json")
