@@ -340,3 +340,14 @@ def test_still_bag_joint_named(tmp_path, monkeypatch) -> None:
     write_bag(tmp_path / "b3", "ros2")
     with pytest.raises(DataError, match=rf"joint column '{NAMES[1]}' does not move"):
         read_robot_babbling(tmp_path / "b3", NAMES, bag={"pose_topic": "/ee", "tolerance": TOL})
+
+
+def test_bag_message_bound(tmp_path, monkeypatch) -> None:
+    """Messages are bounded while read (each is kept until the pairing)."""
+    from lpalfd.data import rosbag
+    from lpalfd.exceptions import ResourceLimitError
+
+    monkeypatch.setattr(rosbag, "MAX_BAG_MESSAGES", 50)
+    write_bag(tmp_path / "b4", "ros2")
+    with pytest.raises(ResourceLimitError, match=r"messages of '/joint_states' = 51 exceeds"):
+        read_bag_babbling(tmp_path / "b4", pose_topic="/ee", tolerance=TOL)

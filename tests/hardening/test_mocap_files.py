@@ -158,3 +158,14 @@ def test_transfer_of_a_hanging_bvh_exits_2(workdir: Path, cli) -> None:
         result = cli("transfer", workdir / "model.npz", p, "-o", workdir / "skill.json")
     assert_user_error(result, "bad.bvh", "MOTION")
     assert snapshot(workdir) == before
+
+
+def test_c3d_size_bound(tmp_path, monkeypatch):
+    """A C3D file is bounded before ezc3d reads it (it holds ~9x the file in memory)."""
+    pytest.importorskip("ezc3d")
+    from lpalfd.io import limits
+
+    monkeypatch.setattr(limits, "MAX_C3D_BYTES", 1000)
+    (tmp_path / "big.c3d").write_bytes(b"\0" * 1001)
+    with pytest.raises(ResourceLimitError, match=r"C3D file .*big.c3d.* is 1_001 bytes, more than"):
+        c3d_keypoints(tmp_path / "big.c3d")

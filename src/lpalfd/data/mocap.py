@@ -493,6 +493,10 @@ def c3d_keypoints(
     p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"C3D file not found: {p}")
+    from lpalfd.io.limits import MAX_C3D_BYTES, check_file_size, check_memory
+
+    size = check_file_size(p, "C3D file", maximum=MAX_C3D_BYTES)
+    check_memory(10.0 * size, f"reading the C3D file {p}")  # ~9x the file, measured
     try:
         c3d = ezc3d.c3d(str(p))
     except Exception as exc:  # ezc3d raises plain RuntimeError/IOError on bad files

@@ -32,6 +32,7 @@ from lpalfd.exceptions import (
     LpalfdError,
     LpalfdWarning,
 )
+from lpalfd.io.limits import MAX_BAG_MESSAGES, check_size
 
 __all__ = [
     "PAIRINGS",
@@ -293,6 +294,8 @@ def _read_joints(reader, topic: str, joints: Sequence[str] | None, p: Path):
     names: list[str] | None = list(joints) if joints is not None else None
     rows, t_head, t_log = [], [], []
     for conn, t_ns, raw in reader.messages(connections=conns):
+        if len(rows) >= MAX_BAG_MESSAGES:
+            check_size(len(rows) + 1, f"{p}: messages of {topic!r}", maximum=MAX_BAG_MESSAGES)
         msg = reader.deserialize(raw, conn.msgtype)
         msg_names = list(msg.name)
         pos = np.asarray(msg.position, dtype=float)
@@ -327,6 +330,8 @@ def _read_poses(reader, topic: str, child_frame: str | None, p: Path):
     conns = [c for c in reader.connections if c.topic == topic]
     rows, t_head, t_log = [], [], []
     for conn, t_ns, raw in reader.messages(connections=conns):
+        if len(rows) >= MAX_BAG_MESSAGES:
+            check_size(len(rows) + 1, f"{p}: messages of {topic!r}", maximum=MAX_BAG_MESSAGES)
         msg = reader.deserialize(raw, conn.msgtype)
         if conn.msgtype == TF_TYPE:
             items = [tr for tr in msg.transforms if tr.child_frame_id == child_frame]

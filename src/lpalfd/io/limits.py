@@ -29,9 +29,11 @@ __all__ = [
     "MAX_ARCHIVE_MEMBERS",
     "MAX_ARRAY_ELEMENTS",
     "MAX_BABBLING_SAMPLES",
+    "MAX_BAG_MESSAGES",
     "MAX_BVH_DEPTH",
     "MAX_BVH_JOINTS",
     "MAX_BVH_VALUES",
+    "MAX_C3D_BYTES",
     "MAX_COLUMNS",
     "MAX_CONFIG_BYTES",
     "MAX_CONFIG_DEPTH",
@@ -59,6 +61,9 @@ MAX_ROLLOUT_SAMPLES = 1_000_000
 MAX_TRAJECTORY_SECONDS = 86_400
 #: Babbling samples (``babble -n``, rows of a babbling file).
 MAX_BABBLING_SAMPLES = 2_000_000
+#: Messages read from one topic of a ROS recording (83 minutes at 1 kHz); each is kept
+#: until the pairing (~150 bytes).
+MAX_BAG_MESSAGES = 5_000_000
 #: Motion values of one BVH file (frames x channels; 10 minutes of a 60-joint skeleton at
 #: 90 Hz): bvhio keeps about 100 bytes per value (measured: 1.26M values -> 124 MB), so
 #: this bounds a BVH read to about 1 GB.
@@ -66,6 +71,10 @@ MAX_BVH_VALUES = 10_000_000
 #: Joints of a BVH hierarchy, and how deep it nests (bvhio parses it recursively).
 MAX_BVH_JOINTS = 10_000
 MAX_BVH_DEPTH = 200
+#: Bytes of a C3D file: ezc3d and the float64 copies hold about 9x the file in memory
+#: (measured: a 64 MB file of 40 markers x 100,000 frames -> 620 MB), so this bounds a
+#: C3D read to about 2.3 GB (40 markers for 70 minutes at 100 Hz).
+MAX_C3D_BYTES = 256 * 1024**2
 #: DMP basis functions per joint (the paper uses 50).
 MAX_N_BASIS = 10_000
 #: Demonstrations in one file.
