@@ -584,6 +584,128 @@ cli_case("--duration 1e-9 (10^7 samples)", ["--duration", "100", "--dt", "1e-5"]
 cli_case("--dt 0.005 (legal)", ["--dt", "0.005"], legal=True)
 
 
+# ------------------------------------------------------- signals and OS limits
+def run_proc(
+    d: Path,
+    args: list,
+    *,
+    sig: int | None = None,
+    delay: float = 0.0,
+    fsize: int | None = None,
+    stdout_closed: bool = False,
+) -> tuple[int, str]:
+    """``python -m lpalfd.cli.main ARGS`` in ``d``: (exit code, stderr)."""
+    import resource
+    import subprocess
+    import time
+
+    def limits() -> None:
+        if fsize is not None:
+            resource.setrlimit(resource.RLIMIT_FSIZE, (fsize, fsize))
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lpalfd.cli.main", *map(str, args)], cwd=d, env=env,
+        stdout=subprocess.PIPE if stdout_closed else subprocess.DEVNULL,
+        stderr=subprocess.PIPE, preexec_fn=limits,
+    )  # fmt: skip
+    if stdout_closed:
+        proc.stdout.close()  # a reader that went away: `lpalfd ... | head -0`
+    if sig is not None:
+        time.sleep(delay)
+        if proc.poll() is None:
+            proc.send_signal(sig)
+    try:
+        _, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return -999, "HANG"
+    return proc.returncode, err.decode(errors="replace")
+
+
+def intact(d: Path, out: str, old: bytes) -> bool:
+    """The output is the old file or a complete new one (it loads)."""
+    p = d / out
+    if not p.exists() or p.read_bytes() == old:
+        return True
+    try:
+        if out.endswith(".json"):
+            from lpalfd.transfer.skill import Skill
+
+            Skill.load(p)
+        elif out.endswith(".npz"):
+            from lpalfd.transfer.model import TransferModel
+
+            TransferModel.load(p)
+        else:
+            rows = p.read_text().splitlines()
+            assert len(rows) > 2 and len({len(r.split(",")) for r in rows}) == 1
+    except Exception:
+        return False
+    return True
+
+
+SIGNAL_COMMANDS = {
+    "fit": (lambda d: ["fit", "--robot-data", "babble.csv", "--config", "robot.toml",
+                       "--demos", "demo.csv", "-o", "out.npz", "--quiet"], "out.npz", "model.npz"),
+    "transfer": (lambda d: ["transfer", "model.npz", "demo.csv", "-o", "out.json", "--quiet"],
+                 "out.json", "skill.json"),
+    "rollout": (lambda d: ["rollout", "skill.json", "--dt", "2e-4", "-o", "out.csv"],
+                "out.csv", None),
+}  # fmt: skip
+# handled: the exit code a shell expects and no temporary file; not handled by lpalfd
+# (the default action, like SIGKILL): only the output's integrity is promised
+HANDLED = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
+
+
+def signal_case(command: str, sig: int, delay: float) -> None:
+    @case("signals and OS limits", f"{command} + {signal.Signals(sig).name} at {delay:.1f} s")
+    def f():
+        d = fresh(f"sig-{command}-{sig}")
+        make, out, src = SIGNAL_COMMANDS[command]
+        if src:
+            shutil.copy(d / src, d / out)
+        old = (d / out).read_bytes() if (d / out).exists() else b""
+        rc, err = run_proc(d, make(d), sig=sig, delay=delay)
+        ok = intact(d, out, old) and "Traceback" not in err
+        if sig in HANDLED:
+            tmp = [p.name for p in d.iterdir() if p.name.endswith(".tmp")]
+            ok = ok and rc in (0, HANDLED[sig], -sig) and not tmp
+        return ok, f"rc={rc} {err.strip().splitlines()[-1][:120] if err.strip() else ''}"
+
+
+for _cmd in SIGNAL_COMMANDS:
+    for _sig, _delay in ((signal.SIGINT, 1.5), (signal.SIGHUP, 1.5), (signal.SIGINT, 0.3),
+                         (signal.SIGUSR1, 1.5), (signal.SIGQUIT, 1.5)):  # fmt: skip
+        signal_case(_cmd, _sig, _delay)
+
+
+@case("signals and OS limits", "rollout with a file-size limit of 4 kB (EFBIG)")
+def _fsize():
+    d = fresh("fsize")
+    rc, err = run_proc(d, ["rollout", "skill.json", "--dt", "1e-3", "-o", "out.csv"], fsize=4096)
+    lines = [ln for ln in err.splitlines() if ln.strip() and "warning:" not in ln]
+    tmp = [p.name for p in d.iterdir() if p.name.endswith(".tmp")]
+    ok = rc == 2 and len(lines) == 1 and not (d / "out.csv").exists() and not tmp
+    return ok, f"rc={rc} {lines[-1][:140] if lines else ''}"
+
+
+@case("signals and OS limits", "rollout to a closed stdout pipe (-o /dev/stdout)")
+def _pipe():
+    d = fresh("pipe")
+    rc, err = run_proc(d, ["rollout", "skill.json", "-o", "/dev/stdout"], stdout_closed=True)
+    return rc in (0, 2) and "Traceback" not in err, f"rc={rc} {err.strip()[-140:]}"
+
+
+@case("signals and OS limits", "transfer reading a FIFO as the demonstration")
+def _fifo_in():
+    d = fresh("fifo")
+    os.mkfifo(d / "demo.fifo")
+    rc, err = run_proc(d, ["transfer", "model.npz", "demo.fifo", "-o", "out.json", "--quiet"])
+    lines = [ln for ln in err.splitlines() if ln.strip() and "warning:" not in ln]
+    return rc == 2 and len(lines) == 1 and rc != -999, f"rc={rc} {err.strip()[-140:]}"
+
+
 def main() -> None:
     only = sys.argv[1] if len(sys.argv) > 1 else ""
     rows = []

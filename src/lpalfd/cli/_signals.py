@@ -27,7 +27,9 @@ temporary file half-way. ``SIGKILL`` cannot be caught; what survives it is descr
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -39,6 +41,8 @@ __all__ = [
     "handled_signals",
     "ignore_signals",
     "install_signal_handlers",
+    "lost_signal",
+    "redeliver_swallowed",
     "restore_signal_handlers",
 ]
 
@@ -72,6 +76,12 @@ class Terminated(KeyboardInterrupt):
 #: A restore function: puts back the handlers that were active before the install.
 Restore = Callable[[], None]
 
+#: Lets the latest installed handler raise again (see :func:`redeliver_swallowed`).
+_rearm: Callable[[], None] = lambda: None  # noqa: E731
+#: The signals received since the last :func:`install_signal_handlers` (see
+#: :func:`lost_signal`).
+_received: list[int] = []
+
 
 def install_signal_handlers(signals: Iterable[int] = DEFAULT_SIGNALS) -> Restore:
     """Make ``signals`` raise :class:`Terminated` in the main thread.
@@ -79,9 +89,10 @@ def install_signal_handlers(signals: Iterable[int] = DEFAULT_SIGNALS) -> Restore
     Parameters
     ----------
     signals : iterable of int
-        The signals to handle (default: SIGTERM and SIGHUP). SIGINT already raises
-        ``KeyboardInterrupt`` and is left alone. A signal that is ignored (``SIG_IGN``,
-        as ``nohup`` sets SIGHUP) stays ignored.
+        The signals to handle (default: SIGTERM and SIGHUP). SIGINT keeps raising
+        ``KeyboardInterrupt`` (Python's handler, behind one that notes it for
+        :func:`lost_signal`). A signal that is ignored (``SIG_IGN``, as ``nohup`` sets
+        SIGHUP) stays ignored.
 
     Returns
     -------
@@ -96,18 +107,77 @@ def install_signal_handlers(signals: Iterable[int] = DEFAULT_SIGNALS) -> Restore
 
     def handler(signum: int, frame: FrameType | None) -> None:
         nonlocal fired
+        _received.append(int(signum))
         if fired:
             # Already terminating: let the clean-up of the first signal finish.
             return
         fired = True
         raise Terminated(signum)
 
+    def rearm() -> None:
+        nonlocal fired
+        fired = False
+
+    global _rearm
+    _rearm = rearm
+
+    def interrupt(signum: int, frame: FrameType | None) -> None:
+        # Python's own KeyboardInterrupt, noted first (see lost_signal)
+        _received.append(int(signum))
+        signal.default_int_handler(signum, frame)
+
+    _received.clear()
     previous: dict[int, Any] = {}
     for sig in signals:
         if signal.getsignal(sig) is signal.SIG_IGN:
             continue  # ignored on purpose (``nohup`` ignores SIGHUP): keep it so
         previous[int(sig)] = signal.signal(sig, handler)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        previous[int(signal.SIGINT)] = signal.signal(signal.SIGINT, interrupt)
     return lambda: restore_signal_handlers(previous)
+
+
+def lost_signal() -> int | None:
+    """A signal received since the handlers were installed, when nothing it raised
+    reached the caller (call it once the work is done without :class:`Terminated` or
+    ``KeyboardInterrupt``): a compiled library that clears every error (``PyErr_Clear``
+    in an optional import) drops the signal's exception silently, and the work goes on
+    to its end. ``None`` when no signal came."""
+    return _received[0] if _received else None
+
+
+def redeliver_swallowed() -> Restore:
+    """Re-deliver an interrupt that a finalizer swallowed; returns the restore function.
+
+    A signal's exception (``KeyboardInterrupt``, :class:`Terminated`) raised while a
+    ``__del__`` or a weakref callback runs cannot propagate: Python prints "Exception
+    ignored in ..." with a traceback and goes on, so the Ctrl-C or ``kill`` is lost and
+    the command finishes with exit code 0 (seen: SIGINT while an import's module-lock
+    callback ran, 1 run in 60). The ``sys.unraisablehook`` installed here raises the
+    same signal again instead, so it lands in ordinary code, where the command's clean-up
+    and exit code apply. Other unraisable exceptions go to the previous hook.
+    """
+    previous = sys.unraisablehook
+
+    def hook(unraisable: Any) -> None:
+        exc = unraisable.exc_value
+        if isinstance(exc, KeyboardInterrupt):
+            signum = int(getattr(exc, "signum", signal.SIGINT))
+            _rearm()
+            # sent from a thread a moment later: raised here, in the hook, it would be
+            # swallowed again ("Exception ignored in sys.unraisablehook")
+            timer = threading.Timer(0.01, os.kill, (os.getpid(), signum))
+            timer.daemon = True
+            timer.start()
+            return
+        previous(unraisable)
+
+    sys.unraisablehook = hook
+
+    def restore() -> None:
+        sys.unraisablehook = previous
+
+    return restore
 
 
 def restore_signal_handlers(previous: dict[int, Any]) -> None:

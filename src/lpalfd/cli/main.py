@@ -87,9 +87,16 @@ def run() -> int:
 
 
 def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
-    from lpalfd.cli._signals import Terminated, ignore_signals, install_signal_handlers
+    from lpalfd.cli._signals import (
+        Terminated,
+        ignore_signals,
+        install_signal_handlers,
+        lost_signal,
+        redeliver_swallowed,
+    )
 
     restore = install_signal_handlers()
+    unhook = redeliver_swallowed()  # a Ctrl-C swallowed by a finalizer is not lost
     command = "lpalfd"
     shown = warnings.showwarning
 
@@ -112,6 +119,16 @@ def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
         sys.stdout.flush()  # a closed pipe is seen here, inside the handlers below
         if at_exit:
             ignore_signals()  # done, outputs complete: nothing left for a signal to undo
+        lost = lost_signal()
+        if lost is not None:
+            # a library dropped the signal's exception: the work went on to its end
+            name = _signal_name(lost)
+            print(
+                f"{command}: {name} arrived while a library was loading and was lost there; "
+                "the command finished and its outputs are complete",
+                file=sys.stderr,
+            )
+            return 128 + lost
     except BrokenPipeError:
         _quiet_stdout()
         return 0
@@ -146,6 +163,7 @@ def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
             raise
         return _signalled(command, sig)
     finally:
+        unhook()
         warnings.showwarning = shown
         if at_exit:
             ignore_signals()  # also after an error line: the process only has to exit
@@ -171,6 +189,15 @@ def _signalled(command: str, exc: BaseException) -> int:
         return exc.exit_code
     print(f"{command}: interrupted; partial outputs were removed", file=sys.stderr)
     return EXIT_INTERRUPTED
+
+
+def _signal_name(signum: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
 
 
 def _signal_in_chain(exc: BaseException) -> BaseException | None:
