@@ -1,6 +1,7 @@
 """Malformed-input campaign of issue 26: 117 cases through the CLI and the API.
 
     PYTHONPATH=src python bench/bench_hardening_campaign.py [CLASS-SUBSTRING]
+    PYTHONPATH=src python bench/bench_hardening_campaign.py --sigint-loop 120
 
 Kinds no test had before issue 26 (BVH/C3D edge cases, more skill.json and robot.toml
 edits, CSV demonstrations, API calls, command-line options). Prints one row per case
@@ -706,7 +707,38 @@ def _fifo_in():
     return rc == 2 and len(lines) == 1 and rc != -999, f"rc={rc} {err.strip()[-140:]}"
 
 
+def sigint_loop(n: int) -> None:
+    """SIGINT 0.25-0.45 s into ``lpalfd transfer`` (its imports), ``n`` times: how often
+    the interrupt is lost (exit code 0), and with a traceback."""
+    import collections
+    import subprocess
+    import time
+
+    d = fresh("sigint-loop")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+    counts: collections.Counter[tuple[int, bool]] = collections.Counter()
+    for i in range(n):
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "lpalfd.cli.main", "transfer", "model.npz", "demo.csv",
+             "-o", "out.json", "--quiet"], cwd=d, env=env,
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        )  # fmt: skip
+        time.sleep(0.25 + 0.01 * (i % 20))
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate()
+        counts[(proc.returncode, "Traceback" in err.decode(errors="replace"))] += 1
+    lost = sum(v for (rc, _tb), v in counts.items() if rc == 0)
+    with_tb = sum(v for (rc, tb), v in counts.items() if rc == 0 and tb)
+    print(f"SIGINT during start-up: {n} runs, lost (exit 0) {lost}, with a traceback {with_tb}")
+    labels = {f"{rc}{' traceback' if tb else ''}": v for (rc, tb), v in sorted(counts.items())}
+    print(f"exit codes: {labels}")
+    shutil.rmtree(WORK, ignore_errors=True)
+
+
 def main() -> None:
+    if len(sys.argv) > 2 and sys.argv[1] == "--sigint-loop":
+        sigint_loop(int(sys.argv[2]))
+        return
     only = sys.argv[1] if len(sys.argv) > 1 else ""
     rows = []
     for cls, name, f in CASES:
