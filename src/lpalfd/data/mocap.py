@@ -505,7 +505,8 @@ def c3d_keypoints(
     labels = [str(s).strip() for s in point_params["LABELS"]["value"]]
     data = np.asarray(c3d["data"]["points"], dtype=float)  # (4, n_markers, n_frames)
     declared = _c3d_header_frames(p)
-    if declared is not None and data.shape[2] != declared:
+    # fewer only: a writer that wraps the 16-bit field (> 65535 frames) declares fewer
+    if declared is not None and data.shape[2] < declared:
         raise FileFormatError(
             f"{p}: the C3D header declares {declared} frames but the file holds "
             f"{data.shape[2]} (truncated?)"
