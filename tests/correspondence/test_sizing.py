@@ -67,3 +67,57 @@ def test_resize_keeps_the_shape_and_moves_the_centre() -> None:
     # without a centre, the demonstrations' centre stays where T_R^H put it
     same = resize_alignment(rot, demo, 0.5)
     np.testing.assert_allclose(same(demo).mean(axis=0), rot(demo).mean(axis=0), atol=1e-12)
+
+
+def test_fit_keeps_the_skill_within_reach() -> None:
+    """Inside the region is not enough where the babbling shows the arm cannot reach:
+    with a reach check, "fit" shrinks until every (sub)sample is within reach too."""
+    demo = _circle(0.05)  # inside the cube at full size
+    radius = 0.03  # the arm reaches only this far from the centre (teacher frame)
+
+    def reach(p):
+        return np.linalg.norm(p, axis=1) <= radius + 1e-12
+
+    assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01) == 1.0
+    factor = choose_size(demo, CLOUD, HALF, size="fit", tol=0.01, reach=reach)
+    assert 0.5 <= factor <= 0.6 and factor * 0.05 <= radius + 1e-12
+    # a reach check that says yes changes nothing
+    assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01, reach=lambda p: p[:, 0] < 9) == 1.0
+
+
+def test_reach_decides_once_nearly_every_sample_is_inside() -> None:
+    demo = _circle(0.05)
+    demo[0] = [0.0, 0.13, 0.0]  # one sample 3 cm beyond the cube
+    assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01) < 1.0
+    # the babbling reaches it: one sample of 200 just beyond the region does not shrink
+    assert choose_size(demo, CLOUD, HALF, size="fit", tol=0.01, reach=lambda p: p[:, 0] < 9) == 1.0
+
+
+def test_rotation_turns_the_skill_about_its_centre() -> None:
+    """[placement] rotation: the placed skill is the unrotated one turned about its
+    centre (robot frame), before it is sized; bad values are one line."""
+    from lpalfd.correspondence.babbling import babble
+    from lpalfd.correspondence.posture import PostureMapping
+    from lpalfd.correspondence.sizing import check_rotation
+    from lpalfd.correspondence.workspace import WorkspaceAlignment
+    from lpalfd.kinematics.registry import load_arm
+
+    human, meka = load_arm("human"), load_arm("meka")
+    mapping = PostureMapping.for_robot("meka")
+    q, x = babble(meka, mapping.forward(human.home)[0], 1500, random_state=0)
+    demo = human.fk(human.home[None])[0] + _circle(0.03) + [0, 0, 0]
+    demo[:, 2] += np.linspace(0, 0.02, demo.shape[0])  # not flat: every axis matters
+    plain = WorkspaceAlignment(human, mapping).fit(q, x, demo)
+    plain.place(x, demo, size="arms", tol=0.02)
+    turned = WorkspaceAlignment(human, mapping).fit(q, x, demo)
+    turned.place(x, demo, size="arms", tol=0.02, rotation=[0, 0, 90])
+    a, b = plain.to_robot(demo), turned.to_robot(demo)
+    c = a.mean(axis=0)
+    np.testing.assert_allclose(b.mean(axis=0), c, atol=1e-12)
+    rz = np.array([[0, -1, 0], [1, 0, 0], [0, 0, 1.0]])
+    np.testing.assert_allclose(b - c, (a - c) @ rz.T, atol=1e-12)
+    assert turned.size_.rotation == [0.0, 0.0, 90.0]
+    assert "turned [0.0, 0.0, 90.0] deg" in turned.size_.message()
+    for bad in ([0, 0], [0, 0, float("nan")], [0, 0, 400], "z90", [True, 0, 0]):
+        with pytest.raises(ConfigError, match="3 angles in degrees"):
+            check_rotation(bad)

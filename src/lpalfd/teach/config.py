@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lpalfd.correspondence.posture import PostureMapping
-from lpalfd.correspondence.sizing import check_centre, check_size
+from lpalfd.correspondence.sizing import check_centre, check_rotation, check_size
 from lpalfd.exceptions import ConfigError
 from lpalfd.io.limits import MAX_N_BASIS
 from lpalfd.io.tables import read_toml
@@ -90,7 +90,15 @@ DEMONSTRATION_KEYS = {
 }
 
 _SECTIONS = {
-    "robot": {"joints", "name", "fixed", "order", "velocity_limits", "acceleration_limits"},
+    "robot": {
+        "joints",
+        "name",
+        "fixed",
+        "order",
+        "velocity_limits",
+        "acceleration_limits",
+        "position_limits",
+    },
     "babbling": set(BABBLING_KEYS),
     "demonstrations": set(DEMONSTRATION_KEYS),
     "posture_mapping": {
@@ -127,7 +135,7 @@ _SECTIONS = {
         "memory_limit_gb",
     },
     "alignment": {"mode", "transform", "scale"},
-    "placement": {"size", "centre"},
+    "placement": {"size", "centre", "rotation"},
     "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
     "tune": {"n_min", "c_min", "cv"},
     "transfer": {"refine", "error_threshold"},
@@ -152,6 +160,7 @@ class TeachConfig:
     #: the skill's size on the robot ("fit", "arms", "human" or a scale) and centre
     size: str | float = defaults.SKILL_SIZE
     centre: list[float] | None = None
+    rotation: list[float] | None = None
     #: the posture mapping is searched from the babbling at fit time
     auto_mapping: bool = False
     #: robot joints held at constant values (not in the babbling), name -> value
@@ -161,6 +170,9 @@ class TeachConfig:
     #: joint velocity / acceleration limits (rad/s, rad/s^2), name -> value
     velocity_limits: dict[str, float] | None = None
     acceleration_limits: dict[str, float] | None = None
+    #: joint position limits (rad), name -> (lower, upper): how far a planned babbling
+    #: round (lpalfd plan-babbling) may go beyond the babbled ranges
+    position_limits: dict[str, tuple[float, float]] | None = None
     #: babbling: measured position columns, and a ROS recording's topics
     babbling_position: list[str] = field(default_factory=lambda: ["x", "y", "z"])
     bag: dict[str, Any] = field(default_factory=dict)
@@ -192,6 +204,7 @@ class TeachConfig:
             aux_scale=self.aux_scale,
             size=self.size,
             centre=None if self.centre is None else list(self.centre),
+            rotation=None if self.rotation is None else list(self.rotation),
             holdout=self.holdout,
             refit=self.refit,
             seed=self.seed,
@@ -313,6 +326,7 @@ def parse_config(
     cfg.auto_mapping, cfg.fixed, cfg.order = auto, fixed, order
     cfg.velocity_limits = _parse_limits(robot, "velocity_limits", order, where)
     cfg.acceleration_limits = _parse_limits(robot, "acceleration_limits", order, where)
+    cfg.position_limits = _parse_position_limits(robot, joints, where)
     cfg.babbling_position, cfg.bag = _parse_babbling(raw.get("babbling", {}), where)
     cfg.people = _parse_people(raw.get("demonstrations", {}), where)
 
@@ -386,6 +400,8 @@ def parse_config(
         cfg.size = check_size(place["size"], f"{where} [placement] size")
     if "centre" in place:
         cfg.centre = check_centre(place["centre"], f"{where} [placement] centre")
+    if "rotation" in place:
+        cfg.rotation = check_rotation(place["rotation"], f"{where} [placement] rotation")
     fit = raw.get("fit", {})
     w = f"{where} [fit]"
     cfg.holdout = get_float(
@@ -654,6 +670,46 @@ def _parse_limits(
             )
         out[str(j)] = float(lim)
     return out
+
+
+def _parse_position_limits(
+    robot: dict[str, Any], joints: list[str], where: str
+) -> dict[str, tuple[float, float]] | None:
+    """``[robot] position_limits = { j0 = [-2.9, 2.9], ... }`` for every babbled joint."""
+    if "position_limits" not in robot:
+        return None
+    v = robot["position_limits"]
+    if not isinstance(v, dict):
+        raise ConfigError(
+            f"{where}: [robot] position_limits must be a table joint = [lower, upper] (rad)"
+        )
+    missing = [j for j in joints if j not in v]
+    unknown = [j for j in v if j not in joints]
+    if missing or unknown:
+        raise ConfigError(
+            f"{where}: [robot] position_limits must give every joint of [robot] joints "
+            f"{joints} (missing {missing}, unknown {unknown})"
+        )
+    out = {}
+    for j, lim in v.items():
+        ok = (
+            isinstance(lim, list)
+            and len(lim) == 2
+            and all(isinstance(b, int | float) and not isinstance(b, bool) for b in lim)
+            and all(np.isfinite(b) and abs(b) <= _MAX_POSITION_LIMIT for b in lim)
+            and lim[0] < lim[1]
+        )
+        if not ok:
+            raise ConfigError(
+                f"{where}: [robot] position_limits.{j} must be [lower, upper] in radians "
+                f"(finite, lower < upper, |value| <= {_MAX_POSITION_LIMIT:g}), got {lim!r}"
+            )
+        out[str(j)] = (float(lim[0]), float(lim[1]))
+    return out
+
+
+#: A joint limit beyond this many radians (10 turns) is a unit error (degrees), not a joint.
+_MAX_POSITION_LIMIT = 20 * np.pi
 
 
 def _parse_babbling(sec: dict[str, Any], where: str) -> tuple[list[str], dict[str, Any]]:

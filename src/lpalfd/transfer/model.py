@@ -23,7 +23,7 @@ from lpalfd._checks import as_float_array, check_random_state
 from lpalfd.alignment.lpa import LocalProcrustesAnalysis
 from lpalfd.alignment.rough import AffineTransform
 from lpalfd.correspondence.posture import PostureMapping
-from lpalfd.correspondence.sizing import check_centre, check_size
+from lpalfd.correspondence.sizing import check_centre, check_rotation, check_size
 from lpalfd.exceptions import DataError, FileFormatError, LpalfdWarning
 from lpalfd.io.archive import (
     Archive,
@@ -36,6 +36,7 @@ from lpalfd.io.tables import Demo
 from lpalfd.kinematics.learned import BabbledArm, learn_forward_model
 from lpalfd.transfer import defaults
 from lpalfd.transfer.chain import align_and_correspond, coverage, make_mapping, trace
+from lpalfd.transfer.refine import DEFAULT_REACH_TOL as REACH_TOL
 from lpalfd.transfer.teacher import TeacherSpec
 
 __all__ = [
@@ -70,6 +71,8 @@ class TransferSettings:
     aux_scale: str = defaults.AUX_SCALE
     size: str | float = defaults.SKILL_SIZE
     centre: list[float] | None = None
+    #: the skill turned about its centre (degrees about the robot frame's x, y, z)
+    rotation: list[float] | None = None
     holdout: float = defaults.HOLDOUT
     refit: bool = defaults.REFIT
     seed: int = 0
@@ -94,6 +97,7 @@ class TransferSettings:
             "aux_scale": self.aux_scale,
             "size": self.size,
             "centre": self.centre,
+            "rotation": self.rotation,
             "holdout": self.holdout,
             "refit": self.refit,
             "seed": self.seed,
@@ -142,6 +146,8 @@ class TransferSettings:
         s.size = check_size(d.get("size", "arms"), f"{where} size")
         centre = d.get("centre")
         s.centre = None if centre is None else check_centre(centre, f"{where} centre")
+        rotation = d.get("rotation")
+        s.rotation = None if rotation is None else check_rotation(rotation, f"{where} rotation")
         s.holdout = get_float(d, "holdout", where, default=s.holdout, minimum=0.0, maximum=1.0)
         s.refit = get_bool(d, "refit", where, default=s.refit)
         s.seed = get_int(d, "seed", where, default=s.seed, minimum=0)
@@ -525,9 +531,14 @@ def fit_transfer_model(
             arm, q, x, teacher_home=teacher_home, robot_home=robot_home,
             transform=st.aux_transform, robot_names=list(joints), random_state=st.seed,
         )  # fmt: skip
+        # close candidates: decided by the transfer of these demonstrations (issue 23)
+        from lpalfd.transfer.mapping_choice import choose_mapping
+
+        found, trials = choose_mapping(found, arm, q, x, demos, settings=st,
+                                       teacher_home=teacher_home, robot_home=robot_home)  # fmt: skip
         mapping = found.mapping
         mapping_info = {"auto": True, "report": found.report(), "toml": found.to_toml()}
-        mapping_info |= found.summary()
+        mapping_info |= found.summary() | {"trials": [t.to_dict() for t in trials]}
         if teacher_home is None and robot_home is not None:
             teacher_home = arm.clip(mapping.inverse(np.asarray(robot_home, float)))[0]
     elif diagnose:
@@ -542,10 +553,16 @@ def fit_transfer_model(
         mapping_info = {"auto": False}
     h_home = np.asarray(arm.home if teacher_home is None else teacher_home, float)
     pts = [demo_points(d, arm) for d in demos]
+    # the robot's forward model learned from the babbling: the skill's reach (placement),
+    # the held-out estimate, the transfer's error estimate and refinement all use it
+    forward = learn_forward_model(
+        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed
+    )
     alignment, corr = align_and_correspond(
         arm, q, x, mapping, np.vstack(pts), alignment_mode=st.alignment_mode,
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
         size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
+        reach=lambda p: forward.reachable(p, tol=REACH_TOL), rotation=st.rotation,
     )  # fmt: skip
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
@@ -560,11 +577,6 @@ def fit_transfer_model(
             f"teacher {arm.name!r} (need {need} for n_min = {n_min}): check the posture "
             "mapping, the home posture and the demonstrations"
         )
-    # the robot's forward model learned from the babbling: the held-out estimate, the
-    # transfer's error estimate and refinement all use it (issue: honest errors)
-    forward = learn_forward_model(
-        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed
-    )
     lpa_params = dict(st.lpa)
     tuning = None
     if tune:
