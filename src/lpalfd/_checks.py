@@ -23,7 +23,26 @@ __all__ = [
     "check_positive",
     "check_random_state",
     "read_npz",
+    "reject_masked",
+    "shown",
 ]
+
+
+def shown(value: Any) -> str:
+    """``repr`` for a message: numpy scalars as plain Python numbers (numpy 2 writes
+    ``np.float64(0.49)``)."""
+    return repr(value.item() if isinstance(value, np.generic) else value)
+
+
+def reject_masked(x: Any, name: str) -> None:
+    """Refuse a numpy masked array with masked entries (``np.asarray`` drops the mask:
+    the masked values, often fill garbage, would be used as data)."""
+    if isinstance(x, np.ma.MaskedArray) and np.ma.getmaskarray(x).any():
+        n = int(np.ma.getmaskarray(x).sum())
+        raise DataError(
+            f"{name} is a masked array with {n} masked entries; lpalfd does not honour masks: "
+            f"drop those samples or fill them first (x.filled(value), x[~x.mask.any(axis=1)])"
+        )
 
 
 def as_float_array(
@@ -62,6 +81,7 @@ def as_float_array(
     ValueError
         If ``x`` is not numeric, has the wrong shape or holds NaN/inf.
     """
+    reject_masked(x, name)
     try:
         arr = np.asarray(x, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -103,10 +123,10 @@ def check_positive(
     )
     if isinstance(value, bool) or not ok_type:
         kind = "an integer" if integer else "a number"
-        raise DataError(f"{name} must be {kind}, got {value!r}")
+        raise DataError(f"{name} must be {kind}, got {shown(value)}")
     if not np.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
         bound = ">= 0" if allow_zero else "> 0"
-        raise DataError(f"{name} must be {bound}, got {value!r}")
+        raise DataError(f"{name} must be {bound}, got {shown(value)}")
     return value
 
 
@@ -114,7 +134,12 @@ def check_random_state(seed: Any) -> np.random.Generator:
     """Turn ``None``, an int or a Generator into a ``numpy.random.Generator``."""
     if isinstance(seed, np.random.Generator):
         return seed
+    if isinstance(seed, (bool, np.bool_)):
+        raise DataError(f"random_state must be None, an int or a numpy Generator, got {seed!r}")
     if seed is None or isinstance(seed, (int, np.integer)):
+        if seed is not None and seed < 0:
+            # numpy's bare "expected non-negative integer" names no argument
+            raise DataError(f"random_state must be a non-negative int (a seed), got {shown(seed)}")
         return np.random.default_rng(seed)
     if isinstance(seed, np.random.RandomState):
         return np.random.default_rng(seed.randint(0, 2**31 - 1))

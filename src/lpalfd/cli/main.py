@@ -20,7 +20,9 @@ import argparse
 import errno
 import importlib
 import sys
+import warnings
 from collections.abc import Sequence
+from typing import Any
 
 from lpalfd.exceptions import LpalfdError
 
@@ -86,10 +88,26 @@ def run() -> int:
 
 
 def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
-    from lpalfd.cli._signals import Terminated, ignore_signals, install_signal_handlers
+    from lpalfd.cli._signals import (
+        Terminated,
+        ignore_signals,
+        install_signal_handlers,
+        lost_signal,
+        redeliver_swallowed,
+    )
 
     restore = install_signal_handlers()
+    unhook = redeliver_swallowed()  # a Ctrl-C swallowed by a finalizer is not lost
     command = "lpalfd"
+    shown = warnings.showwarning
+
+    def one_line(message: Warning | str, category: type[Warning], *_: Any, **__: Any) -> None:
+        # a warning no command wraps (a library's, numpy's) is one line too, without the
+        # two-line source excerpt Python prints
+        print(f"{command}: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+    if at_exit:  # the lpalfd process; in-process callers keep their warning machinery
+        warnings.showwarning = one_line
     try:
         # inside the handlers: Ctrl-C while the modules load is one line too
         parser = build_parser()
@@ -102,6 +120,16 @@ def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
         sys.stdout.flush()  # a closed pipe is seen here, inside the handlers below
         if at_exit:
             ignore_signals()  # done, outputs complete: nothing left for a signal to undo
+        lost = lost_signal()
+        if lost is not None:
+            # a library dropped the signal's exception: the work went on to its end
+            name = _signal_name(lost)
+            print(
+                f"{command}: {name} arrived while a library was loading and was lost there; "
+                "the command finished and its outputs are complete",
+                file=sys.stderr,
+            )
+            return 128 + lost
     except BrokenPipeError:
         _quiet_stdout()
         return 0
@@ -136,6 +164,8 @@ def _main(argv: Sequence[str] | None, *, at_exit: bool) -> int:
             raise
         return _signalled(command, sig)
     finally:
+        unhook()
+        warnings.showwarning = shown
         if at_exit:
             ignore_signals()  # also after an error line: the process only has to exit
         else:
@@ -160,6 +190,15 @@ def _signalled(command: str, exc: BaseException) -> int:
         return exc.exit_code
     print(f"{command}: interrupted; partial outputs were removed", file=sys.stderr)
     return EXIT_INTERRUPTED
+
+
+def _signal_name(signum: int) -> str:
+    import signal
+
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return f"signal {signum}"
 
 
 def _signal_in_chain(exc: BaseException) -> BaseException | None:

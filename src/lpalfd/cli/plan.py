@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from lpalfd.cli._types import integer, number
 from lpalfd.cli.teach import (
     _add_crop_options,
     _add_people_options,
@@ -55,7 +56,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("model", help="model.npz written by 'lpalfd fit' on the babbling so far")
     p.add_argument("demos", nargs="+", help="demonstration files (CSV, skeleton CSV, BVH, C3D)")
     p.add_argument(
-        "-n", "--samples", type=int, default=DEFAULT_PLAN_SAMPLES,
+        "-n", "--samples", type=integer, default=DEFAULT_PLAN_SAMPLES,
         help=f"number of postures (default {DEFAULT_PLAN_SAMPLES})",
     )  # fmt: skip
     p.add_argument(
@@ -73,17 +74,17 @@ def register(subparsers: Any) -> None:
         "'human' (the demonstration's own) or a scale (robot m per teacher m)",
     )  # fmt: skip
     p.add_argument(
-        "--spread", type=float, default=DEFAULT_SPREAD,
+        "--spread", type=number, default=DEFAULT_SPREAD,
         help=f"neighbourhood of each posture (rad, standard deviation; default "
         f"{DEFAULT_SPREAD}; wider where the guess is extrapolated)",
     )  # fmt: skip
     p.add_argument(
-        "--speed", type=float, default=0.5,
+        "--speed", type=number, default=0.5,
         help="fraction of [robot] velocity/acceleration limits the trajectory uses "
         f"(default 0.5; without limits {FALLBACK_VELOCITY} rad/s, "
         f"{FALLBACK_ACCELERATION} rad/s^2)",
     )  # fmt: skip
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=integer, default=0)
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid rows")
     _add_people_options(p)
     _add_crop_options(p)

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from lpalfd.cli._types import integer, number
 from lpalfd.exceptions import ConfigError as CLIError
 from lpalfd.transfer import defaults
 
@@ -37,8 +38,8 @@ def _fixed_joints(text: str) -> dict[str, float]:
 
 def _floats(text: str) -> list[float]:
     try:
-        return [float(v) for v in text.replace(",", " ").split()]
-    except ValueError:
+        return [number(v) for v in text.replace(",", " ").split()]
+    except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(
             f"expected comma-separated numbers, got {text!r}"
         ) from None
@@ -188,7 +189,7 @@ def _add_people_options(p: argparse.ArgumentParser) -> None:
         "factor to metres)",
     )  # fmt: skip
     g.add_argument(
-        "--lowpass", dest="lowpass_hz", type=float, help="low-pass cut-off (Hz) against jitter"
+        "--lowpass", dest="lowpass_hz", type=number, help="low-pass cut-off (Hz) against jitter"
     )
     g.add_argument(
         "--missing", choices=("error", "interpolate"),
@@ -296,7 +297,7 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument(
         "--error-threshold",
-        type=float,
+        type=number,
         help="warn when the estimated mean error exceeds this (m; default 0.01)",
     )
     p.add_argument("demos", nargs="+", help="demonstration files (CSV, skeleton CSV, BVH, C3D)")
@@ -311,8 +312,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("skill", help="skill.json written by 'lpalfd transfer'")
     p.add_argument("--start", type=_floats, help="start posture (one value per robot joint)")
     p.add_argument("--goal", type=_floats, help="goal posture (one value per robot joint)")
-    p.add_argument("--duration", type=float, help="duration in seconds")
-    p.add_argument("--dt", type=float, help="sampling period in seconds")
+    p.add_argument("--duration", type=number, help="duration in seconds")
+    p.add_argument("--dt", type=number, help="sampling period in seconds")
     p.add_argument(
         "--model",
         help="model.npz, for the error estimate (default: the model the skill was made with)",
@@ -366,20 +367,20 @@ def register(subparsers: Any) -> None:
         help="joints held still, name=value,... (rad; default: [robot] fixed of --config)",
     )
     p.add_argument(
-        "-n", "--samples", type=int, default=defaults.BABBLE_SAMPLES, help="number of samples"
+        "-n", "--samples", type=integer, default=defaults.BABBLE_SAMPLES, help="number of samples"
     )
     p.add_argument("--home", type=_floats, help="home posture (default: [home] of --config)")
     p.add_argument("--config", help="robot.toml, for the home posture and joint order")
     p.add_argument(
-        "--spread", type=float, default=defaults.BABBLE_SPREAD, help="half-width (rad) around home"
+        "--spread", type=number, default=defaults.BABBLE_SPREAD, help="half-width (rad) around home"
     )
-    p.add_argument("--noise", type=float, default=0.0, help="position noise std (m)")
+    p.add_argument("--noise", type=number, default=0.0, help="position noise std (m)")
     p.add_argument(
         "--postures",
         help="record these postures instead of random ones: a CSV with one column per "
         "joint (e.g. the plan of 'lpalfd plan-babbling'); -n, --spread, --home unused",
     )
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=integer, default=0)
     p.add_argument("-o", "--output", required=True, help="babbling CSV or NPZ")
     p.set_defaults(func=_cmd_simulate)
 
@@ -512,7 +513,7 @@ def _cmd_transfer(args: argparse.Namespace) -> int:
     demos = _crop(demos, args)
     with _user_warnings("transfer"):
         skill = make_skill(
-            model, demos, progress=not args.quiet, model_path=str(args.model),
+            model, demos, progress=not args.quiet, model_path=_relative_to(args.model, out),
             refine=args.refine, error_threshold=args.error_threshold,
         )  # fmt: skip
     skill.save(out)
@@ -574,7 +575,12 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
             raise CLIError("give either --goal (joints) or --goal-xyz (a position), not both")
         model = _skill_model(args, skill)
         if model is None:
-            raise CLIError("--goal-xyz needs the skill's model (not found: pass --model)")
+            tried = _skill_model_path(args, skill)
+            raise CLIError(
+                "--goal-xyz needs the skill's model"
+                + (f" ({tried} not found" if tried else " (the skill names none")
+                + "; pass --model)"
+            )
         goal = goal_from_xyz(skill, model, args.goal_xyz, frame=args.goal_frame)
     t, q = tw.rollout(skill, start=args.start, goal=goal, duration=args.duration, dt=args.dt)
     if not (np.isfinite(t).all() and np.isfinite(q).all()):
@@ -603,10 +609,15 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
         # every robot joint, held ones at their value, so a controller can play it as it is
         write_csv(out, names, data)
         kind = "samples"
+    # only a stretch that was applied is said to be (a controller may be fed the file on
+    # the strength of this line); otherwise the factor needed and the flag that applies it
     stretched = (
         ""
         if traj.check is None or traj.check.factor <= 1
-        else (f" (stretched x{traj.check.factor:.2f} to respect the joint limits)")
+        else f" (stretched x{traj.check.factor:.2f} to respect the joint limits)"
+        if args.respect_limits
+        else f" (NOT within the joint limits: x{traj.check.factor:.2f} slower would be; "
+        "--respect-limits applies it)"
     )
     print(f"{t.size} {kind} over {traj.t[-1]:.3f} s written to {out}{stretched}")
     _print_rollout_estimate(
@@ -615,11 +626,31 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
     return 0
 
 
+def _relative_to(model: str | Path, skill_file: Path) -> str:
+    """The model's path as the skill file records it: relative to the skill's folder
+    (where :func:`_skill_model` looks), so the pair can be moved together."""
+    try:
+        return os.path.relpath(os.path.abspath(model), os.path.abspath(skill_file.parent))
+    except ValueError:  # another drive (Windows): no relative path
+        return os.path.abspath(model)
+
+
+def _skill_model_path(args: argparse.Namespace, skill: Any) -> Path | None:
+    """--model as given, else the skill's ``model`` entry beside the skill file (a
+    relative entry is relative to the skill's folder, never to the current one)."""
+    if args.model:
+        return Path(args.model)
+    if not skill.model:
+        return None
+    p = Path(skill.model)
+    return p if p.is_absolute() else Path(args.skill).parent / p
+
+
 def _skill_model(args: argparse.Namespace, skill: Any) -> Any:
     from lpalfd.transfer.model import TransferModel
 
-    path = args.model or skill.model
-    if not path or not Path(path).is_file():
+    path = _skill_model_path(args, skill)
+    if path is None or not path.is_file():
         return None
     return TransferModel.load(path)
 
