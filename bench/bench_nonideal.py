@@ -1,0 +1,405 @@
+"""Issue 24 measured: the chain on robots that are not their URDF, babbling as recorded.
+
+A "realistic" robot is built from each public arm (Panda, UR5, xArm7 of
+``bench/public_arms.py``; pinocchio on the URDF is the oracle) by perturbing it the
+way a real one differs from its vendor's URDF:
+
+* **joint compliance**: each active joint deflects by ``c * tau_g(q)`` (pinocchio's
+  gravity torque at that posture), ``c`` set so that the tip droops by ``--droop`` mm
+  on average over the babbled box (default 3; the issue's range 1-5);
+* **calibration errors**: every joint placement's translation (the link lengths) scaled
+  by ``1 +- U(0.5, 2) %``, and an encoder offset of ``+-0.5 deg`` on every active joint;
+* the measured positions with Gaussian noise (``--noise``, default 1 mm), and per case
+  1 % **outliers** of 5-20 cm, and **bad rows** (0.5 % NaN, 0.5 % duplicated, 1 %
+  dropped).
+
+The babbling is written as the CSV a user has (``t``, joints, ``x, y, z``; NaN rows
+read with ``drop_invalid``), and fitted through :func:`lpalfd.teach.workflow.fit_model`
+(the CLI's code; the time stamps passed when the chain reads them). Cases:
+
+=========  =====================================================================
+rand       independent random postures (what ``simulate-babbling`` makes), home
+           +- 0.6 rad in the limits; no time column
+rand+out   the same + 1 % outliers + bad rows
+walk100    a smooth random walk (joint speeds about 0.8 rad/s rms) sampled at 100 Hz,
+           the position stream 20 ms behind the joints, + bad rows; 4 N samples
+           (N of them at 100 Hz, N / 100 s, do not cover the box)
+walk10     the same at 10 Hz, N samples
+walk100/0  the 100 Hz walk without lag (the region check's false alarm)
+=========  =====================================================================
+
+Columns (mm, mean over the 200 samples of a 0.12 m LASA GShape placed as
+``bench_user_chain.py`` does; the **true** error is the non-ideal robot's tool point at
+the chain's joints vs the target path): ``LPA`` the LPA's joints and ``est`` the chain's
+estimate of it; ``+ref`` refined and ``est``; ``roll`` the refined skill's DMP rollout;
+``L-IK`` IK on the learned forward model (``learned_ik_baseline``); ``GP`` IK on a
+scikit-learn Gaussian-process forward model of the same rows (RBF + white kernel,
+hyperparameters fitted on 800 of them, at most 5,000 rows); ``URDF`` IK on the vendor URDF; ``lag`` the
+lag the chain found (ms; ``-`` none); ``W`` = the chain warned (estimated miss above the
+threshold, or the estimate unreliable), ``o`` = it warned only "outside the babbled
+region". ``!`` marks a missed target of the issue (est: within 30 % or 0.3 mm of the
+truth and never below 0.8x; refined <= 0.3 mm on rand; a warning whenever the truth
+exceeds the 10 mm threshold).
+
+Measured (``--quick``, seed 0, shared 2-core machine; 5 min). Before issue 24's changes
+(lpalfd at 9f92d69: no time stamps read, random hold-outs, nearest-gap region unit)::
+
+    N = 2000, noise 1.0 mm, seed 0; errors in mm through the non-ideal robot
+    arm    case       |     LPA     est  |    +ref     est     roll |    L-IK      GP    URDF |   lag W | fit s
+    -----------------------------------------------------------------------------------------------------------
+    panda  rand       |    3.86    3.80  |   0.354!  0.275!   0.358 |   0.381   0.312    9.11 |     -   |   1.2
+    panda  rand+out   |    2.77    3.69! |   1.045!  2.070!   1.047 |   2.065   2.166    9.11 |     -   |   1.2
+    panda  walk100    |   98.12  220.08! |  72.486  58.834   73.943 |  43.260  19.934    9.22 |     - W |   3.3
+    panda  walk10     |   15.88   15.87  |   4.689   3.556!   4.689 |   4.800   4.556    9.29 |     - W |   1.5
+    panda  walk100/0  |   48.99   49.01  |   3.617   3.590    3.617 |   3.606   3.692    9.22 |     - W |   5.0
+    ur5    rand       |    6.51    6.43  |   0.222   0.218    0.232 |   0.186   0.189   14.53 |     -   |   6.0
+    ur5    rand+out   |    7.33    8.02  |   1.302!  1.627    1.302 |   1.226   1.282   14.52 |     -   |   8.2
+    ur5    walk100    |  135.08  110.11  |  39.939  22.163!  39.917 |  38.874   8.218   14.47 |     - W |   3.4
+    ur5    walk10     |   18.12   17.21  |  12.687   7.526!! 12.682 |  13.456   3.535   14.49 |     -   |   2.0
+    ur5    walk100/0  |   29.94   29.92  |   0.237   0.199    0.238 |   0.175   0.164   14.47 |     - W |   1.8
+    xarm7  rand       |   12.07   11.99  |   0.239   0.177!   0.242 |   0.257   0.286    6.76 |     -   |   1.8
+    xarm7  rand+out   |   12.67   12.55  |   0.942!  1.317!   0.943 |   1.300   1.186    6.75 |     -   |   2.6
+    xarm7  walk100    |   96.80  163.12! |  33.004  19.110!  33.181 |  32.782   4.846    7.03 |     - W |   5.2
+    xarm7  walk10     |   17.22   17.98  |   2.811   1.523!   2.812 |   2.193   1.740    6.91 |     -   |   2.4
+    xarm7  walk100/0  |   53.13   53.04  |   0.117   0.128    0.121 |   0.092   0.216    7.02 |     - o |   4.6
+    robots: panda droop 3.0 mm, calibration 9.5 mm; ur5 droop 3.0 mm, calibration 13.2 mm; xarm7 droop 3.0 mm, calibration 7.7 mm
+
+Usage::
+    python bench/bench_nonideal.py --quick           # N = 2000, 3 arms x 5 cases, minutes
+    python bench/bench_nonideal.py                   # N = 5000
+    python bench/bench_nonideal.py --arms ur5 --cases walk10 --noise 0.003
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import os
+import shutil
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from bench_user_chain import DT, LETTER_SIZE, Robot, _letter, _resample, _toml
+from lpalfd.experiments.pipeline import place_and_trace
+from lpalfd.io.tables import write_csv
+from lpalfd.kinematics.learned import BabbledArm
+from lpalfd.kinematics.registry import load_arm
+from lpalfd.teach import workflow as tw
+from lpalfd.transfer.refine import learned_ik_baseline
+from lpalfd.transfer.skill import make_skill
+from public_arms import ARMS, ArmSpec
+
+HALF = 0.6  # babbling half-width (rad)
+CASES = ("rand", "rand+out", "walk100", "walk10", "walk100/0")
+THRESHOLD_MM = 10.0
+WALK100_FACTOR = 4  # the 100 Hz walks record 4 N samples (see make_babbling)
+GP_MAX = 5000  # samples of the GP peer (its cost is cubic)
+
+
+class NonIdealRobot:
+    """A public arm with compliance and calibration errors (pinocchio, perturbed).
+
+    ``fk(q)``: the true tool point (base frame) when the encoders read ``q`` (N, 4).
+    """
+
+    def __init__(self, spec: ArmSpec, *, droop_m: float, seed: int) -> None:
+        import pinocchio as pin
+
+        self.spec = spec
+        rng = np.random.default_rng(seed + 1000)
+        model = pin.buildModelFromUrdf(spec.path)
+        for j in range(1, model.njoints):  # link lengths: 0.5-2 % each, either sign
+            s = rng.uniform(0.005, 0.02) * rng.choice([-1.0, 1.0])
+            pl = model.jointPlacements[j]
+            pl.translation = pl.translation * (1.0 + s)
+            model.jointPlacements[j] = pl
+        self.model, self.data = model, model.createData()
+        self.offsets = np.deg2rad(0.5) * rng.choice([-1.0, 1.0], size=len(spec.active_joints))
+        self._base = model.getFrameId(spec.base_link)
+        self._tip = model.getFrameId(spec.tip_link)
+        self._idx_q = [model.joints[model.getJointId(j)].idx_q for j in spec.active_joints]
+        self._idx_v = [model.joints[model.getJointId(j)].idx_v for j in spec.active_joints]
+        self.compliance = 0.0
+        # compliance scaled so that the tip droops by droop_m on average over the box
+        arm = spec.load()
+        q = np.clip(spec.home + rng.uniform(-HALF, HALF, (200, 4)), arm.lower, arm.upper)
+        stiff = self.fk(q)
+        self.compliance = 1e-3
+        droop = np.linalg.norm(self.fk(q) - stiff, axis=1).mean()
+        self.compliance *= droop_m / droop
+        self.droop_m = float(np.linalg.norm(self.fk(q) - stiff, axis=1).mean())
+        self.calib_m = float(np.linalg.norm(stiff - spec.pin_fk(q), axis=1).mean())
+
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        import pinocchio as pin
+
+        qa = np.atleast_2d(q) + self.offsets
+        full = self.spec.full_configuration(qa)
+        out = np.empty((qa.shape[0], 3))
+        for i, qf in enumerate(full):
+            if self.compliance:
+                tau = pin.computeGeneralizedGravity(self.model, self.data, qf)
+                qf = qf.copy()
+                qf[self._idx_q] -= self.compliance * tau[self._idx_v]
+            pin.framesForwardKinematics(self.model, self.data, qf)
+            b = self.data.oMf[self._base]
+            out[i] = b.rotation.T @ (self.data.oMf[self._tip].translation - b.translation)
+        return out
+
+
+class GPArm(BabbledArm):
+    """IK on a scikit-learn Gaussian process forward model (the peer): mean and its
+    analytic gradient from the fitted kernel (constant * anisotropic RBF + white)."""
+
+    def __init__(self, q: np.ndarray, x: np.ndarray, seed: int = 0) -> None:
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+        super().__init__(q, x)
+        n = q.shape[1]
+        if q.shape[0] > GP_MAX:  # the exact GP is O(N^3): a random subset
+            keep = np.random.default_rng(seed).permutation(q.shape[0])[:GP_MAX]
+            q, x = q[keep], x[keep]
+        sub = np.random.default_rng(seed).permutation(q.shape[0])[:800]
+        kern = ConstantKernel(1.0, (1e-3, 1e3)) * RBF(np.ones(n), (1e-2, 1e2)) + WhiteKernel(
+            1e-4, (1e-10, 1e-1)
+        )
+        self._ym, self._ys = x.mean(axis=0), x.std(axis=0)
+        gp = GaussianProcessRegressor(kern, normalize_y=False, random_state=seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            gp.fit(q[sub], (x[sub] - self._ym) / self._ys)
+        k = gp.kernel_
+        self._c = float(k.k1.k1.constant_value)
+        self._ls = np.asarray(k.k1.k2.length_scale, float)
+        noise = float(k.k2.noise_level)
+        self._X = q / self._ls
+        kxx = self._c * np.exp(-0.5 * _sqdist(self._X, self._X))
+        kxx[np.diag_indices_from(kxx)] += noise
+        from scipy.linalg import cho_factor, cho_solve
+
+        self._alpha = cho_solve(cho_factor(kxx), (x - self._ym) / self._ys)
+
+    def _fk_jac(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        z = np.atleast_2d(q) / self._ls
+        ks = self._c * np.exp(-0.5 * _sqdist(z, self._X))  # (M, N)
+        mean = ks @ self._alpha  # (M, 3)
+        # d k / d q = -k * (z - X) / ls
+        diff = z[:, None, :] - self._X[None, :, :]  # (M, N, n)
+        grad = -np.einsum("mn,mnj,nd->mdj", ks, diff, self._alpha) / self._ls
+        return self._ym + mean * self._ys, grad * self._ys[None, :, None]
+
+
+def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.maximum((a**2).sum(1)[:, None] + (b**2).sum(1)[None, :] - 2 * a @ b.T, 0.0)
+
+
+def _walk(rng: np.random.Generator, home: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+          duration: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """A random walk on a 1 ms grid that fills the box evenly: ``q = home + HALF
+    tri(theta)`` (``tri`` the triangle wave, so each joint sweeps the box at a steady
+    speed and turns back at its faces), ``theta`` integrating an Ornstein-Uhlenbeck
+    angular speed (1 s correlation; joint speeds about 0.8 rad/s rms), clipped into the
+    limits."""
+    dt, tc, w_rms = 1e-3, 1.0, 2.0
+    m = int(duration / dt) + 2
+    n = home.size
+    w = np.empty((m, n))
+    w[0] = rng.normal(0, w_rms, n)
+    a, b = np.exp(-dt / tc), w_rms * np.sqrt(1 - np.exp(-2 * dt / tc))
+    noise = rng.normal(0, 1, (m, n)) * b
+    for i in range(1, m):
+        w[i] = a * w[i - 1] + noise[i]
+    theta = rng.uniform(0, 2 * np.pi, n) + np.cumsum(w, axis=0) * dt
+    t = np.arange(m) * dt
+    tri = (2 / np.pi) * np.arcsin(np.sin(theta))
+    return t, np.clip(home + HALF * tri, lo, hi)
+
+
+def _interp(t_grid: np.ndarray, q_grid: np.ndarray, t: np.ndarray) -> np.ndarray:
+    return np.column_stack([np.interp(t, t_grid, q_grid[:, j]) for j in range(q_grid.shape[1])])
+
+
+def make_babbling(robot: NonIdealRobot, case: str, n: int, noise: float, seed: int,
+                  home: np.ndarray, arm: Any) -> tuple[list[str], np.ndarray]:  # fmt: skip
+    """The CSV's columns and rows for one case (NaN rows included)."""
+    rng = np.random.default_rng(seed)
+    lo, hi = np.maximum(arm.lower, home - HALF), np.minimum(arm.upper, home + HALF)
+    bad = case != "rand"
+    if case.startswith("rand"):
+        q = rng.uniform(lo, hi, (n, home.size))
+        t, x = None, robot.fk(q)
+    else:
+        rate = 10.0 if case.startswith("walk10") and not case.startswith("walk100") else 100.0
+        lag = 0.0 if case.endswith("/0") else 0.020
+        # a 100 Hz recording of N samples lasts N / 100 s, too short to cover the box:
+        # it records WALK100_FACTOR times as many (2.5x fewer seconds than the 10 Hz one)
+        n_rec = int(n * (WALK100_FACTOR if rate == 100.0 else 1) * 1.01) + 2  # 1 % dropped
+        t = np.arange(n_rec) / rate
+        tg, qg = _walk(rng, home, lo, hi, t[-1] + 0.1)
+        t = t + 0.05  # the lagged position needs joints before t
+        q = _interp(tg, qg, t)
+        x = robot.fk(_interp(tg, qg, t - lag))
+    x = x + rng.normal(0, noise, x.shape)
+    if case == "rand+out":
+        k = rng.permutation(n)[: n // 100]
+        d = rng.normal(size=(k.size, 3))
+        x[k] += d / np.linalg.norm(d, axis=1, keepdims=True) * rng.uniform(0.05, 0.2, (k.size, 1))
+    cols = [*robot.spec.active_joints, "x", "y", "z"]
+    rows = np.column_stack([q, x])
+    if t is not None:
+        cols, rows = ["t", *cols], np.column_stack([t, rows])
+    if bad:
+        m = rows.shape[0]
+        keep = np.ones(m, bool)
+        if t is not None:  # dropped rows (a gap in the recording)
+            keep[rng.permutation(m)[: m // 100]] = False
+        rows = rows[keep]
+        m = rows.shape[0]
+        nan = rng.permutation(m)[: m // 200]
+        rows[nan, rng.integers(0, rows.shape[1], nan.size)] = np.nan
+        dup = np.sort(rng.permutation(np.arange(1, m))[: m // 200])
+        rows = np.insert(rows, dup, rows[dup - 1], axis=0)
+    return cols, rows
+
+
+def _err_mm(robot: NonIdealRobot, q: np.ndarray, target: np.ndarray) -> float:
+    return 1000 * float(np.linalg.norm(robot.fk(q) - target, axis=1).mean())
+
+
+def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -> dict[str, Any]:
+    """One arm, one case: a row of the table."""
+    spec = ARMS[arm]
+    rb = Robot(arm)
+    robot = NonIdealRobot(spec, droop_m=droop, seed=seed)
+    human = load_arm("human")
+    letter, pts2d = _letter(arm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        teacher = place_and_trace({letter: [pts2d]}, human, letter_size=LETTER_SIZE, seed=seed)
+    h_home = np.asarray(teacher.home, float)
+    r_home = rb.arm.clip(rb.mapping.forward(h_home))[0]
+    row: dict[str, Any] = {"arm": arm, "case": case, "n": n, "droop_mm": 1000 * robot.droop_m,
+                           "calib_mm": 1000 * robot.calib_m}  # fmt: skip
+    work = Path(tempfile.mkdtemp(prefix=f"ni_{arm}_"))
+    try:
+        cols, rows = make_babbling(robot, case, n, noise, seed, r_home, rb.arm)
+        bab = work / "babble.csv"
+        write_csv(bab, cols, rows)
+        demo_csv = work / f"{letter}.csv"
+        pts = teacher.points[letter][0]
+        write_csv(demo_csv, ["t", "x", "y", "z"], np.column_stack([np.arange(len(pts)) * DT, pts]))
+        (work / "robot.toml").write_text(_toml(rb, rb.mapping, h_home))
+        cfg = tw.load_config(work / "robot.toml")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            qb, xb, table = tw.read_robot_babbling(bab, cfg.joints, drop_invalid=True)
+        demos = tw.read_demos([demo_csv], human.joint_names)
+        kw: dict[str, Any] = {"babble_info": {"dropped": len(table.dropped)}}
+        if "times" in inspect.signature(tw.fit_model).parameters and hasattr(tw, "babbling_times"):
+            kw["times"] = tw.babbling_times(table)
+        t0 = time.perf_counter()
+        with warnings.catch_warnings(record=True) as caught_fit:
+            warnings.simplefilter("always")
+            model = tw.fit_model(qb, xb, cfg, demos, progress=False, **kw)
+        row["t_fit_s"] = time.perf_counter() - t0
+        rec = model.summary.get("recording", {})
+        row["lag_ms"] = 1000 * rec["lag_s"] if "lag_s" in rec else np.nan
+        row["outliers"] = model.summary.get("forward_model", {}).get("n_outliers", 0)
+        msgs = [str(w.message) for w in caught + caught_fit]
+        for refine in (False, True):
+            tag = "ref" if refine else "lpa"
+            with warnings.catch_warnings(record=True) as cw:
+                warnings.simplefilter("always")
+                skill = make_skill(model, demos, progress=False, refine=refine)
+            d = skill.demonstrations[0]
+            target = d.target_path
+            row[tag] = _err_mm(robot, d.joints, target)
+            row[f"{tag}_est"] = 1000 * d.extra["estimated_error_m"]
+            row[f"{tag}_warn"] = [str(w.message) for w in cw]
+            if refine:
+                _, qr = skill.rollout()
+                row["roll"] = 1000 * float(
+                    np.linalg.norm(robot.fk(qr) - _resample(target, qr.shape[0]), axis=1).mean()
+                )
+        row["fit_warn"] = msgs
+        fwd = model.forward_model()
+        row["lik"] = _err_mm(robot, learned_ik_baseline(fwd, target, model.robot_home).q, target)
+        ok = np.all(np.isfinite(np.column_stack([qb, xb])), axis=1)
+        gp = GPArm(qb[ok], xb[ok], seed=seed)
+        row["gp"] = _err_mm(robot, learned_ik_baseline(gp, target, model.robot_home).q, target)
+        urdf = rb.arm.ik_trajectory(target, model.robot_home, tol=1e-6)
+        row["urdf"] = _err_mm(robot, urdf.q, target)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return row
+
+
+def _warned(msgs: list[str]) -> str:
+    real = [m for m in msgs if "estimated to miss" in m or "not reachable" in m]
+    outside = [m for m in msgs if "unreliable" in m or "outside the babbled" in m]
+    return "W" if real else ("o" if outside else " ")
+
+
+def _est_ok(est: float, true: float) -> bool:
+    return abs(est - true) <= max(0.3 * true, 0.3) and est >= 0.8 * true
+
+
+def print_rows(rows: list[dict[str, Any]]) -> None:
+    """The table of the module docstring."""
+    head = (f"{'arm':6s} {'case':10s} | {'LPA':>7s} {'est':>7s}  | {'+ref':>7s} {'est':>7s}  "
+            f"{'roll':>7s} | {'L-IK':>7s} {'GP':>7s} {'URDF':>7s} | {'lag':>5s} W | {'fit s':>5s}")  # fmt: skip
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        w_l = _warned(r["lpa_warn"] + r["fit_warn"])
+        w_r = _warned(r["ref_warn"] + r["fit_warn"])
+        miss_l = r["lpa"] > THRESHOLD_MM and w_l != "W"
+        miss_r = r["ref"] > THRESHOLD_MM and w_r != "W"
+        ref_ok = r["ref"] <= 0.3 or not r["case"].startswith("rand")
+        lag = f"{r['lag_ms']:5.1f}" if np.isfinite(r["lag_ms"]) else "    -"
+        print(
+            f"{r['arm']:6s} {r['case']:10s} | {r['lpa']:7.2f} {r['lpa_est']:7.2f}"
+            f"{' ' if _est_ok(r['lpa_est'], r['lpa']) else '!'}"
+            f"{'!' if miss_l else ' '}| {r['ref']:7.3f}{' ' if ref_ok else '!'}"
+            f"{r['ref_est']:7.3f}{' ' if _est_ok(r['ref_est'], r['ref']) else '!'}"
+            f"{'!' if miss_r else ' '}{r['roll']:7.3f} | {r['lik']:7.3f} {r['gp']:7.3f} "
+            f"{r['urdf']:7.2f} | {lag} {w_r} | {r['t_fit_s']:5.1f}"
+        )
+    print("robots: " + "; ".join(sorted({f"{r['arm']} droop {r['droop_mm']:.1f} mm, "
+                                         f"calibration {r['calib_mm']:.1f} mm"
+                                         for r in rows})))  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--arms", nargs="+", default=["panda", "ur5", "xarm7"], choices=list(ARMS))
+    p.add_argument("--cases", nargs="+", default=list(CASES), choices=CASES)
+    p.add_argument("--n", type=int, default=5000, help="babbling samples")
+    p.add_argument("--noise", type=float, default=0.001, help="position noise std (m)")
+    p.add_argument("--droop", type=float, default=0.003, help="mean tip droop (m)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quick", action="store_true", help="N = 2000 (a few minutes)")
+    args = p.parse_args(argv)
+    n = 2000 if args.quick else args.n
+    rows = []
+    for arm in args.arms:
+        for case in args.cases:
+            r = run(arm, case, n, noise=args.noise, droop=args.droop, seed=args.seed)
+            rows.append(r)
+            print(f"  [{arm} {case}: fit {r['t_fit_s']:.1f} s]", file=sys.stderr, flush=True)
+    print(f"N = {n}, noise {args.noise * 1000:.1f} mm, seed {args.seed}; errors in mm through "
+          "the non-ideal robot")  # fmt: skip
+    print_rows(rows)
+
+
+if __name__ == "__main__":
+    main()
