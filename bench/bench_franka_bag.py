@@ -215,7 +215,48 @@ def main_bench() -> int:
         )
     print(f"   (robot.toml and model.npz of each run in {keep})")
     transfer_people(keep / "previous" / "model.npz")
+    stream_lag(args.bag, fk)
     return 0
+
+
+def stream_lag(bag: Path, fk: PinFK) -> None:
+    """Step 4: the lag of the pose stream behind the joint stream (issue 24), found by
+    :func:`lpalfd.data.recording.estimate_lag` on the two raw streams (every joint message
+    interpolated at the pose's receive time minus the lag) and, independently, by the
+    pinocchio oracle (the lag minimising |FK(q(t - lag)) - x|)."""
+    from rosbags.highlevel import AnyReader
+
+    from lpalfd.data import rosbag as rb
+    from lpalfd.data.recording import estimate_lag, repair
+
+    print("\n4. lag of the pose stream behind the joint stream (bag receive times)")
+    with AnyReader([bag], default_typestore=rb._typestore("ros2_humble")) as reader:
+        _, qs, _, tj = rb._read_joints(reader, "/joint_states", JOINTS, bag)
+        xs, _, tp = rb._read_poses(reader, POSE_TOPIC, None, bag)
+    o = np.argsort(tj, kind="stable")
+    tj, qs = tj[o], qs[o]
+    first = np.r_[True, np.diff(tj) > 0]  # one joint sample per receive time
+    tj, qs = tj[first], qs[first]
+    o = np.argsort(tp, kind="stable")
+    tp, xs = tp[o], xs[o]
+    firstp = np.r_[True, np.diff(tp) > 0]
+    tp, xs = tp[firstp], xs[firstp]
+    est = estimate_lag(tj, qs, xs, t_x=tp, max_lag=0.1)
+    print(f"   joint stream {tj.size} messages ({1 / np.median(np.diff(tj)):.1f} Hz), pose "
+          f"stream {tp.size} ({1 / np.median(np.diff(tp)):.1f} Hz), {tp[-1] - tp[0]:.1f} s")  # fmt: skip
+    print(f"   estimate_lag: {est.lag_s * 1000:.1f} ms (measured: {est.measured}); blocked "
+          f"held-out residual {est.residual_zero_m * 1000:.2f} mm at 0 -> "
+          f"{est.residual_m * 1000:.2f} mm")  # fmt: skip
+    for note in est.notes:
+        print(f"     note: {note}")
+    grid = np.linspace(-0.1, 0.1, 81)
+    rms = []
+    for lag in grid:
+        q_at, keep = repair(tj, qs, lag, tp)
+        rms.append(np.sqrt(np.mean(np.sum((fk(q_at[keep]) - xs[keep]) ** 2, axis=1))))
+    i = int(np.argmin(rms))
+    print(f"   pinocchio oracle: RMS |FK(q(t - lag)) - x| smallest at {grid[i] * 1000:.1f} ms "
+          f"({rms[i] * 1000:.2f} mm; at 0: {rms[40] * 1000:.2f} mm)")  # fmt: skip
 
 
 def transfer_people(model: Path) -> None:

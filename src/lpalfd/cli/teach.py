@@ -417,13 +417,17 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     with _user_warnings("fit"):
         model = tw.fit_model(
             q, x, cfg, demos, tune=args.tune, progress=not args.quiet,
-            babble_info={"dropped": len(table.dropped)},
+            babble_info={"dropped": len(table.dropped)}, times=tw.babbling_times(table),
         )  # fmt: skip
     model.save(out)
     s = model.summary
     ho = s.get("held_out") or {}
     print(f"samples: {s['n_babbled']} babbled, {s['n_used']} used "
           f"({s['n_unreachable_by_teacher']} unreachable by the teacher)")  # fmt: skip
+    if rec := s.get("recording"):
+        print(f"recording: {rec['duration_s']:.1f} s at {1 / rec['period_s']:.1f} Hz; positions "
+              f"{rec['lag_s'] * 1000:.1f} ms behind the joints"
+              + (" (re-paired)" if rec["lag_measured"] else " (not measurable: kept)"))  # fmt: skip
     tm = s.get("teacher_model") or {}
     if tm.get("kind") == "babbling":
         print(f"teacher: {s['teacher']!r} known by its babbling ({tm['n_samples']} samples, "

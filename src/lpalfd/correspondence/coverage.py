@@ -22,18 +22,32 @@ def distance_to_babbling(points: ArrayLike, babbled: ArrayLike) -> NDArray[np.fl
     return np.asarray(d, dtype=float)
 
 
-def outside_limit(babbled: ArrayLike, tol: float) -> float:
+def outside_limit(babbled: ArrayLike, tol: float, *, recording: bool = False) -> float:
     """The distance (m) beyond which a point is outside the babbled region: ``tol``, or
     three times the babbling's typical spacing where that is larger (in a sparse cloud a
     point can be centimetres from its nearest sample without being outside it)."""
     b = as_points(babbled, "babbled")
-    return max(float(tol), 3.0 * babbling_spacing(b)) if len(b) > 1 else float(tol)
+    if len(b) <= 1:
+        return float(tol)
+    return max(float(tol), 3.0 * babbling_spacing(b, recording=recording))
 
 
-def babbling_spacing(babbled: ArrayLike, max_points: int = 4000) -> float:
-    """Median distance (m) between a babbled position and its nearest other one."""
+def babbling_spacing(
+    babbled: ArrayLike, max_points: int = 4000, *, recording: bool = False
+) -> float:
+    """Median distance (m) between a babbled position and its nearest other one.
+
+    ``recording``: the babbling is a continuous recording, whose nearest samples are one
+    time step apart; the spacing is then at least the gap of as many samples spread over
+    the volume they cover (:func:`lpalfd.kinematics.learned.volume_gap`), so that a dense
+    recording is not "outside" one time step away from it (issue 24).
+    """
+    from lpalfd.kinematics.learned import volume_gap
+
     b = as_points(babbled, "babbled", min_rows=2)
+    full = b
     if b.shape[0] > max_points:  # a deterministic subsample is plenty for a median
         b = b[:: int(np.ceil(b.shape[0] / max_points))]
     d, _ = cKDTree(b).query(b, k=2)
-    return float(np.median(d[:, 1]))
+    gap = float(np.median(d[:, 1]))
+    return max(gap, volume_gap(full)) if recording else gap

@@ -64,9 +64,12 @@ __all__ = [
     "TRIG_MAX_JOINTS",
     "BabbledArm",
     "LearnedArm",
+    "find_outliers",
+    "holdout_blocks",
     "learn_forward_model",
     "local_linear_fits",
     "trig_features",
+    "volume_gap",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -284,6 +287,14 @@ class BabbledArm(JointRangeMixin):
         With ``basis="trig"``: ``False`` drops the local fits (the global fit alone,
         which averages measurement noise over every sample; its uncertainty is the
         fit's standard error).
+    error_floor : float
+        An error (m) added in quadrature to the model's own uncertainty everywhere
+        (:meth:`predict`): what a blocked hold-out of a recording showed that the
+        leave-one-out residuals of neighbouring samples hide (:func:`learn_forward_model`
+        with ``times``; 0 for independent babbling).
+    recording : bool
+        The samples are a continuous recording (consecutive samples one time step
+        apart): :attr:`spacing` is then at least :func:`volume_gap`.
 
     Attributes
     ----------
@@ -313,6 +324,8 @@ class BabbledArm(JointRangeMixin):
         min_tol: float = 1e-4,
         basis: str = "none",
         local: bool = True,
+        error_floor: float = 0.0,
+        recording: bool = False,
     ) -> None:
         qa = as_float_array(q, "q", ndim=2)
         n = qa.shape[1]
@@ -401,6 +414,10 @@ class BabbledArm(JointRangeMixin):
             dof = max(qa.shape[0] - feats.shape[1], 1)
             # residual scale (m, the three axes summed): the global fit's noise level
             self._sigma = float(np.sqrt(np.sum(self._resid**2) / dof))
+        self.error_floor = float(error_floor)
+        self.recording = bool(recording)
+        if not (np.isfinite(self.error_floor) and self.error_floor >= 0):
+            raise LpalfdError(f"error_floor must be a finite number >= 0 (m), got {error_floor!r}")
         self.lower = lower
         self.upper = upper
         self.lower.setflags(write=False)
@@ -429,6 +446,8 @@ class BabbledArm(JointRangeMixin):
             "home": self.home.tolist(),
             "basis": self.basis,
             "local": self.local,
+            **({"error_floor": self.error_floor} if self.error_floor else {}),
+            **({"recording": True} if self.recording else {}),
         }
 
     # --------------------------------------------------------------- helpers
@@ -500,7 +519,7 @@ class BabbledArm(JointRangeMixin):
             return (
                 feats @ self._coef,
                 np.einsum("mjf,fd->mdj", d, self._coef),
-                self._sigma * np.sqrt(lev),
+                np.hypot(self._sigma * np.sqrt(lev), self.error_floor),
             )
         x, jac, unc = local_linear_fits(
             self._tree, self.q_, self._resid, self._scale, arr, self.k,
@@ -509,7 +528,7 @@ class BabbledArm(JointRangeMixin):
         g = self._global(arr)
         if g is not None:
             x, jac = x + g[0], jac + g[1]
-        return x, jac, unc
+        return x, jac, np.hypot(unc, self.error_floor) if self.error_floor else unc
 
     def fk_uncertainty(self, q: ArrayLike) -> FloatArray:
         """The model's own error estimate (m) near each posture ``(N,)``; see :meth:`predict`."""
@@ -517,7 +536,8 @@ class BabbledArm(JointRangeMixin):
 
     @property
     def spacing(self) -> float:
-        """Median distance between a babbled posture and its nearest babbled neighbour.
+        """Median distance between a babbled posture and its nearest babbled neighbour;
+        for a recording (``recording=True``) at least :func:`volume_gap`.
 
         In the scaled joint space (each joint divided by its babbled range) used by the
         neighbour search; the unit of :meth:`distance_to_babbling`.
@@ -526,7 +546,10 @@ class BabbledArm(JointRangeMixin):
             m = self.q_.shape[0]
             sub = np.random.default_rng(0).permutation(m)[: min(m, 2000)]
             d = self._tree.query(self.q_[sub] / self._scale, k=2)[0][:, 1]
-            self._spacing = float(max(np.median(d), 1e-12))
+            gap = float(np.median(d))
+            if self.recording:
+                gap = max(gap, volume_gap(self.q_ / self._scale))
+            self._spacing = max(gap, 1e-12)
         return self._spacing
 
     def distance_to_babbling(self, q: ArrayLike) -> FloatArray:
@@ -626,6 +649,36 @@ class BabbledArm(JointRangeMixin):
 #: The one forward model learned from babbling (estimate, refinement, babbled teacher).
 LearnedArm = BabbledArm
 
+#: Samples per grid cell of the covered-volume estimate of :func:`volume_gap`.
+_SAMPLES_PER_CELL = 5.0
+
+
+def volume_gap(points: ArrayLike) -> float:
+    """The median nearest-neighbour distance ``points`` would have if spread at random.
+
+    ``(ln 2 V / (N V_d))^(1/d)``: the median of a Poisson cloud of the same number of
+    samples over the volume ``V`` the samples cover (the grid cells they visit, about 5
+    samples per cell, counted as a uniform cloud would fill them), ``V_d`` the unit
+    ball's volume. On independent random babbling it is about the measured median gap
+    (a little below it: the cloud's edges); on a dense recording (a continuous walk,
+    whose nearest neighbours are the previous and next samples, one time step apart) it
+    is the gap between the walk's passes, the unit in which a point is inside or outside
+    what was babbled (issue 24).
+    """
+    from math import gamma, log, pi
+
+    p = as_float_array(points, "points", ndim=2, min_rows=2)
+    m, d = p.shape
+    lo, hi = p.min(axis=0), p.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    c = max(int(np.floor((m / _SAMPLES_PER_CELL) ** (1.0 / d))), 1)
+    cells = np.minimum(((p - lo) / span * c).astype(np.int64), c - 1)
+    visited = np.unique(cells, axis=0).shape[0]
+    fill = 1.0 - np.exp(-m / float(c**d))
+    volume = visited / fill * float(np.prod(span)) / float(c**d)
+    ball = pi ** (d / 2) / gamma(d / 2 + 1)
+    return float((log(2.0) * volume / (m * ball)) ** (1.0 / d))
+
 
 def learn_forward_model(
     q: ArrayLike,
@@ -638,6 +691,7 @@ def learn_forward_model(
     n_holdout: int = 300,
     random_state: int = 0,
     basis: str = "auto",
+    times: ArrayLike | None = None,
     **kw: Any,
 ) -> BabbledArm:
     """Learn the forward model of a robot from its babbling ``(q, x)``.
@@ -678,6 +732,14 @@ def learn_forward_model(
         public arms (N = 1,000 to 5,000, ``bench/bench_user_chain.py``) the model error
         drops from 0.2-1 mm to numerical precision noiseless, and with 2 mm of noise to
         about ``2 mm * sqrt(81 / N)``.
+    times : array_like (N,), optional
+        Time stamps of a recording (a continuous motion). The hold-out is then
+        :func:`holdout_blocks`: blocks of time with guard bands, not random samples
+        (whose neighbours in time, in the training set, share their errors: local fits
+        memorise a lag and the random hold-out rewards them for it). The chosen model
+        gets ``recording=True`` and an ``error_floor``: the part of its blocked hold-out
+        error that a random hold-out of the same size does not see,
+        ``sqrt(max(e_blocked^2 - e_random^2, 0))``, added to its own uncertainty.
     **kw
         Other :class:`BabbledArm` parameters (``home``, ``ridge``, ``kernel``, ``min_tol``).
     """
@@ -706,10 +768,15 @@ def learn_forward_model(
     else:
         k_cands = [k]
     chosen: tuple[str, int | None, bool] = (bases[0], k_cands[0], True)
+    ta = None if times is None else as_float_array(times, "times", ndim=1, n_cols=None)
+    if ta is not None and ta.size != m:
+        raise LpalfdError(f"times has {ta.size} values but q has {m} rows")
+    perm = np.random.default_rng(random_state).permutation(m)
+    test, train = perm[:n_out], perm[n_out:]
+    if ta is not None:
+        test, train = holdout_blocks(ta, n_out / m, random_state=random_state)
+    best = np.inf
     if n_out >= 20 and len(bases) * len(k_cands) > 1:
-        perm = np.random.default_rng(random_state).permutation(m)
-        test, train = perm[:n_out], perm[n_out:]
-        best = np.inf
         # candidates in order of cost; "trig" without local fits (the global fit alone:
         # cheapest, and the best noise averaging when the arm is a revolute chain) first
         cands = [("trig", kk, False) for kk in k_cands[:1] if "trig" in bases]
@@ -723,7 +790,101 @@ def learn_forward_model(
                 best, chosen = e, (bb, kk, loc)
             if best <= 1e-12:
                 break
+    if ta is not None:
+        kw = kw | {"recording": True}
+        if test.size >= 20:
+            # the floor: what blocks of time reveal that random samples do not
+            if not np.isfinite(best):
+                fit = BabbledArm(qa[train], xa[train], k=chosen[1], degree=degree,
+                                 basis=chosen[0], local=chosen[2], **kw)  # fmt: skip
+                best = float(np.mean(np.sum((fit.fk(qa[test]) - xa[test]) ** 2, axis=1)))
+            r_test, r_train = perm[: test.size], perm[test.size :]
+            fit = BabbledArm(qa[r_train], xa[r_train], k=chosen[1], degree=degree,
+                             basis=chosen[0], local=chosen[2], **kw)  # fmt: skip
+            e_rand = float(np.mean(np.sum((fit.fk(qa[r_test]) - xa[r_test]) ** 2, axis=1)))
+            kw["error_floor"] = float(np.sqrt(max(best - e_rand, 0.0)))
     return BabbledArm(
         qa, xa, joint_names=joint_names, name=name, k=chosen[1], degree=degree,
         basis=chosen[0], local=chosen[2], **kw,
     )  # fmt: skip
+
+
+#: Gross outliers: a residual beyond this many noise standard deviations (per axis,
+#: from the median residual) and beyond :data:`OUTLIER_MIN_M`.
+OUTLIER_SIGMAS = 10.0
+#: Below this residual (m) a sample is never an outlier (tails of the model's misfit on
+#: clean data, at the babbled box's corners, stay in).
+OUTLIER_MIN_M = 0.01
+#: ... and beyond this many times the model's own standard error at the sample.
+OUTLIER_UNCERTAINTIES = 5.0
+
+
+def find_outliers(
+    q: ArrayLike, x: ArrayLike, *, passes: int = 4, random_state: int = 0
+) -> tuple[NDArray[np.intp], float]:
+    """Babbling samples whose measured position is a gross outlier (a marker swap, a
+    tracking jump): ``(indices, cutoff_m)``.
+
+    Each sample's residual is taken from a forward model (:class:`BabbledArm`, default
+    ``k``) fitted to the *other half* of the samples kept so far (two random halves, each
+    predicting the other: a local fit at a sample's own posture would follow its jump);
+    samples whose residual exceeds ``max(OUTLIER_SIGMAS * sigma, OUTLIER_MIN_M)`` and
+    :data:`OUTLIER_UNCERTAINTIES` times the model's standard error there
+    (:meth:`BabbledArm.predict`: large at the box's corners, where a local fit
+    extrapolates) are dropped, ``sigma`` the per-axis noise level estimated robustly
+    from the median residual (for 3-D Gaussian noise the median residual norm is ``1.538 sigma``). The
+    next pass refits without them, so that neighbours a jump pulled off come back; up
+    to ``passes`` passes, until nothing changes. On clean or Gaussian-noise babbling
+    nothing is dropped (a 10-sigma residual has probability below ``1e-20``), so the
+    chain is unchanged there.
+    """
+    qa = as_float_array(q, "q", ndim=2)
+    xa = as_float_array(x, "x", ndim=2, n_cols=3)
+    m, n = qa.shape
+    half = np.random.default_rng(random_state).permutation(m) % 2 == 0
+    keep = np.ones(m, bool)
+    cutoff = np.inf
+    for _ in range(max(int(passes), 1)):
+        r = np.full(m, np.inf)
+        unc = np.zeros(m)
+        for side in (True, False):
+            train = keep & (half == side)
+            degree = 2 if train.sum() >= 2 * max(4 * _n_params(n, 2), 20) else 1
+            if train.sum() < max(2 * max(4 * _n_params(n, degree), 20), 10 * (n + 1)):
+                return np.zeros(0, np.intp), float(cutoff)  # too few samples to judge
+            model = BabbledArm(qa[train], xa[train], degree=degree)
+            other = half != side
+            pred, _, unc[other] = model.predict(qa[other])
+            r[other] = np.linalg.norm(pred - xa[other], axis=1)
+        sigma = float(np.median(r[keep])) / 1.538
+        cutoff = max(OUTLIER_SIGMAS * sigma, OUTLIER_MIN_M)
+        # where the model itself is unsure (the babbled box's corners, sparse places)
+        # its misfit is not an outlier: OUTLIER_UNCERTAINTIES of its standard error too
+        new = (r <= cutoff) | (r <= OUTLIER_UNCERTAINTIES * unc)
+        if np.array_equal(new, keep):
+            break
+        keep = new
+    return np.flatnonzero(~keep).astype(np.intp), float(cutoff)
+
+
+def holdout_blocks(
+    times: ArrayLike, fraction: float, *, n_blocks: int = 20, random_state: int = 0
+) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """A blocked hold-out of a recording: ``(test, train)`` row indices.
+
+    The recording is cut into ``n_blocks`` stretches of equal time; ``round(fraction *
+    n_blocks)`` of them (at least one), drawn by ``random_state``, are the test set; the
+    training set is every row more than half a block away from a test block (a guard
+    band on either side: rows next in time to a test row share its lag and noise history).
+    """
+    t = np.asarray(times, float)
+    edges = np.linspace(t.min(), t.max(), n_blocks + 1)
+    width = edges[1] - edges[0]
+    block = np.minimum(((t - edges[0]) / max(width, 1e-300)).astype(np.int64), n_blocks - 1)
+    n_test = min(max(round(fraction * n_blocks), 1), n_blocks - 1)
+    chosen = np.random.default_rng(random_state).permutation(n_blocks)[:n_test]
+    is_test = np.isin(block, chosen)
+    near = np.zeros(t.size, bool)
+    for b in chosen:
+        near |= (t >= edges[b] - width / 2) & (t <= edges[b + 1] + width / 2)
+    return np.flatnonzero(is_test), np.flatnonzero(~near)

@@ -57,10 +57,12 @@ def fit_model(
     tune: bool = False,
     progress: bool = True,
     babble_info: dict[str, Any] | None = None,
+    times: ArrayLike | None = None,
 ) -> TransferModel:
     """Learn the transfer model of the configured robot from its babbling.
 
-    See :func:`lpalfd.transfer.model.fit_transfer_model`.
+    ``times``: the babbling rows' time stamps when it is a recording
+    (:func:`babbling_times`). See :func:`lpalfd.transfer.model.fit_transfer_model`.
     """
     model = fit_transfer_model(
         babble_q,
@@ -82,6 +84,7 @@ def fit_model(
             "velocity": config.velocity_limits or {},
             "acceleration": config.acceleration_limits or {},
         },
+        times=times,
     )
     # how people's motion is read (skeleton, BVH, C3D): transfer reads it the same way
     model.summary["demonstration_options"] = dict(config.people)
@@ -269,6 +272,19 @@ def _read_people(path: Path, kind: str, opts: dict[str, Any]) -> Any:
     return skeleton.read_skeleton(
         path, keypoints=opts.get("keypoints"), missing=opts.get("missing", "error"), **common
     )
+
+
+#: Babbling table columns read as the rows' time stamps (s): the babbling is a recording.
+TIME_COLUMNS = ("t", "time")
+
+
+def babbling_times(table: Any) -> NDArray[np.float64] | None:
+    """The time stamps of a babbling table read by :func:`read_robot_babbling` (its
+    ``t`` or ``time`` column, the rows kept), or None: no such column (or no table)."""
+    for name in TIME_COLUMNS:
+        if table is not None and name in getattr(table, "columns", ()):
+            return np.asarray(table.column(name), float)
+    return None
 
 
 def read_robot_babbling(

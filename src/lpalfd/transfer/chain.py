@@ -264,6 +264,7 @@ def check_coverage(
     tol: float = defaults.OUTSIDE_TOLERANCE,
     warn: bool = True,
     stacklevel: int = 2,
+    recording: bool = False,
 ) -> dict[str, float]:
     """How far each demonstration leaves the babbled region, in the teacher frame
     (:func:`coverage`'s largest distances; the same warning).
@@ -272,7 +273,9 @@ def check_coverage(
     -------
     dict name -> largest distance (m) to the nearest babbled sample
     """
-    report = coverage(demos, babbled, tol=tol, warn=warn, stacklevel=stacklevel + 1)
+    report = coverage(
+        demos, babbled, tol=tol, warn=warn, stacklevel=stacklevel + 1, recording=recording
+    )
     return {name: far for name, (far, _) in report.items()}
 
 
@@ -283,6 +286,7 @@ def coverage(
     tol: float = defaults.OUTSIDE_TOLERANCE,
     warn: bool = True,
     stacklevel: int = 2,
+    recording: bool = False,
 ) -> dict[str, tuple[float, float]]:
     """How far each demonstration leaves the babbled region, and how much of it is inside.
 
@@ -290,8 +294,10 @@ def coverage(
     (``babbled``: the babbled end-effector positions located in the teacher frame) is
     farther than ``tol`` (m) and than three times the babbling's typical spacing (in a
     sparse cloud a point can be centimetres from its nearest sample without being
-    outside it). LPA extrapolates outside; an :class:`LpalfdWarning` names the
-    demonstration, the samples and the distance.
+    outside it; for a ``recording``, a continuous motion, the spacing of as many samples
+    over the volume it covers: :func:`~lpalfd.correspondence.coverage.babbling_spacing`).
+    LPA extrapolates outside; an :class:`LpalfdWarning` names the demonstration, the
+    samples and the distance.
 
     Returns
     -------
@@ -299,7 +305,7 @@ def coverage(
     demonstration's samples inside the babbled region)
     """
     b = np.asarray(babbled, float)
-    limit = outside_limit(b, tol)
+    limit = outside_limit(b, tol, recording=recording)
     out: dict[str, tuple[float, float]] = {}
     lines = []
     for name, pts in demos.items():

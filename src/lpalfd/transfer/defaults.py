@@ -64,6 +64,11 @@ REFIT = True
 #: of the error estimate and the refinement).
 MODEL_WORKSPACE_SAMPLES = 50_000
 
+#: Drop the babbling's gross outliers before fitting (kinematics.learned.find_outliers:
+#: a residual beyond 10 noise sigmas and 1 cm; nothing is dropped on clean or
+#: Gaussian-noise babbling). A deviation from the paper, which fits every sample.
+DROP_OUTLIERS = True
+
 #: Refine the LPA's joint trajectories on the robot's own babbling (a deviation from the
 #: paper, which stops at LPA; ``False`` is the paper's variant).
 REFINE = True

@@ -80,6 +80,7 @@ class TransferSettings:
     tune_n_min: list[int] = field(default_factory=lambda: list(defaults.TUNE_N_MIN))
     tune_c_min: list[float] | None = None
     tune_cv: int = defaults.TUNE_CV
+    drop_outliers: bool = defaults.DROP_OUTLIERS
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form (stored in the model)."""
@@ -99,6 +100,7 @@ class TransferSettings:
             "seed": self.seed,
             "outside_tolerance": self.outside_tolerance,
             "ik_tol": self.ik_tol,
+            "drop_outliers": self.drop_outliers,
         }
 
     @classmethod
@@ -150,6 +152,7 @@ class TransferSettings:
         )
         s.ik_tol = get_float(d, "ik_tol", where, default=s.ik_tol, minimum=0.0, min_inclusive=False)
         s.refine = get_bool(d, "refine", where, default=s.refine)
+        s.drop_outliers = get_bool(d, "drop_outliers", where, default=s.drop_outliers)
         s.error_threshold = get_float(
             d, "error_threshold", where, default=s.error_threshold, minimum=0.0, min_inclusive=False
         )
@@ -434,6 +437,82 @@ def robot_q_clip(q: FloatArray, babbled: FloatArray) -> FloatArray:
     return np.clip(q, babbled.min(axis=0), babbled.max(axis=0))
 
 
+def need_min_rows(n_joints: int) -> int:
+    """Rows below which the babbling is too small for the outlier check's local fits."""
+    return max(2 * 20, 10 * (n_joints + 1))
+
+
+def _drop_outliers(
+    q: FloatArray, x: FloatArray, times: ArrayLike | None
+) -> tuple[FloatArray, FloatArray, ArrayLike | None, dict[str, Any]]:
+    """The babbling without its gross outliers (:func:`~lpalfd.kinematics.learned.
+    find_outliers`), reported in one warning (count, first rows, cutoff); nothing is
+    dropped, and nothing reported, on clean or Gaussian-noise babbling."""
+    from lpalfd.kinematics.learned import find_outliers
+
+    bad, cutoff = find_outliers(q, x)
+    if not bad.size:
+        return q, x, times, {}
+    keep = np.ones(q.shape[0], bool)
+    keep[bad] = False
+    shown = ", ".join(str(int(i)) for i in bad[:10]) + (", ..." if bad.size > 10 else "")
+    warnings.warn(
+        f"{bad.size} of {q.shape[0]} babbling samples are gross outliers (measured position "
+        f"more than {cutoff * 1000:.1f} mm from the forward model of the others; rows "
+        f"{shown}, counted from 0 among the rows read): dropped",
+        LpalfdWarning,
+        stacklevel=3,
+    )
+    info = {"n": int(bad.size), "rows": bad[:200].tolist(), "cutoff_m": cutoff}
+    t_out = None if times is None else np.asarray(times, float)[keep]
+    return q[keep], x[keep], t_out, info
+
+
+def _repair_recording(
+    times: ArrayLike, q: FloatArray, x: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, dict[str, Any]]:
+    """A recording's rows re-paired by the lag of its positions behind its joints.
+
+    Rows are put in time order (repeated stamps are an error); the lag is estimated
+    (:func:`lpalfd.data.recording.estimate_lag`), and when measured the joints are
+    interpolated at the positions' times minus it (rows the interpolation cannot reach,
+    at the ends and across gaps, dropped). Warns (one line each) when the rows were
+    re-paired, and for the estimate's notes (too short or slow to cover the region).
+    """
+    from lpalfd.data.recording import estimate_lag, repair
+
+    t = as_float_array(times, "times", ndim=1)
+    if t.size != q.shape[0]:
+        raise DataError(f"times has {t.size} values but the babbling has {q.shape[0]} rows")
+    order = np.argsort(t, kind="stable")
+    t, q, x = t[order], q[order], x[order]
+    if np.any(np.diff(t) <= 0):
+        i = int(np.argmax(np.diff(t) <= 0))
+        raise DataError(f"babbling time stamps repeat ({t[i]:g} s twice): one row per time stamp")
+    lag = estimate_lag(t, q, x)
+    info = lag.summary()
+    n0 = q.shape[0]
+    # re-paired when the lag is more than a twentieth of a sample (below, the joints
+    # would move by less than the interpolation's own error)
+    info["repaired"] = bool(lag.measured and abs(lag.lag_s) > lag.period_s / 20)
+    if info["repaired"]:
+        q_new, keep = repair(t, q, lag.lag_s)
+        q, x, t = q_new[keep], x[keep], t[keep]
+    info["n_rows_dropped_repairing"] = int(n0 - q.shape[0])
+    if info["repaired"]:
+        warnings.warn(
+            f"the babbling's positions are {lag.lag_s * 1000:.1f} ms "
+            f"{'behind' if lag.lag_s > 0 else 'ahead of'} its joints (held-out residual "
+            f"{lag.residual_zero_m * 1000:.2f} -> {lag.residual_m * 1000:.2f} mm): rows "
+            "re-paired by it",
+            LpalfdWarning,
+            stacklevel=3,
+        )
+    for note in lag.notes:
+        warnings.warn(f"babbling recording: {note}", LpalfdWarning, stacklevel=3)
+    return q, x, t, info
+
+
 def _teacher_summary(spec: TeacherSpec, teacher: Any, ik_tol: float) -> dict[str, Any]:
     out: dict[str, Any] = {"kind": spec.kind}
     if spec.kind == "babbling":
@@ -467,6 +546,7 @@ def fit_transfer_model(
     fixed: dict[str, float] | None = None,
     order: Sequence[str] | None = None,
     limits: dict[str, dict[str, float]] | None = None,
+    times: ArrayLike | None = None,
 ) -> TransferModel:
     """Learn the workspace alignment and the LPA mapping from a robot's babbling.
 
@@ -495,6 +575,14 @@ def fit_transfer_model(
     settings : TransferSettings, optional
     tune : bool
         Choose ``n_min``/``c_min`` by cross-validation (:func:`lpalfd.transfer.tuning.tune_lpa`).
+    times : array_like (N,), optional
+        Time stamps (s) of the babbling rows: the babbling is a recording of a continuous
+        motion (:mod:`lpalfd.data.recording`). The lag of the positions behind the joints
+        is estimated and the rows re-paired by it (``summary["recording"]``; a warning
+        when re-paired, and when the recording is too short or slow to cover its
+        region); the hold-outs (the LPA's and the forward model's choice) are
+        blocks of time with guard bands; the forward model's estimate gets the floor of
+        :func:`~lpalfd.kinematics.learned.learn_forward_model`.
 
     Returns
     -------
@@ -509,6 +597,13 @@ def fit_transfer_model(
         raise DataError(f"babble_q has {q.shape[0]} rows but babble_x has {x.shape[0]}")
     if not demos:
         raise DataError("at least one demonstration is needed (for the workspace alignment)")
+    t_rec: FloatArray | None = None
+    recording: dict[str, Any] = {}
+    outliers: dict[str, Any] = {}
+    if st.drop_outliers and q.shape[0] >= need_min_rows(n_r):
+        q, x, times, outliers = _drop_outliers(q, x, times)
+    if times is not None:
+        q, x, t_rec, recording = _repair_recording(times, q, x)
     n_min = int(st.lpa["n_min"])
     need = max(2 * n_min, 20)
     if q.shape[0] < need:
@@ -553,6 +648,7 @@ def fit_transfer_model(
         {d.name: p for d, p in zip(demos, pts, strict=True)},
         alignment.to_teacher(x[ws_idx]),
         tol=st.outside_tolerance,
+        recording=t_rec is not None,
     )
     if corr.n_samples < need:
         raise DataError(
@@ -563,7 +659,7 @@ def fit_transfer_model(
     # the robot's forward model learned from the babbling: the held-out estimate, the
     # transfer's error estimate and refinement all use it (issue: honest errors)
     forward = learn_forward_model(
-        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed
+        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed, times=t_rec
     )
     lpa_params = dict(st.lpa)
     tuning = None
@@ -591,9 +687,26 @@ def fit_transfer_model(
     # progress bars through initEM and EM at large N (both fits)
     verbose = progress and corr.n_samples >= 20_000
     lpa = None
+    rows = np.flatnonzero(corr.kept)  # the babbling row of each correspondence
     if n_test:
         perm = rng.permutation(n)
         test, train = perm[:n_test], perm[n_test:]
+        seen = np.ones(q.shape[0], bool)  # babbling rows the held-out forward model sees
+        seen[rows[test]] = False
+        if t_rec is not None:
+            # a recording: blocks of time, the guard bands seen by neither side
+            from lpalfd.kinematics.learned import holdout_blocks
+
+            b_test, b_train = holdout_blocks(t_rec, st.holdout, random_state=st.seed)
+            in_test = np.isin(rows, b_test)
+            test = np.flatnonzero(in_test)
+            train = np.flatnonzero(np.isin(rows, b_train))
+            n_test = int(test.size)
+            seen[:] = False
+            seen[b_train] = True
+        # the held-out error's forward model never saw the held-out samples (issue 25:
+        # one trained on all the babbling recalls their measured positions)
+        forward_ho = BabbledArm(q[seen], x[seen], **forward.params())
         lpa = make_mapping(
             "lpa", random_state=st.seed, n_joints=arm.n_joints, verbose=verbose, **lpa_params
         )
@@ -602,7 +715,7 @@ def fit_transfer_model(
         # where the babbling says the predicted joints take the robot, vs the held-out
         # sample's measured position
         err = np.linalg.norm(
-            forward.fk(robot_q_clip(pred[:, :n_r], q)) - corr.target[test, n_r:], axis=1
+            forward_ho.fk(robot_q_clip(pred[:, :n_r], q)) - corr.target[test, n_r:], axis=1
         )
         jerr = pred[:, :n_r] - corr.target[test, :n_r]
         holdout = {
@@ -613,6 +726,7 @@ def fit_transfer_model(
             "ee_p95_m": float(np.percentile(err, 95)),
             "joint_rmse_rad": float(np.sqrt(np.mean(jerr**2))),
             "refit_on_all": bool(st.refit),
+            "split": "time blocks" if t_rec is not None else "random",
         }
         bar.update()
     if lpa is None or st.refit:
@@ -641,6 +755,8 @@ def fit_transfer_model(
             for name, (far, inside) in covered.items()
         },
         "forward_model": {"params": forward.params(), "k": int(forward.k)},
+        **({"recording": recording} if recording else {}),
+        **({"babbling_outliers": outliers} if outliers else {}),
     }
     if tuning is not None:
         summary["tuning"] = tuning

@@ -434,6 +434,7 @@ def make_skill(
         {d.name: p for d, p in zip(demos, pts_all, strict=True)},
         model.workspace_in_teacher_frame(),
         tol=st.outside_tolerance,
+        recording=bool(model.summary.get("recording")),
     )
     out: list[SkillDemo] = []
     trajs, dts = [], []
