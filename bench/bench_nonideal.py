@@ -65,6 +65,7 @@ Measured (``--quick``, seed 0, shared 2-core machine; 5 min). Before issue 24's 
     robots: panda droop 3.0 mm, calibration 9.5 mm; ur5 droop 3.0 mm, calibration 13.2 mm; xarm7 droop 3.0 mm, calibration 7.7 mm
 
 Usage::
+
     python bench/bench_nonideal.py --quick           # N = 2000, 3 arms x 5 cases, minutes
     python bench/bench_nonideal.py                   # N = 5000
     python bench/bench_nonideal.py --arms ur5 --cases walk10 --noise 0.003

@@ -92,7 +92,7 @@ def test_volume_gap_is_the_gap_of_random_babbling_and_of_a_walks_passes() -> Non
     from scipy.spatial import cKDTree
 
     nn = np.median(cKDTree(box).query(box, k=2)[0][:, 1])
-    assert 0.7 * nn < volume_gap(box) <= nn
+    assert 0.7 * nn < volume_gap(box) < 1.3 * nn
     _, _, q, _ = _walk(100.0, 4000, 0.0)
     qs = (q - q.min(0)) / np.ptp(q, axis=0)
     nn_walk = np.median(cKDTree(qs).query(qs, k=2)[0][:, 1])

@@ -653,31 +653,26 @@ LearnedArm = BabbledArm
 _SAMPLES_PER_CELL = 5.0
 
 
-def volume_gap(points: ArrayLike) -> float:
-    """The median nearest-neighbour distance ``points`` would have if spread at random.
+def volume_gap(points: ArrayLike, *, n_probes: int = 2000) -> float:
+    """The typical distance from a point of the region the samples cover to the nearest
+    sample: the median over random probes in the grid cells the samples visit (cells of
+    about 5 samples each).
 
-    ``(ln 2 V / (N V_d))^(1/d)``: the median of a Poisson cloud of the same number of
-    samples over the volume ``V`` the samples cover (the grid cells they visit, about 5
-    samples per cell, counted as a uniform cloud would fill them), ``V_d`` the unit
-    ball's volume. On independent random babbling it is about the measured median gap
-    (a little below it: the cloud's edges); on a dense recording (a continuous walk,
-    whose nearest neighbours are the previous and next samples, one time step apart) it
-    is the gap between the walk's passes, the unit in which a point is inside or outside
-    what was babbled (issue 24).
+    On independent random babbling it is about the median gap between neighbouring
+    samples; on a dense recording (a continuous walk, whose nearest neighbours are the
+    previous and next samples, one time step apart) it is the gap between the walk's
+    passes, the unit in which a point is inside or outside what was babbled (issue 24).
     """
-    from math import gamma, log, pi
-
     p = as_float_array(points, "points", ndim=2, min_rows=2)
     m, d = p.shape
     lo, hi = p.min(axis=0), p.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     c = max(int(np.floor((m / _SAMPLES_PER_CELL) ** (1.0 / d))), 1)
-    cells = np.minimum(((p - lo) / span * c).astype(np.int64), c - 1)
-    visited = np.unique(cells, axis=0).shape[0]
-    fill = 1.0 - np.exp(-m / float(c**d))
-    volume = visited / fill * float(np.prod(span)) / float(c**d)
-    ball = pi ** (d / 2) / gamma(d / 2 + 1)
-    return float((log(2.0) * volume / (m * ball)) ** (1.0 / d))
+    cells = np.unique(np.minimum(((p - lo) / span * c).astype(np.int64), c - 1), axis=0)
+    rng = np.random.default_rng(0)  # deterministic: the same unit for the same samples
+    pick = cells[rng.integers(0, cells.shape[0], n_probes)]
+    probes = lo + (pick + rng.uniform(0, 1, (n_probes, d))) * span / c
+    return float(np.median(cKDTree(p).query(probes)[0]))
 
 
 def learn_forward_model(
