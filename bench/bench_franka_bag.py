@@ -22,7 +22,11 @@ panda.urdf; never seen by lpalfd):
    arm) as a keypoint CSV (``time``, ``Name_pos.x``; names by ``--keypoint``) and as the
    BVH it was exported from (names by ``--bvh-joint``): the two readers' projected
    wrist paths must agree (no refit; the model is the bag's). The robot's errors are
-   large there: the bag is a lab exercise, not babbling, and the wave lies outside it.
+   large there: the bag is a lab exercise, not babbling, and the wave lies outside it;
+4. the lag of the pose stream behind the joint stream (issue 24): by
+   :func:`lpalfd.data.recording.estimate_lag` on the raw streams (not measurable: no
+   clear minimum, 13 % of the joint box visited) and by the pinocchio oracle (best fixed
+   lag 7.5 ms, RMS 21.7 -> 6.5 mm; sample-and-hold pairing, "previous", gives 0.21 mm).
 
 Usage::
 

@@ -35,9 +35,10 @@ estimate of it; ``+ref`` refined and ``est``; ``roll`` the refined skill's DMP r
 ``L-IK`` IK on the learned forward model (``learned_ik_baseline``); ``GP`` IK on a
 scikit-learn Gaussian-process forward model of the same rows (RBF + white kernel,
 hyperparameters fitted on 800 of them, at most 5,000 rows); ``URDF`` IK on the vendor URDF; ``lag`` the
-lag the chain found (ms; ``-`` none); ``W`` = the chain warned (estimated miss above the
-threshold, or the estimate unreliable), ``o`` = it warned only "outside the babbled
-region". ``!`` marks a missed target of the issue (est: within 30 % or 0.3 mm of the
+lag the chain found (ms; ``-`` none); ``out`` the gross outliers ``fit`` dropped and
+reported; ``W-L`` / ``W-R`` the warnings of the LPA / refined transfer: ``W`` estimated
+miss above the 10 mm threshold, ``r`` samples not reachable within the babbled joint
+ranges, ``o`` "outside the babbled region" / estimate unreliable, ``-`` none. ``!`` marks a missed target of the issue (est: within 30 % or 0.3 mm of the
 truth and never below 0.8x; refined <= 0.3 mm on rand; a warning whenever the truth
 exceeds the 10 mm threshold).
 
@@ -314,7 +315,8 @@ def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -
         row["t_fit_s"] = time.perf_counter() - t0
         rec = model.summary.get("recording", {})
         row["lag_ms"] = 1000 * rec["lag_s"] if "lag_s" in rec else np.nan
-        row["outliers"] = model.summary.get("forward_model", {}).get("n_outliers", 0)
+        row["outliers"] = model.summary.get("babbling_outliers", {}).get("n", 0)
+        row["n_rows"] = int(qb.shape[0])
         msgs = [str(w.message) for w in caught + caught_fit]
         for refine in (False, True):
             tag = "ref" if refine else "lpa"
@@ -345,9 +347,15 @@ def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -
 
 
 def _warned(msgs: list[str]) -> str:
-    real = [m for m in msgs if "estimated to miss" in m or "not reachable" in m]
-    outside = [m for m in msgs if "unreliable" in m or "outside the babbled" in m]
-    return "W" if real else ("o" if outside else " ")
+    """``W`` estimated miss above the threshold, ``r`` samples not reachable within the
+    babbled joint ranges, ``o`` outside the babbled region / estimate unreliable."""
+    flags = [
+        ("W", ("estimated to miss",)),
+        ("r", ("not reachable",)),
+        ("o", ("unreliable", "outside the babbled")),
+    ]
+    out = "".join(f for f, keys in flags if any(k in m for m in msgs for k in keys))
+    return out or "-"
 
 
 def _est_ok(est: float, true: float) -> bool:
@@ -356,24 +364,25 @@ def _est_ok(est: float, true: float) -> bool:
 
 def print_rows(rows: list[dict[str, Any]]) -> None:
     """The table of the module docstring."""
-    head = (f"{'arm':6s} {'case':10s} | {'LPA':>7s} {'est':>7s}  | {'+ref':>7s} {'est':>7s}  "
-            f"{'roll':>7s} | {'L-IK':>7s} {'GP':>7s} {'URDF':>7s} | {'lag':>5s} W | {'fit s':>5s}")  # fmt: skip
+    head = (f"{'arm':6s} {'case':10s} {'out':>3s} | {'LPA':>7s} {'est':>7s}  | {'+ref':>7s} {'est':>7s}  "
+            f"{'roll':>7s} | {'L-IK':>7s} {'GP':>7s} {'URDF':>7s} | {'lag':>5s} {'W-L':>3s} {'W-R':>3s} | "
+            f"{'fit s':>5s}")  # fmt: skip
     print(head)
     print("-" * len(head))
     for r in rows:
         w_l = _warned(r["lpa_warn"] + r["fit_warn"])
         w_r = _warned(r["ref_warn"] + r["fit_warn"])
-        miss_l = r["lpa"] > THRESHOLD_MM and w_l != "W"
-        miss_r = r["ref"] > THRESHOLD_MM and w_r != "W"
+        miss_l = r["lpa"] > THRESHOLD_MM and "W" not in w_l
+        miss_r = r["ref"] > THRESHOLD_MM and "W" not in w_r
         ref_ok = r["ref"] <= 0.3 or not r["case"].startswith("rand")
         lag = f"{r['lag_ms']:5.1f}" if np.isfinite(r["lag_ms"]) else "    -"
         print(
-            f"{r['arm']:6s} {r['case']:10s} | {r['lpa']:7.2f} {r['lpa_est']:7.2f}"
+            f"{r['arm']:6s} {r['case']:10s} {r['outliers']:3d} | {r['lpa']:7.2f} {r['lpa_est']:7.2f}"
             f"{' ' if _est_ok(r['lpa_est'], r['lpa']) else '!'}"
             f"{'!' if miss_l else ' '}| {r['ref']:7.3f}{' ' if ref_ok else '!'}"
             f"{r['ref_est']:7.3f}{' ' if _est_ok(r['ref_est'], r['ref']) else '!'}"
             f"{'!' if miss_r else ' '}{r['roll']:7.3f} | {r['lik']:7.3f} {r['gp']:7.3f} "
-            f"{r['urdf']:7.2f} | {lag} {w_r} | {r['t_fit_s']:5.1f}"
+            f"{r['urdf']:7.2f} | {lag} {w_l:>3s} {w_r:>3s} | {r['t_fit_s']:5.1f}"
         )
     print("robots: " + "; ".join(sorted({f"{r['arm']} droop {r['droop_mm']:.1f} mm, "
                                          f"calibration {r['calib_mm']:.1f} mm"

@@ -77,11 +77,15 @@ def test_repair_interpolates_within_segments_only() -> None:
 @given(st.integers(50, 400), st.floats(0.05, 0.4), st.integers(0, 5))
 def test_blocked_holdout_keeps_a_guard_band(n: int, frac: float, seed: int) -> None:
     t = np.sort(np.random.default_rng(seed).uniform(0, 100, n))
-    test, train = holdout_blocks(t, frac, random_state=seed)
-    assert test.size and train.size
-    assert not set(test) & set(train)
-    gap = np.min(np.abs(t[test][:, None] - t[train][None, :]))
-    assert gap >= 100 / 20 / 2 - 1e-9  # half a block
+    for n_blocks in (20, None):
+        test, train = holdout_blocks(t, frac, random_state=seed, n_blocks=n_blocks)
+        assert test.size and train.size
+        assert not set(test) & set(train)
+        width = (t.max() - t.min()) / (
+            n_blocks or max(int(100 / max(10 * np.median(np.diff(t)), 0.5)), 10)
+        )
+        gap = np.min(np.abs(t[test][:, None] - t[train][None, :]))
+        assert gap >= width / 2 - 1e-9  # half a block
     for tr, te in time_blocks(t, 5, block=2.0):
         assert np.min(np.abs(t[te][:, None] - t[tr][None, :])) > 1.0
 

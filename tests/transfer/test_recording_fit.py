@@ -81,7 +81,7 @@ def test_repeated_time_stamps_are_refused(lanky) -> None:
 
 def test_held_out_error_model_never_saw_the_held_out_samples(lanky, monkeypatch) -> None:
     cfg, arm = lanky
-    q, x = babble(arm, cfg.robot_home, 1500, spread=0.6, random_state=0)
+    q, x = babble(arm, cfg.robot_home, 800, spread=0.6, random_state=0)
     x = x + np.random.default_rng(0).normal(0, 2e-3, x.shape)
     built: list[np.ndarray] = []
     real = model_mod.BabbledArm
@@ -104,3 +104,24 @@ def test_held_out_error_model_never_saw_the_held_out_samples(lanky, monkeypatch)
     assert len(held) == n_test
     # with 2 mm of noise a leak-free held-out error cannot be far below the noise
     assert m.summary["held_out"]["ee_rmse_m"] > 1e-3
+
+
+def test_fit_drops_and_reports_gross_outliers_only(lanky) -> None:
+    cfg, arm = lanky
+    q, x = babble(arm, cfg.robot_home, 800, spread=0.6, random_state=1)
+    x = x + np.random.default_rng(1).normal(0, 1e-3, x.shape)
+    kw = dict(joints=cfg.joints, mapping=cfg.mapping, robot_home=cfg.robot_home,
+              settings=cfg.settings(), progress=False)  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LpalfdWarning)
+        clean = fit_transfer_model(q, x, [_demo()], **kw)
+    assert "babbling_outliers" not in clean.summary  # Gaussian noise: nothing dropped
+    bad = np.array([17, 250, 600])
+    xo = x.copy()
+    xo[bad] += [[0.08, 0, 0], [0, -0.15, 0], [0, 0, 0.06]]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        m = fit_transfer_model(q, xo, [_demo()], **kw)
+    assert m.summary["babbling_outliers"]["rows"] == bad.tolist()
+    assert any("3 of 800 babbling samples are gross outliers" in str(w.message) for w in caught)
+    assert m.summary["n_babbled"] == 800 and m.workspace.shape[0] == 797

@@ -340,7 +340,8 @@ def _estimate_lag(
         notes.append(
             f"the lag between the joint and position streams is not measurable (shifting "
             f"them by {lim * 500:.0f} ms changes the held-out residual by less than "
-            f"{MIN_GAIN:.0%}: the recording moves too slowly for it); pairing kept"
+            f"{MIN_GAIN:.0%}: the motion is too slow, or the forward model too coarse, to "
+            "show it); pairing kept"
         )
     cov = recording_coverage(qa)
     if cov["share"] < MIN_COVERAGE:

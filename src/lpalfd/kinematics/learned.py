@@ -863,23 +863,40 @@ def find_outliers(
 
 
 def holdout_blocks(
-    times: ArrayLike, fraction: float, *, n_blocks: int = 20, random_state: int = 0
+    times: ArrayLike, fraction: float, *, n_blocks: int | None = 20, random_state: int = 0
 ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
     """A blocked hold-out of a recording: ``(test, train)`` row indices.
 
-    The recording is cut into ``n_blocks`` stretches of equal time; ``round(fraction *
+    The recording is cut into ``n_blocks`` stretches of equal time (None: stretches of
+    the longer of 10 sampling periods and 1/200 of the recording; on the walks of
+    ``bench/bench_nonideal.py`` these short stretches made the estimate's floor no
+    closer to the truth than 20 blocks, and 4x too high on one); ``round(fraction *
     n_blocks)`` of them (at least one), drawn by ``random_state``, are the test set; the
-    training set is every row more than half a block away from a test block (a guard
-    band on either side: rows next in time to a test row share its lag and noise history).
+    training set is every row more than half a stretch away from a test stretch (a guard
+    band on either side: rows next in time to a test row share its lag and noise
+    history).
     """
     t = np.asarray(times, float)
+    if n_blocks is None:
+        ts = np.sort(t)
+        period = float(np.median(np.diff(ts))) if ts.size > 1 else 1.0
+        span = float(ts[-1] - ts[0])
+        n_blocks = max(int(span / max(10 * period, span / 200, 1e-300)), 10)
     edges = np.linspace(t.min(), t.max(), n_blocks + 1)
     width = edges[1] - edges[0]
     block = np.minimum(((t - edges[0]) / max(width, 1e-300)).astype(np.int64), n_blocks - 1)
     n_test = min(max(round(fraction * n_blocks), 1), n_blocks - 1)
     chosen = np.random.default_rng(random_state).permutation(n_blocks)[:n_test]
     is_test = np.isin(block, chosen)
-    near = np.zeros(t.size, bool)
-    for b in chosen:
-        near |= (t >= edges[b] - width / 2) & (t <= edges[b + 1] + width / 2)
+    # rows within half a stretch of a test stretch: its neighbours' stretches, partly
+    near_block = np.zeros(n_blocks + 2, bool)
+    near_block[chosen + 1] = True
+    pos = (t - edges[0]) / max(width, 1e-300)  # position in stretches
+    lo_b = np.floor(pos - 0.5).astype(np.int64)
+    hi_b = np.floor(pos + 0.5).astype(np.int64)
+    near = (
+        near_block[np.clip(lo_b, -1, n_blocks) + 1]
+        | near_block[np.clip(hi_b, -1, n_blocks) + 1]
+        | is_test
+    )
     return np.flatnonzero(is_test), np.flatnonzero(~near)

@@ -443,8 +443,8 @@ def need_min_rows(n_joints: int) -> int:
 
 
 def _drop_outliers(
-    q: FloatArray, x: FloatArray, times: ArrayLike | None
-) -> tuple[FloatArray, FloatArray, ArrayLike | None, dict[str, Any]]:
+    q: FloatArray, x: FloatArray, times: FloatArray | None
+) -> tuple[FloatArray, FloatArray, FloatArray | None, dict[str, Any]]:
     """The babbling without its gross outliers (:func:`~lpalfd.kinematics.learned.
     find_outliers`), reported in one warning (count, first rows, cutoff); nothing is
     dropped, and nothing reported, on clean or Gaussian-noise babbling."""
@@ -459,12 +459,13 @@ def _drop_outliers(
     warnings.warn(
         f"{bad.size} of {q.shape[0]} babbling samples are gross outliers (measured position "
         f"more than {cutoff * 1000:.1f} mm from the forward model of the others; rows "
-        f"{shown}, counted from 0 among the rows read): dropped",
+        f"{shown}, counted from 0 among the rows read"
+        f"{' in time order' if times is not None else ''}): dropped",
         LpalfdWarning,
         stacklevel=3,
     )
     info = {"n": int(bad.size), "rows": bad[:200].tolist(), "cutoff_m": cutoff}
-    t_out = None if times is None else np.asarray(times, float)[keep]
+    t_out = None if times is None else times[keep]
     return q[keep], x[keep], t_out, info
 
 
@@ -597,13 +598,16 @@ def fit_transfer_model(
         raise DataError(f"babble_q has {q.shape[0]} rows but babble_x has {x.shape[0]}")
     if not demos:
         raise DataError("at least one demonstration is needed (for the workspace alignment)")
+    n_given = int(q.shape[0])
     t_rec: FloatArray | None = None
     recording: dict[str, Any] = {}
     outliers: dict[str, Any] = {}
-    if st.drop_outliers and q.shape[0] >= need_min_rows(n_r):
-        q, x, times, outliers = _drop_outliers(q, x, times)
     if times is not None:
         q, x, t_rec, recording = _repair_recording(times, q, x)
+    # after the re-pairing: a lag's error, largest where the motion is fast, is not an
+    # outlier (before it, 12 of 8,000 rows of a lagged 100 Hz walk were dropped)
+    if st.drop_outliers and q.shape[0] >= need_min_rows(n_r):
+        q, x, t_rec, outliers = _drop_outliers(q, x, t_rec)
     n_min = int(st.lpa["n_min"])
     need = max(2 * n_min, 20)
     if q.shape[0] < need:
@@ -741,7 +745,7 @@ def fit_transfer_model(
         "robot": robot_name,
         "teacher": arm.name,
         "teacher_model": _teacher_summary(spec, arm, st.ik_tol),
-        "n_babbled": int(q.shape[0]),
+        "n_babbled": n_given,
         **({"babbling_rows_dropped": babble_info.get("dropped", 0)} if babble_info else {}),
         "n_used": int(corr.n_samples),
         "n_unreachable_by_teacher": int(corr.n_dropped),
