@@ -43,7 +43,8 @@ truth and never below 0.8x; refined <= 0.3 mm on rand; a warning whenever the tr
 exceeds the 10 mm threshold).
 
 Measured (``--quick``, seed 0, shared 2-core machine; 5 min). Before issue 24's changes
-(lpalfd at 9f92d69: no time stamps read, random hold-outs, nearest-gap region unit)::
+(lpalfd at 9f92d69: no time stamps read, random hold-outs, nearest-gap region unit; an
+earlier layout of the table, without the ``out`` column and with one warning flag)::
 
     N = 2000, noise 1.0 mm, seed 0; errors in mm through the non-ideal robot
     arm    case       |     LPA     est  |    +ref     est     roll |    L-IK      GP    URDF |   lag W | fit s
@@ -64,6 +65,87 @@ Measured (``--quick``, seed 0, shared 2-core machine; 5 min). Before issue 24's 
     xarm7  walk10     |   17.22   17.98  |   2.811   1.523!   2.812 |   2.193   1.740    6.91 |     -   |   2.4
     xarm7  walk100/0  |   53.13   53.04  |   0.117   0.128    0.121 |   0.092   0.216    7.02 |     - o |   4.6
     robots: panda droop 3.0 mm, calibration 9.5 mm; ur5 droop 3.0 mm, calibration 13.2 mm; xarm7 droop 3.0 mm, calibration 7.7 mm
+
+After (lpalfd at the ``recording`` branch: lag estimated and re-paired, blocked hold-outs
+and the estimate's floor, the recording's region unit, gross outliers dropped), same
+command::
+
+    N = 2000, noise 1.0 mm, seed 0; errors in mm through the non-ideal robot
+    arm    case       out |     LPA     est  |    +ref     est     roll |    L-IK      GP    URDF |   lag W-L W-R | fit s
+    ---------------------------------------------------------------------------------------------------------------------
+    panda  rand         0 |    3.86    3.80  |   0.354!  0.275!   0.358 |   0.381   0.312    9.11 |     -   -   - |   3.7
+    panda  rand+out    20 |    3.75    3.68  |   0.357!  0.279!   0.361 |   0.367   2.183    9.12 |     -   -   - |   4.5
+    panda  walk100      0 |   15.12   15.20  |   3.589   3.751    3.589 |   3.536  19.725    9.22 |  20.1   W   r |   9.8
+    panda  walk10       0 |    8.92    8.82  |   2.737   2.598    2.742 |   2.707   4.557    9.29 |  19.9   -   r |   3.7
+    panda  walk100/0    0 |   48.99   49.03  |   3.617   3.802    3.617 |   3.606   3.692    9.22 |   0.1   W   r |   4.9
+    ur5    rand         0 |    6.51    6.43  |   0.222   0.218    0.232 |   0.186   0.189   14.53 |     -   -   - |   2.9
+    ur5    rand+out    20 |    6.71    6.77  |   0.245   0.218    0.254 |   0.209   1.285   14.52 |     -   -   - |   1.8
+    ur5    walk100      0 |   35.30   35.35  |   0.451   0.879!   0.452 |   0.149   8.216   14.47 |  20.2   W   r |   7.0
+    ur5    walk10       1 |   16.07   16.16  |   0.694   0.734    0.700 |   0.706   3.530   14.50 |  19.8   W   - |   3.8
+    ur5    walk100/0    0 |   29.94   29.94  |   0.237   0.683!   0.238 |   0.175   0.164   14.47 |   0.2   W   r |   6.0
+    xarm7  rand         0 |   12.07   11.99  |   0.239   0.177!   0.242 |   0.257   0.286    6.76 |     -   W   - |   2.1
+    xarm7  rand+out    20 |   10.24   10.24  |   0.242   0.182!   0.242 |   0.246   1.187    6.75 |     -   W   - |   2.6
+    xarm7  walk100      0 |   70.29   70.51  |   2.008   2.284    2.004 |   0.103   5.056    7.02 |  20.1  Wo   r |   6.4
+    xarm7  walk10       0 |   14.41   14.42  |   0.242   0.439    0.246 |   0.281   1.741    6.91 |  20.0   W   - |   2.8
+    xarm7  walk100/0    0 |   53.13   53.05  |   0.117   0.580!   0.121 |   0.092   0.216    7.02 |   0.1   W   - |   5.5
+    robots: panda droop 3.0 mm, calibration 9.5 mm; ur5 droop 3.0 mm, calibration 13.2 mm; xarm7 droop 3.0 mm, calibration 7.7 mm
+
+At N = 5,000 (``python bench/bench_nonideal.py``, 12 min), before::
+
+    N = 5000, noise 1.0 mm, seed 0; errors in mm through the non-ideal robot
+    arm    case       out |     LPA     est  |    +ref     est     roll |    L-IK      GP    URDF |   lag W-L W-R | fit s
+    ---------------------------------------------------------------------------------------------------------------------
+    panda  rand         0 |    4.66    4.54  |   0.218   0.174!   0.221 |   0.259   0.268    9.13 |     -   -   - |   3.5
+    panda  rand+out     0 |    8.24    8.70  |   0.850!  1.350!   0.850 |   0.971   1.506    9.13 |     -   -   - |   4.1
+    panda  walk100      0 |  102.66  122.24  |  27.264  11.697!  27.251 |  27.384   4.312    9.30 |     -  Wo Wro |  12.7
+    panda  walk10       0 |    4.53    5.85  |   2.794   3.320    2.787 |   2.244   2.679    9.12 |     -   -   - |   3.4
+    panda  walk100/0    0 |   45.51   45.48  |   2.775   2.791    2.772 |   1.921   1.993    9.30 |     -  Wo  ro |  16.4
+    ur5    rand         0 |    7.83    7.82  |   0.132   0.144    0.140 |   0.147   0.150   14.53 |     -   -   - |   3.6
+    ur5    rand+out     0 |   12.76   12.73  |   0.545!  1.110!   0.551 |   0.778   1.155   14.53 |     -   W   - |   3.5
+    ur5    walk100      0 |   94.71   95.61  |  17.678   8.018!! 17.670 |  26.210   4.276   14.26 |     -  Wo  ro |  22.9
+    ur5    walk10       0 |   10.21    9.55 !|   1.730   1.414    1.732 |   1.711   2.560   14.49 |     -   -   - |   6.1
+    ur5    walk100/0    0 |   13.14   13.16  |   0.228   0.242    0.229 |   0.066   0.175   14.26 |     -  Wo  ro |  15.8
+    xarm7  rand         0 |    6.46    6.48  |   0.088   0.111    0.090 |   0.064   0.167    6.73 |     -   -   - |   6.7
+    xarm7  rand+out     0 |    6.16    6.43  |   0.691!  0.867    0.695 |   0.710   0.466    6.73 |     -   -   - |   4.6
+    xarm7  walk100      0 |   45.55   56.25  |  16.484   8.923!! 16.469 |  22.069   2.150    6.88 |     -  Wo  ro |  22.7
+    xarm7  walk10       0 |    7.97    7.34  |   3.986   3.738    3.985 |   5.600   1.112    6.72 |     -   -   - |   4.7
+    xarm7  walk100/0    0 |   19.79   19.78  |   0.622   0.627    0.620 |   0.052   0.115    6.88 |     -  Wo  ro |  21.6
+    robots: panda droop 3.0 mm, calibration 9.5 mm; ur5 droop 3.0 mm, calibration 13.2 mm; xarm7 droop 3.0 mm, calibration 7.7 mm
+
+and after::
+
+    N = 5000, noise 1.0 mm, seed 0; errors in mm through the non-ideal robot
+    arm    case       out |     LPA     est  |    +ref     est     roll |    L-IK      GP    URDF |   lag W-L W-R | fit s
+    ---------------------------------------------------------------------------------------------------------------------
+    panda  rand         0 |    4.66    4.54  |   0.218   0.174!   0.221 |   0.259   0.268    9.13 |     -   -   - |   3.9
+    panda  rand+out    50 |    3.31    3.24  |   0.223   0.177!   0.225 |   0.264   1.388    9.12 |     -   -   - |   2.8
+    panda  walk100      0 |   44.31   44.31  |   2.642   2.641    2.640 |   1.934   4.357    9.30 |  20.0   W   r |  12.4
+    panda  walk10       3 |    3.16    3.26  |   0.449   0.379    0.454 |   0.366   2.673    9.12 |  19.8   -   - |   3.8
+    panda  walk100/0    0 |   45.51   45.49  |   2.775   2.903    2.772 |   1.921   1.993    9.30 |   0.0   W   r |  11.3
+    ur5    rand         0 |    7.83    7.82  |   0.132   0.144    0.140 |   0.147   0.150   14.53 |     -   -   - |   3.2
+    ur5    rand+out    50 |    5.58    5.56  |   0.135   0.142    0.149 |   0.153   1.160   14.54 |     -   -   - |   5.2
+    ur5    walk100      0 |   29.08   29.10  |   0.799   0.877    0.798 |   0.061   4.280   14.26 |  20.0   W   r |  26.8
+    ur5    walk10       7 |    6.07    6.05  |   0.455   0.396    0.457 |   0.420   2.559   14.49 |  19.9   -   - |   8.3
+    ur5    walk100/0    0 |   13.14   13.16  |   0.228   0.469    0.229 |   0.066   0.175   14.26 |   0.0   W   r |  26.5
+    xarm7  rand         0 |    6.46    6.48  |   0.088   0.111    0.090 |   0.064   0.167    6.73 |     -   -   - |   8.0
+    xarm7  rand+out    50 |    9.26    9.21  |   0.095   0.114    0.097 |   0.063   0.463    6.73 |     -   -   - |   8.0
+    xarm7  walk100      0 |   16.97   16.97  |   0.466   0.470    0.465 |   0.054   2.149    6.88 |  20.0   W   r |  39.4
+    xarm7  walk10       4 |    4.00    4.39  |   0.133   1.631!   0.133 |   0.135   1.108    6.72 |  19.8   -   - |  11.8
+    xarm7  walk100/0    0 |   19.79   19.78  |   0.622   0.794    0.620 |   0.052   0.115    6.88 |   0.0   W   r |  39.8
+    robots: panda droop 3.0 mm, calibration 9.5 mm; ur5 droop 3.0 mm, calibration 13.2 mm; xarm7 droop 3.0 mm, calibration 7.7 mm
+
+What changed: with the lag re-paired the 100 Hz walks go from 16-27 mm (estimate
+0.4-0.5x the truth, no warning on two arms) to 0.5-2.6 mm, the 10 Hz walks from 1.7-4.0
+to 0.1-0.5 mm, better than the GP peer everywhere (which sees the lag); 1 % outliers
+no longer move the refined error (all 50 found); the lag-free walks lose their
+"outside the babbled region" warning. Left: on walks the estimate is conservative (the
+floor measures the model between the walk's passes: up to 12x the truth on the 10 Hz
+xArm7); the Panda's walks stay at 2.6-3.6 mm even lag-free (its box, clipped by the
+joint limits, is covered thinly: learned IK and GP do no better); LPA alone is poor on
+walks (13-70 mm) and the refinement, kept near its postures, reports samples "not
+reachable" (``r``) where IK on the learned model gets 0.05-0.15 mm; the 3-7 "outliers"
+of the 10 Hz walks are re-pairing errors at the triangle waves' instant turn-arounds (a
+real arm decelerates).
 
 Usage::
 
