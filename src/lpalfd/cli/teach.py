@@ -407,7 +407,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             f"--robot-data names a file twice ({args.robot_data}): each round once, or its "
             "samples would count double"
         )
-    qs, xs, n_dropped = [], [], 0
+    qs, xs, ts, n_dropped = [], [], [], 0
     for path in args.robot_data:
         with _user_warnings("fit"):  # a bag's pairing, unit checks: one line each
             q, x, table = tw.read_robot_babbling(
@@ -423,6 +423,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             )
         qs.append(q)
         xs.append(x)
+        ts.append(tw.babbling_times(table))
         n_dropped += len(dropped)
     q, x = np.vstack(qs), np.vstack(xs)
     if len(args.robot_data) > 1:
@@ -442,13 +443,17 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     with _user_warnings("fit"):
         model = tw.fit_model(
             q, x, cfg, demos, tune=args.tune, progress=not args.quiet,
-            babble_info={"dropped": n_dropped},
+            babble_info={"dropped": n_dropped}, times=_joined_times(ts),
         )  # fmt: skip
     model.save(out)
     s = model.summary
     ho = s.get("held_out") or {}
     print(f"samples: {s['n_babbled']} babbled, {s['n_used']} used "
           f"({s['n_unreachable_by_teacher']} unreachable by the teacher)")  # fmt: skip
+    if rec := s.get("recording"):
+        print(f"recording: {rec['duration_s']:.1f} s at {1 / rec['period_s']:.1f} Hz; positions "
+              f"{rec['lag_s'] * 1000:.1f} ms behind the joints"
+              + (" (re-paired)" if rec["lag_measured"] else " (not measurable: kept)"))  # fmt: skip
     tm = s.get("teacher_model") or {}
     if tm.get("kind") == "babbling":
         print(f"teacher: {s['teacher']!r} known by its babbling ({tm['n_samples']} samples, "
@@ -465,6 +470,22 @@ def _cmd_fit(args: argparse.Namespace) -> int:
     _print_alignment_and_mapping(s)
     print(f"model written to {out}")
     return 0
+
+
+def _joined_times(ts: list[Any]) -> Any:
+    """The babbling rounds' time stamps as one recording: each round after the last one's
+    end and a gap (a round is its own gap-free segment for the lag estimate); None when
+    a round has none (the rows are then independent postures)."""
+    if not ts or any(t is None for t in ts):
+        return None
+    out, end = [], None
+    for t in ts:
+        t = np.asarray(t, float)
+        if end is not None and t.size:
+            t = t - t[0] + end + 1.0 + 100 * float(np.median(np.diff(t)) if t.size > 1 else 1.0)
+        out.append(t)
+        end = float(t[-1]) if t.size else end
+    return np.concatenate(out)
 
 
 def _print_alignment_and_mapping(s: dict[str, Any]) -> None:
