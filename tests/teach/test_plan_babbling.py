@@ -256,3 +256,14 @@ def test_placement_rotation_from_robot_toml_reaches_the_model(tmp_path):
     (tmp_path / "bad.toml").write_text(text.replace("[0, 0, 30]", "[0, 30]"))
     with pytest.raises(ConfigError, match=r"\[placement\] rotation must be 3 angles"):
         load_config(tmp_path / "bad.toml")
+
+
+def test_rounds_with_time_stamps_join_into_one_recording():
+    from lpalfd.cli.teach import _joined_times
+
+    a, b = np.arange(0, 1, 0.01), np.arange(5, 5.5, 0.01)  # b's clock restarted elsewhere
+    t = _joined_times([a, np.arange(0, 0.5, 0.01)])
+    assert t.size == a.size + 50 and np.all(np.diff(t) > 0)
+    assert t[a.size] - t[a.size - 1] > 1.0  # a gap: each round its own segment
+    assert _joined_times([a, None]) is None and _joined_times([]) is None
+    np.testing.assert_array_equal(_joined_times([b]), b)
