@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _docblock import DocBlock, add_doc_args, publish
 from lpalfd._checks import LpalfdWarning
 from lpalfd.data.letters import load_2dletters
 from lpalfd.experiments.pipeline import PipelineConfig, run_pipeline
@@ -104,6 +105,7 @@ def main() -> None:
     parser.add_argument("--profile", action="store_true", help="profile reproduce all")
     parser.add_argument("--sizes", default="1000,10000", help="--profile: sample sizes")
     parser.add_argument("--protocols", default="paper,ours", help="--profile: protocols")
+    add_doc_args(parser)
     args = parser.parse_args()
     if args.profile:
         profile_reproduce(args)
@@ -164,16 +166,38 @@ def main() -> None:
             f"{(m['enc'] - m['ik_enc']) * 1e3:13.2f}  {m['wall']:8.1f}"
         )
     print()
+    verdicts = []
     for robot in ("pr2", "meka"):
         lpa, pa = rows[(robot, "lpa")], rows[(robot, "pa")]
         ok1 = lpa["map"] < pa["map"]
-        ok2 = abs(lpa["enc"] - lpa["ik_enc"]) <= 1e-3
-        print(
+        gap = abs(lpa["enc"] - lpa["ik_enc"]) * 1e3
+        verdicts.append(
             f"{robot}: LPA mapping < PA: {'yes' if ok1 else 'NO'}; "
-            f"LPA encoding within 1 mm of IK: {'yes' if ok2 else 'NO'}"
+            f"LPA encoding within 1 mm of IK: {'yes' if gap <= 1.0 else 'NO'} "
+            f"(gap {gap:.2f} mm)"
         )
+        print(verdicts[-1])
     slow = [(k, m["wall"]) for k, m in rows.items() if m["wall"] > 60]
     print("every run under 60 s (mean)" if not slow else f"over 60 s: {slow}")
+    if args.n == 5000 and args.seed == 0 and args.runs == 3:  # the docs' settings
+        raise SystemExit(publish(args, [_doc_block(rows, verdicts)]))
+
+
+def _doc_block(rows: dict, verdicts: list[str]) -> DocBlock:
+    """The table of docs/benchmarks.md's "The whole chain" (block ``bench_pipeline``)."""
+    lines = [
+        "| robot | mapping | K | mapping [mm] | (rel) | encoding [mm] | (rel) "
+        "| IK enc [mm] | LPA-IK enc [mm] | wall [s] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for (robot, mapping), m in rows.items():
+        lines.append(
+            f"| {robot} | {mapping} | {m['k']:.0f} | {m['map'] * 1e3:.2f} | {m['map_rel']:.3f} "
+            f"| {m['enc'] * 1e3:.2f} | {m['enc_rel']:.3f} | {m['ik_enc'] * 1e3:.2f} "
+            f"| {(m['enc'] - m['ik_enc']) * 1e3:.2f} | {m['wall']:.1f} |"
+        )
+    lines += ["", *(v + "." for v in verdicts)]
+    return DocBlock("docs/benchmarks.md", "bench_pipeline", "\n".join(lines), ("wall [s]",))
 
 
 if __name__ == "__main__":

@@ -1,0 +1,230 @@
+"""The reproduction's tables in the docs, from one ``lpalfd reproduce all`` (issue 25).
+
+Runs ``lpalfd reproduce all --protocols paper,ours,0.1`` (26 letters x 5 demonstrations,
+sizes 1,000-10,000, 5 runs, refinement rows on run 0: 2-5 minutes on 2 cores) or reads
+the ``fig14.json`` / ``table2.json`` of such a run (``--from DIR``), and prints the
+tables the docs show:
+
+- ``reproduce_table2`` and ``reproduce_fig14`` in docs/reproducing-the-paper.md, and its
+  ``reproduce_v01`` sentence (Table 2 under lpalfd 0.1's defaults);
+- ``reproduce_table2`` in README.md;
+- ``reproduce_summary`` in docs/benchmarks.md ("The paper's experiments").
+
+``--write-docs`` writes them into their blocks, ``--check-docs`` fails when a block
+differs (bench/_docblock.py). Slow: run before a release, not in the test suite.
+
+Usage::
+
+    python bench/bench_reproduce.py [--letters PATH] [--jobs 2] [--out DIR] [--check-docs]
+    python bench/bench_reproduce.py --from DIR [--write-docs | --check-docs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from _docblock import DocBlock, add_doc_args, publish
+from lpalfd.experiments.paper import PAPER_TABLE2, ROUTE_TITLES, ROUTES
+from lpalfd.experiments.runner import fmt_mm
+
+DEFAULT_LETTERS = Path(__file__).resolve().parents[2] / "shared/data/2Dletters/2Dletters.npz"
+PROTOCOLS = "paper,ours,0.1"
+
+#: Row titles of the refinement rows (docs/reproducing-the-paper.md, README.md).
+REFINE_TITLES = {
+    "human-meka": ("Human -> Meka, LPA + refinement (not the paper's)",) * 2,
+    "pr2-meka-refined": (
+        "PR2 -> Meka (refined), LPA + refinement (not the paper's)",
+        "PR2 -> Meka (refined), LPA + refinement",
+    ),
+    "human-pr2-meka-unrefined": (
+        "Human -> PR2 -> Meka (unrefined), LPA + refinement at both robots (not the paper's)",
+        "Human -> PR2 -> Meka (unrefined), LPA + refinement",
+    ),
+}
+
+
+def _mm(r: dict[str, Any], key: str, std: bool = True) -> str:
+    return fmt_mm(r[key]["mean"], r[key]["std"] if std else None)
+
+
+def table2_doc(t2: dict[str, Any]) -> str:
+    """docs/reproducing-the-paper.md's Table 2 (mean ± std over runs, mm)."""
+    paper, ours = (t2["protocols"][p]["routes"] for p in ("paper", "ours"))
+    lines = [
+        "| Route | mapping, paper's Table 2 | mapping, paper | mapping, ours "
+        "| encoding, paper's Table 2 | encoding, paper | encoding, ours | best N |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in ROUTES:
+        pp, a, b = PAPER_TABLE2[name], paper[name], ours[name]
+        best = (
+            b["best_size"]
+            if a["best_size"] == b["best_size"]
+            else f"{a['best_size']}/{b['best_size']}"
+        )
+        lines.append(
+            f"| {ROUTE_TITLES[name]} | {fmt_mm(*pp['mapping'])} | {_mm(a, 'mapping_error_m')} "
+            f"| {_mm(b, 'mapping_error_m')} | {fmt_mm(*pp['encoding'])} "
+            f"| {_mm(a, 'encoding_error_m')} | {_mm(b, 'encoding_error_m')} "
+            f"| {best} |"
+        )
+    for name in ROUTES:
+        pp, r = PAPER_TABLE2[name], ours[f"{name}+refine"]
+        lines.append(
+            f"| {REFINE_TITLES[name][0]} | ({fmt_mm(pp['mapping'][0])}) | - "
+            f"| {_mm(r, 'mapping_error_m', std=r.get('runs', 1) > 1)} "
+            f"| ({fmt_mm(pp['encoding'][0])}) | - "
+            f"| {_mm(r, 'encoding_error_m', std=r.get('runs', 1) > 1)} | {r['best_size']} |"
+        )
+    return "\n".join(lines)
+
+
+def table2_readme(t2: dict[str, Any]) -> str:
+    """README.md's Table 2 (means, mm)."""
+    paper, ours = (t2["protocols"][p]["routes"] for p in ("paper", "ours"))
+    lines = [
+        "| Route | mapping: paper's / paper / ours | encoding: paper's / paper / ours |",
+        "|---|---|---|",
+    ]
+    for name in ROUTES:
+        pp, a, b = PAPER_TABLE2[name], paper[name], ours[name]
+        cells = [
+            " / ".join(
+                (
+                    fmt_mm(pp[m][0]),
+                    fmt_mm(a[f"{m}_error_m"]["mean"]),
+                    fmt_mm(b[f"{m}_error_m"]["mean"]),
+                )
+            )
+            for m in ("mapping", "encoding")
+        ]
+        lines.append(f"| {ROUTE_TITLES[name]} | {cells[0]} | {cells[1]} |")
+    for name in ROUTES:
+        r = ours[f"{name}+refine"]
+        lines.append(
+            f"| {REFINE_TITLES[name][1]} | - / - / {_mm(r, 'mapping_error_m', False)} "
+            f"| - / - / {_mm(r, 'encoding_error_m', False)} |"
+        )
+    return "\n".join(lines)
+
+
+def _at_largest(e: dict[str, Any], m: str) -> float:
+    return e[f"{m}_mean"][-1]
+
+
+def fig14_doc(f14: dict[str, Any]) -> str:
+    """docs/reproducing-the-paper.md's Fig. 14 at the largest size (mapping / encoding, mm)."""
+    lines = [
+        "| robot | PA | LPA | LPA + refinement (ours, run 0) | IK baseline encoding |",
+        "|---|---|---|---|---|",
+    ]
+    for robot in ("pr2", "meka"):
+        for p in ("paper", "ours"):
+            f = f14["protocols"][p]["robots"][robot]
+            cells = [
+                f"{fmt_mm(_at_largest(f[k], 'mapping'))} / {fmt_mm(_at_largest(f[k], 'encoding'))}"
+                for k in ("pa", "lpa")
+            ]
+            ref = f.get("lpa+refine")
+            cells.append(
+                f"{fmt_mm(_at_largest(ref, 'mapping'))} / {fmt_mm(_at_largest(ref, 'encoding'))}"
+                if ref
+                else "-"
+            )
+            cells.append(fmt_mm(f["ik_baseline"]["per_size"]["encoding_mean"][-1]))
+            name = {"pr2": "PR2", "meka": "Meka"}[robot]
+            lines.append(f"| {name}, {p} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def v01_sentence(t2: dict[str, Any]) -> str:
+    """The Table 2 numbers under lpalfd 0.1's defaults, one line."""
+    r = t2["protocols"]["0.1"]["routes"]
+    return ", ".join(
+        f"{_mm(r[n], 'mapping_error_m')} / {_mm(r[n], 'encoding_error_m')}" for n in ROUTES
+    )
+
+
+def summary_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
+    """docs/benchmarks.md's summary: Table 2 under both protocols and Fig. 14's largest size."""
+    paper, ours = (t2["protocols"][p]["routes"] for p in ("paper", "ours"))
+    lines = [
+        "| Route | mapping (mm), both protocols | paper's Table 2 | encoding (mm), paper "
+        "protocol | encoding (mm), ours | paper's Table 2 | best size |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name in ROUTES:
+        pp, a, b = PAPER_TABLE2[name], paper[name], ours[name]
+        lines.append(
+            f"| {ROUTE_TITLES[name]} | {_mm(b, 'mapping_error_m')} | {fmt_mm(*pp['mapping'])} "
+            f"| {_mm(a, 'encoding_error_m')} | {_mm(b, 'encoding_error_m')} "
+            f"| {fmt_mm(*pp['encoding'])} | {b['best_size']} |"
+        )
+    parts = []
+    for robot in ("pr2", "meka"):
+        fp, fo = (f14["protocols"][p]["robots"][robot] for p in ("paper", "ours"))
+        n = fo["sizes"][-1]
+
+        def one(v: float) -> str:
+            return f"{v * 1000:.1f}"
+
+        parts.append(
+            f"{robot.upper() if robot == 'pr2' else 'Meka'} PA {one(_at_largest(fo['pa'], 'mapping'))}"
+            f" / LPA {one(_at_largest(fo['lpa'], 'mapping'))} mm mapping, encoding paper "
+            f"{one(_at_largest(fp['pa'], 'encoding'))} / {one(_at_largest(fp['lpa'], 'encoding'))}"
+            f" mm (IK {one(fp['ik_baseline']['per_size']['encoding_mean'][-1])}), ours "
+            f"{one(_at_largest(fo['pa'], 'encoding'))} / {one(_at_largest(fo['lpa'], 'encoding'))}"
+            f" mm (IK {one(fo['ik_baseline']['per_size']['encoding_mean'][-1])})"
+        )
+    lines += ["", f"Fig. 14 at N = {n:,}: " + "; ".join(parts) + "."]
+    return "\n".join(lines)
+
+
+def blocks(t2: dict[str, Any], f14: dict[str, Any]) -> list[DocBlock]:
+    """Every docs block this script writes."""
+    out = [
+        DocBlock("docs/reproducing-the-paper.md", "reproduce_table2", table2_doc(t2)),
+        DocBlock("docs/reproducing-the-paper.md", "reproduce_fig14", fig14_doc(f14)),
+        DocBlock("README.md", "reproduce_table2", table2_readme(t2)),
+        DocBlock("docs/benchmarks.md", "reproduce_summary", summary_doc(t2, f14)),
+    ]
+    if "0.1" in t2["protocols"]:
+        out.append(DocBlock("docs/reproducing-the-paper.md", "reproduce_v01", v01_sentence(t2)))
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--from", dest="src", type=Path, help="a `reproduce all` output folder")
+    p.add_argument("--letters", default=os.environ.get("LPALFD_2DLETTERS", DEFAULT_LETTERS))
+    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--out", type=Path, help="where the run writes (default: a temporary folder)")
+    add_doc_args(p)
+    args = p.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        src = args.src
+        if src is None:
+            from lpalfd.cli.main import main as lpalfd
+
+            src = args.out or Path(tmp)
+            cmd = ["reproduce", "all", "--letters", str(args.letters), "--jobs", str(args.jobs)]
+            cmd += ["--protocols", PROTOCOLS, "--out", str(src), "--no-progress"]
+            print("lpalfd " + " ".join(cmd), flush=True)
+            if lpalfd(cmd) != 0:
+                raise SystemExit("reproduce all failed")
+        t2 = json.loads((src / "table2.json").read_text(encoding="utf-8"))
+        f14 = json.loads((src / "fig14.json").read_text(encoding="utf-8"))
+    bs = blocks(t2, f14)
+    for b in bs:
+        print(f"\n[{b.path}: {b.name}]\n{b.text}")
+    raise SystemExit(publish(args, bs))
+
+
+if __name__ == "__main__":
+    main()
