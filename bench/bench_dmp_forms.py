@@ -21,6 +21,12 @@
 Usage::
 
     python bench/bench_dmp_forms.py [--letters PATH] [--n 5000] [--seeds 0] [--skip-pipeline]
+    python bench/bench_dmp_forms.py --write-docs | --check-docs
+
+``--write-docs`` writes the three tables into docs/dmp-forms.md (blocks
+``bench_dmp_forms:letters``, ``:rest``, ``:routes``; with ``--skip-pipeline`` the first
+two), ``--check-docs`` fails when one differs (bench/_docblock.py). The rest-to-rest
+table takes a second: ``tests/test_docs_generated.py`` checks it in the test suite.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _docblock import DocBlock, add_doc_args, publish
 from lpalfd.data.letters import load_2dletters
 from lpalfd.skills.dmp import DMP
 
@@ -42,6 +49,65 @@ DT = 0.01
 SIZE = 0.2
 MOVE = 0.05
 N_DIRS = 8
+DOC = "docs/dmp-forms.md"
+FORM_TITLES = {"none": "Eq. (16) (`none`)", "span": "span"}
+
+
+def _bold_min(values: dict[str, float], text: dict[str, str]) -> dict[str, str]:
+    """``text`` with the form of the lower value in bold (the docs mark the better form)."""
+    best = min(values, key=values.__getitem__)
+    return {k: f"**{t}**" if k == best else t for k, t in text.items()}
+
+
+def letters_block(rows: dict[str, dict[str, float]]) -> DocBlock:
+    loo = _bold_min({f: r["loo"] for f, r in rows.items()},
+                    {f: f"{r['loo'] * 1e3:.2f}" for f, r in rows.items()})  # fmt: skip
+    mv = _bold_min({f: r["move"] for f, r in rows.items()},
+                   {f: f"{r['move'] * 1e3:.2f}" for f, r in rows.items()})  # fmt: skip
+    lines = [
+        "| form | reproduction [mm] | leave-one-out [mm] | goal + 5 cm: shape error [mm] (max) "
+        "| goal error [mm] | path-length ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    for f, r in rows.items():
+        lines.append(
+            f"| {FORM_TITLES[f]} | {r['repro'] * 1e3:.3f} | {loo[f]} | {mv[f]} "
+            f"({r['move_max'] * 1e3:.1f}) | {r['goal'] * 1e3:.3f} "
+            f"| {r['len_lo']:.2f}-{r['len_hi']:.2f} |"
+        )
+    return DocBlock(DOC, "bench_dmp_forms:letters", "\n".join(lines))
+
+
+def rest_block(rows: dict[str, dict[str, float]]) -> DocBlock:
+    mv = _bold_min({f: r["move"] for f, r in rows.items()},
+                   {f: f"{r['move'] * 1e3:.2f}" for f, r in rows.items()})  # fmt: skip
+    lines = [
+        "| form | reproduction [mm] | goal + 5 cm error [mm] (max) | duration x2 error [mm] |",
+        "|---|---|---|---|",
+    ]
+    for f, r in rows.items():
+        lines.append(
+            f"| {FORM_TITLES[f]} | {r['repro'] * 1e3:.3f} | {mv[f]} ({r['move_max'] * 1e3:.2f}) "
+            f"| {r['slow'] * 1e3:.3f} |"
+        )
+    return DocBlock(DOC, "bench_dmp_forms:rest", "\n".join(lines))
+
+
+def routes_block(rows: dict[tuple[str, str], list[float]]) -> DocBlock:
+    lines = [
+        "| robot | form | LPA encoding [mm] | IK-baseline encoding [mm] |",
+        "|---|---|---|---|",
+    ]
+    for robot in dict.fromkeys(r for r, _ in rows):
+        per = {f: rows[(robot, f)] for f in FORMS}
+        lpa = _bold_min({f: v[0] for f, v in per.items()},
+                        {f: f"{v[0] * 1e3:.2f}" for f, v in per.items()})  # fmt: skip
+        ik = _bold_min({f: v[1] for f, v in per.items()},
+                       {f: f"{v[1] * 1e3:.2f}" for f, v in per.items()})  # fmt: skip
+        name = {"pr2": "PR2", "meka": "Meka"}[robot]
+        for f in FORMS:
+            lines.append(f"| {name} | {FORM_TITLES[f]} | {lpa[f]} | {ik[f]} |")
+    return DocBlock(DOC, "bench_dmp_forms:routes", "\n".join(lines))
 
 
 def _scaled_letters(path: str) -> dict[str, list[np.ndarray]]:
@@ -172,7 +238,11 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=5000)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
     parser.add_argument("--skip-pipeline", action="store_true")
+    add_doc_args(parser)
     args = parser.parse_args()
+    if (args.write_docs or args.check_docs) and (args.n != 5000 or args.seeds != [0]):
+        raise SystemExit("--write-docs / --check-docs: the docs show N = 5000, seed 0")
+    blocks = []
     warnings.simplefilter("ignore")
     letters = _scaled_letters(args.letters)
 
@@ -182,26 +252,30 @@ def main() -> None:
     )
     print(hdr)
     print("-" * len(hdr))
+    rows = {}
     for form in FORMS:
-        r = letters_table(letters, form)
+        r = rows[form] = letters_table(letters, form)
         print(
             f"{form:4s}  {r['repro'] * 1e3:12.3f}  {r['loo'] * 1e3:13.2f}  "
             f"{r['move'] * 1e3:14.2f} ({r['move_max'] * 1e3:6.1f})  {r['goal'] * 1e3:8.3f}  "
             f"{r['len_lo']:.2f}-{r['len_hi']:.2f}"
         )
+    blocks.append(letters_block(rows))
     print()
     print("rest-to-rest minimum-jerk curve (0.3 m + 0.1 m bump); mm")
     hdr = "form  reproduction  goal+5cm err (max)  duration x2 err"
     print(hdr)
     print("-" * len(hdr))
+    rest = {}
     for form in FORMS:
-        r = rest_to_rest_table(form)
+        r = rest[form] = rest_to_rest_table(form)
         print(
             f"{form:4s}  {r['repro'] * 1e3:12.3f}  {r['move'] * 1e3:9.2f} ({r['move_max'] * 1e3:5.2f})"
             f"  {r['slow'] * 1e3:15.3f}"
         )
+    blocks.append(rest_block(rest))
     if args.skip_pipeline:
-        return
+        raise SystemExit(publish(args, blocks))
     print()
     print(
         f"encoding error on the paper's routes (run_pipeline, LPA, N = {args.n}, seeds {args.seeds})"
@@ -212,6 +286,8 @@ def main() -> None:
     print("-" * len(hdr))
     for (robot, form), (lpa, ik) in rows.items():
         print(f"{robot:5s}  {form:4s}  {lpa * 1e3:12.2f}  {ik * 1e3:20.2f}")
+    blocks.append(routes_block(rows))
+    raise SystemExit(publish(args, blocks))
 
 
 if __name__ == "__main__":

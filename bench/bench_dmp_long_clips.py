@@ -12,6 +12,11 @@ paper's reproduction) and the spline on a 4x grid (``derivatives="spline"``,
 Usage::
 
     python bench/bench_dmp_long_clips.py [--durations 3.7 10 20] [--fps 30] [--seed 0]
+    python bench/bench_dmp_long_clips.py --write-docs | --check-docs
+
+``--write-docs`` writes the table into docs/dmp-forms.md (block ``bench_dmp_long_clips``,
+the default durations, rate and seed only), ``--check-docs`` fails when it differs
+(bench/_docblock.py).
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import argparse
 
 import numpy as np
 
+from _docblock import DocBlock, add_doc_args, publish
 from lpalfd.skills.dmp import DMP
 
 COUNTS = (50, 200, 400, 800)
@@ -35,23 +41,19 @@ def clip(duration: float, fps: float, rng: np.random.Generator) -> np.ndarray:
     return q
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--durations", type=float, nargs="+", default=[3.7, 10.0, 20.0])
-    ap.add_argument("--fps", type=float, default=30.0)
-    ap.add_argument("--seed", type=int, default=0)
-    args = ap.parse_args()
-    rng = np.random.default_rng(args.seed)
+def table(durations: list[float], fps: float, seed: int) -> str:
+    """The Markdown table: largest deviation (rad) per clip, form and basis count."""
+    rng = np.random.default_rng(seed)
     forms = {
         "finite differences": {"derivatives": "gradient"},
         "spline, 4x grid": {"derivatives": "spline", "oversample": 4},
     }
     head = " / ".join(str(n) for n in COUNTS)
-    print("| clip | " + " | ".join(f"{k}, {head} / auto" for k in forms) + " |")
-    print("|---|" + "---|" * len(forms))
-    for duration in args.durations:
-        q = clip(duration, args.fps, rng)
-        dt = 1.0 / args.fps
+    lines = ["| clip | " + " | ".join(f"{k}, {head} / auto" for k in forms) + " |"]
+    lines.append("|---|" + "---|" * len(forms))
+    for duration in durations:
+        q = clip(duration, fps, rng)
+        dt = 1.0 / fps
         cells = []
         for params in forms.values():
             errs = [
@@ -60,7 +62,25 @@ def main() -> None:
             auto = DMP(n_basis="auto", **params).fit(q, dt)
             e_auto = auto.reproduction_error(q, dt)[0]
             cells.append(" / ".join(f"{e:.1e}" for e in errs) + f" / {e_auto:.1e} ({auto.n_basis})")
-        print(f"| {duration:g} s, {args.fps:g} Hz | " + " | ".join(cells) + " |")
+        lines.append(f"| {duration:g} s, {fps:g} Hz | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--durations", type=float, nargs="+", default=[3.7, 10.0, 20.0])
+    ap.add_argument("--fps", type=float, default=30.0)
+    ap.add_argument("--seed", type=int, default=0)
+    add_doc_args(ap)
+    args = ap.parse_args()
+    text = table(args.durations, args.fps, args.seed)
+    print(text)
+    if (args.durations, args.fps, args.seed) == ([3.7, 10.0, 20.0], 30.0, 0):
+        raise SystemExit(
+            publish(args, [DocBlock("docs/dmp-forms.md", "bench_dmp_long_clips", text)])
+        )
+    if args.write_docs or args.check_docs:
+        raise SystemExit("--write-docs / --check-docs: the docs show the default clips")
 
 
 if __name__ == "__main__":

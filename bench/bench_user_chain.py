@@ -69,6 +69,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from _docblock import DocBlock, add_doc_args, publish
 from lpalfd.alignment.rough import fit_similarity
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.experiments.pipeline import place_and_trace
@@ -407,7 +408,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--swap", action="store_true", help="also fit a wrong (swapped) mapping")
     p.add_argument("--start-velocity", action="store_true",
                    help="roll the DMP out with the demonstration's start velocity")  # fmt: skip
+    add_doc_args(p)
     args = p.parse_args(argv)
+    docs = args.write_docs or args.check_docs
+    if docs and _doc_settings(args) is None:
+        raise SystemExit(f"--write-docs / --check-docs: run with the docs' settings: {DOC_RUNS}")
     rows = []
     for n in args.n:
         for kind in args.mapping:
@@ -420,6 +425,65 @@ def main(argv: list[str] | None = None) -> None:
                           file=sys.stderr, flush=True)  # fmt: skip
     print(f"seeds {args.seeds}; HUMAN_HOME {HUMAN_HOME.tolist()} (public arms' hand mappings)")
     print_rows(rows)
+    if docs:
+        raise SystemExit(publish(args, doc_blocks(rows, _doc_settings(args))))
+
+
+#: The runs whose numbers the docs show (docs/benchmarks.md, README deviation 5).
+DOC_RUNS = (
+    "`--cli` (six arms, N = 5000, hand mappings, seed 0) or "
+    "`--noise 0.002 --seeds 0 1` (the same, 2 mm noise on the babbled positions)"
+)
+
+
+def _doc_settings(args: argparse.Namespace) -> str | None:
+    """Which docs run ``args`` is ("exact", "noise"), or None."""
+    base = (
+        list(args.arms) == [*ARMS, *PAPER] and args.n == [5000] and args.mapping == ["hand"]
+        and not args.swap and not args.start_velocity
+    )  # fmt: skip
+    if base and args.noise == 0.0 and args.seeds == [0] and args.cli:
+        return "exact"
+    if base and args.noise == 0.002 and args.seeds == [0, 1]:
+        return "noise"
+    return None
+
+
+def doc_blocks(rows: list[dict[str, Any]], which: str | None) -> list[DocBlock]:
+    """docs/benchmarks.md's six-arm table and the ranges README deviation 5 quotes."""
+    ref = [r["refine"]["map_mm"] for r in rows]
+    if which == "noise":
+        est = max(abs(r["refine"]["est_mm"] - r["refine"]["map_mm"]) for r in rows)
+        text = f"{min(ref):.2f}-{max(ref):.2f} mm"
+        return [
+            DocBlock("README.md", "bench_user_chain:noise", text),
+            DocBlock(
+                "docs/benchmarks.md",
+                "bench_user_chain:noise",
+                f"refined {text}, estimates within {est:.2f} mm",
+            ),
+        ]
+    lines = [
+        "| arm | LPA true / estimated | LPA + refine true / estimated | rollout "
+        "| learned-model IK | shape residual LPA / refined |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        a, b = r["lpa"], r["refine"]
+        lines.append(
+            f"| {r['arm']} | {a['map_mm']:.2f} / {a['est_mm']:.2f} "
+            f"| {b['map_mm']:.3f} / {b['est_mm']:.3f} | {b['roll_mm']:.3f} | {r['ik_mm']:.3f} "
+            f"| {a['shape_mm']:.2f} / {b['shape_mm']:.2f} |"
+        )
+    lpa = [r["lpa"]["map_mm"] for r in rows]
+    return [
+        DocBlock("docs/benchmarks.md", "bench_user_chain", "\n".join(lines)),
+        DocBlock(
+            "README.md",
+            "bench_user_chain:exact",
+            f"{min(lpa):.1f}-{max(lpa):.1f} mm to {min(ref):.3f}-{max(ref):.3f} mm",
+        ),
+    ]
 
 
 if __name__ == "__main__":

@@ -111,3 +111,13 @@ def test_every_marker_in_the_docs_is_paired() -> None:
         text = md.read_text(encoding="utf-8")
         for name in re.findall(r"<!-- begin: ([\w:.-]+) -->", text):
             read_block(md, name)
+
+
+# --------------------------------------------------------------------------- fast scripts
+def test_dmp_forms_rest_to_rest_table_is_what_the_script_prints() -> None:
+    """docs/dmp-forms.md's rest-to-rest table (bench_dmp_forms.py, under a second)."""
+    import bench_dmp_forms as b
+
+    block = b.rest_block({form: b.rest_to_rest_table(form) for form in b.FORMS})
+    diff = compare_block(block.file, block.name, block.text, block.volatile)
+    assert diff is None, diff
