@@ -10,8 +10,11 @@ tables the docs show:
 - ``reproduce_table2`` in README.md;
 - ``reproduce_summary`` in docs/benchmarks.md ("The paper's experiments").
 
-``--write-docs`` writes them into their blocks, ``--check-docs`` fails when a block
-differs (bench/_docblock.py). Slow: run before a release, not in the test suite.
+``--write-docs`` writes them into their blocks and keeps the run's two JSON files in
+``bench/data/reproduce/``; ``--check-docs`` fails when a block differs from a new run
+(bench/_docblock.py). Slow: run before a release, not in the test suite, which checks
+only that the blocks are what the kept JSON files give (``tests/test_docs_generated.py``:
+the docs were not edited by hand since the last ``--write-docs``).
 
 Usage::
 
@@ -28,12 +31,23 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from _docblock import DocBlock, add_doc_args, publish
+from _docblock import REPO, DocBlock, add_doc_args, publish
 from lpalfd.experiments.paper import PAPER_TABLE2, ROUTE_TITLES, ROUTES
 from lpalfd.experiments.runner import fmt_mm
+from lpalfd.io.atomic import atomic_write
 
 DEFAULT_LETTERS = Path(__file__).resolve().parents[2] / "shared/data/2Dletters/2Dletters.npz"
 PROTOCOLS = "paper,ours,0.1"
+#: Where --write-docs keeps the run the docs show.
+KEPT = REPO / "bench" / "data" / "reproduce"
+
+
+def load(src: Path) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``table2.json`` and ``fig14.json`` of a ``reproduce all`` output folder."""
+    return tuple(  # type: ignore[return-value]
+        json.loads((src / f).read_text(encoding="utf-8")) for f in ("table2.json", "fig14.json")
+    )
+
 
 #: Row titles of the refinement rows (docs/reproducing-the-paper.md, README.md).
 REFINE_TITLES = {
@@ -151,6 +165,23 @@ def v01_sentence(t2: dict[str, Any]) -> str:
     )
 
 
+def refine_range(t2: dict[str, Any], f14: dict[str, Any]) -> str:
+    """The LPA + refinement mapping errors (Fig. 14's robots and Table 2's routes), a range."""
+    ours = t2["protocols"]["ours"]
+    v = [ours["routes"][f"{n}+refine"]["mapping_error_m"]["mean"] for n in ROUTES]
+    v += [
+        _at_largest(f["lpa+refine"], "mapping") for f in f14["protocols"]["ours"]["robots"].values()
+    ]
+    return f"{fmt_mm(min(v))}-{fmt_mm(max(v))} mm"
+
+
+def refine_cascade(t2: dict[str, Any]) -> str:
+    """The refined teacher's and the refined unrefined cascade's mapping errors."""
+    r = t2["protocols"]["ours"]["routes"]
+    a, b = (_mm(r[f"{n}+refine"], "mapping_error_m", False) for n in ROUTES[1:])
+    return f"{a} mm both" if a == b else f"{a} and {b} mm"
+
+
 def summary_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
     """docs/benchmarks.md's summary: Table 2 under both protocols and Fig. 14's largest size."""
     paper, ours = (t2["protocols"][p]["routes"] for p in ("paper", "ours"))
@@ -161,8 +192,11 @@ def summary_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
     ]
     for name in ROUTES:
         pp, a, b = PAPER_TABLE2[name], paper[name], ours[name]
+        m = _mm(b, "mapping_error_m")
+        if _mm(a, "mapping_error_m") != m:  # the protocols share T_aux: equal so far
+            m = f"{_mm(a, 'mapping_error_m')} / {m}"
         lines.append(
-            f"| {ROUTE_TITLES[name]} | {_mm(b, 'mapping_error_m')} | {fmt_mm(*pp['mapping'])} "
+            f"| {ROUTE_TITLES[name]} | {m} | {fmt_mm(*pp['mapping'])} "
             f"| {_mm(a, 'encoding_error_m')} | {_mm(b, 'encoding_error_m')} "
             f"| {fmt_mm(*pp['encoding'])} | {b['best_size']} |"
         )
@@ -186,6 +220,17 @@ def summary_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+#: The run the docs show: ``reproduce all``'s defaults on the 2Dletters.
+DOC_CONFIG = {"dataset": "2dletters", "letters": None, "n_demos": 5, "runs": 5, "seed": 0,
+              "sizes": [1000, 2500, 5000, 7500, 10000], "refine_runs": 1, "quick": False}  # fmt: skip
+
+
+def off_docs(t2: dict[str, Any]) -> list[str]:
+    """The settings of a run that differ from the docs' (``DOC_CONFIG``)."""
+    cfg = t2["config"]
+    return [f"{k} {cfg.get(k)!r} (docs: {v!r})" for k, v in DOC_CONFIG.items() if cfg.get(k) != v]
+
+
 def blocks(t2: dict[str, Any], f14: dict[str, Any]) -> list[DocBlock]:
     """Every docs block this script writes."""
     out = [
@@ -193,6 +238,10 @@ def blocks(t2: dict[str, Any], f14: dict[str, Any]) -> list[DocBlock]:
         DocBlock("docs/reproducing-the-paper.md", "reproduce_fig14", fig14_doc(f14)),
         DocBlock("README.md", "reproduce_table2", table2_readme(t2)),
         DocBlock("docs/benchmarks.md", "reproduce_summary", summary_doc(t2, f14)),
+    ]
+    out += [
+        DocBlock("docs/reproducing-the-paper.md", "reproduce_refine_range", refine_range(t2, f14)),
+        DocBlock("docs/reproducing-the-paper.md", "reproduce_refine_cascade", refine_cascade(t2)),
     ]
     if "0.1" in t2["protocols"]:
         out.append(DocBlock("docs/reproducing-the-paper.md", "reproduce_v01", v01_sentence(t2)))
@@ -218,11 +267,18 @@ def main(argv: list[str] | None = None) -> None:
             print("lpalfd " + " ".join(cmd), flush=True)
             if lpalfd(cmd) != 0:
                 raise SystemExit("reproduce all failed")
-        t2 = json.loads((src / "table2.json").read_text(encoding="utf-8"))
-        f14 = json.loads((src / "fig14.json").read_text(encoding="utf-8"))
+        t2, f14 = load(src)
+        if args.write_docs and not off_docs(t2):
+            KEPT.mkdir(parents=True, exist_ok=True)
+            for f in ("table2.json", "fig14.json"):
+                with atomic_write(KEPT / f) as fh:
+                    fh.write((src / f).read_text(encoding="utf-8"))
     bs = blocks(t2, f14)
     for b in bs:
         print(f"\n[{b.path}: {b.name}]\n{b.text}")
+    off = off_docs(t2)
+    if off and (args.write_docs or args.check_docs):
+        raise SystemExit("not the run the docs show: " + "; ".join(off))
     raise SystemExit(publish(args, bs))
 
 

@@ -14,6 +14,10 @@ robot's own URDF forward kinematics (never seen by the method):
 Usage::
 
     python bench/bench_teach.py [--letters PATH] [--n 5000] [--letters-used C,S,W] [--seeds 0,1]
+    python bench/bench_teach.py --write-docs | --check-docs
+
+``--write-docs`` writes the table into docs/benchmarks.md (block ``bench_teach``; the
+defaults only), ``--check-docs`` fails when it differs (bench/_docblock.py).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from _docblock import DocBlock, add_doc_args, publish
 from lpalfd.correspondence.babbling import babble
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.data.letters import load_2dletters, load_lasa
@@ -72,7 +77,17 @@ def main() -> None:
     parser.add_argument("--letters-used", default="C,S,W,A,G,P")
     parser.add_argument("--demos", type=int, default=3)
     parser.add_argument("--seeds", default="0,1")
+    add_doc_args(parser)
     args = parser.parse_args()
+    defaults = (args.n, args.letters_used, args.demos, args.seeds) == (
+        5000,
+        "C,S,W,A,G,P",
+        3,
+        "0,1",
+    )
+    if (args.write_docs or args.check_docs) and not defaults:
+        raise SystemExit("--write-docs / --check-docs: the docs show the default settings")
+    lines = ["| robot | variant | mapping [mm] | rollout [mm] |", "|---|---|---|---|"]
     names = args.letters_used.split(",")
     if Path(args.letters).is_file():
         letters = load_2dletters(args.letters, letters=names, n_demos=args.demos)
@@ -137,6 +152,14 @@ def main() -> None:
                 f"{rname:6s} {label:22s} {np.mean(mapping_err) * 1e3:12.2f} "
                 f"{np.mean(rollout_err) * 1e3:12.2f} {np.median(wall):9.1f}"
             )
+            lines.append(
+                f"| {rname} | {label} | {np.mean(mapping_err) * 1e3:.2f} "
+                f"| {np.mean(rollout_err) * 1e3:.2f} |"
+            )
+    if source == "2Dletters" and defaults:
+        raise SystemExit(
+            publish(args, [DocBlock("docs/benchmarks.md", "bench_teach", "\n".join(lines))])
+        )
 
 
 if __name__ == "__main__":

@@ -121,3 +121,24 @@ def test_dmp_forms_rest_to_rest_table_is_what_the_script_prints() -> None:
     block = b.rest_block({form: b.rest_to_rest_table(form) for form in b.FORMS})
     diff = compare_block(block.file, block.name, block.text, block.volatile)
     assert diff is None, diff
+
+
+def test_reproduce_blocks_are_what_the_kept_run_gives() -> None:
+    """README / reproducing-the-paper / benchmarks say what bench/data/reproduce/ holds.
+
+    The run itself (``lpalfd reproduce all``, minutes) is re-measured only by
+    ``python bench/bench_reproduce.py --check-docs``; this catches hand edits.
+    """
+    import bench_reproduce as b
+
+    t2, f14 = b.load(b.KEPT)
+    assert not b.off_docs(t2), b.off_docs(t2)
+    blocks = b.blocks(t2, f14)
+    assert {(str(x.path), x.name) for x in blocks} >= {
+        ("README.md", "reproduce_table2"),
+        ("docs/reproducing-the-paper.md", "reproduce_table2"),
+        ("docs/benchmarks.md", "reproduce_summary"),
+    }
+    for x in blocks:
+        diff = compare_block(x.file, x.name, x.text, x.volatile)
+        assert diff is None, diff
