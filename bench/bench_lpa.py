@@ -4,6 +4,10 @@ Run on demand (not a test)::
 
     python bench/bench_lpa.py                      # N = 1,000 / 5,000 / 10,000 / 50,000
     python bench/bench_lpa.py --sizes 1000 5000 --threads 2
+    python bench/bench_lpa.py --write-docs | --check-docs   # the defaults only
+
+``--write-docs`` writes the table into docs/benchmarks.md (block ``bench_lpa``; the fit
+and predict columns are not compared by ``--check-docs``, bench/_docblock.py).
 
 For every training size it reports fit time, predict throughput (points/s on
 ``--n-query`` tiled held-out queries) and held-out accuracy (RMSE over the full target
@@ -29,6 +33,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+
+from _docblock import DocBlock, add_doc_args, publish
 
 
 @dataclass
@@ -96,7 +102,16 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--skip", nargs="*", default=[], help="model names to skip")
     ap.add_argument("--threads", type=int, default=None, help="cap BLAS/OpenMP threads")
+    add_doc_args(ap)
     args = ap.parse_args(argv)
+    docs = (args.robot, args.sizes, args.n_test, args.n_query, args.gpr_max, args.seed, args.skip)
+    docs_ok = docs == ("meka", [1000, 5000, 10000, 50000], 2000, 200_000, 5000, 0, [])
+    if (args.write_docs or args.check_docs) and not docs_ok:
+        raise SystemExit("--write-docs / --check-docs: the docs show the default settings")
+    lines = [
+        "| N | model | fit [s] | pred [pts/s] | RMSE | R2 | task [mm] | K |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     if args.threads:
         from threadpoolctl import threadpool_limits
 
@@ -142,7 +157,13 @@ def main(argv: list[str] | None = None) -> None:
             k = getattr(model, "n_components_", "")
             print(f"{x.shape[0]:>7} {name:<11} {t_fit:>8.2f} {rate:>13.3g} "
                   f"{rmse:>9.5f} {r2:>7.4f} {task.mean() * 1e3:>10.2f} {k!s:>4}", flush=True)  # fmt: skip
+            lines.append(f"| {x.shape[0]} | {name} | {t_fit:.2f} | {rate:.3g} | {rmse:.5f} "
+                         f"| {r2:.4f} | {task.mean() * 1e3:.2f} | {k!s} |")  # fmt: skip
         print()
+    if docs_ok:
+        block = DocBlock("docs/benchmarks.md", "bench_lpa", "\n".join(lines),
+                         volatile=("fit [s]", "pred [pts/s]"))  # fmt: skip
+        raise SystemExit(publish(args, [block]))
 
 
 if __name__ == "__main__":

@@ -455,12 +455,19 @@ def doc_blocks(rows: list[dict[str, Any]], which: str | None) -> list[DocBlock]:
     if which == "noise":
         est = max(abs(r["refine"]["est_mm"] - r["refine"]["map_mm"]) for r in rows)
         text = f"{min(ref):.2f}-{max(ref):.2f} mm"
+        reached = [r["refine"]["map_mm"] for r in rows if r["unreached"].size == 0]
+        detail = f"refined {text}"
+        if len(reached) < len(rows):  # a run that leaves samples unreached says so
+            detail += (
+                f" ({min(reached):.2f}-{max(reached):.2f} mm on the {len(reached)} of "
+                f"{len(rows)} runs that reach every sample)"
+            )
         return [
             DocBlock("README.md", "bench_user_chain:noise", text),
             DocBlock(
                 "docs/benchmarks.md",
                 "bench_user_chain:noise",
-                f"refined {text}, estimates within {est:.2f} mm",
+                f"{detail}, estimates within {est:.2f} mm",
             ),
         ]
     lines = [
