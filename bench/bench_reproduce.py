@@ -182,6 +182,22 @@ def refine_cascade(t2: dict[str, Any]) -> str:
     return f"{a} mm both" if a == b else f"{a} and {b} mm"
 
 
+def retiming(f14: dict[str, Any]) -> str:
+    """README deviation 8: the IK baseline's encoding error without and with re-timing."""
+    ik = {
+        (p, r): f14["protocols"][p]["robots"][r]["ik_baseline"]["per_size"]["encoding_mean"][-1]
+        for p in ("paper", "ours")
+        for r in ("meka", "pr2")
+    }
+    ratio = min(ik[("paper", r)] / ik[("ours", r)] for r in ("meka", "pr2"))
+    n = f14["protocols"]["ours"]["robots"]["meka"]["sizes"][-1]
+    parts = [
+        f"{name}: {ik[('paper', r)] * 1e3:.1f} -> {ik[('ours', r)] * 1e3:.1f} mm"
+        for r, name in (("meka", "Meka"), ("pr2", "PR2"))
+    ]
+    return f"{ratio:.1f}x or more ({', '.join(parts)}; N = {n:,})"
+
+
 def summary_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
     """docs/benchmarks.md's summary: Table 2 under both protocols and Fig. 14's largest size."""
     paper, ours = (t2["protocols"][p]["routes"] for p in ("paper", "ours"))
@@ -243,6 +259,7 @@ def blocks(t2: dict[str, Any], f14: dict[str, Any]) -> list[DocBlock]:
         DocBlock("docs/reproducing-the-paper.md", "reproduce_refine_range", refine_range(t2, f14)),
         DocBlock("docs/reproducing-the-paper.md", "reproduce_refine_cascade", refine_cascade(t2)),
     ]
+    out.append(DocBlock("README.md", "reproduce_dev8", retiming(f14)))
     if "0.1" in t2["protocols"]:
         out.append(DocBlock("docs/reproducing-the-paper.md", "reproduce_v01", v01_sentence(t2)))
     return out
