@@ -198,6 +198,78 @@ def retiming(f14: dict[str, Any]) -> str:
     return f"{ratio:.1f}x or more ({', '.join(parts)}; N = {n:,})"
 
 
+CLAIM_TITLES = (
+    "LPA beats PA at every size (mapping and encoding, every robot)",
+    "LPA improves with data (>= 20 % lower), PA does not (< 10 %)",
+    "The PR2 needs less data than the Meka (LPA)",
+    "Refined PR2 teacher about as good as the human (within the std's, or better)",
+    "Unrefined route (Human -> PR2 -> Meka) worse than both",
+    "Target: Human -> Meka mapping <= 4.5 mm and encoding <= 14 mm",
+)
+
+
+def _claim_numbers(f: dict[str, Any], t: dict[str, Any]) -> list[str]:
+    """A short detail per claim (the verdicts come from ``check_claims``)."""
+    from lpalfd.experiments.report import PLATEAU, TARGET_ENCODING, TARGET_MAPPING
+
+    robots = f["robots"]
+    gains = []
+    for r, name in (("pr2", "PR2"), ("meka", "Meka")):
+        g = [1 - robots[r][k]["mapping_mean"][-1] / robots[r][k]["mapping_mean"][0]
+             for k in ("lpa", "pa")]  # fmt: skip
+        gains.append(f"{name} {-g[0]:+.0%} / {-g[1]:+.0%}".replace("%", " %"))
+    need = {}
+    for r in ("pr2", "meka"):
+        m = robots[r]["lpa"]["mapping_mean"]
+        need[r] = next(n for n, v in zip(robots[r]["sizes"], m, strict=True)
+                       if v <= (1 + PLATEAU) * min(m))  # fmt: skip
+    level = (
+        f"both level off at N = {need['pr2']:,}"
+        if need["pr2"] == need["meka"]
+        else f"PR2 levels off at N = {need['pr2']:,}, Meka at {need['meka']:,}"
+    )
+    routes = t["routes"]
+    h, ref = routes["human-meka"], routes["pr2-meka-refined"]
+    far = []
+    for m in ("mapping", "encoding"):
+        dh, dr = h[f"{m}_error_m"], ref[f"{m}_error_m"]
+        if not (dr["mean"] <= dh["mean"] or abs(dr["mean"] - dh["mean"]) <= dh["std"] + dr["std"]):
+            far.append(f"{m} {fmt_mm(dr['mean'])} vs {fmt_mm(dh['mean'])} mm")
+    hm, he = h["mapping_error_m"]["mean"], h["encoding_error_m"]["mean"]
+    missed = [f"{m} {fmt_mm(v)} mm" for m, v, lim in (("mapping", hm, TARGET_MAPPING),
+              ("encoding", he, TARGET_ENCODING)) if v > lim]  # fmt: skip
+    return [
+        "",
+        ", ".join(gains),
+        level,
+        ", ".join(far),
+        "",
+        ", ".join(missed) if missed else f"{fmt_mm(hm)} / {fmt_mm(he)} mm",
+    ]
+
+
+def claims_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
+    """docs/reproducing-the-paper.md's claims table: the verdict per protocol, and why."""
+    from lpalfd.experiments.report import check_claims
+
+    cells: dict[str, list[str]] = {}
+    for p in ("paper", "ours"):
+        f, t = f14["protocols"][p], t2["protocols"][p]
+        verdicts = [c["holds"] for c in check_claims(f, t)]
+        assert len(verdicts) == len(CLAIM_TITLES), "a claim was added: name it in CLAIM_TITLES"
+        cells[p] = [
+            ("PASS" if v else "FAIL") + (f" ({d})" if d else "")
+            for v, d in zip(verdicts, _claim_numbers(f, t), strict=True)
+        ]
+    lines = ["| claim | paper | ours |", "|---|---|---|"]
+    for k, title in enumerate(CLAIM_TITLES):
+        ours = cells["ours"][k]
+        if cells["ours"][k] == cells["paper"][k] and "(" in ours:
+            ours = ours.split(" (")[0] + " (same)"
+        lines.append(f"| {title} | {cells['paper'][k]} | {ours} |")
+    return "\n".join(lines)
+
+
 def summary_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
     """docs/benchmarks.md's summary: Table 2 under both protocols and Fig. 14's largest size."""
     paper, ours = (t2["protocols"][p]["routes"] for p in ("paper", "ours"))
@@ -260,6 +332,7 @@ def blocks(t2: dict[str, Any], f14: dict[str, Any]) -> list[DocBlock]:
         DocBlock("docs/reproducing-the-paper.md", "reproduce_refine_cascade", refine_cascade(t2)),
     ]
     out.append(DocBlock("README.md", "reproduce_dev8", retiming(f14)))
+    out.append(DocBlock("docs/reproducing-the-paper.md", "reproduce_claims", claims_doc(t2, f14)))
     if "0.1" in t2["protocols"]:
         out.append(DocBlock("docs/reproducing-the-paper.md", "reproduce_v01", v01_sentence(t2)))
     return out
