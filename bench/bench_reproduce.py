@@ -270,6 +270,31 @@ def claims_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def encoding_ranges(f14: dict[str, Any]) -> list[DocBlock]:
+    """The encoding figures in the prose (largest size): IK baseline as printed, ours."""
+    rob = {p: f14["protocols"][p]["robots"] for p in ("paper", "ours")}
+
+    def ik(p: str, r: str) -> float:
+        return rob[p][r]["ik_baseline"]["per_size"]["encoding_mean"][-1]
+
+    ik_paper = [ik("paper", r) for r in rob["paper"]]
+    ours = [_at_largest(f["lpa"], "encoding") for f in rob["ours"].values()]
+    ours += [ik("ours", r) for r in rob["ours"]]
+    meka = rob["ours"]["meka"]
+    doc = "docs/reproducing-the-paper.md"
+    return [
+        DocBlock(
+            doc, "reproduce_ik_paper", f"{min(ik_paper) * 1e3:.0f}-{max(ik_paper) * 1e3:.0f} mm"
+        ),
+        DocBlock(doc, "reproduce_enc_ours", f"{min(ours) * 1e3:.0f}-{max(ours) * 1e3:.0f} mm"),
+        DocBlock(
+            "README.md",
+            "reproduce_readme_ik",
+            f"Meka {fmt_mm(_at_largest(meka['lpa'], 'encoding'))} vs {fmt_mm(ik('ours', 'meka'))} mm",
+        ),
+    ]
+
+
 def summary_doc(t2: dict[str, Any], f14: dict[str, Any]) -> str:
     """docs/benchmarks.md's summary: Table 2 under both protocols and Fig. 14's largest size."""
     paper, ours = (t2["protocols"][p]["routes"] for p in ("paper", "ours"))
@@ -332,6 +357,7 @@ def blocks(t2: dict[str, Any], f14: dict[str, Any]) -> list[DocBlock]:
         DocBlock("docs/reproducing-the-paper.md", "reproduce_refine_cascade", refine_cascade(t2)),
     ]
     out.append(DocBlock("README.md", "reproduce_dev8", retiming(f14)))
+    out += encoding_ranges(f14)
     out.append(DocBlock("docs/reproducing-the-paper.md", "reproduce_claims", claims_doc(t2, f14)))
     if "0.1" in t2["protocols"]:
         out.append(DocBlock("docs/reproducing-the-paper.md", "reproduce_v01", v01_sentence(t2)))
