@@ -37,6 +37,7 @@ __getattr__, __dir__, _names = attach(
         "fit_transfer_model": "lpalfd.transfer.model",
         "Skill": "lpalfd.transfer.skill",
         "make_skill": "lpalfd.transfer.skill",
+        "Retargeter": "lpalfd.transfer.retarget",
         "LpalfdError": "lpalfd.exceptions",
         "LpalfdWarning": "lpalfd.exceptions",
     },

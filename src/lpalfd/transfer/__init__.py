@@ -16,6 +16,7 @@ __getattr__, __dir__, __all__ = attach(
         "SkillDemo": "skill",
         "make_skill": "skill",
         "TeacherSpec": "teacher",
+        "Retargeter": "retarget",
         "align_and_correspond": "chain",
         "check_coverage": "chain",
         "fit_dmp": "chain",

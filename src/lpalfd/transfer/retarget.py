@@ -1,0 +1,740 @@
+"""Live retargeting: a person moves, the robot follows, frame by frame (issue 28).
+
+Not in the paper, which transfers whole recordings offline; this is an addition that
+reuses the offline chain's parts causally (README "Live retargeting"). A
+:class:`Retargeter` is built from a fitted :class:`~lpalfd.transfer.model.TransferModel`;
+:meth:`Retargeter.step` takes one frame and returns the robot's joint command for that
+instant using only the frames before it (the shape of movement_primitives' stateful
+``step`` API: the state lives in the object, ``reset`` starts over):
+
+1. the frame: a hand position in the teacher frame (``input="position"``), teacher
+   joints (``"joints"``, e.g. a BVH frame projected onto the human model), or skeleton
+   keypoints (``"keypoints"``: a mapping role -> (3,) position, projected per frame with
+   :func:`lpalfd.data.skeleton.joint_angles_from_directions`);
+2. a causal low-pass with state, the One Euro filter (Casiez, Roussel and Vogel, CHI
+   2012) on the teacher's coordinates: a first-order low-pass whose cut-off rises with
+   the filtered speed. Why this one: a fixed low-pass trades jitter for lag at every
+   speed, and lag is error here (the robot is behind the person); the One Euro filter
+   smooths a still person's jitter (cut-off ``min_cutoff``) and lets a moving one through
+   (cut-off ``min_cutoff + beta * |speed|``; the lag of a steady motion is below
+   ``1 / (2 pi beta)`` whatever its speed). ``filter=None`` switches it off;
+3. for a position: the teacher's IK warm-started from the previous frame's teacher joints
+   (the first frame from the model's teacher home, as the offline trace);
+4. the LPA's prediction on one row (computed directly: the batched ``predict``'s
+   validation costs 0.7 ms per call);
+5. a warm-started refinement on the learned forward model: a few Levenberg-Marquardt
+   iterations of the offline refinement's cost restricted to the present sample,
+   ``|f(q) - y|^2 + alpha^2 |q - q_lpa|^2 + beta^2 |(q - q_lpa) - c_prev|^2`` with
+   ``c_prev`` the previous frame's correction (the offline smoothness term, one-sided
+   because the next frame is not known yet), started at ``q_lpa + c_prev``, the same
+   weights (:data:`lpalfd.transfer.refine.DEFAULT_POSTURE_WEIGHT`, ``..._SMOOTH_WEIGHT``),
+   relaxed where the target stays unreached, never kept when it misses by more than
+   the LPA's posture;
+6. velocity and acceleration limits (the model's ``limits``): each joint moves toward
+   the refined posture at most as fast as the limits allow, braking in time, with the
+   desired motion's own velocity fed forward (a feasible motion is followed exactly);
+7. a per-frame error estimate with the offline rules
+   (:func:`lpalfd.transfer.estimate.estimate_error`): the learned model at the command
+   against the frame's target, with the model's own uncertainty; a command outside the
+   babbled region (farther than ``max_distance`` sample gaps, or clipped) is flagged
+   ``reliable = False``.
+
+Late, repeated and missing frames never make the command jump: a frame older than the
+last one (``"late"``) or with the same time stamp (``"repeated"``) returns the last
+command again; with no frame (:meth:`Retargeter.missing`) the desired motion is
+extrapolated for ``max_extrapolation`` seconds (``"extrapolated"``), then the robot
+brakes to a stop within the acceleration limit and holds (``"held"``); after a gap the
+step is computed over at most ``1.5`` frame periods, so the robot catches up within the
+limits instead of jumping (``"gap"``). A malformed frame raises
+:class:`~lpalfd.exceptions.DataError` (one line) and leaves the state untouched.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from lpalfd.exceptions import ConfigError, DataError
+from lpalfd.kinematics.solver import solve_lm
+from lpalfd.transfer import defaults
+from lpalfd.transfer.estimate import DEFAULT_MAX_DISTANCE
+from lpalfd.transfer.model import TransferModel
+from lpalfd.transfer.refine import (
+    DEFAULT_POSTURE_WEIGHT,
+    DEFAULT_REACH_TOL,
+    DEFAULT_SMOOTH_WEIGHT,
+)
+
+__all__ = ["INPUTS", "STATUSES", "Command", "OneEuroFilter", "Retargeter"]
+
+FloatArray = NDArray[np.float64]
+
+#: What a frame is (:class:`Retargeter`'s ``input``).
+INPUTS = ("position", "joints", "keypoints")
+#: The ``status`` of a command.
+STATUSES = ("ok", "gap", "late", "repeated", "extrapolated", "held")
+#: The One Euro filter's default ``beta`` per input (its unit: 1 / the frame's unit): the
+#: lag of a steady motion stays below ``1 / (2 pi beta)``, 0.05 mm for a hand position
+#: and 0.16 mrad for teacher joints (0.04 mm at the hand of the 0.25 m human forearm),
+#: so that the filter does not cost the accuracy of the offline transfer; a jittery
+#: tracker wants a smaller beta (more smoothing of slow motion, more lag).
+FILTER_BETA = {"position": 3000.0, "joints": 1000.0, "keypoints": 1000.0}
+#: After a gap longer than this many frame periods the step is computed over this many.
+GAP_PERIODS = 1.5
+#: Frame periods of the recent past the nominal period is the median of.
+_PERIOD_WINDOW = 16
+
+
+# ------------------------------------------------------------------------ the filter
+class OneEuroFilter:
+    """The One Euro filter (Casiez et al. 2012): a causal adaptive first-order low-pass.
+
+    ``x_hat = a x + (1 - a) x_hat_prev`` with ``a = 1 / (1 + tau / dt)``,
+    ``tau = 1 / (2 pi f_c)`` and ``f_c = min_cutoff + beta ||dx_hat||``, ``dx_hat`` the
+    derivative low-passed at ``d_cutoff`` (one cut-off for the vector, from its speed).
+
+    Parameters
+    ----------
+    min_cutoff : float
+        Cut-off (Hz) at rest.
+    beta : float
+        Cut-off increase per unit of speed (Hz per unit/s): the lag of a steady motion is
+        below ``1 / (2 pi beta)`` units.
+    d_cutoff : float
+        Cut-off (Hz) of the derivative.
+    """
+
+    def __init__(self, min_cutoff: float = 1.0, beta: float = 300.0, d_cutoff: float = 1.0):
+        for name, v in (("min_cutoff", min_cutoff), ("beta", beta), ("d_cutoff", d_cutoff)):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not (math.isfinite(v) and v >= 0)
+            ):
+                raise ConfigError(f"filter {name} must be a number >= 0, got {v!r}")
+        if min_cutoff <= 0 or d_cutoff <= 0:
+            raise ConfigError("filter min_cutoff and d_cutoff must be > 0 Hz")
+        self.min_cutoff, self.beta, self.d_cutoff = float(min_cutoff), float(beta), float(d_cutoff)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the past."""
+        self.x: FloatArray | None = None
+        self.dx: FloatArray | None = None
+
+    @staticmethod
+    def _alpha(cutoff: FloatArray | float, dt: float) -> Any:
+        tau = 1.0 / (2.0 * math.pi * np.asarray(cutoff))
+        return 1.0 / (1.0 + tau / dt)
+
+    def __call__(self, x: FloatArray, dt: float) -> FloatArray:
+        """Filter one sample ``x`` taken ``dt`` seconds after the previous one."""
+        if self.x is None or self.dx is None or dt <= 0:
+            if self.x is None:
+                self.x, self.dx = x.copy(), np.zeros_like(x)
+            return self.x.copy()
+        dx = (x - self.x) / dt
+        a_d = self._alpha(self.d_cutoff, dt)
+        self.dx = a_d * dx + (1.0 - a_d) * self.dx
+        # one cut-off for the whole vector, from its speed (the filter's own advice for
+        # several dimensions): one joint turning back while the others move must not
+        # drop its cut-off (the lag of that joint then jumps, and the robot jerks)
+        a = self._alpha(self.min_cutoff + self.beta * float(np.linalg.norm(self.dx)), dt)
+        self.x = a * x + (1.0 - a) * self.x
+        return self.x.copy()
+
+
+# ---------------------------------------------------------------------- the command
+@dataclass(frozen=True)
+class Command:
+    """One joint command of :class:`Retargeter`.
+
+    Attributes
+    ----------
+    t : float
+        The instant it is for (s, the frames' clock).
+    q, qd : ndarray (n,)
+        Joint positions (rad) and velocities (rad/s) of the moving joints, in the
+        model's ``joints`` order.
+    status : str
+        One of :data:`STATUSES` (see the module docstring).
+    estimated_error_m : float
+        Estimated distance (m) between where the robot will be at ``q`` and the frame's
+        target (the learned model's residual and its own uncertainty in quadrature); NaN
+        without a target (a model without babbled joints).
+    reliable : bool
+        ``q`` is inside the babbled region (the estimate can be trusted there).
+    distance_to_babbling : float
+        Distance of ``q`` to the nearest babbled posture, in typical sample gaps.
+    limited : bool
+        The velocity or acceleration limits held the command back from the refined
+        posture (the robot is behind the person).
+    target : ndarray (3,)
+        The frame's target in the robot frame.
+    latency_s : float
+        Time spent in :meth:`Retargeter.step` for this command.
+    info : dict
+        ``lpa_error_m`` (the LPA posture's estimated miss), ``teacher_residual_m`` (a
+        position frame's IK residual), ``message`` (why a frame was not used).
+    """
+
+    t: float
+    q: FloatArray
+    qd: FloatArray
+    status: str
+    estimated_error_m: float
+    reliable: bool
+    distance_to_babbling: float
+    limited: bool
+    target: FloatArray
+    latency_s: float = 0.0
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+# ------------------------------------------------------------------ one-row helpers
+class _OneRowLPA:
+    """The LPA's prediction (Eq. 12) for one row, from its fitted arrays.
+
+    The direct form of the responsibilities (``predict(exact=True)``): the same numbers
+    as the batched ``predict`` to rounding, without its validation and thread pools.
+    """
+
+    def __init__(self, lpa: Any) -> None:
+        self.cols = np.asarray(lpa.gmm_columns_, dtype=np.intp)
+        self.means = np.asarray(lpa.means_, float)
+        self.chol = np.asarray(lpa.precisions_cholesky_, float)
+        d = self.means.shape[1]
+        logdet = np.sum(np.log(np.diagonal(self.chol, axis1=1, axis2=2)), axis=1)
+        self.log_w = np.log(np.asarray(lpa.weights_, float)) + logdet
+        self.coefs = np.asarray(lpa.coefs_, float)
+        self.intercepts = np.asarray(lpa.intercepts_, float)
+        self._d = d
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        g = x[self.cols]
+        # ||(g - mu_k) L_k||^2 for every component k
+        y = np.einsum("ki,kij->kj", g[None, :] - self.means, self.chol)
+        lp = self.log_w - 0.5 * np.einsum("kj,kj->k", y, y)
+        lp -= lp.max()
+        w = np.exp(lp)
+        w /= w.sum()
+        return np.einsum("k,kei,i->e", w, self.coefs, x) + w @ self.intercepts
+
+
+class _OneRowForward:
+    """The learned forward model's ``fk_jac`` for one posture.
+
+    A model that is the global revolute-chain fit alone (``basis="trig"``,
+    ``local=False``: what :func:`~lpalfd.kinematics.learned.learn_forward_model` chooses
+    on an exact revolute chain) is evaluated here as a product of per-joint factors
+    (the same features and coefficients as the model's, about 10x cheaper for one row);
+    any other model through its own ``_fk_jac``.
+    """
+
+    def __init__(self, forward: Any) -> None:
+        self.forward = forward
+        coef = getattr(forward, "_coef", None)
+        self.fast = coef is not None and not getattr(forward, "local", True)
+        if self.fast:
+            self.coef = np.asarray(coef, float)
+            self.centre = np.asarray(forward._centre, float)
+            self.n = int(forward.n_joints)
+
+    def predict(self, q: FloatArray) -> tuple[FloatArray, float]:
+        """``x (3,)`` and the model's own uncertainty (m) at ``q`` (``BabbledArm.predict``)."""
+        if not self.fast:
+            x, _, unc = self.forward.predict(q[None])
+            return x[0], float(unc[0])
+        phi = self._features(q)
+        lev = float(phi @ self.forward._ginv @ phi)
+        return phi @ self.coef, float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
+
+    def _features(self, q: FloatArray) -> FloatArray:
+        u = q - self.centre
+        out = np.ones(1)
+        for j in range(self.n):
+            out = np.multiply.outer(out, [1.0, math.sin(u[j]), 1.0 - math.cos(u[j])]).ravel()
+        return out
+
+    def __call__(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``x (3,)`` and ``J (3, n)`` at ``q (n,)``."""
+        if not self.fast:
+            x, jac = self.forward._fk_jac(q[None])
+            return x[0], jac[0]
+        u = q - self.centre
+        s, c = np.sin(u), np.cos(u)
+        f = np.stack([np.ones(self.n), s, 1.0 - c], axis=1)  # (n, 3)
+        df = np.stack([np.zeros(self.n), c, s], axis=1)
+        # prefix[j] = f_0 x ... x f_{j-1}, suffix[j] = f_j x ... x f_{n-1} (Kronecker
+        # products in trig_features' order: the first joint is the slowest index)
+        prefix = [np.ones(1)]
+        for j in range(self.n):
+            prefix.append(np.multiply.outer(prefix[-1], f[j]).ravel())
+        suffix = [np.ones(1)] * (self.n + 1)
+        for j in range(self.n - 1, -1, -1):
+            suffix[j] = np.multiply.outer(f[j], suffix[j + 1]).ravel()
+        rows = [prefix[self.n]]
+        for j in range(self.n):
+            mid = np.multiply.outer(prefix[j], df[j]).ravel()
+            rows.append(np.multiply.outer(mid, suffix[j + 1]).ravel())
+        out = np.stack(rows) @ self.coef  # (1 + n, 3)
+        return out[0], out[1:].T
+
+
+# ---------------------------------------------------------------------- retargeter
+class Retargeter:
+    """Causal frame-by-frame retargeting with a fitted transfer model.
+
+    Parameters
+    ----------
+    model : TransferModel
+    input : {"position", "joints", "keypoints"}
+        What a frame is: a hand position ``(3,)`` in the teacher frame (m), teacher joints
+        ``(n_teacher,)`` (rad), or a mapping of skeleton roles (``shoulder``, ``elbow``,
+        ``wrist``, ``other_shoulder`` and ``hips`` or ``left_hip``/``right_hip``, see
+        :mod:`lpalfd.data.skeleton`) to ``(3,)`` positions in the tracker's frame.
+    arm : {"left", "right"}
+        The demonstrating arm of a keypoint frame.
+    filter : "auto", dict, OneEuroFilter or None
+        The causal low-pass (module docstring): ``"auto"`` the One Euro filter with
+        ``min_cutoff`` 1 Hz, ``d_cutoff`` 1 Hz and :data:`FILTER_BETA`; a dict overrides
+        some of them; None: off.
+    refine : bool, optional
+        Default: the model's setting (``[transfer] refine``).
+    refine_iter : int
+        Levenberg-Marquardt iterations at most per frame.
+    posture_weight, smooth_weight : float
+        The refinement's weights (m/rad), as offline.
+    limits : dict, optional
+        ``{"velocity": {joint: rad/s}, "acceleration": {joint: rad/s^2}}``; default the
+        model's ``limits``. A joint without a limit is not limited.
+    start : array_like (n,), optional
+        The robot's posture when the stream starts (it moves from there within the
+        limits). Default: the first frame's refined posture (the robot is assumed to be
+        there already, as a replayed offline skill starts at its first sample).
+    max_extrapolation : float
+        Seconds without a frame during which the desired motion is extrapolated at its
+        last velocity (:meth:`missing`); then the robot brakes and holds.
+    max_distance : float
+        Outside the babbled region beyond this many typical sample gaps (the estimate's
+        honesty rule, :func:`lpalfd.transfer.estimate.estimate_error`).
+    """
+
+    def __init__(
+        self,
+        model: TransferModel,
+        *,
+        input: str = "position",
+        arm: str = "left",
+        filter: OneEuroFilter | Mapping[str, float] | str | None = "auto",
+        refine: bool | None = None,
+        refine_iter: int = 5,
+        posture_weight: float = DEFAULT_POSTURE_WEIGHT,
+        smooth_weight: float = DEFAULT_SMOOTH_WEIGHT,
+        limits: Mapping[str, Mapping[str, float]] | None = None,
+        start: ArrayLike | None = None,
+        max_extrapolation: float = 0.1,
+        max_distance: float = DEFAULT_MAX_DISTANCE,
+    ) -> None:
+        if input not in INPUTS:
+            raise ConfigError(f"input must be one of {INPUTS}, got {input!r}")
+        if arm not in ("left", "right"):
+            raise ConfigError(f"arm must be 'left' or 'right', got {arm!r}")
+        if isinstance(refine_iter, bool) or not isinstance(refine_iter, int) or refine_iter < 1:
+            raise ConfigError(f"refine_iter must be an integer >= 1, got {refine_iter!r}")
+        if not (math.isfinite(max_extrapolation) and max_extrapolation >= 0):
+            raise ConfigError(f"max_extrapolation must be >= 0 s, got {max_extrapolation!r}")
+        self.model = model
+        self.input = input
+        self.arm = arm
+        self.teacher = model.teacher.load()
+        self.forward = model.forward_model()
+        self.n = model.n_joints
+        self.lower, self.upper = model.lower.copy(), model.upper.copy()
+        if self.forward is not None:  # never outside the babbled ranges (as offline)
+            self.lower = np.maximum(self.lower, self.forward.lower)
+            self.upper = np.minimum(self.upper, self.forward.upper)
+        self.do_refine = (model.settings.refine if refine is None else bool(refine)) and (
+            self.forward is not None
+        )
+        self.refine_iter = int(refine_iter)
+        self.alpha2 = float(posture_weight) ** 2
+        self.beta2 = float(smooth_weight) ** 2
+        self.max_extrapolation = float(max_extrapolation)
+        self.max_distance = float(max_distance)
+        lim = model.limits if limits is None else limits
+        self.v_max = self._limit_vector(lim, "velocity")
+        self.a_max = self._limit_vector(lim, "acceleration")
+        if isinstance(filter, str):
+            if filter != "auto":
+                raise ConfigError(
+                    f"filter must be 'auto', None, a dict or a OneEuroFilter, got {filter!r}"
+                )
+            filter = {}
+        if isinstance(filter, Mapping):
+            filter = {"beta": FILTER_BETA[input], **filter}
+        if isinstance(filter, OneEuroFilter):
+            self._filter_proto: dict[str, float] | None = {
+                "min_cutoff": filter.min_cutoff, "beta": filter.beta,
+                "d_cutoff": filter.d_cutoff,
+            }  # fmt: skip
+        elif filter is None:
+            self._filter_proto = None
+        else:
+            self._filter_proto = dict(filter)
+        self._t_rh = np.asarray(model.alignment.matrix, float)  # T_R^H
+        self._lpa = _OneRowLPA(model.lpa)
+        self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
+        self._teacher_opt = (
+            self.teacher.lm_options(tol=defaults.TRACE_IK_TOL, max_iter=300)
+            if hasattr(self.teacher, "lm_options")
+            else None
+        )
+        self._start = None if start is None else self._check_q(start, "start")
+        self.reset()
+
+    # ------------------------------------------------------------------ set-up
+    def _limit_vector(self, lim: Mapping[str, Mapping[str, float]], kind: str) -> FloatArray:
+        table = dict(lim.get(kind, {}) or {})
+        out = np.full(self.n, np.inf)
+        for i, j in enumerate(self.model.joints):
+            if j in table:
+                v = float(table[j])
+                if not (v > 0):
+                    raise ConfigError(f"limits {kind} {j!r} must be > 0, got {v!r}")
+                out[i] = v
+        return out
+
+    def _check_q(self, q: ArrayLike, what: str) -> FloatArray:
+        a = np.asarray(q, dtype=float).ravel()
+        if a.size != self.n or not np.all(np.isfinite(a)):
+            raise ConfigError(f"{what} must be {self.n} finite joint values ({self.model.joints})")
+        return np.clip(a, self.lower, self.upper)
+
+    def reset(self, start: ArrayLike | None = None) -> None:
+        """Start over (no past frames); ``start``: the robot's posture now (see the class)."""
+        if start is not None:
+            self._start = self._check_q(start, "start")
+        self.filter = None if self._filter_proto is None else OneEuroFilter(**self._filter_proto)
+        self.last_frame_t: float | None = None
+        self.last_cmd: Command | None = None
+        self.q_teacher: FloatArray = np.asarray(self.model.teacher_home, float).copy()
+        self.q_des: FloatArray | None = None  # the refined posture of the last frame
+        self.v_des = np.zeros(self.n)
+        self.correction = np.zeros(self.n)
+        self.target: FloatArray | None = None
+        self._lpa_clipped = False
+        self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
+
+    @property
+    def period(self) -> float | None:
+        """The frames' nominal period (median of the recent ones), None before two frames."""
+        return statistics.median(self._periods) if self._periods else None
+
+    # ------------------------------------------------------------------ frames
+    def _parse(self, frame: Any) -> FloatArray:
+        """The frame as a float vector (teacher joints or position); DataError if malformed."""
+        if self.input == "keypoints":
+            return self._keypoint_joints(frame)
+        size = 3 if self.input == "position" else self.teacher.n_joints
+        try:
+            a = np.asarray(frame, dtype=float).ravel()
+        except (TypeError, ValueError):
+            raise DataError(f"malformed frame: expected {size} numbers ({self.input})") from None
+        if a.size != size:
+            raise DataError(
+                f"malformed frame: expected {size} numbers ({self.input}), got {a.size}"
+            )
+        if not np.all(np.isfinite(a)):
+            raise DataError(f"malformed frame: NaN/inf in the {self.input}")
+        return a
+
+    def _keypoint_joints(self, frame: Any) -> FloatArray:
+        from lpalfd.data.skeleton import joint_angles_from_directions, skeleton_directions
+
+        if not isinstance(frame, Mapping):
+            raise DataError("malformed frame: keypoints must map roles to (x, y, z)")
+        pts: dict[str, FloatArray] = {}
+        for role, v in frame.items():
+            try:
+                a = np.asarray(v, dtype=float).reshape(1, 3)
+            except (TypeError, ValueError):
+                raise DataError(f"malformed frame: keypoint {role!r} is not 3 numbers") from None
+            if not np.all(np.isfinite(a)):
+                raise DataError(f"malformed frame: keypoint {role!r} is NaN/inf")
+            pts[str(role)] = a
+        missing = [r for r in ("shoulder", "elbow", "wrist", "other_shoulder") if r not in pts]
+        if missing:
+            raise DataError(f"malformed frame: missing keypoint(s) {missing}")
+        try:
+            upper, fore = skeleton_directions(pts, self.arm, np.zeros(1))  # type: ignore[arg-type]
+            q = joint_angles_from_directions(upper, fore, self.teacher)[0]
+        except DataError as exc:
+            raise DataError(f"malformed frame: {exc}") from None
+        # undefined angles (straight elbow: roll; upper arm along the shoulder line:
+        # pitch) keep the previous frame's value, as the offline projection takes the
+        # nearest defined frame's
+        if np.sin(q[3]) < 1e-3:
+            q[2] = self.q_teacher[2]
+        if abs(np.cos(q[1])) < 1e-9:
+            q[0] = self.q_teacher[0]
+        return q
+
+    def _teacher_joints(self, a: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+        """Teacher joints, the LPA's source hand position and the target (teacher frame)."""
+        if self.input == "position":
+            if self._teacher_opt is not None:
+                r = solve_lm(
+                    self.teacher._fk_jac, a[None], self.q_teacher[None], self.teacher.lower,
+                    self.teacher.upper, self._teacher_opt,
+                )  # fmt: skip
+                q_h, res = r.q[0], float(r.residual[0])
+            else:
+                ik = self.teacher.ik(a[None], self.q_teacher[None], tol=defaults.TRACE_IK_TOL)
+                q_h, res = ik.q[0], float(ik.residual[0])
+            # converged: the hand is at the frame's position (to the trace's 1e-6 m
+            # tolerance), no second FK
+            x_h = a if res <= defaults.TRACE_IK_TOL else self.teacher.fk(q_h[None])[0]
+            return q_h, x_h, res
+        q_h = self.teacher.clip(a[None])[0]
+        x_h = self.teacher.fk(q_h[None])[0]
+        return q_h, x_h, 0.0
+
+    # ------------------------------------------------------------ refinement
+    def _cost(self, x: FloatArray, q: FloatArray, q_lpa: FloatArray, y: FloatArray) -> float:
+        dq = q - q_lpa
+        dc = dq - self.correction
+        return float(np.dot(x - y, x - y) + self.alpha2 * (dq @ dq) + self._b2 * (dc @ dc))
+
+    def _refine(self, q_lpa: FloatArray, y: FloatArray) -> FloatArray:
+        """A few LM iterations of the one-sample refinement (module docstring, 5.)."""
+        assert self._fk_jac is not None
+        fk_jac = self._fk_jac
+        lo, hi = self.lower, self.upper
+        q = np.clip(q_lpa + self.correction, lo, hi)
+        x, jac = fk_jac(q)
+        self._b2 = self.beta2
+        for relax in (1.0, 1e-2):
+            self._b2 = self.beta2 * relax
+            cost = self._cost(x, q, q_lpa, y)
+            lam = 1e-4
+            for _ in range(self.refine_iter):
+                dq = q - q_lpa
+                grad = jac.T @ (x - y) + self.alpha2 * dq + self._b2 * (dq - self.correction)
+                free = ~(((q <= lo) & (grad > 0)) | ((q >= hi) & (grad < 0)))
+                jf = jac * free
+                h = jf.T @ jf
+                h[np.diag_indices(self.n)] += self.alpha2 + self._b2 + lam
+                try:
+                    step = np.linalg.solve(h, -np.where(free, grad, 0.0))
+                except np.linalg.LinAlgError:
+                    lam *= 10.0
+                    continue
+                step[~free] = 0.0
+                big = float(np.max(np.abs(step)))
+                if big > 0.2:
+                    step *= 0.2 / big
+                q_try = np.clip(q + step, lo, hi)
+                x_t, j_t = fk_jac(q_try)
+                c_try = self._cost(x_t, q_try, q_lpa, y)
+                if c_try < cost:
+                    gain = (cost - c_try) / max(cost, 1e-300)
+                    q, x, jac, cost = q_try, x_t, j_t, c_try
+                    lam = max(lam / 3.0, 1e-9)
+                    if gain < 1e-3 or np.linalg.norm(x - y) < 1e-6:
+                        break
+                else:
+                    lam *= 5.0
+                    if lam > 1e4:
+                        break
+            if np.linalg.norm(x - y) <= DEFAULT_REACH_TOL or self.beta2 == 0:
+                break
+        # never kept when it misses by more than the LPA's posture (as offline; a
+        # reached target needs no check)
+        miss = float(np.linalg.norm(x - y))
+        if miss <= DEFAULT_REACH_TOL:
+            return q
+        x_lpa = fk_jac(np.clip(q_lpa, lo, hi))[0]
+        if miss > np.linalg.norm(x_lpa - y):
+            return np.clip(q_lpa, lo, hi)
+        return q
+
+    # ---------------------------------------------------------------- limits
+    def _limited(
+        self, q: FloatArray, v: FloatArray, q_des: FloatArray, v_des: FloatArray, dt: float
+    ) -> tuple[FloatArray, FloatArray, bool]:
+        """One step toward ``q_des`` (moving at ``v_des``) within the velocity and
+        acceleration limits, braking in time: returns the new position, velocity and
+        whether the limits held it back."""
+        vmax, amax = self.v_max, self.a_max
+        v_ff = np.clip(v_des, -vmax, vmax)
+        # the error the desired motion's own velocity does not explain
+        e = q_des - (q + v_ff * dt)
+        deadbeat = e / dt
+        with np.errstate(invalid="ignore", over="ignore"):
+            # largest speed (relative to the target) that can still stop within |e| by
+            # decelerating at amax in steps of dt
+            brake = amax * dt * (np.sqrt(0.25 + 2.0 * np.abs(e) / (amax * dt * dt)) - 0.5)
+        brake = np.where(np.isfinite(amax), brake, np.inf)
+        v_rel = np.sign(e) * np.minimum(np.abs(deadbeat), brake)
+        v_want = np.clip(v_ff + v_rel, -vmax, vmax)
+        dv = amax * dt
+        v_new = np.clip(v_want, v - dv, v + dv)
+        q_new = np.clip(q + v_new * dt, self.lower, self.upper)
+        v_new = (q_new - q) / dt
+        limited = bool(np.max(np.abs(q_new - q_des)) > 1e-9)
+        return q_new, v_new, limited
+
+    # ------------------------------------------------------------------ estimate
+    def _estimate(self, q: FloatArray, y: FloatArray | None) -> tuple[float, bool, float]:
+        if self.forward is None or y is None:
+            return math.nan, True, 0.0
+        assert self._fk_jac is not None
+        x, unc = self._fk_jac.predict(q)
+        dist = float(self.forward.distance_to_babbling(q[None])[0])
+        err = float(np.hypot(np.linalg.norm(x - y), unc))
+        clipped = self._lpa_clipped or bool(
+            np.any(q < self.forward.lower) or np.any(q > self.forward.upper)
+        )
+        return err, not (clipped or dist > self.max_distance), dist
+
+    def _command(
+        self, t: float, q: FloatArray, qd: FloatArray, status: str, limited: bool,
+        t0: float, info: dict[str, Any],
+    ) -> Command:  # fmt: skip
+        err, reliable, dist = self._estimate(q, self.target)
+        cmd = Command(
+            t=float(t), q=q.copy(), qd=qd.copy(), status=status, estimated_error_m=err,
+            reliable=reliable, distance_to_babbling=dist, limited=limited,
+            target=np.full(3, np.nan) if self.target is None else self.target.copy(),
+            latency_s=time.perf_counter() - t0, info=info,
+        )  # fmt: skip
+        self.last_cmd = cmd
+        return cmd
+
+    def _again(self, status: str, t0: float, message: str) -> Command:
+        last = self.last_cmd
+        assert last is not None
+        return Command(
+            t=last.t, q=last.q.copy(), qd=last.qd.copy(), status=status,
+            estimated_error_m=last.estimated_error_m, reliable=last.reliable,
+            distance_to_babbling=last.distance_to_babbling, limited=last.limited,
+            target=last.target.copy(), latency_s=time.perf_counter() - t0,
+            info={"message": message},
+        )  # fmt: skip
+
+    # ------------------------------------------------------------------ step
+    def step(self, frame: Any, t: float) -> Command:
+        """The robot's joint command for the frame taken at time ``t`` (s).
+
+        Raises
+        ------
+        DataError
+            A malformed frame (wrong size, NaN, not numbers) or time; nothing changes.
+        """
+        t0 = time.perf_counter()
+        try:
+            tt = float(t)
+        except (TypeError, ValueError):
+            raise DataError(f"malformed frame: its time {t!r} is not a number") from None
+        if not math.isfinite(tt):
+            raise DataError(f"malformed frame: its time {t!r} is not finite")
+        a = self._parse(frame)
+        last_t = self.last_frame_t
+        if last_t is not None and self.last_cmd is not None:
+            if tt == last_t:
+                return self._again("repeated", t0, f"frame at t = {tt:g} s again: ignored")
+            if tt < last_t:
+                return self._again(
+                    "late", t0, f"frame at t = {tt:g} s after one at {last_t:g} s: ignored"
+                )
+        dt_frame = None if last_t is None else tt - last_t
+        if self.filter is not None:
+            a = self.filter(a, dt_frame or 0.0)
+        q_h, x_h, res_h = self._teacher_joints(a)
+        self.q_teacher = q_h
+        target_h = a if self.input == "position" else x_h
+        y = self._t_rh[:3, :3] @ target_h + self._t_rh[:3, 3]
+        row = np.concatenate([q_h, x_h])
+        q_raw = self._lpa(row)[: self.n]
+        q_lpa = np.clip(q_raw, self.lower, self.upper)
+        # the LPA's posture outside the babbled ranges: it extrapolates there, and the
+        # estimate is not reliable (the offline rule: clipped samples count as outside)
+        self._lpa_clipped = bool(np.any(q_lpa != q_raw))
+        q_ref = self._refine(q_lpa, y) if self.do_refine else q_lpa
+        info: dict[str, Any] = {}
+        if self.input == "position":
+            info["teacher_residual_m"] = res_h
+        status = "ok"
+        if self.last_cmd is None:
+            # the first frame: the robot is at ``start`` (or already at the posture)
+            q0 = q_ref if self._start is None else self._start
+            v0 = np.zeros(self.n)
+            if self._start is None:
+                q_new, v_new, limited = q_ref.copy(), v0, False
+            else:
+                q_new, v_new, limited = self._limited(q0, v0, q_ref, v0, self._first_dt())
+        else:
+            assert self.q_des is not None and dt_frame is not None
+            self.v_des = (q_ref - self.q_des) / dt_frame
+            dt_cmd = tt - self.last_cmd.t
+            period = self.period
+            if period is not None and dt_frame > GAP_PERIODS * period:
+                status = "gap"
+                info["message"] = f"{dt_frame:.3g} s since the last frame"
+            # never more than GAP_PERIODS frame periods in one step: after a gap the robot
+            # catches up within the limits instead of jumping
+            dt_lim = dt_cmd if period is None else min(dt_cmd, GAP_PERIODS * period)
+            if dt_lim <= 0:
+                dt_lim = period or dt_frame
+            q_new, v_new, limited = self._limited(
+                self.last_cmd.q, self.last_cmd.qd, q_ref, self.v_des, dt_lim
+            )
+            self._periods.append(dt_frame)
+        self.correction = q_ref - q_lpa
+        self.q_des = q_ref
+        self.target = y
+        self.last_frame_t = tt
+        info["lpa_posture_change_rad"] = float(np.max(np.abs(q_ref - q_lpa)))
+        return self._command(tt, q_new, v_new, status, limited, t0, info)
+
+    def _first_dt(self) -> float:
+        return self.period or 1.0 / 120.0
+
+    def missing(self, t: float) -> Command:
+        """The command at time ``t`` when no frame came: the desired motion extrapolated
+        at its last velocity for ``max_extrapolation`` s after the last frame, then a stop
+        within the acceleration limit and a hold (``status`` says which)."""
+        t0 = time.perf_counter()
+        tt = float(t)
+        if self.last_cmd is None or self.q_des is None or self.last_frame_t is None:
+            raise DataError("no frame yet: there is no command to hold")
+        if not math.isfinite(tt) or tt <= self.last_cmd.t:
+            return self._again("late", t0, f"t = {t!r} s is not after the last command")
+        since = tt - self.last_frame_t
+        dt = tt - self.last_cmd.t
+        period = self.period
+        if period is not None:
+            dt = min(dt, GAP_PERIODS * period)
+        if since <= self.max_extrapolation:
+            status = "extrapolated"
+            q_des = np.clip(self.q_des + self.v_des * since, self.lower, self.upper)
+            v_des = self.v_des
+        else:
+            status = "held"
+            # brake to a stop where the extrapolation ended
+            q_des = np.clip(
+                self.q_des + self.v_des * self.max_extrapolation, self.lower, self.upper
+            )
+            v_des = np.zeros(self.n)
+        q_new, v_new, limited = self._limited(self.last_cmd.q, self.last_cmd.qd, q_des, v_des, dt)
+        msg = f"no frame for {since:.3g} s"
+        return self._command(tt, q_new, v_new, status, limited, t0, {"message": msg})

@@ -1,0 +1,246 @@
+"""Live retargeting (issue 28): a model of the lanky test arm fitted through the CLI, a
+clip replayed frame by frame through :class:`lpalfd.transfer.retarget.Retargeter`, and
+checked against the offline transfer (``make_skill``) with the arm's URDF FK (the truth)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from lpalfd.cli.main import main
+from lpalfd.exceptions import DataError
+from lpalfd.io.tables import Demo
+from lpalfd.kinematics.registry import load_arm
+from lpalfd.kinematics.urdf import arm_from_urdf
+from lpalfd.transfer.model import TransferModel
+from lpalfd.transfer.retarget import OneEuroFilter, Retargeter, _OneRowForward, _OneRowLPA
+from lpalfd.transfer.skill import make_skill
+
+DATA = Path(__file__).parents[1] / "fixtures"
+LANKY = DATA / "lanky_arm.urdf"
+VEL, ACC = 3.0, 20.0  # rad/s, rad/s^2: the S below is within them once under way
+DT = 0.01
+
+
+def _run(*args: object) -> int:
+    return main([str(a) for a in args])
+
+
+def _s_path(n: int = 200) -> np.ndarray:
+    """A 0.2 m "S" around the human hand at home, at 100 Hz (2 s)."""
+    human = load_arm("human")
+    centre = human.fk(human.home[None, :])[0]
+    s = np.linspace(0, 1, n)
+    return centre + np.column_stack([0 * s, 0.06 * np.sin(2 * np.pi * s), 0.1 - 0.2 * s])
+
+
+@pytest.fixture(scope="module")
+def fitted(tmp_path_factory):
+    d = tmp_path_factory.mktemp("stream")
+    text = (
+        (DATA / "lanky.toml")
+        .read_text()
+        .replace(
+            'joints = ["turn", "lift", "twist", "bend"]\n',
+            f'joints = ["turn", "lift", "twist", "bend"]\nvelocity_limits = {VEL}\n'
+            f"acceleration_limits = {ACC}\n",
+        )
+    )
+    (d / "robot.toml").write_text(text)
+    pts = _s_path()
+    t = DT * np.arange(pts.shape[0])
+    np.savetxt(d / "demo.csv", np.column_stack([t, pts]), delimiter=",", header="t,x,y,z",
+               comments="")  # fmt: skip
+    assert _run("simulate-babbling", "--urdf", LANKY, "--base", "base", "--tip", "tool",
+                "--config", d / "robot.toml", "-n", 2000, "-o", d / "b.csv") == 0  # fmt: skip
+    assert _run("fit", "--robot-data", d / "b.csv", "--config", d / "robot.toml", "--demos",
+                d / "demo.csv", "-o", d / "m.npz", "--quiet") == 0  # fmt: skip
+    model = TransferModel.load(d / "m.npz")
+    skill = make_skill(model, [Demo("S", t, points=pts)], progress=False)
+    truth = arm_from_urdf(LANKY.read_text(), "base", "tool")
+    return model, skill.demonstrations[0], t, pts, truth, d
+
+
+def _replay(r: Retargeter, t, frames):
+    return [r.step(f, tt) for tt, f in zip(t, frames, strict=True)]
+
+
+def _check_limits(cmds, vel=VEL, acc=ACC) -> None:
+    """No velocity beyond the limit, no velocity change beyond acc * dt, no position step
+    beyond what the velocity allows (commands in time order)."""
+    q = np.array([c.q for c in cmds])
+    qd = np.array([c.qd for c in cmds])
+    t = np.array([c.t for c in cmds])
+    assert np.all(np.diff(t) > 0)
+    dt = np.diff(t)[:, None]
+    assert np.abs(qd).max() <= vel * (1 + 1e-9)
+    assert np.all(np.abs(np.diff(q, axis=0)) <= vel * dt * (1 + 1e-9) + 1e-12)
+    # a step after a gap is computed over at most 1.5 frame periods
+    assert np.all(np.abs(np.diff(qd, axis=0)) <= acc * np.minimum(dt, 1.5 * DT) * (1 + 1e-9) + 1e-9)
+
+
+def test_one_row_paths_equal_the_batched_ones(fitted):
+    model, *_ = fitted
+    teacher = model.teacher.load()
+    rng = np.random.default_rng(0)
+    q_h = teacher.clip(model.teacher_home + 0.2 * rng.standard_normal((5, 4)))
+    rows = np.hstack([q_h, teacher.fk(q_h)])
+    one = _OneRowLPA(model.lpa)
+    assert np.allclose(np.array([one(r) for r in rows]), model.lpa.predict(rows), atol=1e-10)
+    fwd = model.forward_model()
+    fast = _OneRowForward(fwd)
+    q = model.robot_home + 0.05 * rng.standard_normal((5, 4))
+    x, jac, unc = fwd.predict(q)
+    for i in range(5):
+        xi, ji = fast(q[i])
+        assert np.allclose(xi, x[i], atol=1e-12) and np.allclose(ji, jac[i], atol=1e-10)
+        assert np.isclose(fast.predict(q[i])[1], unc[i], rtol=1e-6, atol=1e-15)
+
+
+@pytest.mark.parametrize("kind", ["position", "joints"])
+def test_stream_follows_as_the_offline_transfer_after_the_first_second(fitted, kind):
+    model, off, t, pts, truth, _ = fitted
+    if kind == "position":
+        frames = pts
+        offline = off
+    else:  # teacher joints: the offline transfer of the same joint clip
+        teacher = model.teacher.load()
+        frames = teacher.ik_trajectory(pts, model.teacher_home, tol=1e-6).q
+        offline = make_skill(model, [Demo("J", t, joints=frames)], progress=False).demonstrations[0]
+    r = Retargeter(model, input=kind)
+    cmds = _replay(r, t, frames)
+    q = np.array([c.q for c in cmds])
+    target = offline.target_path
+    e_stream = np.linalg.norm(truth.fk(q) - target, axis=1)
+    e_off = np.linalg.norm(truth.fk(offline.joints) - target, axis=1)
+    late = t >= 1.0
+    worst = np.abs(e_stream[late] - e_off[late]).max()
+    assert worst <= 1e-3, (worst, int(np.argmax(np.abs(e_stream - e_off) * late)))
+    assert e_stream[late].max() < 1e-3  # and both well under a millimetre
+    _check_limits(cmds)
+    # the per-frame estimate follows the truth and flags nothing inside the babbling
+    est = np.array([c.estimated_error_m for c in cmds])
+    assert np.all(np.abs(est[late] - e_stream[late]) < 1e-3)
+    assert all(c.reliable and c.status == "ok" for c in cmds)
+
+
+def test_limits_hold_when_the_person_is_too_fast(fitted):
+    model, off, t, pts, truth, _ = fitted
+    vel, acc = 0.5, 2.0  # the S needs 0.8 rad/s and 4 rad/s^2
+    lim = {"velocity": dict.fromkeys(model.joints, vel),
+           "acceleration": dict.fromkeys(model.joints, acc)}  # fmt: skip
+    r = Retargeter(model, limits=lim, start=model.robot_home)
+    cmds = _replay(r, t, pts)
+    _check_limits(cmds, vel, acc)
+    assert sum(c.limited for c in cmds) > 10
+    # the robot is behind, and the estimate says so
+    q = np.array([c.q for c in cmds])
+    true = np.linalg.norm(truth.fk(q) - off.target_path, axis=1)
+    est = np.array([c.estimated_error_m for c in cmds])
+    assert true.max() > 0.01 and np.allclose(est, true, atol=1e-3)
+
+
+def test_a_gap_of_half_a_second_never_jumps(fitted):
+    model, off, t, pts, truth, _ = fitted
+    keep = (t < 0.7) | (t >= 1.2)
+    # without commands in between: the first frame after the gap is flagged and the
+    # step is at most 1.5 frame periods at the velocity limit; the robot then catches up
+    r = Retargeter(model)
+    cmds = _replay(r, t[keep], pts[keep])
+    i = int(np.argmax(t[keep] >= 1.2))
+    assert cmds[i].status == "gap" and cmds[i].limited
+    step = np.abs(cmds[i].q - cmds[i - 1].q).max()
+    assert step <= VEL * 1.5 * DT * (1 + 1e-9)
+    q_true = np.linalg.norm(truth.fk(cmds[-1].q) - off.target_path[-1])
+    assert q_true < 1e-3  # caught up by the end
+    # with a command every 10 ms during the gap (missing): extrapolated for 0.1 s, then
+    # braked to a stop and held; every step within the limits
+    r = Retargeter(model)
+    cmds = []
+    for tt, p, k in zip(t, pts, keep, strict=True):
+        cmds.append(r.step(p, tt) if k else r.missing(tt))
+    gap = [c for c, k in zip(cmds, keep, strict=True) if not k]
+    assert [c.status for c in gap[:10]] == ["extrapolated"] * 10
+    assert {c.status for c in gap[10:]} == {"held"}
+    assert np.abs(gap[-1].qd).max() < 1e-9  # stopped
+    _check_limits(cmds)
+
+
+def test_repeated_and_late_frames_hold_the_last_command(fitted):
+    model, _, t, pts, _, _ = fitted
+    r = Retargeter(model)
+    _replay(r, t[:50], pts[:50])
+    last = r.last_cmd
+    again = r.step(pts[60], t[49])  # the same time stamp, whatever the data
+    assert again.status == "repeated" and np.array_equal(again.q, last.q)
+    late = r.step(pts[10], t[10])
+    assert late.status == "late" and np.array_equal(late.q, last.q) and late.t == last.t
+    # the stream goes on as if neither had come
+    ref = Retargeter(model)
+    a = _replay(ref, t[:52], pts[:52])[-1]
+    b = _replay(r, t[50:52], pts[50:52])[-1]
+    assert np.allclose(a.q, b.q, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "bad", [[np.nan, 0.0, 0.0], [0.1, 0.2], "x,y,z", None, [[1.0, 2.0, 3.0, 4.0]]]
+)
+def test_a_malformed_frame_is_one_line_and_changes_nothing(fitted, bad):
+    model, _, t, pts, _, _ = fitted
+    r = Retargeter(model)
+    _replay(r, t[:30], pts[:30])
+    with pytest.raises(DataError, match="malformed frame") as exc:
+        r.step(bad, t[30])
+    assert "\n" not in str(exc.value)
+    with pytest.raises(DataError, match="malformed frame"):
+        r.step(pts[30], float("nan"))
+    b = _replay(r, t[30:33], pts[30:33])[-1]
+    a = _replay(Retargeter(model), t[:33], pts[:33])[-1]
+    assert np.allclose(a.q, b.q, atol=1e-12)
+
+
+def test_keypoint_frames_give_the_joint_frames_commands(fitted):
+    from lpalfd.data.skeleton import synthetic_skeleton
+
+    model, _, t, pts, _, _ = fitted
+    teacher = model.teacher.load()
+    q_h = teacher.ik_trajectory(pts[:40], model.teacher_home, tol=1e-6).q
+    kp = synthetic_skeleton(q_h, arm="right")
+    frames = [{role: v[i] for role, v in kp.items()} for i in range(40)]
+    a = _replay(Retargeter(model, input="keypoints", arm="right"), t[:40], frames)
+    b = _replay(Retargeter(model, input="joints"), t[:40], q_h)
+    assert np.allclose([c.q for c in a], [c.q for c in b], atol=1e-7)
+    with pytest.raises(DataError, match="missing keypoint"):
+        Retargeter(model, input="keypoints").step({"shoulder": [0, 0, 0]}, 0.0)
+
+
+def test_outside_the_babbled_region_is_flagged(fitted):
+    model, _, t, pts, truth, _ = fitted
+    far = pts[:30] + np.array([0.0, 0.3, 0.0])  # beside the babbled workspace
+    c = _replay(Retargeter(model), t[:30], far)[-1]
+    assert not c.reliable  # the LPA's posture left the babbled ranges
+    true = np.linalg.norm(truth.fk(c.q) - c.target)
+    assert true > 0.01 and abs(c.estimated_error_m - true) < 1e-3  # and says how far
+    inside = _replay(Retargeter(model), t[:30], pts[:30])[-1]
+    assert inside.reliable
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(0.2, 5.0), st.floats(10.0, 1000.0), st.floats(-2.0, 2.0), st.floats(0.001, 0.05))
+def test_one_euro_filter_lag_is_bounded(min_cutoff, beta, speed, dt):
+    f = OneEuroFilter(min_cutoff=min_cutoff, beta=beta)
+    x = np.array([0.3])
+    assert f(x, 0.0)[0] == 0.3  # the first sample passes as it is
+    for _ in range(5):
+        assert f(x, dt)[0] == pytest.approx(0.3)  # a still signal stays still
+    y = None
+    for k in range(1, 400):
+        y = f(x + speed * k * dt, dt)[0]
+    lag = abs(0.3 + speed * 399 * dt - y)
+    assert lag <= 1.0 / (2 * np.pi * beta) + 1e-9 or lag <= abs(speed) * 1.0 / (
+        2 * np.pi * min_cutoff
+    )
