@@ -4,6 +4,7 @@ checked against the offline transfer (``make_skill``) with the arm's URDF FK (th
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -244,3 +245,67 @@ def test_one_euro_filter_lag_is_bounded(min_cutoff, beta, speed, dt):
     assert lag <= 1.0 / (2 * np.pi * beta) + 1e-9 or lag <= abs(speed) * 1.0 / (
         2 * np.pi * min_cutoff
     )
+
+
+# ------------------------------------------------------------------ the command line
+def _stream(monkeypatch, capsys, lines, *args):
+    import io
+
+    monkeypatch.setattr("sys.stdin", io.StringIO("".join(lines)))
+    code = main(["stream", *map(str, args)])
+    out, err = capsys.readouterr()
+    return code, [json.loads(x) for x in out.splitlines()], err
+
+
+def test_stream_command_reads_csv_rows_and_json_lines(fitted, monkeypatch, capsys):
+    model, _, t, pts, _, d = fitted
+    rows = ["t,x,y,z\n"] + [f"{tt},{p[0]},{p[1]},{p[2]}\n" for tt, p in zip(t, pts, strict=True)]
+    rows.insert(60, "0.595,oops,1,2\n")  # a malformed row
+    code, cmds, err = _stream(monkeypatch, capsys, rows, d / "m.npz")
+    assert code == 0
+    assert "line 61" in err and "warning" in err and err.count("\n") == 2  # + the summary
+    assert len(cmds) == t.size + 1 and cmds[59]["status"] == "malformed"
+    assert list(cmds[0]["positions"]) == model.order
+    ref = _replay(Retargeter(model), t, pts)
+    got = [c for c in cmds if c["status"] != "malformed"]
+    q = np.array([[c["positions"][j] for j in model.joints] for c in got])
+    # the malformed row's hold changes the next few commands within the limits only
+    assert np.allclose(q[:59], [c.q for c in ref[:59]], atol=1e-8)
+    assert np.abs(q[-1] - ref[-1].q).max() < 1e-6
+    js = [
+        json.dumps({"t": tt, "position": p.tolist()}) + "\n" for tt, p in zip(t, pts, strict=True)
+    ]
+    code, cmds_j, _ = _stream(monkeypatch, capsys, js, d / "m.npz", "--format", "json")
+    assert code == 0 and len(cmds_j) == t.size
+    assert all(c["reliable"] and c["error_mm"] < 1 for c in cmds_j[100:])
+
+
+def test_stream_replay_and_ctrl_c(fitted, monkeypatch, capsys):
+    model, _, t, pts, _, d = fitted
+    code, cmds, err = _stream(monkeypatch, capsys, [], d / "m.npz", "--replay", d / "demo.csv",
+                              "--speed", 4, "--no-drop")  # fmt: skip
+    assert code == 0 and len(cmds) == t.size and "0 frames dropped" in err
+    ref = _replay(Retargeter(model), t, pts)
+    assert np.allclose([[c["positions"][j] for j in model.joints] for c in cmds],
+                       [c.q for c in ref], atol=1e-8)  # fmt: skip
+
+    class Interrupted:
+        def __init__(self):
+            self.lines = iter(
+                [f"{tt},{p[0]},{p[1]},{p[2]}\n" for tt, p in zip(t[:20], pts[:20], strict=True)]
+            )
+
+        def __iter__(self):
+            return self
+
+        def __next__(self):
+            try:
+                return next(self.lines)
+            except StopIteration:
+                raise KeyboardInterrupt from None
+
+    monkeypatch.setattr("sys.stdin", Interrupted())
+    code = main(["stream", str(d / "m.npz")])
+    out, err = capsys.readouterr()
+    assert code == 130 and "stopped (Ctrl-C)" in err and "20 commands" in err
+    assert len([json.loads(x) for x in out.splitlines()]) == 20  # every line complete

@@ -32,6 +32,7 @@ _COMMAND_MODULES = (
     "lpalfd.cli.animate",
     "lpalfd.cli.mapping",
     "lpalfd.cli.reproduce",
+    "lpalfd.cli.stream",
 )
 
 EXIT_USAGE = 2

@@ -399,6 +399,8 @@ class Retargeter:
             else None
         )
         self._start = None if start is None else self._check_q(start, "start")
+        if self.forward is not None:
+            _ = self.forward.spacing  # computed once here, not in the first frame's latency
         self.reset()
 
     # ------------------------------------------------------------------ set-up
