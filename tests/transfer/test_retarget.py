@@ -222,7 +222,9 @@ def test_keypoint_frames_give_the_joint_frames_commands(fitted):
 def test_outside_the_babbled_region_is_flagged(fitted):
     model, _, t, pts, truth, _ = fitted
     far = pts[:30] + np.array([0.0, 0.3, 0.0])  # beside the babbled workspace
-    c = _replay(Retargeter(model), t[:30], far)[-1]
+    cmds = _replay(Retargeter(model, start=model.robot_home), t[:30], far)
+    _check_limits(cmds)  # the joints run into their babbled ranges: braked in time
+    c = cmds[-1]
     assert not c.reliable  # the LPA's posture left the babbled ranges
     true = np.linalg.norm(truth.fk(c.q) - c.target)
     assert true > 0.01 and abs(c.estimated_error_m - true) < 1e-3  # and says how far

@@ -570,6 +570,14 @@ class Retargeter:
         return q
 
     # ---------------------------------------------------------------- limits
+    def _brake(self, dist: FloatArray, dt: float) -> FloatArray:
+        """The largest speed from which a joint stops within ``dist`` decelerating at the
+        acceleration limit in steps of ``dt`` (infinite without a limit)."""
+        amax = self.a_max
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            b = amax * dt * (np.sqrt(0.25 + 2.0 * dist / (amax * dt * dt)) - 0.5)
+        return np.where(np.isfinite(amax), b, np.inf)
+
     def _limited(
         self, q: FloatArray, v: FloatArray, q_des: FloatArray, v_des: FloatArray, dt: float
     ) -> tuple[FloatArray, FloatArray, bool]:
@@ -581,13 +589,14 @@ class Retargeter:
         # the error the desired motion's own velocity does not explain
         e = q_des - (q + v_ff * dt)
         deadbeat = e / dt
-        with np.errstate(invalid="ignore", over="ignore"):
-            # largest speed (relative to the target) that can still stop within |e| by
-            # decelerating at amax in steps of dt
-            brake = amax * dt * (np.sqrt(0.25 + 2.0 * np.abs(e) / (amax * dt * dt)) - 0.5)
-        brake = np.where(np.isfinite(amax), brake, np.inf)
-        v_rel = np.sign(e) * np.minimum(np.abs(deadbeat), brake)
-        v_want = np.clip(v_ff + v_rel, -vmax, vmax)
+        v_rel = np.sign(e) * np.minimum(np.abs(deadbeat), self._brake(np.abs(e), dt))
+        # never faster toward a joint's range limit than it can stop before it (a stop
+        # at the limit must not be an acceleration beyond the limit), with one step of
+        # full deceleration as a margin (the braking curve is continuous, the steps not)
+        margin = np.where(np.isfinite(amax), amax * dt * dt, 0.0)
+        up = self._brake(np.maximum(self.upper - q - margin, 0.0), dt)
+        down = self._brake(np.maximum(q - self.lower - margin, 0.0), dt)
+        v_want = np.clip(np.clip(v_ff + v_rel, -down, up), -vmax, vmax)
         dv = amax * dt
         v_new = np.clip(v_want, v - dv, v + dv)
         q_new = np.clip(q + v_new * dt, self.lower, self.upper)
