@@ -311,3 +311,32 @@ def test_stream_replay_and_ctrl_c(fitted, monkeypatch, capsys):
     out, err = capsys.readouterr()
     assert code == 130 and "stopped (Ctrl-C)" in err and "20 commands" in err
     assert len([json.loads(x) for x in out.splitlines()]) == 20  # every line complete
+
+
+def test_udp_lines_and_a_late_header_is_malformed():
+    import socket
+    import threading
+
+    from lpalfd.cli.stream import _lines_udp, _Parser
+
+    port = 20000 + np.random.default_rng().integers(0, 20000)
+    lines = _lines_udp(int(port))
+
+    def send():
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        for _ in range(50):  # until the generator listens
+            s.sendto(b"0.0,0.1,0.2,0.3\n0.01,0.1,0.2,0.3\n", ("127.0.0.1", int(port)))
+            if done.wait(0.05):
+                break
+
+    done = threading.Event()
+    threading.Thread(target=send, daemon=True).start()
+    got = [next(lines), next(lines)]
+    done.set()
+    lines.close()
+    assert got == ["0.0,0.1,0.2,0.3", "0.01,0.1,0.2,0.3"]
+    parser = _Parser(None, ["a", "b", "c", "d"])
+    frame, t = parser.parse(got[0])
+    assert t == 0.0 and parser.kind == "position" and np.allclose(frame, [0.1, 0.2, 0.3])
+    with pytest.raises(DataError, match="not a number"):
+        parser.parse("garbage")

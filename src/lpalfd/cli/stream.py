@@ -119,6 +119,7 @@ class _Parser:
         self.kind = kind
         self.teacher_joints = teacher_joints
         self.header: list[str] | None = None
+        self.seen_rows = False  # a header comes before the first row, or never
 
     def _set_kind(self, kind: str) -> None:
         if self.kind is None:
@@ -137,10 +138,11 @@ class _Parser:
         try:
             vals = [float(c) for c in cells]
         except ValueError:
-            if self.header is None:
+            if self.header is None and not self.seen_rows:
                 self.header = [c.lower() for c in cells]
                 return None
             raise DataError("a CSV row with a value that is not a number") from None
+        self.seen_rows = True
         names = self.header or []
         if names and len(names) != len(vals):
             raise DataError(f"{len(vals)} values for the {len(names)} columns {names}")
