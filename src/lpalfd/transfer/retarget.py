@@ -289,6 +289,95 @@ class _OneRowForward:
         return out[0], out[1:].T
 
 
+class _OneRowArm:
+    """An :class:`~lpalfd.kinematics.arm.Arm`'s ``_fk_jac`` for one posture (the teacher).
+
+    The same stages and arithmetic as ``Arm._forward_block`` with 3 x k matrices instead
+    of batches (the batched layout costs about 0.15 ms per call for one row); another
+    model (a teacher known by its babbling) through its own ``_fk_jac``.
+    """
+
+    def __init__(self, arm: Any) -> None:
+        self.arm = arm
+        self.stages = getattr(arm, "_stages", None)
+        self.kinds = getattr(arm, "_kinds", None)
+
+    def __call__(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``x (3,)`` and ``J (3, n)`` at ``q (n,)``."""
+        if self.stages is None:
+            x, jac = self.arm._fk_jac(q[None])
+            return x[0], jac[0]
+        n = len(self.stages)
+        pts = np.empty((n + 1, 3))
+        axes = np.empty((n, 3))
+        rot = None
+        frame = np.zeros(3)
+        for i, st in enumerate(self.stages):
+            m = st.cols if rot is None else rot @ st.cols  # (3, k)
+            p = frame + m[:, 0]
+            z = m[:, 1]
+            pts[i], axes[i] = p, z
+            last = i == n - 1
+            if st.prismatic:
+                frame = p + z * q[i]
+                if last:
+                    pts[i + 1] = frame + m[:, 2]
+                else:
+                    rot = m[:, 2:5]
+            else:
+                c, s = math.cos(q[i]), math.sin(q[i])
+                frame = p
+                if last:
+                    pts[i + 1] = p + m[:, 2] + c * m[:, 3] + s * m[:, 4]
+                else:
+                    rot = m[:, 2:5] + c * m[:, 5:8] + s * m[:, 8:11]
+        tool = pts[-1]
+        d = tool - pts[:-1]
+        jac = np.cross(axes, d)
+        for i, kind in enumerate(self.kinds or ()):
+            if kind == "prismatic":
+                jac[i] = axes[i]
+        return tool, jac.T
+
+    def batch(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``solve_lm``'s ``fk_jac`` for a batch of one."""
+        x, jac = self(q[0])
+        return x[None], jac[None]
+
+    def ik(self, target: FloatArray, q0: FloatArray, opt: Any) -> tuple[FloatArray, float]:
+        """:func:`~lpalfd.kinematics.solver.solve_lm` for one target, without the batch
+        bookkeeping (the same steps, damping schedule and limits; no nudges): the
+        posture and its residual."""
+        lo, hi = self.arm.lower, self.arm.upper
+        q = np.clip(q0, lo, hi)
+        x, jac = self(q)
+        e = target - x
+        r = float(np.linalg.norm(e))
+        lam = opt.damping
+        eye = np.eye(3)
+        for _ in range(opt.max_iter):
+            if r <= opt.tol or lam > 1e8:
+                break
+            dq = jac.T @ np.linalg.solve(jac @ jac.T + lam * eye, e)
+            blocked = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
+            if blocked.any():
+                jf = jac * ~blocked
+                dq = (jf.T @ np.linalg.solve(jf @ jf.T + lam * eye, e)) * ~blocked
+            big = float(np.max(np.abs(dq)))
+            if big > opt.max_step:
+                dq *= opt.max_step / big
+            q_t = np.clip(q + dq, lo, hi)
+            x_t, j_t = self(q_t)
+            e_t = target - x_t
+            r_t = float(np.linalg.norm(e_t))
+            if r_t < r:
+                q, jac, e, r = q_t, j_t, e_t, r_t
+                lam = max(lam / 3.0, 1e-12)
+            else:
+                lam *= 5.0
+        return q, r
+
+
 # ---------------------------------------------------------------------- retargeter
 class Retargeter:
     """Causal frame-by-frame retargeting with a fitted transfer model.
@@ -391,6 +480,7 @@ class Retargeter:
         else:
             self._filter_proto = dict(filter)
         self._t_rh = np.asarray(model.alignment.matrix, float)  # T_R^H
+        self._teacher_fk = _OneRowArm(self.teacher)
         self._lpa = _OneRowLPA(model.lpa)
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
         self._teacher_opt = (
@@ -493,21 +583,27 @@ class Retargeter:
     def _teacher_joints(self, a: FloatArray) -> tuple[FloatArray, FloatArray, float]:
         """Teacher joints, the LPA's source hand position and the target (teacher frame)."""
         if self.input == "position":
-            if self._teacher_opt is not None:
+            # warm start at the previous frame's joints, as the offline trace (not moved
+            # on by their last step: the human arm is redundant for a position, and a
+            # start moved on would carry the self-motion on from frame to frame)
+            q0 = self.q_teacher
+            if self._teacher_opt is not None and self._teacher_fk.stages is not None:
+                q_h, res = self._teacher_fk.ik(a, q0, self._teacher_opt)
+            elif self._teacher_opt is not None:
                 r = solve_lm(
-                    self.teacher._fk_jac, a[None], self.q_teacher[None], self.teacher.lower,
+                    self._teacher_fk.batch, a[None], q0[None], self.teacher.lower,
                     self.teacher.upper, self._teacher_opt,
                 )  # fmt: skip
                 q_h, res = r.q[0], float(r.residual[0])
             else:
-                ik = self.teacher.ik(a[None], self.q_teacher[None], tol=defaults.TRACE_IK_TOL)
+                ik = self.teacher.ik(a[None], q0[None], tol=defaults.TRACE_IK_TOL)
                 q_h, res = ik.q[0], float(ik.residual[0])
             # converged: the hand is at the frame's position (to the trace's 1e-6 m
             # tolerance), no second FK
-            x_h = a if res <= defaults.TRACE_IK_TOL else self.teacher.fk(q_h[None])[0]
+            x_h = a if res <= defaults.TRACE_IK_TOL else self._teacher_fk(q_h)[0]
             return q_h, x_h, res
-        q_h = self.teacher.clip(a[None])[0]
-        x_h = self.teacher.fk(q_h[None])[0]
+        q_h = np.clip(a, self.teacher.lower, self.teacher.upper)
+        x_h = self._teacher_fk(q_h)[0]
         return q_h, x_h, 0.0
 
     # ------------------------------------------------------------ refinement
@@ -610,7 +706,9 @@ class Retargeter:
             return math.nan, True, 0.0
         assert self._fk_jac is not None
         x, unc = self._fk_jac.predict(q)
-        dist = float(self.forward.distance_to_babbling(q[None])[0])
+        # BabbledArm.distance_to_babbling without its input checks
+        fw = self.forward
+        dist = float(fw._tree.query(q / fw._scale, k=1)[0]) / fw.spacing
         err = float(np.hypot(np.linalg.norm(x - y), unc))
         clipped = self._lpa_clipped or bool(
             np.any(q < self.forward.lower) or np.any(q > self.forward.upper)
