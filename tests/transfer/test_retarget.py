@@ -129,6 +129,15 @@ def test_stream_follows_as_the_offline_transfer_after_the_first_second(fitted, k
     assert all(c.reliable and c.status == "ok" for c in cmds)
 
 
+def test_huge_limits_are_no_limits(fitted):
+    model, _, t, pts, _, _ = fitted
+    huge = {"velocity": dict.fromkeys(model.joints, 1e6),
+            "acceleration": dict.fromkeys(model.joints, 1e9)}  # fmt: skip
+    a = _replay(Retargeter(model, limits=huge), t, pts)
+    b = _replay(Retargeter(model, limits={}), t, pts)
+    assert np.allclose([c.q for c in a], [c.q for c in b], atol=1e-9)
+
+
 def test_limits_hold_when_the_person_is_too_fast(fitted):
     model, off, t, pts, truth, _ = fitted
     vel, acc = 0.5, 2.0  # the S needs 0.8 rad/s and 4 rad/s^2

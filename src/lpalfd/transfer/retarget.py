@@ -689,7 +689,8 @@ class Retargeter:
         # never faster toward a joint's range limit than it can stop before it (a stop
         # at the limit must not be an acceleration beyond the limit), with one step of
         # full deceleration as a margin (the braking curve is continuous, the steps not)
-        margin = np.where(np.isfinite(amax), amax * dt * dt, 0.0)
+        # (at most one step at the present speed: large limits must not hold it back)
+        margin = np.where(np.isfinite(amax), np.minimum(amax * dt * dt, np.abs(v) * dt), 0.0)
         up = self._brake(np.maximum(self.upper - q - margin, 0.0), dt)
         down = self._brake(np.maximum(q - self.lower - margin, 0.0), dt)
         v_want = np.clip(np.clip(v_ff + v_rel, -down, up), -vmax, vmax)
