@@ -35,6 +35,8 @@ Usage::
     python bench/bench_stream.py                  # letter + 4 real clips x 3 arms
     python bench/bench_stream.py --quick          # letter + cmu_02_01 on the Panda
     python bench/bench_stream.py --clips-only letter tennis_c3d --arms ur5
+    python bench/bench_stream.py --long 60 --arms panda   # 60 s at 120 Hz through the CLI
+    python bench/bench_stream.py --vel 1e6 --acc 1e9 --no-cli   # (practically) no limits
 """
 
 from __future__ import annotations
@@ -199,6 +201,49 @@ def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, real
     return row
 
 
+def long_replay(arm: str, seconds: float, *, n: int, vel: float, acc: float) -> dict[str, Any]:
+    """``lpalfd stream --replay`` of the letter played forth and back for ``seconds`` at
+    120 Hz (issue 28: no frame dropped over 60 s): frames dropped and latency."""
+    robot = Robot(arm)
+    work = Path(tempfile.mkdtemp(prefix=f"bs_long_{arm}_"))
+    try:
+        from public_arms import HUMAN_HOME
+
+        demo = _letter()
+        q, x = tw.simulate_babbling(robot.arm, n, home=robot.arm.clip(
+            robot.mapping.forward(HUMAN_HOME[None]))[0], random_state=0)  # fmt: skip
+        write_csv(work / "b.csv", [*robot.joints, "x", "y", "z"], np.column_stack([q, x]))
+        toml = _with_limits(_toml(robot, robot.mapping, HUMAN_HOME), robot).replace(
+            "[robot]\n", f"[robot]\nvelocity_limits = {vel}\nacceleration_limits = {acc}\n", 1
+        )
+        (work / "robot.toml").write_text(toml)
+        cfg = tw.load_config(work / "robot.toml")
+        qb, xb, _ = tw.read_babbling(work / "b.csv", cfg.joints)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            tw.fit_model(qb, xb, cfg, [demo], progress=False).save(work / "model.npz")
+        assert demo.points is not None
+        loop = np.vstack([demo.points, demo.points[::-1]])
+        k = int(np.ceil(seconds * CLI_RATE / loop.shape[0]))
+        pts = np.tile(loop, (k, 1))[: int(seconds * CLI_RATE)]
+        t = np.arange(pts.shape[0]) / CLI_RATE
+        write_csv(work / "long.csv", ["t", "x", "y", "z"], np.column_stack([t, pts]))
+        exe = shutil.which("lpalfd")
+        base = [exe] if exe else [sys.executable, "-m", "lpalfd.cli.main"]
+        t0 = time.perf_counter()
+        p = subprocess.run([*base, "stream", str(work / "model.npz"), "--replay",
+                            str(work / "long.csv")], capture_output=True, text=True, check=False)  # fmt: skip
+        wall = time.perf_counter() - t0
+        out = [json.loads(line) for line in p.stdout.splitlines() if line.strip()]
+        lat = np.array([o["latency_ms"] for o in out])
+        return {"arm": arm, "seconds": seconds, "frames": int(t.size), "commands": len(out),
+                "dropped": int(t.size - len(out)), "lat_med": float(np.median(lat)),
+                "lat_p99": float(np.percentile(lat, 99)), "lat_max": float(lat.max()),
+                "wall_s": wall, "summary": p.stderr.strip().splitlines()[-1:]}  # fmt: skip
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
 def print_table(rows: list[dict[str, Any]]) -> None:
     head = ("| clip | arm | frames | s | Hz | in | lat med / p99 / max | cpu med / p99 | e_s | e_o | \\|de\\| max "
             "| dq | v/vmax | a/amax | off v | off a | lim% | unrel% | est-true | cli drop "
@@ -234,7 +279,18 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--no-cli", dest="cli", action="store_false", help="skip 'lpalfd stream'")
     p.add_argument("--quick", action="store_true", help="letter + cmu_02_01 on the Panda")
     p.add_argument("--json", help="write the rows to this file")
+    p.add_argument("--long", type=float, metavar="SECONDS",
+                   help="only: 'lpalfd stream --replay' of the letter forth and back for this "
+                   "long at 120 Hz on the first --arms arm (frames dropped, latency)")  # fmt: skip
     args = p.parse_args(argv)
+    if args.long:
+        r = long_replay(args.arms[0], args.long, n=args.n, vel=args.vel, acc=args.acc)
+        print("| arm | s | frames | commands | dropped | lat med / p99 / max (ms) | wall s |")
+        print("|---|---|---|---|---|---|---|")
+        print(f"| {r['arm']} | {r['seconds']:.0f} | {r['frames']} | {r['commands']} "
+              f"| {r['dropped']} | {r['lat_med']:.2f} / {r['lat_p99']:.2f} / {r['lat_max']:.2f} "
+              f"| {r['wall_s']:.1f} |")  # fmt: skip
+        return
     keys = list(args.clips_only or DEFAULT_CLIPS)
     arms = list(args.arms)
     if args.quick:

@@ -691,8 +691,13 @@ class Retargeter:
         # full deceleration as a margin (the braking curve is continuous, the steps not)
         # (at most one step at the present speed: large limits must not hold it back)
         margin = np.where(np.isfinite(amax), np.minimum(amax * dt * dt, np.abs(v) * dt), 0.0)
-        up = self._brake(np.maximum(self.upper - q - margin, 0.0), dt)
-        down = self._brake(np.maximum(q - self.lower - margin, 0.0), dt)
+        d_up, d_down = np.maximum(self.upper - q, 0.0), np.maximum(q - self.lower, 0.0)
+        # or land on the limit this step when the stop after it is within the limit
+        stop = amax * dt * dt
+        up = np.maximum(self._brake(np.maximum(d_up - margin, 0.0), dt),
+                        np.where(d_up <= stop, d_up / dt, 0.0))  # fmt: skip
+        down = np.maximum(self._brake(np.maximum(d_down - margin, 0.0), dt),
+                          np.where(d_down <= stop, d_down / dt, 0.0))  # fmt: skip
         v_want = np.clip(np.clip(v_ff + v_rel, -down, up), -vmax, vmax)
         dv = amax * dt
         v_new = np.clip(v_want, v - dv, v + dv)
