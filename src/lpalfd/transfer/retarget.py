@@ -687,9 +687,10 @@ class Retargeter:
         deadbeat = e / dt
         v_rel = np.sign(e) * np.minimum(np.abs(deadbeat), self._brake(np.abs(e), dt))
         # never faster toward a joint's range limit than it can stop before it (a stop
-        # at the limit must not be an acceleration beyond the limit), with one step of
-        # full deceleration as a margin (the braking curve is continuous, the steps not)
-        # (at most one step at the present speed: large limits must not hold it back)
+        # at the limit must not be an acceleration beyond the limit), with a margin for
+        # the discrete steps (the braking curve is continuous): one step of full
+        # deceleration, at most one step at the present speed (large limits must not
+        # hold a joint back)
         margin = np.where(np.isfinite(amax), np.minimum(amax * dt * dt, np.abs(v) * dt), 0.0)
         d_up, d_down = np.maximum(self.upper - q, 0.0), np.maximum(q - self.lower, 0.0)
         # or land on the limit this step when the stop after it is within the limit
