@@ -247,21 +247,38 @@ class _OneRowForward:
             self.coef = np.asarray(coef, float)
             self.centre = np.asarray(forward._centre, float)
             self.n = int(forward.n_joints)
+            # which factor (features 0 / derivative 1) each row takes for each joint
+            self._sel = np.vstack([np.zeros(self.n, int), np.eye(self.n, dtype=int)])
+            self._cols = np.broadcast_to(np.arange(self.n), self._sel.shape)
 
     def predict(self, q: FloatArray) -> tuple[FloatArray, float]:
         """``x (3,)`` and the model's own uncertainty (m) at ``q`` (``BabbledArm.predict``)."""
         if not self.fast:
             x, _, unc = self.forward.predict(q[None])
             return x[0], float(unc[0])
-        phi = self._features(q)
+        phi = self._rows(q)[0]
         lev = float(phi @ self.forward._ginv @ phi)
         return phi @ self.coef, float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
 
-    def _features(self, q: FloatArray) -> FloatArray:
+    def _rows(self, q: FloatArray) -> FloatArray:
+        """The features and their derivatives per joint, ``(1 + n, 3^n)`` (the last
+        posture's are kept: the estimate evaluates the refinement's last posture again)."""
+        last = self.__dict__.get("_last")
+        if last is not None and np.array_equal(last[0], q):
+            return last[1]
         u = q - self.centre
-        out = np.ones(1)
-        for j in range(self.n):
-            out = np.multiply.outer(out, [1.0, math.sin(u[j]), 1.0 - math.cos(u[j])]).ravel()
+        s, c = np.sin(u), np.cos(u)
+        # factors per (row, joint): row 0 the features, row 1 + j their derivative in
+        # joint j ([1, sin, 1 - cos] -> [0, cos, sin]); Kronecker products in
+        # trig_features' order (the first joint is the slowest index)
+        f = np.empty((2, self.n, 3))
+        f[0, :, 0], f[0, :, 1], f[0, :, 2] = 1.0, s, 1.0 - c
+        f[1, :, 0], f[1, :, 1], f[1, :, 2] = 0.0, c, s
+        a = f[self._sel, self._cols]  # (1 + n, n, 3)
+        out = a[:, 0]
+        for j in range(1, self.n):
+            out = (out[:, :, None] * a[:, j, None, :]).reshape(self.n + 1, -1)
+        self.__dict__["_last"] = (q.copy(), out)
         return out
 
     def __call__(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -269,23 +286,7 @@ class _OneRowForward:
         if not self.fast:
             x, jac = self.forward._fk_jac(q[None])
             return x[0], jac[0]
-        u = q - self.centre
-        s, c = np.sin(u), np.cos(u)
-        f = np.stack([np.ones(self.n), s, 1.0 - c], axis=1)  # (n, 3)
-        df = np.stack([np.zeros(self.n), c, s], axis=1)
-        # prefix[j] = f_0 x ... x f_{j-1}, suffix[j] = f_j x ... x f_{n-1} (Kronecker
-        # products in trig_features' order: the first joint is the slowest index)
-        prefix = [np.ones(1)]
-        for j in range(self.n):
-            prefix.append(np.multiply.outer(prefix[-1], f[j]).ravel())
-        suffix = [np.ones(1)] * (self.n + 1)
-        for j in range(self.n - 1, -1, -1):
-            suffix[j] = np.multiply.outer(f[j], suffix[j + 1]).ravel()
-        rows = [prefix[self.n]]
-        for j in range(self.n):
-            mid = np.multiply.outer(prefix[j], df[j]).ravel()
-            rows.append(np.multiply.outer(mid, suffix[j + 1]).ravel())
-        out = np.stack(rows) @ self.coef  # (1 + n, 3)
+        out = self._rows(q) @ self.coef  # (1 + n, 3)
         return out[0], out[1:].T
 
 
