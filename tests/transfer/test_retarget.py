@@ -189,6 +189,13 @@ def test_repeated_and_late_frames_hold_the_last_command(fitted):
     assert again.status == "repeated" and np.array_equal(again.q, last.q)
     late = r.step(pts[10], t[10])
     assert late.status == "late" and np.array_equal(late.q, last.q) and late.t == last.t
+    # a frame older than a command sent for a missing frame is late too
+    held = r.missing(t[49] + 0.02)
+    assert held.status == "extrapolated"
+    assert r.step(pts[50], t[49] + 0.01).status == "late"
+    r = Retargeter(model)
+    _replay(r, t[:50], pts[:50])
+    r.step(pts[60], t[49])
     # the stream goes on as if neither had come
     ref = Retargeter(model)
     a = _replay(ref, t[:52], pts[:52])[-1]

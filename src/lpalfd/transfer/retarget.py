@@ -40,7 +40,7 @@ instant using only the frames before it (the shape of movement_primitives' state
    ``reliable = False``.
 
 Late, repeated and missing frames never make the command jump: a frame older than the
-last one (``"late"``) or with the same time stamp (``"repeated"``) returns the last
+last one or than the last command (``"late"``) or with the same time stamp (``"repeated"``) returns the last
 command again; with no frame (:meth:`Retargeter.missing`) the desired motion is
 extrapolated for ``max_extrapolation`` seconds (``"extrapolated"``), then the robot
 brakes to a stop within the acceleration limit and holds (``"held"``); after a gap the
@@ -769,9 +769,11 @@ class Retargeter:
         if last_t is not None and self.last_cmd is not None:
             if tt == last_t:
                 return self._again("repeated", t0, f"frame at t = {tt:g} s again: ignored")
-            if tt < last_t:
+            if tt < last_t or tt <= self.last_cmd.t:
+                # older than the last frame, or than a command already sent for a missing
+                # frame (missing()): a frame from the past cannot change the present
                 return self._again(
-                    "late", t0, f"frame at t = {tt:g} s after one at {last_t:g} s: ignored"
+                    "late", t0, f"frame at t = {tt:g} s after t = {self.last_cmd.t:g} s: ignored"
                 )
         dt_frame = None if last_t is None else tt - last_t
         if self.filter is not None:
