@@ -4,6 +4,7 @@ checked against the offline transfer (``make_skill``) with the arm's URDF FK (th
 
 from __future__ import annotations
 
+import itertools
 import json
 from pathlib import Path
 
@@ -356,3 +357,35 @@ def test_udp_lines_and_a_late_header_is_malformed():
     assert t == 0.0 and parser.kind == "position" and np.allclose(frame, [0.1, 0.2, 0.3])
     with pytest.raises(DataError, match="not a number"):
         parser.parse("garbage")
+
+
+def test_hold_rate_writes_commands_while_no_frame_comes(fitted):
+    """A live stream that stops: with --hold-rate the command line keeps writing
+    commands (extrapolated, then held at rest) until the input ends."""
+    import subprocess
+    import sys
+    import time
+
+    model, _, t, pts, _, d = fitted
+    env = {"PYTHONPATH": str(Path(__file__).parents[2] / "src"), "PATH": "/usr/bin:/bin"}
+    p = subprocess.Popen(
+        [sys.executable, "-m", "lpalfd.cli.main", "stream", str(d / "m.npz"), "--hold-rate", "50"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    assert p.stdin is not None
+    for tt, q in zip(t[:30], pts[:30], strict=True):
+        p.stdin.write(f"{tt},{q[0]},{q[1]},{q[2]}\n")
+    p.stdin.flush()
+    assert p.stdout is not None
+    first = [p.stdout.readline() for _ in range(30)]  # the frames' commands (after start-up)
+    time.sleep(0.8)  # silence: about 40 hold periods
+    out, err = p.communicate(input="", timeout=60)  # then the input ends
+    out = "".join(first) + out
+    assert p.returncode == 0, err
+    cmds = [json.loads(x) for x in out.splitlines()]
+    status = [c["status"] for c in cmds]
+    assert status[:30] == ["ok"] * 30 and "extrapolated" in status and status[-1] == "held"
+    times = [c["t"] for c in cmds]
+    assert all(b > a for a, b in itertools.pairwise(times))
+    q = np.array([[c["positions"][j] for j in model.joints] for c in cmds])
+    assert np.abs(np.diff(q, axis=0)).max() <= VEL * 1.5 * 0.02 + 1e-9  # never a jump

@@ -5,7 +5,8 @@ Frames come from standard input (JSON lines or CSV rows), a UDP port on localhos
 read as ``lpalfd transfer`` reads demonstrations); every frame goes through
 :class:`lpalfd.transfer.retarget.Retargeter` and one joint command per frame is
 written to standard output (JSON lines or CSV) or sent to a UDP address
-(``--udp-out HOST:PORT``).
+(``--udp-out HOST:PORT``). With ``--hold-rate HZ``, a live stream that goes silent gets
+a command every period anyway (:meth:`~lpalfd.transfer.retarget.Retargeter.missing`).
 
 A JSON frame is an object with ``t`` (seconds; default: the arrival time) and one of
 ``position`` / ``x`` (the hand in the teacher frame, 3 numbers), ``joints`` / ``q``
@@ -88,6 +89,12 @@ def register(subparsers: Any) -> None:
         "--start", default="first",
         help="the robot's posture when the stream starts: 'first' (already at the first "
         "frame's posture, default), 'home' (the model's robot home) or joint values a,b,c,...",
+    )  # fmt: skip
+    p.add_argument(
+        "--hold-rate", type=float, metavar="HZ",
+        help="stdin / UDP: when no frame comes for 1.5 periods of HZ, write a command every "
+        "period anyway (the motion extrapolated for 0.1 s, then braked to a stop and held; "
+        "status extrapolated / held). Default: one command per frame only",
     )  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no summary on stderr")
     _add_people_options(p)
@@ -188,15 +195,38 @@ class _Parser:
         raise DataError("a JSON frame needs 'position', 'joints' or 'keypoints'")
 
 
-def _lines_stdin() -> Iterator[str]:
-    for line in sys.stdin:
-        if len(line) > MAX_LINE:
+def _lines_stdin(timeout: float | None = None) -> Iterator[str | None]:
+    """Lines of standard input; with ``timeout`` (s), None whenever no line came for that
+    long (read from the file descriptor, so that no line waits in a buffer meanwhile)."""
+    if timeout is None:
+        for line in sys.stdin:
+            yield "\x00too long" if len(line) > MAX_LINE else line
+        return
+    import os
+    import select
+
+    fd = sys.stdin.fileno()
+    buf = b""
+    while True:
+        ready, _, _ = select.select([fd], [], [], timeout)
+        if not ready:
+            yield None
+            continue
+        chunk = os.read(fd, MAX_LINE)
+        if not chunk:  # end of input
+            if buf:
+                yield buf.decode("utf-8", errors="replace")
+            return
+        buf += chunk
+        *done, buf = buf.split(b"\n")
+        for line in done:
+            yield line.decode("utf-8", errors="replace")
+        if len(buf) > MAX_LINE:
+            buf = b""
             yield "\x00too long"
-        else:
-            yield line
 
 
-def _lines_udp(port: int) -> Iterator[str]:
+def _lines_udp(port: int, timeout: float | None = None) -> Iterator[str | None]:
     if not 0 < port < 65536:
         raise ConfigError(f"--udp must be a port number in 1-65535, got {port}")
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -207,12 +237,14 @@ def _lines_udp(port: int) -> Iterator[str]:
         raise ConfigError(
             f"--udp {port}: cannot listen on 127.0.0.1:{port} ({exc.strerror})"
         ) from None
-    sock.settimeout(0.5)  # so that Ctrl-C is seen while nothing arrives
+    sock.settimeout(timeout or 0.5)  # so that Ctrl-C is seen while nothing arrives
     try:
         while True:
             try:
                 data = sock.recv(MAX_LINE)
             except TimeoutError:
+                if timeout is not None:
+                    yield None
                 continue
             yield from data.decode("utf-8", errors="replace").splitlines()
     finally:
@@ -295,8 +327,14 @@ def _cmd_stream(args: argparse.Namespace) -> int:
         if args.replay:
             _replay(args, model, teacher_joints, people, make, writer, stats)
         else:
-            lines = _lines_udp(args.udp) if args.udp is not None else _lines_stdin()
-            _live(lines, _Parser(args.input, teacher_joints), make, writer, stats)
+            hold = None
+            if args.hold_rate is not None:
+                if not (math.isfinite(args.hold_rate) and args.hold_rate > 0):
+                    raise ConfigError(f"--hold-rate must be > 0 Hz, got {args.hold_rate!r}")
+                hold = 1.0 / args.hold_rate
+            timeout = hold
+            lines = _lines_udp(args.udp, timeout) if args.udp is not None else _lines_stdin(timeout)
+            _live(lines, _Parser(args.input, teacher_joints), make, writer, stats, hold)
     except Terminated:
         raise
     except KeyboardInterrupt:
@@ -337,15 +375,36 @@ class _Stats:
         )
 
 
-def _live(lines: Iterator[str], parser: _Parser, make: Any, writer: _Writer, stats: _Stats) -> None:
-    """Frames from stdin / UDP: one command per frame line, as soon as it is read."""
+def _live(
+    lines: Iterator[str | None], parser: _Parser, make: Any, writer: _Writer, stats: _Stats,
+    hold: float | None = None,
+) -> None:  # fmt: skip
+    """Frames from stdin / UDP: one command per frame line, as soon as it is read; with
+    ``hold`` (s), one command per ``hold`` while no frame comes (``Retargeter.missing``,
+    on the frames' clock: the last frame's time plus the wall time since it came)."""
     # built before the first frame (the learned model, its spacing): not in its latency;
     # rebuilt (cheaply) if the first frame is of another kind
     r = make(parser.kind or "position")
     started = False
     t_open = time.monotonic()
-    for n, line in enumerate(lines, start=1):
+    n = 0
+    last_wall = 0.0
+    for line in lines:
         arrived = time.perf_counter()
+        if line is None:  # no frame for a while (only with hold)
+            if r.last_cmd is None or r.last_frame_t is None or hold is None:
+                continue
+            # after 1.5 periods without a frame, a command every period, on the frames'
+            # clock (the last frame's time plus the wall time since it came)
+            since = time.monotonic() - last_wall
+            t_now = r.last_frame_t + since
+            if since >= 1.5 * hold and t_now > r.last_cmd.t:
+                cmd = r.missing(t_now)
+                latency = time.perf_counter() - arrived
+                writer.write(cmd, cmd.status, latency)
+                stats.add(cmd.status, latency)
+            continue
+        n += 1
         try:
             if line.startswith("\x00"):
                 raise DataError(f"longer than {MAX_LINE} bytes")
@@ -362,6 +421,8 @@ def _live(lines: Iterator[str], parser: _Parser, make: Any, writer: _Writer, sta
                 started = True
             cmd = r.step(frame, t)
             status = cmd.status
+            if status not in ("late", "repeated"):
+                last_wall = time.monotonic()
         except DataError as exc:
             stats.malformed += 1
             print(f"lpalfd stream: warning: line {n}: {exc}", file=sys.stderr)
