@@ -446,6 +446,9 @@ def _replay(
     latency is from the frame's due time to its command written."""
     from lpalfd.teach import workflow as tw
 
+    # without the zero-phase low-pass of people's motion (--lowpass, or the model's): it
+    # looks ahead over the whole clip; the stream's causal filter runs instead
+    people = {k: v for k, v in people.items() if k != "lowpass_hz"}
     (demo,) = tw.read_demos([args.replay], teacher_joints, people=people)
     frames = demo.points if demo.points is not None else demo.joints
     assert frames is not None
