@@ -334,7 +334,11 @@ class _OneRowArm:
                     rot = m[:, 2:5] + c * m[:, 5:8] + s * m[:, 8:11]
         tool = pts[-1]
         d = tool - pts[:-1]
-        jac = np.cross(axes, d)
+        # z x d per joint, written out (np.cross costs more than the rest for 4 rows)
+        jac = np.empty((n, 3))
+        jac[:, 0] = axes[:, 1] * d[:, 2] - axes[:, 2] * d[:, 1]
+        jac[:, 1] = axes[:, 2] * d[:, 0] - axes[:, 0] * d[:, 2]
+        jac[:, 2] = axes[:, 0] * d[:, 1] - axes[:, 1] * d[:, 0]
         for i, kind in enumerate(self.kinds or ()):
             if kind == "prismatic":
                 jac[i] = axes[i]
@@ -463,6 +467,8 @@ class Retargeter:
         lim = model.limits if limits is None else limits
         self.v_max = self._limit_vector(lim, "velocity")
         self.a_max = self._limit_vector(lim, "acceleration")
+        self._a_all_finite = bool(np.all(np.isfinite(self.a_max)))
+        self._a_any_finite = bool(np.any(np.isfinite(self.a_max)))
         if isinstance(filter, str):
             if filter != "auto":
                 raise ConfigError(
@@ -671,6 +677,10 @@ class Retargeter:
         """The largest speed from which a joint stops within ``dist`` decelerating at the
         acceleration limit in steps of ``dt`` (infinite without a limit)."""
         amax = self.a_max
+        if self._a_all_finite:  # the usual case: no inf arithmetic, no errstate
+            return amax * dt * (np.sqrt(0.25 + 2.0 * dist / (amax * dt * dt)) - 0.5)
+        if not self._a_any_finite:
+            return np.full(dist.shape, np.inf)
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
             b = amax * dt * (np.sqrt(0.25 + 2.0 * dist / (amax * dt * dt)) - 0.5)
         return np.where(np.isfinite(amax), b, np.inf)
