@@ -41,8 +41,10 @@ def clip(duration: float, fps: float, rng: np.random.Generator) -> np.ndarray:
     return q
 
 
-def table(durations: list[float], fps: float, seed: int) -> str:
-    """The Markdown table: largest deviation (rad) per clip, form and basis count."""
+def table(durations: list[float], fps: float, seed: int) -> tuple[str, dict]:
+    """The Markdown table: largest deviation (rad) per clip, form and basis count; and the
+    numbers ``{(duration, form): (errors at COUNTS, auto error, auto count)}``."""
+    found = {}
     rng = np.random.default_rng(seed)
     forms = {
         "finite differences": {"derivatives": "gradient"},
@@ -61,9 +63,10 @@ def table(durations: list[float], fps: float, seed: int) -> str:
             ]
             auto = DMP(n_basis="auto", **params).fit(q, dt)
             e_auto = auto.reproduction_error(q, dt)[0]
+            found[(duration, params["derivatives"])] = (errs, e_auto, auto.n_basis)
             cells.append(" / ".join(f"{e:.1e}" for e in errs) + f" / {e_auto:.1e} ({auto.n_basis})")
         lines.append(f"| {duration:g} s, {fps:g} Hz | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+    return "\n".join(lines), found
 
 
 def main() -> None:
@@ -73,12 +76,25 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     add_doc_args(ap)
     args = ap.parse_args()
-    text = table(args.durations, args.fps, args.seed)
+    text, found = table(args.durations, args.fps, args.seed)
     print(text)
     if (args.durations, args.fps, args.seed) == ([3.7, 10.0, 20.0], 30.0, 0):
-        raise SystemExit(
-            publish(args, [DocBlock("docs/dmp-forms.md", "bench_dmp_long_clips", text)])
-        )
+        # README deviation 15: the finite differences' floor on the 20 s clip and what
+        # the spline's "auto" reaches there
+        floor = min(found[(20.0, "gradient")][0])
+        _, e_auto, n_auto = found[(20.0, "spline")]
+        blocks = [
+            DocBlock("docs/dmp-forms.md", "bench_dmp_long_clips", text),
+            DocBlock(
+                "README.md", "bench_dmp_long_clips:floor", f"{floor:.1e}".replace("e-0", "e-")
+            ),
+            DocBlock(
+                "README.md",
+                "bench_dmp_long_clips:auto",
+                f"{e_auto:.1e} rad at worst ({n_auto} basis functions".replace("e-0", "e-"),
+            ),
+        ]
+        raise SystemExit(publish(args, blocks))
     if args.write_docs or args.check_docs:
         raise SystemExit("--write-docs / --check-docs: the docs show the default clips")
 

@@ -8,6 +8,10 @@ Every IK solver gets the same Meka targets (FK of random postures within limits)
 the same start postures (the true postures perturbed by up to +-0.3 rad, clipped).
 ikpy and the scipy loop are slow, so they solve the first ``--subset`` targets and
 their rate is extrapolated (said so in the table).
+
+``--write-docs`` writes the IK table and the throughput ratios into docs/benchmarks.md
+(block ``bench_kinematics``; the defaults only); ``--check-docs`` compares the targets,
+success rates and errors, not the rates (bench/_docblock.py).
 """
 
 from __future__ import annotations
@@ -19,6 +23,7 @@ from importlib import resources
 
 import numpy as np
 
+from _docblock import DocBlock, add_doc_args, publish
 from lpalfd.kinematics.registry import KNOWN_ARMS, load_arm
 
 TOL = 1e-6
@@ -187,7 +192,11 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=10_000, help="number of IK targets")
     ap.add_argument("--subset", type=int, default=300, help="targets for ikpy / scipy")
     ap.add_argument("--seed", type=int, default=0)
+    add_doc_args(ap)
     args = ap.parse_args()
+    docs_ok = (args.n, args.subset, args.seed) == (10_000, 300, 0)
+    if (args.write_docs or args.check_docs) and not docs_ok:
+        raise SystemExit("--write-docs / --check-docs: the docs show the default settings")
 
     rng = np.random.default_rng(args.seed)
     arm = load_arm("meka")
@@ -246,6 +255,34 @@ def main() -> None:
         print(f"{name:36s} {rate:14.0f} configs/s  ({note})")
     if len(fk_rows) > 1:
         print(f"batched FK / pinocchio loop: {fk_rows[0][1] / fk_rows[1][1]:.0f}x")
+    if docs_ok:
+        raise SystemExit(publish(args, [_doc_block(rows, by, fk_rows)]))
+
+
+def _doc_block(rows: list[dict], by: dict, fk_rows: list) -> DocBlock:
+    """docs/benchmarks.md's kinematics tables (rates are volatile)."""
+    lines = [
+        "| solver | targets | solves/s | success | median err [m] | max err [m] | note |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['solver']} | {r['n']} | {r['rate']:.0f} | {100 * r['success']:.2f} % "
+            f"| {r['median']:.2e} | {r['max']:.2e} | {r['note']} |"
+        )
+    lines += ["", "| throughput | measured | target |", "|---|---|---|"]
+    if "ikpy" in by:
+        lines.append(
+            f"| batched IK / ikpy, solves/s | {by['lpalfd']['rate'] / by['ikpy']['rate']:.0f}x | 500x |"
+        )
+    lines.append(
+        f"| batched IK / scipy loop, solves/s | {by['lpalfd']['rate'] / by['scipy']['rate']:.0f}x | |"
+    )
+    lines.append(f"| batched FK, configs/s | {fk_rows[0][1]:.3g} | 1e6 |")
+    if len(fk_rows) > 1:
+        lines.append(f"| batched FK / pinocchio loop | {fk_rows[0][1] / fk_rows[1][1]:.0f}x | |")
+    return DocBlock("docs/benchmarks.md", "bench_kinematics", "\n".join(lines),
+                    volatile=("solves/s", "measured"))  # fmt: skip
 
 
 if __name__ == "__main__":
