@@ -464,6 +464,7 @@ def doc_blocks(rows: list[dict[str, Any]], which: str | None) -> list[DocBlock]:
             )
         return [
             DocBlock("README.md", "bench_user_chain:noise", text),
+            DocBlock("README.md", "bench_user_chain:estimate", f"{est:.2f} mm"),
             DocBlock(
                 "docs/benchmarks.md",
                 "bench_user_chain:noise",
