@@ -14,11 +14,16 @@ time of both paths side by side (in-process, after a warm-up call, best of 3) an
 path ``predict`` takes, and the largest difference of the kernel from the exact
 all-K prediction.  The first kernel call of a process also loads numba and the cached
 kernel (~0.6 s, printed once).
+
+``--write-docs`` writes the table into docs/benchmarks.md (block ``bench_predict_batches``,
+the defaults only); ``--check-docs`` compares everything but the times
+(bench/_docblock.py).
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 import time
 from pathlib import Path
@@ -26,6 +31,14 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from _docblock import DocBlock, add_doc_args, publish  # noqa: E402
+
+
+def _e(v: float) -> str:
+    """``8.4e4``, ``1.2e-8``: the docs' short exponent form."""
+    return re.sub(r"e\+?(-?)0*(\d)", r"e\1\2", f"{v:.1e}")
 
 
 def _best(fn, arg, n: int = 3) -> float:
@@ -42,8 +55,19 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[10_000, 40_000, 200_000])
     ap.add_argument("--rows", type=int, nargs="+", default=[200, 1000, 5000])
     ap.add_argument("--seed", type=int, default=0)
+    add_doc_args(ap)
     args = ap.parse_args()
-    sys.path.insert(0, str(HERE))
+    docs_ok = (args.sizes, args.rows, args.seed) == (
+        [10_000, 40_000, 200_000],
+        [200, 1000, 5000],
+        0,
+    )
+    if (args.write_docs or args.check_docs) and not docs_ok:
+        raise SystemExit("--write-docs / --check-docs: the docs show the default settings")
+    lines = [
+        "| N | K | rows | M x K | dense | kernel | predict uses | max \\|kernel - exact\\| |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     import lpalfd.alignment.lpa as lpa_mod
     from _arm_pair import arm_pair
     from lpalfd import LocalProcrustesAnalysis
@@ -74,6 +98,15 @@ def main() -> None:
             uses = "kernel" if lpa._dense_work(g) >= default else "dense"
             print(f"{n:>8} {k:>6} {m:>6} {m * k:>8.1e} {times['dense'] * 1e3:>9.1f} "
                   f"{times['kernel'] * 1e3:>9.1f} {uses:>12} {diff:>19.1e}", flush=True)  # fmt: skip
+            dense_ms, kernel_ms = times["dense"] * 1e3, times["kernel"] * 1e3
+            lines.append(
+                f"| {n // 1000}k | {k:,} | {m:,} | {_e(m * k)} "
+                f"| {dense_ms:.3g} | {kernel_ms:.2g} | {uses} | {_e(diff)} |"
+            )
+    if docs_ok:
+        block = DocBlock("docs/benchmarks.md", "bench_predict_batches", "\n".join(lines),
+                         volatile=("dense", "kernel"))  # fmt: skip
+        raise SystemExit(publish(args, [block]))
 
 
 if __name__ == "__main__":
