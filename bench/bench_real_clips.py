@@ -37,6 +37,10 @@ directory, the user's workflow on the public API:
      ``unr%``: share of samples whose estimated error stays above 1 mm (not reached by
      the refinement, as ``refine_trajectory`` reports them); ``bad%``: share whose TRUE
      error is above 2 mm; ``lclip``: LPA samples clipped to the babbled joint ranges;
+   * ``N`` babbled samples fitted (with ``--plan M``: a second row per clip x arm after a
+     planned round of M postures, ``lpalfd plan-babbling``'s API, fitted with the first
+     round), ``size`` the skill's size relative to the arms' (``T_aux``'s), ``in%`` the
+     share of the demonstration inside the babbled region at full size;
    * issue 23's "Done means" per row: ``map <= 1``, ``roll <= 2``, ``rmax <= 10``,
      ``shape <= 2`` mm, estimate within 30 % (or 1 mm); ``ok`` when all hold.
 
