@@ -351,3 +351,22 @@ def test_bag_message_bound(tmp_path, monkeypatch) -> None:
     write_bag(tmp_path / "b4", "ros2")
     with pytest.raises(ResourceLimitError, match=r"messages of '/joint_states' = 51 exceeds"):
         read_bag_babbling(tmp_path / "b4", pose_topic="/ee", tolerance=TOL)
+
+
+def test_a_bag_is_a_recording_its_pairs_keep_their_times(tmp_path) -> None:
+    """Issue 24: a bag's pairs carry the time of their joint message, so fit treats the
+    bag as a recording (lag, blocked hold-outs) as it does a CSV with a t column."""
+    from lpalfd.teach.workflow import babbling_times, read_robot_babbling
+
+    write_bag(tmp_path / "b.bag", "ros1", "Pose", derived_lag=0.007)
+    opts = {"pose_topic": "/ee", "joints": NAMES, "tolerance": 0.009, "time_source": "log"}
+    q, _, _, t = read_bag_babbling(tmp_path / "b.bag", pairing="previous", return_times=True,
+                                   **opts)  # fmt: skip
+    assert t.shape == (q.shape[0],) and np.all(np.diff(t) > 0)
+    # a pose every third joint message (100 Hz): pairs 30 ms apart
+    np.testing.assert_allclose(np.diff(t), 0.03, atol=1e-6)
+    bag = {k: v for k, v in opts.items() if k != "joints"} | {"pairing": "previous"}
+    q2, _, table = read_robot_babbling(tmp_path / "b.bag", NAMES, bag=bag)
+    np.testing.assert_array_equal(q2, q)
+    np.testing.assert_array_equal(babbling_times(table), t)
+    assert table.dropped == []

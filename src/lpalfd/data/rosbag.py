@@ -140,8 +140,10 @@ def read_bag_babbling(
     pairing: Literal["nearest", "previous"] = "nearest",
     child_frame: str | None = None,
     typestore: str = "ros2_humble",
-) -> tuple[FloatArray, FloatArray, list[str]]:
-    """Babbling ``(q, x, joint_names)`` from a ROS bag.
+    return_times: bool = False,
+) -> Any:
+    """Babbling ``(q, x, joint_names)`` from a ROS bag (``return_times``: and ``t``, the
+    time of each pair's joint message on the clock used: a bag is a recording).
 
     Parameters
     ----------
@@ -177,6 +179,8 @@ def read_bag_babbling(
     Returns
     -------
     q : ndarray (N, n), x : ndarray (N, 3), joint_names : list of str
+    t : ndarray (N,)
+        Only with ``return_times``: the pairs' joint-message times (s), increasing.
 
     Raises
     ------
@@ -260,7 +264,7 @@ def read_bag_babbling(
             f"{p}: no {pose_topic!r} message within {tolerance} s of a {joint_topic!r} "
             f"message (closest: {gap:.4g} s); raise tolerance or use time_source='log'"
         )
-    q, x = qs[ij], xs[ip]
+    q, x, t_pair = qs[ij], xs[ip], np.asarray(tj, float)[ij]
     _, first = np.unique(q, axis=0, return_index=True)
     if first.size < q.shape[0]:
         keep = np.sort(first)
@@ -270,10 +274,10 @@ def read_bag_babbling(
             LpalfdWarning,
             stacklevel=2,
         )
-        q, x = q[keep], x[keep]
+        q, x, t_pair = q[keep], x[keep], t_pair[keep]
     check_units(q, names, "joint", source=f"{p} {joint_topic}")
     check_units(x, ["x", "y", "z"], "position", source=f"{p} {pose_topic}")
-    return q, x, names
+    return (q, x, names, t_pair) if return_times else (q, x, names)
 
 
 def _check_magnitude(a: np.ndarray, names: Sequence[str], topic: str, p: Path, what: str) -> None:

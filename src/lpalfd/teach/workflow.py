@@ -320,7 +320,8 @@ def read_robot_babbling(
 
     Returns
     -------
-    q (N, n), x (N, 3), and the table read (``dropped`` rows) or None for a bag.
+    q (N, n), x (N, 3), and the table read (``dropped`` rows; for a bag, its pairs' times
+    as a ``t`` column).
     """
     from lpalfd.data.units import check_units
 
@@ -336,8 +337,12 @@ def read_robot_babbling(
                 f"{p} is a ROS recording: [babbling] pose_topic = '/...' (the end-effector "
                 "pose topic) is required"
             )
-        q, x, _ = read_bag_babbling(p, joints=list(joints), **opts)
-        table = None
+        q, x, _, t_bag = read_bag_babbling(p, joints=list(joints), return_times=True, **opts)
+        # a bag is a recording: its pairs' times, as a babbling table's t column
+        # (babbling_times; fit then treats the rows as a recording, issue 24)
+        from lpalfd.io.tables import Table
+
+        table = Table(["t"], t_bag[:, None], np.zeros(t_bag.size, dtype=np.int64), path=str(p))
         from lpalfd.io.tables import _check_moving
 
         # by name, as a babbling CSV's (the learned model's check said "joint 1")
