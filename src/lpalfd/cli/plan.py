@@ -13,9 +13,8 @@ from lpalfd.cli.teach import (
     _add_crop_options,
     _add_people_options,
     _check_output,
-    _crop,
     _finite,
-    _people,
+    _model_and_demos,
     _user_warnings,
 )
 from lpalfd.exceptions import ConfigError as CLIError
@@ -93,8 +92,6 @@ def register(subparsers: Any) -> None:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from lpalfd.io.tables import write_csv
-    from lpalfd.teach import workflow as tw
-    from lpalfd.transfer.model import TransferModel
     from lpalfd.transfer.planning import plan_babbling
 
     inputs = [args.model, *args.demos]
@@ -121,14 +118,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         raise CLIError(f"--speed is a fraction of the robot's limits: at most 1, got {args.speed}")
     if args.seed < 0:
         raise CLIError(f"--seed must be >= 0, got {args.seed}")
-    model = TransferModel.load(args.model)
-    teacher = model.teacher.load()
-    with _user_warnings("plan-babbling"):
-        demos = tw.read_demos(
-            args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
-            people=_people(model.summary.get("demonstration_options") or {}, args),
-        )  # fmt: skip
-    demos = _crop(demos, args)
+    model, demos = _model_and_demos(args, "plan-babbling")
     with _user_warnings("plan-babbling"):
         plan = plan_babbling(
             model, demos, args.samples, size=args.size, spread=args.spread,
@@ -151,6 +141,7 @@ def _write_trajectory(path: Any, plan: Any, model: Any, speed: float) -> None:
     from lpalfd.skills.joint_trajectory import write_joint_trajectory
     from lpalfd.skills.tour import through_postures, tour
     from lpalfd.teach.controller import limits_vector
+    from lpalfd.transfer.skill import full_joint_columns
 
     names = list(model.joints)
     lim = model.limits
@@ -173,14 +164,10 @@ def _write_trajectory(path: Any, plan: Any, model: Any, speed: float) -> None:
     # from the home posture, through every planned posture, back home
     q = np.vstack([home, plan.q[order], home])
     t, q, qd = through_postures(q, velocity_limits=vel, acceleration_limits=acc)
-    # every robot joint, held ones at their value, as the rollout writes them
-    full = list(model.order) or names
-    cols = np.column_stack(
-        [q[:, names.index(j)] if j in names else np.full(t.size, model.fixed[j]) for j in full]
-    )
-    vcols = np.column_stack(
-        [qd[:, names.index(j)] if j in names else np.zeros(t.size) for j in full]
-    )
+    # every robot joint, held ones at their value (at rest), as the rollout writes them
+    full = list(model.order) or [*names, *model.fixed]
+    cols = full_joint_columns(q, names, model.fixed, full)
+    vcols = full_joint_columns(qd, names, dict.fromkeys(model.fixed, 0.0), full)
     write_joint_trajectory(path, t, cols, full, velocities=vcols, derivatives=False)
     print(
         f"JointTrajectory through {plan.q.shape[0]} postures over {t[-1]:.0f} s "

@@ -518,20 +518,27 @@ def _print_alignment_and_mapping(s: dict[str, Any]) -> None:
     # diagnose_mapping (printed with the other warnings)
 
 
-def _cmd_transfer(args: argparse.Namespace) -> int:
+def _model_and_demos(args: argparse.Namespace, command: str) -> tuple[Any, list[Any]]:
+    """``args.model`` and ``args.demos`` read as the model says people's motion is read
+    (its [demonstrations] settings, the flags replacing them), cropped by --start/--end."""
     from lpalfd.teach import workflow as tw
     from lpalfd.transfer.model import TransferModel
-    from lpalfd.transfer.skill import make_skill
 
-    out = _check_output(args.output, [args.model, *args.demos])
     model = TransferModel.load(args.model)
     teacher = model.teacher.load()
-    with _user_warnings("transfer"):
+    with _user_warnings(command):
         demos = tw.read_demos(
             args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
             people=_people(model.summary.get("demonstration_options") or {}, args),
         )  # fmt: skip
-    demos = _crop(demos, args)
+    return model, _crop(demos, args)
+
+
+def _cmd_transfer(args: argparse.Namespace) -> int:
+    from lpalfd.transfer.skill import make_skill
+
+    out = _check_output(args.output, [args.model, *args.demos])
+    model, demos = _model_and_demos(args, "transfer")
     with _user_warnings("transfer"):
         skill = make_skill(
             model, demos, progress=not args.quiet, model_path=_relative_to(args.model, out),

@@ -648,13 +648,7 @@ def _parse_limits(
         v = dict.fromkeys(order, v)
     if not isinstance(v, dict):
         raise ConfigError(f"{where}: [robot] {key} must be a table joint = limit or a number")
-    missing = [j for j in order if j not in v]
-    unknown = [j for j in v if j not in order]
-    if missing or unknown:
-        raise ConfigError(
-            f"{where}: [robot] {key} must give every joint {order} (missing {missing}, "
-            f"unknown {unknown})"
-        )
+    _check_every_joint(v, order, f"{where}: [robot] {key} must give every joint {order}")
     out = {}
     for j, lim in v.items():
         lo, hi = LIMIT_RANGE
@@ -672,6 +666,14 @@ def _parse_limits(
     return out
 
 
+def _check_every_joint(table: dict[str, Any], joints: list[str], message: str) -> None:
+    """A per-joint table names exactly ``joints``: ``message`` plus what is off."""
+    missing = [j for j in joints if j not in table]
+    unknown = [j for j in table if j not in joints]
+    if missing or unknown:
+        raise ConfigError(f"{message} (missing {missing}, unknown {unknown})")
+
+
 def _parse_position_limits(
     robot: dict[str, Any], joints: list[str], where: str
 ) -> dict[str, tuple[float, float]] | None:
@@ -683,13 +685,10 @@ def _parse_position_limits(
         raise ConfigError(
             f"{where}: [robot] position_limits must be a table joint = [lower, upper] (rad)"
         )
-    missing = [j for j in joints if j not in v]
-    unknown = [j for j in v if j not in joints]
-    if missing or unknown:
-        raise ConfigError(
-            f"{where}: [robot] position_limits must give every joint of [robot] joints "
-            f"{joints} (missing {missing}, unknown {unknown})"
-        )
+    _check_every_joint(
+        v, joints, f"{where}: [robot] position_limits must give every joint of [robot] joints "
+        f"{joints}",
+    )  # fmt: skip
     out = {}
     for j, lim in v.items():
         ok = (

@@ -622,6 +622,12 @@ def fit_transfer_model(
             f"{n_min} (and thousands for an accurate mapping)"
         )
     arm = spec.load()
+    # the robot's forward model learned from the babbling: the mapping choice, the
+    # skill's reach (placement), the held-out estimate, the transfer's error estimate and
+    # refinement all use it
+    forward = learn_forward_model(
+        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed, times=t_rec
+    )
     mapping_info: dict[str, Any]
     if mapping is None:
         from lpalfd.correspondence.auto_mapping import auto_mapping
@@ -633,7 +639,7 @@ def fit_transfer_model(
         # close candidates: decided by the transfer of these demonstrations (issue 23)
         from lpalfd.transfer.mapping_choice import choose_mapping
 
-        found, trials = choose_mapping(found, arm, q, x, demos, settings=st,
+        found, trials = choose_mapping(found, arm, q, x, demos, settings=st, forward=forward,
                                        teacher_home=teacher_home, robot_home=robot_home)  # fmt: skip
         mapping = found.mapping
         mapping_info = {"auto": True, "report": found.report(), "toml": found.to_toml()}
@@ -652,11 +658,6 @@ def fit_transfer_model(
         mapping_info = {"auto": False}
     h_home = np.asarray(arm.home if teacher_home is None else teacher_home, float)
     pts = [demo_points(d, arm) for d in demos]
-    # the robot's forward model learned from the babbling: the skill's reach (placement),
-    # the held-out estimate, the transfer's error estimate and refinement all use it
-    forward = learn_forward_model(
-        q, x, joint_names=list(joints), name=robot_name, random_state=st.seed, times=t_rec
-    )
     alignment, corr = align_and_correspond(
         arm, q, x, mapping, np.vstack(pts), alignment_mode=st.alignment_mode,
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,

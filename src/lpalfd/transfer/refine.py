@@ -370,12 +370,14 @@ def joint_jumps(q: ArrayLike) -> NDArray[np.intp]:
     qa = as_float_array(q, "q", ndim=2)
     if qa.shape[0] < 3:
         return np.zeros(0, dtype=np.intp)
-    step = np.abs(np.diff(qa, axis=0)).max(axis=1)
-    return np.flatnonzero(step > _jump_limit(step))
+    step, limit = _steps(qa)
+    return np.flatnonzero(step > limit)
 
 
-def _jump_limit(step: FloatArray) -> float:
-    return max(JUMP_FACTOR * float(np.median(step)), JUMP_MIN_RAD)
+def _steps(q: FloatArray) -> tuple[FloatArray, float]:
+    """Each step's largest joint move, and the size beyond which a step is a jump."""
+    step = np.abs(np.diff(q, axis=0)).max(axis=1)
+    return step, max(JUMP_FACTOR * float(np.median(step)), JUMP_MIN_RAD)
 
 
 def continuity_repair(
@@ -412,10 +414,12 @@ def continuity_repair(
     """
     qa = as_float_array(q, "q", ndim=2, n_cols=model.n_joints)
     ya = as_float_array(target, "target", ndim=2, n_cols=3)
-    if qa.shape[0] < 3 or joint_jumps(qa).size == 0:
+    if qa.shape[0] < 3:
+        return qa.copy(), 0, 0
+    step, limit = _steps(qa)
+    if not np.any(step > limit):
         return qa.copy(), 0, 0
     lo, hi = _bounds(model, lower, upper, qa.shape[1])
-    limit = _jump_limit(np.abs(np.diff(qa, axis=0)).max(axis=1))
     opt = model.lm_options(tol=tol, max_iter=100, max_step=max(limit / 2, 0.05))
     res_refined = np.linalg.norm(model.fk(np.clip(qa, lo, hi)) - ya, axis=1)
     out = qa.copy()

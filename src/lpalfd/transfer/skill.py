@@ -188,10 +188,7 @@ class Skill:
     def full_trajectory(self, q: ArrayLike) -> FloatArray:
         """Joint trajectory ``(T, n)`` of the moving joints -> every joint (held ones at
         their value), in :attr:`all_joints` order, for a controller to play as it is."""
-        qa = as_float_array(q, "q", ndim=2, n_cols=self.n_joints)
-        cols = {name: qa[:, i] for i, name in enumerate(self.joints)}
-        cols |= {name: np.full(qa.shape[0], v) for name, v in self.fixed.items()}
-        return np.column_stack([cols[name] for name in self.all_joints])
+        return full_joint_columns(q, self.joints, self.fixed, self.all_joints)
 
     # -------------------------------------------------------------------- rollout
     def rollout(
@@ -489,6 +486,17 @@ def _controller_entries(
         except ConfigError as exc:
             raise FileFormatError(str(exc)) from None
     return fixed, order, limits
+
+
+def full_joint_columns(
+    q: ArrayLike, joints: Sequence[str], fixed: dict[str, float], order: Sequence[str]
+) -> FloatArray:
+    """Columns ``(T, len(order))`` of every robot joint in ``order``: the moving
+    ``joints`` from ``q`` ``(T, len(joints))``, the held ones at their ``fixed`` value."""
+    qa = as_float_array(q, "q", ndim=2, n_cols=len(joints))
+    cols = {name: qa[:, i] for i, name in enumerate(joints)}
+    cols |= {name: np.full(qa.shape[0], float(v)) for name, v in fixed.items()}
+    return np.column_stack([cols[name] for name in order])
 
 
 def make_skill(
