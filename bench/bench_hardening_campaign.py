@@ -206,18 +206,27 @@ def bvh(
     return sep.join(lines) + sep
 
 
-def bvh_case(name, text, legal=False, raw=None):
-    @case("BVH files", name)
-    def f():
-        d = fresh("bvh")
-        p = d / "d.bvh"
-        if raw is not None:
-            p.write_bytes(raw)
-        else:
-            p.write_text(text)
-        return run_cli(
-            d, ["transfer", d / "model.npz", p, "-o", d / "out.json", "--quiet"], legal=legal
-        )
+def demo_file_case(category, suffix):
+    """A case factory: a demonstration file (``text``, or ``raw`` bytes) given to
+    ``lpalfd transfer``, as ``d.<suffix>``, counted under ``category``."""
+
+    def make(name, text, legal=False, raw=None):
+        @case(category, name)
+        def f():
+            d = fresh(suffix)
+            p = d / f"d.{suffix}"
+            if raw is not None:
+                p.write_bytes(raw)
+            else:
+                p.write_text(text)
+            return run_cli(
+                d, ["transfer", d / "model.npz", p, "-o", d / "out.json", "--quiet"], legal=legal
+            )
+
+    return make
+
+
+bvh_case = demo_file_case("BVH files", "bvh")
 
 
 GOODB = bvh()
@@ -462,18 +471,7 @@ toml_case("not TOML at all", lambda t: "\x00\x01 binary")
 DEMO = (TEACH / "demo.csv").read_text()
 
 
-def csv_case(name, text, legal=False, raw=None):
-    @case("CSV demonstrations", name)
-    def f():
-        d = fresh("csv")
-        p = d / "d.csv"
-        if raw is not None:
-            p.write_bytes(raw)
-        else:
-            p.write_text(text)
-        return run_cli(
-            d, ["transfer", d / "model.npz", p, "-o", d / "out.json", "--quiet"], legal=legal
-        )
+csv_case = demo_file_case("CSV demonstrations", "csv")
 
 
 dl = DEMO.splitlines()

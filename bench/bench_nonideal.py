@@ -171,8 +171,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from bench_user_chain import DT, LETTER_SIZE, Robot, _letter, _resample, _toml
-from lpalfd.experiments.pipeline import place_and_trace
+from bench_user_chain import DT, Robot, _resample, _toml, letter_setup
 from lpalfd.io.tables import write_csv
 from lpalfd.kinematics.learned import BabbledArm
 from lpalfd.kinematics.registry import load_arm
@@ -365,12 +364,7 @@ def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -
     rb = Robot(arm)
     robot = NonIdealRobot(spec, droop_m=droop, seed=seed)
     human = load_arm("human")
-    letter, pts2d = _letter(arm)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        teacher = place_and_trace({letter: [pts2d]}, human, letter_size=LETTER_SIZE, seed=seed)
-    h_home = np.asarray(teacher.home, float)
-    r_home = rb.arm.clip(rb.mapping.forward(h_home))[0]
+    letter, teacher, h_home, r_home = letter_setup(arm, rb, seed)
     row: dict[str, Any] = {"arm": arm, "case": case, "n": n, "droop_mm": 1000 * robot.droop_m,
                            "calib_mm": 1000 * robot.calib_m}  # fmt: skip
     work = Path(tempfile.mkdtemp(prefix=f"ni_{arm}_"))

@@ -88,6 +88,20 @@ LETTERS_2D = "/work/shared/data/2Dletters/2Dletters.npz"
 PAPER = ("pr2", "meka")
 
 
+def letter_setup(arm: str, robot: Robot, seed: int) -> tuple[str, Any, np.ndarray, np.ndarray]:
+    """The arm's letter traced in the human frame (``place_and_trace``), the teacher's home
+    and the robot home ``f_post`` of it: the set-up every row of these benchmarks starts
+    from."""
+    human = load_arm("human")
+    letter, pts2d = _letter(arm)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        teacher = place_and_trace({letter: [pts2d]}, human, letter_size=LETTER_SIZE, seed=seed)
+    h_home = np.asarray(teacher.home, float)
+    r_home = robot.arm.clip(robot.mapping.forward(h_home))[0]
+    return letter, teacher, h_home, r_home
+
+
 def _letter(arm: str) -> tuple[str, np.ndarray]:
     if arm in PAPER:
         from lpalfd.data.letters import load_2dletters
@@ -204,12 +218,7 @@ def run(
     """One arm, one N, one mapping kind: the row of the tables."""
     robot = Robot(arm)
     human = load_arm("human")
-    letter, pts2d = _letter(arm)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        teacher = place_and_trace({letter: [pts2d]}, human, letter_size=LETTER_SIZE, seed=seed)
-    h_home = np.asarray(teacher.home, float)
-    r_home = robot.arm.clip(robot.mapping.forward(h_home))[0]
+    letter, teacher, h_home, r_home = letter_setup(arm, robot, seed)
     row: dict[str, Any] = {"arm": arm, "letter": letter, "n": n, "noise_mm": 1000 * noise,
                            "mapping": mapping_kind, "seed": seed, "cli": cli}  # fmt: skip
     work = Path(tempfile.mkdtemp(prefix=f"uc_{arm}_"))
