@@ -102,6 +102,7 @@ from lpalfd.alignment import _gmm, _persist, _sparse
 from lpalfd.alignment._validation import check_choice, check_param, validate_fit, validate_predict
 from lpalfd.alignment.procrustes import LinearMap, fit_linear_map
 from lpalfd.exceptions import ConfigError, FileFormatError, LpalfdError, ResourceLimitError
+from lpalfd.taskspace import POSITION
 
 __all__ = ["LocalProcrustesAnalysis"]
 
@@ -394,7 +395,7 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
     n_joints : int or None, default=None
         Number of leading joint columns of the source vectors; the GMM is trained on
         them (Fig. 11). None: ``d_s - 3`` when ``d_s > 3`` (joints then a 3-D
-        end-effector), else all columns. Ignored when ``gmm_columns`` is given.
+        end-effector, :data:`lpalfd.taskspace.POSITION`), else all columns. Ignored when ``gmm_columns`` is given.
     gmm_columns : sequence of int or None, default=None
         Explicit source columns the GMM is trained on (overrides ``n_joints``).
     reg : float, default=1e-12
@@ -574,7 +575,8 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
                 )
             return cols.astype(np.intp)
         if self.n_joints is None:
-            n_j = d_s - 3 if d_s > 3 else d_s
+            # [joints, task] vectors: the task columns are one position sample.
+            n_j = POSITION.n_joints(d_s) if d_s > POSITION.dim else d_s
         else:
             check_param(self.n_joints, "n_joints", integer=True)
             if self.n_joints > d_s:

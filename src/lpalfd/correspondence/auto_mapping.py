@@ -588,7 +588,7 @@ def _check_inputs(
     teacher: Arm, robot_q: ArrayLike, robot_x: ArrayLike
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     q = as_float_array(robot_q, "robot_q", ndim=2, min_rows=10)
-    x = as_float_array(robot_x, "robot_x", ndim=2, n_cols=3, min_rows=10)
+    x = teacher.task_space.check(robot_x, "robot_x", min_rows=10)
     if q.shape[0] != x.shape[0]:
         raise DataError(f"robot_q has {q.shape[0]} rows but robot_x has {x.shape[0]}")
     return q, x

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpalfd._checks import LpalfdWarning, as_float_array, as_points
+from lpalfd._checks import LpalfdWarning, as_float_array
 from lpalfd.exceptions import LpalfdError
 
 if TYPE_CHECKING:
@@ -34,9 +34,10 @@ class Correspondences:
 
     Attributes
     ----------
-    source : ndarray of shape (N, n_teacher_joints + 3)
-        Teacher joints then teacher end-effector (teacher frame).
-    target : ndarray of shape (N, n_robot_joints + 3)
+    source : ndarray of shape (N, n_teacher_joints + dim)
+        Teacher joints then teacher end-effector (teacher frame): ``[joints, task]``
+        vectors of the task space (:mod:`lpalfd.taskspace`; ``dim`` = 3 for positions).
+    target : ndarray of shape (N, n_robot_joints + dim)
         Robot joints then robot end-effector (robot frame).
     n_dropped : int
         Babbled samples dropped because the teacher IK did not converge.
@@ -107,7 +108,7 @@ def generate_correspondences(
     Correspondences
     """
     q = as_float_array(robot_q, "robot_q", ndim=2, n_cols=mapping.n_target)
-    x = as_points(robot_x, "robot_x")
+    x = teacher.task_space.points(robot_x, "robot_x")
     if x.shape[0] != q.shape[0]:
         raise LpalfdError(f"robot_q has {q.shape[0]} rows but robot_x has {x.shape[0]}")
     if mapping.n_source != teacher.n_joints:
@@ -129,10 +130,13 @@ def generate_correspondences(
         )
     q_t = res.q[kept]
     # teacher end-effector from its own FK, so the source domain is kinematically exact
+    space = teacher.task_space
     source = (
-        np.hstack([q_t, teacher.fk(q_t)]) if kept.any() else np.empty((0, teacher.n_joints + 3))
+        space.join(q_t, teacher.fk(q_t))
+        if kept.any()
+        else np.empty((0, space.width(teacher.n_joints)))
     )
-    target = np.hstack([q[kept], x[kept]])
+    target = space.join(q[kept], x[kept])
     return Correspondences(
         source=source,
         target=target,

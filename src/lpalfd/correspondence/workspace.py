@@ -50,7 +50,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lpalfd._checks import as_float_array, as_points
+from lpalfd._checks import as_float_array
 from lpalfd.alignment.rough import (
     AffineTransform,
     RoughAlignment,
@@ -59,6 +59,7 @@ from lpalfd.alignment.rough import (
     fit_similarity,
 )
 from lpalfd.exceptions import ConfigError, DataError, LpalfdError, LpalfdWarning
+from lpalfd.taskspace import POSITION, TaskSpace
 
 if TYPE_CHECKING:
     from lpalfd.correspondence.posture import PostureMapping
@@ -147,6 +148,9 @@ class WorkspaceAlignment:
         RMS residual (m) the general affine fit would have (for comparison).
     """
 
+    #: The samples ``T_R^H`` acts on (issue 27: one task-space type).
+    task_space: TaskSpace = POSITION
+
     def __init__(
         self,
         teacher: Arm,
@@ -178,10 +182,10 @@ class WorkspaceAlignment:
             All demonstration points in the teacher frame, stacked.
         """
         q = as_float_array(robot_q, "robot_q", ndim=2, n_cols=self.mapping.n_target, min_rows=4)
-        x = as_points(robot_x, "robot_x", min_rows=4)
+        x = self.task_space.points(robot_x, "robot_x", min_rows=4)
         if x.shape[0] != q.shape[0]:
             raise DataError(f"robot_q has {q.shape[0]} rows but robot_x has {x.shape[0]}")
-        demos = as_points(demos_x, "demos_x", min_rows=4)
+        demos = self.task_space.points(demos_x, "demos_x", min_rows=4)
         q_teacher = self.teacher.clip(self.mapping.inverse(q))
         x_aux = self.teacher.fk(q_teacher)
         self.aux_ = fit_aux(x, x_aux, self.transform, self.scale)
@@ -259,8 +263,8 @@ class WorkspaceAlignment:
         )
 
         self._check_fitted()
-        x = as_points(robot_x, "robot_x", min_rows=4)
-        demos = as_points(demos_x, "demos_x", min_rows=1)
+        x = self.task_space.points(robot_x, "robot_x", min_rows=4)
+        demos = self.task_space.points(demos_x, "demos_x", min_rows=1)
         if rotation is not None:
             c_robot = self.teacher_to_robot_(demos.mean(axis=0)[None])[0]
             self.teacher_to_robot_ = rotation_about(c_robot, rotation).compose(
@@ -306,12 +310,12 @@ class WorkspaceAlignment:
     def to_robot(self, points: ArrayLike) -> NDArray[np.float64]:
         """Teacher-frame points -> robot frame (``T_R^H``)."""
         self._check_fitted()
-        return self.teacher_to_robot_(points)
+        return self.task_space.transform(self.teacher_to_robot_, points)
 
     def to_teacher(self, points: ArrayLike) -> NDArray[np.float64]:
         """Robot-frame points -> teacher frame (``(T_R^H)^-1``)."""
         self._check_fitted()
-        return self.robot_to_teacher_(points)
+        return self.task_space.transform(self.robot_to_teacher_, points)
 
     def _check_fitted(self) -> None:
         if not hasattr(self, "teacher_to_robot_"):
@@ -351,14 +355,17 @@ def _rms(d: NDArray[np.float64]) -> float:
 class FixedAlignment:
     """A known workspace alignment with the same interface as a fitted one."""
 
+    #: The samples ``T_R^H`` acts on (issue 27: one task-space type).
+    task_space: TaskSpace = POSITION
+
     def __init__(self, teacher_to_robot: AffineTransform) -> None:
         self.teacher_to_robot_ = teacher_to_robot
         self.robot_to_teacher_ = teacher_to_robot.inverse()
 
     def to_robot(self, points: ArrayLike) -> NDArray[np.float64]:
         """Teacher-frame points -> robot frame."""
-        return self.teacher_to_robot_(points)
+        return self.task_space.transform(self.teacher_to_robot_, points)
 
     def to_teacher(self, points: ArrayLike) -> NDArray[np.float64]:
         """Robot-frame points -> teacher frame."""
-        return self.robot_to_teacher_(points)
+        return self.task_space.transform(self.robot_to_teacher_, points)

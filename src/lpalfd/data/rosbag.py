@@ -33,6 +33,7 @@ from lpalfd.exceptions import (
     LpalfdWarning,
 )
 from lpalfd.io.limits import MAX_BAG_MESSAGES, check_size
+from lpalfd.taskspace import POSITION
 
 __all__ = [
     "PAIRINGS",
@@ -276,7 +277,7 @@ def read_bag_babbling(
         )
         q, x, t_pair = q[keep], x[keep], t_pair[keep]
     check_units(q, names, "joint", source=f"{p} {joint_topic}")
-    check_units(x, ["x", "y", "z"], "position", source=f"{p} {pose_topic}")
+    check_units(x, list(POSITION.columns), "position", source=f"{p} {pose_topic}")
     return (q, x, names, t_pair) if return_times else (q, x, names)
 
 
@@ -356,5 +357,5 @@ def _read_poses(reader, topic: str, child_frame: str | None, p: Path):
     if not np.isfinite(x).all():
         i = int(np.argmax(~np.isfinite(x).all(axis=1)))
         raise DataError(f"{p}: {topic!r} message {i} has a NaN/inf position")
-    _check_magnitude(x, ["x", "y", "z"], topic, p, "position")
+    _check_magnitude(x, list(POSITION.columns), topic, p, "position")
     return x, np.asarray(t_head), np.asarray(t_log)

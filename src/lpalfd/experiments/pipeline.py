@@ -36,6 +36,7 @@ from lpalfd.experiments.setup import (
     teacher_demonstrations,
 )
 from lpalfd.kinematics.arm import Arm
+from lpalfd.taskspace import POSITION
 from lpalfd.transfer import defaults
 from lpalfd.transfer.chain import (
     MappingName,
@@ -121,7 +122,7 @@ class RouteResult:
 
 
 def _mean_dist(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
-    return float(np.mean(np.linalg.norm(a - b, axis=-1)))
+    return float(np.mean(POSITION.distance(a, b)))
 
 
 def _stack(letters: Letters) -> tuple[NDArray[np.float64], list[int]]:
@@ -330,7 +331,7 @@ def evaluate_mapping(
         raise DataError("no correspondences: the teacher reached none of the babbled samples")
     check_coverage(
         {f"{k} #{i}": p for k, v in teacher.points.items() for i, p in enumerate(v)},
-        corr.source[:, -3:],
+        POSITION.task_part(corr.source),
         tol=outside_tol,
         stacklevel=3,
     )

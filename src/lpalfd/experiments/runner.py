@@ -37,6 +37,7 @@ import numpy as np
 from lpalfd.exceptions import LpalfdError
 from lpalfd.experiments.pipeline import RouteResult
 from lpalfd.experiments.setup import Letters, TeacherDemos
+from lpalfd.taskspace import POSITION
 
 #: Label of every output made from the LASA shapes.
 LASA_LABEL = "LASA handwriting data, not the paper's 2Dletters"
@@ -300,7 +301,7 @@ def fig14_task(
         corr = setup.correspondences
         check_coverage(
             {f"{k} #{i}": p for k, v in teacher.points.items() for i, p in enumerate(v)},
-            corr.source[:, -3:],
+            POSITION.task_part(corr.source),
         )
         targets = setup.targets(teacher.points)
         up = _robot_up(setup, teacher)

@@ -37,6 +37,7 @@ from lpalfd.io.limits import (
     check_size,
     depth_guard,
 )
+from lpalfd.taskspace import POSITION
 
 __all__ = [
     "Table",
@@ -47,8 +48,8 @@ __all__ = [
     "write_csv",
 ]
 
-#: End-effector columns of a babbling file.
-XYZ = ("x", "y", "z")
+#: The end-effector columns of babbling and demonstration tables: the position space's.
+XYZ = POSITION.columns
 #: How many bad rows an error message lists before "...".
 _MAX_LISTED = 8
 #: Largest magnitude of a table value (metres, radians, seconds): beyond it a value is a
@@ -246,8 +247,10 @@ def _read_npz_table(p: Path, what: str, min_rows: int) -> Table:
         data += list(q.T)
     if "x" in arrays and arrays["x"].ndim == 2:
         x = _numeric(arrays.pop("x"), p, "x")
-        if x.shape[1] != 3:
-            raise DataError(f"{p}: 'x' must have 3 columns (x, y, z), got {x.shape}")
+        if x.shape[1] != POSITION.dim:
+            raise DataError(
+                f"{p}: 'x' must have {POSITION.dim} columns ({', '.join(XYZ)}), got {x.shape}"
+            )
         cols += list(XYZ)
         data += list(x.T)
     for k, v in arrays.items():
@@ -317,8 +320,8 @@ def read_babbling(
     """
     table = read_table(path, what="babbling", drop_invalid=drop_invalid)
     pos = list(position)
-    if len(pos) != 3:
-        raise DataError(f"position must name 3 columns (x, y, z), got {pos}")
+    if len(pos) != POSITION.dim:
+        raise DataError(f"position must name {POSITION.dim} columns ({', '.join(XYZ)}), got {pos}")
     expected = [*joints, *pos]
     missing = [c for c in expected if c not in table.columns]
     if missing:

@@ -31,6 +31,7 @@ from lpalfd._checks import as_float_array, as_points
 from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.base import IKResult, JointRangeMixin
 from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
+from lpalfd.taskspace import POSITION, TaskSpace
 
 __all__ = [
     "Arm",
@@ -209,6 +210,9 @@ class Arm(JointRangeMixin):
     returns ``n_joints + 1`` points: each active joint's origin (expressed in the base
     frame), then the tool point.
     """
+
+    #: What :meth:`fk` returns: the tool point's position (issue 27: one task-space type).
+    task_space: TaskSpace = POSITION
 
     def __init__(
         self,
@@ -405,6 +409,12 @@ class Arm(JointRangeMixin):
                 else:
                     rot = mcols[:, 2:5] + c * mcols[:, 5:8] + s * mcols[:, 8:11]
 
+    def fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tool points ``(N, 3)`` and Jacobians ``(N, 3, n)`` of valid postures ``(N, n)``,
+        without validation: the solver's inner call (:func:`~lpalfd.kinematics.solver.
+        solve_lm`), for callers that validated their input once."""
+        return self._fk_jac(q)
+
     def _fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Tool points (N, 3) and Jacobians (N, 3, n); no validation."""
         pts, axes = self._forward(q, True)
@@ -518,7 +528,7 @@ class Arm(JointRangeMixin):
             out of reach or not solved within ``max_iter``; ``q`` is then the best
             posture found.
         """
-        x = as_points(targets, "targets", 3)
+        x = as_points(targets, "targets", self.task_space.dim)
         m = x.shape[0]
         opt = self.lm_options(tol=tol, max_iter=max_iter, damping=damping, max_step=max_step)
         default = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
@@ -568,7 +578,7 @@ class Arm(JointRangeMixin):
         IKResult
             One row per path point.
         """
-        x = as_float_array(path, "path", ndim=2, n_cols=3)
+        x = self.task_space.check(path, "path")
         unknown = set(kw) - {"tol", "max_iter", "damping", "max_step"}
         if unknown:
             raise LpalfdError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")

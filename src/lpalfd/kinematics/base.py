@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array
 from lpalfd.exceptions import LpalfdError
+from lpalfd.taskspace import TaskSpace
 
 __all__ = ["IKResult", "JointRangeMixin", "KinematicModel"]
 
@@ -52,24 +53,27 @@ class IKResult:
 
 @runtime_checkable
 class KinematicModel(Protocol):
-    """Positional kinematics of a serial arm, batched over samples.
+    """Kinematics of a serial arm in its task space, batched over samples.
 
     Arrays are ``(n_samples, n_joints)`` joint angles (radians, or metres for prismatic
-    joints) and ``(n_samples, 3)`` tool-point positions (metres, base frame).
+    joints) and ``(n_samples, task_space.dim)`` task-space samples (for
+    :data:`lpalfd.taskspace.POSITION`, the only space today: tool-point positions in
+    metres, base frame).
     """
 
     name: str
+    task_space: TaskSpace
     joint_names: tuple[str, ...]
     n_joints: int
     lower: FloatArray
     upper: FloatArray
 
     def fk(self, q: ArrayLike) -> FloatArray:
-        """Tool-point positions ``(N, 3)`` of postures ``(N, n)``."""
+        """Task-space samples ``(N, task_space.dim)`` of postures ``(N, n)``."""
         ...
 
     def jacobian(self, q: ArrayLike) -> FloatArray:
-        """Positional Jacobians ``(N, 3, n)``."""
+        """Task-space Jacobians ``(N, task_space.dim, n)``."""
         ...
 
     def clip(self, q: ArrayLike) -> FloatArray:

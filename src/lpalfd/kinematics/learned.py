@@ -59,6 +59,7 @@ from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.arm import IKResult, warm_started_ik
 from lpalfd.kinematics.base import JointRangeMixin
 from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
+from lpalfd.taskspace import POSITION, TaskSpace
 
 __all__ = [
     "TRIG_MAX_JOINTS",
@@ -308,6 +309,8 @@ class BabbledArm(JointRangeMixin):
     """
 
     _RANGE = "babbled range"
+    #: What the babbling measured and :meth:`fk` estimates: the tool point's position.
+    task_space: TaskSpace = POSITION
 
     def __init__(
         self,
@@ -331,7 +334,7 @@ class BabbledArm(JointRangeMixin):
         n = qa.shape[1]
         if n < 1:
             raise LpalfdError("q must have at least one joint column")
-        xa = as_float_array(x, "x", ndim=2, n_cols=3)
+        xa = self.task_space.check(x, "x")
         if xa.shape[0] != qa.shape[0]:
             raise LpalfdError(f"q has {qa.shape[0]} rows but x has {xa.shape[0]}")
         if degree not in (1, 2) or isinstance(degree, bool):
@@ -457,6 +460,12 @@ class BabbledArm(JointRangeMixin):
         feats, d = trig_features(q, self._centre, jacobian=True)
         assert d is not None
         return feats @ self._coef, np.einsum("mjf,fd->mdj", d, self._coef)
+
+    def fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Estimated tool points ``(N, 3)`` and Jacobians ``(N, 3, n)`` of postures
+        ``(N, n)`` within the babbled ranges, without validation: the solver's inner call
+        (:func:`~lpalfd.kinematics.solver.solve_lm`, the refinement)."""
+        return self._fk_jac(q)
 
     def _fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         if not self.local:
@@ -602,7 +611,7 @@ class BabbledArm(JointRangeMixin):
             ``converged = residual <= max(tol, min_tol)``; residuals are with respect to
             the learned ``fk``.
         """
-        x = as_points(targets, "targets", 3)
+        x = as_points(targets, "targets", self.task_space.dim)
         m = x.shape[0]
         opt = self.lm_options(tol=tol, max_iter=max_iter, damping=damping, max_step=max_step)
         q = start_postures(q0, m, self.n_joints, self.home)
@@ -637,7 +646,7 @@ class BabbledArm(JointRangeMixin):
 
         ``**kw``: ``tol``, ``max_iter``, ``damping``, ``max_step`` as in :meth:`ik`.
         """
-        x = as_float_array(path, "path", ndim=2, n_cols=3)
+        x = self.task_space.check(path, "path")
         unknown = set(kw) - {"tol", "max_iter", "damping", "max_step"}
         if unknown:
             raise LpalfdError(f"unknown keyword argument(s) for ik_trajectory: {sorted(unknown)}")
@@ -653,7 +662,7 @@ class BabbledArm(JointRangeMixin):
         residual is at most ``max(tol, min_tol)`` (m). What the refinement of a transfer
         can reach, by the same model.
         """
-        x = as_points(targets, "targets", 3)
+        x = as_points(targets, "targets", self.task_space.dim)
         if not hasattr(self, "_x_tree"):
             self._x_tree = cKDTree(self.x_)
         _, idx = self._x_tree.query(x)
@@ -755,7 +764,7 @@ def learn_forward_model(
         Other :class:`BabbledArm` parameters (``home``, ``ridge``, ``kernel``, ``min_tol``).
     """
     qa = as_float_array(q, "q", ndim=2)
-    xa = as_float_array(x, "x", ndim=2, n_cols=3)
+    xa = POSITION.check(x, "x")
     n = qa.shape[1]
     m = qa.shape[0]
     if degree is None:
@@ -850,7 +859,7 @@ def find_outliers(
     chain is unchanged there.
     """
     qa = as_float_array(q, "q", ndim=2)
-    xa = as_float_array(x, "x", ndim=2, n_cols=3)
+    xa = POSITION.check(x, "x")
     m, n = qa.shape
     half = np.random.default_rng(random_state).permutation(m) % 2 == 0
     keep = np.ones(m, bool)

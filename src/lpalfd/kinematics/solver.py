@@ -1,9 +1,22 @@
-"""One batched Levenberg-Marquardt (damped least squares) position-IK solver.
+"""THE Levenberg-Marquardt solver of lpalfd: one driver, :func:`minimize_lm`, for every
+damped least-squares problem the package solves.
 
-:func:`solve_lm` serves every kinematic model: it only needs a function
-``fk_jac(q) -> (x (M, d), J (M, d, n))`` (tool points and their Jacobians for a batch of
-postures), the joint limits, the targets and one start posture per target. The extras
-the models need are options of :class:`LMOptions`:
+A problem (:class:`LMProblem`) is ``M`` independent rows of ``n`` bounded variables: it
+evaluates a merit (smaller is better) and the state its step needs at given rows, and
+computes the damped step from that state. The driver owns everything else: the start
+inside the bounds, the step cap, the clip into the bounds, the acceptance of a step
+only when it lowers the merit, the damping schedule, the nudges off a limit, the stop
+rules and the compaction of finished rows. Two problems use it:
+
+* :func:`solve_lm`, batched position IK for every kinematic model: it only needs a
+  function ``fk_jac(q) -> (x (M, d), J (M, d, n))`` (tool points and their Jacobians
+  for a batch of postures), the targets and one start posture per target; the merit is
+  the Euclidean task error;
+* the refinement of a whole joint trajectory on the learned forward model
+  (:mod:`lpalfd.transfer.refine`): one row of ``T x n`` variables, its merit the
+  refinement's cost, its step a banded solve.
+
+The extras the models need are options of :class:`LMOptions`:
 
 * ``max_nudges`` (analytic arms, :meth:`lpalfd.kinematics.arm.Arm.ik`): a target that
   stalls with joints at a limit is moved a little inward (the boundary singularity of a
@@ -11,26 +24,29 @@ the models need are options of :class:`LMOptions`:
 * ``check_every`` / ``min_progress`` (learned models,
   :meth:`lpalfd.kinematics.learned.BabbledArm.ik`): targets that improved by less than
   ``min_progress`` over ``check_every`` iterations are stopped (a target outside the
-  babbled workspace crawls along a range limit forever otherwise).
+  babbled workspace crawls along a range limit forever otherwise);
+* ``min_gain``, ``damping_min``, ``damping_stall``, ``on_singular`` (the refinement):
+  stop when an accepted step lowers the merit by less than a fraction, the damping's
+  floor and stall level, and a singular system raising the damping instead of failing.
 
 Each target starts from its own row of ``q0`` and is never restarted elsewhere: the start
 posture is how callers bias the solution toward a similar posture (paper Section 4.2,
 Fig. 8), so the solver must stay in that start's basin.
 
-The step is ``dq = (J^T J + lam I)^-1 J^T e``, computed as ``J^T (J J^T + lam I)^-1 e``
+The IK step is ``dq = (J^T J + lam I)^-1 J^T e``, computed as ``J^T (J J^T + lam I)^-1 e``
 (the same vector, by the push-through identity): a ``d x d`` solve (3 x 3 for a position
 task) instead of ``n x n``, which matters for 7-joint arms. Joints at a limit that the
 step pushes outward are frozen (their Jacobian columns zeroed) and the step re-solved, so
-the remaining joints still make progress. Per-target damping: x1/3 after an accepted
-step (floor 1e-12), x5 after a rejected one; a target whose damping exceeds 1e8 has
-stalled (a local minimum, or out of reach).
+the remaining joints still make progress. Per-row damping: x1/3 after an accepted
+step (floor ``damping_min``, 1e-12), x5 after a rejected one; a row whose damping exceeds
+``damping_stall`` (1e8) has stalled (a local minimum, or out of reach).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,14 +55,20 @@ from lpalfd._checks import as_float_array, check_positive
 from lpalfd.exceptions import DataError
 from lpalfd.kinematics.base import IKResult
 
-__all__ = ["FkJac", "LMOptions", "LMResult", "lm_step", "solve_lm", "start_postures"]
+__all__ = [
+    "FkJac",
+    "LMOptions",
+    "LMProblem",
+    "LMResult",
+    "lm_step",
+    "minimize_lm",
+    "solve_lm",
+    "start_postures",
+]
 
 FloatArray = NDArray[np.float64]
 #: ``fk_jac(q (M, n)) -> (x (M, d), J (M, d, n))``, no validation (the solver's inner call).
 FkJac = Callable[[FloatArray], tuple[FloatArray, FloatArray]]
-
-_LAM_MIN = 1e-12
-_LAM_STALL = 1e8
 
 
 @dataclass(frozen=True)
@@ -56,7 +78,8 @@ class LMOptions:
     Parameters
     ----------
     tol : float
-        Success threshold on the Euclidean task error (m).
+        Success threshold on the merit (for IK the Euclidean task error, m); 0: rows are
+        never finished by it.
     max_iter : int
         Maximum LM iterations.
     damping : float
@@ -74,6 +97,14 @@ class LMOptions:
         ``min_progress`` (a fraction) since the last check are stopped; 0: never.
     min_progress : float
         See ``check_every``.
+    damping_min, damping_stall : float
+        The damping's floor, and the level above which a row has stalled (stopped).
+    min_gain : float
+        A row whose accepted step lowered its merit by less than this fraction is
+        finished; 0: never.
+    on_singular : {"raise", "damp"}
+        When the problem's step meets a singular system: raise ``LinAlgError``, or
+        multiply the open rows' damping by 10 and try again (the iteration counts).
     """
 
     tol: float = 1e-6
@@ -84,9 +115,13 @@ class LMOptions:
     nudge: float = 0.05
     check_every: int = 0
     min_progress: float = 0.02
+    damping_min: float = 1e-12
+    damping_stall: float = 1e8
+    min_gain: float = 0.0
+    on_singular: Literal["raise", "damp"] = "raise"
 
     def __post_init__(self) -> None:
-        check_positive(self.tol, "tol")
+        check_positive(self.tol, "tol", allow_zero=True)
         check_positive(self.max_iter, "max_iter", integer=True)
         check_positive(self.damping, "damping")
         check_positive(self.max_step, "max_step")
@@ -94,6 +129,11 @@ class LMOptions:
         check_positive(self.nudge, "nudge")
         check_positive(self.check_every, "check_every", integer=True, allow_zero=True)
         check_positive(self.min_progress, "min_progress", allow_zero=True)
+        check_positive(self.damping_min, "damping_min")
+        check_positive(self.damping_stall, "damping_stall")
+        check_positive(self.min_gain, "min_gain", allow_zero=True)
+        if self.on_singular not in ("raise", "damp"):
+            raise DataError(f"on_singular must be 'raise' or 'damp', got {self.on_singular!r}")
 
 
 @dataclass(frozen=True)
@@ -102,7 +142,7 @@ class LMResult:
 
     ``damping`` (M,) is each target's damping factor when it stopped (its initial value
     for targets solved at the start); a trajectory solver can warm-start the next point's
-    damping with it.
+    damping with it. ``residual`` is the final merit (for IK the task error, m).
     """
 
     q: FloatArray
@@ -135,6 +175,194 @@ def lm_step(ja: FloatArray, e: FloatArray, lam: FloatArray) -> FloatArray:
     return np.linalg.solve(a, jt @ e[:, :, None])[:, :, 0]
 
 
+class LMProblem(Protocol):
+    """A damped least-squares problem of ``M`` independent rows for :func:`minimize_lm`.
+
+    ``state`` is a tuple of arrays whose first axis is the row (the driver keeps, selects
+    and overwrites rows of it); ``rows`` are indices of the problem's rows (None: all).
+    """
+
+    def evaluate(
+        self, q: FloatArray, rows: NDArray[np.intp] | None
+    ) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+        """Merit ``(m,)`` (smaller is better) and state at variables ``q`` ``(m, n)``."""
+        ...
+
+    # Optional: ``reset(q, rows)``, the evaluation after a nudge (default: evaluate).
+
+    def step(
+        self,
+        q: FloatArray,
+        state: tuple[FloatArray, ...],
+        lam: FloatArray,
+        lower: FloatArray,
+        upper: FloatArray,
+    ) -> FloatArray:
+        """The damped step ``(m, n)`` at ``q`` (variables at a bound that it would push
+        outward frozen); ``numpy.linalg.LinAlgError`` on a singular system."""
+        ...
+
+
+def minimize_lm(
+    problem: LMProblem,
+    q0: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    options: LMOptions | None = None,
+    *,
+    damping: FloatArray | None = None,
+    history: list[float] | None = None,
+) -> LMResult:
+    """Levenberg-Marquardt iterations of ``problem`` from ``q0``, within the bounds.
+
+    Parameters
+    ----------
+    problem : LMProblem
+    q0 : numpy.ndarray, shape (M, n)
+        Start (clipped into ``[lower, upper]`` here); not modified.
+    lower, upper : numpy.ndarray, shape (n,)
+    options : LMOptions, optional
+    damping : numpy.ndarray, shape (M,), optional
+        Per-row initial damping; default ``options.damping`` for all.
+    history : list, optional
+        With one row (``M = 1``): the merit at the start and after each accepted step
+        are appended to it.
+
+    Returns
+    -------
+    LMResult
+        ``converged``: merit ``<= tol``; ``q``: the best variables found.
+    """
+    opt = LMOptions() if options is None else options
+    tol, lo, hi = opt.tol, lower, upper
+    q = np.clip(q0, lo, hi)
+    m = q.shape[0]
+    if history is not None and m != 1:
+        raise DataError(f"history needs a problem of one row, got {m}")
+    res, state = problem.evaluate(q, None)
+    lam = np.full(m, opt.damping) if damping is None else np.array(damping, dtype=float)
+    idx = np.flatnonzero(res > tol)  # open rows
+    if idx.size == m:
+        # Nothing solved at the start (the usual case): views, no copies of the batch.
+        qa, sa, ra, la = q.copy(), state, res.copy(), lam.copy()
+    else:
+        qa, ra, la = q[idx], res[idx], lam[idx]
+        sa = tuple(v[idx] for v in state)
+    if history is not None:
+        history.append(float(res[0]))
+    na = np.zeros(idx.size, dtype=int) if opt.max_nudges else None  # nudges used
+    r_check = ra.copy() if opt.check_every else None  # merits at the last check
+    lam_min, lam_stall = opt.damping_min, opt.damping_stall
+    it = 0
+    while idx.size and it < opt.max_iter:
+        it += 1
+        try:
+            dq = problem.step(qa, sa, la, lo, hi)
+        except np.linalg.LinAlgError:
+            if opt.on_singular == "raise":
+                raise
+            la = la * 10.0
+            continue
+        big = np.max(np.abs(dq), axis=1)
+        if big.max() > opt.max_step:
+            dq *= np.minimum(1.0, opt.max_step / np.maximum(big, 1e-300))[:, None]
+        q_try = np.clip(qa + dq, lo, hi)
+        r_try, s_try = problem.evaluate(q_try, idx)
+        ok = r_try < ra
+        gain = (ra - r_try) / np.maximum(ra, 1e-300) if opt.min_gain else None
+        if ok.all():
+            qa, sa, ra = q_try, s_try, r_try
+            la = np.maximum(la / 3.0, lam_min)
+        else:
+            qa[ok], ra[ok] = q_try[ok], r_try[ok]
+            for v, v_try in zip(sa, s_try, strict=True):
+                v[ok] = v_try[ok]
+            la = np.where(ok, np.maximum(la / 3.0, lam_min), la * 5.0)
+        if history is not None and ok[0]:
+            history.append(float(ra[0]))
+        if na is not None:
+            stalled = (la > lam_stall) & (ra > tol)
+            if stalled.any():
+                # A stall with joints at a limit is often the boundary singularity of a
+                # straight elbow (limit 0). Nudge those joints a little inward and retry
+                # from there (a local move, not a restart: the start's branch is kept).
+                at_lim = (qa <= lo) | (qa >= hi)
+                nudge = np.flatnonzero(stalled & at_lim.any(axis=1) & (na < opt.max_nudges))
+                if nudge.size:
+                    step = np.minimum(opt.nudge, 0.05 * (hi - lo))
+                    qn = qa[nudge]
+                    qn = np.where(qn <= lo, lo + step, np.where(qn >= hi, hi - step, qn))
+                    rn, sn = getattr(problem, "reset", problem.evaluate)(qn, idx[nudge])
+                    qa[nudge], ra[nudge] = qn, rn
+                    for v, v_n in zip(sa, sn, strict=True):
+                        v[nudge] = v_n
+                    la[nudge] = opt.damping
+                    na[nudge] += 1
+        done = (ra <= tol) | (la > lam_stall)
+        if gain is not None:
+            done |= ok & (gain < opt.min_gain)
+        if r_check is not None and it % opt.check_every == 0:
+            # Stalled: less progress than min_progress since the last check.
+            done |= ra > (1.0 - opt.min_progress) * r_check
+            r_check = ra.copy()
+        if done.any():
+            # Write back and drop the finished rows (the loop only touches open ones).
+            d_idx = idx[done]
+            q[d_idx], res[d_idx], lam[d_idx] = qa[done], ra[done], la[done]
+            keep = ~done
+            idx, qa, ra, la = idx[keep], qa[keep], ra[keep], la[keep]
+            sa = tuple(v[keep] for v in sa)
+            if na is not None:
+                na = na[keep]
+            if r_check is not None:
+                r_check = r_check[keep]
+    if idx.size:
+        q[idx], res[idx], lam[idx] = qa, ra, la
+    return LMResult(q=q, residual=res, converged=res <= tol, n_iter=it, damping=lam)
+
+
+class _PointTargets:
+    """Position IK as an :class:`LMProblem`: row ``i`` reaches ``targets[i]``; the merit
+    is the Euclidean task error, the state ``(e, J)``."""
+
+    def __init__(self, fk_jac: FkJac, targets: FloatArray) -> None:
+        self.fk_jac, self.targets = fk_jac, targets
+
+    def evaluate(
+        self, q: FloatArray, rows: NDArray[np.intp] | None
+    ) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+        p, jac = self.fk_jac(q)
+        err = (self.targets if rows is None else self.targets[rows]) - p
+        return np.sqrt(np.einsum("ij,ij->i", err, err)), (err, jac)
+
+    def reset(
+        self, q: FloatArray, rows: NDArray[np.intp] | None
+    ) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+        """:meth:`evaluate` after a nudge; its norm is ``np.linalg.norm`` (which may
+        differ from the loop's in the last bit), as before the driver existed, so that
+        every result stays bitwise what lpalfd 0.2 computed."""
+        p, jac = self.fk_jac(q)
+        err = (self.targets if rows is None else self.targets[rows]) - p
+        return np.linalg.norm(err, axis=1), (err, jac)
+
+    def step(
+        self,
+        q: FloatArray,
+        state: tuple[FloatArray, ...],
+        lam: FloatArray,
+        lower: FloatArray,
+        upper: FloatArray,
+    ) -> FloatArray:
+        ea, ja = state
+        dq = lm_step(ja, ea, lam)
+        blocked = ((q <= lower) & (dq < 0)) | ((q >= upper) & (dq > 0))
+        rows = np.flatnonzero(blocked.any(axis=1))
+        if rows.size:
+            free = (~blocked[rows]).astype(float)
+            dq[rows] = lm_step(ja[rows] * free[:, None, :], ea[rows], lam[rows]) * free
+        return dq
+
+
 def solve_lm(
     fk_jac: FkJac,
     targets: FloatArray,
@@ -145,7 +373,7 @@ def solve_lm(
     *,
     damping: FloatArray | None = None,
 ) -> LMResult:
-    """Batched LM position IK on validated input.
+    """Batched LM position IK on validated input (:func:`minimize_lm` on the targets).
 
     Parameters
     ----------
@@ -165,90 +393,7 @@ def solve_lm(
         ``converged`` is False (with the residual reported) for targets that are out of
         reach or not solved within ``max_iter``; ``q`` is then the best posture found.
     """
-    opt = LMOptions() if options is None else options
-    tol, lo, hi = opt.tol, lower, upper
-    q = np.clip(q0, lo, hi)
-    m = q.shape[0]
-    p, jac = fk_jac(q)
-    err = targets - p
-    res = np.sqrt(np.einsum("ij,ij->i", err, err))
-    lam = np.full(m, opt.damping) if damping is None else np.array(damping, dtype=float)
-    idx = np.flatnonzero(res > tol)  # open targets
-    if idx.size == m:
-        # Nothing solved at the start (the usual case): views, no copies of the batch.
-        qa, ea, ra, ja, la = q.copy(), err, res.copy(), jac, lam.copy()
-    else:
-        qa, ea, ra, ja, la = q[idx], err[idx], res[idx], jac[idx], lam[idx]
-    xa = targets[idx]
-    na = np.zeros(idx.size, dtype=int) if opt.max_nudges else None  # nudges used
-    r_check = ra.copy() if opt.check_every else None  # residuals at the last check
-    it = 0
-    while idx.size and it < opt.max_iter:
-        it += 1
-        dq = lm_step(ja, ea, la)
-        blocked = ((qa <= lo) & (dq < 0)) | ((qa >= hi) & (dq > 0))
-        rows = np.flatnonzero(blocked.any(axis=1))
-        if rows.size:
-            free = (~blocked[rows]).astype(float)
-            dq[rows] = lm_step(ja[rows] * free[:, None, :], ea[rows], la[rows]) * free
-        big = np.max(np.abs(dq), axis=1)
-        if big.max() > opt.max_step:
-            dq *= np.minimum(1.0, opt.max_step / np.maximum(big, 1e-300))[:, None]
-        q_try = np.clip(qa + dq, lo, hi)
-        p_try, j_try = fk_jac(q_try)
-        e_try = xa - p_try
-        r_try = np.sqrt(np.einsum("ij,ij->i", e_try, e_try))
-        ok = r_try < ra
-        if ok.all():
-            qa, ea, ra, ja = q_try, e_try, r_try, j_try
-            la = np.maximum(la / 3.0, _LAM_MIN)
-        else:
-            qa[ok], ea[ok], ra[ok], ja[ok] = q_try[ok], e_try[ok], r_try[ok], j_try[ok]
-            la = np.where(ok, np.maximum(la / 3.0, _LAM_MIN), la * 5.0)
-        if na is not None:
-            stalled = (la > _LAM_STALL) & (ra > tol)
-            if stalled.any():
-                # A stall with joints at a limit is often the boundary singularity of a
-                # straight elbow (limit 0). Nudge those joints a little inward and retry
-                # from there (a local move, not a restart: the start's branch is kept).
-                at_lim = (qa <= lo) | (qa >= hi)
-                nudge = np.flatnonzero(stalled & at_lim.any(axis=1) & (na < opt.max_nudges))
-                if nudge.size:
-                    step = np.minimum(opt.nudge, 0.05 * (hi - lo))
-                    qn = qa[nudge]
-                    qn = np.where(qn <= lo, lo + step, np.where(qn >= hi, hi - step, qn))
-                    pn, jn = fk_jac(qn)
-                    qa[nudge], ja[nudge] = qn, jn
-                    ea[nudge] = xa[nudge] - pn
-                    ra[nudge] = np.linalg.norm(ea[nudge], axis=1)
-                    la[nudge] = opt.damping
-                    na[nudge] += 1
-        done = (ra <= tol) | (la > _LAM_STALL)
-        if r_check is not None and it % opt.check_every == 0:
-            # Stalled: less progress than min_progress since the last check.
-            done |= ra > (1.0 - opt.min_progress) * r_check
-            r_check = ra.copy()
-        if done.any():
-            # Write back and drop the finished targets (the loop only touches open ones).
-            d_idx = idx[done]
-            q[d_idx], res[d_idx], lam[d_idx] = qa[done], ra[done], la[done]
-            keep = ~done
-            idx, qa, ea, ra, ja, la, xa = (
-                idx[keep],
-                qa[keep],
-                ea[keep],
-                ra[keep],
-                ja[keep],
-                la[keep],
-                xa[keep],
-            )
-            if na is not None:
-                na = na[keep]
-            if r_check is not None:
-                r_check = r_check[keep]
-    if idx.size:
-        q[idx], res[idx], lam[idx] = qa, ra, la
-    return LMResult(q=q, residual=res, converged=res <= tol, n_iter=it, damping=lam)
+    return minimize_lm(_PointTargets(fk_jac, targets), q0, lower, upper, options, damping=damping)
 
 
 def start_postures(q0: Any, m: int, n: int, default: FloatArray) -> FloatArray:

@@ -22,6 +22,7 @@ from lpalfd._checks import as_float_array
 from lpalfd.correspondence.coverage import PLAN_ADVICE
 from lpalfd.exceptions import ConfigError, DataError
 from lpalfd.skills.timing import LimitCheck, joint_derivatives, respect_limits
+from lpalfd.taskspace import POSITION
 from lpalfd.transfer.model import TransferModel
 from lpalfd.transfer.skill import Skill
 
@@ -48,8 +49,8 @@ def goal_from_xyz(
     """
     if frame not in _FRAMES:
         raise ConfigError(f"frame must be one of {_FRAMES}, got {frame!r}")
-    p = as_float_array(xyz, "goal xyz", ndim=1, n_cols=3)
-    target = p if frame == "robot" else skill.alignment[:3, :3] @ p + skill.alignment[:3, 3]
+    p = POSITION.check_one(xyz, "goal xyz")
+    target = p if frame == "robot" else POSITION.transform(skill.alignment, p)
     forward = model.forward_model()
     if forward is None:
         raise DataError("the model holds no babbled joints: a task-space goal needs them")

@@ -89,8 +89,11 @@ def trace(
     joint paths); the first point starts from ``q_start`` (``(n,)`` or ``(K, n)``).
     """
     p = as_float_array(paths, "paths", ndim=3)
-    if p.shape[2] != 3:
-        raise ConfigError(f"paths must have shape (K, T, 3), got {p.shape}")
+    if p.shape[2] != arm.task_space.dim:
+        raise ConfigError(
+            f"paths must have shape (K, T, {arm.task_space.dim}) "
+            f"({arm.task_space.name}: {', '.join(arm.task_space.columns)}), got {p.shape}"
+        )
     q0 = as_float_array(q_start, "q_start")
     q, res, conv, _ = warm_started_ik(arm, p, q0, tol=tol, max_iter=max_iter)
     return TraceResult(q, res, conv)

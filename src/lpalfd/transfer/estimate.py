@@ -121,7 +121,7 @@ def _check_path(
     model: BabbledArm, q: ArrayLike, target: ArrayLike
 ) -> tuple[FloatArray, FloatArray]:
     qa = as_float_array(q, "q", ndim=2, n_cols=model.n_joints, min_rows=1)
-    ta = as_float_array(target, "target", ndim=2, n_cols=3, min_rows=1)
+    ta = model.task_space.check(target, "target")
     if qa.shape[0] != ta.shape[0]:
         raise DataError(
             f"q has {qa.shape[0]} samples but target has {ta.shape[0]}: one target point per "
@@ -162,7 +162,7 @@ def estimate_error(
     qc = model.clip(qa)
     clipped = np.any(qc != qa, axis=1)
     x, _, unc = model.predict(qc)
-    res = np.linalg.norm(x - ta, axis=1)
+    res = model.task_space.distance(x, ta)
     # The model's error adds to its residual in quadrature (independent directions): it
     # dominates after a refinement on the same model, where the residual is near 0.
     err = np.hypot(res, unc)

@@ -34,6 +34,7 @@ from lpalfd.io.archive import (
 )
 from lpalfd.io.tables import Demo
 from lpalfd.kinematics.learned import BabbledArm, learn_forward_model
+from lpalfd.taskspace import POSITION
 from lpalfd.transfer import defaults
 from lpalfd.transfer.chain import align_and_correspond, coverage, make_mapping, trace
 from lpalfd.transfer.refine import DEFAULT_REACH_TOL as REACH_TOL
@@ -331,7 +332,7 @@ class TransferModel:
                 robot_home=np.asarray(arrays["robot_home"], float).reshape(n),
                 alignment=AffineTransform(np.asarray(arrays["T_R_H"], float)),
                 lpa=lpa,
-                workspace=np.asarray(arrays["workspace"], float).reshape(-1, 3),
+                workspace=np.asarray(arrays["workspace"], float).reshape(-1, POSITION.dim),
                 babble_q=np.asarray(arrays["babble_q"], float).reshape(-1, n)
                 if "babble_q" in arrays
                 else None,
@@ -351,8 +352,8 @@ class TransferModel:
             raise
         except (KeyError, TypeError, ValueError) as exc:
             raise FileFormatError(f"{bad}: inconsistent content ({exc})") from None
-        d_s = model.teacher_home.size + 3
-        if lpa.n_features_in_ != d_s or lpa.n_targets_ != n + 3:
+        d_s = POSITION.width(model.teacher_home.size)
+        if lpa.n_features_in_ != d_s or lpa.n_targets_ != POSITION.width(n):
             raise FileFormatError(f"{bad}: the LPA shapes do not match the joints")
         _check_loaded(model, str(p))
         return model
@@ -599,7 +600,7 @@ def fit_transfer_model(
     spec = teacher or TeacherSpec()
     n_r = len(joints)
     q = as_float_array(babble_q, "babble_q", ndim=2, n_cols=n_r)
-    x = as_float_array(babble_x, "babble_x", ndim=2, n_cols=3)
+    x = POSITION.check(babble_x, "babble_x")
     if q.shape[0] != x.shape[0]:
         raise DataError(f"babble_q has {q.shape[0]} rows but babble_x has {x.shape[0]}")
     if not demos:
@@ -731,8 +732,8 @@ def fit_transfer_model(
         pred = lpa.predict(corr.source[test])
         # where the babbling says the predicted joints take the robot, vs the held-out
         # sample's measured position
-        err = np.linalg.norm(
-            forward_ho.fk(robot_q_clip(pred[:, :n_r], q)) - corr.target[test, n_r:], axis=1
+        err = forward_ho.task_space.distance(
+            forward_ho.fk(robot_q_clip(pred[:, :n_r], q)), corr.target[test, n_r:]
         )
         jerr = pred[:, :n_r] - corr.target[test, :n_r]
         holdout = {

@@ -236,7 +236,7 @@ def plan_babbling(
     # model extrapolates, errors accumulate sample to sample (median guess 1.9-3.6 rad
     # from the babbling on a dance and a tennis serve, against 0.1-0.6 from the LPA)
     opt = LMOptions(tol=1e-3, max_iter=30, damping=1e-3, max_step=0.1)
-    guess = solve_lm(forward._fk_jac, seeds_x, np.clip(seeds_q, lo, hi), lo, hi, opt).q
+    guess = solve_lm(forward.fk_jac, seeds_x, np.clip(seeds_q, lo, hi), lo, hi, opt).q
     tree = cKDTree(forward.q_)
     dist = tree.query(guess)[0]
     sigma = np.clip(spread + EXTRAPOLATION_GAIN * dist, spread, max(MAX_SPREAD, spread))

@@ -20,7 +20,8 @@ decides the redundant directions (4 joints for a 3-D target). ``beta``
 not damped). Solved by Levenberg-Marquardt on the whole trajectory at once: the normal
 equations are banded (bandwidth ``n``), solved by :func:`scipy.linalg.solveh_banded`,
 with the joints clipped into the babbled ranges after each step and steps accepted only
-when they lower the cost.
+when they lower the cost: one row of the package's one Levenberg-Marquardt driver,
+:func:`lpalfd.kinematics.solver.minimize_lm`, whose step is that banded solve.
 
 This is not in the paper (which reports the LPA mapping as is); it is on by default in
 the chain and can be switched off there (the paper's variant).
@@ -44,7 +45,7 @@ from lpalfd.correspondence.coverage import PLAN_ADVICE
 from lpalfd.exceptions import DataError
 from lpalfd.kinematics.base import IKResult
 from lpalfd.kinematics.learned import BabbledArm
-from lpalfd.kinematics.solver import solve_lm
+from lpalfd.kinematics.solver import LMOptions, minimize_lm, solve_lm
 from lpalfd.transfer.estimate import DEFAULT_MAX_DISTANCE, ErrorEstimate, estimate_error
 
 __all__ = [
@@ -210,7 +211,7 @@ def refine_trajectory(
     """
     t0 = time.perf_counter()
     qa = as_float_array(q_init, "q_init", ndim=2, n_cols=model.n_joints, min_rows=1)
-    ya = as_float_array(target, "target", ndim=2, n_cols=3, min_rows=1)
+    ya = model.task_space.check(target, "target")
     if qa.shape[0] != ya.shape[0]:
         raise DataError(
             f"q_init has {qa.shape[0]} samples but target has {ya.shape[0]}: one target point "
@@ -267,6 +268,58 @@ def refine_trajectory(
     )
 
 
+class _Trajectory:
+    """The refinement as one row of :func:`~lpalfd.kinematics.solver.minimize_lm`: the
+    variables are the whole trajectory ``(T x n)``, the merit its cost, the state the
+    learned model's tool points and Jacobians, the step the banded solve of the normal
+    equations (the prior and the smoothness couple consecutive samples)."""
+
+    def __init__(
+        self, model: BabbledArm, q0: FloatArray, ya: FloatArray, alpha2: float, beta2: float
+    ) -> None:
+        self.model, self.q0, self.ya, self.alpha2, self.beta2 = model, q0, ya, alpha2, beta2
+        self.shape = q0.shape
+
+    def cost(self, q: FloatArray, x: FloatArray) -> float:
+        dq = q - self.q0
+        c = float(np.sum((x - self.ya) ** 2) + self.alpha2 * np.sum(dq**2))
+        return c + self.beta2 * float(np.sum(np.diff(dq, axis=0) ** 2))
+
+    def evaluate(
+        self, q: FloatArray, rows: NDArray[np.intp] | None
+    ) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+        qt = q.reshape(self.shape)
+        x, jac = self.model.fk_jac(qt)
+        return np.array([self.cost(qt, x)]), (x[None], jac[None])
+
+    def step(
+        self,
+        q: FloatArray,
+        state: tuple[FloatArray, ...],
+        lam: FloatArray,
+        lower: FloatArray,
+        upper: FloatArray,
+    ) -> FloatArray:
+        t_n, n = self.shape
+        qt = q.reshape(self.shape)
+        x, jac = state[0][0], state[1][0]
+        dq = qt - self.q0
+        grad = (
+            np.einsum("tki,tk->ti", jac, x - self.ya)
+            + self.alpha2 * dq
+            + self.beta2 * _smooth_grad(dq)
+        )
+        # Joints at a range limit pushed outward are frozen for this step (projected LM).
+        lo, hi = lower.reshape(self.shape), upper.reshape(self.shape)
+        blocked = ((qt <= lo) & (grad > 0)) | ((qt >= hi) & (grad < 0))
+        jb = jac * (~blocked)[:, None, :]
+        ab = _banded_system(jb, self.alpha2, self.beta2, float(lam[0]))
+        rhs = np.where(blocked, 0.0, -grad).reshape(-1)
+        step = solveh_banded(ab, rhs, lower=False).reshape(t_n, n)
+        step[blocked] = 0.0
+        return step.reshape(1, -1)
+
+
 def _levenberg_marquardt(
     model: BabbledArm,
     q_start: FloatArray,
@@ -280,53 +333,30 @@ def _levenberg_marquardt(
     rtol: float,
     max_step: float,
 ) -> tuple[FloatArray, int, list[float]]:
-    """The refinement's LM iterations from ``q_start`` (the prior stays ``q0``)."""
+    """The refinement's LM iterations from ``q_start`` (the prior stays ``q0``), on the
+    one solver: damping 1e-4 at the start, floor 1e-9, stop at 1e4 or when an accepted
+    step gains less than ``rtol``; a singular system raises the damping."""
     t_n, n = q0.shape
-
-    def cost_of(q: FloatArray, x: FloatArray) -> float:
-        dq = q - q0
-        c = float(np.sum((x - ya) ** 2) + alpha2 * np.sum(dq**2))
-        return c + beta2 * float(np.sum(np.diff(dq, axis=0) ** 2))
-
-    q = q_start.copy()
-    x, jac = model._fk_jac(q)
-    cost = cost_of(q, x)
-    costs = [cost]
-    lam = 1e-4
-    it = 0
-    while it < max_iter:
-        it += 1
-        dq = q - q0
-        grad = np.einsum("tki,tk->ti", jac, x - ya) + alpha2 * dq + beta2 * _smooth_grad(dq)
-        # Joints at a range limit pushed outward are frozen for this step (projected LM).
-        blocked = ((q <= lo) & (grad > 0)) | ((q >= hi) & (grad < 0))
-        jb = jac * (~blocked)[:, None, :]
-        ab = _banded_system(jb, alpha2, beta2, lam)
-        rhs = np.where(blocked, 0.0, -grad).reshape(-1)
-        try:
-            step = solveh_banded(ab, rhs, lower=False).reshape(t_n, n)
-        except np.linalg.LinAlgError:
-            lam *= 10.0
-            continue
-        step[blocked] = 0.0
-        big = float(np.max(np.abs(step))) if step.size else 0.0
-        if big > max_step:
-            step *= max_step / big
-        q_try = np.clip(q + step, lo, hi)
-        x_try, j_try = model._fk_jac(q_try)
-        c_try = cost_of(q_try, x_try)
-        if c_try < cost:
-            gain = (cost - c_try) / max(cost, 1e-300)
-            q, x, jac, cost = q_try, x_try, j_try, c_try
-            costs.append(cost)
-            lam = max(lam / 3.0, 1e-9)
-            if gain < rtol:
-                break
-        else:
-            lam *= 5.0
-            if lam > 1e4:
-                break
-    return q, it, costs
+    opt = LMOptions(
+        tol=0.0,
+        max_iter=max_iter,
+        damping=1e-4,
+        max_step=max_step,
+        damping_min=1e-9,
+        damping_stall=1e4,
+        min_gain=rtol,
+        on_singular="damp",
+    )
+    costs: list[float] = []
+    res = minimize_lm(
+        _Trajectory(model, q0, ya, alpha2, beta2),
+        q_start.reshape(1, -1),
+        np.tile(lo, t_n),
+        np.tile(hi, t_n),
+        opt,
+        history=costs,
+    )
+    return res.q.reshape(t_n, n), res.n_iter, costs
 
 
 def refine_warnings(result: RefineResult, *, name: str = "demonstration") -> list[str]:
@@ -413,7 +443,7 @@ def continuity_repair(
         Jumps that remain.
     """
     qa = as_float_array(q, "q", ndim=2, n_cols=model.n_joints)
-    ya = as_float_array(target, "target", ndim=2, n_cols=3)
+    ya = model.task_space.check(target, "target")
     if qa.shape[0] < 3:
         return qa.copy(), 0, 0
     step, limit = _steps(qa)
@@ -421,13 +451,13 @@ def continuity_repair(
         return qa.copy(), 0, 0
     lo, hi = _bounds(model, lower, upper, qa.shape[1])
     opt = model.lm_options(tol=tol, max_iter=100, max_step=max(limit / 2, 0.05))
-    res_refined = np.linalg.norm(model.fk(np.clip(qa, lo, hi)) - ya, axis=1)
+    res_refined = model.task_space.distance(model.fk(np.clip(qa, lo, hi)), ya)
     out = qa.copy()
     n_repaired = 0
     for t in range(1, qa.shape[0]):
         if np.abs(qa[t] - out[t - 1]).max() <= limit:
             continue  # the refined sample follows on: keep it (the LPA's posture)
-        sol = solve_lm(model._fk_jac, ya[t : t + 1], out[t - 1 : t], lo, hi, opt)
+        sol = solve_lm(model.fk_jac, ya[t : t + 1], out[t - 1 : t], lo, hi, opt)
         cand = sol.q[0]
         miss = float(sol.residual[0])
         if miss <= max(tol, res_refined[t]) and np.abs(cand - out[t - 1]).max() <= limit:
@@ -466,6 +496,6 @@ def learned_ik_baseline(
     IKResult
         ``q`` (T, n), ``residual`` (T,) on the learned model.
     """
-    ya = as_float_array(target, "target", ndim=2, n_cols=3, min_rows=1)
+    ya = model.task_space.check(target, "target")
     home = as_float_array(q_home, "q_home", ndim=1, n_cols=model.n_joints)
     return model.ik_trajectory(ya, model.clip(home), tol=tol, max_iter=max_iter)

@@ -33,6 +33,7 @@ from lpalfd.io.atomic import atomic_write
 from lpalfd.io.limits import rollout_samples
 from lpalfd.io.tables import Demo
 from lpalfd.skills.dmp import DMP
+from lpalfd.taskspace import POSITION
 from lpalfd.transfer.chain import check_coverage, fit_dmp, map_trajectories
 from lpalfd.transfer.model import TransferModel, demo_points, teacher_trajectory
 
@@ -89,7 +90,7 @@ class SkillDemo:
             n = t.size
             joints = as_float_array(d["joints"], f"{w} joints", ndim=2, n_cols=n_joints)
             paths = {
-                k: as_float_array(d[k], f"{w} {k}", ndim=2, n_cols=3)
+                k: POSITION.check(d[k], f"{w} {k}")
                 for k in ("robot_path", "target_path", "demo_path")
             }
         except KeyError as exc:
@@ -709,7 +710,7 @@ def _check_rollout(skill: Skill, forward: Any, *, warn: bool) -> None:
     first.extra["dmp_n_basis"] = int(skill.dmp.n_basis)
     if forward is None:
         return
-    d = np.linalg.norm(forward.fk(q[:n]) - forward.fk(first.joints[:n]), axis=1)
+    d = forward.task_space.distance(forward.fk(q[:n]), forward.fk(first.joints[:n]))
     first.extra["rollout_vs_transfer_m"] = float(d.mean())
     first.extra["rollout_vs_transfer_max_m"] = float(d.max())
     if warn and (d.mean() > ROLLOUT_TOLERANCE or d.max() > 5 * ROLLOUT_TOLERANCE):

@@ -28,7 +28,7 @@ class _TaskScorer:
         pred = estimator.predict(x)
         # where the learned model puts the predicted joints vs the measured position
         q = np.clip(pred[:, : self.n], self.forward.lower, self.forward.upper)
-        err = np.linalg.norm(self.forward.fk(q) - y[:, self.n :], axis=1)
+        err = self.forward.task_space.distance(self.forward.fk(q), y[:, self.n :])
         return -float(np.sqrt(np.mean(err**2)))
 
 
@@ -76,7 +76,11 @@ def tune_lpa(
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             scores = -cross_val_score(
-                est, source, target, cv=folds, scoring=_TaskScorer(forward, target.shape[1] - 3)
+                est,
+                source,
+                target,
+                cv=folds,
+                scoring=_TaskScorer(forward, forward.task_space.n_joints(target.shape[1])),
             )
         results.append(
             {**params, "cv_rmse_m": float(scores.mean()), "cv_rmse_std_m": float(scores.std())}
