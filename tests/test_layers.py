@@ -16,7 +16,7 @@ RANKS = {
     "exceptions": 0,
     "_checks": 1,
     "_lazy": 1,
-    "taskspace": 1.5,  # lpalfd/taskspace.py: above _checks, below every subpackage
+    "taskspace": 1.5,  # lpalfd/taskspace/: above _checks, below every other subpackage
     "io": 2,
     "kinematics": 3,
     "alignment": 3,

@@ -318,6 +318,8 @@ class Arm(JointRangeMixin):
         acc = acc @ tip
         t_tool = acc[:3, :3] @ tool + acc[:3, 3]
         self._t_tool = t_tool
+        self._tip_rot = acc[:3, :3].copy()  # the tool frame's orientation in the last joint's
+        self._axes = tuple(j.axis for j in act)
         self._kinds = tuple(j.kind for j in act)
         self._origins = origins
 
@@ -447,6 +449,42 @@ class Arm(JointRangeMixin):
         arr, single = self._as_q(q, "q")
         tool = np.ascontiguousarray(self._forward(arr, False)[0][-1].T)
         return tool[0] if single else tool
+
+    def fk_pose(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """The tool frame in the base frame: its point and its orientation.
+
+        The tool point equals :meth:`fk` (to round-off); the orientation is that of the
+        tip link (``tool_offset`` only moves the point). Plain 4x4 chaining per joint
+        (Rodrigues' formula): for pose tasks (issue 27), not on the position chain's hot
+        path.
+
+        Parameters
+        ----------
+        q : array_like, shape (N, n) or (n,)
+
+        Returns
+        -------
+        position : numpy.ndarray, shape (N, 3) (or (3,))
+        rotation : numpy.ndarray, shape (N, 3, 3) (or (3, 3))
+            Columns: the tip frame's axes in the base frame.
+        """
+        arr, single = self._as_q(q, "q")
+        m = arr.shape[0]
+        rot = np.broadcast_to(np.eye(3), (m, 3, 3)).copy()
+        pos = np.zeros((m, 3))
+        for i, (o, a, kind) in enumerate(zip(self._origins, self._axes, self._kinds, strict=True)):
+            pos = pos + rot @ o[:3, 3]
+            rot = rot @ o[:3, :3]
+            qi = arr[:, i]
+            if kind == "prismatic":
+                pos = pos + (rot @ a) * qi[:, None]
+            else:
+                k = _skew(a)
+                s, c = np.sin(qi)[:, None, None], np.cos(qi)[:, None, None]
+                rot = rot @ (np.eye(3) + s * k + (1.0 - c) * (k @ k))
+        pos = pos + rot @ self._t_tool
+        rot = rot @ self._tip_rot
+        return (pos[0], rot[0]) if single else (pos, rot)
 
     def link_positions(self, q: ArrayLike) -> FloatArray:
         """Origins of the active joints, then the tool point, in the base frame.

@@ -15,11 +15,8 @@ asks one :class:`TaskSpace` what the sample is, instead of assuming three column
 * :meth:`~TaskSpace.transform`: how an alignment transform (a homogeneous matrix, e.g.
   ``T_R^H``) acts on samples.
 
-Only :data:`POSITION` exists today; a pose space (position plus orientation features)
-is the next step of issue 27 and slots in as a second subclass, so that no layer has
-to learn a new shape.
-
-This module sits just above :mod:`lpalfd._checks`: every layer may use it.
+:data:`POSITION` is the default and the paper's; :class:`lpalfd.taskspace.pose.PoseSpace`
+(position plus orientation features) is the second subclass (issue 27, step 2).
 """
 
 from __future__ import annotations
@@ -157,8 +154,16 @@ POSITION: TaskSpace = PositionSpace()
 _SPACES: dict[str, TaskSpace] = {POSITION.name: POSITION}
 
 
+def _known() -> dict[str, TaskSpace]:
+    from lpalfd.taskspace.pose import PoseSpace  # the pose spaces build on this module
+    from lpalfd.taskspace.rotations import ROTATION_FORMS
+
+    return {**_SPACES, **{f"pose-{f}": PoseSpace(f) for f in ROTATION_FORMS}}
+
+
 def task_space(name: str | TaskSpace) -> TaskSpace:
-    """The task space called ``name`` (a :class:`TaskSpace` is returned as is).
+    """The task space called ``name`` (``"position"``, ``"pose-6d"``, ``"pose-quat"``,
+    ...; a :class:`TaskSpace` is returned as is).
 
     Raises
     ------
@@ -167,9 +172,10 @@ def task_space(name: str | TaskSpace) -> TaskSpace:
     """
     if isinstance(name, TaskSpace):
         return name
+    known = _known()
     try:
-        return _SPACES[str(name)]
+        return known[str(name)]
     except KeyError:
         raise ConfigError(
-            f"unknown task space {name!r}; choose one of: {', '.join(sorted(_SPACES))}"
+            f"unknown task space {name!r}; choose one of: {', '.join(known)}"
         ) from None

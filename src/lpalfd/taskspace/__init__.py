@@ -1,0 +1,25 @@
+"""What a task-space sample is (issue 27): :class:`TaskSpace`, its spaces and rotation
+features.
+
+* :mod:`.base`: the :class:`TaskSpace` contract, :data:`POSITION` and :func:`task_space`;
+* :mod:`.rotations`: rotation matrices <-> feature vectors (``6d``, ``matrix``,
+  ``rotvec``, ``quat``);
+* :mod:`.pose`: :class:`PoseSpace`, position plus orientation features.
+
+This package sits just above :mod:`lpalfd._checks`: every layer may use it.
+"""
+
+from lpalfd.taskspace.base import POSITION, PositionSpace, TaskSpace, task_space
+from lpalfd.taskspace.pose import PoseSpace
+from lpalfd.taskspace.rotations import ROTATION_FORMS, from_features, to_features
+
+__all__ = [
+    "POSITION",
+    "ROTATION_FORMS",
+    "PoseSpace",
+    "PositionSpace",
+    "TaskSpace",
+    "from_features",
+    "task_space",
+    "to_features",
+]

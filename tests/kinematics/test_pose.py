@@ -1,0 +1,109 @@
+"""The tool frame's orientation (issue 27): :meth:`Arm.fk_pose` against pinocchio."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lpalfd.kinematics.arm import Arm, JointSpec, transform_from_xyz_rpy
+from lpalfd.kinematics.registry import load_arm
+
+pin = pytest.importorskip("pinocchio")
+
+
+def _random_q(arm: Arm, n: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(arm.lower, arm.upper, size=(n, arm.n_joints))
+
+
+def _pin_frames(model, frame: str, base: str, joint_names, q_rows):
+    data = model.createData()
+    fid, bid = model.getFrameId(frame), model.getFrameId(base)
+    idx = [model.joints[model.getJointId(j)].idx_q for j in joint_names]
+    q = pin.neutral(model)
+    pos, rot = np.empty((len(q_rows), 3)), np.empty((len(q_rows), 3, 3))
+    for k, row in enumerate(q_rows):  # the oracle is per configuration by design
+        q[idx] = row
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        m = data.oMf[bid].inverse() * data.oMf[fid]
+        pos[k], rot[k] = m.translation, m.rotation
+    return pos, rot
+
+
+def test_pr2_tool_frame_matches_pinocchio(shared_dir) -> None:
+    urdf = shared_dir / "robots/reference/pr2/pr2.urdf"
+    if not urdf.exists():
+        pytest.skip("needs ../shared")
+    arm = load_arm("pr2")
+    model = pin.buildModelFromUrdf(str(urdf))
+    q = _random_q(arm, 500, seed=3)
+    p_ref, r_ref = _pin_frames(model, arm.tip_link, arm.base_link, arm.joint_names, q)
+    pos, rot = arm.fk_pose(q)
+    assert np.max(np.abs(pos - p_ref)) < 1e-9
+    assert np.max(np.abs(rot - r_ref)) < 1e-9
+
+
+def test_public_arm_tool_frames_match_pinocchio() -> None:
+    """Panda and UR5 (``example-robot-data``, the bench extra), 4 active joints."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+    public_arms = pytest.importorskip("public_arms")
+    try:
+        public_arms.robots_dir()
+    except Exception:  # the bench extra (example-robot-data) is not installed
+        pytest.skip("needs example-robot-data (the bench extra)")
+    for name in ("panda", "ur5"):
+        spec = public_arms.ARMS[name]
+        arm = spec.load()
+        model = pin.buildModelFromUrdf(spec.path)
+        data = model.createData()
+        q_full = pin.neutral(model)
+        for j, v in arm.fixed_positions.items():
+            if model.existJointName(j):
+                q_full[model.joints[model.getJointId(j)].idx_q] = v
+        idx = [model.joints[model.getJointId(j)].idx_q for j in arm.joint_names]
+        fid, bid = model.getFrameId(spec.tip_link), model.getFrameId(spec.base_link)
+        q = _random_q(arm, 200, seed=4)
+        pos, rot = arm.fk_pose(q)
+        for k, row in enumerate(q):
+            q_full[idx] = row
+            pin.forwardKinematics(model, data, q_full)
+            pin.updateFramePlacements(model, data)
+            m = data.oMf[bid].inverse() * data.oMf[fid]
+            assert np.max(np.abs(pos[k] - m.translation)) < 1e-9, name
+            assert np.max(np.abs(rot[k] - m.rotation)) < 1e-9, name
+
+
+def test_pose_agrees_with_position_chain_and_is_a_rotation() -> None:
+    joints = [
+        JointSpec("rz", transform_from_xyz_rpy([0, 0, 0.1], [0.1, 0.2, 0.3]), [0, 0, 1]),
+        JointSpec("slide", transform_from_xyz_rpy([0.2, 0, 0]), [1, 1, 0], "prismatic", 0, 0.5),
+        JointSpec("ry", transform_from_xyz_rpy([0.3, 0, 0]), [0, 1, 0]),
+    ]
+    tip = transform_from_xyz_rpy([0.05, 0.0, 0.0], [0.4, -0.2, 0.9])
+    arm = Arm(joints, tip_transform=tip, tool_offset=[0.1, 0.0, 0.05])
+    q = _random_q(arm, 300, seed=5)
+    pos, rot = arm.fk_pose(q)
+    np.testing.assert_allclose(pos, arm.fk(q), atol=1e-14)
+    np.testing.assert_allclose(
+        rot @ np.swapaxes(rot, 1, 2), np.broadcast_to(np.eye(3), rot.shape), atol=1e-12
+    )
+    np.testing.assert_allclose(np.linalg.det(rot), 1.0, atol=1e-12)
+    # One posture by hand: the chain of 4x4 transforms.
+    t = np.eye(4)
+    for j, v in zip(joints, q[7], strict=True):
+        move = np.eye(4)
+        if j.kind == "prismatic":
+            move[:3, 3] = j.axis * v
+        else:
+            k = np.array(
+                [[0, -j.axis[2], j.axis[1]], [j.axis[2], 0, -j.axis[0]], [-j.axis[1], j.axis[0], 0]]
+            )
+            move[:3, :3] = np.eye(3) + np.sin(v) * k + (1 - np.cos(v)) * (k @ k)
+        t = t @ j.origin @ move
+    t = t @ tip
+    np.testing.assert_allclose(rot[7], t[:3, :3], atol=1e-14)
+    p1, r1 = arm.fk_pose(q[7])
+    assert p1.shape == (3,) and r1.shape == (3, 3)
