@@ -107,3 +107,72 @@ def test_pose_agrees_with_position_chain_and_is_a_rotation() -> None:
     np.testing.assert_allclose(rot[7], t[:3, :3], atol=1e-14)
     p1, r1 = arm.fk_pose(q[7])
     assert p1.shape == (3,) and r1.shape == (3, 3)
+
+
+def _chain7() -> Arm:
+    """A 7-joint arm shaped like a Panda (shoulder 3, elbow 1, wrist 3), no URDF needed."""
+    t = transform_from_xyz_rpy
+    joints = [
+        JointSpec("j1", t([0, 0, 0.33]), [0, 0, 1], lower=-2.9, upper=2.9),
+        JointSpec("j2", t([0, 0, 0], [-1.5708, 0, 0]), [0, 0, 1], lower=-1.76, upper=1.76),
+        JointSpec("j3", t([0, -0.316, 0], [1.5708, 0, 0]), [0, 0, 1], lower=-2.9, upper=2.9),
+        JointSpec("j4", t([0.0825, 0, 0], [1.5708, 0, 0]), [0, 0, 1], lower=-3.07, upper=-0.07),
+        JointSpec("j5", t([-0.0825, 0.384, 0], [-1.5708, 0, 0]), [0, 0, 1], lower=-2.9, upper=2.9),
+        JointSpec("j6", t([0, 0, 0], [1.5708, 0, 0]), [0, 0, 1], lower=-0.02, upper=3.75),
+        JointSpec("j7", t([0.088, 0, 0], [1.5708, 0, 0]), [0, 0, 1], lower=-2.9, upper=2.9),
+    ]
+    return Arm(joints, tip_transform=t([0, 0, 0.107]), name="chain7")
+
+
+def test_pose_jacobian_is_the_derivative_of_the_pose() -> None:
+    from scipy.spatial.transform import Rotation
+
+    arm = _chain7()
+    q = _random_q(arm, 50, seed=6)
+    pos, rot, jac = arm.fk_pose_jac(q)
+    np.testing.assert_allclose(pos, arm.fk(q), atol=1e-14)
+    np.testing.assert_allclose(rot, arm.fk_pose(q)[1], atol=1e-15)
+    eps = 1e-6
+    for i in range(arm.n_joints):
+        d = np.zeros(arm.n_joints)
+        d[i] = eps
+        p1, r1 = arm.fk_pose(q + d)
+        p0, r0 = arm.fk_pose(q - d)
+        np.testing.assert_allclose(jac[:, :3, i], (p1 - p0) / (2 * eps), atol=1e-8)
+        # angular velocity: log(R(q + d) R(q - d)^T) / (2 eps), in the base frame
+        w = Rotation.from_matrix(r1 @ np.swapaxes(r0, 1, 2)).as_rotvec() / (2 * eps)
+        np.testing.assert_allclose(jac[:, 3:, i], w, atol=1e-8)
+
+
+def test_pose_ik_reaches_poses_of_a_7_joint_arm() -> None:
+    from lpalfd.taskspace.rotations import angle_between
+
+    arm = _chain7()
+    rng = np.random.default_rng(7)
+    q_true = _random_q(arm, 200, seed=8)
+    p, r = arm.fk_pose(q_true)
+    q0 = np.clip(q_true + rng.normal(0, 0.3, q_true.shape), arm.lower, arm.upper)
+    res = arm.ik_pose(p, r, q0, tol=1e-7)
+    assert res.success_rate > 0.95
+    ok = res.converged
+    p2, r2 = arm.fk_pose(res.q[ok])
+    assert np.max(np.linalg.norm(p2 - p[ok], axis=1)) < 1e-6
+    assert np.max(angle_between(r2, r[ok])) < 1e-5
+    assert np.all(res.q >= arm.lower) and np.all(res.q <= arm.upper)
+    # position-only IK from the same starts leaves the orientation free: it differs
+    pos_only = arm.ik(p, q0)
+    assert np.median(angle_between(arm.fk_pose(pos_only.q)[1], r)) > 1e-3
+
+
+def test_pose_ik_on_a_4_joint_arm_reports_how_far() -> None:
+    from scipy.spatial.transform import Rotation
+
+    arm = load_arm("human")  # 4 joints: most orientations are out of reach
+    q = _random_q(arm, 20, seed=9)
+    p, r = arm.fk_pose(q)
+    turned = Rotation.from_rotvec([0.0, 0.0, 0.8]).as_matrix() @ r
+    res = arm.ik_pose(p, turned, q)
+    assert not res.converged.any()
+    assert np.all(res.residual > 1e-3)
+    with pytest.raises(Exception, match="proper rotation"):
+        arm.ik_pose(p, 2 * r, q)

@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from lpalfd._checks import as_float_array, as_points
 from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.base import IKResult, JointRangeMixin
-from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
+from lpalfd.kinematics.solver import LMOptions, solve_lm, solve_pose_lm, start_postures
 from lpalfd.taskspace import POSITION, TaskSpace
 
 __all__ = [
@@ -421,8 +421,12 @@ class Arm(JointRangeMixin):
         """Tool points (N, 3) and Jacobians (N, 3, n); no validation."""
         pts, axes = self._forward(q, True)
         assert axes is not None
+        return self._linear_jac(pts, axes)
+
+    def _linear_jac(self, pts: FloatArray, axes: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Tool points and positional Jacobians from :meth:`_forward`'s points and axes."""
         tool = pts[-1]
-        jac = np.empty((3, self.n_joints, q.shape[0]))
+        jac = np.empty((3, self.n_joints, pts.shape[2]))
         for i, kind in enumerate(self._kinds):
             z = axes[i]
             if kind == "prismatic":
@@ -469,6 +473,11 @@ class Arm(JointRangeMixin):
             Columns: the tip frame's axes in the base frame.
         """
         arr, single = self._as_q(q, "q")
+        pos, rot = self._pose_chain(arr)
+        return (pos[0], rot[0]) if single else (pos, rot)
+
+    def _pose_chain(self, arr: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`fk_pose` on valid ``(N, n)`` postures."""
         m = arr.shape[0]
         rot = np.broadcast_to(np.eye(3), (m, 3, 3)).copy()
         pos = np.zeros((m, 3))
@@ -483,8 +492,73 @@ class Arm(JointRangeMixin):
                 s, c = np.sin(qi)[:, None, None], np.cos(qi)[:, None, None]
                 rot = rot @ (np.eye(3) + s * k + (1.0 - c) * (k @ k))
         pos = pos + rot @ self._t_tool
-        rot = rot @ self._tip_rot
-        return (pos[0], rot[0]) if single else (pos, rot)
+        return pos, rot @ self._tip_rot
+
+    def fk_pose_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Tool points ``(N, 3)``, tool frame orientations ``(N, 3, 3)`` and geometric
+        Jacobians ``(N, 6, n)`` (rows: linear velocity of the tool point, then angular
+        velocity, base frame) of valid postures, without validation: the pose solver's
+        inner call (:func:`~lpalfd.kinematics.solver.solve_pose_lm`)."""
+        pts, axes = self._forward(q, True)
+        assert axes is not None
+        _, jlin = self._linear_jac(pts, axes)
+        jang = np.zeros_like(jlin)
+        for i, kind in enumerate(self._kinds):
+            if kind != "prismatic":  # a revolute joint turns the tool about its axis
+                jang[:, :, i] = axes[i].T
+        pos, rot = self._pose_chain(q)
+        return pos, rot, np.concatenate([jlin, jang], axis=1)
+
+    def ik_pose(
+        self,
+        points: ArrayLike,
+        rotations: ArrayLike,
+        q0: ArrayLike | None = None,
+        *,
+        weight: float = 0.1,
+        tol: float = 1e-6,
+        max_iter: int = 200,
+        damping: float = 1e-3,
+        max_step: float = 0.5,
+    ) -> IKResult:
+        """Batched pose IK: the tool point at ``points`` and the tool frame at ``rotations``.
+
+        The same Levenberg-Marquardt driver as :meth:`ik`
+        (:func:`~lpalfd.kinematics.solver.solve_pose_lm`), each target from its own
+        start, no restarts. An arm with fewer than 6 joints reaches most poses only
+        approximately: the residual says how far.
+
+        Parameters
+        ----------
+        points : array_like, shape (M, 3) or (3,)
+        rotations : array_like, shape (M, 3, 3) or (3, 3)
+            Target orientations (columns: the tool frame's axes in the base frame).
+        q0 : array_like, shape (M, n) or (n,), optional
+            Start postures; default :attr:`home` or the middle of the limits.
+        weight : float
+            Metres per radian: the orientation error's weight in the residual.
+        tol, max_iter, damping, max_step
+            As :meth:`ik`; ``tol`` applies to ``sqrt(|dp|^2 + (weight * angle)^2)``.
+
+        Returns
+        -------
+        IKResult
+            ``residual``: that weighted error (m).
+        """
+        x = as_points(points, "points", 3)
+        m = x.shape[0]
+        r = as_float_array(rotations, "rotations").reshape(-1, 3, 3)
+        if r.shape[0] != m:
+            raise LpalfdError(f"{m} target points but {r.shape[0]} target rotations")
+        gram = r @ np.swapaxes(r, 1, 2)
+        if np.max(np.abs(gram - np.eye(3))) > 1e-6 or np.any(np.linalg.det(r) < 0):
+            raise LpalfdError("rotations must be proper rotation matrices (R R^T = I, det 1)")
+        opt = self.lm_options(tol=tol, max_iter=max_iter, damping=damping, max_step=max_step)
+        default = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
+        q = start_postures(q0, m, self.n_joints, default)
+        return solve_pose_lm(
+            self.fk_pose_jac, x, r, q, self.lower, self.upper, opt, weight=weight
+        ).ik_result()
 
     def link_positions(self, q: ArrayLike) -> FloatArray:
         """Origins of the active joints, then the tool point, in the base frame.

@@ -50,6 +50,7 @@ from typing import Any, Literal, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
 from lpalfd._checks import as_float_array, check_positive
 from lpalfd.exceptions import DataError
@@ -63,6 +64,7 @@ __all__ = [
     "lm_step",
     "minimize_lm",
     "solve_lm",
+    "solve_pose_lm",
     "start_postures",
 ]
 
@@ -354,13 +356,86 @@ class _PointTargets:
         upper: FloatArray,
     ) -> FloatArray:
         ea, ja = state
-        dq = lm_step(ja, ea, lam)
-        blocked = ((q <= lower) & (dq < 0)) | ((q >= upper) & (dq > 0))
-        rows = np.flatnonzero(blocked.any(axis=1))
-        if rows.size:
-            free = (~blocked[rows]).astype(float)
-            dq[rows] = lm_step(ja[rows] * free[:, None, :], ea[rows], lam[rows]) * free
-        return dq
+        return _projected_step(ja, ea, lam, q, lower, upper)
+
+
+def _projected_step(
+    ja: FloatArray, ea: FloatArray, lam: FloatArray, q: FloatArray, lower: FloatArray,
+    upper: FloatArray,
+) -> FloatArray:  # fmt: skip
+    """:func:`lm_step`, re-solved without the joints at a limit that it pushes outward."""
+    dq = lm_step(ja, ea, lam)
+    blocked = ((q <= lower) & (dq < 0)) | ((q >= upper) & (dq > 0))
+    rows = np.flatnonzero(blocked.any(axis=1))
+    if rows.size:
+        free = (~blocked[rows]).astype(float)
+        dq[rows] = lm_step(ja[rows] * free[:, None, :], ea[rows], lam[rows]) * free
+    return dq
+
+
+#: ``fk_pose_jac(q (M, n)) -> (x (M, 3), R (M, 3, 3), J (M, 6, n))``: tool points, tool
+#: frame orientations and geometric Jacobians (linear rows, then angular), no validation.
+FkPoseJac = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
+
+
+class _PoseTargets:
+    """Pose IK as an :class:`LMProblem`: row ``i`` reaches the point ``points[i]`` and the
+    orientation ``rotations[i]``. The error is ``[p* - p, w log(R* R^T)]`` (the
+    orientation error as a rotation vector in the base frame, weighted by ``w`` m/rad);
+    its Jacobian the geometric one with the angular rows weighted; the merit its norm."""
+
+    def __init__(
+        self, fk_pose_jac: FkPoseJac, points: FloatArray, rotations: FloatArray, weight: float
+    ) -> None:
+        self.fk_pose_jac, self.points, self.rotations, self.w = (
+            fk_pose_jac, points, rotations, float(weight),
+        )  # fmt: skip
+
+    def evaluate(
+        self, q: FloatArray, rows: NDArray[np.intp] | None
+    ) -> tuple[FloatArray, tuple[FloatArray, ...]]:
+        p, r, jac = self.fk_pose_jac(q)
+        pts = self.points if rows is None else self.points[rows]
+        rts = self.rotations if rows is None else self.rotations[rows]
+        e_rot = Rotation.from_matrix(rts @ np.swapaxes(r, 1, 2)).as_rotvec()
+        err = np.hstack([pts - p, self.w * e_rot])
+        jw = jac.copy()
+        jw[:, 3:] *= self.w
+        return np.sqrt(np.einsum("ij,ij->i", err, err)), (err, jw)
+
+    def step(
+        self,
+        q: FloatArray,
+        state: tuple[FloatArray, ...],
+        lam: FloatArray,
+        lower: FloatArray,
+        upper: FloatArray,
+    ) -> FloatArray:
+        ea, ja = state
+        return _projected_step(ja, ea, lam, q, lower, upper)
+
+
+def solve_pose_lm(
+    fk_pose_jac: FkPoseJac,
+    points: FloatArray,
+    rotations: FloatArray,
+    q0: FloatArray,
+    lower: FloatArray,
+    upper: FloatArray,
+    options: LMOptions | None = None,
+    *,
+    weight: float = 0.1,
+) -> LMResult:
+    """Batched LM pose IK on validated input (:func:`minimize_lm` on pose targets).
+
+    ``residual`` is the weighted error norm ``sqrt(|dp|^2 + (weight * angle)^2)``
+    (metres; ``weight`` m/rad: one radian of orientation costs as much as ``weight``
+    metres of position), and ``options.tol`` applies to it.
+    """
+    check_positive(weight, "weight")
+    return minimize_lm(
+        _PoseTargets(fk_pose_jac, points, rotations, weight), q0, lower, upper, options
+    )
 
 
 def solve_lm(
