@@ -5,14 +5,16 @@ from __future__ import annotations
 import pytest
 
 from lpalfd.exceptions import ConfigError
-from lpalfd.teach.config import _parse_lpa
+from lpalfd.transfer.settings import read_toml_table
 
 
 def test_memory_limit_gb_becomes_bytes() -> None:
-    assert _parse_lpa({"memory_limit_gb": 1.5}, "robot.toml") == {"memory_limit": 3 * 2**29}
+    assert read_toml_table("lpa", {"memory_limit_gb": 1.5}, "robot.toml") == {
+        "memory_limit": 3 * 2**29
+    }
 
 
 @pytest.mark.parametrize("bad", [0, -1.0, "8GB"])
 def test_memory_limit_gb_must_be_a_positive_number(bad) -> None:
     with pytest.raises(ConfigError, match="memory_limit_gb"):
-        _parse_lpa({"memory_limit_gb": bad}, "robot.toml")
+        read_toml_table("lpa", {"memory_limit_gb": bad}, "robot.toml")

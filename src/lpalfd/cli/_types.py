@@ -8,8 +8,9 @@ user did not write. These accept ASCII numbers only, and an argparse error other
 from __future__ import annotations
 
 import argparse
+from typing import Any
 
-__all__ = ["integer", "number"]
+__all__ = ["add_setting_flags", "integer", "number", "setting_type"]
 
 
 def _plain(text: str, what: str) -> str:
@@ -36,3 +37,48 @@ def integer(text: str) -> int:
         return int(s)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def setting_type(name: str, flag: str) -> Any:
+    """The argparse ``type`` of a transfer setting's flag: the text read as the setting's
+    kind, then checked by its declaration (:mod:`lpalfd.transfer.settings`), so that a
+    flag takes exactly what its robot.toml key takes (an argparse error otherwise)."""
+    from lpalfd.exceptions import ConfigError
+    from lpalfd.transfer.settings import SETTINGS
+
+    s = SETTINGS[name]
+
+    def parse(text: str) -> Any:
+        value: Any = text
+        if s.kind is float:
+            value = number(text)
+        elif s.kind is int:
+            value = integer(text)
+        elif s.kind == "custom":  # a name or a number (the skill's size)
+            try:
+                value = number(text)
+            except argparse.ArgumentTypeError:
+                value = text
+        try:
+            return s.read({flag: value}, "", key=flag)
+        except ConfigError as exc:
+            raise argparse.ArgumentTypeError(str(exc).strip().removeprefix(flag).strip()) from None
+
+    return parse
+
+
+def add_setting_flags(parser: Any, *names: str) -> None:
+    """Add the flags of these transfer settings (their flag, help and check from their
+    declaration; ``dest`` the TransferSettings field, ``None`` when not given: the model's
+    or robot.toml's value stands). A bool's flag sets the opposite of its default."""
+    from lpalfd.transfer.settings import SETTINGS
+
+    for name in names:
+        s = SETTINGS[name]
+        if s.flag is None:
+            raise ValueError(f"setting {name!r} has no command-line flag")
+        if s.kind is bool:
+            action = "store_false" if s.default else "store_true"
+            parser.add_argument(s.flag, dest=name, action=action, default=None, help=s.help)
+        else:
+            parser.add_argument(s.flag, dest=name, type=setting_type(name, s.flag), help=s.help)

@@ -50,9 +50,9 @@ def _cmd_suggest(args: argparse.Namespace) -> int:
         # bias the search toward that mapping, so the babbling's median is used then
         teacher_home=cfg.teacher_home,
         robot_home=cfg.robot_home if cfg.auto_mapping else None,
-        transform=cfg.aux_transform,
+        transform=cfg.transfer_settings.aux_transform,
         robot_names=cfg.joints,
-        random_state=cfg.seed,
+        random_state=cfg.transfer_settings.seed,
     )
     if args.demos:
         from lpalfd.transfer.mapping_choice import choose_mapping

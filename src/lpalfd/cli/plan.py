@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from lpalfd.cli._types import integer, number
+from lpalfd.cli._types import integer, number, setting_type
 from lpalfd.cli.teach import (
     _add_crop_options,
     _add_people_options,
@@ -23,19 +23,6 @@ from lpalfd.exceptions import ConfigError as CLIError
 #: rad/s^2): slow for any arm, so a plan without limits is safe to try.
 FALLBACK_VELOCITY = 0.5
 FALLBACK_ACCELERATION = 1.0
-
-
-def _size(text: str) -> str | float:
-    from lpalfd.correspondence.sizing import check_size
-
-    try:
-        value: str | float = float(text)
-    except ValueError:
-        value = text
-    try:
-        return check_size(value, "--size")
-    except CLIError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def register(subparsers: Any) -> None:
@@ -68,7 +55,7 @@ def register(subparsers: Any) -> None:
         "JointTrajectory (.json or .yaml, every robot joint) to execute while recording",
     )
     p.add_argument(
-        "--size", type=_size, default="arms",
+        "--size", type=setting_type("size", "--size"), default="arms",
         help="the skill's size to plan for: 'arms' (the arms' relative size, default), "
         "'human' (the demonstration's own) or a scale (robot m per teacher m)",
     )  # fmt: skip

@@ -43,6 +43,7 @@ MAX_LINE = 65536
 
 def register(subparsers: Any) -> None:
     """Add ``stream``."""
+    from lpalfd.cli._types import add_setting_flags
     from lpalfd.cli.teach import _add_people_options
 
     p = subparsers.add_parser(
@@ -81,10 +82,7 @@ def register(subparsers: Any) -> None:
         "already due is dropped, and counted)",
     )  # fmt: skip
     p.add_argument("--no-filter", action="store_true", help="no causal low-pass on the frames")
-    p.add_argument(
-        "--no-refine", dest="refine", action="store_false", default=None,
-        help="the LPA's postures without refinement (the paper's mapping)",
-    )  # fmt: skip
+    add_setting_flags(p, "refine")
     p.add_argument(
         "--start", default="first",
         help="the robot's posture when the stream starts: 'first' (already at the first "

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from lpalfd.cli._types import integer, number
+from lpalfd.cli._types import add_setting_flags, integer, number
 from lpalfd.exceptions import ConfigError as CLIError
 from lpalfd.transfer import defaults
 
@@ -287,19 +287,7 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("model", help="model.npz written by 'lpalfd fit'")
-    p.add_argument(
-        "--no-refine",
-        dest="refine",
-        action="store_false",
-        default=None,
-        help="keep the LPA's joint trajectories as they are (the paper's method; default: "
-        "refine them on the robot's babbling, as [transfer] refine in robot.toml says)",
-    )
-    p.add_argument(
-        "--error-threshold",
-        type=number,
-        help="warn when the estimated mean error exceeds this (m; default 0.01)",
-    )
+    add_setting_flags(p, "refine", "error_threshold")
     p.add_argument("demos", nargs="+", help="demonstration files (CSV, skeleton CSV, BVH, C3D)")
     p.add_argument("-o", "--output", required=True, help="skill file to write (.json)")
     p.add_argument("--drop-invalid", action="store_true", help="skip invalid rows")

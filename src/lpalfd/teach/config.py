@@ -28,6 +28,7 @@ babbling table columns, ROS bag topics and pairing) and ``[demonstrations]``
 
 from __future__ import annotations
 
+import copy
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,15 +38,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lpalfd.correspondence.posture import PostureMapping
-from lpalfd.correspondence.sizing import check_centre, check_rotation, check_size
 from lpalfd.exceptions import ConfigError
-from lpalfd.io.limits import MAX_N_BASIS
 from lpalfd.io.tables import read_toml
 from lpalfd.io.values import get_bool, get_float, get_int, get_list_of, get_str
-from lpalfd.skills.dmp import DERIVATIVES, MAX_OVERSAMPLE
-from lpalfd.skills.dmp import PARAMS as DMP_PARAMS
-from lpalfd.transfer import defaults
-from lpalfd.transfer.model import TransferSettings
+from lpalfd.transfer.settings import SETTINGS, TransferSettings, read_toml_settings, toml_keys
 from lpalfd.transfer.teacher import TEACHER_MAX_SAMPLES, TeacherSpec
 
 __all__ = [
@@ -123,25 +119,10 @@ _SECTIONS = {
         "degree",
         "drop_invalid",
     },
-    "lpa": {
-        "n_min",
-        "c_min",
-        "n_init",
-        "max_components",
-        "mapping_error",
-        "random_state",
-        "algorithm",
-        "resp_tol",
-        "memory_limit_gb",
-    },
-    "alignment": {"mode", "transform", "scale"},
-    "placement": {"size", "centre", "rotation"},
-    "fit": {"holdout", "refit", "seed", "workspace_tolerance", "ik_tol", "time_alignment"},
-    "tune": {"n_min", "c_min", "cv"},
-    "transfer": {"refine", "error_threshold"},
-    "dmp": set(DMP_PARAMS),
+    # the transfer settings' sections and keys: their declarations
+    # (lpalfd.transfer.settings), the one list the API, the CLI and saved models follow
+    **toml_keys(),
 }
-_ALIGN_MODES = ("translation", "rotation", "full")
 
 
 @dataclass
@@ -153,14 +134,6 @@ class TeachConfig:
     teacher: TeacherSpec = field(default_factory=TeacherSpec)
     teacher_home: NDArray[np.float64] | None = None
     robot_home: NDArray[np.float64] | None = None
-    lpa: dict[str, Any] = field(default_factory=lambda: dict(defaults.LPA_PARAMS))
-    alignment_mode: str = defaults.ALIGNMENT_MODE
-    aux_transform: str = defaults.AUX_TRANSFORM
-    aux_scale: str = defaults.AUX_SCALE
-    #: the skill's size on the robot ("fit", "arms", "human" or a scale) and centre
-    size: str | float = defaults.SKILL_SIZE
-    centre: list[float] | None = None
-    rotation: list[float] | None = None
     #: the posture mapping is searched from the babbling at fit time
     auto_mapping: bool = False
     #: robot joints held at constant values (not in the babbling), name -> value
@@ -178,58 +151,31 @@ class TeachConfig:
     bag: dict[str, Any] = field(default_factory=dict)
     #: options for people's motion (skeleton CSV, BVH, C3D)
     people: dict[str, Any] = field(default_factory=dict)
-    holdout: float = defaults.HOLDOUT
-    refit: bool = defaults.REFIT
-    seed: int = 0
-    workspace_tolerance: float = defaults.OUTSIDE_TOLERANCE
-    ik_tol: float = defaults.CORRESPONDENCE_IK_TOL
-    time_alignment: str = defaults.TIME_ALIGNMENT
-    refine: bool = defaults.REFINE
-    error_threshold: float = defaults.ERROR_THRESHOLD
-    tune_n_min: list[int] = field(default_factory=lambda: list(defaults.TUNE_N_MIN))
-    tune_c_min: list[float] | None = None
-    tune_cv: int = defaults.TUNE_CV
-    dmp: dict[str, Any] = field(default_factory=lambda: dict(defaults.DMP_PARAMS))
+    #: how the transfer chain runs: robot.toml's [lpa], [dmp], [alignment], [placement],
+    #: [fit], [tune] and [transfer] (lpalfd.transfer.settings)
+    transfer_settings: TransferSettings = field(default_factory=TransferSettings)
     robot_name: str = "robot"
     source: str = ""
 
     def settings(self) -> TransferSettings:
-        """How the transfer chain runs for this configuration."""
-        return TransferSettings(
-            lpa=dict(self.lpa),
-            dmp=dict(self.dmp),
-            time_alignment=self.time_alignment,
-            alignment_mode=self.alignment_mode,
-            aux_transform=self.aux_transform,
-            aux_scale=self.aux_scale,
-            size=self.size,
-            centre=None if self.centre is None else list(self.centre),
-            rotation=None if self.rotation is None else list(self.rotation),
-            holdout=self.holdout,
-            refit=self.refit,
-            seed=self.seed,
-            outside_tolerance=self.workspace_tolerance,
-            ik_tol=self.ik_tol,
-            refine=self.refine,
-            error_threshold=self.error_threshold,
-            tune_n_min=list(self.tune_n_min),
-            tune_c_min=None if self.tune_c_min is None else list(self.tune_c_min),
-            tune_cv=self.tune_cv,
-        )
+        """How the transfer chain runs for this configuration (a copy)."""
+        return copy.deepcopy(self.transfer_settings)
+
+    def __getattr__(self, name: str) -> Any:
+        # the settings read as the configuration's attributes (cfg.seed, cfg.refine; and
+        # cfg.workspace_tolerance, robot.toml's name of outside_tolerance)
+        fields = self.__dict__.get("transfer_settings")
+        name = "outside_tolerance" if name == "workspace_tolerance" else name
+        if fields is not None and name in SETTINGS:
+            return getattr(fields, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-compatible form."""
         return {
             "joints": self.joints,
             "mapping": self.mapping.matrix.tolist(),
-            "lpa": self.lpa,
-            "alignment_mode": self.alignment_mode,
-            "holdout": self.holdout,
-            "refit": self.refit,
-            "seed": self.seed,
-            "workspace_tolerance": self.workspace_tolerance,
-            "ik_tol": self.ik_tol,
-            "dmp": self.dmp,
+            **self.transfer_settings.to_dict(),
             "robot_name": self.robot_name,
             "source": self.source,
         }
@@ -241,12 +187,6 @@ def _get_list(sec: dict[str, Any], key: str, where: str, kind: type = float) -> 
     Floats must be finite; strings non-empty.
     """
     return get_list_of(sec, key, where, kind)
-
-
-#: Largest cross-validation fold count and grid size of ``[tune]`` (each grid point is a
-#: full LPA fit per fold).
-MAX_TUNE_CV = 50
-MAX_TUNE_GRID = 100
 
 
 def load_config(path: str | os.PathLike[str], *, drop_invalid: bool = False) -> TeachConfig:
@@ -379,133 +319,14 @@ def parse_config(
                 f"{cfg.teacher_home[j]:.4f} not in [{arm.lower[j]:.4f}, {arm.upper[j]:.4f}]"
             )
 
-    cfg.lpa = defaults.LPA_PARAMS | _parse_lpa(raw.get("lpa", {}), f"{where} [lpa]")
-    align = raw.get("alignment", {})
-    cfg.alignment_mode = get_str(
-        align, "mode", f"{where} [alignment]", default=defaults.ALIGNMENT_MODE, choices=_ALIGN_MODES
-    )
-    cfg.aux_transform = get_str(
-        align, "transform", f"{where} [alignment]", default=defaults.AUX_TRANSFORM,
-        choices=("similarity", "rigid", "affine"),
-    )  # fmt: skip
-    cfg.aux_scale = get_str(
-        align,
-        "scale",
-        f"{where} [alignment]",
-        default=defaults.AUX_SCALE,
-        choices=("spread", "lsq"),
-    )
-    place = raw.get("placement", {})
-    if "size" in place:
-        cfg.size = check_size(place["size"], f"{where} [placement] size")
-    if "centre" in place:
-        cfg.centre = check_centre(place["centre"], f"{where} [placement] centre")
-    if "rotation" in place:
-        cfg.rotation = check_rotation(place["rotation"], f"{where} [placement] rotation")
-    fit = raw.get("fit", {})
-    w = f"{where} [fit]"
-    cfg.holdout = get_float(
-        fit, "holdout", w, default=defaults.HOLDOUT, minimum=0.0, maximum=0.5, max_inclusive=False
-    )
-    cfg.refit = get_bool(fit, "refit", w, default=defaults.REFIT)
-    cfg.seed = get_int(fit, "seed", w, default=0, minimum=0, maximum=2**32 - 1)
-    cfg.workspace_tolerance = get_float(
-        fit, "workspace_tolerance", w, default=defaults.OUTSIDE_TOLERANCE, minimum=0.0
-    )
-    # metres: above a centimetre the correspondences are not a posture's (1e300 passed
-    # every held-out check with "0.00 mm")
-    cfg.ik_tol = get_float(
-        fit, "ik_tol", w, default=defaults.CORRESPONDENCE_IK_TOL, minimum=0.0,
-        min_inclusive=False, maximum=MAX_IK_TOL,
-    )  # fmt: skip
-    cfg.time_alignment = get_str(
-        fit, "time_alignment", w, default=defaults.TIME_ALIGNMENT, choices=("dtw", "none")
-    )
-    tr = raw.get("transfer", {})
-    cfg.refine = get_bool(tr, "refine", f"{where} [transfer]", default=defaults.REFINE)
-    cfg.error_threshold = get_float(
-        tr, "error_threshold", f"{where} [transfer]", default=defaults.ERROR_THRESHOLD,
-        minimum=0.0, min_inclusive=False,
-    )  # fmt: skip
-    tune = raw.get("tune", {})
-    w = f"{where} [tune]"
-    if "n_min" in tune:
-        cfg.tune_n_min = get_list_of(
-            tune, "n_min", w, int, minimum=2, max_len=MAX_TUNE_GRID, unique=True
-        )
-    if "c_min" in tune:
-        cfg.tune_c_min = get_list_of(
-            tune, "c_min", w, float, minimum=0.0, max_len=MAX_TUNE_GRID, unique=True
-        )
-    cfg.tune_cv = get_int(tune, "cv", w, default=defaults.TUNE_CV, minimum=2, maximum=MAX_TUNE_CV)
-    cfg.dmp = defaults.DMP_PARAMS | _parse_dmp(raw.get("dmp", {}), f"{where} [dmp]")
+    cfg.transfer_settings = read_toml_settings(raw, where)
     try:
         from lpalfd.skills.dmp import DMP
 
-        DMP(**cfg.dmp)
+        DMP(**cfg.transfer_settings.dmp)
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{where}: [dmp]: {exc}") from None
     return cfg
-
-
-def _parse_lpa(sec: dict[str, Any], w: str) -> dict[str, Any]:
-    """The ``[lpa]`` keys given, each checked for its type and range."""
-    out: dict[str, Any] = {}
-    if "n_min" in sec:
-        out["n_min"] = get_int(sec, "n_min", w, minimum=2)
-    if "c_min" in sec:
-        out["c_min"] = get_float(sec, "c_min", w, minimum=0.0)
-    if "n_init" in sec:
-        out["n_init"] = get_int(sec, "n_init", w, minimum=1, maximum=100)
-    if "max_components" in sec:
-        out["max_components"] = get_int(sec, "max_components", w, minimum=1, maximum=100_000)
-    if "mapping_error" in sec:
-        out["mapping_error"] = get_str(sec, "mapping_error", w, choices=("rms", "paper"))
-    if "random_state" in sec:
-        out["random_state"] = get_int(sec, "random_state", w, minimum=0, maximum=2**32 - 1)
-    if "algorithm" in sec:
-        out["algorithm"] = get_str(sec, "algorithm", w, choices=("auto", "sparse", "dense"))
-    if "resp_tol" in sec:
-        out["resp_tol"] = get_float(
-            sec, "resp_tol", w, minimum=0.0, maximum=0.1, min_inclusive=False
-        )
-    if "memory_limit_gb" in sec:
-        # the fit refuses (one line) when it estimates needing more than this
-        gb = get_float(
-            sec, "memory_limit_gb", w, minimum=0.0, min_inclusive=False, maximum=MAX_MEMORY_GB
-        )
-        out["memory_limit"] = int(gb * 2**30)
-    return out
-
-
-def _parse_dmp(sec: dict[str, Any], w: str) -> dict[str, Any]:
-    """The ``[dmp]`` keys given, checked (``n_basis`` bounded before anything allocates)."""
-    out: dict[str, Any] = {}
-    if "n_basis" in sec:
-        out["n_basis"] = (
-            "auto"
-            if sec["n_basis"] == "auto"
-            else get_int(sec, "n_basis", w, minimum=1, maximum=MAX_N_BASIS)
-        )
-    if "auto_tol" in sec:
-        out["auto_tol"] = get_float(sec, "auto_tol", w, minimum=0.0, min_inclusive=False)
-    if "derivatives" in sec:
-        out["derivatives"] = get_str(sec, "derivatives", w, choices=DERIVATIVES)
-    if "oversample" in sec:
-        out["oversample"] = get_int(sec, "oversample", w, minimum=1, maximum=MAX_OVERSAMPLE)
-    for key in ("alpha_z", "beta_z", "alpha_x"):
-        if key in sec:
-            # gains (1/s); the paper's are 25, 6.25 and 1: 1e300 failed as "give times in
-            # seconds", far from the key
-            out[key] = get_float(
-                sec, key, w, minimum=0.0, min_inclusive=False, maximum=MAX_DMP_GAIN
-            )
-    for key in ("span_tol", "regularization"):
-        if key in sec:
-            out[key] = get_float(sec, key, w, minimum=0.0)
-    if "scaling" in sec:
-        out["scaling"] = get_str(sec, "scaling", w, choices=("span", "none"))
-    return out
 
 
 def _parse_teacher(
@@ -624,15 +445,9 @@ def _identity_mapping(n_robot: int, n_teacher: int) -> PostureMapping:
     return PostureMapping(m, name="placeholder (auto)")
 
 
-#: [fit] ik_tol above this (m) is refused: the correspondences would be anything.
-MAX_IK_TOL = 0.01
-#: [lpa] memory_limit_gb above this is refused (a petabyte; 1e300 overflowed).
-MAX_MEMORY_GB = 1e6
 #: [robot] velocity_limits / acceleration_limits (rad/s, rad/s^2) outside this are refused:
 #: 1e-300 stretched a rollout to 1.7e300 s.
 LIMIT_RANGE = (1e-3, 1e4)
-#: [dmp] alpha_z / beta_z / alpha_x above this are refused.
-MAX_DMP_GAIN = 1e4
 #: |entries| of a [posture_mapping] matrix (a coefficient or an offset in rad).
 MAX_MAPPING_VALUE = 100.0
 

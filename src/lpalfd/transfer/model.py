@@ -23,7 +23,6 @@ from lpalfd._checks import as_float_array, check_random_state
 from lpalfd.alignment.lpa import LocalProcrustesAnalysis
 from lpalfd.alignment.rough import AffineTransform
 from lpalfd.correspondence.posture import PostureMapping
-from lpalfd.correspondence.sizing import check_centre, check_rotation, check_size
 from lpalfd.exceptions import DataError, FileFormatError, LpalfdWarning
 from lpalfd.io.archive import (
     Archive,
@@ -37,6 +36,7 @@ from lpalfd.kinematics.learned import BabbledArm, learn_forward_model
 from lpalfd.transfer import defaults
 from lpalfd.transfer.chain import align_and_correspond, coverage, make_mapping, trace
 from lpalfd.transfer.refine import DEFAULT_REACH_TOL as REACH_TOL
+from lpalfd.transfer.settings import TransferSettings
 from lpalfd.transfer.teacher import TeacherSpec
 
 __all__ = [
@@ -57,112 +57,6 @@ _TEACHER_PREFIX = "teacher/"
 _ARRAYS = ["lower", "upper", "mapping", "teacher_home", "robot_home", "T_R_H", "workspace"]
 
 FloatArray = NDArray[np.float64]
-
-
-@dataclass
-class TransferSettings:
-    """How the chain is run (every default from :mod:`lpalfd.transfer.defaults`)."""
-
-    lpa: dict[str, Any] = field(default_factory=lambda: dict(defaults.LPA_PARAMS))
-    dmp: dict[str, Any] = field(default_factory=lambda: dict(defaults.DMP_PARAMS))
-    time_alignment: str = defaults.TIME_ALIGNMENT
-    alignment_mode: str = defaults.ALIGNMENT_MODE
-    aux_transform: str = defaults.AUX_TRANSFORM
-    aux_scale: str = defaults.AUX_SCALE
-    size: str | float = defaults.SKILL_SIZE
-    centre: list[float] | None = None
-    #: the skill turned about its centre (degrees about the robot frame's x, y, z)
-    rotation: list[float] | None = None
-    holdout: float = defaults.HOLDOUT
-    refit: bool = defaults.REFIT
-    seed: int = 0
-    outside_tolerance: float = defaults.OUTSIDE_TOLERANCE
-    ik_tol: float = defaults.CORRESPONDENCE_IK_TOL
-    refine: bool = defaults.REFINE
-    error_threshold: float = defaults.ERROR_THRESHOLD
-    tune_n_min: list[int] = field(default_factory=lambda: list(defaults.TUNE_N_MIN))
-    tune_c_min: list[float] | None = None
-    tune_cv: int = defaults.TUNE_CV
-    drop_outliers: bool = defaults.DROP_OUTLIERS
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form (stored in the model)."""
-        return {
-            "refine": self.refine,
-            "error_threshold": self.error_threshold,
-            "lpa": dict(self.lpa),
-            "dmp": dict(self.dmp),
-            "time_alignment": self.time_alignment,
-            "alignment_mode": self.alignment_mode,
-            "aux_transform": self.aux_transform,
-            "aux_scale": self.aux_scale,
-            "size": self.size,
-            "centre": self.centre,
-            "rotation": self.rotation,
-            "holdout": self.holdout,
-            "refit": self.refit,
-            "seed": self.seed,
-            "outside_tolerance": self.outside_tolerance,
-            "ik_tol": self.ik_tol,
-            "drop_outliers": self.drop_outliers,
-        }
-
-    @classmethod
-    def from_dict(cls, d: dict[str, Any], where: str = "settings") -> TransferSettings:
-        """Inverse of :meth:`to_dict`; also reads an lpalfd 0.1 model's ``config``.
-
-        Every value is type-checked (a saved model is read as untrusted input: a
-        ``"false"`` string is not ``True``, ``n_basis`` is bounded before a DMP allocates).
-        """
-        from lpalfd.io.limits import MAX_N_BASIS
-        from lpalfd.io.values import get_bool, get_float, get_int, get_str
-        from lpalfd.skills.dmp import DERIVATIVES, MAX_OVERSAMPLE
-
-        if not isinstance(d, dict):
-            raise FileFormatError(f"{where} must be an object, got {type(d).__name__}")
-        s = cls()
-        for key in ("lpa", "dmp"):
-            if not isinstance(d.get(key, {}), dict):
-                raise FileFormatError(f"{where} {key} must be an object")
-        s.lpa = defaults.LPA_PARAMS | dict(d.get("lpa", {}))
-        s.dmp = defaults.DMP_PARAMS | dict(d.get("dmp", {}))
-        get_int(s.lpa, "n_min", f"{where} lpa", minimum=2)
-        get_float(s.lpa, "c_min", f"{where} lpa", minimum=0.0)
-        if s.dmp.get("n_basis") != "auto":
-            get_int(s.dmp, "n_basis", f"{where} dmp", minimum=1, maximum=MAX_N_BASIS)
-        if "oversample" in s.dmp:
-            get_int(s.dmp, "oversample", f"{where} dmp", minimum=1, maximum=MAX_OVERSAMPLE)
-        if s.dmp.get("derivatives", "gradient") not in DERIVATIVES:
-            raise FileFormatError(f"{where} dmp derivatives must be one of {DERIVATIVES}")
-        # lpalfd 0.1 fitted teach models without re-timing (and with n_init 1)
-        s.time_alignment = get_str(
-            d, "time_alignment", where, default="none", choices=("dtw", "none")
-        )
-        s.alignment_mode = get_str(d, "alignment_mode", where, default=s.alignment_mode)
-        # lpalfd 0.1 fitted the paper's affine T_aux
-        s.aux_transform = get_str(
-            d, "aux_transform", where, default="affine", choices=("similarity", "rigid", "affine")
-        )
-        s.aux_scale = get_str(d, "aux_scale", where, default=s.aux_scale, choices=("spread", "lsq"))
-        # models before the placement option had the arms' size
-        s.size = check_size(d.get("size", "arms"), f"{where} size")
-        centre = d.get("centre")
-        s.centre = None if centre is None else check_centre(centre, f"{where} centre")
-        rotation = d.get("rotation")
-        s.rotation = None if rotation is None else check_rotation(rotation, f"{where} rotation")
-        s.holdout = get_float(d, "holdout", where, default=s.holdout, minimum=0.0, maximum=1.0)
-        s.refit = get_bool(d, "refit", where, default=s.refit)
-        s.seed = get_int(d, "seed", where, default=s.seed, minimum=0)
-        s.outside_tolerance = get_float(
-            d, "outside_tolerance", where, default=s.outside_tolerance, minimum=0.0
-        )
-        s.ik_tol = get_float(d, "ik_tol", where, default=s.ik_tol, minimum=0.0, min_inclusive=False)
-        s.refine = get_bool(d, "refine", where, default=s.refine)
-        s.drop_outliers = get_bool(d, "drop_outliers", where, default=s.drop_outliers)
-        s.error_threshold = get_float(
-            d, "error_threshold", where, default=s.error_threshold, minimum=0.0, min_inclusive=False
-        )
-        return s
 
 
 @dataclass
