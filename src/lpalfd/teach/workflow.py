@@ -192,27 +192,6 @@ def simulate_babbling(
     return q, x
 
 
-#: Demonstration files read as people's motion (projected onto the human model).
-_MOCAP_SUFFIXES = {".bvh": "bvh", ".c3d": "c3d"}
-
-
-def _is_skeleton_csv(path: Path) -> bool:
-    """A CSV whose header has keypoint columns (``<name>_x``, ``<name>.x``, ``<name> X``)
-    rather than t,x,y,z / joints."""
-    import csv
-
-    from lpalfd.data.skeleton import keypoint_columns
-
-    if path.suffix.lower() != ".csv" or not path.is_file():
-        return False
-    with path.open(encoding="utf-8-sig", errors="replace") as fh:
-        for line in fh:
-            if line.strip() and not line.lstrip().startswith("#"):
-                cols = [c.strip() for c in next(csv.reader([line]))]
-                return len(set(keypoint_columns(cols).values())) >= 3
-    return False
-
-
 def read_demos(
     paths: Sequence[str | os.PathLike[str]],
     teacher_joints: Sequence[str],
@@ -231,30 +210,21 @@ def read_demos(
     ``people`` (``arm``, ``units``, ``lowpass_hz``, ``keypoints``/``joints``/``markers``,
     ``missing``; see docs/demonstrations.md).
     """
+    from lpalfd.teach.readers import DEMONSTRATION_READERS, reader_for
+
     opts = dict(people or {})
     demos = []
     for path in paths:
         p = Path(path)
-        kind = _MOCAP_SUFFIXES.get(p.suffix.lower()) or ("skeleton" if _is_skeleton_csv(p) else "")
-        if not kind:
-            demo = read_demo(p, teacher_joints, drop_invalid=drop_invalid)
-            from lpalfd.data.units import check_units
-
-            # millimetres ("cannot reach 403160 mm") or degrees (only "clipped") said first
-            if demo.points is not None:
-                check_units(demo.points, ["x", "y", "z"], "position", source=str(p))
-            else:
-                check_units(demo.joints, list(teacher_joints), "joint", source=str(p))
-            demos.append(demo)
-            continue
-        if list(teacher_joints) != list(_human_joints()):
+        reader = reader_for(p, DEMONSTRATION_READERS, "demonstration")
+        if reader.people and list(teacher_joints) != list(_human_joints()):
             from lpalfd.exceptions import ConfigError
 
             raise ConfigError(
-                f"{p}: people's motion ({kind}) is projected onto the human model, but the "
-                f"teacher's joints are {list(teacher_joints)}: use the default human teacher"
+                f"{p}: people's motion ({reader.name}) is projected onto the human model, but "
+                f"the teacher's joints are {list(teacher_joints)}: use the default human teacher"
             )
-        demos.append(_read_people(p, kind, opts).to_demo(p.stem))
+        demos.append(reader.read(p, teacher_joints, drop_invalid, opts))
     seen: dict[str, int] = {}
     for d in demos:
         if d.name in seen:
@@ -269,20 +239,6 @@ def _human_joints() -> tuple[str, ...]:
     from lpalfd.kinematics.registry import load_arm
 
     return tuple(load_arm("human").joint_names)
-
-
-def _read_people(path: Path, kind: str, opts: dict[str, Any]) -> Any:
-    from lpalfd.data import mocap, skeleton
-
-    common = {k: v for k, v in opts.items() if k in ("arm", "lowpass_hz", "units", "up")}
-    if kind == "bvh":
-        return mocap.read_bvh(path, joints=opts.get("joints"), **common)
-    if kind == "c3d":
-        common.pop("units", None)  # a C3D file states its units
-        return mocap.read_c3d(path, markers=opts.get("markers"), **common)
-    return skeleton.read_skeleton(
-        path, keypoints=opts.get("keypoints"), missing=opts.get("missing", "error"), **common
-    )
 
 
 #: Babbling table columns read as the rows' time stamps (s): the babbling is a recording.
@@ -324,31 +280,11 @@ def read_robot_babbling(
     as a ``t`` column).
     """
     from lpalfd.data.units import check_units
+    from lpalfd.teach.readers import BABBLING_READERS, reader_for
 
     p = Path(path)
-    is_bag = p.is_dir() or p.suffix.lower() in (".bag", ".db3", ".mcap")
-    if is_bag:
-        from lpalfd.data.rosbag import read_bag_babbling
-        from lpalfd.exceptions import ConfigError
-
-        opts = dict(bag or {})
-        if "pose_topic" not in opts:
-            raise ConfigError(
-                f"{p} is a ROS recording: [babbling] pose_topic = '/...' (the end-effector "
-                "pose topic) is required"
-            )
-        q, x, _, t_bag = read_bag_babbling(p, joints=list(joints), return_times=True, **opts)
-        # a bag is a recording: its pairs' times, as a babbling table's t column
-        # (babbling_times; fit then treats the rows as a recording, issue 24)
-        from lpalfd.io.tables import Table
-
-        table = Table(["t"], t_bag[:, None], np.zeros(t_bag.size, dtype=np.int64), path=str(p))
-        from lpalfd.io.tables import _check_moving
-
-        # by name, as a babbling CSV's (the learned model's check said "joint 1")
-        _check_moving(q, list(joints), f"{p} {opts.get('joint_topic', '/joint_states')}")
-    else:
-        q, x, table = read_babbling(p, joints, drop_invalid=drop_invalid, position=position)
+    reader = reader_for(p, BABBLING_READERS, "babbling")
+    q, x, table = reader.read(p, joints, position, drop_invalid, bag)
     if x.shape[0] and float(np.ptp(x, axis=0).max()) < 1e-9:
         # the alignment said only "source points are degenerate", naming no file
         from lpalfd.exceptions import DataError
