@@ -37,6 +37,8 @@ __getattr__, __dir__, _names = attach(
         "fit_transfer_model": "lpalfd.transfer.model",
         "Skill": "lpalfd.transfer.skill",
         "make_skill": "lpalfd.transfer.skill",
+        "play_skill": "lpalfd.teach.controller",
+        "SkillRollout": "lpalfd.teach.controller",
         "Retargeter": "lpalfd.transfer.retarget",
         "LpalfdError": "lpalfd.exceptions",
         "LpalfdWarning": "lpalfd.exceptions",

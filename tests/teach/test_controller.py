@@ -83,3 +83,34 @@ def test_bad_goal_is_one_line(lanky, capsys) -> None:
     err = capsys.readouterr().err
     assert "cannot be reached within the babbled region" in err and err.count("\n") == 1
     assert not (lanky / "x.csv").exists()
+
+
+def test_play_skill_is_what_rollout_writes(lanky, capsys) -> None:
+    """The API's one rollout call gives the file 'lpalfd rollout' writes and the estimate
+    it prints (issue 27: the CLI is a writer over play_skill)."""
+    import lpalfd
+    from lpalfd.exceptions import ConfigError
+
+    assert (
+        main(["rollout", str(lanky / "s.json"), "--derivatives", "-o", str(lanky / "p.csv")]) == 0
+    )
+    printed = capsys.readouterr().out
+    with pytest.warns(lpalfd.LpalfdWarning, match="exceeds the velocity"):
+        played = lpalfd.play_skill(lanky / "s.json")  # the model: the skill's, beside it
+    names, data = played.trajectory.columns(True)
+    header, written = _traj(lanky / "p.csv")
+    assert header == names and np.allclose(written, data, rtol=0, atol=1e-12)
+    assert played.model is not None and played.end_point is None
+    assert f"{played.estimate.mean_m * 1000:.3g} mm mean" in printed
+    moved = lanky / "alone"
+    moved.mkdir(exist_ok=True)
+    shutil.copy(lanky / "s.json", moved / "s.json")
+    with pytest.warns(lpalfd.LpalfdWarning):
+        alone = lpalfd.play_skill(moved / "s.json")
+    assert alone.estimate is None and alone.no_estimate == "the skill's model file was not found"
+    with pytest.raises(
+        ConfigError, match=r"goal_xyz needs the skill's model \(.*not found; pass model\)"
+    ):
+        lpalfd.play_skill(moved / "s.json", goal_xyz=[0.3, 0.2, 0.0])
+    with pytest.raises(ConfigError, match=r"either goal \(joints\) or goal_xyz"):
+        lpalfd.play_skill(lanky / "s.json", goal=played.q[-1], goal_xyz=[0, 0, 0])

@@ -564,10 +564,10 @@ def _demo_headline(d: Any) -> str:
 
 
 def _cmd_rollout(args: argparse.Namespace) -> int:
-    from lpalfd.exceptions import DataError
+    """``lpalfd rollout``: :func:`lpalfd.teach.controller.play_skill`, written to a file."""
     from lpalfd.io.limits import rollout_samples
     from lpalfd.teach import workflow as tw
-    from lpalfd.teach.controller import controller_trajectory, goal_from_xyz
+    from lpalfd.teach.controller import play_skill
 
     out = _check_output(args.output, [args.skill])
     _finite(args.duration, "--duration", positive=True)
@@ -584,32 +584,14 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
         )
     # bounded before the DMP allocates (duration, dt) arrays: 1e9 s or 1e-12 s is a typo
     rollout_samples(duration, dt, name="--duration / --dt")
-    goal = args.goal
-    model = None  # loaded at most once: for --goal-xyz, then for the estimate
-    if args.goal_xyz is not None:
-        if goal is not None:
-            raise CLIError("give either --goal (joints) or --goal-xyz (a position), not both")
-        model = _skill_model(args, skill)
-        if model is None:
-            tried = _skill_model_path(args, skill)
-            raise CLIError(
-                "--goal-xyz needs the skill's model"
-                + (f" ({tried} not found" if tried else " (the skill names none")
-                + "; pass --model)"
-            )
-        goal = goal_from_xyz(skill, model, args.goal_xyz, frame=args.goal_frame)
-    t, q = tw.rollout(skill, start=args.start, goal=goal, duration=args.duration, dt=args.dt)
-    if not (np.isfinite(t).all() and np.isfinite(q).all()):
-        raise DataError(
-            f"the rollout of {args.skill} is not finite (NaN/inf): the skill file is damaged; "
-            "nothing was written"
-        )
-    lim = skill.limits
     with _user_warnings("rollout"):
-        traj = controller_trajectory(
-            skill, t, q, velocity_limits=lim.get("velocity") or None,
-            acceleration_limits=lim.get("acceleration") or None, respect=args.respect_limits,
+        played = play_skill(
+            skill, model=_skill_model_path(args, skill), start=args.start, goal=args.goal,
+            goal_xyz=args.goal_xyz, goal_frame=args.goal_frame, duration=args.duration,
+            dt=args.dt, respect_limits=args.respect_limits,
+            names={"model": "--model", "goal": "--goal", "goal_xyz": "--goal-xyz"},
         )  # fmt: skip
+    traj = played.trajectory
     if out.suffix.lower() in (".json", ".yaml", ".yml"):
         from lpalfd.skills.joint_trajectory import write_joint_trajectory
 
@@ -635,16 +617,15 @@ def _cmd_rollout(args: argparse.Namespace) -> int:
         else f" (NOT within the joint limits: x{traj.check.factor:.2f} slower would be; "
         "--respect-limits applies it)"
     )
-    print(f"{t.size} {kind} over {traj.t[-1]:.3f} s written to {out}{stretched}")
-    _print_rollout_estimate(
-        args, skill, q, model=model, goal_changed=args.start is not None or goal is not None
-    )
+    print(f"{played.t.size} {kind} over {traj.t[-1]:.3f} s written to {out}{stretched}")
+    _print_rollout_estimate(played, skill)
     return 0
 
 
 def _relative_to(model: str | Path, skill_file: Path) -> str:
     """The model's path as the skill file records it: relative to the skill's folder
-    (where :func:`_skill_model` looks), so the pair can be moved together."""
+    (where :func:`lpalfd.teach.controller.skill_model_path` looks), so the pair can be
+    moved together."""
     try:
         return os.path.relpath(os.path.abspath(model), os.path.abspath(skill_file.parent))
     except ValueError:  # another drive (Windows): no relative path
@@ -652,60 +633,29 @@ def _relative_to(model: str | Path, skill_file: Path) -> str:
 
 
 def _skill_model_path(args: argparse.Namespace, skill: Any) -> Path | None:
-    """--model as given, else the skill's ``model`` entry beside the skill file (a
-    relative entry is relative to the skill's folder, never to the current one)."""
-    if args.model:
-        return Path(args.model)
-    if not skill.model:
-        return None
-    p = Path(skill.model)
-    return p if p.is_absolute() else Path(args.skill).parent / p
+    """--model as given, else the skill's ``model`` entry beside the skill file."""
+    from lpalfd.teach.controller import skill_model_path
+
+    return skill_model_path(skill, args.skill, args.model)
 
 
-def _skill_model(args: argparse.Namespace, skill: Any) -> Any:
-    from lpalfd.transfer.model import TransferModel
-
-    path = _skill_model_path(args, skill)
-    if path is None or not path.is_file():
-        return None
-    return TransferModel.load(path)
-
-
-def _print_rollout_estimate(
-    args: argparse.Namespace,
-    skill: Any,
-    q: np.ndarray,
-    *,
-    model: Any = None,
-    goal_changed: bool = False,
-) -> None:
-    """The rollout's estimated real error (from the babbling in the skill's model; a
-    ``model`` already loaded by the caller is used as it is)."""
-    from lpalfd.exceptions import LpalfdError
+def _print_rollout_estimate(played: Any, skill: Any) -> None:
+    """The rollout's estimated real error (from the babbling in the skill's model)."""
+    from lpalfd.teach.controller import MODEL_NOT_FOUND
     from lpalfd.transfer.estimate import error_warnings
-    from lpalfd.transfer.skill import rollout_estimate
 
-    if model is None:
-        try:
-            model = _skill_model(args, skill)
-        except LpalfdError as exc:
-            print(f"no error estimate: {exc}")
-            return
-    if model is None:
-        print("no error estimate: the skill's model file was not found (pass --model model.npz)")
+    if played.no_estimate:
+        hint = " (pass --model model.npz)" if played.no_estimate == MODEL_NOT_FOUND else ""
+        print(f"no error estimate: {played.no_estimate}{hint}")
         return
-    if goal_changed:
-        fwd = model.forward_model()
-        if fwd is None:
-            return
-        end = fwd.fk(np.clip(q[-1:], fwd.lower, fwd.upper))[0]
-        unc = float(fwd.fk_uncertainty(np.clip(q[-1:], fwd.lower, fwd.upper))[0])
+    if played.end_point is not None:
         print(
-            f"estimated end point (robot frame): {np.round(end, 4).tolist()} m "
-            f"(+- {_mm(unc)} mm; a new start/goal has no demonstrated path to compare)"
+            f"estimated end point (robot frame): {np.round(played.end_point, 4).tolist()} m "
+            f"(+- {_mm(played.end_uncertainty)} mm; a new start/goal has no demonstrated path "
+            "to compare)"
         )
         return
-    est = rollout_estimate(skill, model, q)
+    est = played.estimate
     if est is None:
         return
     print(
@@ -713,7 +663,7 @@ def _print_rollout_estimate(
         f"{_mm(est.mean_m)} mm mean, {_mm(est.max_m)} mm max "
         f"(+- {_mm(est.uncertainty_m)} mm; from the babbling)"
     )
-    threshold = model.settings.error_threshold
+    threshold = played.model.settings.error_threshold
     for line in error_warnings(est, name="rollout", threshold_m=threshold):
         print(f"lpalfd rollout: warning: {line}", file=sys.stderr)
 
@@ -723,8 +673,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
     out = _check_output(args.output, [args.skill])
     _check_image_format(out)
+    from lpalfd.teach.controller import skill_model
+
     skill = tw.load_skill(args.skill)
-    model = _skill_model(args, skill)
+    model = skill_model(skill, args.skill, args.model)
     tw.plot_skill(skill, out, model=model)
     print(f"plot written to {out}" + ("" if model else " (no model found: no rollout estimate)"))
     return 0

@@ -11,8 +11,11 @@ The JointTrajectory export is :mod:`lpalfd.skills.joint_trajectory`.
 
 from __future__ import annotations
 
+import dataclasses
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -25,7 +28,17 @@ from lpalfd.skills.timing import LimitCheck, joint_derivatives, respect_limits
 from lpalfd.transfer.model import TransferModel
 from lpalfd.transfer.skill import Skill
 
-__all__ = ["ControllerTrajectory", "controller_trajectory", "goal_from_xyz", "limits_vector"]
+__all__ = [
+    "MODEL_NOT_FOUND",
+    "ControllerTrajectory",
+    "SkillRollout",
+    "controller_trajectory",
+    "goal_from_xyz",
+    "limits_vector",
+    "play_skill",
+    "skill_model",
+    "skill_model_path",
+]
 
 FloatArray = NDArray[np.float64]
 _FRAMES = ("teacher", "robot")
@@ -157,3 +170,179 @@ def controller_trajectory(
             )
     qd, qdd = joint_derivatives(ta, q_all)
     return ControllerTrajectory(ta, list(names), q_all, qd, qdd, check)
+
+
+@dataclass(frozen=True)
+class SkillRollout:
+    """What :func:`play_skill` returns: the rollout, as a controller plays it, and where
+    it will take the robot (estimated from the babbling in the skill's model).
+
+    Attributes
+    ----------
+    t, q : ndarray (T,), (T, n)
+        The DMP's times and babbled joints (:meth:`Skill.rollout`).
+    trajectory : ControllerTrajectory
+        Every robot joint (held ones at their value) with velocities and accelerations,
+        checked against the skill's joint limits (stretched when ``respect_limits``).
+    goal : ndarray (n,) or None
+        The goal posture given, or found for ``goal_xyz``.
+    model : TransferModel or None
+        The skill's model, when it was found (``None``: no estimate, ``no_estimate`` why).
+    estimate : ErrorEstimate or None
+        The rollout against the demonstration's path (default start and goal).
+    end_point, end_uncertainty : ndarray (3,), float, or None
+        A new start or goal has no demonstrated path: where the rollout ends (robot
+        frame, m) and the forward model's uncertainty there.
+    no_estimate : str
+        Why there is no estimate ("" when there is one, or when the model has no
+        babbled joints to estimate from).
+    """
+
+    t: FloatArray
+    q: FloatArray
+    trajectory: ControllerTrajectory
+    goal: FloatArray | None = None
+    model: TransferModel | None = None
+    estimate: Any = None
+    end_point: FloatArray | None = None
+    end_uncertainty: float | None = None
+    no_estimate: str = ""
+
+
+def skill_model_path(
+    skill: Skill, skill_file: str | os.PathLike[str] | None = None, model: Any = None
+) -> Path | None:
+    """Where the skill's model is: ``model`` as given, else the skill's ``model`` entry
+    (a relative entry is relative to the skill file's folder, never to the current one)."""
+    if model is not None:
+        return Path(model)
+    if not skill.model:
+        return None
+    p = Path(skill.model)
+    if p.is_absolute() or skill_file is None:
+        return p
+    return Path(skill_file).parent / p
+
+
+def skill_model(
+    skill: Skill, skill_file: str | os.PathLike[str] | None = None, model: Any = None
+) -> TransferModel | None:
+    """The skill's model (:func:`skill_model_path`) loaded, or None when there is no such
+    file; a TransferModel given is returned as it is."""
+    if isinstance(model, TransferModel):
+        return model
+    path = skill_model_path(skill, skill_file, model)
+    if path is None or not path.is_file():
+        return None
+    return TransferModel.load(path)
+
+
+#: :attr:`SkillRollout.no_estimate` when the skill's model file is not there.
+MODEL_NOT_FOUND = "the skill's model file was not found"
+#: How :func:`play_skill`'s errors name its arguments (the command line names its flags).
+_NAMES = {"model": "model", "goal": "goal", "goal_xyz": "goal_xyz"}
+
+
+def play_skill(
+    skill: Skill | str | os.PathLike[str],
+    *,
+    model: TransferModel | str | os.PathLike[str] | None = None,
+    start: ArrayLike | None = None,
+    goal: ArrayLike | None = None,
+    goal_xyz: ArrayLike | None = None,
+    goal_frame: str = "teacher",
+    duration: float | None = None,
+    dt: float | None = None,
+    respect_limits: bool = False,
+    estimate: bool = True,
+    names: Mapping[str, str] | None = None,
+) -> SkillRollout:
+    """Play a skill: the one rollout call (``lpalfd rollout`` is this and a file writer).
+
+    Parameters
+    ----------
+    skill : Skill or path
+        A skill, or its ``skill.json``.
+    model : TransferModel or path, optional
+        For ``goal_xyz`` and the estimate. Default: the model the skill was made with
+        (its ``model`` entry, relative to the skill file).
+    start, goal : array_like (n,), optional
+        Start and goal postures (default the DMP's: the demonstrations').
+    goal_xyz : array_like (3,), optional
+        A goal position (m) instead of ``goal``, in ``goal_frame`` ("teacher": the
+        demonstrations' frame; "robot"), turned into joints by :func:`goal_from_xyz`.
+    duration, dt : float, optional
+        Seconds (default the demonstrations').
+    respect_limits : bool
+        Stretch the duration to respect the skill's joint velocity/acceleration limits
+        (default: an LpalfdWarning gives the factor needed).
+    estimate : bool
+        Estimate where the rollout takes the robot (needs the model).
+    names : mapping, optional
+        How errors name ``model``, ``goal`` and ``goal_xyz`` (``{"model": "--model"}``).
+
+    Raises
+    ------
+    ConfigError
+        ``goal`` with ``goal_xyz``; ``goal_xyz`` without the skill's model; a start, goal,
+        duration or dt out of range (:meth:`Skill.rollout`).
+    DataError
+        A goal position outside the babbled region; a rollout that is not finite.
+    """
+    from lpalfd.exceptions import LpalfdError
+    from lpalfd.transfer.skill import rollout_estimate
+
+    called = _NAMES | dict(names or {})
+    skill_file = None
+    if not isinstance(skill, Skill):
+        skill_file = skill
+        skill = Skill.load(skill)
+    loaded = model if isinstance(model, TransferModel) else None
+    model_arg = None if isinstance(model, TransferModel) else model
+    goal_q = goal
+    if goal_xyz is not None:
+        if goal is not None:
+            raise ConfigError(
+                f"give either {called['goal']} (joints) or {called['goal_xyz']} (a position), "
+                "not both"
+            )
+        loaded = loaded or skill_model(skill, skill_file, model_arg)
+        if loaded is None:
+            tried = skill_model_path(skill, skill_file, model_arg)
+            raise ConfigError(
+                f"{called['goal_xyz']} needs the skill's model"
+                + (f" ({tried} not found" if tried else " (the skill names none")
+                + f"; pass {called['model']})"
+            )
+        goal_q = goal_from_xyz(skill, loaded, goal_xyz, frame=goal_frame)
+    t, q = skill.rollout(start=start, goal=goal_q, duration=duration, dt=dt)
+    if not (np.isfinite(t).all() and np.isfinite(q).all()):
+        raise DataError(
+            f"the rollout of {skill_file or 'the skill'} is not finite (NaN/inf): the skill "
+            "file is damaged"
+        )
+    lim = skill.limits
+    traj = controller_trajectory(
+        skill, t, q, velocity_limits=lim.get("velocity") or None,
+        acceleration_limits=lim.get("acceleration") or None, respect=respect_limits,
+    )  # fmt: skip
+    out = SkillRollout(t, q, traj, goal=None if goal_q is None else np.asarray(goal_q, float))
+    if not estimate:
+        return out
+    if loaded is None:
+        try:
+            loaded = skill_model(skill, skill_file, model_arg)
+        except LpalfdError as exc:
+            return dataclasses.replace(out, no_estimate=str(exc))
+    if loaded is None:
+        return dataclasses.replace(out, no_estimate=MODEL_NOT_FOUND)
+    out = dataclasses.replace(out, model=loaded)
+    if start is not None or goal_q is not None:
+        fwd = loaded.forward_model()
+        if fwd is None:
+            return out
+        last = np.clip(q[-1:], fwd.lower, fwd.upper)
+        return dataclasses.replace(
+            out, end_point=fwd.fk(last)[0], end_uncertainty=float(fwd.fk_uncertainty(last)[0])
+        )
+    return dataclasses.replace(out, estimate=rollout_estimate(skill, loaded, q))

@@ -15,6 +15,7 @@ frame), ``outside_workspace_m``, ``n_clipped``), ``model`` and ``model_summary``
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 from collections.abc import Sequence
@@ -568,9 +569,10 @@ def make_skill(
                 stacklevel=2,
             )
     teacher = model.teacher.load()
-    st = model.settings
-    do_refine = st.refine if refine is None else bool(refine)
-    threshold = st.error_threshold if error_threshold is None else float(error_threshold)
+    # the overrides checked as the settings are (TransferSettings' declarations)
+    given = {"refine": refine, "error_threshold": error_threshold, "time_alignment": time_alignment}
+    st = dataclasses.replace(model.settings, **{k: v for k, v in given.items() if v is not None})
+    do_refine, threshold = st.refine, st.error_threshold
     forward = model.forward_model()
     pts_all = [demo_points(d, teacher) for d in demos]
     outside = check_coverage(
@@ -657,7 +659,7 @@ def make_skill(
     dmp = fit_dmp(
         trajs,
         dts,
-        time_alignment=time_alignment or st.time_alignment,
+        time_alignment=st.time_alignment,
         teacher_points=pts_all,
         dmp_params=st.dmp,
     )
