@@ -155,3 +155,23 @@ def test_old_models_read_with_the_legacy_values() -> None:
     st = TransferSettings.from_dict({})
     assert (st.time_alignment, st.aux_transform, st.size) == ("none", "affine", "arms")
     assert st.holdout == defaults.HOLDOUT
+
+
+def test_the_guides_robot_toml_names_every_key_and_parses() -> None:
+    """docs/teach-your-robot.md's robot.toml: every declared key is in it (set or in a
+    comment), and the keys it sets are read as the declarations say."""
+    import re
+    import tomllib
+    from pathlib import Path
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "teach-your-robot.md").read_text()
+    block = next(b for b in re.findall(r"```toml\n(.*?)```", doc, flags=re.S) if "[fit]" in b)
+    sections = {m.group(1): m.start() for m in re.finditer(r"^\[(\w+)\]", block, flags=re.M)}
+    for section, keys in toml_keys().items():
+        start = sections[section]
+        end = min([p for p in sections.values() if p > start] or [len(block)])
+        text = block[start:end]
+        missing = sorted(k for k in keys if not re.search(rf"\b{k}\b", text))
+        assert not missing, f"[{section}] of the guide's robot.toml does not name {missing}"
+    raw = tomllib.loads(block)
+    read_toml_settings({s: raw[s] for s in toml_keys() if s in raw}, "guide")

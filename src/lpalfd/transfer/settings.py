@@ -193,12 +193,13 @@ DMP_KEYS = (
             maximum=MAX_OVERSAMPLE),
     # gains (1/s); the paper's are 25, 6.25 and 1: 1e300 failed as "give times in
     # seconds", far from the key
-    Setting(float, "spring gain (1/s)", key="alpha_z", **_GAIN),
-    Setting(float, "damping gain (1/s)", key="beta_z", **_GAIN),
-    Setting(float, "phase decay (1/s)", key="alpha_x", **_GAIN),
-    Setting(float, "spans below this are not scaled", key="span_tol", minimum=0.0),
-    Setting(float, "ridge regularisation of the weights", key="regularization", minimum=0.0),
-    Setting(str, "goal scaling of the forcing term", key="scaling", choices=("span", "none")),
+    Setting(float, "spring-damper gain of Eq. (13)", key="alpha_z", **_GAIN),
+    Setting(float, "stiffness (default alpha_z / 4)", key="beta_z", **_GAIN),
+    Setting(float, "decay rate of the phase, Eq. (15)", key="alpha_x", **_GAIN),
+    Setting(float, 'scaling = "span": a joint moving less than this fraction of its range '
+            "is not scaled", key="span_tol", minimum=0.0),
+    Setting(float, "ridge factor of the weights' fit", key="regularization", minimum=0.0),
+    Setting(str, "spatial scaling of the forcing term", key="scaling", choices=("span", "none")),
 )  # fmt: skip
 
 
