@@ -175,3 +175,15 @@ def test_the_guides_robot_toml_names_every_key_and_parses() -> None:
         assert not missing, f"[{section}] of the guide's robot.toml does not name {missing}"
     raw = tomllib.loads(block)
     read_toml_settings({s: raw[s] for s in toml_keys() if s in raw}, "guide")
+
+
+def test_teach_config_reads_and_sets_the_settings_by_their_old_names() -> None:
+    from pathlib import Path
+
+    from lpalfd.teach.config import load_config
+
+    cfg = load_config(Path(__file__).resolve().parents[2] / "examples" / "lanky" / "robot.toml")
+    cfg.refine, cfg.workspace_tolerance = False, 0.03  # TeachConfig's names before issue 27
+    st = cfg.settings()
+    assert (st.refine, st.outside_tolerance, cfg.seed) == (False, 0.03, st.seed)
+    assert "refine" not in vars(cfg)  # no shadow attribute that settings() would ignore

@@ -125,6 +125,10 @@ _SECTIONS = {
 }
 
 
+#: TeachConfig's old attribute names of settings whose field is named otherwise.
+_SETTING_ALIASES = {"workspace_tolerance": "outside_tolerance"}
+
+
 @dataclass
 class TeachConfig:
     """Parsed ``robot.toml``."""
@@ -165,10 +169,18 @@ class TeachConfig:
         # the settings read as the configuration's attributes (cfg.seed, cfg.refine; and
         # cfg.workspace_tolerance, robot.toml's name of outside_tolerance)
         fields = self.__dict__.get("transfer_settings")
-        name = "outside_tolerance" if name == "workspace_tolerance" else name
+        name = _SETTING_ALIASES.get(name, name)
         if fields is not None and name in SETTINGS:
             return getattr(fields, name)
         raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        # cfg.refine = False sets the setting (not a shadow attribute settings() ignores)
+        name = _SETTING_ALIASES.get(name, name)
+        if name in SETTINGS:
+            setattr(self.transfer_settings, name, value)
+        else:
+            object.__setattr__(self, name, value)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-compatible form."""
