@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, as_points
-from lpalfd.exceptions import ConfigError, DataError
+from lpalfd.exceptions import DataError
 
-__all__ = ["POSITION", "PositionSpace", "TaskSpace", "task_space"]
+__all__ = ["POSITION", "PositionSpace", "TaskSpace"]
 
 FloatArray = NDArray[np.float64]
 
@@ -150,32 +150,3 @@ class PositionSpace(TaskSpace):
 
 #: The position space (``x, y, z``): the default, and the only one the paper evaluates.
 POSITION: TaskSpace = PositionSpace()
-
-_SPACES: dict[str, TaskSpace] = {POSITION.name: POSITION}
-
-
-def _known() -> dict[str, TaskSpace]:
-    from lpalfd.taskspace.pose import PoseSpace  # the pose spaces build on this module
-    from lpalfd.taskspace.rotations import ROTATION_FORMS
-
-    return {**_SPACES, **{f"pose-{f}": PoseSpace(f) for f in ROTATION_FORMS}}
-
-
-def task_space(name: str | TaskSpace) -> TaskSpace:
-    """The task space called ``name`` (``"position"``, ``"pose-6d"``, ``"pose-quat"``,
-    ...; a :class:`TaskSpace` is returned as is).
-
-    Raises
-    ------
-    ConfigError
-        For an unknown name; the message lists the known ones.
-    """
-    if isinstance(name, TaskSpace):
-        return name
-    known = _known()
-    try:
-        return known[str(name)]
-    except KeyError:
-        raise ConfigError(
-            f"unknown task space {name!r}; choose one of: {', '.join(known)}"
-        ) from None
