@@ -323,7 +323,24 @@ def minimize_lm(
     return LMResult(q=q, residual=res, converged=res <= tol, n_iter=it, damping=lam)
 
 
-class _PointTargets:
+class _TaskErrorTargets:
+    """The step shared by the IK problems: their state is the task error ``e`` (M, d)
+    and its Jacobian ``J`` (M, d, n); the step is :func:`lm_step` with the joints at a
+    limit that it pushes outward frozen and re-solved."""
+
+    def step(
+        self,
+        q: FloatArray,
+        state: tuple[FloatArray, ...],
+        lam: FloatArray,
+        lower: FloatArray,
+        upper: FloatArray,
+    ) -> FloatArray:
+        ea, ja = state
+        return _projected_step(ja, ea, lam, q, lower, upper)
+
+
+class _PointTargets(_TaskErrorTargets):
     """Position IK as an :class:`LMProblem`: row ``i`` reaches ``targets[i]``; the merit
     is the Euclidean task error, the state ``(e, J)``."""
 
@@ -347,17 +364,6 @@ class _PointTargets:
         err = (self.targets if rows is None else self.targets[rows]) - p
         return np.linalg.norm(err, axis=1), (err, jac)
 
-    def step(
-        self,
-        q: FloatArray,
-        state: tuple[FloatArray, ...],
-        lam: FloatArray,
-        lower: FloatArray,
-        upper: FloatArray,
-    ) -> FloatArray:
-        ea, ja = state
-        return _projected_step(ja, ea, lam, q, lower, upper)
-
 
 def _projected_step(
     ja: FloatArray, ea: FloatArray, lam: FloatArray, q: FloatArray, lower: FloatArray,
@@ -378,7 +384,7 @@ def _projected_step(
 FkPoseJac = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
 
 
-class _PoseTargets:
+class _PoseTargets(_TaskErrorTargets):
     """Pose IK as an :class:`LMProblem`: row ``i`` reaches the point ``points[i]`` and the
     orientation ``rotations[i]``. The error is ``[p* - p, w log(R* R^T)]`` (the
     orientation error as a rotation vector in the base frame, weighted by ``w`` m/rad);
@@ -402,17 +408,6 @@ class _PoseTargets:
         jw = jac.copy()
         jw[:, 3:] *= self.w
         return np.sqrt(np.einsum("ij,ij->i", err, err)), (err, jw)
-
-    def step(
-        self,
-        q: FloatArray,
-        state: tuple[FloatArray, ...],
-        lam: FloatArray,
-        lower: FloatArray,
-        upper: FloatArray,
-    ) -> FloatArray:
-        ea, ja = state
-        return _projected_step(ja, ea, lam, q, lower, upper)
 
 
 def solve_pose_lm(
