@@ -26,11 +26,14 @@ panda.urdf; never seen by lpalfd):
 4. the lag of the pose stream behind the joint stream (issue 24): by
    :func:`lpalfd.data.recording.estimate_lag` on the raw streams (not measurable: no
    clear minimum, 13 % of the joint box visited) and by the pinocchio oracle (best fixed
-   lag 7.5 ms, RMS 21.7 -> 6.5 mm; sample-and-hold pairing, "previous", gives 0.21 mm).
+   lag 7.5 ms, RMS 21.7 -> 6.5 mm; sample-and-hold pairing, "previous", gives 0.21 mm);
+5. the recorded tool **orientation** (issue 27: ``read_bag_babbling(...,
+   orientation=True)``) against pinocchio's FK rotation of ``panda_hand_tcp`` at the
+   paired joints: the angle of ``R_pin^T R_bag`` (median / p95 / max, degrees).
 
 Usage::
 
-    python bench/bench_franka_bag.py [--bag PATH] [--tolerance 0.04]
+    python bench/bench_franka_bag.py [--bag PATH] [--tolerance 0.04] [--orientation-only]
 """
 
 from __future__ import annotations
@@ -92,13 +95,18 @@ class PinFK:
         self.idx = [self.model.joints[self.model.getJointId(j)].idx_q for j in JOINTS]
 
     def __call__(self, q: np.ndarray) -> np.ndarray:
-        out = np.empty((q.shape[0], 3))
+        return self.pose(q)[0]
+
+    def pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tool points (N, 3) and rotations (N, 3, 3)."""
+        out, rot = np.empty((q.shape[0], 3)), np.empty((q.shape[0], 3, 3))
         cfg = self.pin.neutral(self.model)
         for i, row in enumerate(q):
             cfg[self.idx] = row
             self.pin.framesForwardKinematics(self.model, self.data, cfg)
             out[i] = self.data.oMf[self.frame].translation
-        return out
+            rot[i] = self.data.oMf[self.frame].rotation
+        return out, rot
 
 
 def demo_csv(path: Path) -> Path:
@@ -172,11 +180,15 @@ def main_bench() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bag", type=Path, default=BAG)
     ap.add_argument("--tolerance", type=float, default=0.04)
+    ap.add_argument("--orientation-only", action="store_true", help="step 5 only (no fits)")
     args = ap.parse_args()
     if not args.bag.is_file():
         print(f"skipped: {args.bag} not found")
         return 0
     fk = PinFK()
+    if args.orientation_only:
+        orientation(args.bag, fk, args.tolerance)
+        return 0
     print(f"bag: {args.bag}; pose topic {POSE_TOPIC} (unstamped Pose); oracle: pinocchio FK")
     print("\n1. babbling read from the bag vs pinocchio FK of panda_hand_tcp at its joints")
     for pairing in ("nearest", "previous"):
@@ -220,7 +232,35 @@ def main_bench() -> int:
     print(f"   (robot.toml and model.npz of each run in {keep})")
     transfer_people(keep / "previous" / "model.npz")
     stream_lag(args.bag, fk)
+    orientation(args.bag, fk, args.tolerance)
     return 0
+
+
+def orientation(bag: Path, fk: PinFK, tolerance: float) -> None:
+    """Step 5: the bag's tool orientation (read with ``orientation=True``) vs pinocchio's
+    FK rotation of the paired joints, per pairing."""
+    from lpalfd.taskspace.rotations import angle_between
+
+    print("\n5. tool orientation read from the bag (orientation=True) vs pinocchio FK rotation")
+    print(
+        "   | pairing | pairs | angle median (deg) | p95 | max | < 0.01 deg | position median (mm) |"
+    )
+    print("   |---|---|---|---|---|---|---|")
+    for pairing in ("nearest", "previous"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the unstamped pose's warning: printed in step 1
+            q, x, rot, _ = read_bag_babbling(
+                bag, pose_topic=POSE_TOPIC, joints=JOINTS, tolerance=tolerance,
+                pairing=pairing, orientation=True,
+            )  # fmt: skip
+        pos, ref = fk.pose(q)
+        deg = np.degrees(angle_between(ref, rot))
+        mm = np.linalg.norm(pos - x, axis=1) * 1000
+        print(
+            f"   | {pairing} | {q.shape[0]} | {np.median(deg):.2g} | "
+            f"{np.percentile(deg, 95):.3g} | {deg.max():.3g} | {np.mean(deg < 0.01):.1%} | "
+            f"{np.median(mm):.2g} |"
+        )
 
 
 def stream_lag(bag: Path, fk: PinFK) -> None:
@@ -236,7 +276,7 @@ def stream_lag(bag: Path, fk: PinFK) -> None:
     print("\n4. lag of the pose stream behind the joint stream (bag receive times)")
     with AnyReader([bag], default_typestore=rb._typestore("ros2_humble")) as reader:
         _, qs, _, tj = rb._read_joints(reader, "/joint_states", JOINTS, bag)
-        xs, _, tp = rb._read_poses(reader, POSE_TOPIC, None, bag)
+        xs, _, tp, _ = rb._read_poses(reader, POSE_TOPIC, None, bag)
     o = np.argsort(tj, kind="stable")
     tj, qs = tj[o], qs[o]
     first = np.r_[True, np.diff(tj) > 0]  # one joint sample per receive time

@@ -60,6 +60,10 @@ def _cmd_suggest(args: argparse.Namespace) -> int:
         demos = tw.read_demos(
             args.demos, teacher.joint_names, drop_invalid=args.drop_invalid, people=cfg.people
         )
+        from lpalfd.cli.teach import _user_warnings
+
+        with _user_warnings("suggest-mapping"):
+            tw.warn_position_only(demos)
         res, _ = choose_mapping(
             res, teacher, q, x, demos, settings=cfg.settings(), teacher_home=cfg.teacher_home,
             robot_home=cfg.robot_home if cfg.auto_mapping else None,

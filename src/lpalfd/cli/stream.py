@@ -448,6 +448,10 @@ def _replay(
     # looks ahead over the whole clip; the stream's causal filter runs instead
     people = {k: v for k, v in people.items() if k != "lowpass_hz"}
     (demo,) = tw.read_demos([args.replay], teacher_joints, people=people)
+    from lpalfd.cli.teach import _user_warnings
+
+    with _user_warnings("stream"):
+        tw.warn_position_only([demo])
     frames = demo.points if demo.points is not None else demo.joints
     assert frames is not None
     r = make("position" if demo.points is not None else "joints")

@@ -519,6 +519,8 @@ def _model_and_demos(args: argparse.Namespace, command: str) -> tuple[Any, list[
             args.demos, teacher.joint_names, drop_invalid=args.drop_invalid,
             people=_people(model.summary.get("demonstration_options") or {}, args),
         )  # fmt: skip
+        # transfer and plan-babbling call the chain directly: say what it does not use
+        tw.warn_position_only(demos)
     return model, _crop(demos, args)
 
 

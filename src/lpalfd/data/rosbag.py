@@ -8,7 +8,9 @@ topic. The two streams are paired by time: every end-effector message takes the 
 message nearest in time, if it is within ``tolerance`` seconds (each joint message is
 used at most once). Unstamped messages have no ``header.stamp``: both streams are then
 paired by the bag's receive (log) time, one clock for both (a warning says so). The result is what
-:func:`lpalfd.teach.io.read_babbling` returns: ``(q (N, n), x (N, 3), joint_names)``.
+:func:`lpalfd.teach.io.read_babbling` returns: ``(q (N, n), x (N, 3), joint_names)``; with
+``orientation=True`` also the end-effector's orientation of the pose / transform messages,
+rotation matrices ``(N, 3, 3)`` (issue 27), as ``read_babbling(..., orientation=True)``.
 
 Reading goes through the maintained ``rosbags`` package (pure Python, no ROS install).
 """
@@ -36,6 +38,7 @@ from lpalfd.io.limits import MAX_BAG_MESSAGES, check_size
 from lpalfd.taskspace import POSITION
 
 __all__ = [
+    "ORIENTATION_TYPES",
     "PAIRINGS",
     "POSE_TYPES",
     "TIME_SOURCES",
@@ -53,19 +56,28 @@ FloatArray = NDArray[np.float64]
 
 JOINT_TYPE = "sensor_msgs/msg/JointState"
 #: End-effector message types and how to get the position out of one message.
-POSE_TYPES = {
+POSE_TYPES: dict[str, Any] = {
     "geometry_msgs/msg/PoseStamped": lambda m: m.pose.position,
     "geometry_msgs/msg/PoseWithCovarianceStamped": lambda m: m.pose.pose.position,
     "geometry_msgs/msg/TransformStamped": lambda m: m.transform.translation,
     "geometry_msgs/msg/PointStamped": lambda m: m.point,
 }
 #: Unstamped end-effector messages (no header): paired by the bag's receive time.
-UNSTAMPED_TYPES = {
+UNSTAMPED_TYPES: dict[str, Any] = {
     "geometry_msgs/msg/Pose": lambda m: m.position,
     "geometry_msgs/msg/Transform": lambda m: m.translation,
     "geometry_msgs/msg/Point": lambda m: m,
 }
 TF_TYPE = "tf2_msgs/msg/TFMessage"
+#: How to get the orientation (a geometry_msgs/Quaternion) out of one message, for the
+#: types that have one (a TF message's transforms are TransformStamped).
+ORIENTATION_TYPES: dict[str, Any] = {
+    "geometry_msgs/msg/PoseStamped": lambda m: m.pose.orientation,
+    "geometry_msgs/msg/PoseWithCovarianceStamped": lambda m: m.pose.pose.orientation,
+    "geometry_msgs/msg/TransformStamped": lambda m: m.transform.rotation,
+    "geometry_msgs/msg/Pose": lambda m: m.orientation,
+    "geometry_msgs/msg/Transform": lambda m: m.rotation,
+}
 
 
 def _stamp(header: Any) -> float:
@@ -142,9 +154,11 @@ def read_bag_babbling(
     child_frame: str | None = None,
     typestore: str = "ros2_humble",
     return_times: bool = False,
+    orientation: bool = False,
 ) -> Any:
     """Babbling ``(q, x, joint_names)`` from a ROS bag (``return_times``: and ``t``, the
-    time of each pair's joint message on the clock used: a bag is a recording).
+    time of each pair's joint message on the clock used: a bag is a recording;
+    ``orientation``: and the end-effector's orientation, ``(q, x, rotations, joint_names)``).
 
     Parameters
     ----------
@@ -176,10 +190,21 @@ def read_bag_babbling(
     typestore : str
         ``rosbags`` type store for bags without embedded message definitions (ROS 2
         sqlite3 bags before Iron): a ``rosbags.typesys.Stores`` name.
+    orientation : bool
+        Also keep the pose messages' orientation (``Pose``, ``PoseStamped``,
+        ``PoseWithCovarianceStamped``, ``Transform``, ``TransformStamped``, TF; a
+        ``Point`` topic has none and is refused). Each quaternion is normalised, its sign
+        does not matter; a zero or non-unit one is an error naming the message. On the
+        Franka bag (``pairing="previous"``) the orientation equals pinocchio's FK rotation
+        of the paired joints (bench/bench_franka_bag.py, step 5).
 
     Returns
     -------
-    q : ndarray (N, n), x : ndarray (N, 3), joint_names : list of str
+    q : ndarray (N, n), x : ndarray (N, 3)
+    rotations : ndarray (N, 3, 3)
+        Only with ``orientation``: the end-effector frames (columns: its axes in the pose
+        topic's frame).
+    joint_names : list of str
     t : ndarray (N,)
         Only with ``return_times``: the pairs' joint-message times (s), increasing.
 
@@ -225,9 +250,17 @@ def read_bag_babbling(
             raise ConfigError(
                 f"{p}: {pose_topic!r} is a TF topic: pass child_frame=<end-effector frame>"
             )
+        if orientation and topics[pose_topic] not in (*ORIENTATION_TYPES, TF_TYPE):
+            has = [k for k in ORIENTATION_TYPES if k.startswith("geometry_msgs")]
+            raise DataError(
+                f"{p}: topic {pose_topic!r} is {topics[pose_topic]}, which has no orientation; "
+                f"the orientation needs one of {[*has, TF_TYPE]}"
+            )
         try:
             names, qs, tj_head, tj_log = _read_joints(reader, joint_topic, joints, p)
-            xs, tp_head, tp_log = _read_poses(reader, pose_topic, child_frame, p)
+            xs, tp_head, tp_log, quats = _read_poses(
+                reader, pose_topic, child_frame, p, orientation=orientation
+            )
         except LpalfdError:
             raise
         except Exception as exc:  # rosbags' reader / deserialiser on a damaged file
@@ -266,6 +299,15 @@ def read_bag_babbling(
             f"message (closest: {gap:.4g} s); raise tolerance or use time_source='log'"
         )
     q, x, t_pair = qs[ij], xs[ip], np.asarray(tj, float)[ij]
+    rot = None
+    if quats is not None:
+        from lpalfd.taskspace.rotations import from_quaternions
+
+        # every pose message's, before the pairing: the error names the message read
+        all_rot = from_quaternions(
+            quats, where=lambda i: f"{p}: {pose_topic!r} message {i} (orientation)"
+        )
+        rot = all_rot[ip]
     _, first = np.unique(q, axis=0, return_index=True)
     if first.size < q.shape[0]:
         keep = np.sort(first)
@@ -276,9 +318,11 @@ def read_bag_babbling(
             stacklevel=2,
         )
         q, x, t_pair = q[keep], x[keep], t_pair[keep]
+        rot = None if rot is None else rot[keep]
     check_units(q, names, "joint", source=f"{p} {joint_topic}")
     check_units(x, list(POSITION.columns), "position", source=f"{p} {pose_topic}")
-    return (q, x, names, t_pair) if return_times else (q, x, names)
+    head = (q, x, names) if rot is None else (q, x, rot, names)
+    return (*head, t_pair) if return_times else head
 
 
 def _check_magnitude(a: np.ndarray, names: Sequence[str], topic: str, p: Path, what: str) -> None:
@@ -331,9 +375,11 @@ def _read_joints(reader, topic: str, joints: Sequence[str] | None, p: Path):
     return names, q, np.asarray(t_head), np.asarray(t_log)
 
 
-def _read_poses(reader, topic: str, child_frame: str | None, p: Path):
+def _read_poses(reader, topic: str, child_frame: str | None, p: Path, *, orientation: bool = False):
+    """Positions, header and log times (and with ``orientation`` the raw quaternions
+    ``(M, 4)`` x, y, z, w, else None) of every end-effector message."""
     conns = [c for c in reader.connections if c.topic == topic]
-    rows, t_head, t_log = [], [], []
+    rows, t_head, t_log, quats = [], [], [], []
     for conn, t_ns, raw in reader.messages(connections=conns):
         if len(rows) >= MAX_BAG_MESSAGES:
             check_size(len(rows) + 1, f"{p}: messages of {topic!r}", maximum=MAX_BAG_MESSAGES)
@@ -345,9 +391,13 @@ def _read_poses(reader, topic: str, child_frame: str | None, p: Path):
         kind = "geometry_msgs/msg/TransformStamped" if conn.msgtype == TF_TYPE else conn.msgtype
         stamped = kind in POSE_TYPES
         get = POSE_TYPES[kind] if stamped else UNSTAMPED_TYPES[kind]
+        turn = ORIENTATION_TYPES[kind] if orientation else None
         for item in items:
             v = get(item)
             rows.append([v.x, v.y, v.z])
+            if turn is not None:
+                o = turn(item)
+                quats.append([o.x, o.y, o.z, o.w])
             t_head.append(_stamp(item.header) if stamped else 0.0)
             t_log.append(t_ns * 1e-9)
     if not rows:
@@ -358,4 +408,8 @@ def _read_poses(reader, topic: str, child_frame: str | None, p: Path):
         i = int(np.argmax(~np.isfinite(x).all(axis=1)))
         raise DataError(f"{p}: {topic!r} message {i} has a NaN/inf position")
     _check_magnitude(x, list(POSITION.columns), topic, p, "position")
-    return x, np.asarray(t_head), np.asarray(t_log)
+    quat = np.asarray(quats, dtype=float).reshape(-1, 4) if orientation else None
+    if quat is not None and not np.isfinite(quat).all():
+        i = int(np.argmax(~np.isfinite(quat).all(axis=1)))
+        raise DataError(f"{p}: {topic!r} message {i} has a NaN/inf orientation")
+    return x, np.asarray(t_head), np.asarray(t_log), quat

@@ -16,7 +16,7 @@ import tomllib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,6 +38,7 @@ from lpalfd.io.limits import (
     depth_guard,
 )
 from lpalfd.taskspace import POSITION
+from lpalfd.taskspace.rotations import QUAT_COLUMNS, from_quaternions
 
 __all__ = [
     "Table",
@@ -50,6 +51,8 @@ __all__ = [
 
 #: The end-effector columns of babbling and demonstration tables: the position space's.
 XYZ = POSITION.columns
+#: The end-effector orientation columns: a unit quaternion, scalar last (scipy, ROS).
+QUAT = QUAT_COLUMNS
 #: How many bad rows an error message lists before "...".
 _MAX_LISTED = 8
 #: Largest magnitude of a table value (metres, radians, seconds): beyond it a value is a
@@ -253,6 +256,15 @@ def _read_npz_table(p: Path, what: str, min_rows: int) -> Table:
             )
         cols += list(XYZ)
         data += list(x.T)
+    if "quat" in arrays and arrays["quat"].ndim == 2:
+        quat = _numeric(arrays.pop("quat"), p, "quat")
+        if quat.shape[1] != len(QUAT):
+            raise DataError(
+                f"{p}: 'quat' must have {len(QUAT)} columns ({', '.join(QUAT)}, scalar last), "
+                f"got {quat.shape}"
+            )
+        cols += list(QUAT)
+        data += list(quat.T)
     for k, v in arrays.items():
         if v.ndim != 1 or not np.issubdtype(v.dtype, np.number):
             raise DataError(
@@ -300,37 +312,74 @@ def _check_columns(table: Table, expected: Sequence[str], what: str) -> None:
         )
 
 
+@overload
+def read_babbling(
+    path: str | os.PathLike[str],
+    joints: Sequence[str],
+    *,
+    drop_invalid: bool = ...,
+    position: Sequence[str] = ...,
+    orientation: Literal[False] = ...,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], Table]: ...
+
+
+@overload
+def read_babbling(
+    path: str | os.PathLike[str],
+    joints: Sequence[str],
+    *,
+    drop_invalid: bool = ...,
+    position: Sequence[str] = ...,
+    orientation: Literal[True],
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], Table]: ...
+
+
 def read_babbling(
     path: str | os.PathLike[str],
     joints: Sequence[str],
     *,
     drop_invalid: bool = False,
     position: Sequence[str] = XYZ,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], Table]:
+    orientation: bool = False,
+) -> Any:
     """Read motor babbling: the robot joints (``joints``, in that order) and the measured
     end-effector position columns ``position`` (default ``x, y, z``). Other columns (time
     stamps, joints that are not babbled) are ignored.
+
+    ``orientation``: also read the end-effector's orientation from the quaternion columns
+    ``qx, qy, qz, qw`` (scalar last, as scipy and ROS; an NPZ file may hold them as one
+    ``quat`` (N, 4) array). Each is normalised and its sign does not matter; a zero one or
+    one whose norm is off 1 by more than
+    :data:`~lpalfd.taskspace.rotations.QUAT_TOLERANCE` is an error naming its line.
+    Without it (the default) quaternion columns are ignored like any other.
 
     Duplicated samples (identical joint values) are an error listing their lines, or are
     dropped (the first one kept) with ``drop_invalid``.
 
     Returns
     -------
-    q : ndarray (N, n_joints), x : ndarray (N, 3), table : Table
+    q : ndarray (N, n_joints), x : ndarray (N, 3)
+    rotations : ndarray (N, 3, 3)
+        Only with ``orientation``: the end-effector frames' rotation matrices (columns:
+        its axes in the babbling's frame).
+    table : Table
     """
     table = read_table(path, what="babbling", drop_invalid=drop_invalid)
     pos = list(position)
     if len(pos) != POSITION.dim:
         raise DataError(f"position must name {POSITION.dim} columns ({', '.join(XYZ)}), got {pos}")
-    expected = [*joints, *pos]
+    quat = list(QUAT) if orientation else []
+    expected = [*joints, *pos, *quat]
     missing = [c for c in expected if c not in table.columns]
     if missing:
+        also = f" and the orientation columns {quat} (scalar last)" if quat else ""
         raise DataError(
             f"{table.path}: missing column(s) {missing}; a babbling file needs the joint "
-            f"columns {list(joints)} and the position columns {pos} (found {table.columns})"
+            f"columns {list(joints)} and the position columns {pos}{also} (found {table.columns})"
         )
     q = table.select(joints)
     x = table.select(pos)
+    rot = _rotations(table, table.select(quat)) if orientation else None
     _check_moving(q, joints, table.path)
     _, first, inverse = np.unique(q, axis=0, return_index=True, return_inverse=True)
     inverse = np.asarray(inverse).ravel()
@@ -349,8 +398,19 @@ def read_babbling(
         keep = ~dup
         table.dropped += [(int(table.lines[i]), "duplicated sample") for i in idx]
         q, x = q[keep], x[keep]
+        rot = None if rot is None else rot[keep]
         table.data, table.lines = table.data[keep], table.lines[keep]
-    return q, x, table
+    return (q, x, rot, table) if orientation else (q, x, table)
+
+
+def _rotations(table: Table, quat: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The quaternion columns' rotation matrices; a bad row named by its line (NPZ: row)."""
+
+    def where(i: int) -> str:
+        line = int(table.lines[i])
+        return f"{table.path}: line {line}" if line else f"{table.path}: row {i}"
+
+    return from_quaternions(quat, where=where)
 
 
 def _check_moving(q: NDArray[np.float64], joints: Sequence[str], path: str) -> None:
@@ -369,17 +429,28 @@ def _check_moving(q: NDArray[np.float64], joints: Sequence[str], path: str) -> N
 
 @dataclass
 class Demo:
-    """One demonstration: times ``t`` (T,), and task-space points or teacher joints."""
+    """One demonstration: times ``t`` (T,), and task-space points or teacher joints.
+
+    ``orientations`` (T, 3, 3): the hand's orientation along a task-space demonstration
+    (a ``t, x, y, z, qx, qy, qz, qw`` file), or None (position only: the default, and
+    every joint-space demonstration).
+    """
 
     name: str
     t: NDArray[np.float64]
     points: NDArray[np.float64] | None = None
     joints: NDArray[np.float64] | None = None
+    orientations: NDArray[np.float64] | None = None
 
     @property
     def kind(self) -> str:
         """``"task"`` (t, x, y, z) or ``"joint"`` (t + teacher joints)."""
         return "task" if self.points is not None else "joint"
+
+    @property
+    def has_orientation(self) -> bool:
+        """Whether the hand's orientation was demonstrated (a pose demonstration)."""
+        return self.orientations is not None
 
     @property
     def dt(self) -> float:
@@ -437,6 +508,7 @@ def crop_demo(demo: Demo, start: str | None = None, end: str | None = None) -> D
         demo.t[keep].copy(),
         points=None if demo.points is None else demo.points[keep].copy(),
         joints=None if demo.joints is None else demo.joints[keep].copy(),
+        orientations=None if demo.orientations is None else demo.orientations[keep].copy(),
     )
 
 
@@ -446,22 +518,30 @@ def read_demo(
     *,
     drop_invalid: bool = False,
 ) -> Demo:
-    """Read a demonstration: ``t,x,y,z`` (teacher frame, metres) or ``t`` + teacher joints.
+    """Read a demonstration: ``t,x,y,z`` (teacher frame, metres), ``t,x,y,z,qx,qy,qz,qw``
+    (and the hand's orientation: a unit quaternion, scalar last, in the teacher frame) or
+    ``t`` + teacher joints.
 
-    The kind is detected from the header. ``t`` must increase strictly.
+    The kind is detected from the header. ``t`` must increase strictly. A pose
+    demonstration's quaternions are normalised (the sign does not matter); a zero or a
+    non-unit one is an error naming its line (:func:`read_babbling`).
     """
     table = read_table(path, what="demonstration", drop_invalid=drop_invalid, min_rows=4)
     name = Path(path).stem
     cols = set(table.columns)
     if cols == {"t", *XYZ}:
         demo = Demo(name, table.column("t"), points=table.select(XYZ))
+    elif cols == {"t", *XYZ, *QUAT}:
+        rot = _rotations(table, table.select(QUAT))
+        demo = Demo(name, table.column("t"), points=table.select(XYZ), orientations=rot)
     elif cols == {"t", *teacher_joints}:
         demo = Demo(name, table.column("t"), joints=table.select(teacher_joints))
     else:
         raise DataError(
             f"{table.path}: cannot tell the kind of demonstration from the columns "
-            f"{table.columns}: expected either {['t', *XYZ]} (end-effector positions in "
-            f"the teacher frame) or {['t', *teacher_joints]} (teacher joint angles)"
+            f"{table.columns}: expected {['t', *XYZ]} (end-effector positions in the "
+            f"teacher frame), {['t', *XYZ, *QUAT]} (and the hand's orientation, a "
+            f"quaternion, scalar last) or {['t', *teacher_joints]} (teacher joint angles)"
         )
     check_size(demo.t.size, f"{table.path}: the number of samples", maximum=MAX_ROLLOUT_SAMPLES)
     steps = np.diff(demo.t)

@@ -22,6 +22,8 @@ and ``quat`` are neither. Conversions use :class:`scipy.spatial.transform.Rotati
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
@@ -29,7 +31,16 @@ from scipy.spatial.transform import Rotation
 from lpalfd._checks import as_float_array
 from lpalfd.exceptions import ConfigError, DataError
 
-__all__ = ["ROTATION_FORMS", "angle_between", "feature_names", "from_features", "to_features"]
+__all__ = [
+    "QUAT_COLUMNS",
+    "QUAT_TOLERANCE",
+    "ROTATION_FORMS",
+    "angle_between",
+    "feature_names",
+    "from_features",
+    "from_quaternions",
+    "to_features",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -41,6 +52,13 @@ _NAMES: dict[str, tuple[str, ...]] = {
     "quat": ("qx", "qy", "qz", "qw"),
 }
 ROTATION_FORMS: tuple[str, ...] = tuple(_NAMES)
+#: The quaternion columns of a table (scalar last: ``x, y, z, w``, as scipy and ROS).
+QUAT_COLUMNS: tuple[str, ...] = _NAMES["quat"]
+#: Largest ``| |q| - 1 |`` of a quaternion read from a file. It is normalised; beyond this
+#: it is not a rotation someone wrote (a column of degrees, Euler angles, a sum of
+#: quaternions) and is refused. Written with 3 decimals a unit quaternion is off by at
+#: most 1e-3, a float32 one by 1e-7.
+QUAT_TOLERANCE = 1e-2
 
 
 def _form(form: str) -> str:
@@ -103,6 +121,36 @@ def from_features(x: ArrayLike, form: str) -> FloatArray:
     if f == "rotvec":
         return Rotation.from_rotvec(xa).as_matrix()
     return Rotation.from_quat(xa).as_matrix()
+
+
+def from_quaternions(
+    quat: ArrayLike,
+    *,
+    tolerance: float = QUAT_TOLERANCE,
+    where: Callable[[int], str] | None = None,
+) -> FloatArray:
+    """Quaternions ``(N, 4)`` ``x, y, z, w`` (scalar last, as scipy and ROS) -> rotation
+    matrices ``(N, 3, 3)``.
+
+    Each quaternion is normalised (``q`` and ``-q`` are the same rotation: the sign does
+    not matter). A zero one, or one whose norm is off 1 by more than ``tolerance``, is a
+    :class:`DataError` naming it: ``where(i)`` says where row ``i`` came from
+    (``"line 12"``, ``"message 4"``; default ``"row i"``).
+    """
+    qa = as_float_array(quat, "quaternions", ndim=2, n_cols=4)
+    norm = np.linalg.norm(qa, axis=1)
+    bad = np.flatnonzero(~(np.abs(norm - 1.0) <= tolerance))
+    if bad.size:
+        i = int(bad[0])
+        at = where(i) if where is not None else f"row {i}"
+        shown = ", ".join(f"{v:.6g}" for v in qa[i])
+        what = "a zero quaternion" if norm[i] == 0 else f"a quaternion of norm {norm[i]:.6g}"
+        more = f" ({bad.size - 1} more)" if bad.size > 1 else ""
+        raise DataError(
+            f"{at}: {what} (qx, qy, qz, qw = {shown}){more}; an orientation is a unit "
+            f"quaternion x, y, z, w (scalar last), norm 1 +- {tolerance:g}"
+        )
+    return Rotation.from_quat(qa / norm[:, None]).as_matrix()
 
 
 def angle_between(ra: ArrayLike, rb: ArrayLike) -> FloatArray:

@@ -40,7 +40,8 @@ class Reader:
     name: str
     suffixes: tuple[str, ...]
     #: demonstrations: ``read(path, teacher_joints, drop_invalid, people)`` -> Demo;
-    #: babbling: ``read(path, joints, position, drop_invalid, bag)`` -> (q, x, table)
+    #: babbling: ``read(path, joints, position, drop_invalid, bag, orientation=False)``
+    #: -> (q, x, table), with ``orientation=True`` (q, x, rotations (N, 3, 3), table)
     read: Callable[..., Any]
     #: what the reader needs (an optional package, a setting, the teacher), for errors
     #: and docs
@@ -145,15 +146,15 @@ DEMONSTRATION_READERS: tuple[Reader, ...] = (
     Reader("BVH", (".bvh",), _read_bvh, people=True, needs="bvhio; the human teacher"),
     Reader("C3D", (".c3d",), _read_c3d, people=True, needs="ezc3d; the human teacher"),
     Reader("table", _TABLE_SUFFIXES, _read_demo_table,
-           needs="t,x,y,z or t + the teacher's joints"),
+           needs="t,x,y,z (and qx,qy,qz,qw) or t + the teacher's joints"),
 )  # fmt: skip
 
 
 # ----------------------------------------------------------------------- babbling
 def _read_bag(
     p: Path, joints: Sequence[str], position: Sequence[str], drop_invalid: bool,
-    bag: dict[str, Any] | None,
-) -> tuple[Any, Any, Any]:  # fmt: skip
+    bag: dict[str, Any] | None, orientation: bool = False,
+) -> tuple[Any, ...]:  # fmt: skip
     from lpalfd.data.rosbag import read_bag_babbling
     from lpalfd.io.tables import Table, _check_moving
 
@@ -163,22 +164,27 @@ def _read_bag(
             f"{p} is a ROS recording: [babbling] pose_topic = '/...' (the end-effector "
             "pose topic) is required"
         )
-    q, x, _, t_bag = read_bag_babbling(p, joints=list(joints), return_times=True, **opts)
+    out = read_bag_babbling(
+        p, joints=list(joints), return_times=True, orientation=orientation, **opts
+    )
+    q, x, t_bag = out[0], out[1], out[-1]
     # a bag is a recording: its pairs' times, as a babbling table's t column
     # (babbling_times; fit then treats the rows as a recording, issue 24)
     table = Table(["t"], t_bag[:, None], np.zeros(t_bag.size, dtype=np.int64), path=str(p))
     # by name, as a babbling CSV's (the learned model's check said "joint 1")
     _check_moving(q, list(joints), f"{p} {opts.get('joint_topic', '/joint_states')}")
-    return q, x, table
+    return (q, x, out[2], table) if orientation else (q, x, table)
 
 
 def _read_babbling_table(
     p: Path, joints: Sequence[str], position: Sequence[str], drop_invalid: bool,
-    bag: dict[str, Any] | None,
-) -> tuple[Any, Any, Any]:  # fmt: skip
+    bag: dict[str, Any] | None, orientation: bool = False,
+) -> tuple[Any, ...]:  # fmt: skip
     from lpalfd.io.tables import read_babbling
 
-    return read_babbling(p, joints, drop_invalid=drop_invalid, position=position)
+    return read_babbling(
+        p, joints, drop_invalid=drop_invalid, position=position, orientation=orientation
+    )
 
 
 #: Babbling formats, in the order a file is tried.
@@ -186,5 +192,6 @@ BABBLING_READERS: tuple[Reader, ...] = (
     Reader("ROS 1/2 bag or MCAP", (".bag", ".db3", ".mcap", FOLDER), _read_bag,
            needs="rosbags; [babbling] pose_topic"),
     Reader("table", _TABLE_SUFFIXES, _read_babbling_table,
-           needs="the [robot] joints columns and x, y, z ([babbling] position)"),
+           needs="the [robot] joints columns and x, y, z ([babbling] position); "
+                 "qx, qy, qz, qw for the orientation"),
 )  # fmt: skip

@@ -45,7 +45,29 @@ __all__ = [
     "save_skill",
     "simulate_babbling",
     "transfer",
+    "warn_position_only",
 ]
+
+
+def warn_position_only(demos: Sequence[Demo]) -> None:
+    """One :class:`~lpalfd.exceptions.LpalfdWarning` line when a demonstration holds the
+    hand's orientation (``t, x, y, z, qx, qy, qz, qw``): the transfer chain uses its
+    position only, for now (pose transfer is the next step of issue 27), and must not
+    drop the orientation silently."""
+    import warnings
+
+    from lpalfd.exceptions import LpalfdWarning
+
+    posed = [d.name for d in demos if getattr(d, "orientations", None) is not None]
+    if posed:
+        names = ", ".join(repr(n) for n in posed[:4]) + (" ..." if len(posed) > 4 else "")
+        warnings.warn(
+            f"demonstration(s) {names}: the hand's orientation (qx, qy, qz, qw) was read, "
+            "but the transfer uses the hand's position only (pose transfer is the next "
+            "step of issue 27)",
+            LpalfdWarning,
+            stacklevel=3,
+        )
 
 
 def fit_model(
@@ -63,7 +85,9 @@ def fit_model(
 
     ``times``: the babbling rows' time stamps when it is a recording
     (:func:`babbling_times`). See :func:`lpalfd.transfer.model.fit_transfer_model`.
+    A demonstration's orientation is not used yet (:func:`warn_position_only`).
     """
+    warn_position_only(demos)
     model = fit_transfer_model(
         babble_q,
         babble_x,
@@ -97,7 +121,10 @@ def fit_model(
 def transfer(
     model: TransferModel, demos: Sequence[Demo], *, progress: bool = True, model_path: str = ""
 ) -> Skill:
-    """Map the demonstrations to the robot and fit the skill's DMP (:func:`make_skill`)."""
+    """Map the demonstrations to the robot and fit the skill's DMP (:func:`make_skill`).
+
+    A demonstration's orientation is not used yet (:func:`warn_position_only`)."""
+    warn_position_only(demos)
     return make_skill(model, demos, progress=progress, model_path=model_path)
 
 
@@ -261,7 +288,8 @@ def read_robot_babbling(
     position: Sequence[str] = ("x", "y", "z"),
     drop_invalid: bool = False,
     bag: dict[str, Any] | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.float64], Any]:
+    orientation: bool = False,
+) -> tuple[Any, ...]:
     """A robot's babbling from a CSV/NPZ table or a ROS recording.
 
     Tables: the ``joints`` columns and the measured position columns ``position``; other
@@ -274,17 +302,22 @@ def read_robot_babbling(
     is paired by the bag's receive time). Positions that look
     like millimetres and joints that look like degrees are warned about.
 
+    ``orientation``: also the end-effector's orientation (issue 27): a table's
+    ``qx, qy, qz, qw`` columns, a bag's pose / transform orientations
+    (:func:`lpalfd.io.tables.read_babbling`, :func:`lpalfd.data.rosbag.read_bag_babbling`).
+
     Returns
     -------
-    q (N, n), x (N, 3), and the table read (``dropped`` rows; for a bag, its pairs' times
-    as a ``t`` column).
+    q (N, n), x (N, 3), with ``orientation`` the rotations (N, 3, 3), and the table read
+    (``dropped`` rows; for a bag, its pairs' times as a ``t`` column).
     """
     from lpalfd.data.units import check_units
     from lpalfd.teach.readers import BABBLING_READERS, reader_for
 
     p = Path(path)
     reader = reader_for(p, BABBLING_READERS, "babbling")
-    q, x, table = reader.read(p, joints, position, drop_invalid, bag)
+    out = reader.read(p, joints, position, drop_invalid, bag, orientation=orientation)
+    q, x = out[0], out[1]
     if x.shape[0] and float(np.ptp(x, axis=0).max()) < 1e-9:
         # the alignment said only "source points are degenerate", naming no file
         from lpalfd.exceptions import DataError
@@ -296,4 +329,4 @@ def read_robot_babbling(
         )
     check_units(x, list(position), "position", source=str(p))
     check_units(q, list(joints), "joint", source=str(p))
-    return q, x, table
+    return out
