@@ -52,3 +52,29 @@ def test_a_csv_with_a_txt_suffix_is_still_a_table(tmp_path: Path) -> None:
     rows = "\n".join(f"{i * 0.01},{0.3 + i * 0.001},0.1,0.0" for i in range(10))
     (demo,) = tw.read_demos([_write(tmp_path / "d.txt", "t,x,y,z\n" + rows + "\n")], HUMAN)
     assert demo.points is not None and demo.points.shape == (10, 3)
+
+
+def test_pose_demonstration_through_the_registry_and_its_warning(tmp_path: Path) -> None:
+    import warnings
+
+    import numpy as np
+
+    from lpalfd.exceptions import LpalfdWarning
+
+    rows = "".join(f"{0.01 * i},0.3,{0.01 * i},0.1,0,0,{np.sin(0.05 * i)},{np.cos(0.05 * i)}\n"
+                   for i in range(10))  # fmt: skip
+    pose = _write(tmp_path / "pen.csv", "t,x,y,z,qx,qy,qz,qw\n" + rows)
+    wrist = _write(tmp_path / "w.csv", "t,x,y,z\n" + "".join(
+        f"{0.01 * i},0.3,{0.01 * i},0.1\n" for i in range(10)))  # fmt: skip
+    demos = tw.read_demos([pose, wrist], HUMAN)
+    assert demos[0].orientations.shape == (10, 3, 3) and demos[1].orientations is None
+    r9 = demos[0].orientations[9]  # qz = sin(a / 2), qw = cos(a / 2): a = 0.9 rad about z
+    assert abs(np.arctan2(r9[1, 0], r9[0, 0]) - 0.9) < 1e-12 and abs(r9[2, 2] - 1) < 1e-12
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tw.warn_position_only(demos[1:])
+        assert not caught
+        tw.warn_position_only(demos)
+    (w,) = caught
+    assert issubclass(w.category, LpalfdWarning) and "'pen'" in str(w.message)
+    assert "'w'" not in str(w.message) and "position only" in str(w.message)

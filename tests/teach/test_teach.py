@@ -504,3 +504,39 @@ def test_robot_teacher_bad_babbling(pr2_teaches_meka, tmp_path, capsys):
                 d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet") == 2  # fmt: skip
     assert "does not apply with babbling" in capsys.readouterr().err
     assert not (tmp_path / "m.npz").exists()
+
+
+def test_pose_demo_is_read_and_its_orientation_said_unused(small, tmp_path, capsys):
+    """A ``t,x,y,z,qx,qy,qz,qw`` demonstration (issue 27): fit and transfer read it, say in
+    one line that the orientation is not used yet, and give what its position-only twin
+    gives, array for array."""
+    from scipy.spatial.transform import Rotation
+
+    pos = np.loadtxt(small / "demo.csv", delimiter=",", skiprows=1)
+    quat = Rotation.from_rotvec(np.outer(np.linspace(0, 1.2, len(pos)), [0, 0, 1.0])).as_quat()
+    cols = "t,x,y,z,qx,qy,qz,qw"
+    pose = tmp_path / "demo.csv"  # the same name: the same demonstration name in the skill
+    np.savetxt(pose, np.column_stack([pos, quat]), delimiter=",", header=cols, comments="")
+    runs = {}
+    for kind, demo in (("position", small / "demo.csv"), ("pose", pose)):
+        d = tmp_path / kind
+        d.mkdir()
+        capsys.readouterr()
+        assert _run("fit", "--robot-data", small / "babble.csv", "--config",
+                    small / "robot.toml", "--demos", demo, "-o", d / "m.npz", "--quiet") == 0  # fmt: skip
+        fit_err = capsys.readouterr().err
+        assert _run("transfer", d / "m.npz", demo, "-o", d / "s.json", "--quiet") == 0
+        runs[kind] = (d, fit_err, capsys.readouterr().err)
+    said = "the hand's orientation (qx, qy, qz, qw) was read, but the transfer uses the hand's position only"
+    for text, command in ((runs["pose"][1], "fit"), (runs["pose"][2], "transfer")):
+        lines = [ln for ln in text.splitlines() if said in ln]
+        assert len(lines) == 1 and lines[0].startswith(f"lpalfd {command}: warning: ")
+    assert said not in runs["position"][1] + runs["position"][2]
+    a, b = np.load(runs["position"][0] / "m.npz"), np.load(runs["pose"][0] / "m.npz")
+    assert sorted(a.files) == sorted(b.files)
+    for k in a.files:
+        if a[k].dtype.kind in "fiub":
+            assert np.array_equal(a[k], b[k]), k
+    sa = json.loads((runs["position"][0] / "s.json").read_text())
+    sb = json.loads((runs["pose"][0] / "s.json").read_text())
+    assert sa["demonstrations"] == sb["demonstrations"] and sa["dmp"] == sb["dmp"]
