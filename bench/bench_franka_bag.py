@@ -236,12 +236,12 @@ def main_bench() -> int:
     return 0
 
 
-def orientation(bag: Path, fk: PinFK, tolerance: float) -> None:
+def orientation(bag: Path, fk: PinFK, tolerance: float, step: str = "5") -> None:
     """Step 5: the bag's tool orientation (read with ``orientation=True``) vs pinocchio's
     FK rotation of the paired joints, per pairing."""
     from lpalfd.taskspace.rotations import angle_between
 
-    print("\n5. tool orientation read from the bag (orientation=True) vs pinocchio FK rotation")
+    print(f"\n{step}. tool orientation read from the bag (orientation=True) vs pinocchio FK")
     print(
         "   | pairing | pairs | angle median (deg) | p95 | max | < 0.01 deg | position median (mm) |"
     )

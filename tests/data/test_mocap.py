@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from lpalfd.data.mocap import bvh_keypoints, read_bvh, read_c3d
+from lpalfd.data.mocap import bvh_keypoints, c3d_hand_frames, read_bvh, read_c3d
 from lpalfd.data.skeleton import read_skeleton, synthetic_skeleton, write_skeleton_csv
 from lpalfd.exceptions import DataError
 
@@ -88,6 +88,9 @@ def write_bvh(path, q: np.ndarray, prefix: str = "") -> None:
         larm.Rotation = r_arm
         fa = pts["wrist"][f] - pts["elbow"][f]
         fore.Rotation = glm.quat(x, glm.normalize(glm.inverse(r_arm) * glm.vec3(*fa)))
+        # the hand turns about its own axes (it moves no point: it has no child)
+        hx, hy, hz, hw = Rotation.from_rotvec([0.9 * np.sin(3.0 * f / n), 0.4, -0.3]).as_quat()
+        hand.Rotation = glm.quat(hw, hx, hy, hz)
         root.writePose(f, recursive=True)
     bvhio.writeHierarchy(str(path), root, 1 / FPS)
 
@@ -150,6 +153,38 @@ def test_bvh_world_positions_agree_with_bvhio_hierarchy(tmp_path) -> None:
         np.testing.assert_allclose(pts["wrist"][f], [w.x, w.y, w.z], atol=1e-4)
 
 
+def _bvhio_world(joint) -> Rotation:
+    w = joint.RotationWorld
+    return Rotation.from_quat([w.x, w.y, w.z, w.w])
+
+
+def test_bvh_hand_orientation_agrees_with_bvhio_hierarchy(tmp_path) -> None:
+    """The hand's world rotation (issue 27) is bvhio's ``RotationWorld`` with its rest
+    frame taken out: bvhio's hierarchy turns each joint's rest frame toward its bone
+    (the forearm's by -90 deg here); a BVH joint's rest frame is the file's axes."""
+    bvhio = pytest.importorskip("bvhio")
+    _t, q = motion(12)
+    write_bvh(tmp_path / "m.bvh", q)
+    _, pts, frames = bvh_keypoints(tmp_path / "m.bvh", rotations=True)
+    _, pts0 = bvh_keypoints(tmp_path / "m.bvh")
+    assert all(np.array_equal(pts[k], pts0[k]) for k in pts0)
+    assert frames["wrist"].shape == (12, 3, 3)
+    root = bvhio.readAsHierarchy(str(tmp_path / "m.bvh"))
+    names = {"wrist": "LeftHand", "elbow": "LeftForeArm", "shoulder": "LeftArm"}
+    root.loadRestPose(recursive=True)
+    rest = {role: _bvhio_world(root.filter(n)[0]) for role, n in names.items()}
+    assert np.degrees(rest["elbow"].magnitude()) == pytest.approx(90, abs=1e-3)
+    for f in range(12):
+        root.loadPose(f, recursive=True)
+        for role, name in names.items():
+            ref = _bvhio_world(root.filter(name)[0]) * rest[role].inv()
+            err = (ref.inv() * Rotation.from_matrix(frames[role][f])).magnitude()
+            assert np.degrees(err) < 1e-3, (role, f)  # bvhio keeps float32
+    # the hand turned about its own axes, not only with the forearm
+    rel = Rotation.from_matrix(frames["elbow"]).inv() * Rotation.from_matrix(frames["wrist"])
+    assert np.ptp(rel.magnitude()) > 0.3
+
+
 def test_c3d_matches_csv(tmp_path) -> None:
     t, q = motion()
     write_c3d(tmp_path / "m.c3d", q)
@@ -202,3 +237,76 @@ def test_mixamo_names(tmp_path) -> None:
         tmp_path / "mixamo.bvh", joints={"elbow": "mixamorig:LeftForeArm", "hips": "Hips"}
     )
     np.testing.assert_allclose(explicit.joints, q, atol=1e-5)
+
+
+def _write_hand_c3d(path, rot: Rotation, origin: np.ndarray, names=("LWRA", "LWRB", "LFIN")):
+    """Wrist bar (6 cm) and hand marker (8 cm along the hand) of a hand frame, in mm; the
+    bar rolled 0.35 rad about the hand's x axis and leaning toward the hand (the lean is
+    taken out: y is the bar made orthogonal to x)."""
+    ezc3d = pytest.importorskip("ezc3d")
+    bar = np.array([10.0, 30.0 * np.cos(0.35), 30.0 * np.sin(0.35)])
+    back = np.array([-5.0, 0.0, 0.0])
+    local = {"a": bar + back, "b": back - bar, "h": np.array([80.0, 0, 0])}
+    world = [origin + rot.apply(local[k]) for k in ("a", "b", "h")]
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [FPS]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = tuple(f"Sub:{m}" for m in names)
+    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    data = np.ones((4, len(names), len(origin)))
+    data[:3] = np.stack([v.T for v in world], axis=1)
+    c3d["data"]["points"] = data
+    c3d.write(str(path))
+
+
+def test_c3d_hand_frame_from_three_markers(tmp_path) -> None:
+    n = 30
+    rot = Rotation.from_rotvec(np.outer(np.linspace(0, 1.5, n), [0.3, 0.8, -0.5]))
+    origin = np.column_stack(
+        [np.linspace(0, 300, n), 1000 + 0 * np.arange(n), 50 + 0 * np.arange(n)]
+    )
+    _write_hand_c3d(tmp_path / "h.c3d", rot, origin)
+    t, o, frames = c3d_hand_frames(tmp_path / "h.c3d")
+    np.testing.assert_allclose(t, np.arange(n) / FPS)
+    np.testing.assert_allclose(o, origin + rot.apply([-5.0, 0, 0]), atol=1e-3)  # float32
+    truth = rot * Rotation.from_rotvec([0.35, 0.0, 0.0])  # the bar's roll about x stays
+    err = (truth.inv() * Rotation.from_matrix(frames)).magnitude()
+    assert np.degrees(err).max() < 1e-3
+    _write_hand_c3d(tmp_path / "r.c3d", rot, origin, names=("RWRA", "RWRB", "RFIN"))
+    with pytest.raises(DataError, match=r"no marker\(s\) \['LWRA', 'LWRB', 'LFIN'\] for the left"):
+        c3d_hand_frames(tmp_path / "r.c3d")
+    _, _, right = c3d_hand_frames(tmp_path / "r.c3d", arm="right")
+    assert np.abs(right - frames).max() < 1e-6
+    _, _, named = c3d_hand_frames(
+        tmp_path / "r.c3d", markers={"wrist_a": "RWRA", "wrist_b": "RWRB", "hand": "RFIN"}
+    )
+    assert np.array_equal(named, right)
+
+
+def test_c3d_markers_missing_for_the_hand_are_named(tmp_path) -> None:
+    q = motion(20)[1]
+    write_c3d(tmp_path / "m.c3d", q)  # Plug-in Gait arm markers, no LFIN
+    with pytest.raises(DataError, match=r"no marker\(s\) \['LFIN'\] for the left hand's frame"):
+        c3d_hand_frames(tmp_path / "m.c3d")
+
+
+def test_real_bvh_hand_rotation_agrees_with_bvhio() -> None:
+    """The Bandai Namco take (../shared/realdata, right arm): the hand's world rotation
+    vs bvhio's hierarchy, every frame (bench/bench_orientation_readers.py: max 4e-5 deg)."""
+    from pathlib import Path
+
+    bvhio = pytest.importorskip("bvhio")
+    path = Path("/work/shared/realdata/dataset-1_bye_normal_001.bvh")
+    if not path.is_file():
+        pytest.skip(f"needs ../shared ({path})")
+    joints = {"shoulder": "UpperArm_R", "elbow": "LowerArm_R", "wrist": "Hand_R",
+              "other_shoulder": "UpperArm_L"}  # fmt: skip
+    t, _, frames = bvh_keypoints(path, arm="right", joints=joints, rotations=True)
+    root = bvhio.readAsHierarchy(str(path))
+    root.loadRestPose(recursive=True)
+    rest = _bvhio_world(root.filter("Hand_R")[0])
+    err = []
+    for f in range(0, t.size, 5):
+        root.loadPose(f, recursive=True)
+        ref = _bvhio_world(root.filter("Hand_R")[0]) * rest.inv()
+        err.append((ref.inv() * Rotation.from_matrix(frames["wrist"][f])).magnitude())
+    assert np.degrees(max(err)) < 1e-3

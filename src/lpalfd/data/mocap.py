@@ -38,6 +38,8 @@ from lpalfd.exceptions import ConfigError, DataError, FileFormatError
 __all__ = [
     "bvh_joint_names",
     "bvh_keypoints",
+    "c3d_hand_frames",
+    "c3d_hand_marker_names",
     "c3d_keypoints",
     "c3d_marker_names",
     "read_bvh",
@@ -352,8 +354,10 @@ def bvh_keypoints(
     *,
     arm: Side = "left",
     joints: Mapping[str, Spec] | None = None,
-) -> tuple[FloatArray, dict[str, FloatArray]]:
-    """Per-frame world positions of the arm's BVH joints.
+    rotations: bool = False,
+) -> Any:
+    """Per-frame world positions of the arm's BVH joints (``rotations``: and their world
+    orientations, e.g. the hand's).
 
     Parameters
     ----------
@@ -362,6 +366,12 @@ def bvh_keypoints(
     arm : {"left", "right"}
     joints : mapping role -> joint name (or names to average), optional
         Overrides :func:`bvh_joint_names`.
+    rotations : bool
+        Also return each role's world orientation (issue 27: the ``"wrist"`` role's is
+        the hand's frame): the product of the channel rotations down the chain, as the
+        positions are composed (equal to bvhio's ``RotationWorld``; BVH joints have no
+        rest rotation). A role averaged over several joints has no one orientation and
+        is left out.
 
     Returns
     -------
@@ -369,6 +379,9 @@ def bvh_keypoints(
         ``frame * Frame Time`` (s).
     points : dict role -> ndarray (F, 3)
         World positions in the file's units and frame.
+    frames : dict role -> ndarray (F, 3, 3)
+        Only with ``rotations``: world rotation matrices (columns: the joint's axes in
+        the file's frame).
     """
     try:
         import bvhio
@@ -416,7 +429,16 @@ def bvh_keypoints(
 
     points = {role: np.mean([world(i)[0] for i in idx], axis=0) for role, idx in chosen.items()}
     t = np.arange(n_frames) * float(bvh.FrameTime)
-    return t, points
+    if not rotations:
+        return t, points
+    from scipy.spatial.transform import Rotation
+
+    frames = {  # the chain's quaternions are (w, x, y, z); scipy's (x, y, z, w)
+        role: Rotation.from_quat(world(idx[0])[1][:, [1, 2, 3, 0]]).as_matrix()
+        for role, idx in chosen.items()
+        if len(idx) == 1
+    }
+    return t, points, frames
 
 
 def read_bvh(
@@ -469,28 +491,13 @@ def _c3d_header_frames(p: Path) -> int | None:
     return last - first + 1
 
 
-def c3d_keypoints(
-    path: str | os.PathLike[str],
-    *,
-    arm: Side = "left",
-    markers: Mapping[str, Spec] | None = None,
-) -> tuple[FloatArray, dict[str, FloatArray], str]:
-    """Per-frame positions of the arm's C3D markers (NaN where a marker is missing).
-
-    Returns
-    -------
-    t : ndarray (F,)
-        ``(first_frame + frame) / rate`` (s).
-    points : dict role -> ndarray (F, 3)
-        In the file's units.
-    units : str
-        The file's ``POINT:UNITS`` (``"mm"`` when absent, the C3D default).
-    """
+def _c3d_markers(p: Path) -> tuple[list[str], FloatArray, FloatArray, str]:
+    """A C3D file's marker labels, positions ``(3, n_markers, F)`` (NaN where invalid),
+    times ``(F,)`` and units."""
     try:
         import ezc3d
     except ImportError:
         raise ConfigError("reading C3D files needs ezc3d (pip install ezc3d)") from None
-    p = Path(path)
     if not p.is_file():
         raise FileNotFoundError(f"C3D file not found: {p}")
     from lpalfd.io.limits import MAX_C3D_BYTES, check_file_size, check_memory
@@ -515,22 +522,10 @@ def c3d_keypoints(
         raise FileFormatError(
             f"{p}: the C3D file has {data.shape[2]} frame(s); a demonstration needs at least 2"
         )
-    chosen = _choose(labels, arm, c3d_marker_names(arm), markers, "marker", p)
     residuals = c3d["data"]["meta_points"]["residuals"]
     xyz = data[:3].copy()
     if residuals.size:
         xyz[:, np.asarray(residuals)[0] < 0] = np.nan  # C3D: a negative residual = invalid
-    used = sorted({i for idx in chosen.values() for i in idx})
-    with np.errstate(invalid="ignore"):
-        big = np.abs(xyz[:, used]) > MAX_MOCAP_VALUE
-    if big.any():
-        # a damaged sample (1e30) was clipped as a "tracking glitch" by the projection
-        _axis, m, f = (int(v) for v in np.argwhere(big)[0])
-        raise DataError(
-            f"{p}: marker {labels[used[m]]!r} at frame {f} is {xyz[_axis, used[m], f]:.3g} "
-            f"(beyond +-{MAX_MOCAP_VALUE:g} in the file's units): a damaged sample"
-        )
-    points = {role: np.mean([xyz[:, i].T for i in idx], axis=0) for role, idx in chosen.items()}
     rate = float(c3d["header"]["points"]["frame_rate"])
     if not rate > 0:
         raise FileFormatError(f"{p}: the C3D point rate is {rate!r}")
@@ -542,7 +537,129 @@ def c3d_keypoints(
         raise FileFormatError(
             f"{p}: unknown POINT:UNITS {unit!r}; expected one of {list(_C3D_UNITS)}"
         )
+    return labels, xyz, t, unit
+
+
+def _check_damaged(p: Path, xyz: FloatArray, labels: Sequence[str], used: Sequence[int]) -> None:
+    with np.errstate(invalid="ignore"):
+        big = np.abs(xyz[:, used]) > MAX_MOCAP_VALUE
+    if big.any():
+        # a damaged sample (1e30) was clipped as a "tracking glitch" by the projection
+        _axis, m, f = (int(v) for v in np.argwhere(big)[0])
+        raise DataError(
+            f"{p}: marker {labels[used[m]]!r} at frame {f} is {xyz[_axis, used[m], f]:.3g} "
+            f"(beyond +-{MAX_MOCAP_VALUE:g} in the file's units): a damaged sample"
+        )
+
+
+def c3d_keypoints(
+    path: str | os.PathLike[str],
+    *,
+    arm: Side = "left",
+    markers: Mapping[str, Spec] | None = None,
+) -> tuple[FloatArray, dict[str, FloatArray], str]:
+    """Per-frame positions of the arm's C3D markers (NaN where a marker is missing).
+
+    Returns
+    -------
+    t : ndarray (F,)
+        ``(first_frame + frame) / rate`` (s).
+    points : dict role -> ndarray (F, 3)
+        In the file's units.
+    units : str
+        The file's ``POINT:UNITS`` (``"mm"`` when absent, the C3D default).
+    """
+    p = Path(path)
+    labels, xyz, t, unit = _c3d_markers(p)
+    chosen = _choose(labels, arm, c3d_marker_names(arm), markers, "marker", p)
+    _check_damaged(p, xyz, labels, sorted({i for idx in chosen.values() for i in idx}))
+    points = {role: np.mean([xyz[:, i].T for i in idx], axis=0) for role, idx in chosen.items()}
     return t, points, unit
+
+
+def c3d_hand_marker_names(arm: Side = "left") -> dict[str, str]:
+    """The three markers of the hand frame (Plug-in Gait): the wrist bar's thumb side
+    (``wrist_a``), its little-finger side (``wrist_b``) and the hand (``hand``)."""
+    s = _sided(arm)[0][0]
+    return {"wrist_a": f"{s}WRA", "wrist_b": f"{s}WRB", "hand": f"{s}FIN"}
+
+
+def c3d_hand_frames(
+    path: str | os.PathLike[str],
+    *,
+    arm: Side = "left",
+    markers: Mapping[str, str] | None = None,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The hand's frame from three C3D markers (issue 27: the hand's orientation).
+
+    Origin: the middle of the wrist bar (``wrist_a``, ``wrist_b``); x: from there to the
+    ``hand`` marker (along the hand); y: the wrist bar, ``wrist_b`` -> ``wrist_a``, made
+    orthogonal to x; z = x cross y. This is lpalfd's construction from the Plug-in Gait
+    markers (:func:`c3d_hand_marker_names`), not Plug-in Gait's own hand segment model.
+
+    Parameters
+    ----------
+    markers : mapping, optional
+        ``{"wrist_a": ..., "wrist_b": ..., "hand": ...}``: other marker names (some or
+        all of the three).
+
+    Returns
+    -------
+    t : ndarray (F,)
+    origin : ndarray (F, 3)
+        In the file's units and frame.
+    rotations : ndarray (F, 3, 3)
+        Columns: the hand's x, y, z axes in the file's frame.
+
+    Raises
+    ------
+    DataError
+        A marker missing from the file (naming the ones missing and the file's markers),
+        a frame where one is not tracked, or a frame where the three are in a line.
+    """
+    p = Path(path)
+    names = c3d_hand_marker_names(arm)
+    given = dict(markers or {})
+    unknown = [k for k in given if k not in names]
+    if unknown:
+        raise ConfigError(f"unknown hand marker role(s) {unknown}; roles: {list(names)}")
+    names.update(given)
+    labels, xyz, t, _unit = _c3d_markers(p)
+    index: dict[str, int] = {}
+    for i, n in enumerate(labels):
+        index.setdefault(_name_key(n), i)
+    absent = [n for n in names.values() if _name_key(n) not in index]
+    if absent:
+        raise DataError(
+            f"{p}: no marker(s) {absent} for the {arm} hand's frame (it needs "
+            f"{list(names.values())}: wrist bar and hand; markers={{'wrist_a': ..., "
+            f"'wrist_b': ..., 'hand': ...}} names others); markers in the file: {labels[:40]}"
+        )
+    used = [index[_name_key(n)] for n in names.values()]
+    _check_damaged(p, xyz, labels, used)
+    a, b, h = (xyz[:, i].T for i in used)
+    for role, v in zip(names, (a, b, h), strict=True):
+        gap = np.flatnonzero(~np.isfinite(v).all(axis=1))
+        if gap.size:
+            raise DataError(
+                f"{p}: marker {names[role]!r} ({role}) is not tracked at frame {int(gap[0])} "
+                f"({gap.size} frame(s)); gap-fill it in the capture software first"
+            )
+    origin = 0.5 * (a + b)
+    x = h - origin
+    y = a - b
+    with np.errstate(invalid="ignore", divide="ignore"):  # a degenerate frame: said below
+        y = y - np.sum(x * y, axis=1, keepdims=True) / np.sum(x * x, axis=1, keepdims=True) * x
+    nx, ny = np.linalg.norm(x, axis=1), np.linalg.norm(y, axis=1)
+    scale = np.linalg.norm(a - b, axis=1)
+    flat = np.flatnonzero(~((nx > 1e-9 * np.maximum(scale, 1)) & (ny > 1e-6 * scale)))
+    if flat.size:
+        raise DataError(
+            f"{p}: at frame {int(flat[0])} the markers {list(names.values())} are in a line "
+            f"({flat.size} frame(s)): no hand frame there"
+        )
+    x, y = x / nx[:, None], y / ny[:, None]
+    return t, origin, np.stack([x, y, np.cross(x, y)], axis=2)
 
 
 def read_c3d(
