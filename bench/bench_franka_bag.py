@@ -236,16 +236,16 @@ def main_bench() -> int:
     return 0
 
 
-def orientation(bag: Path, fk: PinFK, tolerance: float, step: str = "5") -> None:
+def orientation(bag: Path, fk: PinFK, tolerance: float, step: str = "5") -> list[str]:
     """Step 5: the bag's tool orientation (read with ``orientation=True``) vs pinocchio's
-    FK rotation of the paired joints, per pairing."""
+    FK rotation of the paired joints, per pairing (the table's lines, printed)."""
     from lpalfd.taskspace.rotations import angle_between
 
     print(f"\n{step}. tool orientation read from the bag (orientation=True) vs pinocchio FK")
-    print(
-        "   | pairing | pairs | angle median (deg) | p95 | max | < 0.01 deg | position median (mm) |"
-    )
-    print("   |---|---|---|---|---|---|---|")
+    lines = [
+        "| pairing | pairs | angle median (deg) | p95 | max | < 0.01 deg | position median (mm) |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for pairing in ("nearest", "previous"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # the unstamped pose's warning: printed in step 1
@@ -256,11 +256,13 @@ def orientation(bag: Path, fk: PinFK, tolerance: float, step: str = "5") -> None
         pos, ref = fk.pose(q)
         deg = np.degrees(angle_between(ref, rot))
         mm = np.linalg.norm(pos - x, axis=1) * 1000
-        print(
-            f"   | {pairing} | {q.shape[0]} | {np.median(deg):.2g} | "
-            f"{np.percentile(deg, 95):.3g} | {deg.max():.3g} | {np.mean(deg < 0.01):.1%} | "
-            f"{np.median(mm):.2g} |"
+        lines.append(
+            f"| {pairing} | {q.shape[0]} | {np.median(deg):.4f} | "
+            f"{np.percentile(deg, 95):.4f} | {deg.max():.3f} | {np.mean(deg < 0.01):.1%} | "
+            f"{np.median(mm):.4f} |"
         )
+    print("\n".join(f"   {ln}" for ln in lines))
+    return lines
 
 
 def stream_lag(bag: Path, fk: PinFK) -> None:

@@ -10,23 +10,27 @@
 
 Usage::
 
-    python bench/bench_orientation_readers.py
+    python bench/bench_orientation_readers.py [--write-docs | --check-docs]
+
+The tables are docs/benchmarks.md's block ``bench_orientation_readers``.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _docblock import DocBlock, add_doc_args, publish
 from bench_franka_bag import BAG, BANDAI, REALDATA, PinFK, orientation
 
 BVH = REALDATA / "dataset-1_bye_normal_001.bvh"
 
 
-def bvh_hand() -> None:
+def bvh_hand() -> list[str]:
     import bvhio
     from scipy.spatial.transform import Rotation
 
@@ -40,8 +44,10 @@ def bvh_hand() -> None:
         w = root.filter(name)[0].RotationWorld
         return Rotation.from_quat([w.x, w.y, w.z, w.w])
 
-    print("   | joint | frames | angle median (deg) | max (deg) | hand turn over the take (deg) |")
-    print("   |---|---|---|---|---|")
+    lines = [
+        "| joint | frames | angle median (deg) | max (deg) | turn over the take (deg) |",
+        "|---|---|---|---|---|",
+    ]
     for role in ("wrist", "elbow"):
         name = BANDAI[role]
         root.loadRestPose(recursive=True)
@@ -53,20 +59,26 @@ def bvh_hand() -> None:
             err.append((ref.inv() * Rotation.from_matrix(frames[role][f])).magnitude())
         deg = np.degrees(err)
         turn = Rotation.from_matrix(frames[role][0]).inv() * Rotation.from_matrix(frames[role])
-        print(f"   | {name} | {t.size} | {np.median(deg):.2g} | {deg.max():.2g} | "
-              f"{np.degrees(turn.magnitude()).max():.1f} |")  # fmt: skip
+        lines.append(f"| {name} | {t.size} | {np.median(deg):.1e} | {deg.max():.1e} | "
+                     f"{np.degrees(turn.magnitude()).max():.1f} |")  # fmt: skip
+    print("\n".join(f"   {ln}" for ln in lines))
+    return lines
 
 
 def main() -> int:
-    if BAG.is_file():
-        orientation(BAG, PinFK(), 0.04, step="1")
-    else:
-        print(f"1. skipped: {BAG} not found")
-    if BVH.is_file():
-        bvh_hand()
-    else:
-        print(f"2. skipped: {BVH} not found")
-    return 0
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_doc_args(ap)
+    args = ap.parse_args()
+    if not (BAG.is_file() and BVH.is_file()):
+        print(f"skipped: {BAG} or {BVH} not found")
+        return 0
+    bag = orientation(BAG, PinFK(), 0.04, step="1")
+    bvh = bvh_hand()
+    text = "\n".join(
+        [f"Franka bag ({BAG.name}), tolerance 0.04 s:", "", *bag, "",
+         f"BVH ({BVH.name}, right arm):", "", *bvh]
+    )  # fmt: skip
+    return publish(args, [DocBlock("docs/benchmarks.md", "bench_orientation_readers", text)])
 
 
 if __name__ == "__main__":
