@@ -101,6 +101,13 @@ def test_one_row_paths_equal_the_batched_ones(fitted):
         xi, ji = fast(q[i])
         assert np.allclose(xi, x[i], atol=1e-12) and np.allclose(ji, jac[i], atol=1e-10)
         assert np.isclose(fast.predict(q[i])[1], unc[i], rtol=1e-6, atol=1e-15)
+    # a model with an error floor (a recording's): the one-row estimate keeps it
+    fwd.error_floor = 0.002
+    floored = _OneRowForward(fwd)
+    unc_f = fwd.predict(q)[2]
+    assert np.all(unc_f >= 0.002)
+    for i in range(5):
+        assert np.isclose(floored.predict(q[i])[1], unc_f[i], rtol=1e-6, atol=1e-15)
 
 
 @pytest.mark.parametrize("kind", ["position", "joints"])

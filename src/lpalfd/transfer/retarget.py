@@ -92,6 +92,13 @@ GAP_PERIODS = 1.5
 #: Frame periods of the recent past the nominal period is the median of.
 _PERIOD_WINDOW = 16
 
+try:  # the gufunc behind np.linalg.solve, without its per-call checks (10 us of 12 for 4 x 4)
+    from numpy.linalg import _umath_linalg
+
+    _solve = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - another numpy's layout
+    _solve = np.linalg.solve
+
 
 # ------------------------------------------------------------------------ the filter
 class OneEuroFilter:
@@ -131,8 +138,8 @@ class OneEuroFilter:
         self.dx: FloatArray | None = None
 
     @staticmethod
-    def _alpha(cutoff: FloatArray | float, dt: float) -> Any:
-        tau = 1.0 / (2.0 * math.pi * np.asarray(cutoff))
+    def _alpha(cutoff: float, dt: float) -> float:
+        tau = 1.0 / (2.0 * math.pi * cutoff)
         return 1.0 / (1.0 + tau / dt)
 
     def __call__(self, x: FloatArray, dt: float) -> FloatArray:
@@ -147,7 +154,7 @@ class OneEuroFilter:
         # one cut-off for the whole vector, from its speed (the filter's own advice for
         # several dimensions): one joint turning back while the others move must not
         # drop its cut-off (the lag of that joint then jumps, and the robot jerks)
-        a = self._alpha(self.min_cutoff + self.beta * float(np.linalg.norm(self.dx)), dt)
+        a = self._alpha(self.min_cutoff + self.beta * math.sqrt(float(self.dx @ self.dx)), dt)
         self.x = a * x + (1.0 - a) * self.x
         return self.x.copy()
 
@@ -205,9 +212,12 @@ class _OneRowLPA:
 
     The direct form of the responsibilities (``predict(exact=True)``): the same numbers
     as the batched ``predict`` to rounding, without its validation and thread pools.
+    ``n_out``: only the first ``n_out`` outputs (the robot's joints of a model whose LPA
+    also predicts more); the local linear maps and their intercepts are one matrix per
+    component, applied to ``[x, 1]`` after the responsibilities are summed.
     """
 
-    def __init__(self, lpa: Any) -> None:
+    def __init__(self, lpa: Any, n_out: int | None = None) -> None:
         self.cols = np.asarray(lpa.gmm_columns_, dtype=np.intp)
         self.means = np.asarray(lpa.means_, float)
         self.chol = np.asarray(lpa.precisions_cholesky_, float)
@@ -217,16 +227,26 @@ class _OneRowLPA:
         self.coefs = np.asarray(lpa.coefs_, float)
         self.intercepts = np.asarray(lpa.intercepts_, float)
         self._d = d
+        k, e, i = self.coefs.shape
+        e = e if n_out is None else min(int(n_out), e)
+        self._e = e
+        self._maps = np.concatenate(
+            [self.coefs[:, :e, :], self.intercepts[:, :e, None]], axis=2
+        ).reshape(k, e * (i + 1))
+        # the GMM's columns are usually the first d (no fancy indexing then)
+        self._prefix = bool(np.array_equal(self.cols, np.arange(d)))
+        self._xa = np.ones(i + 1)
 
     def __call__(self, x: FloatArray) -> FloatArray:
-        g = x[self.cols]
+        g = x[: self._d] if self._prefix else x[self.cols]
         # ||(g - mu_k) L_k||^2 for every component k
-        y = np.einsum("ki,kij->kj", g[None, :] - self.means, self.chol)
+        y = np.einsum("ki,kij->kj", g - self.means, self.chol)
         lp = self.log_w - 0.5 * np.einsum("kj,kj->k", y, y)
         lp -= lp.max()
         w = np.exp(lp)
         w /= w.sum()
-        return np.einsum("k,kei,i->e", w, self.coefs, x) + w @ self.intercepts
+        self._xa[:-1] = x
+        return (w @ self._maps).reshape(self._e, -1) @ self._xa
 
 
 class _OneRowForward:
@@ -235,58 +255,76 @@ class _OneRowForward:
     A model that is the global revolute-chain fit alone (``basis="trig"``,
     ``local=False``: what :func:`~lpalfd.kinematics.learned.learn_forward_model` chooses
     on an exact revolute chain) is evaluated here as a product of per-joint factors
-    (the same features and coefficients as the model's, about 10x cheaper for one row);
-    any other model through its own ``_fk_jac``.
+    (the same features, products and coefficients as the model's, so the same numbers
+    to the last bit, about 10x cheaper for one row); any other model through its own
+    ``_fk_jac``. The factors and products live in buffers allocated once: for one row
+    numpy's cost is per call, not per number, and a frame evaluates the model 5-10 times.
     """
 
     def __init__(self, forward: Any) -> None:
         self.forward = forward
         coef = getattr(forward, "_coef", None)
         self.fast = coef is not None and not getattr(forward, "local", True)
-        if self.fast:
-            self.coef = np.asarray(coef, float)
-            self.centre = np.asarray(forward._centre, float)
-            self.n = int(forward.n_joints)
-            # which factor (features 0 / derivative 1) each row takes for each joint
-            self._sel = np.vstack([np.zeros(self.n, int), np.eye(self.n, dtype=int)])
-            self._cols = np.broadcast_to(np.arange(self.n), self._sel.shape)
+        self.floor = float(getattr(forward, "error_floor", 0.0) or 0.0)
+        if not self.fast:
+            return
+        self.coef = np.asarray(coef, float)
+        self.centre = np.asarray(forward._centre, float)
+        n = self.n = int(forward.n_joints)
+        r = n + 1
+        # per joint the features [1, sin u, 1 - cos u] (rows :n) and their derivatives
+        # [0, cos u, sin u] (rows n:); sin, cos and 1 - cos written in place
+        self._f = np.empty((2 * n, 3))
+        self._f[:n, 0], self._f[n:, 0] = 1.0, 0.0
+        self._sin, self._omc = self._f[:n, 1], self._f[:n, 2]
+        self._cos, self._sin2 = self._f[n:, 1], self._f[n:, 2]
+        # product row 0 takes every joint's features, row 1 + j joint j's derivative
+        self._take = np.array(
+            [n + j if i == 1 + j else j for i in range(r) for j in range(n)], dtype=np.intp
+        )
+        self._a = np.empty((r, n, 3))
+        self._a_flat = self._a.reshape(r * n, 3)
+        # the Kronecker products in trig_features' order (the first joint the slowest
+        # index): prod_j = prod_{j-1} (x) factor_j, as views set up once
+        self._steps: list[tuple[FloatArray, FloatArray, FloatArray]] = []
+        prev = self._a[:, 0].reshape(r, 3)
+        for j in range(1, n):
+            out = np.empty((r,) + (3,) * (j + 1))
+            fac = self._a[:, j].reshape((r,) + (1,) * j + (3,))
+            self._steps.append((prev.reshape((*prev.shape, 1)), fac, out))
+            prev = out
+        self._rows_view = prev.reshape(r, 3**n)
 
     def predict(self, q: FloatArray) -> tuple[FloatArray, float]:
-        """``x (3,)`` and the model's own uncertainty (m) at ``q`` (``BabbledArm.predict``)."""
+        """``x (3,)`` and the model's own uncertainty (m) at ``q`` (``BabbledArm.predict``,
+        with its error floor)."""
         if not self.fast:
             x, _, unc = self.forward.predict(q[None])
             return x[0], float(unc[0])
         phi = self._rows(q)[0]
         lev = float(phi @ self.forward._ginv @ phi)
-        return phi @ self.coef, float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
+        unc = float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
+        return phi @ self.coef, math.hypot(unc, self.floor) if self.floor else unc
 
     def _rows(self, q: FloatArray) -> FloatArray:
-        """The features and their derivatives per joint, ``(1 + n, 3^n)`` (the last
-        posture's are kept: the estimate evaluates the refinement's last posture again)."""
-        last = self.__dict__.get("_last")
-        if last is not None and np.array_equal(last[0], q):
-            return last[1]
+        """The features and their derivatives per joint, ``(1 + n, 3^n)`` (a buffer: valid
+        until the next call)."""
         u = q - self.centre
-        s, c = np.sin(u), np.cos(u)
-        # factors per (row, joint): row 0 the features, row 1 + j their derivative in
-        # joint j ([1, sin, 1 - cos] -> [0, cos, sin]); Kronecker products in
-        # trig_features' order (the first joint is the slowest index)
-        f = np.empty((2, self.n, 3))
-        f[0, :, 0], f[0, :, 1], f[0, :, 2] = 1.0, s, 1.0 - c
-        f[1, :, 0], f[1, :, 1], f[1, :, 2] = 0.0, c, s
-        a = f[self._sel, self._cols]  # (1 + n, n, 3)
-        out = a[:, 0]
-        for j in range(1, self.n):
-            out = (out[:, :, None] * a[:, j, None, :]).reshape(self.n + 1, -1)
-        self.__dict__["_last"] = (q.copy(), out)
-        return out
+        np.sin(u, out=self._sin)
+        np.cos(u, out=self._cos)
+        np.subtract(1.0, self._cos, out=self._omc)
+        np.copyto(self._sin2, self._sin)
+        np.take(self._f, self._take, axis=0, out=self._a_flat)
+        for prev, fac, out in self._steps:
+            np.multiply(prev, fac, out=out)
+        return self._rows_view
 
     def __call__(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``x (3,)`` and ``J (3, n)`` at ``q (n,)``."""
         if not self.fast:
             x, jac = self.forward._fk_jac(q[None])
             return x[0], jac[0]
-        out = self._rows(q) @ self.coef  # (1 + n, 3)
+        out = self._rows(q) @ self.coef  # (1 + n, 3), a new array
         return out[0], out[1:].T
 
 
@@ -488,16 +526,17 @@ class Retargeter:
             self._filter_proto = dict(filter)
         self._t_rh = np.asarray(model.alignment.matrix, float)  # T_R^H
         self._teacher_fk = _OneRowArm(self.teacher)
-        self._lpa = _OneRowLPA(model.lpa)
+        self._lpa = _OneRowLPA(model.lpa, n_out=self.n)
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
+        self._eye = np.eye(self.n)
         self._teacher_opt = (
             self.teacher.lm_options(tol=defaults.TRACE_IK_TOL, max_iter=300)
             if hasattr(self.teacher, "lm_options")
             else None
         )
         self._start = None if start is None else self._check_q(start, "start")
-        if self.forward is not None:
-            _ = self.forward.spacing  # computed once here, not in the first frame's latency
+        # computed once here, not in the first frame's latency
+        self._spacing = math.nan if self.forward is None else float(self.forward.spacing)
         self.reset()
 
     # ------------------------------------------------------------------ set-up
@@ -614,62 +653,85 @@ class Retargeter:
         return q_h, x_h, 0.0
 
     # ------------------------------------------------------------ refinement
-    def _cost(self, x: FloatArray, q: FloatArray, q_lpa: FloatArray, y: FloatArray) -> float:
-        dq = q - q_lpa
-        dc = dq - self.correction
-        return float(np.dot(x - y, x - y) + self.alpha2 * (dq @ dq) + self._b2 * (dc @ dc))
-
     def _refine(self, q_lpa: FloatArray, y: FloatArray) -> FloatArray:
-        """A few LM iterations of the one-sample refinement (module docstring, 5.)."""
+        """A few LM iterations of the one-sample refinement (module docstring, 5.).
+
+        The cost's terms are carried along with the posture (residual, posture change,
+        correction change, their squares) and the gradient and Gauss-Newton matrix are
+        formed once per accepted step, not per damping trial: for one sample of a few
+        joints the time is numpy's per-call cost, and these are the same numbers as
+        forming them again.
+        """
         assert self._fk_jac is not None
         fk_jac = self._fk_jac
-        lo, hi = self.lower, self.upper
-        q = np.clip(q_lpa + self.correction, lo, hi)
+        lo, hi, corr, a2 = self.lower, self.upper, self.correction, self.alpha2
+        lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
+        q = upper(lower(q_lpa + corr, lo), hi)
         x, jac = fk_jac(q)
-        self._b2 = self.beta2
-        for relax in (1.0, 1e-2):
-            self._b2 = self.beta2 * relax
-            cost = self._cost(x, q, q_lpa, y)
-            lam = 1e-4
-            for _ in range(self.refine_iter):
-                dq = q - q_lpa
-                grad = jac.T @ (x - y) + self.alpha2 * dq + self._b2 * (dq - self.correction)
-                free = ~(((q <= lo) & (grad > 0)) | ((q >= hi) & (grad < 0)))
-                jf = jac * free
-                h = jf.T @ jf
-                h[np.diag_indices(self.n)] += self.alpha2 + self._b2 + lam
-                try:
-                    step = np.linalg.solve(h, -np.where(free, grad, 0.0))
-                except np.linalg.LinAlgError:
-                    lam *= 10.0
-                    continue
-                step[~free] = 0.0
-                big = float(np.max(np.abs(step)))
-                if big > 0.2:
-                    step *= 0.2 / big
-                q_try = np.clip(q + step, lo, hi)
-                x_t, j_t = fk_jac(q_try)
-                c_try = self._cost(x_t, q_try, q_lpa, y)
-                if c_try < cost:
-                    gain = (cost - c_try) / max(cost, 1e-300)
-                    q, x, jac, cost = q_try, x_t, j_t, c_try
-                    lam = max(lam / 3.0, 1e-9)
-                    if gain < 1e-3 or np.linalg.norm(x - y) < 1e-6:
-                        break
-                else:
-                    lam *= 5.0
-                    if lam > 1e4:
-                        break
-            if np.linalg.norm(x - y) <= DEFAULT_REACH_TOL or self.beta2 == 0:
-                break
+        r = x - y
+        dq = q - q_lpa
+        dc = dq - corr
+        rr, dqq, dcc = float(r @ r), float(dq @ dq), float(dc @ dc)
+        with np.errstate(invalid="ignore"):  # a singular system: NaN, handled below
+            for relax in (1.0, 1e-2):
+                b2 = self.beta2 * relax
+                cost = rr + a2 * dqq + b2 * dcc
+                lam = 1e-4
+                fresh = True  # the posture (or b2) changed: gradient and J'J again
+                for _ in range(self.refine_iter):
+                    if fresh:
+                        grad = jac.T @ r + a2 * dq + b2 * dc
+                        # joints at a range limit that the gradient pushes out are held
+                        # (no mask needed, the usual case, when no joint is at a limit)
+                        bounded = bool(((q <= lo) | (q >= hi)).any())
+                        if bounded:
+                            free = ~(((q <= lo) & (grad > 0)) | ((q >= hi) & (grad < 0)))
+                            jf = jac * free
+                            jtj = jf.T @ jf
+                            rhs = -np.where(free, grad, 0.0)
+                        else:
+                            jtj = jac.T @ jac
+                            rhs = -grad
+                        fresh = False
+                    step = _solve(jtj + (a2 + b2 + lam) * self._eye, rhs)
+                    if bounded:
+                        step[~free] = 0.0
+                    big = float(np.abs(step).max())
+                    if not math.isfinite(big):  # singular (np.linalg.solve would raise)
+                        lam *= 10.0
+                        continue
+                    if big > 0.2:
+                        step *= 0.2 / big
+                    q_try = upper(lower(q + step, lo), hi)
+                    x_t, j_t = fk_jac(q_try)
+                    r_t = x_t - y
+                    dq_t = q_try - q_lpa
+                    dc_t = dq_t - corr
+                    rr_t, dqq_t, dcc_t = float(r_t @ r_t), float(dq_t @ dq_t), float(dc_t @ dc_t)
+                    c_try = rr_t + a2 * dqq_t + b2 * dcc_t
+                    if c_try < cost:
+                        gain = (cost - c_try) / max(cost, 1e-300)
+                        q, x, jac, r, dq, dc, cost = q_try, x_t, j_t, r_t, dq_t, dc_t, c_try
+                        rr, dqq, dcc = rr_t, dqq_t, dcc_t
+                        fresh = True
+                        lam = max(lam / 3.0, 1e-9)
+                        if gain < 1e-3 or math.sqrt(rr) < 1e-6:
+                            break
+                    else:
+                        lam *= 5.0
+                        if lam > 1e4:
+                            break
+                if math.sqrt(rr) <= DEFAULT_REACH_TOL or self.beta2 == 0:
+                    break
         # never kept when it misses by more than the LPA's posture (as offline; a
         # reached target needs no check)
-        miss = float(np.linalg.norm(x - y))
+        miss = math.sqrt(rr)
         if miss <= DEFAULT_REACH_TOL:
             return q
-        x_lpa = fk_jac(np.clip(q_lpa, lo, hi))[0]
-        if miss > np.linalg.norm(x_lpa - y):
-            return np.clip(q_lpa, lo, hi)
+        q_lpa = upper(lower(q_lpa, lo), hi)
+        r_lpa = fk_jac(q_lpa)[0] - y
+        if miss > math.sqrt(float(r_lpa @ r_lpa)):
+            return q_lpa
         return q
 
     # ---------------------------------------------------------------- limits
@@ -726,12 +788,12 @@ class Retargeter:
         x, unc = self._fk_jac.predict(q)
         # BabbledArm.distance_to_babbling without its input checks
         fw = self.forward
-        dist = float(fw._tree.query(q / fw._scale, k=1)[0]) / fw.spacing
-        err = float(np.hypot(np.linalg.norm(x - y), unc))
-        clipped = self._lpa_clipped or bool(
-            np.any(q < self.forward.lower) or np.any(q > self.forward.upper)
-        )
-        return err, not (clipped or dist > self.max_distance), dist
+        dist = float(fw._tree.query(q / fw._scale, k=1)[0]) / self._spacing
+        r = x - y
+        err = math.hypot(math.sqrt(float(r @ r)), unc)
+        # a command is never outside the babbled ranges (every step clips it to them,
+        # self.lower / upper); the LPA's posture may have been
+        return err, not (self._lpa_clipped or dist > self.max_distance), dist
 
     def _command(
         self, t: float, q: FloatArray, qd: FloatArray, status: str, limited: bool,
