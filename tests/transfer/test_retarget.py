@@ -85,7 +85,7 @@ def _check_limits(cmds, vel=VEL, acc=ACC) -> None:
     assert np.all(np.abs(np.diff(qd, axis=0)) <= acc * np.minimum(dt, 1.5 * DT) * (1 + 1e-9) + 1e-9)
 
 
-def test_one_row_paths_equal_the_batched_ones(fitted):
+def test_one_row_paths_equal_the_batched_ones(fitted, monkeypatch):
     model, *_ = fitted
     teacher = model.teacher.load()
     rng = np.random.default_rng(0)
@@ -102,7 +102,7 @@ def test_one_row_paths_equal_the_batched_ones(fitted):
         assert np.allclose(xi, x[i], atol=1e-12) and np.allclose(ji, jac[i], atol=1e-10)
         assert np.isclose(fast.predict(q[i])[1], unc[i], rtol=1e-6, atol=1e-15)
     # a model with an error floor (a recording's): the one-row estimate keeps it
-    fwd.error_floor = 0.002
+    monkeypatch.setattr(fwd, "error_floor", 0.002)  # the model's is shared: restored
     floored = _OneRowForward(fwd)
     unc_f = fwd.predict(q)[2]
     assert np.all(unc_f >= 0.002)
