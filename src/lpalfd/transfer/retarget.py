@@ -100,6 +100,11 @@ except (ImportError, AttributeError):  # pragma: no cover - another numpy's layo
     _solve = np.linalg.solve
 
 
+#: Column orders of a cross product written out: z x d = z[R1] d[R2] - z[R2] d[R1].
+_ROLL1 = np.array([1, 2, 0])
+_ROLL2 = np.array([2, 0, 1])
+
+
 # ------------------------------------------------------------------------ the filter
 class OneEuroFilter:
     """The One Euro filter (Casiez et al. 2012): a causal adaptive first-order low-pass.
@@ -314,7 +319,7 @@ class _OneRowForward:
         np.cos(u, out=self._cos)
         np.subtract(1.0, self._cos, out=self._omc)
         np.copyto(self._sin2, self._sin)
-        np.take(self._f, self._take, axis=0, out=self._a_flat)
+        self._f.take(self._take, axis=0, out=self._a_flat)
         for prev, fac, out in self._steps:
             np.multiply(prev, fac, out=out)
         return self._rows_view
@@ -340,47 +345,66 @@ class _OneRowArm:
         self.arm = arm
         self.stages = getattr(arm, "_stages", None)
         self.kinds = getattr(arm, "_kinds", None)
+        self._eye3 = np.eye(3)
+        # (q, x, J) of the last ik() solution (a stream's next warm start)
+        self._last: tuple[FloatArray, FloatArray, FloatArray] | None = None
+
+    def _chain(self, q: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
+        """The tool point and, with ``jac``, the Jacobian ``(3, n)`` (``Arm._forward_block``
+        and ``Arm._fk_jac``'s arithmetic for one posture)."""
+        assert self.stages is not None
+        n = len(self.stages)
+        qs = q.tolist()  # math.cos / sin of Python floats: the same numbers, cheaper
+        pts = np.empty((n + 1, 3)) if jac else None
+        axes = np.empty((n, 3)) if jac else None
+        rot = None
+        frame = np.zeros(3)
+        tool = frame
+        for i, st in enumerate(self.stages):
+            m = st.cols if rot is None else rot @ st.cols  # (3, k)
+            p = frame + m[:, 0]
+            z = m[:, 1]
+            if pts is not None and axes is not None:
+                pts[i], axes[i] = p, z
+            last = i == n - 1
+            if st.prismatic:
+                frame = p + z * qs[i]
+                if last:
+                    tool = frame + m[:, 2]
+                else:
+                    rot = m[:, 2:5]
+            else:
+                c, s = math.cos(qs[i]), math.sin(qs[i])
+                frame = p
+                if last:
+                    tool = p + m[:, 2] + c * m[:, 3] + s * m[:, 4]
+                else:
+                    rot = m[:, 2:5] + c * m[:, 5:8] + s * m[:, 8:11]
+        if pts is None or axes is None:
+            return tool, None
+        d = tool - pts[:-1]
+        # z x d per joint, written out (np.cross costs more than the rest for 4 rows):
+        # (z1 d2 - z2 d1, z2 d0 - z0 d2, z0 d1 - z1 d0) with the columns rolled
+        j = axes[:, _ROLL1] * d[:, _ROLL2] - axes[:, _ROLL2] * d[:, _ROLL1]
+        for i, kind in enumerate(self.kinds or ()):
+            if kind == "prismatic":
+                j[i] = axes[i]
+        return tool, j.T
 
     def __call__(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``x (3,)`` and ``J (3, n)`` at ``q (n,)``."""
         if self.stages is None:
             x, jac = self.arm._fk_jac(q[None])
             return x[0], jac[0]
-        n = len(self.stages)
-        pts = np.empty((n + 1, 3))
-        axes = np.empty((n, 3))
-        rot = None
-        frame = np.zeros(3)
-        for i, st in enumerate(self.stages):
-            m = st.cols if rot is None else rot @ st.cols  # (3, k)
-            p = frame + m[:, 0]
-            z = m[:, 1]
-            pts[i], axes[i] = p, z
-            last = i == n - 1
-            if st.prismatic:
-                frame = p + z * q[i]
-                if last:
-                    pts[i + 1] = frame + m[:, 2]
-                else:
-                    rot = m[:, 2:5]
-            else:
-                c, s = math.cos(q[i]), math.sin(q[i])
-                frame = p
-                if last:
-                    pts[i + 1] = p + m[:, 2] + c * m[:, 3] + s * m[:, 4]
-                else:
-                    rot = m[:, 2:5] + c * m[:, 5:8] + s * m[:, 8:11]
-        tool = pts[-1]
-        d = tool - pts[:-1]
-        # z x d per joint, written out (np.cross costs more than the rest for 4 rows)
-        jac = np.empty((n, 3))
-        jac[:, 0] = axes[:, 1] * d[:, 2] - axes[:, 2] * d[:, 1]
-        jac[:, 1] = axes[:, 2] * d[:, 0] - axes[:, 0] * d[:, 2]
-        jac[:, 2] = axes[:, 0] * d[:, 1] - axes[:, 1] * d[:, 0]
-        for i, kind in enumerate(self.kinds or ()):
-            if kind == "prismatic":
-                jac[i] = axes[i]
-        return tool, jac.T
+        x, jac = self._chain(q, True)
+        assert jac is not None
+        return x, jac
+
+    def point(self, q: FloatArray) -> FloatArray:
+        """``x (3,)`` at ``q (n,)`` (no Jacobian)."""
+        if self.stages is None:
+            return self.arm._fk_jac(q[None])[0][0]
+        return self._chain(q, False)[0]
 
     def batch(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``solve_lm``'s ``fk_jac`` for a batch of one."""
@@ -390,35 +414,52 @@ class _OneRowArm:
     def ik(self, target: FloatArray, q0: FloatArray, opt: Any) -> tuple[FloatArray, float]:
         """:func:`~lpalfd.kinematics.solver.solve_lm` for one target, without the batch
         bookkeeping (the same steps, damping schedule and limits; no nudges): the
-        posture and its residual."""
+        posture and its residual.
+
+        A stream warm-starts at the previous solution: when ``q0`` is the posture the
+        last call returned, its hand and Jacobian are that call's (kept, not computed
+        again: a third of the teacher's cost per frame).
+        """
         lo, hi = self.arm.lower, self.arm.upper
-        q = np.clip(q0, lo, hi)
-        x, jac = self(q)
+        last = self._last
+        if last is not None and last[0] is q0:
+            q, x, jac = last
+        else:
+            q = np.minimum(np.maximum(q0, lo), hi)
+            x, jac = self(q)
         e = target - x
-        r = float(np.linalg.norm(e))
+        r = math.sqrt(float(e @ e))
         lam = opt.damping
-        eye = np.eye(3)
+        eye = self._eye3
         for _ in range(opt.max_iter):
             if r <= opt.tol or lam > 1e8:
                 break
-            dq = jac.T @ np.linalg.solve(jac @ jac.T + lam * eye, e)
+            dq = jac.T @ _solve(jac @ jac.T + lam * eye, e)
             blocked = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
             if blocked.any():
                 jf = jac * ~blocked
-                dq = (jf.T @ np.linalg.solve(jf @ jf.T + lam * eye, e)) * ~blocked
-            big = float(np.max(np.abs(dq)))
+                dq = (jf.T @ _solve(jf @ jf.T + lam * eye, e)) * ~blocked
+            big = float(np.abs(dq).max())
             if big > opt.max_step:
                 dq *= opt.max_step / big
-            q_t = np.clip(q + dq, lo, hi)
+            q_t = np.minimum(np.maximum(q + dq, lo), hi)
             x_t, j_t = self(q_t)
             e_t = target - x_t
-            r_t = float(np.linalg.norm(e_t))
+            r_t = math.sqrt(float(e_t @ e_t))
             if r_t < r:
-                q, jac, e, r = q_t, j_t, e_t, r_t
+                q, x, jac, e, r = q_t, x_t, j_t, e_t, r_t
                 lam = max(lam / 3.0, 1e-12)
             else:
                 lam *= 5.0
+        self._last = (q, x, jac)
         return q, r
+
+    def hand(self, q: FloatArray) -> FloatArray:
+        """The hand at ``q``: the last :meth:`ik` solution's without computing it again."""
+        last = self._last
+        if last is not None and last[0] is q:
+            return last[1]
+        return self(q)[0]
 
 
 # ---------------------------------------------------------------------- retargeter
@@ -507,6 +548,8 @@ class Retargeter:
         self.a_max = self._limit_vector(lim, "acceleration")
         self._a_all_finite = bool(np.all(np.isfinite(self.a_max)))
         self._a_any_finite = bool(np.any(np.isfinite(self.a_max)))
+        self._a_finite = np.isfinite(self.a_max)
+        self._neg_v_max = -self.v_max
         if isinstance(filter, str):
             if filter != "auto":
                 raise ConfigError(
@@ -525,10 +568,18 @@ class Retargeter:
         else:
             self._filter_proto = dict(filter)
         self._t_rh = np.asarray(model.alignment.matrix, float)  # T_R^H
+        self._rot_rh = np.ascontiguousarray(self._t_rh[:3, :3])
+        self._pos_rh = self._t_rh[:3, 3].copy()
+        self._n_teacher = int(self.teacher.n_joints)
+        self._row = np.empty(self._n_teacher + 3)  # the LPA's input, [q_h, x_h]
         self._teacher_fk = _OneRowArm(self.teacher)
         self._lpa = _OneRowLPA(model.lpa, n_out=self.n)
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
         self._eye = np.eye(self.n)
+        # _limited's buffers: [upper, -lower] and the sign that makes them distances
+        self._bounds = np.vstack([self.upper, -self.lower])
+        self._bound_sign = np.array([[1.0], [-1.0]])
+        self._dist_buf = np.empty((3, self.n))
         self._teacher_opt = (
             self.teacher.lm_options(tol=defaults.TRACE_IK_TOL, max_iter=300)
             if hasattr(self.teacher, "lm_options")
@@ -646,10 +697,10 @@ class Retargeter:
                 q_h, res = ik.q[0], float(ik.residual[0])
             # converged: the hand is at the frame's position (to the trace's 1e-6 m
             # tolerance), no second FK
-            x_h = a if res <= defaults.TRACE_IK_TOL else self._teacher_fk(q_h)[0]
+            x_h = a if res <= defaults.TRACE_IK_TOL else self._teacher_fk.hand(q_h)
             return q_h, x_h, res
-        q_h = np.clip(a, self.teacher.lower, self.teacher.upper)
-        x_h = self._teacher_fk(q_h)[0]
+        q_h = np.minimum(np.maximum(a, self.teacher.lower), self.teacher.upper)
+        x_h = self._teacher_fk.point(q_h)
         return q_h, x_h, 0.0
 
     # ------------------------------------------------------------ refinement
@@ -735,49 +786,60 @@ class Retargeter:
         return q
 
     # ---------------------------------------------------------------- limits
-    def _brake(self, dist: FloatArray, dt: float) -> FloatArray:
+    def _brake(self, dist: FloatArray, adt: FloatArray, stop: FloatArray) -> FloatArray:
         """The largest speed from which a joint stops within ``dist`` decelerating at the
-        acceleration limit in steps of ``dt`` (infinite without a limit)."""
-        amax = self.a_max
+        acceleration limit in steps of ``dt`` (infinite without a limit); ``adt`` is
+        ``a_max dt`` and ``stop`` ``a_max dt^2`` (``dist`` may be several rows)."""
         if self._a_all_finite:  # the usual case: no inf arithmetic, no errstate
-            return amax * dt * (np.sqrt(0.25 + 2.0 * dist / (amax * dt * dt)) - 0.5)
+            return adt * (np.sqrt(0.25 + 2.0 * dist / stop) - 0.5)
         if not self._a_any_finite:
             return np.full(dist.shape, np.inf)
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            b = amax * dt * (np.sqrt(0.25 + 2.0 * dist / (amax * dt * dt)) - 0.5)
-        return np.where(np.isfinite(amax), b, np.inf)
+            b = adt * (np.sqrt(0.25 + 2.0 * dist / stop) - 0.5)
+        return np.where(self._a_finite, b, np.inf)
 
     def _limited(
         self, q: FloatArray, v: FloatArray, q_des: FloatArray, v_des: FloatArray, dt: float
     ) -> tuple[FloatArray, FloatArray, bool]:
         """One step toward ``q_des`` (moving at ``v_des``) within the velocity and
         acceleration limits, braking in time: returns the new position, velocity and
-        whether the limits held it back."""
-        vmax, amax = self.v_max, self.a_max
-        v_ff = np.clip(v_des, -vmax, vmax)
+        whether the limits held it back.
+
+        The three braking distances (to the target, to the upper and to the lower range
+        limit) go through the braking curve as one (3, n) array: per-call cost again.
+        """
+        vmax, amax, nvmax = self.v_max, self.a_max, self._neg_v_max
+        lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
+        v_ff = upper(lower(v_des, nvmax), vmax)
         # the error the desired motion's own velocity does not explain
         e = q_des - (q + v_ff * dt)
-        deadbeat = e / dt
-        v_rel = np.sign(e) * np.minimum(np.abs(deadbeat), self._brake(np.abs(e), dt))
+        adt = amax * dt
+        stop = adt * dt
         # never faster toward a joint's range limit than it can stop before it (a stop
         # at the limit must not be an acceleration beyond the limit), with a margin for
         # the discrete steps (the braking curve is continuous): one step of full
         # deceleration, at most one step at the present speed (large limits must not
         # hold a joint back)
-        margin = np.where(np.isfinite(amax), np.minimum(amax * dt * dt, np.abs(v) * dt), 0.0)
-        d_up, d_down = np.maximum(self.upper - q, 0.0), np.maximum(q - self.lower, 0.0)
+        if self._a_all_finite:
+            margin: FloatArray | float = upper(stop, np.abs(v) * dt)
+        elif self._a_any_finite:
+            margin = np.where(self._a_finite, upper(stop, np.abs(v) * dt), 0.0)
+        else:
+            margin = 0.0
+        # distances to the upper and the lower range limit, (2, n)
+        d = lower(self._bounds - self._bound_sign * q, 0.0)
+        dist = self._dist_buf
+        np.abs(e, out=dist[0])
+        lower(d - margin, 0.0, out=dist[1:])
+        b = self._brake(dist, adt, stop)
+        v_rel = np.sign(e) * upper(dist[0] / dt, b[0])
         # or land on the limit this step when the stop after it is within the limit
-        stop = amax * dt * dt
-        up = np.maximum(self._brake(np.maximum(d_up - margin, 0.0), dt),
-                        np.where(d_up <= stop, d_up / dt, 0.0))  # fmt: skip
-        down = np.maximum(self._brake(np.maximum(d_down - margin, 0.0), dt),
-                          np.where(d_down <= stop, d_down / dt, 0.0))  # fmt: skip
-        v_want = np.clip(np.clip(v_ff + v_rel, -down, up), -vmax, vmax)
-        dv = amax * dt
-        v_new = np.clip(v_want, v - dv, v + dv)
-        q_new = np.clip(q + v_new * dt, self.lower, self.upper)
+        up_down = lower(b[1:], np.where(d <= stop, d / dt, 0.0))
+        v_want = upper(lower(upper(lower(v_ff + v_rel, -up_down[1]), up_down[0]), nvmax), vmax)
+        v_new = upper(lower(v_want, v - adt), v + adt)
+        q_new = upper(lower(q + v_new * dt, self.lower), self.upper)
         v_new = (q_new - q) / dt
-        limited = bool(np.max(np.abs(q_new - q_des)) > 1e-9)
+        limited = float(np.abs(q_new - q_des).max()) > 1e-9
         return q_new, v_new, limited
 
     # ------------------------------------------------------------------ estimate
@@ -853,13 +915,14 @@ class Retargeter:
         q_h, x_h, res_h = self._teacher_joints(a)
         self.q_teacher = q_h
         target_h = a if self.input == "position" else x_h
-        y = self._t_rh[:3, :3] @ target_h + self._t_rh[:3, 3]
-        row = np.concatenate([q_h, x_h])
-        q_raw = self._lpa(row)[: self.n]
-        q_lpa = np.clip(q_raw, self.lower, self.upper)
+        y = self._rot_rh @ target_h + self._pos_rh
+        row = self._row
+        row[: self._n_teacher], row[self._n_teacher :] = q_h, x_h
+        q_raw = self._lpa(row)
+        q_lpa = np.minimum(np.maximum(q_raw, self.lower), self.upper)
         # the LPA's posture outside the babbled ranges: it extrapolates there, and the
         # estimate is not reliable (the offline rule: clipped samples count as outside)
-        self._lpa_clipped = bool(np.any(q_lpa != q_raw))
+        self._lpa_clipped = not bool((q_lpa == q_raw).all())
         q_ref = self._refine(q_lpa, y) if self.do_refine else q_lpa
         info: dict[str, Any] = {}
         if self.input == "position":
@@ -894,7 +957,7 @@ class Retargeter:
         self.q_des = q_ref
         self.target = y
         self.last_frame_t = tt
-        info["lpa_posture_change_rad"] = float(np.max(np.abs(q_ref - q_lpa)))
+        info["lpa_posture_change_rad"] = float(np.abs(q_ref - q_lpa).max())
         return self._command(tt, q_new, v_new, status, limited, t0, info)
 
     def _first_dt(self) -> float:
