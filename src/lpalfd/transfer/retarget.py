@@ -28,8 +28,8 @@ instant using only the frames before it (the shape of movement_primitives' state
    ``c_prev`` the previous frame's correction (the offline smoothness term, one-sided
    because the next frame is not known yet), started at ``q_lpa + c_prev``, the same
    weights (:data:`lpalfd.transfer.refine.DEFAULT_POSTURE_WEIGHT`, ``..._SMOOTH_WEIGHT``),
-   relaxed where the target stays unreached, never kept when it misses by more than
-   the LPA's posture;
+   relaxed where the target stays unreached (the offline factors 0.1, then 0.01), never
+   kept when it misses by more than the LPA's posture;
 6. velocity and acceleration limits (the model's ``limits``): each joint moves toward
    the refined posture at most as fast as the limits allow, braking in time, with the
    desired motion's own velocity fed forward (a feasible motion is followed exactly);
@@ -71,6 +71,7 @@ from lpalfd.transfer.refine import (
     DEFAULT_POSTURE_WEIGHT,
     DEFAULT_REACH_TOL,
     DEFAULT_SMOOTH_WEIGHT,
+    SMOOTH_RELAXATION,
 )
 
 __all__ = ["INPUTS", "STATUSES", "Command", "OneEuroFilter", "Retargeter"]
@@ -91,6 +92,8 @@ FILTER_BETA = {"position": 3000.0, "joints": 1000.0, "keypoints": 1000.0}
 GAP_PERIODS = 1.5
 #: Frame periods of the recent past the nominal period is the median of.
 _PERIOD_WINDOW = 16
+#: The refinement's smoothness weight factors, in turn while the target is not reached.
+_RELAXATION = (1.0, *SMOOTH_RELAXATION)
 
 try:  # the gufunc behind np.linalg.solve, without its per-call checks (10 us of 12 for 4 x 4)
     from numpy.linalg import _umath_linalg
@@ -724,7 +727,11 @@ class Retargeter:
         dc = dq - corr
         rr, dqq, dcc = float(r @ r), float(dq @ dq), float(dc @ dc)
         with np.errstate(invalid="ignore"):  # a singular system: NaN, handled below
-            for relax in (1.0, 1e-2):
+            # the offline schedule (refine.SMOOTH_RELAXATION: 0.1, then 0.01) where the
+            # target stays unreached; skipping 0.1 (as this did) let the relaxed
+            # correction swing to another IK branch more often (a planned tennis serve on
+            # the UR5: 8.4 mm from the offline transfer at a frame it reaches, 1.0 mm so)
+            for relax in _RELAXATION:
                 b2 = self.beta2 * relax
                 cost = rr + a2 * dqq + b2 * dcc
                 lam = 1e-4
