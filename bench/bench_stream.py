@@ -18,8 +18,13 @@ URDF is the oracle), in a fresh directory:
      machine is shared);
    * ``e_s`` / ``e_o``: mean TRUE task-space error (mm) of the stream and of the offline
      transfer after the first second, against the offline target path; ``|de|`` the
-     largest per-frame difference of the two (issue 28: <= 1 mm); ``dq``: the largest
-     joint difference (rad) to the offline trajectory after the first second;
+     largest per-frame difference of the two (issue 28: <= 1 mm) and ``de`` their mean
+     difference ``e_s - e_o`` (signed: below 0 the stream is the closer); ``reach%`` the
+     share of those frames whose target the offline transfer reaches (its own estimate
+     <= 1 mm, the refinement's ``reach_tol``) and ``|de| r`` the largest per-frame
+     difference over them; ``worse``: frames where the stream misses by more than 1 mm
+     more than the offline transfer; ``dq``: the largest joint difference (rad) to the
+     offline trajectory after the first second;
    * ``v/vmax``, ``a/amax``: the stream's largest velocity and acceleration over the
      limits (<= 1 by construction); ``off v``, ``off a``: the offline trajectory's
      (above 1: the offline transfer is not executable at these limits, and the stream,
@@ -30,6 +35,11 @@ URDF is the oracle), in a fresh directory:
    p99 / max (ms, from a frame's due time to its command written), and ``=api`` whether
    its commands equal the API's.
 
+With ``--plan M`` the model is fitted on the first round and a planned round of M postures
+(``lpalfd plan-babbling``'s API, the robot's positions there by the URDF's FK), as
+``bench_real_clips.py --plan`` does: the clip's postures are then babbled, and the
+comparison is not dominated by targets neither transfer can reach.
+
 Usage::
 
     python bench/bench_stream.py                  # letter + 4 real clips x 3 arms
@@ -37,6 +47,7 @@ Usage::
     python bench/bench_stream.py --clips-only letter tennis_c3d --arms ur5
     python bench/bench_stream.py --long 60 --arms panda   # 60 s at 120 Hz through the CLI
     python bench/bench_stream.py --vel 1e6 --acc 1e9 --no-cli   # (practically) no limits
+    python bench/bench_stream.py --vel 1e6 --acc 1e9 --no-cli --plan 5000   # + a planned round
 """
 
 from __future__ import annotations
@@ -61,6 +72,7 @@ from bench_real_clips import CLIPS, _clip_path, _with_limits, read_clip
 from bench_user_chain import Robot, _toml
 from lpalfd.io.tables import Demo, write_csv
 from lpalfd.teach import workflow as tw
+from lpalfd.transfer.refine import DEFAULT_REACH_TOL as REACH_TOL
 from lpalfd.transfer.retarget import Retargeter
 
 ARM_NAMES = ("panda", "ur5", "xarm7")
@@ -90,10 +102,11 @@ def _one_core() -> None:
 
 
 def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, realdata: Path,
-        cli: bool) -> dict[str, Any]:  # fmt: skip
+        cli: bool, plan: int = 0) -> dict[str, Any]:  # fmt: skip
     robot = Robot(arm)
     work = Path(tempfile.mkdtemp(prefix=f"bs_{key}_{arm}_"))
-    row: dict[str, Any] = {"clip": key, "arm": arm, "n": n, "vel": vel, "acc": acc}
+    row: dict[str, Any] = {"clip": key, "arm": arm, "n": n, "vel": vel, "acc": acc,
+                           "plan": plan}  # fmt: skip
     try:
         if key == "letter":
             demo = _letter()
@@ -122,6 +135,12 @@ def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, real
             warnings.simplefilter("ignore")
             t0 = time.perf_counter()
             model = tw.fit_model(qb, xb, cfg, [demo], progress=False)
+            if plan:
+                from lpalfd.transfer.planning import plan_babbling
+
+                q2 = plan_babbling(model, [demo], plan, random_state=0).q
+                model = tw.fit_model(np.vstack([qb, q2]), np.vstack([xb, robot.arm.fk(q2)]),
+                                     cfg, [demo], progress=False)  # fmt: skip
             row["t_fit_s"] = time.perf_counter() - t0
             skill = tw.transfer(model, [demo], progress=False)
         model.save(work / "model.npz")
@@ -152,6 +171,13 @@ def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, real
             return float((np.abs(v) / vmax).max()), float((np.abs(a) / amax).max())
 
         qd = np.array([c.qd for c in cmds])
+        de = (e_s - e_o)[late]
+        reached = (np.linalg.norm(off.robot_path - target, axis=1) <= REACH_TOL)[late]
+        row.update(
+            de_mean=1000 * float(de.mean()), worse=int(np.sum(de > 1e-3)),
+            reach=float(reached.mean()),
+            de_reach=1000 * float(np.abs(de[reached]).max()) if reached.any() else float("nan"),
+        )  # fmt: skip
         row.update(
             frames=int(t.size), duration_s=float(t[-1] - t[0]), period_s=float(np.median(np.diff(t))),
             kind=kind, lat_med=float(np.median(lat)), lat_p99=float(np.percentile(lat, 99)),
@@ -246,7 +272,7 @@ def long_replay(arm: str, seconds: float, *, n: int, vel: float, acc: float) -> 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
     head = ("| clip | arm | frames | s | Hz | in | lat med / p99 / max | cpu med / p99 | e_s | e_o | \\|de\\| max "
-            "| dq | v/vmax | a/amax | off v | off a | lim% | unrel% | est-true | cli drop "
+            "| de | reach% | \\|de\\| r | worse | dq | v/vmax | a/amax | off v | off a | lim% | unrel% | est-true | cli drop "
             "| cli lat med / p99 / max | =api |")  # fmt: skip
     print(head)
     print("|" + "---|" * (head.count("|") - 1 - head.count("\\|")))
@@ -261,6 +287,7 @@ def print_table(rows: list[dict[str, Any]]) -> None:
             f"| {r['clip']} | {r['arm']} | {r['frames']} | {r['duration_s']:.1f} "
             f"| {1 / r['period_s']:.0f} | {r['kind'][:3]} | {r['lat_med']:.2f} / {r['lat_p99']:.2f} / "
             f"{r['lat_max']:.2f} | {r['cpu_med']:.2f} / {r['cpu_p99']:.2f} | {r['e_s']:.3f} | {r['e_o']:.3f} | {r['de_max']:.3f} "
+            f"| {r['de_mean']:+.3f} | {100 * r['reach']:.0f} | {r['de_reach']:.3f} | {r['worse']} "
             f"| {r['dq_max']:.3f} | {r['v_ratio']:.2f} | {r['a_ratio']:.2f} | {r['off_v']:.2f} "
             f"| {r['off_a']:.2f} | {100 * r['limited']:.0f} | {100 * r['unreliable']:.0f} "
             f"| {r['est_vs_true']:.3f} " + cli
@@ -278,6 +305,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--acc", type=float, default=30.0, help="acceleration limit (rad/s^2)")
     p.add_argument("--no-cli", dest="cli", action="store_false", help="skip 'lpalfd stream'")
     p.add_argument("--quick", action="store_true", help="letter + cmu_02_01 on the Panda")
+    p.add_argument("--plan", type=int, default=0, metavar="M",
+                   help="fit on the first round and a planned round of M postures")  # fmt: skip
     p.add_argument("--json", help="write the rows to this file")
     p.add_argument("--long", type=float, metavar="SECONDS",
                    help="only: 'lpalfd stream --replay' of the letter forth and back for this "
@@ -307,13 +336,17 @@ def main(argv: list[str] | None = None) -> None:
         for arm in arms:
             t1 = time.perf_counter()
             rows.append(run(k, arm, n=args.n, vel=args.vel, acc=args.acc, clips=Path(args.clips),
-                            realdata=Path(args.realdata), cli=args.cli))  # fmt: skip
+                            realdata=Path(args.realdata), cli=args.cli,
+                            plan=args.plan))  # fmt: skip
             print(f"  [{k} x {arm}: {time.perf_counter() - t1:.0f} s"
                   f"{'; ' + rows[-1]['error'] if 'error' in rows[-1] else ''}]", file=sys.stderr,
                   flush=True)  # fmt: skip
-    print(f"N = {args.n}, limits {args.vel} rad/s, {args.acc} rad/s^2 (every joint); API on one "
-          f"core; 'lpalfd stream --replay' at {CLI_RATE:.0f} Hz; pinocchio FK is the oracle; "
-          f"errors after the first second; total {time.perf_counter() - t0:.0f} s\n")  # fmt: skip
+    plan = f" + a planned round of {args.plan}" if args.plan else ""
+    load = " / ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"N = {args.n}{plan}, limits {args.vel} rad/s, {args.acc} rad/s^2 (every joint); API "
+          f"on one core; 'lpalfd stream --replay' at {CLI_RATE:.0f} Hz; pinocchio FK is the "
+          f"oracle; errors after the first second; total {time.perf_counter() - t0:.0f} s; "
+          f"load average at the end {load}\n")  # fmt: skip
     print_table(rows)
     if args.json:
         Path(args.json).write_text(json.dumps({"argv": sys.argv[1:], "rows": rows}, indent=1,
