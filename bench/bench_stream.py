@@ -46,8 +46,8 @@ Usage::
     python bench/bench_stream.py --quick          # letter + cmu_02_01 on the Panda
     python bench/bench_stream.py --clips-only letter tennis_c3d --arms ur5
     python bench/bench_stream.py --long 60 --arms panda   # 60 s at 120 Hz through the CLI
-    python bench/bench_stream.py --vel 1e6 --acc 1e9 --no-cli   # (practically) no limits
-    python bench/bench_stream.py --vel 1e6 --acc 1e9 --no-cli --plan 5000   # + a planned round
+    python bench/bench_stream.py --no-limits --no-cli   # no limits
+    python bench/bench_stream.py --no-limits --no-cli --plan 5000   # + a planned round
 """
 
 from __future__ import annotations
@@ -94,6 +94,14 @@ def _letter() -> Demo:
     return Demo("letter", np.arange(n) / 120.0, points=pts)
 
 
+def _limits_toml(vel: float, acc: float) -> str:
+    """robot.toml's [robot] header with the limits (none when ``vel`` is inf: --no-limits;
+    the config refuses limits above 1e4)."""
+    if not np.isfinite(vel):
+        return "[robot]\n"
+    return f"[robot]\nvelocity_limits = {vel}\nacceleration_limits = {acc}\n"
+
+
 def _one_core() -> None:
     try:
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
@@ -126,7 +134,7 @@ def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, real
         bab = work / "babble.csv"
         write_csv(bab, [*robot.joints, "x", "y", "z"], np.column_stack([q, x]))
         toml = _with_limits(_toml(robot, robot.mapping, h_home), robot).replace(
-            "[robot]\n", f"[robot]\nvelocity_limits = {vel}\nacceleration_limits = {acc}\n", 1
+            "[robot]\n", _limits_toml(vel, acc), 1
         )
         (work / "robot.toml").write_text(toml)
         cfg = tw.load_config(work / "robot.toml")
@@ -240,7 +248,7 @@ def long_replay(arm: str, seconds: float, *, n: int, vel: float, acc: float) -> 
             robot.mapping.forward(HUMAN_HOME[None]))[0], random_state=0)  # fmt: skip
         write_csv(work / "b.csv", [*robot.joints, "x", "y", "z"], np.column_stack([q, x]))
         toml = _with_limits(_toml(robot, robot.mapping, HUMAN_HOME), robot).replace(
-            "[robot]\n", f"[robot]\nvelocity_limits = {vel}\nacceleration_limits = {acc}\n", 1
+            "[robot]\n", _limits_toml(vel, acc), 1
         )
         (work / "robot.toml").write_text(toml)
         cfg = tw.load_config(work / "robot.toml")
@@ -303,6 +311,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--n", type=int, default=5000, help="babbling samples")
     p.add_argument("--vel", type=float, default=3.0, help="velocity limit (rad/s), every joint")
     p.add_argument("--acc", type=float, default=30.0, help="acceleration limit (rad/s^2)")
+    p.add_argument("--no-limits", action="store_true", help="no velocity / acceleration limits")
     p.add_argument("--no-cli", dest="cli", action="store_false", help="skip 'lpalfd stream'")
     p.add_argument("--quick", action="store_true", help="letter + cmu_02_01 on the Panda")
     p.add_argument("--plan", type=int, default=0, metavar="M",
@@ -312,6 +321,8 @@ def main(argv: list[str] | None = None) -> None:
                    help="only: 'lpalfd stream --replay' of the letter forth and back for this "
                    "long at 120 Hz on the first --arms arm (frames dropped, latency)")  # fmt: skip
     args = p.parse_args(argv)
+    if args.no_limits:
+        args.vel = args.acc = float("inf")
     if args.long:
         r = long_replay(args.arms[0], args.long, n=args.n, vel=args.vel, acc=args.acc)
         print("| arm | s | frames | commands | dropped | lat med / p99 / max (ms) | wall s |")
