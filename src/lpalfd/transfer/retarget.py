@@ -28,8 +28,12 @@ instant using only the frames before it (the shape of movement_primitives' state
    ``c_prev`` the previous frame's correction (the offline smoothness term, one-sided
    because the next frame is not known yet), started at ``q_lpa + c_prev``, the same
    weights (:data:`lpalfd.transfer.refine.DEFAULT_POSTURE_WEIGHT`, ``..._SMOOTH_WEIGHT``),
-   relaxed where the target stays unreached (the offline factors 0.1, then 0.01), never
-   kept when it misses by more than the LPA's posture;
+   relaxed where the target stays unreached (the offline factors 0.1, then 0.01); a
+   target still missed is also tried from the LPA's posture without the previous
+   correction (every :data:`COLD_EVERY`-th such frame: the warm start cannot leave a
+   joint-range corner or a branch that stopped reaching, the offline refinement sees the
+   frames ahead), the closer kept; never kept when it misses by more than the LPA's
+   posture;
 6. velocity and acceleration limits (the model's ``limits``): each joint moves toward
    the refined posture at most as fast as the limits allow, braking in time, with the
    desired motion's own velocity fed forward (a feasible motion is followed exactly);
@@ -94,6 +98,11 @@ GAP_PERIODS = 1.5
 _PERIOD_WINDOW = 16
 #: The refinement's smoothness weight factors, in turn while the target is not reached.
 _RELAXATION = (1.0, *SMOOTH_RELAXATION)
+#: A frame whose target the warm-started refinement misses also descends from the LPA's
+#: posture, at most every this many such frames (each costs a second descent: every
+#: frame doubled the CPU time on a clip mostly out of reach, cmu_02_01 on the Panda, for
+#: nothing there; every second keeps the gain on the clips where it matters).
+COLD_EVERY = 2
 
 try:  # the gufunc behind np.linalg.solve, without its per-call checks (10 us of 12 for 4 x 4)
     from numpy.linalg import _umath_linalg
@@ -579,6 +588,7 @@ class Retargeter:
         self._lpa = _OneRowLPA(model.lpa, n_out=self.n)
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
         self._eye = np.eye(self.n)
+        self._zero = np.zeros(self.n)
         # _limited's buffers: [upper, -lower] and the sign that makes them distances
         self._bounds = np.vstack([self.upper, -self.lower])
         self._bound_sign = np.array([[1.0], [-1.0]])
@@ -624,6 +634,7 @@ class Retargeter:
         self.correction = np.zeros(self.n)
         self.target: FloatArray | None = None
         self._lpa_clipped = False
+        self._since_cold = 0
         self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
 
     @property
@@ -718,7 +729,41 @@ class Retargeter:
         """
         assert self._fk_jac is not None
         fk_jac = self._fk_jac
-        lo, hi, corr, a2 = self.lower, self.upper, self.correction, self.alpha2
+        lo, hi = self.lower, self.upper
+        lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
+        q, rr = self._descend(q_lpa, y, self.correction)
+        # a target the warm start does not reach: the same descent from the LPA's posture
+        # without the previous correction (every COLD_EVERY-th such frame), the closer
+        # kept. The warm start stays in the basin it is in; at a joint-range corner or
+        # on an IK branch that has stopped reaching the target, the stream has no
+        # future frames to tell it (the offline refinement has, and changes branch
+        # early): a tennis serve on the xArm7 missed by 27 mm for 0.2 s where the
+        # offline transfer reached it (30.9 -> 6.6 mm at the worst such frame)
+        self._since_cold += 1
+        if rr > DEFAULT_REACH_TOL**2 and self._since_cold >= COLD_EVERY and self.correction.any():
+            self._since_cold = 0
+            q2, rr2 = self._descend(q_lpa, y, self._zero)
+            if rr2 < rr:
+                q, rr = q2, rr2
+        # never kept when it misses by more than the LPA's posture (as offline; a
+        # reached target needs no check)
+        miss = math.sqrt(rr)
+        if miss <= DEFAULT_REACH_TOL:
+            return q
+        q_lpa = upper(lower(q_lpa, lo), hi)
+        r_lpa = fk_jac(q_lpa)[0] - y
+        if miss > math.sqrt(float(r_lpa @ r_lpa)):
+            return q_lpa
+        return q
+
+    def _descend(
+        self, q_lpa: FloatArray, y: FloatArray, corr: FloatArray
+    ) -> tuple[FloatArray, float]:
+        """The LM iterations from ``q_lpa + corr`` (``corr`` the previous correction):
+        the posture and its squared miss."""
+        assert self._fk_jac is not None
+        fk_jac = self._fk_jac
+        lo, hi, a2 = self.lower, self.upper, self.alpha2
         lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
         q = upper(lower(q_lpa + corr, lo), hi)
         x, jac = fk_jac(q)
@@ -781,16 +826,7 @@ class Retargeter:
                             break
                 if math.sqrt(rr) <= DEFAULT_REACH_TOL or self.beta2 == 0:
                     break
-        # never kept when it misses by more than the LPA's posture (as offline; a
-        # reached target needs no check)
-        miss = math.sqrt(rr)
-        if miss <= DEFAULT_REACH_TOL:
-            return q
-        q_lpa = upper(lower(q_lpa, lo), hi)
-        r_lpa = fk_jac(q_lpa)[0] - y
-        if miss > math.sqrt(float(r_lpa @ r_lpa)):
-            return q_lpa
-        return q
+        return q, rr
 
     # ---------------------------------------------------------------- limits
     def _brake(self, dist: FloatArray, adt: FloatArray, stop: FloatArray) -> FloatArray:
