@@ -48,6 +48,11 @@ Usage::
     python bench/bench_stream.py --long 60 --arms panda   # 60 s at 120 Hz through the CLI
     python bench/bench_stream.py --no-limits --no-cli   # no limits
     python bench/bench_stream.py --no-limits --no-cli --plan 5000   # + a planned round
+    python bench/bench_stream.py --from run.json --write-docs   # a kept run's docs table
+
+The docs tables (docs/benchmarks.md, blocks ``bench_stream:limits``, ``:nolimits``,
+``:plan``, ``:long``) are written by ``--write-docs`` (or ``--from JSON --write-docs``);
+``--check-docs`` compares all but the latency columns, which differ on every run.
 """
 
 from __future__ import annotations
@@ -68,6 +73,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from _docblock import DocBlock, add_doc_args, publish
 from bench_real_clips import CLIPS, _clip_path, _with_limits, read_clip
 from bench_user_chain import Robot, _toml
 from lpalfd.io.tables import Demo, write_csv
@@ -302,6 +308,69 @@ def print_table(rows: list[dict[str, Any]]) -> None:
         )
 
 
+#: The docs tables' columns measured anew on every run (not compared by --check-docs).
+VOLATILE = ("lat med / p99 / max ms", "cpu med / p99 ms", "cli drop", "cli lat med / p99 / max ms",
+            "lat med / p99 / max (ms)", "wall s")  # fmt: skip
+
+
+def _mode(rows: list[dict[str, Any]]) -> str:
+    """The docs block a run's rows go to: ``limits``, ``nolimits`` or ``plan``."""
+    r = rows[0]
+    if r.get("plan"):
+        return "plan"
+    return "nolimits" if not np.isfinite(r["vel"]) else "limits"
+
+
+def doc_table(rows: list[dict[str, Any]]) -> list[str]:
+    """The docs table of a run (docs/benchmarks.md, block ``bench_stream:<mode>``)."""
+    limits = _mode(rows) == "limits"
+    if limits:
+        head = ["clip", "arm", "lat med / p99 / max ms", "cpu med / p99 ms", "e_s", "e_o",
+                "\\|de\\| max", "de", "v/vmax", "a/amax", "off v", "off a", "lim%", "cli drop",
+                "cli lat med / p99 / max ms", "=api"]  # fmt: skip
+    else:
+        head = ["clip", "arm", "frames", "Hz", "in", "lat med / p99 / max ms", "cpu med / p99 ms",
+                "e_s", "e_o", "\\|de\\| max", "de", "reach%", "\\|de\\| r", "worse", "unrel%"]  # fmt: skip
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        if "error" in r:
+            out.append(f"| {r['clip']} | {r['arm']} | failed: {r['error'][:100]} |")
+            continue
+        lat = f"{r['lat_med']:.2f} / {r['lat_p99']:.2f} / {r['lat_max']:.2f}"
+        cpu = f"{r['cpu_med']:.2f} / {r['cpu_p99']:.2f}"
+        acc = f"{r['e_s']:.3f} | {r['e_o']:.3f} | {r['de_max']:.3f} | {r['de_mean']:+.3f}"
+        if limits:
+            cli = (f"{r.get('cli_drop', '-')} | {r['cli_lat_med']:.2f} / {r['cli_lat_p99']:.2f} / "
+                   f"{r['cli_lat_max']:.2f} | {'yes' if r.get('cli_equal') else 'no'}"
+                   if "cli_lat_med" in r else "- | - | -")  # fmt: skip
+            out.append(f"| {r['clip']} | {r['arm']} | {lat} | {cpu} | {acc} | {r['v_ratio']:.2f} "
+                       f"| {r['a_ratio']:.2f} | {r['off_v']:.2f} | {r['off_a']:.2f} "
+                       f"| {100 * r['limited']:.0f} | {cli} |")  # fmt: skip
+        else:
+            out.append(f"| {r['clip']} | {r['arm']} | {r['frames']} | {1 / r['period_s']:.0f} "
+                       f"| {r['kind'][:3]} | {lat} | {cpu} | {acc} | {100 * r['reach']:.0f} "
+                       f"| {r['de_reach']:.3f} | {r['worse']} | {100 * r['unreliable']:.0f} |")  # fmt: skip
+    return out
+
+
+def long_table(r: dict[str, Any]) -> list[str]:
+    return [
+        "| arm | s | frames | commands | dropped | lat med / p99 / max (ms) | wall s |",
+        "|---|---|---|---|---|---|---|",
+        f"| {r['arm']} | {r['seconds']:.0f} | {r['frames']} | {r['commands']} | {r['dropped']} "
+        f"| {r['lat_med']:.2f} / {r['lat_p99']:.2f} / {r['lat_max']:.2f} | {r['wall_s']:.1f} |",
+    ]
+
+
+def _publish(args: argparse.Namespace, name: str, lines: list[str]) -> None:
+    if args.write_docs or args.check_docs:
+        block = DocBlock("docs/benchmarks.md", f"bench_stream:{name}", "\n".join(lines),
+                         volatile=VOLATILE)  # fmt: skip
+        code = publish(args, [block])
+        if code:
+            raise SystemExit(code)
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--arms", nargs="+", default=list(ARM_NAMES), choices=ARM_NAMES)
@@ -317,19 +386,36 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--plan", type=int, default=0, metavar="M",
                    help="fit on the first round and a planned round of M postures")  # fmt: skip
     p.add_argument("--json", help="write the rows to this file")
+    p.add_argument("--from", dest="from_json", metavar="JSON",
+                   help="no run: the tables of a run kept with --json (with --write-docs: "
+                   "into docs/benchmarks.md)")  # fmt: skip
+    add_doc_args(p)
     p.add_argument("--long", type=float, metavar="SECONDS",
                    help="only: 'lpalfd stream --replay' of the letter forth and back for this "
                    "long at 120 Hz on the first --arms arm (frames dropped, latency)")  # fmt: skip
     args = p.parse_args(argv)
     if args.no_limits:
         args.vel = args.acc = float("inf")
+    if args.from_json:
+        kept = json.loads(Path(args.from_json).read_text())
+        if "long" in kept:
+            lines = long_table(kept["long"])
+            print("\n".join(lines))
+            _publish(args, "long", lines)
+        else:
+            print_table(kept["rows"])
+            lines = doc_table(kept["rows"])
+            print("\n" + "\n".join(lines))
+            _publish(args, _mode(kept["rows"]), lines)
+        return
     if args.long:
         r = long_replay(args.arms[0], args.long, n=args.n, vel=args.vel, acc=args.acc)
-        print("| arm | s | frames | commands | dropped | lat med / p99 / max (ms) | wall s |")
-        print("|---|---|---|---|---|---|---|")
-        print(f"| {r['arm']} | {r['seconds']:.0f} | {r['frames']} | {r['commands']} "
-              f"| {r['dropped']} | {r['lat_med']:.2f} / {r['lat_p99']:.2f} / {r['lat_max']:.2f} "
-              f"| {r['wall_s']:.1f} |")  # fmt: skip
+        lines = long_table(r)
+        print("\n".join(lines))
+        if args.json:
+            Path(args.json).write_text(json.dumps({"argv": sys.argv[1:], "long": r}, indent=1,
+                                                  default=float))  # fmt: skip
+        _publish(args, "long", lines)
         return
     keys = list(args.clips_only or DEFAULT_CLIPS)
     arms = list(args.arms)
@@ -359,9 +445,12 @@ def main(argv: list[str] | None = None) -> None:
           f"oracle; errors after the first second; total {time.perf_counter() - t0:.0f} s; "
           f"load average at the end {load}\n")  # fmt: skip
     print_table(rows)
+    lines = doc_table(rows)
+    print("\n" + "\n".join(lines))
     if args.json:
         Path(args.json).write_text(json.dumps({"argv": sys.argv[1:], "rows": rows}, indent=1,
                                               default=float))  # fmt: skip
+    _publish(args, _mode(rows), lines)
 
 
 if __name__ == "__main__":
