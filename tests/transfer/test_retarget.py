@@ -256,6 +256,37 @@ def test_outside_the_babbled_region_is_flagged(fitted):
     assert inside.reliable
 
 
+def _spy_descents(r: Retargeter, monkeypatch) -> list[bool]:
+    """Record each refinement descent of ``r``: True when it starts at the LPA's posture
+    without the previous correction."""
+    starts: list[bool] = []
+    real = r._descend
+
+    def spy(q_lpa, y, corr):
+        starts.append(corr is r._zero)
+        return real(q_lpa, y, corr)
+
+    monkeypatch.setattr(r, "_descend", spy)
+    return starts
+
+
+def test_a_missed_target_is_also_tried_from_the_lpa_posture(fitted, monkeypatch):
+    model, _, t, pts, _, _ = fitted
+    r = Retargeter(model, limits={})
+    starts = _spy_descents(r, monkeypatch)
+    far = pts[:9] + np.array([0.0, 0.0, 1.0])  # a metre above the S: out of reach
+    cmds = _replay(r, t[:9], far)
+    assert starts.count(False) == 9  # the warm start every frame
+    # and the cold one every second missed frame once there is a correction to drop
+    assert 3 <= starts.count(True) <= 5
+    assert all(c.estimated_error_m > 0.1 for c in cmds)  # honest: far from the target
+    # a reached target needs no second descent
+    r2 = Retargeter(model, limits={})
+    starts2 = _spy_descents(r2, monkeypatch)
+    _replay(r2, t[:40], pts[:40])
+    assert starts2.count(False) == 40 and starts2.count(True) == 0
+
+
 @settings(max_examples=30, deadline=None)
 @given(st.floats(0.2, 5.0), st.floats(10.0, 1000.0), st.floats(-2.0, 2.0), st.floats(0.001, 0.05))
 def test_one_euro_filter_lag_is_bounded(min_cutoff, beta, speed, dt):
