@@ -32,8 +32,9 @@ instant using only the frames before it (the shape of movement_primitives' state
    target still missed is also tried from the LPA's posture without the previous
    correction (every :data:`COLD_EVERY`-th such frame: the warm start cannot leave a
    joint-range corner or a branch that stopped reaching, the offline refinement sees the
-   frames ahead), the closer kept; never kept when it misses by more than the LPA's
-   posture;
+   frames ahead), and where the result jumped away from the previous frame's posture
+   also from there (the causal half of the offline continuity repair), the closest
+   kept; never kept when it misses by more than the LPA's posture;
 6. velocity and acceleration limits (the model's ``limits``): each joint moves toward
    the refined posture at most as fast as the limits allow, braking in time, with the
    desired motion's own velocity fed forward (a feasible motion is followed exactly);
@@ -75,6 +76,7 @@ from lpalfd.transfer.refine import (
     DEFAULT_POSTURE_WEIGHT,
     DEFAULT_REACH_TOL,
     DEFAULT_SMOOTH_WEIGHT,
+    JUMP_MIN_RAD,
     SMOOTH_RELAXATION,
 )
 
@@ -745,6 +747,19 @@ class Retargeter:
             q2, rr2 = self._descend(q_lpa, y, self._zero)
             if rr2 < rr:
                 q, rr = q2, rr2
+        # still missed, and a jump away from the previous frame's posture (the LPA
+        # jumped: it extrapolates wildly near the babbling's edge): the descent from the
+        # previous posture, staying near it (the causal half of the offline
+        # continuity_repair, which re-solves from the previous sample): a dance on the UR5
+        # jumped to a posture 0.85 m off for 50 ms where the offline transfer reached it
+        if (
+            rr > DEFAULT_REACH_TOL**2
+            and self.q_des is not None
+            and float(np.abs(q - self.q_des).max()) > JUMP_MIN_RAD
+        ):
+            q3, rr3 = self._descend(q_lpa, y, self.q_des - q_lpa)
+            if rr3 < rr:
+                q, rr = q3, rr3
         # never kept when it misses by more than the LPA's posture (as offline; a
         # reached target needs no check)
         miss = math.sqrt(rr)
