@@ -291,18 +291,21 @@ class _OneRowForward:
         self.centre = np.asarray(forward._centre, float)
         n = self.n = int(forward.n_joints)
         r = n + 1
-        # per joint the features [1, sin u, 1 - cos u] (rows :n) and their derivatives
-        # [0, cos u, sin u] (rows n:); sin, cos and 1 - cos written in place
-        self._f = np.empty((2 * n, 3))
-        self._f[:n, 0], self._f[n:, 0] = 1.0, 0.0
-        self._sin, self._omc = self._f[:n, 1], self._f[:n, 2]
-        self._cos, self._sin2 = self._f[n:, 1], self._f[n:, 2]
+        # the factors' values, [1, 0, sin u (n), cos u (n), 1 - cos u (n)], written in
+        # place; per joint the features are [1, sin u, 1 - cos u] and their derivatives
+        # [0, cos u, sin u], gathered from there in one take
+        self._f = np.empty(2 + 3 * n)
+        self._f[0], self._f[1] = 1.0, 0.0
+        self._sin, self._cos, self._omc = (self._f[2 + k * n : 2 + (k + 1) * n] for k in range(3))
+        feats = [[0, 2 + j, 2 + 2 * n + j] for j in range(n)]
+        derivs = [[1, 2 + n + j, 2 + j] for j in range(n)]
         # product row 0 takes every joint's features, row 1 + j joint j's derivative
         self._take = np.array(
-            [n + j if i == 1 + j else j for i in range(r) for j in range(n)], dtype=np.intp
-        )
+            [derivs[j] if i == 1 + j else feats[j] for i in range(r) for j in range(n)],
+            dtype=np.intp,
+        ).ravel()
         self._a = np.empty((r, n, 3))
-        self._a_flat = self._a.reshape(r * n, 3)
+        self._a_flat = self._a.reshape(-1)
         # the Kronecker products in trig_features' order (the first joint the slowest
         # index): prod_j = prod_{j-1} (x) factor_j, as views set up once
         self._steps: list[tuple[FloatArray, FloatArray, FloatArray]] = []
@@ -332,8 +335,7 @@ class _OneRowForward:
         np.sin(u, out=self._sin)
         np.cos(u, out=self._cos)
         np.subtract(1.0, self._cos, out=self._omc)
-        np.copyto(self._sin2, self._sin)
-        self._f.take(self._take, axis=0, out=self._a_flat)
+        self._f.take(self._take, out=self._a_flat)
         for prev, fac, out in self._steps:
             np.multiply(prev, fac, out=out)
         return self._rows_view
@@ -591,6 +593,7 @@ class Retargeter:
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
+        self._lo_list, self._hi_list = self.lower.tolist(), self.upper.tolist()
         # _limited's buffers: [upper, -lower] and the sign that makes them distances
         self._bounds = np.vstack([self.upper, -self.lower])
         self._bound_sign = np.array([[1.0], [-1.0]])
@@ -638,11 +641,14 @@ class Retargeter:
         self._lpa_clipped = False
         self._since_cold = 0
         self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
+        self._period: float | None = None
 
     @property
     def period(self) -> float | None:
         """The frames' nominal period (median of the recent ones), None before two frames."""
-        return statistics.median(self._periods) if self._periods else None
+        if self._period is None and self._periods:
+            self._period = statistics.median(self._periods)  # kept until the next frame
+        return self._period
 
     # ------------------------------------------------------------------ frames
     def _parse(self, frame: Any) -> FloatArray:
@@ -801,7 +807,12 @@ class Retargeter:
                         grad = jac.T @ r + a2 * dq + b2 * dc
                         # joints at a range limit that the gradient pushes out are held
                         # (no mask needed, the usual case, when no joint is at a limit)
-                        bounded = bool(((q <= lo) | (q >= hi)).any())
+                        bounded = any(
+                            a <= b or a >= c
+                            for a, b, c in zip(
+                                q.tolist(), self._lo_list, self._hi_list, strict=True
+                            )
+                        )  # (in Python: four numpy calls cost more for a few joints)
                         if bounded:
                             free = ~(((q <= lo) & (grad > 0)) | ((q >= hi) & (grad < 0)))
                             jf = jac * free
@@ -1011,6 +1022,7 @@ class Retargeter:
                 self.last_cmd.q, self.last_cmd.qd, q_ref, self.v_des, dt_lim
             )
             self._periods.append(dt_frame)
+            self._period = None
         self.correction = q_ref - q_lpa
         self.q_des = q_ref
         self.target = y
