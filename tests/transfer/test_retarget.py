@@ -85,7 +85,7 @@ def _check_limits(cmds, vel=VEL, acc=ACC) -> None:
     assert np.all(np.abs(np.diff(qd, axis=0)) <= acc * np.minimum(dt, 1.5 * DT) * (1 + 1e-9) + 1e-9)
 
 
-def test_one_row_paths_equal_the_batched_ones(fitted):
+def test_one_row_paths_equal_the_batched_ones(fitted, monkeypatch):
     model, *_ = fitted
     teacher = model.teacher.load()
     rng = np.random.default_rng(0)
@@ -101,6 +101,13 @@ def test_one_row_paths_equal_the_batched_ones(fitted):
         xi, ji = fast(q[i])
         assert np.allclose(xi, x[i], atol=1e-12) and np.allclose(ji, jac[i], atol=1e-10)
         assert np.isclose(fast.predict(q[i])[1], unc[i], rtol=1e-6, atol=1e-15)
+    # a model with an error floor (a recording's): the one-row estimate keeps it
+    monkeypatch.setattr(fwd, "error_floor", 0.002)  # the model's is shared: restored
+    floored = _OneRowForward(fwd)
+    unc_f = fwd.predict(q)[2]
+    assert np.all(unc_f >= 0.002)
+    for i in range(5):
+        assert np.isclose(floored.predict(q[i])[1], unc_f[i], rtol=1e-6, atol=1e-15)
 
 
 @pytest.mark.parametrize("kind", ["position", "joints"])
@@ -247,6 +254,37 @@ def test_outside_the_babbled_region_is_flagged(fitted):
     assert true > 0.01 and abs(c.estimated_error_m - true) < 1e-3  # and says how far
     inside = _replay(Retargeter(model), t[:30], pts[:30])[-1]
     assert inside.reliable
+
+
+def _spy_descents(r: Retargeter, monkeypatch) -> list[bool]:
+    """Record each refinement descent of ``r``: True when it starts at the LPA's posture
+    without the previous correction."""
+    starts: list[bool] = []
+    real = r._descend
+
+    def spy(q_lpa, y, corr):
+        starts.append(corr is r._zero)
+        return real(q_lpa, y, corr)
+
+    monkeypatch.setattr(r, "_descend", spy)
+    return starts
+
+
+def test_a_missed_target_is_also_tried_from_the_lpa_posture(fitted, monkeypatch):
+    model, _, t, pts, _, _ = fitted
+    r = Retargeter(model, limits={})
+    starts = _spy_descents(r, monkeypatch)
+    far = pts[:9] + np.array([0.0, 0.0, 1.0])  # a metre above the S: out of reach
+    cmds = _replay(r, t[:9], far)
+    assert starts.count(False) == 9  # the warm start every frame
+    # and the cold one every second missed frame once there is a correction to drop
+    assert 3 <= starts.count(True) <= 5
+    assert all(c.estimated_error_m > 0.1 for c in cmds)  # honest: far from the target
+    # a reached target needs no second descent
+    r2 = Retargeter(model, limits={})
+    starts2 = _spy_descents(r2, monkeypatch)
+    _replay(r2, t[:40], pts[:40])
+    assert starts2.count(False) == 40 and starts2.count(True) == 0
 
 
 @settings(max_examples=30, deadline=None)

@@ -28,8 +28,13 @@ instant using only the frames before it (the shape of movement_primitives' state
    ``c_prev`` the previous frame's correction (the offline smoothness term, one-sided
    because the next frame is not known yet), started at ``q_lpa + c_prev``, the same
    weights (:data:`lpalfd.transfer.refine.DEFAULT_POSTURE_WEIGHT`, ``..._SMOOTH_WEIGHT``),
-   relaxed where the target stays unreached, never kept when it misses by more than
-   the LPA's posture;
+   relaxed where the target stays unreached (the offline factors 0.1, then 0.01); a
+   target still missed is also tried from the LPA's posture without the previous
+   correction (every :data:`COLD_EVERY`-th such frame: the warm start cannot leave a
+   joint-range corner or a branch that stopped reaching, the offline refinement sees the
+   frames ahead), and where the result jumped away from the previous frame's posture
+   also from there (the causal half of the offline continuity repair), the closest
+   kept; never kept when it misses by more than the LPA's posture;
 6. velocity and acceleration limits (the model's ``limits``): each joint moves toward
    the refined posture at most as fast as the limits allow, braking in time, with the
    desired motion's own velocity fed forward (a feasible motion is followed exactly);
@@ -71,6 +76,8 @@ from lpalfd.transfer.refine import (
     DEFAULT_POSTURE_WEIGHT,
     DEFAULT_REACH_TOL,
     DEFAULT_SMOOTH_WEIGHT,
+    JUMP_MIN_RAD,
+    SMOOTH_RELAXATION,
 )
 
 __all__ = ["INPUTS", "STATUSES", "Command", "OneEuroFilter", "Retargeter"]
@@ -91,6 +98,25 @@ FILTER_BETA = {"position": 3000.0, "joints": 1000.0, "keypoints": 1000.0}
 GAP_PERIODS = 1.5
 #: Frame periods of the recent past the nominal period is the median of.
 _PERIOD_WINDOW = 16
+#: The refinement's smoothness weight factors, in turn while the target is not reached.
+_RELAXATION = (1.0, *SMOOTH_RELAXATION)
+#: A frame whose target the warm-started refinement misses also descends from the LPA's
+#: posture, at most every this many such frames (each costs a second descent: every
+#: frame doubled the CPU time on a clip mostly out of reach, cmu_02_01 on the Panda, for
+#: nothing there; every second keeps the gain on the clips where it matters).
+COLD_EVERY = 2
+
+try:  # the gufunc behind np.linalg.solve, without its per-call checks (10 us of 12 for 4 x 4)
+    from numpy.linalg import _umath_linalg
+
+    _solve = _umath_linalg.solve1
+except (ImportError, AttributeError):  # pragma: no cover - another numpy's layout
+    _solve = np.linalg.solve
+
+
+#: Column orders of a cross product written out: z x d = z[R1] d[R2] - z[R2] d[R1].
+_ROLL1 = np.array([1, 2, 0])
+_ROLL2 = np.array([2, 0, 1])
 
 
 # ------------------------------------------------------------------------ the filter
@@ -131,8 +157,8 @@ class OneEuroFilter:
         self.dx: FloatArray | None = None
 
     @staticmethod
-    def _alpha(cutoff: FloatArray | float, dt: float) -> Any:
-        tau = 1.0 / (2.0 * math.pi * np.asarray(cutoff))
+    def _alpha(cutoff: float, dt: float) -> float:
+        tau = 1.0 / (2.0 * math.pi * cutoff)
         return 1.0 / (1.0 + tau / dt)
 
     def __call__(self, x: FloatArray, dt: float) -> FloatArray:
@@ -147,7 +173,7 @@ class OneEuroFilter:
         # one cut-off for the whole vector, from its speed (the filter's own advice for
         # several dimensions): one joint turning back while the others move must not
         # drop its cut-off (the lag of that joint then jumps, and the robot jerks)
-        a = self._alpha(self.min_cutoff + self.beta * float(np.linalg.norm(self.dx)), dt)
+        a = self._alpha(self.min_cutoff + self.beta * math.sqrt(float(self.dx @ self.dx)), dt)
         self.x = a * x + (1.0 - a) * self.x
         return self.x.copy()
 
@@ -205,9 +231,12 @@ class _OneRowLPA:
 
     The direct form of the responsibilities (``predict(exact=True)``): the same numbers
     as the batched ``predict`` to rounding, without its validation and thread pools.
+    ``n_out``: only the first ``n_out`` outputs (the robot's joints of a model whose LPA
+    also predicts more); the local linear maps and their intercepts are one matrix per
+    component, applied to ``[x, 1]`` after the responsibilities are summed.
     """
 
-    def __init__(self, lpa: Any) -> None:
+    def __init__(self, lpa: Any, n_out: int | None = None) -> None:
         self.cols = np.asarray(lpa.gmm_columns_, dtype=np.intp)
         self.means = np.asarray(lpa.means_, float)
         self.chol = np.asarray(lpa.precisions_cholesky_, float)
@@ -217,16 +246,26 @@ class _OneRowLPA:
         self.coefs = np.asarray(lpa.coefs_, float)
         self.intercepts = np.asarray(lpa.intercepts_, float)
         self._d = d
+        k, e, i = self.coefs.shape
+        e = e if n_out is None else min(int(n_out), e)
+        self._e = e
+        self._maps = np.concatenate(
+            [self.coefs[:, :e, :], self.intercepts[:, :e, None]], axis=2
+        ).reshape(k, e * (i + 1))
+        # the GMM's columns are usually the first d (no fancy indexing then)
+        self._prefix = bool(np.array_equal(self.cols, np.arange(d)))
+        self._xa = np.ones(i + 1)
 
     def __call__(self, x: FloatArray) -> FloatArray:
-        g = x[self.cols]
+        g = x[: self._d] if self._prefix else x[self.cols]
         # ||(g - mu_k) L_k||^2 for every component k
-        y = np.einsum("ki,kij->kj", g[None, :] - self.means, self.chol)
+        y = np.einsum("ki,kij->kj", g - self.means, self.chol)
         lp = self.log_w - 0.5 * np.einsum("kj,kj->k", y, y)
         lp -= lp.max()
         w = np.exp(lp)
         w /= w.sum()
-        return np.einsum("k,kei,i->e", w, self.coefs, x) + w @ self.intercepts
+        self._xa[:-1] = x
+        return (w @ self._maps).reshape(self._e, -1) @ self._xa
 
 
 class _OneRowForward:
@@ -235,58 +274,78 @@ class _OneRowForward:
     A model that is the global revolute-chain fit alone (``basis="trig"``,
     ``local=False``: what :func:`~lpalfd.kinematics.learned.learn_forward_model` chooses
     on an exact revolute chain) is evaluated here as a product of per-joint factors
-    (the same features and coefficients as the model's, about 10x cheaper for one row);
-    any other model through its own ``_fk_jac``.
+    (the same features, products and coefficients as the model's, so the same numbers
+    to the last bit, about 10x cheaper for one row); any other model through its own
+    ``_fk_jac``. The factors and products live in buffers allocated once: for one row
+    numpy's cost is per call, not per number, and a frame evaluates the model 5-10 times.
     """
 
     def __init__(self, forward: Any) -> None:
         self.forward = forward
         coef = getattr(forward, "_coef", None)
         self.fast = coef is not None and not getattr(forward, "local", True)
-        if self.fast:
-            self.coef = np.asarray(coef, float)
-            self.centre = np.asarray(forward._centre, float)
-            self.n = int(forward.n_joints)
-            # which factor (features 0 / derivative 1) each row takes for each joint
-            self._sel = np.vstack([np.zeros(self.n, int), np.eye(self.n, dtype=int)])
-            self._cols = np.broadcast_to(np.arange(self.n), self._sel.shape)
+        self.floor = float(getattr(forward, "error_floor", 0.0) or 0.0)
+        if not self.fast:
+            return
+        self.coef = np.asarray(coef, float)
+        self.centre = np.asarray(forward._centre, float)
+        n = self.n = int(forward.n_joints)
+        r = n + 1
+        # the factors' values, [1, 0, sin u (n), cos u (n), 1 - cos u (n)], written in
+        # place; per joint the features are [1, sin u, 1 - cos u] and their derivatives
+        # [0, cos u, sin u], gathered from there in one take
+        self._f = np.empty(2 + 3 * n)
+        self._f[0], self._f[1] = 1.0, 0.0
+        self._sin, self._cos, self._omc = (self._f[2 + k * n : 2 + (k + 1) * n] for k in range(3))
+        feats = [[0, 2 + j, 2 + 2 * n + j] for j in range(n)]
+        derivs = [[1, 2 + n + j, 2 + j] for j in range(n)]
+        # product row 0 takes every joint's features, row 1 + j joint j's derivative
+        self._take = np.array(
+            [derivs[j] if i == 1 + j else feats[j] for i in range(r) for j in range(n)],
+            dtype=np.intp,
+        ).ravel()
+        self._a = np.empty((r, n, 3))
+        self._a_flat = self._a.reshape(-1)
+        # the Kronecker products in trig_features' order (the first joint the slowest
+        # index): prod_j = prod_{j-1} (x) factor_j, as views set up once
+        self._steps: list[tuple[FloatArray, FloatArray, FloatArray]] = []
+        prev = self._a[:, 0].reshape(r, 3)
+        for j in range(1, n):
+            out = np.empty((r,) + (3,) * (j + 1))
+            fac = self._a[:, j].reshape((r,) + (1,) * j + (3,))
+            self._steps.append((prev.reshape((*prev.shape, 1)), fac, out))
+            prev = out
+        self._rows_view = prev.reshape(r, 3**n)
 
     def predict(self, q: FloatArray) -> tuple[FloatArray, float]:
-        """``x (3,)`` and the model's own uncertainty (m) at ``q`` (``BabbledArm.predict``)."""
+        """``x (3,)`` and the model's own uncertainty (m) at ``q`` (``BabbledArm.predict``,
+        with its error floor)."""
         if not self.fast:
             x, _, unc = self.forward.predict(q[None])
             return x[0], float(unc[0])
         phi = self._rows(q)[0]
         lev = float(phi @ self.forward._ginv @ phi)
-        return phi @ self.coef, float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
+        unc = float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
+        return phi @ self.coef, math.hypot(unc, self.floor) if self.floor else unc
 
     def _rows(self, q: FloatArray) -> FloatArray:
-        """The features and their derivatives per joint, ``(1 + n, 3^n)`` (the last
-        posture's are kept: the estimate evaluates the refinement's last posture again)."""
-        last = self.__dict__.get("_last")
-        if last is not None and np.array_equal(last[0], q):
-            return last[1]
+        """The features and their derivatives per joint, ``(1 + n, 3^n)`` (a buffer: valid
+        until the next call)."""
         u = q - self.centre
-        s, c = np.sin(u), np.cos(u)
-        # factors per (row, joint): row 0 the features, row 1 + j their derivative in
-        # joint j ([1, sin, 1 - cos] -> [0, cos, sin]); Kronecker products in
-        # trig_features' order (the first joint is the slowest index)
-        f = np.empty((2, self.n, 3))
-        f[0, :, 0], f[0, :, 1], f[0, :, 2] = 1.0, s, 1.0 - c
-        f[1, :, 0], f[1, :, 1], f[1, :, 2] = 0.0, c, s
-        a = f[self._sel, self._cols]  # (1 + n, n, 3)
-        out = a[:, 0]
-        for j in range(1, self.n):
-            out = (out[:, :, None] * a[:, j, None, :]).reshape(self.n + 1, -1)
-        self.__dict__["_last"] = (q.copy(), out)
-        return out
+        np.sin(u, out=self._sin)
+        np.cos(u, out=self._cos)
+        np.subtract(1.0, self._cos, out=self._omc)
+        self._f.take(self._take, out=self._a_flat)
+        for prev, fac, out in self._steps:
+            np.multiply(prev, fac, out=out)
+        return self._rows_view
 
     def __call__(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``x (3,)`` and ``J (3, n)`` at ``q (n,)``."""
         if not self.fast:
             x, jac = self.forward._fk_jac(q[None])
             return x[0], jac[0]
-        out = self._rows(q) @ self.coef  # (1 + n, 3)
+        out = self._rows(q) @ self.coef  # (1 + n, 3), a new array
         return out[0], out[1:].T
 
 
@@ -302,47 +361,66 @@ class _OneRowArm:
         self.arm = arm
         self.stages = getattr(arm, "_stages", None)
         self.kinds = getattr(arm, "_kinds", None)
+        self._eye3 = np.eye(3)
+        # (q, x, J) of the last ik() solution (a stream's next warm start)
+        self._last: tuple[FloatArray, FloatArray, FloatArray] | None = None
+
+    def _chain(self, q: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
+        """The tool point and, with ``jac``, the Jacobian ``(3, n)`` (``Arm._forward_block``
+        and ``Arm._fk_jac``'s arithmetic for one posture)."""
+        assert self.stages is not None
+        n = len(self.stages)
+        qs = q.tolist()  # math.cos / sin of Python floats: the same numbers, cheaper
+        pts = np.empty((n + 1, 3)) if jac else None
+        axes = np.empty((n, 3)) if jac else None
+        rot = None
+        frame = np.zeros(3)
+        tool = frame
+        for i, st in enumerate(self.stages):
+            m = st.cols if rot is None else rot @ st.cols  # (3, k)
+            p = frame + m[:, 0]
+            z = m[:, 1]
+            if pts is not None and axes is not None:
+                pts[i], axes[i] = p, z
+            last = i == n - 1
+            if st.prismatic:
+                frame = p + z * qs[i]
+                if last:
+                    tool = frame + m[:, 2]
+                else:
+                    rot = m[:, 2:5]
+            else:
+                c, s = math.cos(qs[i]), math.sin(qs[i])
+                frame = p
+                if last:
+                    tool = p + m[:, 2] + c * m[:, 3] + s * m[:, 4]
+                else:
+                    rot = m[:, 2:5] + c * m[:, 5:8] + s * m[:, 8:11]
+        if pts is None or axes is None:
+            return tool, None
+        d = tool - pts[:-1]
+        # z x d per joint, written out (np.cross costs more than the rest for 4 rows):
+        # (z1 d2 - z2 d1, z2 d0 - z0 d2, z0 d1 - z1 d0) with the columns rolled
+        j = axes[:, _ROLL1] * d[:, _ROLL2] - axes[:, _ROLL2] * d[:, _ROLL1]
+        for i, kind in enumerate(self.kinds or ()):
+            if kind == "prismatic":
+                j[i] = axes[i]
+        return tool, j.T
 
     def __call__(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``x (3,)`` and ``J (3, n)`` at ``q (n,)``."""
         if self.stages is None:
             x, jac = self.arm._fk_jac(q[None])
             return x[0], jac[0]
-        n = len(self.stages)
-        pts = np.empty((n + 1, 3))
-        axes = np.empty((n, 3))
-        rot = None
-        frame = np.zeros(3)
-        for i, st in enumerate(self.stages):
-            m = st.cols if rot is None else rot @ st.cols  # (3, k)
-            p = frame + m[:, 0]
-            z = m[:, 1]
-            pts[i], axes[i] = p, z
-            last = i == n - 1
-            if st.prismatic:
-                frame = p + z * q[i]
-                if last:
-                    pts[i + 1] = frame + m[:, 2]
-                else:
-                    rot = m[:, 2:5]
-            else:
-                c, s = math.cos(q[i]), math.sin(q[i])
-                frame = p
-                if last:
-                    pts[i + 1] = p + m[:, 2] + c * m[:, 3] + s * m[:, 4]
-                else:
-                    rot = m[:, 2:5] + c * m[:, 5:8] + s * m[:, 8:11]
-        tool = pts[-1]
-        d = tool - pts[:-1]
-        # z x d per joint, written out (np.cross costs more than the rest for 4 rows)
-        jac = np.empty((n, 3))
-        jac[:, 0] = axes[:, 1] * d[:, 2] - axes[:, 2] * d[:, 1]
-        jac[:, 1] = axes[:, 2] * d[:, 0] - axes[:, 0] * d[:, 2]
-        jac[:, 2] = axes[:, 0] * d[:, 1] - axes[:, 1] * d[:, 0]
-        for i, kind in enumerate(self.kinds or ()):
-            if kind == "prismatic":
-                jac[i] = axes[i]
-        return tool, jac.T
+        x, jac = self._chain(q, True)
+        assert jac is not None
+        return x, jac
+
+    def point(self, q: FloatArray) -> FloatArray:
+        """``x (3,)`` at ``q (n,)`` (no Jacobian)."""
+        if self.stages is None:
+            return self.arm._fk_jac(q[None])[0][0]
+        return self._chain(q, False)[0]
 
     def batch(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``solve_lm``'s ``fk_jac`` for a batch of one."""
@@ -352,35 +430,52 @@ class _OneRowArm:
     def ik(self, target: FloatArray, q0: FloatArray, opt: Any) -> tuple[FloatArray, float]:
         """:func:`~lpalfd.kinematics.solver.solve_lm` for one target, without the batch
         bookkeeping (the same steps, damping schedule and limits; no nudges): the
-        posture and its residual."""
+        posture and its residual.
+
+        A stream warm-starts at the previous solution: when ``q0`` is the posture the
+        last call returned, its hand and Jacobian are that call's (kept, not computed
+        again: a third of the teacher's cost per frame).
+        """
         lo, hi = self.arm.lower, self.arm.upper
-        q = np.clip(q0, lo, hi)
-        x, jac = self(q)
+        last = self._last
+        if last is not None and last[0] is q0:
+            q, x, jac = last
+        else:
+            q = np.minimum(np.maximum(q0, lo), hi)
+            x, jac = self(q)
         e = target - x
-        r = float(np.linalg.norm(e))
+        r = math.sqrt(float(e @ e))
         lam = opt.damping
-        eye = np.eye(3)
+        eye = self._eye3
         for _ in range(opt.max_iter):
             if r <= opt.tol or lam > 1e8:
                 break
-            dq = jac.T @ np.linalg.solve(jac @ jac.T + lam * eye, e)
+            dq = jac.T @ _solve(jac @ jac.T + lam * eye, e)
             blocked = ((q <= lo) & (dq < 0)) | ((q >= hi) & (dq > 0))
             if blocked.any():
                 jf = jac * ~blocked
-                dq = (jf.T @ np.linalg.solve(jf @ jf.T + lam * eye, e)) * ~blocked
-            big = float(np.max(np.abs(dq)))
+                dq = (jf.T @ _solve(jf @ jf.T + lam * eye, e)) * ~blocked
+            big = float(np.abs(dq).max())
             if big > opt.max_step:
                 dq *= opt.max_step / big
-            q_t = np.clip(q + dq, lo, hi)
+            q_t = np.minimum(np.maximum(q + dq, lo), hi)
             x_t, j_t = self(q_t)
             e_t = target - x_t
-            r_t = float(np.linalg.norm(e_t))
+            r_t = math.sqrt(float(e_t @ e_t))
             if r_t < r:
-                q, jac, e, r = q_t, j_t, e_t, r_t
+                q, x, jac, e, r = q_t, x_t, j_t, e_t, r_t
                 lam = max(lam / 3.0, 1e-12)
             else:
                 lam *= 5.0
+        self._last = (q, x, jac)
         return q, r
+
+    def hand(self, q: FloatArray) -> FloatArray:
+        """The hand at ``q``: the last :meth:`ik` solution's without computing it again."""
+        last = self._last
+        if last is not None and last[0] is q:
+            return last[1]
+        return self(q)[0]
 
 
 # ---------------------------------------------------------------------- retargeter
@@ -469,6 +564,8 @@ class Retargeter:
         self.a_max = self._limit_vector(lim, "acceleration")
         self._a_all_finite = bool(np.all(np.isfinite(self.a_max)))
         self._a_any_finite = bool(np.any(np.isfinite(self.a_max)))
+        self._a_finite = np.isfinite(self.a_max)
+        self._neg_v_max = -self.v_max
         if isinstance(filter, str):
             if filter != "auto":
                 raise ConfigError(
@@ -487,17 +584,28 @@ class Retargeter:
         else:
             self._filter_proto = dict(filter)
         self._t_rh = np.asarray(model.alignment.matrix, float)  # T_R^H
+        self._rot_rh = np.ascontiguousarray(self._t_rh[:3, :3])
+        self._pos_rh = self._t_rh[:3, 3].copy()
+        self._n_teacher = int(self.teacher.n_joints)
+        self._row = np.empty(self._n_teacher + 3)  # the LPA's input, [q_h, x_h]
         self._teacher_fk = _OneRowArm(self.teacher)
-        self._lpa = _OneRowLPA(model.lpa)
+        self._lpa = _OneRowLPA(model.lpa, n_out=self.n)
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
+        self._eye = np.eye(self.n)
+        self._zero = np.zeros(self.n)
+        self._lo_list, self._hi_list = self.lower.tolist(), self.upper.tolist()
+        # _limited's buffers: [upper, -lower] and the sign that makes them distances
+        self._bounds = np.vstack([self.upper, -self.lower])
+        self._bound_sign = np.array([[1.0], [-1.0]])
+        self._dist_buf = np.empty((3, self.n))
         self._teacher_opt = (
             self.teacher.lm_options(tol=defaults.TRACE_IK_TOL, max_iter=300)
             if hasattr(self.teacher, "lm_options")
             else None
         )
         self._start = None if start is None else self._check_q(start, "start")
-        if self.forward is not None:
-            _ = self.forward.spacing  # computed once here, not in the first frame's latency
+        # computed once here, not in the first frame's latency
+        self._spacing = math.nan if self.forward is None else float(self.forward.spacing)
         self.reset()
 
     # ------------------------------------------------------------------ set-up
@@ -531,12 +639,16 @@ class Retargeter:
         self.correction = np.zeros(self.n)
         self.target: FloatArray | None = None
         self._lpa_clipped = False
+        self._since_cold = 0
         self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
+        self._period: float | None = None
 
     @property
     def period(self) -> float | None:
         """The frames' nominal period (median of the recent ones), None before two frames."""
-        return statistics.median(self._periods) if self._periods else None
+        if self._period is None and self._periods:
+            self._period = statistics.median(self._periods)  # kept until the next frame
+        return self._period
 
     # ------------------------------------------------------------------ frames
     def _parse(self, frame: Any) -> FloatArray:
@@ -607,115 +719,196 @@ class Retargeter:
                 q_h, res = ik.q[0], float(ik.residual[0])
             # converged: the hand is at the frame's position (to the trace's 1e-6 m
             # tolerance), no second FK
-            x_h = a if res <= defaults.TRACE_IK_TOL else self._teacher_fk(q_h)[0]
+            x_h = a if res <= defaults.TRACE_IK_TOL else self._teacher_fk.hand(q_h)
             return q_h, x_h, res
-        q_h = np.clip(a, self.teacher.lower, self.teacher.upper)
-        x_h = self._teacher_fk(q_h)[0]
+        q_h = np.minimum(np.maximum(a, self.teacher.lower), self.teacher.upper)
+        x_h = self._teacher_fk.point(q_h)
         return q_h, x_h, 0.0
 
     # ------------------------------------------------------------ refinement
-    def _cost(self, x: FloatArray, q: FloatArray, q_lpa: FloatArray, y: FloatArray) -> float:
-        dq = q - q_lpa
-        dc = dq - self.correction
-        return float(np.dot(x - y, x - y) + self.alpha2 * (dq @ dq) + self._b2 * (dc @ dc))
-
     def _refine(self, q_lpa: FloatArray, y: FloatArray) -> FloatArray:
-        """A few LM iterations of the one-sample refinement (module docstring, 5.)."""
+        """A few LM iterations of the one-sample refinement (module docstring, 5.).
+
+        The cost's terms are carried along with the posture (residual, posture change,
+        correction change, their squares) and the gradient and Gauss-Newton matrix are
+        formed once per accepted step, not per damping trial: for one sample of a few
+        joints the time is numpy's per-call cost, and these are the same numbers as
+        forming them again.
+        """
         assert self._fk_jac is not None
         fk_jac = self._fk_jac
         lo, hi = self.lower, self.upper
-        q = np.clip(q_lpa + self.correction, lo, hi)
-        x, jac = fk_jac(q)
-        self._b2 = self.beta2
-        for relax in (1.0, 1e-2):
-            self._b2 = self.beta2 * relax
-            cost = self._cost(x, q, q_lpa, y)
-            lam = 1e-4
-            for _ in range(self.refine_iter):
-                dq = q - q_lpa
-                grad = jac.T @ (x - y) + self.alpha2 * dq + self._b2 * (dq - self.correction)
-                free = ~(((q <= lo) & (grad > 0)) | ((q >= hi) & (grad < 0)))
-                jf = jac * free
-                h = jf.T @ jf
-                h[np.diag_indices(self.n)] += self.alpha2 + self._b2 + lam
-                try:
-                    step = np.linalg.solve(h, -np.where(free, grad, 0.0))
-                except np.linalg.LinAlgError:
-                    lam *= 10.0
-                    continue
-                step[~free] = 0.0
-                big = float(np.max(np.abs(step)))
-                if big > 0.2:
-                    step *= 0.2 / big
-                q_try = np.clip(q + step, lo, hi)
-                x_t, j_t = fk_jac(q_try)
-                c_try = self._cost(x_t, q_try, q_lpa, y)
-                if c_try < cost:
-                    gain = (cost - c_try) / max(cost, 1e-300)
-                    q, x, jac, cost = q_try, x_t, j_t, c_try
-                    lam = max(lam / 3.0, 1e-9)
-                    if gain < 1e-3 or np.linalg.norm(x - y) < 1e-6:
-                        break
-                else:
-                    lam *= 5.0
-                    if lam > 1e4:
-                        break
-            if np.linalg.norm(x - y) <= DEFAULT_REACH_TOL or self.beta2 == 0:
-                break
+        lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
+        q, rr = self._descend(q_lpa, y, self.correction)
+        # a target the warm start does not reach: the same descent from the LPA's posture
+        # without the previous correction (every COLD_EVERY-th such frame), the closer
+        # kept. The warm start stays in the basin it is in; at a joint-range corner or
+        # on an IK branch that has stopped reaching the target, the stream has no
+        # future frames to tell it (the offline refinement has, and changes branch
+        # early): a tennis serve on the xArm7 missed by 27 mm for 0.2 s where the
+        # offline transfer reached it (30.9 -> 6.6 mm at the worst such frame)
+        self._since_cold += 1
+        if rr > DEFAULT_REACH_TOL**2 and self._since_cold >= COLD_EVERY and self.correction.any():
+            self._since_cold = 0
+            q2, rr2 = self._descend(q_lpa, y, self._zero)
+            if rr2 < rr:
+                q, rr = q2, rr2
+        # still missed, and a jump away from the previous frame's posture (the LPA
+        # jumped: it extrapolates wildly near the babbling's edge): the descent from the
+        # previous posture, staying near it (the causal half of the offline
+        # continuity_repair, which re-solves from the previous sample): a dance on the UR5
+        # jumped to a posture 0.85 m off for 50 ms where the offline transfer reached it
+        if (
+            rr > DEFAULT_REACH_TOL**2
+            and self.q_des is not None
+            and float(np.abs(q - self.q_des).max()) > JUMP_MIN_RAD
+        ):
+            q3, rr3 = self._descend(q_lpa, y, self.q_des - q_lpa)
+            if rr3 < rr:
+                q, rr = q3, rr3
         # never kept when it misses by more than the LPA's posture (as offline; a
         # reached target needs no check)
-        miss = float(np.linalg.norm(x - y))
+        miss = math.sqrt(rr)
         if miss <= DEFAULT_REACH_TOL:
             return q
-        x_lpa = fk_jac(np.clip(q_lpa, lo, hi))[0]
-        if miss > np.linalg.norm(x_lpa - y):
-            return np.clip(q_lpa, lo, hi)
+        q_lpa = upper(lower(q_lpa, lo), hi)
+        r_lpa = fk_jac(q_lpa)[0] - y
+        if miss > math.sqrt(float(r_lpa @ r_lpa)):
+            return q_lpa
         return q
 
+    def _descend(
+        self, q_lpa: FloatArray, y: FloatArray, corr: FloatArray
+    ) -> tuple[FloatArray, float]:
+        """The LM iterations from ``q_lpa + corr`` (``corr`` the previous correction):
+        the posture and its squared miss."""
+        assert self._fk_jac is not None
+        fk_jac = self._fk_jac
+        lo, hi, a2 = self.lower, self.upper, self.alpha2
+        lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
+        q = upper(lower(q_lpa + corr, lo), hi)
+        x, jac = fk_jac(q)
+        r = x - y
+        dq = q - q_lpa
+        dc = dq - corr
+        rr, dqq, dcc = float(r @ r), float(dq @ dq), float(dc @ dc)
+        with np.errstate(invalid="ignore"):  # a singular system: NaN, handled below
+            # the offline schedule (refine.SMOOTH_RELAXATION: 0.1, then 0.01) where the
+            # target stays unreached; skipping 0.1 (as this did) let the relaxed
+            # correction swing to another IK branch more often (a planned tennis serve on
+            # the UR5: 8.4 mm from the offline transfer at a frame it reaches, 1.0 mm so)
+            for relax in _RELAXATION:
+                b2 = self.beta2 * relax
+                cost = rr + a2 * dqq + b2 * dcc
+                lam = 1e-4
+                fresh = True  # the posture (or b2) changed: gradient and J'J again
+                for _ in range(self.refine_iter):
+                    if fresh:
+                        grad = jac.T @ r + a2 * dq + b2 * dc
+                        # joints at a range limit that the gradient pushes out are held
+                        # (no mask needed, the usual case, when no joint is at a limit)
+                        bounded = any(
+                            a <= b or a >= c
+                            for a, b, c in zip(
+                                q.tolist(), self._lo_list, self._hi_list, strict=True
+                            )
+                        )  # (in Python: four numpy calls cost more for a few joints)
+                        if bounded:
+                            free = ~(((q <= lo) & (grad > 0)) | ((q >= hi) & (grad < 0)))
+                            jf = jac * free
+                            jtj = jf.T @ jf
+                            rhs = -np.where(free, grad, 0.0)
+                        else:
+                            jtj = jac.T @ jac
+                            rhs = -grad
+                        fresh = False
+                    step = _solve(jtj + (a2 + b2 + lam) * self._eye, rhs)
+                    if bounded:
+                        step[~free] = 0.0
+                    big = float(np.abs(step).max())
+                    if not math.isfinite(big):  # singular (np.linalg.solve would raise)
+                        lam *= 10.0
+                        continue
+                    if big > 0.2:
+                        step *= 0.2 / big
+                    q_try = upper(lower(q + step, lo), hi)
+                    x_t, j_t = fk_jac(q_try)
+                    r_t = x_t - y
+                    dq_t = q_try - q_lpa
+                    dc_t = dq_t - corr
+                    rr_t, dqq_t, dcc_t = float(r_t @ r_t), float(dq_t @ dq_t), float(dc_t @ dc_t)
+                    c_try = rr_t + a2 * dqq_t + b2 * dcc_t
+                    if c_try < cost:
+                        gain = (cost - c_try) / max(cost, 1e-300)
+                        q, x, jac, r, dq, dc, cost = q_try, x_t, j_t, r_t, dq_t, dc_t, c_try
+                        rr, dqq, dcc = rr_t, dqq_t, dcc_t
+                        fresh = True
+                        lam = max(lam / 3.0, 1e-9)
+                        if gain < 1e-3 or math.sqrt(rr) < 1e-6:
+                            break
+                    else:
+                        lam *= 5.0
+                        if lam > 1e4:
+                            break
+                if math.sqrt(rr) <= DEFAULT_REACH_TOL or self.beta2 == 0:
+                    break
+        return q, rr
+
     # ---------------------------------------------------------------- limits
-    def _brake(self, dist: FloatArray, dt: float) -> FloatArray:
+    def _brake(self, dist: FloatArray, adt: FloatArray, stop: FloatArray) -> FloatArray:
         """The largest speed from which a joint stops within ``dist`` decelerating at the
-        acceleration limit in steps of ``dt`` (infinite without a limit)."""
-        amax = self.a_max
+        acceleration limit in steps of ``dt`` (infinite without a limit); ``adt`` is
+        ``a_max dt`` and ``stop`` ``a_max dt^2`` (``dist`` may be several rows)."""
         if self._a_all_finite:  # the usual case: no inf arithmetic, no errstate
-            return amax * dt * (np.sqrt(0.25 + 2.0 * dist / (amax * dt * dt)) - 0.5)
+            return adt * (np.sqrt(0.25 + 2.0 * dist / stop) - 0.5)
         if not self._a_any_finite:
             return np.full(dist.shape, np.inf)
         with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
-            b = amax * dt * (np.sqrt(0.25 + 2.0 * dist / (amax * dt * dt)) - 0.5)
-        return np.where(np.isfinite(amax), b, np.inf)
+            b = adt * (np.sqrt(0.25 + 2.0 * dist / stop) - 0.5)
+        return np.where(self._a_finite, b, np.inf)
 
     def _limited(
         self, q: FloatArray, v: FloatArray, q_des: FloatArray, v_des: FloatArray, dt: float
     ) -> tuple[FloatArray, FloatArray, bool]:
         """One step toward ``q_des`` (moving at ``v_des``) within the velocity and
         acceleration limits, braking in time: returns the new position, velocity and
-        whether the limits held it back."""
-        vmax, amax = self.v_max, self.a_max
-        v_ff = np.clip(v_des, -vmax, vmax)
+        whether the limits held it back.
+
+        The three braking distances (to the target, to the upper and to the lower range
+        limit) go through the braking curve as one (3, n) array: per-call cost again.
+        """
+        vmax, amax, nvmax = self.v_max, self.a_max, self._neg_v_max
+        lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
+        v_ff = upper(lower(v_des, nvmax), vmax)
         # the error the desired motion's own velocity does not explain
         e = q_des - (q + v_ff * dt)
-        deadbeat = e / dt
-        v_rel = np.sign(e) * np.minimum(np.abs(deadbeat), self._brake(np.abs(e), dt))
+        adt = amax * dt
+        stop = adt * dt
         # never faster toward a joint's range limit than it can stop before it (a stop
         # at the limit must not be an acceleration beyond the limit), with a margin for
         # the discrete steps (the braking curve is continuous): one step of full
         # deceleration, at most one step at the present speed (large limits must not
         # hold a joint back)
-        margin = np.where(np.isfinite(amax), np.minimum(amax * dt * dt, np.abs(v) * dt), 0.0)
-        d_up, d_down = np.maximum(self.upper - q, 0.0), np.maximum(q - self.lower, 0.0)
+        if self._a_all_finite:
+            margin: FloatArray | float = upper(stop, np.abs(v) * dt)
+        elif self._a_any_finite:
+            margin = np.where(self._a_finite, upper(stop, np.abs(v) * dt), 0.0)
+        else:
+            margin = 0.0
+        # distances to the upper and the lower range limit, (2, n)
+        d = lower(self._bounds - self._bound_sign * q, 0.0)
+        dist = self._dist_buf
+        np.abs(e, out=dist[0])
+        lower(d - margin, 0.0, out=dist[1:])
+        b = self._brake(dist, adt, stop)
+        v_rel = np.sign(e) * upper(dist[0] / dt, b[0])
         # or land on the limit this step when the stop after it is within the limit
-        stop = amax * dt * dt
-        up = np.maximum(self._brake(np.maximum(d_up - margin, 0.0), dt),
-                        np.where(d_up <= stop, d_up / dt, 0.0))  # fmt: skip
-        down = np.maximum(self._brake(np.maximum(d_down - margin, 0.0), dt),
-                          np.where(d_down <= stop, d_down / dt, 0.0))  # fmt: skip
-        v_want = np.clip(np.clip(v_ff + v_rel, -down, up), -vmax, vmax)
-        dv = amax * dt
-        v_new = np.clip(v_want, v - dv, v + dv)
-        q_new = np.clip(q + v_new * dt, self.lower, self.upper)
+        up_down = lower(b[1:], np.where(d <= stop, d / dt, 0.0))
+        v_want = upper(lower(upper(lower(v_ff + v_rel, -up_down[1]), up_down[0]), nvmax), vmax)
+        v_new = upper(lower(v_want, v - adt), v + adt)
+        q_new = upper(lower(q + v_new * dt, self.lower), self.upper)
         v_new = (q_new - q) / dt
-        limited = bool(np.max(np.abs(q_new - q_des)) > 1e-9)
+        limited = float(np.abs(q_new - q_des).max()) > 1e-9
         return q_new, v_new, limited
 
     # ------------------------------------------------------------------ estimate
@@ -726,12 +919,12 @@ class Retargeter:
         x, unc = self._fk_jac.predict(q)
         # BabbledArm.distance_to_babbling without its input checks
         fw = self.forward
-        dist = float(fw._tree.query(q / fw._scale, k=1)[0]) / fw.spacing
-        err = float(np.hypot(np.linalg.norm(x - y), unc))
-        clipped = self._lpa_clipped or bool(
-            np.any(q < self.forward.lower) or np.any(q > self.forward.upper)
-        )
-        return err, not (clipped or dist > self.max_distance), dist
+        dist = float(fw._tree.query(q / fw._scale, k=1)[0]) / self._spacing
+        r = x - y
+        err = math.hypot(math.sqrt(float(r @ r)), unc)
+        # a command is never outside the babbled ranges (every step clips it to them,
+        # self.lower / upper); the LPA's posture may have been
+        return err, not (self._lpa_clipped or dist > self.max_distance), dist
 
     def _command(
         self, t: float, q: FloatArray, qd: FloatArray, status: str, limited: bool,
@@ -791,13 +984,14 @@ class Retargeter:
         q_h, x_h, res_h = self._teacher_joints(a)
         self.q_teacher = q_h
         target_h = a if self.input == "position" else x_h
-        y = self._t_rh[:3, :3] @ target_h + self._t_rh[:3, 3]
-        row = np.concatenate([q_h, x_h])
-        q_raw = self._lpa(row)[: self.n]
-        q_lpa = np.clip(q_raw, self.lower, self.upper)
+        y = self._rot_rh @ target_h + self._pos_rh
+        row = self._row
+        row[: self._n_teacher], row[self._n_teacher :] = q_h, x_h
+        q_raw = self._lpa(row)
+        q_lpa = np.minimum(np.maximum(q_raw, self.lower), self.upper)
         # the LPA's posture outside the babbled ranges: it extrapolates there, and the
         # estimate is not reliable (the offline rule: clipped samples count as outside)
-        self._lpa_clipped = bool(np.any(q_lpa != q_raw))
+        self._lpa_clipped = not bool((q_lpa == q_raw).all())
         q_ref = self._refine(q_lpa, y) if self.do_refine else q_lpa
         info: dict[str, Any] = {}
         if self.input == "position":
@@ -828,11 +1022,12 @@ class Retargeter:
                 self.last_cmd.q, self.last_cmd.qd, q_ref, self.v_des, dt_lim
             )
             self._periods.append(dt_frame)
+            self._period = None
         self.correction = q_ref - q_lpa
         self.q_des = q_ref
         self.target = y
         self.last_frame_t = tt
-        info["lpa_posture_change_rad"] = float(np.max(np.abs(q_ref - q_lpa)))
+        info["lpa_posture_change_rad"] = float(np.abs(q_ref - q_lpa).max())
         return self._command(tt, q_new, v_new, status, limited, t0, info)
 
     def _first_dt(self) -> float:
