@@ -1,4 +1,4 @@
-"""``lpalfd reproduce fig14 | table2 | letters | all``: the paper's Section 5 results."""
+"""``lpalfd reproduce fig14 | table2 | letters | all | sensitivity``: the paper's Section 5."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from lpalfd.cli._types import integer
+from lpalfd.cli._types import integer, number
 from lpalfd.experiments import runner
 
 
@@ -60,6 +60,20 @@ def _add_common(p: argparse.ArgumentParser) -> None:
                    help="LPA + refinement rows (protocol ours) on the first K runs, largest "
                    "size only (default 1: refinement is ~45%% of the sweep's time per run)")  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    # the settings the paper does not give (README "Where we deviate" 9, 20-22; measured by
+    # 'reproduce sensitivity'): the defaults are the reading docs/reproducing-the-paper.md
+    # argues for, the others stay reachable here
+    p.add_argument("--letter-size", type=number, default=None, metavar="M",
+                   help="letter height in the human frame, metres (default 0.2)")  # fmt: skip
+    p.add_argument("--babble-spread", type=number, default=None, metavar="RAD",
+                   help="half-width of the babbling box around the robot home, radians "
+                   "(default 0.6)")  # fmt: skip
+    p.add_argument("--encoding-reference", choices=runner.ENCODING_REFERENCES, default=None,
+                   help="encoding error against the letter (default) or against the IK "
+                   "baseline's DMP reproduction (ik-dmp)")  # fmt: skip
+    p.add_argument("--draw-letters", action="store_true",
+                   help="every run draws its own --demos demonstrations per letter and its "
+                   "own placement (default: one set, placed once, shared by the runs)")  # fmt: skip
 
 
 def _check_counts(args: argparse.Namespace) -> None:
@@ -76,6 +90,10 @@ def _check_counts(args: argparse.Namespace) -> None:
         check_size(n, "--sizes", maximum=MAX_BABBLING_SAMPLES, unit="samples")
     check_size(args.runs or 0, "--runs", maximum=1000)
     check_size(args.demos, "--demos", maximum=1000)
+    for name, value, unit in (("--letter-size", args.letter_size, "m"),
+                              ("--babble-spread", args.babble_spread, "rad")):  # fmt: skip
+        if value is not None and not (0 < value < 10):
+            raise ConfigError(f"{name} must be > 0 and < 10 ({unit}), got {value}")
 
 
 def config_from_args(args: argparse.Namespace) -> runner.ExperimentConfig:
@@ -104,6 +122,16 @@ def config_from_args(args: argparse.Namespace) -> runner.ExperimentConfig:
         protocols=tuple(args.protocols or runner.DEFAULT_PROTOCOLS),
         quick=bool(args.quick),
         progress=not args.no_progress,
+        **{
+            k: v
+            for k, v in (
+                ("letter_size", args.letter_size),
+                ("babble_spread", args.babble_spread),
+                ("encoding_reference", args.encoding_reference),
+            )
+            if v is not None
+        },
+        draw_letters=bool(args.draw_letters),
     )
 
 
@@ -120,10 +148,13 @@ def _run(args: argparse.Namespace) -> int:
         "table2": report.reproduce_table2,
         "letters": report.reproduce_letters,
         "all": report.reproduce_all,
+        "sensitivity": lambda c, o: report.reproduce_sensitivity(c, o, getattr(args, "vary", None)),
     }
     t0 = time.perf_counter()
     paths = commands[args.what](cfg, Path(args.out))
     wall = time.perf_counter() - t0
+    if args.what == "sensitivity":
+        print((Path(args.out) / "sensitivity.md").read_text(encoding="utf-8"))
     print(f"lpalfd reproduce {args.what}: {cfg.label}; done in {wall:.0f} s. Wrote:")
     for p in paths:
         print(f"  {p}")
@@ -148,9 +179,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "table2": "three routes to the Meka (table2.json/.md, fig17.png)",
         "letters": "reproduced letters on the ground truth (Figs. 15, 16, 18)",
         "all": "everything above and report.md (ours vs the paper's, claims checked)",
+        "sensitivity": "the paper protocol's Table 2 under the settings the paper does not give, "
+        "one at a time (sensitivity.json/.md; slower than 'all')",
     }
     for name, h in helps.items():
         q = sub.add_parser(name, help=h, description=h)
         _add_common(q)
+        if name == "sensitivity":
+            q.add_argument("--vary", type=_name_list, default=None, metavar="S,T",
+                           help="settings to vary, one at a time: letter_size, babble_spread, "
+                           "encoding_reference, draw_letters (default: all four)")  # fmt: skip
         q.set_defaults(func=_run)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])

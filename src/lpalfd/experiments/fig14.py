@@ -18,11 +18,12 @@ import numpy as np
 
 from lpalfd.experiments.runner import (
     ExperimentConfig,
+    Teachers,
     fig14_task,
     mean_std,
     run_tasks,
+    teacher_of,
 )
-from lpalfd.experiments.setup import TeacherDemos
 
 METHODS = ("pa", "lpa", "ik")
 #: Methods aggregated per protocol (``lpa+refine``: ours, at the largest size only).
@@ -52,7 +53,7 @@ def _task_cost(robot: str, size: int) -> float:
 
 
 def fig14_tasks(
-    teacher: TeacherDemos,
+    teacher: Teachers,
     cfg: ExperimentConfig,
     *,
     robots: tuple[str, ...] | None = None,
@@ -73,7 +74,7 @@ def fig14_tasks(
             for size in cfg.sizes:
                 keep = keep_routes_at is not None and run == 0 and size == keep_routes_at
                 kt = robot == teacher_robot and size == largest
-                tasks.append((teacher, robot, run, size, cfg, methods, keep, kt))
+                tasks.append((teacher_of(teacher, run), robot, run, size, cfg, methods, keep, kt))
     tasks.sort(key=lambda t: -_task_cost(t[1], t[3]))
     return tasks
 
@@ -160,7 +161,7 @@ def _get(
 
 
 def run_fig14(
-    teacher: TeacherDemos,
+    teacher: Teachers,
     cfg: ExperimentConfig,
     *,
     keep_routes_at: int | None = None,

@@ -10,7 +10,9 @@ For one robot learner:
    reproduced from it;
 5. scores: *mapping error*, the mean task-space distance between the robot's forward
    kinematics along the mapped joint trajectory and the letter located in the robot frame
-   by ``T_R^H``; *encoding error*, the same after DMP reproduction.
+   by ``T_R^H``; *encoding error*, the same after DMP reproduction (against the letter,
+   Section 5.1's "original demonstrations"; README "Where we deviate" 21 and
+   :func:`lpalfd.experiments.runner.reference_ik_dmp` for the IK + DMP reference).
 
 The IK baseline (the paper's ground truth, which knows the robot model) traces the
 letters in the robot frame with the robot's own IK and is encoded and scored the same

@@ -11,9 +11,15 @@ IK traces are shared too when two protocols have the same ``T_aux``):
   its elbow entry flipped, README "Where we deviate" 1: the printed one cannot hold for
   both robots), no refinement. LPA keeps our split criterion (the RMS of the cluster
   residuals, README deviation 2): with Eq. (5) as printed no cluster ever splits and
-  LPA is PA, so "the paper's LPA" is not measurable as printed.
+  LPA is PA, so "the paper's LPA" is not measurable as printed. The rough alignment is
+  translation-only (deviation 3; Eq. (2) turned and rescaled the letters by the babbling
+  cloud's shape). What the paper does not give is read the same way in every protocol
+  (:class:`~lpalfd.experiments.runner.ExperimentConfig`): letters 0.2 m tall, placed once
+  (deviation 9), babbling ``home +- 0.6 rad`` (20), encoding error against the letter
+  (21), letters shared by the runs (22); ``lpalfd reproduce sensitivity`` measures the
+  other readings.
 * ``ours`` — lpalfd's defaults (:mod:`lpalfd.transfer.defaults`): DTW re-timing before
-  the DMP fit (deviation 4), and the refinement step (LPA + refinement on the forward
+  the DMP fit (deviation 8), and the refinement step (LPA + refinement on the forward
   model learned from the babbling, :func:`lpalfd.transfer.refine.refine_trajectory`;
   not the paper's method, reported as its own row ``lpa+refine`` next to plain LPA).
   ``T_aux`` is the paper's affine fit, not the users' default similarity: measured on

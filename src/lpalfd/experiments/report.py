@@ -26,7 +26,6 @@ from lpalfd.experiments.runner import (
     ExperimentConfig,
     fmt_mm,
     load_demos,
-    make_teacher,
     stage,
 )
 from lpalfd.experiments.setup import Letters
@@ -303,11 +302,16 @@ def write_letter_figures(
 
 # --------------------------------------------------------------------------- commands
 def _prepare(cfg: ExperimentConfig):
-    letters2d = load_demos(cfg)
+    """The 2-D letters (of run 0 when runs draw their own) and the teacher(s)."""
+    from lpalfd.experiments.runner import draw_demos, make_teachers
+
+    letters2d = load_demos(cfg, every_demo=cfg.draw_letters)
     stage(f"[1] human demonstrations: {len(letters2d)} letters ({cfg.label})", cfg.progress)
     t = time.perf_counter()
-    teacher = make_teacher(letters2d, cfg)
+    teacher = make_teachers(letters2d, cfg)
     stage(f"    traced by the human IK in {time.perf_counter() - t:.1f} s", cfg.progress)
+    if cfg.draw_letters:  # the letter figures show run 0
+        letters2d = draw_demos(letters2d, cfg, 0)
     return letters2d, teacher
 
 
@@ -362,6 +366,21 @@ def reproduce_letters(cfg: ExperimentConfig, out: Path) -> list[Path]:
     )
 
 
+def reproduce_sensitivity(
+    cfg: ExperimentConfig, out: Path, settings: list[str] | None = None
+) -> list[Path]:
+    """The paper protocol under the settings the paper omits (:mod:`.sensitivity`)."""
+    from lpalfd.experiments.sensitivity import run_sensitivity, variants, write_sensitivity
+    from lpalfd.io.outdir import check_output_dir
+
+    if set(cfg.robots) != {"pr2", "meka"}:
+        raise LpalfdError("sensitivity needs both robots (pr2 and meka)")
+    variants(cfg, settings)  # an unknown --vary before the experiments
+    check_output_dir(out)
+    data = run_sensitivity(cfg, settings)
+    return _in_output_dir(out, lambda d: write_sensitivity(data, d))
+
+
 def reproduce_all(cfg: ExperimentConfig, out: Path) -> list[Path]:
     """Fig. 14, Table 2 / Fig. 17 (reusing Fig. 14's Meka runs), letter figures, report."""
     if set(cfg.robots) != {"pr2", "meka"}:
@@ -403,6 +422,7 @@ __all__ = [
     "reproduce_all",
     "reproduce_fig14",
     "reproduce_letters",
+    "reproduce_sensitivity",
     "reproduce_table2",
     "write_letter_figures",
 ]

@@ -2,9 +2,10 @@
 
 The protocol (paper Section 5):
 
-* the letters (all 26 of 2Dletters, 5 demonstrations each, about 0.2 m tall) are placed
-  in the human workspace and traced by the human IK **once** (:func:`make_teacher`);
-  that teacher is shared by every run, size and robot;
+* the letters (all 26 of 2Dletters, 5 demonstrations each, 0.2 m tall: README "Where we
+  deviate" 9) are placed in the human workspace and traced by the human IK **once**
+  (:func:`make_teacher`); that teacher is shared by every run, size and robot (deviation
+  22; ``draw_letters``: one per run);
 * a *run* differs only in its babbling seed (``seed * 1000 + run``, see
   :meth:`ExperimentConfig.babble_seed`), which also seeds LPA;
 * one work item is one (robot, run, sample size): babbling + alignment +
@@ -64,6 +65,10 @@ ROBOTS = ("pr2", "meka")
 DEFAULT_PROTOCOLS = ("paper", "ours")
 #: Parallel backends of :func:`run_tasks` (joblib's names).
 BACKENDS = ("loky", "dask", "ray")
+#: What the encoding error is measured against (:attr:`ExperimentConfig.encoding_reference`).
+ENCODING_REFERENCES = ("letter", "ik-dmp")
+#: Offset of the seeds of the letters a run draws (``draw_letters``).
+LETTERS_SEED_OFFSET = 700
 
 
 class DataNotFoundError(LpalfdError):
@@ -89,7 +94,21 @@ class ExperimentConfig:
     letters_path: str | None = None
     letters: tuple[str, ...] | None = None
     n_demos: int = 5
+    #: letter height in the human frame (m); the paper gives none (README "Where we
+    #: deviate" 9; ``lpalfd reproduce sensitivity`` measures 0.1 / 0.14 / 0.2)
     letter_size: float = 0.2
+    #: half-width (rad) of the babbling box around the robot home; the paper gives none
+    #: (deviation 20)
+    babble_spread: float = 0.6
+    #: what the encoding error compares the DMP reproduction with: ``"letter"`` (the
+    #: letter located in the robot frame, Section 5.1's "original demonstrations") or
+    #: ``"ik-dmp"`` (the IK baseline's DMP reproduction, Section 5's "ground truth");
+    #: deviation 21
+    encoding_reference: str = "letter"
+    #: each run draws its own ``n_demos`` demonstrations per letter and its own placement
+    #: (seeded by the run); False: one set of letters, placed once, shared by every run
+    #: (deviation 22)
+    draw_letters: bool = False
     sizes: tuple[int, ...] = DEFAULT_SIZES
     runs: int = 5
     seed: int = 0
@@ -122,6 +141,16 @@ class ExperimentConfig:
         if int(self.refine_runs) < 0:
             raise LpalfdError(f"refine_runs must be >= 0, got {self.refine_runs}")
         check_backend(self.backend)
+        if self.encoding_reference not in ENCODING_REFERENCES:
+            raise LpalfdError(
+                f"encoding_reference must be one of {list(ENCODING_REFERENCES)}, "
+                f"got {self.encoding_reference!r}"
+            )
+        if not (float(self.letter_size) > 0 and float(self.babble_spread) > 0):
+            raise LpalfdError(
+                f"letter_size (m) and babble_spread (rad) must be > 0, got "
+                f"{self.letter_size} and {self.babble_spread}"
+            )
         from lpalfd.experiments.protocols import get_protocols
 
         self.protocols = tuple(p.name for p in get_protocols(tuple(self.protocols)))
@@ -154,33 +183,82 @@ class ExperimentConfig:
 
 
 # --------------------------------------------------------------------------- data
-def load_demos(cfg: ExperimentConfig) -> Letters:
-    """The 2-D demonstrations of the configured data set (LASA resampled to 200 points)."""
+def load_demos(cfg: ExperimentConfig, *, every_demo: bool = False) -> Letters:
+    """The 2-D demonstrations of the configured data set (LASA resampled to 200 points).
+
+    ``cfg.n_demos`` per letter (the first ones), or all of them with ``every_demo`` (for
+    runs that draw their own, :func:`draw_demos`).
+    """
     from lpalfd.data.letters import load_2dletters, load_lasa
 
+    n_demos = None if every_demo else cfg.n_demos
     if cfg.dataset == "lasa":
-        raw = load_lasa(list(cfg.letters) if cfg.letters else None, n_demos=cfg.n_demos)
+        raw = load_lasa(list(cfg.letters) if cfg.letters else None, n_demos=n_demos)
         return {k: [np.ascontiguousarray(d[::LASA_STRIDE]) for d in v] for k, v in raw.items()}
     path = cfg.letters_path or os.environ.get(LETTERS_ENV)
     if not path:
         raise DataNotFoundError(missing_data_message())
     if not Path(path).exists():
         raise DataNotFoundError(f"{path} does not exist: " + missing_data_message())
-    return load_2dletters(
-        path, letters=list(cfg.letters) if cfg.letters else None, n_demos=cfg.n_demos
-    )
+    return load_2dletters(path, letters=list(cfg.letters) if cfg.letters else None, n_demos=n_demos)
 
 
-def make_teacher(letters2d: Letters, cfg: ExperimentConfig) -> TeacherDemos:
-    """Human demonstrations (placement fixed by ``cfg.seed``), DTW warps precomputed."""
+def draw_demos(every: Letters, cfg: ExperimentConfig, run: int) -> Letters:
+    """``cfg.n_demos`` demonstrations of each letter drawn at random for one run.
+
+    Seeded by the run (``cfg.babble_seed(run, LETTERS_SEED_OFFSET)``); the first drawn is
+    the one reproduced and scored.
+    """
+    from lpalfd.exceptions import DataError
+
+    rng = np.random.default_rng(cfg.babble_seed(run, LETTERS_SEED_OFFSET))
+    out: Letters = {}
+    for k, demos in every.items():
+        if len(demos) < cfg.n_demos:
+            raise DataError(
+                f"letter {k!r} has {len(demos)} demonstrations, fewer than --demos {cfg.n_demos}"
+            )
+        out[k] = [demos[i] for i in rng.choice(len(demos), size=cfg.n_demos, replace=False)]
+    return out
+
+
+def make_teacher(letters2d: Letters, cfg: ExperimentConfig, run: int | None = None) -> TeacherDemos:
+    """Human demonstrations, DTW warps precomputed.
+
+    Placed with ``cfg.seed`` (the shared teacher), or for one ``run`` with the run's own
+    seed (``draw_letters``: ``letters2d`` then holds every demonstration and the run
+    draws its own, :func:`draw_demos`).
+    """
     from lpalfd.experiments.pipeline import place_and_trace
     from lpalfd.kinematics import load_arm
 
-    teacher = place_and_trace(
-        letters2d, load_arm("human"), letter_size=cfg.letter_size, seed=cfg.seed
-    )
+    seed = cfg.seed
+    if run is not None:
+        letters2d = draw_demos(letters2d, cfg, run)
+        seed = cfg.babble_seed(run, LETTERS_SEED_OFFSET)
+    teacher = place_and_trace(letters2d, load_arm("human"), letter_size=cfg.letter_size, seed=seed)
     teacher.time_warps()  # cached in teacher.info and shipped to the workers
     return teacher
+
+
+#: One teacher shared by every run, or one per run (``draw_letters``).
+Teachers = TeacherDemos | dict[int, TeacherDemos]
+
+
+def make_teachers(letters2d: Letters, cfg: ExperimentConfig) -> Teachers:
+    """The teacher of the experiment: one shared, or one per run when ``cfg.draw_letters``
+    (then ``letters2d`` holds every demonstration, :func:`load_demos` ``every_demo``)."""
+    if not cfg.draw_letters:
+        return make_teacher(letters2d, cfg)
+    tasks = [(letters2d, cfg, r) for r in range(cfg.runs)]
+    got = run_tasks(make_teacher, tasks, jobs=cfg.jobs, desc="human demonstrations per run",
+                    progress=cfg.progress, backend=cfg.backend)  # fmt: skip
+    return dict(enumerate(got))
+
+
+def teacher_of(teachers: Teachers, run: int) -> TeacherDemos:
+    """The teacher of one run."""
+    return teachers[run] if isinstance(teachers, dict) else teachers
 
 
 # --------------------------------------------------------------------------- scores
@@ -219,12 +297,18 @@ def _forward_model(setup: Any) -> Any:
 
 
 def babble_setups(
-    teachers: dict[str, TeacherDemos], robot: Any, mapping: Any, size: int, seed: int
+    teachers: dict[str, TeacherDemos],
+    robot: Any,
+    mapping: Any,
+    size: int,
+    seed: int,
+    spread: float = 0.6,
 ) -> dict[str, Any]:
     """One set-up per ``T_aux`` form (``aux -> teacher``), all on one babbling.
 
     The teachers share their home posture (they are the same demonstrations located by
-    different alignments), so the babbling (seeded by ``seed``) is the same for all.
+    different alignments), so the babbling (seeded by ``seed``, ``home +- spread`` rad)
+    is the same for all.
     """
     from lpalfd.experiments.setup import robot_setup
 
@@ -232,8 +316,9 @@ def babble_setups(
     babbling = None
     for aux, teacher in teachers.items():
         out[aux] = robot_setup(
-            teacher, robot, mapping, size, aux_transform=aux, random_state=seed, babbling=babbling
-        )
+            teacher, robot, mapping, size, spread=spread, aux_transform=aux, random_state=seed,
+            babbling=babbling,
+        )  # fmt: skip
         babbling = (out[aux].babble_q, out[aux].babble_x)
     return out
 
@@ -279,8 +364,9 @@ def fig14_task(
     protos = get_protocols(cfg.protocols)
     arm = load_arm(robot)
     setups = babble_setups(
-        {p.aux_transform: teacher for p in protos}, arm, PostureMapping.for_robot(robot), size, seed
-    )
+        {p.aux_transform: teacher for p in protos}, arm, PostureMapping.for_robot(robot), size,
+        seed, spread=cfg.babble_spread,
+    )  # fmt: skip
     need_lpa = "lpa" in methods or keep_teacher
     forward = None
     # LPA + refinement at the largest size only: ~0.1 s a trajectory (13 s an item on
@@ -330,9 +416,11 @@ def fig14_task(
                     k: [np.hstack([q, forward.fk(q)]) for q in v] for k, v in ref.items()
                 }
         iks = None
-        if "ik" in methods or keep_teacher:
+        if "ik" in methods or keep_teacher or cfg.encoding_reference == "ik-dmp":
             iks, n_unreached = ik_joints(setup, teacher)
             res["ik"] = score("ik", joints=iks, info={"n_unreached_points": n_unreached})
+        if cfg.encoding_reference == "ik-dmp":
+            res = reference_ik_dmp(res)
         for p in mine:
             pr = {m: r[p.encoding] for m, r in res.items() if m in methods or m == "lpa+refine"}
             if not p.refine:
@@ -358,6 +446,34 @@ def fig14_task(
     if keep_routes:
         out["routes"] = kept
     out["time_s"] = time.perf_counter() - t0
+    return out
+
+
+def reference_ik_dmp(res: dict[str, dict[Any, RouteResult]]) -> dict[str, dict[Any, RouteResult]]:
+    """The routes' encoding errors measured against the IK baseline's DMP reproduction.
+
+    Section 5 calls the robot's IK trace, encoded by DMPs and reproduced, the "ground
+    truth" (``encoding_reference="ik-dmp"``); Section 5.1 compares the reproductions with
+    "their corresponding original demonstrations" (``"letter"``, the default). Per DMP
+    encoding, each route's reproduction is compared with the IK's under the same
+    encoding; the IK baseline keeps its error against the letter (against itself it is 0).
+    The mapping errors are unchanged (the IK traces the letter).
+    """
+    import dataclasses
+
+    ik = res["ik"]
+    out = {"ik": ik}
+    for m, by_enc in res.items():
+        if m == "ik":
+            continue
+        out[m] = {}
+        for key, r in by_enc.items():
+            ref = ik[key].reproduction
+            enc = {}
+            for k, rep in r.reproduction.items():
+                n = min(rep.shape[0], ref[k].shape[0])
+                enc[k] = float(np.mean(np.linalg.norm(rep[:n] - ref[k][:n], axis=-1)))
+            out[m][key] = dataclasses.replace(r, encoding_error=enc)
     return out
 
 

@@ -46,9 +46,9 @@ __all__ = [
     "trace",
 ]
 
-#: Half-width (rad) of the babbling box around the robot home posture.
+#: Half-width (rad) of the babbling box around the robot home posture (README deviation 20).
 DEFAULT_BABBLE_SPREAD = defaults.BABBLE_SPREAD
-#: Letter height in the human frame (m), the issue's "about 0.2 m".
+#: Letter height in the human frame (m; the paper gives none: README deviation 9).
 DEFAULT_LETTER_SIZE = defaults.LETTER_SIZE
 
 Letters = dict[str, list[NDArray[np.float64]]]

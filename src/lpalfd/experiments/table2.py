@@ -28,10 +28,12 @@ from lpalfd.experiments.pipeline import RouteResult
 from lpalfd.experiments.runner import (
     TABLE2_SEED_OFFSET,
     ExperimentConfig,
+    Teachers,
     fig14_task,
     fmt_mm,
     run_tasks,
     scores,
+    teacher_of,
 )
 from lpalfd.experiments.setup import Letters, TeacherDemos
 
@@ -72,7 +74,12 @@ def table2_task(
         score_routes,
     )
     from lpalfd.experiments.protocols import get_protocols
-    from lpalfd.experiments.runner import _encodings, _forward_model, babble_setups
+    from lpalfd.experiments.runner import (
+        _encodings,
+        _forward_model,
+        babble_setups,
+        reference_ik_dmp,
+    )
     from lpalfd.kinematics import load_arm
     from lpalfd.transfer.chain import make_mapping
 
@@ -82,8 +89,9 @@ def table2_task(
     meka = load_arm("meka")
     auxes = list(dict.fromkeys(p.aux_transform for p in protos))
     setups = babble_setups(
-        {a: pr2_teachers[a] for a in auxes}, meka, pr2_to_meka_mapping(), size, seed
-    )
+        {a: pr2_teachers[a] for a in auxes}, meka, pr2_to_meka_mapping(), size, seed,
+        spread=cfg.babble_spread,
+    )  # fmt: skip
     # refinement at the largest size only (its cost, see fig14_task)
     do_refine = size == max(cfg.sizes) and run < cfg.refine_runs and any(p.refine for p in protos)
     forward = _forward_model(setups[auxes[0]]) if do_refine else None
@@ -116,9 +124,11 @@ def table2_task(
                     joints, _ = map_letters(model, mapped_pr2[aux]["lpa+refine"], meka.n_joints)
                 ref, _ = refine_letters(forward, meka, joints, targets)
                 res[route + "+refine"] = score(route + "+refine", joints=ref)
-        if keep_routes:
+        if keep_routes or cfg.encoding_reference == "ik-dmp":
             iks, _ = ik_joints(setup, teacher)
             res["ik"] = score("ik", joints=iks)
+        if cfg.encoding_reference == "ik-dmp":
+            res = reference_ik_dmp(res)
         for p in mine:
             pr = {m: r[p.encoding] for m, r in res.items()}
             if not p.refine:
@@ -173,7 +183,7 @@ def route_title(name: str) -> str:
 
 
 def run_table2(
-    teacher: TeacherDemos,
+    teacher: Teachers,
     cfg: ExperimentConfig,
     *,
     fig14_items: list[dict[str, Any]] | None = None,
@@ -185,6 +195,7 @@ def run_table2(
     that refine the ``+refine`` rows at the largest size), ``meka_letter_size_m`` and
     ``_routes`` (trajectories, for the letter figures).
 
+    ``teacher``: one shared by every run, or one per run (``cfg.draw_letters``).
     ``fig14_items`` are reused when given (they must hold the Meka LPA items at every
     size and the PR2 items at the largest size with ``robot_teacher``); otherwise the
     needed human -> Meka and human -> PR2 items are computed here (LPA only).
@@ -193,12 +204,13 @@ def run_table2(
 
     sizes, runs, largest = list(cfg.sizes), list(range(cfg.runs)), max(cfg.sizes)
     if fig14_items is None:
-        tasks = [(teacher, "pr2", r, largest, cfg, ("lpa",), False, True) for r in runs]
-        tasks += [
-            (teacher, "meka", r, n, cfg, ("lpa",), keep_routes_at == n and r == 0, False)
-            for r in runs
-            for n in sorted(sizes, reverse=True)
+        tasks = [
+            (teacher_of(teacher, r), "pr2", r, largest, cfg, ("lpa",), False, True) for r in runs
         ]
+        for r in runs:
+            for n in sorted(sizes, reverse=True):
+                keep = keep_routes_at == n and r == 0
+                tasks.append((teacher_of(teacher, r), "meka", r, n, cfg, ("lpa",), keep, False))
         fig14_items = run_tasks(
             fig14_task,
             tasks,
