@@ -56,8 +56,9 @@ rounding bound of its quadratic-form log-densities) and a prediction by at most
 over all K components.  initEM keeps clusters as index lists (O(N log K)); the
 E-steps, the halo builds and predict are compiled per-point loops (numba) on all
 cores, in memory O(N d) plus the halos, never N x K, and predict costs per query
-about the halo size, not K.  Deviation from the paper: none in the model; the
-weights below the cut are exactly 0 instead of below ``resp_tol`` of the point's.
+about the halo size, not K.  Deviation from the paper (README "Where we deviate" 13):
+none in the model; the weights below the cut are exactly 0 instead of below
+``resp_tol`` of the point's.
 
 The default ``resp_tol = 1e-6`` (it was 1e-12; saved models keep theirs): a millionth
 of a point's weight bounds a prediction's difference from the exact one by

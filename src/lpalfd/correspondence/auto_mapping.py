@@ -7,8 +7,8 @@ unlike the human (no upper-arm roll, offset shoulders) it is easy to get wrong, 
 wrong mapping goes unnoticed (the LPA's held-out error stays small while the robot draws
 something else). This module searches the mappings instead.
 
-Deviation from the paper: the mapping is chosen by a score computed from the data, not
-by the teacher's eye; a hand-written mapping stays usable (and can be checked with
+Deviation from the paper (README "Where we deviate" 7): the mapping is chosen by a
+score computed from the data, not by the teacher's eye; a hand-written mapping stays usable (and can be checked with
 :func:`diagnose_mapping`).
 
 What is searched. Each robot joint ``i`` is paired with a teacher joint ``p[i]`` (or none:

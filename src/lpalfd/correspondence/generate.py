@@ -4,7 +4,8 @@ Every babbled robot sample ``(theta_t, x_t)`` is located in the teacher frame,
 ``x_s = (T_R^H)^-1 x_t``, and the teacher's numerical IK solves for a posture reaching
 ``x_s`` *starting from* ``f_post^-1(theta_t)``, the teacher posture that looks like the
 robot's. Starting there biases the redundant IK toward consistent postures (Figs. 6, 8).
-Samples whose IK does not converge are dropped and counted.
+Samples whose IK does not converge are dropped and counted (README "Where we deviate"
+23: the paper mentions no loss, and its N counts babbled samples, as ours does).
 """
 
 from __future__ import annotations

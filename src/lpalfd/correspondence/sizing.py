@@ -6,7 +6,8 @@ arm) and puts its centre on the babbling's. A person's motion uses a large part 
 person's reach (a wave, an arm swing); at 1.7x, 9-37 % of a real clip then lay beyond
 what a UR5's babbling covered, and the robot missed by centimetres there (issue 23).
 
-Deviation from the paper (which places letters by hand inside both workspaces):
+Deviation from the paper (README "Where we deviate" 14; the paper places letters by
+hand inside both workspaces):
 ``size="fit"`` (the users' default) keeps the arms' relative size when the babbled region
 holds the demonstration, and otherwise shrinks the skill about its centre, by the least
 factor of :data:`SHRINK_STEPS` (at most 2x) that brings every demonstration sample inside the babbled

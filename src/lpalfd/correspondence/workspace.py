@@ -15,7 +15,8 @@ points, so the letter drawn by the robot takes the size and orientation of the
 *babbling cloud*: on our set-ups it scaled letters by a further 1.5x and rotated them
 by about 48 degrees, and the robot then drew larger, turned letters (mapping errors 2-3x
 larger). Since ``T_aux`` already relates the two frames through the posture mapping,
-we default to the translation-only variant the paper mentions before Eq. (2)
+we default to the translation-only variant the paper mentions before Eq. (2) (README
+"Where we deviate" 3; the reproduction's paper protocol keeps it too)
 (``mode="translation"``): the demonstrations keep their orientation and are scaled by
 ``T_aux`` alone (the robot's size relative to the teacher). ``mode="full"`` is the
 paper's variant.
@@ -27,8 +28,9 @@ places a *distorted* copy of the demonstration in the robot's workspace: on arms
 built unlike the human (a UR5, a Jaco2), its singular values differ by up to 1.8x and a
 flat letter tilts into depth, so the robot draws a different shape. The paper's goal is
 to keep "the shape and size of the letters, rather than mimicking the posture".
-Deviation: we default to a similarity (rotation, one scale, translation; Umeyama's
-closed form, :func:`lpalfd.alignment.rough.fit_similarity`), so the demonstration's
+Deviation (README "Where we deviate" 4): we default to a similarity (rotation, one
+scale, translation; Umeyama's closed form, :func:`lpalfd.alignment.rough.fit_similarity`),
+so the demonstration's
 shape is kept and only its size follows the relative size of the arms (the ratio of the
 two clouds' spreads, ``scale="spread"``, rather than the least-squares scale, which
 shrinks with the fit's quality);

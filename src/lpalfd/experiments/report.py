@@ -142,6 +142,10 @@ def check_claims(fig14: dict[str, Any], table2: dict[str, Any] | None) -> list[d
     return out
 
 
+#: How the report names the encoding reference (``ExperimentConfig.encoding_reference``).
+_REFERENCE = {"letter": "letter", "ik-dmp": "IK baseline's DMP reproduction"}
+
+
 def _verdict(h: bool | None) -> str:
     return "n/a" if h is None else ("PASS" if h else "FAIL")
 
@@ -202,6 +206,16 @@ def report_markdown(
         f"{cfg['sizes']}; {cfg['runs']} runs; seed {cfg['seed']}; LPA c_min {cfg['c_min']}, "
         f"n_min {cfg['n_min']}; wall time {wall_s / 60:.1f} min with {cfg['jobs']} job(s)."
         + (" Quick mode (reduced)." if cfg["quick"] else ""),
+        "",
+        # the settings the paper does not give (README "Where we deviate" 9, 20-22)
+        f"Unstated settings: babbling ±{cfg.get('babble_spread', 0.6)} rad around the robot "
+        f"home; encoding error against the {_REFERENCE[cfg.get('encoding_reference', 'letter')]}; "
+        + (
+            "each run draws its own letters and placement."
+            if cfg.get("draw_letters")
+            else "one set of letters, placed once, shared by the runs."
+        )
+        + " `lpalfd reproduce sensitivity` measures the other readings.",
         "",
         'Protocols (docs/reproducing-the-paper.md, "Protocols"):',
         "",

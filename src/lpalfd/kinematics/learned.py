@@ -22,7 +22,8 @@ teacher's own babbling ``(q, x)`` (joint angles and measured end-effector positi
   that spans the forward kinematics of any serial revolute chain exactly: on the public
   arms and the shipped PR2 / Meka it is exact to numerical precision from ~400 noiseless
   samples, and with 2 mm of noise on 5,000 samples it errs by about 0.28 mm instead of
-  0.9 mm. A deviation from pure interpolation (it assumes revolute joints); the
+  0.9 mm. A deviation from pure interpolation (it assumes revolute joints; README
+  "Where we deviate" 11); the
   held-out check falls back to the local fits when the assumption does not hold.
 * ``ik`` is the same damped-least-squares (Levenberg-Marquardt) scheme as
   :meth:`lpalfd.kinematics.arm.Arm.ik`, with these ``fk``/``J`` and the babbled joint

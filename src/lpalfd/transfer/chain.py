@@ -241,7 +241,7 @@ def fit_dmp(
     """Fit one DMP on the robot joint trajectories of one skill.
 
     With ``time_alignment="dtw"`` (our default; a deviation from the paper, see README
-    "Where we deviate", 4.) demonstrations ``1..K-1`` are re-timed onto the first one
+    "Where we deviate" 8) demonstrations ``1..K-1`` are re-timed onto the first one
     before the fit, with ``warps`` or warps computed from ``teacher_points`` (the
     teacher's task-space demonstrations); ``"none"`` fits them as they are (the
     paper's variant).

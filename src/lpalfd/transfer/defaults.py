@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
-#: Half-width (rad) of the babbling box around the robot home posture.
+#: Half-width (rad) of the babbling box around the robot home posture (the paper gives
+#: none: README "Where we deviate" 20).
 BABBLE_SPREAD = 0.6
 #: Babbling samples simulated by default.
 BABBLE_SAMPLES = 5000
@@ -23,25 +24,28 @@ LPA_PARAMS: dict[str, Any] = {"n_min": 15, "c_min": 0.005, "n_init": 3}
 #: 4x finer grid (finite differences at a 30 Hz mocap rate miss a wave's accelerations by
 #: a few per cent, ~1e-2 rad of rollout error at worst whatever the count; measured by
 #: bench/bench_dmp_long_clips.py). Deviations from the
-#: paper, which gives neither (skills/dmp.py); PAPER_DMP_PARAMS is its fixed form.
+#: paper, which gives neither (skills/dmp.py; README "Where we deviate" 15);
+#: PAPER_DMP_PARAMS is its fixed form.
 DMP_PARAMS: dict[str, Any] = {"n_basis": "auto", "derivatives": "spline", "oversample": 4}
 #: The DMP of the paper's reproduction: 50 basis functions, finite differences.
 PAPER_DMP_PARAMS: dict[str, Any] = {"n_basis": 50, "derivatives": "gradient", "oversample": 1}
 
 #: Re-timing of the demonstrations of one skill before the multi-demonstration DMP fit
-#: ("dtw": onto the first by dynamic time warping; "none": the paper's variant).
+#: ("dtw": onto the first by dynamic time warping; "none": the paper's variant; README
+#: "Where we deviate" 8).
 TIME_ALIGNMENT = "dtw"
 
-#: Workspace alignment's rough-alignment mode (see WorkspaceAlignment).
+#: Workspace alignment's rough-alignment mode (see WorkspaceAlignment; "full" is the
+#: paper's Eq. (2): README "Where we deviate" 3).
 ALIGNMENT_MODE = "translation"
-#: Form of T_aux: "similarity" keeps the demonstration's shape (a deviation from the
+#: Form of T_aux: "similarity" keeps the demonstration's shape (deviation 4 from the
 #: paper's general affine fit, "affine", which the paper reproduction keeps); its scale
 #: from the ratio of the point clouds' spreads ("spread"; or least squares, "lsq").
 AUX_TRANSFORM = "similarity"
 AUX_SCALE = "spread"
 #: The skill's size on the robot (correspondence/sizing.py): "fit" keeps the arms'
 #: relative size unless the babbled region cannot hold the demonstrations, then shrinks
-#: it until it does (a deviation: the paper's is "arms", T_aux's scale as it is).
+#: it until it does (deviation 14: the paper's is "arms", T_aux's scale as it is).
 SKILL_SIZE = "fit"
 #: The paper's T_aux (Section 4.2), used by `lpalfd reproduce`.
 PAPER_AUX_TRANSFORM = "affine"
@@ -66,10 +70,11 @@ MODEL_WORKSPACE_SAMPLES = 50_000
 
 #: Drop the babbling's gross outliers before fitting (kinematics.learned.find_outliers:
 #: a residual beyond 10 noise sigmas and 1 cm; nothing is dropped on clean or
-#: Gaussian-noise babbling). A deviation from the paper, which fits every sample.
+#: Gaussian-noise babbling). A deviation from the paper, which fits every sample (README
+#: "Where we deviate" 17).
 DROP_OUTLIERS = True
 
-#: Refine the LPA's joint trajectories on the robot's own babbling (a deviation from the
+#: Refine the LPA's joint trajectories on the robot's own babbling (deviation 5 from the
 #: paper, which stops at LPA; ``False`` is the paper's variant).
 REFINE = True
 #: Warn when the estimated mean task-space error of a transfer exceeds this (m).
@@ -81,5 +86,5 @@ TUNE_CV = 3
 
 #: Sampling period (s) of the paper's letters.
 LETTER_DT = 0.01
-#: Letter height in the human frame (m).
+#: Letter height in the human frame (m; the paper gives none: README "Where we deviate" 9).
 LETTER_SIZE = 0.2

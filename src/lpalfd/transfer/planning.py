@@ -20,7 +20,7 @@ tells them, from the model fitted on the first round and the demonstrations:
 
 The next fit, on every round together (``lpalfd fit --robot-data first.csv plan.csv``),
 then has correspondences and a forward model around the whole clip. Not in the paper,
-whose babbling is random around a home posture; README "Where we deviate".
+whose babbling is random around a home posture; README "Where we deviate" 18.
 """
 
 from __future__ import annotations

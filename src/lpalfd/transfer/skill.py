@@ -514,7 +514,8 @@ def make_skill(
     Each demonstration is mapped by the LPA (the posture-similar first guess), refined on
     the robot's own babbling (:func:`lpalfd.transfer.refine.refine_trajectory`: the
     learned forward model is driven onto the target path, staying close to the LPA's
-    postures and smooth; a deviation from the paper, off with ``refine=False``), and its
+    postures and smooth; a deviation from the paper, README "Where we deviate" 5, off
+    with ``refine=False``), and its
     real task-space error is estimated from the babbling alone
     (:func:`lpalfd.transfer.estimate.estimate_error`): ``estimated_error_m`` /
     ``estimated_error_max_m`` per demonstration, with an :class:`LpalfdWarning` above
@@ -605,7 +606,7 @@ def make_skill(
                 extra["refined"] = True
                 extra["lpa_estimated_error_m"] = lpa_est.mean_m
                 extra["refine_posture_change_rad"] = float(res.posture_change_rad)
-                # one IK branch along the path (a deviation: see continuity_repair)
+                # one IK branch along the path (README deviation 19: see continuity_repair)
                 q_c, n_rep, n_left = continuity_repair(
                     forward, q_r, target, lower=model.lower, upper=model.upper
                 )
