@@ -142,3 +142,15 @@ def test_reproduce_blocks_are_what_the_kept_run_gives() -> None:
     for x in blocks:
         diff = compare_block(x.file, x.name, x.text, x.volatile)
         assert diff is None, diff
+
+
+def test_sensitivity_blocks_are_what_the_kept_run_gives() -> None:
+    """docs/reproducing-the-paper.md's sensitivity table is what bench/data/sensitivity/ holds
+    (the run, ~20 minutes, is re-measured only by ``bench_sensitivity.py --check-docs``)."""
+    import bench_sensitivity as b
+
+    data = b.load(b.KEPT)
+    assert not b.off_docs(data), b.off_docs(data)
+    for x in b.blocks(data):
+        diff = compare_block(x.file, x.name, x.text, x.volatile)
+        assert diff is None, diff

@@ -73,3 +73,20 @@ def test_bad_settings_are_user_errors(tmp_path: Path, capsys: pytest.CaptureFixt
         ("chosen", None), ("babble_spread", 0.8), ("babble_spread", 1.0)]  # fmt: skip
     rc = main(["reproduce", "table2", *TINY, "--letter-size", "-1", "--out", str(tmp_path / "p")])
     assert rc == 2 and "--letter-size must be > 0" in capsys.readouterr().err
+
+
+def test_table2_verdicts_flip_with_the_numbers() -> None:
+    from lpalfd.experiments.paper import PAPER_TABLE2
+    from lpalfd.experiments.sensitivity import table2_verdicts
+
+    def routes(scale_refined: float = 1.0) -> dict:
+        out = {}
+        for r, v in PAPER_TABLE2.items():
+            k = scale_refined if r == "pr2-meka-refined" else 1.0
+            out[r] = {f"{m}_error_m": {"mean": v[m][0] * k, "std": v[m][1]}
+                      for m in ("mapping", "encoding")}  # fmt: skip
+        return out
+
+    assert table2_verdicts(routes()) == {"similar": True, "worse": True, "target": True}
+    # a refined teacher 3x worse: beyond the std's of both, and worse than the unrefined
+    assert table2_verdicts(routes(3.0)) == {"similar": False, "worse": False, "target": True}

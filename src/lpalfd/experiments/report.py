@@ -106,16 +106,14 @@ def check_claims(fig14: dict[str, Any], table2: dict[str, Any] | None) -> list[d
 
     # 4. refined robot teacher about as good as the human, unrefined worse
     if table2 is not None:
+        from lpalfd.experiments.sensitivity import table2_verdicts
+
         r = table2["routes"]
         h, ref, unr = r["human-meka"], r["pr2-meka-refined"], r["human-pr2-meka-unrefined"]
-        similar, worse, det = True, True, []
+        verdicts = table2_verdicts(r)
+        similar, worse, det = verdicts["similar"], verdicts["worse"], []
         for m in ("mapping_error_m", "encoding_error_m"):
             dh, dr, du = h[m], ref[m], unr[m]
-            close = (
-                dr["mean"] <= dh["mean"] or abs(dr["mean"] - dh["mean"]) <= dh["std"] + dr["std"]
-            )
-            similar = similar and close
-            worse = worse and du["mean"] > max(dh["mean"], dr["mean"])
             det.append(
                 f"{m.split('_')[0]}: human {fmt_mm(dh['mean'], dh['std'])}, refined "
                 f"{fmt_mm(dr['mean'], dr['std'])}, unrefined {fmt_mm(du['mean'], du['std'])} mm"
@@ -133,8 +131,7 @@ def check_claims(fig14: dict[str, Any], table2: dict[str, Any] | None) -> list[d
         out.append({
             "claim": f"Target: Human -> Meka mapping <= {TARGET_MAPPING * 1000:.1f} mm and "
             f"encoding <= {TARGET_ENCODING * 1000:.0f} mm at the best size",
-            "holds": h["mapping_error_m"]["mean"] <= TARGET_MAPPING
-            and h["encoding_error_m"]["mean"] <= TARGET_ENCODING,
+            "holds": verdicts["target"],
             "detail": f"{fmt_mm(h['mapping_error_m']['mean'])} mm / "
             f"{fmt_mm(h['encoding_error_m']['mean'])} mm at N = {h['best_size']}; letters "
             f"{table2.get('meka_letter_size_m', float('nan')) * 1000:.0f} mm tall on the Meka",

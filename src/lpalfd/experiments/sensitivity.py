@@ -48,6 +48,7 @@ __all__ = [
     "SETTINGS",
     "run_sensitivity",
     "sensitivity_markdown",
+    "table2_verdicts",
     "variants",
     "write_sensitivity",
 ]
@@ -171,6 +172,44 @@ def run_sensitivity(
     }
 
 
+def table2_verdicts(routes: dict[str, Any]) -> dict[str, bool]:
+    """The paper's Table 2 claims from one Table 2 (``routes`` as in table2.json).
+
+    ``similar``: the refined PR2 teacher about as good as the human (its means below the
+    human's or within the sum of the standard deviations, mapping and encoding);
+    ``worse``: the unrefined route worse than both (both metrics); ``target``: Human ->
+    Meka mapping <= 4.5 mm and encoding <= 14 mm (``lpalfd.experiments.report``'s
+    criteria, which uses this too).
+    """
+    from lpalfd.experiments.report import TARGET_ENCODING, TARGET_MAPPING
+
+    h, ref, unr = (
+        routes["human-meka"],
+        routes["pr2-meka-refined"],
+        routes["human-pr2-meka-unrefined"],
+    )
+    similar = worse = True
+    for m in ("mapping_error_m", "encoding_error_m"):
+        dh, dr, du = h[m], ref[m], unr[m]
+        similar = similar and (
+            dr["mean"] <= dh["mean"] or abs(dr["mean"] - dh["mean"]) <= dh["std"] + dr["std"]
+        )
+        worse = worse and du["mean"] > max(dh["mean"], dr["mean"])
+    target = (
+        h["mapping_error_m"]["mean"] <= TARGET_MAPPING
+        and h["encoding_error_m"]["mean"] <= TARGET_ENCODING
+    )
+    return {"similar": bool(similar), "worse": bool(worse), "target": bool(target)}
+
+
+#: Columns of the verdicts (:func:`table2_verdicts`) in the table.
+VERDICT_TITLES = {
+    "similar": "refined PR2 ≈ human",
+    "worse": "unrefined worst",
+    "target": "Human -> Meka <= 4.5 / 14 mm",
+}
+
+
 def _value(v: Any) -> str:
     if isinstance(v, bool):
         return "yes" if v else "no (shared)"
@@ -184,27 +223,38 @@ def sensitivity_markdown(data: dict[str, Any], *, times: bool = True) -> str:
     """
     chosen = data["chosen"]
     head = ["setting", "value"]
-    for r in SENS_ROUTES:
-        head += [f"{SENS_TITLES[r]} mapping", f"{SENS_TITLES[r]} encoding"]
-    head += ["best N"] + (["time [s]"] if times else [])
+    head += [f"{SENS_TITLES[r]}: mapping / encoding" for r in SENS_ROUTES]
+    head += ["best N", *VERDICT_TITLES.values()] + (["time [s]"] if times else [])
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     paper = ["paper's Table 2", "-"]
     for r in SENS_ROUTES:
         pp = PAPER_TABLE2.get(r)
-        paper += [fmt_mm(*pp["mapping"]), fmt_mm(*pp["encoding"])] if pp else ["-", "-"]
-    lines.append("| " + " | ".join(paper + ["-"] + (["-"] if times else [])) + " |")
+        paper.append(f"{fmt_mm(*pp['mapping'])} / {fmt_mm(*pp['encoding'])}" if pp else "-")
+    own = table2_verdicts({
+        r: {f"{m}_error_m": dict(zip(("mean", "std"), PAPER_TABLE2[r][m], strict=True))
+            for m in ("mapping", "encoding")}
+        for r in ROUTES
+    })  # fmt: skip
+    paper += ["-"] + ["PASS" if own[k] else "FAIL" for k in VERDICT_TITLES]
+    lines.append("| " + " | ".join(paper + (["-"] if times else [])) + " |")
     for row in data["rows"]:
         if row["setting"] == "chosen":
             name = "chosen reading"
-            value = ", ".join(f"{n} {_value(chosen[n])}" for n in SETTINGS)
+            value = (
+                f"{chosen['letter_size']} m, ±{chosen['babble_spread']} rad, "
+                f"{chosen['encoding_reference']}, "
+                + ("drawn per run" if chosen["draw_letters"] else "shared")
+            )
         else:
             name, value = SETTING_TITLES[row["setting"]], _value(row["value"])
         cells = [name, value]
         for r in SENS_ROUTES:
             d = row["routes"][r]
-            cells += [fmt_mm(d[f"{m}_error_m"]["mean"], d[f"{m}_error_m"]["std"])
-                      for m in ("mapping", "encoding")]  # fmt: skip
+            cells.append(" / ".join(fmt_mm(d[f"{m}_error_m"]["mean"], d[f"{m}_error_m"]["std"])
+                                    for m in ("mapping", "encoding")))  # fmt: skip
         cells.append("/".join(str(row["routes"][r]["best_size"]) for r in ROUTES))
+        verdicts = table2_verdicts(row["routes"])
+        cells += ["PASS" if verdicts[k] else "FAIL" for k in VERDICT_TITLES]
         if times:
             cells.append(f"{row['time_s']:.0f}")
         lines.append("| " + " | ".join(cells) + " |")
@@ -215,7 +265,9 @@ def sensitivity_markdown(data: dict[str, Any], *, times: bool = True) -> str:
         f"{cfg['n_demos']} demonstrations, sizes {', '.join(map(str, cfg['sizes']))}, "
         f"{cfg['runs']} runs, seed {cfg['seed']}. One setting changed at a time from the "
         "chosen reading; best N: Human -> Meka / PR2 -> Meka / Human -> PR2 -> Meka "
-        "(Human -> PR2: the largest size).",
+        "(Human -> PR2: the largest size). The last columns are the paper's Table 2 "
+        "claims checked as `reproduce all` checks them (docs/reproducing-the-paper.md, "
+        '"How the claims are checked", 4 and 5).',
     ]
     return "\n".join(lines) + "\n"
 
