@@ -26,7 +26,6 @@ from lpalfd.experiments.runner import (
     ExperimentConfig,
     fmt_mm,
     load_demos,
-    make_teacher,
     stage,
 )
 from lpalfd.experiments.setup import Letters
@@ -107,16 +106,14 @@ def check_claims(fig14: dict[str, Any], table2: dict[str, Any] | None) -> list[d
 
     # 4. refined robot teacher about as good as the human, unrefined worse
     if table2 is not None:
+        from lpalfd.experiments.sensitivity import table2_verdicts
+
         r = table2["routes"]
         h, ref, unr = r["human-meka"], r["pr2-meka-refined"], r["human-pr2-meka-unrefined"]
-        similar, worse, det = True, True, []
+        verdicts = table2_verdicts(r)
+        similar, worse, det = verdicts["similar"], verdicts["worse"], []
         for m in ("mapping_error_m", "encoding_error_m"):
             dh, dr, du = h[m], ref[m], unr[m]
-            close = (
-                dr["mean"] <= dh["mean"] or abs(dr["mean"] - dh["mean"]) <= dh["std"] + dr["std"]
-            )
-            similar = similar and close
-            worse = worse and du["mean"] > max(dh["mean"], dr["mean"])
             det.append(
                 f"{m.split('_')[0]}: human {fmt_mm(dh['mean'], dh['std'])}, refined "
                 f"{fmt_mm(dr['mean'], dr['std'])}, unrefined {fmt_mm(du['mean'], du['std'])} mm"
@@ -134,13 +131,16 @@ def check_claims(fig14: dict[str, Any], table2: dict[str, Any] | None) -> list[d
         out.append({
             "claim": f"Target: Human -> Meka mapping <= {TARGET_MAPPING * 1000:.1f} mm and "
             f"encoding <= {TARGET_ENCODING * 1000:.0f} mm at the best size",
-            "holds": h["mapping_error_m"]["mean"] <= TARGET_MAPPING
-            and h["encoding_error_m"]["mean"] <= TARGET_ENCODING,
+            "holds": verdicts["target"],
             "detail": f"{fmt_mm(h['mapping_error_m']['mean'])} mm / "
             f"{fmt_mm(h['encoding_error_m']['mean'])} mm at N = {h['best_size']}; letters "
             f"{table2.get('meka_letter_size_m', float('nan')) * 1000:.0f} mm tall on the Meka",
         })  # fmt: skip
     return out
+
+
+#: How the report names the encoding reference (``ExperimentConfig.encoding_reference``).
+_REFERENCE = {"letter": "letter", "ik-dmp": "IK baseline's DMP reproduction"}
 
 
 def _verdict(h: bool | None) -> str:
@@ -203,6 +203,16 @@ def report_markdown(
         f"{cfg['sizes']}; {cfg['runs']} runs; seed {cfg['seed']}; LPA c_min {cfg['c_min']}, "
         f"n_min {cfg['n_min']}; wall time {wall_s / 60:.1f} min with {cfg['jobs']} job(s)."
         + (" Quick mode (reduced)." if cfg["quick"] else ""),
+        "",
+        # the settings the paper does not give (README "Where we deviate" 9, 20-22)
+        f"Unstated settings: babbling ±{cfg.get('babble_spread', 0.6)} rad around the robot "
+        f"home; encoding error against the {_REFERENCE[cfg.get('encoding_reference', 'letter')]}; "
+        + (
+            "each run draws its own letters and placement."
+            if cfg.get("draw_letters")
+            else "one set of letters, placed once, shared by the runs."
+        )
+        + " `lpalfd reproduce sensitivity` measures the other readings.",
         "",
         'Protocols (docs/reproducing-the-paper.md, "Protocols"):',
         "",
@@ -303,11 +313,16 @@ def write_letter_figures(
 
 # --------------------------------------------------------------------------- commands
 def _prepare(cfg: ExperimentConfig):
-    letters2d = load_demos(cfg)
+    """The 2-D letters (of run 0 when runs draw their own) and the teacher(s)."""
+    from lpalfd.experiments.runner import draw_demos, make_teachers
+
+    letters2d = load_demos(cfg, every_demo=cfg.draw_letters)
     stage(f"[1] human demonstrations: {len(letters2d)} letters ({cfg.label})", cfg.progress)
     t = time.perf_counter()
-    teacher = make_teacher(letters2d, cfg)
+    teacher = make_teachers(letters2d, cfg)
     stage(f"    traced by the human IK in {time.perf_counter() - t:.1f} s", cfg.progress)
+    if cfg.draw_letters:  # the letter figures show run 0
+        letters2d = draw_demos(letters2d, cfg, 0)
     return letters2d, teacher
 
 
@@ -362,6 +377,21 @@ def reproduce_letters(cfg: ExperimentConfig, out: Path) -> list[Path]:
     )
 
 
+def reproduce_sensitivity(
+    cfg: ExperimentConfig, out: Path, settings: list[str] | None = None
+) -> list[Path]:
+    """The paper protocol under the settings the paper omits (:mod:`.sensitivity`)."""
+    from lpalfd.experiments.sensitivity import run_sensitivity, variants, write_sensitivity
+    from lpalfd.io.outdir import check_output_dir
+
+    if set(cfg.robots) != {"pr2", "meka"}:
+        raise LpalfdError("sensitivity needs both robots (pr2 and meka)")
+    variants(cfg, settings)  # an unknown --vary before the experiments
+    check_output_dir(out)
+    data = run_sensitivity(cfg, settings)
+    return _in_output_dir(out, lambda d: write_sensitivity(data, d))
+
+
 def reproduce_all(cfg: ExperimentConfig, out: Path) -> list[Path]:
     """Fig. 14, Table 2 / Fig. 17 (reusing Fig. 14's Meka runs), letter figures, report."""
     if set(cfg.robots) != {"pr2", "meka"}:
@@ -403,6 +433,7 @@ __all__ = [
     "reproduce_all",
     "reproduce_fig14",
     "reproduce_letters",
+    "reproduce_sensitivity",
     "reproduce_table2",
     "write_letter_figures",
 ]
