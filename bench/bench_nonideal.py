@@ -286,13 +286,13 @@ def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _walk(rng: np.random.Generator, home: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-          duration: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+          duration: float, speed: float = 1.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """A random walk on a 1 ms grid that fills the box evenly: ``q = home + HALF
     tri(theta)`` (``tri`` the triangle wave, so each joint sweeps the box at a steady
     speed and turns back at its faces), ``theta`` integrating an Ornstein-Uhlenbeck
-    angular speed (1 s correlation; joint speeds about 0.8 rad/s rms), clipped into the
-    limits."""
-    dt, tc, w_rms = 1e-3, 1.0, 2.0
+    angular speed (1 s correlation; joint speeds about 0.8 rad/s rms times ``speed``),
+    clipped into the limits."""
+    dt, tc, w_rms = 1e-3, 1.0, 2.0 * speed
     m = int(duration / dt) + 2
     n = home.size
     w = np.empty((m, n))
@@ -312,8 +312,13 @@ def _interp(t_grid: np.ndarray, q_grid: np.ndarray, t: np.ndarray) -> np.ndarray
 
 
 def make_babbling(robot: NonIdealRobot, case: str, n: int, noise: float, seed: int,
-                  home: np.ndarray, arm: Any) -> tuple[list[str], np.ndarray]:  # fmt: skip
-    """The CSV's columns and rows for one case (NaN rows included)."""
+                  home: np.ndarray, arm: Any, *, seconds: float | None = None,
+                  speed: float = 1.0, every: int = 1) -> tuple[list[str], np.ndarray]:  # fmt: skip
+    """The CSV's columns and rows for one case (NaN rows included).
+
+    Walks: ``seconds`` the recording's length (default from ``n``, see the cases),
+    ``speed`` the walk's joint speeds relative to the default, ``every`` keeps every
+    ``every``-th sample of the recording (the same motion at a lower rate)."""
     rng = np.random.default_rng(seed)
     lo, hi = np.maximum(arm.lower, home - HALF), np.minimum(arm.upper, home + HALF)
     bad = case != "rand"
@@ -326,8 +331,11 @@ def make_babbling(robot: NonIdealRobot, case: str, n: int, noise: float, seed: i
         # a 100 Hz recording of N samples lasts N / 100 s, too short to cover the box:
         # it records WALK100_FACTOR times as many (2.5x fewer seconds than the 10 Hz one)
         n_rec = int(n * (WALK100_FACTOR if rate == 100.0 else 1) * 1.01) + 2  # 1 % dropped
+        if seconds is not None:
+            n_rec = int(seconds * rate * 1.01) + 2
         t = np.arange(n_rec) / rate
-        tg, qg = _walk(rng, home, lo, hi, t[-1] + 0.1)
+        tg, qg = _walk(rng, home, lo, hi, t[-1] + 0.1, speed)
+        t = t[:: max(int(every), 1)]
         t = t + 0.05  # the lagged position needs joints before t
         q = _interp(tg, qg, t)
         x = robot.fk(_interp(tg, qg, t - lag))
@@ -358,8 +366,33 @@ def _err_mm(robot: NonIdealRobot, q: np.ndarray, target: np.ndarray) -> float:
     return 1000 * float(np.linalg.norm(robot.fk(q) - target, axis=1).mean())
 
 
-def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -> dict[str, Any]:
-    """One arm, one case: a row of the table."""
+def _record_tour(robot: NonIdealRobot, q_plan: np.ndarray, start: np.ndarray, noise: float,
+                 seed: int, t0: float, *, rate: float = 100.0, lag: float = 0.020,
+                 vel: float = 1.0, acc: float = 2.0) -> np.ndarray:  # fmt: skip
+    """A planned round recorded as a real robot records it: the postures toured
+    (``lpalfd plan-babbling --trajectory``'s order and timing at ``vel`` rad/s and ``acc``
+    rad/s^2), sampled at ``rate`` from ``t0`` with the positions ``lag`` behind; rows
+    ``t, q, x``."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    from lpalfd.skills.tour import through_postures, tour
+
+    order = tour(q_plan, start, vel)
+    tk, qk, qdk = through_postures(np.vstack([start, q_plan[order], start]),
+                                   velocity_limits=vel, acceleration_limits=acc)  # fmt: skip
+    spline = CubicHermiteSpline(tk, qk, qdk, axis=0)
+    t = np.arange(lag, tk[-1], 1.0 / rate)
+    x = robot.fk(spline(t - lag)) + np.random.default_rng(seed + 7).normal(0, noise, (t.size, 3))
+    return np.column_stack([t0 + t, spline(t), x])
+
+
+def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int,
+        seconds: float | None = None, speed: float = 1.0, every: int = 1, gp: bool = True,
+        plan: int = 0) -> dict[str, Any]:  # fmt: skip
+    """One arm, one case: a row of the table (``seconds``, ``speed``, ``every``: the walk
+    of :func:`make_babbling`; ``gp=False`` skips the GP peer; ``plan`` > 0: the row after
+    a second round of ``plan`` postures planned from the first round's model, recorded
+    as a tour, :func:`_record_tour`)."""
     spec = ARMS[arm]
     rb = Robot(arm)
     robot = NonIdealRobot(spec, droop_m=droop, seed=seed)
@@ -369,31 +402,31 @@ def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -
                            "calib_mm": 1000 * robot.calib_m}  # fmt: skip
     work = Path(tempfile.mkdtemp(prefix=f"ni_{arm}_"))
     try:
-        cols, rows = make_babbling(robot, case, n, noise, seed, r_home, rb.arm)
-        bab = work / "babble.csv"
-        write_csv(bab, cols, rows)
+        cols, rows = make_babbling(robot, case, n, noise, seed, r_home, rb.arm,
+                                   seconds=seconds, speed=speed, every=every)  # fmt: skip
         demo_csv = work / f"{letter}.csv"
         pts = teacher.points[letter][0]
         write_csv(demo_csv, ["t", "x", "y", "z"], np.column_stack([np.arange(len(pts)) * DT, pts]))
-        (work / "robot.toml").write_text(_toml(rb, rb.mapping, h_home))
+        toml = _toml(rb, rb.mapping, h_home)
+        if plan:  # the URDF's joint limits: how far a planned round may go
+            from bench_real_clips import _with_limits
+
+            toml = _with_limits(toml, rb)
+        (work / "robot.toml").write_text(toml)
         cfg = tw.load_config(work / "robot.toml")
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            qb, xb, table = tw.read_robot_babbling(bab, cfg.joints, drop_invalid=True)
         demos = tw.read_demos([demo_csv], human.joint_names)
-        kw: dict[str, Any] = {"babble_info": {"dropped": len(table.dropped)}}
-        if "times" in inspect.signature(tw.fit_model).parameters and hasattr(tw, "babbling_times"):
-            kw["times"] = tw.babbling_times(table)
-        t0 = time.perf_counter()
-        with warnings.catch_warnings(record=True) as caught_fit:
-            warnings.simplefilter("always")
-            model = tw.fit_model(qb, xb, cfg, demos, progress=False, **kw)
-        row["t_fit_s"] = time.perf_counter() - t0
-        rec = model.summary.get("recording", {})
-        row["lag_ms"] = 1000 * rec["lag_s"] if "lag_s" in rec else np.nan
-        row["outliers"] = model.summary.get("babbling_outliers", {}).get("n", 0)
-        row["n_rows"] = int(qb.shape[0])
-        msgs = [str(w.message) for w in caught + caught_fit]
+        model, qb, xb = _fit(work, cols, rows, cfg, demos, row)
+        if plan:
+            from lpalfd.transfer.planning import plan_babbling
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                planned = plan_babbling(model, demos, plan, random_state=seed)
+            ok = np.all(np.isfinite(rows), axis=1)
+            t_end = float(rows[ok, 0].max()) + 10.0  # a gap: the second round's own segment
+            extra = _record_tour(robot, planned.q, model.robot_home, noise, seed, t_end)
+            row["plan_s"] = float(extra[-1, 0] - extra[0, 0])
+            model, qb, xb = _fit(work, cols, np.vstack([rows, extra]), cfg, demos, row)
         for refine in (False, True):
             tag = "ref" if refine else "lpa"
             with warnings.catch_warnings(record=True) as cw:
@@ -409,17 +442,43 @@ def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -
                 row["roll"] = 1000 * float(
                     np.linalg.norm(robot.fk(qr) - _resample(target, qr.shape[0]), axis=1).mean()
                 )
-        row["fit_warn"] = msgs
         fwd = model.forward_model()
         row["lik"] = _err_mm(robot, learned_ik_baseline(fwd, target, model.robot_home).q, target)
-        ok = np.all(np.isfinite(np.column_stack([qb, xb])), axis=1)
-        gp = GPArm(qb[ok], xb[ok], seed=seed)
-        row["gp"] = _err_mm(robot, learned_ik_baseline(gp, target, model.robot_home).q, target)
+        row["gp"] = np.nan
+        if gp:
+            ok = np.all(np.isfinite(np.column_stack([qb, xb])), axis=1)
+            gpa = GPArm(qb[ok], xb[ok], seed=seed)
+            row["gp"] = _err_mm(robot, learned_ik_baseline(gpa, target, model.robot_home).q, target)
         urdf = rb.arm.ik_trajectory(target, model.robot_home, tol=1e-6)
         row["urdf"] = _err_mm(robot, urdf.q, target)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return row
+
+
+def _fit(work: Path, cols: list[str], rows: np.ndarray, cfg: Any, demos: Any,
+         row: dict[str, Any]) -> tuple[Any, np.ndarray, np.ndarray]:  # fmt: skip
+    """``fit`` on the babbling written as its CSV (the CLI's reading and fitting code);
+    the row gets the fit's time, lag, outliers, warnings."""
+    bab = work / "babble.csv"
+    write_csv(bab, cols, rows)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        qb, xb, table = tw.read_robot_babbling(bab, cfg.joints, drop_invalid=True)
+    kw: dict[str, Any] = {"babble_info": {"dropped": len(table.dropped)}}
+    if "times" in inspect.signature(tw.fit_model).parameters and hasattr(tw, "babbling_times"):
+        kw["times"] = tw.babbling_times(table)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught_fit:
+        warnings.simplefilter("always")
+        model = tw.fit_model(qb, xb, cfg, demos, progress=False, **kw)
+    row["t_fit_s"] = time.perf_counter() - t0
+    rec = model.summary.get("recording", {})
+    row["lag_ms"] = 1000 * rec["lag_s"] if "lag_s" in rec else np.nan
+    row["outliers"] = model.summary.get("babbling_outliers", {}).get("n", 0)
+    row["n_rows"] = int(qb.shape[0])
+    row["fit_warn"] = [str(w.message) for w in caught + caught_fit]
+    return model, qb, xb
 
 
 def _warned(msgs: list[str]) -> str:

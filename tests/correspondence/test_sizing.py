@@ -121,3 +121,42 @@ def test_rotation_turns_the_skill_about_its_centre() -> None:
     for bad in ([0, 0], [0, 0, float("nan")], [0, 0, 400], "z90", [True, 0, 0]):
         with pytest.raises(ConfigError, match="3 angles in degrees"):
             check_rotation(bad)
+
+
+def _dense_walk(n: int = 6000, step: float = 0.0015) -> np.ndarray:
+    """A continuous walk through the cube (a recording): consecutive samples ``step``
+    apart, its passes centimetres apart."""
+    rng = np.random.default_rng(3)
+    v = rng.normal(size=3)
+    p = np.zeros((n, 3))
+    for i in range(1, n):
+        v = 0.97 * v + 0.25 * rng.normal(size=3)
+        nxt = p[i - 1] + step * v / np.linalg.norm(v)
+        v = np.where(np.abs(nxt) > 0.1, -v, v)  # turn back at the cube's faces
+        p[i] = np.clip(nxt, -0.1, 0.1)
+    return p
+
+
+def test_fit_measures_a_recording_in_the_gap_between_its_passes() -> None:
+    """Issue 24: in the unit of one time step a dense walk's region ends a few
+    millimetres from each pass, so a demonstration between the passes is "outside" and
+    "fit" shrinks it for nothing; in the recording's unit it is inside at full size."""
+    walk = _dense_walk()
+    demo = _circle(0.05)
+    tol = 0.002
+    plain, _ = inside_fraction(demo, walk, tol)
+    rec, _ = inside_fraction(demo, walk, tol, recording=True)
+    assert plain < 0.9 and rec == 1.0
+    assert choose_size(demo, walk, HALF, size="fit", tol=tol) < 1.0
+    assert choose_size(demo, walk, HALF, size="fit", tol=tol, recording=True) == 1.0
+
+
+def test_the_message_of_a_fit_that_could_not_bring_the_skill_within_reach() -> None:
+    from lpalfd.correspondence.sizing import SkillSize
+
+    size = SkillSize("fit", 1.0, 1.2, 1.2, 1.0, 1.0, reach_before=0.64, reach_after=0.64)
+    msg = size.message()
+    assert "64% within reach" in msg and "[placement] centre" in msg
+    assert 'size = "fit"' not in msg  # it is "fit" already
+    arms = SkillSize("arms", 1.0, 1.2, 1.2, 0.9, 0.9)
+    assert 'size = "fit"' in arms.message()

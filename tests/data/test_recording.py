@@ -128,3 +128,23 @@ def test_floor_lifts_the_estimate_where_a_lag_biases_the_model() -> None:
     assert model.error_floor > 0
     assert model.fk_uncertainty(q[::10]).mean() >= 0.8 * truth
     assert model.params()["recording"] is True
+
+
+def test_even_rows_spread_a_lingering_recording_over_its_region() -> None:
+    """A recording that lingers in one corner (slow there, or passing it again and
+    again) weighs it in every mean; one row per visited cell is spread as a random
+    babbling of the same region would be (the workspace alignment's rows, issue 24)."""
+    from lpalfd.kinematics.learned import even_rows
+
+    rng = np.random.default_rng(0)
+    box = rng.uniform(0, 1, (3000, 4))
+    corner = rng.uniform(0, 0.2, (6000, 4))  # twice as many rows in 1/625 of the box
+    q = np.vstack([box, corner])
+    rows = even_rows(q)
+    assert np.all(np.diff(rows) > 0) and rows.max() < q.shape[0]
+    assert np.abs(q.mean(axis=0) - 0.5).max() > 0.25  # the raw mean is pulled to the corner
+    assert np.abs(q[rows].mean(axis=0) - 0.5).max() < 0.05
+    # on a random babbling: a row per cell of about 5 samples (4^4 here), the same spread
+    even = even_rows(box)
+    assert even.size == 4**4
+    assert np.abs(box[even].mean(axis=0) - 0.5).max() < 0.05

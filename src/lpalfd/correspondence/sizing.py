@@ -122,6 +122,16 @@ class SkillSize:
                 f"babbled; to teach it at full size, babble where it needs: {PLAN_ADVICE}, "
                 "then fit on every round)"
             )
+        elif self.mode == "fit" and (
+            self.inside_after < 0.999 or (self.reach_after is not None and self.reach_after < 0.999)
+        ):
+            # "fit" kept the full size: shrinking about the skill's centre brought no more
+            # of it within reach (the centre itself is at the edge of the babbled region)
+            line += (
+                " (shrinking it brings no more within reach: its centre is at the edge of "
+                f"the babbled region; babble around the demonstrations ({PLAN_ADVICE}), or "
+                "move it: [placement] centre = [x, y, z])"
+            )
         elif self.inside_after < 0.999 or (
             self.reach_after is not None and self.reach_after < 0.999
         ):
@@ -216,12 +226,14 @@ def rotation_about(centre: ArrayLike, degrees: Sequence[float]) -> AffineTransfo
 
 
 def inside_fraction(
-    points: ArrayLike, babbled: ArrayLike, tol: float
+    points: ArrayLike, babbled: ArrayLike, tol: float, *, recording: bool = False
 ) -> tuple[float, NDArray[np.bool_]]:
-    """Fraction of ``points`` inside the babbled region, and which (the coverage policy)."""
+    """Fraction of ``points`` inside the babbled region, and which (the coverage policy;
+    ``recording``: the babbling is a continuous recording, :func:`~lpalfd.correspondence.
+    coverage.babbling_spacing`)."""
     p = as_points(points, "points")
     b = as_points(babbled, "babbled", min_rows=2)
-    inside = distance_to_babbling(p, b) <= outside_limit(b, tol)
+    inside = distance_to_babbling(p, b) <= outside_limit(b, tol, recording=recording)
     return float(inside.mean()), inside
 
 
@@ -237,6 +249,7 @@ def choose_size(
     size: str | float = "fit",
     tol: float,
     reach: Reach | None = None,
+    recording: bool = False,
 ) -> float:
     """The factor (relative to the arms' size) a skill gets; see the module docstring.
 
@@ -257,6 +270,13 @@ def choose_size(
         it, ``"fit"`` also shrinks until every sample (of an even subsample) is within
         reach: inside the babbled region is not yet reachable at the region's edge (a
         walk on the Panda: 100 % inside, 29 % of the samples missed by more than 1 mm).
+    recording : bool
+        The babbling is a continuous recording: the region's unit is the gap between the
+        recording's passes, not one time step (:func:`~lpalfd.correspondence.coverage.
+        babbling_spacing`). In the unit of one 10 ms step a 100 Hz walk's region ended
+        a few millimetres from each pass: every shrunk size had fewer samples "inside"
+        than the full size had within reach, so "fit" kept a Panda skill 36 % out of
+        reach (issue 24).
     """
     size = check_size(size)
     scale = 1.0 / robot_to_teacher.scale()  # T_R^H's: robot metres per teacher metre
@@ -269,7 +289,7 @@ def choose_size(
     demos = as_points(demo_points, "demo_points")
     b = as_points(babbled_teacher, "babbled_teacher", min_rows=2)
     centre = demos.mean(axis=0)
-    spacing = babbling_spacing(b)
+    spacing = babbling_spacing(b, recording=recording)
     tree = cKDTree(b)
     sub = reach_subsample(demos.shape[0])
     best = (-1.0, 1.0)

@@ -238,6 +238,7 @@ class WorkspaceAlignment:
         tol: float,
         reach: Any = None,
         rotation: Any = None,
+        recording: bool = False,
     ) -> WorkspaceAlignment:
         """Give the skill its size and place (:mod:`lpalfd.correspondence.sizing`).
 
@@ -248,6 +249,8 @@ class WorkspaceAlignment:
         the skill within reach too, and the share within reach is reported.
         ``rotation`` (3 angles, degrees) turns the skill about its centre in the robot
         frame before it is sized (with ``centre``: the skill's frame on the robot).
+        ``recording``: the babbling is a continuous recording (the region's unit of
+        :func:`~lpalfd.correspondence.coverage.babbling_spacing`).
         """
         from lpalfd.correspondence.sizing import (
             SkillSize,
@@ -269,16 +272,24 @@ class WorkspaceAlignment:
             self.robot_to_teacher_ = self.teacher_to_robot_.inverse()
         before = self.teacher_to_robot_
         cloud = self.robot_to_teacher_(x)
-        inside_before, _ = inside_fraction(demos, cloud, tol)
+        inside_before, _ = inside_fraction(demos, cloud, tol, recording=recording)
         reach_t = None if reach is None else (lambda p: np.asarray(reach(before(p)), bool))
         factor = choose_size(
-            demos, cloud, self.robot_to_teacher_, size=size, tol=tol, reach=reach_t
+            demos,
+            cloud,
+            self.robot_to_teacher_,
+            size=size,
+            tol=tol,
+            reach=reach_t,
+            recording=recording,
         )
         inside_after = inside_before
         if factor != 1.0 or centre is not None or rotation is not None:
             self.teacher_to_robot_ = resize_alignment(before, demos, factor, centre)
             self.robot_to_teacher_ = self.teacher_to_robot_.inverse()
-            inside_after, _ = inside_fraction(demos, self.robot_to_teacher_(x), tol)
+            inside_after, _ = inside_fraction(
+                demos, self.robot_to_teacher_(x), tol, recording=recording
+            )
         reach_before = reach_after = None
         if reach is not None:
             sub = demos[reach_subsample(demos.shape[0])]

@@ -127,6 +127,7 @@ def align_and_correspond(
     outside_tol: float = defaults.OUTSIDE_TOLERANCE,
     reach: Any = None,
     rotation: Any = None,
+    recording: bool = False,
 ) -> tuple[WorkspaceAlignment, Correspondences]:
     """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
 
@@ -155,14 +156,23 @@ def align_and_correspond(
         within reach too (none: the paper's placement, by the babbled region only).
     rotation : 3 angles (degrees), optional
         Turns the skill about its centre in the robot frame (with ``centre``: its frame).
+    recording : bool
+        The babbling is a continuous recording (the placement's region unit,
+        :func:`~lpalfd.correspondence.coverage.babbling_spacing`).
     """
     alignment = WorkspaceAlignment(
         teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
     )  # type: ignore[arg-type]
-    alignment.fit(robot_q, robot_x, demo_points)
+    if recording:
+        from lpalfd.kinematics.learned import even_rows
+
+        rows = even_rows(robot_q)
+        alignment.fit(np.asarray(robot_q)[rows], np.asarray(robot_x)[rows], demo_points)
+    else:
+        alignment.fit(robot_q, robot_x, demo_points)
     alignment.place(
         robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
-        rotation=rotation,
+        rotation=rotation, recording=recording,
     )  # fmt: skip
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
     return alignment, corr

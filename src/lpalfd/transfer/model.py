@@ -663,6 +663,7 @@ def fit_transfer_model(
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
         size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
         reach=lambda p: forward.reachable(p, tol=REACH_TOL), rotation=st.rotation,
+        recording=t_rec is not None,
     )  # fmt: skip
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]

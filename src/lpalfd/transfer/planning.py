@@ -219,7 +219,7 @@ def plan_babbling(
     # of each demonstration inside it (the coverage policy of lpalfd.transfer.chain)
     tol = model.settings.outside_tolerance * t_plan.scale()
     inside = {
-        d.name: inside_fraction(t, model.workspace, tol)[0]
+        d.name: inside_fraction(t, model.workspace, tol, recording=forward.recording)[0]
         for d, t in zip(demos, targets, strict=True)
     }
     sources = []
