@@ -709,6 +709,29 @@ def even_rows(points: ArrayLike) -> NDArray[np.intp]:
     return np.sort(first).astype(np.intp)
 
 
+#: The estimate's floor is kept only when the blocked hold-out's mean squared error
+#: exceeds the random one's by this many standard errors of the difference.
+FLOOR_SIGNIFICANCE = 2.0
+
+
+def _floor(sq_blocked: FloatArray, sq_random: FloatArray) -> float:
+    """The error floor of a recording's model (m): ``sqrt(e_blocked^2 - e_random^2)``
+    from the squared errors of the two hold-outs, or 0 when that difference is within
+    :data:`FLOOR_SIGNIFICANCE` standard errors of 0.
+
+    Two means of a few hundred squared errors differ by chance: on a 10 Hz walk, whose
+    re-paired rows carry the cubic spline's error at every turn (2.8-3.5 mm RMS held
+    out against 1.7 mm of noise), the blocked and random hold-outs of an xArm7 came out
+    at 4.17 and 3.85 mm, a 1.6 mm floor on a skill the model put within 0.13 mm. A lag
+    that the local fits memorise (what the floor is for) raises the blocked error over
+    the whole hold-out, far beyond chance (52 vs 5.6 mm, 12 standard errors, on a
+    100 Hz walk of the Meka arm 30 ms behind, tests/data/test_recording.py)."""
+    nb, nr = max(sq_blocked.size, 1), max(sq_random.size, 1)
+    diff = float(np.mean(sq_blocked) - np.mean(sq_random))
+    se = float(np.sqrt(np.var(sq_blocked) / nb + np.var(sq_random) / nr))
+    return float(np.sqrt(diff)) if diff > FLOOR_SIGNIFICANCE * se else 0.0
+
+
 def learn_forward_model(
     q: ArrayLike,
     x: ArrayLike,
@@ -768,7 +791,8 @@ def learn_forward_model(
         memorise a lag and the random hold-out rewards them for it). The chosen model
         gets ``recording=True`` and an ``error_floor``: the part of its blocked hold-out
         error that a random hold-out of the same size does not see,
-        ``sqrt(max(e_blocked^2 - e_random^2, 0))``, added to its own uncertainty.
+        ``sqrt(max(e_blocked^2 - e_random^2, 0))``, added to its own uncertainty when
+        the difference is beyond chance (:func:`_floor`).
     **kw
         Other :class:`BabbledArm` parameters (``home``, ``ridge``, ``kernel``, ``min_tol``).
     """
@@ -823,15 +847,14 @@ def learn_forward_model(
         kw = kw | {"recording": True}
         if test.size >= 20:
             # the floor: what blocks of time reveal that random samples do not
-            if not np.isfinite(best):
-                fit = BabbledArm(qa[train], xa[train], k=chosen[1], degree=degree,
-                                 basis=chosen[0], local=chosen[2], **kw)  # fmt: skip
-                best = float(np.mean(np.sum((fit.fk(qa[test]) - xa[test]) ** 2, axis=1)))
+            fit = BabbledArm(qa[train], xa[train], k=chosen[1], degree=degree,
+                             basis=chosen[0], local=chosen[2], **kw)  # fmt: skip
+            sq_b = np.sum((fit.fk(qa[test]) - xa[test]) ** 2, axis=1)
             r_test, r_train = perm[: test.size], perm[test.size :]
             fit = BabbledArm(qa[r_train], xa[r_train], k=chosen[1], degree=degree,
                              basis=chosen[0], local=chosen[2], **kw)  # fmt: skip
-            e_rand = float(np.mean(np.sum((fit.fk(qa[r_test]) - xa[r_test]) ** 2, axis=1)))
-            kw["error_floor"] = float(np.sqrt(max(best - e_rand, 0.0)))
+            sq_r = np.sum((fit.fk(qa[r_test]) - xa[r_test]) ** 2, axis=1)
+            kw["error_floor"] = _floor(sq_b, sq_r)
     return BabbledArm(
         qa, xa, joint_names=joint_names, name=name, k=chosen[1], degree=degree,
         basis=chosen[0], local=chosen[2], **kw,
