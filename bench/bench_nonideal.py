@@ -533,12 +533,30 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--droop", type=float, default=0.003, help="mean tip droop (m)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="N = 2000 (a few minutes)")
+    p.add_argument(
+        "--seconds",
+        type=float,
+        default=None,
+        help="walks: the recording's length (s; default from N, see the cases)",
+    )
+    p.add_argument("--speed", type=float, default=1.0, help="walks: joint speed factor")
+    p.add_argument("--every", type=int, default=1, help="walks: keep every k-th sample")
+    p.add_argument(
+        "--plan",
+        type=int,
+        default=0,
+        metavar="M",
+        help="a second round of M planned postures recorded as a tour",
+    )
+    p.add_argument("--no-gp", action="store_true", help="skip the GP peer")  # fmt: skip
     args = p.parse_args(argv)
     n = 2000 if args.quick else args.n
     rows = []
+    walk = {"seconds": args.seconds, "speed": args.speed, "every": args.every,
+            "plan": args.plan, "gp": not args.no_gp}  # fmt: skip
     for arm in args.arms:
         for case in args.cases:
-            r = run(arm, case, n, noise=args.noise, droop=args.droop, seed=args.seed)
+            r = run(arm, case, n, noise=args.noise, droop=args.droop, seed=args.seed, **walk)
             rows.append(r)
             print(f"  [{arm} {case}: fit {r['t_fit_s']:.1f} s]", file=sys.stderr, flush=True)
     print(f"N = {n}, noise {args.noise * 1000:.1f} mm, seed {args.seed}; errors in mm through "

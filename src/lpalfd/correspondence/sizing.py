@@ -19,7 +19,9 @@ the babbled region is near where the robot was; at the region's edge that is not
 within reach (a walk on the Panda: every sample inside, 29 % of them missed by more than
 1 mm), so with a reach check (``reach``: IK on the forward model learned from the
 babbling, :meth:`lpalfd.kinematics.learned.BabbledArm.reachable`) ``"fit"`` shrinks
-until every sample is within reach too, once 99 % are inside. ``size="arms"`` is the paper's
+until every sample is within reach too, once 99 % are inside. For a recording (a
+continuous motion) "inside" is in the gap between the recording's passes, not one time
+step (``recording``). ``size="arms"`` is the paper's
 size (``T_aux``'s), ``"human"`` the demonstration's metric size, a number a given scale
 (robot metres per teacher metre); ``centre`` puts the demonstrations' centre at a point
 of the robot frame.
