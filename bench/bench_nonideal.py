@@ -476,6 +476,7 @@ def _fit(work: Path, cols: list[str], rows: np.ndarray, cfg: Any, demos: Any,
     rec = model.summary.get("recording", {})
     row["lag_ms"] = 1000 * rec["lag_s"] if "lag_s" in rec else np.nan
     row["outliers"] = model.summary.get("babbling_outliers", {}).get("n", 0)
+    row["out_turns"] = model.summary.get("babbling_outliers", {}).get("at_sharp_turns")
     row["n_rows"] = int(qb.shape[0])
     row["fit_warn"] = [str(w.message) for w in caught + caught_fit]
     return model, qb, xb
@@ -519,6 +520,11 @@ def print_rows(rows: list[dict[str, Any]]) -> None:
             f"{'!' if miss_r else ' '}{r['roll']:7.3f} | {r['lik']:7.3f} {r['gp']:7.3f} "
             f"{r['urdf']:7.2f} | {lag} {w_l:>3s} {w_r:>3s} | {r['t_fit_s']:5.1f}"
         )
+    turns = [f"{r['arm']} {r['case']} {r['out_turns']} of {r['outliers']}" for r in rows
+             if r["outliers"] and r.get("out_turns") is not None]  # fmt: skip
+    if turns:
+        print("outliers of recordings within a sample of the joints' sharpest turns: "
+              + ", ".join(turns))  # fmt: skip
     print("robots: " + "; ".join(sorted({f"{r['arm']} droop {r['droop_mm']:.1f} mm, "
                                          f"calibration {r['calib_mm']:.1f} mm"
                                          for r in rows})))  # fmt: skip

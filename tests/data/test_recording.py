@@ -148,3 +148,19 @@ def test_even_rows_spread_a_lingering_recording_over_its_region() -> None:
     even = even_rows(box)
     assert even.size == 4**4
     assert np.abs(box[even].mean(axis=0) - 0.5).max() < 0.05
+
+
+def test_sharp_turns_are_where_the_joints_reverse_within_a_sample() -> None:
+    from lpalfd.data.recording import sharp_turns
+
+    t = np.arange(0, 60, 0.1)  # 10 Hz
+    rng = np.random.default_rng(0)
+    smooth = np.sin(0.3 * t) + 1e-4 * rng.normal(size=t.size)  # encoder noise
+    tri = (2 / np.pi) * np.arcsin(np.sin(0.5 * t))  # reverses instantly every 2 pi s
+    q = np.column_stack([smooth, tri])
+    mask = sharp_turns(t, q, share=0.02)
+    kinks = np.pi / 0.5 * (np.arange(10) + 0.5)  # the triangle's turn-arounds
+    kinks = kinks[kinks < t[-1]]
+    near = np.min(np.abs(t[:, None] - kinks[None, :]), axis=1) <= 0.2 + 1e-9  # 2 samples
+    assert mask.sum() <= 3 * 0.02 * t.size + 3
+    assert near[mask].all() and mask[np.argmin(np.abs(t - kinks[0]))]  # at the turns, each

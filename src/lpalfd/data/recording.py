@@ -33,6 +33,7 @@ __all__ = [
     "estimate_lag",
     "recording_coverage",
     "repair",
+    "sharp_turns",
     "time_blocks",
 ]
 
@@ -358,6 +359,34 @@ def _estimate_lag(
         notes=notes,
         raw_lag_s=best,
     )
+
+
+#: The share of a recording's rows :func:`sharp_turns` calls its sharpest turns.
+SHARP_SHARE = 0.01
+
+
+def sharp_turns(t: ArrayLike, q: ArrayLike, share: float = SHARP_SHARE) -> NDArray[np.bool_]:
+    """Rows within one sample of the recording's sharpest turns of the joints.
+
+    The joints' acceleration (second divided difference, each joint in its recorded
+    range) at every inner row; the top ``share`` of rows and their neighbours. There
+    the re-pairing's spline interpolates worst: a joint that reverses within one
+    sampling period (a 10 Hz recording of a fast turn) is off by centimetres at the
+    tip a few milliseconds away, which the outlier check then finds.
+    """
+    ta = np.asarray(t, float)
+    qa = np.asarray(q, float)
+    out = np.zeros(ta.size, bool)
+    if ta.size < 5:
+        return out
+    span = np.ptp(qa, axis=0)
+    qs = qa / np.where(span > 0, span, 1.0)
+    v = np.diff(qs, axis=0) / np.diff(ta)[:, None]
+    acc = np.linalg.norm(np.diff(v, axis=0), axis=1) / ((ta[2:] - ta[:-2]) / 2)
+    top = np.flatnonzero(acc >= np.quantile(acc, 1.0 - float(share))) + 1
+    for d in (-1, 0, 1):
+        out[np.clip(top + d, 0, ta.size - 1)] = True
+    return out
 
 
 def recording_coverage(q: ArrayLike, samples_per_cell: float = 5.0) -> dict[str, Any]:

@@ -462,15 +462,30 @@ def _drop_outliers(
     keep = np.ones(q.shape[0], bool)
     keep[bad] = False
     shown = ", ".join(str(int(i)) for i in bad[:10]) + (", ..." if bad.size > 10 else "")
+    turns = 0
+    where = ""
+    if times is not None:
+        from lpalfd.data.recording import SHARP_SHARE, sharp_turns
+
+        # a recording: jumps of the tracker, or the re-pairing's error where the joints
+        # reverse within a sample (not the measurement's fault; dropped all the same)
+        turns = int(np.count_nonzero(sharp_turns(times, q)[bad]))
+        if turns:
+            where = (
+                f"; {turns} of them within a sample of the joints' sharpest "
+                f"{SHARP_SHARE:.0%} of turns, where re-pairing interpolates worst"
+            )
     warnings.warn(
         f"{bad.size} of {q.shape[0]} babbling samples are gross outliers (measured position "
         f"more than {cutoff * 1000:.1f} mm from the forward model of the others; rows "
         f"{shown}, counted from 0 among the rows read"
-        f"{' in time order' if times is not None else ''}): dropped",
+        f"{' in time order' if times is not None else ''}{where}): dropped",
         LpalfdWarning,
         stacklevel=3,
     )
     info = {"n": int(bad.size), "rows": bad[:200].tolist(), "cutoff_m": cutoff}
+    if times is not None:
+        info["at_sharp_turns"] = turns
     t_out = None if times is None else times[keep]
     return q[keep], x[keep], t_out, info
 
