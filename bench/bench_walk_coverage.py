@@ -17,6 +17,55 @@ box's reach at full size (IK on the learned model), ``LPA``, ``+ref`` (refined) 
 ``est``imate, ``L-IK`` (IK on the learned forward model), mm through the non-ideal robot;
 ``W`` the refined transfer's warnings as in bench_nonideal (``c``: the coverage note).
 
+Measured (shared 2-core machine, 5-8 min a run). Before (lpalfd at 0150316: the skill's
+"fit" size measured a recording in one time step, the workspace alignment fitted on every
+row)::
+
+    panda, 20 ms lag, noise 1 mm, seed 0; mm through the non-ideal robot
+    walk         rows  cov   lag size reach |    LPA   +ref    est   L-IK | W
+    -------------------------------------------------------------------------
+    50s          4977  45%  19.9 0.50   84% |  15.24  0.218  1.288  0.255 | -
+    100s         9951  52%  20.0 1.00   75% |  17.90  1.545  1.647  1.452 | r
+    200s        19900  61%  20.0 1.00   64% |  44.31  1.945  1.945  1.934 | r
+    500s        49748  68%  20.0 1.00  100% |  25.95  0.074  0.057  0.079 | -
+    200s@10Hz    1991  97%  20.0 1.00   67% |  11.22  1.956  2.023  1.969 | r
+    500s@10Hz    4977  99%  19.8 1.00  100% |   3.16  0.449  0.379  0.366 | -
+    200s,2x     19900  84%  20.0 0.50   83% |  11.76  0.403  0.381  0.449 | r
+    200s,0.5x   19900  38%  20.1 0.82  100% |  66.72  0.113  0.284  0.118 | -
+    200s+plan   37674  19%  20.0 1.00  100% |  38.73  0.042  0.038  0.036 | c  (tour 178 s)
+
+After (the ``walk`` branch: "fit" in the recording's region unit, the alignment on one
+row per visited joint cell, the floor kept only beyond chance)::
+
+    panda, 20 ms lag, noise 1 mm, seed 0; mm through the non-ideal robot
+    walk         rows  cov   lag size reach |    LPA   +ref    est   L-IK | W
+    -------------------------------------------------------------------------
+    50s          4977  45%  19.9 0.82   96% |  53.10  0.304  1.302  0.312 | -
+    100s         9951  52%  20.0 0.86   94% |  33.82  0.147  0.152  0.142 | -
+    200s        19900  61%  20.0 0.71   97% |  34.32  0.112  0.141  0.130 | -
+    500s        49748  68%  20.0 1.00  100% |  14.55  0.066  0.056  0.078 | -
+    200s@10Hz    1991  97%  20.0 0.86   96% |   3.31  0.399  0.560  0.296 | -
+    500s@10Hz    4977  99%  19.8 1.00  100% |   2.28  0.437  0.376  0.359 | -
+    200s,2x     19900  84%  20.0 1.00  100% |  13.92  0.084  0.094  0.117 | -
+    200s,0.5x   19900  38%  20.1 1.00  100% |  78.71  0.113  0.108  0.112 | -
+    200s+plan   36940  28%  20.2 1.00  100% |  18.38  0.038  0.033  0.039 | c  (tour 170 s)
+
+What it says. Before, the error followed the skill's reach, not the data's density:
+where "fit" left 64-83 % of the letter within the babbled box's reach the robot missed
+by 0.4-2 mm (``r``: "not reachable within the babbled joint ranges", with the estimated
+miss, and the estimate matched the truth), elsewhere 0.1-0.3 mm, with no order in the
+length, rate or speed. The cause: the walk's centroid (where the rough alignment puts
+the skill's centre) lies where the walk lingered, 2.4 cm from a random babbling's for
+the 200 s walk, so a third of the letter left the box's reach, and with the centre
+itself at the edge shrinking about it brought less in, not more (64 % within reach at
+full size, 53 % at half). A user could be told (the ``r`` warning) and
+helped by a longer recording (500 s) or one planned round (``lpalfd plan-babbling``,
+300 postures, a 3 min tour: 0.04 mm). After, every row is within 0.44 mm and the
+longer, faster or planned ones within 0.04-0.11 mm; the 10 Hz recordings stay at
+0.4 mm (the re-pairing's spline between samples 100 ms apart). Left: the planned round
+widens the joint box to the URDF's limits, so "the recording visits 19-28 % of the
+joint box" (``c``) fires on it although the second round covers what the skill needs.
+
 Usage::
 
     python bench/bench_walk_coverage.py                 # every row, ~10 min
