@@ -138,14 +138,45 @@ What changed: with the lag re-paired the 100 Hz walks go from 16-27 mm (estimate
 0.4-0.5x the truth, no warning on two arms) to 0.5-2.6 mm, the 10 Hz walks from 1.7-4.0
 to 0.1-0.5 mm, better than the GP peer everywhere (which sees the lag); 1 % outliers
 no longer move the refined error (all 50 found); the lag-free walks lose their
-"outside the babbled region" warning. Left: on walks the estimate is conservative (the
-floor measures the model between the walk's passes: up to 12x the truth on the 10 Hz
-xArm7); the Panda's walks stay at 2.6-3.6 mm even lag-free (its box, clipped by the
-joint limits, is covered thinly: learned IK and GP do no better); LPA alone is poor on
-walks (13-70 mm) and the refinement, kept near its postures, reports samples "not
-reachable" (``r``) where IK on the learned model gets 0.05-0.15 mm; the 3-7 "outliers"
-of the 10 Hz walks are re-pairing errors at the triangle waves' instant turn-arounds (a
-real arm decelerates).
+"outside the babbled region" warning.
+
+Then (the ``walk`` branch, same command): the skill's "fit" size measures a recording in
+the gap between its passes, the workspace alignment of a recording is fitted on one row
+per visited joint cell (``kinematics.learned.even_rows``: the Panda walk's centroid, where
+the skill is put, lay 2.4 cm from a random babbling's and a third of the letter beyond
+the babbled box's reach; ``bench/bench_walk_coverage.py``), the estimate's floor is kept
+only beyond two standard errors of chance, and outliers at the joints' sharpest turns are
+counted::
+
+    N = 5000, noise 1.0 mm, seed 0; errors in mm through the non-ideal robot
+    arm    case       out |     LPA     est  |    +ref     est     roll |    L-IK      GP    URDF |   lag W-L W-R | fit s
+    ---------------------------------------------------------------------------------------------------------------------
+    panda  rand         0 |    4.66    4.54  |   0.218   0.174!   0.221 |   0.259   0.268    9.13 |     -   -   - |   7.3
+    panda  rand+out    50 |    3.31    3.24  |   0.223   0.177!   0.225 |   0.264   1.388    9.12 |     -   -   - |   7.3
+    panda  walk100      0 |   34.32   34.29  |   0.112   0.141    0.112 |   0.130   2.745    9.24 |  20.0   W   - |  22.2
+    panda  walk10       3 |    2.28    2.50  |   0.437   0.376    0.441 |   0.359   2.592    9.12 |  19.8   -   - |   9.2
+    panda  walk100/0    0 |   24.42   24.39  |   0.115   0.144    0.115 |   0.132   0.221    9.24 |   0.0   W   - |  21.5
+    ur5    rand         0 |    7.83    7.82  |   0.132   0.144    0.140 |   0.147   0.150   14.53 |     -   -   - |   5.5
+    ur5    rand+out    50 |    5.58    5.56  |   0.135   0.142    0.149 |   0.153   1.160   14.54 |     -   -   - |   6.9
+    ur5    walk100      0 |   32.32   32.33  |   0.051   0.072    0.052 |   0.054   3.935   14.48 |  20.0   W   - |  26.0
+    ur5    walk10       7 |    3.56    3.40  |   0.448   0.385    0.451 |   0.414   2.489   14.55 |  19.9   -   - |   6.4
+    ur5    walk100/0    0 |   27.28   27.29  |   0.054   0.071    0.054 |   0.059   0.145   14.48 |   0.0   W   - |  27.5
+    xarm7  rand         0 |    6.46    6.48  |   0.088   0.111    0.090 |   0.064   0.167    6.73 |     -   -   - |   4.4
+    xarm7  rand+out    50 |    9.26    9.21  |   0.095   0.114    0.097 |   0.063   0.463    6.73 |     -   -   - |   5.3
+    xarm7  walk100      0 |   77.45   77.46  |   0.090   0.100    0.090 |   0.050   1.998    6.81 |  20.0   W   - |  21.7
+    xarm7  walk10       4 |    8.33    8.32  |   0.125   0.270    0.126 |   0.132   1.046    6.74 |  19.8   -   - |   8.3
+    xarm7  walk100/0    0 |   49.33   49.34  |   0.069   0.083    0.069 |   0.047   0.097    6.81 |   0.0   W   - |  15.4
+    outliers of recordings within a sample of the joints' sharpest turns: panda walk10 3 of 3, ur5 walk10 3 of 7, xarm7 walk10 3 of 4
+    robots: panda droop 3.0 mm, calibration 9.5 mm; ur5 droop 3.0 mm, calibration 13.2 mm; xarm7 droop 3.0 mm, calibration 7.7 mm
+
+The 100 Hz walks 0.05-0.11 mm (the Panda's 2.64 -> 0.11), lag-free 0.05-0.12, the
+10 Hz ones 0.13-0.45; the estimates 0.86-2.2x the truth on walks (the 10 Hz xArm7 12x ->
+2.2x, 0.27 for 0.125 mm), never below 0.8x. Left: LPA alone is poor on walks (24-77 mm;
+warned, ``W``) and the refinement does the work; the 10 Hz walks' 3-7 "outliers" are
+mostly re-pairing errors where the benchmark's triangle waves turn back within a sample
+(a real arm decelerates; 3 of each lie at the sharpest 1 % of turns, and the warning
+says so); the rand rows' refined estimate is 0.80x on the Panda (0.174 for 0.218 mm,
+within 0.3 mm).
 
 Usage::
 
