@@ -140,8 +140,9 @@ to 0.1-0.5 mm, better than the GP peer everywhere (which sees the lag); 1 % outl
 no longer move the refined error (all 50 found); the lag-free walks lose their
 "outside the babbled region" warning.
 
-Then (the ``walk`` branch, same command): the skill's "fit" size measures a recording in
-the gap between its passes, the workspace alignment of a recording is fitted on one row
+Then (the ``walk`` branch, same command; the walk rows re-run after the "fit" size went
+back to the one-step unit for the Franka bag: identical): the workspace alignment of a
+recording is fitted on one row
 per visited joint cell (``kinematics.learned.even_rows``: the Panda walk's centroid, where
 the skill is put, lay 2.4 cm from a random babbling's and a third of the letter beyond
 the babbled box's reach; ``bench/bench_walk_coverage.py``), the estimate's floor is kept

@@ -34,8 +34,9 @@ row)::
     200s,0.5x   19900  38%  20.1 0.82  100% |  66.72  0.113  0.284  0.118 | -
     200s+plan   37674  19%  20.0 1.00  100% |  38.73  0.042  0.038  0.036 | c  (tour 178 s)
 
-After (the ``walk`` branch: "fit" in the recording's region unit, the alignment on one
-row per visited joint cell, the floor kept only beyond chance)::
+After (the ``walk`` branch: the workspace alignment on one row per visited joint cell,
+the floor kept only beyond chance; measured while "fit" sized in the recording's region
+unit, since reverted for the Franka bag: the 200 s row re-run after it, unchanged)::
 
     panda, 20 ms lag, noise 1 mm, seed 0; mm through the non-ideal robot
     walk         rows  cov   lag size reach |    LPA   +ref    est   L-IK | W

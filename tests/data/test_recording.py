@@ -164,3 +164,10 @@ def test_sharp_turns_are_where_the_joints_reverse_within_a_sample() -> None:
     near = np.min(np.abs(t[:, None] - kinks[None, :]), axis=1) <= 0.2 + 1e-9  # 2 samples
     assert mask.sum() <= 3 * 0.02 * t.size + 3
     assert near[mask].all() and mask[np.argmin(np.abs(t - kinks[0]))]  # at the turns, each
+
+
+def test_even_rows_keep_every_row_of_a_recording_too_small_for_its_grid() -> None:
+    from lpalfd.kinematics.learned import even_rows
+
+    q = np.random.default_rng(1).uniform(0, 1, (1454, 7))  # the Franka bag's size
+    np.testing.assert_array_equal(even_rows(q), np.arange(1454))

@@ -19,9 +19,9 @@ the babbled region is near where the robot was; at the region's edge that is not
 within reach (a walk on the Panda: every sample inside, 29 % of them missed by more than
 1 mm), so with a reach check (``reach``: IK on the forward model learned from the
 babbling, :meth:`lpalfd.kinematics.learned.BabbledArm.reachable`) ``"fit"`` shrinks
-until every sample is within reach too, once 99 % are inside. For a recording (a
-continuous motion) "inside" is in the gap between the recording's passes, not one time
-step (``recording``). ``size="arms"`` is the paper's
+until every sample is within reach too, once 99 % are inside. ``recording``: "inside"
+in the gap between a recording's passes, not one time step (not used by ``fit`` yet:
+see :func:`lpalfd.transfer.chain.align_and_correspond`). ``size="arms"`` is the paper's
 size (``T_aux``'s), ``"human"`` the demonstration's metric size, a number a given scale
 (robot metres per teacher metre); ``centre`` puts the demonstrations' centre at a point
 of the robot frame.
@@ -275,10 +275,8 @@ def choose_size(
     recording : bool
         The babbling is a continuous recording: the region's unit is the gap between the
         recording's passes, not one time step (:func:`~lpalfd.correspondence.coverage.
-        babbling_spacing`). In the unit of one 10 ms step a 100 Hz walk's region ended
-        a few millimetres from each pass: every shrunk size had fewer samples "inside"
-        than the full size had within reach, so "fit" kept a Panda skill 36 % out of
-        reach (issue 24).
+        babbling_spacing`); in one 10 ms step a 100 Hz walk's region ends a few
+        millimetres from each pass.
     """
     size = check_size(size)
     scale = 1.0 / robot_to_teacher.scale()  # T_R^H's: robot metres per teacher metre

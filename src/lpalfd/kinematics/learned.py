@@ -691,19 +691,28 @@ def volume_gap(points: ArrayLike, *, n_probes: int = 2000) -> float:
     return float(np.median(cKDTree(p).query(probes)[0]))
 
 
+#: :func:`even_rows` thins only on a grid of at least this many cells a joint.
+EVEN_MIN_CELLS = 4
+
+
 def even_rows(points: ArrayLike) -> NDArray[np.intp]:
     """One row per grid cell the samples visit (cells of about 5 samples each, as
     :func:`volume_gap`): the first in each, in row order.
 
     A recording's density follows its motion (a walk lingers where it turns and passes
     some places more often than others); these rows are spread over the region it
-    covered as a random babbling of the same region would be.
+    covered as a random babbling of the same region would be. Every row when the grid
+    would have fewer than :data:`EVEN_MIN_CELLS` cells a joint (too few rows for their
+    joints: the 1,454 rows of the 7-joint Franka bag make 2 a joint, and one row per
+    visited half-box cell left about 15 rows for the workspace alignment).
     """
     p = as_float_array(points, "points", ndim=2, min_rows=2)
     m, d = p.shape
     lo, hi = p.min(axis=0), p.max(axis=0)
     span = np.where(hi > lo, hi - lo, 1.0)
     c = max(int(np.floor((m / _SAMPLES_PER_CELL) ** (1.0 / d))), 1)
+    if c < EVEN_MIN_CELLS:
+        return np.arange(m, dtype=np.intp)
     cells = np.minimum(((p - lo) / span * c).astype(np.int64), c - 1)
     _, first = np.unique(cells, axis=0, return_index=True)
     return np.sort(first).astype(np.intp)

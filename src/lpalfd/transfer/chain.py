@@ -157,8 +157,13 @@ def align_and_correspond(
     rotation : 3 angles (degrees), optional
         Turns the skill about its centre in the robot frame (with ``centre``: its frame).
     recording : bool
-        The babbling is a continuous recording (the placement's region unit,
-        :func:`~lpalfd.correspondence.coverage.babbling_spacing`).
+        The babbling is a continuous recording: the workspace alignment is fitted on
+        rows spread over the region it covers (:func:`~lpalfd.kinematics.learned.
+        even_rows`). The skill's size is still chosen in the unit of one time step (not
+        :meth:`WorkspaceAlignment.place`'s ``recording``): in the recording's unit the
+        Franka bag's demonstration, 55 % inside at full size, was shrunk 2x, which left
+        the teacher 211 of 1,455 correspondences and a held-out error of 87 mm (1.27 mm
+        at full size).
     """
     alignment = WorkspaceAlignment(
         teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
@@ -172,7 +177,7 @@ def align_and_correspond(
         alignment.fit(robot_q, robot_x, demo_points)
     alignment.place(
         robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
-        rotation=rotation, recording=recording,
+        rotation=rotation,
     )  # fmt: skip
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
     return alignment, corr

@@ -443,6 +443,12 @@ def robot_q_clip(q: FloatArray, babbled: FloatArray) -> FloatArray:
     return np.clip(q, babbled.min(axis=0), babbled.max(axis=0))
 
 
+#: A recording's blocked hold-out is drawn again (another seed) up to this many times
+#: until its blocks hold at least :data:`HOLDOUT_MIN_TEST` correspondences.
+HOLDOUT_DRAWS = 10
+HOLDOUT_MIN_TEST = 20
+
+
 def need_min_rows(n_joints: int) -> int:
     """Rows below which the babbling is too small for the outlier check's local fits."""
     return max(2 * 20, 10 * (n_joints + 1))
@@ -726,17 +732,34 @@ def fit_transfer_model(
         test, train = perm[:n_test], perm[n_test:]
         seen = np.ones(q.shape[0], bool)  # babbling rows the held-out forward model sees
         seen[rows[test]] = False
+        split = "random"
         if t_rec is not None:
+            split = "time blocks"
             # a recording: blocks of time, the guard bands seen by neither side
             from lpalfd.kinematics.learned import holdout_blocks
 
-            b_test, b_train = holdout_blocks(t_rec, st.holdout, random_state=st.seed)
-            in_test = np.isin(rows, b_test)
-            test = np.flatnonzero(in_test)
-            train = np.flatnonzero(np.isin(rows, b_train))
-            n_test = int(test.size)
-            seen[:] = False
-            seen[b_train] = True
+            # the blocks must hold correspondences (babbled rows the teacher reaches): a
+            # slow recording of which the teacher reaches a part (the Franka bag: 566 of
+            # 1,454 rows) can have none in its first draw of blocks; drawn again then
+            best_draw: tuple[int, Any, Any] = (-1, None, None)
+            for attempt in range(HOLDOUT_DRAWS):
+                b_test, b_train = holdout_blocks(
+                    t_rec, st.holdout, random_state=int(st.seed or 0) + attempt
+                )
+                k = int(np.count_nonzero(np.isin(rows, b_test)))
+                if k > best_draw[0]:
+                    best_draw = (k, b_test, b_train)
+                if k >= min(HOLDOUT_MIN_TEST, n_test):
+                    break
+            k, b_test, b_train = best_draw
+            if k > 0:
+                test = np.flatnonzero(np.isin(rows, b_test))
+                train = np.flatnonzero(np.isin(rows, b_train))
+                n_test = int(test.size)
+                seen[:] = False
+                seen[b_train] = True
+            else:  # no block of any draw holds a correspondence: random samples
+                split = "random (no correspondence in the blocks of time)"
         # the held-out error's forward model never saw the held-out samples (issue 25:
         # one trained on all the babbling recalls their measured positions)
         forward_ho = BabbledArm(q[seen], x[seen], **forward.params())
@@ -759,7 +782,7 @@ def fit_transfer_model(
             "ee_p95_m": float(np.percentile(err, 95)),
             "joint_rmse_rad": float(np.sqrt(np.mean(jerr**2))),
             "refit_on_all": bool(st.refit),
-            "split": "time blocks" if t_rec is not None else "random",
+            "split": split,
         }
         bar.update()
     if lpa is None or st.refit:
