@@ -138,14 +138,46 @@ What changed: with the lag re-paired the 100 Hz walks go from 16-27 mm (estimate
 0.4-0.5x the truth, no warning on two arms) to 0.5-2.6 mm, the 10 Hz walks from 1.7-4.0
 to 0.1-0.5 mm, better than the GP peer everywhere (which sees the lag); 1 % outliers
 no longer move the refined error (all 50 found); the lag-free walks lose their
-"outside the babbled region" warning. Left: on walks the estimate is conservative (the
-floor measures the model between the walk's passes: up to 12x the truth on the 10 Hz
-xArm7); the Panda's walks stay at 2.6-3.6 mm even lag-free (its box, clipped by the
-joint limits, is covered thinly: learned IK and GP do no better); LPA alone is poor on
-walks (13-70 mm) and the refinement, kept near its postures, reports samples "not
-reachable" (``r``) where IK on the learned model gets 0.05-0.15 mm; the 3-7 "outliers"
-of the 10 Hz walks are re-pairing errors at the triangle waves' instant turn-arounds (a
-real arm decelerates).
+"outside the babbled region" warning.
+
+Then (the ``walk`` branch, same command; the walk rows re-run after the "fit" size went
+back to the one-step unit for the Franka bag: identical): the workspace alignment of a
+recording is fitted on one row
+per visited joint cell (``kinematics.learned.even_rows``: the Panda walk's centroid, where
+the skill is put, lay 2.4 cm from a random babbling's and a third of the letter beyond
+the babbled box's reach; ``bench/bench_walk_coverage.py``), the estimate's floor is kept
+only beyond two standard errors of chance, and outliers at the joints' sharpest turns are
+counted::
+
+    N = 5000, noise 1.0 mm, seed 0; errors in mm through the non-ideal robot
+    arm    case       out |     LPA     est  |    +ref     est     roll |    L-IK      GP    URDF |   lag W-L W-R | fit s
+    ---------------------------------------------------------------------------------------------------------------------
+    panda  rand         0 |    4.66    4.54  |   0.218   0.174!   0.221 |   0.259   0.268    9.13 |     -   -   - |   7.3
+    panda  rand+out    50 |    3.31    3.24  |   0.223   0.177!   0.225 |   0.264   1.388    9.12 |     -   -   - |   7.3
+    panda  walk100      0 |   34.32   34.29  |   0.112   0.141    0.112 |   0.130   2.745    9.24 |  20.0   W   - |  22.2
+    panda  walk10       3 |    2.28    2.50  |   0.437   0.376    0.441 |   0.359   2.592    9.12 |  19.8   -   - |   9.2
+    panda  walk100/0    0 |   24.42   24.39  |   0.115   0.144    0.115 |   0.132   0.221    9.24 |   0.0   W   - |  21.5
+    ur5    rand         0 |    7.83    7.82  |   0.132   0.144    0.140 |   0.147   0.150   14.53 |     -   -   - |   5.5
+    ur5    rand+out    50 |    5.58    5.56  |   0.135   0.142    0.149 |   0.153   1.160   14.54 |     -   -   - |   6.9
+    ur5    walk100      0 |   32.32   32.33  |   0.051   0.072    0.052 |   0.054   3.935   14.48 |  20.0   W   - |  26.0
+    ur5    walk10       7 |    3.56    3.40  |   0.448   0.385    0.451 |   0.414   2.489   14.55 |  19.9   -   - |   6.4
+    ur5    walk100/0    0 |   27.28   27.29  |   0.054   0.071    0.054 |   0.059   0.145   14.48 |   0.0   W   - |  27.5
+    xarm7  rand         0 |    6.46    6.48  |   0.088   0.111    0.090 |   0.064   0.167    6.73 |     -   -   - |   4.4
+    xarm7  rand+out    50 |    9.26    9.21  |   0.095   0.114    0.097 |   0.063   0.463    6.73 |     -   -   - |   5.3
+    xarm7  walk100      0 |   77.45   77.46  |   0.090   0.100    0.090 |   0.050   1.998    6.81 |  20.0   W   - |  21.7
+    xarm7  walk10       4 |    8.33    8.32  |   0.125   0.270    0.126 |   0.132   1.046    6.74 |  19.8   -   - |   8.3
+    xarm7  walk100/0    0 |   49.33   49.34  |   0.069   0.083    0.069 |   0.047   0.097    6.81 |   0.0   W   - |  15.4
+    outliers of recordings within a sample of the joints' sharpest turns: panda walk10 3 of 3, ur5 walk10 3 of 7, xarm7 walk10 3 of 4
+    robots: panda droop 3.0 mm, calibration 9.5 mm; ur5 droop 3.0 mm, calibration 13.2 mm; xarm7 droop 3.0 mm, calibration 7.7 mm
+
+The 100 Hz walks 0.05-0.11 mm (the Panda's 2.64 -> 0.11), lag-free 0.05-0.12, the
+10 Hz ones 0.13-0.45; the estimates 0.86-2.2x the truth on walks (the 10 Hz xArm7 12x ->
+2.2x, 0.27 for 0.125 mm), never below 0.8x. Left: LPA alone is poor on walks (24-77 mm;
+warned, ``W``) and the refinement does the work; the 10 Hz walks' 3-7 "outliers" are
+mostly re-pairing errors where the benchmark's triangle waves turn back within a sample
+(a real arm decelerates; 3 of each lie at the sharpest 1 % of turns, and the warning
+says so); the rand rows' refined estimate is 0.80x on the Panda (0.174 for 0.218 mm,
+within 0.3 mm).
 
 Usage::
 
@@ -286,13 +318,13 @@ def _sqdist(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _walk(rng: np.random.Generator, home: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-          duration: float) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+          duration: float, speed: float = 1.0) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """A random walk on a 1 ms grid that fills the box evenly: ``q = home + HALF
     tri(theta)`` (``tri`` the triangle wave, so each joint sweeps the box at a steady
     speed and turns back at its faces), ``theta`` integrating an Ornstein-Uhlenbeck
-    angular speed (1 s correlation; joint speeds about 0.8 rad/s rms), clipped into the
-    limits."""
-    dt, tc, w_rms = 1e-3, 1.0, 2.0
+    angular speed (1 s correlation; joint speeds about 0.8 rad/s rms times ``speed``),
+    clipped into the limits."""
+    dt, tc, w_rms = 1e-3, 1.0, 2.0 * speed
     m = int(duration / dt) + 2
     n = home.size
     w = np.empty((m, n))
@@ -312,8 +344,13 @@ def _interp(t_grid: np.ndarray, q_grid: np.ndarray, t: np.ndarray) -> np.ndarray
 
 
 def make_babbling(robot: NonIdealRobot, case: str, n: int, noise: float, seed: int,
-                  home: np.ndarray, arm: Any) -> tuple[list[str], np.ndarray]:  # fmt: skip
-    """The CSV's columns and rows for one case (NaN rows included)."""
+                  home: np.ndarray, arm: Any, *, seconds: float | None = None,
+                  speed: float = 1.0, every: int = 1) -> tuple[list[str], np.ndarray]:  # fmt: skip
+    """The CSV's columns and rows for one case (NaN rows included).
+
+    Walks: ``seconds`` the recording's length (default from ``n``, see the cases),
+    ``speed`` the walk's joint speeds relative to the default, ``every`` keeps every
+    ``every``-th sample of the recording (the same motion at a lower rate)."""
     rng = np.random.default_rng(seed)
     lo, hi = np.maximum(arm.lower, home - HALF), np.minimum(arm.upper, home + HALF)
     bad = case != "rand"
@@ -326,8 +363,11 @@ def make_babbling(robot: NonIdealRobot, case: str, n: int, noise: float, seed: i
         # a 100 Hz recording of N samples lasts N / 100 s, too short to cover the box:
         # it records WALK100_FACTOR times as many (2.5x fewer seconds than the 10 Hz one)
         n_rec = int(n * (WALK100_FACTOR if rate == 100.0 else 1) * 1.01) + 2  # 1 % dropped
+        if seconds is not None:
+            n_rec = int(seconds * rate * 1.01) + 2
         t = np.arange(n_rec) / rate
-        tg, qg = _walk(rng, home, lo, hi, t[-1] + 0.1)
+        tg, qg = _walk(rng, home, lo, hi, t[-1] + 0.1, speed)
+        t = t[:: max(int(every), 1)]
         t = t + 0.05  # the lagged position needs joints before t
         q = _interp(tg, qg, t)
         x = robot.fk(_interp(tg, qg, t - lag))
@@ -358,8 +398,33 @@ def _err_mm(robot: NonIdealRobot, q: np.ndarray, target: np.ndarray) -> float:
     return 1000 * float(np.linalg.norm(robot.fk(q) - target, axis=1).mean())
 
 
-def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -> dict[str, Any]:
-    """One arm, one case: a row of the table."""
+def _record_tour(robot: NonIdealRobot, q_plan: np.ndarray, start: np.ndarray, noise: float,
+                 seed: int, t0: float, *, rate: float = 100.0, lag: float = 0.020,
+                 vel: float = 1.0, acc: float = 2.0) -> np.ndarray:  # fmt: skip
+    """A planned round recorded as a real robot records it: the postures toured
+    (``lpalfd plan-babbling --trajectory``'s order and timing at ``vel`` rad/s and ``acc``
+    rad/s^2), sampled at ``rate`` from ``t0`` with the positions ``lag`` behind; rows
+    ``t, q, x``."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    from lpalfd.skills.tour import through_postures, tour
+
+    order = tour(q_plan, start, vel)
+    tk, qk, qdk = through_postures(np.vstack([start, q_plan[order], start]),
+                                   velocity_limits=vel, acceleration_limits=acc)  # fmt: skip
+    spline = CubicHermiteSpline(tk, qk, qdk, axis=0)
+    t = np.arange(lag, tk[-1], 1.0 / rate)
+    x = robot.fk(spline(t - lag)) + np.random.default_rng(seed + 7).normal(0, noise, (t.size, 3))
+    return np.column_stack([t0 + t, spline(t), x])
+
+
+def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int,
+        seconds: float | None = None, speed: float = 1.0, every: int = 1, gp: bool = True,
+        plan: int = 0) -> dict[str, Any]:  # fmt: skip
+    """One arm, one case: a row of the table (``seconds``, ``speed``, ``every``: the walk
+    of :func:`make_babbling`; ``gp=False`` skips the GP peer; ``plan`` > 0: the row after
+    a second round of ``plan`` postures planned from the first round's model, recorded
+    as a tour, :func:`_record_tour`)."""
     spec = ARMS[arm]
     rb = Robot(arm)
     robot = NonIdealRobot(spec, droop_m=droop, seed=seed)
@@ -369,31 +434,31 @@ def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -
                            "calib_mm": 1000 * robot.calib_m}  # fmt: skip
     work = Path(tempfile.mkdtemp(prefix=f"ni_{arm}_"))
     try:
-        cols, rows = make_babbling(robot, case, n, noise, seed, r_home, rb.arm)
-        bab = work / "babble.csv"
-        write_csv(bab, cols, rows)
+        cols, rows = make_babbling(robot, case, n, noise, seed, r_home, rb.arm,
+                                   seconds=seconds, speed=speed, every=every)  # fmt: skip
         demo_csv = work / f"{letter}.csv"
         pts = teacher.points[letter][0]
         write_csv(demo_csv, ["t", "x", "y", "z"], np.column_stack([np.arange(len(pts)) * DT, pts]))
-        (work / "robot.toml").write_text(_toml(rb, rb.mapping, h_home))
+        toml = _toml(rb, rb.mapping, h_home)
+        if plan:  # the URDF's joint limits: how far a planned round may go
+            from bench_real_clips import _with_limits
+
+            toml = _with_limits(toml, rb)
+        (work / "robot.toml").write_text(toml)
         cfg = tw.load_config(work / "robot.toml")
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            qb, xb, table = tw.read_robot_babbling(bab, cfg.joints, drop_invalid=True)
         demos = tw.read_demos([demo_csv], human.joint_names)
-        kw: dict[str, Any] = {"babble_info": {"dropped": len(table.dropped)}}
-        if "times" in inspect.signature(tw.fit_model).parameters and hasattr(tw, "babbling_times"):
-            kw["times"] = tw.babbling_times(table)
-        t0 = time.perf_counter()
-        with warnings.catch_warnings(record=True) as caught_fit:
-            warnings.simplefilter("always")
-            model = tw.fit_model(qb, xb, cfg, demos, progress=False, **kw)
-        row["t_fit_s"] = time.perf_counter() - t0
-        rec = model.summary.get("recording", {})
-        row["lag_ms"] = 1000 * rec["lag_s"] if "lag_s" in rec else np.nan
-        row["outliers"] = model.summary.get("babbling_outliers", {}).get("n", 0)
-        row["n_rows"] = int(qb.shape[0])
-        msgs = [str(w.message) for w in caught + caught_fit]
+        model, qb, xb = _fit(work, cols, rows, cfg, demos, row)
+        if plan:
+            from lpalfd.transfer.planning import plan_babbling
+
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                planned = plan_babbling(model, demos, plan, random_state=seed)
+            ok = np.all(np.isfinite(rows), axis=1)
+            t_end = float(rows[ok, 0].max()) + 10.0  # a gap: the second round's own segment
+            extra = _record_tour(robot, planned.q, model.robot_home, noise, seed, t_end)
+            row["plan_s"] = float(extra[-1, 0] - extra[0, 0])
+            model, qb, xb = _fit(work, cols, np.vstack([rows, extra]), cfg, demos, row)
         for refine in (False, True):
             tag = "ref" if refine else "lpa"
             with warnings.catch_warnings(record=True) as cw:
@@ -409,17 +474,44 @@ def run(arm: str, case: str, n: int, *, noise: float, droop: float, seed: int) -
                 row["roll"] = 1000 * float(
                     np.linalg.norm(robot.fk(qr) - _resample(target, qr.shape[0]), axis=1).mean()
                 )
-        row["fit_warn"] = msgs
         fwd = model.forward_model()
         row["lik"] = _err_mm(robot, learned_ik_baseline(fwd, target, model.robot_home).q, target)
-        ok = np.all(np.isfinite(np.column_stack([qb, xb])), axis=1)
-        gp = GPArm(qb[ok], xb[ok], seed=seed)
-        row["gp"] = _err_mm(robot, learned_ik_baseline(gp, target, model.robot_home).q, target)
+        row["gp"] = np.nan
+        if gp:
+            ok = np.all(np.isfinite(np.column_stack([qb, xb])), axis=1)
+            gpa = GPArm(qb[ok], xb[ok], seed=seed)
+            row["gp"] = _err_mm(robot, learned_ik_baseline(gpa, target, model.robot_home).q, target)
         urdf = rb.arm.ik_trajectory(target, model.robot_home, tol=1e-6)
         row["urdf"] = _err_mm(robot, urdf.q, target)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return row
+
+
+def _fit(work: Path, cols: list[str], rows: np.ndarray, cfg: Any, demos: Any,
+         row: dict[str, Any]) -> tuple[Any, np.ndarray, np.ndarray]:  # fmt: skip
+    """``fit`` on the babbling written as its CSV (the CLI's reading and fitting code);
+    the row gets the fit's time, lag, outliers, warnings."""
+    bab = work / "babble.csv"
+    write_csv(bab, cols, rows)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        qb, xb, table = tw.read_robot_babbling(bab, cfg.joints, drop_invalid=True)
+    kw: dict[str, Any] = {"babble_info": {"dropped": len(table.dropped)}}
+    if "times" in inspect.signature(tw.fit_model).parameters and hasattr(tw, "babbling_times"):
+        kw["times"] = tw.babbling_times(table)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings(record=True) as caught_fit:
+        warnings.simplefilter("always")
+        model = tw.fit_model(qb, xb, cfg, demos, progress=False, **kw)
+    row["t_fit_s"] = time.perf_counter() - t0
+    rec = model.summary.get("recording", {})
+    row["lag_ms"] = 1000 * rec["lag_s"] if "lag_s" in rec else np.nan
+    row["outliers"] = model.summary.get("babbling_outliers", {}).get("n", 0)
+    row["out_turns"] = model.summary.get("babbling_outliers", {}).get("at_sharp_turns")
+    row["n_rows"] = int(qb.shape[0])
+    row["fit_warn"] = [str(w.message) for w in caught + caught_fit]
+    return model, qb, xb
 
 
 def _warned(msgs: list[str]) -> str:
@@ -460,6 +552,11 @@ def print_rows(rows: list[dict[str, Any]]) -> None:
             f"{'!' if miss_r else ' '}{r['roll']:7.3f} | {r['lik']:7.3f} {r['gp']:7.3f} "
             f"{r['urdf']:7.2f} | {lag} {w_l:>3s} {w_r:>3s} | {r['t_fit_s']:5.1f}"
         )
+    turns = [f"{r['arm']} {r['case']} {r['out_turns']} of {r['outliers']}" for r in rows
+             if r["outliers"] and r.get("out_turns") is not None]  # fmt: skip
+    if turns:
+        print("outliers of recordings within a sample of the joints' sharpest turns: "
+              + ", ".join(turns))  # fmt: skip
     print("robots: " + "; ".join(sorted({f"{r['arm']} droop {r['droop_mm']:.1f} mm, "
                                          f"calibration {r['calib_mm']:.1f} mm"
                                          for r in rows})))  # fmt: skip
@@ -474,12 +571,30 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--droop", type=float, default=0.003, help="mean tip droop (m)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="N = 2000 (a few minutes)")
+    p.add_argument(
+        "--seconds",
+        type=float,
+        default=None,
+        help="walks: the recording's length (s; default from N, see the cases)",
+    )
+    p.add_argument("--speed", type=float, default=1.0, help="walks: joint speed factor")
+    p.add_argument("--every", type=int, default=1, help="walks: keep every k-th sample")
+    p.add_argument(
+        "--plan",
+        type=int,
+        default=0,
+        metavar="M",
+        help="a second round of M planned postures recorded as a tour",
+    )
+    p.add_argument("--no-gp", action="store_true", help="skip the GP peer")  # fmt: skip
     args = p.parse_args(argv)
     n = 2000 if args.quick else args.n
     rows = []
+    walk = {"seconds": args.seconds, "speed": args.speed, "every": args.every,
+            "plan": args.plan, "gp": not args.no_gp}  # fmt: skip
     for arm in args.arms:
         for case in args.cases:
-            r = run(arm, case, n, noise=args.noise, droop=args.droop, seed=args.seed)
+            r = run(arm, case, n, noise=args.noise, droop=args.droop, seed=args.seed, **walk)
             rows.append(r)
             print(f"  [{arm} {case}: fit {r['t_fit_s']:.1f} s]", file=sys.stderr, flush=True)
     print(f"N = {n}, noise {args.noise * 1000:.1f} mm, seed {args.seed}; errors in mm through "

@@ -128,3 +128,46 @@ def test_floor_lifts_the_estimate_where_a_lag_biases_the_model() -> None:
     assert model.error_floor > 0
     assert model.fk_uncertainty(q[::10]).mean() >= 0.8 * truth
     assert model.params()["recording"] is True
+
+
+def test_even_rows_spread_a_lingering_recording_over_its_region() -> None:
+    """A recording that lingers in one corner (slow there, or passing it again and
+    again) weighs it in every mean; one row per visited cell is spread as a random
+    babbling of the same region would be (the workspace alignment's rows, issue 24)."""
+    from lpalfd.kinematics.learned import even_rows
+
+    rng = np.random.default_rng(0)
+    box = rng.uniform(0, 1, (3000, 4))
+    corner = rng.uniform(0, 0.2, (6000, 4))  # twice as many rows in 1/625 of the box
+    q = np.vstack([box, corner])
+    rows = even_rows(q)
+    assert np.all(np.diff(rows) > 0) and rows.max() < q.shape[0]
+    assert np.abs(q.mean(axis=0) - 0.5).max() > 0.25  # the raw mean is pulled to the corner
+    assert np.abs(q[rows].mean(axis=0) - 0.5).max() < 0.05
+    # on a random babbling: a row per cell of about 5 samples (4^4 here), the same spread
+    even = even_rows(box)
+    assert even.size == 4**4
+    assert np.abs(box[even].mean(axis=0) - 0.5).max() < 0.05
+
+
+def test_sharp_turns_are_where_the_joints_reverse_within_a_sample() -> None:
+    from lpalfd.data.recording import sharp_turns
+
+    t = np.arange(0, 60, 0.1)  # 10 Hz
+    rng = np.random.default_rng(0)
+    smooth = np.sin(0.3 * t) + 1e-4 * rng.normal(size=t.size)  # encoder noise
+    tri = (2 / np.pi) * np.arcsin(np.sin(0.5 * t))  # reverses instantly every 2 pi s
+    q = np.column_stack([smooth, tri])
+    mask = sharp_turns(t, q, share=0.02)
+    kinks = np.pi / 0.5 * (np.arange(10) + 0.5)  # the triangle's turn-arounds
+    kinks = kinks[kinks < t[-1]]
+    near = np.min(np.abs(t[:, None] - kinks[None, :]), axis=1) <= 0.2 + 1e-9  # 2 samples
+    assert mask.sum() <= 3 * 0.02 * t.size + 3
+    assert near[mask].all() and mask[np.argmin(np.abs(t - kinks[0]))]  # at the turns, each
+
+
+def test_even_rows_keep_every_row_of_a_recording_too_small_for_its_grid() -> None:
+    from lpalfd.kinematics.learned import even_rows
+
+    q = np.random.default_rng(1).uniform(0, 1, (1454, 7))  # the Franka bag's size
+    np.testing.assert_array_equal(even_rows(q), np.arange(1454))

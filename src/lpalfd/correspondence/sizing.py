@@ -20,7 +20,9 @@ the babbled region is near where the robot was; at the region's edge that is not
 within reach (a walk on the Panda: every sample inside, 29 % of them missed by more than
 1 mm), so with a reach check (``reach``: IK on the forward model learned from the
 babbling, :meth:`lpalfd.kinematics.learned.BabbledArm.reachable`) ``"fit"`` shrinks
-until every sample is within reach too, once 99 % are inside. ``size="arms"`` is the paper's
+until every sample is within reach too, once 99 % are inside. ``recording``: "inside"
+in the gap between a recording's passes, not one time step (not used by ``fit`` yet:
+see :func:`lpalfd.transfer.chain.align_and_correspond`). ``size="arms"`` is the paper's
 size (``T_aux``'s), ``"human"`` the demonstration's metric size, a number a given scale
 (robot metres per teacher metre); ``centre`` puts the demonstrations' centre at a point
 of the robot frame.
@@ -123,6 +125,16 @@ class SkillSize:
                 f"babbled; to teach it at full size, babble where it needs: {PLAN_ADVICE}, "
                 "then fit on every round)"
             )
+        elif self.mode == "fit" and (
+            self.inside_after < 0.999 or (self.reach_after is not None and self.reach_after < 0.999)
+        ):
+            # "fit" kept the full size: shrinking about the skill's centre brought no more
+            # of it within reach (the centre itself is at the edge of the babbled region)
+            line += (
+                " (shrinking it brings no more within reach: its centre is at the edge of "
+                f"the babbled region; babble around the demonstrations ({PLAN_ADVICE}), or "
+                "move it: [placement] centre = [x, y, z])"
+            )
         elif self.inside_after < 0.999 or (
             self.reach_after is not None and self.reach_after < 0.999
         ):
@@ -217,12 +229,14 @@ def rotation_about(centre: ArrayLike, degrees: Sequence[float]) -> AffineTransfo
 
 
 def inside_fraction(
-    points: ArrayLike, babbled: ArrayLike, tol: float
+    points: ArrayLike, babbled: ArrayLike, tol: float, *, recording: bool = False
 ) -> tuple[float, NDArray[np.bool_]]:
-    """Fraction of ``points`` inside the babbled region, and which (the coverage policy)."""
+    """Fraction of ``points`` inside the babbled region, and which (the coverage policy;
+    ``recording``: the babbling is a continuous recording, :func:`~lpalfd.correspondence.
+    coverage.babbling_spacing`)."""
     p = as_points(points, "points")
     b = as_points(babbled, "babbled", min_rows=2)
-    inside = distance_to_babbling(p, b) <= outside_limit(b, tol)
+    inside = distance_to_babbling(p, b) <= outside_limit(b, tol, recording=recording)
     return float(inside.mean()), inside
 
 
@@ -238,6 +252,7 @@ def choose_size(
     size: str | float = "fit",
     tol: float,
     reach: Reach | None = None,
+    recording: bool = False,
 ) -> float:
     """The factor (relative to the arms' size) a skill gets; see the module docstring.
 
@@ -258,6 +273,11 @@ def choose_size(
         it, ``"fit"`` also shrinks until every sample (of an even subsample) is within
         reach: inside the babbled region is not yet reachable at the region's edge (a
         walk on the Panda: 100 % inside, 29 % of the samples missed by more than 1 mm).
+    recording : bool
+        The babbling is a continuous recording: the region's unit is the gap between the
+        recording's passes, not one time step (:func:`~lpalfd.correspondence.coverage.
+        babbling_spacing`); in one 10 ms step a 100 Hz walk's region ends a few
+        millimetres from each pass.
     """
     size = check_size(size)
     scale = 1.0 / robot_to_teacher.scale()  # T_R^H's: robot metres per teacher metre
@@ -270,7 +290,7 @@ def choose_size(
     demos = as_points(demo_points, "demo_points")
     b = as_points(babbled_teacher, "babbled_teacher", min_rows=2)
     centre = demos.mean(axis=0)
-    spacing = babbling_spacing(b)
+    spacing = babbling_spacing(b, recording=recording)
     tree = cKDTree(b)
     sub = reach_subsample(demos.shape[0])
     best = (-1.0, 1.0)

@@ -130,6 +130,7 @@ def align_and_correspond(
     outside_tol: float = defaults.OUTSIDE_TOLERANCE,
     reach: Any = None,
     rotation: Any = None,
+    recording: bool = False,
 ) -> tuple[WorkspaceAlignment, Correspondences]:
     """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
 
@@ -158,11 +159,25 @@ def align_and_correspond(
         within reach too (none: the paper's placement, by the babbled region only).
     rotation : 3 angles (degrees), optional
         Turns the skill about its centre in the robot frame (with ``centre``: its frame).
+    recording : bool
+        The babbling is a continuous recording: the workspace alignment is fitted on
+        rows spread over the region it covers (:func:`~lpalfd.kinematics.learned.
+        even_rows`). The skill's size is still chosen in the unit of one time step (not
+        :meth:`WorkspaceAlignment.place`'s ``recording``): in the recording's unit the
+        Franka bag's demonstration, 55 % inside at full size, was shrunk 2x, which left
+        the teacher 211 of 1,455 correspondences and a held-out error of 87 mm (1.27 mm
+        at full size).
     """
     alignment = WorkspaceAlignment(
         teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
     )  # type: ignore[arg-type]
-    alignment.fit(robot_q, robot_x, demo_points)
+    if recording:
+        from lpalfd.kinematics.learned import even_rows
+
+        rows = even_rows(robot_q)
+        alignment.fit(np.asarray(robot_q)[rows], np.asarray(robot_x)[rows], demo_points)
+    else:
+        alignment.fit(robot_q, robot_x, demo_points)
     alignment.place(
         robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
         rotation=rotation,

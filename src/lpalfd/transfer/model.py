@@ -338,6 +338,12 @@ def robot_q_clip(q: FloatArray, babbled: FloatArray) -> FloatArray:
     return np.clip(q, babbled.min(axis=0), babbled.max(axis=0))
 
 
+#: A recording's blocked hold-out is drawn again (another seed) up to this many times
+#: until its blocks hold at least :data:`HOLDOUT_MIN_TEST` correspondences.
+HOLDOUT_DRAWS = 10
+HOLDOUT_MIN_TEST = 20
+
+
 def need_min_rows(n_joints: int) -> int:
     """Rows below which the babbling is too small for the outlier check's local fits."""
     return max(2 * 20, 10 * (n_joints + 1))
@@ -357,15 +363,30 @@ def _drop_outliers(
     keep = np.ones(q.shape[0], bool)
     keep[bad] = False
     shown = ", ".join(str(int(i)) for i in bad[:10]) + (", ..." if bad.size > 10 else "")
+    turns = 0
+    where = ""
+    if times is not None:
+        from lpalfd.data.recording import SHARP_SHARE, sharp_turns
+
+        # a recording: jumps of the tracker, or the re-pairing's error where the joints
+        # reverse within a sample (not the measurement's fault; dropped all the same)
+        turns = int(np.count_nonzero(sharp_turns(times, q)[bad]))
+        if turns:
+            where = (
+                f"; {turns} of them within a sample of the joints' sharpest "
+                f"{SHARP_SHARE:.0%} of turns, where re-pairing interpolates worst"
+            )
     warnings.warn(
         f"{bad.size} of {q.shape[0]} babbling samples are gross outliers (measured position "
         f"more than {cutoff * 1000:.1f} mm from the forward model of the others; rows "
         f"{shown}, counted from 0 among the rows read"
-        f"{' in time order' if times is not None else ''}): dropped",
+        f"{' in time order' if times is not None else ''}{where}): dropped",
         LpalfdWarning,
         stacklevel=3,
     )
     info = {"n": int(bad.size), "rows": bad[:200].tolist(), "cutoff_m": cutoff}
+    if times is not None:
+        info["at_sharp_turns"] = turns
     t_out = None if times is None else times[keep]
     return q[keep], x[keep], t_out, info
 
@@ -558,6 +579,7 @@ def fit_transfer_model(
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
         size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
         reach=lambda p: forward.reachable(p, tol=REACH_TOL), rotation=st.rotation,
+        recording=t_rec is not None,
     )  # fmt: skip
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
@@ -605,17 +627,34 @@ def fit_transfer_model(
         test, train = perm[:n_test], perm[n_test:]
         seen = np.ones(q.shape[0], bool)  # babbling rows the held-out forward model sees
         seen[rows[test]] = False
+        split = "random"
         if t_rec is not None:
+            split = "time blocks"
             # a recording: blocks of time, the guard bands seen by neither side
             from lpalfd.kinematics.learned import holdout_blocks
 
-            b_test, b_train = holdout_blocks(t_rec, st.holdout, random_state=st.seed)
-            in_test = np.isin(rows, b_test)
-            test = np.flatnonzero(in_test)
-            train = np.flatnonzero(np.isin(rows, b_train))
-            n_test = int(test.size)
-            seen[:] = False
-            seen[b_train] = True
+            # the blocks must hold correspondences (babbled rows the teacher reaches): a
+            # slow recording of which the teacher reaches a part (the Franka bag: 566 of
+            # 1,454 rows) can have none in its first draw of blocks; drawn again then
+            best_draw: tuple[int, Any, Any] = (-1, None, None)
+            for attempt in range(HOLDOUT_DRAWS):
+                b_test, b_train = holdout_blocks(
+                    t_rec, st.holdout, random_state=int(st.seed or 0) + attempt
+                )
+                k = int(np.count_nonzero(np.isin(rows, b_test)))
+                if k > best_draw[0]:
+                    best_draw = (k, b_test, b_train)
+                if k >= min(HOLDOUT_MIN_TEST, n_test):
+                    break
+            k, b_test, b_train = best_draw
+            if k > 0:
+                test = np.flatnonzero(np.isin(rows, b_test))
+                train = np.flatnonzero(np.isin(rows, b_train))
+                n_test = int(test.size)
+                seen[:] = False
+                seen[b_train] = True
+            else:  # no block of any draw holds a correspondence: random samples
+                split = "random (no correspondence in the blocks of time)"
         # the held-out error's forward model never saw the held-out samples (issue 25:
         # one trained on all the babbling recalls their measured positions)
         forward_ho = BabbledArm(q[seen], x[seen], **forward.params())
@@ -638,7 +677,7 @@ def fit_transfer_model(
             "ee_p95_m": float(np.percentile(err, 95)),
             "joint_rmse_rad": float(np.sqrt(np.mean(jerr**2))),
             "refit_on_all": bool(st.refit),
-            "split": "time blocks" if t_rec is not None else "random",
+            "split": split,
         }
         bar.update()
     if lpa is None or st.refit:
