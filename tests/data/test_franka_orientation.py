@@ -1,6 +1,6 @@
 """The Franka Panda bag's recorded tool orientation against pinocchio (issue 27, step 2).
 
-``/work/shared/realdata/recorded_data.bag`` (its SOURCES.md): the unstamped tool pose
+``../shared/realdata/recorded_data.bag`` (its SOURCES.md): the unstamped tool pose
 ``/control_arm_node/tool/current_pose`` beside ``/joint_states``. Its orientation must be
 pinocchio's FK rotation of ``panda_hand_tcp`` in ``panda_link0`` (example-robot-data's
 panda.urdf) at the paired joints, as its position is (bench/bench_franka_bag.py, step 5).
@@ -18,25 +18,25 @@ import pytest
 from lpalfd.data.rosbag import read_bag_babbling
 from lpalfd.taskspace.rotations import angle_between
 
-BAG = Path("/work/shared/realdata/recorded_data.bag")
 JOINTS = [f"panda_joint{i}" for i in range(1, 8)]
 
 
-def test_franka_bag_orientation_equals_pinocchio_fk() -> None:
-    if not BAG.is_file():
-        pytest.skip(f"needs ../shared ({BAG})")
+def test_franka_bag_orientation_equals_pinocchio_fk(shared_dir) -> None:
+    bag = shared_dir / "realdata" / "recorded_data.bag"
+    if not bag.is_file():
+        pytest.skip(f"needs ../shared ({bag})")
     pytest.importorskip("rosbags")
     pin = pytest.importorskip("pinocchio")
     sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
     public_arms = pytest.importorskip("public_arms")
     try:
         urdf = public_arms.robots_dir() / "panda_description/urdf/panda.urdf"
-    except FileNotFoundError:
+    except Exception:  # the bench extra (example-robot-data) is not installed
         pytest.skip("needs example-robot-data (the bench extra)")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # unstamped: paired by receive time
         q, x, rot, _ = read_bag_babbling(
-            BAG, pose_topic="/control_arm_node/tool/current_pose", joints=JOINTS,
+            bag, pose_topic="/control_arm_node/tool/current_pose", joints=JOINTS,
             tolerance=0.04, pairing="previous", orientation=True,
         )  # fmt: skip
     model = pin.buildModelFromUrdf(str(urdf))

@@ -289,13 +289,11 @@ def test_c3d_markers_missing_for_the_hand_are_named(tmp_path) -> None:
         c3d_hand_frames(tmp_path / "m.c3d")
 
 
-def test_real_bvh_hand_rotation_agrees_with_bvhio() -> None:
+def test_real_bvh_hand_rotation_agrees_with_bvhio(shared_dir) -> None:
     """The Bandai Namco take (../shared/realdata, right arm): the hand's world rotation
     vs bvhio's hierarchy, every frame (bench/bench_orientation_readers.py: max 4e-5 deg)."""
-    from pathlib import Path
-
     bvhio = pytest.importorskip("bvhio")
-    path = Path("/work/shared/realdata/dataset-1_bye_normal_001.bvh")
+    path = shared_dir / "realdata" / "dataset-1_bye_normal_001.bvh"
     if not path.is_file():
         pytest.skip(f"needs ../shared ({path})")
     joints = {"shoulder": "UpperArm_R", "elbow": "LowerArm_R", "wrist": "Hand_R",
