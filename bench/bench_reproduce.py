@@ -28,6 +28,7 @@ import argparse
 import json
 import os
 import tempfile
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -364,9 +365,26 @@ def blocks(t2: dict[str, Any], f14: dict[str, Any]) -> list[DocBlock]:
     return out
 
 
-def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--from", dest="src", type=Path, help="a `reproduce all` output folder")
+def run_and_publish(
+    argv: list[str] | None,
+    *,
+    description: str,
+    what: str,
+    extra: Sequence[str],
+    kept: Path,
+    files: Sequence[str],
+    load_run: Callable[[Path], tuple[Any, ...]],
+    make_blocks: Callable[..., list[DocBlock]],
+    off: Callable[[Any], list[str]],
+    unchecked: Sequence[str] = (),
+) -> None:
+    """The main of a script that measures by ``lpalfd reproduce WHAT`` (this one and
+    ``bench_sensitivity.py``): run it (or read ``--from`` a folder), keep its ``files`` in
+    ``kept`` on ``--write-docs``, print and publish ``make_blocks(*load_run(folder))``.
+    ``off(first loaded item)`` lists why a run is not the one the docs show; the blocks
+    named in ``unchecked`` are written, never compared (wall times)."""
+    p = argparse.ArgumentParser(description=description)
+    p.add_argument("--from", dest="src", type=Path, help=f"a `reproduce {what}` output folder")
     p.add_argument("--letters", default=os.environ.get("LPALFD_2DLETTERS", DEFAULT_LETTERS))
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--out", type=Path, help="where the run writes (default: a temporary folder)")
@@ -378,24 +396,40 @@ def main(argv: list[str] | None = None) -> None:
             from lpalfd.cli.main import main as lpalfd
 
             src = args.out or Path(tmp)
-            cmd = ["reproduce", "all", "--letters", str(args.letters), "--jobs", str(args.jobs)]
-            cmd += ["--protocols", PROTOCOLS, "--out", str(src), "--no-progress"]
+            cmd = ["reproduce", what, "--letters", str(args.letters), "--jobs", str(args.jobs)]
+            cmd += [*extra, "--out", str(src), "--no-progress"]
             print("lpalfd " + " ".join(cmd), flush=True)
             if lpalfd(cmd) != 0:
-                raise SystemExit("reproduce all failed")
-        t2, f14 = load(src)
-        if args.write_docs and not off_docs(t2):
-            KEPT.mkdir(parents=True, exist_ok=True)
-            for f in ("table2.json", "fig14.json"):
-                with atomic_write(KEPT / f) as fh:
+                raise SystemExit(f"reproduce {what} failed")
+        data = load_run(src)
+        if args.write_docs and not off(data[0]):
+            kept.mkdir(parents=True, exist_ok=True)
+            for f in files:
+                with atomic_write(kept / f) as fh:
                     fh.write((src / f).read_text(encoding="utf-8"))
-    bs = blocks(t2, f14)
+    bs = make_blocks(*data)
     for b in bs:
         print(f"\n[{b.path}: {b.name}]\n{b.text}")
-    off = off_docs(t2)
-    if off and (args.write_docs or args.check_docs):
-        raise SystemExit("not the run the docs show: " + "; ".join(off))
+    why = off(data[0])
+    if why and (args.write_docs or args.check_docs):
+        raise SystemExit("not the run the docs show: " + "; ".join(why))
+    if args.check_docs:
+        bs = [b for b in bs if b.name not in unchecked]
     raise SystemExit(publish(args, bs))
+
+
+def main(argv: list[str] | None = None) -> None:
+    run_and_publish(
+        argv,
+        description=__doc__.splitlines()[0],
+        what="all",
+        extra=["--protocols", PROTOCOLS],
+        kept=KEPT,
+        files=("table2.json", "fig14.json"),
+        load_run=load,
+        make_blocks=blocks,
+        off=off_docs,
+    )
 
 
 if __name__ == "__main__":

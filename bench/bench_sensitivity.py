@@ -21,19 +21,15 @@ Usage::
 
 from __future__ import annotations
 
-import argparse
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
-from _docblock import REPO, DocBlock, add_doc_args, publish
+from _docblock import REPO, DocBlock
+from bench_reproduce import run_and_publish
 from lpalfd.experiments.runner import fmt_mm
 from lpalfd.experiments.sensitivity import SENS_ROUTES, sensitivity_markdown
-from lpalfd.io.atomic import atomic_write
 
-DEFAULT_LETTERS = Path(__file__).resolve().parents[2] / "shared/data/2Dletters/2Dletters.npz"
 #: Where --write-docs keeps the run the docs show.
 KEPT = REPO / "bench" / "data" / "sensitivity"
 DOC = "docs/reproducing-the-paper.md"
@@ -108,39 +104,19 @@ def blocks(data: dict[str, Any]) -> list[DocBlock]:
 
 
 def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--from", dest="src", type=Path, help="a `reproduce sensitivity` output folder")
-    p.add_argument("--letters", default=os.environ.get("LPALFD_2DLETTERS", DEFAULT_LETTERS))
-    p.add_argument("--jobs", type=int, default=2)
-    p.add_argument("--out", type=Path, help="where the run writes (default: a temporary folder)")
-    add_doc_args(p)
-    args = p.parse_args(argv)
-    with tempfile.TemporaryDirectory() as tmp:
-        src = args.src
-        if src is None:
-            from lpalfd.cli.main import main as lpalfd
-
-            src = args.out or Path(tmp)
-            cmd = ["reproduce", "sensitivity", "--letters", str(args.letters),
-                   "--jobs", str(args.jobs), "--out", str(src), "--no-progress"]  # fmt: skip
-            print("lpalfd " + " ".join(cmd), flush=True)
-            if lpalfd(cmd) != 0:
-                raise SystemExit("reproduce sensitivity failed")
-        data = load(src)
-        if args.write_docs and not off_docs(data):
-            KEPT.mkdir(parents=True, exist_ok=True)
-            with atomic_write(KEPT / "sensitivity.json") as fh:
-                fh.write((src / "sensitivity.json").read_text(encoding="utf-8"))
-    bs = blocks(data)
-    for b in bs:
-        print(f"\n[{b.path}: {b.name}]\n{b.text}")
-    off = off_docs(data)
-    if off and (args.write_docs or args.check_docs):
-        raise SystemExit("not the run the docs show: " + "; ".join(off))
-    # the wall time is measured anew on every run: written, never compared
-    if args.check_docs:
-        bs = [b for b in bs if b.name != "reproduce_sensitivity_time"]
-    raise SystemExit(publish(args, bs))
+    run_and_publish(
+        argv,
+        description=__doc__.splitlines()[0],
+        what="sensitivity",
+        extra=[],
+        kept=KEPT,
+        files=("sensitivity.json",),
+        load_run=lambda src: (load(src),),
+        make_blocks=blocks,
+        off=off_docs,
+        # the wall time is measured anew on every run: written, never compared
+        unchecked=("reproduce_sensitivity_time",),
+    )
 
 
 if __name__ == "__main__":
