@@ -92,7 +92,6 @@ def test_bad_samples_are_one_line_errors() -> None:
     with pytest.raises(DataError, match=r"\(4, 4\) matrix"):
         POSITION.transform(np.eye(3), np.zeros((2, 3)))
     assert POSITION.points([1.0, 2.0, 3.0], "p").shape == (1, 3)
-    assert POSITION.empty().shape == (0, 3)
 
 
 def test_a_new_space_needs_only_its_geometry() -> None:

@@ -421,12 +421,8 @@ class Arm(JointRangeMixin):
         """Tool points (N, 3) and Jacobians (N, 3, n); no validation."""
         pts, axes = self._forward(q, True)
         assert axes is not None
-        return self._linear_jac(pts, axes)
-
-    def _linear_jac(self, pts: FloatArray, axes: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Tool points and positional Jacobians from :meth:`_forward`'s points and axes."""
         tool = pts[-1]
-        jac = np.empty((3, self.n_joints, pts.shape[2]))
+        jac = np.empty((3, self.n_joints, q.shape[0]))
         for i, kind in enumerate(self._kinds):
             z = axes[i]
             if kind == "prismatic":
@@ -476,8 +472,11 @@ class Arm(JointRangeMixin):
         pos, rot = self._pose_chain(arr)
         return (pos[0], rot[0]) if single else (pos, rot)
 
-    def _pose_chain(self, arr: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """:meth:`fk_pose` on valid ``(N, n)`` postures."""
+    def _pose_chain(
+        self, arr: FloatArray, axes: FloatArray | None = None, origins: FloatArray | None = None
+    ) -> tuple[FloatArray, FloatArray]:
+        """:meth:`fk_pose` on valid ``(N, n)`` postures; with ``axes`` / ``origins``
+        (``(N, n, 3)`` each) also each joint's world axis and origin, written into them."""
         m = arr.shape[0]
         rot = np.broadcast_to(np.eye(3), (m, 3, 3)).copy()
         pos = np.zeros((m, 3))
@@ -485,8 +484,11 @@ class Arm(JointRangeMixin):
             pos = pos + rot @ o[:3, 3]
             rot = rot @ o[:3, :3]
             qi = arr[:, i]
+            z = rot @ a
+            if axes is not None and origins is not None:
+                axes[:, i], origins[:, i] = z, pos
             if kind == "prismatic":
-                pos = pos + (rot @ a) * qi[:, None]
+                pos = pos + z * qi[:, None]
             else:
                 k = _skew(a)
                 s, c = np.sin(qi)[:, None, None], np.cos(qi)[:, None, None]
@@ -498,16 +500,19 @@ class Arm(JointRangeMixin):
         """Tool points ``(N, 3)``, tool frame orientations ``(N, 3, 3)`` and geometric
         Jacobians ``(N, 6, n)`` (rows: linear velocity of the tool point, then angular
         velocity, base frame) of valid postures, without validation: the pose solver's
-        inner call (:func:`~lpalfd.kinematics.solver.solve_pose_lm`)."""
-        pts, axes = self._forward(q, True)
-        assert axes is not None
-        _, jlin = self._linear_jac(pts, axes)
-        jang = np.zeros_like(jlin)
+        inner call (:func:`~lpalfd.kinematics.solver.solve_pose_lm`). One pass of the
+        frame chain gives all three."""
+        m, n = q.shape
+        axes, origins = np.empty((m, n, 3)), np.empty((m, n, 3))
+        pos, rot = self._pose_chain(q, axes, origins)
+        jac = np.zeros((m, 6, n))
         for i, kind in enumerate(self._kinds):
-            if kind != "prismatic":  # a revolute joint turns the tool about its axis
-                jang[:, :, i] = axes[i].T
-        pos, rot = self._pose_chain(q)
-        return pos, rot, np.concatenate([jlin, jang], axis=1)
+            if kind == "prismatic":
+                jac[:, :3, i] = axes[:, i]
+            else:  # z_i x (p_tool - p_i), and the tool turns about z_i
+                jac[:, :3, i] = np.cross(axes[:, i], pos - origins[:, i])
+                jac[:, 3:, i] = axes[:, i]
+        return pos, rot, jac
 
     def ik_pose(
         self,

@@ -69,10 +69,6 @@ class TaskSpace(ABC):
         """One sample ``(dim,)``."""
         return as_float_array(x, name, ndim=1, n_cols=self.dim)
 
-    def empty(self) -> FloatArray:
-        """No samples: ``(0, dim)``."""
-        return np.empty((0, self.dim))
-
     # ------------------------------------------------- [joints, task] vectors
     def n_joints(self, d: int) -> int:
         """Joint columns of ``d``-column domain vectors ``[joints, task]``."""
