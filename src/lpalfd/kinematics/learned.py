@@ -48,7 +48,7 @@ callers written for analytic arms (``tol = 1e-5`` or ``1e-6``) work unchanged.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -56,11 +56,14 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
 from lpalfd._checks import as_float_array, as_points, check_positive
-from lpalfd.exceptions import LpalfdError
+from lpalfd.exceptions import DataError, LpalfdError
 from lpalfd.kinematics.arm import IKResult, warm_started_ik
 from lpalfd.kinematics.base import JointRangeMixin
 from lpalfd.kinematics.solver import LMOptions, solve_lm, start_postures
 from lpalfd.taskspace import POSITION, TaskSpace
+from lpalfd.taskspace.pose import PoseSpace
+from lpalfd.taskspace.registry import task_space as resolve_task_space
+from lpalfd.taskspace.rotations import angle_between, from_features
 
 __all__ = [
     "TRIG_MAX_JOINTS",
@@ -78,6 +81,12 @@ FloatArray = NDArray[np.float64]
 
 #: Queries per block in :func:`local_linear_fits` (bounds the (block, k, n+1) temporaries).
 _BLOCK = 8192
+#: ... and fewer when one (block, p, k) temporary would exceed this many bytes (7 joints,
+#: degree 2: p = 36, k up to 1,152; every 4-joint and 6-joint default stays at _BLOCK).
+_BLOCK_BYTES = 2**29
+#: The revolute-chain basis is built in blocks of rows when the whole design would exceed
+#: this many bytes (7 joints: 20,000 x 2,187 is 350 MB); smaller designs in one piece.
+_DESIGN_BYTES = 2**27
 _KERNELS = ("tricube", "gaussian", "uniform")
 #: IK: every this many iterations, open targets that improved by less than this fraction
 #: are stopped (stalled).
@@ -91,8 +100,9 @@ def _n_params(n: int, degree: int) -> int:
 
 #: Global bases of :class:`BabbledArm` (``basis``).
 _BASES = ("none", "trig")
-#: The "trig" basis is used for at most this many joints (3^n terms: 729 for 6).
-TRIG_MAX_JOINTS = 6
+#: The "trig" basis is used for at most this many joints (3^n terms: 729 for 6, 2,187 for
+#: 7: the Panda and xArm7, issue 27).
+TRIG_MAX_JOINTS = 7
 
 
 def _n_trig(n: int) -> int:
@@ -144,6 +154,7 @@ def local_linear_fits(
     ridge: float = 1e-8,
     degree: int = 1,
     return_loo: bool = False,
+    loo_norm: Callable[[NDArray[np.intp], FloatArray], FloatArray] | None = None,
 ) -> tuple[FloatArray, FloatArray] | tuple[FloatArray, FloatArray, FloatArray]:
     """Batched locally weighted regression ``x ~ a + J (q_nb - q*) [+ quadratic terms]``.
 
@@ -172,6 +183,10 @@ def local_linear_fits(
         bias of the linear fit; ``J`` is still the slope at the query).
     return_loo : bool
         Also return each query's leave-one-out residual (see ``loo`` below).
+    loo_norm : callable, optional
+        ``loo_norm(idx (b, k), residuals (b, k, d)) -> (b, k, g)``: the sizes of each
+        neighbour's residual in ``g`` groups (a pose model: metres of the position, radians
+        of the orientation); default one group, the Euclidean norm over every column.
 
     Returns
     -------
@@ -179,7 +194,7 @@ def local_linear_fits(
         Fitted values at the queries.
     jac : ndarray (M, d, n)
         Fitted slopes ``d x / d q`` at the queries (per radian).
-    loo : ndarray (M,), only with ``return_loo``
+    loo : ndarray (M,) (or (M, g) with ``loo_norm``), only with ``return_loo``
         The standard error (m) of the fitted value at each query: ``sigma * |s_0|``, with
         ``a = s_0 . x_nb`` the fit's value as a weighted sum of the neighbours' positions
         and ``sigma`` the neighbourhood's weighted RMS leave-one-out residual
@@ -197,12 +212,15 @@ def local_linear_fits(
     p = _n_params(n, degree)
     a_out = np.empty((m, d_out))
     j_out = np.empty((m, d_out, n))
-    loo_out = np.empty(m) if return_loo else None
+    loo_out = None
+    if return_loo:
+        loo_out = np.empty(m) if loo_norm is None else np.empty((m, 0))
     reg = np.ones(p)
     reg[0] = 0.0
     iu = np.triu_indices(n)
-    for s in range(0, m, _BLOCK):
-        qs = queries[s : s + _BLOCK]
+    block = max(min(_BLOCK, _BLOCK_BYTES // (8 * p * k)), 1)
+    for s in range(0, m, block):
+        qs = queries[s : s + block]
         b = qs.shape[0]
         dist, idx = tree.query(qs / scale, k=k)
         dist = dist.reshape(b, k)
@@ -234,19 +252,40 @@ def local_linear_fits(
             smat = np.linalg.solve(lhs, wdt)  # (b, p, k): coef = smat @ xn
             coef = smat @ xn
             lev = np.einsum("bpk,bpk->bk", dt, smat)  # hat-matrix diagonal
-            r = np.linalg.norm(xn - design @ coef, axis=2) / np.maximum(1.0 - lev, 1e-3)
             w2 = w**2
-            sigma = np.sqrt((w2 * r**2).sum(axis=1) / np.maximum(w2.sum(axis=1), 1e-300))
+            if loo_norm is None:
+                r = np.linalg.norm(xn - design @ coef, axis=2) / np.maximum(1.0 - lev, 1e-3)
+                sigma = np.sqrt((w2 * r**2).sum(axis=1) / np.maximum(w2.sum(axis=1), 1e-300))
+            else:  # per group (b, k, g)
+                r = loo_norm(idx, xn - design @ coef) / np.maximum(1.0 - lev, 1e-3)[:, :, None]
+                sigma = np.sqrt(
+                    (w2[:, :, None] * r**2).sum(axis=1)
+                    / np.maximum(w2.sum(axis=1), 1e-300)[:, None]
+                )
+                if loo_out.shape[1] != sigma.shape[1]:
+                    loo_out = np.empty((m, sigma.shape[1]))
             # squared weights: the nearest neighbours' residuals say most about the fit at
             # the query (plain weights overstate the error 1.7 times noiseless). The fitted
             # value at the query is a = smat[0] @ xn: its standard error is
             # sigma * |smat[0]| for independent errors of size sigma
-            loo_out[s : s + b] = sigma * np.linalg.norm(smat[:, 0], axis=1)
+            se = np.linalg.norm(smat[:, 0], axis=1)
+            loo_out[s : s + b] = sigma * (se if loo_norm is None else se[:, None])
         a_out[s : s + b] = coef[:, 0]
         j_out[s : s + b] = np.swapaxes(coef[:, 1 : n + 1], 1, 2) / scale
     if loo_out is not None:
         return a_out, j_out, loo_out
     return a_out, j_out
+
+
+def _check_samples(space: TaskSpace, x: ArrayLike, name: str = "x") -> FloatArray:
+    """``x`` as ``(N, space.dim)`` samples; a wrong column count names the task space."""
+    xa = as_float_array(x, name, ndim=2)
+    if xa.shape[1] != space.dim:
+        raise DataError(
+            f"{name} must have {space.dim} columns (a {space.name} sample: "
+            f"{', '.join(space.columns)}), got {xa.shape[1]}"
+        )
+    return space.check(xa, name)
 
 
 class BabbledArm(JointRangeMixin):
@@ -310,7 +349,8 @@ class BabbledArm(JointRangeMixin):
     """
 
     _RANGE = "babbled range"
-    #: What the babbling measured and :meth:`fk` estimates: the tool point's position.
+    #: What the babbling measured and :meth:`fk` estimates (the ``task_space`` argument):
+    #: the tool point's position by default.
     task_space: TaskSpace = POSITION
 
     def __init__(
@@ -330,12 +370,15 @@ class BabbledArm(JointRangeMixin):
         local: bool = True,
         error_floor: float = 0.0,
         recording: bool = False,
+        task_space: TaskSpace | str = POSITION,
+        error_floor_rad: float = 0.0,
     ) -> None:
         qa = as_float_array(q, "q", ndim=2)
         n = qa.shape[1]
         if n < 1:
             raise LpalfdError("q must have at least one joint column")
-        xa = self.task_space.check(x, "x")
+        self.task_space = space = resolve_task_space(task_space)
+        xa = _check_samples(space, x)
         if xa.shape[0] != qa.shape[0]:
             raise LpalfdError(f"q has {qa.shape[0]} rows but x has {xa.shape[0]}")
         if degree not in (1, 2) or isinstance(degree, bool):
@@ -398,6 +441,11 @@ class BabbledArm(JointRangeMixin):
         self.basis = basis
         self.q_ = qa.copy()
         self.x_ = xa.copy()
+        # a pose: the measured rotations, against which each residual's orientation part
+        # is measured (its rotation angle, see _loo_norm)
+        self._rot: FloatArray | None = None
+        if isinstance(space, PoseSpace):
+            self._rot = from_features(xa[:, 3:], space.rotation)
         # "trig": a global least-squares fit on the revolute-chain basis (exact for a
         # serial revolute arm, and it averages noise over every sample); the local fits
         # then model only what it leaves (unmodelled effects, noise)
@@ -406,22 +454,50 @@ class BabbledArm(JointRangeMixin):
         self._resid = self.x_
         self.local = bool(local)
         if basis == "trig":
-            feats, _ = trig_features(qa, self._centre)
-            # normal equations with a tiny ridge (an SVD of the tall design was measured
-            # 50-100x slower with the OpenBLAS builds we run on, as in skills.dmp)
-            gram = feats.T @ feats
+            f = _n_trig(n)
+            rows = max(_DESIGN_BYTES // (8 * f), 1)
+            if qa.shape[0] <= rows:
+                feats, _ = trig_features(qa, self._centre)
+                # normal equations with a tiny ridge (an SVD of the tall design was measured
+                # 50-100x slower with the OpenBLAS builds we run on, as in skills.dmp)
+                gram = feats.T @ feats
+                rhs = feats.T @ xa
+            else:
+                # the same normal equations summed over blocks of rows: the whole design
+                # (7 joints, 20,000 samples: 350 MB) is never held
+                gram, rhs = np.zeros((f, f)), np.zeros((f, xa.shape[1]))
+                for s in range(0, qa.shape[0], rows):
+                    fb = trig_features(qa[s : s + rows], self._centre)[0]
+                    gram += fb.T @ fb
+                    rhs += fb.T @ xa[s : s + rows]
             lam = 1e-13 * float(np.trace(gram)) / gram.shape[0]
             gram[np.diag_indices_from(gram)] += lam
             self._ginv = np.linalg.inv(gram)
-            self._coef = self._ginv @ (feats.T @ xa)
-            self._resid = xa - feats @ self._coef
-            dof = max(qa.shape[0] - feats.shape[1], 1)
+            self._coef = self._ginv @ rhs
+            if qa.shape[0] <= rows:
+                self._resid = xa - feats @ self._coef
+            else:
+                self._resid = np.vstack([
+                    xa[s : s + rows] - trig_features(qa[s : s + rows], self._centre)[0] @ self._coef
+                    for s in range(0, qa.shape[0], rows)
+                ])  # fmt: skip
+            dof = max(qa.shape[0] - f, 1)
             # residual scale (m, the three axes summed): the global fit's noise level
-            self._sigma = float(np.sqrt(np.sum(self._resid**2) / dof))
+            if self._rot is None:
+                self._sigma = float(np.sqrt(np.sum(self._resid**2) / dof))
+            else:  # a pose: the position's, and the orientation's (rad)
+                self._sigma = float(np.sqrt(np.sum(self._resid[:, :3] ** 2) / dof))
+                ang = self._loo_norm(np.arange(qa.shape[0])[None], self._resid[None])[0, :, 1]
+                self._sigma_rad = float(np.sqrt(np.sum(ang**2) / dof))
         self.error_floor = float(error_floor)
+        self.error_floor_rad = float(error_floor_rad)
         self.recording = bool(recording)
         if not (np.isfinite(self.error_floor) and self.error_floor >= 0):
             raise LpalfdError(f"error_floor must be a finite number >= 0 (m), got {error_floor!r}")
+        if not (np.isfinite(self.error_floor_rad) and self.error_floor_rad >= 0):
+            raise LpalfdError(
+                f"error_floor_rad must be a finite number >= 0 (rad), got {error_floor_rad!r}"
+            )
         self.lower = lower
         self.upper = upper
         self.lower.setflags(write=False)
@@ -451,21 +527,63 @@ class BabbledArm(JointRangeMixin):
             "basis": self.basis,
             "local": self.local,
             **({"error_floor": self.error_floor} if self.error_floor else {}),
+            **({"error_floor_rad": self.error_floor_rad} if self.error_floor_rad else {}),
             **({"recording": True} if self.recording else {}),
+            # by name (lpalfd.taskspace.registry); a position model's parameters are as
+            # they were before pose models (saved models stay the same)
+            **({"task_space": self.task_space.name} if self.task_space != POSITION else {}),
         }
 
     # --------------------------------------------------------------- helpers
     def _global(self, q: FloatArray) -> tuple[FloatArray, FloatArray] | None:
         if self._coef is None:
             return None
+        f = self._coef.shape[0]
+        rows = max(_DESIGN_BYTES // (8 * f * (self.n_joints + 1)), 1)
+        if q.shape[0] > rows:  # the (M, n, 3^n) derivatives in blocks of queries
+            parts = [self._global(q[s : s + rows]) for s in range(0, q.shape[0], rows)]
+            return (
+                np.vstack([pp[0] for pp in parts if pp is not None]),
+                np.vstack([pp[1] for pp in parts if pp is not None]),
+            )
         feats, d = trig_features(q, self._centre, jacobian=True)
         assert d is not None
         return feats @ self._coef, np.einsum("mjf,fd->mdj", d, self._coef)
 
+    def _loo_norm(self, idx: NDArray[np.intp], r: FloatArray) -> FloatArray:
+        """Sizes ``(b, k, 2)`` of a pose model's residuals ``(b, k, dim)`` at samples
+        ``idx`` ``(b, k)``: the position's (m) and the orientation's (rad).
+
+        The orientation part is the angle by which the residual turns the sample's
+        measured rotation ``R_i`` once projected back onto a rotation, to first order:
+        for ``"matrix"`` features the residual ``E`` (a 3x3 matrix) moves ``R_i`` to the
+        nearest rotation ``R_i exp([w])`` with ``[w]`` the skew part of ``R_i^T E``, so the
+        angle is ``|w| = ||R_i^T E - E^T R_i||_F / (2 sqrt 2)`` (the symmetric part of
+        ``R_i^T E`` only stretches the matrix and projects away; a residual that is a pure
+        rotation error has ``||E||_F = sqrt(2) |w|``). Other forms: the angle between
+        ``R_i`` and the rotation of its features plus the residual (their own inverse).
+        """
+        space = self.task_space
+        assert isinstance(space, PoseSpace) and self._rot is not None
+        pos = np.linalg.norm(r[..., :3], axis=-1)
+        rot = self._rot[idx]  # (b, k, 3, 3)
+        if space.rotation == "matrix":
+            e = np.swapaxes(r[..., 3:].reshape(*r.shape[:-1], 3, 3), -1, -2)
+            a = np.swapaxes(rot, -1, -2) @ e
+            ang = np.linalg.norm(a - np.swapaxes(a, -1, -2), axis=(-2, -1)) / (2 * np.sqrt(2))
+        else:
+            feats = self.x_[idx, 3:] + r[..., 3:]
+            moved = from_features(feats.reshape(-1, feats.shape[-1]), space.rotation)
+            ang = angle_between(rot.reshape(-1, 3, 3), moved).reshape(pos.shape)
+        return np.stack([pos, ang], axis=-1)
+
     def fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Estimated tool points ``(N, 3)`` and Jacobians ``(N, 3, n)`` of postures
+        """Estimated task-space samples ``(N, dim)`` (tool points ``(N, 3)`` for
+        :data:`~lpalfd.taskspace.POSITION`) and Jacobians ``(N, dim, n)`` of postures
         ``(N, n)`` within the babbled ranges, without validation: the solver's inner call
-        (:func:`~lpalfd.kinematics.solver.solve_lm`, the refinement)."""
+        (:func:`~lpalfd.kinematics.solver.solve_lm`, the refinement). A pose model's
+        rotation features are the raw fit (not exactly a rotation):
+        :meth:`~lpalfd.taskspace.pose.PoseSpace.to_frames` projects them."""
         return self._fk_jac(q)
 
     def _fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -484,7 +602,8 @@ class BabbledArm(JointRangeMixin):
 
     # ------------------------------------------------------------ kinematics
     def fk(self, q: ArrayLike) -> FloatArray:
-        """Estimated tool point ``(N, 3)`` (or ``(3,)``) at postures ``(N, n)`` (or ``(n,)``).
+        """Estimated tool point ``(N, 3)`` (or ``(3,)``) at postures ``(N, n)`` (or ``(n,)``);
+        a pose model: its samples ``(N, dim)`` (the raw fitted features, see :meth:`fk_jac`).
 
         Outside the babbled ranges the local fits extrapolate (no error is raised, as
         for :meth:`Arm.fk`); keep queries inside with :meth:`clip`.
@@ -494,7 +613,8 @@ class BabbledArm(JointRangeMixin):
         return x[0] if single else x
 
     def jacobian(self, q: ArrayLike) -> FloatArray:
-        """Estimated positional Jacobian ``(N, 3, n)`` (or ``(3, n)``): the local slopes."""
+        """Estimated Jacobian ``(N, dim, n)`` (or ``(dim, n)``; positional for
+        :data:`~lpalfd.taskspace.POSITION`): the local slopes."""
         arr, single = self._as_q(q, "q")
         jac = self._fk_jac(arr)[1]
         return jac[0] if single else jac
@@ -502,7 +622,7 @@ class BabbledArm(JointRangeMixin):
     def link_positions(self, q: ArrayLike) -> FloatArray:
         """Only the tool point is known: ``(N, 1, 3)`` (or ``(1, 3)``)."""
         arr, single = self._as_q(q, "q")
-        pts = self._fk_jac(arr)[0][:, None, :]
+        pts = self._fk_jac(arr)[0][:, None, :3]
         return pts[0] if single else pts
 
     # ------------------------------------------------------------ uncertainty
@@ -511,33 +631,91 @@ class BabbledArm(JointRangeMixin):
 
         Returns
         -------
-        x : ndarray (N, 3)
-            Estimated tool points (as :meth:`fk`).
-        jac : ndarray (N, 3, n)
+        x : ndarray (N, dim)
+            Estimated samples (as :meth:`fk`; tool points ``(N, 3)`` for a position model).
+        jac : ndarray (N, dim, n)
             Estimated Jacobians (as :meth:`jacobian`).
         uncertainty : ndarray (N,)
-            The model's own estimate (m) of the error of ``x`` (standard error of the local
-            fit from its leave-one-out residuals, see :func:`local_linear_fits`); 1.15-1.4
-            times the true mean error on the public arms (conservative).
+            The model's own estimate (m) of the error of the position (standard error of
+            the local fit from its leave-one-out residuals, see :func:`local_linear_fits`);
+            1.15-1.4 times the true mean error on the public arms (conservative). A pose
+            model's comes from its position columns alone (:meth:`predict_pose` gives
+            the orientation's too).
         """
+        x, jac, unc = self._predict(q)
+        return x, jac, unc if unc.ndim == 1 else unc[:, 0]
+
+    def predict_pose(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """A pose model's :meth:`predict` with the orientation's error estimate too.
+
+        Returns
+        -------
+        x, jac
+            As :meth:`predict` (``(N, dim)``, ``(N, dim, n)``).
+        uncertainty_m : ndarray (N,)
+            The position's (m), as :meth:`predict`.
+        uncertainty_rad : ndarray (N,)
+            The orientation's (rad): the same standard error of the fit from the rotation
+            columns' leave-one-out residuals, each measured as the angle by which it turns
+            its sample's measured rotation (:meth:`_loo_norm`), with
+            ``error_floor_rad`` added in quadrature. An estimate, not the truth: compare
+            it with a held-out error (``bench/bench_learned_pose.py``).
+
+        Raises
+        ------
+        LpalfdError
+            For a model of positions only.
+        """
+        if self._rot is None:
+            raise LpalfdError(
+                f"predict_pose needs a pose model; this one's task space is "
+                f"{self.task_space.name!r} (use predict)"
+            )
+        x, jac, unc = self._predict(q)
+        return x, jac, unc[:, 0], unc[:, 1]
+
+    def _predict(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``x, jac`` and the uncertainty ``(N,)`` (position) or ``(N, 2)`` (pose: m, rad)."""
         arr, _ = self._as_q(q, "q")
+        pose = self._rot is not None
         if not self.local:
+            assert self._coef is not None
+            f = self._coef.shape[0]
+            rows = max(_DESIGN_BYTES // (8 * f * (self.n_joints + 1)), 1)
+            if arr.shape[0] > rows:  # the (M, n, 3^n) derivatives in blocks of queries
+                parts = [self._predict(arr[s : s + rows]) for s in range(0, arr.shape[0], rows)]
+                return (
+                    np.vstack([pp[0] for pp in parts]),
+                    np.vstack([pp[1] for pp in parts]),
+                    np.concatenate([pp[2] for pp in parts]),
+                )
             # the global fit's standard error at the query: sigma * sqrt(leverage)
             feats, d = trig_features(arr, self._centre, jacobian=True)
-            assert d is not None and self._coef is not None
-            lev = np.einsum("mf,fg,mg->m", feats, self._ginv, feats)
+            assert d is not None
+            if f <= _n_trig(TRIG_MAX_JOINTS - 1):
+                lev = np.einsum("mf,fg,mg->m", feats, self._ginv, feats)
+            else:  # 2,187 terms: the three-operand einsum's loop is M * f^2 slow
+                lev = np.sum((feats @ self._ginv) * feats, axis=1)
+            unc = np.hypot(self._sigma * np.sqrt(lev), self.error_floor)
+            if pose:
+                rad = np.hypot(self._sigma_rad * np.sqrt(lev), self.error_floor_rad)
+                unc = np.column_stack([unc, rad])
             return (
                 feats @ self._coef,
                 np.einsum("mjf,fd->mdj", d, self._coef),
-                np.hypot(self._sigma * np.sqrt(lev), self.error_floor),
+                unc,
             )
         x, jac, unc = local_linear_fits(
             self._tree, self.q_, self._resid, self._scale, arr, self.k,
             kernel=self.kernel, ridge=self.ridge, degree=self.degree, return_loo=True,
+            loo_norm=self._loo_norm if pose else None,
         )  # type: ignore[misc]  # fmt: skip
         g = self._global(arr)
         if g is not None:
             x, jac = x + g[0], jac + g[1]
+        if pose:
+            floors = np.array([self.error_floor, self.error_floor_rad])
+            return x, jac, np.hypot(unc, floors)
         return x, jac, np.hypot(unc, self.error_floor) if self.error_floor else unc
 
     def fk_uncertainty(self, q: ArrayLike) -> FloatArray:
@@ -751,6 +929,18 @@ def _floor(sq_blocked: FloatArray, sq_random: FloatArray) -> float:
     return float(np.sqrt(diff)) if diff > FLOOR_SIGNIFICANCE * se else 0.0
 
 
+#: Metres per radian of orientation error in :func:`learn_forward_model`'s held-out score
+#: of a pose model: 1 deg counts as 1.75 mm (the issue 27 targets, 0.5 mm and 1 deg, are
+#: then of a size).
+ORIENTATION_WEIGHT = 0.1
+
+
+def trig_min_samples(n: int) -> int:
+    """Samples :func:`learn_forward_model` needs to try the revolute-chain basis for
+    ``n`` joints: ``4 * 3^n`` (324 for 4 joints, 2,916 for 6, 8,748 for 7)."""
+    return 4 * _n_trig(n)
+
+
 def learn_forward_model(
     q: ArrayLike,
     x: ArrayLike,
@@ -763,6 +953,8 @@ def learn_forward_model(
     random_state: int = 0,
     basis: str = "auto",
     times: ArrayLike | None = None,
+    task_space: TaskSpace | str = POSITION,
+    orientation_weight: float | None = None,
     **kw: Any,
 ) -> BabbledArm:
     """Learn the forward model of a robot from its babbling ``(q, x)``.
@@ -812,11 +1004,33 @@ def learn_forward_model(
         error that a random hold-out of the same size does not see,
         ``sqrt(max(e_blocked^2 - e_random^2, 0))``, added to its own uncertainty when
         the difference is beyond chance (:func:`_floor`).
+    task_space : TaskSpace or str
+        What ``x`` holds (:class:`BabbledArm`); a pose (``"pose-matrix"``, ...): the
+        hold-outs score each candidate by ``|position error|^2 + (orientation_weight *
+        angle)^2`` (the angle of the projected rotations, rad).
+    orientation_weight : float, optional
+        Metres per radian of orientation error in that score; default
+        :data:`ORIENTATION_WEIGHT` (None) for a pose, unused for a position.
     **kw
         Other :class:`BabbledArm` parameters (``home``, ``ridge``, ``kernel``, ``min_tol``).
     """
     qa = as_float_array(q, "q", ndim=2)
-    xa = POSITION.check(x, "x")
+    space = resolve_task_space(task_space)
+    xa = _check_samples(space, x)
+    if xa.shape[0] != qa.shape[0]:
+        raise LpalfdError(f"q has {qa.shape[0]} rows but x has {xa.shape[0]}")
+    kw = kw | ({"task_space": space} if space != POSITION else {})
+    wt = ORIENTATION_WEIGHT if orientation_weight is None else float(orientation_weight)
+    if not (np.isfinite(wt) and wt >= 0):
+        raise LpalfdError(f"orientation_weight must be a finite number >= 0 (m/rad), got {wt!r}")
+
+    def sq_errors(fit: BabbledArm, rows: NDArray[np.intp]) -> tuple[FloatArray, FloatArray]:
+        # squared position error (m^2) and squared angle (rad^2; zeros for a position)
+        pred = fit.fk(qa[rows])
+        if not isinstance(space, PoseSpace):
+            return np.sum((pred - xa[rows]) ** 2, axis=1), np.zeros(rows.size)
+        return np.sum((pred[:, :3] - xa[rows, :3]) ** 2, axis=1), space.angle(pred, xa[rows]) ** 2
+
     n = qa.shape[1]
     m = qa.shape[0]
     if degree is None:
@@ -825,7 +1039,7 @@ def learn_forward_model(
     base = max(4 * _n_params(n, degree), 20)
     if basis not in ("auto", *_BASES):
         raise LpalfdError(f"basis must be 'auto' or one of {_BASES}, got {basis!r}")
-    trig_ok = n <= TRIG_MAX_JOINTS and m >= 4 * _n_trig(n)
+    trig_ok = n <= TRIG_MAX_JOINTS and m >= trig_min_samples(n)
     bases = ["none", "trig"] if basis == "auto" and trig_ok else [basis]
     if basis == "auto" and not trig_ok:
         bases = ["none"]
@@ -855,7 +1069,8 @@ def learn_forward_model(
         cands += [(bb, kk, True) for bb in bases for kk in k_cands]
         for bb, kk, loc in cands:
             fit = BabbledArm(qa[train], xa[train], k=kk, degree=degree, basis=bb, local=loc, **kw)
-            e = float(np.mean(np.sum((fit.fk(qa[test]) - xa[test]) ** 2, axis=1)))
+            sq_p, sq_a = sq_errors(fit, test)
+            e = float(np.mean(sq_p + wt**2 * sq_a)) if wt else float(np.mean(sq_p))
             # a costlier candidate must clearly win; below 1 micrometre (a model exact to
             # numerical precision) nothing can
             if e < best * 0.97 and best > 1e-12:
@@ -868,12 +1083,14 @@ def learn_forward_model(
             # the floor: what blocks of time reveal that random samples do not
             fit = BabbledArm(qa[train], xa[train], k=chosen[1], degree=degree,
                              basis=chosen[0], local=chosen[2], **kw)  # fmt: skip
-            sq_b = np.sum((fit.fk(qa[test]) - xa[test]) ** 2, axis=1)
+            sq_b, ang_b = sq_errors(fit, test)
             r_test, r_train = perm[: test.size], perm[test.size :]
             fit = BabbledArm(qa[r_train], xa[r_train], k=chosen[1], degree=degree,
                              basis=chosen[0], local=chosen[2], **kw)  # fmt: skip
-            sq_r = np.sum((fit.fk(qa[r_test]) - xa[r_test]) ** 2, axis=1)
+            sq_r, ang_r = sq_errors(fit, r_test)
             kw["error_floor"] = _floor(sq_b, sq_r)
+            if isinstance(space, PoseSpace):  # the orientation's floor, the same way (rad)
+                kw["error_floor_rad"] = _floor(ang_b, ang_r)
     return BabbledArm(
         qa, xa, joint_names=joint_names, name=name, k=chosen[1], degree=degree,
         basis=chosen[0], local=chosen[2], **kw,
