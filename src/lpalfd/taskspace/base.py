@@ -98,6 +98,16 @@ class TaskSpace(ABC):
         """Columns of the domain vectors of an ``n_joints`` arm."""
         return int(n_joints) + self.dim
 
+    # ------------------------------------------------------ least squares
+    def residual_weights(self, orientation_weight: float) -> FloatArray:
+        """Per-feature weights ``(dim,)`` of a least-squares residual in this space.
+
+        Weighted feature differences cost metres: a position's features already are
+        (all ones); :meth:`lpalfd.taskspace.pose.PoseSpace.residual_weights` scales the
+        orientation features so one radian costs ``orientation_weight`` metres.
+        """
+        return np.ones(self.dim)
+
     # --------------------------------------------------------- geometry
     @abstractmethod
     def distance(self, a: ArrayLike, b: ArrayLike) -> FloatArray:

@@ -66,6 +66,24 @@ class PoseSpace(TaskSpace):
         xa = self.check(x, "pose samples")
         return xa[:, :3], from_features(xa[:, 3:], self.rotation)
 
+    # ------------------------------------------------------ least squares
+    def residual_weights(self, orientation_weight: float) -> FloatArray:
+        """Per-feature weights ``(dim,)``: one radian of orientation error costs
+        ``orientation_weight`` metres (small angles), the position features 1.
+
+        For the feature difference of two rotations ``theta`` apart: ``"matrix"``
+        ``||R1 - R2||_F = 2 sqrt(2) sin(theta / 2) ~ sqrt(2) theta`` (any axis), weight
+        ``w / sqrt(2)``; ``"quat"`` ``||q1 - q2|| = 2 sin(theta / 4) ~ theta / 2``,
+        weight ``2 w``; ``"rotvec"`` ``~ theta`` near the identity, weight ``w``;
+        ``"6d"`` (two columns) ``theta sqrt(1 + (a . c3)^2)`` for axis ``a``: between
+        ``theta`` and ``sqrt(2) theta``, weight ``w / sqrt(1.5)`` (the mean square).
+        """
+        w = float(orientation_weight)
+        if not (np.isfinite(w) and w >= 0):
+            raise DataError(f"orientation_weight must be a finite number >= 0 (m/rad), got {w!r}")
+        per = {"matrix": w / np.sqrt(2.0), "quat": 2.0 * w, "rotvec": w, "6d": w / np.sqrt(1.5)}
+        return np.concatenate([np.ones(3), np.full(self.dim - 3, per[self.rotation])])
+
     # --------------------------------------------------------------- geometry
     def distance(self, a: ArrayLike, b: ArrayLike) -> FloatArray:
         """Position error (m) of corresponding samples; :meth:`angle` gives the rest."""

@@ -5,7 +5,8 @@ an affine copy of the teacher's, so comparing them with the target path says not
 (issue 10: "0.0 mm" every time while the robot missed by 2-45 mm). What the robot does at
 joints ``q`` is what its babbling says: :func:`estimate_error` runs the forward model
 learned from the babbling (:class:`lpalfd.kinematics.learned.BabbledArm`) on ``q`` and
-compares with the target path. The estimate carries its own uncertainty (the model's
+compares with the target path (a pose target, :class:`~lpalfd.taskspace.pose.PoseSpace`:
+the position and the orientation). The estimate carries its own uncertainty (the model's
 leave-one-out standard error near the path) and says whether it can be trusted (is the
 path inside the babbled region?).
 
@@ -25,9 +26,11 @@ from lpalfd._checks import as_float_array, check_positive
 from lpalfd.correspondence.coverage import PLAN_ADVICE
 from lpalfd.exceptions import DataError
 from lpalfd.kinematics.learned import BabbledArm
+from lpalfd.taskspace.pose import PoseSpace
 
 __all__ = [
     "DEFAULT_MAX_DISTANCE",
+    "DEFAULT_THRESHOLD_DEG",
     "DEFAULT_THRESHOLD_M",
     "ErrorEstimate",
     "direction_angles",
@@ -40,6 +43,10 @@ FloatArray = NDArray[np.float64]
 
 #: Warn when the estimated mean error exceeds this (m).
 DEFAULT_THRESHOLD_M = 0.01
+#: Warn when the estimated mean orientation error of a pose target exceeds this (deg):
+#: the angle by which a 0.1 m tool (a gripper's fingertips past its flange) misses by
+#: about DEFAULT_THRESHOLD_M at its tip (atan(0.01 / 0.1) = 5.7 deg), rounded down.
+DEFAULT_THRESHOLD_DEG = 5.0
 #: A posture farther than this many typical sample gaps (:attr:`BabbledArm.spacing`) from
 #: the nearest babbled posture is outside the babbled region (inside: about 1, at most
 #: about 2 on a uniform box of 5,000 samples; 0.3 rad outside a 1.2 rad box: about 5).
@@ -82,6 +89,18 @@ class ErrorEstimate:
         gaps (:attr:`BabbledArm.spacing`).
     reliable : bool
         No sample outside the babbled region.
+    per_sample_rad : ndarray (T,) or None
+        A pose target's estimated orientation error (rad) per sample, as ``per_sample_m``:
+        ``sqrt(a_t^2 + v_t^2)`` with ``a_t`` the angle between the learned model's
+        orientation and the target's (``residual_rad``) and ``v_t`` the model's
+        orientation uncertainty (:meth:`BabbledArm.predict_pose`). ``None`` (and the
+        other ``*_rad`` fields too) for a position target.
+    mean_rad, max_rad : float or None
+        Its mean and maximum.
+    uncertainty_rad, uncertainty_max_rad : float or None
+        Mean and largest orientation uncertainty of the model along the path.
+    residual_rad : ndarray (T,) or None
+        ``a_t``.
     """
 
     per_sample_m: FloatArray
@@ -96,6 +115,17 @@ class ErrorEstimate:
     distance: FloatArray
     reliable: bool
     info: dict[str, Any] = field(default_factory=dict)
+    per_sample_rad: FloatArray | None = None
+    mean_rad: float | None = None
+    max_rad: float | None = None
+    uncertainty_rad: float | None = None
+    uncertainty_max_rad: float | None = None
+    residual_rad: FloatArray | None = None
+
+    @property
+    def has_orientation(self) -> bool:
+        """Whether the target was a pose (the ``*_rad`` fields are set)."""
+        return self.per_sample_rad is not None
 
     @property
     def fraction_outside(self) -> float:
@@ -104,11 +134,19 @@ class ErrorEstimate:
         return float(self.outside.size / n) if n else 0.0
 
     def summary(self) -> dict[str, Any]:
-        """JSON-compatible summary (the skill.json fields ``estimated_error_m`` etc.)."""
-        return {
+        """JSON-compatible summary (the skill.json fields ``estimated_error_m`` etc.; a
+        pose target adds ``estimated_error_deg``, ``estimated_error_max_deg`` and
+        ``estimated_error_uncertainty_deg``)."""
+        out: dict[str, Any] = {
             "estimated_error_m": self.mean_m,
             "estimated_error_max_m": self.max_m,
             "estimated_error_uncertainty_m": self.uncertainty_m,
+        }
+        if self.has_orientation:
+            out["estimated_error_deg"] = float(np.degrees(self.mean_rad))
+            out["estimated_error_max_deg"] = float(np.degrees(self.max_rad))
+            out["estimated_error_uncertainty_deg"] = float(np.degrees(self.uncertainty_rad))
+        return out | {
             "estimate_reliable": self.reliable,
             "n_outside_babbled_region": int(self.outside.size),
             "fraction_outside_babbled_region": self.fraction_outside,
@@ -147,8 +185,9 @@ def estimate_error(
     q : array_like (T, n)
         Robot joint trajectory (as sent to the robot; samples outside the babbled ranges
         are clipped into them, and counted).
-    target : array_like (T, 3)
-        The target path in the robot frame (e.g. the demonstration located by ``T_R^H``).
+    target : array_like (T, dim)
+        The target path in the robot frame (e.g. the demonstration located by ``T_R^H``),
+        in the model's task space (``(T, 3)`` points; ``(T, 12)`` for a pose model).
     max_distance : float
         Samples farther than this from the nearest babbled posture (in typical sample
         gaps, see :attr:`BabbledArm.spacing`) count as outside the babbled region.
@@ -156,16 +195,36 @@ def estimate_error(
     Returns
     -------
     ErrorEstimate
+        With the orientation fields (``per_sample_rad`` ...) for a pose model.
     """
     qa, ta = _check_path(model, q, target)
     check_positive(max_distance, "max_distance")
     qc = model.clip(qa)
     clipped = np.any(qc != qa, axis=1)
-    x, _, unc = model.predict(qc)
-    res = model.task_space.distance(x, ta)
+    space = model.task_space
+    pose = isinstance(space, PoseSpace)
+    if pose:
+        x, _, unc, unc_rad = model.predict_pose(qc)
+    else:
+        x, _, unc = model.predict(qc)
+    res = space.distance(x, ta)
     # The model's error adds to its residual in quadrature (independent directions): it
     # dominates after a refinement on the same model, where the residual is near 0.
     err = np.hypot(res, unc)
+    rot: dict[str, Any] = {}
+    if pose:
+        # the same for the orientation: the angle to the target, and the model's own
+        # angular error in quadrature
+        ang = space.angle(x, ta)
+        err_rad = np.hypot(ang, unc_rad)
+        rot = {
+            "per_sample_rad": err_rad,
+            "mean_rad": float(err_rad.mean()),
+            "max_rad": float(err_rad.max()),
+            "uncertainty_rad": float(unc_rad.mean()),
+            "uncertainty_max_rad": float(unc_rad.max()),
+            "residual_rad": ang,
+        }
     dist = model.distance_to_babbling(qc)
     outside = np.flatnonzero(clipped | (dist > max_distance))
     return ErrorEstimate(
@@ -181,6 +240,7 @@ def estimate_error(
         distance=dist,
         reliable=outside.size == 0,
         info={"max_distance": float(max_distance)},
+        **rot,
     )
 
 
@@ -189,20 +249,30 @@ def error_warnings(
     *,
     name: str = "demonstration",
     threshold_m: float = DEFAULT_THRESHOLD_M,
+    threshold_deg: float = DEFAULT_THRESHOLD_DEG,
 ) -> list[str]:
     """The warnings (one line each) a transfer or rollout should print for ``estimate``.
 
-    Conditions: the estimated mean error exceeds ``threshold_m``; samples were clipped to
+    Conditions: the estimated mean error exceeds ``threshold_m``; (a pose target) the
+    estimated mean orientation error exceeds ``threshold_deg``; samples were clipped to
     the babbled joint ranges; the estimate is unreliable (samples outside the babbled
     region). An empty list means nothing to report.
     """
     check_positive(threshold_m, "threshold_m")
+    check_positive(threshold_deg, "threshold_deg")
     out = []
     if estimate.mean_m > threshold_m:
         out.append(
             f"{name}: the robot is estimated to miss the target by {estimate.mean_m * 1000:.1f} "
             f"mm on average (max {estimate.max_m * 1000:.1f} mm; threshold "
             f"{threshold_m * 1000:.1f} mm): babble more densely around it ({PLAN_ADVICE}), or refine"
+        )
+    if estimate.has_orientation and np.degrees(estimate.mean_rad) > threshold_deg:
+        out.append(
+            f"{name}: the robot's tool is estimated to be turned away from the target "
+            f"orientation by {np.degrees(estimate.mean_rad):.1f} deg on average (max "
+            f"{np.degrees(estimate.max_rad):.1f} deg; threshold {threshold_deg:.1f} deg): "
+            f"babble more densely around it ({PLAN_ADVICE}), or refine"
         )
     if estimate.n_clipped:
         out.append(

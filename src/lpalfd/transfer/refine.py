@@ -26,9 +26,17 @@ when they lower the cost: one row of the package's one Levenberg-Marquardt drive
 This is not in the paper (which reports the LPA mapping as is); it is on by default in
 the chain and can be switched off there (the paper's variant).
 
+A pose target (:class:`~lpalfd.taskspace.pose.PoseSpace`, issue 27): the residual
+``f(q_t) - y_t`` holds the position (m) and the orientation features, weighted by
+:meth:`~lpalfd.taskspace.pose.PoseSpace.residual_weights` so that one radian of
+orientation error costs ``orientation_weight`` metres (``gamma``):
+``||p - p_y||^2 + gamma^2 theta^2`` for small angles ``theta``.
+
 Refinement never makes the estimated error worse: if the refined trajectory's
 estimated mean or max error is larger than the LPA's, ``q_init`` is returned
-(``RefineResult.accepted`` is False).
+(``RefineResult.accepted`` is False). For a pose target the error compared is the
+per-sample ``sqrt(e_m^2 + (gamma e_rad)^2)`` of the estimate's position and orientation
+errors, the cost's own trade (a refinement that gains 20 mm for 0.01 deg is kept).
 """
 
 from __future__ import annotations
@@ -43,13 +51,17 @@ from scipy.linalg import solveh_banded
 from lpalfd._checks import as_float_array, check_positive
 from lpalfd.correspondence.coverage import PLAN_ADVICE
 from lpalfd.exceptions import DataError
+from lpalfd.kinematics.arm import warm_started_ik
 from lpalfd.kinematics.base import IKResult
 from lpalfd.kinematics.learned import BabbledArm
 from lpalfd.kinematics.solver import LMOptions, minimize_lm, solve_lm
+from lpalfd.taskspace.pose import PoseSpace
 from lpalfd.transfer.estimate import DEFAULT_MAX_DISTANCE, ErrorEstimate, estimate_error
 
 __all__ = [
+    "DEFAULT_ORIENTATION_WEIGHT",
     "DEFAULT_POSTURE_WEIGHT",
+    "DEFAULT_REACH_TOL_RAD",
     "DEFAULT_SMOOTH_WEIGHT",
     "RefineResult",
     "continuity_repair",
@@ -77,6 +89,67 @@ DEFAULT_SMOOTH_WEIGHT = 0.1
 SMOOTH_RELAXATION = (0.1, 0.01)
 #: Samples whose refined model error exceeds this (m) are reported as not reached.
 DEFAULT_REACH_TOL = 1e-3
+#: Default ``orientation_weight`` (m/rad) of a pose target: one radian of orientation
+#: error costs as much as this many metres of position error. Chosen by
+#: ``bench/bench_pose_refine.py`` (see there).
+DEFAULT_ORIENTATION_WEIGHT = 0.1
+#: Samples whose refined model orientation error exceeds this (rad) are reported as not
+#: reached: 0.01 rad moves the tip of a 0.1 m tool by DEFAULT_REACH_TOL.
+DEFAULT_REACH_TOL_RAD = 0.01
+
+
+class _Weighted:
+    """A pose model seen through weighted features: ``w * f(q)`` and ``w * J`` (the
+    least-squares residual in metres, :meth:`PoseSpace.residual_weights`)."""
+
+    def __init__(self, model: BabbledArm, weights: FloatArray) -> None:
+        self.model, self.w = model, weights
+        self.lower, self.upper, self.n_joints = model.lower, model.upper, model.n_joints
+
+    def fk_jac(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        x, jac = self.model.fk_jac(q)
+        return x * self.w, jac * self.w[:, None]
+
+    _fk_jac = fk_jac
+
+    def clip(self, q: ArrayLike) -> FloatArray:
+        return self.model.clip(q)
+
+    def lm_options(self, **kw: float) -> LMOptions:
+        return self.model.lm_options(**kw)
+
+
+def _pose_weights(model: BabbledArm, orientation_weight: float) -> FloatArray | None:
+    """The residual weights of a pose model, ``None`` for a position one (whose
+    arithmetic stays exactly what it was: no multiplication by ones)."""
+    if not isinstance(model.task_space, PoseSpace):
+        return None
+    return model.task_space.residual_weights(orientation_weight)
+
+
+def _score(est: ErrorEstimate, orientation_weight: float) -> tuple[float, float]:
+    """Mean and max of the estimated error the accept rule compares (m): the position
+    error, with a pose target's orientation error added in quadrature (in metres by
+    ``orientation_weight``)."""
+    if not est.has_orientation:
+        return est.mean_m, est.max_m
+    assert est.per_sample_rad is not None
+    e = np.hypot(est.per_sample_m, orientation_weight * est.per_sample_rad)
+    return float(e.mean()), float(e.max())
+
+
+def _not_worse(a: ErrorEstimate, b: ErrorEstimate, orientation_weight: float) -> bool:
+    """Whether estimate ``a`` is no worse than ``b`` on average and at the worst."""
+    (ma, xa), (mb, xb) = _score(a, orientation_weight), _score(b, orientation_weight)
+    return ma <= mb and xa <= xb
+
+
+def _unreached(est: ErrorEstimate, reach_tol: float, reach_tol_rad: float) -> NDArray[np.bool_]:
+    """Samples whose model residual exceeds the reach tolerances."""
+    out = est.residual_m > reach_tol
+    if est.residual_rad is not None:
+        out = out | (est.residual_rad > reach_tol_rad)
+    return out
 
 
 @dataclass(frozen=True)
@@ -173,6 +246,8 @@ def refine_trajectory(
     max_step: float = 0.2,
     reach_tol: float = DEFAULT_REACH_TOL,
     max_distance: float = DEFAULT_MAX_DISTANCE,
+    orientation_weight: float = DEFAULT_ORIENTATION_WEIGHT,
+    reach_tol_rad: float = DEFAULT_REACH_TOL_RAD,
 ) -> RefineResult:
     """Correct a transferred joint trajectory so the learned model reaches the target path.
 
@@ -182,8 +257,9 @@ def refine_trajectory(
         Forward model learned from the robot's babbling.
     q_init : array_like (T, n)
         The LPA's joint trajectory (clipped into the joint ranges first).
-    target : array_like (T, 3)
-        Target path in the robot frame.
+    target : array_like (T, dim)
+        Target path in the robot frame, in the model's task space (``(T, 3)`` points;
+        ``(T, 12)`` poses for a :class:`~lpalfd.taskspace.pose.PoseSpace` model).
     lower, upper : array_like (n,), optional
         Joint ranges; default (and always within) the babbled ranges ``model.lower`` /
         ``model.upper``.
@@ -204,6 +280,12 @@ def refine_trajectory(
         ``RefineResult.unreached``.
     max_distance : float
         Passed to :func:`estimate_error`.
+    orientation_weight : float
+        ``gamma`` (m/rad, >= 0), pose targets only: one radian of orientation error costs
+        as much as ``gamma`` metres of position error, in the cost and in the accept rule.
+    reach_tol_rad : float
+        Pose targets: samples with a refined orientation residual above this (rad) are
+        listed in ``RefineResult.unreached`` too.
 
     Returns
     -------
@@ -224,13 +306,18 @@ def refine_trajectory(
     check_positive(rtol, "rtol")
     check_positive(max_step, "max_step")
     check_positive(reach_tol, "reach_tol")
+    check_positive(reach_tol_rad, "reach_tol_rad")
+    w = _pose_weights(model, orientation_weight)
+    ow = float(orientation_weight)
+    # the solver sees the weighted features (a pose) or the model itself (a position)
+    fm, yw = (model, ya) if w is None else (_Weighted(model, w), ya * w)
     n = qa.shape[1]
     lo, hi = _bounds(model, lower, upper, n)
     q0 = np.clip(qa, lo, hi)
     before = estimate_error(model, qa, ya, max_distance=max_distance)
     alpha2 = float(posture_weight) ** 2
     q, it, costs = _levenberg_marquardt(
-        model, q0, q0, ya, lo, hi, alpha2, float(smooth_weight) ** 2, max_iter, rtol, max_step
+        fm, q0, q0, yw, lo, hi, alpha2, float(smooth_weight) ** 2, max_iter, rtol, max_step
     )
     after = estimate_error(model, q, ya, max_distance=max_distance)
     # Samples still not reached: the smoothness of the correction, not the model, held
@@ -238,22 +325,24 @@ def refine_trajectory(
     # switches clusters; a letter's does not). Relax it from there, kept when the
     # estimate says every sample is at least as close (issue 23: a wave on the UR5,
     # 1.2 -> 0.03 mm, the joints no less smooth, since the target path itself is).
+    # A pose: a sample not reached in position or in orientation, and the kept stage is
+    # no worse in the combined error (_score).
     for relax in SMOOTH_RELAXATION:
-        if not np.any(after.residual_m > reach_tol) or smooth_weight == 0:
+        if not np.any(_unreached(after, reach_tol, reach_tol_rad)) or smooth_weight == 0:
             break
         q_r, it_r, costs_r = _levenberg_marquardt(
-            model, q, q0, ya, lo, hi, alpha2, (float(smooth_weight) * relax) ** 2, max_iter,
+            fm, q, q0, yw, lo, hi, alpha2, (float(smooth_weight) * relax) ** 2, max_iter,
             rtol, max_step,
         )  # fmt: skip
         relaxed = estimate_error(model, q_r, ya, max_distance=max_distance)
-        if relaxed.mean_m > after.mean_m or relaxed.max_m > after.max_m:
+        if not _not_worse(relaxed, after, ow):
             break
         q, after, it, costs = q_r, relaxed, it + it_r, costs + costs_r[1:]
     # Never worse than the LPA alone (by the model's own estimate).
-    accepted = after.mean_m <= before.mean_m and after.max_m <= before.max_m
+    accepted = _not_worse(after, before, ow)
     if not accepted:
         q, after = q0, estimate_error(model, q0, ya, max_distance=max_distance)
-    unreached = np.flatnonzero(after.residual_m > reach_tol)
+    unreached = np.flatnonzero(_unreached(after, reach_tol, reach_tol_rad))
     return RefineResult(
         q=q,
         q_init=q0,
@@ -371,11 +460,13 @@ def refine_warnings(result: RefineResult, *, name: str = "demonstration") -> lis
     idx = result.unreached
     if idx.size:
         worst = float(result.after.residual_m[idx].max())
+        turn = result.after.residual_rad
+        deg = "" if turn is None else f", {np.degrees(float(turn[idx].max())):.1f} deg"
         out.append(
             f"{name}: {idx.size} of {result.q.shape[0]} target samples (first {int(idx[0])}, "
             f"last {int(idx[-1])}) are not reachable within the babbled joint ranges "
-            f"(estimated miss up to {worst * 1000:.1f} mm): babble a wider range around them "
-            f"({PLAN_ADVICE}), or move the demonstration"
+            f"(estimated miss up to {worst * 1000:.1f} mm{deg}): babble a wider range around "
+            f"them ({PLAN_ADVICE}), or move the demonstration"
         )
     if not result.accepted:
         out.append(
@@ -418,6 +509,7 @@ def continuity_repair(
     lower: ArrayLike | None = None,
     upper: ArrayLike | None = None,
     tol: float = DEFAULT_REACH_TOL,
+    orientation_weight: float = DEFAULT_ORIENTATION_WEIGHT,
 ) -> tuple[FloatArray, int, int]:
     """Keep a joint trajectory on one branch where it jumps between IK branches.
 
@@ -432,6 +524,10 @@ def continuity_repair(
     step of the repaired one. A sample whose continuous solution misses the target by
     more than ``tol`` (and than the refined one) keeps its refined posture: the jump
     stays, and is counted. Not in the paper.
+
+    A pose target: the IK and the miss are on the weighted features of
+    :func:`refine_trajectory` (``tol`` in metres, one radian costing
+    ``orientation_weight`` metres).
 
     Returns
     -------
@@ -451,13 +547,19 @@ def continuity_repair(
         return qa.copy(), 0, 0
     lo, hi = _bounds(model, lower, upper, qa.shape[1])
     opt = model.lm_options(tol=tol, max_iter=100, max_step=max(limit / 2, 0.05))
-    res_refined = model.task_space.distance(model.fk(np.clip(qa, lo, hi)), ya)
+    w = _pose_weights(model, orientation_weight)
+    if w is None:
+        fk_jac, yw = model.fk_jac, ya
+        res_refined = model.task_space.distance(model.fk(np.clip(qa, lo, hi)), ya)
+    else:  # the weighted pose residual (m), as the refinement's
+        fk_jac, yw = _Weighted(model, w).fk_jac, ya * w
+        res_refined = np.linalg.norm(fk_jac(np.clip(qa, lo, hi))[0] - yw, axis=1)
     out = qa.copy()
     n_repaired = 0
     for t in range(1, qa.shape[0]):
         if np.abs(qa[t] - out[t - 1]).max() <= limit:
             continue  # the refined sample follows on: keep it (the LPA's posture)
-        sol = solve_lm(model.fk_jac, ya[t : t + 1], out[t - 1 : t], lo, hi, opt)
+        sol = solve_lm(fk_jac, yw[t : t + 1], out[t - 1 : t], lo, hi, opt)
         cand = sol.q[0]
         miss = float(sol.residual[0])
         if miss <= max(tol, res_refined[t]) and np.abs(cand - out[t - 1]).max() <= limit:
@@ -473,6 +575,7 @@ def learned_ik_baseline(
     *,
     tol: float = 1e-5,
     max_iter: int = 100,
+    orientation_weight: float = DEFAULT_ORIENTATION_WEIGHT,
 ) -> IKResult:
     """The learned-model IK peer of the LPA: IK on the babbling-learned model, no LPA.
 
@@ -484,18 +587,28 @@ def learned_ik_baseline(
     Parameters
     ----------
     model : BabbledArm
-    target : array_like (T, 3)
-        Target path in the robot frame.
+    target : array_like (T, dim)
+        Target path in the robot frame (points, or poses for a pose model).
     q_home : array_like (n,)
         Start posture.
     tol, max_iter
         IK tolerance (m; raised to ``model.min_tol``) and iterations per point.
+    orientation_weight : float
+        Pose targets: the IK's residual is the weighted one of :func:`refine_trajectory`
+        (m; one radian costs ``orientation_weight`` metres).
 
     Returns
     -------
     IKResult
-        ``q`` (T, n), ``residual`` (T,) on the learned model.
+        ``q`` (T, n), ``residual`` (T,) on the learned model (the weighted pose residual,
+        m, for a pose target).
     """
     ya = model.task_space.check(target, "target")
     home = as_float_array(q_home, "q_home", ndim=1, n_cols=model.n_joints)
-    return model.ik_trajectory(ya, model.clip(home), tol=tol, max_iter=max_iter)
+    w = _pose_weights(model, orientation_weight)
+    if w is None:
+        return model.ik_trajectory(ya, model.clip(home), tol=tol, max_iter=max_iter)
+    q, res, conv, n_iter = warm_started_ik(
+        _Weighted(model, w), (ya * w)[None], model.clip(home), tol=tol, max_iter=max_iter
+    )
+    return IKResult(q=q[0], residual=res[0], converged=conv[0], n_iter=n_iter)
