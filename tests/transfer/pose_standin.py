@@ -24,7 +24,6 @@ from lpalfd.kinematics.arm import Arm
 from lpalfd.kinematics.base import JointRangeMixin
 from lpalfd.kinematics.solver import LMOptions
 from lpalfd.taskspace.pose import PoseSpace
-from lpalfd.taskspace.rotations import to_features
 
 
 def _skew(w: np.ndarray) -> np.ndarray:
@@ -152,10 +151,83 @@ def rotation_features_check(model: PoseStandIn, q: np.ndarray, eps: float = 1e-6
     return float(np.abs(num - jac).max())
 
 
-def smooth_pose_path(arm: Arm, home: np.ndarray, n: int = 150, scale: float = 1.0):
-    """A smooth joint path around ``home`` (all joints), and its FK pose features."""
+def path_length(points: np.ndarray) -> float:
+    """Length (m) of a polyline ``(T, 3)``."""
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+
+def demo_path(
+    arm: Arm,
+    home: np.ndarray,
+    *,
+    n: int = 100,
+    length: float = 0.12,
+    wrist_turn: float = 1.2,
+    wrist: tuple[float, float, float] = (0.25, 0.3, 1.0),
+) -> tuple[np.ndarray, np.ndarray]:
+    """A reachable pose demonstration: FK of a smooth joint path from ``home``.
+
+    The last three joints turn by ``wrist_turn * wrist`` rad (by default mostly the
+    last, about the axis the tool point lies on for the Panda and xArm7: the orientation
+    changes by tens of degrees, the point hardly moves); the others follow a smooth curve scaled
+    (bisection) so that the tool point's path is ``length`` metres long. Returns the
+    joint path ``(n, n_joints)`` and its poses ``(n, 12)``.
+    """
     t = np.linspace(0.0, 1.0, n)[:, None]
-    k = np.arange(arm.n_joints)
-    q = home + scale * 0.35 * np.sin(np.pi * t * (1 + 0.3 * k) + 0.7 * k) * (0.4 + 0.6 * (k >= 4))
+    s = 0.5 * (1.0 - np.cos(np.pi * t))  # smooth start and stop
+    k = arm.n_joints
+    d_arm = np.zeros(k)
+    d_arm[: k - 3] = np.resize([1.0, -0.6, 0.8, 0.5], k - 3)
+    bend = np.zeros(k)
+    bend[: k - 3] = np.resize([0.3, 0.5, -0.4, 0.6], k - 3)
+    d_wrist = np.zeros(k)
+    d_wrist[k - 3 :] = wrist_turn * np.asarray(wrist, float)
+
+    def path(c: float) -> np.ndarray:
+        return home + c * (s * d_arm + np.sin(np.pi * t) * bend) + s * d_wrist
+
+    lo, hi = 0.0, 2.0
+    for _ in range(50):
+        c = 0.5 * (lo + hi)
+        if path_length(arm.fk(path(c))) < length:
+            lo = c
+        else:
+            hi = c
+    q = path(0.5 * (lo + hi))
     pos, rot = arm.fk_pose(q)
-    return q, PoseSpace().from_frames(pos, rot), to_features(rot, "matrix")
+    return q, PoseSpace().from_frames(pos, rot)
+
+
+def lpa_like(q: np.ndarray, amplitude: float = 0.15, seed: int = 0) -> np.ndarray:
+    """``q`` off by a smooth joint offset of about ``amplitude`` rad (0.1-0.2: an LPA's
+    miss), one random phase and frequency per joint."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.0, q.shape[0])[:, None]
+    amp = amplitude * rng.uniform(0.67, 1.33, q.shape[1])
+    return q + amp * np.sin(
+        np.pi * rng.uniform(0.5, 1.5, q.shape[1]) * t + rng.uniform(0, 6.3, q.shape[1])
+    )
+
+
+def pin_pose(urdf: str, base: str, tip: str, joint_names, q: np.ndarray, fixed=None):
+    """Pinocchio's tool points ``(N, 3)`` and rotations ``(N, 3, 3)`` of ``tip`` in
+    ``base`` at postures ``q`` of the named (1-dof) joints; the joints of ``fixed``
+    (name -> value) there, the others neutral."""
+    import pinocchio as pin
+
+    model = pin.buildModelFromUrdf(urdf)
+    data = model.createData()
+    fb, ft = model.getFrameId(base), model.getFrameId(tip)
+    idx = [model.joints[model.getJointId(j)].idx_q for j in joint_names]
+    start = pin.neutral(model)
+    for j, v in (fixed or {}).items():
+        start[model.joints[model.getJointId(j)].idx_q] = v
+    pos, rot = np.empty((q.shape[0], 3)), np.empty((q.shape[0], 3, 3))
+    for i, qi in enumerate(np.asarray(q, float)):
+        full = start.copy()
+        full[idx] = qi
+        pin.framesForwardKinematics(model, data, full)
+        b, e = data.oMf[fb], data.oMf[ft]
+        pos[i] = b.rotation.T @ (e.translation - b.translation)
+        rot[i] = b.rotation.T @ e.rotation
+    return pos, rot
