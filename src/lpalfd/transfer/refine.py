@@ -90,8 +90,14 @@ SMOOTH_RELAXATION = (0.1, 0.01)
 #: Samples whose refined model error exceeds this (m) are reported as not reached.
 DEFAULT_REACH_TOL = 1e-3
 #: Default ``orientation_weight`` (m/rad) of a pose target: one radian of orientation
-#: error costs as much as this many metres of position error. Chosen by
-#: ``bench/bench_pose_refine.py`` (see there).
+#: error costs as much as this many metres of position error, i.e. the tip of a 0.1 m
+#: tool. Measured by ``bench/bench_pose_refine.py`` (Panda, xArm7, all 7 joints, a 0.12 m
+#: path turning 76-77 deg, starts 0.1-0.2 rad off, exact stand-in model, pinocchio):
+#: 0.1 reaches 0.014-0.040 mm / 0.024-0.048 deg mean (max 0.68 mm / 0.48 deg); 0.03
+#: leaves 4x the orientation error (0.10-0.20 deg mean), 0.01 leaves 0.7-1.5 deg and
+#: unreached samples; 0.3-3 gain orientation (0.006 deg and less) at the same position
+#: where the pose is reachable, but where it is not (5 joints active) give up 56-62 mm
+#: (0.3) to 230-290 mm (3) of position for it, against 8 mm at 0.1 and 0.8 mm at 0.03.
 DEFAULT_ORIENTATION_WEIGHT = 0.1
 #: Samples whose refined model orientation error exceeds this (rad) are reported as not
 #: reached: 0.01 rad moves the tip of a 0.1 m tool by DEFAULT_REACH_TOL.
