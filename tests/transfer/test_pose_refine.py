@@ -16,6 +16,7 @@ from pose_standin import PoseStandIn, demo_path, lpa_like, path_length, pin_pose
 from scipy.spatial.transform import Rotation
 
 import lpalfd
+from lpalfd.exceptions import DataError
 from lpalfd.kinematics.registry import load_arm
 from lpalfd.taskspace import POSITION
 from lpalfd.taskspace.pose import PoseSpace
@@ -164,3 +165,16 @@ def test_position_refinement_ignores_the_orientation_keywords(case):
     np.testing.assert_array_equal(a.q, b.q)
     np.testing.assert_array_equal(a.after.per_sample_m, b.after.per_sample_m)
     assert a.after.per_sample_rad is None and "estimated_error_deg" not in a.after.summary()
+
+
+def test_pose_warnings_and_bad_weights(pose):
+    est = estimate_error(pose.model, pose.q_lpa, pose.target)
+    deg = np.degrees(est.mean_rad)
+    assert not [w for w in error_warnings(est, threshold_deg=deg + 0.1) if "deg" in w]
+    assert [w for w in error_warnings(est, threshold_deg=deg - 0.1) if "deg" in w]
+    with pytest.raises(ValueError, match="threshold_deg"):
+        error_warnings(est, threshold_deg=0.0)
+    with pytest.raises(DataError, match="orientation_weight"):
+        refine_trajectory(pose.model, pose.q_lpa, pose.target, orientation_weight=-1.0)
+    with pytest.raises(ValueError, match="12 columns"):  # a position target on a pose model
+        estimate_error(pose.model, pose.q_lpa, pose.target[:, :3])

@@ -179,7 +179,8 @@ class RefineResult:
         it back), e.g. a target outside the babbled workspace.
     n_iter : int
     cost : ndarray
-        Cost after each accepted iteration (the first entry: ``q_init``).
+        Cost after each accepted iteration (the first entry: ``q_init``); for a pose
+        target on the weighted features (m^2).
     posture_change_rad : float
         Mean ``|q - q_init|`` over samples and joints.
     time_s : float
@@ -305,7 +306,11 @@ def refine_trajectory(
             f"q_init has {qa.shape[0]} samples but target has {ya.shape[0]}: one target point "
             "per joint sample"
         )
-    for val, nm in ((posture_weight, "posture_weight"), (smooth_weight, "smooth_weight")):
+    for val, nm in (
+        (posture_weight, "posture_weight"),
+        (smooth_weight, "smooth_weight"),
+        (orientation_weight, "orientation_weight"),
+    ):
         if not (np.isfinite(val) and val >= 0):
             raise DataError(f"{nm} must be a finite number >= 0 (m/rad), got {val!r}")
     check_positive(max_iter, "max_iter", integer=True)
