@@ -131,6 +131,7 @@ def align_and_correspond(
     reach: Any = None,
     rotation: Any = None,
     recording: bool = False,
+    correspond: bool = True,
 ) -> tuple[WorkspaceAlignment, Correspondences]:
     """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
 
@@ -167,6 +168,9 @@ def align_and_correspond(
         Franka bag's demonstration, 55 % inside at full size, was shrunk 2x, which left
         the teacher 211 of 1,455 correspondences and a held-out error of 87 mm (1.27 mm
         at full size).
+    correspond : bool
+        False: the alignment only (the correspondences are None): a pose task pairs pose
+        samples (:func:`lpalfd.correspondence.pose.generate_pose_correspondences`).
     """
     alignment = WorkspaceAlignment(
         teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
@@ -182,6 +186,8 @@ def align_and_correspond(
         robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
         rotation=rotation,
     )  # fmt: skip
+    if not correspond:  # the caller pairs other samples (poses: correspondence.pose)
+        return alignment, None
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
     return alignment, corr
 

@@ -88,3 +88,8 @@ TUNE_CV = 3
 LETTER_DT = 0.01
 #: Letter height in the human frame (m; the paper gives none: README "Where we deviate" 9).
 LETTER_SIZE = 0.2
+
+#: What a skill reproduces (``[fit] task``, issue 27): "auto" = the hand's pose where the
+#: babbling and every demonstration carry an orientation, its position elsewhere (the
+#: paper's).
+TASK = "auto"

@@ -106,6 +106,15 @@ class TransferModel:
     order: list[str] = field(default_factory=list)
     #: joint limits for a controller: {"velocity": {joint: rad/s}, "acceleration": {...}}
     limits: dict[str, dict[str, float]] = field(default_factory=dict)
+    #: a pose task (issue 27): the tool orientations of the ``workspace`` samples (M, 3, 3)
+    rotations: FloatArray | None = None
+    #: ... and the tool offset ``R_c`` (3, 3) (:func:`lpalfd.correspondence.pose.tool_offset`)
+    tool_offset: FloatArray | None = None
+
+    @property
+    def task(self) -> str:
+        """``"pose"`` (position and orientation of the hand) or ``"position"``."""
+        return "pose" if self.tool_offset is not None else "position"
 
     @property
     def n_joints(self) -> int:
@@ -141,6 +150,31 @@ class TransferModel:
             self.__dict__["_forward"] = cached
         return cached
 
+    def pose_model(self) -> BabbledArm | None:
+        """A pose task's forward model of the tool's pose, learned from the embedded
+        babbling (None for a position task)."""
+        if self.rotations is None or self.babble_q is None:
+            return None
+        cached = self.__dict__.get("_pose_forward")
+        if cached is None:
+            from lpalfd.transfer.pose import SPACE, pose_samples
+
+            params = dict(self.summary.get("pose", {}).get("forward_params", {}))
+            xs = pose_samples(self.workspace, self.rotations)
+            if params:
+                params.pop("task_space", None)
+                cached = BabbledArm(
+                    self.babble_q, xs, joint_names=self.joints, name=self.robot_name,
+                    task_space=SPACE, **params,
+                )  # fmt: skip
+            else:
+                cached = learn_forward_model(
+                    self.babble_q, xs, joint_names=self.joints, name=self.robot_name,
+                    task_space=SPACE,
+                )  # fmt: skip
+            self.__dict__["_pose_forward"] = cached
+        return cached
+
     # ------------------------------------------------------------------ persistence
     def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the model atomically to ``path`` (npz, whatever the suffix)."""
@@ -159,6 +193,9 @@ class TransferModel:
         }
         if self.babble_q is not None:
             arrays["babble_q"] = self.babble_q
+        if self.rotations is not None and self.tool_offset is not None:
+            arrays["rotations"] = self.rotations
+            arrays["tool_offset"] = self.tool_offset
         for k, v in self.teacher.arrays().items():
             arrays[_TEACHER_PREFIX + k] = v
         arc = Archive(
@@ -241,13 +278,22 @@ class TransferModel:
                 robot_name=str(
                     meta.get("robot_name", meta.get("summary", {}).get("robot", "robot"))
                 ),
+                rotations=np.asarray(arrays["rotations"], float).reshape(-1, 3, 3)
+                if "rotations" in arrays
+                else None,
+                tool_offset=np.asarray(arrays["tool_offset"], float).reshape(3, 3)
+                if "tool_offset" in arrays
+                else None,
             )
         except FileFormatError:
             raise
         except (KeyError, TypeError, ValueError) as exc:
             raise FileFormatError(f"{bad}: inconsistent content ({exc})") from None
-        d_s = POSITION.width(model.teacher_home.size)
-        if lpa.n_features_in_ != d_s or lpa.n_targets_ != POSITION.width(n):
+        space = POSITION
+        if model.tool_offset is not None:
+            from lpalfd.transfer.pose import SPACE as space
+        d_s = space.width(model.teacher_home.size)
+        if lpa.n_features_in_ != d_s or lpa.n_targets_ != space.width(n):
             raise FileFormatError(f"{bad}: the LPA shapes do not match the joints")
         _check_loaded(model, str(p))
         return model
@@ -470,6 +516,7 @@ def fit_transfer_model(
     order: Sequence[str] | None = None,
     limits: dict[str, dict[str, float]] | None = None,
     times: ArrayLike | None = None,
+    babble_rotations: ArrayLike | None = None,
 ) -> TransferModel:
     """Learn the workspace alignment and the LPA mapping from a robot's babbling.
 
@@ -506,6 +553,12 @@ def fit_transfer_model(
         region); the hold-outs (the LPA's and the forward model's choice) are
         blocks of time with guard bands; the forward model's estimate gets the floor of
         :func:`~lpalfd.kinematics.learned.learn_forward_model`.
+    babble_rotations : array_like (N, 3, 3), optional
+        The tool's measured orientations (robot frame; columns: the tool frame's axes).
+        With them and demonstrations that carry the hand's orientation, ``settings.task``
+        ``"auto"`` (or ``"pose"``) transfers the pose (:mod:`lpalfd.transfer.pose`): the
+        human arm with its 7 joints, pose correspondences and LPA on pose samples, a
+        forward model of the pose for the refinement and the estimate.
 
     Returns
     -------
@@ -520,6 +573,20 @@ def fit_transfer_model(
         raise DataError(f"babble_q has {q.shape[0]} rows but babble_x has {x.shape[0]}")
     if not demos:
         raise DataError("at least one demonstration is needed (for the workspace alignment)")
+    from lpalfd.transfer.pose import wants_pose
+
+    pose = wants_pose(st.task, babble_rotations, demos)
+    rot: FloatArray | None = None
+    if pose:
+        rot = as_float_array(babble_rotations, "babble_rotations", ndim=3)
+        if rot.shape != (q.shape[0], 3, 3):
+            raise DataError(
+                f"babble_rotations must be ({q.shape[0]}, 3, 3) (one rotation per babbling "
+                f"row), got {rot.shape}"
+            )
+        # the repairs below select and reorder rows of (q, x); the rotations follow the
+        # positions, which they keep unchanged
+        row_of = {xi.tobytes(): i for i, xi in enumerate(x)}
     n_given = int(q.shape[0])
     t_rec: FloatArray | None = None
     recording: dict[str, Any] = {}
@@ -530,6 +597,8 @@ def fit_transfer_model(
     # outlier (before it, 12 of 8,000 rows of a lagged 100 Hz walk were dropped)
     if st.drop_outliers and q.shape[0] >= need_min_rows(n_r):
         q, x, t_rec, outliers = _drop_outliers(q, x, t_rec)
+    if rot is not None:
+        rot = rot[[row_of[xi.tobytes()] for xi in x]]
     n_min = int(st.lpa["n_min"])
     need = max(2 * n_min, 20)
     if q.shape[0] < need:
@@ -579,8 +648,14 @@ def fit_transfer_model(
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
         size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
         reach=lambda p: forward.reachable(p, tol=REACH_TOL), rotation=st.rotation,
-        recording=t_rec is not None,
+        recording=t_rec is not None, correspond=not pose,
     )  # fmt: skip
+    pose_info: dict[str, Any] = {}
+    if pose:
+        assert rot is not None
+        arm, mapping, h_home, corr, pose_info = _pose_correspondences(
+            arm, mapping, h_home, q, x, rot, alignment, st, t_rec, demos, pts
+        )
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
     covered = coverage(
@@ -666,7 +741,7 @@ def fit_transfer_model(
         # where the babbling says the predicted joints take the robot, vs the held-out
         # sample's measured position
         err = forward_ho.task_space.distance(
-            forward_ho.fk(robot_q_clip(pred[:, :n_r], q)), corr.target[test, n_r:]
+            forward_ho.fk(robot_q_clip(pred[:, :n_r], q)), corr.target[test, n_r : n_r + 3]
         )
         jerr = pred[:, :n_r] - corr.target[test, :n_r]
         holdout = {
@@ -708,17 +783,20 @@ def fit_transfer_model(
         "forward_model": {"params": forward.params(), "k": int(forward.k)},
         **({"recording": recording} if recording else {}),
         **({"babbling_outliers": outliers} if outliers else {}),
+        **({"pose": pose_info} if pose else {}),
     }
     if tuning is not None:
         summary["tuning"] = tuning
-    st_out = TransferSettings.from_dict(st.to_dict() | {"lpa": lpa_params})
+    st_out = TransferSettings.from_dict(
+        st.to_dict() | {"lpa": lpa_params, "task": "pose" if pose else "position"}
+    )
     st_out.tune_n_min, st_out.tune_c_min, st_out.tune_cv = st.tune_n_min, st.tune_c_min, st.tune_cv
     return TransferModel(
         joints=list(joints),
         lower=q.min(axis=0),
         upper=q.max(axis=0),
         mapping=mapping,
-        teacher=spec,
+        teacher=_pose_spec(spec, arm) if pose else spec,
         teacher_home=h_home,
         robot_home=mapping.forward(h_home)[0]
         if robot_home is None
@@ -733,4 +811,69 @@ def fit_transfer_model(
         fixed=dict(fixed or {}),
         order=list(order) if order else [*joints, *(fixed or {})],
         limits={k: dict(v) for k, v in (limits or {}).items() if v},
+        rotations=None if rot is None else rot[ws_idx],
+        tool_offset=None if not pose else np.asarray(pose_info["tool_offset"], float),
     )
+
+
+def _pose_spec(spec: TeacherSpec, arm: Any) -> TeacherSpec:
+    """The teacher spec of a pose task's teacher (every joint named: the 7-joint arm)."""
+    import dataclasses
+
+    return dataclasses.replace(spec, joints=list(arm.joint_names))
+
+
+def _pose_correspondences(
+    arm: Any,
+    mapping: PostureMapping,
+    h_home: FloatArray,
+    q: FloatArray,
+    x: FloatArray,
+    rot: FloatArray,
+    alignment: Any,
+    st: TransferSettings,
+    t_rec: FloatArray | None,
+    demos: Sequence[Demo],
+    pts: Sequence[FloatArray],
+) -> tuple[Any, PostureMapping, FloatArray, Any, dict[str, Any]]:
+    """A pose task's teacher (with its wrist), ``f_post`` on its joints, its home, the
+    pose correspondences and what the summary says of them (:mod:`lpalfd.correspondence.pose`)."""
+    from lpalfd.correspondence.pose import (
+        _turn,
+        generate_pose_correspondences,
+        placed_tool_offset,
+        pose_teacher,
+        widen_mapping,
+    )
+    from lpalfd.kinematics.learned import learn_forward_model as learn
+    from lpalfd.transfer.pose import SPACE
+
+    full = pose_teacher(arm)
+    mapping7 = widen_mapping(mapping, arm, full)
+    names = list(full.joint_names)
+    home7 = np.asarray(full.home, float).copy()
+    for j, v in zip(arm.joint_names, h_home, strict=True):
+        home7[names.index(j)] = v
+    # the tool offset R_c: the demonstrated orientations put where the robot babbled, at
+    # the skill's place (correspondence.pose.placed_tool_offset)
+    turn = _turn(alignment.robot_to_teacher_.matrix)
+    t_rh = alignment.teacher_to_robot_
+    offset = placed_tool_offset(
+        turn, x, rot, t_rh(np.vstack(pts)), np.concatenate([d.orientations for d in demos])
+    )
+    # the forward model of the tool's pose, learned from the babbling: the refinement's
+    # and the estimate's (rebuilt from its parameters at transfer: TransferModel.pose_model)
+    fwd = learn(q, SPACE.from_frames(x, rot), task_space=SPACE, random_state=st.seed, times=t_rec)
+    corr = generate_pose_correspondences(
+        full, q, x, rot, mapping7, alignment.robot_to_teacher_.matrix, offset, space=SPACE,
+        tol=max(st.ik_tol, 1e-4),
+    )  # fmt: skip
+    info = {
+        "teacher_joints": names,
+        "tool_offset": offset.tolist(),
+        "forward_params": fwd.params(),
+        "n_kept": int(corr.n_samples),
+        "space": SPACE.name,
+        "recording": t_rec is not None,
+    }
+    return full, mapping7, home7, corr, info

@@ -57,6 +57,9 @@ ALIGN_MODES = ("translation", "rotation", "full")
 AUX_TRANSFORMS = ("similarity", "rigid", "affine")
 AUX_SCALES = ("spread", "lsq")
 TIME_ALIGNMENTS = ("dtw", "none")
+#: What the skill reproduces (issue 27): the hand's position, or its pose (position and
+#: orientation); "auto": the pose where the babbling and every demonstration have it.
+TASKS = ("auto", "position", "pose")
 
 
 @dataclass(frozen=True)
@@ -237,6 +240,12 @@ class TransferSettings:
         help="DMP hyper-parameters",
     )  # fmt: skip
     # lpalfd 0.1 fitted teach models without re-timing (and with n_init 1)
+    task: str = _setting(
+        defaults.TASK, kind=str, section="fit", key="task", choices=TASKS, legacy="position",
+        help="what the skill reproduces: the hand's position, or its pose (position and "
+        "orientation); auto: the pose where the babbling and every demonstration have an "
+        "orientation",
+    )  # fmt: skip
     time_alignment: str = _setting(
         defaults.TIME_ALIGNMENT, kind=str, section="fit", key="time_alignment",
         choices=TIME_ALIGNMENTS, legacy="none",

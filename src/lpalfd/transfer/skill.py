@@ -576,6 +576,13 @@ def make_skill(
     st = dataclasses.replace(model.settings, **{k: v for k, v in given.items() if v is not None})
     do_refine, threshold = st.refine, st.error_threshold
     forward = model.forward_model()
+    pose = model.task == "pose"
+    if pose:
+        from lpalfd.transfer.pose import SPACE, demo_target, teacher_pose_trajectory, wants_pose
+
+        wants_pose("pose", True, demos)  # every demonstration has the hand's orientation
+        # the forward model of the tool's pose: refinement, repair and estimate on poses
+        forward = model.pose_model()
     pts_all = [demo_points(d, teacher) for d in demos]
     outside = check_coverage(
         {d.name: p for d, p in zip(demos, pts_all, strict=True)},
@@ -591,14 +598,20 @@ def make_skill(
         disable=not progress,
         file=sys.stderr,
     ):
-        q_h = teacher_trajectory(demo, teacher, model.teacher_home)
-        x_h = teacher.fk(q_h)
+        if pose:
+            q_h = teacher_pose_trajectory(demo, teacher, model.teacher_home)
+            source = SPACE.join(q_h, SPACE.from_frames(*teacher.fk_pose(q_h)))
+            assert model.tool_offset is not None and demo.orientations is not None
+            target = demo_target(model.alignment, model.tool_offset, pts, demo.orientations)
+        else:
+            q_h = teacher_trajectory(demo, teacher, model.teacher_home)
+            source = np.hstack([q_h, teacher.fk(q_h)])
+            target = model.alignment(pts)
         (q_r,), (pred,), (n_clip,) = map_trajectories(
-            model.lpa, [np.hstack([q_h, x_h])], model.n_joints, lower=model.lower, upper=model.upper
+            model.lpa, [source], model.n_joints, lower=model.lower, upper=model.upper
         )
-        target = model.alignment(pts)
         extra: dict[str, Any] = {}
-        robot_path = pred[:, model.n_joints :]
+        robot_path = pred[:, model.n_joints : model.n_joints + 3]
         if forward is not None:
             lines: list[str] = []
             if do_refine:
@@ -633,7 +646,12 @@ def make_skill(
             extra |= summary
             # where the babbling says the robot goes at these joints (not the mapping's
             # own end-effector columns, which copy the teacher's: a tautology)
-            robot_path = est.predicted
+            robot_path = est.predicted[:, :3]
+            if pose:
+                # where the babbling says the tool turns, and where it should
+                extra["robot_rotations"] = SPACE.to_frames(est.predicted)[1].round(9).tolist()
+        if pose:
+            extra["target_rotations"] = SPACE.to_frames(target)[1].round(12).tolist()
             lines = error_warnings(est, name=demo.name, threshold_m=threshold) + lines
             if n_clip and not est.n_clipped:
                 lines.append(
@@ -649,7 +667,7 @@ def make_skill(
                 t=demo.t,
                 joints=q_r,
                 robot_path=robot_path,
-                target_path=target,
+                target_path=target[:, :3],
                 demo_path=pts,
                 outside_workspace_m=outside[demo.name],
                 n_clipped=n_clip,

@@ -49,7 +49,18 @@ class TeacherSpec:
         from lpalfd.kinematics.urdf import arm_from_urdf
 
         if self.kind == "human":
-            return load_arm("human")
+            human = load_arm("human")
+            if self.joints and len(self.joints) > human.n_joints:
+                # a pose task's teacher: the arm with its wrist (issue 27)
+                from lpalfd.correspondence.pose import pose_teacher
+
+                human = pose_teacher(human)
+                if list(human.joint_names) != list(self.joints):
+                    raise ConfigError(
+                        f"teacher 'human': joints {list(self.joints)} are not the arm's "
+                        f"{list(human.joint_names)}"
+                    )
+            return human
         if self.kind == "babbling":
             return self._babbled_arm()
         return arm_from_urdf(
