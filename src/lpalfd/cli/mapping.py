@@ -63,7 +63,7 @@ def _cmd_suggest(args: argparse.Namespace) -> int:
         from lpalfd.cli.teach import _user_warnings
 
         with _user_warnings("suggest-mapping"):
-            tw.warn_position_only(demos)
+            tw.warn_position_only(demos, "position")
         res, _ = choose_mapping(
             res, teacher, q, x, demos, settings=cfg.settings(), teacher_home=cfg.teacher_home,
             robot_home=cfg.robot_home if cfg.auto_mapping else None,

@@ -451,7 +451,7 @@ def _replay(
     from lpalfd.cli.teach import _user_warnings
 
     with _user_warnings("stream"):
-        tw.warn_position_only([demo])
+        tw.warn_position_only([demo], "position")
     frames = demo.points if demo.points is not None else demo.joints
     assert frames is not None
     r = make("position" if demo.points is not None else "joints")

@@ -364,6 +364,12 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("--noise", type=number, default=0.0, help="position noise std (m)")
     p.add_argument(
+        "--orientation",
+        action="store_true",
+        help="also write the tool frame's orientation (qx, qy, qz, qw columns, scalar last): "
+        "the babbling of a pose task ([fit] task)",
+    )
+    p.add_argument(
         "--postures",
         help="record these postures instead of random ones: a CSV with one column per "
         "joint (e.g. the plan of 'lpalfd plan-babbling'); -n, --spread, --home unused",
@@ -395,13 +401,19 @@ def _cmd_fit(args: argparse.Namespace) -> int:
             f"--robot-data names a file twice ({args.robot_data}): each round once, or its "
             "samples would count double"
         )
-    qs, xs, ts, n_dropped = [], [], [], 0
+    qs, xs, ts, rots, n_dropped = [], [], [], [], 0
+    # a pose task reads the tool's orientation too (a table's qx, qy, qz, qw, a bag's
+    # pose / TF orientation): "auto" where every file has it
+    want_rot = cfg.settings().task != "position" and all(
+        tw.babbling_has_orientation(p, cfg.bag) for p in args.robot_data
+    )
     for path in args.robot_data:
         with _user_warnings("fit"):  # a bag's pairing, unit checks: one line each
-            q, x, table = tw.read_robot_babbling(
+            q, x, *rot, table = tw.read_robot_babbling(
                 path, cfg.joints, position=cfg.babbling_position, bag=cfg.bag,
-                drop_invalid=args.drop_invalid,
+                drop_invalid=args.drop_invalid, orientation=want_rot,
             )  # fmt: skip
+        rots.append(rot[0] if rot else None)
         dropped = table.dropped if table is not None else []
         if dropped:
             print(
@@ -432,6 +444,7 @@ def _cmd_fit(args: argparse.Namespace) -> int:
         model = tw.fit_model(
             q, x, cfg, demos, tune=args.tune, progress=not args.quiet,
             babble_info={"dropped": n_dropped}, times=_joined_times(ts),
+            babble_rotations=np.concatenate(rots) if want_rot else None,
         )  # fmt: skip
     model.save(out)
     s = model.summary
@@ -520,7 +533,7 @@ def _model_and_demos(args: argparse.Namespace, command: str) -> tuple[Any, list[
             people=_people(model.summary.get("demonstration_options") or {}, args),
         )  # fmt: skip
         # transfer and plan-babbling call the chain directly: say what it does not use
-        tw.warn_position_only(demos)
+        tw.warn_position_only(demos, model.task)
     return model, _crop(demos, args)
 
 
@@ -556,6 +569,12 @@ def _demo_headline(d: Any) -> str:
         f"mean, {_mm(e['estimated_error_max_m'])} mm max "
         f"(+- {_mm(e['estimated_error_uncertainty_m'])} mm; from the babbling)"
     )
+    if "estimated_error_deg" in e:  # a pose task: the tool's orientation too
+        line += (
+            f"; orientation {e['estimated_error_deg']:.3g} deg mean, "
+            f"{e['estimated_error_max_deg']:.3g} deg max "
+            f"(+- {e['estimated_error_uncertainty_deg']:.3g} deg)"
+        )
     if e.get("refined"):
         line += f"; LPA alone {_mm(e['lpa_estimated_error_m'])} mm before refinement"
     if not e.get("estimate_reliable", True):
@@ -664,6 +683,12 @@ def _print_rollout_estimate(played: Any, skill: Any) -> None:
         f"estimated error of the rollout vs demonstration {skill.demonstrations[0].name!r}: "
         f"{_mm(est.mean_m)} mm mean, {_mm(est.max_m)} mm max "
         f"(+- {_mm(est.uncertainty_m)} mm; from the babbling)"
+        + (
+            f"; orientation {np.rad2deg(est.mean_rad):.3g} deg mean, "
+            f"{np.rad2deg(est.max_rad):.3g} deg max (+- {np.rad2deg(est.uncertainty_rad):.3g} deg)"
+            if getattr(est, "mean_rad", None) is not None
+            else ""
+        )
     )
     threshold = played.model.settings.error_threshold
     for line in error_warnings(est, name="rollout", threshold_m=threshold):
@@ -772,13 +797,22 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             random_state=args.seed,
         )  # fmt: skip
     cols = [names[i] for i in order]
+    quat = np.empty((q.shape[0], 0))
+    if args.orientation:
+        from scipy.spatial.transform import Rotation
+
+        from lpalfd.taskspace.rotations import QUAT_COLUMNS
+
+        quat = Rotation.from_matrix(arm.fk_pose(q)[1]).as_quat()  # x, y, z, w
     if out.suffix.lower() == ".npz":
         from lpalfd.io.atomic import atomic_write
 
+        extra = {"quat": quat} if args.orientation else {}
         with atomic_write(out, "wb") as fh:
-            np.savez(fh, q=q[:, order], x=x, joints=np.array(cols))
+            np.savez(fh, q=q[:, order], x=x, joints=np.array(cols), **extra)
     else:
-        write_csv(out, [*cols, "x", "y", "z"], np.column_stack([q[:, order], x]))
+        qcols = list(QUAT_COLUMNS) if args.orientation else []
+        write_csv(out, [*cols, "x", "y", "z", *qcols], np.column_stack([q[:, order], x, quat]))
     print(f"{args.samples} babbling samples of {arm.name!r} ({', '.join(cols)}) written to {out}")
     print(
         json.dumps(

@@ -325,6 +325,26 @@ def read_bag_babbling(
     return (*head, t_pair) if return_times else head
 
 
+def pose_has_orientation(
+    path: str | os.PathLike[str], pose_topic: str, typestore: str = "ros2_humble"
+) -> bool:
+    """Whether a bag's ``pose_topic`` carries an orientation (a pose or transform
+    message); False for a point topic, a missing topic or an unreadable bag (the
+    reading itself then says why)."""
+    try:
+        from rosbags.highlevel import AnyReader
+
+        reader = AnyReader([Path(path)], default_typestore=_typestore(typestore))
+        reader.open()
+    except Exception:  # reported by read_bag_babbling, with its message
+        return False
+    try:
+        kind = {c.topic: c.msgtype for c in reader.connections}.get(pose_topic)
+    finally:
+        reader.close()
+    return kind in (*ORIENTATION_TYPES, TF_TYPE)
+
+
 def _check_magnitude(a: np.ndarray, names: Sequence[str], topic: str, p: Path, what: str) -> None:
     """The babbling files' bound (a 1e300 fitted, then failed at the save)."""
     from lpalfd.io.tables import MAX_ABS_VALUE

@@ -50,6 +50,9 @@ class Reader:
     claims: Callable[[Path], bool] | None = None
     #: people's motion, projected onto the shipped human arm (the teacher must be it)
     people: bool = False
+    #: babbling: ``has_orientation(path, bag)``: whether the file holds the tool's
+    #: orientation (a pose task reads it then; ``[fit] task``)
+    has_orientation: Callable[[Path, dict[str, Any] | None], bool] | None = None
 
     def reads(self, path: Path) -> bool:
         """Whether this reader claims ``path`` (by suffix, then by content)."""
@@ -188,10 +191,46 @@ def _read_babbling_table(
 
 
 #: Babbling formats, in the order a file is tried.
+def _bag_has_orientation(p: Path, bag: dict[str, Any] | None) -> bool:
+    from lpalfd.data.rosbag import pose_has_orientation
+
+    opts = dict(bag or {})
+    if "pose_topic" not in opts:
+        return False
+    return pose_has_orientation(p, opts["pose_topic"], opts.get("typestore", "ros2_humble"))
+
+
+def _table_has_orientation(p: Path, bag: dict[str, Any] | None) -> bool:
+    """The table's columns include qx, qy, qz, qw (a CSV's header, an NPZ's arrays)."""
+    import csv
+
+    from lpalfd.taskspace.rotations import QUAT_COLUMNS
+
+    if not p.is_file():
+        return False
+    if p.suffix.lower() == ".npz":
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                cols = set(z.files)
+                if "columns" in cols:  # a table written with its column names
+                    cols |= {str(c) for c in np.asarray(z["columns"]).ravel()}
+        except (OSError, ValueError):
+            return False
+    else:
+        cols = set()
+        with p.open(encoding="utf-8-sig", errors="replace") as fh:
+            for line in fh:
+                if line.strip() and not line.lstrip().startswith("#"):
+                    cols = {c.strip() for c in next(csv.reader([line]))}
+                    break
+    return set(QUAT_COLUMNS) <= cols or (p.suffix.lower() == ".npz" and "quat" in cols)
+
+
 BABBLING_READERS: tuple[Reader, ...] = (
     Reader("ROS 1/2 bag or MCAP", (".bag", ".db3", ".mcap", FOLDER), _read_bag,
-           needs="rosbags; [babbling] pose_topic"),
+           needs="rosbags; [babbling] pose_topic", has_orientation=_bag_has_orientation),
     Reader("table", _TABLE_SUFFIXES, _read_babbling_table,
            needs="the [robot] joints columns and x, y, z ([babbling] position); "
-                 "qx, qy, qz, qw for the orientation"),
+                 "qx, qy, qz, qw for the orientation",
+           has_orientation=_table_has_orientation),
 )  # fmt: skip

@@ -49,25 +49,38 @@ __all__ = [
 ]
 
 
-def warn_position_only(demos: Sequence[Demo]) -> None:
+def warn_position_only(demos: Sequence[Demo], task: str = "position") -> None:
     """One :class:`~lpalfd.exceptions.LpalfdWarning` line when a demonstration holds the
-    hand's orientation (``t, x, y, z, qx, qy, qz, qw``): the transfer chain uses its
-    position only, for now (pose transfer is the next step of issue 27), and must not
-    drop the orientation silently."""
+    hand's orientation (``t, x, y, z, qx, qy, qz, qw``) that a ``task = "position"``
+    transfer does not use (a model fitted on babbling without the tool's orientation, or
+    ``[fit] task = "position"``, or a command that follows positions only): the
+    orientation must not be dropped silently."""
     import warnings
 
     from lpalfd.exceptions import LpalfdWarning
 
+    if task == "pose":
+        return
     posed = [d.name for d in demos if getattr(d, "orientations", None) is not None]
     if posed:
         names = ", ".join(repr(n) for n in posed[:4]) + (" ..." if len(posed) > 4 else "")
         warnings.warn(
             f"demonstration(s) {names}: the hand's orientation (qx, qy, qz, qw) was read, "
-            "but the transfer uses the hand's position only (pose transfer is the next "
-            "step of issue 27)",
+            "but this transfer uses the hand's position only (a pose transfer needs the "
+            "babbling's tool orientation and [fit] task = \"auto\" or \"pose\")",
             LpalfdWarning,
             stacklevel=3,
         )
+
+
+def babbling_has_orientation(path: str | os.PathLike[str], bag: dict[str, Any] | None) -> bool:
+    """Whether a babbling file holds the tool's orientation: a table's ``qx, qy, qz, qw``
+    columns (its header), a ROS recording's pose topic with an orientation."""
+    from lpalfd.teach.readers import BABBLING_READERS, reader_for
+
+    p = Path(path)
+    reader = reader_for(p, BABBLING_READERS, "babbling")
+    return reader.has_orientation is not None and bool(reader.has_orientation(p, bag))
 
 
 def fit_model(
@@ -80,14 +93,14 @@ def fit_model(
     progress: bool = True,
     babble_info: dict[str, Any] | None = None,
     times: ArrayLike | None = None,
+    babble_rotations: ArrayLike | None = None,
 ) -> TransferModel:
     """Learn the transfer model of the configured robot from its babbling.
 
     ``times``: the babbling rows' time stamps when it is a recording
     (:func:`babbling_times`). See :func:`lpalfd.transfer.model.fit_transfer_model`.
-    A demonstration's orientation is not used yet (:func:`warn_position_only`).
+    ``babble_rotations``: the tool's orientations (a pose task, ``[fit] task``).
     """
-    warn_position_only(demos)
     model = fit_transfer_model(
         babble_q,
         babble_x,
@@ -112,7 +125,9 @@ def fit_model(
             "position_upper": {j: hi for j, (_, hi) in (config.position_limits or {}).items()},
         },
         times=times,
+        babble_rotations=babble_rotations,
     )
+    warn_position_only(demos, model.task)
     # how people's motion is read (skeleton, BVH, C3D): transfer reads it the same way
     model.summary["demonstration_options"] = dict(config.people)
     return model
@@ -123,8 +138,9 @@ def transfer(
 ) -> Skill:
     """Map the demonstrations to the robot and fit the skill's DMP (:func:`make_skill`).
 
-    A demonstration's orientation is not used yet (:func:`warn_position_only`)."""
-    warn_position_only(demos)
+    A demonstration's orientation that the model does not use is said
+    (:func:`warn_position_only`)."""
+    warn_position_only(demos, model.task)
     return make_skill(model, demos, progress=progress, model_path=model_path)
 
 

@@ -763,8 +763,20 @@ def rollout_estimate(
     if forward is None:
         return None
     qa = as_float_array(q, "q", ndim=2, n_cols=skill.n_joints, min_rows=2)
-    tgt = skill.demonstrations[reference].target_path
+    demo = skill.demonstrations[reference]
+    tgt = demo.target_path
     s_old = np.linspace(0.0, 1.0, tgt.shape[0])
     s_new = np.linspace(0.0, 1.0, qa.shape[0])
     target = np.column_stack([np.interp(s_new, s_old, tgt[:, i]) for i in range(3)])
+    rots = demo.extra.get("target_rotations")
+    if model.task == "pose" and rots is not None:
+        from lpalfd.transfer.pose import SPACE
+
+        # the orientations too, along the shortest rotation between the nearest samples
+        pose = SPACE.from_frames(tgt, np.asarray(rots, float).reshape(-1, 3, 3))
+        u = s_new * (tgt.shape[0] - 1)
+        i0 = np.minimum(np.floor(u).astype(int), tgt.shape[0] - 1)
+        i1 = np.minimum(i0 + 1, tgt.shape[0] - 1)
+        target = SPACE.interpolate(pose[i0], pose[i1], u - i0)
+        forward = model.pose_model()
     return estimate_error(forward, qa, target)
