@@ -67,7 +67,7 @@ def warn_position_only(demos: Sequence[Demo], task: str = "position") -> None:
         warnings.warn(
             f"demonstration(s) {names}: the hand's orientation (qx, qy, qz, qw) was read, "
             "but this transfer uses the hand's position only (a pose transfer needs the "
-            "babbling's tool orientation and [fit] task = \"auto\" or \"pose\")",
+            'babbling\'s tool orientation and [fit] task = "auto" or "pose")',
             LpalfdWarning,
             stacklevel=3,
         )
