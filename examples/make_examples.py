@@ -52,6 +52,7 @@ def main() -> None:
     )
     write_bvh_demo(HERE / "demo.bvh", q)
     write_pr2_teaches_meka(HERE.parent / "pr2-teaches-meka")
+    write_pour(HERE.parent / "pour")
     print(f"wrote the examples in {HERE.parent}")
 
 
@@ -93,6 +94,60 @@ def write_pr2_teaches_meka(folder: Path) -> None:
         f"[home]\nteacher = {[round(v, 6) for v in pr2_home.tolist()]}\n\n"
         f'[teacher]\nname = "pr2"\nbabbling = "teacher_babble.csv"\njoints = [{quoted}]\n\n'
         "[lpa]\nn_min = 12\nc_min = 0.005\n"
+    )
+
+
+def write_pour(folder: Path) -> None:
+    """A pose task (issue 27): the human hand carries a cup 10 cm and pours, turning the
+    forearm by 60 degrees at the end; ``t, x, y, z, qx, qy, qz, qw`` in the human frame
+    (the hand frame of the shipped human arm with its 7 joints). The robot is the shipped
+    Meka arm with all 7 of its joints (robot.toml)."""
+    from scipy.spatial.transform import Rotation
+
+    from lpalfd.correspondence.pose import pose_teacher
+
+    folder.mkdir(exist_ok=True)
+    human = pose_teacher(load_arm("human"))
+    n = 150
+    u = np.linspace(0.0, 1.0, n)
+
+    def rest_to_rest(a: float, b: float) -> np.ndarray:  # 0 -> 1 between u = a and u = b
+        v = np.clip((u - a) / (b - a), 0.0, 1.0)
+        return v - np.sin(2 * np.pi * v) / (2 * np.pi)
+
+    q = np.tile(human.home, (n, 1))
+    carry, pour = rest_to_rest(0.0, 0.6), rest_to_rest(0.55, 1.0)
+    q[:, 0] -= 0.12 * carry  # the arm raised a little
+    q[:, 1] += 0.15 * carry  # and carried sideways
+    q[:, 3] -= 0.10 * carry  # the elbow opening
+    q[:, 4] += 1.05 * pour  # the forearm rolls: the cup tips over (60 deg)
+    p, r = human.fk_pose(q)
+    quat = Rotation.from_matrix(r).as_quat()  # x, y, z, w
+    t = 0.01 * np.arange(n)
+    write_csv(
+        folder / "pour.csv",
+        ["t", "x", "y", "z", "qx", "qy", "qz", "qw"],
+        np.column_stack([t, p.round(6), quat.round(8)]),
+    )
+    joints = ", ".join(f'"left_arm_j{i}"' for i in range(7))
+    (folder / "robot.toml").write_text(
+        "# The shipped Meka arm with all 7 joints learns a pour: the hand's pose, not only\n"
+        "# its position (docs/teach-your-robot.md, \"A pose task\").\n"
+        f'[robot]\nname = "meka7"\njoints = [{joints}]\n\n'
+        "[posture_mapping]  # the paper's Meka matrix on joints 0-3; the wrist held mid-range\n"
+        "matrix = [\n"
+        "  [-1, 0, 0, 0, 1.5707963267948966],\n"
+        "  [0, -1, 0, 0, 0],\n"
+        "  [0, 0, 1, 0, 1.5707963267948966],\n"
+        "  [0, 0, 0, 1, 0],\n"
+        "  [0, 0, 0, 0, -1.495],\n"
+        "  [0, 0, 0, 0, 0],\n"
+        "  [0, 0, 0, 0, 0],\n"
+        "  [0, 0, 0, 0, 1],\n"
+        "]\n\n"
+        "[home]\nhuman = [0.3, 0.2, -0.5, 1.2]\n\n"
+        '[fit]\ntask = "pose"  # position and orientation (default "auto": the pose when the\n'
+        "              # babbling and every demonstration have an orientation)\n"
     )
 
 
