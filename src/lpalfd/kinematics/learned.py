@@ -85,8 +85,11 @@ _BLOCK = 8192
 #: degree 2: p = 36, k up to 1,152; every 4-joint and 6-joint default stays at _BLOCK).
 _BLOCK_BYTES = 2**29
 #: The revolute-chain basis is built in blocks of rows when the whole design would exceed
-#: this many bytes (7 joints: 20,000 x 2,187 is 350 MB); smaller designs in one piece.
+#: this many bytes (7 joints: 20,000 x 2,187 is 350 MB); smaller designs in one piece
+#: (every 4-joint one, and 6-joint ones up to 23,000 samples: as before)...
 _DESIGN_BYTES = 2**27
+#: ... in blocks of this many bytes.
+_DESIGN_BLOCK = 2**25
 _KERNELS = ("tricube", "gaussian", "uniform")
 #: IK: every this many iterations, open targets that improved by less than this fraction
 #: are stopped (stalled).
@@ -455,8 +458,9 @@ class BabbledArm(JointRangeMixin):
         self.local = bool(local)
         if basis == "trig":
             f = _n_trig(n)
-            rows = max(_DESIGN_BYTES // (8 * f), 1)
-            if qa.shape[0] <= rows:
+            whole = qa.shape[0] * f * 8 <= _DESIGN_BYTES
+            rows = qa.shape[0] if whole else max(_DESIGN_BLOCK // (8 * f), 1)
+            if whole:
                 feats, _ = trig_features(qa, self._centre)
                 # normal equations with a tiny ridge (an SVD of the tall design was measured
                 # 50-100x slower with the OpenBLAS builds we run on, as in skills.dmp)
@@ -474,7 +478,7 @@ class BabbledArm(JointRangeMixin):
             gram[np.diag_indices_from(gram)] += lam
             self._ginv = np.linalg.inv(gram)
             self._coef = self._ginv @ rhs
-            if qa.shape[0] <= rows:
+            if whole:
                 self._resid = xa - feats @ self._coef
             else:
                 self._resid = np.vstack([
@@ -538,9 +542,9 @@ class BabbledArm(JointRangeMixin):
     def _global(self, q: FloatArray) -> tuple[FloatArray, FloatArray] | None:
         if self._coef is None:
             return None
-        f = self._coef.shape[0]
-        rows = max(_DESIGN_BYTES // (8 * f * (self.n_joints + 1)), 1)
-        if q.shape[0] > rows:  # the (M, n, 3^n) derivatives in blocks of queries
+        per_row = 8 * self._coef.shape[0] * (self.n_joints + 1)
+        if q.shape[0] * per_row > _DESIGN_BYTES:  # the (M, n, 3^n) derivatives in blocks
+            rows = max(_DESIGN_BLOCK // per_row, 1)
             parts = [self._global(q[s : s + rows]) for s in range(0, q.shape[0], rows)]
             return (
                 np.vstack([pp[0] for pp in parts if pp is not None]),
@@ -681,8 +685,9 @@ class BabbledArm(JointRangeMixin):
         if not self.local:
             assert self._coef is not None
             f = self._coef.shape[0]
-            rows = max(_DESIGN_BYTES // (8 * f * (self.n_joints + 1)), 1)
-            if arr.shape[0] > rows:  # the (M, n, 3^n) derivatives in blocks of queries
+            per_row = 8 * f * (self.n_joints + 1)
+            if arr.shape[0] * per_row > _DESIGN_BYTES:  # the derivatives in blocks of queries
+                rows = max(_DESIGN_BLOCK // per_row, 1)
                 parts = [self._predict(arr[s : s + rows]) for s in range(0, arr.shape[0], rows)]
                 return (
                     np.vstack([pp[0] for pp in parts]),
@@ -937,8 +942,14 @@ ORIENTATION_WEIGHT = 0.1
 
 def trig_min_samples(n: int) -> int:
     """Samples :func:`learn_forward_model` needs to try the revolute-chain basis for
-    ``n`` joints: ``4 * 3^n`` (324 for 4 joints, 2,916 for 6, 8,748 for 7)."""
-    return 4 * _n_trig(n)
+    ``n`` joints: ``4 * 3^n`` up to 6 joints (324 for 4, 2,916 for 6); for 7 joints
+    ``2 * 3^7 + 300`` (4,674: the 2,187 terms' minimum of the fit plus the hold-out).
+
+    Why less for 7: the local fits alone are poor in 7 joints (Panda, N = 5,000 noiseless:
+    3.9 mm / 0.72 deg mean, ``bench/bench_learned_pose.py``) while the basis is exact from
+    that few samples; with noise the hold-out decides.
+    """
+    return 4 * _n_trig(n) if n < 7 else 2 * _n_trig(n) + 300
 
 
 def learn_forward_model(
