@@ -13,6 +13,9 @@ and scored on 1,000 noiseless held-out postures of the same box:
 * ``trig``: the revolute-chain basis alone (``basis="trig", local=False``; 3^7 = 2,187
   terms);
 * ``trig+local``: the basis with the local fits on its residual (default ``k``);
+* ``trig gcv`` / ``trig gcv+local``: the same with the basis' ridge chosen by
+  generalised cross-validation (``trig_ridge="gcv"``, what ``learn_forward_model`` uses
+  for 7 joints);
 * ``auto``: what :func:`lpalfd.kinematics.learned.learn_forward_model` chooses
   (``auto w=0``: with the orientation weight 0, the position alone scoring the hold-out).
 
@@ -112,10 +115,13 @@ def main() -> None:
                     x = noisy(x, args.noise_mm, args.noise_deg, np.random.default_rng(1))
                 tag = f"{args.noise_mm:g} mm/{args.noise_deg:g} deg" if nz else "0"
                 base = 4 * 36  # BabbledArm's default k for 7 joints, degree 2
-                pose = {"task_space": SPACE}
+                pose: dict[str, Any] = {"task_space": SPACE}
+                gcv = {"trig_ridge": "gcv"}
                 cands: list[tuple[str, Callable[..., BabbledArm], dict[str, Any]]] = [
                     ("trig", BabbledArm, pose | {"basis": "trig", "local": False}),
                     ("trig+local", BabbledArm, pose | {"basis": "trig"}),
+                    ("trig gcv", BabbledArm, pose | {"basis": "trig", "local": False, **gcv}),
+                    ("trig gcv+local", BabbledArm, pose | {"basis": "trig", **gcv}),
                 ]
                 cands += [
                     (f"local k={c * base}", BabbledArm, pose | {"k": c * base})
@@ -131,7 +137,12 @@ def main() -> None:
                 for label, make, kw in cands:
                     model, dt, mb = traced(make, q, x, **kw)
                     if label.startswith("auto"):
-                        label += f" ({model.basis}{'' if model.local else ' global'}, k={model.k})"
+                        ridge = model.params().get("trig_ridge")
+                        label += (
+                            f" ({model.basis}{'' if model.local else ' global'}, k={model.k}"
+                            + (f", ridge {ridge[0]:.0e}/{ridge[-1]:.0e}" if ridge else "")
+                            + ")"
+                        )
                     row = [
                         name,
                         str(n),

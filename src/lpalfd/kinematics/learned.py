@@ -48,6 +48,7 @@ callers written for analytic arms (``tol = 1e-5`` or ``1e-6``) work unchanged.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -375,6 +376,7 @@ class BabbledArm(JointRangeMixin):
         recording: bool = False,
         task_space: TaskSpace | str = POSITION,
         error_floor_rad: float = 0.0,
+        trig_ridge: str | float | Sequence[float] | None = None,
     ) -> None:
         qa = as_float_array(q, "q", ndim=2)
         n = qa.shape[1]
@@ -455,6 +457,22 @@ class BabbledArm(JointRangeMixin):
         self._centre = (qa.min(axis=0) + qa.max(axis=0)) / 2
         self._coef: FloatArray | None = None
         self._resid = self.x_
+        self._levw: FloatArray | None = None
+        self._ridge_rel: list[float] | None = None
+        if trig_ridge is not None:
+            if basis != "trig":
+                raise LpalfdError("trig_ridge needs basis='trig'")
+            if isinstance(trig_ridge, str):
+                if trig_ridge != "gcv":
+                    raise LpalfdError(f"trig_ridge must be 'gcv' or numbers, got {trig_ridge!r}")
+                self._ridge_rel = []
+            else:
+                vals = np.atleast_1d(np.asarray(trig_ridge, float)).ravel()
+                if vals.size == 1 and self._rot is not None:
+                    vals = np.repeat(vals, 2)
+                if not np.all(np.isfinite(vals) & (vals >= 0)):
+                    raise LpalfdError(f"trig_ridge must be numbers >= 0, got {trig_ridge!r}")
+                self._ridge_rel = [float(v) for v in vals]
         self.local = bool(local)
         if basis == "trig":
             f = _n_trig(n)
@@ -474,25 +492,10 @@ class BabbledArm(JointRangeMixin):
                     fb = trig_features(qa[s : s + rows], self._centre)[0]
                     gram += fb.T @ fb
                     rhs += fb.T @ xa[s : s + rows]
-            lam = 1e-13 * float(np.trace(gram)) / gram.shape[0]
-            gram[np.diag_indices_from(gram)] += lam
-            self._ginv = np.linalg.inv(gram)
-            self._coef = self._ginv @ rhs
-            if whole:
-                self._resid = xa - feats @ self._coef
+            if self._ridge_rel is None:
+                self._fit_plain(gram, rhs, qa, xa, rows, feats if whole else None)
             else:
-                self._resid = np.vstack([
-                    xa[s : s + rows] - trig_features(qa[s : s + rows], self._centre)[0] @ self._coef
-                    for s in range(0, qa.shape[0], rows)
-                ])  # fmt: skip
-            dof = max(qa.shape[0] - f, 1)
-            # residual scale (m, the three axes summed): the global fit's noise level
-            if self._rot is None:
-                self._sigma = float(np.sqrt(np.sum(self._resid**2) / dof))
-            else:  # a pose: the position's, and the orientation's (rad)
-                self._sigma = float(np.sqrt(np.sum(self._resid[:, :3] ** 2) / dof))
-                ang = self._loo_norm(np.arange(qa.shape[0])[None], self._resid[None])[0, :, 1]
-                self._sigma_rad = float(np.sqrt(np.sum(ang**2) / dof))
+                self._fit_ridge(gram, rhs, qa, xa, rows)
         self.error_floor = float(error_floor)
         self.error_floor_rad = float(error_floor_rad)
         self.recording = bool(recording)
@@ -532,11 +535,115 @@ class BabbledArm(JointRangeMixin):
             "local": self.local,
             **({"error_floor": self.error_floor} if self.error_floor else {}),
             **({"error_floor_rad": self.error_floor_rad} if self.error_floor_rad else {}),
+            **({"trig_ridge": list(self._ridge_rel)} if self._ridge_rel is not None else {}),
             **({"recording": True} if self.recording else {}),
             # by name (lpalfd.taskspace.registry); a position model's parameters are as
             # they were before pose models (saved models stay the same)
             **({"task_space": self.task_space.name} if self.task_space != POSITION else {}),
         }
+
+    # ------------------------------------------------------ the global fit
+    def _design_rows(self, q: FloatArray, rows: int) -> list[tuple[int, FloatArray]]:
+        """The revolute-chain design of ``q`` in blocks of ``rows``: ``(start, feats)``."""
+        return [
+            (s, trig_features(q[s : s + rows], self._centre)[0]) for s in range(0, q.shape[0], rows)
+        ]
+
+    def _residual(self, qa: FloatArray, xa: FloatArray, rows: int) -> FloatArray:
+        assert self._coef is not None
+        return np.vstack([xa[s : s + fb.shape[0]] - fb @ self._coef
+                          for s, fb in self._design_rows(qa, rows)])  # fmt: skip
+
+    def _set_sigma(self, dof: FloatArray) -> None:
+        """The global fit's noise level: the residual's RMS (m, the three axes summed; a
+        pose also the orientation's, rad) over ``dof`` ``(groups,)`` degrees of freedom."""
+        r = self._resid
+        if self._rot is None:
+            self._sigma = float(np.sqrt(np.sum(r**2) / dof[0]))
+        else:
+            self._sigma = float(np.sqrt(np.sum(r[:, :3] ** 2) / dof[0]))
+            ang = self._loo_norm(np.arange(r.shape[0])[None], r[None])[0, :, 1]
+            self._sigma_rad = float(np.sqrt(np.sum(ang**2) / dof[-1]))
+
+    def _fit_plain(
+        self,
+        gram: FloatArray,
+        rhs: FloatArray,
+        qa: FloatArray,
+        xa: FloatArray,
+        rows: int,
+        feats: FloatArray | None,
+    ) -> None:
+        """Least squares with a tiny ridge (numerically the plain fit)."""
+        lam = 1e-13 * float(np.trace(gram)) / gram.shape[0]
+        gram[np.diag_indices_from(gram)] += lam
+        self._ginv = np.linalg.inv(gram)
+        self._coef = self._ginv @ rhs
+        if feats is not None:  # the whole design
+            self._resid = xa - feats @ self._coef
+        else:
+            self._resid = self._residual(qa, xa, rows)
+        dof = max(qa.shape[0] - gram.shape[0], 1)
+        self._set_sigma(np.array([dof, dof], float))
+
+    def _groups(self, d: int) -> list[slice]:
+        return [slice(0, d)] if self._rot is None else [slice(0, 3), slice(3, d)]
+
+    def _fit_ridge(
+        self, gram: FloatArray, rhs: FloatArray, qa: FloatArray, xa: FloatArray, rows: int
+    ) -> None:
+        """Ridge regression, one ridge per column group (position; rotation features),
+        each ``"gcv"``-chosen or given (relative to the mean diagonal of the normal
+        matrix), from one eigendecomposition ``gram = V diag(s) V^T``.
+
+        Generalised cross-validation: ``N rss(l) / (N - df(l))^2`` with ``df(l) = sum s /
+        (s + l)`` and ``rss(l) = rss_0 + sum_j s_j bt_j^2 (1/(s_j + l_0) - 1/(s_j + l))^2``
+        (``bt = V^T rhs``; ``rss_0`` the residual of the plain fit, computed directly: the
+        textbook ``|y|^2 - ...`` form cancels to nothing on noiseless babbling). A deviation
+        from the plain least squares (README "Where we deviate" 11): with 7 joints the
+        basis has 2,187 terms, and a few thousand noisy samples leave it ill-determined.
+        """
+        m, f = qa.shape[0], gram.shape[0]
+        scale = float(np.trace(gram)) / f
+        s_, v = np.linalg.eigh(gram)
+        s_ = np.maximum(s_, 0.0)
+        bt = v.T @ rhs
+        lam0 = 1e-13 * scale
+        self._coef = v @ (bt / (s_ + lam0)[:, None])
+        r0 = self._residual(qa, xa, rows)
+        groups = self._groups(xa.shape[1])
+        rel = np.asarray(self._ridge_rel, float)
+        if rel.size == 0:  # "gcv"
+            grid = 10.0 ** np.arange(-13.0, 0.01, 0.25)
+            picks = []
+            for g in groups:
+                rss0 = float(np.sum(r0[:, g] ** 2))
+                b2 = np.sum(bt[:, g] ** 2, axis=1)
+                lam = grid[:, None] * scale
+                rss = rss0 + np.sum(s_ * b2 * (1 / (s_ + lam0) - 1 / (s_ + lam)) ** 2, axis=1)
+                df = np.sum(s_ / (s_ + lam), axis=1)
+                gcv = m * rss / np.maximum(m - df, 1.0) ** 2
+                picks.append(float(grid[int(np.argmin(gcv))]))
+            rel = np.array(picks)
+        if rel.size != len(groups):
+            raise LpalfdError(
+                f"trig_ridge must be 'gcv', one number or {len(groups)} (one per column "
+                f"group), got {self._ridge_rel!r}"
+            )
+        self._ridge_rel = [float(r) for r in rel]
+        coef = np.empty_like(bt)
+        self._levw = np.empty((f, len(groups)))
+        dof = np.empty(len(groups))
+        for i, (g, r) in enumerate(zip(groups, rel, strict=True)):
+            lam = max(float(r) * scale, lam0)
+            coef[:, g] = bt[:, g] / (s_ + lam)[:, None]
+            # the ridge fit's prediction variance: sigma^2 sum_j (v_j . f)^2 s_j/(s_j + l)^2
+            self._levw[:, i] = s_ / (s_ + lam) ** 2
+            dof[i] = max(m - float(np.sum(s_ / (s_ + lam))), 1.0)
+        self._coef = v @ coef
+        self._eigv = v
+        self._resid = self._residual(qa, xa, rows)
+        self._set_sigma(dof)
 
     # --------------------------------------------------------------- helpers
     def _global(self, q: FloatArray) -> tuple[FloatArray, FloatArray] | None:
@@ -697,13 +804,16 @@ class BabbledArm(JointRangeMixin):
             # the global fit's standard error at the query: sigma * sqrt(leverage)
             feats, d = trig_features(arr, self._centre, jacobian=True)
             assert d is not None
-            if f <= _n_trig(TRIG_MAX_JOINTS - 1):
-                lev = np.einsum("mf,fg,mg->m", feats, self._ginv, feats)
+            if self._levw is not None:  # ridge: per column group
+                lev = ((feats @ self._eigv) ** 2) @ self._levw
+                lev_m, lev_r = lev[:, 0], lev[:, -1]
+            elif f <= _n_trig(TRIG_MAX_JOINTS - 1):
+                lev_m = lev_r = np.einsum("mf,fg,mg->m", feats, self._ginv, feats)
             else:  # 2,187 terms: the three-operand einsum's loop is M * f^2 slow
-                lev = np.sum((feats @ self._ginv) * feats, axis=1)
-            unc = np.hypot(self._sigma * np.sqrt(lev), self.error_floor)
+                lev_m = lev_r = np.sum((feats @ self._ginv) * feats, axis=1)
+            unc = np.hypot(self._sigma * np.sqrt(lev_m), self.error_floor)
             if pose:
-                rad = np.hypot(self._sigma_rad * np.sqrt(lev), self.error_floor_rad)
+                rad = np.hypot(self._sigma_rad * np.sqrt(lev_r), self.error_floor_rad)
                 unc = np.column_stack([unc, rad])
             return (
                 feats @ self._coef,
@@ -940,6 +1050,14 @@ def _floor(sq_blocked: FloatArray, sq_random: FloatArray) -> float:
 ORIENTATION_WEIGHT = 0.1
 
 
+def _variant(model: BabbledArm, k: int, local: bool) -> BabbledArm:
+    """``model`` with another ``k`` and ``local`` (a shallow copy sharing its samples and
+    global fit: both are used only at query time). ``k`` must suit ``model``'s samples."""
+    out = copy.copy(model)
+    out.k, out.local = int(k), bool(local)
+    return out
+
+
 def trig_min_samples(n: int) -> int:
     """Samples :func:`learn_forward_model` needs to try the revolute-chain basis for
     ``n`` joints: ``4 * 3^n`` up to 6 joints (324 for 4, 2,916 for 6); for 7 joints
@@ -966,6 +1084,7 @@ def learn_forward_model(
     times: ArrayLike | None = None,
     task_space: TaskSpace | str = POSITION,
     orientation_weight: float | None = None,
+    trig_ridge: str | float | Sequence[float] | None = "auto",
     **kw: Any,
 ) -> BabbledArm:
     """Learn the forward model of a robot from its babbling ``(q, x)``.
@@ -1022,6 +1141,12 @@ def learn_forward_model(
     orientation_weight : float, optional
         Metres per radian of orientation error in that score; default
         :data:`ORIENTATION_WEIGHT` (None) for a pose, unused for a position.
+    trig_ridge : "auto", "gcv", number(s) or None
+        The ridge of the revolute-chain basis (:class:`BabbledArm`). ``"auto"``:
+        ``"gcv"`` (chosen by generalised cross-validation) for 7 or more joints, where
+        the basis' 2,187 terms meet a few thousand noisy samples (Panda, N = 5,000,
+        1 mm / 0.5 deg of noise: 2.05 -> 0.62 mm and 0.86 -> 0.24 deg mean error, the
+        worst 38 -> 4.7 mm), else None (the plain fit, as before).
     **kw
         Other :class:`BabbledArm` parameters (``home``, ``ridge``, ``kernel``, ``min_tol``).
     """
@@ -1054,6 +1179,9 @@ def learn_forward_model(
     bases = ["none", "trig"] if basis == "auto" and trig_ok else [basis]
     if basis == "auto" and not trig_ok:
         bases = ["none"]
+    if isinstance(trig_ridge, str) and trig_ridge == "auto":
+        trig_ridge = "gcv" if n >= 7 else None
+    trig_kw = {"trig_ridge": trig_ridge} if trig_ridge is not None else {}
     check_positive(n_holdout, "n_holdout", integer=True)
     n_out = min(int(n_holdout), m // 10)
     if isinstance(k, str):
@@ -1078,8 +1206,20 @@ def learn_forward_model(
         # cheapest, and the best noise averaging when the arm is a revolute chain) first
         cands = [("trig", kk, False) for kk in k_cands[:1] if "trig" in bases]
         cands += [(bb, kk, True) for bb in bases for kk in k_cands]
+        trig_fit: BabbledArm | None = None
         for bb, kk, loc in cands:
-            fit = BabbledArm(qa[train], xa[train], k=kk, degree=degree, basis=bb, local=loc, **kw)
+            if bb == "trig":
+                # one global fit for every "trig" candidate (it does not depend on k or
+                # on the local fits, which run at query time): 7 joints, N = 20,000 take
+                # seconds per fit
+                if trig_fit is None:
+                    trig_fit = BabbledArm(qa[train], xa[train], k=kk, degree=degree,
+                                          basis=bb, local=loc, **kw, **trig_kw)  # fmt: skip
+                fit = _variant(trig_fit, int(trig_fit.k if kk is None else kk), loc)
+            else:
+                fit = BabbledArm(
+                    qa[train], xa[train], k=kk, degree=degree, basis=bb, local=loc, **kw
+                )
             sq_p, sq_a = sq_errors(fit, test)
             e = float(np.mean(sq_p + wt**2 * sq_a)) if wt else float(np.mean(sq_p))
             # a costlier candidate must clearly win; below 1 micrometre (a model exact to
@@ -1088,6 +1228,8 @@ def learn_forward_model(
                 best, chosen = e, (bb, kk, loc)
             if best <= 1e-12:
                 break
+    if chosen[0] == "trig":
+        kw = kw | trig_kw
     if ta is not None:
         kw = kw | {"recording": True}
         if test.size >= 20:
