@@ -25,6 +25,12 @@ teacher's own babbling ``(q, x)`` (joint angles and measured end-effector positi
   0.9 mm. A deviation from pure interpolation (it assumes revolute joints; README
   "Where we deviate" 11); the
   held-out check falls back to the local fits when the assumption does not hold.
+* a pose model (``task_space="pose-matrix"``, issue 27): the same fits of every
+  feature column (position and rotation features alike: they are, like the tool
+  point, in the revolute-chain basis' span); :meth:`BabbledArm.predict_pose` estimates
+  the position (m) and orientation (rad) errors apart. With 7 joints the basis' 2,187
+  terms get a ridge chosen by generalised cross-validation (``trig_ridge``, README
+  "Where we deviate" 11). Measured in ``bench/bench_learned_pose.py``.
 * ``ik`` is the same damped-least-squares (Levenberg-Marquardt) scheme as
   :meth:`lpalfd.kinematics.arm.Arm.ik`, with these ``fk``/``J`` and the babbled joint
   ranges as limits, so it stays in the start posture's basin as the paper's biased IK
@@ -302,8 +308,10 @@ class BabbledArm(JointRangeMixin):
     ----------
     q : array_like (N, n)
         Babbled joint angles (rad).
-    x : array_like (N, 3)
-        Measured end-effector positions (m), the arm's base frame.
+    x : array_like (N, task_space.dim)
+        Measured end-effector samples, the arm's base frame: positions (m) ``(N, 3)`` by
+        default; with a pose ``task_space`` the position and the rotation's features
+        (``pose-matrix``: ``(N, 12)``).
     joint_names : sequence of str, optional
         Default ``j0 .. j{n-1}``.
     name : str
@@ -340,6 +348,20 @@ class BabbledArm(JointRangeMixin):
     recording : bool
         The samples are a continuous recording (consecutive samples one time step
         apart): :attr:`spacing` is then at least :func:`volume_gap`.
+    task_space : TaskSpace or str
+        What ``x`` holds (a :class:`~lpalfd.taskspace.base.TaskSpace` or its name in
+        :func:`lpalfd.taskspace.registry.task_space`): default
+        :data:`~lpalfd.taskspace.POSITION`. A pose model fits every feature column
+        alike (``fk`` returns the raw fitted features) and estimates its position and
+        orientation errors apart (:meth:`predict_pose`).
+    error_floor_rad : float
+        The orientation's ``error_floor`` (rad), for a pose model.
+    trig_ridge : "gcv", float, sequence of float or None
+        With ``basis="trig"``: the ridge of the global fit, relative to the mean diagonal
+        of its normal matrix, one per column group (the position; a pose's rotation
+        features), or ``"gcv"``: each chosen by generalised cross-validation
+        (:meth:`_fit_ridge`; :meth:`params` then records the chosen numbers). None
+        (default): the plain least-squares fit.
 
     Attributes
     ----------
@@ -1096,8 +1118,8 @@ def learn_forward_model(
 
     Parameters
     ----------
-    q : array_like (N, n), x : array_like (N, 3)
-        Babbled joint angles (rad) and measured tool points (m).
+    q : array_like (N, n), x : array_like (N, task_space.dim)
+        Babbled joint angles (rad) and measured tool points (m) or poses.
     joint_names, name
         As in :class:`BabbledArm`.
     k : int, "auto" or None
@@ -1118,7 +1140,7 @@ def learn_forward_model(
         Global basis under the local fits (:class:`BabbledArm`). ``"auto"`` (default):
         ``"trig"`` (the revolute-chain basis, exact for a serial revolute arm) is tried
         too, when there are at most :data:`TRIG_MAX_JOINTS` joints and at least
-        ``4 * 3^n`` samples (324 for 4 joints), and kept only when it lowers the
+        :func:`trig_min_samples` (324 for 4 joints), and kept only when it lowers the
         held-out error (a prismatic joint or a coupled chain is not in its span; the
         local fits then carry the misfit). A deviation from the pure interpolation of the
         babbling: it assumes revolute joints, which the held-out check verifies. On the
