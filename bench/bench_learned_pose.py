@@ -91,7 +91,10 @@ def main() -> None:
     p.add_argument("--spread", type=float, default=0.6)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-auto", action="store_true", help="skip learn_forward_model rows")
+    p.add_argument("--cost-only", action="store_true", help="only the fit time/memory table")
     args = p.parse_args()
+    if args.cost_only:
+        args.n = []
     head = (
         "| arm | N | noise | model | pos mean | pos p95 | pos max | deg mean | deg p95 "
         "| deg max | unc/err | fit s | MB |"

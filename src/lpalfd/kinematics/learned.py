@@ -565,16 +565,15 @@ class BabbledArm(JointRangeMixin):
         }
 
     # ------------------------------------------------------ the global fit
-    def _design_rows(self, q: FloatArray, rows: int) -> list[tuple[int, FloatArray]]:
-        """The revolute-chain design of ``q`` in blocks of ``rows``: ``(start, feats)``."""
-        return [
-            (s, trig_features(q[s : s + rows], self._centre)[0]) for s in range(0, q.shape[0], rows)
-        ]
-
     def _residual(self, qa: FloatArray, xa: FloatArray, rows: int) -> FloatArray:
+        """``xa`` minus the global fit, the design built ``rows`` at a time (one block
+        held at once)."""
         assert self._coef is not None
-        return np.vstack([xa[s : s + fb.shape[0]] - fb @ self._coef
-                          for s, fb in self._design_rows(qa, rows)])  # fmt: skip
+        out = np.empty_like(xa)
+        for s in range(0, qa.shape[0], rows):
+            fb = trig_features(qa[s : s + rows], self._centre)[0]
+            out[s : s + rows] = xa[s : s + rows] - fb @ self._coef
+        return out
 
     def _set_sigma(self, dof: FloatArray) -> None:
         """The global fit's noise level: the residual's RMS (m, the three axes summed; a
