@@ -126,7 +126,7 @@ def _size_turn(demo: Demo) -> tuple[float, float]:
     return float(np.ptp(demo.points, axis=0).max()), float(np.rad2deg(ang))
 
 
-def _chain(q, x, rot, demo, joints, mapping, home, task, oracle) -> dict[str, Any]:
+def _chain(q, x, rot, demo, joints, mapping, home, task, oracle, plan=0) -> dict[str, Any]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         t0 = time.perf_counter()
@@ -135,6 +135,17 @@ def _chain(q, x, rot, demo, joints, mapping, home, task, oracle) -> dict[str, An
             settings=TransferSettings(task=task), progress=False, babble_rotations=rot,
         )  # fmt: skip
         t_fit = time.perf_counter() - t0
+        if plan:  # a planned round (lpalfd plan-babbling's API), fitted with the first
+            from lpalfd.transfer.planning import plan_babbling
+
+            q2 = plan_babbling(model, [demo], plan, random_state=0).q
+            x2, r2 = oracle(q2)
+            q, x = np.vstack([q, q2]), np.vstack([x, x2])
+            rot = None if rot is None else np.concatenate([rot, r2])
+            model = fit_transfer_model(
+                q, x, [demo], joints=joints, mapping=mapping, robot_home=home,
+                settings=TransferSettings(task=task), progress=False, babble_rotations=rot,
+            )  # fmt: skip
         t0 = time.perf_counter()
         skill = make_skill(model, [demo], progress=False)
         t_tr = time.perf_counter() - t0
@@ -198,6 +209,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--turn", type=float, default=0.95, help="the demonstration's turn")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-4joint", action="store_true", help="skip the 4-joint timing peer")
+    p.add_argument("--plan", type=int, default=0, help="a planned round of this many postures")
     args = p.parse_args(argv)
     demo = demonstration(args.scale, args.turn)
     size, turn = _size_turn(demo)
@@ -215,7 +227,7 @@ def main(argv: list[str] | None = None) -> None:
             hi = np.minimum(pa.arm.upper, home + args.spread)
             q = rng.uniform(lo, hi, size=(n, len(joints)))
             x, rot = pa.fk_pose(q)
-            pose = _chain(q, x, rot, demo, joints, mapping, home, "pose", pa.fk_pose)
+            pose = _chain(q, x, rot, demo, joints, mapping, home, "pose", pa.fk_pose, args.plan)
             posonly = _chain(q, x, None, demo, joints, mapping, home, "position", pa.fk_pose)
             row = {"arm": name, "n": n, "pose": pose, "posonly": posonly}
             row["lpa7"] = _lpa_predict(pose["model"], demo, rng)

@@ -331,6 +331,24 @@ def _check_loaded(model: TransferModel, where: str) -> None:
         raise FileFormatError(f"model file {where}: T_R_H is not an invertible 4x4 transform")
     if model.workspace.shape[0] == 0:
         raise FileFormatError(f"model file {where}: the workspace is empty")
+    if (model.rotations is None) != (model.tool_offset is None):
+        raise FileFormatError(
+            f"model file {where}: a pose model needs both its rotations and its tool offset"
+        )
+    if model.rotations is not None and model.tool_offset is not None:
+        rot, off = model.rotations, model.tool_offset
+        if rot.shape[0] != model.workspace.shape[0]:
+            raise FileFormatError(
+                f"model file {where}: {rot.shape[0]} rotations for {model.workspace.shape[0]} "
+                "babbled positions"
+            )
+        for name, r in (("rotations", rot), ("tool_offset", off[None])):
+            gram = r @ np.swapaxes(r, 1, 2)
+            if not np.all(np.isfinite(r)) or np.abs(gram - np.eye(3)).max() > 1e-6:
+                raise FileFormatError(
+                    f"model file {where}: array {name!r} holds no rotation matrices: the file "
+                    "is damaged or was edited"
+                )
 
 
 # --------------------------------------------------------------------------- helpers
@@ -838,6 +856,7 @@ def _pose_correspondences(
 ) -> tuple[Any, PostureMapping, FloatArray, Any, dict[str, Any]]:
     """A pose task's teacher (with its wrist), ``f_post`` on its joints, its home, the
     pose correspondences and what the summary says of them (:mod:`lpalfd.correspondence.pose`)."""
+    from lpalfd.correspondence import pose as _pose
     from lpalfd.correspondence.pose import (
         _turn,
         generate_pose_correspondences,
@@ -866,7 +885,7 @@ def _pose_correspondences(
     fwd = learn(q, SPACE.from_frames(x, rot), task_space=SPACE, random_state=st.seed, times=t_rec)
     corr = generate_pose_correspondences(
         full, q, x, rot, mapping7, alignment.robot_to_teacher_.matrix, offset, space=SPACE,
-        tol=max(st.ik_tol, 1e-4),
+        tol=max(st.ik_tol, 1e-4), tol_rad=_pose.POSE_TOL_RAD,
     )  # fmt: skip
     info = {
         "teacher_joints": names,

@@ -219,15 +219,38 @@ def plan_babbling(
     # of each demonstration inside it (the coverage policy of lpalfd.transfer.chain)
     tol = model.settings.outside_tolerance * t_plan.scale()
     inside = {
-        d.name: inside_fraction(t, model.workspace, tol, recording=forward.recording)[0]
+        d.name: inside_fraction(t[:, :3], model.workspace, tol, recording=forward.recording)[0]
         for d, t in zip(demos, targets, strict=True)
     }
+    pose = model.task == "pose"
+    fk_jac = forward.fk_jac
     sources = []
+    if pose:  # the hand's pose: the teacher's pose IK, pose targets, the pose model
+        from lpalfd.transfer.pose import SPACE, demo_target, teacher_pose_trajectory
+        from lpalfd.transfer.refine import DEFAULT_ORIENTATION_WEIGHT
+
+        assert model.tool_offset is not None
+        targets = [
+            demo_target(t_plan, model.tool_offset, p, d.orientations)
+            for d, p in zip(demos, pts, strict=True)
+        ]
+        pose_fwd = model.pose_model()
+        assert pose_fwd is not None
+        weights = SPACE.residual_weights(DEFAULT_ORIENTATION_WEIGHT)
+
+        def fk_jac(q: FloatArray) -> tuple[FloatArray, FloatArray]:
+            x, jac = pose_fwd.fk_jac(q)
+            return x * weights, jac * weights[:, None]
+
     for d in demos:
-        q_h = teacher_trajectory(d, teacher, model.teacher_home)
-        sources.append(np.hstack([q_h, teacher.fk(q_h)]))
+        if pose:
+            q_h = teacher_pose_trajectory(d, teacher, model.teacher_home)
+            sources.append(SPACE.join(q_h, SPACE.from_frames(*teacher.fk_pose(q_h))))
+        else:
+            q_h = teacher_trajectory(d, teacher, model.teacher_home)
+            sources.append(np.hstack([q_h, teacher.fk(q_h)]))
     q_lpa, _, _ = map_trajectories(model.lpa, sources, model.n_joints, lower=lo, upper=hi)
-    picks = _even_along(targets, min(int(n), sum(t.shape[0] for t in targets)))
+    picks = _even_along([t[:, :3] for t in targets], min(int(n), sum(t.shape[0] for t in targets)))
     seeds_q = np.array([q_lpa[k][i] for k, i in picks])
     seeds_x = np.array([targets[k][i] for k, i in picks])
     # IK on the learned model from each sample's LPA posture, within the ROBOT's limits:
@@ -236,7 +259,9 @@ def plan_babbling(
     # model extrapolates, errors accumulate sample to sample (median guess 1.9-3.6 rad
     # from the babbling on a dance and a tennis serve, against 0.1-0.6 from the LPA)
     opt = LMOptions(tol=1e-3, max_iter=30, damping=1e-3, max_step=0.1)
-    guess = solve_lm(forward.fk_jac, seeds_x, np.clip(seeds_q, lo, hi), lo, hi, opt).q
+    if pose:
+        seeds_x = seeds_x * weights
+    guess = solve_lm(fk_jac, seeds_x, np.clip(seeds_q, lo, hi), lo, hi, opt).q
     tree = cKDTree(forward.q_)
     dist = tree.query(guess)[0]
     sigma = np.clip(spread + EXTRAPOLATION_GAIN * dist, spread, max(MAX_SPREAD, spread))
@@ -258,7 +283,7 @@ def plan_babbling(
         factor=float(factor),
         inside_before=inside,
         guess_distance_rad=dist,
-        target=dict(zip([d.name for d in demos], targets, strict=True)),
+        target=dict(zip([d.name for d in demos], [t[:, :3] for t in targets], strict=True)),
     )
 
 
