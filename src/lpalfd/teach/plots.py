@@ -132,7 +132,7 @@ def animate_skill(
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.animation import FuncAnimation, PillowWriter
+    from matplotlib.animation import PillowWriter
 
     from lpalfd.kinematics.registry import load_arm
     from lpalfd.transfer.chain import trace
@@ -176,14 +176,20 @@ def animate_skill(
             out += [arm_line, trail]
         return out
 
-    anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
     dest = Path(path)
     import tempfile
 
-    # PillowWriter writes to a file name: render next to the destination, then rename
+    # PillowWriter writes to a file name: render next to the destination, then rename.
+    # The frames go straight to the writer, not through FuncAnimation.save: that draws
+    # every frame twice on a non-interactive canvas (its draw_idle after each update, then
+    # the writer's savefig), the same GIF in twice the time.
     with tempfile.TemporaryDirectory(dir=dest.parent if str(dest.parent) else ".") as tmp:
         tmp_gif = Path(tmp) / "anim.gif"
-        anim.save(tmp_gif, writer=PillowWriter(fps=fps), dpi=72)
+        writer = PillowWriter(fps=fps)
+        with writer.saving(fig, tmp_gif, dpi=72):
+            for i in range(len(frames)):
+                update(i)
+                writer.grab_frame()
         plt.close(fig)
         with atomic_write(dest, "wb") as fh:
             fh.write(tmp_gif.read_bytes())
