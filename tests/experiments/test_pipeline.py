@@ -125,8 +125,10 @@ def test_bad_input(letters2d, teacher) -> None:
         teacher_demonstrations(human, {"S": [good]}, dt=0.0)
     with pytest.raises(ValueError, match="no demonstrations"):
         teacher_demonstrations(human, {})
-    with pytest.raises(ValueError, match="cannot reach"):
-        teacher_demonstrations(human, {"S": [good + 1.0]})
+    # 5 rows, not the 200 of the letter: every row is out of reach and IK gives up on each
+    # only after all its iterations; the error names the first one (sample 0) either way
+    with pytest.raises(ValueError, match="cannot reach demonstration 'S' #0 at sample 0"):
+        teacher_demonstrations(human, {"S": [good[:5] + 1.0]})
 
 
 def test_demonstration_outside_babbling_warns(teacher) -> None:
