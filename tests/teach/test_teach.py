@@ -21,6 +21,13 @@ DATA = Path(__file__).parents[1] / "fixtures"
 LANKY = DATA / "lanky_arm.urdf"
 LANKY_TOML = DATA / "lanky.toml"
 LPALFD = shutil.which("lpalfd") or str(Path(sys.executable).with_name("lpalfd"))
+# The babbling sizes of the shared end-to-end fixtures (5,000 before): the guide's examples
+# (the same lanky arm, the same PR2 -> Meka setup) babble 1,500-2,000 samples. At 2,000 the
+# rollouts are 0.08 mm (lanky) and 0.06 / 0.08 mm (PR2 -> Meka) off the paths they check
+# against a 10 mm bound, and the refined transfer's true error stays under its 2 mm bound:
+# the same checks, far from failing by size, at less than half the fit time.
+N_LANKY = 2000
+N_PR2_MEKA = 2000
 
 
 def _letter(letter_file: Path | None, name: str = "S") -> np.ndarray:
@@ -51,14 +58,14 @@ def _run(*args: str) -> int:
 
 @pytest.fixture(scope="module")
 def lanky_run(tmp_path_factory, letter_file):
-    """simulate-babbling (N = 5,000), fit, transfer and rollout of the lanky test arm."""
+    """simulate-babbling (N = N_LANKY), fit, transfer and rollout of the lanky test arm."""
     d = tmp_path_factory.mktemp("lanky")
     demo = _write_demo(d / "demo_S.csv", _letter(letter_file))
     babble = d / "babble.csv"
     # the real console script, once
     proc = subprocess.run(
         [LPALFD, "simulate-babbling", "--urdf", LANKY, "--base", "base", "--tip", "tool",
-         "--config", LANKY_TOML, "-n", "5000", "-o", babble],
+         "--config", LANKY_TOML, "-n", str(N_LANKY), "-o", babble],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
@@ -150,7 +157,7 @@ def test_fit_summary_in_model(lanky_run):
 
     model = TeachModel.load(lanky_run / "model.npz")
     s = model.summary
-    assert s["n_babbled"] == 5000 and 0 < s["n_used"] <= 5000
+    assert s["n_babbled"] == N_LANKY and 0 < s["n_used"] <= N_LANKY
     assert s["n_clusters"] >= 1
     assert s["held_out"]["ee_rmse_m"] < 0.02
     assert model.joints == ["turn", "lift", "twist", "bend"]
@@ -348,7 +355,8 @@ def test_joint_space_demo_and_robot_teacher(small, tmp_path, letter_file, capsys
 
 @pytest.mark.slow
 def test_meka_urdf_workflow(tmp_path, letter_file):
-    """The shipped Meka URDF, used as a robot nobody has a model of (N = 5,000)."""
+    """The shipped Meka URDF, used as a robot nobody has a model of (N = 2,000: the guide's
+    size; at 5,000 the rollout was 0.08 mm off the predicted path, 1% of the bound)."""
     urdf = Path(__file__).parents[2] / "src/lpalfd/kinematics/models/meka_left_arm.urdf"
     joints = [f"left_arm_j{i}" for i in range(4)]
     cfg = tmp_path / "meka.toml"
@@ -359,7 +367,7 @@ def test_meka_urdf_workflow(tmp_path, letter_file):
     )
     demo = _write_demo(tmp_path / "demo.csv", _letter(letter_file))
     assert _run("simulate-babbling", "--urdf", urdf, "--base", "upper", "--tip", "palm_left",
-                "--joints", *joints, "--config", cfg, "-n", "5000",
+                "--joints", *joints, "--config", cfg, "-n", "2000",
                 "-o", tmp_path / "b.csv") == 0  # fmt: skip
     assert _run("fit", "--robot-data", tmp_path / "b.csv", "--config", cfg, "--demos", demo,
                 "-o", tmp_path / "m.npz", "--quiet") == 0  # fmt: skip
@@ -378,7 +386,7 @@ def test_meka_urdf_workflow(tmp_path, letter_file):
 # ------------------------------------------------------------ robot teacher by babbling
 @pytest.fixture(scope="module")
 def pr2_teaches_meka(tmp_path_factory, letter_file):
-    """The PR2 teaches the Meka; both known only by their babbling (N = 5,000 each).
+    """The PR2 teaches the Meka; both known only by their babbling (N = N_PR2_MEKA each).
 
     The demonstration is the PR2's own joint trajectory of a 0.2 m letter, traced with
     the real PR2 arm's IK (a skill the PR2 has mastered)."""
@@ -393,7 +401,7 @@ def pr2_teaches_meka(tmp_path_factory, letter_file):
     )
     # 1. the teacher's babbling (the user records it on the PR2)
     assert _run("simulate-babbling", "--urdf", "pr2", "--home=" + ",".join(map(str, pr2_home)),
-                "-n", "5000", "--seed", "1", "-o", d / "teacher_babble.csv") == 0  # fmt: skip
+                "-n", str(N_PR2_MEKA), "--seed", "1", "-o", d / "teacher_babble.csv") == 0  # fmt: skip
     cfg = d / "meka.toml"
     cfg.write_text(
         f'[robot]\nname = "meka"\njoints = {list(meka.joint_names)!r}\n'.replace("'", '"')
@@ -404,7 +412,7 @@ def pr2_teaches_meka(tmp_path_factory, letter_file):
         + "[lpa]\nn_min = 12\nc_min = 0.005\n"
     )
     # 2. the learner's babbling, around f_post(teacher home)
-    assert _run("simulate-babbling", "--urdf", "meka", "--config", cfg, "-n", "5000",
+    assert _run("simulate-babbling", "--urdf", "meka", "--config", cfg, "-n", str(N_PR2_MEKA),
                 "-o", d / "meka_babble.csv") == 0  # fmt: skip
     # 3. the demonstration: a letter around the PR2 hand, as PR2 joint angles
     hand = pr2.fk(pr2_home[None])[0]
@@ -452,9 +460,9 @@ def test_robot_teacher_model_is_self_contained(pr2_teaches_meka, capsys):
 
     d, _ = pr2_teaches_meka
     model = TeachModel.load(d / "model.npz")
-    assert model.teacher.kind == "babbling" and model.teacher.n_babbled == 5000
+    assert model.teacher.kind == "babbling" and model.teacher.n_babbled == N_PR2_MEKA
     teacher = model.teacher.load()
-    assert isinstance(teacher, BabbledArm) and teacher.q_.shape == (5000, 4)
+    assert isinstance(teacher, BabbledArm) and teacher.q_.shape == (N_PR2_MEKA, 4)
     assert model.summary["teacher_model"]["kind"] == "babbling"
     # transfer does not need the teacher's babbling file any more
     (d / "teacher_babble.csv").rename(d / "moved.csv")
@@ -481,26 +489,31 @@ def test_robot_teacher_task_space_demo(pr2_teaches_meka):
 
 def test_robot_teacher_bad_babbling(pr2_teaches_meka, tmp_path, capsys):
     d, _ = pr2_teaches_meka
-    lines = (d / "teacher_babble.csv").read_text().splitlines()
+    # the first 1,500 rows of both babblings: the checks are about reading the teacher's
+    # file (a bad cell, too few rows, a misplaced key); 1,500 rows still fit both arms
+    # (the guide's examples babble 1,500-2,000), in a fraction of the 5,000 rows' time
+    lines = (d / "teacher_babble.csv").read_text().splitlines()[:1501]
     lines[7] = lines[7].replace(lines[7].split(",")[2], "oops", 1)
     (tmp_path / "teacher_babble.csv").write_text("\n".join(lines) + "\n")
+    learner = tmp_path / "meka_babble.csv"
+    learner.write_text("\n".join((d / "meka_babble.csv").read_text().splitlines()[:1501]) + "\n")
     cfg = tmp_path / "meka.toml"
     cfg.write_text((d / "meka.toml").read_text())
-    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos",
+    assert _run("fit", "--robot-data", learner, "--config", cfg, "--demos",
                 d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet") == 2  # fmt: skip
     err = capsys.readouterr().err
     assert "teacher_babble.csv" in err and "line 8" in err and "'oops' is not a number" in err
-    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos",
+    assert _run("fit", "--robot-data", learner, "--config", cfg, "--demos",
                 d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet", "--drop-invalid") == 0  # fmt: skip
     assert "skipped 1 invalid row(s) of the teacher babbling" in capsys.readouterr().err
     (tmp_path / "m.npz").unlink()
     (tmp_path / "teacher_babble.csv").write_text("\n".join(lines[:1] + lines[10:40]) + "\n")
-    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos",
+    assert _run("fit", "--robot-data", learner, "--config", cfg, "--demos",
                 d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet") == 2  # fmt: skip
     assert "too few babbling samples" in capsys.readouterr().err
     cfg.write_text((d / "meka.toml").read_text().replace('babbling = "teacher_babble.csv"\n',
                    'babbling = "teacher_babble.csv"\nbase = "x"\n'))  # fmt: skip
-    assert _run("fit", "--robot-data", d / "meka_babble.csv", "--config", cfg, "--demos",
+    assert _run("fit", "--robot-data", learner, "--config", cfg, "--demos",
                 d / "pr2_demo.csv", "-o", tmp_path / "m.npz", "--quiet") == 2  # fmt: skip
     assert "does not apply with babbling" in capsys.readouterr().err
     assert not (tmp_path / "m.npz").exists()
