@@ -210,11 +210,18 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-4joint", action="store_true", help="skip the 4-joint timing peer")
     p.add_argument("--plan", type=int, default=0, help="a planned round of this many postures")
+    p.add_argument(
+        "--noise", type=float, default=0.0, help="position noise std of the babbling (m)"
+    )
+    p.add_argument(
+        "--noise-deg", type=float, default=0.0, help="orientation noise of the babbling (deg)"
+    )
     args = p.parse_args(argv)
     demo = demonstration(args.scale, args.turn)
     size, turn = _size_turn(demo)
     print(f"demonstration: {T} samples, {size:.3f} m largest extent, hand turns {turn:.1f} deg; "
-          f"babbling home +- {args.spread} rad, pinocchio FK; seed {args.seed}\n")  # fmt: skip
+          f"babbling home +- {args.spread} rad, pinocchio FK; noise {args.noise * 1000:g} mm, "
+          f"{args.noise_deg:g} deg; planned round {args.plan}; seed {args.seed}\n")  # fmt: skip
     rows = []
     for name in args.arms:
         pa = PinArm(name)
@@ -227,6 +234,14 @@ def main(argv: list[str] | None = None) -> None:
             hi = np.minimum(pa.arm.upper, home + args.spread)
             q = rng.uniform(lo, hi, size=(n, len(joints)))
             x, rot = pa.fk_pose(q)
+            if args.noise:
+                x = x + rng.normal(scale=args.noise, size=x.shape)
+            if args.noise_deg:  # a random turn about a random axis, angle ~ N(0, sigma)
+                from scipy.spatial.transform import Rotation
+
+                turn = rng.normal(size=(n, 3))
+                turn *= np.deg2rad(args.noise_deg) / np.sqrt(3)
+                rot = Rotation.from_rotvec(turn).as_matrix() @ rot
             pose = _chain(q, x, rot, demo, joints, mapping, home, "pose", pa.fk_pose, args.plan)
             posonly = _chain(q, x, None, demo, joints, mapping, home, "position", pa.fk_pose)
             row = {"arm": name, "n": n, "pose": pose, "posonly": posonly}

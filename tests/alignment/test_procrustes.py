@@ -258,3 +258,15 @@ def test_load_refuses_complex_arrays(tmp_path) -> None:
     np.savez(path, **data)
     with pytest.raises(FileFormatError, match="'coef_' has unsupported dtype complex128"):
         ProcrustesAnalysis.load(path)
+
+
+def test_a_log_bound_of_minus_infinity_loads_and_nan_does_not():
+    """The sparse index's ``upper`` is a log of summed bounds: -inf (nothing left out of a
+    leaf's halo) is a value, NaN and +inf are damage; other arrays stay strictly finite."""
+    from lpalfd.alignment._persist import _check_finite
+    from lpalfd.exceptions import FileFormatError
+
+    _check_finite({"index_upper": np.array([-np.inf, 1.0])}, "x", "f")
+    for name, bad in (("index_upper", np.nan), ("index_upper", np.inf), ("coef_", -np.inf)):
+        with pytest.raises(FileFormatError, match="NaN/inf"):
+            _check_finite({name: np.array([0.0, bad])}, "x", "f")

@@ -126,6 +126,13 @@ def load_model(
     return arc.params, arc.arrays
 
 
+#: Arrays holding logarithms of bounds, where -inf (the log of 0) is a value: the sparse
+#: predict index's ``upper`` (the summed bound of a leaf's left-out components, -inf when
+#: its halo holds every component). A saved 7-joint pose LPA had one such leaf and could
+#: not be loaded before.
+LOG_BOUNDS = ("index_upper",)
+
+
 def _check_finite(arrays: dict[str, NDArray[Any]], kind: str, path: Any) -> None:
     """Fitted arrays of an estimator are finite: a NaN or inf is a tampered or damaged file
     (predictions would be NaN without an error). Semantic checks (weights summing to one,
@@ -133,8 +140,11 @@ def _check_finite(arrays: dict[str, NDArray[Any]], kind: str, path: Any) -> None
     import numpy as np
 
     for name, a in arrays.items():
-        if a.dtype.kind in "fc" and not np.all(np.isfinite(a)):
-            idx = np.argwhere(~np.isfinite(a))[0] if a.ndim else ()
+        ok = np.isfinite(a) if a.dtype.kind in "fc" else None
+        if ok is not None and name in LOG_BOUNDS:
+            ok = ok | (a == -np.inf)  # log(0): a leaf whose halo holds every component
+        if ok is not None and not np.all(ok):
+            idx = np.argwhere(~ok)[0] if a.ndim else ()
             at = "".join(f"[{int(i)}]" for i in idx)
             raise FileFormatError(
                 f"cannot load {kind} from {str(path)!r}: array {name!r}{at} is "
