@@ -120,18 +120,46 @@ def demonstration(scale: float, turn: float) -> Demo:
     return Demo(name="turn", t=np.arange(T) * DT, points=p, orientations=r)
 
 
+BANDAI = "/work/shared/realdata/dataset-1_bye_normal_001.bvh"
+_BANDAI_R = {
+    "shoulder": "UpperArm_R",
+    "elbow": "LowerArm_R",
+    "wrist": "Hand_R",
+    "other_shoulder": "UpperArm_L",
+    "left_hip": "UpperLeg_L",
+    "right_hip": "UpperLeg_R",
+}
+
+
+def bandai_demo(path: str = BANDAI) -> tuple[Demo, np.ndarray]:
+    """The Bandai Namco actor's wave (right arm, ../shared/realdata) with the hand's
+    orientation: its BVH hand frames (bvhio's, as lpalfd.data.mocap.bvh_keypoints reads
+    them) through :func:`lpalfd.data.skeleton.hand_pose_demo`; and the clip's median
+    4-joint human posture (the babbling's centre)."""
+    from lpalfd.data.mocap import bvh_keypoints
+    from lpalfd.data.skeleton import hand_pose_demo, project_skeleton
+
+    t, points, frames = bvh_keypoints(path, arm="right", joints=_BANDAI_R, rotations=True)
+    proj = project_skeleton(t, points, arm="right", units="cm", source=path)
+    demo = hand_pose_demo(proj, points, frames["wrist"], name="bandai_wave")
+    return demo, np.median(proj.joints, axis=0)
+
+
 def _size_turn(demo: Demo) -> tuple[float, float]:
     r = demo.orientations
-    ang = max(float(angle_between(r[i : i + 1].repeat(T, 0), r).max()) for i in range(0, T, 10))
+    n = len(r)
+    ang = max(float(angle_between(r[i : i + 1].repeat(n, 0), r).max()) for i in range(0, n, 5))
     return float(np.ptp(demo.points, axis=0).max()), float(np.rad2deg(ang))
 
 
-def _chain(q, x, rot, demo, joints, mapping, home, task, oracle, plan=0) -> dict[str, Any]:
+def _chain(
+    q, x, rot, demo, joints, mapping, home, task, oracle, plan=0, t_home=None
+) -> dict[str, Any]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         t0 = time.perf_counter()
         model = fit_transfer_model(
-            q, x, [demo], joints=joints, mapping=mapping, robot_home=home,
+            q, x, [demo], joints=joints, mapping=mapping, robot_home=home, teacher_home=t_home,
             settings=TransferSettings(task=task), progress=False, babble_rotations=rot,
         )  # fmt: skip
         t_fit = time.perf_counter() - t0
@@ -143,13 +171,13 @@ def _chain(q, x, rot, demo, joints, mapping, home, task, oracle, plan=0) -> dict
             q, x = np.vstack([q, q2]), np.vstack([x, x2])
             rot = None if rot is None else np.concatenate([rot, r2])
             model = fit_transfer_model(
-                q, x, [demo], joints=joints, mapping=mapping, robot_home=home,
+                q, x, [demo], joints=joints, mapping=mapping, robot_home=home, teacher_home=t_home,
                 settings=TransferSettings(task=task), progress=False, babble_rotations=rot,
             )  # fmt: skip
         t0 = time.perf_counter()
         skill = make_skill(model, [demo], progress=False)
         t_tr = time.perf_counter() - t0
-        _, q_roll = skill.rollout(duration=float(demo.t[-1] - demo.t[0]), dt=DT)
+        _, q_roll = skill.rollout(duration=float(demo.t[-1] - demo.t[0]), dt=float(demo.dt))
         est = rollout_estimate(skill, model, q_roll)
     sd = skill.demonstrations[0]
     n = min(len(q_roll), len(sd.t))
@@ -211,6 +239,11 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--no-4joint", action="store_true", help="skip the 4-joint timing peer")
     p.add_argument("--plan", type=int, default=0, help="a planned round of this many postures")
     p.add_argument(
+        "--clip", action="store_true",
+        help="the Bandai Namco wave (../shared/realdata) with its hand frames instead of the "
+        "synthetic turn; babbled around the clip's median posture",
+    )  # fmt: skip
+    p.add_argument(
         "--noise", type=float, default=0.0, help="position noise std of the babbling (m)"
     )
     p.add_argument(
@@ -218,15 +251,18 @@ def main(argv: list[str] | None = None) -> None:
     )
     args = p.parse_args(argv)
     demo = demonstration(args.scale, args.turn)
+    centre = HUMAN_HOME
+    if args.clip:
+        demo, centre = bandai_demo()
     size, turn = _size_turn(demo)
-    print(f"demonstration: {T} samples, {size:.3f} m largest extent, hand turns {turn:.1f} deg; "
+    print(f"demonstration {demo.name!r}: {len(demo.t)} samples, {size:.3f} m largest extent, hand turns {turn:.1f} deg; "
           f"babbling home +- {args.spread} rad, pinocchio FK; noise {args.noise * 1000:g} mm, "
           f"{args.noise_deg:g} deg; planned round {args.plan}; seed {args.seed}\n")  # fmt: skip
     rows = []
     for name in args.arms:
         pa = PinArm(name)
         mapping = pa.mapping()
-        home = pa.arm.clip(mapping.forward(HUMAN_HOME[None]))[0]
+        home = pa.arm.clip(mapping.forward(centre[None]))[0]
         joints = list(pa.arm.joint_names)
         for n in args.n:
             rng = np.random.default_rng(args.seed)
@@ -242,8 +278,9 @@ def main(argv: list[str] | None = None) -> None:
                 turn = rng.normal(size=(n, 3))
                 turn *= np.deg2rad(args.noise_deg) / np.sqrt(3)
                 rot = Rotation.from_rotvec(turn).as_matrix() @ rot
-            pose = _chain(q, x, rot, demo, joints, mapping, home, "pose", pa.fk_pose, args.plan)
-            posonly = _chain(q, x, None, demo, joints, mapping, home, "position", pa.fk_pose)
+            th = centre if args.clip else None
+            pose = _chain(q, x, rot, demo, joints, mapping, home, "pose", pa.fk_pose, args.plan, th)
+            posonly = _chain(q, x, None, demo, joints, mapping, home, "position", pa.fk_pose, 0, th)
             row = {"arm": name, "n": n, "pose": pose, "posonly": posonly}
             row["lpa7"] = _lpa_predict(pose["model"], demo, rng)
             if not args.no_4joint:

@@ -64,26 +64,17 @@ POSE_TOL_RAD = np.deg2rad(0.1)
 def pose_teacher(teacher: Arm) -> Arm:
     """The teacher with every joint of its chain active (the human arm's 7).
 
-    A teacher already moving every joint of its chain is returned as is. Its home is
-    the 4-joint home extended by the held joints' values (the wrist at 0 for the human).
+    A teacher already moving every joint of its chain (or not a shipped arm) is returned
+    as is. Its home is the shipped home extended by the other joints at 0 (the wrist
+    straight): :func:`lpalfd.kinematics.registry.full_chain`.
     """
-    from lpalfd.kinematics.registry import KNOWN_ARMS, model_text
-    from lpalfd.kinematics.urdf import arm_from_urdf
+    from lpalfd.kinematics.registry import KNOWN_ARMS, full_chain
 
     key = teacher.name.lower()
     if key not in KNOWN_ARMS:
         return teacher
-    e = KNOWN_ARMS[key]
-    # active_joints None: every movable joint of the chain, base to tip
-    full = arm_from_urdf(model_text(key), e.base_link, e.tip_link, name=key)
-    if full.n_joints == teacher.n_joints:
-        return teacher
-    home4 = teacher.home if teacher.home is not None else 0.5 * (teacher.lower + teacher.upper)
-    home = np.clip(np.zeros(full.n_joints), full.lower, full.upper)
-    names = list(full.joint_names)
-    for name, v in zip(teacher.joint_names, home4, strict=True):
-        home[names.index(name)] = v
-    return arm_from_urdf(model_text(key), e.base_link, e.tip_link, home=home, name=key)
+    full = full_chain(key)
+    return teacher if full.n_joints == teacher.n_joints else full
 
 
 def widen_mapping(mapping: PostureMapping, teacher: Arm, full: Arm) -> PostureMapping:

@@ -263,6 +263,22 @@ def skeleton_directions(
     frame. Torso frame: y from the right to the left shoulder, z the shoulder midpoint
     minus the hip midpoint (or ``up``) made orthogonal to y, x = y x z (forward).
     """
+    basis = _torso_basis(points, arm, t, up)
+    sh = points["shoulder"]
+
+    def to_torso(v: FloatArray) -> FloatArray:
+        out = np.einsum("tij,tj->ti", basis, v)
+        if arm == "right":
+            out[:, 1] = -out[:, 1]  # mirror the right arm onto the model's left arm
+        return out
+
+    return to_torso(points["elbow"] - sh), to_torso(points["wrist"] - points["elbow"])
+
+
+def _torso_basis(
+    points: Mapping[str, FloatArray], arm: Side, t: FloatArray, up: ArrayLike | None
+) -> FloatArray:
+    """The torso frame's axes (T, 3 axes, 3 coords; rows x, y, z) of :func:`skeleton_directions`."""
     sh, other = points["shoulder"], points["other_shoulder"]
     left, right = (sh, other) if arm == "left" else (other, sh)
     y = _unit(left - right, "shoulder line", t)
@@ -278,15 +294,53 @@ def skeleton_directions(
         upv = 0.5 * (left + right) - np.mean(hips, axis=0)
     z = _unit(upv - np.sum(upv * y, axis=1, keepdims=True) * y, "torso up direction", t)
     x = np.cross(y, z)
-    basis = np.stack([x, y, z], axis=1)  # (T, 3 axes, 3 coords): rows are x, y, z
+    return np.stack([x, y, z], axis=1)  # (T, 3 axes, 3 coords): rows are x, y, z
 
-    def to_torso(v: FloatArray) -> FloatArray:
-        out = np.einsum("tij,tj->ti", basis, v)
-        if arm == "right":
-            out[:, 1] = -out[:, 1]  # mirror the right arm onto the model's left arm
-        return out
 
-    return to_torso(points["elbow"] - sh), to_torso(points["wrist"] - points["elbow"])
+def hand_pose_demo(
+    projection: SkeletonProjection,
+    points: Mapping[str, ArrayLike],
+    hand_rotations: ArrayLike,
+    *,
+    up: ArrayLike | None = None,
+    name: str | None = None,
+) -> Demo:
+    """A skeleton demonstration with the hand's orientation (issue 27): a task-space
+    :class:`~lpalfd.io.tables.Demo` of the model's wrist path and hand frames.
+
+    ``hand_rotations`` (T, 3, 3): the hand's world frames of the recording (a BVH hand
+    joint's, :func:`lpalfd.data.mocap.bvh_keypoints` with ``rotations``; a C3D hand's
+    markers, :func:`lpalfd.data.mocap.c3d_hand_frames`), ``points`` the keypoints that
+    made ``projection`` (for the torso frame). They are turned into the torso frame (a
+    right arm mirrored onto the model's left, as the positions are), then by one constant
+    rotation onto the human model's hand frame: the rotation mean of ``R_rec^T R_model``
+    over the clip, ``R_model`` the model's hand at the projected arm posture with the
+    wrist straight. A recording's hand frame is its skeleton's convention (a rest pose,
+    marker placement), not the model's; the constant says the demonstrator's wrist is
+    straight on average, so the wrist's motion about it is what the skill reproduces.
+    Not in the paper (README "Where we deviate" 24).
+    """
+    from lpalfd.io.tables import Demo
+    from lpalfd.kinematics.registry import full_chain
+
+    t = projection.t
+    pts = {k: as_float_array(v, f"keypoint {k!r}", ndim=2, n_cols=3) for k, v in points.items()}
+    r = as_float_array(hand_rotations, "hand_rotations", ndim=3)
+    if r.shape != (t.size, 3, 3):
+        raise DataError(f"hand_rotations must be ({t.size}, 3, 3), got {r.shape}")
+    basis = _torso_basis(pts, projection.arm, t, up)  # type: ignore[arg-type]
+    r_t = basis @ r
+    if projection.arm == "right":  # the mirror y -> -y, conjugated: still a rotation
+        m = np.diag([1.0, -1.0, 1.0])
+        r_t = m @ r_t @ m
+    full = full_chain("human")
+    q7 = np.tile(np.asarray(full.home, float), (t.size, 1))
+    q7[:, : projection.joints.shape[1]] = projection.joints
+    _, r_model = full.fk_pose(q7)
+    u, _, vt = np.linalg.svd(np.einsum("tba,tbc->ac", r_t, r_model))
+    offset = u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
+    stem = name if name is not None else (Path(projection.source).stem or "skeleton")
+    return Demo(stem, t.copy(), points=projection.wrist.copy(), orientations=r_t @ offset)
 
 
 def _lowpass(data: FloatArray, t: FloatArray, cutoff: float, order: int) -> FloatArray:

@@ -17,7 +17,7 @@ from lpalfd.exceptions import LpalfdError
 from lpalfd.kinematics.arm import Arm
 from lpalfd.kinematics.urdf import arm_from_urdf
 
-__all__ = ["KNOWN_ARMS", "load_arm", "model_text"]
+__all__ = ["KNOWN_ARMS", "full_chain", "load_arm", "model_text"]
 
 
 @dataclass(frozen=True)
@@ -163,3 +163,23 @@ def load_arm(
         tool_offset=tool_offset,
         name=name,
     )
+
+
+def full_chain(name: str) -> Arm:
+    """A shipped arm with every joint of its chain active (the human arm's 7: its wrist
+    too), its home the registry's home extended by the other joints at 0 (within the
+    limits): the teacher of a pose task (issue 27)."""
+    key = name.lower()
+    if key not in KNOWN_ARMS:
+        raise LpalfdError(f"unknown arm {name!r}; known arms: {sorted(KNOWN_ARMS)}")
+    e = KNOWN_ARMS[key]
+    full = arm_from_urdf(model_text(key), e.base_link, e.tip_link, name=key)
+    if e.home is None:
+        return full
+    import numpy as np
+
+    home = np.clip(np.zeros(full.n_joints), full.lower, full.upper)
+    names = list(full.joint_names)
+    for j, v in zip(e.active_joints, e.home, strict=True):
+        home[names.index(j)] = v
+    return arm_from_urdf(model_text(key), e.base_link, e.tip_link, home=home, name=key)
