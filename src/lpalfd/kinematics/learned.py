@@ -89,8 +89,10 @@ FloatArray = NDArray[np.float64]
 #: Queries per block in :func:`local_linear_fits` (bounds the (block, k, n+1) temporaries).
 _BLOCK = 8192
 #: ... and fewer when one (block, p, k) temporary would exceed this many bytes (7 joints,
-#: degree 2: p = 36, k up to 1,152; every 4-joint and 6-joint default stays at _BLOCK).
-_BLOCK_BYTES = 2**29
+#: degree 2: p = 36, k up to 1,152: 330 KB a query). Each query's fit is its own batched
+#: solve, so the block size does not change a result: on the Meka (k = 60 to 480, 20,000
+#: queries) 16 MB and 1 MB blocks gave arrays equal bit for bit to 512 MB ones.
+_BLOCK_BYTES = 2**24
 #: The revolute-chain basis is built in blocks of rows when the whole design would exceed
 #: this many bytes (7 joints: 20,000 x 2,187 is 350 MB); smaller designs in one piece
 #: (every 4-joint one, and 6-joint ones up to 23,000 samples: as before)...
