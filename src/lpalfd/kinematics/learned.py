@@ -1069,7 +1069,11 @@ def _floor(sq_blocked: FloatArray, sq_random: FloatArray) -> float:
 
 #: Metres per radian of orientation error in :func:`learn_forward_model`'s held-out score
 #: of a pose model: 1 deg counts as 1.75 mm (the issue 27 targets, 0.5 mm and 1 deg, are
-#: then of a size).
+#: then of a size). Measured (``bench/bench_learned_pose.py``: Panda and xArm7, N = 5,000
+#: and 20,000, 1 mm / 0.5 deg of noise): the score with this weight and the position
+#: alone (0) chose the same model every time, the position and orientation errors of
+#: the candidates ranking alike; the weight is kept so that an orientation the basis
+#: fits worse than the position (a wrist outside it) still counts.
 ORIENTATION_WEIGHT = 0.1
 
 
@@ -1086,9 +1090,11 @@ def trig_min_samples(n: int) -> int:
     ``n`` joints: ``4 * 3^n`` up to 6 joints (324 for 4, 2,916 for 6); for 7 joints
     ``2 * 3^7 + 300`` (4,674: the 2,187 terms' minimum of the fit plus the hold-out).
 
-    Why less for 7: the local fits alone are poor in 7 joints (Panda, N = 5,000 noiseless:
-    3.9 mm / 0.72 deg mean, ``bench/bench_learned_pose.py``) while the basis is exact from
-    that few samples; with noise the hold-out decides.
+    Why less for 7: the local fits alone are poor in 7 joints while the basis is exact
+    from that few samples (``bench/bench_learned_pose.py``, Panda / xArm7, N = 5,000,
+    1,000 held-out postures: local fits 3.6-3.9 mm / 0.72 deg mean noiseless, the basis
+    below 1e-4 mm; with 1 mm / 0.5 deg of noise the basis with its GCV ridge 0.61 mm /
+    0.24 deg, the best local fit 3.8-4.1 mm / 0.88-0.90 deg); the hold-out decides.
     """
     return 4 * _n_trig(n) if n < 7 else 2 * _n_trig(n) + 300
 
