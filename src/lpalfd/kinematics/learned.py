@@ -89,8 +89,10 @@ FloatArray = NDArray[np.float64]
 #: Queries per block in :func:`local_linear_fits` (bounds the (block, k, n+1) temporaries).
 _BLOCK = 8192
 #: ... and fewer when one (block, p, k) temporary would exceed this many bytes (7 joints,
-#: degree 2: p = 36, k up to 1,152; every 4-joint and 6-joint default stays at _BLOCK).
-_BLOCK_BYTES = 2**29
+#: degree 2: p = 36, k up to 1,152: 330 KB a query). Each query's fit is its own batched
+#: solve, so the block size does not change a result: on the Meka (k = 60 to 480, 20,000
+#: queries) 16 MB and 1 MB blocks gave arrays equal bit for bit to 512 MB ones.
+_BLOCK_BYTES = 2**24
 #: The revolute-chain basis is built in blocks of rows when the whole design would exceed
 #: this many bytes (7 joints: 20,000 x 2,187 is 350 MB); smaller designs in one piece
 #: (every 4-joint one, and 6-joint ones up to 23,000 samples: as before)...
@@ -1067,7 +1069,11 @@ def _floor(sq_blocked: FloatArray, sq_random: FloatArray) -> float:
 
 #: Metres per radian of orientation error in :func:`learn_forward_model`'s held-out score
 #: of a pose model: 1 deg counts as 1.75 mm (the issue 27 targets, 0.5 mm and 1 deg, are
-#: then of a size).
+#: then of a size). Measured (``bench/bench_learned_pose.py``: Panda and xArm7, N = 5,000
+#: and 20,000, 1 mm / 0.5 deg of noise): the score with this weight and the position
+#: alone (0) chose the same model every time, the position and orientation errors of
+#: the candidates ranking alike; the weight is kept so that an orientation the basis
+#: fits worse than the position (a wrist outside it) still counts.
 ORIENTATION_WEIGHT = 0.1
 
 
@@ -1084,9 +1090,11 @@ def trig_min_samples(n: int) -> int:
     ``n`` joints: ``4 * 3^n`` up to 6 joints (324 for 4, 2,916 for 6); for 7 joints
     ``2 * 3^7 + 300`` (4,674: the 2,187 terms' minimum of the fit plus the hold-out).
 
-    Why less for 7: the local fits alone are poor in 7 joints (Panda, N = 5,000 noiseless:
-    3.9 mm / 0.72 deg mean, ``bench/bench_learned_pose.py``) while the basis is exact from
-    that few samples; with noise the hold-out decides.
+    Why less for 7: the local fits alone are poor in 7 joints while the basis is exact
+    from that few samples (``bench/bench_learned_pose.py``, Panda / xArm7, N = 5,000,
+    1,000 held-out postures: local fits 3.6-3.9 mm / 0.72 deg mean noiseless, the basis
+    below 1e-4 mm; with 1 mm / 0.5 deg of noise the basis with its GCV ridge 0.61 mm /
+    0.24 deg, the best local fit 3.8-4.1 mm / 0.88-0.90 deg); the hold-out decides.
     """
     return 4 * _n_trig(n) if n < 7 else 2 * _n_trig(n) + 300
 
