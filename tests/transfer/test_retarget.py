@@ -18,6 +18,7 @@ from lpalfd.exceptions import DataError
 from lpalfd.io.tables import Demo
 from lpalfd.kinematics.registry import load_arm
 from lpalfd.kinematics.urdf import arm_from_urdf
+from lpalfd.transfer import retarget
 from lpalfd.transfer.model import TransferModel
 from lpalfd.transfer.retarget import OneEuroFilter, Retargeter, _OneRowForward, _OneRowLPA
 from lpalfd.transfer.skill import make_skill
@@ -256,35 +257,54 @@ def test_outside_the_babbled_region_is_flagged(fitted):
     assert inside.reliable
 
 
-def _spy_descents(r: Retargeter, monkeypatch) -> list[bool]:
-    """Record each refinement descent of ``r``: True when it starts at the LPA's posture
-    without the previous correction."""
-    starts: list[bool] = []
+def _spy_descents(r: Retargeter, monkeypatch) -> list[str]:
+    """Record each refinement descent of ``r``: ``"warm"`` when it starts at the LPA's
+    posture plus the previous correction, ``"near"`` at the babbled posture whose hand is
+    nearest the target, ``"prev"`` at the previous frame's posture."""
+    starts: list[str] = []
     real = r._descend
+    babbled = r.forward.q_
 
     def spy(q_lpa, y, corr):
-        starts.append(corr is r._zero)
+        start = q_lpa + corr
+        if corr is r.correction:
+            starts.append("warm")
+        elif np.any(np.all(np.isclose(babbled, start, rtol=0, atol=1e-12), axis=1)):
+            starts.append("near")
+        else:
+            starts.append("prev")
         return real(q_lpa, y, corr)
 
     monkeypatch.setattr(r, "_descend", spy)
     return starts
 
 
-def test_a_missed_target_is_also_tried_from_the_lpa_posture(fitted, monkeypatch):
+def test_a_missed_target_is_also_tried_from_the_nearest_babbled_posture(fitted, monkeypatch):
     model, _, t, pts, _, _ = fitted
     r = Retargeter(model, limits={})
     starts = _spy_descents(r, monkeypatch)
+    evals = []
+    fk = r._fk_jac
+    monkeypatch.setattr(r, "_fk_jac", lambda q: (evals.append(1), fk(q))[1])
+    monkeypatch.setattr(r._fk_jac, "predict", fk.predict, raising=False)
     far = pts[:9] + np.array([0.0, 0.0, 1.0])  # a metre above the S: out of reach
-    cmds = _replay(r, t[:9], far)
-    assert starts.count(False) == 9  # the warm start every frame
-    # and the cold one every second missed frame once there is a correction to drop
-    assert 3 <= starts.count(True) <= 5
+    per_frame = []
+    cmds = []
+    for tt, f in zip(t[:9], far, strict=True):
+        n0 = len(evals)
+        cmds.append(r.step(f, tt))
+        per_frame.append(len(evals) - n0)
+    assert starts.count("warm") == 9  # the warm start every frame
+    # and the nearest babbled posture on every missed frame
+    assert starts.count("near") == 9
     assert all(c.estimated_error_m > 0.1 for c in cmds)  # honest: far from the target
-    # a reached target needs no second descent
+    # the budget bounds a frame's evaluations (+1: the LPA posture's check, +1 the estimate)
+    assert max(per_frame) <= retarget.MAX_EVALS + 2
+    # a reached target needs no other start
     r2 = Retargeter(model, limits={})
     starts2 = _spy_descents(r2, monkeypatch)
     _replay(r2, t[:40], pts[:40])
-    assert starts2.count(False) == 40 and starts2.count(True) == 0
+    assert starts2 == ["warm"] * 40
 
 
 @settings(max_examples=30, deadline=None)

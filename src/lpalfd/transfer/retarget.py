@@ -28,13 +28,15 @@ instant using only the frames before it (the shape of movement_primitives' state
    ``c_prev`` the previous frame's correction (the offline smoothness term, one-sided
    because the next frame is not known yet), started at ``q_lpa + c_prev``, the same
    weights (:data:`lpalfd.transfer.refine.DEFAULT_POSTURE_WEIGHT`, ``..._SMOOTH_WEIGHT``),
-   relaxed where the target stays unreached (the offline factors 0.1, then 0.01); a
-   target still missed is also tried from the LPA's posture without the previous
-   correction (every :data:`COLD_EVERY`-th such frame: the warm start cannot leave a
-   joint-range corner or a branch that stopped reaching, the offline refinement sees the
-   frames ahead), and where the result jumped away from the previous frame's posture
-   also from there (the causal half of the offline continuity repair), the closest
-   kept; never kept when it misses by more than the LPA's posture;
+   relaxed where the target stays unreached (the offline factors 0.1, then 0.01), until
+   the learned model's miss is below :data:`STREAM_AIM` (half the offline reach
+   tolerance); a target still missed is also tried from the previous frame's posture
+   where the result jumped away from it (the causal half of the offline continuity
+   repair), then from the babbled posture whose hand is nearest the target (the warm
+   start cannot leave a joint-range corner or a branch that stopped reaching, the
+   offline refinement sees the frames ahead), the closest kept, within
+   :data:`MAX_EVALS` model evaluations a frame; never kept when it misses by more than
+   the LPA's posture;
 6. velocity and acceleration limits (the model's ``limits``): each joint moves toward
    the refined posture at most as fast as the limits allow, braking in time, with the
    desired motion's own velocity fed forward (a feasible motion is followed exactly);
@@ -66,6 +68,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
 
 from lpalfd.exceptions import ConfigError, DataError
 from lpalfd.kinematics.solver import solve_lm
@@ -100,11 +103,20 @@ GAP_PERIODS = 1.5
 _PERIOD_WINDOW = 16
 #: The refinement's smoothness weight factors, in turn while the target is not reached.
 _RELAXATION = (1.0, *SMOOTH_RELAXATION)
-#: A frame whose target the warm-started refinement misses also descends from the LPA's
-#: posture, at most every this many such frames (each costs a second descent: every
-#: frame doubled the CPU time on a clip mostly out of reach, cmu_02_01 on the Panda, for
-#: nothing there; every second keeps the gain on the clips where it matters).
-COLD_EVERY = 2
+#: The learned model's miss (m) the per-frame refinement aims below: it relaxes the
+#: smoothness and tries other starts while the miss is above this. Half the reach
+#: tolerance (refine.DEFAULT_REACH_TOL, 1 mm) and not the tolerance itself: the offline
+#: refinement goes on converging on reached samples (0.01 mm typical) while a stream that
+#: stopped at 1 mm was 1.0-1.16 mm from it on 7 of the 15 real-clip x arm runs with a
+#: planned babbling round (cmu_05_06 x Panda 1.76 mm), the learned model's own error on
+#: top; with 0.5 mm all those within 0.9 mm, for 0.3-1.6 more model evaluations a frame.
+STREAM_AIM = 0.5e-3
+#: The learned-model evaluations one frame's refinement may spend at most (the warm
+#: descent, then the other starts in turn; each descent is up to 3 relaxation stages of
+#: ``refine_iter`` steps): bounds a frame's worst-case time (bench/bench_stream.py: the
+#: p99 of a frame mostly out of reach spent 40-46 before this bound, 36 loses nothing
+#: measured, 24 lost two rows' agreement).
+MAX_EVALS = 36
 
 try:  # the gufunc behind np.linalg.solve, without its per-call checks (10 us of 12 for 4 x 4)
     from numpy.linalg import _umath_linalg
@@ -594,6 +606,8 @@ class Retargeter:
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._lo_list, self._hi_list = self.lower.tolist(), self.upper.tolist()
+        # the babbled hands, for the refinement's start nearest a missed target
+        self._x_tree = None if self.forward is None else cKDTree(np.asarray(self.forward.x_)[:, :3])
         # _limited's buffers: [upper, -lower] and the sign that makes them distances
         self._bounds = np.vstack([self.upper, -self.lower])
         self._bound_sign = np.array([[1.0], [-1.0]])
@@ -639,7 +653,6 @@ class Retargeter:
         self.correction = np.zeros(self.n)
         self.target: FloatArray | None = None
         self._lpa_clipped = False
-        self._since_cold = 0
         self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
         self._period: float | None = None
 
@@ -739,31 +752,35 @@ class Retargeter:
         fk_jac = self._fk_jac
         lo, hi = self.lower, self.upper
         lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
+        self._evals_left = MAX_EVALS
         q, rr = self._descend(q_lpa, y, self.correction)
-        # a target the warm start does not reach: the same descent from the LPA's posture
-        # without the previous correction (every COLD_EVERY-th such frame), the closer
-        # kept. The warm start stays in the basin it is in; at a joint-range corner or
-        # on an IK branch that has stopped reaching the target, the stream has no
-        # future frames to tell it (the offline refinement has, and changes branch
-        # early): a tennis serve on the xArm7 missed by 27 mm for 0.2 s where the
-        # offline transfer reached it (30.9 -> 6.6 mm at the worst such frame)
-        self._since_cold += 1
-        if rr > DEFAULT_REACH_TOL**2 and self._since_cold >= COLD_EVERY and self.correction.any():
-            self._since_cold = 0
-            q2, rr2 = self._descend(q_lpa, y, self._zero)
-            if rr2 < rr:
-                q, rr = q2, rr2
-        # still missed, and a jump away from the previous frame's posture (the LPA
-        # jumped: it extrapolates wildly near the babbling's edge): the descent from the
+        aim2 = STREAM_AIM**2
+        # the LPA jumped away from the previous frame's posture (it extrapolates wildly
+        # near the babbling's edge) and the target is missed: the descent from the
         # previous posture, staying near it (the causal half of the offline
         # continuity_repair, which re-solves from the previous sample): a dance on the UR5
         # jumped to a posture 0.85 m off for 50 ms where the offline transfer reached it
         if (
-            rr > DEFAULT_REACH_TOL**2
+            rr > aim2
             and self.q_des is not None
             and float(np.abs(q - self.q_des).max()) > JUMP_MIN_RAD
         ):
-            q3, rr3 = self._descend(q_lpa, y, self.q_des - q_lpa)
+            q2, rr2 = self._descend(q_lpa, y, self.q_des - q_lpa)
+            if rr2 < rr:
+                q, rr = q2, rr2
+        # still missed: the descent from the babbled posture whose hand is nearest the
+        # target (as BabbledArm.reachable starts its IK). The warm start stays in the basin
+        # it is in; at a joint-range corner or on an IK branch that has stopped reaching
+        # the target, the stream has no future frames to tell it (the offline refinement
+        # has, and changes branch early). A dance on the UR5 (one babbling round) ran into
+        # the corner of two joints' ranges and missed by 5-23 mm for 30 ms where the
+        # offline transfer reached every frame (the LPA's posture, the start this replaces,
+        # led to the same corner). Run on every missed frame (the LPA's posture was tried
+        # every second one only, for its cost): the evaluation budget bounds the cost.
+        if rr > aim2 and self._evals_left > 0:
+            assert self._x_tree is not None and self.forward is not None
+            q_near = self.forward.q_[self._x_tree.query(y)[1]]
+            q3, rr3 = self._descend(q_lpa, y, q_near - q_lpa)
             if rr3 < rr:
                 q, rr = q3, rr3
         # never kept when it misses by more than the LPA's posture (as offline; a
@@ -788,6 +805,7 @@ class Retargeter:
         lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
         q = upper(lower(q_lpa + corr, lo), hi)
         x, jac = fk_jac(q)
+        self._evals_left -= 1
         r = x - y
         dq = q - q_lpa
         dc = dq - corr
@@ -832,7 +850,10 @@ class Retargeter:
                     if big > 0.2:
                         step *= 0.2 / big
                     q_try = upper(lower(q + step, lo), hi)
+                    if self._evals_left <= 0:
+                        break
                     x_t, j_t = fk_jac(q_try)
+                    self._evals_left -= 1
                     r_t = x_t - y
                     dq_t = q_try - q_lpa
                     dc_t = dq_t - corr
@@ -850,7 +871,7 @@ class Retargeter:
                         lam *= 5.0
                         if lam > 1e4:
                             break
-                if math.sqrt(rr) <= DEFAULT_REACH_TOL or self.beta2 == 0:
+                if math.sqrt(rr) <= STREAM_AIM or self.beta2 == 0 or self._evals_left <= 0:
                     break
         return q, rr
 
