@@ -15,7 +15,9 @@ URDF is the oracle), in a fresh directory:
 
    * ``lat`` median / p99 / max per frame (ms, the API's own ``latency_s``, wall clock)
      and ``cpu`` median / p99 (ms, the thread's CPU time: what the frame costs when the
-     machine is shared);
+     machine is shared); ``evals`` mean / p99: the refinement's learned-model
+     evaluations per frame (``Command.info["model_evals"]``: the cost independent of the
+     machine's load; terminal table only);
    * ``e_s`` / ``e_o``: mean TRUE task-space error (mm) of the stream and of the offline
      transfer after the first second, against the offline target path; ``|de|`` the
      largest per-frame difference of the two (issue 28: <= 1 mm) and ``de`` their mean
@@ -170,6 +172,7 @@ def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, real
             cmds.append(r.step(f, tt))
             cpu.append(time.thread_time() - c0)
         cpu_ms = np.array(cpu) * 1000
+        evals = np.array([c.info.get("model_evals", 0) for c in cmds], float)
         qs = np.array([c.q for c in cmds])
         lat = np.array([c.latency_s for c in cmds]) * 1000
         late = t - t[0] >= 1.0
@@ -196,6 +199,7 @@ def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, real
             frames=int(t.size), duration_s=float(t[-1] - t[0]), period_s=float(np.median(np.diff(t))),
             kind=kind, lat_med=float(np.median(lat)), lat_p99=float(np.percentile(lat, 99)),
             lat_max=float(lat.max()), cpu_med=float(np.median(cpu_ms)),
+            evals_mean=float(evals.mean()), evals_p99=float(np.percentile(evals, 99)),
             cpu_p99=float(np.percentile(cpu_ms, 99)), e_s=1000 * float(e_s[late].mean()),
             e_s_max=1000 * float(e_s[late].max()), e_o=1000 * float(e_o[late].mean()),
             de_max=1000 * float(np.abs(e_s - e_o)[late].max()),
@@ -285,7 +289,7 @@ def long_replay(arm: str, seconds: float, *, n: int, vel: float, acc: float) -> 
 
 
 def print_table(rows: list[dict[str, Any]]) -> None:
-    head = ("| clip | arm | frames | s | Hz | in | lat med / p99 / max | cpu med / p99 | e_s | e_o | \\|de\\| max "
+    head = ("| clip | arm | frames | s | Hz | in | lat med / p99 / max | cpu med / p99 | evals | e_s | e_o | \\|de\\| max "
             "| de | reach% | \\|de\\| r | worse | dq | v/vmax | a/amax | off v | off a | lim% | unrel% | est-true | cli drop "
             "| cli lat med / p99 / max | =api |")  # fmt: skip
     print(head)
@@ -300,7 +304,9 @@ def print_table(rows: list[dict[str, Any]]) -> None:
         print(
             f"| {r['clip']} | {r['arm']} | {r['frames']} | {r['duration_s']:.1f} "
             f"| {1 / r['period_s']:.0f} | {r['kind'][:3]} | {r['lat_med']:.2f} / {r['lat_p99']:.2f} / "
-            f"{r['lat_max']:.2f} | {r['cpu_med']:.2f} / {r['cpu_p99']:.2f} | {r['e_s']:.3f} | {r['e_o']:.3f} | {r['de_max']:.3f} "
+            f"{r['lat_max']:.2f} | {r['cpu_med']:.2f} / {r['cpu_p99']:.2f} "
+            f"| {r.get('evals_mean', float('nan')):.1f} / {r.get('evals_p99', float('nan')):.0f} "
+            f"| {r['e_s']:.3f} | {r['e_o']:.3f} | {r['de_max']:.3f} "
             f"| {r['de_mean']:+.3f} | {100 * r['reach']:.0f} | {r['de_reach']:.3f} | {r['worse']} "
             f"| {r['dq_max']:.3f} | {r['v_ratio']:.2f} | {r['a_ratio']:.2f} | {r['off_v']:.2f} "
             f"| {r['off_a']:.2f} | {100 * r['limited']:.0f} | {100 * r['unreliable']:.0f} "

@@ -298,8 +298,9 @@ def test_a_missed_target_is_also_tried_from_the_nearest_babbled_posture(fitted, 
     # and the nearest babbled posture on every missed frame
     assert starts.count("near") == 9
     assert all(c.estimated_error_m > 0.1 for c in cmds)  # honest: far from the target
-    # the budget bounds a frame's evaluations (+1: the LPA posture's check, +1 the estimate)
-    assert max(per_frame) <= retarget.MAX_EVALS + 2
+    # the budget bounds a frame's evaluations (+1: the check of the LPA's posture)
+    assert max(per_frame) <= retarget.MAX_EVALS + 1
+    assert [c.info["model_evals"] for c in cmds] == per_frame  # the cost, reported
     # a reached target needs no other start
     r2 = Retargeter(model, limits={})
     starts2 = _spy_descents(r2, monkeypatch)

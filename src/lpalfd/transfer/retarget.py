@@ -221,7 +221,10 @@ class Command:
         Time spent in :meth:`Retargeter.step` for this command.
     info : dict
         ``lpa_error_m`` (the LPA posture's estimated miss), ``teacher_residual_m`` (a
-        position frame's IK residual), ``message`` (why a frame was not used).
+        position frame's IK residual), ``message`` (why a frame was not used),
+        ``lpa_posture_change_rad`` (the refinement's largest joint change),
+        ``model_evals`` (the refinement's learned-model evaluations: its cost, at most
+        :data:`MAX_EVALS` + 1).
     """
 
     t: float
@@ -653,6 +656,7 @@ class Retargeter:
         self.correction = np.zeros(self.n)
         self.target: FloatArray | None = None
         self._lpa_clipped = False
+        self._evals = 0
         self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
         self._period: float | None = None
 
@@ -786,9 +790,11 @@ class Retargeter:
         # never kept when it misses by more than the LPA's posture (as offline; a
         # reached target needs no check)
         miss = math.sqrt(rr)
+        self._evals = MAX_EVALS - self._evals_left
         if miss <= DEFAULT_REACH_TOL:
             return q
         q_lpa = upper(lower(q_lpa, lo), hi)
+        self._evals += 1
         r_lpa = fk_jac(q_lpa)[0] - y
         if miss > math.sqrt(float(r_lpa @ r_lpa)):
             return q_lpa
@@ -1049,6 +1055,7 @@ class Retargeter:
         self.target = y
         self.last_frame_t = tt
         info["lpa_posture_change_rad"] = float(np.abs(q_ref - q_lpa).max())
+        info["model_evals"] = self._evals if self.do_refine else 0
         return self._command(tt, q_new, v_new, status, limited, t0, info)
 
     def _first_dt(self) -> float:
