@@ -119,13 +119,22 @@ def test_fit_transfer_rollout_of_a_pose_and_its_estimate(pose_run, capsys):
     assert mm_max >= mm and deg_max >= deg
 
 
-def test_position_only_babbling_says_the_orientation_is_unused(pose_run, capsys):
-    d, cfg = pose_run
+def test_the_orientation_is_read_where_the_babbling_has_it_and_said_where_unused(
+    pose_run, tmp_path
+):
+    from lpalfd.exceptions import LpalfdWarning
+    from lpalfd.io.tables import read_demo
+    from lpalfd.teach import workflow as tw
+
+    d, _ = pose_run
     table = np.loadtxt(d / "b.csv", delimiter=",", skiprows=1)
-    write_csv(d / "b3.csv", [*JOINTS, "x", "y", "z"], table[:600, :10])
-    assert _run("fit", "--robot-data", d / "b3.csv", "--config", cfg, "--demos",
-                d / "demo.csv", "-o", d / "m3.npz", "--quiet") == 0  # fmt: skip
-    err = capsys.readouterr().err
-    assert (
-        "orientation (qx, qy, qz, qw) was read, but this transfer uses the hand's position" in err
-    )
+    write_csv(tmp_path / "b3.csv", [*JOINTS, "x", "y", "z"], table[:50, :10])
+    assert tw.babbling_has_orientation(d / "b.csv", None)
+    assert not tw.babbling_has_orientation(tmp_path / "b3.csv", None)
+    demo = read_demo(d / "demo.csv", list(pose_teacher(load_arm("human")).joint_names))
+    assert demo.orientations is not None
+    with pytest.warns(LpalfdWarning, match="this transfer uses the hand's position only"):
+        tw.warn_position_only([demo], "position")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tw.warn_position_only([demo], "pose")  # a pose transfer uses it: nothing said

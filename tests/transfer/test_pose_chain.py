@@ -131,9 +131,11 @@ def test_position_task_on_the_same_data_is_the_paper_chain(setup):
     arm, mapping, r_home, q, x, rot, demo, _ = setup
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        # a third of the babbling is enough to see which chain it took
         model = fit_transfer_model(
-            q, x, [demo], joints=list(arm.joint_names), mapping=mapping, robot_home=r_home,
-            babble_rotations=rot, settings=TransferSettings(task="position"), progress=False,
+            q[:500], x[:500], [demo], joints=list(arm.joint_names), mapping=mapping,
+            robot_home=r_home, babble_rotations=rot[:500],
+            settings=TransferSettings(task="position"), progress=False,
             diagnose=False,
         )  # fmt: skip
     assert model.task == "position" and model.lpa.n_features_in_ == 4 + 3
