@@ -153,7 +153,7 @@ def _size_turn(demo: Demo) -> tuple[float, float]:
 
 
 def _chain(
-    q, x, rot, demo, joints, mapping, home, task, oracle, plan=0, t_home=None
+    q, x, rot, demo, joints, mapping, home, task, oracle, plan=0, t_home=None, rounds=1
 ) -> dict[str, Any]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -163,10 +163,11 @@ def _chain(
             settings=TransferSettings(task=task), progress=False, babble_rotations=rot,
         )  # fmt: skip
         t_fit = time.perf_counter() - t0
-        if plan:  # a planned round (lpalfd plan-babbling's API), fitted with the first
+        for r in range(rounds if plan else 0):
+            # a planned round (lpalfd plan-babbling's API), fitted with the ones before
             from lpalfd.transfer.planning import plan_babbling
 
-            q2 = plan_babbling(model, [demo], plan, random_state=0).q
+            q2 = plan_babbling(model, [demo], plan, random_state=r).q
             x2, r2 = oracle(q2)
             q, x = np.vstack([q, q2]), np.vstack([x, x2])
             rot = None if rot is None else np.concatenate([rot, r2])
@@ -238,6 +239,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--no-4joint", action="store_true", help="skip the 4-joint timing peer")
     p.add_argument("--plan", type=int, default=0, help="a planned round of this many postures")
+    p.add_argument("--rounds", type=int, default=1, help="planned rounds (with --plan)")
     p.add_argument(
         "--clip", action="store_true",
         help="the Bandai Namco wave (../shared/realdata) with its hand frames instead of the "
@@ -257,7 +259,7 @@ def main(argv: list[str] | None = None) -> None:
     size, turn = _size_turn(demo)
     print(f"demonstration {demo.name!r}: {len(demo.t)} samples, {size:.3f} m largest extent, hand turns {turn:.1f} deg; "
           f"babbling home +- {args.spread} rad, pinocchio FK; noise {args.noise * 1000:g} mm, "
-          f"{args.noise_deg:g} deg; planned round {args.plan}; seed {args.seed}\n")  # fmt: skip
+          f"{args.noise_deg:g} deg; planned rounds {args.rounds if args.plan else 0} x {args.plan}; seed {args.seed}\n")  # fmt: skip
     rows = []
     for name in args.arms:
         pa = PinArm(name)
@@ -279,8 +281,34 @@ def main(argv: list[str] | None = None) -> None:
                 turn *= np.deg2rad(args.noise_deg) / np.sqrt(3)
                 rot = Rotation.from_rotvec(turn).as_matrix() @ rot
             th = centre if args.clip else None
-            pose = _chain(q, x, rot, demo, joints, mapping, home, "pose", pa.fk_pose, args.plan, th)
-            posonly = _chain(q, x, None, demo, joints, mapping, home, "position", pa.fk_pose, 0, th)
+            pose = _chain(
+                q,
+                x,
+                rot,
+                demo,
+                joints,
+                mapping,
+                home,
+                "pose",
+                pa.fk_pose,
+                args.plan,
+                th,
+                args.rounds,
+            )
+            posonly = _chain(
+                q,
+                x,
+                None,
+                demo,
+                joints,
+                mapping,
+                home,
+                "position",
+                pa.fk_pose,
+                args.plan,
+                th,
+                args.rounds,
+            )
             row = {"arm": name, "n": n, "pose": pose, "posonly": posonly}
             row["lpa7"] = _lpa_predict(pose["model"], demo, rng)
             if not args.no_4joint:

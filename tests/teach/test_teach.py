@@ -521,8 +521,8 @@ def test_robot_teacher_bad_babbling(pr2_teaches_meka, tmp_path, capsys):
 
 def test_pose_demo_is_read_and_its_orientation_said_unused(small, tmp_path, capsys):
     """A ``t,x,y,z,qx,qy,qz,qw`` demonstration (issue 27): fit and transfer read it, say in
-    one line that the orientation is not used yet, and give what its position-only twin
-    gives, array for array."""
+    one line that the orientation is not used (the babbling has none: a position
+    transfer), and give what its position-only twin gives, array for array."""
     from scipy.spatial.transform import Rotation
 
     pos = np.loadtxt(small / "demo.csv", delimiter=",", skiprows=1)
@@ -540,7 +540,7 @@ def test_pose_demo_is_read_and_its_orientation_said_unused(small, tmp_path, caps
         fit_err = capsys.readouterr().err
         assert _run("transfer", d / "m.npz", demo, "-o", d / "s.json", "--quiet") == 0
         runs[kind] = (d, fit_err, capsys.readouterr().err)
-    said = "the hand's orientation (qx, qy, qz, qw) was read, but the transfer uses the hand's position only"
+    said = "the hand's orientation (qx, qy, qz, qw) was read, but this transfer uses the hand's position only"
     for text, command in ((runs["pose"][1], "fit"), (runs["pose"][2], "transfer")):
         lines = [ln for ln in text.splitlines() if said in ln]
         assert len(lines) == 1 and lines[0].startswith(f"lpalfd {command}: warning: ")
