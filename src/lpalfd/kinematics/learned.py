@@ -106,6 +106,29 @@ _CHECK_EVERY = 5
 _MIN_PROGRESS = 0.02
 
 
+#: The last eigendecompositions of trig normal matrices, by content: a pose task fits the
+#: position model and the pose model on the same babbled postures (the same 2,187 x 2,187
+#: matrix for 7 joints, whose decomposition is most of their cost), and a transfer
+#: rebuilds both. Two entries of 38 MB each at most.
+_EIGH_CACHE: dict[bytes, tuple[FloatArray, FloatArray]] = {}
+_EIGH_KEEP = 2
+
+
+def _eigh_cached(gram: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``np.linalg.eigh(gram)``, reused for a matrix equal to one decomposed before (the
+    same bytes: the same result, bit for bit)."""
+    import hashlib
+
+    key = hashlib.blake2b(gram.tobytes(), digest_size=20).digest() + repr(gram.shape).encode()
+    hit = _EIGH_CACHE.get(key)
+    if hit is None:
+        hit = np.linalg.eigh(gram)
+        while len(_EIGH_CACHE) >= _EIGH_KEEP:
+            _EIGH_CACHE.pop(next(iter(_EIGH_CACHE)))
+        _EIGH_CACHE[key] = hit
+    return hit[0].copy(), hit[1].copy()
+
+
 def _n_params(n: int, degree: int) -> int:
     return 1 + n + (n * (n + 1) // 2 if degree == 2 else 0)
 
@@ -628,7 +651,7 @@ class BabbledArm(JointRangeMixin):
         """
         m, f = qa.shape[0], gram.shape[0]
         scale = float(np.trace(gram)) / f
-        s_, v = np.linalg.eigh(gram)
+        s_, v = _eigh_cached(gram)
         s_ = np.maximum(s_, 0.0)
         bt = v.T @ rhs
         lam0 = 1e-13 * scale
