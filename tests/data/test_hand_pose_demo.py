@@ -4,6 +4,8 @@ frames, in any camera frame and any hand-frame convention, become the model's ha
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -62,3 +64,25 @@ def test_wrong_rotation_count_is_one_line():
     proj, world, frames, _ = _clip("left", np.zeros((80, 3)))
     with pytest.raises(DataError, match=r"hand_rotations must be \(80, 3, 3\)"):
         hand_pose_demo(proj, world, frames[:10])
+
+
+def test_a_bvh_demonstration_with_orientation_through_the_reader():
+    """``[demonstrations] orientation = true``: the BVH reader gives the wrist path the
+    joint-space reading gives, with the hand's frames (proper rotations) beside it."""
+    from pathlib import Path
+
+    from lpalfd.kinematics.registry import load_arm
+    from lpalfd.teach import workflow as tw
+
+    bvh = Path(__file__).parents[2] / "examples" / "lanky" / "demo.bvh"
+    human = load_arm("human")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        plain = tw.read_demos([bvh], human.joint_names, people={})[0]
+        posed = tw.read_demos([bvh], human.joint_names, people={"orientation": True})[0]
+    assert plain.orientations is None and plain.kind == "joint"
+    assert posed.kind == "task" and posed.orientations.shape == (len(posed.t), 3, 3)
+    np.testing.assert_allclose(posed.points, human.fk(plain.joints), atol=1e-12)
+    r = posed.orientations
+    assert np.abs(r @ np.swapaxes(r, 1, 2) - np.eye(3)).max() < 1e-9
+    assert np.linalg.det(r).min() > 0.999

@@ -83,6 +83,9 @@ DEMONSTRATION_KEYS = {
     "(--bvh-joint shoulder=UpperArm_R)",
     "markers": 'C3D marker names per role, e.g. { wrist = ["LWRA", "LWRB"] } '
     "(--marker wrist=LWRA+LWRB)",
+    "orientation": "true: also the hand's orientation of BVH and C3D demonstrations (the "
+    "BVH hand joint's frame; the C3D wrist bar and hand markers), for a pose task "
+    "([fit] task); default false (the wrist path only)",
 }
 
 _SECTIONS = {
@@ -608,6 +611,8 @@ def _parse_people(sec: dict[str, Any], where: str) -> dict[str, Any]:
         out["lowpass_hz"] = get_float(sec, "lowpass_hz", w, minimum=0.0, min_inclusive=False)
     if "missing" in sec:
         out["missing"] = get_str(sec, "missing", w, choices=("error", "interpolate"))
+    if "orientation" in sec:
+        out["orientation"] = get_bool(sec, "orientation", w)
     for key in ("keypoints", "joints", "markers"):
         if key in sec:
             out[key] = check_names_table(sec[key], f"{w} {key}")

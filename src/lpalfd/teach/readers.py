@@ -116,7 +116,22 @@ def _read_skeleton(p: Path, teacher_joints: Any, drop_invalid: bool, opts: dict[
 def _read_bvh(p: Path, teacher_joints: Any, drop_invalid: bool, opts: dict[str, Any]) -> Any:
     from lpalfd.data import mocap
 
-    return mocap.read_bvh(p, joints=opts.get("joints"), **_people_options(opts)).to_demo(p.stem)
+    if not opts.get("orientation"):
+        return mocap.read_bvh(p, joints=opts.get("joints"), **_people_options(opts)).to_demo(p.stem)
+    # the hand's pose (issue 27): the BVH hand joint's frame, on the model's hand
+    from lpalfd.data.skeleton import hand_pose_demo, project_skeleton
+
+    common = _people_options(opts)
+    arm = common.pop("arm", "left")
+    t, points, frames = mocap.bvh_keypoints(p, arm=arm, joints=opts.get("joints"), rotations=True)
+    if "wrist" not in frames:
+        raise ConfigError(
+            f"{p}: the wrist role averages several joints, which have no one orientation: "
+            "name one hand joint ([demonstrations] joints = { wrist = ... })"
+        )
+    common.setdefault("units", "cm")
+    proj = project_skeleton(t, points, arm=arm, source=str(p), **common)
+    return hand_pose_demo(proj, points, frames["wrist"], up=common.get("up"), name=p.stem)
 
 
 def _read_c3d(p: Path, teacher_joints: Any, drop_invalid: bool, opts: dict[str, Any]) -> Any:
@@ -124,7 +139,16 @@ def _read_c3d(p: Path, teacher_joints: Any, drop_invalid: bool, opts: dict[str, 
 
     common = _people_options(opts)
     common.pop("units", None)  # a C3D file states its units
-    return mocap.read_c3d(p, markers=opts.get("markers"), **common).to_demo(p.stem)
+    proj = mocap.read_c3d(p, markers=opts.get("markers"), **common)
+    if not opts.get("orientation"):
+        return proj.to_demo(p.stem)
+    # the hand's pose (issue 27): the frame of the wrist bar and hand markers
+    from lpalfd.data.skeleton import hand_pose_demo
+
+    arm = common.get("arm", "left")
+    _, points, _ = mocap.c3d_keypoints(p, arm=arm, markers=opts.get("markers"))
+    _, _, rot = mocap.c3d_hand_frames(p, arm=arm)
+    return hand_pose_demo(proj, points, rot, up=common.get("up"), name=p.stem)
 
 
 def _read_demo_table(p: Path, teacher_joints: Any, drop_invalid: bool, opts: dict[str, Any]) -> Any:
