@@ -163,3 +163,11 @@ def test_widened_mapping_holds_the_wrist_at_home():
     back = m.inverse(m.forward(full.home[None]))
     np.testing.assert_allclose(back, full.home[None], atol=1e-12)
     assert m.n_source == 7 and m.n_target == 4
+
+
+def test_live_retargeting_refuses_a_pose_model_in_one_line(setup):
+    from lpalfd.transfer.retarget import Retargeter
+
+    *_, model = setup
+    with pytest.raises(ConfigError, match="follows the hand's position"):
+        Retargeter(model)

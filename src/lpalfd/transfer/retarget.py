@@ -550,6 +550,11 @@ class Retargeter:
     ) -> None:
         if input not in INPUTS:
             raise ConfigError(f"input must be one of {INPUTS}, got {input!r}")
+        if getattr(model, "task", "position") == "pose":
+            raise ConfigError(
+                "live retargeting follows the hand's position: this model was fitted for a "
+                'pose task ([fit] task); fit one with [fit] task = "position" to stream'
+            )
         if arm not in ("left", "right"):
             raise ConfigError(f"arm must be 'left' or 'right', got {arm!r}")
         if isinstance(refine_iter, bool) or not isinstance(refine_iter, int) or refine_iter < 1:
