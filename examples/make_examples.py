@@ -132,7 +132,7 @@ def write_pour(folder: Path) -> None:
     joints = ", ".join(f'"left_arm_j{i}"' for i in range(7))
     (folder / "robot.toml").write_text(
         "# The shipped Meka arm with all 7 joints learns a pour: the hand's pose, not only\n"
-        "# its position (docs/teach-your-robot.md, \"A pose task\").\n"
+        '# its position (docs/teach-your-robot.md, "A pose task").\n'
         f'[robot]\nname = "meka7"\njoints = [{joints}]\n\n'
         "[posture_mapping]  # the paper's Meka matrix on joints 0-3; the wrist held mid-range\n"
         "matrix = [\n"
