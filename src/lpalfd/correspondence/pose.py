@@ -47,6 +47,7 @@ __all__ = [
     "generate_pose_correspondences",
     "placed_tool_offset",
     "pose_teacher",
+    "rotation_of",
     "teacher_pose_path",
     "tool_offset",
     "widen_mapping",
@@ -149,7 +150,7 @@ def placed_tool_offset(
     return u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
 
 
-def _turn(matrix: ArrayLike) -> FloatArray:
+def rotation_of(matrix: ArrayLike) -> FloatArray:
     """The rotation (polar factor) of a homogeneous transform's linear part."""
     m = np.asarray(getattr(matrix, "matrix", matrix), float)
     u, _, vt = np.linalg.svd(m[:3, :3])
@@ -231,7 +232,7 @@ def generate_pose_correspondences(
     rc = as_float_array(offset, "offset", ndim=2)
     m = np.asarray(getattr(to_teacher, "matrix", to_teacher), float)
     p_s = x @ m[:3, :3].T + m[:3, 3]
-    r_s = _turn(m) @ r @ rc
+    r_s = rotation_of(m) @ r @ rc
     q_init = teacher.clip(mapping.inverse(q))
     q_t, kept, dp, da = teacher_pose_path(teacher, p_s, r_s, q_init, tol=tol, tol_rad=tol_rad)
     if kept.size and kept.mean() < min_kept_fraction:

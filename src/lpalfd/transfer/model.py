@@ -858,10 +858,10 @@ def _pose_correspondences(
     pose correspondences and what the summary says of them (:mod:`lpalfd.correspondence.pose`)."""
     from lpalfd.correspondence import pose as _pose
     from lpalfd.correspondence.pose import (
-        _turn,
         generate_pose_correspondences,
         placed_tool_offset,
         pose_teacher,
+        rotation_of,
         widen_mapping,
     )
     from lpalfd.kinematics.learned import learn_forward_model as learn
@@ -875,7 +875,7 @@ def _pose_correspondences(
         home7[names.index(j)] = v
     # the tool offset R_c: the demonstrated orientations put where the robot babbled, at
     # the skill's place (correspondence.pose.placed_tool_offset)
-    turn = _turn(alignment.robot_to_teacher_.matrix)
+    turn = rotation_of(alignment.robot_to_teacher_.matrix)
     t_rh = alignment.teacher_to_robot_
     offset = placed_tool_offset(
         turn, x, rot, t_rh(np.vstack(pts)), np.concatenate([d.orientations for d in demos])

@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike, NDArray
 from lpalfd._checks import as_float_array
 from lpalfd.correspondence.pose import (
     POSE_TOL_RAD,
-    _turn,
+    rotation_of,
     teacher_pose_path,
 )
 from lpalfd.exceptions import ConfigError, DataError
@@ -92,7 +92,7 @@ def demo_target(
     p = as_float_array(points, "points", ndim=2, n_cols=3)
     r = as_float_array(rotations, "rotations", ndim=3)
     rc = as_float_array(offset, "offset", ndim=2)
-    return SPACE.from_frames(p @ m[:3, :3].T + m[:3, 3], _turn(m) @ r @ rc.T)
+    return SPACE.from_frames(p @ m[:3, :3].T + m[:3, 3], rotation_of(m) @ r @ rc.T)
 
 
 def teacher_pose_trajectory(
