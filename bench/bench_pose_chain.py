@@ -44,6 +44,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
+from bench_real_clips import _BANDAI_R, CLIPS, DEFAULT_REALDATA
 from lpalfd.correspondence.pose import pose_teacher
 from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.io.tables import Demo
@@ -120,15 +121,7 @@ def demonstration(scale: float, turn: float) -> Demo:
     return Demo(name="turn", t=np.arange(T) * DT, points=p, orientations=r)
 
 
-BANDAI = "/work/shared/realdata/dataset-1_bye_normal_001.bvh"
-_BANDAI_R = {
-    "shoulder": "UpperArm_R",
-    "elbow": "LowerArm_R",
-    "wrist": "Hand_R",
-    "other_shoulder": "UpperArm_L",
-    "left_hip": "UpperLeg_L",
-    "right_hip": "UpperLeg_R",
-}
+BANDAI = os.path.join(DEFAULT_REALDATA, CLIPS["bandai_bvh"].file)
 
 
 def bandai_demo(path: str = BANDAI) -> tuple[Demo, np.ndarray]:

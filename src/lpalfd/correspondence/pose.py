@@ -14,11 +14,11 @@ task asks for orientation, the correspondences pair pose samples:
 * the robot's tool frame and the teacher's hand frame are different frames of
   different bodies. ``T_R^H`` turns the robot's orientations into the teacher frame by
   its rotation (:meth:`lpalfd.taskspace.pose.PoseSpace.transform`), and a constant
-  *tool offset* ``R_c`` (:func:`tool_offset`) relates the two frames: at the home
-  postures (robot home ``f_post(teacher home)``) the robot's tool, located in the
-  teacher frame, has the teacher's hand orientation. So a robot orientation ``R_r`` is
-  the teacher's hand ``turn @ R_r @ R_c``, and a demonstrated hand orientation ``R_d``
-  asks the robot's tool for ``turn^T @ R_d @ R_c^T``. Not in the paper (it names the
+  *tool offset* ``R_c`` (:func:`placed_tool_offset`) relates the two frames, chosen so
+  that the demonstrated orientations ask for the middle of those the robot babbled
+  where the skill is drawn. So a robot orientation ``R_r`` is the teacher's hand
+  ``turn @ R_r @ R_c``, and a demonstrated hand orientation ``R_d`` asks the robot's
+  tool for ``turn^T @ R_d @ R_c^T``. Not in the paper (it names the
   pose, never pairs it); README "Where we deviate" 24.
 * each babbled robot pose, so located, is reached by the teacher's pose IK
   (:meth:`lpalfd.kinematics.arm.Arm.ik_pose`) started at ``f_post^-1`` of the robot
@@ -39,7 +39,7 @@ from lpalfd.correspondence.posture import PostureMapping
 from lpalfd.exceptions import DataError, LpalfdWarning
 from lpalfd.kinematics.arm import Arm
 from lpalfd.taskspace.pose import PoseSpace
-from lpalfd.taskspace.rotations import angle_between
+from lpalfd.taskspace.rotations import angle_between, nearest_rotations
 
 __all__ = [
     "POSE_IK_WEIGHT",
@@ -47,9 +47,7 @@ __all__ = [
     "generate_pose_correspondences",
     "placed_tool_offset",
     "pose_teacher",
-    "rotation_of",
     "teacher_pose_path",
-    "tool_offset",
     "widen_mapping",
 ]
 
@@ -97,22 +95,6 @@ def widen_mapping(mapping: PostureMapping, teacher: Arm, full: Arm) -> PostureMa
     return PostureMapping(m, name=mapping.name, source_rest=rest)
 
 
-def tool_offset(
-    turn: ArrayLike, robot_rotation: ArrayLike, teacher_rotation: ArrayLike
-) -> FloatArray:
-    """``R_c`` with ``turn @ R_robot @ R_c = R_teacher`` at the home postures (3, 3).
-
-    ``turn``: the rotation that takes robot-frame orientations to the teacher frame (the
-    rotation of ``(T_R^H)^-1``).
-    """
-    t = as_float_array(turn, "turn", ndim=2)
-    rr = as_float_array(robot_rotation, "robot_rotation", ndim=2)
-    rt = as_float_array(teacher_rotation, "teacher_rotation", ndim=2)
-    r = (t @ rr).T @ rt
-    u, _, vt = np.linalg.svd(r)  # the nearest rotation (round-off of a learned R_robot)
-    return u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
-
-
 def placed_tool_offset(
     turn: ArrayLike,
     robot_x: ArrayLike,
@@ -129,7 +111,8 @@ def placed_tool_offset(
     to it say which tool orientations the robot takes there; ``R_c`` is the rotation
     mean (chordal) of ``(turn @ R_robot)^T @ R_demo`` over all of them, so the
     demonstration's orientations ask for the middle of the babbled ones where it is
-    drawn. The home postures' relation (:func:`tool_offset`) put 56 of 200 samples of a
+    drawn. The home postures' relation (``R_c`` making the robot's tool at its home the
+    teacher's hand at its home) put 56 of 200 samples of a
     55-degree turn within a Panda's +-0.6 rad babbling, because the arms reach the skill's
     place with different postures than their homes (``T_R^H``'s residual is 66 % of the
     babbling's spread on the 4-joint Panda).
@@ -146,15 +129,7 @@ def placed_tool_offset(
     idx = np.asarray(idx).reshape(xd.shape[0], kk)
     tr = t @ rr  # (N, 3, 3) robot orientations turned into the teacher frame
     acc = np.einsum("ikba,ibc->ac", tr[idx], rd)  # sum over samples and neighbours
-    u, _, vt = np.linalg.svd(acc)
-    return u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
-
-
-def rotation_of(matrix: ArrayLike) -> FloatArray:
-    """The rotation (polar factor) of a homogeneous transform's linear part."""
-    m = np.asarray(getattr(matrix, "matrix", matrix), float)
-    u, _, vt = np.linalg.svd(m[:3, :3])
-    return u @ vt
+    return nearest_rotations(acc)
 
 
 def teacher_pose_path(
@@ -208,7 +183,7 @@ def generate_pose_correspondences(
     to_teacher : (4, 4) array or AffineTransform
         ``(T_R^H)^-1``: robot frame -> teacher frame.
     offset : (3, 3)
-        The tool offset ``R_c`` (:func:`tool_offset`).
+        The tool offset ``R_c`` (:func:`placed_tool_offset`).
     space : PoseSpace
         The features of the pose samples (default ``PoseSpace()``, rotation matrices).
     tol, tol_rad
@@ -230,9 +205,8 @@ def generate_pose_correspondences(
             f"{teacher.name!r} has {teacher.n_joints}"
         )
     rc = as_float_array(offset, "offset", ndim=2)
-    m = np.asarray(getattr(to_teacher, "matrix", to_teacher), float)
-    p_s = x @ m[:3, :3].T + m[:3, 3]
-    r_s = rotation_of(m) @ r @ rc
+    # located in the teacher frame as any pose sample is, the tool offset on the right
+    p_s, r_s = sp.to_frames(sp.transform(to_teacher, sp.from_frames(x, r @ rc)))
     q_init = teacher.clip(mapping.inverse(q))
     q_t, kept, dp, da = teacher_pose_path(teacher, p_s, r_s, q_init, tol=tol, tol_rad=tol_rad)
     if kept.size and kept.mean() < min_kept_fraction:

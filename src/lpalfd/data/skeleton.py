@@ -322,6 +322,7 @@ def hand_pose_demo(
     """
     from lpalfd.io.tables import Demo
     from lpalfd.kinematics.registry import full_chain
+    from lpalfd.taskspace.rotations import nearest_rotations
 
     t = projection.t
     pts = {k: as_float_array(v, f"keypoint {k!r}", ndim=2, n_cols=3) for k, v in points.items()}
@@ -337,8 +338,7 @@ def hand_pose_demo(
     q7 = np.tile(np.asarray(full.home, float), (t.size, 1))
     q7[:, : projection.joints.shape[1]] = projection.joints
     _, r_model = full.fk_pose(q7)
-    u, _, vt = np.linalg.svd(np.einsum("tba,tbc->ac", r_t, r_model))
-    offset = u @ np.diag([1.0, 1.0, np.linalg.det(u @ vt)]) @ vt
+    offset = nearest_rotations(np.einsum("tba,tbc->ac", r_t, r_model))
     stem = name if name is not None else (Path(projection.source).stem or "skeleton")
     return Demo(stem, t.copy(), points=projection.wrist.copy(), orientations=r_t @ offset)
 

@@ -116,17 +116,21 @@ _EIGH_KEEP = 2
 
 def _eigh_cached(gram: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``np.linalg.eigh(gram)``, reused for a matrix equal to one decomposed before (the
-    same bytes: the same result, bit for bit)."""
+    same bytes: the same result, bit for bit). The arrays are shared, read-only: the
+    models that hold them never write them."""
     import hashlib
 
     key = hashlib.blake2b(gram.tobytes(), digest_size=20).digest() + repr(gram.shape).encode()
     hit = _EIGH_CACHE.get(key)
     if hit is None:
-        hit = np.linalg.eigh(gram)
+        w, v = np.linalg.eigh(gram)
+        w.setflags(write=False)
+        v.setflags(write=False)
+        hit = (w, v)
         while len(_EIGH_CACHE) >= _EIGH_KEEP:
             _EIGH_CACHE.pop(next(iter(_EIGH_CACHE)))
         _EIGH_CACHE[key] = hit
-    return hit[0].copy(), hit[1].copy()
+    return hit
 
 
 def _n_params(n: int, degree: int) -> int:

@@ -19,7 +19,13 @@ from scipy.spatial.transform import Rotation
 
 from lpalfd.exceptions import DataError
 from lpalfd.taskspace.base import POSITION, TaskSpace
-from lpalfd.taskspace.rotations import angle_between, feature_names, from_features, to_features
+from lpalfd.taskspace.rotations import (
+    angle_between,
+    feature_names,
+    from_features,
+    polar_rotation,
+    to_features,
+)
 
 __all__ = ["PoseSpace"]
 
@@ -109,8 +115,7 @@ class PoseSpace(TaskSpace):
         xa = np.asarray(x, float)
         single = xa.ndim == 1
         p, r = self.to_frames(np.atleast_2d(xa))
-        u, _, vt = np.linalg.svd(m[:3, :3])
-        turn = u @ vt  # the linear part's rotation (polar factor)
+        turn = polar_rotation(m)  # the linear part's rotation (polar factor)
         if np.linalg.det(turn) < 0:
             raise DataError("a pose transform must not mirror (its linear part has det < 0)")
         out = self.from_frames(POSITION.transform(m, p), turn @ r)

@@ -23,6 +23,7 @@ and ``quat`` are neither. Conversions use :class:`scipy.spatial.transform.Rotati
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,6 +40,8 @@ __all__ = [
     "feature_names",
     "from_features",
     "from_quaternions",
+    "nearest_rotations",
+    "polar_rotation",
     "to_features",
 ]
 
@@ -113,14 +116,28 @@ def from_features(x: ArrayLike, form: str) -> FloatArray:
         e2 = b / np.maximum(np.linalg.norm(b, axis=1, keepdims=True), 1e-300)
         return np.stack([e1, e2, np.cross(e1, e2)], axis=2)
     if f == "matrix":
-        m = np.swapaxes(xa.reshape(-1, 3, 3), 1, 2)
-        u, _, vt = np.linalg.svd(m)
-        d = np.sign(np.linalg.det(u @ vt))
-        u[:, :, 2] *= d[:, None]
-        return u @ vt
+        return nearest_rotations(np.swapaxes(xa.reshape(-1, 3, 3), 1, 2))
     if f == "rotvec":
         return Rotation.from_rotvec(xa).as_matrix()
     return Rotation.from_quat(xa).as_matrix()
+
+
+def nearest_rotations(m: ArrayLike) -> FloatArray:
+    """The rotations nearest (Frobenius) to 3x3 matrices ``(..., 3, 3)``: the SVD's
+    ``U V^T`` with the last axis flipped where that would mirror."""
+    u, _, vt = np.linalg.svd(np.asarray(m, float))
+    d = np.sign(np.linalg.det(u @ vt))
+    u[..., :, 2] *= d[..., None]
+    return u @ vt
+
+
+def polar_rotation(matrix: Any) -> FloatArray:
+    """The rotation of a homogeneous transform's linear part (``(4, 4)`` array, or an
+    object with a ``matrix`` attribute such as an AffineTransform): its polar factor
+    ``U V^T``, the rotation itself for a similarity (a mirror stays a mirror)."""
+    m = np.asarray(getattr(matrix, "matrix", matrix), float)
+    u, _, vt = np.linalg.svd(m[:3, :3])
+    return u @ vt
 
 
 def from_quaternions(

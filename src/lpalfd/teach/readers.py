@@ -83,21 +83,27 @@ def reader_for(path: str | os.PathLike[str], readers: Sequence[Reader], what: st
 
 
 # ----------------------------------------------------------------- demonstrations
-def _is_skeleton_csv(path: Path) -> bool:
-    """A CSV whose header has keypoint columns (``<name>_x``, ``<name>.x``, ``<name> X``)
-    rather than t,x,y,z / joints."""
+def _csv_header(path: Path) -> list[str] | None:
+    """The column names of a CSV file (its first line that is not empty or a comment);
+    None for no such line or no such file."""
     import csv
 
-    from lpalfd.data.skeleton import keypoint_columns
-
     if not path.is_file():
-        return False
+        return None
     with path.open(encoding="utf-8-sig", errors="replace") as fh:
         for line in fh:
             if line.strip() and not line.lstrip().startswith("#"):
-                cols = [c.strip() for c in next(csv.reader([line]))]
-                return len(set(keypoint_columns(cols).values())) >= 3
-    return False
+                return [c.strip() for c in next(csv.reader([line]))]
+    return None
+
+
+def _is_skeleton_csv(path: Path) -> bool:
+    """A CSV whose header has keypoint columns (``<name>_x``, ``<name>.x``, ``<name> X``)
+    rather than t,x,y,z / joints."""
+    from lpalfd.data.skeleton import keypoint_columns
+
+    cols = _csv_header(path)
+    return cols is not None and len(set(keypoint_columns(cols).values())) >= 3
 
 
 def _people_options(opts: dict[str, Any]) -> dict[str, Any]:
@@ -226,27 +232,18 @@ def _bag_has_orientation(p: Path, bag: dict[str, Any] | None) -> bool:
 
 def _table_has_orientation(p: Path, bag: dict[str, Any] | None) -> bool:
     """The table's columns include qx, qy, qz, qw (a CSV's header, an NPZ's arrays)."""
-    import csv
-
     from lpalfd.taskspace.rotations import QUAT_COLUMNS
 
     if not p.is_file():
         return False
     if p.suffix.lower() == ".npz":
         try:
-            with np.load(p, allow_pickle=False) as z:
+            with np.load(p, allow_pickle=False) as z:  # named columns, or a "quat" array
                 cols = set(z.files)
-                if "columns" in cols:  # a table written with its column names
-                    cols |= {str(c) for c in np.asarray(z["columns"]).ravel()}
         except (OSError, ValueError):
             return False
     else:
-        cols = set()
-        with p.open(encoding="utf-8-sig", errors="replace") as fh:
-            for line in fh:
-                if line.strip() and not line.lstrip().startswith("#"):
-                    cols = {c.strip() for c in next(csv.reader([line]))}
-                    break
+        cols = set(_csv_header(p) or ())
     return set(QUAT_COLUMNS) <= cols or (p.suffix.lower() == ".npz" and "quat" in cols)
 
 

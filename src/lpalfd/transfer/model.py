@@ -414,16 +414,17 @@ def need_min_rows(n_joints: int) -> int:
 
 
 def _drop_outliers(
-    q: FloatArray, x: FloatArray, times: FloatArray | None
-) -> tuple[FloatArray, FloatArray, FloatArray | None, dict[str, Any]]:
+    q: FloatArray, x: FloatArray, times: FloatArray | None, rot: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray, FloatArray | None, dict[str, Any], FloatArray | None]:
     """The babbling without its gross outliers (:func:`~lpalfd.kinematics.learned.
     find_outliers`), reported in one warning (count, first rows, cutoff); nothing is
-    dropped, and nothing reported, on clean or Gaussian-noise babbling."""
+    dropped, and nothing reported, on clean or Gaussian-noise babbling. ``rot``: a pose
+    task's tool orientations, rows kept alike."""
     from lpalfd.kinematics.learned import find_outliers
 
     bad, cutoff = find_outliers(q, x)
     if not bad.size:
-        return q, x, times, {}
+        return q, x, times, {}, rot
     keep = np.ones(q.shape[0], bool)
     keep[bad] = False
     shown = ", ".join(str(int(i)) for i in bad[:10]) + (", ..." if bad.size > 10 else "")
@@ -452,12 +453,12 @@ def _drop_outliers(
     if times is not None:
         info["at_sharp_turns"] = turns
     t_out = None if times is None else times[keep]
-    return q[keep], x[keep], t_out, info
+    return q[keep], x[keep], t_out, info, None if rot is None else rot[keep]
 
 
 def _repair_recording(
-    times: ArrayLike, q: FloatArray, x: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray, dict[str, Any]]:
+    times: ArrayLike, q: FloatArray, x: FloatArray, rot: FloatArray | None = None
+) -> tuple[FloatArray, FloatArray, FloatArray, dict[str, Any], FloatArray | None]:
     """A recording's rows re-paired by the lag of its positions behind its joints.
 
     Rows are put in time order (repeated stamps are an error); the lag is estimated
@@ -465,6 +466,8 @@ def _repair_recording(
     interpolated at the positions' times minus it (rows the interpolation cannot reach,
     at the ends and across gaps, dropped). Warns (one line each) when the rows were
     re-paired, and for the estimate's notes (too short or slow to cover the region).
+    ``rot``: a pose task's tool orientations, measured with the positions: they follow
+    the positions' rows.
     """
     from lpalfd.data.recording import estimate_lag, repair
 
@@ -473,6 +476,7 @@ def _repair_recording(
         raise DataError(f"times has {t.size} values but the babbling has {q.shape[0]} rows")
     order = np.argsort(t, kind="stable")
     t, q, x = t[order], q[order], x[order]
+    rot = None if rot is None else rot[order]
     if np.any(np.diff(t) <= 0):
         i = int(np.argmax(np.diff(t) <= 0))
         raise DataError(f"babbling time stamps repeat ({t[i]:g} s twice): one row per time stamp")
@@ -485,6 +489,7 @@ def _repair_recording(
     if info["repaired"]:
         q_new, keep = repair(t, q, lag.lag_s)
         q, x, t = q_new[keep], x[keep], t[keep]
+        rot = None if rot is None else rot[keep]
     info["n_rows_dropped_repairing"] = int(n0 - q.shape[0])
     if info["repaired"]:
         warnings.warn(
@@ -497,7 +502,7 @@ def _repair_recording(
         )
     for note in lag.notes:
         warnings.warn(f"babbling recording: {note}", LpalfdWarning, stacklevel=3)
-    return q, x, t, info
+    return q, x, t, info, rot
 
 
 def _teacher_summary(spec: TeacherSpec, teacher: Any, ik_tol: float) -> dict[str, Any]:
@@ -602,21 +607,16 @@ def fit_transfer_model(
                 f"babble_rotations must be ({q.shape[0]}, 3, 3) (one rotation per babbling "
                 f"row), got {rot.shape}"
             )
-        # the repairs below select and reorder rows of (q, x); the rotations follow the
-        # positions, which they keep unchanged
-        row_of = {xi.tobytes(): i for i, xi in enumerate(x)}
     n_given = int(q.shape[0])
     t_rec: FloatArray | None = None
     recording: dict[str, Any] = {}
     outliers: dict[str, Any] = {}
     if times is not None:
-        q, x, t_rec, recording = _repair_recording(times, q, x)
+        q, x, t_rec, recording, rot = _repair_recording(times, q, x, rot)
     # after the re-pairing: a lag's error, largest where the motion is fast, is not an
     # outlier (before it, 12 of 8,000 rows of a lagged 100 Hz walk were dropped)
     if st.drop_outliers and q.shape[0] >= need_min_rows(n_r):
-        q, x, t_rec, outliers = _drop_outliers(q, x, t_rec)
-    if rot is not None:
-        rot = rot[[row_of[xi.tobytes()] for xi in x]]
+        q, x, t_rec, outliers, rot = _drop_outliers(q, x, t_rec, rot)
     n_min = int(st.lpa["n_min"])
     need = max(2 * n_min, 20)
     if q.shape[0] < need:
@@ -856,15 +856,14 @@ def _pose_correspondences(
 ) -> tuple[Any, PostureMapping, FloatArray, Any, dict[str, Any]]:
     """A pose task's teacher (with its wrist), ``f_post`` on its joints, its home, the
     pose correspondences and what the summary says of them (:mod:`lpalfd.correspondence.pose`)."""
-    from lpalfd.correspondence import pose as _pose
     from lpalfd.correspondence.pose import (
         generate_pose_correspondences,
         placed_tool_offset,
         pose_teacher,
-        rotation_of,
         widen_mapping,
     )
     from lpalfd.kinematics.learned import learn_forward_model as learn
+    from lpalfd.taskspace.rotations import polar_rotation
     from lpalfd.transfer.pose import SPACE
 
     full = pose_teacher(arm)
@@ -875,7 +874,7 @@ def _pose_correspondences(
         home7[names.index(j)] = v
     # the tool offset R_c: the demonstrated orientations put where the robot babbled, at
     # the skill's place (correspondence.pose.placed_tool_offset)
-    turn = rotation_of(alignment.robot_to_teacher_.matrix)
+    turn = polar_rotation(alignment.robot_to_teacher_)
     t_rh = alignment.teacher_to_robot_
     offset = placed_tool_offset(
         turn, x, rot, t_rh(np.vstack(pts)), np.concatenate([d.orientations for d in demos])
@@ -885,7 +884,7 @@ def _pose_correspondences(
     fwd = learn(q, SPACE.from_frames(x, rot), task_space=SPACE, random_state=st.seed, times=t_rec)
     corr = generate_pose_correspondences(
         full, q, x, rot, mapping7, alignment.robot_to_teacher_.matrix, offset, space=SPACE,
-        tol=max(st.ik_tol, 1e-4), tol_rad=_pose.POSE_TOL_RAD,
+        tol=max(st.ik_tol, 1e-4),
     )  # fmt: skip
     info = {
         "teacher_joints": names,

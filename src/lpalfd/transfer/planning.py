@@ -227,7 +227,7 @@ def plan_babbling(
     sources = []
     if pose:  # the hand's pose: the teacher's pose IK, pose targets, the pose model
         from lpalfd.transfer.pose import SPACE, demo_target, teacher_pose_trajectory
-        from lpalfd.transfer.refine import DEFAULT_ORIENTATION_WEIGHT
+        from lpalfd.transfer.refine import DEFAULT_ORIENTATION_WEIGHT, WeightedPoseModel
 
         assert model.tool_offset is not None
         targets = [
@@ -237,10 +237,7 @@ def plan_babbling(
         pose_fwd = model.pose_model()
         assert pose_fwd is not None
         weights = SPACE.residual_weights(DEFAULT_ORIENTATION_WEIGHT)
-
-        def fk_jac(q: FloatArray) -> tuple[FloatArray, FloatArray]:
-            x, jac = pose_fwd.fk_jac(q)
-            return x * weights, jac * weights[:, None]
+        fk_jac = WeightedPoseModel(pose_fwd, weights).fk_jac
 
     for d in demos:
         if pose:

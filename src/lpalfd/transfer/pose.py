@@ -22,11 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array
-from lpalfd.correspondence.pose import (
-    POSE_TOL_RAD,
-    rotation_of,
-    teacher_pose_path,
-)
+from lpalfd.correspondence.pose import POSE_TOL_RAD, teacher_pose_path
 from lpalfd.exceptions import ConfigError, DataError
 from lpalfd.io.tables import Demo
 from lpalfd.taskspace.pose import PoseSpace
@@ -88,11 +84,10 @@ def demo_target(
     The points move as positions do; the hand's orientation ``R_d`` asks the tool for
     ``turn @ R_d @ R_c^T``.
     """
-    m = np.asarray(getattr(alignment, "matrix", alignment), float)
     p = as_float_array(points, "points", ndim=2, n_cols=3)
     r = as_float_array(rotations, "rotations", ndim=3)
     rc = as_float_array(offset, "offset", ndim=2)
-    return SPACE.from_frames(p @ m[:3, :3].T + m[:3, 3], rotation_of(m) @ r @ rc.T)
+    return SPACE.transform(alignment, SPACE.from_frames(p, r @ rc.T))
 
 
 def teacher_pose_trajectory(

@@ -104,7 +104,7 @@ DEFAULT_ORIENTATION_WEIGHT = 0.1
 DEFAULT_REACH_TOL_RAD = 0.01
 
 
-class _Weighted:
+class WeightedPoseModel:
     """A pose model seen through weighted features: ``w * f(q)`` and ``w * J`` (the
     least-squares residual in metres, :meth:`PoseSpace.residual_weights`)."""
 
@@ -321,7 +321,7 @@ def refine_trajectory(
     w = _pose_weights(model, orientation_weight)
     ow = float(orientation_weight)
     # the solver sees the weighted features (a pose) or the model itself (a position)
-    fm, yw = (model, ya) if w is None else (_Weighted(model, w), ya * w)
+    fm, yw = (model, ya) if w is None else (WeightedPoseModel(model, w), ya * w)
     n = qa.shape[1]
     lo, hi = _bounds(model, lower, upper, n)
     q0 = np.clip(qa, lo, hi)
@@ -563,7 +563,7 @@ def continuity_repair(
         fk_jac, yw = model.fk_jac, ya
         res_refined = model.task_space.distance(model.fk(np.clip(qa, lo, hi)), ya)
     else:  # the weighted pose residual (m), as the refinement's
-        fk_jac, yw = _Weighted(model, w).fk_jac, ya * w
+        fk_jac, yw = WeightedPoseModel(model, w).fk_jac, ya * w
         res_refined = np.linalg.norm(fk_jac(np.clip(qa, lo, hi))[0] - yw, axis=1)
     out = qa.copy()
     n_repaired = 0
@@ -620,6 +620,6 @@ def learned_ik_baseline(
     if w is None:
         return model.ik_trajectory(ya, model.clip(home), tol=tol, max_iter=max_iter)
     q, res, conv, n_iter = warm_started_ik(
-        _Weighted(model, w), (ya * w)[None], model.clip(home), tol=tol, max_iter=max_iter
+        WeightedPoseModel(model, w), (ya * w)[None], model.clip(home), tol=tol, max_iter=max_iter
     )
     return IKResult(q=q[0], residual=res[0], converged=conv[0], n_iter=n_iter)
