@@ -285,8 +285,11 @@ def test_a_missed_target_is_also_tried_from_the_nearest_babbled_posture(fitted, 
     starts = _spy_descents(r, monkeypatch)
     evals = []
     fk = r._fk_jac
+    fk.kernels = None  # the numpy descent, whose evaluations can be counted here
     monkeypatch.setattr(r, "_fk_jac", lambda q: (evals.append(1), fk(q))[1])
     monkeypatch.setattr(r._fk_jac, "predict", fk.predict, raising=False)
+    monkeypatch.setattr(r._fk_jac, "point", lambda q: r._fk_jac(q)[0], raising=False)
+    monkeypatch.setattr(r._fk_jac, "kernels", None, raising=False)
     far = pts[:9] + np.array([0.0, 0.0, 1.0])  # a metre above the S: out of reach
     per_frame = []
     cmds = []
@@ -301,6 +304,12 @@ def test_a_missed_target_is_also_tried_from_the_nearest_babbled_posture(fitted, 
     # the budget bounds a frame's evaluations (+1: the check of the LPA's posture)
     assert max(per_frame) <= retarget.MAX_EVALS + 1
     assert [c.info["model_evals"] for c in cmds] == per_frame  # the cost, reported
+    # the compiled descent spends the same evaluations and gives the same commands
+    rc = Retargeter(model, limits={})
+    assert rc._fk_jac is not None and rc._fk_jac.kernels is not None
+    cc = [rc.step(f, tt) for tt, f in zip(t[:9], far, strict=True)]
+    assert [c.info["model_evals"] for c in cc] == per_frame
+    np.testing.assert_allclose([c.q for c in cc], [c.q for c in cmds], rtol=0, atol=1e-9)
     # a reached target needs no other start
     r2 = Retargeter(model, limits={})
     starts2 = _spy_descents(r2, monkeypatch)
@@ -448,3 +457,41 @@ def test_hold_rate_writes_commands_while_no_frame_comes(fitted):
     assert all(b > a for a, b in itertools.pairwise(times))
     q = np.array([[c["positions"][j] for j in model.joints] for c in cmds])
     assert np.abs(np.diff(q, axis=0)).max() <= VEL * 1.5 * 0.02 + 1e-9  # never a jump
+
+
+@pytest.mark.parametrize("n", [1, 4, 7])
+def test_the_compiled_revolute_basis_is_trig_features(n):
+    from lpalfd.kinematics.learned import trig_features
+    from lpalfd.transfer import _retarget_kernels as k
+
+    rng = np.random.default_rng(n)
+    centre, coef = rng.normal(size=n), rng.normal(size=(3**n, 5))
+    buf, out = np.empty((n + 1, 3**n)), np.empty((n + 1, 5))
+    for q in rng.uniform(-3, 3, size=(4, n)):
+        feats, d = trig_features(q[None], centre, jacobian=True)
+        k.trig_rows(q, centre, coef, buf, out, True)
+        np.testing.assert_allclose(out[0], feats[0] @ coef, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(out[1:], d[0] @ coef, rtol=1e-12, atol=1e-12)
+        k.trig_rows(q, centre, coef, buf, out, False)
+        np.testing.assert_allclose(buf[0], feats[0], rtol=1e-13, atol=1e-15)
+
+
+def test_the_compiled_descent_gives_the_numpy_commands(fitted):
+    """The S in reach and a stretch out of reach (a joint against its range limit), with
+    limits: the compiled descent (_retarget_kernels) and the numpy one agree."""
+    model, _, t, pts, _, _ = fitted
+    frames = np.vstack([pts[:60], pts[60:90] + np.array([0.0, 0.3, 0.5])])
+    runs = []
+    for compiled in (True, False):
+        r = Retargeter(model)
+        assert r._fk_jac is not None and r._fk_jac.kernels is not None
+        if not compiled:
+            r._fk_jac.kernels = None
+        runs.append(_replay(r, t[:90], frames))
+    a, b = runs
+    assert any(c.info["model_evals"] > 10 for c in a)  # the far frames work hard
+    assert [c.info["model_evals"] for c in a] == [c.info["model_evals"] for c in b]
+    np.testing.assert_allclose([c.q for c in a], [c.q for c in b], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        [c.estimated_error_m for c in a], [c.estimated_error_m for c in b], rtol=1e-9
+    )

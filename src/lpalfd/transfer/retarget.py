@@ -117,6 +117,8 @@ STREAM_AIM = 0.5e-3
 #: p99 of a frame mostly out of reach spent 40-46 before this bound, 36 loses nothing
 #: measured, 24 lost two rows' agreement).
 MAX_EVALS = 36
+#: The refinement's largest joint step per iteration (rad).
+_MAX_STEP = 0.2
 
 try:  # the gufunc behind np.linalg.solve, without its per-call checks (10 us of 12 for 4 x 4)
     from numpy.linalg import _umath_linalg
@@ -300,11 +302,21 @@ class _OneRowForward:
         coef = getattr(forward, "_coef", None)
         self.fast = coef is not None and not getattr(forward, "local", True)
         self.floor = float(getattr(forward, "error_floor", 0.0) or 0.0)
+        #: the compiled kernels (_retarget_kernels) when numba is there, else None
+        self.kernels: Any = None
         if not self.fast:
             return
-        self.coef = np.asarray(coef, float)
-        self.centre = np.asarray(forward._centre, float)
+        self.coef = np.ascontiguousarray(coef, dtype=float)
+        self.centre = np.ascontiguousarray(forward._centre, dtype=float)
         n = self.n = int(forward.n_joints)
+        try:
+            from lpalfd.transfer import _retarget_kernels
+        except ImportError:  # pragma: no cover - numba is a dependency; numpy then
+            pass
+        else:
+            self.kernels = _retarget_kernels
+            self._kbuf = np.empty((n + 1, self.coef.shape[0]))
+            self._kout = np.empty((n + 1, self.coef.shape[1]))
         r = n + 1
         # the factors' values, [1, 0, sin u (n), cos u (n), 1 - cos u (n)], written in
         # place; per joint the features are [1, sin u, 1 - cos u] and their derivatives
@@ -338,10 +350,22 @@ class _OneRowForward:
         if not self.fast:
             x, _, unc = self.forward.predict(q[None])
             return x[0], float(unc[0])
-        phi = self._rows(q)[0]
+        if self.kernels is not None:
+            self.kernels.trig_rows(q, self.centre, self.coef, self._kbuf, self._kout, False)
+            phi, x = self._kbuf[0], self._kout[0].copy()
+        else:
+            phi = self._rows(q)[0]
+            x = phi @ self.coef
         lev = float(phi @ self.forward._ginv @ phi)
         unc = float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
-        return phi @ self.coef, math.hypot(unc, self.floor) if self.floor else unc
+        return x, math.hypot(unc, self.floor) if self.floor else unc
+
+    def point(self, q: FloatArray) -> FloatArray:
+        """``x (3,)`` at ``q (n,)`` (no Jacobian)."""
+        if self.kernels is not None:
+            self.kernels.trig_rows(q, self.centre, self.coef, self._kbuf, self._kout, False)
+            return self._kout[0].copy()
+        return self(q)[0]
 
     def _rows(self, q: FloatArray) -> FloatArray:
         """The features and their derivatives per joint, ``(1 + n, 3^n)`` (a buffer: valid
@@ -611,6 +635,13 @@ class Retargeter:
         self._teacher_fk = _OneRowArm(self.teacher)
         self._lpa = _OneRowLPA(model.lpa, n_out=self.n)
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
+        self._relaxes = np.array(_RELAXATION, float)
+        self._w_out = np.ones(3)  # the compiled descent's output weights (a position: 1)
+        if self._fk_jac is not None and self._fk_jac.kernels is not None:
+            # compiled (or loaded from numba's cache) here, not in the first frame
+            self._evals_left = 2
+            c = self._fk_jac.centre.copy()
+            self._descend(c, self._fk_jac.point(c), np.zeros(self.n))
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._lo_list, self._hi_list = self.lower.tolist(), self.upper.tolist()
@@ -800,7 +831,7 @@ class Retargeter:
             return q
         q_lpa = upper(lower(q_lpa, lo), hi)
         self._evals += 1
-        r_lpa = fk_jac(q_lpa)[0] - y
+        r_lpa = fk_jac.point(q_lpa) - y
         if miss > math.sqrt(float(r_lpa @ r_lpa)):
             return q_lpa
         return q
@@ -812,6 +843,13 @@ class Retargeter:
         the posture and its squared miss."""
         assert self._fk_jac is not None
         fk_jac = self._fk_jac
+        if fk_jac.kernels is not None:  # the same descent compiled (_retarget_kernels)
+            q, rr, self._evals_left = fk_jac.kernels.descend(
+                q_lpa, y, self._w_out, corr, self.lower, self.upper, fk_jac.centre,
+                fk_jac.coef, fk_jac._kbuf, self.alpha2, self.beta2, self._relaxes,
+                self.refine_iter, self._evals_left, STREAM_AIM, _MAX_STEP,
+            )  # fmt: skip
+            return q, rr
         lo, hi, a2 = self.lower, self.upper, self.alpha2
         lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
         q = upper(lower(q_lpa + corr, lo), hi)
@@ -858,8 +896,8 @@ class Retargeter:
                     if not math.isfinite(big):  # singular (np.linalg.solve would raise)
                         lam *= 10.0
                         continue
-                    if big > 0.2:
-                        step *= 0.2 / big
+                    if big > _MAX_STEP:
+                        step *= _MAX_STEP / big
                     q_try = upper(lower(q + step, lo), hi)
                     if self._evals_left <= 0:
                         break

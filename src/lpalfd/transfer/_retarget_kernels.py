@@ -1,0 +1,243 @@
+"""Compiled one-row kernels of :mod:`lpalfd.transfer.retarget` (numba).
+
+A live frame evaluates the learned forward model 5-36 times for one posture of a few
+joints; in numpy every evaluation is ~10 calls whose cost is per call, not per number
+(0.6-1.3 ms a frame where the model is evaluated ~12 times, 80 % of it numpy's call
+overhead). Here the revolute-chain basis (:func:`lpalfd.kinematics.learned.trig_features`)
+and the whole Levenberg-Marquardt descent of ``Retargeter._descend`` are one compiled
+call: the same steps, damping schedule, stopping rules and evaluation budget, in loops.
+
+Imported only when a :class:`~lpalfd.transfer.retarget.Retargeter` is built on a model
+that is the global revolute-chain fit alone (``import lpalfd`` never imports numba);
+``cache=True`` keeps the compiled code next to this file, as the alignment kernels.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, nogil=True)
+def trig_rows(q, centre, coef, buf, out, jac):  # pragma: no cover - compiled
+    """The model's output ``out[0]`` (m,) and, with ``jac``, its derivatives ``out[1 + j]``
+    per joint at ``q`` (n,): the products of ``1, sin u, 1 - cos u`` per joint (the first
+    joint the slowest index, as ``trig_features``), their derivatives with one factor
+    replaced by ``0, cos u, sin u``, times ``coef`` (3^n, m). ``buf``: (n + 1, 3^n)."""
+    n = q.shape[0]
+    m = coef.shape[1]
+    nf = coef.shape[0]
+    s = np.empty(n)
+    c = np.empty(n)
+    for j in range(n):
+        u = q[j] - centre[j]
+        s[j] = math.sin(u)
+        c[j] = math.cos(u)
+    rows = n + 1 if jac else 1
+    for r in range(rows):
+        b = buf[r]
+        b[0] = 1.0
+        size = 1
+        for j in range(n):
+            if r == 1 + j:
+                f0, f1, f2 = 0.0, c[j], s[j]
+            else:
+                f0, f1, f2 = 1.0, s[j], 1.0 - c[j]
+            # in place, from the end: the new index of (k, a) is 3 k + a >= k
+            for k in range(size - 1, -1, -1):
+                v = b[k]
+                b[3 * k] = v * f0
+                b[3 * k + 1] = v * f1
+                b[3 * k + 2] = v * f2
+            size *= 3
+        for i in range(m):
+            out[r, i] = 0.0
+        for k in range(nf):
+            v = b[k]
+            if v != 0.0:
+                for i in range(m):
+                    out[r, i] += v * coef[k, i]
+
+
+@nb.njit(cache=True, nogil=True)
+def _spd_solve(a, rhs, out):  # pragma: no cover - compiled
+    """``a x = rhs`` for a symmetric positive definite ``a`` (Cholesky; ``a`` is
+    overwritten); False when a pivot is not positive (a singular system)."""
+    n = a.shape[0]
+    for j in range(n):
+        d = a[j, j]
+        for k in range(j):
+            d -= a[j, k] * a[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        a[j, j] = d
+        for i in range(j + 1, n):
+            v = a[i, j]
+            for k in range(j):
+                v -= a[i, k] * a[j, k]
+            a[i, j] = v / d
+    for i in range(n):
+        v = rhs[i]
+        for k in range(i):
+            v -= a[i, k] * out[k]
+        out[i] = v / a[i, i]
+    for i in range(n - 1, -1, -1):
+        v = out[i]
+        for k in range(i + 1, n):
+            v -= a[k, i] * out[k]
+        out[i] = v / a[i, i]
+    return True
+
+
+@nb.njit(cache=True, nogil=True)
+def _sq(v):  # pragma: no cover - compiled
+    t = 0.0
+    for i in range(v.shape[0]):
+        t += v[i] * v[i]
+    return t
+
+
+@nb.njit(cache=True, nogil=True)
+def descend(
+    q_lpa,
+    y,
+    w,
+    corr,
+    lo,
+    hi,
+    centre,
+    coef,
+    buf,
+    a2,
+    beta2,
+    relaxes,
+    refine_iter,
+    evals_left,
+    aim,
+    max_step,
+):  # pragma: no cover - compiled
+    """``Retargeter._descend`` compiled: the LM iterations of the one-sample refinement
+    ``|W (f(q) - y)|^2 + a2 |q - q_lpa|^2 + b2 |(q - q_lpa) - corr|^2`` from
+    ``q_lpa + corr`` (``W = diag(w)``: the model's outputs weighted, 1 for a position),
+    through the relaxation factors ``relaxes`` of ``beta2`` while the miss
+    ``|W (f(q) - y)|`` stays above ``aim``. Returns the posture, its squared weighted
+    miss and the evaluations left of ``evals_left``."""
+    n = q_lpa.shape[0]
+    m = y.shape[0]
+    out = np.empty((n + 1, m))
+    q = np.empty(n)
+    for j in range(n):
+        q[j] = min(max(q_lpa[j] + corr[j], lo[j]), hi[j])
+    trig_rows(q, centre, coef, buf, out, True)
+    evals_left -= 1
+    r = np.empty(m)
+    jt = np.empty((n, m))  # the weighted Jacobian, transposed (a row per joint)
+    for i in range(m):
+        r[i] = (out[0, i] - y[i]) * w[i]
+    for j in range(n):
+        for i in range(m):
+            jt[j, i] = out[1 + j, i] * w[i]
+    dq = q - q_lpa
+    dc = dq - corr
+    rr, dqq, dcc = _sq(r), _sq(dq), _sq(dc)
+    grad = np.empty(n)
+    free = np.ones(n, dtype=np.bool_)
+    jtj = np.empty((n, n))
+    a = np.empty((n, n))
+    rhs = np.empty(n)
+    step = np.empty(n)
+    q_t = np.empty(n)
+    r_t = np.empty(m)
+    dq_t = np.empty(n)
+    dc_t = np.empty(n)
+    for relax in relaxes:
+        b2 = beta2 * relax
+        cost = rr + a2 * dqq + b2 * dcc
+        lam = 1e-4
+        fresh = True
+        bounded = False
+        for _ in range(refine_iter):
+            if fresh:
+                bounded = False
+                for j in range(n):
+                    g = a2 * dq[j] + b2 * dc[j]
+                    for i in range(m):
+                        g += jt[j, i] * r[i]
+                    grad[j] = g
+                    if q[j] <= lo[j] or q[j] >= hi[j]:
+                        bounded = True
+                # joints at a range limit that the gradient pushes out are held
+                for j in range(n):
+                    free[j] = not (
+                        bounded
+                        and ((q[j] <= lo[j] and grad[j] > 0) or (q[j] >= hi[j] and grad[j] < 0))
+                    )
+                for j in range(n):
+                    for k in range(j + 1):
+                        v = 0.0
+                        if free[j] and free[k]:
+                            for i in range(m):
+                                v += jt[j, i] * jt[k, i]
+                        jtj[j, k] = v
+                        jtj[k, j] = v
+                    rhs[j] = -grad[j] if free[j] else 0.0
+                fresh = False
+            d = a2 + b2 + lam
+            for j in range(n):
+                for k in range(n):
+                    a[j, k] = jtj[j, k]
+                a[j, j] += d
+            ok = _spd_solve(a, rhs, step)
+            big = 0.0
+            if ok:
+                for j in range(n):
+                    if not free[j]:
+                        step[j] = 0.0
+                    v = abs(step[j])
+                    if not v <= big:  # NaN too
+                        big = v
+            if not ok or not math.isfinite(big):  # singular
+                lam *= 10.0
+                continue
+            if big > max_step:
+                f = max_step / big
+                for j in range(n):
+                    step[j] *= f
+            for j in range(n):
+                q_t[j] = min(max(q[j] + step[j], lo[j]), hi[j])
+            if evals_left <= 0:
+                break
+            trig_rows(q_t, centre, coef, buf, out, True)
+            evals_left -= 1
+            for i in range(m):
+                r_t[i] = (out[0, i] - y[i]) * w[i]
+            for j in range(n):
+                dq_t[j] = q_t[j] - q_lpa[j]
+                dc_t[j] = dq_t[j] - corr[j]
+            rr_t, dqq_t, dcc_t = _sq(r_t), _sq(dq_t), _sq(dc_t)
+            c_try = rr_t + a2 * dqq_t + b2 * dcc_t
+            if c_try < cost:
+                gain = (cost - c_try) / max(cost, 1e-300)
+                q[:] = q_t
+                r[:] = r_t
+                dq[:] = dq_t
+                dc[:] = dc_t
+                for j in range(n):
+                    for i in range(m):
+                        jt[j, i] = out[1 + j, i] * w[i]
+                cost = c_try
+                rr, dqq, dcc = rr_t, dqq_t, dcc_t
+                fresh = True
+                lam = max(lam / 3.0, 1e-9)
+                if gain < 1e-3 or math.sqrt(rr) < 1e-6:
+                    break
+            else:
+                lam *= 5.0
+                if lam > 1e4:
+                    break
+        if math.sqrt(rr) <= aim or beta2 == 0 or evals_left <= 0:
+            break
+    return q, rr, evals_left
