@@ -495,3 +495,30 @@ def test_the_compiled_descent_gives_the_numpy_commands(fitted):
     np.testing.assert_allclose(
         [c.estimated_error_m for c in a], [c.estimated_error_m for c in b], rtol=1e-9
     )
+
+
+@pytest.mark.parametrize("ridge", [False, True])
+def test_the_amortised_leverage_is_the_exact_one_of_a_past_posture(fitted, monkeypatch, ridge):
+    """Above _LEV_EXACT_MAX basis terms (7 joints) the leverage is summed over
+    _LEV_CHUNKS frames: each value is the exact leverage of a posture at most two chunks
+    back (the first frame's whole)."""
+    model, *_ = fitted
+    fwd = model.forward_model()
+    if ridge:  # the 7-joint fit's form: W = diag(sqrt w) V^T
+        s_, v = np.linalg.eigh(np.linalg.inv(fwd._ginv))
+        monkeypatch.setattr(fwd, "_eigv", v, raising=False)
+        monkeypatch.setattr(fwd, "_levw", (1.0 / s_)[:, None], raising=False)
+    exact = _OneRowForward(fwd)
+    rng = np.random.default_rng(3)
+    qs = model.robot_home + 0.3 * rng.standard_normal((3 * retarget._LEV_CHUNKS + 1, 4))
+    truth = [exact.predict(q)[1] for q in qs]
+    monkeypatch.setattr(retarget, "_LEV_EXACT_MAX", 0)
+    amort = _OneRowForward(fwd)
+    got = [amort.predict(q)[1] for q in qs]
+    k = retarget._LEV_CHUNKS
+    assert got[0] == pytest.approx(truth[0], rel=1e-9)  # the first frame whole
+    # then posture 1's leverage, complete after frames 1..k; posture k + 1's after 2k
+    assert got[1:k] == pytest.approx([truth[0]] * (k - 1), rel=1e-9)
+    assert got[k : 2 * k] == pytest.approx([truth[1]] * k, rel=1e-9)
+    assert got[2 * k : 3 * k] == pytest.approx([truth[k + 1]] * k, rel=1e-9)
+    assert len(set(np.round(truth, 15))) > 3  # the postures' leverages differ

@@ -117,6 +117,10 @@ STREAM_AIM = 0.5e-3
 #: p99 of a frame mostly out of reach spent 40-46 before this bound, 36 loses nothing
 #: measured, 24 lost two rows' agreement).
 MAX_EVALS = 36
+#: The global fit's leverage is computed whole per frame up to this many basis terms (729:
+#: 6 joints); above, it is amortised over :data:`_LEV_CHUNKS` frames (_OneRowForward).
+_LEV_EXACT_MAX = 729
+_LEV_CHUNKS = 16
 #: The refinement's largest joint step per iteration (rad).
 _MAX_STEP = 0.2
 
@@ -304,6 +308,11 @@ class _OneRowForward:
         self.floor = float(getattr(forward, "error_floor", 0.0) or 0.0)
         #: the compiled kernels (_retarget_kernels) when numba is there, else None
         self.kernels: Any = None
+        # the amortised leverage (_leverage): its matrix, the posture's features being
+        # summed, how far, the partial sum, the last complete leverage
+        self._lev_w: FloatArray | None = None
+        self._lev_phi: FloatArray | None = None
+        self._lev_at, self._lev_acc, self._lev = 0, 0.0, 0.0
         if not self.fast:
             return
         self.coef = np.ascontiguousarray(coef, dtype=float)
@@ -356,9 +365,48 @@ class _OneRowForward:
         else:
             phi = self._rows(q)[0]
             x = phi @ self.coef
-        lev = float(phi @ self.forward._ginv @ phi)
+        lev = self._leverage(phi)
         unc = float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
         return x, math.hypot(unc, self.floor) if self.floor else unc
+
+    def _leverage(self, phi: FloatArray) -> float:
+        """The global fit's leverage at the features ``phi`` (``BabbledArm._predict``'s: the
+        plain fit's ``phi G^-1 phi``, a ridge fit's ``|(phi V)^2| w``).
+
+        With the 7-joint basis (2,187 terms) one exact leverage reads a 38 MB matrix, 2-4
+        ms, more than the frame may cost. There it is amortised (a deviation from the
+        offline estimate's arithmetic, not in the paper): the leverage of the posture of
+        a frame is summed over the next :data:`_LEV_CHUNKS` frames, a slice of
+        ``|W phi|^2`` per frame (``W`` with ``W^T W`` the leverage's matrix), and a
+        frame's uncertainty is that of the last posture whose sum is complete (the first
+        frame's computed whole): the model's own uncertainty lags by up to twice
+        :data:`_LEV_CHUNKS` frames, the residual part of the estimate does not.
+        """
+        fw = self.forward
+        levw = getattr(fw, "_levw", None)
+        if self.coef.shape[0] <= _LEV_EXACT_MAX:
+            if levw is not None:
+                return float(((phi @ fw._eigv) ** 2) @ levw[:, 0])
+            return float(phi @ fw._ginv @ phi)
+        if self._lev_w is None:
+            if levw is not None:  # W = diag(sqrt w) V^T
+                w = np.ascontiguousarray((fw._eigv * np.sqrt(np.maximum(levw[:, 0], 0.0))).T)
+            else:  # W = L^T with G^-1 = L L^T
+                w = np.ascontiguousarray(np.linalg.cholesky(fw._ginv).T)
+            self._lev_w = w
+            self._lev = float(np.sum((w @ phi) ** 2))  # the first frame, whole
+            return self._lev
+        w = self._lev_w
+        if self._lev_phi is None:
+            self._lev_phi, self._lev_at, self._lev_acc = phi.copy(), 0, 0.0
+        i = self._lev_at  # the chunk of this frame, 0 .. _LEV_CHUNKS - 1
+        a, b = (i * w.shape[0]) // _LEV_CHUNKS, ((i + 1) * w.shape[0]) // _LEV_CHUNKS
+        part = w[a:b] @ self._lev_phi
+        self._lev_acc += float(part @ part)
+        self._lev_at = i + 1
+        if self._lev_at == _LEV_CHUNKS:
+            self._lev, self._lev_phi = self._lev_acc, None
+        return self._lev
 
     def point(self, q: FloatArray) -> FloatArray:
         """``x (3,)`` at ``q (n,)`` (no Jacobian)."""
