@@ -302,7 +302,7 @@ def test_a_missed_target_is_also_tried_from_the_nearest_babbled_posture(fitted, 
     assert starts.count("near") == 9
     assert all(c.estimated_error_m > 0.1 for c in cmds)  # honest: far from the target
     # the budget bounds a frame's evaluations (+1: the check of the LPA's posture)
-    assert max(per_frame) <= retarget.MAX_EVALS + 1
+    assert max(per_frame) <= retarget.MAX_EVALS + 1 + retarget.BRANCH_EVALS
     assert [c.info["model_evals"] for c in cmds] == per_frame  # the cost, reported
     # the compiled descent spends the same evaluations and gives the same commands
     rc = Retargeter(model, limits={})
@@ -522,3 +522,42 @@ def test_the_amortised_leverage_is_the_exact_one_of_a_past_posture(fitted, monke
     assert got[k : 2 * k] == pytest.approx([truth[1]] * k, rel=1e-9)
     assert got[2 * k : 3 * k] == pytest.approx([truth[k + 1]] * k, rel=1e-9)
     assert len(set(np.round(truth, 15))) > 3  # the postures' leverages differ
+
+
+def test_a_branch_change_only_where_it_gains_more_than_the_reach_tolerance(fitted):
+    """_pick: the descent that follows on from the previous posture is kept unless a
+    jumping one misses by more than the reach tolerance less (the offline
+    continuity_repair's rule); without a previous posture, the closest."""
+    model, *_ = fitted
+    r = Retargeter(model, limits={})
+    q0 = model.robot_home.copy()
+    on, jump = q0 + 0.01, q0 + np.array([2.0, 0.0, 0.0, 0.0])
+    assert r._pick([(on, 1.0), (jump, 0.0)])[0] is jump  # no previous posture: the closest
+    r.q_des = q0
+    r._steps.extend([0.01] * 10)  # the jump size: max(10 x 0.01, JUMP_MIN_RAD) = 0.2 rad
+    assert r._jump_limit() == pytest.approx(retarget.JUMP_MIN_RAD)
+    tol = retarget.DEFAULT_REACH_TOL
+    assert r._pick([(jump, 0.0), (on, (0.9 * tol) ** 2)])[0] is on
+    assert r._pick([(jump, (5 * tol) ** 2), (on, (5.9 * tol) ** 2)])[0] is on  # out of reach
+    assert r._pick([(jump, (5 * tol) ** 2), (on, (6.1 * tol) ** 2)])[0] is jump
+    assert r._pick([(on, (2 * tol) ** 2), (jump, (1.5 * tol) ** 2)])[0] is on
+
+
+def test_a_branch_change_is_taken_only_within_the_limits(fitted):
+    """_within_limits: a posture 2 rad away this step is beyond 3 rad/s at 100 Hz, one a
+    step within them is not; without limits any posture is."""
+    model, _, t, pts, _, _ = fitted
+    still = np.repeat(pts[:1], 5, axis=0)  # the person still: the robot at rest
+    r = Retargeter(model)
+    for tt, f in zip(t[:5], still, strict=True):
+        r.step(f, tt)
+    assert r.last_cmd is not None and not r.last_cmd.limited
+    assert np.abs(r.last_cmd.qd).max() < 1e-2
+    near = r.last_cmd.q + 1e-4  # 0.01 rad/s from (nearly) rest: within the limits
+    far = r.last_cmd.q + np.array([2.0, 0.0, 0.0, 0.0])
+    assert r._within_limits(near, t[5], DT)
+    assert not r._within_limits(far, t[5], DT)
+    free = Retargeter(model, limits={})
+    for tt, f in zip(t[:5], still, strict=True):
+        free.step(f, tt)
+    assert free._within_limits(far, t[5], DT)

@@ -30,13 +30,17 @@ instant using only the frames before it (the shape of movement_primitives' state
    weights (:data:`lpalfd.transfer.refine.DEFAULT_POSTURE_WEIGHT`, ``..._SMOOTH_WEIGHT``),
    relaxed where the target stays unreached (the offline factors 0.1, then 0.01), until
    the learned model's miss is below :data:`STREAM_AIM` (half the offline reach
-   tolerance); a target still missed is also tried from the previous frame's posture
-   where the result jumped away from it (the causal half of the offline continuity
-   repair), then from the babbled posture whose hand is nearest the target (the warm
-   start cannot leave a joint-range corner or a branch that stopped reaching, the
-   offline refinement sees the frames ahead), the closest kept, within
-   :data:`MAX_EVALS` model evaluations a frame; never kept when it misses by more than
-   the LPA's posture;
+   tolerance); where the result jumped away from the previous frame's posture (a
+   step beyond the offline jump size, or a missed target) it is also solved from that
+   posture (the causal half of the offline continuity repair), a target still missed
+   from the babbled posture whose hand is nearest the target (the warm start cannot
+   leave a joint-range corner or a branch that stopped reaching, the offline refinement
+   sees the frames ahead), the closest kept unless one that follows on from the
+   previous posture misses by at most the reach tolerance more (no branch change for
+   less), within :data:`MAX_EVALS` model evaluations a frame; never kept when it misses
+   by more than the LPA's posture; a target missed after all that is tried from babbled
+   postures of other IK branches (:data:`BRANCH_STARTS`), taken only when it reaches the
+   target and the robot can be there this step within the limits (step 6);
 6. velocity and acceleration limits (the model's ``limits``): each joint moves toward
    the refined posture at most as fast as the limits allow, braking in time, with the
    desired motion's own velocity fed forward (a feasible motion is followed exactly);
@@ -79,6 +83,7 @@ from lpalfd.transfer.refine import (
     DEFAULT_POSTURE_WEIGHT,
     DEFAULT_REACH_TOL,
     DEFAULT_SMOOTH_WEIGHT,
+    JUMP_FACTOR,
     JUMP_MIN_RAD,
     SMOOTH_RELAXATION,
 )
@@ -121,6 +126,17 @@ MAX_EVALS = 36
 #: 6 joints); above, it is amortised over :data:`_LEV_CHUNKS` frames (_OneRowForward).
 _LEV_EXACT_MAX = 729
 _LEV_CHUNKS = 16
+#: A frame still missed after the refinement is tried from the babbled postures of other
+#: IK branches (Retargeter._other_branch): among the hands this many nearest the target,
+#: postures farther than BRANCH_MIN_RAD (rad, max over the joints) from the result and
+#: from each other, at most BRANCH_STARTS of them, within BRANCH_EVALS evaluations (one
+#: evaluation is ~1-2 us compiled: the budget bounds the worst case, 0.1-0.2 ms).
+BRANCH_NEIGHBOURS = 16
+BRANCH_MIN_RAD = 1.0
+BRANCH_STARTS = 3
+BRANCH_EVALS = 48
+#: Frames of the recent past whose median step sets the jump size (Retargeter._jump_limit).
+_STEP_WINDOW = 256
 #: The refinement's largest joint step per iteration (rad).
 _MAX_STEP = 0.2
 
@@ -230,7 +246,9 @@ class Command:
         position frame's IK residual), ``message`` (why a frame was not used),
         ``lpa_posture_change_rad`` (the refinement's largest joint change),
         ``model_evals`` (the refinement's learned-model evaluations: its cost, at most
-        :data:`MAX_EVALS` + 1).
+        :data:`MAX_EVALS` + 1 + :data:`BRANCH_EVALS`), ``branch_change_rad`` (present
+        when the frame's posture is another IK branch's, ``Retargeter._other_branch``:
+        the largest joint change from the LPA's posture).
     """
 
     t: float
@@ -741,6 +759,8 @@ class Retargeter:
         self.target: FloatArray | None = None
         self._lpa_clipped = False
         self._evals = 0
+        self._miss = 0.0  # the refinement's learned-model miss (m) of the last frame
+        self._steps: deque[float] = deque(maxlen=_STEP_WINDOW)  # the desired postures' steps
         self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
         self._period: float | None = None
 
@@ -843,19 +863,23 @@ class Retargeter:
         self._evals_left = MAX_EVALS
         q, rr = self._descend(q_lpa, y, self.correction)
         aim2 = STREAM_AIM**2
-        # the LPA jumped away from the previous frame's posture (it extrapolates wildly
-        # near the babbling's edge) and the target is missed: the descent from the
-        # previous posture, staying near it (the causal half of the offline
-        # continuity_repair, which re-solves from the previous sample): a dance on the UR5
-        # jumped to a posture 0.85 m off for 50 ms where the offline transfer reached it
-        if (
-            rr > aim2
-            and self.q_des is not None
-            and float(np.abs(q - self.q_des).max()) > JUMP_MIN_RAD
-        ):
-            q2, rr2 = self._descend(q_lpa, y, self.q_des - q_lpa)
-            if rr2 < rr:
-                q, rr = q2, rr2
+        cands = [(q, rr)]
+        # the posture jumped away from the previous frame's (the LPA extrapolates wildly
+        # near the babbling's edge, and near a singularity of the target - the hand near
+        # the base axis - its joint swings while the hand stays put): the descent from
+        # the previous posture, anchored there, not at the LPA's (whose posture term pulls
+        # toward the branch it jumped to): the smallest move that reaches. The causal half
+        # of the offline continuity_repair, which re-solves each jump (a step beyond
+        # refine.joint_jumps' size, JUMP_FACTOR x the median step: of the recent steps
+        # here) from the previous sample: a dance on the UR5 jumped to a posture 0.85 m
+        # off for 50 ms where the offline transfer reached it; a planned tennis serve on
+        # the xArm7, every frame reached, swung joint 1 by 1.6 rad in one frame and stayed
+        # 4 rad from the offline transfer for 80 % of the clip, then missed by 43.9 mm
+        # where that branch stopped reaching and the offline one did not
+        step = 0.0 if self.q_des is None else float(np.abs(q - self.q_des).max())
+        if step > JUMP_MIN_RAD and (rr > aim2 or step > self._jump_limit()):
+            assert self.q_des is not None
+            cands.append(self._descend(self.q_des, y, self._zero))
         # still missed: the descent from the babbled posture whose hand is nearest the
         # target (as BabbledArm.reachable starts its IK). The warm start stays in the basin
         # it is in; at a joint-range corner or on an IK branch that has stopped reaching
@@ -865,24 +889,84 @@ class Retargeter:
         # offline transfer reached every frame (the LPA's posture, the start this replaces,
         # led to the same corner). Run on every missed frame (the LPA's posture was tried
         # every second one only, for its cost): the evaluation budget bounds the cost.
-        if rr > aim2 and self._evals_left > 0:
+        if min(c[1] for c in cands) > aim2 and self._evals_left > 0:
             assert self._x_tree is not None and self.forward is not None
             q_near = self.forward.q_[self._x_tree.query(y)[1]]
-            q3, rr3 = self._descend(q_lpa, y, q_near - q_lpa)
-            if rr3 < rr:
-                q, rr = q3, rr3
+            cands.append(self._descend(q_lpa, y, q_near - q_lpa))
+        q, rr = self._pick(cands)
         # never kept when it misses by more than the LPA's posture (as offline; a
         # reached target needs no check)
-        miss = math.sqrt(rr)
+        miss = self._miss = math.sqrt(rr)
         self._evals = MAX_EVALS - self._evals_left
         if miss <= DEFAULT_REACH_TOL:
             return q
         q_lpa = upper(lower(q_lpa, lo), hi)
         self._evals += 1
         r_lpa = fk_jac.point(q_lpa) - y
-        if miss > math.sqrt(float(r_lpa @ r_lpa)):
+        miss_lpa = math.sqrt(float(r_lpa @ r_lpa))
+        if miss > miss_lpa:
+            self._miss = miss_lpa
             return q_lpa
         return q
+
+    def _pick(self, cands: list[tuple[FloatArray, float]]) -> tuple[FloatArray, float]:
+        """The refinement's result among its descents ``(q, squared miss)``: the closest,
+        unless one that follows on from the previous posture (no jump) misses by at most
+        the reach tolerance more: a branch change only where it gains more than that (the
+        offline continuity_repair keeps a continuous solution within the tolerance; out
+        of reach, a planned tennis serve on the xArm7 changed branch for a 0.2 mm gain and
+        missed by 43.9 mm 15 frames later, where the offline transfer's branch reached)."""
+        best = min(cands, key=lambda c: c[1])
+        if self.q_des is None or len(cands) == 1:
+            return best
+        limit = self._jump_limit()
+        on = [c for c in cands if float(np.abs(c[0] - self.q_des).max()) <= limit]
+        if on:
+            cont = min(on, key=lambda c: c[1])
+            if math.sqrt(cont[1]) <= math.sqrt(best[1]) + DEFAULT_REACH_TOL:
+                return cont
+        return best
+
+    def _jump_limit(self) -> float:
+        """The step (rad, largest joint) beyond which a frame's posture jumps: the offline
+        rule (refine._steps) on the recent steps."""
+        if not self._steps:
+            return JUMP_MIN_RAD
+        return max(JUMP_FACTOR * statistics.median(self._steps), JUMP_MIN_RAD)
+
+    def _other_branch(self, q_lpa: FloatArray, y: FloatArray, q: FloatArray) -> FloatArray | None:
+        """A posture that reaches the target ``y`` (the learned model's miss <= the reach
+        tolerance) from another basin than ``q``'s, or None.
+
+        The starts: the babbled postures whose hands are the :data:`BRANCH_NEIGHBOURS`
+        nearest the target, farther than :data:`BRANCH_MIN_RAD` from ``q`` and from each
+        other (other IK branches), at most :data:`BRANCH_STARTS`, within
+        :data:`BRANCH_EVALS` evaluations. Why: the warm start follows its branch, and where
+        that branch stops reaching (a joint-range corner) the offline refinement, which
+        sees the frames ahead, may already be on another one that reaches (a planned
+        tennis serve on the xArm7: 43.9 mm at a frame the offline transfer reached on a
+        branch 4.2 rad away, every causal start on the stream's). Whether the robot may
+        change branch there is the caller's (the limits).
+        """
+        assert self._x_tree is not None and self.forward is not None
+        k = min(BRANCH_NEIGHBOURS, self.forward.q_.shape[0])
+        idx = self._x_tree.query(y, k=k)[1]
+        cands = self.forward.q_[np.atleast_1d(idx)]
+        cands = cands[np.abs(cands - q).max(axis=1) > BRANCH_MIN_RAD]
+        self._evals_left = BRANCH_EVALS
+        best, best_rr = None, DEFAULT_REACH_TOL**2
+        tried: list[FloatArray] = []
+        for qb in cands:
+            if any(float(np.abs(qb - t).max()) <= BRANCH_MIN_RAD for t in tried):
+                continue  # a basin tried already
+            tried.append(qb)
+            q2, rr2 = self._descend(q_lpa, y, qb - q_lpa)
+            if rr2 <= best_rr:
+                best, best_rr = q2, rr2
+            if len(tried) >= BRANCH_STARTS or self._evals_left <= 0:
+                break
+        self._evals += BRANCH_EVALS - self._evals_left
+        return best
 
     def _descend(
         self, q_lpa: FloatArray, y: FloatArray, corr: FloatArray
@@ -1112,6 +1196,13 @@ class Retargeter:
         self._lpa_clipped = not bool((q_lpa == q_raw).all())
         q_ref = self._refine(q_lpa, y) if self.do_refine else q_lpa
         info: dict[str, Any] = {}
+        if self.do_refine and self._miss > DEFAULT_REACH_TOL:
+            # missed on this branch: another that reaches, where the robot can be there
+            # within the limits this step (never a jump beyond them)
+            q_alt = self._other_branch(q_lpa, y, q_ref)
+            if q_alt is not None and self._within_limits(q_alt, tt, dt_frame):
+                q_ref = q_alt
+                info["branch_change_rad"] = float(np.abs(q_alt - q_lpa).max())
         if self.input == "position":
             info["teacher_residual_m"] = res_h
         status = "ok"
@@ -1126,21 +1217,18 @@ class Retargeter:
         else:
             assert self.q_des is not None and dt_frame is not None
             self.v_des = (q_ref - self.q_des) / dt_frame
-            dt_cmd = tt - self.last_cmd.t
             period = self.period
             if period is not None and dt_frame > GAP_PERIODS * period:
                 status = "gap"
                 info["message"] = f"{dt_frame:.3g} s since the last frame"
-            # never more than GAP_PERIODS frame periods in one step: after a gap the robot
-            # catches up within the limits instead of jumping
-            dt_lim = dt_cmd if period is None else min(dt_cmd, GAP_PERIODS * period)
-            if dt_lim <= 0:
-                dt_lim = period or dt_frame
+            dt_lim = self._step_dt(tt, dt_frame)
             q_new, v_new, limited = self._limited(
                 self.last_cmd.q, self.last_cmd.qd, q_ref, self.v_des, dt_lim
             )
             self._periods.append(dt_frame)
             self._period = None
+        if self.q_des is not None:
+            self._steps.append(float(np.abs(q_ref - self.q_des).max()))
         self.correction = q_ref - q_lpa
         self.q_des = q_ref
         self.target = y
@@ -1148,6 +1236,30 @@ class Retargeter:
         info["lpa_posture_change_rad"] = float(np.abs(q_ref - q_lpa).max())
         info["model_evals"] = self._evals if self.do_refine else 0
         return self._command(tt, q_new, v_new, status, limited, t0, info)
+
+    def _step_dt(self, tt: float, dt_frame: float) -> float:
+        """The time the command of the frame at ``tt`` moves over: since the last command,
+        never more than GAP_PERIODS frame periods (after a gap the robot catches up
+        within the limits instead of jumping)."""
+        assert self.last_cmd is not None
+        dt_cmd = tt - self.last_cmd.t
+        period = self.period
+        dt_lim = dt_cmd if period is None else min(dt_cmd, GAP_PERIODS * period)
+        if dt_lim <= 0:
+            dt_lim = period or dt_frame
+        return dt_lim
+
+    def _within_limits(self, q_ref: FloatArray, tt: float, dt_frame: float | None) -> bool:
+        """Whether this step's command reaches ``q_ref`` within the velocity and
+        acceleration limits (the first frame: the robot is assumed there, unless a
+        ``start`` was given)."""
+        if self.last_cmd is None or self.q_des is None or dt_frame is None:
+            return self._start is None
+        if not (np.isfinite(self.v_max).any() or self._a_any_finite):
+            return True
+        v_des = (q_ref - self.q_des) / dt_frame
+        dt = self._step_dt(tt, dt_frame)
+        return not self._limited(self.last_cmd.q, self.last_cmd.qd, q_ref, v_des, dt)[2]
 
     def _first_dt(self) -> float:
         return self.period or 1.0 / 120.0
