@@ -330,12 +330,19 @@ class _OneRowForward:
         # summed, how far, the partial sum, the last complete leverage
         self._lev_w: FloatArray | None = None
         self._lev_phi: FloatArray | None = None
-        self._lev_at, self._lev_acc, self._lev = 0, 0.0, 0.0
+        self._lev_at, self._lev_acc, self._lev = 0, 0.0, -1.0  # -1: none yet
         if not self.fast:
             return
         self.coef = np.ascontiguousarray(coef, dtype=float)
         self.centre = np.ascontiguousarray(forward._centre, dtype=float)
         n = self.n = int(forward.n_joints)
+        if self.coef.shape[0] > _LEV_EXACT_MAX:  # the amortised leverage's matrix, once
+            levw = getattr(forward, "_levw", None)
+            if levw is not None:  # W = diag(sqrt w) V^T
+                w = (forward._eigv * np.sqrt(np.maximum(levw[:, 0], 0.0))).T
+            else:  # W = L^T with G^-1 = L L^T
+                w = np.linalg.cholesky(forward._ginv).T
+            self._lev_w = np.ascontiguousarray(w)
         try:
             from lpalfd.transfer import _retarget_kernels
         except ImportError:  # pragma: no cover - numba is a dependency; numpy then
@@ -406,15 +413,11 @@ class _OneRowForward:
             if levw is not None:
                 return float(((phi @ fw._eigv) ** 2) @ levw[:, 0])
             return float(phi @ fw._ginv @ phi)
-        if self._lev_w is None:
-            if levw is not None:  # W = diag(sqrt w) V^T
-                w = np.ascontiguousarray((fw._eigv * np.sqrt(np.maximum(levw[:, 0], 0.0))).T)
-            else:  # W = L^T with G^-1 = L L^T
-                w = np.ascontiguousarray(np.linalg.cholesky(fw._ginv).T)
-            self._lev_w = w
+        w = self._lev_w
+        assert w is not None
+        if self._lev < 0:
             self._lev = float(np.sum((w @ phi) ** 2))  # the first frame, whole
             return self._lev
-        w = self._lev_w
         if self._lev_phi is None:
             self._lev_phi, self._lev_at, self._lev_acc = phi.copy(), 0, 0.0
         i = self._lev_at  # the chunk of this frame, 0 .. _LEV_CHUNKS - 1

@@ -1,0 +1,156 @@
+"""Issue 28's 7-joint latency, measured: a position stream on a model fitted on all 7 joints.
+
+For each arm (Panda, xArm7 from example-robot-data, every joint of the chain active, as
+``bench/bench_pose_chain.py``) and babbling size N:
+
+1. babbling: N postures uniform in ``home +- --spread`` rad (within the limits; home =
+   ``f_post`` of the human home, the wrist joints in the middle of their ranges), their
+   tool points by **pinocchio** FK;
+2. the demonstration: the synthetic hand motion of ``bench_pose_chain.demonstration``
+   (200 samples at 100 Hz), or with ``--clip`` the Bandai Namco wave (the clip's hand
+   positions, babbled around its median posture); its positions only;
+3. ``fit_transfer_model`` with ``[fit] task = "position"`` (the 7-joint revolute-chain
+   basis, 2,187 terms) and the OFFLINE transfer (``make_skill``, refined);
+4. the same positions replayed causally through :class:`lpalfd.transfer.retarget.Retargeter`
+   on one core at their own time stamps: ``cpu`` median / p99 / max (ms, the thread's
+   CPU time per frame: the robust figure on a shared machine), ``lat`` median / p99
+   (wall clock, ``Command.latency_s``), ``evals`` mean / p99 (learned-model evaluations
+   per frame); ``e_s`` / ``e_o`` the mean TRUE error (mm, pinocchio) of the stream and of
+   the offline transfer after the first second, ``|de|`` the largest per-frame
+   difference, ``de`` the mean of ``e_s - e_o``.
+
+Issue 28's target for 7 joints: <= 2 ms median and <= 5 ms p99 per frame.
+
+Usage::
+
+    python bench/bench_stream7.py                    # panda, xarm7; N = 5000; the turn
+    python bench/bench_stream7.py --clip --arms panda
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+import warnings
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from _docblock import DocBlock, add_doc_args, publish
+from bench_pose_chain import PinArm, bandai_demo, demonstration
+from lpalfd.io.tables import Demo
+from lpalfd.transfer.model import fit_transfer_model
+from lpalfd.transfer.retarget import Retargeter
+from lpalfd.transfer.settings import TransferSettings
+from lpalfd.transfer.skill import make_skill
+from public_arms import HUMAN_HOME
+
+#: The docs table's columns measured anew on every run (not compared by --check-docs).
+VOLATILE = ("cpu med / p99 / max ms", "lat med / p99 ms", "fit s")
+
+
+def run(name: str, n: int, spread: float, clip: bool, seed: int = 0) -> dict[str, Any]:
+    pa = PinArm(name)
+    mapping = pa.mapping()
+    if clip:
+        demo, centre = bandai_demo()
+    else:
+        demo, centre = demonstration(0.67, 0.95), HUMAN_HOME
+    demo = Demo(name=demo.name, t=demo.t, points=demo.points)  # positions only
+    home = pa.arm.clip(mapping.forward(centre[None]))[0]
+    joints = list(pa.arm.joint_names)
+    rng = np.random.default_rng(seed)
+    lo = np.maximum(pa.arm.lower, home - spread)
+    hi = np.minimum(pa.arm.upper, home + spread)
+    q = rng.uniform(lo, hi, size=(n, len(joints)))
+    x = pa.fk_pose(q)[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        t0 = time.perf_counter()
+        model = fit_transfer_model(
+            q, x, [demo], joints=joints, mapping=mapping, robot_home=home,
+            teacher_home=centre if clip else None,
+            settings=TransferSettings(task="position"), progress=False,
+        )  # fmt: skip
+        t_fit = time.perf_counter() - t0
+        off = make_skill(model, [demo], progress=False).demonstrations[0]
+    r = Retargeter(model, input="position")
+    fw = r.forward
+    t = np.asarray(demo.t, float)
+    try:  # one core, as bench_stream
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    except (AttributeError, OSError):
+        pass
+    cmds, cpu = [], []
+    for tt, f in zip(t, demo.points, strict=True):
+        c0 = time.thread_time()
+        cmds.append(r.step(f, tt))
+        cpu.append(time.thread_time() - c0)
+    cpu_ms = np.array(cpu) * 1000
+    lat = np.array([c.latency_s for c in cmds]) * 1000
+    evals = np.array([c.info.get("model_evals", 0) for c in cmds], float)
+    qs = np.array([c.q for c in cmds])
+    late = t - t[0] >= 1.0
+    e_s = 1000 * np.linalg.norm(pa.fk_pose(qs)[0] - off.target_path, axis=1)
+    e_o = 1000 * np.linalg.norm(pa.fk_pose(off.joints)[0] - off.target_path, axis=1)
+    de = (e_s - e_o)[late]
+    return {
+        "arm": name, "n": n, "demo": demo.name, "frames": int(t.size),
+        "hz": float(1 / np.median(np.diff(t))), "joints": len(joints),
+        "basis": f"{fw.basis}, {fw._coef.shape[0] if fw._coef is not None else 0} terms",
+        "compiled": r._fk_jac is not None and r._fk_jac.kernels is not None,
+        "fit_s": t_fit, "cpu_med": float(np.median(cpu_ms)),
+        "cpu_p99": float(np.percentile(cpu_ms, 99)), "cpu_max": float(cpu_ms.max()),
+        "lat_med": float(np.median(lat)), "lat_p99": float(np.percentile(lat, 99)),
+        "evals_mean": float(evals.mean()), "evals_p99": float(np.percentile(evals, 99)),
+        "e_s": float(e_s[late].mean()), "e_o": float(e_o[late].mean()),
+        "de_max": float(np.abs(de).max()), "de_mean": float(de.mean()),
+    }  # fmt: skip
+
+
+def table(rows: list[dict[str, Any]]) -> list[str]:
+    head = ["arm", "joints", "N", "demo", "frames", "Hz", "basis", "cpu med / p99 / max ms",
+            "lat med / p99 ms", "evals", "e_s", "e_o", "\\|de\\| max", "de", "fit s"]  # fmt: skip
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        out.append(
+            f"| {r['arm']} | {r['joints']} | {r['n']} | {r['demo']} | {r['frames']} "
+            f"| {r['hz']:.0f} | {r['basis']} | {r['cpu_med']:.2f} / {r['cpu_p99']:.2f} / "
+            f"{r['cpu_max']:.2f} | {r['lat_med']:.2f} / {r['lat_p99']:.2f} "
+            f"| {r['evals_mean']:.1f} / {r['evals_p99']:.0f} | {r['e_s']:.3f} | {r['e_o']:.3f} "
+            f"| {r['de_max']:.3f} | {r['de_mean']:+.3f} | {r['fit_s']:.0f} |"
+        )
+    return out
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--arms", nargs="+", default=["panda", "xarm7"])
+    p.add_argument("--n", type=int, default=5000)
+    p.add_argument("--spread", type=float, default=0.9)
+    p.add_argument("--clip", action="store_true", help="the Bandai wave's hand positions")
+    add_doc_args(p)
+    args = p.parse_args(argv)
+    rows = []
+    for name in args.arms:
+        rows.append(run(name, args.n, args.spread, args.clip))
+        print("\n".join(table(rows[-1:])), flush=True)
+    load = " / ".join(f"{v:.1f}" for v in os.getloadavg())
+    print(f"\nN = {args.n}, home +- {args.spread} rad, pinocchio FK; one core; errors after "
+          f"the first second; load average at the end {load}\n")  # fmt: skip
+    lines = table(rows)
+    print("\n".join(lines))
+    if args.write_docs or args.check_docs:
+        name = "bench_stream7:clip" if args.clip else "bench_stream7"
+        code = publish(args, [DocBlock("docs/benchmarks.md", name, "\n".join(lines),
+                                       volatile=VOLATILE)])  # fmt: skip
+        if code:
+            raise SystemExit(code)
+
+
+if __name__ == "__main__":
+    main()
