@@ -764,6 +764,7 @@ class Retargeter:
         self._evals = 0
         self._miss = 0.0  # the refinement's learned-model miss (m) of the last frame
         self._steps: deque[float] = deque(maxlen=_STEP_WINDOW)  # the desired postures' steps
+        self._jump: float | None = None  # _jump_limit's value until the next step
         self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
         self._period: float | None = None
 
@@ -933,9 +934,10 @@ class Retargeter:
     def _jump_limit(self) -> float:
         """The step (rad, largest joint) beyond which a frame's posture jumps: the offline
         rule (refine._steps) on the recent steps."""
-        if not self._steps:
-            return JUMP_MIN_RAD
-        return max(JUMP_FACTOR * statistics.median(self._steps), JUMP_MIN_RAD)
+        if self._jump is None:  # once per frame (the median sorts the window)
+            med = statistics.median(self._steps) if self._steps else 0.0
+            self._jump = max(JUMP_FACTOR * med, JUMP_MIN_RAD)
+        return self._jump
 
     def _other_branch(self, q_lpa: FloatArray, y: FloatArray, q: FloatArray) -> FloatArray | None:
         """A posture that reaches the target ``y`` (the learned model's miss <= the reach
@@ -1232,6 +1234,7 @@ class Retargeter:
             self._period = None
         if self.q_des is not None:
             self._steps.append(float(np.abs(q_ref - self.q_des).max()))
+            self._jump = None
         self.correction = q_ref - q_lpa
         self.q_des = q_ref
         self.target = y
