@@ -474,6 +474,11 @@ def test_the_compiled_revolute_basis_is_trig_features(n):
         np.testing.assert_allclose(out[1:], d[0] @ coef, rtol=1e-12, atol=1e-12)
         k.trig_rows(q, centre, coef, buf, out, False)
         np.testing.assert_allclose(buf[0], feats[0], rtol=1e-13, atol=1e-15)
+        # the contraction without the features (the descent's)
+        work, out2 = np.empty((n + 1, 3 ** (n - 1), 5)), np.empty((n + 1, 5))
+        k.trig_fk_jac(q, centre, coef, work, out2)
+        np.testing.assert_allclose(out2[0], feats[0] @ coef, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(out2[1:], d[0] @ coef, rtol=1e-12, atol=1e-12)
 
 
 def test_the_compiled_descent_gives_the_numpy_commands(fitted):

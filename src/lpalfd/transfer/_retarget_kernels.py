@@ -62,6 +62,50 @@ def trig_rows(q, centre, coef, buf, out, jac):  # pragma: no cover - compiled
 
 
 @nb.njit(cache=True, nogil=True)
+def trig_fk_jac(q, centre, coef, work, out):  # pragma: no cover - compiled
+    """:func:`trig_rows`' output and derivatives without the features: the coefficient
+    tensor ``(3,) * n + (m,)`` contracted one joint at a time from the last (the fastest
+    index), carrying the derivatives of the joints contracted already (about a third of
+    the arithmetic of forming the n + 1 feature rows: 7 joints, 2,187 terms).
+    ``work``: (n + 1, 3^(n - 1), m); ``out``: (n + 1, m)."""
+    n = q.shape[0]
+    m = coef.shape[1]
+    size = coef.shape[0] // 3
+    j = n - 1
+    u = q[j] - centre[j]
+    s, c = math.sin(u), math.cos(u)
+    omc = 1.0 - c
+    for p in range(size):
+        for i in range(m):
+            a0 = coef[3 * p, i]
+            a1 = coef[3 * p + 1, i]
+            a2 = coef[3 * p + 2, i]
+            work[0, p, i] = a0 + a1 * s + a2 * omc
+            work[1 + j, p, i] = a1 * c + a2 * s
+    for j in range(n - 2, -1, -1):
+        size //= 3
+        u = q[j] - centre[j]
+        s, c = math.sin(u), math.cos(u)
+        omc = 1.0 - c
+        # in place, ascending: entry p is written after 3p .. 3p + 2 (>= p) are read
+        for p in range(size):
+            for i in range(m):
+                a0 = work[0, 3 * p, i]
+                a1 = work[0, 3 * p + 1, i]
+                a2 = work[0, 3 * p + 2, i]
+                work[0, p, i] = a0 + a1 * s + a2 * omc
+                work[1 + j, p, i] = a1 * c + a2 * s
+                for k in range(j + 1, n):
+                    b0 = work[1 + k, 3 * p, i]
+                    b1 = work[1 + k, 3 * p + 1, i]
+                    b2 = work[1 + k, 3 * p + 2, i]
+                    work[1 + k, p, i] = b0 + b1 * s + b2 * omc
+    for r in range(n + 1):
+        for i in range(m):
+            out[r, i] = work[r, 0, i]
+
+
+@nb.njit(cache=True, nogil=True)
 def _spd_solve(a, rhs, out):  # pragma: no cover - compiled
     """``a x = rhs`` for a symmetric positive definite ``a`` (Cholesky; ``a`` is
     overwritten); False when a pivot is not positive (a singular system)."""
@@ -131,7 +175,7 @@ def descend(
     q = np.empty(n)
     for j in range(n):
         q[j] = min(max(q_lpa[j] + corr[j], lo[j]), hi[j])
-    trig_rows(q, centre, coef, buf, out, True)
+    trig_fk_jac(q, centre, coef, buf, out)
     evals_left -= 1
     r = np.empty(m)
     jt = np.empty((n, m))  # the weighted Jacobian, transposed (a row per joint)
@@ -210,7 +254,7 @@ def descend(
                 q_t[j] = min(max(q[j] + step[j], lo[j]), hi[j])
             if evals_left <= 0:
                 break
-            trig_rows(q_t, centre, coef, buf, out, True)
+            trig_fk_jac(q_t, centre, coef, buf, out)
             evals_left -= 1
             for i in range(m):
                 r_t[i] = (out[0, i] - y[i]) * w[i]

@@ -350,6 +350,7 @@ class _OneRowForward:
         else:
             self.kernels = _retarget_kernels
             self._kbuf = np.empty((n + 1, self.coef.shape[0]))
+            self._kwork = np.empty((n + 1, self.coef.shape[0] // 3, self.coef.shape[1]))
             self._kout = np.empty((n + 1, self.coef.shape[1]))
         r = n + 1
         # the factors' values, [1, 0, sin u (n), cos u (n), 1 - cos u (n)], written in
@@ -983,7 +984,7 @@ class Retargeter:
         if fk_jac.kernels is not None:  # the same descent compiled (_retarget_kernels)
             q, rr, self._evals_left = fk_jac.kernels.descend(
                 q_lpa, y, self._w_out, corr, self.lower, self.upper, fk_jac.centre,
-                fk_jac.coef, fk_jac._kbuf, self.alpha2, self.beta2, self._relaxes,
+                fk_jac.coef, fk_jac._kwork, self.alpha2, self.beta2, self._relaxes,
                 self.refine_iter, self._evals_left, STREAM_AIM, _MAX_STEP,
             )  # fmt: skip
             return q, rr
