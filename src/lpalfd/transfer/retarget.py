@@ -871,9 +871,10 @@ class Retargeter:
         cands = [(q, rr)]
         # the posture jumped away from the previous frame's (the LPA extrapolates wildly
         # near the babbling's edge, and near a singularity of the target - the hand near
-        # the base axis - its joint swings while the hand stays put): the descent from
-        # the previous posture, anchored there, not at the LPA's (whose posture term pulls
-        # toward the branch it jumped to): the smallest move that reaches. The causal half
+        # the base axis - its joint swings while the hand stays put): plain damped IK from
+        # the previous posture (no posture term, which pulls toward the branch the LPA
+        # jumped to, nor smoothness, which held a planned tennis serve on the xArm7 1.5 mm
+        # off a target the offline transfer reached to 0.4 mm). The causal half
         # of the offline continuity_repair, which re-solves each jump (a step beyond
         # refine.joint_jumps' size, JUMP_FACTOR x the median step: of the recent steps
         # here) from the previous sample: a dance on the UR5 jumped to a posture 0.85 m
@@ -884,7 +885,7 @@ class Retargeter:
         step = 0.0 if self.q_des is None else float(np.abs(q - self.q_des).max())
         if step > JUMP_MIN_RAD and (rr > aim2 or step > self._jump_limit()):
             assert self.q_des is not None
-            cands.append(self._descend(self.q_des, y, self._zero))
+            cands.append(self._descend(self.q_des, y, self._zero, ik=True))
         # still missed: the descent from the babbled posture whose hand is nearest the
         # target (as BabbledArm.reachable starts its IK). The warm start stays in the basin
         # it is in; at a joint-range corner or on an IK branch that has stopped reaching
@@ -975,20 +976,25 @@ class Retargeter:
         return best
 
     def _descend(
-        self, q_lpa: FloatArray, y: FloatArray, corr: FloatArray
+        self, q_lpa: FloatArray, y: FloatArray, corr: FloatArray, *, ik: bool = False
     ) -> tuple[FloatArray, float]:
         """The LM iterations from ``q_lpa + corr`` (``corr`` the previous correction):
-        the posture and its squared miss."""
+        the posture and its squared miss. ``ik``: without the posture and smoothness
+        terms (plain damped IK from the start, as the offline continuity_repair's),
+        three times ``refine_iter`` iterations."""
         assert self._fk_jac is not None
         fk_jac = self._fk_jac
+        a2, beta2, iters = (0.0, 0.0, 3 * self.refine_iter) if ik else (
+            self.alpha2, self.beta2, self.refine_iter
+        )  # fmt: skip
         if fk_jac.kernels is not None:  # the same descent compiled (_retarget_kernels)
             q, rr, self._evals_left = fk_jac.kernels.descend(
                 q_lpa, y, self._w_out, corr, self.lower, self.upper, fk_jac.centre,
-                fk_jac.coef, fk_jac._kwork, self.alpha2, self.beta2, self._relaxes,
-                self.refine_iter, self._evals_left, STREAM_AIM, _MAX_STEP,
+                fk_jac.coef, fk_jac._kwork, a2, beta2, self._relaxes,
+                iters, self._evals_left, STREAM_AIM, _MAX_STEP,
             )  # fmt: skip
             return q, rr
-        lo, hi, a2 = self.lower, self.upper, self.alpha2
+        lo, hi = self.lower, self.upper
         lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
         q = upper(lower(q_lpa + corr, lo), hi)
         x, jac = fk_jac(q)
@@ -1003,11 +1009,11 @@ class Retargeter:
             # correction swing to another IK branch more often (a planned tennis serve on
             # the UR5: 8.4 mm from the offline transfer at a frame it reaches, 1.0 mm so)
             for relax in _RELAXATION:
-                b2 = self.beta2 * relax
+                b2 = beta2 * relax
                 cost = rr + a2 * dqq + b2 * dcc
                 lam = 1e-4
                 fresh = True  # the posture (or b2) changed: gradient and J'J again
-                for _ in range(self.refine_iter):
+                for _ in range(iters):
                     if fresh:
                         grad = jac.T @ r + a2 * dq + b2 * dc
                         # joints at a range limit that the gradient pushes out are held
@@ -1058,7 +1064,7 @@ class Retargeter:
                         lam *= 5.0
                         if lam > 1e4:
                             break
-                if math.sqrt(rr) <= STREAM_AIM or self.beta2 == 0 or self._evals_left <= 0:
+                if math.sqrt(rr) <= STREAM_AIM or beta2 == 0 or self._evals_left <= 0:
                     break
         return q, rr
 
