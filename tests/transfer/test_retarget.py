@@ -566,3 +566,28 @@ def test_a_branch_change_is_taken_only_within_the_limits(fitted):
     for tt, f in zip(t[:5], still, strict=True):
         free.step(f, tt)
     assert free._within_limits(far, t[5], DT)
+
+
+def test_a_jump_of_the_lpa_is_not_followed_where_the_previous_posture_reaches(fitted):
+    """The LPA's posture jumps (1.5 rad on two joints) at a target the previous posture
+    reaches: plain IK from the previous posture runs and its continuous solution is
+    kept (the causal continuity repair), not the jumped warm start's."""
+    model, _, t, pts, _, _ = fitted
+    r = Retargeter(model, limits={})
+    _replay(r, t[:30], pts[:30])
+    assert r.q_des is not None and r._fk_jac is not None
+    y = r._fk_jac.point(r.q_des)  # reached exactly at the previous posture
+    calls = []
+    real = r._descend
+
+    def spy(q_lpa, y, corr, *, ik=False):
+        calls.append(ik)
+        return real(q_lpa, y, corr, ik=ik)
+
+    r._descend = spy
+    q_lpa = np.clip(r.q_des + np.array([1.5, -1.5, 0.0, 0.0]), r.lower, r.upper)
+    r.correction = np.zeros(4)
+    q = r._refine(q_lpa, y)
+    assert calls[:2] == [False, True]  # the warm start, then IK from the previous posture
+    assert np.abs(q - r.q_des).max() < 1e-3  # the continuous solution kept
+    assert r._miss < 1e-6
