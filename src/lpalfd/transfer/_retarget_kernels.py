@@ -9,7 +9,9 @@ call: the same steps, damping schedule, stopping rules and evaluation budget, in
 
 Imported only when a :class:`~lpalfd.transfer.retarget.Retargeter` is built on a model
 that is the global revolute-chain fit alone (``import lpalfd`` never imports numba);
-``cache=True`` keeps the compiled code next to this file, as the alignment kernels.
+``cache=True`` keeps the compiled code next to this file, as the alignment kernels: the
+first Retargeter of an installation compiles them (14 s measured, load 5), later ones
+load them (about 1 s with numba's import), both in the constructor, not in a frame.
 """
 
 from __future__ import annotations
