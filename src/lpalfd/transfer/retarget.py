@@ -950,10 +950,11 @@ class Retargeter:
         other (other IK branches), at most :data:`BRANCH_STARTS`, within
         :data:`BRANCH_EVALS` evaluations. Why: the warm start follows its branch, and where
         that branch stops reaching (a joint-range corner) the offline refinement, which
-        sees the frames ahead, may already be on another one that reaches (a planned
-        tennis serve on the xArm7: 43.9 mm at a frame the offline transfer reached on a
-        branch 4.2 rad away, every causal start on the stream's). Whether the robot may
-        change branch there is the caller's (the limits).
+        sees the frames ahead, may already be on another one that reaches. Measured
+        without limits (bench_stream, planned round): cmu_05_06 x xArm7 1.06 -> 0.82 mm
+        from the offline transfer at the frames it reaches, tennis x xArm7 1.00 -> 0.97 mm
+        (its largest per-frame difference 19.0 -> 4.3 mm). Whether the robot may change
+        branch there is the caller's (the limits).
         """
         assert self._x_tree is not None and self.forward is not None
         k = min(BRANCH_NEIGHBOURS, self.forward.q_.shape[0])
