@@ -285,8 +285,11 @@ def test_a_missed_target_is_also_tried_from_the_nearest_babbled_posture(fitted, 
     starts = _spy_descents(r, monkeypatch)
     evals = []
     fk = r._fk_jac
+    fk.kernels = None  # the numpy descent, whose evaluations can be counted here
     monkeypatch.setattr(r, "_fk_jac", lambda q: (evals.append(1), fk(q))[1])
     monkeypatch.setattr(r._fk_jac, "predict", fk.predict, raising=False)
+    monkeypatch.setattr(r._fk_jac, "point", lambda q: r._fk_jac(q)[0], raising=False)
+    monkeypatch.setattr(r._fk_jac, "kernels", None, raising=False)
     far = pts[:9] + np.array([0.0, 0.0, 1.0])  # a metre above the S: out of reach
     per_frame = []
     cmds = []
@@ -299,8 +302,14 @@ def test_a_missed_target_is_also_tried_from_the_nearest_babbled_posture(fitted, 
     assert starts.count("near") == 9
     assert all(c.estimated_error_m > 0.1 for c in cmds)  # honest: far from the target
     # the budget bounds a frame's evaluations (+1: the check of the LPA's posture)
-    assert max(per_frame) <= retarget.MAX_EVALS + 1
+    assert max(per_frame) <= retarget.MAX_EVALS + 1 + retarget.BRANCH_EVALS
     assert [c.info["model_evals"] for c in cmds] == per_frame  # the cost, reported
+    # the compiled descent spends the same evaluations and gives the same commands
+    rc = Retargeter(model, limits={})
+    assert rc._fk_jac is not None and rc._fk_jac.kernels is not None
+    cc = [rc.step(f, tt) for tt, f in zip(t[:9], far, strict=True)]
+    assert [c.info["model_evals"] for c in cc] == per_frame
+    np.testing.assert_allclose([c.q for c in cc], [c.q for c in cmds], rtol=0, atol=1e-9)
     # a reached target needs no other start
     r2 = Retargeter(model, limits={})
     starts2 = _spy_descents(r2, monkeypatch)
@@ -448,3 +457,137 @@ def test_hold_rate_writes_commands_while_no_frame_comes(fitted):
     assert all(b > a for a, b in itertools.pairwise(times))
     q = np.array([[c["positions"][j] for j in model.joints] for c in cmds])
     assert np.abs(np.diff(q, axis=0)).max() <= VEL * 1.5 * 0.02 + 1e-9  # never a jump
+
+
+@pytest.mark.parametrize("n", [1, 4, 7])
+def test_the_compiled_revolute_basis_is_trig_features(n):
+    from lpalfd.kinematics.learned import trig_features
+    from lpalfd.transfer import _retarget_kernels as k
+
+    rng = np.random.default_rng(n)
+    centre, coef = rng.normal(size=n), rng.normal(size=(3**n, 5))
+    buf, out = np.empty((n + 1, 3**n)), np.empty((n + 1, 5))
+    for q in rng.uniform(-3, 3, size=(4, n)):
+        feats, d = trig_features(q[None], centre, jacobian=True)
+        k.trig_rows(q, centre, coef, buf, out, True)
+        np.testing.assert_allclose(out[0], feats[0] @ coef, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(out[1:], d[0] @ coef, rtol=1e-12, atol=1e-12)
+        k.trig_rows(q, centre, coef, buf, out, False)
+        np.testing.assert_allclose(buf[0], feats[0], rtol=1e-13, atol=1e-15)
+        # the contraction without the features (the descent's)
+        work, out2 = np.empty((n + 1, 3 ** (n - 1), 5)), np.empty((n + 1, 5))
+        k.trig_fk_jac(q, centre, coef, work, out2)
+        np.testing.assert_allclose(out2[0], feats[0] @ coef, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(out2[1:], d[0] @ coef, rtol=1e-12, atol=1e-12)
+
+
+def test_the_compiled_descent_gives_the_numpy_commands(fitted):
+    """The S in reach and a stretch out of reach (a joint against its range limit), with
+    limits: the compiled descent (_retarget_kernels) and the numpy one agree."""
+    model, _, t, pts, _, _ = fitted
+    frames = np.vstack([pts[:60], pts[60:90] + np.array([0.0, 0.3, 0.5])])
+    runs = []
+    for compiled in (True, False):
+        r = Retargeter(model)
+        assert r._fk_jac is not None and r._fk_jac.kernels is not None
+        if not compiled:
+            r._fk_jac.kernels = None
+        runs.append(_replay(r, t[:90], frames))
+    a, b = runs
+    assert any(c.info["model_evals"] > 10 for c in a)  # the far frames work hard
+    assert [c.info["model_evals"] for c in a] == [c.info["model_evals"] for c in b]
+    np.testing.assert_allclose([c.q for c in a], [c.q for c in b], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        [c.estimated_error_m for c in a], [c.estimated_error_m for c in b], rtol=1e-9
+    )
+
+
+@pytest.mark.parametrize("ridge", [False, True])
+def test_the_amortised_leverage_is_the_exact_one_of_a_past_posture(fitted, monkeypatch, ridge):
+    """Above _LEV_EXACT_MAX basis terms (7 joints) the leverage is summed over
+    _LEV_CHUNKS frames: each value is the exact leverage of a posture at most two chunks
+    back (the first frame's whole)."""
+    model, *_ = fitted
+    fwd = model.forward_model()
+    if ridge:  # the 7-joint fit's form: W = diag(sqrt w) V^T
+        s_, v = np.linalg.eigh(np.linalg.inv(fwd._ginv))
+        monkeypatch.setattr(fwd, "_eigv", v, raising=False)
+        monkeypatch.setattr(fwd, "_levw", (1.0 / s_)[:, None], raising=False)
+    exact = _OneRowForward(fwd)
+    rng = np.random.default_rng(3)
+    qs = model.robot_home + 0.3 * rng.standard_normal((3 * retarget._LEV_CHUNKS + 1, 4))
+    truth = [exact.predict(q)[1] for q in qs]
+    monkeypatch.setattr(retarget, "_LEV_EXACT_MAX", 0)
+    amort = _OneRowForward(fwd)
+    got = [amort.predict(q)[1] for q in qs]
+    k = retarget._LEV_CHUNKS
+    assert got[0] == pytest.approx(truth[0], rel=1e-9)  # the first frame whole
+    # then posture 1's leverage, complete after frames 1..k; posture k + 1's after 2k
+    assert got[1:k] == pytest.approx([truth[0]] * (k - 1), rel=1e-9)
+    assert got[k : 2 * k] == pytest.approx([truth[1]] * k, rel=1e-9)
+    assert got[2 * k : 3 * k] == pytest.approx([truth[k + 1]] * k, rel=1e-9)
+    assert len(set(np.round(truth, 15))) > 3  # the postures' leverages differ
+
+
+def test_a_branch_change_only_where_it_gains_more_than_the_reach_tolerance(fitted):
+    """_pick: the descent that follows on from the previous posture is kept unless a
+    jumping one misses by more than the reach tolerance less (the offline
+    continuity_repair's rule); without a previous posture, the closest."""
+    model, *_ = fitted
+    r = Retargeter(model, limits={})
+    q0 = model.robot_home.copy()
+    on, jump = q0 + 0.01, q0 + np.array([2.0, 0.0, 0.0, 0.0])
+    assert r._pick([(on, 1.0), (jump, 0.0)])[0] is jump  # no previous posture: the closest
+    r.q_des = q0
+    r._steps.extend([0.01] * 10)  # the jump size: max(10 x 0.01, JUMP_MIN_RAD) = 0.2 rad
+    assert r._jump_limit() == pytest.approx(retarget.JUMP_MIN_RAD)
+    tol = retarget.DEFAULT_REACH_TOL
+    assert r._pick([(jump, 0.0), (on, (0.9 * tol) ** 2)])[0] is on
+    assert r._pick([(jump, (5 * tol) ** 2), (on, (5.9 * tol) ** 2)])[0] is on  # out of reach
+    assert r._pick([(jump, (5 * tol) ** 2), (on, (6.1 * tol) ** 2)])[0] is jump
+    assert r._pick([(on, (2 * tol) ** 2), (jump, (1.5 * tol) ** 2)])[0] is on
+
+
+def test_a_branch_change_is_taken_only_within_the_limits(fitted):
+    """_within_limits: a posture 2 rad away this step is beyond 3 rad/s at 100 Hz, one a
+    step within them is not; without limits any posture is."""
+    model, _, t, pts, _, _ = fitted
+    still = np.repeat(pts[:1], 5, axis=0)  # the person still: the robot at rest
+    r = Retargeter(model)
+    for tt, f in zip(t[:5], still, strict=True):
+        r.step(f, tt)
+    assert r.last_cmd is not None and not r.last_cmd.limited
+    assert np.abs(r.last_cmd.qd).max() < 1e-2
+    near = r.last_cmd.q + 1e-4  # 0.01 rad/s from (nearly) rest: within the limits
+    far = r.last_cmd.q + np.array([2.0, 0.0, 0.0, 0.0])
+    assert r._within_limits(near, t[5], DT)
+    assert not r._within_limits(far, t[5], DT)
+    free = Retargeter(model, limits={})
+    for tt, f in zip(t[:5], still, strict=True):
+        free.step(f, tt)
+    assert free._within_limits(far, t[5], DT)
+
+
+def test_a_jump_of_the_lpa_is_not_followed_where_the_previous_posture_reaches(fitted):
+    """The LPA's posture jumps (1.5 rad on two joints) at a target the previous posture
+    reaches: plain IK from the previous posture runs and its continuous solution is
+    kept (the causal continuity repair), not the jumped warm start's."""
+    model, _, t, pts, _, _ = fitted
+    r = Retargeter(model, limits={})
+    _replay(r, t[:30], pts[:30])
+    assert r.q_des is not None and r._fk_jac is not None
+    y = r._fk_jac.point(r.q_des)  # reached exactly at the previous posture
+    calls = []
+    real = r._descend
+
+    def spy(q_lpa, y, corr, *, ik=False):
+        calls.append(ik)
+        return real(q_lpa, y, corr, ik=ik)
+
+    r._descend = spy
+    q_lpa = np.clip(r.q_des + np.array([1.5, -1.5, 0.0, 0.0]), r.lower, r.upper)
+    r.correction = np.zeros(4)
+    q = r._refine(q_lpa, y)
+    assert calls[:2] == [False, True]  # the warm start, then IK from the previous posture
+    assert np.abs(q - r.q_des).max() < 1e-3  # the continuous solution kept
+    assert r._miss < 1e-6

@@ -30,13 +30,17 @@ instant using only the frames before it (the shape of movement_primitives' state
    weights (:data:`lpalfd.transfer.refine.DEFAULT_POSTURE_WEIGHT`, ``..._SMOOTH_WEIGHT``),
    relaxed where the target stays unreached (the offline factors 0.1, then 0.01), until
    the learned model's miss is below :data:`STREAM_AIM` (half the offline reach
-   tolerance); a target still missed is also tried from the previous frame's posture
-   where the result jumped away from it (the causal half of the offline continuity
-   repair), then from the babbled posture whose hand is nearest the target (the warm
-   start cannot leave a joint-range corner or a branch that stopped reaching, the
-   offline refinement sees the frames ahead), the closest kept, within
-   :data:`MAX_EVALS` model evaluations a frame; never kept when it misses by more than
-   the LPA's posture;
+   tolerance); where the result jumped away from the previous frame's posture (a
+   step beyond the offline jump size, or a missed target) it is also solved from that
+   posture (the causal half of the offline continuity repair), a target still missed
+   from the babbled posture whose hand is nearest the target (the warm start cannot
+   leave a joint-range corner or a branch that stopped reaching, the offline refinement
+   sees the frames ahead), the closest kept unless one that follows on from the
+   previous posture misses by at most the reach tolerance more (no branch change for
+   less), within :data:`MAX_EVALS` model evaluations a frame; never kept when it misses
+   by more than the LPA's posture; a target missed after all that is tried from babbled
+   postures of other IK branches (:data:`BRANCH_STARTS`), taken only when it reaches the
+   target and the robot can be there this step within the limits (step 6);
 6. velocity and acceleration limits (the model's ``limits``): each joint moves toward
    the refined posture at most as fast as the limits allow, braking in time, with the
    desired motion's own velocity fed forward (a feasible motion is followed exactly);
@@ -79,6 +83,7 @@ from lpalfd.transfer.refine import (
     DEFAULT_POSTURE_WEIGHT,
     DEFAULT_REACH_TOL,
     DEFAULT_SMOOTH_WEIGHT,
+    JUMP_FACTOR,
     JUMP_MIN_RAD,
     SMOOTH_RELAXATION,
 )
@@ -117,6 +122,23 @@ STREAM_AIM = 0.5e-3
 #: p99 of a frame mostly out of reach spent 40-46 before this bound, 36 loses nothing
 #: measured, 24 lost two rows' agreement).
 MAX_EVALS = 36
+#: The global fit's leverage is computed whole per frame up to this many basis terms (729:
+#: 6 joints); above, it is amortised over :data:`_LEV_CHUNKS` frames (_OneRowForward).
+_LEV_EXACT_MAX = 729
+_LEV_CHUNKS = 16
+#: A frame still missed after the refinement is tried from the babbled postures of other
+#: IK branches (Retargeter._other_branch): among the hands this many nearest the target,
+#: postures farther than BRANCH_MIN_RAD (rad, max over the joints) from the result and
+#: from each other, at most BRANCH_STARTS of them, within BRANCH_EVALS evaluations (one
+#: evaluation is ~1-2 us compiled: the budget bounds the worst case, 0.1-0.2 ms).
+BRANCH_NEIGHBOURS = 16
+BRANCH_MIN_RAD = 1.0
+BRANCH_STARTS = 3
+BRANCH_EVALS = 48
+#: Frames of the recent past whose median step sets the jump size (Retargeter._jump_limit).
+_STEP_WINDOW = 256
+#: The refinement's largest joint step per iteration (rad).
+_MAX_STEP = 0.2
 
 try:  # the gufunc behind np.linalg.solve, without its per-call checks (10 us of 12 for 4 x 4)
     from numpy.linalg import _umath_linalg
@@ -224,7 +246,9 @@ class Command:
         position frame's IK residual), ``message`` (why a frame was not used),
         ``lpa_posture_change_rad`` (the refinement's largest joint change),
         ``model_evals`` (the refinement's learned-model evaluations: its cost, at most
-        :data:`MAX_EVALS` + 1).
+        :data:`MAX_EVALS` + 1 + :data:`BRANCH_EVALS`), ``branch_change_rad`` (present
+        when the frame's posture is another IK branch's, ``Retargeter._other_branch``:
+        the largest joint change from the LPA's posture).
     """
 
     t: float
@@ -300,11 +324,34 @@ class _OneRowForward:
         coef = getattr(forward, "_coef", None)
         self.fast = coef is not None and not getattr(forward, "local", True)
         self.floor = float(getattr(forward, "error_floor", 0.0) or 0.0)
+        #: the compiled kernels (_retarget_kernels) when numba is there, else None
+        self.kernels: Any = None
+        # the amortised leverage (_leverage): its matrix, the posture's features being
+        # summed, how far, the partial sum, the last complete leverage
+        self._lev_w: FloatArray | None = None
+        self._lev_phi: FloatArray | None = None
+        self._lev_at, self._lev_acc, self._lev = 0, 0.0, -1.0  # -1: none yet
         if not self.fast:
             return
-        self.coef = np.asarray(coef, float)
-        self.centre = np.asarray(forward._centre, float)
+        self.coef = np.ascontiguousarray(coef, dtype=float)
+        self.centre = np.ascontiguousarray(forward._centre, dtype=float)
         n = self.n = int(forward.n_joints)
+        if self.coef.shape[0] > _LEV_EXACT_MAX:  # the amortised leverage's matrix, once
+            levw = getattr(forward, "_levw", None)
+            if levw is not None:  # W = diag(sqrt w) V^T
+                w = (forward._eigv * np.sqrt(np.maximum(levw[:, 0], 0.0))).T
+            else:  # W = L^T with G^-1 = L L^T
+                w = np.linalg.cholesky(forward._ginv).T
+            self._lev_w = np.ascontiguousarray(w)
+        try:
+            from lpalfd.transfer import _retarget_kernels
+        except ImportError:  # pragma: no cover - numba is a dependency; numpy then
+            pass
+        else:
+            self.kernels = _retarget_kernels
+            self._kbuf = np.empty((n + 1, self.coef.shape[0]))
+            self._kwork = np.empty((n + 1, self.coef.shape[0] // 3, self.coef.shape[1]))
+            self._kout = np.empty((n + 1, self.coef.shape[1]))
         r = n + 1
         # the factors' values, [1, 0, sin u (n), cos u (n), 1 - cos u (n)], written in
         # place; per joint the features are [1, sin u, 1 - cos u] and their derivatives
@@ -338,10 +385,57 @@ class _OneRowForward:
         if not self.fast:
             x, _, unc = self.forward.predict(q[None])
             return x[0], float(unc[0])
-        phi = self._rows(q)[0]
-        lev = float(phi @ self.forward._ginv @ phi)
+        if self.kernels is not None:
+            self.kernels.trig_rows(q, self.centre, self.coef, self._kbuf, self._kout, False)
+            phi, x = self._kbuf[0], self._kout[0].copy()
+        else:
+            phi = self._rows(q)[0]
+            x = phi @ self.coef
+        lev = self._leverage(phi)
         unc = float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
-        return phi @ self.coef, math.hypot(unc, self.floor) if self.floor else unc
+        return x, math.hypot(unc, self.floor) if self.floor else unc
+
+    def _leverage(self, phi: FloatArray) -> float:
+        """The global fit's leverage at the features ``phi`` (``BabbledArm._predict``'s: the
+        plain fit's ``phi G^-1 phi``, a ridge fit's ``|(phi V)^2| w``).
+
+        With the 7-joint basis (2,187 terms) one exact leverage reads a 38 MB matrix, 2-4
+        ms, more than the frame may cost. There it is amortised (a deviation from the
+        offline estimate's arithmetic, not in the paper): the leverage of the posture of
+        a frame is summed over the next :data:`_LEV_CHUNKS` frames, a slice of
+        ``|W phi|^2`` per frame (``W`` with ``W^T W`` the leverage's matrix), and a
+        frame's uncertainty is that of the last posture whose sum is complete (the first
+        frame's computed whole): the model's own uncertainty lags by up to twice
+        :data:`_LEV_CHUNKS` frames, the residual part of the estimate does not.
+        """
+        fw = self.forward
+        levw = getattr(fw, "_levw", None)
+        if self.coef.shape[0] <= _LEV_EXACT_MAX:
+            if levw is not None:
+                return float(((phi @ fw._eigv) ** 2) @ levw[:, 0])
+            return float(phi @ fw._ginv @ phi)
+        w = self._lev_w
+        assert w is not None
+        if self._lev < 0:
+            self._lev = float(np.sum((w @ phi) ** 2))  # the first frame, whole
+            return self._lev
+        if self._lev_phi is None:
+            self._lev_phi, self._lev_at, self._lev_acc = phi.copy(), 0, 0.0
+        i = self._lev_at  # the chunk of this frame, 0 .. _LEV_CHUNKS - 1
+        a, b = (i * w.shape[0]) // _LEV_CHUNKS, ((i + 1) * w.shape[0]) // _LEV_CHUNKS
+        part = w[a:b] @ self._lev_phi
+        self._lev_acc += float(part @ part)
+        self._lev_at = i + 1
+        if self._lev_at == _LEV_CHUNKS:
+            self._lev, self._lev_phi = self._lev_acc, None
+        return self._lev
+
+    def point(self, q: FloatArray) -> FloatArray:
+        """``x (3,)`` at ``q (n,)`` (no Jacobian)."""
+        if self.kernels is not None:
+            self.kernels.trig_rows(q, self.centre, self.coef, self._kbuf, self._kout, False)
+            return self._kout[0].copy()
+        return self(q)[0]
 
     def _rows(self, q: FloatArray) -> FloatArray:
         """The features and their derivatives per joint, ``(1 + n, 3^n)`` (a buffer: valid
@@ -611,6 +705,13 @@ class Retargeter:
         self._teacher_fk = _OneRowArm(self.teacher)
         self._lpa = _OneRowLPA(model.lpa, n_out=self.n)
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
+        self._relaxes = np.array(_RELAXATION, float)
+        self._w_out = np.ones(3)  # the compiled descent's output weights (a position: 1)
+        if self._fk_jac is not None and self._fk_jac.kernels is not None:
+            # compiled (or loaded from numba's cache) here, not in the first frame
+            self._evals_left = 2
+            c = self._fk_jac.centre.copy()
+            self._descend(c, self._fk_jac.point(c), np.zeros(self.n))
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._lo_list, self._hi_list = self.lower.tolist(), self.upper.tolist()
@@ -662,6 +763,9 @@ class Retargeter:
         self.target: FloatArray | None = None
         self._lpa_clipped = False
         self._evals = 0
+        self._miss = 0.0  # the refinement's learned-model miss (m) of the last frame
+        self._steps: deque[float] = deque(maxlen=_STEP_WINDOW)  # the desired postures' steps
+        self._jump: float | None = None  # _jump_limit's value until the next step
         self._periods: deque[float] = deque(maxlen=_PERIOD_WINDOW)
         self._period: float | None = None
 
@@ -764,19 +868,24 @@ class Retargeter:
         self._evals_left = MAX_EVALS
         q, rr = self._descend(q_lpa, y, self.correction)
         aim2 = STREAM_AIM**2
-        # the LPA jumped away from the previous frame's posture (it extrapolates wildly
-        # near the babbling's edge) and the target is missed: the descent from the
-        # previous posture, staying near it (the causal half of the offline
-        # continuity_repair, which re-solves from the previous sample): a dance on the UR5
-        # jumped to a posture 0.85 m off for 50 ms where the offline transfer reached it
-        if (
-            rr > aim2
-            and self.q_des is not None
-            and float(np.abs(q - self.q_des).max()) > JUMP_MIN_RAD
-        ):
-            q2, rr2 = self._descend(q_lpa, y, self.q_des - q_lpa)
-            if rr2 < rr:
-                q, rr = q2, rr2
+        cands = [(q, rr)]
+        # the posture jumped away from the previous frame's (the LPA extrapolates wildly
+        # near the babbling's edge, and near a singularity of the target - the hand near
+        # the base axis - its joint swings while the hand stays put): plain damped IK from
+        # the previous posture (no posture term, which pulls toward the branch the LPA
+        # jumped to, nor smoothness, which held a planned tennis serve on the xArm7 1.5 mm
+        # off a target the offline transfer reached to 0.4 mm). The causal half
+        # of the offline continuity_repair, which re-solves each jump (a step beyond
+        # refine.joint_jumps' size, JUMP_FACTOR x the median step: of the recent steps
+        # here) from the previous sample: a dance on the UR5 jumped to a posture 0.85 m
+        # off for 50 ms where the offline transfer reached it; a planned tennis serve on
+        # the xArm7, every frame reached, swung joint 1 by 1.6 rad in one frame and stayed
+        # 4 rad from the offline transfer for 80 % of the clip, then missed by 43.9 mm
+        # where that branch stopped reaching and the offline one did not
+        step = 0.0 if self.q_des is None else float(np.abs(q - self.q_des).max())
+        if step > JUMP_MIN_RAD and (rr > aim2 or step > self._jump_limit()):
+            assert self.q_des is not None
+            cands.append(self._descend(self.q_des, y, self._zero, ik=True))
         # still missed: the descent from the babbled posture whose hand is nearest the
         # target (as BabbledArm.reachable starts its IK). The warm start stays in the basin
         # it is in; at a joint-range corner or on an IK branch that has stopped reaching
@@ -786,33 +895,107 @@ class Retargeter:
         # offline transfer reached every frame (the LPA's posture, the start this replaces,
         # led to the same corner). Run on every missed frame (the LPA's posture was tried
         # every second one only, for its cost): the evaluation budget bounds the cost.
-        if rr > aim2 and self._evals_left > 0:
+        if min(c[1] for c in cands) > aim2 and self._evals_left > 0:
             assert self._x_tree is not None and self.forward is not None
             q_near = self.forward.q_[self._x_tree.query(y)[1]]
-            q3, rr3 = self._descend(q_lpa, y, q_near - q_lpa)
-            if rr3 < rr:
-                q, rr = q3, rr3
+            cands.append(self._descend(q_lpa, y, q_near - q_lpa))
+        q, rr = self._pick(cands)
         # never kept when it misses by more than the LPA's posture (as offline; a
         # reached target needs no check)
-        miss = math.sqrt(rr)
+        miss = self._miss = math.sqrt(rr)
         self._evals = MAX_EVALS - self._evals_left
         if miss <= DEFAULT_REACH_TOL:
             return q
         q_lpa = upper(lower(q_lpa, lo), hi)
         self._evals += 1
-        r_lpa = fk_jac(q_lpa)[0] - y
-        if miss > math.sqrt(float(r_lpa @ r_lpa)):
+        r_lpa = fk_jac.point(q_lpa) - y
+        miss_lpa = math.sqrt(float(r_lpa @ r_lpa))
+        if miss > miss_lpa:
+            self._miss = miss_lpa
             return q_lpa
         return q
 
+    def _pick(self, cands: list[tuple[FloatArray, float]]) -> tuple[FloatArray, float]:
+        """The refinement's result among its descents ``(q, squared miss)``: the closest,
+        unless one that follows on from the previous posture (no jump) misses by at most
+        the reach tolerance more: a branch change only where it gains more than that (the
+        offline continuity_repair keeps a continuous solution within the tolerance; out
+        of reach, a planned tennis serve on the xArm7 changed branch for a 0.2 mm gain and
+        missed by 43.9 mm 15 frames later, where the offline transfer's branch reached)."""
+        best = min(cands, key=lambda c: c[1])
+        if self.q_des is None or len(cands) == 1:
+            return best
+        limit = self._jump_limit()
+        on = [c for c in cands if float(np.abs(c[0] - self.q_des).max()) <= limit]
+        if on:
+            cont = min(on, key=lambda c: c[1])
+            if math.sqrt(cont[1]) <= math.sqrt(best[1]) + DEFAULT_REACH_TOL:
+                return cont
+        return best
+
+    def _jump_limit(self) -> float:
+        """The step (rad, largest joint) beyond which a frame's posture jumps: the offline
+        rule (refine._steps) on the recent steps."""
+        if self._jump is None:  # once per frame (the median sorts the window)
+            med = statistics.median(self._steps) if self._steps else 0.0
+            self._jump = max(JUMP_FACTOR * med, JUMP_MIN_RAD)
+        return self._jump
+
+    def _other_branch(self, q_lpa: FloatArray, y: FloatArray, q: FloatArray) -> FloatArray | None:
+        """A posture that reaches the target ``y`` (the learned model's miss <= the reach
+        tolerance) from another basin than ``q``'s, or None.
+
+        The starts: the babbled postures whose hands are the :data:`BRANCH_NEIGHBOURS`
+        nearest the target, farther than :data:`BRANCH_MIN_RAD` from ``q`` and from each
+        other (other IK branches), at most :data:`BRANCH_STARTS`, within
+        :data:`BRANCH_EVALS` evaluations. Why: the warm start follows its branch, and where
+        that branch stops reaching (a joint-range corner) the offline refinement, which
+        sees the frames ahead, may already be on another one that reaches. Measured
+        without limits (bench_stream, planned round): cmu_05_06 x xArm7 1.06 -> 0.82 mm
+        from the offline transfer at the frames it reaches, tennis x xArm7 1.00 -> 0.97 mm
+        (its largest per-frame difference 19.0 -> 4.3 mm). Whether the robot may change
+        branch there is the caller's (the limits).
+        """
+        assert self._x_tree is not None and self.forward is not None
+        k = min(BRANCH_NEIGHBOURS, self.forward.q_.shape[0])
+        idx = self._x_tree.query(y, k=k)[1]
+        cands = self.forward.q_[np.atleast_1d(idx)]
+        cands = cands[np.abs(cands - q).max(axis=1) > BRANCH_MIN_RAD]
+        self._evals_left = BRANCH_EVALS
+        best, best_rr = None, DEFAULT_REACH_TOL**2
+        tried: list[FloatArray] = []
+        for qb in cands:
+            if any(float(np.abs(qb - t).max()) <= BRANCH_MIN_RAD for t in tried):
+                continue  # a basin tried already
+            tried.append(qb)
+            q2, rr2 = self._descend(q_lpa, y, qb - q_lpa)
+            if rr2 <= best_rr:
+                best, best_rr = q2, rr2
+            if len(tried) >= BRANCH_STARTS or self._evals_left <= 0:
+                break
+        self._evals += BRANCH_EVALS - self._evals_left
+        return best
+
     def _descend(
-        self, q_lpa: FloatArray, y: FloatArray, corr: FloatArray
+        self, q_lpa: FloatArray, y: FloatArray, corr: FloatArray, *, ik: bool = False
     ) -> tuple[FloatArray, float]:
         """The LM iterations from ``q_lpa + corr`` (``corr`` the previous correction):
-        the posture and its squared miss."""
+        the posture and its squared miss. ``ik``: without the posture and smoothness
+        terms (plain damped IK from the start, as the offline continuity_repair's),
+        three times ``refine_iter`` iterations."""
         assert self._fk_jac is not None
         fk_jac = self._fk_jac
-        lo, hi, a2 = self.lower, self.upper, self.alpha2
+        a2, beta2, iters = (0.0, 0.0, 3 * self.refine_iter) if ik else (
+            self.alpha2, self.beta2, self.refine_iter
+        )  # fmt: skip
+        if fk_jac.kernels is not None:  # the same descent compiled (_retarget_kernels)
+            q, rr, self._evals_left = fk_jac.kernels.descend(
+                q_lpa, y, self._w_out, corr, self.lower, self.upper, fk_jac.centre,
+                fk_jac.coef, fk_jac._kwork, a2, beta2, self._relaxes,
+                iters, self._evals_left, STREAM_AIM, _MAX_STEP,
+            )  # fmt: skip
+            return q, rr
+        lo, hi = self.lower, self.upper
         lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
         q = upper(lower(q_lpa + corr, lo), hi)
         x, jac = fk_jac(q)
@@ -827,11 +1010,11 @@ class Retargeter:
             # correction swing to another IK branch more often (a planned tennis serve on
             # the UR5: 8.4 mm from the offline transfer at a frame it reaches, 1.0 mm so)
             for relax in _RELAXATION:
-                b2 = self.beta2 * relax
+                b2 = beta2 * relax
                 cost = rr + a2 * dqq + b2 * dcc
                 lam = 1e-4
                 fresh = True  # the posture (or b2) changed: gradient and J'J again
-                for _ in range(self.refine_iter):
+                for _ in range(iters):
                     if fresh:
                         grad = jac.T @ r + a2 * dq + b2 * dc
                         # joints at a range limit that the gradient pushes out are held
@@ -858,8 +1041,8 @@ class Retargeter:
                     if not math.isfinite(big):  # singular (np.linalg.solve would raise)
                         lam *= 10.0
                         continue
-                    if big > 0.2:
-                        step *= 0.2 / big
+                    if big > _MAX_STEP:
+                        step *= _MAX_STEP / big
                     q_try = upper(lower(q + step, lo), hi)
                     if self._evals_left <= 0:
                         break
@@ -882,7 +1065,7 @@ class Retargeter:
                         lam *= 5.0
                         if lam > 1e4:
                             break
-                if math.sqrt(rr) <= STREAM_AIM or self.beta2 == 0 or self._evals_left <= 0:
+                if math.sqrt(rr) <= STREAM_AIM or beta2 == 0 or self._evals_left <= 0:
                     break
         return q, rr
 
@@ -1026,6 +1209,13 @@ class Retargeter:
         self._lpa_clipped = not bool((q_lpa == q_raw).all())
         q_ref = self._refine(q_lpa, y) if self.do_refine else q_lpa
         info: dict[str, Any] = {}
+        if self.do_refine and self._miss > DEFAULT_REACH_TOL:
+            # missed on this branch: another that reaches, where the robot can be there
+            # within the limits this step (never a jump beyond them)
+            q_alt = self._other_branch(q_lpa, y, q_ref)
+            if q_alt is not None and self._within_limits(q_alt, tt, dt_frame):
+                q_ref = q_alt
+                info["branch_change_rad"] = float(np.abs(q_alt - q_lpa).max())
         if self.input == "position":
             info["teacher_residual_m"] = res_h
         status = "ok"
@@ -1040,21 +1230,19 @@ class Retargeter:
         else:
             assert self.q_des is not None and dt_frame is not None
             self.v_des = (q_ref - self.q_des) / dt_frame
-            dt_cmd = tt - self.last_cmd.t
             period = self.period
             if period is not None and dt_frame > GAP_PERIODS * period:
                 status = "gap"
                 info["message"] = f"{dt_frame:.3g} s since the last frame"
-            # never more than GAP_PERIODS frame periods in one step: after a gap the robot
-            # catches up within the limits instead of jumping
-            dt_lim = dt_cmd if period is None else min(dt_cmd, GAP_PERIODS * period)
-            if dt_lim <= 0:
-                dt_lim = period or dt_frame
+            dt_lim = self._step_dt(tt, dt_frame)
             q_new, v_new, limited = self._limited(
                 self.last_cmd.q, self.last_cmd.qd, q_ref, self.v_des, dt_lim
             )
             self._periods.append(dt_frame)
             self._period = None
+        if self.q_des is not None:
+            self._steps.append(float(np.abs(q_ref - self.q_des).max()))
+            self._jump = None
         self.correction = q_ref - q_lpa
         self.q_des = q_ref
         self.target = y
@@ -1062,6 +1250,30 @@ class Retargeter:
         info["lpa_posture_change_rad"] = float(np.abs(q_ref - q_lpa).max())
         info["model_evals"] = self._evals if self.do_refine else 0
         return self._command(tt, q_new, v_new, status, limited, t0, info)
+
+    def _step_dt(self, tt: float, dt_frame: float) -> float:
+        """The time the command of the frame at ``tt`` moves over: since the last command,
+        never more than GAP_PERIODS frame periods (after a gap the robot catches up
+        within the limits instead of jumping)."""
+        assert self.last_cmd is not None
+        dt_cmd = tt - self.last_cmd.t
+        period = self.period
+        dt_lim = dt_cmd if period is None else min(dt_cmd, GAP_PERIODS * period)
+        if dt_lim <= 0:
+            dt_lim = period or dt_frame
+        return dt_lim
+
+    def _within_limits(self, q_ref: FloatArray, tt: float, dt_frame: float | None) -> bool:
+        """Whether this step's command reaches ``q_ref`` within the velocity and
+        acceleration limits (the first frame: the robot is assumed there, unless a
+        ``start`` was given)."""
+        if self.last_cmd is None or self.q_des is None or dt_frame is None:
+            return self._start is None
+        if not (np.isfinite(self.v_max).any() or self._a_any_finite):
+            return True
+        v_des = (q_ref - self.q_des) / dt_frame
+        dt = self._step_dt(tt, dt_frame)
+        return not self._limited(self.last_cmd.q, self.last_cmd.qd, q_ref, v_des, dt)[2]
 
     def _first_dt(self) -> float:
         return self.period or 1.0 / 120.0
