@@ -197,6 +197,10 @@ def test_dense_work_counts_the_rows_whose_quadratic_bound_fails(sparse_dense_pai
     monkeypatch.setattr(
         lpa_mod._gmm, "quadratic_error_bound", lambda phi, qf: np.where(half, 1.0, 0.0)
     )
+    # the rows the majorant fails are checked entry by entry: let those fail too
+    monkeypatch.setattr(
+        lpa_mod._gmm, "quadratic_entry_bound", lambda phi, qf: np.ones((phi.shape[0], 1))
+    )
     monkeypatch.setattr(lpa_mod, "_FAST_LOGP_TOL", 0.5)  # the second half fails
     assert sp._dense_work(g) == pytest.approx(mk * (1.0 + lpa_mod._DIRECT_COST * np.mean(half)))
     monkeypatch.setattr(lpa_mod, "_DENSE_BELOW_MK", 2.0 * mk)  # below the floor

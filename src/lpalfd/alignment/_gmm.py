@@ -22,11 +22,23 @@ cancellation when ``|x'|`` is large compared with the component widths;
 coefficient rounding, majorised per row by ``a |x'|^2 + b |x'| + c`` with constants
 that are maxima over the components), and callers recompute the
 rows whose bound exceeds their tolerance with the direct form.
+
+The majorant is loose where one component is thin: in 7 joint dimensions the teacher's
+joints from pose IK lie on a 6-D manifold, some components reach the ``reg_covar``
+floor (``|P_k| = 1e6``) and its ``a |x'|^2`` failed the 1e-8 tolerance on 52-76 % of
+the rows of the Panda pose fits, though no entry's error exceeded 3e-10.  Rows whose
+majorant fails are therefore checked against the bound itself, entry by entry: one more
+GEMM, ``|phi| @ |C|`` (:func:`quadratic_entry_bound`), on those rows only, and
+:func:`repair_log_prob` recomputes by the direct form only the block of (rows,
+components) where some entry's bound fails (the thin components' columns), not whole
+rows; the rows whose majorant holds (all of them in 4 dimensions) take the same path
+as before.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import os
 import warnings
@@ -70,6 +82,11 @@ class QuadraticForm:
     @property
     def n_terms(self) -> int:
         return int(self.coef.shape[0])
+
+    @functools.cached_property
+    def abs_coef(self) -> NDArray[np.float64]:
+        """``|coef|``, for the entry-wise rounding bound (:func:`quadratic_entry_bound`)."""
+        return np.abs(self.coef)
 
 
 def _triu(d: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
@@ -130,12 +147,65 @@ def quadratic_error_bound(phi: NDArray[np.float64], qf: QuadraticForm) -> NDArra
     return (qf.n_terms + 6) * _EPS * mag
 
 
+def quadratic_entry_bound(phi: NDArray[np.float64], qf: QuadraticForm) -> NDArray[np.float64]:
+    """Bound on the absolute rounding error of each entry of ``phi @ qf.coef``, ``(N, K)``:
+    ``(q + 6) eps sum_j |phi_j C_jk|``, the bound that :func:`quadratic_error_bound`
+    majorises (never larger than it).  Its own GEMM sums non-negative terms (relative
+    rounding <= ``q eps``), covered by the factor ``1 + 2 q eps``; NaN where ``phi``
+    overflowed."""
+    q = qf.n_terms
+    with np.errstate(over="ignore", invalid="ignore"):
+        mag = np.abs(phi) @ qf.abs_coef
+        mag *= (q + 6) * _EPS * (1.0 + 2.0 * q * _EPS)
+    return mag
+
+
+def repair_log_prob(
+    lp: NDArray[np.float64],
+    phi: NDArray[np.float64],
+    qf: QuadraticForm,
+    x: NDArray[np.float64],
+    means: NDArray[np.float64],
+    prec_chol: NDArray[np.float64],
+    log_w: NDArray[np.float64],
+    tol: float = FAST_LOGP_TOL,
+) -> NDArray[np.intp]:
+    """Make every entry of ``lp = phi @ qf.coef`` exact to ``tol``, in place.
+
+    Rows whose majorant fails (:func:`quadratic_error_bound`) are checked entry by
+    entry (:func:`quadratic_entry_bound`); the block of those rows and components in
+    which some entry's bound exceeds ``tol`` is recomputed by the direct form
+    (:func:`log_gaussians` of ``x``, the points ``phi`` was built from, plus ``log_w``).
+    Returns the rows of that block whose direct values are not all finite (queries so
+    far that the Mahalanobis distance overflows), for the caller to handle.
+    """
+    rows = np.flatnonzero(~(quadratic_error_bound(phi, qf) <= tol))
+    if not rows.size:
+        return rows
+    fail = ~(quadratic_entry_bound(phi[rows], qf) <= tol)
+    rows = rows[np.any(fail, axis=1)]
+    if not rows.size:
+        return rows
+    cols = np.flatnonzero(np.any(fail, axis=0))
+    block = log_gaussians(x[rows], means[cols], prec_chol[cols]) + log_w[cols]
+    lp[np.ix_(rows, cols)] = block
+    return rows[~np.all(np.isfinite(block), axis=1)]
+
+
 def quadratic_bound_fails(
     phi: NDArray[np.float64], qf: QuadraticForm, tol: float = FAST_LOGP_TOL
 ) -> NDArray[np.bool_]:
     """Rows whose rounding bound exceeds ``tol`` (or is NaN): the fast form cannot be
-    trusted there and the direct form recomputes them."""
-    return ~(quadratic_error_bound(phi, qf) <= tol)
+    trusted there and the direct form recomputes them.
+
+    The cheap majorant first (:func:`quadratic_error_bound`, O(N)); the rows it fails
+    are checked by the entry-wise bound (:func:`quadratic_entry_bound`, one GEMM on
+    them), so a thin component no longer sends every row to the direct form."""
+    bad = ~(quadratic_error_bound(phi, qf) <= tol)
+    rows = np.flatnonzero(bad)
+    if rows.size:
+        bad[rows] = ~np.all(quadratic_entry_bound(phi[rows], qf) <= tol, axis=1)
+    return bad
 
 
 def shifted_exp(lp: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -325,9 +395,7 @@ def fit_em(
     ) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         sl = chunks[i]
         lp = phi[sl] @ qf.coef
-        bad = quadratic_bound_fails(phi[sl], qf)
-        if np.any(bad):
-            lp[bad] = log_gaussians(xc[sl][bad], mu, prec) + log_w
+        repair_log_prob(lp, phi[sl], qf, xc[sl], mu, prec, log_w)
         mx = shifted_exp(lp)
         s = np.sum(lp, axis=1)
         ll = float(np.sum(np.log(s) + mx[:, 0]))

@@ -990,10 +990,11 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             return _log_responsibilities(g, log_w, means, prec_chol)
         phi = _gmm.quadratic_features(g, qf.centre)
         lp = phi @ qf.coef
-        # the bound majorises |lp| too, so rows it accepts are finite
-        bad = _gmm.quadratic_bound_fails(phi, qf, _FAST_LOGP_TOL)
-        if np.any(bad):
-            lp[bad] = _log_responsibilities(g[bad], log_w, means, prec_chol)
+        # the bound majorises |lp| too, so entries it accepts are finite; the others are
+        # the direct form's, and a row that overflows even there is normalised by Eq. 11
+        far = _gmm.repair_log_prob(lp, phi, qf, g, means, prec_chol, log_w, _FAST_LOGP_TOL)
+        if far.size:
+            lp[far] = _log_responsibilities(g[far], log_w, means, prec_chol)
         return lp
 
     def _lp(self, g: NDArray[np.float64], exact: bool) -> NDArray[np.float64]:
