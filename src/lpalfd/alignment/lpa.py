@@ -212,6 +212,19 @@ def _groups(labels: NDArray[np.intp], k: int) -> list[NDArray[np.intp]]:
 
 
 _precision_cholesky = _gmm.precision_cholesky
+#: Rows whose best two log-densities are within this (nats: 100 x _FAST_LOGP_TOL) are
+#: labelled again when fit drops a component (see _fit).
+_RELABEL_GAP = 1e-6
+
+
+def _top_gap(lp: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per row, the best value minus the second best (inf with one column)."""
+    if lp.shape[1] < 2:
+        return np.full(lp.shape[0], np.inf)
+    top = np.partition(lp, -2, axis=1)[:, -2:]
+    return top[:, 1] - top[:, 0]
+
+
 _log_gaussians = _gmm.log_gaussians
 
 
@@ -822,20 +835,34 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
             sizes = np.bincount(labels, minlength=weights.size)
         else:
             # Labels use the same log-densities as predict_labels (so they agree on x).
+            # Dropping a component and renormalising the weights shifts the other
+            # log-densities of every row by one constant: only the rows it labelled, and
+            # those whose best two were within _RELABEL_GAP (each evaluation is exact to
+            # _FAST_LOGP_TOL), can change label, so only they are evaluated again, by
+            # the new model as a pass over all rows would (the Panda pose fit at 20,000
+            # drops ~70 components one at a time: ~70 passes over every row before).
+            labels = np.empty(n, dtype=np.intp)
+            gap = np.empty(n)
+            redo = np.arange(n)
             while True:
                 log_w = np.log(weights)
                 qf = _gmm.quadratic_form(log_w, means, prec_chol, weights @ means)
-                labels = np.empty(n, dtype=np.intp)
-                for sl in self._row_chunks(n, weights.size):
-                    lp = self._log_prob_chunk(g[sl], qf, log_w, means, prec_chol)
-                    labels[sl] = np.argmax(lp, axis=1)
+                for sl in self._row_chunks(redo.size, weights.size):
+                    rows = redo[sl]
+                    lp = self._log_prob_chunk(g[rows], qf, log_w, means, prec_chol)
+                    labels[rows] = np.argmax(lp, axis=1)
+                    gap[rows] = _top_gap(lp)
                 sizes = np.bincount(labels, minlength=weights.size)
                 if weights.size == 1 or sizes.min() >= min_size:
                     break
+                j = int(np.argmin(sizes))
                 keep = np.ones(weights.size, dtype=bool)
-                keep[int(np.argmin(sizes))] = False  # one at a time: others may gain points
+                keep[j] = False  # one at a time: others may gain points
                 weights = weights[keep] / weights[keep].sum()
                 means, covs, prec_chol = means[keep], covs[keep], prec_chol[keep]
+                # (a row's gap to its next best only grows when a component goes)
+                redo = np.flatnonzero((labels == j) | ~(gap > _RELABEL_GAP))
+                labels -= labels > j
 
         maps = []
         errors = []
