@@ -150,12 +150,12 @@ def _chain(
 ) -> dict[str, Any]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         model = fit_transfer_model(
             q, x, [demo], joints=joints, mapping=mapping, robot_home=home, teacher_home=t_home,
             settings=TransferSettings(task=task), progress=False, babble_rotations=rot,
         )  # fmt: skip
-        t_fit = time.perf_counter() - t0
+        t_fit, c_fit = time.perf_counter() - t0, time.process_time() - c0
         for r in range(rounds if plan else 0):
             # a planned round (lpalfd plan-babbling's API), fitted with the ones before
             from lpalfd.transfer.planning import plan_babbling
@@ -168,9 +168,9 @@ def _chain(
                 q, x, [demo], joints=joints, mapping=mapping, robot_home=home, teacher_home=t_home,
                 settings=TransferSettings(task=task), progress=False, babble_rotations=rot,
             )  # fmt: skip
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         skill = make_skill(model, [demo], progress=False)
-        t_tr = time.perf_counter() - t0
+        t_tr, c_tr = time.perf_counter() - t0, time.process_time() - c0
         _, q_roll = skill.rollout(duration=float(demo.t[-1] - demo.t[0]), dt=float(demo.dt))
         est = rollout_estimate(skill, model, q_roll)
     sd = skill.demonstrations[0]
@@ -181,7 +181,7 @@ def _chain(
          for i in range(3)]
     )  # fmt: skip
     mm = 1000 * np.linalg.norm(pos - tgt, axis=1)
-    out = {"fit": t_fit, "transfer": t_tr, "mm": mm.mean(), "mm_max": mm.max(),
+    out = {"fit": t_fit, "transfer": t_tr, "fit_cpu": c_fit, "transfer_cpu": c_tr, "mm": mm.mean(), "mm_max": mm.max(),
            "est_mm": 1000 * est.mean_m, "model": model, "n_used": model.summary["n_used"]}  # fmt: skip
     if task == "pose":
         tr = np.asarray(sd.extra["target_rotations"])[:n] if n == len(sd.t) else None
@@ -342,6 +342,16 @@ def print_rows(rows: list[dict[str, Any]]) -> None:
         print(f"| {r['arm']} | {r['n']} | {p['fit']:.1f} | {p['transfer']:.1f} | {o['fit']:.1f} | "
               f"{f_fit:.1f} | {p['fit'] / f_fit:.2f} | {l7[0]:,.0f} | {l7[1]:.0f} | "
               f"{l4[0]:,.0f} | {l4[1]:.0f} |")  # fmt: skip
+    # the same in CPU seconds of this process (time.process_time: every thread's), which
+    # other jobs on the machine change less than wall time
+    print("\n| arm | N | pose fit CPU s | pose transfer CPU s | pos-only 7 fit CPU s | "
+          "4-joint fit CPU s | pose / 4-joint fit (CPU) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        p, o, f = r["pose"], r["posonly"], r.get("four")
+        f_cpu = f["fit_cpu"] if f else float("nan")
+        print(f"| {r['arm']} | {r['n']} | {p['fit_cpu']:.1f} | {p['transfer_cpu']:.1f} | "
+              f"{o['fit_cpu']:.1f} | {f_cpu:.1f} | {p['fit_cpu'] / f_cpu:.2f} |")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -133,6 +133,36 @@ def _eigh_cached(gram: FloatArray) -> tuple[FloatArray, FloatArray]:
     return hit
 
 
+#: The last normal matrices of the trig basis, by the postures they were built from (a
+#: pose task builds the same 2,187 x 2,187 matrix for its position and its pose model:
+#: one of 20,000 postures is ~2e11 flops). Two entries of 38 MB each at most.
+_GRAM_CACHE: dict[bytes, FloatArray] = {}
+
+
+def _gram_key(q: FloatArray, centre: FloatArray, rows: int) -> bytes:
+    """The postures, the basis' centre and the row blocks summed (the same bytes: the
+    same normal matrix, bit for bit)."""
+    import hashlib
+
+    h = hashlib.blake2b(digest_size=20)
+    for a in (q, centre):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+        h.update(repr(a.shape).encode())
+    h.update(repr(rows).encode())
+    return h.digest()
+
+
+def _gram_cached(key: bytes, gram: FloatArray) -> FloatArray:
+    """Keep ``gram`` under ``key`` (read-only) and return a copy the caller may modify
+    (the plain fit adds its ridge in place)."""
+    if key not in _GRAM_CACHE:
+        while len(_GRAM_CACHE) >= _EIGH_KEEP:
+            _GRAM_CACHE.pop(next(iter(_GRAM_CACHE)))
+        gram.setflags(write=False)
+        _GRAM_CACHE[key] = gram
+    return _GRAM_CACHE[key].copy()
+
+
 def _n_params(n: int, degree: int) -> int:
     return 1 + n + (n * (n + 1) // 2 if degree == 2 else 0)
 
@@ -529,20 +559,30 @@ class BabbledArm(JointRangeMixin):
             f = _n_trig(n)
             whole = qa.shape[0] * f * 8 <= _DESIGN_BYTES
             rows = qa.shape[0] if whole else max(_DESIGN_BLOCK // (8 * f), 1)
+            # the normal matrix depends on the postures only: a pose task's position and
+            # pose models (and their selection fits) share it (_gram_cached)
+            gram_key = _gram_key(qa, self._centre, rows)
+            gram = _GRAM_CACHE.get(gram_key)
             if whole:
                 feats, _ = trig_features(qa, self._centre)
                 # normal equations with a tiny ridge (an SVD of the tall design was measured
                 # 50-100x slower with the OpenBLAS builds we run on, as in skills.dmp)
-                gram = feats.T @ feats
+                if gram is None:
+                    gram = feats.T @ feats
                 rhs = feats.T @ xa
             else:
                 # the same normal equations summed over blocks of rows: the whole design
                 # (7 joints, 20,000 samples: 350 MB) is never held
-                gram, rhs = np.zeros((f, f)), np.zeros((f, xa.shape[1]))
+                new_gram = gram is None
+                if new_gram:
+                    gram = np.zeros((f, f))
+                rhs = np.zeros((f, xa.shape[1]))
                 for s in range(0, qa.shape[0], rows):
                     fb = trig_features(qa[s : s + rows], self._centre)[0]
-                    gram += fb.T @ fb
+                    if new_gram:
+                        gram += fb.T @ fb
                     rhs += fb.T @ xa[s : s + rows]
+            gram = _gram_cached(gram_key, gram)
             if self._ridge_rel is None:
                 self._fit_plain(gram, rhs, qa, xa, rows, feats if whole else None)
             else:
