@@ -1186,7 +1186,9 @@ class LocalProcrustesAnalysis(RegressorMixin, BaseEstimator):
     def _dense_work(self, g: NDArray[np.float64]) -> float:
         """Dense predict's cost in quadratic-form entries: ``M K (1 + c f)``, ``f`` the
         fraction of rows whose rounding bound fails (recomputed by the direct form, ``c``
-        = ``_DIRECT_COST``); O(M), computed only between the two thresholds."""
+        = ``_DIRECT_COST``; an over-estimate since only their failing components are);
+        O(M) plus one GEMM on the rows whose majorant fails, computed only between the two
+        thresholds."""
         work = float(g.shape[0] * self.n_components_)
         if work < _DENSE_BELOW_MK or work >= _KERNEL_MIN_WORK:
             return work
