@@ -84,7 +84,7 @@ from lpalfd.exceptions import DataError
 from lpalfd.io.tables import write_csv
 from lpalfd.teach import workflow as tw
 from lpalfd.transfer.skill import rollout_estimate
-from public_arms import HUMAN_HOME
+from public_arms import ARMS, HUMAN_HOME
 
 DEFAULT_CLIPS = "/work/realclips"
 DEFAULT_REALDATA = "/work/shared/realdata"
@@ -199,6 +199,69 @@ def read_clip(clip: Clip, path: Path, work: Path) -> tuple[Any, bool, list[str]]
     return proj, converted, [str(w.message) for w in caught]
 
 
+# ------------------------------------------------------------------------ all joints
+class FullRobot:
+    """``--joints all``: every joint of the arm's chain (Panda 7, UR5 6, xArm7 7) babbled.
+
+    The same tool point and base as the spec's 4-joint arm; the mapping is the spec's
+    hand mapping on its 4 joints and holds the others at their ``fixed_positions`` (0
+    unless given), so the robot home ``f_post(h_home)`` is today's posture: the extra
+    joints are free in the babbling and in the transfer, the posture similarity keeps
+    them near home. The oracle is pinocchio FK of the whole chain.
+    """
+
+    def __init__(self, name: str) -> None:
+        from lpalfd.correspondence.posture import PostureMapping
+        from lpalfd.kinematics.registry import load_arm
+
+        spec = ARMS[name]
+        self.name = name
+        self.arm = load_arm(spec.path, base_link=spec.base_link, tip_link=spec.tip_link,
+                            name=name)  # fmt: skip
+        self.joints = list(self.arm.joint_names)
+        n = len(self.joints)
+        perm, signs = [-1] * n, [0.0] * n
+        offs = [float(spec.fixed_positions.get(j, 0.0)) for j in self.joints]
+        for i, j in enumerate(spec.active_joints):
+            c = self.joints.index(j)
+            perm[c], signs[c], offs[c] = spec.permutation[i], spec.signs[i], spec.offsets[i]
+        self.mapping = PostureMapping.from_permutation(perm, signs, offs, n_source=4,
+                                                       name=f"human->{name} (all joints)")  # fmt: skip
+        self.fixed: dict[str, float] = {}
+        self._pin = None
+        self.spec = spec
+
+    def oracle(self, q: np.ndarray) -> np.ndarray:
+        """Tool point (N, 3) in the base frame by pinocchio FK of the whole chain."""
+        import pinocchio as pin
+
+        if self._pin is None:
+            model = pin.buildModelFromUrdf(self.spec.path)
+            ids = [model.getJointId(j) for j in self.joints]
+            self._pin = (model, model.createData(), model.getFrameId(self.spec.base_link),
+                         model.getFrameId(self.spec.tip_link), ids)  # fmt: skip
+        model, data, base, tip, ids = self._pin
+        q = np.atleast_2d(np.asarray(q, float))
+        out = np.empty((q.shape[0], 3))
+        cfg = pin.neutral(model)
+        for i, qi in enumerate(q):
+            for c, jid in enumerate(ids):
+                j = model.joints[jid]
+                if j.nq == 1:
+                    cfg[j.idx_q] = qi[c]
+                else:  # continuous joint: (cos, sin)
+                    cfg[j.idx_q], cfg[j.idx_q + 1] = np.cos(qi[c]), np.sin(qi[c])
+            pin.framesForwardKinematics(model, data, cfg)
+            b, t = data.oMf[base], data.oMf[tip]
+            out[i] = b.rotation.T @ (t.translation - b.translation)
+        return out
+
+
+def make_robot(arm: str, joints: str) -> Any:
+    """The spec's 4-joint arm (``Robot``) or the whole chain (:class:`FullRobot`)."""
+    return FullRobot(arm) if joints == "all" else Robot(arm)
+
+
 # ------------------------------------------------------------------------ one row
 def _position_limits(robot: Robot) -> str:
     """``[robot] position_limits`` from the URDF's limits (a user's datasheet)."""
@@ -275,16 +338,19 @@ def run(
     seed: int = 0,
     home: str = "clip",
     plan: int = 0,
+    joints: str = "spec",
 ) -> list[dict[str, Any]]:
     """One clip on one arm: the row of the table, and with ``plan`` > 0 the row after a
     planned round of ``plan`` postures (``lpalfd plan-babbling``'s API, the robot's
-    positions there by the URDF's FK, a fit on both rounds)."""
+    positions there by the URDF's FK, a fit on both rounds). ``joints``: ``"spec"`` (the
+    4 joints of ``public_arms``) or ``"all"`` (every joint of the chain, :class:`FullRobot`;
+    the babbled positions by pinocchio FK)."""
     t_row = time.perf_counter()
-    robot = Robot(arm)
+    robot = make_robot(arm, joints)
     work = Path(tempfile.mkdtemp(prefix=f"rc_{clip.key}_{arm}_"))
     row: dict[str, Any] = {"clip": clip.key, "source": clip.source, "what": clip.what,
                            "kind": clip.kind, "arm": arm, "n": n, "seed": seed, "home": home,
-                           "round": 1}  # fmt: skip
+                           "round": 1, "joints": joints, "n_joints": len(robot.joints)}  # fmt: skip
     rows = [row]
     try:
         proj, converted, read_warn = read_clip(clip, path, work)
@@ -297,6 +363,8 @@ def run(
         row["h_home"] = h_home.tolist()
         # 2. babbling (the API behind ``lpalfd simulate-babbling``)
         q, x = tw.simulate_babbling(robot.arm, n, home=r_home, random_state=seed)
+        if joints == "all":  # the robot's measured positions: pinocchio FK of the chain
+            x = robot.oracle(q)
         bab = work / "babble.csv"
         write_csv(bab, [*robot.joints, "x", "y", "z"], np.column_stack([q, x]))
         # the arm's joint limits in robot.toml: how far a planned round may go (they do
@@ -311,14 +379,17 @@ def run(
 
             row2 = {k: v for k, v in row.items() if k in (
                 "clip", "source", "what", "kind", "arm", "n", "seed", "home", "frames",
-                "duration_s", "converted", "proj_clipped", "h_home")} | {"round": 2}  # fmt: skip
+                "duration_s", "converted", "proj_clipped", "h_home", "joints", "n_joints")} | {
+                "round": 2}  # fmt: skip
             rows.append(row2)
             try:
                 t0 = time.perf_counter()
                 planned = plan_babbling(model, [demo], plan, random_state=seed)
                 row2["t_plan_s"] = time.perf_counter() - t0
                 row2["plan"] = planned.summary()
-                q2, x2 = planned.q, robot.arm.fk(planned.q)  # the robot records them
+                # the robot records them (the whole chain: by pinocchio)
+                fk = robot.oracle if joints == "all" else robot.arm.fk
+                q2, x2 = planned.q, fk(planned.q)
                 _chain(robot, demo, cfg, np.vstack([qb, q2]), np.vstack([xb, x2]), row2)
             except Exception as exc:
                 row2["error"] = f"{type(exc).__name__}: {exc}"
@@ -416,6 +487,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--home", choices=("clip", "fixed"), default="clip",
                    help="babble around the clip's median posture or public_arms.HUMAN_HOME")  # fmt: skip
+    p.add_argument("--joints", choices=("spec", "all"), default="spec",
+                   help="spec: the 4 joints of public_arms (today's rows); all: every joint "
+                   "of the arm's chain babbled, fitted and checked (pinocchio FK)")  # fmt: skip
     p.add_argument("--quick", action="store_true", help="2 clips x 1 arm")
     p.add_argument("--plan", type=int, default=0, metavar="N",
                    help="also a planned round of N postures (lpalfd plan-babbling), then a "
@@ -450,14 +524,15 @@ def main(argv: list[str] | None = None) -> None:
     for k in keys:
         for arm in arms:
             got = run(CLIPS[k], arm, _clip_path(CLIPS[k], clips_dir, realdata), n=args.n,
-                      seed=args.seed, home=args.home, plan=args.plan)  # fmt: skip
+                      seed=args.seed, home=args.home, plan=args.plan,
+                      joints=args.joints)  # fmt: skip
             rows += got
             for r in got:
                 print(f"  [{k} x {arm}, round {r['round']}: {r['t_row_s']:.0f} s"
                       f"{'; ' + r['error'] if 'error' in r else ''}]", file=sys.stderr,
                       flush=True)  # fmt: skip
     print(f"N = {args.n}" + (f" + a planned round of {args.plan}" if args.plan else "")
-          + f", seed {args.seed}, home = {args.home}; pinocchio FK is the oracle; "
+          + f", seed {args.seed}, home = {args.home}, joints = {args.joints}; pinocchio FK is the oracle; "
           f"total {time.perf_counter() - t0:.0f} s\n")  # fmt: skip
     print_table(rows)
     if args.json:
