@@ -177,6 +177,12 @@ class PostureMapping:
         """Number of robot (target) joints."""
         return self.matrix.shape[0] - 1
 
+    @property
+    def held(self) -> NDArray[np.bool_]:
+        """Robot joints no teacher joint moves (a zero row: held at their offset), e.g. the
+        wrist of a 7-joint arm mapped from the 4-joint human arm; shape ``(n_target,)``."""
+        return ~np.any(self.matrix[:-1, :-1] != 0.0, axis=1)
+
     # -- mapping ----------------------------------------------------------------------
     def forward(self, q_source: ArrayLike) -> NDArray[np.float64]:
         """Teacher postures ``(N, n_source)`` -> similar robot postures ``(N, n_target)``."""

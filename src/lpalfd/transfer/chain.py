@@ -43,6 +43,7 @@ __all__ = [
     "check_coverage",
     "coverage",
     "fit_dmp",
+    "hold_unmapped",
     "make_mapping",
     "map_trajectories",
     "time_warps",
@@ -243,6 +244,38 @@ def map_trajectories(
         joints.append(q)
         predicted.append(pred)
     return joints, predicted, clipped
+
+
+def hold_unmapped(
+    q_robot: FloatArray,
+    q_teacher: FloatArray,
+    mapping: PostureMapping,
+    *,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+) -> FloatArray:
+    """``q_robot`` with the joints ``mapping`` holds (:attr:`PostureMapping.held`) at
+    ``f_post``'s value for ``q_teacher`` (clipped into ``[lower, upper]``).
+
+    Deviation from the paper (README "Where we deviate"): the paper's LPA gives every
+    robot joint. A robot joint no teacher joint moves (every joint of a 7-joint arm
+    babbled, the 4-joint human arm teaching) varies in the babbling independently of the
+    teacher's postures, so the LPA's output for it is the noise of its clusters' local
+    fits: on a UR5 with all 6 joints babbled it jumped by up to 3.7 rad between two
+    samples of a tennis serve (wrist 2; wrist 3, which does not move the tool point, by
+    1.2 rad), which the DMP cannot encode. Held at ``f_post``'s value, the posture a
+    human-like robot keeps them in, the refinement moves them where reaching needs it.
+    A mapping without held joints (every 4-joint arm) returns ``q_robot`` unchanged.
+    """
+    held = mapping.held
+    if not held.any() or mapping.n_target != q_robot.shape[1]:
+        return q_robot
+    out = q_robot.copy()
+    hold = mapping.forward(q_teacher)[:, held]
+    lo = -np.inf if lower is None else np.asarray(lower, float)[held]
+    hi = np.inf if upper is None else np.asarray(upper, float)[held]
+    out[:, held] = np.clip(hold, lo, hi)
+    return out
 
 
 # --------------------------------------------------------------------------- 5. DMP

@@ -38,7 +38,7 @@ from lpalfd.correspondence.sizing import check_size, inside_fraction, resize_ali
 from lpalfd.exceptions import ConfigError, DataError
 from lpalfd.io.tables import Demo
 from lpalfd.kinematics.solver import LMOptions, solve_lm
-from lpalfd.transfer.chain import map_trajectories
+from lpalfd.transfer.chain import hold_unmapped, map_trajectories
 from lpalfd.transfer.model import TransferModel, demo_points, teacher_trajectory
 
 __all__ = ["DEFAULT_PLAN_SAMPLES", "DEFAULT_SPREAD", "BabblingPlan", "plan_babbling"]
@@ -57,6 +57,14 @@ DEFAULT_SPREAD = 0.1
 #: larger its likely error.
 EXTRAPOLATION_GAIN = 0.5
 MAX_SPREAD = 0.3
+#: Weight (m/rad) that keeps the robot joints the posture mapping holds (no teacher joint:
+#: the wrist of a 7-joint arm taught by the 4-joint human arm) at the LPA's posture in the
+#: plan's IK: moving one of them a radian costs as much as missing the target by 1 cm.
+#: Without it the IK on the extrapolated model turned them freely (the redundant
+#: directions the teacher does not resolve): on the xArm7 with all 7 joints babbled, a
+#: dance's planned postures were up to 10.5 rad (median 0.88) from the babbling and the
+#: next fit's rollout left the path by 63 mm (bench_real_clips --joints all).
+HELD_WEIGHT = 0.01
 
 
 @dataclass
@@ -164,6 +172,25 @@ def _even_along(paths: Sequence[FloatArray], n: int) -> list[tuple[int, int]]:
     return out
 
 
+def _held_at_seed(
+    fk_jac: Any, targets: FloatArray, seeds: FloatArray, held: NDArray[np.bool_], weight: float
+) -> tuple[Any, FloatArray]:
+    """The IK problem with a posture task on the ``held`` joints: residual rows
+    ``weight * q[held]`` with targets ``weight * seeds[:, held]`` (a damped least-squares
+    posture term, the refinement's ``posture_weight`` on these joints only)."""
+    cols = np.flatnonzero(held)
+    eye = np.zeros((cols.size, held.size))
+    eye[np.arange(cols.size), cols] = weight
+
+    def aug(q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        x, jac = fk_jac(q)
+        xa = np.concatenate([x, weight * q[:, cols]], axis=1)
+        ja = np.concatenate([jac, np.broadcast_to(eye, (q.shape[0], *eye.shape))], axis=1)
+        return xa, ja
+
+    return aug, np.concatenate([targets, weight * seeds[:, cols]], axis=1)
+
+
 def plan_babbling(
     model: TransferModel,
     demos: Sequence[Demo],
@@ -247,6 +274,11 @@ def plan_babbling(
             q_h = teacher_trajectory(d, teacher, model.teacher_home)
             sources.append(np.hstack([q_h, teacher.fk(q_h)]))
     q_lpa, _, _ = map_trajectories(model.lpa, sources, model.n_joints, lower=lo, upper=hi)
+    if not pose:  # the joints f_post holds at its value, as the transfer does
+        q_lpa = [
+            hold_unmapped(qk, src[:, : teacher.n_joints], model.mapping, lower=lo, upper=hi)
+            for qk, src in zip(q_lpa, sources, strict=True)
+        ]
     picks = _even_along([t[:, :3] for t in targets], min(int(n), sum(t.shape[0] for t in targets)))
     seeds_q = np.array([q_lpa[k][i] for k, i in picks])
     seeds_x = np.array([targets[k][i] for k, i in picks])
@@ -258,6 +290,9 @@ def plan_babbling(
     opt = LMOptions(tol=1e-3, max_iter=30, damping=1e-3, max_step=0.1)
     if pose:
         seeds_x = seeds_x * weights
+    held = model.mapping.held
+    if held.any() and model.mapping.n_target == model.n_joints:
+        fk_jac, seeds_x = _held_at_seed(fk_jac, seeds_x, seeds_q, held, HELD_WEIGHT)
     guess = solve_lm(fk_jac, seeds_x, np.clip(seeds_q, lo, hi), lo, hi, opt).q
     tree = cKDTree(forward.q_)
     dist = tree.query(guess)[0]

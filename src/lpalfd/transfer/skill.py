@@ -35,7 +35,7 @@ from lpalfd.io.limits import rollout_samples
 from lpalfd.io.tables import Demo
 from lpalfd.skills.dmp import DMP
 from lpalfd.taskspace import POSITION
-from lpalfd.transfer.chain import check_coverage, fit_dmp, map_trajectories
+from lpalfd.transfer.chain import check_coverage, fit_dmp, hold_unmapped, map_trajectories
 from lpalfd.transfer.model import TransferModel, demo_points, teacher_trajectory
 
 __all__ = ["SKILL_FORMAT", "SKILL_VERSION", "Skill", "SkillDemo", "make_skill"]
@@ -610,6 +610,8 @@ def make_skill(
         (q_r,), (pred,), (n_clip,) = map_trajectories(
             model.lpa, [source], model.n_joints, lower=model.lower, upper=model.upper
         )
+        if not pose:  # the joints f_post holds: not the LPA's noise (hold_unmapped)
+            q_r = hold_unmapped(q_r, q_h, model.mapping, lower=model.lower, upper=model.upper)
         extra: dict[str, Any] = {}
         robot_path = pred[:, model.n_joints : model.n_joints + 3]
         if forward is not None:
