@@ -44,6 +44,16 @@ directory, the user's workflow on the public API:
    * issue 23's "Done means" per row: ``map <= 1``, ``roll <= 2``, ``rmax <= 10``,
      ``shape <= 2`` mm, estimate within 30 % (or 1 mm); ``ok`` when all hold.
 
+``--joints all``: every joint of the arm's chain (Panda 7, UR5 6, xArm7 7) is babbled,
+fitted, planned and checked (:class:`FullRobot`: the spec's hand mapping on its 4 joints,
+the others held by the mapping at the spec's ``fixed_positions``, so the home posture is
+the 4-joint rows'; the babbled and planned positions and the oracle by pinocchio FK of
+the whole chain). ``--joints spec`` (default) is the 4-joint rows, unchanged. Note that
+the last joint of each chain (Panda joint 7, xArm7 joint 7, UR5 wrist 3), and the UR5's
+wrist 2 as well, turn about axes through the tool point (``tip_link``'s origin): they do
+not move it, so for a position task the extra joints that matter are 2 on the Panda and
+the xArm7 and none on the UR5.
+
 Clips: ``--clips DIR`` (default ``/work/realclips``; ``SOURCES.md`` there and in
 ``bench/data/real/SOURCES.md`` give repository, path, commit and licence of each file)
 and ``--realdata DIR`` (default ``/work/shared/realdata``, the Bandai Namco take, never
@@ -58,6 +68,7 @@ Usage::
     python bench/bench_real_clips.py --json before.json
     python bench/bench_real_clips.py --plan 5000 --json after.json   # + a planned round
     python bench/bench_real_clips.py --compare before.json after.json
+    python bench/bench_real_clips.py --joints all --plan 5000 --arms panda --clips-only bandai_bvh
 """
 
 from __future__ import annotations
