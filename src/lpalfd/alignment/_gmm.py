@@ -160,6 +160,18 @@ def quadratic_entry_bound(phi: NDArray[np.float64], qf: QuadraticForm) -> NDArra
     return mag
 
 
+def _failing_entries(
+    phi: NDArray[np.float64], qf: QuadraticForm, tol: float
+) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
+    """The rows whose cheap majorant (:func:`quadratic_error_bound`) exceeds ``tol`` (or
+    is NaN), and for those rows which entries' own bound (:func:`quadratic_entry_bound`,
+    one GEMM on them only) does: ``(rows, fail (len(rows), K))``."""
+    rows = np.flatnonzero(~(quadratic_error_bound(phi, qf) <= tol))
+    if not rows.size:
+        return rows, np.zeros((0, qf.coef.shape[1]), dtype=bool)
+    return rows, ~(quadratic_entry_bound(phi[rows], qf) <= tol)
+
+
 def repair_log_prob(
     lp: NDArray[np.float64],
     phi: NDArray[np.float64],
@@ -179,10 +191,7 @@ def repair_log_prob(
     Returns the rows of that block whose direct values are not all finite (queries so
     far that the Mahalanobis distance overflows), for the caller to handle.
     """
-    rows = np.flatnonzero(~(quadratic_error_bound(phi, qf) <= tol))
-    if not rows.size:
-        return rows
-    fail = ~(quadratic_entry_bound(phi[rows], qf) <= tol)
+    rows, fail = _failing_entries(phi, qf, tol)
     rows = rows[np.any(fail, axis=1)]
     if not rows.size:
         return rows
@@ -201,10 +210,9 @@ def quadratic_bound_fails(
     The cheap majorant first (:func:`quadratic_error_bound`, O(N)); the rows it fails
     are checked by the entry-wise bound (:func:`quadratic_entry_bound`, one GEMM on
     them), so a thin component no longer sends every row to the direct form."""
-    bad = ~(quadratic_error_bound(phi, qf) <= tol)
-    rows = np.flatnonzero(bad)
-    if rows.size:
-        bad[rows] = ~np.all(quadratic_entry_bound(phi[rows], qf) <= tol, axis=1)
+    rows, fail = _failing_entries(phi, qf, tol)
+    bad = np.zeros(phi.shape[0], dtype=bool)
+    bad[rows] = np.any(fail, axis=1)
     return bad
 
 

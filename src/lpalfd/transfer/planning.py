@@ -58,8 +58,9 @@ DEFAULT_SPREAD = 0.1
 EXTRAPOLATION_GAIN = 0.5
 MAX_SPREAD = 0.3
 #: Weight (m/rad) that keeps the robot joints the posture mapping holds (no teacher joint:
-#: the wrist of a 7-joint arm taught by the 4-joint human arm) at the LPA's posture in the
-#: plan's IK: moving one of them a radian costs as much as missing the target by 1 cm.
+#: the wrist of a 7-joint arm taught by the 4-joint human arm) at their seed in the plan's
+#: IK (``f_post``'s value, :func:`~lpalfd.transfer.chain.hold_unmapped`): moving one of
+#: them a radian costs as much as missing the target by 1 cm.
 #: Without it the IK on the extrapolated model turned them freely (the redundant
 #: directions the teacher does not resolve): on the xArm7 with all 7 joints babbled, a
 #: dance's planned postures were up to 10.5 rad (median 0.88) from the babbling and the
