@@ -165,9 +165,155 @@ def test_widened_mapping_holds_the_wrist_at_home():
     assert m.n_source == 7 and m.n_target == 4
 
 
-def test_live_retargeting_refuses_a_pose_model_in_one_line(setup):
+# ------------------------------------------------------------------ live (issue 28)
+def _pose_frames(demo: Demo) -> np.ndarray:
+    """The demonstration as a stream's pose frames: x, y, z, qx, qy, qz, qw."""
+    from scipy.spatial.transform import Rotation
+
+    return np.hstack([demo.points, Rotation.from_matrix(demo.orientations).as_quat()])
+
+
+@pytest.fixture(scope="module")
+def streamed(setup):
     from lpalfd.transfer.retarget import Retargeter
 
-    *_, model = setup
-    with pytest.raises(ConfigError, match="follows the hand's position"):
-        Retargeter(model)
+    *_, demo, model = setup
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        offline = make_skill(model, [demo], progress=False).demonstrations[0]
+    r = Retargeter(model)
+    cmds = [r.step(f, t) for t, f in zip(demo.t, _pose_frames(demo), strict=True)]
+    return r, cmds, offline
+
+
+def test_a_pose_model_streams_as_its_offline_transfer_by_pinocchio(setup, streamed):
+    """The stream of a pose model follows the hand's pose as the offline transfer of the
+    same clip does, once its first frames have passed (the filter and the warm starts
+    settled): by pinocchio, in position and orientation."""
+    *_, demo, _ = setup
+    _, cmds, offline = streamed
+    assert all(c.status == "ok" for c in cmds)
+    late = demo.t - demo.t[0] >= 0.4
+    q_s = np.array([c.q for c in cmds])
+    p_s, r_s = _oracle_pose(q_s)
+    p_o, r_o = _oracle_pose(offline.joints)
+    tr = np.asarray(offline.extra["target_rotations"])
+    mm_s = 1000 * np.linalg.norm(p_s - offline.target_path, axis=1)[late]
+    mm_o = 1000 * np.linalg.norm(p_o - offline.target_path, axis=1)[late]
+    deg_s = np.rad2deg(angle_between(r_s, tr))[late]
+    deg_o = np.rad2deg(angle_between(r_o, tr))[late]
+    # the issue's rule: the true error within 1 mm of the offline transfer's (and here
+    # within 0.5 deg; measured 3.1 vs 2.5 mm, 0.90 vs 0.89 deg), the commands themselves
+    # close to the offline ones (the learned model of N = 1,500 misses by millimetres, and
+    # the one-sided per-frame refinement takes another of its near-solutions: measured
+    # up to 3.4 mm and 0.6 deg apart)
+    assert abs(mm_s.mean() - mm_o.mean()) < 1.0 and abs(deg_s.mean() - deg_o.mean()) < 0.5
+    assert 1000 * np.linalg.norm(p_s - p_o, axis=1)[late].max() < 5.0
+    assert np.rad2deg(angle_between(r_s, r_o))[late].max() < 2.0
+    # the targets are the offline ones (T_R^H and the tool offset), to the filter's lag
+    tgt = np.array([c.target for c in cmds])
+    rot = np.array([c.target_rotation for c in cmds])
+    assert 1000 * np.abs(tgt - offline.target_path)[late].max() < 0.5
+    assert np.rad2deg(angle_between(rot, tr))[late].max() < 0.1
+    # the per-frame estimate in both units, of the order of the truth
+    est_mm = 1000 * np.array([c.estimated_error_m for c in cmds])[late]
+    est_deg = np.rad2deg([c.estimated_error_rad for c in cmds])[late]
+    assert 0.3 < est_mm.mean() / max(mm_s.mean(), 1e-3) < 3, (est_mm.mean(), mm_s.mean())
+    assert 0.3 < est_deg.mean() / max(deg_s.mean(), 1e-3) < 3, (est_deg.mean(), deg_s.mean())
+    assert cmds[5].info["teacher_residual_m"] < 1e-5
+    assert cmds[5].info["teacher_residual_deg"] < 0.01
+
+
+def test_a_pose_frame_in_any_of_its_forms_gives_the_same_commands(setup, streamed):
+    from lpalfd.transfer.retarget import Retargeter
+
+    *_, demo, model = setup
+    _, cmds, _ = streamed
+    r = Retargeter(model)
+    quat = _pose_frames(demo)[:, 3:]
+    for i, t in enumerate(demo.t[:12]):
+        if i % 3 == 0:
+            frame = {"position": demo.points[i], "orientation": demo.orientations[i]}
+        elif i % 3 == 1:
+            frame = (demo.points[i], -quat[i])  # q and -q: the same rotation
+        else:
+            frame = list(demo.points[i]) + list(quat[i])
+        c = r.step(frame, t)
+        np.testing.assert_allclose(c.q, cmds[i].q, atol=1e-9)
+
+
+def test_a_pose_frame_without_orientation_is_refused_in_one_line(setup):
+    from lpalfd.exceptions import DataError
+    from lpalfd.transfer.retarget import Retargeter
+
+    *_, demo, model = setup
+    r = Retargeter(model)
+    first = r.step(_pose_frames(demo)[0], demo.t[0])
+    for bad in (demo.points[1], {"position": demo.points[1]}, [*demo.points[1], 0, 0, 0, 2.0]):
+        with pytest.raises(DataError) as exc:
+            r.step(bad, demo.t[1])
+        assert "\n" not in str(exc.value) and "malformed frame" in str(exc.value)
+    assert r.last_cmd is first and r.last_frame_t == demo.t[0]  # nothing changed
+    with pytest.raises(ConfigError, match="not 'keypoints'"):
+        Retargeter(model, input="keypoints")
+
+
+def test_a_pose_stream_is_causal(setup, streamed):
+    """A later frame never changes an earlier command: the same clip with its second half
+    moved elsewhere gives the same commands up to there, and other ones after."""
+    from lpalfd.transfer.retarget import Retargeter
+
+    *_, demo, model = setup
+    _, cmds, _ = streamed
+    frames = _pose_frames(demo)
+    k = len(frames) // 2
+    frames[k:, :3] += 0.02
+    r = Retargeter(model)
+    other = [r.step(f, t) for t, f in zip(demo.t, frames, strict=True)]
+    for a, b in zip(cmds[:k], other[:k], strict=True):
+        np.testing.assert_array_equal(a.q, b.q)
+        assert a.estimated_error_rad == b.estimated_error_rad
+    assert (
+        np.abs(np.array([c.q for c in other[k + 5 :]]) - [c.q for c in cmds[k + 5 :]]).max() > 1e-3
+    )
+
+
+def test_a_pose_models_joints_frames_follow_the_teachers_hand(setup, streamed):
+    """Teacher-joint frames (the 7 joints with the wrist): the target is the teacher's
+    hand pose at them, so the commands are those of the hand pose frames it reaches."""
+    from lpalfd.transfer.pose import teacher_pose_trajectory
+    from lpalfd.transfer.retarget import Retargeter
+
+    *_, demo, model = setup
+    _, cmds, _ = streamed
+    q_h = teacher_pose_trajectory(demo, model.teacher.load(), model.teacher_home)
+    r = Retargeter(model, input="joints")
+    got = [r.step(q, t) for t, q in zip(demo.t, q_h, strict=True)]
+    late = slice(len(got) // 3, None)
+    dq = np.abs(np.array([c.q for c in got]) - [c.q for c in cmds])[late].max()
+    assert dq < 0.05, dq
+    assert all(np.isfinite(c.estimated_error_rad) for c in got)
+
+
+def test_stream_command_takes_a_pose_models_json_frames(setup, tmp_path, monkeypatch, capsys):
+    import io
+    import json
+
+    from lpalfd.cli.main import main
+
+    *_, demo, model = setup
+    path = model.save(tmp_path / "pose.npz")
+    frames = _pose_frames(demo)[:5]
+    lines = [
+        json.dumps({"t": float(t), "position": f[:3].tolist(), "orientation": f[3:].tolist()})
+        for t, f in zip(demo.t[:5], frames, strict=True)
+    ]
+    lines.append(json.dumps({"t": 9.0, "position": frames[0, :3].tolist()}))  # no orientation
+    monkeypatch.setattr("sys.stdin", io.StringIO("\n".join(lines) + "\n"))
+    assert main(["stream", str(path), "--quiet"]) == 0
+    out, err = capsys.readouterr()
+    docs = [json.loads(line) for line in out.splitlines()]
+    assert [d["status"] for d in docs] == ["ok"] * 5 + ["malformed"]
+    assert "needs the hand's 'orientation'" in err and len(err.strip().splitlines()) == 1
+    assert all(d["error_deg"] is not None and d["error_deg"] >= 0 for d in docs)
+    assert list(docs[0]["positions"]) == list(model.order or model.joints)

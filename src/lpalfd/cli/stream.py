@@ -11,10 +11,18 @@ a command every period anyway (:meth:`~lpalfd.transfer.retarget.Retargeter.missi
 A JSON frame is an object with ``t`` (seconds; default: the arrival time) and one of
 ``position`` / ``x`` (the hand in the teacher frame, 3 numbers), ``joints`` / ``q``
 (teacher joints, a list or an object name -> value) or ``keypoints`` (role -> 3
-numbers). A CSV row is ``t,x,y,z`` or ``t,<teacher joints>`` (a header line naming the
-columns is optional). A command line is ``{"t", "positions": {joint: rad, ...} (every
+numbers). A pose model (``[fit] task`` pose) follows the hand's orientation too: its
+``position`` frames also carry ``orientation``, the hand's orientation in the teacher
+frame as a pose demonstration's (a unit quaternion ``[qx, qy, qz, qw]``, scalar last,
+or a 3 x 3 rotation matrix as a list of its rows, whose columns are the hand frame's
+axes), and its
+``joints`` are the 7 of the teacher with its wrist; keypoints are refused. A CSV row is
+``t,x,y,z`` (a pose model: ``t,x,y,z,qx,qy,qz,qw``) or ``t,<teacher joints>`` (a header
+line naming the columns is optional; a pose model's 7-value rows need one, or
+``--input``). A command line is ``{"t", "positions": {joint: rad, ...} (every
 robot joint, the controller's order), "status", "latency_ms", "error_mm", "reliable",
-"limited"}``; ``status`` is the retargeter's (``ok``, ``gap``, ``late``, ``repeated``,
+"limited"}`` (a pose model's also ``"error_deg"``, the estimated orientation error);
+``status`` is the retargeter's (``ok``, ``gap``, ``late``, ``repeated``,
 ``extrapolated``, ``held``) or ``malformed`` (the frame could not be read: one warning
 line on stderr, and the command of a missing frame). Ctrl-C ends the stream cleanly:
 the lines written are complete and a summary goes to stderr.
@@ -53,14 +61,21 @@ def register(subparsers: Any) -> None:
         "teacher joints, or skeleton keypoints) is mapped to a robot joint command at once, "
         "using only the frames before it (causal filter, LPA, refinement on the learned "
         "model, velocity and acceleration limits, an error estimate). One command per "
-        "frame on standard output (JSON lines or CSV) or to a UDP address. Ctrl-C stops.",
+        "frame on standard output (JSON lines or CSV) or to a UDP address. Ctrl-C stops. "
+        'A JSON frame: {"t": s, "position": [x, y, z]} (teacher frame, m), '
+        '{"t": s, "joints": [...]} or {"t": s, "keypoints": {role: [x, y, z]}}; '
+        "a pose model (fitted with the tool's orientation) also needs the hand's "
+        'orientation with the position: "orientation": [qx, qy, qz, qw] (unit quaternion, '
+        "scalar last, teacher frame, as a pose demonstration's) or a 3x3 rotation matrix "
+        "(rows); its CSV rows are t,x,y,z,qx,qy,qz,qw, and its commands carry error_deg.",
     )
     p.add_argument("model", help="model.npz written by 'lpalfd fit'")
     src = p.add_mutually_exclusive_group()
     src.add_argument(
         "--replay", metavar="FILE",
-        help="replay a recording at its own rate (BVH, C3D, skeleton CSV, t,x,y,z or "
-        "teacher-joint CSV) instead of reading standard input",
+        help="replay a recording at its own rate (BVH, C3D, skeleton CSV, t,x,y,z, "
+        "t,x,y,z,qx,qy,qz,qw (a pose model) or teacher-joint CSV) instead of reading "
+        "standard input",
     )  # fmt: skip
     src.add_argument(
         "--udp", type=int, metavar="PORT", help="read frames from this UDP port on localhost"
@@ -120,9 +135,10 @@ def _start(text: str, model: Any) -> Any:
 class _Parser:
     """Frames of stdin / UDP lines: JSON objects or CSV rows (see the module docstring)."""
 
-    def __init__(self, kind: str | None, teacher_joints: list[str]) -> None:
+    def __init__(self, kind: str | None, teacher_joints: list[str], pose: bool = False) -> None:
         self.kind = kind
         self.teacher_joints = teacher_joints
+        self.pose = pose  # a pose model: position frames carry the hand's orientation
         self.header: list[str] | None = None
         self.seen_rows = False  # a header comes before the first row, or never
 
@@ -154,10 +170,20 @@ class _Parser:
         t = vals[0] if (not names or names[0] in ("t", "time")) else None
         body = vals[1:] if t is not None else vals
         n_t = len(self.teacher_joints)
-        kind = self.kind or ("position" if len(body) == 3 else "joints")
+        n_pos = 7 if self.pose else 3  # a pose: x, y, z, qx, qy, qz, qw
+        kind = self.kind
+        if kind is None and self.pose and names:
+            kind = "position" if "qw" in names else "joints"
+        if kind is None:
+            if self.pose and n_pos == n_t and len(body) == n_t:
+                raise DataError(
+                    f"{len(body)} values: the hand's pose (x, y, z, qx, qy, qz, qw) or the "
+                    f"{n_t} teacher joints? name the columns in a header line or give --input"
+                )
+            kind = "position" if len(body) == n_pos else "joints"
         if kind == "keypoints":
             raise DataError("keypoint frames are JSON lines ({'keypoints': {...}})")
-        want = 3 if kind == "position" else n_t
+        want = n_pos if kind == "position" else n_t
         if len(body) != want:
             raise DataError(
                 f"expected t and {want} values ({kind}), got {len(vals)} values in the row"
@@ -188,6 +214,16 @@ class _Parser:
                     raise DataError(f"{key!r} must be a list of numbers")
                 if kind == "keypoints" and not isinstance(value, dict):
                     raise DataError("'keypoints' must be an object role -> [x, y, z]")
+                if kind == "position" and self.pose and len(value) != 7:
+                    if "orientation" not in obj:
+                        raise DataError(
+                            "a pose model's frame needs the hand's 'orientation' with its "
+                            "position: [qx, qy, qz, qw] (scalar last) or a 3x3 rotation matrix"
+                        )
+                    rot = obj["orientation"]
+                    if not isinstance(rot, list):
+                        raise DataError("'orientation' must be [qx, qy, qz, qw] or 3 rows of 3")
+                    value = {"position": value, "orientation": rot}
                 self._set_kind(kind)
                 return value, None if t is None else float(t)
         raise DataError("a JSON frame needs 'position', 'joints' or 'keypoints'")
@@ -253,6 +289,7 @@ def _lines_udp(port: int, timeout: float | None = None) -> Iterator[str | None]:
 class _Writer:
     def __init__(self, model: Any, fmt: str, udp_out: str | None) -> None:
         self.fmt = fmt
+        self.pose = getattr(model, "task", "position") == "pose"
         self.names = list(model.order) if model.order else [*model.joints, *model.fixed]
         self.fixed = dict(model.fixed)
         self.moving = {j: i for i, j in enumerate(model.joints)}
@@ -266,7 +303,8 @@ class _Writer:
                 raise ConfigError(f"--udp-out must be HOST:PORT, got {udp_out!r}") from None
             self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         if fmt == "csv":
-            head = ["t", *self.names, "status", "latency_ms", "error_mm", "reliable", "limited"]
+            head = ["t", *self.names, "status", "latency_ms", "error_mm",
+                    *(["error_deg"] if self.pose else []), "reliable", "limited"]  # fmt: skip
             self._emit(",".join(head))
 
     def _emit(self, line: str) -> None:
@@ -282,9 +320,12 @@ class _Writer:
             for j in self.names
         ]
         err = cmd.estimated_error_m * 1000 if math.isfinite(cmd.estimated_error_m) else None
+        rad = getattr(cmd, "estimated_error_rad", math.nan)
+        deg = math.degrees(rad) if math.isfinite(rad) else None
         if self.fmt == "csv":
             cells = [f"{cmd.t:.6f}", *(f"{v:.9g}" for v in values), status,
                      f"{latency_s * 1000:.3f}", "" if err is None else f"{err:.4f}",
+                     *([("" if deg is None else f"{deg:.4f}")] if self.pose else []),
                      str(bool(cmd.reliable)).lower(), str(bool(cmd.limited)).lower()]  # fmt: skip
             self._emit(",".join(cells))
             return
@@ -294,6 +335,7 @@ class _Writer:
             "status": status,
             "latency_ms": round(latency_s * 1000, 3),
             "error_mm": None if err is None else round(err, 4),
+            **({"error_deg": None if deg is None else round(deg, 4)} if self.pose else {}),
             "reliable": bool(cmd.reliable),
             "limited": bool(cmd.limited),
         }
@@ -310,6 +352,7 @@ def _cmd_stream(args: argparse.Namespace) -> int:
         raise ConfigError(f"--speed must be > 0, got {args.speed!r}")
     model = TransferModel.load(args.model)
     teacher_joints = list(model.teacher.load().joint_names)
+    pose = model.task == "pose"
     start = _start(args.start, model)
     people = _people_options(model, args)
     writer = _Writer(model, args.format, args.udp_out)
@@ -332,7 +375,7 @@ def _cmd_stream(args: argparse.Namespace) -> int:
                 hold = 1.0 / args.hold_rate
             timeout = hold
             lines = _lines_udp(args.udp, timeout) if args.udp is not None else _lines_stdin(timeout)
-            _live(lines, _Parser(args.input, teacher_joints), make, writer, stats, hold)
+            _live(lines, _Parser(args.input, teacher_joints, pose), make, writer, stats, hold)
     except Terminated:
         raise
     except KeyboardInterrupt:
@@ -450,10 +493,20 @@ def _replay(
     (demo,) = tw.read_demos([args.replay], teacher_joints, people=people)
     from lpalfd.cli.teach import _user_warnings
 
+    pose = model.task == "pose"
     with _user_warnings("stream"):
-        tw.warn_position_only([demo], "position")
+        tw.warn_position_only([demo], model.task)
     frames = demo.points if demo.points is not None else demo.joints
     assert frames is not None
+    if pose and demo.points is not None:
+        if demo.orientations is None:
+            raise DataError(
+                f"{args.replay}: a pose model follows the hand's orientation too; this "
+                "recording has none (a pose replay is t,x,y,z,qx,qy,qz,qw or teacher joints)"
+            )
+        from scipy.spatial.transform import Rotation
+
+        frames = np.hstack([demo.points, Rotation.from_matrix(demo.orientations).as_quat()])
     r = make("position" if demo.points is not None else "joints")
     t = np.asarray(demo.t, float)
     due = (t - t[0]) / args.speed

@@ -287,3 +287,198 @@ def descend(
         if math.sqrt(rr) <= aim or beta2 == 0 or evals_left <= 0:
             break
     return q, rr, evals_left
+
+
+@nb.njit(cache=True, nogil=True)
+def chain_pose_jac(q, a0, a1, a2, t_o, z_o, t_tool, tip_rot, pos, rot, jac):  # pragma: no cover
+    """The tool frame of a revolute chain at ``q`` (n,): its point ``pos`` (3,), its
+    orientation ``rot`` (3, 3) and the geometric Jacobian ``jac`` (6, n) (linear rows,
+    then angular), written into them. ``Arm._pose_chain``'s arithmetic with the joint
+    rotation folded into its origin: joint i turns the frame by ``a0 + sin q a1 + cos q
+    a2`` (``R_o (I + K^2)``, ``R_o K``, ``-R_o K^2`` of its axis ``K``), after moving it
+    by ``t_o`` and with its world axis ``R z_o``."""
+    n = q.shape[0]
+    r = np.eye(3)
+    p = np.zeros(3)
+    org = np.empty((n, 3))
+    axs = np.empty((n, 3))
+    m = np.empty((3, 3))
+    r2 = np.empty((3, 3))
+    for i in range(n):
+        for a in range(3):
+            p[a] += r[a, 0] * t_o[i, 0] + r[a, 1] * t_o[i, 1] + r[a, 2] * t_o[i, 2]
+        for a in range(3):
+            org[i, a] = p[a]
+            axs[i, a] = r[a, 0] * z_o[i, 0] + r[a, 1] * z_o[i, 1] + r[a, 2] * z_o[i, 2]
+        s, c = math.sin(q[i]), math.cos(q[i])
+        for a in range(3):
+            for b in range(3):
+                m[a, b] = a0[i, a, b] + s * a1[i, a, b] + c * a2[i, a, b]
+        for a in range(3):
+            for b in range(3):
+                r2[a, b] = r[a, 0] * m[0, b] + r[a, 1] * m[1, b] + r[a, 2] * m[2, b]
+        r[:, :] = r2
+    for a in range(3):
+        pos[a] = p[a] + r[a, 0] * t_tool[0] + r[a, 1] * t_tool[1] + r[a, 2] * t_tool[2]
+        for b in range(3):
+            rot[a, b] = r[a, 0] * tip_rot[0, b] + r[a, 1] * tip_rot[1, b] + r[a, 2] * tip_rot[2, b]
+    for i in range(n):
+        d0, d1, d2 = pos[0] - org[i, 0], pos[1] - org[i, 1], pos[2] - org[i, 2]
+        z0, z1, z2 = axs[i, 0], axs[i, 1], axs[i, 2]
+        jac[0, i] = z1 * d2 - z2 * d1
+        jac[1, i] = z2 * d0 - z0 * d2
+        jac[2, i] = z0 * d1 - z1 * d0
+        jac[3, i], jac[4, i], jac[5, i] = z0, z1, z2
+
+
+@nb.njit(cache=True, nogil=True)
+def rotvec(m, out):  # pragma: no cover - compiled
+    """The rotation vector (axis times angle, rad) of the rotation matrix ``m``, into
+    ``out`` (3,): the angle from the trace and the skew part (atan2, accurate near 0),
+    the axis from the symmetric part near pi (where the skew part vanishes)."""
+    v0 = 0.5 * (m[2, 1] - m[1, 2])
+    v1 = 0.5 * (m[0, 2] - m[2, 0])
+    v2 = 0.5 * (m[1, 0] - m[0, 1])
+    s = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    c = 0.5 * (m[0, 0] + m[1, 1] + m[2, 2] - 1.0)
+    ang = math.atan2(s, c)
+    if s > 1e-6 or c > 0:
+        f = ang / s if s > 1e-300 else 1.0
+        out[0], out[1], out[2] = v0 * f, v1 * f, v2 * f
+        return
+    # near pi: (m + I) / 2 = a a^T
+    k = 0
+    for i in range(1, 3):
+        if m[i, i] > m[k, k]:
+            k = i
+    d = math.sqrt(max(0.5 * (m[k, k] + 1.0), 1e-300))
+    for i in range(3):
+        a = 0.5 * (m[i, k] + (1.0 if i == k else 0.0)) / d
+        out[i] = a * ang
+    if out[0] * v0 + out[1] * v1 + out[2] * v2 < 0:
+        for i in range(3):
+            out[i] = -out[i]
+
+
+@nb.njit(cache=True, nogil=True)
+def pose_ik(
+    p_t,
+    r_t,
+    q0,
+    lo,
+    hi,
+    a0,
+    a1,
+    a2,
+    t_o,
+    z_o,
+    t_tool,
+    tip_rot,
+    weight,
+    tol,
+    max_iter,
+    damping,
+    max_step,
+):  # pragma: no cover - compiled
+    """The teacher's pose IK for one target, ``Arm.ik_pose``'s Levenberg-Marquardt
+    (:func:`lpalfd.kinematics.solver.solve_pose_lm`) for a batch of one: the error
+    ``[p_t - p, weight * log(r_t R^T)]``, the ``6 x 6`` damped system of the weighted
+    geometric Jacobian, joints at a limit that the step pushes outward frozen and the
+    step solved again, steps scaled to ``max_step``, accepted when the error norm drops
+    (damping / 3, else x 5), until it is ``<= tol``, the damping passes 1e8 or
+    ``max_iter`` steps (no nudges). Returns the posture, its weighted error norm (m),
+    its tool point (3,) and orientation (3, 3)."""
+    n = q0.shape[0]
+    q = np.empty(n)
+    for j in range(n):
+        q[j] = min(max(q0[j], lo[j]), hi[j])
+    pos = np.empty(3)
+    rot = np.empty((3, 3))
+    jac = np.empty((6, n))
+    e = np.empty(6)
+    rel = np.empty((3, 3))
+    rv = np.empty(3)
+
+    def _error(pos, rot, e):
+        for a in range(3):
+            for b in range(3):
+                rel[a, b] = r_t[a, 0] * rot[b, 0] + r_t[a, 1] * rot[b, 1] + r_t[a, 2] * rot[b, 2]
+        rotvec(rel, rv)
+        t = 0.0
+        for a in range(3):
+            e[a] = p_t[a] - pos[a]
+            e[3 + a] = weight * rv[a]
+        for a in range(6):
+            t += e[a] * e[a]
+        return math.sqrt(t)
+
+    chain_pose_jac(q, a0, a1, a2, t_o, z_o, t_tool, tip_rot, pos, rot, jac)
+    r = _error(pos, rot, e)
+    for a in range(3, 6):
+        for j in range(n):
+            jac[a, j] *= weight
+    lam = damping
+    free = np.ones(n, dtype=np.bool_)
+    amat = np.empty((6, 6))
+    y = np.empty(6)
+    dq = np.empty(n)
+    q_t = np.empty(n)
+    pos_t = np.empty(3)
+    rot_t = np.empty((3, 3))
+    jac_t = np.empty((6, n))
+    e_t = np.empty(6)
+    for _ in range(max_iter):
+        if r <= tol or lam > 1e8:
+            break
+        ok = True
+        for attempt in range(2):  # the step; again without the joints it pushes out
+            for a in range(6):
+                for b in range(a + 1):
+                    v = 0.0
+                    for j in range(n):
+                        if free[j]:
+                            v += jac[a, j] * jac[b, j]
+                    amat[a, b] = v
+                    amat[b, a] = v
+                amat[a, a] += lam
+            ok = _spd_solve(amat, e, y)
+            if not ok:
+                break
+            blocked = False
+            for j in range(n):
+                v = 0.0
+                if free[j]:
+                    for a in range(6):
+                        v += jac[a, j] * y[a]
+                dq[j] = v
+                if attempt == 0 and ((q[j] <= lo[j] and v < 0) or (q[j] >= hi[j] and v > 0)):
+                    free[j] = False
+                    blocked = True
+            if not blocked:
+                break
+        for j in range(n):
+            free[j] = True
+        if not ok:
+            lam *= 10.0
+            continue
+        big = 0.0
+        for j in range(n):
+            big = max(big, abs(dq[j]))
+        f = max_step / big if big > max_step else 1.0
+        for j in range(n):
+            q_t[j] = min(max(q[j] + f * dq[j], lo[j]), hi[j])
+        chain_pose_jac(q_t, a0, a1, a2, t_o, z_o, t_tool, tip_rot, pos_t, rot_t, jac_t)
+        r_t2 = _error(pos_t, rot_t, e_t)
+        if r_t2 < r:
+            q[:] = q_t
+            pos[:] = pos_t
+            rot[:, :] = rot_t
+            e[:] = e_t
+            for a in range(6):
+                for j in range(n):
+                    jac[a, j] = jac_t[a, j] * (weight if a >= 3 else 1.0)
+            r = r_t2
+            lam = max(lam / 3.0, 1e-12)
+        else:
+            lam *= 5.0
+    return q, r, pos, rot

@@ -74,12 +74,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from lpalfd.correspondence.pose import POSE_IK_WEIGHT
 from lpalfd.exceptions import ConfigError, DataError
 from lpalfd.kinematics.solver import solve_lm
+from lpalfd.taskspace.rotations import QUAT_TOLERANCE
 from lpalfd.transfer import defaults
 from lpalfd.transfer.estimate import DEFAULT_MAX_DISTANCE
 from lpalfd.transfer.model import TransferModel
 from lpalfd.transfer.refine import (
+    DEFAULT_ORIENTATION_WEIGHT,
     DEFAULT_POSTURE_WEIGHT,
     DEFAULT_REACH_TOL,
     DEFAULT_SMOOTH_WEIGHT,
@@ -101,7 +104,11 @@ STATUSES = ("ok", "gap", "late", "repeated", "extrapolated", "held")
 #: and 0.16 mrad for teacher joints (0.04 mm at the hand of the 0.25 m human forearm),
 #: so that the filter does not cost the accuracy of the offline transfer; a jittery
 #: tracker wants a smaller beta (more smoothing of slow motion, more lag).
-FILTER_BETA = {"position": 3000.0, "joints": 1000.0, "keypoints": 1000.0}
+FILTER_BETA = {"position": 3000.0, "joints": 1000.0, "keypoints": 1000.0, "orientation": 1000.0}
+#: A pose frame's teacher pose IK: the offline trace's tolerance
+#: (transfer.pose.teacher_pose_trajectory: 1e-4, its solver's merit tolerance 1e-2 of it).
+_TEACHER_POSE_TOL = 1e-6
+_TEACHER_POSE_ITER = 200
 #: After a gap longer than this many frame periods the step is computed over this many.
 GAP_PERIODS = 1.5
 #: Frame periods of the recent past the nominal period is the median of.
@@ -241,6 +248,14 @@ class Command:
         The frame's target in the robot frame.
     latency_s : float
         Time spent in :meth:`Retargeter.step` for this command.
+    estimated_error_rad : float
+        A pose model's: the estimated angle (rad) between the tool's orientation at ``q``
+        and the frame's target orientation (the learned model's angle and its own
+        orientation uncertainty in quadrature, as the offline estimate's
+        ``per_sample_rad``); NaN for a position model.
+    target_rotation : ndarray (3, 3) or None
+        A pose model's target orientation of the tool in the robot frame (columns: its
+        axes); None for a position model.
     info : dict
         ``lpa_error_m`` (the LPA posture's estimated miss), ``teacher_residual_m`` (a
         position frame's IK residual), ``message`` (why a frame was not used),
@@ -248,7 +263,9 @@ class Command:
         ``model_evals`` (the refinement's learned-model evaluations: its cost, at most
         :data:`MAX_EVALS` + 1 + :data:`BRANCH_EVALS`), ``branch_change_rad`` (present
         when the frame's posture is another IK branch's, ``Retargeter._other_branch``:
-        the largest joint change from the LPA's posture).
+        the largest joint change from the LPA's posture); a pose model's position frame
+        also ``teacher_residual_deg`` (the teacher's pose IK: ``teacher_residual_m`` is
+        then its position miss).
     """
 
     t: float
@@ -262,6 +279,8 @@ class Command:
     target: FloatArray
     latency_s: float = 0.0
     info: dict[str, Any] = field(default_factory=dict)
+    estimated_error_rad: float = math.nan
+    target_rotation: FloatArray | None = None
 
 
 # ------------------------------------------------------------------ one-row helpers
@@ -324,13 +343,20 @@ class _OneRowForward:
         coef = getattr(forward, "_coef", None)
         self.fast = coef is not None and not getattr(forward, "local", True)
         self.floor = float(getattr(forward, "error_floor", 0.0) or 0.0)
+        self.floor_rad = float(getattr(forward, "error_floor_rad", 0.0) or 0.0)
+        #: a pose model (its outputs a point and a rotation matrix's nine entries)
+        self.pose = getattr(forward, "_rot", None) is not None
         #: the compiled kernels (_retarget_kernels) when numba is there, else None
         self.kernels: Any = None
-        # the amortised leverage (_leverage): its matrix, the posture's features being
-        # summed, how far, the partial sum, the last complete leverage
+        # the amortised leverage (_leverage): its matrix and per-row weights of each
+        # column group (position, orientation), the posture's features being summed,
+        # how far, the partial sums, the last complete leverages
         self._lev_w: FloatArray | None = None
+        self._lev_c: FloatArray | None = None
         self._lev_phi: FloatArray | None = None
-        self._lev_at, self._lev_acc, self._lev = 0, 0.0, -1.0  # -1: none yet
+        self._lev_at = 0
+        self._lev_acc = np.zeros(1)
+        self._lev: FloatArray | None = None  # None: none yet
         if not self.fast:
             return
         self.coef = np.ascontiguousarray(coef, dtype=float)
@@ -338,11 +364,15 @@ class _OneRowForward:
         n = self.n = int(forward.n_joints)
         if self.coef.shape[0] > _LEV_EXACT_MAX:  # the amortised leverage's matrix, once
             levw = getattr(forward, "_levw", None)
-            if levw is not None:  # W = diag(sqrt w) V^T
-                w = (forward._eigv * np.sqrt(np.maximum(levw[:, 0], 0.0))).T
-            else:  # W = L^T with G^-1 = L L^T
+            if levw is not None:  # |W phi|^2 weighted per row: W = V^T, weights w per group
+                w = forward._eigv.T
+                cw = np.maximum(np.asarray(levw, float), 0.0)
+            else:  # W = L^T with G^-1 = L L^T, one leverage for every column
                 w = np.linalg.cholesky(forward._ginv).T
+                cw = np.ones((w.shape[0], 1))
             self._lev_w = np.ascontiguousarray(w)
+            self._lev_c = np.ascontiguousarray(cw)
+            self._lev_acc = np.zeros(cw.shape[1])
         try:
             from lpalfd.transfer import _retarget_kernels
         except ImportError:  # pragma: no cover - numba is a dependency; numpy then
@@ -380,11 +410,21 @@ class _OneRowForward:
         self._rows_view = prev.reshape(r, 3**n)
 
     def predict(self, q: FloatArray) -> tuple[FloatArray, float]:
-        """``x (3,)`` and the model's own uncertainty (m) at ``q`` (``BabbledArm.predict``,
+        """``x (dim,)`` and the model's own uncertainty (m) at ``q`` (``BabbledArm.predict``,
         with its error floor)."""
+        x, unc, _ = self.predict_pose(q)
+        return x, unc
+
+    def predict_pose(self, q: FloatArray) -> tuple[FloatArray, float, float]:
+        """``x (dim,)``, the model's own uncertainty of the position (m) and, a pose
+        model's, of the orientation (rad; NaN for a position model) at ``q``
+        (``BabbledArm.predict_pose``, with its error floors)."""
         if not self.fast:
+            if self.pose:
+                x, _, unc, unc_r = self.forward.predict_pose(q[None])
+                return x[0], float(unc[0]), float(unc_r[0])
             x, _, unc = self.forward.predict(q[None])
-            return x[0], float(unc[0])
+            return x[0], float(unc[0]), math.nan
         if self.kernels is not None:
             self.kernels.trig_rows(q, self.centre, self.coef, self._kbuf, self._kout, False)
             phi, x = self._kbuf[0], self._kout[0].copy()
@@ -392,12 +432,17 @@ class _OneRowForward:
             phi = self._rows(q)[0]
             x = phi @ self.coef
         lev = self._leverage(phi)
-        unc = float(self.forward._sigma * math.sqrt(max(lev, 0.0)))
-        return x, math.hypot(unc, self.floor) if self.floor else unc
+        unc = float(self.forward._sigma * math.sqrt(max(float(lev[0]), 0.0)))
+        unc = math.hypot(unc, self.floor) if self.floor else unc
+        if not self.pose:
+            return x, unc, math.nan
+        unc_r = float(self.forward._sigma_rad * math.sqrt(max(float(lev[-1]), 0.0)))
+        return x, unc, math.hypot(unc_r, self.floor_rad)
 
-    def _leverage(self, phi: FloatArray) -> float:
-        """The global fit's leverage at the features ``phi`` (``BabbledArm._predict``'s: the
-        plain fit's ``phi G^-1 phi``, a ridge fit's ``|(phi V)^2| w``).
+    def _leverage(self, phi: FloatArray) -> FloatArray:
+        """The global fit's leverages at the features ``phi`` per column group (the
+        position's first, a pose model's orientation's last; ``BabbledArm._predict``'s:
+        the plain fit's ``phi G^-1 phi`` for all, a ridge fit's ``|(phi V)^2| w``).
 
         With the 7-joint basis (2,187 terms) one exact leverage reads a 38 MB matrix, 2-4
         ms, more than the frame may cost. There it is amortised (a deviation from the
@@ -412,19 +457,20 @@ class _OneRowForward:
         levw = getattr(fw, "_levw", None)
         if self.coef.shape[0] <= _LEV_EXACT_MAX:
             if levw is not None:
-                return float(((phi @ fw._eigv) ** 2) @ levw[:, 0])
-            return float(phi @ fw._ginv @ phi)
-        w = self._lev_w
-        assert w is not None
-        if self._lev < 0:
-            self._lev = float(np.sum((w @ phi) ** 2))  # the first frame, whole
+                return ((phi @ fw._eigv) ** 2) @ levw
+            return np.array([float(phi @ fw._ginv @ phi)])
+        w, cw = self._lev_w, self._lev_c
+        assert w is not None and cw is not None
+        if self._lev is None:
+            self._lev = ((w @ phi) ** 2) @ cw  # the first frame, whole
             return self._lev
         if self._lev_phi is None:
-            self._lev_phi, self._lev_at, self._lev_acc = phi.copy(), 0, 0.0
+            self._lev_phi, self._lev_at = phi.copy(), 0
+            self._lev_acc = np.zeros(cw.shape[1])
         i = self._lev_at  # the chunk of this frame, 0 .. _LEV_CHUNKS - 1
         a, b = (i * w.shape[0]) // _LEV_CHUNKS, ((i + 1) * w.shape[0]) // _LEV_CHUNKS
         part = w[a:b] @ self._lev_phi
-        self._lev_acc += float(part @ part)
+        self._lev_acc += (part * part) @ cw[a:b]
         self._lev_at = i + 1
         if self._lev_at == _LEV_CHUNKS:
             self._lev, self._lev_phi = self._lev_acc, None
@@ -586,6 +632,106 @@ class _OneRowArm:
             return last[1]
         return self(q)[0]
 
+    # ------------------------------------------------------------ the hand's pose
+    def pose_constants(self) -> tuple[FloatArray, ...] | None:
+        """The chain's constants of the compiled pose kernels
+        (``_retarget_kernels.chain_pose_jac``), or None (not a revolute Arm, or no numba):
+        per joint ``R_o (I + K^2)``, ``R_o K``, ``-R_o K^2``, its origin's offset and
+        ``R_o a``; the tool point and the tip rotation."""
+        cached = self.__dict__.get("_pose_consts", False)
+        if cached is not False:
+            return cached  # type: ignore[no-any-return]
+        out = None
+        origins = getattr(self.arm, "_origins", None)
+        if origins is not None and all(k == "revolute" for k in self.kinds or ()):
+            try:
+                from lpalfd.transfer import _retarget_kernels  # noqa: F401
+            except ImportError:  # pragma: no cover - numba is a dependency
+                pass
+            else:
+                n = len(origins)
+                a0, a1, a2 = (np.empty((n, 3, 3)) for _ in range(3))
+                t_o, z_o = np.empty((n, 3)), np.empty((n, 3))
+                for i, (o, a) in enumerate(zip(origins, self.arm._axes, strict=True)):
+                    ro = o[:3, :3]
+                    k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+                    kk = k @ k
+                    a0[i], a1[i], a2[i] = ro @ (np.eye(3) + kk), ro @ k, -ro @ kk
+                    t_o[i], z_o[i] = o[:3, 3], ro @ a
+                tool = np.asarray(self.arm._t_tool, float)
+                tip = np.ascontiguousarray(self.arm._tip_rot, dtype=float)
+                out = (a0, a1, a2, t_o, z_o, tool, tip)
+        self.__dict__["_pose_consts"] = out
+        return out
+
+    def ik_pose(
+        self, point: FloatArray, rot: FloatArray, q0: FloatArray, *, tol: float,
+        max_iter: int, weight: float,
+    ) -> tuple[FloatArray, FloatArray, FloatArray, float, float]:  # fmt: skip
+        """The teacher's pose IK for one target from ``q0`` (``Arm.ik_pose``, the offline
+        ``teacher_pose_path``'s solver, for a batch of one; compiled for a revolute
+        chain): the posture, its tool point and orientation, the position miss (m) and
+        the angle (rad) to the target."""
+
+        consts = self.pose_constants()
+        arm = self.arm
+        if consts is not None:
+            from lpalfd.transfer import _retarget_kernels as k
+
+            q, _, pos, rr = k.pose_ik(
+                point, rot, q0, arm.lower, arm.upper, *consts, weight, tol, max_iter,
+                1e-3, 0.5,
+            )  # fmt: skip
+        else:
+            res = arm.ik_pose(point[None], rot[None], q0[None], weight=weight, tol=tol,
+                              max_iter=max_iter)  # fmt: skip
+            q = res.q[0]
+            pos, rr = (v[0] for v in arm.fk_pose(q[None]))
+        dp = point - pos
+        return q, pos, rr, math.sqrt(float(dp @ dp)), _angle(rr, rot)
+
+    def fk_pose(self, q: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The tool point (3,) and orientation (3, 3) at ``q``."""
+        consts = self.pose_constants()
+        if consts is None:
+            pos, rr = self.arm.fk_pose(q[None])
+            return pos[0], rr[0]
+        from lpalfd.transfer import _retarget_kernels as k
+
+        pos, rr, jac = np.empty(3), np.empty((3, 3)), np.empty((6, q.size))
+        k.chain_pose_jac(q, *consts, pos, rr, jac)
+        return pos, rr
+
+
+def _angle(ra: FloatArray, rb: FloatArray) -> float:
+    """The angle (rad) of ``ra^T rb`` (``taskspace.rotations.angle_between`` for one
+    pair: from the skew part and the trace, accurate near 0 as the rotation vector's)."""
+    m = ra.T @ rb
+    v = (m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1])
+    s = 0.5 * math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return math.atan2(s, 0.5 * (float(m[0, 0] + m[1, 1] + m[2, 2]) - 1.0))
+
+
+def _nearest_rotation(m: FloatArray) -> FloatArray:
+    """The rotation nearest (Frobenius) to a 3 x 3 matrix
+    (``taskspace.rotations.nearest_rotations`` for one)."""
+    u, _, vt = np.linalg.svd(m)
+    if np.linalg.det(u @ vt) < 0:
+        u[:, 2] = -u[:, 2]
+    return u @ vt
+
+
+def _quat_matrix(q: FloatArray) -> FloatArray:
+    """The rotation matrix of a unit quaternion ``x, y, z, w`` (scalar last)."""
+    x, y, z, w = q.tolist()
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
 
 # ---------------------------------------------------------------------- retargeter
 class Retargeter:
@@ -599,6 +745,15 @@ class Retargeter:
         ``(n_teacher,)`` (rad), or a mapping of skeleton roles (``shoulder``, ``elbow``,
         ``wrist``, ``other_shoulder`` and ``hips`` or ``left_hip``/``right_hip``, see
         :mod:`lpalfd.data.skeleton`) to ``(3,)`` positions in the tracker's frame.
+        A pose model (``model.task == "pose"``, issue 27) follows the hand's orientation
+        too: a ``"position"`` frame is then the hand's pose in the teacher frame, as a
+        pose demonstration's rows (``x, y, z, qx, qy, qz, qw``: a unit quaternion, scalar
+        last), given as those 7 numbers, a pair ``(position (3,), orientation)`` or a
+        mapping with ``position`` and ``orientation`` (the quaternion, or a rotation
+        matrix ``(3, 3)`` whose columns are the hand frame's axes); a ``"joints"`` frame
+        the 7 joints of the teacher with its wrist (``model.teacher``); ``"keypoints"``
+        is refused (the offline keypoint pose reader's hand frame offset is a mean over
+        the whole clip: not causal).
     arm : {"left", "right"}
         The demonstrating arm of a keypoint frame.
     filter : "auto", dict, OneEuroFilter or None
@@ -644,10 +799,13 @@ class Retargeter:
     ) -> None:
         if input not in INPUTS:
             raise ConfigError(f"input must be one of {INPUTS}, got {input!r}")
-        if getattr(model, "task", "position") == "pose":
+        #: a pose model: the frames' hand orientation is followed too (issue 27's chain)
+        self.pose = getattr(model, "task", "position") == "pose"
+        if self.pose and input == "keypoints":
             raise ConfigError(
-                "live retargeting follows the hand's position: this model was fitted for a "
-                'pose task ([fit] task); fit one with [fit] task = "position" to stream'
+                "a pose model streams input 'position' (the hand's pose: x, y, z, qx, qy, "
+                "qz, qw) or 'joints' (the 7 teacher joints), not 'keypoints' (their hand "
+                "orientation needs a whole clip's offset)"
             )
         if arm not in ("left", "right"):
             raise ConfigError(f"arm must be 'left' or 'right', got {arm!r}")
@@ -659,7 +817,9 @@ class Retargeter:
         self.input = input
         self.arm = arm
         self.teacher = model.teacher.load()
-        self.forward = model.forward_model()
+        # a pose model's refinement and estimate are on the learned model of the tool's
+        # pose, as offline (make_skill)
+        self.forward = model.pose_model() if self.pose else model.forward_model()
         self.n = model.n_joints
         self.lower, self.upper = model.lower.copy(), model.upper.copy()
         if self.forward is not None:  # never outside the babbled ranges (as offline)
@@ -701,12 +861,31 @@ class Retargeter:
         self._rot_rh = np.ascontiguousarray(self._t_rh[:3, :3])
         self._pos_rh = self._t_rh[:3, 3].copy()
         self._n_teacher = int(self.teacher.n_joints)
-        self._row = np.empty(self._n_teacher + 3)  # the LPA's input, [q_h, x_h]
+        # the LPA's input, [q_h, x_h] (x_h a pose model's point and rotation matrix entries)
+        self._row = np.empty(self._n_teacher + (12 if self.pose else 3))
         self._teacher_fk = _OneRowArm(self.teacher)
         self._lpa = _OneRowLPA(model.lpa, n_out=self.n)
         self._fk_jac = None if self.forward is None else _OneRowForward(self.forward)
         self._relaxes = np.array(_RELAXATION, float)
-        self._w_out = np.ones(3)  # the compiled descent's output weights (a position: 1)
+        # the descent's output weights: 1 for a position; a pose's the offline
+        # refinement's (refine.DEFAULT_ORIENTATION_WEIGHT: one radian costs 0.1 m), so
+        # that the miss, STREAM_AIM and the reach tolerance are the weighted pose residual
+        # of refine_trajectory and continuity_repair (m)
+        self._w_out = np.ones(3)
+        if self.pose:
+            from lpalfd.taskspace.rotations import polar_rotation
+            from lpalfd.transfer.pose import SPACE
+
+            self._w_out = SPACE.residual_weights(DEFAULT_ORIENTATION_WEIGHT)
+            # a hand orientation R asks the tool for turn R R_c^T (transfer.pose.demo_target)
+            self._turn = polar_rotation(self._t_rh)
+            assert model.tool_offset is not None
+            self._rc_t = np.ascontiguousarray(np.asarray(model.tool_offset, float).T)
+            home = np.asarray(model.teacher_home, float)
+            p_home, r_home = self._teacher_fk.fk_pose(home)
+            # the pose IK compiled (or loaded) here, not in the first frame
+            self._teacher_fk.ik_pose(p_home, r_home, home, tol=_TEACHER_POSE_TOL,
+                                     max_iter=2, weight=POSE_IK_WEIGHT)  # fmt: skip
         if self._fk_jac is not None and self._fk_jac.kernels is not None:
             # compiled (or loaded from numba's cache) here, not in the first frame
             self._evals_left = 2
@@ -715,8 +894,12 @@ class Retargeter:
         self._eye = np.eye(self.n)
         self._zero = np.zeros(self.n)
         self._lo_list, self._hi_list = self.lower.tolist(), self.upper.tolist()
-        # the babbled hands, for the refinement's start nearest a missed target
-        self._x_tree = None if self.forward is None else cKDTree(np.asarray(self.forward.x_)[:, :3])
+        # the babbled hands, for the refinement's start nearest a missed target (a pose
+        # model's poses in the weighted features: nearest in the refinement's miss)
+        self._x_tree = None
+        if self.forward is not None:
+            xb = np.asarray(self.forward.x_, float)
+            self._x_tree = cKDTree(xb * self._w_out if self.pose else xb[:, :3])
         # _limited's buffers: [upper, -lower] and the sign that makes them distances
         self._bounds = np.vstack([self.upper, -self.lower])
         self._bound_sign = np.array([[1.0], [-1.0]])
@@ -754,6 +937,16 @@ class Retargeter:
         if start is not None:
             self._start = self._check_q(start, "start")
         self.filter = None if self._filter_proto is None else OneEuroFilter(**self._filter_proto)
+        # a pose frame's orientation (its rotation matrix entries) is filtered on its own:
+        # its unit is not the position's (the cut-off follows its own speed, rad/s), then
+        # projected back onto a rotation
+        self._rot_filter = None
+        if self.filter is not None and self.pose and self.input == "position":
+            proto = self._filter_proto or {}
+            self._rot_filter = OneEuroFilter(
+                min_cutoff=proto.get("min_cutoff", 1.0), d_cutoff=proto.get("d_cutoff", 1.0),
+                beta=FILTER_BETA["orientation"],
+            )  # fmt: skip
         self.last_frame_t: float | None = None
         self.last_cmd: Command | None = None
         self.q_teacher: FloatArray = np.asarray(self.model.teacher_home, float).copy()
@@ -781,6 +974,8 @@ class Retargeter:
         """The frame as a float vector (teacher joints or position); DataError if malformed."""
         if self.input == "keypoints":
             return self._keypoint_joints(frame)
+        if self.pose and self.input == "position":
+            return self._pose_frame(frame)
         size = 3 if self.input == "position" else self.teacher.n_joints
         try:
             a = np.asarray(frame, dtype=float).ravel()
@@ -793,6 +988,80 @@ class Retargeter:
         if not np.all(np.isfinite(a)):
             raise DataError(f"malformed frame: NaN/inf in the {self.input}")
         return a
+
+    def _pose_frame(self, frame: Any) -> FloatArray:
+        """A hand pose frame as ``[x, y, z]`` and the rotation matrix's entries column by
+        column (the pose samples' features, ``transfer.pose.SPACE``); DataError if bad."""
+        need = (
+            "a pose model's frame is the hand's pose: x, y, z, qx, qy, qz, qw (7 numbers), "
+            "(position, orientation) or {position, orientation}"
+        )
+        if isinstance(frame, Mapping):
+            if "position" not in frame or "orientation" not in frame:
+                raise DataError(f"malformed frame: {need}; it has {sorted(map(str, frame))}")
+            parts: Any = (frame["position"], frame["orientation"])
+        elif isinstance(frame, tuple | list) and len(frame) == 2:
+            parts = frame
+        else:
+            try:
+                a = np.asarray(frame, dtype=float).ravel()
+            except (TypeError, ValueError):
+                raise DataError(f"malformed frame: {need}") from None
+            if a.size != 7:
+                raise DataError(f"malformed frame: {need}; got {a.size} numbers")
+            parts = (a[:3], a[3:])
+        try:
+            p = np.asarray(parts[0], dtype=float).ravel()
+            o = np.asarray(parts[1], dtype=float)
+        except (TypeError, ValueError):
+            raise DataError(f"malformed frame: {need}") from None
+        if p.size != 3 or o.size not in (4, 9):
+            raise DataError(
+                f"malformed frame: {need}; got {p.size} position and {o.size} orientation numbers"
+            )
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(o))):
+            raise DataError("malformed frame: NaN/inf in the hand pose")
+        if o.size == 4:
+            norm = float(np.linalg.norm(o))
+            if not abs(norm - 1.0) <= QUAT_TOLERANCE:
+                raise DataError(
+                    f"malformed frame: a quaternion of norm {norm:.6g}; the orientation is a "
+                    f"unit quaternion x, y, z, w (scalar last), norm 1 +- {QUAT_TOLERANCE:g}"
+                )
+            rot = _quat_matrix(o.ravel() / norm)
+        else:
+            rot = o.reshape(3, 3)
+            if np.abs(rot.T @ rot - np.eye(3)).max() > 1e-3 or np.linalg.det(rot) <= 0:
+                raise DataError("malformed frame: the orientation matrix is not a rotation")
+            rot = _nearest_rotation(rot)
+        out = np.empty(12)
+        out[:3] = p
+        out[3:] = rot.T.ravel()  # column-major, as the pose samples' features
+        return out
+
+    def _filtered(self, a: FloatArray, dt: float) -> FloatArray:
+        """The frame through the causal filter (a pose: its point and its rotation
+        filtered apart, the rotation projected back)."""
+        assert self.filter is not None
+        if self._rot_filter is None:
+            return self.filter(a, dt)
+        out = np.empty(12)
+        out[:3] = self.filter(a[:3], dt)
+        rot = _nearest_rotation(self._rot_filter(a[3:], dt).reshape(3, 3).T)
+        out[3:] = rot.T.ravel()
+        return out
+
+    def _to_robot(self, target_h: FloatArray) -> FloatArray:
+        """The frame's target in the robot frame: ``T_R^H`` of the point; a pose's tool
+        orientation ``turn R R_c^T`` too (``transfer.pose.demo_target``)."""
+        p = self._rot_rh @ target_h[:3] + self._pos_rh
+        if not self.pose:
+            return p
+        rot = self._turn @ target_h[3:].reshape(3, 3).T @ self._rc_t
+        out = np.empty(12)
+        out[:3] = p
+        out[3:] = rot.T.ravel()
+        return out
 
     def _keypoint_joints(self, frame: Any) -> FloatArray:
         from lpalfd.data.skeleton import joint_angles_from_directions, skeleton_directions
@@ -826,7 +1095,10 @@ class Retargeter:
         return q
 
     def _teacher_joints(self, a: FloatArray) -> tuple[FloatArray, FloatArray, float]:
-        """Teacher joints, the LPA's source hand position and the target (teacher frame)."""
+        """Teacher joints, the LPA's source hand position (a pose model's pose features)
+        and a position frame's IK residual (m)."""
+        if self.pose:
+            return self._teacher_pose(a)
         if self.input == "position":
             # warm start at the previous frame's joints, as the offline trace (not moved
             # on by their last step: the human arm is redundant for a position, and a
@@ -850,6 +1122,28 @@ class Retargeter:
         q_h = np.minimum(np.maximum(a, self.teacher.lower), self.teacher.upper)
         x_h = self._teacher_fk.point(q_h)
         return q_h, x_h, 0.0
+
+    def _teacher_pose(self, a: FloatArray) -> tuple[FloatArray, FloatArray, float]:
+        """A pose model's teacher joints and hand pose features: a position frame's
+        pose IK warm-started at the previous frame's joints (the offline
+        ``teacher_pose_trajectory``'s solve from the predecessor; the first frame from the
+        teacher home, as its first sample), a joints frame's pose by FK."""
+        x_h = np.empty(12)
+        self._teacher_res_rad = 0.0
+        if self.input == "position":
+            q_h, pos, rot, res, ang = self._teacher_fk.ik_pose(
+                a[:3], a[3:].reshape(3, 3).T, self.q_teacher, tol=_TEACHER_POSE_TOL,
+                max_iter=_TEACHER_POSE_ITER, weight=POSE_IK_WEIGHT,
+            )  # fmt: skip
+            self._teacher_res_rad = ang
+        else:
+            q_h = np.minimum(np.maximum(a, self.teacher.lower), self.teacher.upper)
+            pos, rot = self._teacher_fk.fk_pose(q_h)
+            res = 0.0
+        # the source is the pose the teacher reaches (offline: its FK along the trace)
+        x_h[:3] = pos
+        x_h[3:] = rot.T.ravel()
+        return q_h, x_h, res
 
     # ------------------------------------------------------------ refinement
     def _refine(self, q_lpa: FloatArray, y: FloatArray) -> FloatArray:
@@ -897,7 +1191,7 @@ class Retargeter:
         # every second one only, for its cost): the evaluation budget bounds the cost.
         if min(c[1] for c in cands) > aim2 and self._evals_left > 0:
             assert self._x_tree is not None and self.forward is not None
-            q_near = self.forward.q_[self._x_tree.query(y)[1]]
+            q_near = self.forward.q_[self._x_tree.query(y * self._w_out if self.pose else y)[1]]
             cands.append(self._descend(q_lpa, y, q_near - q_lpa))
         q, rr = self._pick(cands)
         # never kept when it misses by more than the LPA's posture (as offline; a
@@ -909,6 +1203,8 @@ class Retargeter:
         q_lpa = upper(lower(q_lpa, lo), hi)
         self._evals += 1
         r_lpa = fk_jac.point(q_lpa) - y
+        if self.pose:  # the weighted pose residual, as the refinement's miss
+            r_lpa *= self._w_out
         miss_lpa = math.sqrt(float(r_lpa @ r_lpa))
         if miss > miss_lpa:
             self._miss = miss_lpa
@@ -958,7 +1254,7 @@ class Retargeter:
         """
         assert self._x_tree is not None and self.forward is not None
         k = min(BRANCH_NEIGHBOURS, self.forward.q_.shape[0])
-        idx = self._x_tree.query(y, k=k)[1]
+        idx = self._x_tree.query(y * self._w_out if self.pose else y, k=k)[1]
         cands = self.forward.q_[np.atleast_1d(idx)]
         cands = cands[np.abs(cands - q).max(axis=1) > BRANCH_MIN_RAD]
         self._evals_left = BRANCH_EVALS
@@ -997,6 +1293,14 @@ class Retargeter:
             return q, rr
         lo, hi = self.lower, self.upper
         lower, upper = np.maximum, np.minimum  # clip(v, lo, hi) = upper(lower(v, lo), hi)
+        if self.pose:  # the weighted features (refine.WeightedPoseModel)
+            w_out, plain = self._w_out, fk_jac
+
+            def fk_jac(q: FloatArray) -> tuple[FloatArray, FloatArray]:
+                x, jac = plain(q)
+                return x * w_out, jac * w_out[:, None]
+
+            y = y * w_out
         q = upper(lower(q_lpa + corr, lo), hi)
         x, jac = fk_jac(q)
         self._evals_left -= 1
@@ -1127,30 +1431,43 @@ class Retargeter:
         return q_new, v_new, limited
 
     # ------------------------------------------------------------------ estimate
-    def _estimate(self, q: FloatArray, y: FloatArray | None) -> tuple[float, bool, float]:
+    def _estimate(self, q: FloatArray, y: FloatArray | None) -> tuple[float, bool, float, float]:
+        """The estimated error (m), reliable, the distance to the babbling (sample gaps)
+        and a pose model's estimated orientation error (rad; NaN for a position)."""
         if self.forward is None or y is None:
-            return math.nan, True, 0.0
+            return math.nan, True, 0.0, math.nan
         assert self._fk_jac is not None
-        x, unc = self._fk_jac.predict(q)
+        if self.pose:
+            x, unc, unc_rad = self._fk_jac.predict_pose(q)
+        else:
+            (x, unc), unc_rad = self._fk_jac.predict(q), math.nan
         # BabbledArm.distance_to_babbling without its input checks
         fw = self.forward
         dist = float(fw._tree.query(q / fw._scale, k=1)[0]) / self._spacing
-        r = x - y
+        r = x[:3] - y[:3]
         err = math.hypot(math.sqrt(float(r @ r)), unc)
+        err_rad = math.nan
+        if self.pose:
+            # the offline estimate's orientation: the angle between the model's rotation
+            # (its nearest) and the target's, and the model's own uncertainty in quadrature
+            ang = _angle(_nearest_rotation(x[3:].reshape(3, 3).T), y[3:].reshape(3, 3).T)
+            err_rad = math.hypot(ang, unc_rad)
         # a command is never outside the babbled ranges (every step clips it to them,
         # self.lower / upper); the LPA's posture may have been
-        return err, not (self._lpa_clipped or dist > self.max_distance), dist
+        return err, not (self._lpa_clipped or dist > self.max_distance), dist, err_rad
 
     def _command(
         self, t: float, q: FloatArray, qd: FloatArray, status: str, limited: bool,
         t0: float, info: dict[str, Any],
     ) -> Command:  # fmt: skip
-        err, reliable, dist = self._estimate(q, self.target)
+        err, reliable, dist, err_rad = self._estimate(q, self.target)
+        y = self.target
         cmd = Command(
             t=float(t), q=q.copy(), qd=qd.copy(), status=status, estimated_error_m=err,
             reliable=reliable, distance_to_babbling=dist, limited=limited,
-            target=np.full(3, np.nan) if self.target is None else self.target.copy(),
-            latency_s=time.perf_counter() - t0, info=info,
+            target=np.full(3, np.nan) if y is None else y[:3].copy(),
+            latency_s=time.perf_counter() - t0, info=info, estimated_error_rad=err_rad,
+            target_rotation=None if y is None or not self.pose else y[3:].reshape(3, 3).T.copy(),
         )  # fmt: skip
         self.last_cmd = cmd
         return cmd
@@ -1163,7 +1480,8 @@ class Retargeter:
             estimated_error_m=last.estimated_error_m, reliable=last.reliable,
             distance_to_babbling=last.distance_to_babbling, limited=last.limited,
             target=last.target.copy(), latency_s=time.perf_counter() - t0,
-            info={"message": message},
+            info={"message": message}, estimated_error_rad=last.estimated_error_rad,
+            target_rotation=None if last.target_rotation is None else last.target_rotation.copy(),
         )  # fmt: skip
 
     # ------------------------------------------------------------------ step
@@ -1195,11 +1513,11 @@ class Retargeter:
                 )
         dt_frame = None if last_t is None else tt - last_t
         if self.filter is not None:
-            a = self.filter(a, dt_frame or 0.0)
+            a = self._filtered(a, dt_frame or 0.0)
         q_h, x_h, res_h = self._teacher_joints(a)
         self.q_teacher = q_h
         target_h = a if self.input == "position" else x_h
-        y = self._rot_rh @ target_h + self._pos_rh
+        y = self._to_robot(target_h)
         row = self._row
         row[: self._n_teacher], row[self._n_teacher :] = q_h, x_h
         q_raw = self._lpa(row)
@@ -1218,6 +1536,8 @@ class Retargeter:
                 info["branch_change_rad"] = float(np.abs(q_alt - q_lpa).max())
         if self.input == "position":
             info["teacher_residual_m"] = res_h
+            if self.pose:
+                info["teacher_residual_deg"] = math.degrees(self._teacher_res_rad)
         status = "ok"
         if self.last_cmd is None:
             # the first frame: the robot is at ``start`` (or already at the posture)
