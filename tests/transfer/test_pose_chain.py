@@ -317,3 +317,47 @@ def test_stream_command_takes_a_pose_models_json_frames(setup, tmp_path, monkeyp
     assert "needs the hand's 'orientation'" in err and len(err.strip().splitlines()) == 1
     assert all(d["error_deg"] is not None and d["error_deg"] >= 0 for d in docs)
     assert list(docs[0]["positions"]) == list(model.order or model.joints)
+    # CSV rows t,x,y,z,qx,qy,qz,qw (the header says they are a pose, not 7 joints), and a
+    # replay of the same rows as a pose demonstration file: the same commands
+    rows = np.column_stack([demo.t[:5], frames])
+    header = "t,x,y,z,qx,qy,qz,qw"
+    text = header + "\n" + "\n".join(",".join(f"{v:.17g}" for v in r) for r in rows) + "\n"
+    monkeypatch.setattr("sys.stdin", io.StringIO(text))
+    assert main(["stream", str(path), "--quiet"]) == 0
+    csv_docs = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    (tmp_path / "clip.csv").write_text(text)
+    assert main(["stream", str(path), "--quiet", "--replay", str(tmp_path / "clip.csv"),
+                 "--no-drop", "--speed", "20"]) == 0  # fmt: skip
+    replayed = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    for a, b, c in zip(docs[:5], csv_docs, replayed, strict=True):
+        assert a["positions"] == b["positions"] == c["positions"]
+    # without a header, 7 numbers are a pose or the 7 teacher joints: said in one line
+    monkeypatch.setattr("sys.stdin", io.StringIO(text.split("\n", 1)[1]))
+    assert main(["stream", str(path), "--quiet"]) == 0
+    out, err = capsys.readouterr()
+    assert not out and "name the columns in a header line or give --input" in err
+
+
+def test_the_streams_compiled_pose_ik_is_the_batched_one():
+    """The one-target pose IK of a stream's teacher (compiled) takes the batched solver's
+    steps: the same postures, and its frame chain is ``fk_pose_jac``'s."""
+    from lpalfd.transfer.retarget import _OneRowArm
+
+    h7 = pose_teacher(load_arm("human"))
+    one = _OneRowArm(h7)
+    assert one.pose_constants() is not None
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        q0 = h7.clip(h7.home + 0.4 * rng.standard_normal(7))
+        q_t = h7.clip(q0 + 0.1 * rng.standard_normal(7))
+        p_t, r_t = h7.fk_pose(q_t)
+        p0, r0 = one.fk_pose(q0)
+        pb, rb = h7.fk_pose(q0)
+        np.testing.assert_allclose(p0, pb, atol=1e-14)
+        np.testing.assert_allclose(r0, rb, atol=1e-14)
+        q, pos, rot, dp, ang = one.ik_pose(p_t, r_t, q0, tol=1e-6, max_iter=200, weight=0.1)
+        ref = h7.ik_pose(p_t[None], r_t[None], q0[None], weight=0.1, tol=1e-6, max_iter=200)
+        np.testing.assert_allclose(q, ref.q[0], atol=1e-9)
+        assert np.hypot(dp, 0.1 * ang) <= 1e-6
+        np.testing.assert_allclose(pos, h7.fk_pose(q)[0], atol=1e-12)
+        np.testing.assert_allclose(rot, h7.fk_pose(q)[1], atol=1e-12)

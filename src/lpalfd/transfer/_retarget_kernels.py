@@ -90,18 +90,37 @@ def trig_fk_jac(q, centre, coef, work, out):  # pragma: no cover - compiled
         s, c = math.sin(u), math.cos(u)
         omc = 1.0 - c
         # in place, ascending: entry p is written after 3p .. 3p + 2 (>= p) are read
+        if m <= 3:  # a position: the outputs inner-most
+            for p in range(size):
+                for i in range(m):
+                    a0 = work[0, 3 * p, i]
+                    a1 = work[0, 3 * p + 1, i]
+                    a2 = work[0, 3 * p + 2, i]
+                    work[0, p, i] = a0 + a1 * s + a2 * omc
+                    work[1 + j, p, i] = a1 * c + a2 * s
+                    for k in range(j + 1, n):
+                        b0 = work[1 + k, 3 * p, i]
+                        b1 = work[1 + k, 3 * p + 1, i]
+                        b2 = work[1 + k, 3 * p + 2, i]
+                        work[1 + k, p, i] = b0 + b1 * s + b2 * omc
+            continue
+        # more outputs (a pose's 12): each row's outputs in one contiguous loop, the same
+        # numbers in another order of the loops (7 joints: 38 -> 26 us an evaluation)
+        w0, wj = work[0], work[1 + j]
         for p in range(size):
             for i in range(m):
-                a0 = work[0, 3 * p, i]
-                a1 = work[0, 3 * p + 1, i]
-                a2 = work[0, 3 * p + 2, i]
-                work[0, p, i] = a0 + a1 * s + a2 * omc
-                work[1 + j, p, i] = a1 * c + a2 * s
-                for k in range(j + 1, n):
-                    b0 = work[1 + k, 3 * p, i]
-                    b1 = work[1 + k, 3 * p + 1, i]
-                    b2 = work[1 + k, 3 * p + 2, i]
-                    work[1 + k, p, i] = b0 + b1 * s + b2 * omc
+                a0 = w0[3 * p, i]
+                a1 = w0[3 * p + 1, i]
+                a2 = w0[3 * p + 2, i]
+                w0[p, i] = a0 + a1 * s + a2 * omc
+                wj[p, i] = a1 * c + a2 * s
+            for k in range(j + 1, n):
+                wk = work[1 + k]
+                for i in range(m):
+                    b0 = wk[3 * p, i]
+                    b1 = wk[3 * p + 1, i]
+                    b2 = wk[3 * p + 2, i]
+                    wk[p, i] = b0 + b1 * s + b2 * omc
     for r in range(n + 1):
         for i in range(m):
             out[r, i] = work[r, 0, i]

@@ -50,6 +50,23 @@ instant using only the frames before it (the shape of movement_primitives' state
    babbled region (farther than ``max_distance`` sample gaps, or clipped) is flagged
    ``reliable = False``.
 
+A pose model (``model.task == "pose"``, issue 27's chain) follows the hand's orientation
+too, through the same steps on poses as its offline transfer (``make_skill``): a position
+frame is the hand's pose (point and unit quaternion ``x, y, z, qx, qy, qz, qw`` in the
+teacher frame, as a pose demonstration's rows; :class:`Retargeter` lists its forms), its
+point and its rotation filtered apart (the rotation's entries by their own filter, then
+projected back onto a rotation); step 3 is the teacher's pose IK (the human arm with its
+wrist, ``Arm.ik_pose``'s solver for one target, compiled:
+``_retarget_kernels.pose_ik``) warm-started at the previous frame's joints; the LPA maps
+``[teacher joints, hand pose]``; the refinement runs on the learned model of the tool's
+pose with the offline weights (``refine.DEFAULT_ORIENTATION_WEIGHT``: one radian costs
+0.1 m), so that its miss, :data:`STREAM_AIM` and the reach tolerance are the weighted
+pose residual of the offline refinement and continuity repair; the target is the
+hand's pose located by ``T_R^H`` and the tool offset (``transfer.pose.demo_target``); the
+estimate adds the orientation's (``Command.estimated_error_rad``). Keypoint frames are
+refused for a pose model: the offline reader's hand frame offset
+(:func:`lpalfd.data.skeleton.hand_pose_demo`) is a mean over the whole clip.
+
 Late, repeated and missing frames never make the command jump: a frame older than the
 last one or than the last command (``"late"``) or with the same time stamp (``"repeated"``) returns the last
 command again; with no frame (:meth:`Retargeter.missing`) the desired motion is
@@ -519,6 +536,7 @@ class _OneRowArm:
         self._eye3 = np.eye(3)
         # (q, x, J) of the last ik() solution (a stream's next warm start)
         self._last: tuple[FloatArray, FloatArray, FloatArray] | None = None
+        self._pose_consts: tuple[FloatArray, ...] | bool | None = False  # False: not yet
 
     def _chain(self, q: FloatArray, jac: bool) -> tuple[FloatArray, FloatArray | None]:
         """The tool point and, with ``jac``, the Jacobian ``(3, n)`` (``Arm._forward_block``
@@ -638,9 +656,8 @@ class _OneRowArm:
         (``_retarget_kernels.chain_pose_jac``), or None (not a revolute Arm, or no numba):
         per joint ``R_o (I + K^2)``, ``R_o K``, ``-R_o K^2``, its origin's offset and
         ``R_o a``; the tool point and the tip rotation."""
-        cached = self.__dict__.get("_pose_consts", False)
-        if cached is not False:
-            return cached  # type: ignore[no-any-return]
+        if self._pose_consts is not False:
+            return self._pose_consts  # type: ignore[return-value]
         out = None
         origins = getattr(self.arm, "_origins", None)
         if origins is not None and all(k == "revolute" for k in self.kinds or ()):
@@ -661,7 +678,7 @@ class _OneRowArm:
                 tool = np.asarray(self.arm._t_tool, float)
                 tip = np.ascontiguousarray(self.arm._tip_rot, dtype=float)
                 out = (a0, a1, a2, t_o, z_o, tool, tip)
-        self.__dict__["_pose_consts"] = out
+        self._pose_consts = out
         return out
 
     def ik_pose(
@@ -706,10 +723,9 @@ class _OneRowArm:
 def _angle(ra: FloatArray, rb: FloatArray) -> float:
     """The angle (rad) of ``ra^T rb`` (``taskspace.rotations.angle_between`` for one
     pair: from the skew part and the trace, accurate near 0 as the rotation vector's)."""
-    m = ra.T @ rb
-    v = (m[2, 1] - m[1, 2], m[0, 2] - m[2, 0], m[1, 0] - m[0, 1])
-    s = 0.5 * math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    return math.atan2(s, 0.5 * (float(m[0, 0] + m[1, 1] + m[2, 2]) - 1.0))
+    (a, b, c), (d, e, f), (g, h, i) = (ra.T @ rb).tolist()  # Python floats: cheaper
+    v0, v1, v2 = h - f, c - g, d - b
+    return math.atan2(0.5 * math.sqrt(v0 * v0 + v1 * v1 + v2 * v2), 0.5 * (a + e + i - 1.0))
 
 
 def _nearest_rotation(m: FloatArray) -> FloatArray:
