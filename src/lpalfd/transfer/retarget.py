@@ -1147,8 +1147,11 @@ class Retargeter:
         x_h = np.empty(12)
         self._teacher_res_rad = 0.0
         if self.input == "position":
+            # C order, as the compiled solver was called with in the constructor (another
+            # layout is another signature, compiled in the first frame: 40 ms)
+            r_t = np.ascontiguousarray(a[3:].reshape(3, 3).T)
             q_h, pos, rot, res, ang = self._teacher_fk.ik_pose(
-                a[:3], a[3:].reshape(3, 3).T, self.q_teacher, tol=_TEACHER_POSE_TOL,
+                a[:3], r_t, self.q_teacher, tol=_TEACHER_POSE_TOL,
                 max_iter=_TEACHER_POSE_ITER, weight=POSE_IK_WEIGHT,
             )  # fmt: skip
             self._teacher_res_rad = ang
