@@ -6,6 +6,10 @@ joints; in numpy every evaluation is ~10 calls whose cost is per call, not per n
 overhead). Here the revolute-chain basis (:func:`lpalfd.kinematics.learned.trig_features`)
 and the whole Levenberg-Marquardt descent of ``Retargeter._descend`` are one compiled
 call: the same steps, damping schedule, stopping rules and evaluation budget, in loops.
+A pose model's frames also solve the teacher's pose IK for one target here
+(:func:`pose_ik` on :func:`chain_pose_jac`, ``Arm.ik_pose``'s solver: about 8 us a
+warm-started frame on the 7-joint human arm, where the batched solver took 12 ms for one
+target of 3 iterations, measured at load 7).
 
 Imported only when a :class:`~lpalfd.transfer.retarget.Retargeter` is built on a model
 that is the global revolute-chain fit alone (``import lpalfd`` never imports numba);

@@ -120,7 +120,9 @@ STATUSES = ("ok", "gap", "late", "repeated", "extrapolated", "held")
 #: lag of a steady motion stays below ``1 / (2 pi beta)``, 0.05 mm for a hand position
 #: and 0.16 mrad for teacher joints (0.04 mm at the hand of the 0.25 m human forearm),
 #: so that the filter does not cost the accuracy of the offline transfer; a jittery
-#: tracker wants a smaller beta (more smoothing of slow motion, more lag).
+#: tracker wants a smaller beta (more smoothing of slow motion, more lag). ``"orientation"``:
+#: a pose frame's rotation matrix entries (filtered apart from its point; 1 / rad: a lag
+#: below 0.16 mrad, 0.009 deg).
 FILTER_BETA = {"position": 3000.0, "joints": 1000.0, "keypoints": 1000.0, "orientation": 1000.0}
 #: A pose frame's teacher pose IK: the offline trace's tolerance
 #: (transfer.pose.teacher_pose_trajectory: 1e-4, its solver's merit tolerance 1e-2 of it).
