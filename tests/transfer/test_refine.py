@@ -138,6 +138,28 @@ def test_a_branch_flip_is_repaired(planar):
     assert np.linalg.norm(_planar(fixed) - target, axis=1).max() < 1e-3
 
 
+def test_a_branch_that_ends_at_a_joint_limit_is_replaced_backwards(planar):
+    """The elbow-down branch reaches the elbow's limit at sample 60: no continuous
+    posture follows it there, so the forward pass keeps the flip; the elbow-up branch
+    after the flip reaches every sample before it, and the backward pass puts the whole
+    path on it (issue 23: a serve on the Panda, joint 3 at its limit)."""
+    from lpalfd.transfer.refine import continuity_repair, joint_jumps
+
+    model, target = planar
+    target = target[::-1].copy()  # the hand comes closer: the elbow bends more and more
+    up, down = _planar_ik(target, 1.0), _planar_ik(target, -1.0)
+    assert down[:60, 1].min() > down[60:, 1].max()
+    lower = np.array([model.lower[0], 0.5 * (down[:60, 1].min() + down[60:, 1].max())])
+    q = np.vstack([down[:60], up[60:]])
+    assert joint_jumps(q).tolist() == [59] and np.all(q >= lower)
+    fixed, n_rep, n_left = continuity_repair(model, q, target, lower=lower)
+    # the 60 samples before the flip re-solved (and the forward pass's few at the limit)
+    assert n_left == 0 and n_rep >= 60 and joint_jumps(fixed).size == 0
+    assert np.abs(fixed - up).max() < 0.01  # the elbow-up branch throughout
+    assert np.linalg.norm(_planar(fixed) - target, axis=1).max() < 1e-3
+    assert np.all(fixed >= lower - 1e-12)
+
+
 def test_a_jump_of_the_target_itself_is_kept_and_counted(planar):
     from lpalfd.transfer.refine import continuity_repair
 

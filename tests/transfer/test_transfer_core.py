@@ -207,3 +207,28 @@ def test_a_wide_motion_is_shrunk_into_the_babbled_region_and_reached() -> None:
         size["fit"]["factor"] * size["fit"]["scale_before"]
     )
     assert err["fit"] < 0.5 * err["arms"], err
+
+
+def test_a_segmented_skill_round_trips_and_its_rollout_is_checked(model, tmp_path) -> None:
+    """A skill whose DMP is several joined (a long clip's, lpalfd.skills.segmented) is
+    saved and loaded exactly, and a rollout that leaves the transferred path is a warning
+    naming the form and what to do."""
+    from lpalfd.skills.segmented import SegmentedDMP
+    from lpalfd.transfer import skill as skill_module
+
+    m, demos = model
+    skill = make_skill(m, demos[:1], progress=False)
+    q = skill.demonstrations[0].joints
+    skill.dmp = SegmentedDMP(0.5, n_basis=30, derivatives="spline", oversample=4).fit(q, 0.01)
+    assert skill.dmp.n_segments == 2
+    p = skill.save(tmp_path / "skill.json")
+    back = Skill.load(p)
+    assert isinstance(back.dmp, SegmentedDMP) and back.to_dict() == json.loads(p.read_text())
+    assert np.array_equal(back.rollout()[1], skill.rollout()[1])
+    assert np.abs(skill.rollout()[1] - q).max() < 1e-3
+    # two basis functions per segment cannot follow the letter: the check says so
+    skill.dmp = SegmentedDMP(0.5, n_basis=2).fit(q, 0.01)
+    with pytest.warns(LpalfdWarning, match=r"2 DMPs of about 0\.5 s joined.*crop the clip"):
+        skill_module._check_rollout(skill, m.forward_model(), warn=True)
+    assert skill.demonstrations[0].extra["dmp_segments"] == 2
+    assert skill.demonstrations[0].extra["rollout_vs_transfer_m"] > 1e-3

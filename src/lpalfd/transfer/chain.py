@@ -321,6 +321,12 @@ def fit_dmp(
         if not np.isscalar(dt):  # re-timed onto the first: its period for all
             dt = float(np.asarray(dt, float).ravel()[0])
     kw = defaults.DMP_PARAMS | dict(dmp_params or {})
+    if kw.get("n_basis") == "auto":
+        # a long or fast clip that one DMP cannot reproduce: several joined at velocity
+        # minima (README "Where we deviate": lpalfd.skills.segmented)
+        from lpalfd.skills.segmented import fit_long
+
+        return fit_long(fit_on, dt, **kw)
     return DMP(**kw).fit(fit_on, dt)
 
 

@@ -534,7 +534,9 @@ def continuity_repair(
     the previous (repaired) sample, until the refined trajectory is back within a
     step of the repaired one. A sample whose continuous solution misses the target by
     more than ``tol`` (and than the refined one) keeps its refined posture: the jump
-    stays, and is counted. Not in the paper.
+    stays. A jump that stays is then tried backwards: the samples before it re-solved
+    from the branch after it, kept when they all reach their targets and fewer jumps
+    remain (see the code). The jumps left are counted. Not in the paper.
 
     A pose target: the IK and the miss are on the weighted features of
     :func:`refine_trajectory` (``tol`` in metres, one radian costing
@@ -576,6 +578,32 @@ def continuity_repair(
         if miss <= max(tol, res_refined[t]) and np.abs(cand - out[t - 1]).max() <= limit:
             out[t] = cand
             n_repaired += 1
+    # A jump the forward pass could not remove: the branch before it cannot be continued
+    # (a joint reaches its limit: a tennis serve on the Panda, joint 3 at -2.9 rad, then
+    # 2.9 rad on joints 2-3 in 20 ms). The branch after it may reach the samples before:
+    # re-solve them backwards from the jump, warm-started at the next (repaired) sample,
+    # until the trajectory before is rejoined within a step or its start is reached; the
+    # pass is kept when every re-solved sample reaches its target as the forward pass
+    # requires and fewer jumps remain (a measured case: the serve's one 2.9 rad jump
+    # removed, the path 0.18 -> 0.20 mm mean through the URDF, the start on the other
+    # branch). Not in the paper.
+    for j in joint_jumps(out)[::-1]:
+        if np.abs(out[j + 1] - out[j]).max() <= limit:
+            continue  # a later pass removed it
+        back, joined, n_back = out.copy(), False, 0
+        for t in range(j, -1, -1):
+            sol = solve_lm(fk_jac, yw[t : t + 1], back[t + 1 : t + 2], lo, hi, opt)
+            cand, miss = sol.q[0], float(sol.residual[0])
+            if miss > max(tol, res_refined[t]) or np.abs(cand - back[t + 1]).max() > limit:
+                break
+            back[t] = cand
+            n_back += 1
+            if t == 0 or np.abs(back[t] - out[t - 1]).max() <= limit:
+                joined = True
+                break
+        if joined and joint_jumps(back).size < joint_jumps(out).size:
+            out = back
+            n_repaired += n_back
     return out, n_repaired, int(joint_jumps(out).size)
 
 

@@ -34,6 +34,8 @@ from lpalfd.io.atomic import atomic_write
 from lpalfd.io.limits import rollout_samples
 from lpalfd.io.tables import Demo
 from lpalfd.skills.dmp import DMP
+from lpalfd.skills.segmented import _FORMAT as SEGMENTED_FORMAT
+from lpalfd.skills.segmented import SegmentedDMP
 from lpalfd.taskspace import POSITION
 from lpalfd.transfer.chain import check_coverage, fit_dmp, hold_unmapped, map_trajectories
 from lpalfd.transfer.model import TransferModel, demo_points, teacher_trajectory
@@ -139,6 +141,7 @@ NUMERIC_EXTRAS = (
     "rollout_vs_transfer_m",
     "rollout_vs_transfer_max_m",
     "dmp_n_basis",
+    "dmp_segments",
 )
 
 
@@ -154,7 +157,9 @@ class Skill:
     alignment : ndarray (4, 4)
         ``T_R^H``.
     dt : float
-    dmp : DMP
+    dmp : DMP or SegmentedDMP
+        One DMP, or for a clip one DMP cannot reproduce several joined
+        (:func:`lpalfd.skills.segmented.fit_long`).
     demonstrations : list of SkillDemo
     model : str
         The model file the skill was made with.
@@ -166,7 +171,7 @@ class Skill:
     upper: FloatArray
     alignment: FloatArray
     dt: float
-    dmp: DMP
+    dmp: DMP | SegmentedDMP
     demonstrations: list[SkillDemo]
     model: str = ""
     model_summary: dict[str, Any] = field(default_factory=dict)
@@ -334,9 +339,14 @@ class Skill:
         try:
             # bounded before the DMP allocates its basis
             params = raw_dmp.get("params") if isinstance(raw_dmp, dict) else None
-            if isinstance(params, dict) and "n_basis" in params:
-                get_int(params, "n_basis", f"{where}: dmp params", maximum=MAX_N_BASIS)
-            dmp = DMP.from_dict(raw_dmp)
+            if isinstance(raw_dmp, dict) and raw_dmp.get("format") == SEGMENTED_FORMAT:
+                # a long clip's DMPs joined (lpalfd.skills.segmented; each segment's
+                # basis bounded by DMP.from_dict)
+                dmp = SegmentedDMP.from_dict(raw_dmp)
+            else:
+                if isinstance(params, dict) and "n_basis" in params:
+                    get_int(params, "n_basis", f"{where}: dmp params", maximum=MAX_N_BASIS)
+                dmp = DMP.from_dict(raw_dmp)
         except ValueError as exc:
             raise FileFormatError(f"{where}: dmp: {' '.join(str(exc).split())}") from None
         if not dmp.is_fitted or dmp.n_dims != n:
@@ -731,6 +741,14 @@ def _check_rollout(skill: Skill, forward: Any, *, warn: bool) -> None:
     dq = np.abs(q[:n] - first.joints[:n]).max(axis=1)
     first.extra["rollout_vs_transfer_rad_max"] = float(dq.max())
     first.extra["dmp_n_basis"] = int(skill.dmp.n_basis)
+    segmented = isinstance(skill.dmp, SegmentedDMP)
+    first.extra["dmp_segments"] = skill.dmp.n_segments if segmented else 1
+    form = (
+        f"{skill.dmp.n_segments} DMPs of about {skill.dmp.segment_s:g} s joined, up to "
+        f"{skill.dmp.n_basis} basis functions each"
+        if segmented
+        else f"a DMP of {skill.dmp.n_basis} basis functions"
+    )
     if forward is None:
         return
     d = forward.task_space.distance(forward.fk(q[:n]), forward.fk(first.joints[:n]))
@@ -739,10 +757,16 @@ def _check_rollout(skill: Skill, forward: Any, *, warn: bool) -> None:
     if warn and (d.mean() > ROLLOUT_TOLERANCE or d.max() > 5 * ROLLOUT_TOLERANCE):
         i = int(np.argmax(d))
         warnings.warn(
-            f"{first.name}: the skill's rollout (a DMP of {skill.dmp.n_basis} basis functions) "
-            f"leaves the transferred path by {d.mean() * 1000:.1f} mm on average, "
-            f"{d.max() * 1000:.1f} mm at its worst (t = {first.t[i] - first.t[0]:.2f} s): set "
-            '[dmp] n_basis = "auto" (or a larger count), or crop the clip (--start/--end)',
+            f"{first.name}: the skill's rollout ({form}) leaves the transferred path by "
+            f"{d.mean() * 1000:.1f} mm on average, {d.max() * 1000:.1f} mm at its worst "
+            f"(t = {first.t[i] - first.t[0]:.2f} s): "
+            + (
+                "the transferred joints change faster there than the DMPs follow (see the "
+                "joint-jump warning, if any): crop the clip (--start/--end) or slow it down"
+                if segmented or hasattr(skill.dmp, "n_basis_report_")
+                else 'set [dmp] n_basis = "auto" (one DMP or several joined, chosen by '
+                "measurement), or crop the clip (--start/--end)"
+            ),
             LpalfdWarning,
             stacklevel=3,
         )
