@@ -336,6 +336,8 @@ def _chain(
         lpa_clipped=int(d.n_clipped),
         demo_span_mm=(1000 * np.ptp(d.demo_path, axis=0)).tolist(),
         dmp_n_basis=int(e.get("dmp_n_basis", 0) or 0),
+        # DMPs joined (lpalfd.skills.segmented: a clip one DMP cannot reproduce)
+        dmp_segments=int(e.get("dmp_segments", 1) or 1),
         # IK-branch jumps left in the transferred joints (refine.continuity_repair's count)
         # and how many it repaired
         joint_jumps=int(e.get("joint_jumps", 0) or 0),
