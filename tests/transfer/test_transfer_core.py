@@ -232,3 +232,12 @@ def test_a_segmented_skill_round_trips_and_its_rollout_is_checked(model, tmp_pat
         skill_module._check_rollout(skill, m.forward_model(), warn=True)
     assert skill.demonstrations[0].extra["dmp_segments"] == 2
     assert skill.demonstrations[0].extra["rollout_vs_transfer_m"] > 1e-3
+
+
+def test_a_position_transfer_warns_of_its_estimate(model) -> None:
+    """make_skill's warnings are every task's, not only a pose task's (they were lost
+    for position transfers since the pose chain): an estimate above the threshold says so."""
+    m, demos = model
+    assert m.task == "position"
+    with pytest.warns(LpalfdWarning, match="estimated to miss the target by"):
+        make_skill(m, demos[:1], progress=False, error_threshold=1e-9)

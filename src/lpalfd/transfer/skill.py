@@ -662,8 +662,8 @@ def make_skill(
             if pose:
                 # where the babbling says the tool turns, and where it should
                 extra["robot_rotations"] = SPACE.to_frames(est.predicted)[1].round(9).tolist()
-        if pose:
-            extra["target_rotations"] = SPACE.to_frames(target)[1].round(12).tolist()
+            # every task's warnings (since the pose chain they were only a pose task's: a
+            # position transfer said nothing of its estimate, jumps or clipped samples)
             lines = error_warnings(est, name=demo.name, threshold_m=threshold) + lines
             if n_clip and not est.n_clipped:
                 lines.append(
@@ -672,6 +672,8 @@ def make_skill(
                 )
             for line in lines:
                 warnings.warn(line, LpalfdWarning, stacklevel=2)
+        if pose:
+            extra["target_rotations"] = SPACE.to_frames(target)[1].round(12).tolist()
         out.append(
             SkillDemo(
                 name=demo.name,
