@@ -194,20 +194,32 @@ def trig_features(
     u = q - centre
     phi = np.stack([np.ones_like(u), np.sin(u), 1.0 - np.cos(u)], axis=2)  # (M, n, 3)
 
-    def product(factors: list[FloatArray]) -> FloatArray:
-        out = factors[0]
-        for f in factors[1:]:
-            out = (out[:, :, None] * f[:, None, :]).reshape(m, -1)
-        return out
+    def product(factors: list[FloatArray], out: FloatArray | None = None) -> FloatArray:
+        # the Kronecker product of the rows, the first factor the slowest index: column
+        # a * 3 + b of a step is (column a of the step before) * (factor's b), written as
+        # three (M, size) products into strided columns (the (M, size, 1) * (M, 1, 3)
+        # broadcast's inner loop of 3 was 2.5x slower at 7 joints); the same products,
+        # so the same numbers bit for bit
+        acc = factors[0]
+        for i, f in enumerate(factors[1:], start=2):
+            size = acc.shape[1]
+            nxt = out if i == len(factors) and out is not None else np.empty((m, size * 3))
+            cols = nxt.reshape(m, size, 3)
+            for b in range(3):
+                np.multiply(acc, f[:, b : b + 1], out=cols[:, :, b])
+            acc = nxt
+        if out is not None and acc is not out:  # one factor
+            out[...] = acc
+            return out
+        return acc
 
     feats = product([phi[:, i] for i in range(n)])
     if not jacobian:
         return feats, None
     dphi = np.stack([np.zeros_like(u), np.cos(u), np.sin(u)], axis=2)
-    d = np.stack(
-        [product([dphi[:, i] if i == j else phi[:, i] for i in range(n)]) for j in range(n)],
-        axis=1,
-    )
+    d = np.empty((m, n, feats.shape[1]))
+    for j in range(n):
+        product([dphi[:, i] if i == j else phi[:, i] for i in range(n)], out=d[:, j])
     return feats, d
 
 
@@ -699,11 +711,13 @@ class BabbledArm(JointRangeMixin):
         s_ = np.maximum(s_, 0.0)
         bt = v.T @ rhs
         lam0 = 1e-13 * scale
-        self._coef = v @ (bt / (s_ + lam0)[:, None])
-        r0 = self._residual(qa, xa, rows)
         groups = self._groups(xa.shape[1])
         rel = np.asarray(self._ridge_rel, float)
         if rel.size == 0:  # "gcv"
+            # the plain fit's residual, which only the choice needs (given ridges, as a
+            # model rebuilt from its parameters has, skip this pass over the design)
+            self._coef = v @ (bt / (s_ + lam0)[:, None])
+            r0 = self._residual(qa, xa, rows)
             grid = 10.0 ** np.arange(-13.0, 0.01, 0.25)
             picks = []
             for g in groups:
