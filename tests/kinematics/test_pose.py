@@ -7,6 +7,7 @@ import pytest
 
 from lpalfd.kinematics.arm import Arm, JointSpec, transform_from_xyz_rpy
 from lpalfd.kinematics.registry import load_arm
+from lpalfd.kinematics.solver import LMOptions
 
 pin = pytest.importorskip("pinocchio")
 
@@ -176,3 +177,43 @@ def test_pose_ik_on_a_4_joint_arm_reports_how_far() -> None:
     assert np.all(res.residual > 1e-3)
     with pytest.raises(Exception, match="proper rotation"):
         arm.ik_pose(p, 2 * r, q)
+
+
+def test_pose_ik_give_up_stops_poses_out_of_reach_and_leaves_the_others() -> None:
+    from lpalfd.correspondence.pose import (
+        POSE_GIVE_UP_EVERY,
+        POSE_GIVE_UP_M,
+        POSE_GIVE_UP_PROGRESS,
+        POSE_IK_WEIGHT,
+        pose_teacher,
+        teacher_pose_path,
+    )
+
+    arm = pose_teacher(load_arm("human"))  # the 7-joint teacher of the pose chain
+    rng = np.random.default_rng(3)
+    q_true = _random_q(arm, 60, seed=4)
+    p, r = arm.fk_pose(q_true)
+    p[30:] += [1.5, 0.0, 0.0]  # half of the targets 1.5 m away: out of the arm's reach
+    q0 = np.clip(q_true + rng.normal(0, 0.2, q_true.shape), arm.lower, arm.upper)
+    kw = {"weight": POSE_IK_WEIGHT, "tol": 1e-7, "max_iter": 200}
+    full = arm.ik_pose(p, r, q0, **kw)
+    stop = arm.ik_pose(
+        p, r, q0, **kw, check_every=POSE_GIVE_UP_EVERY, min_progress=POSE_GIVE_UP_PROGRESS,
+        stall_above=POSE_GIVE_UP_M,
+    )  # fmt: skip
+    assert full.converged[:30].mean() > 0.9 and not full.converged[30:].any()
+    # the far targets stop at the second check instead of running every iteration
+    assert full.n_iter == 200 and stop.n_iter == 2 * POSE_GIVE_UP_EVERY
+    # the reached ones are the same postures, bit for bit
+    np.testing.assert_array_equal(stop.converged, full.converged)
+    np.testing.assert_array_equal(stop.q[full.converged], full.q[full.converged])
+    # stall_above: no row is stopped below it (here: every row is above 1 km)
+    never = arm.ik_pose(p, r, q0, **kw, check_every=POSE_GIVE_UP_EVERY, stall_above=1e3)
+    np.testing.assert_array_equal(never.q, full.q)
+    # through teacher_pose_path: the reached flags and postures as without giving up
+    a = teacher_pose_path(arm, p, r, q0, tol=1e-5)
+    b = teacher_pose_path(arm, p, r, q0, tol=1e-5, give_up=True)
+    np.testing.assert_array_equal(a[1], b[1])
+    np.testing.assert_array_equal(a[0][a[1]], b[0][a[1]])
+    with pytest.raises(ValueError, match="stall_above"):
+        LMOptions(stall_above=-1.0)

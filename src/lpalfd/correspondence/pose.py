@@ -58,6 +58,18 @@ POSE_IK_WEIGHT = 0.1
 #: A correspondence is kept when the teacher reaches the located orientation within this
 #: (rad; 0.1 deg) besides the position tolerance.
 POSE_TOL_RAD = np.deg2rad(0.1)
+#: The correspondences' pose IK stops a babbled pose whose weighted error (m) is still
+#: above :data:`POSE_GIVE_UP_M` and fell by less than 1 % over the last 50 iterations:
+#: a pose the teacher cannot take (its joints pressed against limits), which the
+#: correspondences drop. Without it those rows ran all 200 iterations: 96-98 % of the
+#: IK's row-iterations on the simulated Panda and xArm7 (N = 5,000 and 20,000: 59 % of
+#: the babbled poses are out of the human arm's reach), the IK 30 % of the pose fit. On
+#: those four babblings the kept pairs and their postures are bitwise the same with it
+#: (checking every 5 to 40 iterations, or from 1-3 mm, lost 1 to 21 pairs that escape a
+#: plateau of 50 to 150 iterations at a limit); the IK's CPU time fell 36-45 %.
+POSE_GIVE_UP_EVERY = 50
+POSE_GIVE_UP_PROGRESS = 0.01
+POSE_GIVE_UP_M = 1e-2
 
 
 def pose_teacher(teacher: Arm) -> Arm:
@@ -141,15 +153,24 @@ def teacher_pose_path(
     tol: float = 1e-6,
     tol_rad: float = POSE_TOL_RAD,
     weight: float = POSE_IK_WEIGHT,
+    give_up: bool = False,
 ) -> tuple[FloatArray, NDArray[np.bool_], FloatArray, FloatArray]:
     """The teacher's postures reaching poses, each from its own start ``q_start``.
 
     Returns ``(q, reached, position_error_m, angle_error_rad)``: ``reached`` where the
-    position is within ``tol`` and the orientation within ``tol_rad``.
+    position is within ``tol`` and the orientation within ``tol_rad``. ``give_up``: poses
+    that stall far from their target are stopped early (:data:`POSE_GIVE_UP_M`), for a
+    caller that drops the poses not reached (their ``q`` is then not the best found).
     """
     p = as_float_array(points, "points", ndim=2, n_cols=3)
     r = as_float_array(rotations, "rotations", ndim=3)
-    res = teacher.ik_pose(p, r, q_start, weight=weight, tol=tol * 1e-2, max_iter=200)
+    stall = (
+        {"check_every": POSE_GIVE_UP_EVERY, "min_progress": POSE_GIVE_UP_PROGRESS,
+         "stall_above": POSE_GIVE_UP_M}
+        if give_up
+        else {}
+    )  # fmt: skip
+    res = teacher.ik_pose(p, r, q_start, weight=weight, tol=tol * 1e-2, max_iter=200, **stall)
     pos, rot = teacher.fk_pose(res.q)
     dp = np.linalg.norm(pos - p, axis=1)
     da = angle_between(rot, r)
@@ -208,7 +229,9 @@ def generate_pose_correspondences(
     # located in the teacher frame as any pose sample is, the tool offset on the right
     p_s, r_s = sp.to_frames(sp.transform(to_teacher, sp.from_frames(x, r @ rc)))
     q_init = teacher.clip(mapping.inverse(q))
-    q_t, kept, dp, da = teacher_pose_path(teacher, p_s, r_s, q_init, tol=tol, tol_rad=tol_rad)
+    q_t, kept, dp, da = teacher_pose_path(
+        teacher, p_s, r_s, q_init, tol=tol, tol_rad=tol_rad, give_up=True
+    )
     if kept.size and kept.mean() < min_kept_fraction:
         warnings.warn(
             f"only {int(kept.sum())} of {kept.size} babbled poses could be reached by the "

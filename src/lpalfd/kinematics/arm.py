@@ -20,6 +20,7 @@ solver must stay in the basin of that start.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -525,6 +526,9 @@ class Arm(JointRangeMixin):
         max_iter: int = 200,
         damping: float = 1e-3,
         max_step: float = 0.5,
+        check_every: int = 0,
+        min_progress: float = 0.02,
+        stall_above: float = 0.0,
     ) -> IKResult:
         """Batched pose IK: the tool point at ``points`` and the tool frame at ``rotations``.
 
@@ -544,6 +548,9 @@ class Arm(JointRangeMixin):
             Metres per radian: the orientation error's weight in the residual.
         tol, max_iter, damping, max_step
             As :meth:`ik`; ``tol`` applies to ``sqrt(|dp|^2 + (weight * angle)^2)``.
+        check_every, min_progress, stall_above
+            The stall check of :class:`~lpalfd.kinematics.solver.LMOptions` (off by
+            default): for a caller that discards the targets not reached.
 
         Returns
         -------
@@ -559,6 +566,10 @@ class Arm(JointRangeMixin):
         if np.max(np.abs(gram - np.eye(3))) > 1e-6 or np.any(np.linalg.det(r) < 0):
             raise LpalfdError("rotations must be proper rotation matrices (R R^T = I, det 1)")
         opt = self.lm_options(tol=tol, max_iter=max_iter, damping=damping, max_step=max_step)
+        if check_every:
+            opt = dataclasses.replace(
+                opt, check_every=check_every, min_progress=min_progress, stall_above=stall_above
+            )
         default = self.home if self.home is not None else 0.5 * (self.lower + self.upper)
         q = start_postures(q0, m, self.n_joints, default)
         return solve_pose_lm(

@@ -99,6 +99,10 @@ class LMOptions:
         ``min_progress`` (a fraction) since the last check are stopped; 0: never.
     min_progress : float
         See ``check_every``.
+    stall_above : float
+        ... and only while their merit is above this (0: any open target): a target
+        below it is left to finish by ``tol``, the damping or ``max_iter``, as without
+        the check.
     damping_min, damping_stall : float
         The damping's floor, and the level above which a row has stalled (stopped).
     min_gain : float
@@ -117,6 +121,7 @@ class LMOptions:
     nudge: float = 0.05
     check_every: int = 0
     min_progress: float = 0.02
+    stall_above: float = 0.0
     damping_min: float = 1e-12
     damping_stall: float = 1e8
     min_gain: float = 0.0
@@ -131,6 +136,7 @@ class LMOptions:
         check_positive(self.nudge, "nudge")
         check_positive(self.check_every, "check_every", integer=True, allow_zero=True)
         check_positive(self.min_progress, "min_progress", allow_zero=True)
+        check_positive(self.stall_above, "stall_above", allow_zero=True)
         check_positive(self.damping_min, "damping_min")
         check_positive(self.damping_stall, "damping_stall")
         check_positive(self.min_gain, "min_gain", allow_zero=True)
@@ -305,7 +311,7 @@ def minimize_lm(
             done |= ok & (gain < opt.min_gain)
         if r_check is not None and it % opt.check_every == 0:
             # Stalled: less progress than min_progress since the last check.
-            done |= ra > (1.0 - opt.min_progress) * r_check
+            done |= (ra > (1.0 - opt.min_progress) * r_check) & (ra > opt.stall_above)
             r_check = ra.copy()
         if done.any():
             # Write back and drop the finished rows (the loop only touches open ones).
