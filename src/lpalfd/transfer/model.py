@@ -676,6 +676,13 @@ def fit_transfer_model(
         )
     rng = check_random_state(st.seed)
     ws_idx = rng.permutation(x.shape[0])[: defaults.MODEL_WORKSPACE_SAMPLES]
+    if "trig_ridge" in forward.params():
+        # a 7-joint forward model (the ridge fit: one 2,187 x 2,187 eigendecomposition):
+        # the rows kept in the babbling's order, so that the models the transfer rebuilds
+        # from them (TransferModel.forward_model, pose_model) are the fit's own, from the
+        # same normal matrix (learned._GRAM_CACHE / _EIGH_CACHE hit in the same process).
+        # Other models keep the drawn order (their results bitwise as before).
+        ws_idx = np.sort(ws_idx)
     covered = coverage(
         {d.name: p for d, p in zip(demos, pts, strict=True)},
         alignment.to_teacher(x[ws_idx]),
