@@ -21,8 +21,10 @@ joint of the chain active) and babbling size N:
    babbling): ``pos-only mm``;
 6. times: ``fit`` and ``transfer`` (s) of the pose chain, the position-only chain, and
    today's 4-joint position chain (the spec's 4 joints babbled, the others held; the
-   same N and demonstration points), and the LPA's predict throughput (samples/s, 10,000
-   samples) and peak memory of the pose and the 4-joint LPA.
+   same N and demonstration points), the pose fit's and the pose fit and transfer's
+   ratio to the 4-joint fit (and to its fit and transfer), and the LPA's predict
+   throughput (samples/s, 10,000 samples) and peak memory of the pose and the 4-joint
+   LPA.
 
 Usage::
 
@@ -332,26 +334,36 @@ def print_rows(rows: list[dict[str, Any]]) -> None:
         print(f"| {r['arm']} | {r['n']} | {p['n_used']} | {p['size']:.2f} | {p['mm']:.3f} | "
               f"{p['mm_max']:.3f} | {p['est_mm']:.3f} | {p['deg']:.3f} | {p['deg_max']:.2f} | "
               f"{p['est_deg']:.3f} | {'yes' if ok else 'no'} | {o['mm']:.3f} | {o['est_mm']:.3f} |")  # fmt: skip
+    # "fit + transfer": the line (fit and transfer on 7 joints within 3x the
+    # 4-joint fit), against the 4-joint fit alone and against its fit and transfer
     print("\n| arm | N | pose fit s | pose transfer s | pos-only 7 fit s | 4-joint fit s | "
-          "pose / 4-joint fit | LPA predict 19-d /s | MB | LPA predict 7-d /s | MB |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "4-joint transfer s | pose / 4-joint fit | pose fit + transfer / 4-joint fit | "
+          "... / 4-joint fit + transfer | LPA predict 19-d /s | MB | LPA predict 7-d /s | "
+          "MB |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    nan = float("nan")
     for r in rows:
         p, o, f = r["pose"], r["posonly"], r.get("four")
-        l7, l4 = r["lpa7"], r.get("lpa4", (float("nan"),) * 2)
-        f_fit = f["fit"] if f else float("nan")
+        l7, l4 = r["lpa7"], r.get("lpa4", (nan,) * 2)
+        f_fit, f_tr = (f["fit"], f["transfer"]) if f else (nan, nan)
+        both = p["fit"] + p["transfer"]
         print(f"| {r['arm']} | {r['n']} | {p['fit']:.1f} | {p['transfer']:.1f} | {o['fit']:.1f} | "
-              f"{f_fit:.1f} | {p['fit'] / f_fit:.2f} | {l7[0]:,.0f} | {l7[1]:.0f} | "
-              f"{l4[0]:,.0f} | {l4[1]:.0f} |")  # fmt: skip
+              f"{f_fit:.1f} | {f_tr:.1f} | {p['fit'] / f_fit:.2f} | {both / f_fit:.2f} | "
+              f"{both / (f_fit + f_tr):.2f} | {l7[0]:,.0f} | {l7[1]:.0f} | {l4[0]:,.0f} | "
+              f"{l4[1]:.0f} |")  # fmt: skip
     # the same in CPU seconds of this process (time.process_time: every thread's), which
     # other jobs on the machine change less than wall time
     print("\n| arm | N | pose fit CPU s | pose transfer CPU s | pos-only 7 fit CPU s | "
-          "4-joint fit CPU s | pose / 4-joint fit (CPU) |")  # fmt: skip
-    print("|---|---|---|---|---|---|---|")
+          "4-joint fit CPU s | 4-joint transfer CPU s | pose / 4-joint fit (CPU) | "
+          "pose fit + transfer / 4-joint fit (CPU) | ... / 4-joint fit + transfer (CPU) |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         p, o, f = r["pose"], r["posonly"], r.get("four")
-        f_cpu = f["fit_cpu"] if f else float("nan")
+        f_cpu, f_tr = (f["fit_cpu"], f["transfer_cpu"]) if f else (nan, nan)
+        both = p["fit_cpu"] + p["transfer_cpu"]
         print(f"| {r['arm']} | {r['n']} | {p['fit_cpu']:.1f} | {p['transfer_cpu']:.1f} | "
-              f"{o['fit_cpu']:.1f} | {f_cpu:.1f} | {p['fit_cpu'] / f_cpu:.2f} |")  # fmt: skip
+              f"{o['fit_cpu']:.1f} | {f_cpu:.1f} | {f_tr:.1f} | {p['fit_cpu'] / f_cpu:.2f} | "
+              f"{both / f_cpu:.2f} | {both / (f_cpu + f_tr):.2f} |")  # fmt: skip
 
 
 if __name__ == "__main__":
