@@ -92,6 +92,13 @@ def test_held_out_error_model_never_saw_the_held_out_samples(lanky, monkeypatch)
             super().__init__(q_, x_, **kw)
 
     monkeypatch.setattr(model_mod, "BabbledArm", Spy)
+    without = real.fk_without
+
+    def spy_without(self, drop):  # the held-out model taken from the fit's own
+        built.append(np.asarray(self.q_[~np.asarray(drop, bool)]))
+        return without(self, drop)
+
+    monkeypatch.setattr(real, "fk_without", spy_without)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LpalfdWarning)
         m = fit_transfer_model(

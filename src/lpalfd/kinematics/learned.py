@@ -485,7 +485,11 @@ class BabbledArm(JointRangeMixin):
         task_space: TaskSpace | str = POSITION,
         error_floor_rad: float = 0.0,
         trig_ridge: str | float | Sequence[float] | None = None,
+        _centre: FloatArray | None = None,
+        _gram: FloatArray | None = None,
+        _fk_only: bool = False,
     ) -> None:
+        # _centre, _gram, _fk_only: private, for fk_without (a model for its FK only)
         qa = as_float_array(q, "q", ndim=2)
         n = qa.shape[1]
         if n < 1:
@@ -562,7 +566,9 @@ class BabbledArm(JointRangeMixin):
         # "trig": a global least-squares fit on the revolute-chain basis (exact for a
         # serial revolute arm, and it averages noise over every sample); the local fits
         # then model only what it leaves (unmodelled effects, noise)
-        self._centre = (qa.min(axis=0) + qa.max(axis=0)) / 2
+        self._centre = (qa.min(axis=0) + qa.max(axis=0)) / 2 if _centre is None else _centre
+        self._fk_only = bool(_fk_only)
+        self._gram_key: bytes | None = None
         self._coef: FloatArray | None = None
         self._resid = self.x_
         self._levw: FloatArray | None = None
@@ -588,8 +594,8 @@ class BabbledArm(JointRangeMixin):
             rows = qa.shape[0] if whole else max(_DESIGN_BLOCK // (8 * f), 1)
             # the normal matrix depends on the postures only: a pose task's position and
             # pose models (and their selection fits) share it (_gram_cached)
-            gram_key = _gram_key(qa, self._centre, rows)
-            gram = _GRAM_CACHE.get(gram_key)
+            gram_key = self._gram_key = _gram_key(qa, self._centre, rows)
+            gram = _GRAM_CACHE.get(gram_key) if _gram is None else _gram
             if whole:
                 feats, _ = trig_features(qa, self._centre)
                 # normal equations with a tiny ridge (an SVD of the tall design was measured
@@ -609,7 +615,8 @@ class BabbledArm(JointRangeMixin):
                     if new_gram:
                         gram += fb.T @ fb
                     rhs += fb.T @ xa[s : s + rows]
-            gram = _gram_cached(gram_key, gram)
+            if _gram is None:  # a given normal matrix (fk_without's) is not kept
+                gram = _gram_cached(gram_key, gram)
             if self._ridge_rel is None:
                 self._fit_plain(gram, rhs, qa, xa, rows, feats if whole else None)
             else:
@@ -722,6 +729,8 @@ class BabbledArm(JointRangeMixin):
         """
         m, f = qa.shape[0], gram.shape[0]
         scale = float(np.trace(gram)) / f
+        if self._fk_only and self._fit_ridge_fk(gram, rhs, qa, xa, rows, scale):
+            return
         s_, v = _eigh_cached(gram)
         s_ = np.maximum(s_, 0.0)
         bt = v.T @ rhs
@@ -763,6 +772,71 @@ class BabbledArm(JointRangeMixin):
         self._eigv = v
         self._resid = self._residual(qa, xa, rows)
         self._set_sigma(dof)
+
+    def _fit_ridge_fk(
+        self,
+        gram: FloatArray,
+        rhs: FloatArray,
+        qa: FloatArray,
+        xa: FloatArray,
+        rows: int,
+        scale: float,
+    ) -> bool:
+        """The given ridges' coefficients by a Cholesky solve, without the
+        eigendecomposition (a model for its FK only: no uncertainty); False when a
+        ridged matrix is not numerically positive definite (then the eigendecomposition).
+
+        Why: the held-out check's forward model (``transfer.model``) needs only its FK,
+        and with 7 joints the 2,187 x 2,187 eigendecomposition is ~2-5 s of the fit.
+        """
+        from scipy.linalg import LinAlgError, cho_factor, cho_solve
+
+        rel = np.asarray(self._ridge_rel, float)
+        groups = self._groups(xa.shape[1])
+        if rel.size != len(groups):
+            return False
+        coef = np.empty_like(rhs)
+        lam0 = 1e-13 * scale
+        for g, r in zip(groups, rel, strict=True):
+            a = gram.copy()
+            a[np.diag_indices_from(a)] += max(float(r) * scale, lam0)
+            try:
+                coef[:, g] = cho_solve(cho_factor(a, check_finite=False), rhs[:, g])
+            except LinAlgError:
+                return False
+        self._coef = coef
+        self._levw = None
+        self._resid = self._residual(qa, xa, rows)
+        self._sigma = self._sigma_rad = float("nan")
+        return True
+
+    def fk_without(self, drop: NDArray[np.bool_]) -> BabbledArm:
+        """This model's fit (same parameters) on the babbling rows ``drop`` does not mark,
+        for its FK only (:meth:`predict` raises): the held-out check's forward model.
+
+        A 7-joint ridge model (the revolute-chain basis, given ridges) takes its normal
+        matrix from this model's (cached) one minus the dropped rows' part, keeps this
+        model's basis centre and solves without the eigendecomposition
+        (:meth:`_fit_ridge_fk`); other models are refitted as the constructor does.
+        """
+        drop = np.asarray(drop, bool)
+        if drop.shape != (self.q_.shape[0],):
+            raise LpalfdError(f"drop must be ({self.q_.shape[0]},) booleans, got {drop.shape}")
+        keep = ~drop
+        params = self.params()
+        full = None if self._gram_key is None else _GRAM_CACHE.get(self._gram_key)
+        if full is None or self._ridge_rel is None or self._fk_only:
+            return BabbledArm(self.q_[keep], self.x_[keep], **params)
+        gram = full.copy()
+        idx = np.flatnonzero(drop)
+        step = max(_DESIGN_BLOCK // (8 * gram.shape[0]), 1)
+        for s in range(0, idx.size, step):
+            fb = trig_features(self.q_[idx[s : s + step]], self._centre)[0]
+            gram -= fb.T @ fb
+        return BabbledArm(
+            self.q_[keep], self.x_[keep], **params, _centre=self._centre, _gram=gram,
+            _fk_only=True,
+        )  # fmt: skip
 
     # --------------------------------------------------------------- helpers
     def _global(self, q: FloatArray) -> tuple[FloatArray, FloatArray] | None:
@@ -906,6 +980,8 @@ class BabbledArm(JointRangeMixin):
 
     def _predict(self, q: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """``x, jac`` and the uncertainty ``(N,)`` (position) or ``(N, 2)`` (pose: m, rad)."""
+        if self._fk_only:
+            raise LpalfdError("this model (fk_without's) has its FK only, no uncertainty")
         arr, _ = self._as_q(q, "q")
         pose = self._rot is not None
         if not self.local:

@@ -757,7 +757,12 @@ def fit_transfer_model(
                 split = "random (no correspondence in the blocks of time)"
         # the held-out error's forward model never saw the held-out samples (issue 25:
         # one trained on all the babbling recalls their measured positions)
-        forward_ho = BabbledArm(q[seen], x[seen], **forward.params())
+        if forward.q_.shape == q.shape and np.array_equal(forward.q_, q):
+            # the same fit without the unseen rows, for its FK (a 7-joint ridge model:
+            # from the fit's normal matrix, no eigendecomposition; BabbledArm.fk_without)
+            forward_ho = forward.fk_without(~seen)
+        else:
+            forward_ho = BabbledArm(q[seen], x[seen], **forward.params())
         lpa = make_mapping(
             "lpa", random_state=st.seed, n_joints=arm.n_joints, verbose=verbose, **lpa_params
         )
