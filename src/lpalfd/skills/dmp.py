@@ -92,6 +92,29 @@ class NotFittedError(ValueError, AttributeError):
     """Raised when a DMP is used before :meth:`DMP.fit` (like scikit-learn's)."""
 
 
+def rollout_arguments(
+    model: Any,
+    start: ArrayLike | None,
+    goal: ArrayLike | None,
+    duration: float | None,
+    dt: float | None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float, float, int]:
+    """A fitted DMP's (or SegmentedDMP's) rollout arguments, validated, defaults filled
+    in: ``start``, ``goal`` ``(n_dims,)``, the duration and step (s) and the number of
+    samples (bounded by :func:`~lpalfd.io.limits.rollout_samples`)."""
+    d = model.n_dims
+    y0 = model.start_ if start is None else as_float_array(start, "start", ndim=1, n_cols=d)
+    g = model.goal_ if goal is None else as_float_array(goal, "goal", ndim=1, n_cols=d)
+    tau = model.duration_ if duration is None else float(check_positive(duration, "duration"))
+    step = model.dt_ if dt is None else float(check_positive(dt, "dt"))
+    if step > tau:
+        raise ConfigError(
+            f"dt = {step:g} s is longer than the duration {tau:g} s: the rollout would have "
+            "a single sample; give a smaller dt or a longer duration"
+        )
+    return y0, g, tau, step, rollout_samples(tau, step)
+
+
 @dataclass(frozen=True)
 class DMPRollout:
     """Result of :meth:`DMP.rollout`.
@@ -599,17 +622,8 @@ class DMP:
         """
         self._check_fitted()
         d = self.n_dims
-        y0 = self.start_ if start is None else as_float_array(start, "start", ndim=1, n_cols=d)
-        g = self.goal_ if goal is None else as_float_array(goal, "goal", ndim=1, n_cols=d)
-        tau = self.duration_ if duration is None else float(check_positive(duration, "duration"))
-        step = self.dt_ if dt is None else float(check_positive(dt, "dt"))
-        if step > tau:
-            raise ConfigError(
-                f"dt = {step:g} s is longer than the duration {tau:g} s: the rollout would have "
-                "a single sample; give a smaller dt or a longer duration"
-            )
         # bounded before any (duration / dt)-sized array is allocated
-        n_out = rollout_samples(tau, step)
+        y0, g, tau, step, n_out = rollout_arguments(self, start, goal, duration, dt)
         h_max = (
             tau / 1000.0
             if max_substep is None

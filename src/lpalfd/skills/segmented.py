@@ -34,9 +34,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_positive
-from lpalfd.exceptions import ConfigError, FileFormatError, LpalfdError
-from lpalfd.io.limits import rollout_samples
-from lpalfd.skills.dmp import DMP, DMPRollout
+from lpalfd.exceptions import FileFormatError, LpalfdError
+from lpalfd.skills.dmp import DMP, DMPRollout, rollout_arguments
 
 __all__ = [
     "SEGMENT_CHOICES",
@@ -192,16 +191,7 @@ class SegmentedDMP:
 
             raise NotFittedError("this SegmentedDMP is not fitted yet: call fit first")
         d = self.n_dims
-        y0 = self.start_ if start is None else as_float_array(start, "start", ndim=1, n_cols=d)
-        g = self.goal_ if goal is None else as_float_array(goal, "goal", ndim=1, n_cols=d)
-        tau = self.duration_ if duration is None else float(check_positive(duration, "duration"))
-        step = self.dt_ if dt is None else float(check_positive(dt, "dt"))
-        if step > tau:
-            raise ConfigError(
-                f"dt = {step:g} s is longer than the duration {tau:g} s: the rollout would have "
-                "a single sample; give a smaller dt or a longer duration"
-            )
-        n_out = rollout_samples(tau, step)
+        y0, g, tau, step, n_out = rollout_arguments(self, start, goal, duration, dt)
         scale = tau / self.duration_
         frac = self.fractions
         d_start, d_goal = y0 - self.start_, g - self.goal_
