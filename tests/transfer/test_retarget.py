@@ -260,20 +260,22 @@ def test_outside_the_babbled_region_is_flagged(fitted):
 def _spy_descents(r: Retargeter, monkeypatch) -> list[str]:
     """Record each refinement descent of ``r``: ``"warm"`` when it starts at the LPA's
     posture plus the previous correction, ``"near"`` at the babbled posture whose hand is
-    nearest the target, ``"prev"`` at the previous frame's posture."""
+    nearest the target, ``"prev"`` at the previous frame's posture, ``"ik"`` plain IK."""
     starts: list[str] = []
     real = r._descend
     babbled = r.forward.q_
 
-    def spy(q_lpa, y, corr):
+    def spy(q_lpa, y, corr, *, ik=False):
         start = q_lpa + corr
-        if corr is r.correction:
+        if ik:  # plain IK: from the previous posture, or on from the best result
+            starts.append("ik")
+        elif corr is r.correction:
             starts.append("warm")
         elif np.any(np.all(np.isclose(babbled, start, rtol=0, atol=1e-12), axis=1)):
             starts.append("near")
         else:
             starts.append("prev")
-        return real(q_lpa, y, corr)
+        return real(q_lpa, y, corr, ik=ik)
 
     monkeypatch.setattr(r, "_descend", spy)
     return starts

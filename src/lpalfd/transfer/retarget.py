@@ -1214,6 +1214,13 @@ class Retargeter:
             assert self._x_tree is not None and self.forward is not None
             q_near = self.forward.q_[self._x_tree.query(y * self._w_out if self.pose else y)[1]]
             cands.append(self._descend(q_lpa, y, q_near - q_lpa))
+        # still above the aim: plain IK on from the best result (its descent stopped at
+        # refine_iter steps a stage while converging, e.g. moving between IK branches in
+        # a fast serve: 1.34 mm at one frame on the UR5 where the offline transfer
+        # reached to 0.01 and the next frame to 0.03 mm); within the evaluation budget
+        if min(c[1] for c in cands) > aim2 and self._evals_left > 0:
+            q_best = min(cands, key=lambda c: c[1])[0]
+            cands.append(self._descend(q_best, y, self._zero, ik=True))
         q, rr = self._pick(cands)
         # never kept when it misses by more than the LPA's posture (as offline; a
         # reached target needs no check)
