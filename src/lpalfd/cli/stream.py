@@ -320,7 +320,7 @@ class _Writer:
             for j in self.names
         ]
         err = cmd.estimated_error_m * 1000 if math.isfinite(cmd.estimated_error_m) else None
-        rad = getattr(cmd, "estimated_error_rad", math.nan)
+        rad = cmd.estimated_error_rad
         deg = math.degrees(rad) if math.isfinite(rad) else None
         if self.fmt == "csv":
             cells = [f"{cmd.t:.6f}", *(f"{v:.9g}" for v in values), status,

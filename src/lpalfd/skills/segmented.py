@@ -8,9 +8,8 @@ would fit a fast 20 s motion (800-1600 functions) makes the regression ill-condi
 Measured on a real 21.8 s tennis clip transferred to a simulated Panda (1092 samples at
 50 Hz, issue 23): one DMP of 800 basis functions left the transferred path by 2.13 mm
 on average (1.32 mm away from the clip's one IK-branch jump, 7.2 mm at worst there);
-1600 diverged (290 mm); the same clip as 22 DMPs of about 1 s each (25-100 basis
-functions, chosen per segment by ``n_basis="auto"``) by 0.06 mm (0.6 mm at worst), of
-about 2 s by 0.08 mm (1.3 mm), of about 4 s by 0.17 mm (2.8 mm).
+1600 diverged (290 mm); segments of 0.5-4 s (25-100 basis functions each, chosen per
+segment by ``n_basis="auto"``) by 0.08-0.24 mm (:data:`SEGMENT_CHOICES`).
 
 :class:`SegmentedDMP` cuts the demonstrations into segments of about
 :data:`SEGMENT_S` seconds at the samples where the joints move slowest (a velocity
@@ -35,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from lpalfd._checks import as_float_array, check_positive
 from lpalfd.exceptions import FileFormatError, LpalfdError
-from lpalfd.skills.dmp import DMP, DMPRollout, rollout_arguments
+from lpalfd.skills.dmp import DMP, DMPRollout, NotFittedError, rollout_arguments
 
 __all__ = [
     "SEGMENT_CHOICES",
@@ -48,8 +47,8 @@ __all__ = [
 
 _FORMAT = "lpalfd.SegmentedDMP"
 _FORMAT_VERSION = 1
-#: Nominal segment duration (s). Measured on the 21.8 s tennis clip (module docstring):
-#: 1 s segments reproduce to 0.06 mm mean, 2 s to 0.08 mm, 4 s to 0.17 mm.
+#: Nominal segment duration (s) of a :class:`SegmentedDMP` made directly;
+#: :func:`fit_long` measures each of :data:`SEGMENT_CHOICES` instead.
 SEGMENT_S = 1.0
 #: Shortest segment (samples): a DMP needs a few samples to fit its derivatives.
 MIN_SEGMENT_SAMPLES = 8
@@ -184,11 +183,10 @@ class SegmentedDMP:
         its fitted goal moved by the new start's and goal's offsets, blended linearly over
         the movement's time (the start's offset at the start, the goal's at the end).
         ``duration`` scales every segment; ``max_substep`` defaults to each segment's
-        duration / 1000 or a quarter of its sampling period, whichever is longer. The phase ``x`` of the result is each segment's own.
+        duration / 1000 or a quarter of its sampling period, whichever is longer. The
+        phase ``x`` of the result is each segment's own.
         """
         if not self.is_fitted:
-            from lpalfd.skills.dmp import NotFittedError
-
             raise NotFittedError("this SegmentedDMP is not fitted yet: call fit first")
         d = self.n_dims
         y0, g, tau, step, n_out = rollout_arguments(self, start, goal, duration, dt)
@@ -228,7 +226,6 @@ class SegmentedDMP:
             y_at, t_at = r.y[-1], t_at + float(r.t[-1])
             if i + 1 < len(self.segments):
                 v = self.segments[i + 1].start_velocity_ / scale
-                self._join_velocity_jump = float(np.abs(r.yd[-1] - v).max())
         t_all, y_all = np.concatenate(ts), np.concatenate(ys)
         yd_all, ydd_all, x_all = np.concatenate(yds), np.concatenate(ydds), np.concatenate(xs)
         t_new = np.arange(n_out) * step
@@ -254,14 +251,9 @@ class SegmentedDMP:
         (its start, goal, duration and first velocity), as :meth:`DMP.reproduction_error`."""
         demos = DMP._as_demos(trajectories)
         dts = DMP._as_dts(dt, len(demos))
-        out = np.empty(len(demos))
-        for k, (y, step) in enumerate(zip(demos, dts, strict=True)):
-            v0 = self.segments[0]._derivatives(y, step)[1][0]
-            r = self.rollout(start=y[0], goal=y[-1], duration=(len(y) - 1) * step, dt=step,
-                             start_velocity=v0)  # fmt: skip
-            n = min(len(y), len(r.y))
-            out[k] = float(np.max(np.abs(r.y[:n] - y[:n])))
-        return out
+        return np.array(
+            [rollout_deviation(self, [y], [step]).max() for y, step in zip(demos, dts, strict=True)]
+        )
 
     # ---------------------------------------------------------- persistence
     def to_dict(self) -> dict[str, Any]:
