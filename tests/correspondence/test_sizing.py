@@ -160,3 +160,83 @@ def test_the_message_of_a_fit_that_could_not_bring_the_skill_within_reach() -> N
     assert 'size = "fit"' not in msg  # it is "fit" already
     arms = SkillSize("arms", 1.0, 1.2, 1.2, 0.9, 0.9)
     assert 'size = "fit"' in arms.message()
+
+
+def _ball_reach(centre: np.ndarray, radius: float):
+    """reach(points) -> (reached, miss) of an arm that reaches a ball: the miss points
+    from each point beyond it to the ball's nearest point."""
+
+    def reach(p):
+        d = p - centre
+        r = np.linalg.norm(d, axis=1)
+        ok = r <= radius + 1e-12
+        miss = np.zeros_like(p)
+        miss[~ok] = -d[~ok] * (1 - radius / r[~ok])[:, None]
+        return ok, miss
+
+    return reach
+
+
+def test_fit_moves_a_skill_that_no_shrink_brings_within_reach() -> None:
+    """The reach is a ball beside the demonstration's centre: shrinking about the centre
+    leaves part of it outside at every size, a move brings all of it in at full size
+    (issue 23: a dance on a 4-joint UR5, 15 % beyond reach at every smaller size)."""
+    from lpalfd.correspondence.sizing import choose_placement
+
+    demo = _circle(0.03)
+    ball, radius = np.array([0.05, 0.0, 0.0]), 0.04
+    reach = _ball_reach(ball, radius)
+    # without the misses (choose_size): the skill is shrunk, and still partly beyond
+    factor_only = choose_size(demo, CLOUD, HALF, size="fit", tol=0.01,
+                              reach=lambda p: reach(p)[0])  # fmt: skip
+    assert not reach(factor_only * demo)[0].all()
+    factor, shift = choose_placement(demo, CLOUD, HALF, size="fit", tol=0.01, reach=reach)
+    assert factor == 1.0 and np.linalg.norm(shift) > 0.005
+    assert reach(demo + shift)[0].all()  # every sample within reach, at full size
+    # the named and given sizes are never moved
+    for size in ("arms", "human", 3.0):
+        assert np.all(choose_placement(demo, CLOUD, HALF, size=size, tol=0.01, reach=reach)[1] == 0)
+
+
+def test_a_move_never_leaves_the_babbled_region() -> None:
+    """The reach lies beyond the babbled cube: a move there would take the skill out of
+    what the robot babbled, so none is made (and the skill is shrunk as before)."""
+    from lpalfd.correspondence.sizing import choose_placement
+
+    demo = _circle(0.03) + np.array([0.06, 0.0, 0.0])
+    reach = _ball_reach(np.array([0.3, 0.0, 0.0]), 0.05)  # 0.2 m beyond the cube
+    factor, shift = choose_placement(demo, CLOUD, HALF, size="fit", tol=0.01, reach=reach)
+    inside, _ = inside_fraction(demo.mean(0) + factor * (demo - demo.mean(0)) + shift,
+                                CLOUD, 0.01)  # fmt: skip
+    assert inside >= 0.99
+
+
+def test_place_reports_the_move() -> None:
+    """WorkspaceAlignment.place with reach_miss: the skill's centre moved in the robot
+    frame, the move in SkillSize (and its dict), named in the message."""
+    from lpalfd.correspondence.babbling import babble
+    from lpalfd.correspondence.posture import PostureMapping
+    from lpalfd.correspondence.sizing import SkillSize
+    from lpalfd.correspondence.workspace import WorkspaceAlignment
+    from lpalfd.kinematics.registry import load_arm
+
+    human, robot = load_arm("human"), load_arm("meka")
+    mapping = PostureMapping.for_robot("meka")
+    q, x = babble(robot, mapping.forward(human.home[None])[0], 3000, spread=0.6,
+                  random_state=0)  # fmt: skip
+    demo = human.fk(human.home + 0.15 * np.column_stack(
+        [np.sin(np.linspace(0, 6, 80)), np.cos(np.linspace(0, 6, 80)), 0 * np.ones(80),
+         0 * np.ones(80)]))  # fmt: skip
+    al = WorkspaceAlignment(human, mapping).fit(q, x, demo)
+    placed = al.to_robot(demo)
+    centre = placed.mean(axis=0) + np.array([0.03, 0.0, 0.0])
+    radius = np.linalg.norm(placed - placed.mean(axis=0), axis=1).max() + 0.005
+    reach = _ball_reach(centre, radius)
+    al.place(x, demo, size="fit", tol=0.02, reach=lambda p: reach(p)[0], reach_miss=reach)
+    s = al.size_
+    assert s.moved is not None and s.factor == 1.0 and s.reach_after == 1.0
+    moved = al.to_robot(demo).mean(axis=0) - placed.mean(axis=0)
+    np.testing.assert_allclose(moved, s.moved, atol=1e-9)
+    assert np.linalg.norm(moved) > 1e-3
+    assert "moved" in s.message() and "\n" not in s.message()
+    assert SkillSize.from_dict(s.to_dict()) == s

@@ -185,3 +185,32 @@ def test_smooth_motion_has_no_jumps(freq, rate, amp):
     t = np.arange(0, 4, 1 / rate)
     q = amp * np.column_stack([np.sin(2 * np.pi * freq * t), np.cos(2 * np.pi * freq * t)])
     assert joint_jumps(q).size == 0
+
+
+def test_unreached_samples_are_started_again_where_the_babbling_reaches_them(planar):
+    """The refinement from the elbow-down branch stops at the elbow's limit, where the
+    path goes on only elbow-up; reseed_unreached solves those samples from babbled
+    postures that reach them (issue 23: a serve on a 4-joint xArm7, 32 % of its samples
+    left centimetres off), and the continuity repair then joins the branches."""
+    from lpalfd.transfer.refine import continuity_repair, joint_jumps, reseed_unreached
+
+    model, target = planar
+    target = target[::-1].copy()
+    up, down = _planar_ik(target, 1.0), _planar_ik(target, -1.0)
+    lower = np.array([model.lower[0], 0.5 * (down[:60, 1].min() + down[60:, 1].max())])
+    res = refine_trajectory(model, down, target, lower=lower)
+    assert res.unreached.size > 20  # held at the limit on the wrong branch
+    again = reseed_unreached(model, res, target, lower=lower)
+    assert again.unreached.size < 0.2 * res.unreached.size
+    assert again.before is res.before and again.q_init is res.q_init
+    # by the true kinematics: the reseeded samples reach their targets
+    true = np.linalg.norm(_planar(again.q) - target, axis=1)
+    assert true[res.unreached].mean() < 2e-3 and true.mean() < 1e-3
+    assert np.all(again.q >= lower - 1e-12)
+    # the branches are joined afterwards, on the target
+    fixed, _, n_left = continuity_repair(model, again.q, target, lower=lower)
+    assert n_left == 0 and joint_jumps(fixed).size == 0
+    assert np.linalg.norm(_planar(fixed) - target, axis=1).max() < 2e-3
+    # nothing to do: the result comes back as it was
+    ok = refine_trajectory(model, up, target, lower=lower)
+    assert ok.unreached.size == 0 and reseed_unreached(model, ok, target, lower=lower) is ok

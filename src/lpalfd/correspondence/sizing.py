@@ -56,6 +56,7 @@ __all__ = [
     "check_centre",
     "check_rotation",
     "check_size",
+    "choose_placement",
     "choose_size",
     "inside_fraction",
     "reach_subsample",
@@ -105,6 +106,9 @@ class SkillSize:
     reach_after: float | None = None
     #: the rotation (degrees, robot frame's x, y, z) given to the skill about its centre
     rotation: list[float] | None = None
+    #: how far (m, robot frame x, y, z) ``"fit"`` moved the skill's centre from where
+    #: ``T_R^H`` put it, so that it comes within reach (:func:`choose_placement`)
+    moved: list[float] | None = None
 
     def message(self) -> str:
         """One line for ``lpalfd fit``."""
@@ -116,6 +120,13 @@ class SkillSize:
         )
         if self.rotation is not None:
             line += f"; turned {[round(v, 1) for v in self.rotation]} deg about its centre"
+        if self.moved is not None:
+            mm = [round(1000 * v) for v in self.moved]
+            line += (
+                f"; moved {1000 * float(np.linalg.norm(self.moved)):.0f} mm ({mm} mm in x, "
+                "y, z) from the babbling's centre: part of it was beyond the reach the "
+                "babbling shows, at this size and smaller ones, where it was"
+            )
         if self.mode == "fit" and self.factor < 1.0:
             at_full = f"{self.inside_before:.0%}" + (
                 "" if self.reach_before is None else f" inside, {self.reach_before:.0%} in reach"
@@ -163,6 +174,7 @@ class SkillSize:
             "reach_before": self.reach_before,
             "reach_after": self.reach_after,
             "rotation": self.rotation,
+            "moved": self.moved,
         }
 
 
@@ -279,40 +291,126 @@ def choose_size(
         babbling_spacing`); in one 10 ms step a 100 Hz walk's region ends a few
         millimetres from each pass.
     """
+    return choose_placement(
+        demo_points, babbled_teacher, robot_to_teacher, size=size, tol=tol,
+        reach=None if reach is None else (lambda p: (np.asarray(reach(p), bool), None)),
+        recording=recording,
+    )[0]  # fmt: skip
+
+
+def choose_placement(
+    demo_points: ArrayLike,
+    babbled_teacher: ArrayLike,
+    robot_to_teacher: AffineTransform,
+    *,
+    size: str | float = "fit",
+    tol: float,
+    reach: ReachMiss | None = None,
+    recording: bool = False,
+) -> tuple[float, NDArray[np.float64]]:
+    """:func:`choose_size`, and for ``"fit"`` the skill moved where a shrink alone
+    leaves part of it beyond reach: ``(factor, shift)``, the shift (teacher frame, at
+    the babbled cloud's scale) added to the shrunk demonstrations.
+
+    ``reach(points) -> (reached, miss)``: :func:`choose_size`'s ``reach`` and, per point,
+    the vector from it to the nearest point the robot reaches (teacher frame; None: no
+    move is tried). Deviation from the paper (README "Where we deviate" 14): where
+    some samples lie beyond reach or outside the babbled region, the skill is moved by
+    the mean of their misses (the vector to the nearest point reached; outside the
+    region, to the nearest babbled sample), a few times (:data:`MOVE_STEPS`), kept
+    while more samples count (inside and within reach; with nearly every sample inside,
+    :data:`REACH_INSIDE_SHARE`, within reach); the largest size that comes entirely
+    within reach so wins, shrinking only when no move helps. The move is needed where the reach is not a ball
+    about the babbling's centre: a dance on a 4-joint UR5, shrunk to 0.67x, had 15 %
+    of its samples beyond reach at every smaller size, and all within it at 0.67x moved
+    by 7 cm (the arm cannot reach close to its own base).
+    """
     size = check_size(size)
     scale = 1.0 / robot_to_teacher.scale()  # T_R^H's: robot metres per teacher metre
+    zero = np.zeros(3)
     if size == "arms":
-        return 1.0
+        return 1.0, zero
     if size == "human":
-        return 1.0 / scale
+        return 1.0 / scale, zero
     if not isinstance(size, str):
-        return float(size) / scale
+        return float(size) / scale, zero
     demos = as_points(demo_points, "demo_points")
     b = as_points(babbled_teacher, "babbled_teacher", min_rows=2)
     centre = demos.mean(axis=0)
     spacing = babbling_spacing(b, recording=recording)
     tree = cKDTree(b)
     sub = reach_subsample(demos.shape[0])
-    best = (-1.0, 1.0)
+    best = (-1.0, 1.0, zero)
     for factor in SHRINK_STEPS:
         # the babbled cloud enlarged by 1/factor about the centre (the skill shrunk by
         # factor on the robot), its spacing and the tolerance alike; measured at the
         # cloud's own scale: the demonstrations shrunk by factor, the limit max(factor *
         # tol, 3 x spacing) (one tree for every factor)
         placed = centre + factor * (demos - centre)
-        d_b, _ = tree.query(placed)
-        ok = d_b <= max(factor * float(tol), 3.0 * spacing)
-        if reach is not None and ok.mean() >= REACH_INSIDE_SHARE:
-            # within reach decides; a sample or two just beyond the region's limit that
-            # the babbling still reaches do not shrink the skill (a planned round left 1
-            # of 150 samples 2 cm off the region: a 0.71x skill for nothing)
-            ok = reach(placed[sub])
+        limit = max(factor * float(tol), 3.0 * spacing)
+
+        def judge(shift: NDArray[np.float64], placed=placed, limit=limit) -> tuple[Any, Any]:
+            """Which samples count at this shift, and the move that would bring the
+            others in (None without misses)."""
+            d_b, i_b = tree.query(placed + shift)
+            ins = d_b <= limit
+            if reach is None:
+                return ins, None
+            gate = ins.mean() >= REACH_INSIDE_SHARE
+            if gate:
+                # within reach decides; a sample or two just beyond the region's limit
+                # that the babbling still reaches do not shrink the skill (a planned
+                # round left 1 of 150 samples 2 cm off the region: a 0.71x skill)
+                r_ok, miss = reach(placed[sub] + shift)
+                ok = np.asarray(r_ok, bool)
+            else:
+                # partly outside: a sample counts where it is inside AND within reach
+                # (inside alone ranked a 0.5x skill 99 % inside, 76 % within reach,
+                # above a 0.67x one 95 % inside, 85 % within reach: a dance on the UR5);
+                # reach is asked only where inside does not already fail the sample
+                ok = ins[sub].copy()
+                miss = np.zeros((sub.size, 3))
+                if ok.any():
+                    r_ok, m = reach((placed[sub] + shift)[ok])
+                    if m is not None:
+                        miss[ok] = np.asarray(m, float)
+                    else:
+                        miss = None
+                    ok[ok] = np.asarray(r_ok, bool)
+            if miss is None or ok.all():
+                return ok, None
+            move = np.asarray(miss, float).copy()
+            outside = ~ins[sub]
+            # outside the region: towards the babbled sample nearest to it
+            move[outside] = b[i_b[sub][outside]] - (placed[sub] + shift)[outside]
+            return ok, move[~ok]
+
+        shift = zero
+        ok, moves = judge(shift)
+        for _ in range(MOVE_STEPS):
+            if moves is None:
+                break
+            # the mean of the misses, or as far as the largest one along it (the mean
+            # alone creeps: each step brings in the nearest samples only), a quarter
+            # beyond (a step of the misses' length leaves them on the reach's edge)
+            mean = MOVE_OVERSHOOT * moves.mean(axis=0)
+            norm = float(np.linalg.norm(mean))
+            steps = [mean] if norm == 0 else [
+                mean * float(np.linalg.norm(moves, axis=1).max()) / norm, mean
+            ]  # fmt: skip
+            for step in steps:
+                ok_t, moves_t = judge(shift + step)
+                if ok_t.mean() > ok.mean():
+                    shift, ok, moves = shift + step, ok_t, moves_t
+                    break
+            else:
+                break
         frac = float(np.mean(ok))
         if frac > best[0] + 1e-12:
-            best = (frac, factor)
+            best = (frac, factor, shift)
         if frac >= 1.0:
-            return factor
-    return best[1]
+            return factor, shift
+    return best[1], best[2]
 
 
 #: With a reach check, the share of samples that must be inside the babbled region before
@@ -321,6 +419,14 @@ REACH_INSIDE_SHARE = 0.99
 
 #: ``reach(points) -> bool array``: which points the robot reaches (see choose_size).
 Reach = Callable[[NDArray[np.float64]], NDArray[np.bool_]]
+#: ``reach(points) -> (bool array, miss or None)``: which points the robot reaches and
+#: the vector from each to the nearest point it reaches (see choose_placement).
+ReachMiss = Callable[[NDArray[np.float64]], tuple[NDArray[np.bool_], NDArray[np.float64] | None]]
+
+#: How many times :func:`choose_placement` moves a skill towards its misses at one size.
+MOVE_STEPS = 4
+#: Each move goes this much farther than the misses it answers.
+MOVE_OVERSHOOT = 1.25
 
 #: Demonstration samples the reach check solves IK for (evenly spaced in time).
 REACH_SAMPLES = 400

@@ -245,6 +245,7 @@ class WorkspaceAlignment:
         reach: Any = None,
         rotation: Any = None,
         recording: bool = False,
+        reach_miss: Any = None,
     ) -> WorkspaceAlignment:
         """Give the skill its size and place (:mod:`lpalfd.correspondence.sizing`).
 
@@ -253,6 +254,10 @@ class WorkspaceAlignment:
         SkillSize`) either way. ``reach(points_robot) -> bool array`` (optional): which
         robot-frame points the babbling shows the robot can reach; ``"fit"`` then keeps
         the skill within reach too, and the share within reach is reported.
+        ``reach_miss(points_robot) -> (bool array, miss)`` (optional, with ``reach``):
+        also the vector (robot frame) from each point to the nearest point reached;
+        ``"fit"`` without ``centre`` then moves the skill where shrinking alone leaves
+        part of it beyond reach (:func:`~lpalfd.correspondence.sizing.choose_placement`).
         ``rotation`` (3 angles, degrees) turns the skill about its centre in the robot
         frame before it is sized (with ``centre``: the skill's frame on the robot).
         ``recording``: the babbling is a continuous recording (the region's unit of
@@ -260,7 +265,7 @@ class WorkspaceAlignment:
         """
         from lpalfd.correspondence.sizing import (
             SkillSize,
-            choose_size,
+            choose_placement,
             inside_fraction,
             reach_subsample,
             resize_alignment,
@@ -279,8 +284,20 @@ class WorkspaceAlignment:
         before = self.teacher_to_robot_
         cloud = self.robot_to_teacher_(x)
         inside_before, _ = inside_fraction(demos, cloud, tol, recording=recording)
-        reach_t = None if reach is None else (lambda p: np.asarray(reach(before(p)), bool))
-        factor = choose_size(
+        reach_t = None
+        if reach_miss is not None and centre is None:
+            # the misses back in the teacher frame (the similarity's linear part inverse)
+            lin_inv = np.linalg.inv(before.matrix[:3, :3])
+
+            def reach_t(p):  # type: ignore[no-untyped-def]
+                ok, miss = reach_miss(before(p))
+                return np.asarray(ok, bool), np.asarray(miss, float) @ lin_inv.T
+        elif reach is not None:
+
+            def reach_t(p):  # type: ignore[no-untyped-def]
+                return np.asarray(reach(before(p)), bool), None
+
+        factor, shift = choose_placement(
             demos,
             cloud,
             self.robot_to_teacher_,
@@ -289,6 +306,12 @@ class WorkspaceAlignment:
             reach=reach_t,
             recording=recording,
         )
+        moved = None
+        if np.any(shift != 0):
+            # the demonstrations' centre put at the moved point (robot frame)
+            c_teacher = demos.mean(axis=0)
+            centre = before((c_teacher + shift)[None])[0]
+            moved = (centre - before(c_teacher[None])[0]).tolist()
         inside_after = inside_before
         if factor != 1.0 or centre is not None or rotation is not None:
             self.teacher_to_robot_ = resize_alignment(before, demos, factor, centre)
@@ -308,10 +331,13 @@ class WorkspaceAlignment:
             scale_after=self.teacher_to_robot_.scale(),
             inside_before=inside_before,
             inside_after=inside_after,
-            centre=None if centre is None else np.asarray(centre, float).reshape(3),
+            centre=None
+            if centre is None or moved is not None
+            else np.asarray(centre, float).reshape(3),
             reach_before=reach_before,
             reach_after=reach_after,
             rotation=None if rotation is None else [float(v) for v in rotation],
+            moved=moved,
         )
         return self
 

@@ -1151,13 +1151,60 @@ class BabbledArm(JointRangeMixin):
         residual is at most ``max(tol, min_tol)`` (m). What the refinement of a transfer
         can reach, by the same model.
         """
+        return self.reach_miss(targets, tol)[0]
+
+    def reach_miss(
+        self, targets: ArrayLike, tol: float = 1e-3
+    ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """:meth:`reachable`, and where each target is missed: ``(reached, miss)``, the
+        second ``(M, dim)`` the model's point at the IK's answer minus the target (zero
+        rows where reached within ``max(tol, min_tol)``).
+
+        Where a target lies beyond the reach (within the babbled ranges), the IK stops
+        at the nearest point it can reach, so the miss points from the target back into
+        the reach: the way to move a skill that a shrink about its centre cannot bring
+        within reach (:func:`lpalfd.correspondence.sizing.choose_placement`).
+        """
         x = as_points(targets, "targets", self.task_space.dim)
+        ok, q, _ = self.reach_solve(x, tol)
+        miss = self.fk(q) - x
+        miss[ok] = 0.0
+        return ok, miss
+
+    def reach_solve(
+        self,
+        targets: ArrayLike,
+        tol: float = 1e-3,
+        *,
+        k: int = 1,
+        lower: ArrayLike | None = None,
+        upper: ArrayLike | None = None,
+    ) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
+        """The IK of :meth:`reachable`: ``(reached, q, residual)``, each target solved
+        within the babbled ranges (or the narrower ``lower`` / ``upper``) from the
+        posture of the babbled sample nearest to it in task space; with ``k`` > 1 from
+        each of the ``k`` nearest, the outputs then ``(M, k)``, ``(M, k, n_joints)`` and
+        ``(M, k)``."""
+        x = as_points(targets, "targets", self.task_space.dim)
+        lo = self.lower if lower is None else np.maximum(np.asarray(lower, float), self.lower)
+        hi = self.upper if upper is None else np.minimum(np.asarray(upper, float), self.upper)
         if not hasattr(self, "_x_tree"):
             self._x_tree = cKDTree(self.x_)
-        _, idx = self._x_tree.query(x)
+        kk = int(min(max(k, 1), self.q_.shape[0]))
+        _, idx = self._x_tree.query(x, k=kk)
         opt = self.lm_options(tol=tol, max_iter=60)
-        res = solve_lm(self._fk_jac, x, self.q_[idx], self.lower, self.upper, opt)
-        return np.asarray(res.residual <= self.effective_tol(tol), dtype=bool)
+        if k == 1:
+            res = solve_lm(self._fk_jac, x, np.clip(self.q_[idx], lo, hi), lo, hi, opt)
+            ok = np.asarray(res.residual <= self.effective_tol(tol), dtype=bool)
+            return ok, res.q, res.residual
+        idx = idx.reshape(x.shape[0], kk)
+        res = solve_lm(
+            self._fk_jac, np.repeat(x, kk, axis=0), np.clip(self.q_[idx.ravel()], lo, hi),
+            lo, hi, opt,
+        )  # fmt: skip
+        ok = np.asarray(res.residual <= self.effective_tol(tol), dtype=bool)
+        m = x.shape[0]
+        return ok.reshape(m, kk), res.q.reshape(m, kk, -1), res.residual.reshape(m, kk)
 
 
 #: The one forward model learned from babbling (estimate, refinement, babbled teacher).

@@ -133,6 +133,7 @@ def align_and_correspond(
     rotation: Any = None,
     recording: bool = False,
     correspond: bool = True,
+    reach_miss: Any = None,
 ) -> tuple[WorkspaceAlignment, Correspondences]:
     """Workspace alignment ``T_R^H`` and the teacher <-> robot correspondences.
 
@@ -159,6 +160,10 @@ def align_and_correspond(
         ``reach(points_robot) -> bool array``: which robot-frame points the babbling
         shows the robot can reach (``BabbledArm.reachable``); ``"fit"`` keeps the skill
         within reach too (none: the paper's placement, by the babbled region only).
+    reach_miss : callable, optional
+        ``reach_miss(points_robot) -> (bool array, miss)`` (``BabbledArm.reach_miss``):
+        ``"fit"`` also moves the skill where shrinking alone leaves part of it beyond
+        reach (:meth:`WorkspaceAlignment.place`).
     rotation : 3 angles (degrees), optional
         Turns the skill about its centre in the robot frame (with ``centre``: its frame).
     recording : bool
@@ -185,7 +190,7 @@ def align_and_correspond(
         alignment.fit(robot_q, robot_x, demo_points)
     alignment.place(
         robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
-        rotation=rotation,
+        rotation=rotation, reach_miss=reach_miss,
     )  # fmt: skip
     if not correspond:  # the caller pairs other samples (poses: correspondence.pose)
         return alignment, None

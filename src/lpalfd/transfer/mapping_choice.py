@@ -168,6 +168,7 @@ def evaluate_mapping(
                 aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
                 size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
                 reach=lambda p: forward.reachable(p, tol=DEFAULT_REACH_TOL),
+                reach_miss=lambda p: forward.reach_miss(p, tol=DEFAULT_REACH_TOL),
                 rotation=st.rotation, recording=forward.recording,
             )  # fmt: skip
             need = max(2 * int(st.lpa["n_min"]), 20)

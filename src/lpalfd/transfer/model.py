@@ -666,6 +666,7 @@ def fit_transfer_model(
         aux_transform=st.aux_transform, aux_scale=st.aux_scale, ik_tol=st.ik_tol,
         size=st.size, centre=st.centre, outside_tol=st.outside_tolerance,
         reach=lambda p: forward.reachable(p, tol=REACH_TOL), rotation=st.rotation,
+        reach_miss=lambda p: forward.reach_miss(p, tol=REACH_TOL),
         recording=t_rec is not None, correspond=not pose,
     )  # fmt: skip
     pose_info: dict[str, Any] = {}

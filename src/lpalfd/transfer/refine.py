@@ -42,7 +42,7 @@ errors, the cost's own trade (a refinement that gains 20 mm for 0.01 deg is kept
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -69,6 +69,7 @@ __all__ = [
     "learned_ik_baseline",
     "refine_trajectory",
     "refine_warnings",
+    "reseed_unreached",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -457,6 +458,96 @@ def _levenberg_marquardt(
         history=costs,
     )
     return res.q.reshape(t_n, n), res.n_iter, costs
+
+
+#: Babbled samples (nearest to the target) an unreached sample is started from again.
+RESEED_SEEDS = 8
+
+
+def reseed_unreached(
+    model: BabbledArm,
+    result: RefineResult,
+    target: ArrayLike,
+    *,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
+    reach_tol: float = DEFAULT_REACH_TOL,
+) -> RefineResult:
+    """A refinement's unreached samples started again where the babbling reaches them.
+
+    The refinement starts at the LPA's postures; where those lie in another IK basin
+    than any posture reaching the target (a branch the arm's limits close), it stops at
+    the basin's edge, centimetres off, although the babbling shows the arm there: the
+    reach check of the skill's placement (:meth:`BabbledArm.reachable`) said every
+    sample of a tennis serve was within reach on a 4-joint xArm7, the refinement left
+    32 % of them up to 6 cm off. Each unreached sample is solved as the reach check
+    solves it (IK from the babbled sample nearest its target, within the babbled
+    ranges), traced along the path (below); where that reaches it, the refinement runs
+    again from the trajectory so seeded (its posture prior then at the new postures, its smoothness joining them to
+    the rest), kept when the estimate says it is no worse (:func:`_not_worse`).
+    Position targets only. Not in the paper (README "Where we deviate" 5).
+    """
+    if model.task_space.dim != 3:
+        return result
+    jumps = joint_jumps(result.q)
+    if result.unreached.size == 0 and jumps.size == 0:
+        return result
+    ya = model.task_space.check(target, "target")
+    lo, hi = _bounds(model, lower, upper, model.n_joints)
+    idx = result.unreached
+    if idx.size:
+        ok, q_k, _ = model.reach_solve(ya[idx], tol=reach_tol, k=RESEED_SEEDS, lower=lo, upper=hi)
+    # Traced along the path, as a robot would move: a refined sample that reaches its
+    # target and follows on from the one before (within a jump's size) is kept; any
+    # other is warm-started from the one before (its branch continued), and where that
+    # does not reach, an unreached sample takes the reaching posture (of the babbled
+    # seeds') nearest the one before. Each sample's nearest seed alone, the trajectory
+    # re-refined, left 84 branch jumps in a serve's 1,092 samples on a 4-joint xArm7
+    # and its rollout 6 cm off the path.
+    _, limit = _steps(result.q)
+    opt = model.lm_options(tol=reach_tol, max_iter=60, max_step=max(limit / 2, 0.05))
+    tol_eff = model.effective_tol(reach_tol)
+    seeded = result.q.copy()
+    n_seeded = 0
+    row = {int(t): i for i, t in enumerate(idx)}
+    prev: FloatArray | None = None
+    for t in range(ya.shape[0]):
+        i = row.get(t)
+        if i is None and (prev is None or np.abs(seeded[t] - prev).max() <= limit):
+            prev = seeded[t]
+            continue
+        if prev is not None:
+            sol = solve_lm(model.fk_jac, ya[t : t + 1], prev[None], lo, hi, opt)
+            reached = sol.residual[0] <= max(
+                tol_eff, result.after.residual_m[t] if i is None else 0.0
+            )
+            if reached and np.abs(sol.q[0] - prev).max() <= limit:
+                seeded[t] = prev = sol.q[0]
+                n_seeded += 1
+                continue
+        if i is not None and ok[i].any():
+            ref = result.q[t] if prev is None else prev
+            cand = q_k[i][ok[i]]
+            seeded[t] = prev = np.clip(cand[np.argmin(np.abs(cand - ref).max(axis=1))], lo, hi)
+            n_seeded += 1
+        else:
+            prev = seeded[t]
+    if not n_seeded:
+        return result
+    again = refine_trajectory(model, seeded, ya, lower=lo, upper=hi, reach_tol=reach_tol)
+    fewer = again.unreached.size < idx.size or (
+        again.unreached.size == idx.size and joint_jumps(again.q).size < jumps.size
+    )
+    if not (_not_worse(again.after, result.after, DEFAULT_ORIENTATION_WEIGHT) and fewer):
+        return result
+    return replace(
+        again,
+        q_init=result.q_init,
+        before=result.before,
+        n_iter=result.n_iter + again.n_iter,
+        posture_change_rad=float(np.mean(np.abs(again.q - result.q_init))),
+        time_s=result.time_s + again.time_s,
+    )
 
 
 def refine_warnings(result: RefineResult, *, name: str = "demonstration") -> list[str]:

@@ -546,6 +546,7 @@ def make_skill(
         continuity_repair,
         refine_trajectory,
         refine_warnings,
+        reseed_unreached,
     )
 
     if not demos:
@@ -628,6 +629,8 @@ def make_skill(
             lines: list[str] = []
             if do_refine:
                 res = refine_trajectory(forward, q_r, target, lower=model.lower, upper=model.upper)
+                # unreached samples started again where the babbling reaches them
+                res = reseed_unreached(forward, res, target, lower=model.lower, upper=model.upper)
                 est, lpa_est = res.after, res.before
                 q_r = res.q
                 lines += refine_warnings(res, name=demo.name)
