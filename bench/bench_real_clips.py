@@ -320,8 +320,10 @@ def _chain(
         n_babbled=int(q.shape[0]),
         size_factor=float(size.get("factor", np.nan)),
         # the placement "fit" chose (its reach shares, and a move: sizing.choose_placement)
-        placement={k: size.get(k) for k in ("inside_before", "inside_after", "reach_before",
-                                            "reach_after", "moved")},  # fmt: skip
+        placement={
+            k: size.get(k)
+            for k in ("inside_before", "inside_after", "reach_before", "reach_after", "moved")
+        },
         inside_full=float(size.get("inside_before", np.nan)),
         map_mm=1000 * float(true.mean()),
         map_max_mm=1000 * float(true.max()),

@@ -107,7 +107,8 @@ class SkillSize:
     #: the rotation (degrees, robot frame's x, y, z) given to the skill about its centre
     rotation: list[float] | None = None
     #: how far (m, robot frame x, y, z) ``"fit"`` moved the skill's centre from where
-    #: ``T_R^H`` put it, so that it comes within reach (:func:`choose_placement`)
+    #: ``T_R^H`` put it, so that more of it is inside the babbled region and within
+    #: reach (:func:`choose_placement`)
     moved: list[float] | None = None
 
     def message(self) -> str:
@@ -124,8 +125,8 @@ class SkillSize:
             mm = [round(1000 * v) for v in self.moved]
             line += (
                 f"; moved {1000 * float(np.linalg.norm(self.moved)):.0f} mm ({mm} mm in x, "
-                "y, z) from the babbling's centre: part of it was beyond the reach the "
-                "babbling shows, at this size and smaller ones, where it was"
+                "y, z) from where T_R^H put it: there, at this size and smaller ones, part "
+                "of it lay outside the babbled region or beyond the reach the babbling shows"
             )
         if self.mode == "fit" and self.factor < 1.0:
             at_full = f"{self.inside_before:.0%}" + (
