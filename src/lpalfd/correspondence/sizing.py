@@ -295,7 +295,7 @@ def choose_size(
     return choose_placement(
         demo_points, babbled_teacher, robot_to_teacher, size=size, tol=tol,
         reach=None if reach is None else (lambda p: (np.asarray(reach(p), bool), None)),
-        recording=recording,
+        recording=recording, move=False,
     )[0]  # fmt: skip
 
 
@@ -308,6 +308,7 @@ def choose_placement(
     tol: float,
     reach: ReachMiss | None = None,
     recording: bool = False,
+    move: bool = True,
 ) -> tuple[float, NDArray[np.float64]]:
     """:func:`choose_size`, and for ``"fit"`` the skill moved where a shrink alone
     leaves part of it beyond reach: ``(factor, shift)``, the shift (teacher frame, at
@@ -325,6 +326,8 @@ def choose_placement(
     about the babbling's centre: a dance on a 4-joint UR5, shrunk to 0.67x, had 15 %
     of its samples beyond reach at every smaller size, and all within it at 0.67x moved
     by 7 cm (the arm cannot reach close to its own base).
+
+    ``move=False``: sizes only (no move is tried).
     """
     size = check_size(size)
     scale = 1.0 / robot_to_teacher.scale()  # T_R^H's: robot metres per teacher metre
@@ -378,13 +381,13 @@ def choose_placement(
                     else:
                         miss = None
                     ok[ok] = np.asarray(r_ok, bool)
-            if miss is None or ok.all():
+            if miss is None or not move or ok.all():
                 return ok, None
-            move = np.asarray(miss, float).copy()
+            vec = np.asarray(miss, float).copy()
             outside = ~ins[sub]
             # outside the region: towards the babbled sample nearest to it
-            move[outside] = b[i_b[sub][outside]] - (placed[sub] + shift)[outside]
-            return ok, move[~ok]
+            vec[outside] = b[i_b[sub][outside]] - (placed[sub] + shift)[outside]
+            return ok, vec[~ok]
 
         shift = zero
         ok, moves = judge(shift)
@@ -428,6 +431,10 @@ ReachMiss = Callable[[NDArray[np.float64]], tuple[NDArray[np.bool_], NDArray[np.
 MOVE_STEPS = 4
 #: Each move goes this much farther than the misses it answers.
 MOVE_OVERSHOOT = 1.25
+#: A move is kept only where the teacher IK still reaches this share of the babbled
+#: samples it reaches without it (:func:`lpalfd.transfer.chain.align_and_correspond`).
+TEACHER_KEEP = 0.8
+
 
 #: Demonstration samples the reach check solves IK for (evenly spaced in time).
 REACH_SAMPLES = 400

@@ -305,6 +305,7 @@ class WorkspaceAlignment:
             tol=tol,
             reach=reach_t,
             recording=recording,
+            move=reach_miss is not None and centre is None,
         )
         moved = None
         if np.any(shift != 0):

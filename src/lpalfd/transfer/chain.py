@@ -17,6 +17,7 @@ made of these functions, so a change to the method lands once:
 
 from __future__ import annotations
 
+import copy
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -163,7 +164,9 @@ def align_and_correspond(
     reach_miss : callable, optional
         ``reach_miss(points_robot) -> (bool array, miss)`` (``BabbledArm.reach_miss``):
         ``"fit"`` also moves the skill where shrinking alone leaves part of it beyond
-        reach (:meth:`WorkspaceAlignment.place`).
+        reach (:meth:`WorkspaceAlignment.place`), kept only where the teacher IK still
+        reaches :data:`~lpalfd.correspondence.sizing.TEACHER_KEEP` of the babbled samples
+        it reaches unmoved (a position task: the correspondences are made here).
     rotation : 3 angles (degrees), optional
         Turns the skill about its centre in the robot frame (with ``centre``: its frame).
     recording : bool
@@ -178,6 +181,8 @@ def align_and_correspond(
         False: the alignment only (the correspondences are None): a pose task pairs pose
         samples (:func:`lpalfd.correspondence.pose.generate_pose_correspondences`).
     """
+    from lpalfd.correspondence.sizing import TEACHER_KEEP
+
     alignment = WorkspaceAlignment(
         teacher, mapping, mode=alignment_mode, transform=aux_transform, scale=aux_scale
     )  # type: ignore[arg-type]
@@ -188,13 +193,30 @@ def align_and_correspond(
         alignment.fit(np.asarray(robot_q)[rows], np.asarray(robot_x)[rows], demo_points)
     else:
         alignment.fit(robot_q, robot_x, demo_points)
+    # a move only where the correspondences are made here (a pose task pairs its own)
+    moves = reach_miss is not None and correspond
+    plain = copy.deepcopy(alignment) if moves else None
     alignment.place(
         robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
-        rotation=rotation, reach_miss=reach_miss,
+        rotation=rotation, reach_miss=reach_miss if moves else None,
     )  # fmt: skip
     if not correspond:  # the caller pairs other samples (poses: correspondence.pose)
         return alignment, None
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
+    if plain is not None and alignment.size_.moved is not None:
+        # The move is kept only where the teacher still reaches most of what it reaches
+        # unmoved: the correspondences are the babbled samples the teacher IK reaches, and
+        # moving the skill on the robot moves the babbled cloud in the teacher frame (the
+        # Franka bag's recording, its demonstration outside the recorded region: shrunk
+        # 2x and moved 6 cm, 66 of the 1,455 correspondences unmoved; its held-out error
+        # 1.27 -> 20-123 mm).
+        plain.place(
+            robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
+            rotation=rotation,
+        )  # fmt: skip
+        corr_plain = generate_correspondences(teacher, robot_q, robot_x, mapping, plain, tol=ik_tol)
+        if corr.n_samples < TEACHER_KEEP * corr_plain.n_samples:
+            return plain, corr_plain
     return alignment, corr
 
 
