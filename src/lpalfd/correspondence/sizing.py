@@ -25,7 +25,8 @@ in the gap between a recording's passes, not one time step (not used by ``fit`` 
 see :func:`lpalfd.transfer.chain.align_and_correspond`). ``size="arms"`` is the paper's
 size (``T_aux``'s), ``"human"`` the demonstration's metric size, a number a given scale
 (robot metres per teacher metre); ``centre`` puts the demonstrations' centre at a point
-of the robot frame.
+of the robot frame. Where no shrink brings the skill within reach, ``"fit"`` also moves
+it (:func:`choose_placement`).
 """
 
 from __future__ import annotations
@@ -322,10 +323,12 @@ def choose_placement(
     region, to the nearest babbled sample), a few times (:data:`MOVE_STEPS`), kept
     while more samples count (inside and within reach; with nearly every sample inside,
     :data:`REACH_INSIDE_SHARE`, within reach); the largest size that comes entirely
-    within reach so wins, shrinking only when no move helps. The move is needed where the reach is not a ball
-    about the babbling's centre: a dance on a 4-joint UR5, shrunk to 0.67x, had 15 %
-    of its samples beyond reach at every smaller size, and all within it at 0.67x moved
-    by 7 cm (the arm cannot reach close to its own base).
+    within reach so wins, shrinking only when no move helps. The move is needed where
+    the reach is not a ball about the babbling's centre: a dance on a 4-joint xArm7
+    after a planned round was at best 97 % within reach at any size about its centre
+    (0.82x; the rest at the joints' limits), and entirely within reach at 0.74x moved by
+    115 mm. The caller undoes a move that costs the teacher its correspondences
+    (:func:`lpalfd.transfer.chain.align_and_correspond`, :data:`TEACHER_KEEP`).
 
     ``move=False``: sizes only (no move is tried).
     """

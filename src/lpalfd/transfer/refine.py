@@ -481,11 +481,13 @@ def reseed_unreached(
     reach check of the skill's placement (:meth:`BabbledArm.reachable`) said every
     sample of a tennis serve was within reach on a 4-joint xArm7, the refinement left
     32 % of them up to 6 cm off. Each unreached sample is solved as the reach check
-    solves it (IK from the babbled sample nearest its target, within the babbled
-    ranges), traced along the path (below); where that reaches it, the refinement runs
-    again from the trajectory so seeded (its posture prior then at the new postures, its smoothness joining them to
-    the rest), kept when the estimate says it is no worse (:func:`_not_worse`).
-    Position targets only. Not in the paper (README "Where we deviate" 5).
+    solves it (IK from the babbled samples nearest its target, within the babbled
+    ranges), traced along the path with the samples that jump (below); the refinement
+    then runs again from the trajectory so seeded (its posture prior at the new
+    postures, its smoothness joining them to the rest), kept when the estimate says no
+    sample is worse (:func:`_not_worse`) and fewer stay unreached (or as many, with
+    fewer jumps). Position targets only. Not in the paper (README "Where we deviate"
+    19).
     """
     if model.task_space.dim != 3:
         return result
