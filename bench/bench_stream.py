@@ -117,6 +117,23 @@ def _one_core() -> None:
         pass
 
 
+def replay(
+    r: Retargeter, t: np.ndarray, frames: Any
+) -> tuple[list[Any], np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``r.step`` over every frame: the commands, the thread's CPU time per frame (ms),
+    each command's latency (ms), its model evaluations, and the joints ``(T, n)``."""
+    cmds, cpu = [], []
+    for tt, f in zip(t, frames, strict=True):
+        c0 = time.thread_time()
+        cmds.append(r.step(f, tt))
+        cpu.append(time.thread_time() - c0)
+    cpu_ms = np.array(cpu) * 1000
+    lat = np.array([c.latency_s for c in cmds]) * 1000
+    evals = np.array([c.info.get("model_evals", 0) for c in cmds], float)
+    qs = np.array([c.q for c in cmds])
+    return cmds, cpu_ms, lat, evals, qs
+
+
 def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, realdata: Path,
         cli: bool, plan: int = 0) -> dict[str, Any]:  # fmt: skip
     robot = Robot(arm)
@@ -166,15 +183,7 @@ def run(key: str, arm: str, *, n: int, vel: float, acc: float, clips: Path, real
         t = np.asarray(demo.t, float)
         # 3. the API, causally, on one core
         r = Retargeter(model, input=kind)
-        cmds, cpu = [], []
-        for tt, f in zip(t, frames, strict=True):
-            c0 = time.thread_time()
-            cmds.append(r.step(f, tt))
-            cpu.append(time.thread_time() - c0)
-        cpu_ms = np.array(cpu) * 1000
-        evals = np.array([c.info.get("model_evals", 0) for c in cmds], float)
-        qs = np.array([c.q for c in cmds])
-        lat = np.array([c.latency_s for c in cmds]) * 1000
+        cmds, cpu_ms, lat, evals, qs = replay(r, t, frames)
         late = t - t[0] >= 1.0
         target = off.target_path
         e_s = np.linalg.norm(robot.oracle(qs) - target, axis=1)

@@ -58,6 +58,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 from _docblock import DocBlock, add_doc_args, publish
 from bench_pose_chain import PinArm, bandai_demo, demonstration
+from bench_stream import _one_core, replay
 from lpalfd.io.tables import Demo
 from lpalfd.transfer.model import fit_transfer_model
 from lpalfd.transfer.retarget import Retargeter
@@ -69,12 +70,9 @@ from public_arms import HUMAN_HOME
 VOLATILE = ("cpu med / p99 / max ms", "lat med / p99 ms", "lat med / p99 / max ms", "fit s")
 
 
-def run_pose(name: str, n: int, spread: float, clip: bool, seed: int = 0) -> dict[str, Any]:
-    """One pose-model row (the module docstring's ``--pose``)."""
-    from scipy.spatial.transform import Rotation
-
-    from lpalfd.taskspace.rotations import angle_between
-
+def _babbled(name: str, n: int, spread: float, clip: bool, seed: int) -> tuple[Any, ...]:
+    """The arm, its mapping, the demonstration and its centre, the robot home, the
+    joint names and ``n`` postures uniform in home +- ``spread`` (within the limits)."""
     pa = PinArm(name)
     mapping = pa.mapping()
     if clip:
@@ -86,7 +84,16 @@ def run_pose(name: str, n: int, spread: float, clip: bool, seed: int = 0) -> dic
     rng = np.random.default_rng(seed)
     lo = np.maximum(pa.arm.lower, home - spread)
     hi = np.minimum(pa.arm.upper, home + spread)
-    q = rng.uniform(lo, hi, size=(n, len(joints)))
+    return pa, mapping, demo, centre, home, joints, rng.uniform(lo, hi, size=(n, len(joints)))
+
+
+def run_pose(name: str, n: int, spread: float, clip: bool, seed: int = 0) -> dict[str, Any]:
+    """One pose-model row (the module docstring's ``--pose``)."""
+    from scipy.spatial.transform import Rotation
+
+    from lpalfd.taskspace.rotations import angle_between
+
+    pa, mapping, demo, centre, home, joints, q = _babbled(name, n, spread, clip, seed)
     x, rot = pa.fk_pose(q)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -103,19 +110,8 @@ def run_pose(name: str, n: int, spread: float, clip: bool, seed: int = 0) -> dic
     fw = r.forward
     t = np.asarray(demo.t, float)
     frames = np.hstack([demo.points, Rotation.from_matrix(demo.orientations).as_quat()])
-    try:  # one core, as bench_stream
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    except (AttributeError, OSError):
-        pass
-    cmds, cpu = [], []
-    for tt, f in zip(t, frames, strict=True):
-        c0 = time.thread_time()
-        cmds.append(r.step(f, tt))
-        cpu.append(time.thread_time() - c0)
-    cpu_ms = np.array(cpu) * 1000
-    lat = np.array([c.latency_s for c in cmds]) * 1000
-    evals = np.array([c.info.get("model_evals", 0) for c in cmds], float)
-    qs = np.array([c.q for c in cmds])
+    _one_core()  # as bench_stream
+    cmds, cpu_ms, lat, evals, qs = replay(r, t, frames)
     late = t - t[0] >= 1.0
     tr = np.asarray(off.extra["target_rotations"])
     p_s, r_s = pa.fk_pose(qs)
@@ -174,19 +170,8 @@ def table_pose(rows: list[dict[str, Any]]) -> list[str]:
 
 
 def run(name: str, n: int, spread: float, clip: bool, seed: int = 0) -> dict[str, Any]:
-    pa = PinArm(name)
-    mapping = pa.mapping()
-    if clip:
-        demo, centre = bandai_demo()
-    else:
-        demo, centre = demonstration(0.67, 0.95), HUMAN_HOME
+    pa, mapping, demo, centre, home, joints, q = _babbled(name, n, spread, clip, seed)
     demo = Demo(name=demo.name, t=demo.t, points=demo.points)  # positions only
-    home = pa.arm.clip(mapping.forward(centre[None]))[0]
-    joints = list(pa.arm.joint_names)
-    rng = np.random.default_rng(seed)
-    lo = np.maximum(pa.arm.lower, home - spread)
-    hi = np.minimum(pa.arm.upper, home + spread)
-    q = rng.uniform(lo, hi, size=(n, len(joints)))
     x = pa.fk_pose(q)[0]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -201,19 +186,8 @@ def run(name: str, n: int, spread: float, clip: bool, seed: int = 0) -> dict[str
     r = Retargeter(model, input="position")
     fw = r.forward
     t = np.asarray(demo.t, float)
-    try:  # one core, as bench_stream
-        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    except (AttributeError, OSError):
-        pass
-    cmds, cpu = [], []
-    for tt, f in zip(t, demo.points, strict=True):
-        c0 = time.thread_time()
-        cmds.append(r.step(f, tt))
-        cpu.append(time.thread_time() - c0)
-    cpu_ms = np.array(cpu) * 1000
-    lat = np.array([c.latency_s for c in cmds]) * 1000
-    evals = np.array([c.info.get("model_evals", 0) for c in cmds], float)
-    qs = np.array([c.q for c in cmds])
+    _one_core()  # as bench_stream
+    _, cpu_ms, lat, evals, qs = replay(r, t, demo.points)
     late = t - t[0] >= 1.0
     e_s = 1000 * np.linalg.norm(pa.fk_pose(qs)[0] - off.target_path, axis=1)
     e_o = 1000 * np.linalg.norm(pa.fk_pose(off.joints)[0] - off.target_path, axis=1)

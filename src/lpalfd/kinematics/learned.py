@@ -1193,16 +1193,11 @@ class BabbledArm(JointRangeMixin):
         kk = int(min(max(k, 1), self.q_.shape[0]))
         _, idx = self._x_tree.query(x, k=kk)
         opt = self.lm_options(tol=tol, max_iter=60)
-        if k == 1:
-            res = solve_lm(self._fk_jac, x, np.clip(self.q_[idx], lo, hi), lo, hi, opt)
-            ok = np.asarray(res.residual <= self.effective_tol(tol), dtype=bool)
-            return ok, res.q, res.residual
-        idx = idx.reshape(x.shape[0], kk)
-        res = solve_lm(
-            self._fk_jac, np.repeat(x, kk, axis=0), np.clip(self.q_[idx.ravel()], lo, hi),
-            lo, hi, opt,
-        )  # fmt: skip
+        seeds = np.clip(self.q_[np.asarray(idx).ravel()], lo, hi)
+        res = solve_lm(self._fk_jac, np.repeat(x, kk, axis=0), seeds, lo, hi, opt)
         ok = np.asarray(res.residual <= self.effective_tol(tol), dtype=bool)
+        if k == 1:
+            return ok, res.q, res.residual
         m = x.shape[0]
         return ok.reshape(m, kk), res.q.reshape(m, kk, -1), res.residual.reshape(m, kk)
 

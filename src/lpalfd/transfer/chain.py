@@ -196,10 +196,9 @@ def align_and_correspond(
     # a move only where the correspondences are made here (a pose task pairs its own)
     moves = reach_miss is not None and correspond
     plain = copy.deepcopy(alignment) if moves else None
-    alignment.place(
-        robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
-        rotation=rotation, reach_miss=reach_miss if moves else None,
-    )  # fmt: skip
+    placing = {"size": size, "centre": centre, "tol": outside_tol, "reach": reach,
+               "rotation": rotation}  # fmt: skip
+    alignment.place(robot_x, demo_points, reach_miss=reach_miss if moves else None, **placing)
     if not correspond:  # the caller pairs other samples (poses: correspondence.pose)
         return alignment, None
     corr = generate_correspondences(teacher, robot_q, robot_x, mapping, alignment, tol=ik_tol)
@@ -210,10 +209,7 @@ def align_and_correspond(
         # Franka bag's recording, its demonstration outside the recorded region: shrunk
         # 2x and moved 6 cm, 66 of the 1,455 correspondences unmoved; its held-out error
         # 1.27 -> 20-123 mm).
-        plain.place(
-            robot_x, demo_points, size=size, centre=centre, tol=outside_tol, reach=reach,
-            rotation=rotation,
-        )  # fmt: skip
+        plain.place(robot_x, demo_points, **placing)
         corr_plain = generate_correspondences(teacher, robot_q, robot_x, mapping, plain, tol=ik_tol)
         if corr.n_samples < TEACHER_KEEP * corr_plain.n_samples:
             return plain, corr_plain
