@@ -558,8 +558,18 @@ def main(argv: list[str] | None = None) -> None:
           f"total {time.perf_counter() - t0:.0f} s\n")  # fmt: skip
     print_table(rows)
     if args.json:
+        # the versions too: a fresh install moved 7 of 18 all-joint rows (IK branches
+        # settle on float rounding), and the earlier runs had not kept them
         Path(args.json).write_text(json.dumps({"label": args.label, "argv": sys.argv[1:],
-                                               "rows": rows}, indent=1, default=float))  # fmt: skip
+                                               "versions": _versions(), "rows": rows},
+                                              indent=1, default=float))  # fmt: skip
+
+
+def _versions() -> dict[str, str]:
+    """The versions of the numerical packages a row's digits depend on."""
+    import importlib.metadata as md
+
+    return {p: md.version(p) for p in ("numpy", "scipy", "scikit-learn", "numba", "pin")}
 
 
 if __name__ == "__main__":

@@ -649,9 +649,10 @@ def make_skill(
                     lines.append(
                         f"{demo.name}: the joint trajectory jumps between IK branches at "
                         f"{n_left} samples (a joint moves more than {JUMP_FACTOR:g}x its usual "
-                        "step between two samples) and no continuous posture reaches the "
-                        "target there: the robot cannot follow it at this speed; slow the "
-                        "skill down, crop the clip there (--start/--end) or move it"
+                        "step between two samples) and the repair found no continuous "
+                        "posture that reaches the target there (another babbling round "
+                        "may hold one): the robot may not follow it at this speed; slow "
+                        "the skill down, crop the clip there (--start/--end) or move it"
                     )
             else:
                 est = estimate_error(forward, q_r, target)
