@@ -1151,7 +1151,7 @@ class BabbledArm(JointRangeMixin):
         residual is at most ``max(tol, min_tol)`` (m). What the refinement of a transfer
         can reach, by the same model.
         """
-        return self.reach_miss(targets, tol)[0]
+        return self.reach_solve(targets, tol)[0]  # the IK alone: no FK of the misses
 
     def reach_miss(
         self, targets: ArrayLike, tol: float = 1e-3
